@@ -1,0 +1,1 @@
+//! indextree (to be written)

@@ -1,0 +1,4 @@
+fn main() {
+    eprintln!("indextree: not built yet");
+    std::process::exit(1);
+}

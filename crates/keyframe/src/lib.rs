@@ -1,0 +1,1 @@
+//! keyframe (to be written)

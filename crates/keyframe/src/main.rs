@@ -1,0 +1,4 @@
+fn main() {
+    eprintln!("keyframe: not built yet");
+    std::process::exit(1);
+}

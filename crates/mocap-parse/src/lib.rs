@@ -1,0 +1,1 @@
+//! mocap-parse (to be written)

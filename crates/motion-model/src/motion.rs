@@ -1,0 +1,194 @@
+//! The records of `motions.jsonl` and `keyframes.jsonl` (DESIGN.md, "File
+//! shapes"). Extra fields in the files are always allowed: unknown keys are
+//! ignored on reading, and each record has a free-form `meta` map for
+//! stage-specific facts.
+
+use crate::canon::{Level, LevelSel};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::collections::BTreeMap;
+
+/// One motion: the hierarchical description of paper §3 reduced to per-frame
+/// feature vectors per level (root features on L1, rotation vectors of the
+/// canonical joints on L2–L5; see `mocap-parse`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Motion {
+    /// The input file's name, e.g. `dataset-1_walk_normal_001.bvh`.
+    pub id: String,
+    /// Content label, when labels were given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    pub fps: f64,
+    pub frames: usize,
+    /// `L1`…`L5` → `frames` rows of feature vectors.
+    pub features: BTreeMap<Level, Vec<Vec<f64>>>,
+    /// Path of the source file as given to mocap-parse, so later stages can
+    /// go back to the skeleton (FK pictures, re-parsing a query).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    /// Stage-specific extras (body size, up axis, skeleton, …).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub meta: BTreeMap<String, Value>,
+}
+
+impl Motion {
+    /// The feature rows of one level (empty if the level is missing; a
+    /// validated motion has all five).
+    pub fn level(&self, level: Level) -> &[Vec<f64>] {
+        self.features.get(&level).map(Vec::as_slice).unwrap_or(&[])
+    }
+
+    /// Feature dimension of a level (0 when it has no frames).
+    pub fn dims(&self, level: Level) -> usize {
+        self.level(level).first().map_or(0, Vec::len)
+    }
+
+    /// Checks the invariants every stage relies on: all five levels present,
+    /// `frames ≥ 1` rows each, one dimension per level, finite values, a
+    /// positive frame rate. Returns a message fit for a file:line error.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.fps.is_finite() && self.fps > 0.0) {
+            return Err(format!("motion '{}': fps must be a positive number, got {}", self.id, self.fps));
+        }
+        if self.frames == 0 {
+            return Err(format!("motion '{}' has no frames", self.id));
+        }
+        for level in Level::ALL {
+            let rows = self
+                .features
+                .get(&level)
+                .ok_or_else(|| format!("motion '{}' has no {level} features", self.id))?;
+            if rows.len() != self.frames {
+                return Err(format!(
+                    "motion '{}': {level} has {} rows but frames = {}",
+                    self.id,
+                    rows.len(),
+                    self.frames
+                ));
+            }
+            let dim = rows[0].len();
+            for (f, row) in rows.iter().enumerate() {
+                if row.len() != dim {
+                    return Err(format!(
+                        "motion '{}': {level} frame {f} has {} values, frame 0 has {dim}",
+                        self.id,
+                        row.len()
+                    ));
+                }
+                if let Some(v) = row.iter().find(|v| !v.is_finite()) {
+                    return Err(format!("motion '{}': {level} frame {f} holds {v}", self.id));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One line of `keyframes.jsonl`: key-frame indices per level and for the
+/// full body, 0-based and strictly increasing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KeyframeRecord {
+    pub id: String,
+    /// `ace` or `ce`.
+    pub method: String,
+    /// `L1`…`L5` and `body` → key-frame indices.
+    pub keyframes: BTreeMap<LevelSel, Vec<usize>>,
+    /// The parameters that produced these key-frames, so a query can be
+    /// processed exactly as the library was.
+    #[serde(default, skip_serializing_if = "Value::is_null")]
+    pub params: Value,
+    /// Stage-specific extras (e.g. reconstruction error per level).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub meta: BTreeMap<String, Value>,
+}
+
+impl KeyframeRecord {
+    /// Key-frames of one level or of the body (empty if missing).
+    pub fn get(&self, sel: LevelSel) -> &[usize] {
+        self.keyframes.get(&sel).map(Vec::as_slice).unwrap_or(&[])
+    }
+
+    /// Checks that every level and `body` is present with strictly increasing
+    /// indices below `frames`.
+    pub fn validate(&self, frames: usize) -> Result<(), String> {
+        for sel in LevelSel::ALL {
+            let kf = self
+                .keyframes
+                .get(&sel)
+                .ok_or_else(|| format!("key-frames of '{}' lack {sel}", self.id))?;
+            if kf.is_empty() {
+                return Err(format!("key-frames of '{}' for {sel} are empty", self.id));
+            }
+            if kf.windows(2).any(|w| w[0] >= w[1]) {
+                return Err(format!("key-frames of '{}' for {sel} do not strictly increase", self.id));
+            }
+            if let Some(&last) = kf.last() {
+                if last >= frames {
+                    return Err(format!(
+                        "key-frame {last} of '{}' for {sel} is past its {frames} frames",
+                        self.id
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn motion(frames: usize) -> Motion {
+        let mut features = BTreeMap::new();
+        for l in Level::ALL {
+            features.insert(l, vec![vec![0.5, l.number() as f64]; frames]);
+        }
+        Motion { id: "m.bvh".into(), label: Some("walk".into()), fps: 30.0, frames, features, source: None, meta: BTreeMap::new() }
+    }
+
+    #[test]
+    fn motion_json_has_the_design_shape() {
+        let m = motion(2);
+        let v: Value = serde_json::to_value(&m).unwrap();
+        assert_eq!(v["id"], "m.bvh");
+        assert_eq!(v["label"], "walk");
+        assert_eq!(v["frames"], 2);
+        assert_eq!(v["features"]["L3"][1][1], 3.0);
+        let back: Motion = serde_json::from_value(v).unwrap();
+        assert_eq!(back, m);
+    }
+
+    #[test]
+    fn validate_catches_what_stages_rely_on() {
+        assert!(motion(3).validate().is_ok());
+        let mut m = motion(3);
+        m.features.get_mut(&Level::L2).unwrap().pop();
+        assert!(m.validate().unwrap_err().contains("L2 has 2 rows"));
+        let mut m = motion(3);
+        m.features.get_mut(&Level::L4).unwrap()[1][0] = f64::NAN;
+        assert!(m.validate().unwrap_err().contains("frame 1"));
+        let mut m = motion(3);
+        m.features.remove(&Level::L5);
+        assert!(m.validate().is_err());
+    }
+
+    #[test]
+    fn keyframes_round_trip_and_validate() {
+        let mut keyframes = BTreeMap::new();
+        for sel in LevelSel::ALL {
+            keyframes.insert(sel, vec![0, 4, 7]);
+        }
+        let r = KeyframeRecord { id: "m".into(), method: "ace".into(), keyframes, params: Value::Null, meta: BTreeMap::new() };
+        let s = serde_json::to_string(&r).unwrap();
+        assert!(s.contains(r#""body":[0,4,7]"#), "{s}");
+        assert!(s.contains(r#""L1":[0,4,7]"#), "{s}");
+        let back: KeyframeRecord = serde_json::from_str(&s).unwrap();
+        assert_eq!(back, r);
+        assert!(r.validate(8).is_ok());
+        assert!(r.validate(7).is_err());
+        let mut bad = r.clone();
+        bad.keyframes.insert(LevelSel::Body, vec![0, 3, 3]);
+        assert!(bad.validate(8).is_err());
+    }
+}

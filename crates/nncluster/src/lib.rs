@@ -1,0 +1,1 @@
+//! nncluster (to be written)

@@ -1,0 +1,1 @@
+//! retrieve (to be written)
