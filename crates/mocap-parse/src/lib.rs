@@ -1,1 +1,2 @@
 //! mocap-parse (to be written)
+pub mod synth;
