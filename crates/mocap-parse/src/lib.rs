@@ -1,2 +1,3 @@
-//! mocap-parse (to be written)
+//! mocap-parse (being written)
+pub mod skeleton;
 pub mod synth;

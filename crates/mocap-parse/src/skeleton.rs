@@ -1,0 +1,74 @@
+//! The in-memory form every source format is read into: a joint tree and,
+//! per frame, each joint's local rotation and translation relative to its
+//! parent. BVH and ASF/AMC differ in how they describe a skeleton (BVH:
+//! offsets and Euler channels per joint; ASF: bones with a direction, a
+//! length and a local `axis` frame, AMC: per-bone dof values), but both reduce
+//! to this one model, so forward kinematics, skeleton mapping and features
+//! are written once.
+//!
+//! Convention (the contract between the format readers and everything
+//! after them): for joint `j` with parent `p`, in frame `f`,
+//!
+//! ```text
+//! world_rot[j] = world_rot[p] * local_rot[f][j]
+//! world_pos[j] = world_pos[p] + world_rot[p] * local_trans[f][j]
+//! ```
+//!
+//! and for the root `world_rot = local_rot`, `world_pos = local_trans`.
+//! A joint sits where its body part begins (BVH: the joint itself; ASF: the
+//! start of the bone, i.e. the end of its parent bone), so `world_rot[j]` is
+//! the orientation of the body part that starts at `j`. Leaf end points
+//! (BVH `End Site`, the tip of a leaf ASF bone) are joints too, flagged
+//! `end_site`, with no channels. Positions are in the file's own units, in
+//! the file's own axes (up-axis detection happens later).
+
+use glam::{DQuat, DVec3};
+
+/// One joint of a source skeleton.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// The name as written in the file (End Sites get `<parent>_End`).
+    pub name: String,
+    /// Index of the parent joint; parents always come before children.
+    pub parent: Option<usize>,
+    /// Rest translation relative to the parent, in the parent's frame and
+    /// the file's units (BVH OFFSET; ASF parent's direction × length).
+    pub offset: DVec3,
+    /// True for BVH `End Site` and ASF bone tips: no channels, no rotation.
+    pub end_site: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Skeleton {
+    pub joints: Vec<Joint>,
+}
+
+impl Skeleton {
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+    pub fn children(&self, j: usize) -> impl Iterator<Item = usize> + '_ {
+        self.joints.iter().enumerate().filter(move |(_, c)| c.parent == Some(j)).map(|(i, _)| i)
+    }
+}
+
+/// A parsed clip in the common model. `local_rot` and `local_trans` are
+/// `frames × joints`, row-major by frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clip {
+    pub skeleton: Skeleton,
+    pub fps: f64,
+    pub frames: usize,
+    pub local_rot: Vec<DQuat>,
+    pub local_trans: Vec<DVec3>,
+}
+
+impl Clip {
+    pub fn n_joints(&self) -> usize {
+        self.skeleton.joints.len()
+    }
+    pub fn local(&self, frame: usize, joint: usize) -> (DQuat, DVec3) {
+        let k = frame * self.n_joints() + joint;
+        (self.local_rot[k], self.local_trans[k])
+    }
+}

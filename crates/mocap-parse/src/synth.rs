@@ -1,0 +1,1 @@
+//! Synthetic labelled library generator (to be written).
