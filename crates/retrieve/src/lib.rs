@@ -1,1 +1,3 @@
-//! retrieve (to be written)
+//! retrieve: query by example (paper §5), evaluation (§6).
+pub mod eval;
+pub mod query;

@@ -1,0 +1,337 @@
+//! Ranking a query against candidate motions (paper §5, step 3) and the
+//! top-up rule that always gives the user K results.
+//!
+//! This module does not know how distances are computed or how the tree is
+//! walked: [`rank_leaves`] takes the leaves of a descent (best first, with how
+//! many of them the descent actually reached) and a bounded distance, so the
+//! rule is tested here on hand-made data and reused unchanged by
+//! [`crate::Library`] with elastic matching and the index tree.
+
+use serde::Serialize;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// What a query asks for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QueryOptions {
+    /// How many results (K). At least 1.
+    pub top: usize,
+    /// k of the kNN vote at each inner node (§5 step 2). `None` uses the
+    /// index's own `settings.nn`-style default (see [`crate::Library::default_k`]).
+    pub k: Option<usize>,
+    /// Children followed at each level (B = 1 is the paper).
+    pub beam: usize,
+    /// Rank the whole library instead of walking the tree.
+    pub brute: bool,
+    /// A library motion that must not take part: not in the results, not in
+    /// the kNN votes (leave-one-out).
+    pub exclude: Option<usize>,
+    /// Rank every candidate instead of keeping only the best `top` (used by
+    /// `eval` to score the whole returned candidate list). The first `top`
+    /// hits are the same either way.
+    pub rank_all: bool,
+}
+
+impl Default for QueryOptions {
+    fn default() -> Self {
+        QueryOptions { top: 10, k: None, beam: 1, brute: false, exclude: None, rank_all: false }
+    }
+}
+
+/// One result line.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Hit {
+    /// 1-based.
+    pub rank: usize,
+    pub id: String,
+    pub label: Option<String>,
+    /// Full-body elastic distance to the query.
+    pub distance: f64,
+    /// Path of the leaf of the index tree holding this motion.
+    #[serde(rename = "leaf")]
+    pub leaf_path: String,
+    /// Index of the motion in the library (not written to the outputs).
+    #[serde(skip)]
+    pub index: usize,
+}
+
+/// The answer to a query.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QueryResult {
+    /// Best first: by distance, then by id.
+    pub hits: Vec<Hit>,
+    /// Distance evaluations in all: the kNN votes of the descent plus the
+    /// ranking (an abandoned evaluation counts as one).
+    pub evals: usize,
+    /// Of which spent in the descent.
+    pub descent_evals: usize,
+    /// Paths of the leaves the descent reached (all leaves for brute force).
+    pub reached: Vec<String>,
+    /// Motions ranked (reached leaves plus top-up, minus the excluded one).
+    pub candidates: usize,
+}
+
+/// One leaf as the ranking sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LeafRef<'a> {
+    pub path: &'a str,
+    pub members: &'a [usize],
+}
+
+/// The outcome of [`rank_leaves`]: `(motion, distance)` best first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ranked {
+    pub order: Vec<(usize, f64)>,
+    pub evals: usize,
+    pub candidates: usize,
+}
+
+/// The candidate set of a query: the first `reached` leaves (those the
+/// descent arrived at), then, while they hold fewer than `top` motions other
+/// than `exclude`, whole further leaves in the given order (next-best
+/// branches first). Whole leaves are added so that the set does not depend
+/// on the order of members inside a leaf. Motions are listed once, in leaf
+/// order.
+pub fn candidates(leaves: &[LeafRef], reached: usize, top: usize, exclude: Option<usize>) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for (i, leaf) in leaves.iter().enumerate() {
+        if i >= reached && out.len() >= top {
+            break;
+        }
+        for &m in leaf.members {
+            if Some(m) != exclude && seen.insert(m) {
+                out.push(m);
+            }
+        }
+    }
+    out
+}
+
+/// A result in the heap: ordered by distance, then id (the public order),
+/// so the heap's maximum is the current K-th best.
+struct Entry<'a> {
+    d: f64,
+    id: &'a str,
+    m: usize,
+}
+
+impl Entry<'_> {
+    fn key_cmp(&self, other: &Self) -> Ordering {
+        self.d.total_cmp(&other.d).then_with(|| self.id.cmp(other.id)).then(self.m.cmp(&other.m))
+    }
+}
+impl PartialEq for Entry<'_> {
+    fn eq(&self, o: &Self) -> bool {
+        self.key_cmp(o) == Ordering::Equal
+    }
+}
+impl Eq for Entry<'_> {}
+impl PartialOrd for Entry<'_> {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.key_cmp(o))
+    }
+}
+impl Ord for Entry<'_> {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.key_cmp(o)
+    }
+}
+
+/// The smallest float above `b`: passed as the abandoning bound so that a
+/// candidate exactly as far as the current K-th best is still evaluated in
+/// full (it may win the tie on its id), whichever way the distance treats
+/// `d == bound`.
+fn bound_above(b: f64) -> f64 {
+    if b.is_finite() && b >= 0.0 {
+        f64::from_bits(b.to_bits() + 1)
+    } else {
+        b
+    }
+}
+
+/// Ranks `cands` by `dist`, keeping the best `keep` by (distance, id).
+///
+/// `dist(m, bound)` returns the distance to motion `m`, or `None` when it is
+/// certainly above `bound` (exact early abandoning, elastic's
+/// `distance_bounded`). The bound handed over is the current K-th best once
+/// K candidates are known (infinity before), so abandoning never changes
+/// the result: the output equals sorting all exact distances.
+pub fn rank(
+    cands: &[usize],
+    keep: usize,
+    ids: &[String],
+    dist: &mut dyn FnMut(usize, f64) -> Option<f64>,
+) -> Ranked {
+    let keep = keep.max(1);
+    let mut heap: BinaryHeap<Entry> = BinaryHeap::with_capacity(keep.min(cands.len()) + 1);
+    let mut evals = 0;
+    for &m in cands {
+        let bound = if heap.len() >= keep { heap.peek().map_or(f64::INFINITY, |e| e.d) } else { f64::INFINITY };
+        evals += 1;
+        let Some(d) = dist(m, bound_above(bound)) else { continue };
+        // NaN would break the order; a distance function never returns it,
+        // but if one did, treat it as "no admissible match".
+        let d = if d.is_nan() { f64::INFINITY } else { d };
+        let e = Entry { d, id: &ids[m], m };
+        if heap.len() < keep {
+            heap.push(e);
+        } else if let Some(worst) = heap.peek() {
+            if e < *worst {
+                heap.pop();
+                heap.push(e);
+            }
+        }
+    }
+    let order = heap.into_sorted_vec().into_iter().map(|e| (e.m, e.d)).collect();
+    Ranked { order, evals, candidates: cands.len() }
+}
+
+/// [`candidates`] then [`rank`]: the retrieval step of §5 once the descent
+/// has ranked the leaves. `rank_all` keeps every candidate.
+pub fn rank_leaves(
+    leaves: &[LeafRef],
+    reached: usize,
+    opts: &QueryOptions,
+    ids: &[String],
+    dist: &mut dyn FnMut(usize, f64) -> Option<f64>,
+) -> Ranked {
+    let top = opts.top.max(1);
+    let cands = candidates(leaves, reached, top, opts.exclude);
+    let keep = if opts.rank_all { cands.len() } else { top };
+    rank(&cands, keep, ids, dist)
+}
+
+/// Turns a ranking into numbered hits.
+pub fn hits(order: &[(usize, f64)], ids: &[String], labels: &[Option<String>], leaf_of: &[String]) -> Vec<Hit> {
+    order
+        .iter()
+        .enumerate()
+        .map(|(r, &(m, d))| Hit {
+            rank: r + 1,
+            id: ids[m].clone(),
+            label: labels[m].clone(),
+            distance: d,
+            leaf_path: leaf_of[m].clone(),
+            index: m,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use motion_model::rng::SplitMix64;
+
+    fn ids(n: usize) -> Vec<String> {
+        (0..n).map(|i| format!("m{i:02}")).collect()
+    }
+
+    #[test]
+    fn rank_sorts_by_distance_then_id() {
+        let ids = ids(5);
+        let d = [3.0, 1.0, 2.0, 1.0, f64::INFINITY];
+        let r = rank(&[4, 3, 2, 1, 0], 10, &ids, &mut |m, _| Some(d[m]));
+        assert_eq!(r.order, vec![(1, 1.0), (3, 1.0), (2, 2.0), (0, 3.0), (4, f64::INFINITY)]);
+        assert_eq!(r.evals, 5);
+    }
+
+    /// Early abandoning with the K-th best as bound gives exactly the top K
+    /// of the full sort, ties included, for a distance that abandons at
+    /// `d >= bound` (the stricter of the two conventions).
+    #[test]
+    fn bounded_ranking_equals_full_sort() {
+        let mut rng = SplitMix64::new(11);
+        for trial in 0..200 {
+            let n = 1 + rng.below(40);
+            let ids = ids(n);
+            // Few distinct values, so ties are common.
+            let d: Vec<f64> = (0..n).map(|_| rng.below(6) as f64 * 0.5).collect();
+            let mut cands: Vec<usize> = (0..n).collect();
+            for i in (1..n).rev() {
+                cands.swap(i, rng.below(i + 1));
+            }
+            let keep = 1 + rng.below(n + 2);
+            let mut abandoned = 0;
+            let r = rank(&cands, keep, &ids, &mut |m, bound| {
+                if d[m] >= bound {
+                    abandoned += 1;
+                    None
+                } else {
+                    Some(d[m])
+                }
+            });
+            let mut want: Vec<(usize, f64)> = (0..n).map(|m| (m, d[m])).collect();
+            want.sort_by(|a, b| a.1.total_cmp(&b.1).then(ids[a.0].cmp(&ids[b.0])));
+            want.truncate(keep);
+            assert_eq!(r.order, want, "trial {trial}");
+            assert_eq!(r.evals, n);
+            let _ = abandoned;
+        }
+    }
+
+    fn leaves<'a>(members: &'a [Vec<usize>], paths: &'a [String]) -> Vec<LeafRef<'a>> {
+        members.iter().zip(paths).map(|(m, p)| LeafRef { path: p, members: m }).collect()
+    }
+
+    #[test]
+    fn small_leaf_is_topped_up_from_the_next_leaves_in_order() {
+        let members = vec![vec![0, 1], vec![5, 6, 7], vec![2, 3, 4]];
+        let paths: Vec<String> = ["0/1", "1/0", "0/0"].iter().map(|s| s.to_string()).collect();
+        let ls = leaves(&members, &paths);
+        // Reached leaf holds 2, one of which is excluded: add whole leaves.
+        assert_eq!(candidates(&ls, 1, 4, Some(1)), vec![0, 5, 6, 7]);
+        assert_eq!(candidates(&ls, 1, 5, Some(1)), vec![0, 5, 6, 7, 2, 3, 4]);
+        // A big enough leaf is not topped up.
+        assert_eq!(candidates(&ls, 1, 2, None), vec![0, 1]);
+        // Beam: every reached leaf is ranked even when K is small.
+        assert_eq!(candidates(&ls, 2, 1, None), vec![0, 1, 5, 6, 7]);
+        // More than the library asks for: everything there is.
+        assert_eq!(candidates(&ls, 1, 100, Some(3)), vec![0, 1, 5, 6, 7, 2, 4]);
+    }
+
+    #[test]
+    fn top_up_always_gives_k_results() {
+        let mut rng = SplitMix64::new(5);
+        for _ in 0..100 {
+            let n = 2 + rng.below(30);
+            let ids = ids(n);
+            // Random partition into leaves.
+            let n_leaves = 1 + rng.below(n);
+            let mut members = vec![Vec::new(); n_leaves];
+            for m in 0..n {
+                members[if m < n_leaves { m } else { rng.below(n_leaves) }].push(m);
+            }
+            let paths: Vec<String> = (0..n_leaves).map(|i| i.to_string()).collect();
+            let ls = leaves(&members, &paths);
+            let exclude = Some(rng.below(n));
+            let top = 1 + rng.below(n);
+            let opts = QueryOptions { top, exclude, ..Default::default() };
+            let d: Vec<f64> = (0..n).map(|_| rng.f64()).collect();
+            let r = rank_leaves(&ls, 1, &opts, &ids, &mut |m, _| Some(d[m]));
+            assert_eq!(r.order.len(), top.min(n - 1));
+            assert!(r.order.iter().all(|&(m, _)| Some(m) != exclude));
+        }
+    }
+
+    #[test]
+    fn all_leaves_reached_is_brute_force() {
+        let members = vec![vec![3, 0], vec![4], vec![1, 2]];
+        let paths: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+        let ls = leaves(&members, &paths);
+        let ids = ids(5);
+        let d = [0.4, 0.1, 0.3, 0.2, 0.0];
+        let opts = QueryOptions { top: 3, exclude: Some(4), ..Default::default() };
+        let tree = rank_leaves(&ls, 3, &opts, &ids, &mut |m, _| Some(d[m]));
+        let brute = rank(&[0, 1, 2, 3], 3, &ids, &mut |m, _| Some(d[m]));
+        assert_eq!(tree.order, brute.order);
+        assert_eq!(tree.order, vec![(1, 0.1), (3, 0.2), (2, 0.3)]);
+    }
+
+    #[test]
+    fn bound_above_is_the_next_float() {
+        assert!(bound_above(1.0) > 1.0);
+        assert_eq!(bound_above(f64::INFINITY), f64::INFINITY);
+        assert_eq!(bound_above(0.0), f64::from_bits(1));
+    }
+}
