@@ -40,31 +40,31 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.1}" height="{height:.1}" viewBox="0 0 {width:.1} {height:.1}" font-family="sans-serif" font-size="12">"#
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.1}" height="{height:.1}" viewBox="0 0 {width:.1} {height:.1}" font-family="sans-serif" font-size="12">"##
     );
-    let _ = writeln!(s, r#"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#ffffff"/>"#);
-    let _ = writeln!(s, r#"<text class="title" x="{:.1}" y="24.0" text-anchor="middle" font-size="14" font-weight="bold">{}</text>"#, LEFT + SIZE / 2.0, xml_escape(title));
-    let _ = writeln!(s, r#"<g class="grid" stroke="#e0e0e0" stroke-width="1">"#);
+    let _ = writeln!(s, r##"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#ffffff"/>"##);
+    let _ = writeln!(s, r##"<text class="title" x="{:.1}" y="24.0" text-anchor="middle" font-size="14" font-weight="bold">{}</text>"##, LEFT + SIZE / 2.0, xml_escape(title));
+    let _ = writeln!(s, r##"<g class="grid" stroke="#e0e0e0" stroke-width="1">"##);
     for k in 1..10 {
         let v = k as f64 / 10.0;
-        let _ = writeln!(s, r#"<line x1="{:.1}" y1="{TOP:.1}" x2="{:.1}" y2="{:.1}"/>"#, x_of(v), x_of(v), TOP + SIZE);
-        let _ = writeln!(s, r#"<line x1="{LEFT:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}"/>"#, y_of(v), LEFT + SIZE, y_of(v));
+        let _ = writeln!(s, r##"<line x1="{:.1}" y1="{TOP:.1}" x2="{:.1}" y2="{:.1}"/>"##, x_of(v), x_of(v), TOP + SIZE);
+        let _ = writeln!(s, r##"<line x1="{LEFT:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}"/>"##, y_of(v), LEFT + SIZE, y_of(v));
     }
     let _ = writeln!(s, "</g>");
-    let _ = writeln!(s, r#"<g class="axes">"#);
-    let _ = writeln!(s, r#"<rect x="{LEFT:.1}" y="{TOP:.1}" width="{SIZE:.1}" height="{SIZE:.1}" fill="none" stroke="#333333" stroke-width="1"/>"#);
+    let _ = writeln!(s, r##"<g class="axes">"##);
+    let _ = writeln!(s, r##"<rect x="{LEFT:.1}" y="{TOP:.1}" width="{SIZE:.1}" height="{SIZE:.1}" fill="none" stroke="#333333" stroke-width="1"/>"##);
     for k in 0..=10 {
         let v = k as f64 / 10.0;
         let (x, y) = (x_of(v), y_of(v));
-        let _ = writeln!(s, r#"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" stroke="#333333"/>"#, TOP + SIZE, TOP + SIZE + 5.0);
-        let _ = writeln!(s, r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{v:.1}</text>"#, TOP + SIZE + 18.0);
-        let _ = writeln!(s, r#"<line x1="{:.1}" y1="{y:.1}" x2="{LEFT:.1}" y2="{y:.1}" stroke="#333333"/>"#, LEFT - 5.0);
-        let _ = writeln!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{v:.1}</text>"#, LEFT - 8.0, y + 4.0);
+        let _ = writeln!(s, r##"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" stroke="#333333"/>"##, TOP + SIZE, TOP + SIZE + 5.0);
+        let _ = writeln!(s, r##"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{v:.1}</text>"##, TOP + SIZE + 18.0);
+        let _ = writeln!(s, r##"<line x1="{:.1}" y1="{y:.1}" x2="{LEFT:.1}" y2="{y:.1}" stroke="#333333"/>"##, LEFT - 5.0);
+        let _ = writeln!(s, r##"<text x="{:.1}" y="{:.1}" text-anchor="end">{v:.1}</text>"##, LEFT - 8.0, y + 4.0);
     }
-    let _ = writeln!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">recall</text>"#, LEFT + SIZE / 2.0, TOP + SIZE + 38.0);
+    let _ = writeln!(s, r##"<text x="{:.1}" y="{:.1}" text-anchor="middle">recall</text>"##, LEFT + SIZE / 2.0, TOP + SIZE + 38.0);
     let _ = writeln!(
         s,
-        r#"<text x="18.0" y="{:.1}" text-anchor="middle" transform="rotate(-90 18.0 {:.1})">precision</text>"#,
+        r##"<text x="18.0" y="{:.1}" text-anchor="middle" transform="rotate(-90 18.0 {:.1})">precision</text>"##,
         TOP + SIZE / 2.0,
         TOP + SIZE / 2.0
     );
@@ -73,21 +73,21 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
         let colour = PALETTE[i % PALETTE.len()];
         let pts: Vec<(f64, f64)> =
             pts.iter().filter(|(r, p)| r.is_finite() && p.is_finite()).map(|&(r, p)| (x_of(r), y_of(p))).collect();
-        let _ = writeln!(s, r#"<g class="curve" data-name="{}">"#, xml_escape(name));
+        let _ = writeln!(s, r##"<g class="curve" data-name="{}">"##, xml_escape(name));
         let list: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
-        let _ = writeln!(s, r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"#, list.join(" "));
+        let _ = writeln!(s, r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"##, list.join(" "));
         for (x, y) in &pts {
-            let _ = writeln!(s, r#"<circle cx="{x:.1}" cy="{y:.1}" r="2.5" fill="{colour}"/>"#);
+            let _ = writeln!(s, r##"<circle cx="{x:.1}" cy="{y:.1}" r="2.5" fill="{colour}"/>"##);
         }
         let _ = writeln!(s, "</g>");
     }
     let lx = LEFT + SIZE + 20.0;
-    let _ = writeln!(s, r#"<g class="legend">"#);
+    let _ = writeln!(s, r##"<g class="legend">"##);
     for (i, (name, _)) in curves.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
         let y = TOP + 10.0 + 20.0 * i as f64;
-        let _ = writeln!(s, r#"<line x1="{lx:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{colour}" stroke-width="3"/>"#, lx + 22.0);
-        let _ = writeln!(s, r#"<text x="{:.1}" y="{:.1}">{}</text>"#, lx + 28.0, y + 4.0, xml_escape(name));
+        let _ = writeln!(s, r##"<line x1="{lx:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{colour}" stroke-width="3"/>"##, lx + 22.0);
+        let _ = writeln!(s, r##"<text x="{:.1}" y="{:.1}">{}</text>"##, lx + 28.0, y + 4.0, xml_escape(name));
     }
     let _ = writeln!(s, "</g>");
     s.push_str("</svg>\n");

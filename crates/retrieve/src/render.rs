@@ -249,7 +249,7 @@ pub fn xml_escape(s: &str) -> String {
 fn draw_figure(svg: &mut String, pose: &Pose, cx: f64, base: f64, scale: f64, frame: usize, opts: &RenderOptions) {
     let bones = bones();
     let at = |j: usize| (cx + pose[j][0] * scale, base - pose[j][1] * scale);
-    let _ = writeln!(svg, r#"<g class="figure" data-frame="{frame}">"#);
+    let _ = writeln!(svg, r##"<g class="figure" data-frame="{frame}">"##);
     for want in [Side::Left, Side::Centre, Side::Right] {
         let colour = match want {
             Side::Left => LEFT,
@@ -259,33 +259,33 @@ fn draw_figure(svg: &mut String, pose: &Pose, cx: f64, base: f64, scale: f64, fr
         for &(p, c) in bones.iter().filter(|(_, c)| side(*c) == want) {
             let (x1, y1) = at(p);
             let (x2, y2) = at(c);
-            let _ = writeln!(svg, r#"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}"/>"#);
+            let _ = writeln!(svg, r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}"/>"##);
         }
     }
     let (hx, hy) = at(idx("Head"));
     let r = (opts.figure_height * 0.045).max(2.0);
-    let _ = writeln!(svg, r#"<circle cx="{hx:.1}" cy="{hy:.1}" r="{r:.1}" fill="{CENTRE}"/>"#);
-    let _ = writeln!(svg, r#"<text class="frame" x="{cx:.1}" y="{:.1}" text-anchor="middle">{frame}</text>"#, base + 12.0);
+    let _ = writeln!(svg, r##"<circle cx="{hx:.1}" cy="{hy:.1}" r="{r:.1}" fill="{CENTRE}"/>"##);
+    let _ = writeln!(svg, r##"<text class="frame" x="{cx:.1}" y="{:.1}" text-anchor="middle">{frame}</text>"##, base + 12.0);
     let _ = writeln!(svg, "</g>");
 }
 
 /// Draws one line of figures; returns its height.
 fn draw_row(svg: &mut String, title: Option<&str>, prep: &Prepared, figs: &[usize], y0: f64, opts: &RenderOptions, caption: &str) -> f64 {
-    let _ = writeln!(svg, r#"<g class="row">"#);
+    let _ = writeln!(svg, r##"<g class="row">"##);
     let mut y = y0;
     if let Some(t) = title {
-        let _ = writeln!(svg, r#"<text class="title" x="{MARGIN:.1}" y="{:.1}">{}</text>"#, y + 14.0, xml_escape(t));
+        let _ = writeln!(svg, r##"<text class="title" x="{MARGIN:.1}" y="{:.1}">{}</text>"##, y + 14.0, xml_escape(t));
         y += TITLE_H;
     }
     let base = y + opts.figure_height;
     let width = opts.figure_width * figs.len().max(1) as f64;
     let _ = writeln!(
         svg,
-        r#"<line class="ground" x1="{MARGIN:.1}" y1="{base:.1}" x2="{:.1}" y2="{base:.1}" stroke="#999999" stroke-width="1"/>"#,
+        r##"<line class="ground" x1="{MARGIN:.1}" y1="{base:.1}" x2="{:.1}" y2="{base:.1}" stroke="#999999" stroke-width="1"/>"##,
         MARGIN + width
     );
     if figs.is_empty() {
-        let _ = writeln!(svg, r#"<text class="note" x="{:.1}" y="{:.1}">(no key-frames to draw)</text>"#, MARGIN + 4.0, base - 8.0);
+        let _ = writeln!(svg, r##"<text class="note" x="{:.1}" y="{:.1}">(no key-frames to draw)</text>"##, MARGIN + 4.0, base - 8.0);
     }
     for (slot, &f) in figs.iter().enumerate() {
         let (frame, pose) = &prep.figures[f];
@@ -294,7 +294,7 @@ fn draw_row(svg: &mut String, title: Option<&str>, prep: &Prepared, figs: &[usiz
     }
     y = base + CAPTION_H;
     if !caption.is_empty() {
-        let _ = writeln!(svg, r#"<text class="note" x="{:.1}" y="{:.1}">{}</text>"#, MARGIN, y + 10.0, xml_escape(caption));
+        let _ = writeln!(svg, r##"<text class="note" x="{:.1}" y="{:.1}">{}</text>"##, MARGIN, y + 10.0, xml_escape(caption));
         y += CAPTION_H;
     }
     let _ = writeln!(svg, "</g>");
@@ -305,12 +305,12 @@ fn header(width: f64, height: f64, opts: &RenderOptions) -> String {
     let mut svg = String::new();
     let _ = writeln!(
         svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.1}" height="{height:.1}" viewBox="0 0 {width:.1} {height:.1}" font-family="sans-serif" font-size="12">"#
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.1}" height="{height:.1}" viewBox="0 0 {width:.1} {height:.1}" font-family="sans-serif" font-size="12">"##
     );
-    let _ = writeln!(svg, r#"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#ffffff"/>"#);
+    let _ = writeln!(svg, r##"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#ffffff"/>"##);
     let _ = writeln!(
         svg,
-        r#"<style>line{{stroke-linecap:round}} .figure line{{stroke-width:{:.1}px}} .frame,.note{{font-size:10px;fill:#666666}} .title{{font-weight:bold}}</style>"#,
+        r##"<style>line{{stroke-linecap:round}} .figure line{{stroke-width:{:.1}px}} .frame,.note{{font-size:10px;fill:#666666}} .title{{font-weight:bold}}</style>"##,
         opts.stroke
     );
     svg
@@ -318,11 +318,11 @@ fn header(width: f64, height: f64, opts: &RenderOptions) -> String {
 
 fn legend(svg: &mut String) {
     let y = MARGIN + 8.0;
-    let _ = writeln!(svg, r#"<g class="legend">"#);
+    let _ = writeln!(svg, r##"<g class="legend">"##);
     for (k, (name, colour)) in [("left limbs", LEFT), ("right limbs", RIGHT), ("centre body", CENTRE)].iter().enumerate() {
         let x = MARGIN + 110.0 * k as f64;
-        let _ = writeln!(svg, r#"<line x1="{x:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{colour}" stroke-width="3"/>"#, x + 18.0);
-        let _ = writeln!(svg, r#"<text x="{:.1}" y="{:.1}">{name}</text>"#, x + 24.0, y + 4.0);
+        let _ = writeln!(svg, r##"<line x1="{x:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{colour}" stroke-width="3"/>"##, x + 18.0);
+        let _ = writeln!(svg, r##"<text x="{:.1}" y="{:.1}">{name}</text>"##, x + 24.0, y + 4.0);
     }
     let _ = writeln!(svg, "</g>");
 }
