@@ -88,7 +88,7 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { max_figures: 10, figure_width: 70.0, figure_height: 120.0, body_frac: 0.62, stroke: 2.5, view: View::FirstKeyframe }
+        RenderOptions { max_figures: 10, figure_width: 70.0, figure_height: 120.0, body_frac: 0.72, stroke: 2.5, view: View::FirstKeyframe }
     }
 }
 

@@ -1,0 +1,140 @@
+# The motion-index pipeline as file targets (DESIGN.md "Stages"):
+#
+#   mocap files ─ mocap-parse ─▶ motions.jsonl ─ keyframe ─▶ keyframes.jsonl (ACE)
+#                                                          ▶ keyframes-ce.jsonl (CE, for the §6.1 counts)
+#   keyframes ─ elastic ─▶ dist-L1.csv … dist-L5.csv, dist-body.csv          (elastic match, Eq. 6–8)
+#                        ▶ dist-body-nc.csv, dist-body-nn.csv, dist-body-dtw.csv (Fig. 7 baselines)
+#   dist-*.csv ─ indextree ─▶ index.json ─ retrieve eval ─▶ metrics.json, pr.csv, pr.svg
+#                                        ─ retrieve render ─▶ result.svg, strip.svg
+#
+# Usage (from anywhere; scripts/eval.sh and scripts/demo.sh call it):
+#   make -f scripts/Makefile -j2 DATA_DIR=../shared/data/bandai-namco-1 \
+#        LABELS=../shared/data/bandai-namco-1/labels.csv OUT=out/bandai
+#   make -f scripts/Makefile -q ...   # exit 0: everything is up to date
+#
+# Every target is a real file whose prerequisites include the binary that
+# makes it, so a re-run with nothing changed does nothing and a rebuilt
+# binary redoes exactly the stages it feeds. Outputs are written atomically
+# by the binaries; .DELETE_ON_ERROR removes anything a failed recipe left.
+# `make -j` runs the nine distance matrices in parallel.
+
+SHELL := bash
+.SHELLFLAGS := -euo pipefail -c
+.DELETE_ON_ERROR:
+.SUFFIXES:
+MAKEFLAGS += --warn-undefined-variables --no-builtin-rules
+
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))..)
+
+# Folder of mocap files (searched recursively: *.bvh, *.amc; ASF skeletons
+# are found by mocap-parse's conventions).
+DATA_DIR ?= $(ROOT)/out/demo/library
+# Labels CSV (header with `file` and `label`); empty for none.
+LABELS ?= $(wildcard $(DATA_DIR)/labels.csv)
+# Output folder.
+OUT ?= $(ROOT)/out/pipeline
+# Where the stage binaries are.
+BIN ?= $(ROOT)/target/release
+# Query clip for the pictures (default: the first motion file by name).
+QUERY ?= $(firstword $(MOTION_FILES))
+# Results shown in result.svg.
+TOP ?= 5
+# Distance metrics compared with elastic match on the full body (Fig. 7).
+BASELINES ?= nc nn dtw
+# Extra options per stage (e.g. PARSE_OPTS=--mapping map.json).
+PARSE_OPTS ?=
+KEYFRAME_OPTS ?=
+ELASTIC_OPTS ?=
+INDEX_OPTS ?=
+EVAL_OPTS ?=
+RENDER_OPTS ?=
+
+LEVELS := L1 L2 L3 L4 L5 body
+MOTION_FILES := $(sort $(shell find '$(DATA_DIR)' -type f \( -iname '*.bvh' -o -iname '*.amc' \) 2>/dev/null))
+SKELETON_FILES := $(sort $(shell find '$(DATA_DIR)' -type f -iname '*.asf' 2>/dev/null))
+MATRICES := $(LEVELS:%=$(OUT)/dist-%.csv)
+BASELINE_MATRICES := $(BASELINES:%=$(OUT)/dist-body-%.csv)
+LABELS_OPT := $(if $(LABELS),--labels '$(LABELS)',)
+TIMES := $(OUT)/times
+
+# Runs a recipe and records "start end" wall-clock seconds in
+# $(TIMES)/<name>, which build_s.txt adds up.
+# $(call timed,name,command)
+define timed
+s=$$(date +%s.%N); $(2); e=$$(date +%s.%N); mkdir -p '$(TIMES)'; echo "$$s $$e" > '$(TIMES)/$(1)'
+endef
+
+.PHONY: all index matrices pictures clean
+all: $(OUT)/metrics.json $(OUT)/result.svg $(OUT)/strip.svg
+index: $(OUT)/index.json
+matrices: $(MATRICES) $(BASELINE_MATRICES)
+pictures: $(OUT)/result.svg $(OUT)/strip.svg
+
+ifeq ($(strip $(MOTION_FILES)),)
+$(error no *.bvh or *.amc files under DATA_DIR='$(DATA_DIR)')
+endif
+
+# A missing binary is a set-up error, not something to build here: the
+# scripts build them once (cargo build --release --bins) before make.
+$(BIN)/%:
+	@echo "missing binary $@: run 'cargo build --release --bins' (or set BIN=...)" >&2; exit 2
+
+$(OUT):
+	mkdir -p '$@'
+
+$(OUT)/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse | $(OUT)
+	$(call timed,parse,'$(BIN)/mocap-parse' $(LABELS_OPT) $(PARSE_OPTS) -o '$@' '$(DATA_DIR)')
+
+$(OUT)/keyframes.jsonl: $(OUT)/motions.jsonl $(BIN)/keyframe
+	$(call timed,keyframe,'$(BIN)/keyframe' --method ace $(KEYFRAME_OPTS) -o '$@' '$<')
+
+$(OUT)/keyframes-ce.jsonl: $(OUT)/motions.jsonl $(BIN)/keyframe
+	'$(BIN)/keyframe' --method ce $(KEYFRAME_OPTS) -o '$@' '$<'
+
+$(OUT)/dist-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/elastic
+	$(call timed,elastic-$*,'$(BIN)/elastic' matrix --level $* --metric elastic $(ELASTIC_OPTS) \
+	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@')
+
+# GNU make prefers the pattern with the shorter stem, so dist-body-nc.csv
+# comes here and not from dist-%.csv.
+$(OUT)/dist-body-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/elastic
+	'$(BIN)/elastic' matrix --level body --metric $* $(ELASTIC_OPTS) \
+	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@'
+
+$(OUT)/index.json: $(MATRICES) $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/indextree
+	$(call timed,indextree,'$(BIN)/indextree' build $(INDEX_OPTS) --motions '$(OUT)/motions.jsonl' \
+	  --keyframes '$(OUT)/keyframes.jsonl' --dist-dir '$(OUT)' -o '$@')
+
+# Wall seconds from parse to index. Stages of one phase (the six matrices)
+# overlap under -j, so a phase counts from its first start to its last end;
+# when its stages ran in different make runs that span would include idle
+# time, so a phase never counts more than the sum of its stages' durations.
+$(OUT)/build_s.txt: $(OUT)/index.json
+	awk 'FNR == 1 { phase = FILENAME; sub(/.*\//, "", phase); sub(/-.*/, "", phase); \
+	       d = $$2 - $$1; sum[phase] += d; \
+	       if (!(phase in lo) || $$1 < lo[phase]) lo[phase] = $$1; \
+	       if (!(phase in hi) || $$2 > hi[phase]) hi[phase] = $$2 } \
+	     END { t = 0; for (p in sum) { span = hi[p] - lo[p]; t += (span < sum[p] ? span : sum[p]) } \
+	           printf "%.3f\n", t }' \
+	  '$(TIMES)/parse' '$(TIMES)/keyframe' $(LEVELS:%='$(TIMES)/elastic-%') '$(TIMES)/indextree' > '$@'
+
+# metrics.json is the target; pr.csv and pr.svg are written by the same run.
+$(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $(OUT)/keyframes-ce.jsonl $(BIN)/retrieve
+	'$(BIN)/retrieve' eval --index '$(OUT)/index.json' \
+	  $(foreach b,$(BASELINES),--compare $(b)='$(OUT)/dist-body-$(b).csv') \
+	  --ce-keyframes '$(OUT)/keyframes-ce.jsonl' \
+	  --pr-csv '$(OUT)/pr.csv' --pr-svg '$(OUT)/pr.svg' \
+	  --build-s "$$(cat '$(OUT)/build_s.txt')" $(EVAL_OPTS) -o '$@'
+
+$(OUT)/result.svg: $(OUT)/index.json $(QUERY) $(BIN)/retrieve
+	'$(BIN)/retrieve' render --index '$(OUT)/index.json' --top $(TOP) $(RENDER_OPTS) '$(QUERY)' -o '$@'
+
+$(OUT)/strip.svg: $(QUERY) $(OUT)/index.json $(BIN)/retrieve
+	'$(BIN)/retrieve' render --index '$(OUT)/index.json' --strip '$(QUERY)' $(RENDER_OPTS) -o '$@'
+
+# Removes only what this Makefile makes, never the folder itself.
+clean:
+	rm -f $(addprefix '$(OUT)'/,motions.jsonl keyframes.jsonl keyframes-ce.jsonl index.json build_s.txt \
+	  metrics.json pr.csv pr.svg result.svg strip.svg) $(MATRICES) $(BASELINE_MATRICES) \
+	  $(addsuffix .params.json,$(MATRICES) $(BASELINE_MATRICES))
+	rm -rf '$(TIMES)'
