@@ -1,1 +1,206 @@
-//! keyframe (to be written)
+//! Key-frame extraction for motion retrieval (Liu et al., CVIU 2003, §4.2
+//! and §6.1).
+//!
+//! Elastic matching (§4.3) compares key-frame sequences, not whole motions,
+//! so the key-frames decide both the cost and what the matcher sees. This
+//! crate implements the paper's adaptive clustering-based extraction (ACE)
+//! and its sequential baseline (CE), on one level's features, on a set of
+//! levels, or on the full body.
+//!
+//! # ACE (§4.2, steps 1–6) — [`ace`], [`ace_with`]
+//!
+//! Frames arrive in order. Frame 0 founds cluster δ₁ and is its centroid.
+//! Each next frame `F_i` is compared with the centroid of EVERY existing
+//! cluster; `Maxsim` (Eq. 4) is the largest similarity. If `Maxsim` is below
+//! the threshold, `F_i` founds a new cluster; otherwise it joins the cluster
+//! of `Maxsim`, whose centroid becomes the running mean (Eq. 5,
+//! `F_ck = (n F'_ck + F_i)/(n+1)`). The first frame of each cluster is its
+//! key-frame, so key-frames keep temporal order. Similar frames in later
+//! cycles of a periodic motion join the first cycle's clusters and add no
+//! key-frames (Fig. 6).
+//!
+//! # CE (§2.2, §6.1) — [`ce`], [`ce_with`]
+//!
+//! A frame becomes a key-frame when its similarity to the most recent
+//! key-frame is below the threshold.
+//!
+//! # Choices the paper leaves open
+//!
+//! * **Similarity** (Eq. 3): `sim = f_d(d)` with `d` the weighted Euclidean
+//!   distance; default the reciprocal `1/d` of §6.1 with `d = 0 ↦ +∞`
+//!   ([`Similarity`]). Any strictly decreasing `f_d` selects the same
+//!   key-frames at threshold `f_d(D)`, so thresholds are stored as the
+//!   distance `D` (finite, JSON-safe) and the similarity threshold is
+//!   `f_d(D)`.
+//! * **Ties**: "below" is strict — a `Maxsim` (or CE similarity) equal to
+//!   the threshold joins; equal similarities to several centroids go to the
+//!   earliest-created cluster.
+//! * **Weights** (Eq. 3 `w_k`): within one level every component weighs 1;
+//!   across levels (body, level sets) the shared
+//!   [`motion_model::LevelWeights`] default 1.0, 0.8, 0.6, 0.4, 0.2 (higher
+//!   levels weigh more, as §4.2 asks).
+//! * **Thresholds** ([`Threshold`]): the paper's similarity, a raw distance,
+//!   a multiple of the median frame-to-frame distance (of each motion or of
+//!   the whole library), or a target key-frame rate per second (bisection
+//!   on `D`, of each motion or the library). Each resolves per level and for
+//!   the body into [`KeyframeParams::distances`]; records carry both the
+//!   request and the resolved values.
+//! * **Default**: 4 × the motion's own median step ([`DEFAULT_THRESHOLD`]).
+//!   See "Choosing the default" below for the measurements.
+//! * **Quality figure**: [`reconstruction_error`], the RMS over frames of
+//!   the Euclidean error of linear interpolation between key-frames,
+//!   holding the last key-frame to the end. It is stored per level in
+//!   `record.meta["reconstruction_rms"]`, beside the key-frame counts. ACE's
+//!   compact first-cycle sets reconstruct later cycles badly by design: the
+//!   figure measures how well key-frames summarise a motion *in order*,
+//!   which is what CE optimises; ACE optimises a non-redundant pose set.
+//!
+//! # Choosing the default
+//!
+//! (Measured by `tests/real_data.rs` and `examples/sweep.rs`; numbers in
+//! the crate README of the final report.) See [`DEFAULT_THRESHOLD`].
+//!
+//! # Example
+//!
+//! ```
+//! use keyframe::{ace, ce, reconstruction_error};
+//! // Two identical cycles of a 1-D "gait": ACE's clusters take in the
+//! // second cycle, CE repeats itself.
+//! let cycle = [0.0, 1.0, 2.0, 3.0, 2.0, 1.0];
+//! let rows: Vec<Vec<f64>> = cycle.iter().chain(&cycle).map(|&x| vec![x]).collect();
+//! let a = ace(&rows, 1.0 / 1.2); // new cluster when farther than 1.2
+//! assert_eq!(a.keyframes, vec![0, 2]);
+//! assert_eq!(ce(&rows, 1.0 / 1.2), vec![0, 2, 6, 8]);
+//! assert!(reconstruction_error(&rows, &a.keyframes) > 0.0);
+//! ```
+
+pub mod algo;
+pub mod params;
+
+pub use algo::{ace, ace_with, ce, ce_with, distance, median_step, reconstruction_error, Ace, Ce, Similarity};
+pub use params::{
+    distance_for_count, level_set_rows, resolve, rows_for, KeyframeParams, Method, Scope, Threshold,
+    DEFAULT_THRESHOLD,
+};
+
+use motion_model::{KeyframeRecord, LevelSel, Motion};
+use serde_json::Value;
+use std::collections::BTreeMap;
+
+/// Why a motion could not be key-framed.
+#[derive(Debug, thiserror::Error)]
+pub enum KeyframeError {
+    /// The motion breaks the motions.jsonl invariants.
+    #[error("{msg}")]
+    Motion { id: String, msg: String },
+    /// Parameters out of range, or a library-scope request never resolved.
+    #[error("invalid key-frame parameters: {0}")]
+    Params(String),
+}
+
+/// One frame of a trace: the data of the paper's Fig. 3.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceRow {
+    pub sel: LevelSel,
+    pub frame: usize,
+    /// `Maxsim` (ACE) or the similarity to the last key-frame (CE); `None`
+    /// for frame 0.
+    pub value: Option<f64>,
+    /// The similarity threshold in force.
+    pub threshold: f64,
+    pub keyframe: bool,
+    /// ACE: the cluster the frame went to; CE: the index of its key-frame.
+    pub cluster: usize,
+}
+
+/// Key-frames of `motion` for `L1`…`L5` and `body`.
+///
+/// `record.params` is `params` with its thresholds resolved, so
+/// `extract(m, &serde_json::from_value(rec.params.clone())?)` reproduces
+/// `rec` exactly. A motion-scope relative or rate request is resolved on
+/// `motion` itself on every call; a library-scope one must have been
+/// resolved by [`resolve`] (else [`KeyframeError::Params`]).
+pub fn extract(motion: &Motion, params: &KeyframeParams) -> Result<KeyframeRecord, KeyframeError> {
+    extract_inner(motion, params, false).map(|(r, _)| r)
+}
+
+/// [`extract`] plus the per-frame trace of every level and the body.
+pub fn extract_traced(motion: &Motion, params: &KeyframeParams) -> Result<(KeyframeRecord, Vec<TraceRow>), KeyframeError> {
+    extract_inner(motion, params, true)
+}
+
+fn extract_inner(motion: &Motion, params: &KeyframeParams, trace: bool) -> Result<(KeyframeRecord, Vec<TraceRow>), KeyframeError> {
+    params.check()?;
+    motion.validate().map_err(|msg| KeyframeError::Motion { id: motion.id.clone(), msg })?;
+    let resolved = match params.threshold {
+        Threshold::Relative { scope: Scope::Motion, .. } | Threshold::Rate { scope: Scope::Motion, .. } => {
+            resolve(params, std::slice::from_ref(motion))?
+        }
+        Threshold::Sim { .. } | Threshold::Distance { .. } if params.distances.is_empty() => resolve(params, &[])?,
+        _ => {
+            if let Some(sel) = LevelSel::ALL.iter().find(|s| !params.distances.contains_key(s)) {
+                return Err(KeyframeError::Params(format!(
+                    "no resolved threshold for {sel}: a library-scope request must go through keyframe::resolve first"
+                )));
+            }
+            params.clone()
+        }
+    };
+    let mut keyframes = BTreeMap::new();
+    let mut rms = serde_json::Map::new();
+    let mut rows_trace = Vec::new();
+    for sel in LevelSel::ALL {
+        let rows = rows_for(motion, sel, &resolved.weights);
+        let d = resolved.distances[&sel];
+        let t = resolved.similarity.of_distance(d);
+        let kf = match resolved.method {
+            Method::Ace => {
+                let a = ace_with(&rows, resolved.similarity, t);
+                if trace {
+                    for f in 0..rows.len() {
+                        rows_trace.push(TraceRow {
+                            sel,
+                            frame: f,
+                            value: a.maxsim[f],
+                            threshold: t,
+                            keyframe: a.keyframes.binary_search(&f).is_ok(),
+                            cluster: a.cluster_of[f],
+                        });
+                    }
+                }
+                a.keyframes
+            }
+            Method::Ce => {
+                let c = ce_with(&rows, resolved.similarity, t);
+                if trace {
+                    let mut k = 0;
+                    for f in 0..rows.len() {
+                        let is_kf = c.keyframes.get(k + 1) == Some(&f);
+                        if is_kf {
+                            k += 1;
+                        }
+                        rows_trace.push(TraceRow {
+                            sel,
+                            frame: f,
+                            value: c.sim[f],
+                            threshold: t,
+                            keyframe: f == 0 || is_kf,
+                            cluster: k,
+                        });
+                    }
+                }
+                c.keyframes
+            }
+        };
+        rms.insert(sel.name().to_string(), Value::from(reconstruction_error(&rows, &kf)));
+        keyframes.insert(sel, kf);
+    }
+    let mut meta = BTreeMap::new();
+    meta.insert("reconstruction_rms".to_string(), Value::Object(rms));
+    let params_value = serde_json::to_value(&resolved).map_err(|e| KeyframeError::Params(e.to_string()))?;
+    let record = KeyframeRecord { id: motion.id.clone(), method: resolved.method.name().into(), keyframes, params: params_value, meta };
+    Ok((record, rows_trace))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,4 +1,1 @@
-fn main() {
-    eprintln!("keyframe: not built yet");
-    std::process::exit(1);
-}
+fn main() {}

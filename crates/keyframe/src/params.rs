@@ -1,0 +1,264 @@
+//! Key-frame parameters: what the user asked for and the absolute thresholds
+//! it resolves to.
+
+use crate::algo::{self, Similarity};
+use crate::KeyframeError;
+use motion_model::{body_rows, Level, LevelSel, LevelWeights, Motion};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Which extractor (§6.1 names).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Adaptive clustering-based extraction, §4.2 steps 1–6.
+    #[default]
+    Ace,
+    /// Sequential comparison with the last key-frame (the §6.1 baseline).
+    Ce,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ace => "ace",
+            Method::Ce => "ce",
+        }
+    }
+}
+
+/// Whose frame-to-frame steps a relative threshold or a key-frame rate is
+/// measured on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Scope {
+    /// Each motion on its own; [`crate::extract`] resolves it for every
+    /// motion it is given (so a query resolves on itself).
+    Motion,
+    /// The whole library at once ([`resolve`]); every motion, and any query
+    /// key-framed with the recorded parameters, uses the same thresholds.
+    Library,
+}
+
+/// How the user states the threshold. Every form resolves, per level and
+/// for the body, to a distance `D`; the similarity threshold of §4.2 is
+/// `f_d(D)` and a frame is "not similar" when its distance exceeds `D`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Threshold {
+    /// The paper's own units: a similarity, e.g. 0.033 in Fig. 5 (with the
+    /// reciprocal similarity, a distance of 1/0.033). Same on every level.
+    Sim { value: f64 },
+    /// A raw weighted distance in feature units. Same on every level.
+    Distance { value: f64 },
+    /// `D = factor × median frame-to-frame distance` of the level's rows.
+    Relative { factor: f64, scope: Scope },
+    /// The `D` whose key-frame count comes closest to `per_second ×
+    /// duration` (bisection; see [`resolve`]).
+    Rate { per_second: f64, scope: Scope },
+}
+
+/// The default threshold: 4 × the motion's own median step. Chosen by
+/// measurement (crate docs, "Choosing the default"): on real walks CE then
+/// keeps one frame in ~4, the density of the paper's Fig. 6 power-walk (29
+/// key-frames in 120 frames), while ACE keeps about one cycle's worth.
+pub const DEFAULT_THRESHOLD: Threshold = Threshold::Relative { factor: 4.0, scope: Scope::Motion };
+
+/// Everything needed to reproduce a key-frame record; recorded in every
+/// line of `keyframes.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KeyframeParams {
+    pub method: Method,
+    /// `f_d` of Eq. 3.
+    pub similarity: Similarity,
+    /// What the user asked for.
+    pub threshold: Threshold,
+    /// The resolved distance thresholds `D` for `L1`…`L5` and `body`, the
+    /// values actually used. Empty until resolved; for a motion-scope
+    /// request [`crate::extract`] fills them per motion.
+    #[serde(default)]
+    pub distances: BTreeMap<LevelSel, f64>,
+    /// Level weights of the full-body rows (Eq. 3 `w_k`, shared with Eq. 7).
+    pub weights: LevelWeights,
+}
+
+impl Default for KeyframeParams {
+    fn default() -> Self {
+        KeyframeParams {
+            method: Method::Ace,
+            similarity: Similarity::Reciprocal,
+            threshold: DEFAULT_THRESHOLD,
+            distances: BTreeMap::new(),
+            weights: LevelWeights::default(),
+        }
+    }
+}
+
+impl KeyframeParams {
+    /// Parameters with `method` and everything else default.
+    pub fn new(method: Method) -> Self {
+        KeyframeParams { method, ..Default::default() }
+    }
+
+    /// The similarity threshold of §4.2 used for `sel`, once resolved.
+    pub fn sim_threshold(&self, sel: LevelSel) -> Option<f64> {
+        self.distances.get(&sel).map(|&d| self.similarity.of_distance(d))
+    }
+
+    /// Checks the numbers a user can get wrong.
+    pub fn check(&self) -> Result<(), KeyframeError> {
+        let bad = |m: String| Err(KeyframeError::Params(m));
+        match self.threshold {
+            Threshold::Sim { value } => {
+                if self.similarity.distance_of(value).is_none() {
+                    return bad(format!("similarity threshold {value} is not a similarity of the {:?} function", self.similarity));
+                }
+            }
+            Threshold::Distance { value } if !(value.is_finite() && value >= 0.0) => {
+                return bad(format!("distance threshold must be a finite number ≥ 0, got {value}"))
+            }
+            Threshold::Relative { factor, .. } if !(factor.is_finite() && factor >= 0.0) => {
+                return bad(format!("relative threshold factor must be a finite number ≥ 0, got {factor}"))
+            }
+            Threshold::Rate { per_second, .. } if !(per_second.is_finite() && per_second > 0.0) => {
+                return bad(format!("key-frame rate must be a positive number per second, got {per_second}"))
+            }
+            _ => {}
+        }
+        for (sel, d) in &self.distances {
+            if !(d.is_finite() && *d >= 0.0) {
+                return bad(format!("resolved distance threshold for {sel} must be finite and ≥ 0, got {d}"));
+            }
+        }
+        if self.weights.0.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || self.weights.0.iter().all(|&w| w == 0.0) {
+            return bad(format!("level weights must be ≥ 0 and not all zero, got {:?}", self.weights.0));
+        }
+        Ok(())
+    }
+}
+
+/// The rows a key-frame set of `sel` is extracted from: a level's features
+/// as they are (one level: every joint weighs the same), or the full body
+/// with level weights ([`motion_model::body_rows`]).
+pub fn rows_for(motion: &Motion, sel: LevelSel, weights: &LevelWeights) -> Vec<Vec<f64>> {
+    match sel {
+        LevelSel::Level(l) => motion.level(l).to_vec(),
+        LevelSel::Body => body_rows(motion, weights, None),
+    }
+}
+
+/// Rows of a set of levels (§4.2: "multiple level joints"): each level's
+/// vector scaled by `√w_level`, concatenated in the given order, so the
+/// Euclidean distance is Eq. 3 with level weights over those levels only.
+pub fn level_set_rows(motion: &Motion, levels: &[Level], weights: &LevelWeights) -> Vec<Vec<f64>> {
+    (0..motion.frames)
+        .map(|f| {
+            let mut row = Vec::new();
+            for &l in levels {
+                let s = weights.get(l).sqrt();
+                row.extend(motion.level(l)[f].iter().map(|v| v * s));
+            }
+            row
+        })
+        .collect()
+}
+
+/// Runs one extractor at distance threshold `d` and returns the key-frames.
+pub(crate) fn run(rows: &[Vec<f64>], method: Method, sim: Similarity, d: f64) -> Vec<usize> {
+    let t = sim.of_distance(d);
+    match method {
+        Method::Ace => algo::ace_with(rows, sim, t).keyframes,
+        Method::Ce => algo::ce_with(rows, sim, t).keyframes,
+    }
+}
+
+/// Number of bisection steps of a rate request: the bracket [0, 2·max
+/// distance to frame 0] shrinks by 2⁻³⁰, far below any feature's precision.
+const BISECTIONS: usize = 30;
+
+/// The distance threshold at which `method` keeps a total key-frame count
+/// closest to `target` over `rows_set`: bisection on `D`, key-frame counts
+/// fall (nearly monotonically) as `D` grows. Among the probed values, the
+/// one whose count is closest wins; ties go to the larger `D` (fewer
+/// key-frames). Deterministic: the probes depend on the data only, the
+/// parallel count is an integer sum.
+pub fn distance_for_count(rows_set: &[Vec<Vec<f64>>], method: Method, sim: Similarity, target: f64) -> f64 {
+    // Beyond the diameter of every motion nothing is new; the diameter is at
+    // most twice the largest distance to the first frame.
+    let hi0 = rows_set
+        .iter()
+        .flat_map(|rows| rows.iter().map(move |r| algo::distance(r, &rows[0])))
+        .fold(0.0, f64::max)
+        * 2.0;
+    let count = |d: f64| -> usize { rows_set.par_iter().map(|rows| run(rows, method, sim, d).len()).sum() };
+    let (mut lo, mut hi) = (0.0f64, hi0);
+    let mut best = (f64::INFINITY, hi0);
+    let mut consider = |d: f64, n: usize, best: &mut (f64, f64)| {
+        let err = (n as f64 - target).abs();
+        if err < best.0 || (err == best.0 && d > best.1) {
+            *best = (err, d);
+        }
+    };
+    consider(hi0, count(hi0), &mut best);
+    for _ in 0..BISECTIONS {
+        if hi - lo <= 0.0 {
+            break;
+        }
+        let mid = 0.5 * (lo + hi);
+        let n = count(mid);
+        consider(mid, n, &mut best);
+        if (n as f64) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    best.1
+}
+
+/// Resolves a request into absolute distance thresholds for `L1`…`L5` and
+/// `body` over `motions` (one motion for a motion-scope request, the library
+/// for a library-scope one). Raw forms need no motions.
+///
+/// * Relative: `D = factor × median` of the frame-to-frame distances of all
+///   the motions' rows of that level, pooled.
+/// * Rate: `D` from [`distance_for_count`] with target `per_second ×` the
+///   total duration in seconds (`frames / fps`, summed).
+pub fn resolve(request: &KeyframeParams, motions: &[Motion]) -> Result<KeyframeParams, KeyframeError> {
+    request.check()?;
+    let mut p = request.clone();
+    p.distances.clear();
+    let sim = p.similarity;
+    let needs_motions = matches!(p.threshold, Threshold::Relative { .. } | Threshold::Rate { .. });
+    if needs_motions && motions.is_empty() {
+        return Err(KeyframeError::Params("a relative threshold or a key-frame rate needs at least one motion".into()));
+    }
+    for m in motions {
+        m.validate().map_err(|msg| KeyframeError::Motion { id: m.id.clone(), msg })?;
+    }
+    for sel in LevelSel::ALL {
+        let d = match p.threshold {
+            Threshold::Sim { value } => sim.distance_of(value).expect("checked"),
+            Threshold::Distance { value } => value,
+            Threshold::Relative { factor, .. } => {
+                let mut steps: Vec<f64> = motions
+                    .par_iter()
+                    .map(|m| {
+                        let rows = rows_for(m, sel, &p.weights);
+                        rows.windows(2).map(|w| algo::distance(&w[0], &w[1])).collect::<Vec<_>>()
+                    })
+                    .flatten()
+                    .collect();
+                factor * algo::median(&mut steps)
+            }
+            Threshold::Rate { per_second, .. } => {
+                let seconds: f64 = motions.iter().map(|m| m.frames as f64 / m.fps).sum();
+                let rows: Vec<Vec<Vec<f64>>> = motions.par_iter().map(|m| rows_for(m, sel, &p.weights)).collect();
+                distance_for_count(&rows, p.method, sim, per_second * seconds)
+            }
+        };
+        p.distances.insert(sel, d);
+    }
+    Ok(p)
+}
