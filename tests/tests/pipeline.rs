@@ -1,0 +1,225 @@
+//! End to end on the synthetic library: mocap-synth generates it into a
+//! clean folder, scripts/Makefile runs every stage with the debug binaries,
+//! and each stage's file is checked against DESIGN.md's shapes. The run is
+//! shared by the tests of this file (one pipeline per test binary).
+
+use motion_index_tests::*;
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// Results drawn in result.svg (the Makefile's TOP).
+const TOP: usize = 5;
+
+struct Pipeline {
+    lib: PathBuf,
+    out: PathBuf,
+    vars: Vec<String>,
+}
+
+fn pipeline() -> &'static Pipeline {
+    static P: OnceLock<Pipeline> = OnceLock::new();
+    P.get_or_init(|| {
+        let root = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join("e2e-synth"));
+        let lib = root.join("library");
+        let out = root.join("out");
+        run_ok(Command::new(bin("mocap-synth")).args(["--seed", "7", "--per-class", "4", "-o"]).arg(&lib));
+        let vars = vec![
+            format!("DATA_DIR={}", lib.display()),
+            format!("LABELS={}", lib.join("labels.csv").display()),
+            format!("OUT={}", out.display()),
+            format!("TOP={TOP}"),
+        ];
+        run_ok(&mut make(&vars, &["-j2"]));
+        Pipeline { lib, out, vars }
+    })
+}
+
+fn labels(lib: &Path) -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(lib.join("labels.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (f, l) = (
+        header.iter().position(|h| *h == "file").expect("labels.csv has a file column"),
+        header.iter().position(|h| *h == "label").expect("labels.csv has a label column"),
+    );
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|line| {
+            let c: Vec<&str> = line.split(',').collect();
+            (c[f].to_string(), c[l].to_string())
+        })
+        .collect()
+}
+
+fn ids_of(records: &[Value]) -> Vec<String> {
+    records.iter().map(|r| r["id"].as_str().expect("record has a string id").to_string()).collect()
+}
+
+#[test]
+fn motions_jsonl_has_the_design_shape() {
+    let p = pipeline();
+    let motions = read_jsonl(&p.out.join("motions.jsonl"));
+    let labels = labels(&p.lib);
+    assert_eq!(motions.len(), labels.len(), "one motion per labelled file");
+    let want: BTreeSet<&str> = labels.iter().map(|(f, _)| f.as_str()).collect();
+    let got: Vec<String> = ids_of(&motions);
+    assert_eq!(got.iter().map(String::as_str).collect::<BTreeSet<_>>(), want);
+    for m in &motions {
+        let id = m["id"].as_str().unwrap();
+        let label = &labels.iter().find(|(f, _)| f == id).unwrap().1;
+        assert_eq!(m["label"].as_str(), Some(label.as_str()), "{id}");
+        assert!(m["fps"].as_f64().is_some_and(|f| f > 0.0), "{id}: fps");
+        let frames = m["frames"].as_u64().unwrap_or_else(|| panic!("{id}: frames")) as usize;
+        assert!(frames > 1, "{id}");
+        for level in ["L1", "L2", "L3", "L4", "L5"] {
+            let rows = m["features"][level].as_array().unwrap_or_else(|| panic!("{id}: features.{level}"));
+            assert_eq!(rows.len(), frames, "{id} {level}");
+            let dim = rows[0].as_array().unwrap().len();
+            assert!(dim > 0, "{id} {level}");
+            assert!(rows.iter().all(|r| r.as_array().unwrap().len() == dim && r.as_array().unwrap().iter().all(|v| v.as_f64().is_some_and(f64::is_finite))));
+        }
+    }
+}
+
+#[test]
+fn keyframes_jsonl_have_the_design_shape_for_ace_and_ce() {
+    let p = pipeline();
+    let motions = read_jsonl(&p.out.join("motions.jsonl"));
+    let ids = ids_of(&motions);
+    for (file, method) in [("keyframes.jsonl", "ace"), ("keyframes-ce.jsonl", "ce")] {
+        let kfs = read_jsonl(&p.out.join(file));
+        assert_eq!(ids_of(&kfs), ids, "{file}: one record per motion, in order");
+        for (k, m) in kfs.iter().zip(&motions) {
+            let frames = m["frames"].as_u64().unwrap();
+            assert_eq!(k["method"].as_str(), Some(method), "{file}");
+            for sel in ["L1", "L2", "L3", "L4", "L5", "body"] {
+                let idx: Vec<u64> = k["keyframes"][sel]
+                    .as_array()
+                    .unwrap_or_else(|| panic!("{file}: {} lacks keyframes.{sel}", k["id"]))
+                    .iter()
+                    .map(|v| v.as_u64().expect("frame index"))
+                    .collect();
+                assert!(!idx.is_empty(), "{file} {sel}");
+                assert!(idx.windows(2).all(|w| w[0] < w[1]), "{file} {sel}: increasing");
+                assert!(*idx.last().unwrap() < frames, "{file} {sel}: within the motion");
+            }
+        }
+    }
+}
+
+#[test]
+fn distance_matrices_are_square_over_the_library() {
+    let p = pipeline();
+    let ids = ids_of(&read_jsonl(&p.out.join("motions.jsonl")));
+    let n = ids.len();
+    for name in ["L1", "L2", "L3", "L4", "L5", "body", "body-nc", "body-nn", "body-dtw"] {
+        let path = p.out.join(format!("dist-{name}.csv"));
+        let (cols, d) = read_matrix(&path);
+        assert_eq!(cols, ids, "{name}: header in motions.jsonl order");
+        assert!(d.iter().all(|v| *v >= 0.0), "{name}");
+        assert!(p.out.join(format!("dist-{name}.csv.params.json")).is_file(), "{name}: params.json");
+        if !name.contains('-') || name.ends_with("dtw") {
+            // Elastic match (symmetric, §4.3) and DTW: zero on the diagonal, symmetric.
+            for i in 0..n {
+                assert_eq!(d[i * n + i], 0.0, "{name}: d({0},{0})", ids[i]);
+                for j in 0..n {
+                    let (a, b) = (d[i * n + j], d[j * n + i]);
+                    assert!((a - b).abs() <= 1e-9 * a.max(b).max(1.0), "{name}: d({i},{j})={a} d({j},{i})={b}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn index_and_metrics_have_the_design_shape_and_the_tree_keeps_up_with_brute_force() {
+    let p = pipeline();
+    let index = read_json(&p.out.join("index.json"));
+    assert!(index.is_object(), "index.json is a JSON object");
+    let m = read_json(&p.out.join("metrics.json"));
+    let n = read_jsonl(&p.out.join("motions.jsonl")).len() as f64;
+    for mode in ["tree", "brute"] {
+        assert_eq!(num(&m, &format!("{mode}.motions")), n);
+        assert_eq!(num(&m, &format!("{mode}.queries")), n, "leave-one-out: every motion is a query");
+        for k in ["map", "p_at_10", "nn1_accuracy"] {
+            let v = num(&m, &format!("{mode}.{k}"));
+            assert!((0.0..=1.0).contains(&v), "{mode}.{k} = {v}");
+        }
+        assert!(num(&m, &format!("{mode}.ms_per_query")) >= 0.0);
+        assert!(num(&m, &format!("{mode}.distance_evals_per_query")) > 0.0);
+    }
+    // Leave-one-out: brute force ranks n−1 motions per query, never itself.
+    assert!(num(&m, "brute.distance_evals_per_query") <= n - 1.0 + 1e-9, "brute force compares a query with itself");
+    let overlap = num(&m, "top10_overlap");
+    assert!((0.0..=1.0).contains(&overlap));
+    let build_s = num(&m, "build_s");
+    let recorded: f64 = std::fs::read_to_string(p.out.join("build_s.txt")).unwrap().trim().parse().unwrap();
+    assert!(build_s > 0.0 && (build_s - recorded).abs() < 1e-3, "build_s {build_s} vs build_s.txt {recorded}");
+    let (tree, brute) = (num(&m, "tree.map"), num(&m, "brute.map"));
+    assert!(tree >= brute - 0.05, "tree mAP {tree} < brute mAP {brute} − 0.05");
+    // The synthetic classes are distinct by construction: brute force must
+    // find them far better than chance.
+    assert!(brute > 0.5, "brute mAP {brute}");
+    let pr = std::fs::read_to_string(p.out.join("pr.csv")).unwrap();
+    assert!(pr.lines().count() > 1, "pr.csv has rows");
+    let svg = read_svg(&p.out.join("pr.svg"));
+    assert!(svg.matches("<polyline").count() >= 4, "PR plot compares elastic, nc, nn, dtw");
+}
+
+#[test]
+fn render_draws_one_row_per_motion_and_a_strip() {
+    let p = pipeline();
+    let svg = read_svg(&p.out.join("result.svg"));
+    assert_eq!(svg.matches("<g class=\"row\"").count(), 1 + TOP, "query row + {TOP} results");
+    let strip = read_svg(&p.out.join("strip.svg"));
+    assert!(strip.matches("<g class=\"figure\"").count() >= 1);
+}
+
+#[test]
+fn a_rerun_with_nothing_changed_does_nothing() {
+    let p = pipeline();
+    let q = run(&mut make(&p.vars, &["-q"]));
+    assert_eq!(q.status.code(), Some(0), "make -q says something is out of date:\n{}", String::from_utf8_lossy(&q.stdout));
+    let out = run_ok(&mut make(&p.vars, &[]));
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("Nothing to be done"), "a re-run did work:\n{said}");
+}
+
+#[test]
+fn a_malformed_query_file_exits_2_naming_file_and_line() {
+    let p = pipeline();
+    let dir = p.out.join("bad-query");
+    clean_dir(&dir);
+    // A valid BVH from the library, broken on one motion line.
+    let good = std::fs::read_dir(&p.lib)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|f| f.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh")))
+        .min()
+        .expect("the synthetic library holds BVH files");
+    let text = std::fs::read_to_string(&good).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let motion = lines.iter().position(|l| l.trim_start().starts_with("Frame Time")).expect("BVH has a Frame Time line");
+    let bad_line = motion + 3; // 0-based index of the second frame line
+    assert!(bad_line < lines.len());
+    lines[bad_line] = "0.0 oops 1.0".to_string();
+    let bad = dir.join("broken.bvh");
+    std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
+    let index = p.out.join("index.json");
+    let out = run(Command::new(bin("retrieve")).arg("query").arg("--index").arg(&index).arg(&bad));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(err.contains("broken.bvh"), "names the file: {err}");
+    assert!(err.contains(&format!("{}", bad_line + 1)), "names line {}: {err}", bad_line + 1);
+    assert!(!err.contains("panicked"), "{err}");
+    // And a malformed motions.jsonl line as query.
+    let jl = dir.join("query.jsonl");
+    std::fs::write(&jl, "{\"id\": \"x\", \"fps\": 30,\n").unwrap();
+    let out = run(Command::new(bin("retrieve")).arg("query").arg("--index").arg(&index).arg(&jl));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(err.contains("query.jsonl:1"), "names file and line: {err}");
+}
