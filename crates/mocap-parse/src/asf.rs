@@ -1,0 +1,825 @@
+//! Acclaim ASF (skeleton) and AMC (motion) reader.
+//!
+//! ## ASF
+//!
+//! Sections `:version`, `:name`, `:units`, `:documentation`, `:root`,
+//! `:bonedata`, `:hierarchy`; anything else is skipped. The file is read as
+//! bytes, so comment lines (`#`) and documentation need not be UTF-8; CRLF
+//! and LF both work; keywords and axis letters are case-insensitive.
+//!
+//! * `:units`: `angle deg|rad` is read, never assumed, and applies to the
+//!   ASF's `axis` and `orientation` values (and to AMC values unless the
+//!   AMC says `:DEGREES`/`:RADIANS` itself). A missing `angle` line means
+//!   degrees, the Acclaim default. Any other angle unit, or a `length` that
+//!   is not a positive number, is an error. `mass` is ignored.
+//! * Lengths: **coordinates stay in the file's own unit.** Bone `length`s and
+//!   AMC root translations are both in that unit (CMU convention: the
+//!   `length 0.45` line says that one file unit is 1/0.45 inch, so
+//!   `value / 0.45 × 0.0254` is metres; HDM05 writes the same line). The
+//!   multiplier is kept in [`Asf::length_unit`] for whoever wants metres;
+//!   nothing in this crate scales by it, because features are later divided
+//!   by a body size measured in the same unit.
+//! * `:root`: `order` (`TX TY TZ RX RY RZ` in any order and case), `axis`
+//!   (the order of `orientation`), `position`, `orientation`.
+//! * Bones: `name`, `direction` (normalised, so a bone is exactly `length`
+//!   long), `length`, `axis ax ay az ORDER` (the bone's local frame `C`),
+//!   `dof` (any subset of `rx ry rz`, possibly none: such a bone never
+//!   appears in AMC frames), `limits` (ignored, parentheses may continue
+//!   over several lines). Translation/length dofs (`tx ty tz l`) on bones
+//!   are rejected as unsupported.
+//!
+//! ## Forward kinematics and the clip model
+//!
+//! The Acclaim convention: with `C` built from `axis` and `M` from the AMC
+//! dof values, a bone's local transform is `L = C · M · C⁻¹`, its world
+//! rotation `W = W_parent · L`, and its end `start + W · (direction ·
+//! length)`. Euler rotations in ASF/AMC apply in the order *listed*, first
+//! listed first (innermost): `axis … XYZ` and `dof rx ry rz` both give
+//! `Rz · Ry · Rx` (column vectors), as in the CMU viewer. (BVH is the
+//! opposite: first listed outermost — see [`crate::bvh`].)
+//!
+//! In the [`Clip`] model a bone becomes a joint at the bone's *start* (the
+//! end of its parent bone) with `local_rot = L` and `local_trans = offset =
+//! parent's direction · length` (zero for bones on the root); every leaf
+//! bone also gets a tip joint `<bone>_End`. The root joint is named `root`;
+//! its translation is the AMC `TX TY TZ` (components the `order` lacks keep
+//! `:root position`), its rotation `C_root · M · C_root⁻¹` with `C_root` from
+//! `orientation` in the root `axis` order.
+//!
+//! ## AMC
+//!
+//! Optional comment lines, `:FULLY-SPECIFIED`, `:DEGREES`/`:RADIANS`, then
+//! frames: a line holding the frame number, then one line per bone with dof
+//! (`name v1 v2 …`, values in the bone's `dof` order; root in `order`).
+//! Frame numbers must count up by one; every bone with dof must appear once
+//! per frame. AMC files carry no frame rate: the caller passes it
+//! ([`AMC_DEFAULT_FPS`] = 120 in the binary). Upper-case `.AMC` is the same
+//! format.
+
+use crate::bvh::scan_number;
+use crate::error::ParseError;
+use crate::skeleton::{Clip, Joint, Skeleton};
+use glam::{DQuat, DVec3};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Frame rate assumed for AMC files when none is given (CMU and HDM05 both
+/// record at 120 Hz).
+pub const AMC_DEFAULT_FPS: f64 = 120.0;
+
+/// A degree of freedom of the root (`order`) or of a bone (`dof`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dof {
+    Tx,
+    Ty,
+    Tz,
+    Rx,
+    Ry,
+    Rz,
+}
+
+impl Dof {
+    fn parse(tok: &[u8]) -> Option<Dof> {
+        Some(match tok.to_ascii_lowercase().as_slice() {
+            b"tx" => Dof::Tx,
+            b"ty" => Dof::Ty,
+            b"tz" => Dof::Tz,
+            b"rx" => Dof::Rx,
+            b"ry" => Dof::Ry,
+            b"rz" => Dof::Rz,
+            _ => return None,
+        })
+    }
+    fn axis(self) -> usize {
+        match self {
+            Dof::Tx | Dof::Rx => 0,
+            Dof::Ty | Dof::Ry => 1,
+            Dof::Tz | Dof::Rz => 2,
+        }
+    }
+    fn is_rotation(self) -> bool {
+        matches!(self, Dof::Rx | Dof::Ry | Dof::Rz)
+    }
+}
+
+/// One ASF bone.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AsfBone {
+    pub name: String,
+    /// Unit direction of the bone in the rest pose, world axes.
+    pub direction: DVec3,
+    /// In the file's length unit.
+    pub length: f64,
+    /// The local frame `C` from `axis`.
+    pub axis: DQuat,
+    pub dof: Vec<Dof>,
+    /// Parent bone index; `None` means the root.
+    pub parent: Option<usize>,
+    /// Child bones in `:hierarchy` order.
+    pub children: Vec<usize>,
+    /// 1-based line of the bone's `begin`.
+    pub line: usize,
+}
+
+/// A parsed ASF skeleton.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Asf {
+    pub path: PathBuf,
+    pub name: Option<String>,
+    /// The `:units length` multiplier (see the module docs; not applied).
+    pub length_unit: f64,
+    /// True when `:units angle` is `deg` (or absent).
+    pub degrees: bool,
+    pub root_order: Vec<Dof>,
+    pub root_position: DVec3,
+    /// `C_root` from `orientation` in the root `axis` order.
+    pub root_axis: DQuat,
+    pub bones: Vec<AsfBone>,
+    /// Bones attached to the root, in `:hierarchy` order.
+    pub root_children: Vec<usize>,
+}
+
+impl Asf {
+    pub fn bone_index(&self, name: &str) -> Option<usize> {
+        self.bones.iter().position(|b| b.name == name)
+    }
+}
+
+/// Lines of a byte buffer with their 1-based numbers, `\r` stripped.
+fn lines(text: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
+    let body = text.strip_suffix(b"\n").unwrap_or(text);
+    body.split(|&b| b == b'\n').enumerate().map(|(i, l)| (i + 1, l.strip_suffix(b"\r").unwrap_or(l)))
+}
+
+fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
+    line.split(|b| b.is_ascii_whitespace()).filter(|t| !t.is_empty())
+}
+
+fn s(tok: &[u8]) -> String {
+    String::from_utf8_lossy(tok).into_owned()
+}
+
+fn number(path: &Path, line: usize, tok: Option<&[u8]>, what: &str) -> Result<f64, ParseError> {
+    match tok {
+        None => Err(ParseError::syntax(path, line, format!("expected {what}, found the end of the line"))),
+        Some(t) => scan_number(t, 0).map(|(v, _)| v).map_err(|f| ParseError::syntax(path, line, format!("expected {what}, found {f}"))),
+    }
+}
+
+fn vec3(path: &Path, line: usize, toks: &mut dyn Iterator<Item = &[u8]>, what: &str) -> Result<DVec3, ParseError> {
+    let x = number(path, line, toks.next(), what)?;
+    let y = number(path, line, toks.next(), what)?;
+    let z = number(path, line, toks.next(), what)?;
+    Ok(DVec3::new(x, y, z))
+}
+
+fn axis_quat(axis: usize, rad: f64) -> DQuat {
+    let (s, c) = (rad * 0.5).sin_cos();
+    match axis {
+        0 => DQuat::from_xyzw(s, 0.0, 0.0, c),
+        1 => DQuat::from_xyzw(0.0, s, 0.0, c),
+        _ => DQuat::from_xyzw(0.0, 0.0, s, c),
+    }
+}
+
+/// Parses an Euler order like `XYZ` (any case) into axis indices.
+fn euler_order(path: &Path, line: usize, tok: Option<&[u8]>) -> Result<[usize; 3], ParseError> {
+    let bad = || ParseError::syntax(path, line, format!("expected an axis order like XYZ, found '{}'", s(tok.unwrap_or(b""))));
+    let t = tok.ok_or_else(bad)?;
+    if t.len() != 3 {
+        return Err(bad());
+    }
+    let mut o = [0usize; 3];
+    for (k, c) in t.iter().enumerate() {
+        o[k] = match c.to_ascii_lowercase() {
+            b'x' => 0,
+            b'y' => 1,
+            b'z' => 2,
+            _ => return Err(bad()),
+        };
+    }
+    if o[0] == o[1] || o[1] == o[2] || o[0] == o[2] {
+        return Err(bad());
+    }
+    Ok(o)
+}
+
+/// Rotation from Euler angles `a` (radians, indexed by axis) applied in
+/// `order`, first listed first.
+fn euler_first_innermost(a: DVec3, order: [usize; 3]) -> DQuat {
+    axis_quat(order[2], a[order[2]]) * axis_quat(order[1], a[order[1]]) * axis_quat(order[0], a[order[0]])
+}
+
+/// Reads an ASF skeleton file.
+pub fn read_asf(path: &Path) -> Result<Asf, ParseError> {
+    let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
+    parse_asf(&bytes, path)
+}
+
+#[derive(PartialEq, Clone, Copy)]
+enum Section {
+    None,
+    Units,
+    Root,
+    Bones,
+    Hierarchy,
+    Skip,
+}
+
+struct RawBone {
+    name: Option<String>,
+    direction: Option<DVec3>,
+    length: Option<f64>,
+    axis: Option<(DVec3, [usize; 3])>,
+    dof: Vec<Dof>,
+    line: usize,
+}
+
+/// Parses ASF text; `path` names the file in errors.
+pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
+    let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
+    let mut section = Section::None;
+    let mut name = None;
+    let mut length_unit = 1.0;
+    let mut degrees: Option<bool> = None;
+    let mut root_line: Option<usize> = None;
+    let mut root_order: Vec<Dof> = Vec::new();
+    let mut root_axis_order = [0, 1, 2];
+    let mut root_position = DVec3::ZERO;
+    let mut root_orientation = DVec3::ZERO;
+    let mut raw: Vec<RawBone> = Vec::new();
+    let mut in_bone = false;
+    let mut hier: Vec<(usize, Vec<u8>, Vec<Vec<u8>>)> = Vec::new();
+    let mut hier_line: Option<usize> = None;
+    let mut in_hier = false;
+    let mut last_line = 0;
+    for (ln, line) in lines(text) {
+        last_line = ln;
+        let trimmed = line.trim_ascii();
+        if trimmed.is_empty() || trimmed.starts_with(b"#") {
+            continue;
+        }
+        let mut toks = tokens(trimmed);
+        let first = toks.next().expect("non-empty line");
+        if first.starts_with(b":") {
+            if in_bone {
+                return Err(err(ln, "section keyword inside a bone's begin … end".into()));
+            }
+            let kw = first.to_ascii_lowercase();
+            section = match kw.as_slice() {
+                b":units" => Section::Units,
+                b":root" => {
+                    root_line = Some(ln);
+                    Section::Root
+                }
+                b":bonedata" => Section::Bones,
+                b":hierarchy" => {
+                    hier_line = Some(ln);
+                    Section::Hierarchy
+                }
+                b":name" => {
+                    name = toks.next().map(s);
+                    Section::Skip
+                }
+                _ => Section::Skip,
+            };
+            continue;
+        }
+        let key = first.to_ascii_lowercase();
+        match section {
+            Section::None => return Err(err(ln, format!("'{}' before any ASF section (not an ASF file?)", s(first)))),
+            Section::Skip => {}
+            Section::Units => match key.as_slice() {
+                b"mass" => {}
+                b"length" => {
+                    let v = number(path, ln, toks.next(), "the length unit")?;
+                    if v <= 0.0 {
+                        return Err(err(ln, format!("bad units: length must be positive, found {v}")));
+                    }
+                    length_unit = v;
+                }
+                b"angle" => {
+                    let u = toks.next().unwrap_or(b"").to_ascii_lowercase();
+                    degrees = Some(match u.as_slice() {
+                        b"deg" | b"degree" | b"degrees" => true,
+                        b"rad" | b"radian" | b"radians" => false,
+                        _ => return Err(err(ln, format!("bad units: angle must be deg or rad, found '{}'", s(&u)))),
+                    });
+                }
+                _ => return Err(err(ln, format!("bad units: unknown unit '{}'", s(first)))),
+            },
+            Section::Root => match key.as_slice() {
+                b"order" => {
+                    root_order.clear();
+                    for t in toks {
+                        let d = Dof::parse(t).ok_or_else(|| err(ln, format!("unknown root order channel '{}'", s(t))))?;
+                        if root_order.contains(&d) {
+                            return Err(err(ln, format!("root order lists '{}' twice", s(t))));
+                        }
+                        root_order.push(d);
+                    }
+                }
+                b"axis" => root_axis_order = euler_order(path, ln, toks.next())?,
+                b"position" => root_position = vec3(path, ln, &mut toks, "a root position number")?,
+                b"orientation" => root_orientation = vec3(path, ln, &mut toks, "a root orientation number")?,
+                _ => return Err(err(ln, format!("unknown :root field '{}'", s(first)))),
+            },
+            Section::Bones => {
+                if !in_bone {
+                    if key == b"begin" {
+                        in_bone = true;
+                        raw.push(RawBone { name: None, direction: None, length: None, axis: None, dof: Vec::new(), line: ln });
+                        continue;
+                    }
+                    return Err(err(ln, format!("expected 'begin' in :bonedata, found '{}'", s(first))));
+                }
+                let b = raw.last_mut().expect("in a bone");
+                match key.as_slice() {
+                    b"end" => in_bone = false,
+                    b"name" => b.name = Some(s(toks.next().ok_or_else(|| err(ln, "bone without a name".into()))?)),
+                    b"direction" => b.direction = Some(vec3(path, ln, &mut toks, "a direction number")?),
+                    b"length" => {
+                        let v = number(path, ln, toks.next(), "the bone length")?;
+                        if v < 0.0 {
+                            return Err(err(ln, format!("negative bone length {v}")));
+                        }
+                        b.length = Some(v);
+                    }
+                    b"axis" => {
+                        let a = vec3(path, ln, &mut toks, "an axis angle")?;
+                        let o = euler_order(path, ln, toks.next())?;
+                        b.axis = Some((a, o));
+                    }
+                    b"dof" => {
+                        for t in toks {
+                            match Dof::parse(t) {
+                                Some(d) if d.is_rotation() && !b.dof.contains(&d) => b.dof.push(d),
+                                Some(d) if d.is_rotation() => return Err(err(ln, format!("dof '{}' listed twice", s(t)))),
+                                _ => {
+                                    return Err(err(
+                                        ln,
+                                        format!("unsupported dof '{}': only rx, ry, rz are supported on bones", s(t)),
+                                    ))
+                                }
+                            }
+                        }
+                    }
+                    _ => {} // id, limits and their continuation lines, bodymass, cofmass, …
+                }
+            }
+            Section::Hierarchy => {
+                if !in_hier {
+                    if key == b"begin" {
+                        in_hier = true;
+                        continue;
+                    }
+                    return Err(err(ln, format!("expected 'begin' in :hierarchy, found '{}'", s(first))));
+                }
+                if key == b"end" {
+                    in_hier = false;
+                    continue;
+                }
+                hier.push((ln, first.to_vec(), toks.map(<[u8]>::to_vec).collect()));
+            }
+        }
+    }
+    if in_bone {
+        return Err(err(last_line, "file ends inside a bone's begin … end".into()));
+    }
+    let Some(_) = root_line else {
+        return Err(err(last_line.max(1), "ASF without a :root section".into()));
+    };
+    let degrees = degrees.unwrap_or(true);
+    let to_rad = |v: DVec3| if degrees { v * (std::f64::consts::PI / 180.0) } else { v };
+    let mut bones = Vec::with_capacity(raw.len());
+    let mut index: HashMap<String, usize> = HashMap::new();
+    for r in raw {
+        let line = r.line;
+        let name = r.name.ok_or_else(|| err(line, "bone without a name".into()))?;
+        if name == "root" {
+            return Err(err(line, "a bone may not be called 'root'".into()));
+        }
+        let dir = r.direction.ok_or_else(|| err(line, format!("bone '{name}' has no direction")))?;
+        let length = r.length.ok_or_else(|| err(line, format!("bone '{name}' has no length")))?;
+        let (a, o) = r.axis.unwrap_or((DVec3::ZERO, [0, 1, 2]));
+        let direction = if dir.length() > 0.0 { dir.normalize() } else { DVec3::ZERO };
+        if index.insert(name.clone(), bones.len()).is_some() {
+            return Err(err(line, format!("a second bone named '{name}'")));
+        }
+        bones.push(AsfBone {
+            name,
+            direction,
+            length,
+            axis: euler_first_innermost(to_rad(a), o),
+            dof: r.dof,
+            parent: None,
+            children: Vec::new(),
+            line,
+        });
+    }
+    let Some(hl) = hier_line else {
+        return Err(err(last_line.max(1), "ASF without a :hierarchy section".into()));
+    };
+    if in_hier {
+        return Err(err(last_line, "file ends inside :hierarchy begin … end".into()));
+    }
+    let mut root_children = Vec::new();
+    let mut has_parent = vec![false; bones.len()];
+    let mut root_seen = false;
+    for (ln, parent, children) in &hier {
+        let p = if parent.as_slice() == b"root" {
+            root_seen = true;
+            None
+        } else {
+            Some(*index.get(&s(parent)).ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", s(parent))))?)
+        };
+        for c in children {
+            let ci = *index.get(&s(c)).ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", s(c))))?;
+            if has_parent[ci] {
+                return Err(err(*ln, format!("bone '{}' has two parents in :hierarchy", s(c))));
+            }
+            has_parent[ci] = true;
+            bones[ci].parent = p;
+            match p {
+                None => root_children.push(ci),
+                Some(p) => bones[p].children.push(ci),
+            }
+        }
+    }
+    if !root_seen {
+        return Err(err(hl, "ASF without the root: :hierarchy attaches no bone to 'root'".into()));
+    }
+    // Every bone must hang off the root (no orphans, no cycles).
+    let mut reached = vec![false; bones.len()];
+    let mut stack = root_children.clone();
+    while let Some(b) = stack.pop() {
+        if !reached[b] {
+            reached[b] = true;
+            stack.extend(bones[b].children.iter().copied());
+        }
+    }
+    if let Some(b) = reached.iter().position(|r| !r) {
+        return Err(err(bones[b].line, format!("bone '{}' is not connected to the root in :hierarchy", bones[b].name)));
+    }
+    if root_order.is_empty() {
+        root_order = vec![Dof::Tx, Dof::Ty, Dof::Tz, Dof::Rx, Dof::Ry, Dof::Rz];
+    }
+    Ok(Asf {
+        path: path.to_path_buf(),
+        name,
+        length_unit,
+        degrees,
+        root_order,
+        root_position,
+        root_axis: euler_first_innermost(to_rad(root_orientation), root_axis_order),
+        bones,
+        root_children,
+    })
+}
+
+/// Finds the ASF of an AMC file by the usual naming conventions, in the
+/// AMC's folder: `<stem>.asf`, then the stem's `_`-separated prefixes from
+/// longest to shortest (`HDM_bd_x_001_120.amc` → `HDM_bd.asf`, `02_01.amc` →
+/// `02.asf`), then the only `.asf` in the folder if there is exactly one.
+/// Extensions match in any case.
+pub fn find_asf(amc_path: &Path) -> Option<PathBuf> {
+    let dir = match amc_path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let stem = amc_path.file_stem()?.to_string_lossy().into_owned();
+    let asfs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("asf")) && p.is_file())
+        .collect();
+    let by_stem = |want: &str| asfs.iter().find(|p| p.file_stem().is_some_and(|s| s.to_string_lossy() == want)).cloned();
+    let fields: Vec<&str> = stem.split('_').collect();
+    for k in (1..=fields.len()).rev() {
+        if let Some(p) = by_stem(&fields[..k].join("_")) {
+            return Some(p);
+        }
+    }
+    if asfs.len() == 1 {
+        return asfs.into_iter().next();
+    }
+    None
+}
+
+/// Where each bone goes in the clip.
+struct Layout {
+    joints: Vec<Joint>,
+    /// Joint index of each bone.
+    bone_joint: Vec<usize>,
+}
+
+fn layout(asf: &Asf) -> Layout {
+    let mut joints =
+        vec![Joint { name: "root".into(), parent: None, offset: DVec3::ZERO, end_site: false }];
+    let mut bone_joint = vec![usize::MAX; asf.bones.len()];
+    // Depth first in :hierarchy order: parents precede children.
+    fn visit(asf: &Asf, b: usize, parent_joint: usize, offset: DVec3, joints: &mut Vec<Joint>, bone_joint: &mut [usize]) {
+        let bone = &asf.bones[b];
+        joints.push(Joint { name: bone.name.clone(), parent: Some(parent_joint), offset, end_site: false });
+        let me = joints.len() - 1;
+        bone_joint[b] = me;
+        let tip = bone.direction * bone.length;
+        if bone.children.is_empty() {
+            joints.push(Joint { name: format!("{}_End", bone.name), parent: Some(me), offset: tip, end_site: true });
+        }
+        for &c in &bone.children {
+            visit(asf, c, me, tip, joints, bone_joint);
+        }
+    }
+    for &c in &asf.root_children {
+        visit(asf, c, 0, DVec3::ZERO, &mut joints, &mut bone_joint);
+    }
+    Layout { joints, bone_joint }
+}
+
+/// Reads an AMC motion against its ASF skeleton, at `fps` frames per
+/// second.
+pub fn read_amc(path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
+    let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
+    parse_amc(&bytes, path, asf, fps)
+}
+
+/// Parses AMC text against `asf`; `path` names the file in errors.
+pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
+    let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(ParseError::invalid(path, format!("frame rate must be positive, got {fps}")));
+    }
+    let lay = layout(asf);
+    let nj = lay.joints.len();
+    // Slots: 0 is the root, 1 + b is bone b. Each owns a range of `vals`.
+    let nslots = asf.bones.len() + 1;
+    let mut start = Vec::with_capacity(nslots + 1);
+    start.push(0usize);
+    start.push(asf.root_order.len());
+    for b in &asf.bones {
+        start.push(start.last().unwrap() + b.dof.len());
+    }
+    let mut names: HashMap<&[u8], usize> = HashMap::with_capacity(nslots);
+    names.insert(b"root", 0);
+    for (i, b) in asf.bones.iter().enumerate() {
+        names.insert(b.name.as_bytes(), i + 1);
+    }
+    let slot_name = |slot: usize| if slot == 0 { "root" } else { asf.bones[slot - 1].name.as_str() };
+    let mut degrees = asf.degrees;
+    let mut vals = vec![0.0f64; *start.last().unwrap()];
+    let mut seen = vec![false; nslots];
+    // Bone order of the previous frame: files repeat it, so the next name is
+    // usually predicted without hashing.
+    let mut prev_order: Vec<usize> = Vec::new();
+    let mut cur_order: Vec<usize> = Vec::new();
+    let mut frame_no: Option<(u64, usize)> = None;
+    let mut local_rot: Vec<DQuat> = Vec::new();
+    let mut local_trans: Vec<DVec3> = Vec::new();
+    let mut frames = 0usize;
+    let mut last_line = 0usize;
+
+    let finish_frame = |no: u64,
+                        line: usize,
+                        vals: &[f64],
+                        seen: &mut [bool],
+                        degrees: bool,
+                        local_rot: &mut Vec<DQuat>,
+                        local_trans: &mut Vec<DVec3>|
+     -> Result<(), ParseError> {
+        let missing: Vec<&str> = (0..nslots)
+            .filter(|&sl| !seen[sl] && start[sl + 1] > start[sl])
+            .map(slot_name)
+            .collect();
+        if !missing.is_empty() {
+            return Err(err(line, format!("frame {no} lacks bone(s): {}", missing.join(", "))));
+        }
+        seen.iter_mut().for_each(|s| *s = false);
+        let k = if degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
+        let base = local_rot.len();
+        local_rot.resize(base + nj, DQuat::IDENTITY);
+        local_trans.extend(lay.joints.iter().map(|j| j.offset));
+        // Root.
+        let mut t = asf.root_position;
+        let mut m = DQuat::IDENTITY;
+        for (d, v) in asf.root_order.iter().zip(&vals[start[0]..start[1]]) {
+            if d.is_rotation() {
+                m = axis_quat(d.axis(), v * k) * m;
+            } else {
+                t[d.axis()] = *v;
+            }
+        }
+        local_rot[base] = asf.root_axis * m * asf.root_axis.inverse();
+        local_trans[base] = t;
+        for (b, bone) in asf.bones.iter().enumerate() {
+            if bone.dof.is_empty() {
+                continue;
+            }
+            let mut m = DQuat::IDENTITY;
+            for (d, v) in bone.dof.iter().zip(&vals[start[b + 1]..start[b + 2]]) {
+                // First listed innermost: later dofs multiply on the left.
+                m = axis_quat(d.axis(), v * k) * m;
+            }
+            local_rot[base + lay.bone_joint[b]] = bone.axis * m * bone.axis.inverse();
+        }
+        Ok(())
+    };
+
+    for (ln, line) in lines(text) {
+        last_line = ln;
+        let t = line.trim_ascii();
+        if t.is_empty() || t[0] == b'#' {
+            continue;
+        }
+        if t[0] == b':' {
+            if frame_no.is_some() {
+                return Err(err(ln, format!("'{}' after the first frame", s(t))));
+            }
+            match t.to_ascii_lowercase().as_slice() {
+                b":degrees" => degrees = true,
+                b":radians" => degrees = false,
+                _ => {} // :FULLY-SPECIFIED and friends
+            }
+            continue;
+        }
+        if t.iter().all(u8::is_ascii_digit) {
+            let no: u64 = s(t).parse().map_err(|_| err(ln, format!("bad frame number '{}'", s(t))))?;
+            if let Some((prev, pl)) = frame_no {
+                finish_frame(prev, pl, &vals, &mut seen, degrees, &mut local_rot, &mut local_trans)?;
+                frames += 1;
+                if no != prev + 1 {
+                    return Err(err(ln, format!("missing frame numbers: frame {prev} is followed by frame {no}")));
+                }
+                std::mem::swap(&mut prev_order, &mut cur_order);
+                cur_order.clear();
+            }
+            frame_no = Some((no, ln));
+            continue;
+        }
+        let Some((no, _)) = frame_no else {
+            return Err(err(ln, format!("'{}' before the first frame number", s(&t[..t.len().min(40)]))));
+        };
+        let name_end = t.iter().position(|b| b.is_ascii_whitespace()).unwrap_or(t.len());
+        let name = &t[..name_end];
+        let k = cur_order.len();
+        let slot = match prev_order.get(k) {
+            Some(&sl) if slot_name(sl).as_bytes() == name => sl,
+            _ => *names.get(name).ok_or_else(|| err(ln, format!("unknown bone '{}' in frame {no}", s(name))))?,
+        };
+        if seen[slot] {
+            return Err(err(ln, format!("bone '{}' appears twice in frame {no}", s(name))));
+        }
+        seen[slot] = true;
+        cur_order.push(slot);
+        let want = start[slot + 1] - start[slot];
+        let mut i = name_end;
+        let mut got = 0usize;
+        loop {
+            while i < t.len() && t[i].is_ascii_whitespace() {
+                i += 1;
+            }
+            if i >= t.len() {
+                break;
+            }
+            let (v, end) = scan_number(t, i).map_err(|f| err(ln, format!("bone '{}': expected a number, found {f}", s(name))))?;
+            if got == want {
+                return Err(err(ln, format!("bone '{}' has more than its {want} dof values", s(name))));
+            }
+            vals[start[slot] + got] = v;
+            got += 1;
+            i = end;
+        }
+        if got < want {
+            return Err(err(ln, format!("bone '{}' has {got} values, its dof needs {want}", s(name))));
+        }
+    }
+    let Some((no, fl)) = frame_no else {
+        return Err(err(last_line.max(1), "zero frames: no frame number found".into()));
+    };
+    finish_frame(no, fl, &vals, &mut seen, degrees, &mut local_rot, &mut local_trans)?;
+    frames += 1;
+    Ok(Clip { skeleton: Skeleton { joints: lay.joints }, fps, frames, local_rot, local_trans })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) const ASF: &str = "# comment\n:version 1.10\n:name T\n:units\n  mass 1.0\n  length 0.45\n  angle deg\n:documentation\n  free text: here\n:root\n   order TX TY TZ RX RY RZ\n   axis XYZ\n   position 0 0 0\n   orientation 0 0 0\n:bonedata\n  begin\n    id 1\n    name hip\n    direction 0 -2 0\n    length 3\n    axis 0 0 90 XYZ\n  end\n  begin\n    id 2\n    name leg\n    direction 0 -1 0\n    length 4\n    axis 0 0 0 xyz\n    dof rx rz\n    limits (-160.0 20.0)\n           (-70.0\n            70.0)\n  end\n:hierarchy\n  begin\n    root hip\n    hip leg\n  end\n";
+
+    fn asf() -> Asf {
+        parse_asf(ASF.as_bytes(), Path::new("t.asf")).unwrap()
+    }
+
+    #[test]
+    fn asf_fields_and_layout() {
+        let a = asf();
+        assert_eq!(a.length_unit, 0.45);
+        assert!(a.degrees);
+        assert_eq!(a.bones[0].direction, DVec3::new(0.0, -1.0, 0.0));
+        assert_eq!(a.bones[1].dof, vec![Dof::Rx, Dof::Rz]);
+        assert_eq!(a.bones[1].parent, Some(0));
+        let lay = layout(&a);
+        let names: Vec<_> = lay.joints.iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names, ["root", "hip", "leg", "leg_End"]);
+        assert_eq!(lay.joints[2].offset, DVec3::new(0.0, -3.0, 0.0));
+        assert_eq!(lay.joints[3].offset, DVec3::new(0.0, -4.0, 0.0));
+    }
+
+    #[test]
+    fn amc_conjugates_by_the_axis_frame() {
+        let a = asf();
+        let amc = ":FULLY-SPECIFIED\r\n:DEGREES\r\n1\r\nroot 1 2 3 0 0 0\r\nleg 90 0\r\n2\r\nleg 0 90\r\nroot 0 0 0 0 90 0\r\n";
+        let clip = parse_amc(amc.as_bytes(), Path::new("t.amc"), &a, 120.0).unwrap();
+        assert_eq!(clip.frames, 2);
+        assert_eq!(clip.local(0, 0).1, DVec3::new(1.0, 2.0, 3.0));
+        // hip has no dof: identity.
+        assert!(clip.local(0, 1).0.abs_diff_eq(DQuat::IDENTITY, 1e-15));
+        // leg axis is zero: L = Rx(90).
+        assert!(clip.local(0, 2).0.abs_diff_eq(DQuat::from_rotation_x(90f64.to_radians()), 1e-12));
+        let fk = crate::fk::forward_kinematics(&clip);
+        // Tip of leg: root (1,2,3) + hip 3 down + Rx90·(0,-4,0), which is (0,0,-4).
+        assert!((fk.pos(0, 3) - DVec3::new(1.0, -1.0, -1.0)).length() < 1e-12, "{}", fk.pos(0, 3));
+        // Frame 2: root turned 90° about y, leg 90° about z: Ry90·Rz90·(0,-4,0).
+        let want = DVec3::new(0.0, -3.0, 0.0) + DVec3::new(0.0, 0.0, -4.0);
+        assert!((fk.pos(1, 3) - want).length() < 1e-12, "{}", fk.pos(1, 3));
+    }
+
+    #[test]
+    fn asf_axis_frame_is_used() {
+        // A bone whose axis turns z by 90°: its rx then acts about world y.
+        let text = ASF.replace("axis 0 0 0 xyz", "axis 0 0 90 XYZ");
+        let a = parse_asf(text.as_bytes(), Path::new("t.asf")).unwrap();
+        let clip = parse_amc(b"1\nroot 0 0 0 0 0 0\nleg 30 0\n", Path::new("t.amc"), &a, 120.0).unwrap();
+        assert!(clip.local(0, 2).0.abs_diff_eq(DQuat::from_rotation_y(30f64.to_radians()), 1e-12));
+    }
+
+    fn amc_err(asf_text: &str, amc: &str) -> (usize, String) {
+        let a = parse_asf(asf_text.as_bytes(), Path::new("t.asf")).unwrap();
+        let e = parse_amc(amc.as_bytes(), Path::new("t.amc"), &a, 120.0).unwrap_err();
+        let m = e.to_string();
+        assert!(m.starts_with("t.amc:"), "{m}");
+        (e.line().unwrap(), m)
+    }
+
+    #[test]
+    fn amc_errors_name_the_line() {
+        let (l, m) = amc_err(ASF, "1\nroot 0 0 0 0 0 0\narm 1 2\n");
+        assert_eq!(l, 3);
+        assert!(m.contains("unknown bone 'arm'"), "{m}");
+        let (l, m) = amc_err(ASF, "1\nroot 0 0 0 0 0 0\nleg 1 2\n3\nroot 0 0 0 0 0 0\nleg 1 2\n");
+        assert_eq!(l, 4, "{m}");
+        let (l, _) = amc_err(ASF, "1\nroot 0 0 0 0 0 0\nleg 1\n");
+        assert_eq!(l, 3);
+        let (l, _) = amc_err(ASF, "1\nroot 0 0 0 0 0 0\nleg 1 x\n");
+        assert_eq!(l, 3);
+        let (l, m) = amc_err(ASF, "1\nroot 0 0 0 0 0 0\n");
+        assert_eq!(l, 1);
+        assert!(m.contains("lacks bone(s): leg"), "{m}");
+        let (l, _) = amc_err(ASF, ":DEGREES\n");
+        assert_eq!(l, 1);
+        let (l, _) = amc_err(ASF, "root 0 0 0 0 0 0\n");
+        assert_eq!(l, 1);
+        let (l, _) = amc_err(ASF, "1\nroot 0 0 0 0 0 0\nhip 1\nleg 1 2\n");
+        assert_eq!(l, 3);
+    }
+
+    fn asf_err(text: &str) -> (usize, String) {
+        let e = parse_asf(text.as_bytes(), Path::new("t.asf")).unwrap_err();
+        let m = e.to_string();
+        assert!(m.starts_with("t.asf:"), "{m}");
+        (e.line().unwrap(), m)
+    }
+
+    #[test]
+    fn asf_errors_name_the_line() {
+        let (l, m) = asf_err(&ASF.replace("angle deg", "angle grad"));
+        assert_eq!(l, 7, "{m}");
+        let (l, _) = asf_err(&ASF.replace("length 0.45", "length -1"));
+        assert_eq!(l, 6);
+        let (l, m) = asf_err(&ASF.replace("root hip", "hip2 hip"));
+        assert_eq!(l, 36, "{m}");
+        let (_, m) = asf_err(&ASF.replace(":root", ":rooty"));
+        assert!(m.contains("without a :root"), "{m}");
+        let (l, m) = asf_err(&ASF.replace("dof rx rz", "dof rx l"));
+        assert_eq!(l, 29, "{m}");
+        let (l, _) = asf_err(&ASF.replace("direction 0 -1 0", "direction 0 one 0"));
+        assert_eq!(l, 26);
+        let (l, m) = asf_err(&ASF.replace("    hip leg\n", ""));
+        assert_eq!(l, 23, "{m}");
+        assert!(m.contains("not connected"), "{m}");
+    }
+
+    #[test]
+    fn find_asf_by_convention() {
+        let d = tempfile::tempdir().unwrap();
+        for f in ["02.asf", "HDM_bd.asf", "02_01.amc", "HDM_bd_walk_001_120.AMC", "x.amc"] {
+            std::fs::write(d.path().join(f), "").unwrap();
+        }
+        assert_eq!(find_asf(&d.path().join("02_01.amc")).unwrap(), d.path().join("02.asf"));
+        assert_eq!(find_asf(&d.path().join("HDM_bd_walk_001_120.AMC")).unwrap(), d.path().join("HDM_bd.asf"));
+        assert_eq!(find_asf(&d.path().join("x.amc")), None);
+        std::fs::remove_file(d.path().join("02.asf")).unwrap();
+        assert_eq!(find_asf(&d.path().join("x.amc")).unwrap(), d.path().join("HDM_bd.asf"));
+    }
+}

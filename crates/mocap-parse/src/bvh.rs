@@ -1,0 +1,789 @@
+//! BVH (Biovision Hierarchy) reader.
+//!
+//! What real exporters write, and what this reader therefore accepts:
+//!
+//! * any order of the `CHANNELS` of a joint, and different orders for
+//!   different joints of one file (CMU 3ds Max conversions mix `Z X Y` and
+//!   `Z Y X`);
+//! * 3 or 6 channels (or any subset) on any joint. A position channel
+//!   *replaces* the matching component of the joint's `OFFSET` in that frame
+//!   (Bandai-Namco and Mixamo put 6 channels on every joint; Bandai-Namco's
+//!   `Hips` carries the whole translation under a dummy `joint_Root`);
+//! * `End Site` blocks, read as `end_site` joints named `<parent>_End`
+//!   (`<parent>_End2`, … for further end sites of the same joint);
+//! * CRLF and LF, tabs, no final newline, joint names with `:`, `.` or
+//!   spaces (the rest of the `ROOT`/`JOINT` line is the name);
+//! * numbers in any form Rust's `f64` parser accepts except `nan`/`inf`:
+//!   scientific notation, tiny exponents (`1e-320` is a subnormal, fine).
+//!
+//! Rotation convention: channels are Euler angles in degrees, and the local
+//! rotation is the product in the order listed, the first channel outermost:
+//! `Zrotation Xrotation Yrotation` gives `R = Rz · Rx · Ry` (column vectors),
+//! which is the Biovision convention every importer follows.
+//!
+//! The MOTION block must hold exactly `Frames:` rows of exactly as many
+//! numbers as the hierarchy declares channels, one row per line (blank lines
+//! are skipped). Anything else — a short or long row, text or `nan` where a
+//! number belongs, fewer or more rows than `Frames:`, zero frames — is an
+//! error naming the file and the 1-based line.
+//!
+//! Speed: the MOTION block is scanned byte by byte with no allocation per
+//! line; numbers go through [`scan_f64`], an exact fast path (Clinger: a
+//! mantissa below 2⁵³ and a power of ten up to 10²² give a correctly rounded
+//! result from one multiplication or division) with the standard library as
+//! the fallback for everything else, so results equal `str::parse::<f64>`.
+
+use crate::error::ParseError;
+use crate::skeleton::{Clip, Joint, Skeleton};
+use glam::{DQuat, DVec3};
+use std::path::Path;
+
+/// One BVH channel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    Xposition,
+    Yposition,
+    Zposition,
+    Xrotation,
+    Yrotation,
+    Zrotation,
+}
+
+impl Channel {
+    fn parse(tok: &[u8]) -> Option<Channel> {
+        let t = tok.to_ascii_lowercase();
+        Some(match t.as_slice() {
+            b"xposition" => Channel::Xposition,
+            b"yposition" => Channel::Yposition,
+            b"zposition" => Channel::Zposition,
+            b"xrotation" => Channel::Xrotation,
+            b"yrotation" => Channel::Yrotation,
+            b"zrotation" => Channel::Zrotation,
+            _ => return None,
+        })
+    }
+    /// 0, 1, 2 for x, y, z.
+    pub fn axis(self) -> usize {
+        match self {
+            Channel::Xposition | Channel::Xrotation => 0,
+            Channel::Yposition | Channel::Yrotation => 1,
+            Channel::Zposition | Channel::Zrotation => 2,
+        }
+    }
+    pub fn is_rotation(self) -> bool {
+        matches!(self, Channel::Xrotation | Channel::Yrotation | Channel::Zrotation)
+    }
+}
+
+/// A parsed BVH file: the clip in the common model plus what the model
+/// drops — each joint's channels (empty for End Sites and channel-less
+/// joints) and the frame time.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    pub clip: Clip,
+    pub channels: Vec<Vec<Channel>>,
+    pub frame_time: f64,
+}
+
+/// Reads a BVH file into the common clip model.
+pub fn read_bvh(path: &Path) -> Result<Clip, ParseError> {
+    let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
+    parse_bvh(&bytes, path)
+}
+
+/// Parses BVH text; `path` is only used in error messages.
+///
+/// ```
+/// use std::path::Path;
+/// let text = b"HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n End Site\n {\n  OFFSET 0 10 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.5\n1 2 3 0 0 90\n";
+/// let clip = mocap_parse::bvh::parse_bvh(text, Path::new("a.bvh")).unwrap();
+/// assert_eq!((clip.frames, clip.fps, clip.n_joints()), (1, 2.0, 2));
+/// let fk = mocap_parse::fk::forward_kinematics(&clip);
+/// // The root stands at its position channels; a turn about Y leaves the
+/// // +Y end-site offset where it is.
+/// assert!((fk.world_pos[1] - glam::DVec3::new(1.0, 12.0, 3.0)).length() < 1e-12);
+/// ```
+pub fn parse_bvh(text: &[u8], path: &Path) -> Result<Clip, ParseError> {
+    parse_bvh_full(text, path).map(|b| b.clip)
+}
+
+/// Like [`parse_bvh`], also returning the channels and the frame time.
+pub fn parse_bvh_full(text: &[u8], path: &Path) -> Result<Bvh, ParseError> {
+    let mut c = Cursor { b: text, pos: 0, line: 1, path };
+    let header = parse_hierarchy(&mut c)?;
+    parse_motion(&mut c, header)
+}
+
+struct Header {
+    joints: Vec<Joint>,
+    channels: Vec<Vec<Channel>>,
+}
+
+/// A byte cursor that knows its 1-based line.
+pub(crate) struct Cursor<'a> {
+    pub b: &'a [u8],
+    pub pos: usize,
+    pub line: usize,
+    pub path: &'a Path,
+}
+
+impl<'a> Cursor<'a> {
+    fn err(&self, msg: impl Into<String>) -> ParseError {
+        ParseError::syntax(self.path, self.line, msg)
+    }
+    fn skip_space(&mut self) {
+        while self.pos < self.b.len() {
+            match self.b[self.pos] {
+                b'\n' => self.line += 1,
+                b' ' | b'\t' | b'\r' | b'\x0c' | b'\x0b' => {}
+                _ => return,
+            }
+            self.pos += 1;
+        }
+    }
+    fn skip_inline_space(&mut self) {
+        while self.pos < self.b.len() && matches!(self.b[self.pos], b' ' | b'\t' | b'\r' | b'\x0c' | b'\x0b') {
+            self.pos += 1;
+        }
+    }
+    fn token(&mut self) -> Option<&'a [u8]> {
+        self.skip_space();
+        let start = self.pos;
+        while self.pos < self.b.len() && !self.b[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+        (self.pos > start).then(|| &self.b[start..self.pos])
+    }
+    /// The rest of the current line, trimmed; the cursor stays before the
+    /// newline so line counting is unchanged.
+    fn rest_of_line(&mut self) -> &'a [u8] {
+        self.skip_inline_space();
+        let start = self.pos;
+        while self.pos < self.b.len() && self.b[self.pos] != b'\n' {
+            self.pos += 1;
+        }
+        self.b[start..self.pos].trim_ascii()
+    }
+    fn number(&mut self, what: &str) -> Result<f64, ParseError> {
+        self.skip_space();
+        match scan_number(self.b, self.pos) {
+            Ok((v, end)) => {
+                self.pos = end;
+                Ok(v)
+            }
+            Err(found) => Err(self.err(format!("expected {what}, found {found}"))),
+        }
+    }
+}
+
+/// Parses the number at `b[i..]` (which must end at whitespace or the end of
+/// the input). `Err` carries a description of what was found instead.
+pub(crate) fn scan_number(b: &[u8], i: usize) -> Result<(f64, usize), String> {
+    let found = |i: usize| {
+        let end = b[i..].iter().position(|c| c.is_ascii_whitespace()).map_or(b.len(), |k| i + k);
+        if end == i {
+            "the end of the line".to_string()
+        } else {
+            format!("'{}'", String::from_utf8_lossy(&b[i..end.min(i + 40)]))
+        }
+    };
+    match scan_f64(b, i) {
+        Some((v, end)) if end == b.len() || b[end].is_ascii_whitespace() => {
+            if v.is_finite() {
+                Ok((v, end))
+            } else {
+                Err(format!("{} (out of the f64 range)", found(i)))
+            }
+        }
+        _ => Err(found(i)),
+    }
+}
+
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19,
+    1e20, 1e21, 1e22,
+];
+
+/// Scans a decimal floating-point number (`[+-]digits[.digits][(e|E)[+-]digits]`,
+/// at least one mantissa digit) starting at `b[i]`, returning the value and
+/// the index after it. Correctly rounded: an exact fast path where the
+/// decimal fits, the standard parser otherwise. `nan`/`inf` are not numbers
+/// here: a mocap file holding them is broken.
+#[inline]
+pub fn scan_f64(b: &[u8], mut i: usize) -> Option<(f64, usize)> {
+    let start = i;
+    let n = b.len();
+    let mut neg = false;
+    if i < n && (b[i] == b'-' || b[i] == b'+') {
+        neg = b[i] == b'-';
+        i += 1;
+    }
+    let mut mant: u64 = 0;
+    let mut exp: i64 = 0;
+    let mut digits = false;
+    let mut inexact = false;
+    while i < n && b[i].is_ascii_digit() {
+        digits = true;
+        if mant < 100_000_000_000_000_000 {
+            mant = mant * 10 + (b[i] - b'0') as u64;
+        } else {
+            inexact = true;
+        }
+        i += 1;
+    }
+    if i < n && b[i] == b'.' {
+        i += 1;
+        while i < n && b[i].is_ascii_digit() {
+            digits = true;
+            if mant < 100_000_000_000_000_000 {
+                mant = mant * 10 + (b[i] - b'0') as u64;
+                exp -= 1;
+            } else {
+                inexact = true;
+            }
+            i += 1;
+        }
+    }
+    if !digits {
+        return None;
+    }
+    if i < n && (b[i] | 0x20) == b'e' {
+        i += 1;
+        let mut eneg = false;
+        if i < n && (b[i] == b'-' || b[i] == b'+') {
+            eneg = b[i] == b'-';
+            i += 1;
+        }
+        let es = i;
+        let mut e: i64 = 0;
+        while i < n && b[i].is_ascii_digit() {
+            if e < 1_000_000 {
+                e = e * 10 + (b[i] - b'0') as i64;
+            }
+            i += 1;
+        }
+        if i == es {
+            return None;
+        }
+        exp += if eneg { -e } else { e };
+    }
+    let v = if !inexact && mant <= (1u64 << 53) && (-22..=22).contains(&exp) {
+        let m = mant as f64;
+        if exp < 0 {
+            m / POW10[(-exp) as usize]
+        } else {
+            m * POW10[exp as usize]
+        }
+    } else {
+        // Only ASCII digits, signs, '.' and 'e' were consumed.
+        let s = std::str::from_utf8(&b[start..i]).ok()?;
+        return s.parse::<f64>().ok().map(|v| (v, i));
+    };
+    Some((if neg { -v } else { v }, i))
+}
+
+fn name_of(tok: &[u8]) -> String {
+    String::from_utf8_lossy(tok).into_owned()
+}
+
+fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
+    match c.token() {
+        Some(t) if t.eq_ignore_ascii_case(b"HIERARCHY") => {}
+        Some(t) => return Err(c.err(format!("expected HIERARCHY, found '{}'", name_of(t)))),
+        None => return Err(c.err("empty file: expected HIERARCHY")),
+    }
+    let mut joints: Vec<Joint> = Vec::new();
+    let mut channels: Vec<Vec<Channel>> = Vec::new();
+    // Joints whose `{` is open; the top is the one OFFSET/CHANNELS refer to.
+    let mut open: Vec<usize> = Vec::new();
+    // A joint declared but whose `{` has not been seen yet.
+    let mut pending: Option<usize> = None;
+    loop {
+        c.skip_space();
+        let line = c.line;
+        let Some(tok) = c.token() else {
+            return Err(ParseError::syntax(
+                c.path,
+                c.line,
+                if joints.is_empty() { "file ends inside HIERARCHY: no ROOT" } else { "file ends inside HIERARCHY: missing MOTION" },
+            ));
+        };
+        let at = |msg: String| ParseError::syntax(c.path, line, msg);
+        if pending.is_some() && tok != b"{" {
+            return Err(at(format!("expected '{{' after the joint name, found '{}'", name_of(tok))));
+        }
+        match tok {
+            b"{" => {
+                let j = pending.take().ok_or_else(|| at("'{' without a joint".into()))?;
+                open.push(j);
+            }
+            b"}" => {
+                open.pop().ok_or_else(|| at("'}' without a matching '{'".into()))?;
+            }
+            t if t.eq_ignore_ascii_case(b"ROOT") || t.eq_ignore_ascii_case(b"JOINT") => {
+                let is_root = t.eq_ignore_ascii_case(b"ROOT");
+                if is_root && !open.is_empty() {
+                    return Err(at("ROOT inside another joint".into()));
+                }
+                if is_root && !joints.is_empty() {
+                    return Err(at("a second ROOT: only one skeleton per file is supported".into()));
+                }
+                if !is_root && open.is_empty() {
+                    return Err(at(if joints.is_empty() { "JOINT before ROOT".into() } else { "JOINT outside any joint".into() }));
+                }
+                if let Some(&p) = open.last() {
+                    if joints[p].end_site {
+                        return Err(at("JOINT inside an End Site".into()));
+                    }
+                }
+                let mut name = c.rest_of_line();
+                let brace = name.ends_with(b"{");
+                if brace {
+                    name = name[..name.len() - 1].trim_ascii();
+                }
+                if name.is_empty() {
+                    return Err(at("joint without a name".into()));
+                }
+                joints.push(Joint { name: name_of(name), parent: open.last().copied(), offset: DVec3::ZERO, end_site: false });
+                channels.push(Vec::new());
+                if brace {
+                    open.push(joints.len() - 1);
+                } else {
+                    pending = Some(joints.len() - 1);
+                }
+            }
+            t if t.eq_ignore_ascii_case(b"End") => {
+                let rest = c.rest_of_line();
+                let (site, brace) = match rest.strip_suffix(b"{") {
+                    Some(r) => (r.trim_ascii(), true),
+                    None => (rest, false),
+                };
+                if !site.eq_ignore_ascii_case(b"Site") {
+                    return Err(at(format!("expected 'End Site', found 'End {}'", name_of(rest))));
+                }
+                let &p = open.last().ok_or_else(|| at("End Site outside any joint".into()))?;
+                if joints[p].end_site {
+                    return Err(at("End Site inside an End Site".into()));
+                }
+                let base = format!("{}_End", joints[p].name);
+                let k = joints.iter().filter(|j| j.parent == Some(p) && j.end_site).count();
+                let name = if k == 0 { base } else { format!("{base}{}", k + 1) };
+                joints.push(Joint { name, parent: Some(p), offset: DVec3::ZERO, end_site: true });
+                channels.push(Vec::new());
+                if brace {
+                    open.push(joints.len() - 1);
+                } else {
+                    pending = Some(joints.len() - 1);
+                }
+            }
+            t if t.eq_ignore_ascii_case(b"OFFSET") => {
+                let &j = open.last().ok_or_else(|| at("OFFSET outside any joint".into()))?;
+                let x = c.number("an OFFSET number")?;
+                let y = c.number("an OFFSET number")?;
+                let z = c.number("an OFFSET number")?;
+                joints[j].offset = DVec3::new(x, y, z);
+            }
+            t if t.eq_ignore_ascii_case(b"CHANNELS") => {
+                let &j = open.last().ok_or_else(|| at("CHANNELS outside any joint".into()))?;
+                if joints[j].end_site {
+                    return Err(at("CHANNELS in an End Site".into()));
+                }
+                if !channels[j].is_empty() {
+                    return Err(at(format!("second CHANNELS line for joint '{}'", joints[j].name)));
+                }
+                let n = c.number("the channel count")?;
+                if n.fract() != 0.0 || !(0.0..=64.0).contains(&n) {
+                    return Err(at(format!("bad channel count {n}")));
+                }
+                for k in 0..n as usize {
+                    let cl = c.line;
+                    let tok = c.token();
+                    let ch = tok.and_then(Channel::parse);
+                    match ch {
+                        Some(ch) if cl == line => channels[j].push(ch),
+                        _ => {
+                            return Err(at(format!(
+                                "CHANNELS {} for joint '{}' lists only {k} channel names{}",
+                                n as usize,
+                                joints[j].name,
+                                match tok {
+                                    Some(t) if cl == line => format!(" (then '{}')", name_of(t)),
+                                    _ => String::new(),
+                                }
+                            )))
+                        }
+                    }
+                }
+                // More names on the same line than the count says.
+                let save = (c.pos, c.line);
+                let extra = c.rest_of_line();
+                if !extra.is_empty() {
+                    if extra.split(|b| b.is_ascii_whitespace()).next().and_then(Channel::parse).is_some() {
+                        return Err(at(format!(
+                            "CHANNELS {} for joint '{}' is followed by more channel names",
+                            n as usize, joints[j].name
+                        )));
+                    }
+                    (c.pos, c.line) = save;
+                }
+            }
+            t if t.eq_ignore_ascii_case(b"MOTION") => {
+                if let Some(&j) = open.last() {
+                    return Err(at(format!("MOTION before the '}}' closing joint '{}'", joints[j].name)));
+                }
+                if joints.is_empty() {
+                    return Err(at("MOTION before any ROOT".into()));
+                }
+                return Ok(Header { joints, channels });
+            }
+            other => return Err(at(format!("unexpected '{}' in HIERARCHY", name_of(other)))),
+        }
+    }
+}
+
+/// Reads `Frames: N` / `Frame Time: t`; tolerant of `Frames:N` and of the
+/// exact spacing, strict about the numbers.
+fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
+    let line = c.line;
+    let tok = c.token().ok_or_else(|| c.err("file ends after MOTION: expected 'Frames:'"))?;
+    let frames_line = c.line;
+    let lower = tok.to_ascii_lowercase();
+    let Some(rest) = lower.strip_prefix(b"frames") else {
+        return Err(ParseError::syntax(c.path, c.line.max(line), format!("expected 'Frames:', found '{}'", name_of(tok))));
+    };
+    let frames = if rest == b":" || rest.is_empty() {
+        if rest.is_empty() {
+            match c.token() {
+                Some(b":") => {}
+                _ => return Err(c.err("expected ':' after 'Frames'")),
+            }
+        }
+        c.number("the frame count")?
+    } else if let Some(num) = rest.strip_prefix(b":") {
+        scan_number(num, 0).map_err(|f| c.err(format!("expected the frame count, found {f}")))?.0
+    } else {
+        return Err(c.err(format!("expected 'Frames:', found '{}'", name_of(tok))));
+    };
+    if frames.fract() != 0.0 || frames < 0.0 || frames > 1e12 {
+        return Err(ParseError::syntax(c.path, frames_line, format!("bad frame count {frames}")));
+    }
+    if frames == 0.0 {
+        return Err(ParseError::syntax(c.path, frames_line, "zero frames: a clip needs at least one"));
+    }
+    match c.token() {
+        Some(t) if t.eq_ignore_ascii_case(b"Frame") => {}
+        Some(t) => return Err(c.err(format!("expected 'Frame Time:', found '{}'", name_of(t)))),
+        None => return Err(c.err("file ends before 'Frame Time:'")),
+    }
+    let t = c.token().unwrap_or(b"");
+    let lt = t.to_ascii_lowercase();
+    let ft = if lt == b"time:" {
+        c.number("the frame time")?
+    } else if let Some(num) = lt.strip_prefix(b"time:") {
+        scan_number(num, 0).map_err(|f| c.err(format!("expected the frame time, found {f}")))?.0
+    } else {
+        return Err(c.err(format!("expected 'Frame Time:', found 'Frame {}'", name_of(t))));
+    };
+    if !(ft > 0.0) {
+        return Err(c.err(format!("frame time must be positive, found {ft}")));
+    }
+    let rest = c.rest_of_line();
+    if !rest.is_empty() {
+        return Err(c.err(format!("unexpected '{}' after the frame time", name_of(rest))));
+    }
+    Ok((frames as usize, ft, frames_line))
+}
+
+/// One step of turning a frame row into local transforms.
+#[derive(Clone, Copy)]
+enum Op {
+    /// Start joint `j`: reset rotation to identity, translation to offset.
+    Joint(usize),
+    Rot { axis: u8, col: usize },
+    Pos { axis: u8, col: usize },
+}
+
+fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
+    let (frames, frame_time, header_line) = motion_header(c)?;
+    let nj = h.joints.len();
+    let mut ops = Vec::new();
+    let mut ncol = 0usize;
+    for (j, chans) in h.channels.iter().enumerate() {
+        ops.push(Op::Joint(j));
+        for ch in chans {
+            let axis = ch.axis() as u8;
+            ops.push(if ch.is_rotation() { Op::Rot { axis, col: ncol } } else { Op::Pos { axis, col: ncol } });
+            ncol += 1;
+        }
+    }
+    // Cap the up-front reservation: a lying `Frames:` must not exhaust memory
+    // before the missing rows are noticed.
+    let reserve = frames.min(text_rows_bound(c.b.len() - c.pos, ncol)) * nj;
+    let mut local_rot = Vec::with_capacity(reserve);
+    let mut local_trans = Vec::with_capacity(reserve);
+    let mut row = vec![0.0f64; ncol];
+    let b = c.b;
+    let n = b.len();
+    let mut i = c.pos;
+    // Step past the end of the `Frame Time:` line.
+    if i < n && b[i] == b'\n' {
+        i += 1;
+        c.line += 1;
+    }
+    let mut line = c.line;
+    let mut f = 0usize;
+    while f < frames {
+        // Skip blank lines.
+        loop {
+            let mut k = i;
+            while k < n && matches!(b[k], b' ' | b'\t' | b'\r') {
+                k += 1;
+            }
+            if k < n && b[k] == b'\n' {
+                i = k + 1;
+                line += 1;
+            } else {
+                i = k;
+                break;
+            }
+        }
+        if i >= n {
+            return Err(ParseError::syntax(
+                c.path,
+                line,
+                format!("file ends after {f} frame rows, but 'Frames: {frames}' (line {header_line}) promises {frames}"),
+            ));
+        }
+        let mut k = 0usize;
+        loop {
+            while i < n && matches!(b[i], b' ' | b'\t' | b'\r') {
+                i += 1;
+            }
+            if i >= n || b[i] == b'\n' {
+                break;
+            }
+            match scan_f64(b, i) {
+                Some((v, end)) if (end == n || b[end].is_ascii_whitespace()) && v.is_finite() => {
+                    if k == ncol {
+                        return Err(ParseError::syntax(
+                            c.path,
+                            line,
+                            format!("frame {f} has more than the {ncol} values the hierarchy declares"),
+                        ));
+                    }
+                    row[k] = v;
+                    k += 1;
+                    i = end;
+                }
+                _ => {
+                    let msg = scan_number(b, i).err().unwrap_or_default();
+                    return Err(ParseError::syntax(c.path, line, format!("frame {f}: expected a number, found {msg}")));
+                }
+            }
+        }
+        if k < ncol {
+            return Err(ParseError::syntax(
+                c.path,
+                line,
+                format!("short row: frame {f} has {k} values, the hierarchy declares {ncol} channels"),
+            ));
+        }
+        apply_ops(&ops, &h.joints, &row, &mut local_rot, &mut local_trans);
+        f += 1;
+        if i < n {
+            i += 1; // the newline
+            line += 1;
+        }
+    }
+    // Only whitespace may follow the last frame.
+    while i < n && b[i].is_ascii_whitespace() {
+        if b[i] == b'\n' {
+            line += 1;
+        }
+        i += 1;
+    }
+    if i < n {
+        return Err(ParseError::syntax(
+            c.path,
+            line,
+            format!("more frame rows than 'Frames: {frames}' (line {header_line}) declares"),
+        ));
+    }
+    let clip = Clip {
+        skeleton: Skeleton { joints: h.joints },
+        fps: 1.0 / frame_time,
+        frames,
+        local_rot,
+        local_trans,
+    };
+    Ok(Bvh { clip, channels: h.channels, frame_time })
+}
+
+/// An upper bound on the number of rows `len` bytes can hold (each value
+/// takes at least two bytes: a digit and a separator).
+fn text_rows_bound(len: usize, ncol: usize) -> usize {
+    len / (2 * ncol.max(1)) + 1
+}
+
+#[inline]
+fn axis_quat(axis: u8, deg: f64) -> DQuat {
+    let (s, c) = (deg.to_radians() * 0.5).sin_cos();
+    match axis {
+        0 => DQuat::from_xyzw(s, 0.0, 0.0, c),
+        1 => DQuat::from_xyzw(0.0, s, 0.0, c),
+        _ => DQuat::from_xyzw(0.0, 0.0, s, c),
+    }
+}
+
+#[inline]
+fn apply_ops(ops: &[Op], joints: &[Joint], row: &[f64], rot: &mut Vec<DQuat>, trans: &mut Vec<DVec3>) {
+    let mut q = DQuat::IDENTITY;
+    let mut t = DVec3::ZERO;
+    let mut started = false;
+    for op in ops {
+        match *op {
+            Op::Joint(j) => {
+                if started {
+                    rot.push(q);
+                    trans.push(t);
+                }
+                started = true;
+                q = DQuat::IDENTITY;
+                t = joints[j].offset;
+            }
+            // First channel outermost: append each later rotation on the right.
+            Op::Rot { axis, col } => q *= axis_quat(axis, row[col]),
+            Op::Pos { axis, col } => t[axis as usize] = row[col],
+        }
+    }
+    if started {
+        rot.push(q);
+        trans.push(t);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scan_f64_equals_std_parse() {
+        let cases = [
+            "0", "-0", "1", "-1.5", "+2.25", "1e5", "1E-5", "-5.51765e-07", "1.87007e-05", "123456789012345678901234",
+            "0.1", "0.3", "3.141592653589793", "1e-320", "4.9e-324", "1.7976931348623157e308", "9007199254740993",
+            "0.000000000000000000000000001", "123.456e-3", "1.", ".5", "7.62852e-016", "-1.6201e-014",
+            "2.2250738585072014e-308", "1e22", "1e23", "8.98455",
+        ];
+        for s in cases {
+            let (v, end) = scan_f64(s.as_bytes(), 0).unwrap_or_else(|| panic!("{s}"));
+            assert_eq!(end, s.len(), "{s}");
+            assert_eq!(v.to_bits(), s.parse::<f64>().unwrap().to_bits(), "{s}");
+        }
+        for bad in ["", "-", ".", "e5", "1e", "1e+", "nan", "inf", "abc"] {
+            assert!(scan_f64(bad.as_bytes(), 0).map(|(_, e)| e == bad.len()) != Some(true), "{bad}");
+        }
+        assert!(scan_number(b"1e999", 0).is_err());
+        assert!(scan_number(b"1.2.3", 0).is_err());
+        assert!(scan_number(b"12abc", 0).is_err());
+    }
+
+    #[test]
+    fn scan_f64_random_against_std() {
+        let mut rng = motion_model::rng::SplitMix64::new(7);
+        for _ in 0..20000 {
+            let v = (rng.f64() - 0.5) * 10f64.powi(rng.below(40) as i32 - 20);
+            for s in [format!("{v}"), format!("{v:e}"), format!("{v:.6}"), format!("{v:.3e}")] {
+                let (got, _) = scan_f64(s.as_bytes(), 0).unwrap();
+                assert_eq!(got.to_bits(), s.parse::<f64>().unwrap().to_bits(), "{s}");
+            }
+        }
+    }
+
+    const MIXED: &str = "HIERARCHY\r\nROOT mixamorig:Hips\r\n{\r\n\tOFFSET 1 2 3\r\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\r\n\tJOINT Spine.001\r\n\t{\r\n\t\tOFFSET 0 10 0\r\n\t\tCHANNELS 3 Xrotation Yrotation Zrotation\r\n\t\tEnd Site\r\n\t\t{\r\n\t\t\tOFFSET 0 5 0\r\n\t\t}\r\n\t}\r\n\tJOINT Leg\r\n\t{\r\n\t\tOFFSET 2 0 0\r\n\t\tCHANNELS 6 Yrotation Xposition Yposition Zposition Xrotation Zrotation\r\n\t\tEnd Site\r\n\t\t{\r\n\t\t\tOFFSET 0 -5 0\r\n\t\t}\r\n\t}\r\n}\r\nMOTION\r\nFrames:\t2\r\nFrame Time:\t0.008333333\r\n1 2 3 0 0 0 0 0 0 0 0 0 0 0 0\r\n10 20 30 90 0 0 1e1 0 0 0 3.5 -7 45 0 0";
+
+    #[test]
+    fn mixed_orders_six_channels_crlf_tabs_no_final_newline() {
+        let b = parse_bvh_full(MIXED.as_bytes(), Path::new("m.bvh")).unwrap();
+        let clip = &b.clip;
+        let names: Vec<_> = clip.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names, ["mixamorig:Hips", "Spine.001", "Spine.001_End", "Leg", "Leg_End"]);
+        assert_eq!(clip.frames, 2);
+        assert!((clip.fps - 120.0).abs() < 1e-4);
+        assert_eq!(b.channels[3][0], Channel::Yrotation);
+        // Frame 1, Hips: Zrotation 90 → quarter turn about z.
+        let (q, t) = clip.local(1, 0);
+        assert!(q.abs_diff_eq(DQuat::from_rotation_z(90f64.to_radians()), 1e-12));
+        assert_eq!(t, DVec3::new(10.0, 20.0, 30.0));
+        // Spine: Xrotation 10 (written 1e1), then Y 0, Z 0.
+        assert!(clip.local(1, 1).0.abs_diff_eq(DQuat::from_rotation_x(10f64.to_radians()), 1e-12));
+        // Leg (Yrot Xpos Ypos Zpos Xrot Zrot = 0 3.5 -7 45 0 0): the
+        // position channels replace the offset.
+        let (q, t) = clip.local(1, 3);
+        assert_eq!(t, DVec3::new(3.5, -7.0, 45.0));
+        assert!(q.abs_diff_eq(DQuat::IDENTITY, 1e-12));
+        // End sites keep their offsets and identity rotation.
+        assert_eq!(clip.local(1, 4), (DQuat::IDENTITY, DVec3::new(0.0, -5.0, 0.0)));
+    }
+
+    #[test]
+    fn channel_order_is_first_outermost() {
+        let text = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n}\nMOTION\nFrames: 1\nFrame Time: 1\n30 40 50\n";
+        let clip = parse_bvh(text.as_bytes(), Path::new("a.bvh")).unwrap();
+        let want = DQuat::from_rotation_z(30f64.to_radians())
+            * DQuat::from_rotation_x(40f64.to_radians())
+            * DQuat::from_rotation_y(50f64.to_radians());
+        assert!(clip.local(0, 0).0.abs_diff_eq(want, 1e-12));
+        // Root without position channels sits at its offset.
+        assert_eq!(clip.local(0, 0).1, DVec3::ZERO);
+    }
+
+    fn err_line(text: &str) -> (usize, String) {
+        let e = parse_bvh(text.as_bytes(), Path::new("bad.bvh")).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("bad.bvh:"), "{msg}");
+        (e.line().expect("a line"), msg)
+    }
+
+    const HEAD: &str = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n}\nMOTION\n";
+
+    #[test]
+    fn motion_errors_name_the_line() {
+        let (l, m) = err_line(&format!("{HEAD}Frames: 3\nFrame Time: 1\n1 2 3\n4 5 6\n"));
+        assert_eq!(l, 12, "{m}");
+        assert!(m.contains("file ends after 2 frame rows"), "{m}");
+        let (l, m) = err_line(&format!("{HEAD}Frames: 1\nFrame Time: 1\n1 2 3\n4 5 6\n"));
+        assert_eq!(l, 11, "{m}");
+        assert!(m.contains("more frame rows"), "{m}");
+        let (l, m) = err_line(&format!("{HEAD}Frames: 2\nFrame Time: 1\n1 2 3\n4 5\n"));
+        assert_eq!(l, 11, "{m}");
+        assert!(m.contains("short row"), "{m}");
+        let (l, m) = err_line(&format!("{HEAD}Frames: 2\nFrame Time: 1\n1 2 3\n4 5 6 7\n"));
+        assert_eq!(l, 11, "{m}");
+        let (l, m) = err_line(&format!("{HEAD}Frames: 2\nFrame Time: 1\n1 nan 3\n4 5 6\n"));
+        assert_eq!(l, 10, "{m}");
+        assert!(m.contains("'nan'"), "{m}");
+        let (l, _) = err_line(&format!("{HEAD}Frames: 2\nFrame Time: 1\n1 2 3\n4 -inf 6\n"));
+        assert_eq!(l, 11);
+        let (l, m) = err_line(&format!("{HEAD}Frames: 0\nFrame Time: 1\n"));
+        assert_eq!(l, 8, "{m}");
+        let (l, _) = err_line(&format!("{HEAD}Frames: 1\nFrame Time: 0\n1 2 3\n"));
+        assert_eq!(l, 9);
+    }
+
+    #[test]
+    fn hierarchy_errors_name_the_line() {
+        let (l, m) = err_line("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation\nJOINT B\n{\n}\n}\nMOTION\n");
+        assert_eq!(l, 5, "{m}");
+        let (l, m) = err_line("HIERARCHY\nROOT A\n{\nOFFSET 0 zero 0\n}\nMOTION\n");
+        assert_eq!(l, 4, "{m}");
+        let (l, m) = err_line("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\n");
+        assert_eq!(l, 5, "{m}");
+        assert!(m.contains("missing MOTION"), "{m}");
+        let (l, m) = err_line("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nMOTION\nFrames: 1\n");
+        assert_eq!(l, 5, "{m}");
+        let (l, _) = err_line("ROOT A\n");
+        assert_eq!(l, 1);
+        let (l, m) = err_line("HIERARCHY\nROOT A\n{\nCHANNELS 2 Xrotation Wrotation\n}\nMOTION\n");
+        assert_eq!(l, 4, "{m}");
+    }
+}

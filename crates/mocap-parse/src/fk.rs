@@ -1,0 +1,178 @@
+//! Forward kinematics over the common clip model, dispatch on the file
+//! extension, and the FK positions CSV of DESIGN.md.
+//!
+//! FK follows the convention of [`crate::skeleton`]:
+//! `world_rot[j] = world_rot[p] · local_rot[j]`,
+//! `world_pos[j] = world_pos[p] + world_rot[p] · local_trans[j]`, the root
+//! taking its local transform as world transform. Positions are in the
+//! file's own units and axes.
+
+use crate::error::ParseError;
+use crate::skeleton::Clip;
+use glam::{DQuat, DVec3};
+use std::io::Write;
+use std::path::Path;
+
+/// World transforms of every joint in every frame, `frames × joints`,
+/// row-major by frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fk {
+    pub joints: usize,
+    pub world_pos: Vec<DVec3>,
+    pub world_rot: Vec<DQuat>,
+}
+
+impl Fk {
+    pub fn frames(&self) -> usize {
+        self.world_pos.len().checked_div(self.joints).unwrap_or(0)
+    }
+    pub fn pos(&self, frame: usize, joint: usize) -> DVec3 {
+        self.world_pos[frame * self.joints + joint]
+    }
+    pub fn rot(&self, frame: usize, joint: usize) -> DQuat {
+        self.world_rot[frame * self.joints + joint]
+    }
+}
+
+/// World position and orientation of every joint per frame.
+pub fn forward_kinematics(clip: &Clip) -> Fk {
+    let nj = clip.n_joints();
+    let n = clip.frames * nj;
+    let mut world_pos = Vec::with_capacity(n);
+    let mut world_rot = Vec::with_capacity(n);
+    let parents: Vec<Option<usize>> = clip.skeleton.joints.iter().map(|j| j.parent).collect();
+    for f in 0..clip.frames {
+        let base = f * nj;
+        for (j, parent) in parents.iter().enumerate() {
+            let (lr, lt) = (clip.local_rot[base + j], clip.local_trans[base + j]);
+            let (r, p) = match *parent {
+                // Parents come first, so theirs are already in the output.
+                Some(p) => {
+                    let (pr, pp): (DQuat, DVec3) = (world_rot[base + p], world_pos[base + p]);
+                    ((pr * lr).normalize(), pp + pr * lt)
+                }
+                None => (lr.normalize(), lt),
+            };
+            world_rot.push(r);
+            world_pos.push(p);
+        }
+    }
+    Fk { joints: nj, world_pos, world_rot }
+}
+
+/// Reads a BVH or AMC file, chosen by extension (case-insensitive). AMC
+/// needs its ASF: `asf` if given, else [`crate::asf::find_asf`]; its frame
+/// rate is `fps`, default 120 (AMC files carry none). For BVH `fps`, when
+/// given, overrides the file's frame time.
+pub fn read_clip(path: &Path, asf: Option<&Path>, fps: Option<f64>) -> Result<Clip, ParseError> {
+    if let Some(f) = fps {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(ParseError::invalid(path, format!("--fps must be a positive number, got {f}")));
+        }
+    }
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    match ext.as_str() {
+        "bvh" => {
+            let mut clip = crate::bvh::read_bvh(path)?;
+            if let Some(f) = fps {
+                clip.fps = f;
+            }
+            Ok(clip)
+        }
+        "amc" => {
+            let asf_path = match asf {
+                Some(a) => a.to_path_buf(),
+                None => crate::asf::find_asf(path).ok_or_else(|| {
+                    ParseError::invalid(
+                        path,
+                        "no ASF skeleton found beside this AMC (tried <subject>.asf, HDM_<actor>.asf and a single .asf in the folder); give one with --asf",
+                    )
+                })?,
+            };
+            let asf = crate::asf::read_asf(&asf_path)?;
+            crate::asf::read_amc(path, &asf, fps.unwrap_or(crate::asf::AMC_DEFAULT_FPS))
+        }
+        _ => Err(ParseError::invalid(path, "unknown file type: expected .bvh or .amc")),
+    }
+}
+
+/// True for the extensions [`read_clip`] reads (`.bvh`, `.amc`, any case).
+pub fn is_mocap_file(path: &Path) -> bool {
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+    matches!(ext.as_deref(), Some("bvh" | "amc"))
+}
+
+/// Writes the FK positions CSV of DESIGN.md: header `frame,joint,x,y,z`,
+/// then one row per frame and joint in skeleton order, 0-based frame, the
+/// source joint name, world coordinates in the file's units. Numbers use
+/// `motion_model::matrix::fmt_f64` (shortest round-trip, so exact and
+/// byte-identical for equal values), with `-0` written as `0`.
+pub fn write_positions_csv(clip: &Clip, fk: &Fk, out: impl Write) -> std::io::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(["frame", "joint", "x", "y", "z"])?;
+    let fmt = |v: f64| motion_model::matrix::fmt_f64(v + 0.0);
+    for f in 0..fk.frames() {
+        for (j, joint) in clip.skeleton.joints.iter().enumerate() {
+            let p = fk.pos(f, j);
+            w.write_record([f.to_string(), joint.name.clone(), fmt(p.x), fmt(p.y), fmt(p.z)])?;
+        }
+    }
+    w.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::{Joint, Skeleton};
+
+    fn chain() -> Clip {
+        let j = |name: &str, parent, offset| Joint { name: name.into(), parent, offset, end_site: false };
+        let skeleton = Skeleton {
+            joints: vec![j("a", None, DVec3::ZERO), j("b", Some(0), DVec3::X), j("c,d", Some(1), DVec3::Y * 2.0)],
+        };
+        let q = DQuat::from_rotation_z(std::f64::consts::FRAC_PI_2);
+        Clip {
+            skeleton,
+            fps: 10.0,
+            frames: 1,
+            local_rot: vec![q, q, DQuat::IDENTITY],
+            local_trans: vec![DVec3::new(5.0, 0.0, 0.0), DVec3::X, DVec3::Y * 2.0],
+        }
+    }
+
+    #[test]
+    fn fk_composes_parent_first() {
+        let fk = forward_kinematics(&chain());
+        // a at (5,0,0) turned 90° about z; b = a + Rz90·x = (5,1,0), turned
+        // 180°; c = b + Rz180·(0,2,0) = (5,-1,0).
+        assert!((fk.pos(0, 1) - DVec3::new(5.0, 1.0, 0.0)).length() < 1e-12);
+        assert!((fk.pos(0, 2) - DVec3::new(5.0, -1.0, 0.0)).length() < 1e-12);
+        assert!(fk.rot(0, 2).abs_diff_eq(DQuat::from_rotation_z(std::f64::consts::PI), 1e-12));
+    }
+
+    #[test]
+    fn positions_csv_shape() {
+        let clip = chain();
+        let fk = forward_kinematics(&clip);
+        let mut buf = Vec::new();
+        write_positions_csv(&clip, &fk, &mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let lines: Vec<_> = text.lines().collect();
+        assert_eq!(lines[0], "frame,joint,x,y,z");
+        assert_eq!(lines[1], "0,a,5,0,0");
+        // Names with commas are quoted; numbers are shortest round-trip.
+        let rest = lines[3].strip_prefix("0,\"c,d\",").expect(lines[3]);
+        let v: Vec<f64> = rest.split(',').map(|x| x.parse().unwrap()).collect();
+        assert!((v[0] - 5.0).abs() < 1e-12 && (v[1] + 1.0).abs() < 1e-12 && v[2] == 0.0, "{rest}");
+        assert_eq!(lines.len(), 4);
+    }
+
+    #[test]
+    fn read_clip_rejects_unknown_extension_and_bad_fps() {
+        let e = read_clip(Path::new("x.c3d"), None, None).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().contains("x.c3d"));
+        assert!(read_clip(Path::new("x.bvh"), None, Some(0.0)).is_err());
+        assert!(is_mocap_file(Path::new("A.AMC")) && !is_mocap_file(Path::new("a.asf")));
+    }
+}
