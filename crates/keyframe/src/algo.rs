@@ -180,7 +180,7 @@ pub fn reconstruction_error(rows: &[Vec<f64>], keyframes: &[usize]) -> f64 {
     }
     debug_assert!(keyframes.windows(2).all(|w| w[0] < w[1]));
     let mut sum = 0.0;
-    let mut hold = |range: std::ops::Range<usize>, k: usize, sum: &mut f64| {
+    let hold = |range: std::ops::Range<usize>, k: usize, sum: &mut f64| {
         for i in range {
             let d = distance(&rows[i], &rows[k]);
             *sum += d * d;

@@ -1,1 +1,263 @@
-fn main() {}
+//! `keyframe`: motions.jsonl → keyframes.jsonl (paper §4.2). Argument
+//! parsing and file plumbing only; the algorithm lives in the library.
+
+use clap::{ArgGroup, Parser};
+use keyframe::{extract_traced, resolve, KeyframeParams, Method, Scope, Similarity, Threshold, TraceRow};
+use motion_model::cli::{self, CliError};
+use motion_model::io::{self, Output};
+use motion_model::matrix::fmt_f64;
+use motion_model::{KeyframeRecord, LevelSel, LevelWeights, Motion};
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Extract key-frames per level (L1…L5) and for the full body from every
+/// motion of a motions.jsonl, with adaptive clustering (ACE, paper §4.2) or
+/// sequential comparison (CE, §6.1).
+///
+/// The threshold is a distance D in feature units per level: a frame whose
+/// similarity f_d(d) to every cluster centroid (ACE) or to the last
+/// key-frame (CE) is below f_d(D) becomes a key-frame. State it one way:
+/// --sim (the paper's units), --distance (raw), --relative (a multiple of
+/// the median frame-to-frame distance) or --rate (key-frames per second).
+/// Default: --relative 4 --scope motion.
+///
+/// Examples:
+///   keyframe --method ace -o keyframes.jsonl motions.jsonl
+///   keyframe --method ce --relative 3 --scope library -o kf.jsonl motions.jsonl
+///   keyframe --rate 2.5 --trace trace.csv -o kf.jsonl motions.jsonl
+///   keyframe --params-from library-keyframes.jsonl -o query-kf.jsonl query.jsonl
+#[derive(Parser, Debug)]
+#[command(name = "keyframe", version, verbatim_doc_comment)]
+#[command(group(ArgGroup::new("thr").args(["sim", "distance", "relative", "rate", "params_from"])))]
+struct Args {
+    /// Extractor: `ace` (clusters; a later cycle of a periodic motion adds
+    /// no key-frames) or `ce` (compare with the last key-frame).
+    /// Example: --method ce
+    #[arg(long, value_enum, default_value = "ace", conflicts_with = "params_from")]
+    method: Method,
+
+    /// Similarity threshold in the paper's units (Fig. 5 uses 0.033 and
+    /// 0.025); same on every level. Example: --sim 0.033
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    sim: Option<f64>,
+
+    /// Raw distance threshold in feature units; same on every level.
+    /// Example: --distance 0.25
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    distance: Option<f64>,
+
+    /// Threshold = FACTOR × the median frame-to-frame distance, per level
+    /// and for the body (see --scope). Default 4. Example: --relative 3
+    #[arg(long, value_name = "FACTOR", allow_negative_numbers = true)]
+    relative: Option<f64>,
+
+    /// Aim at this many key-frames per second of motion, per level (see
+    /// --scope); the threshold is found by bisection. Example: --rate 2.5
+    #[arg(long, value_name = "PER_S", allow_negative_numbers = true)]
+    rate: Option<f64>,
+
+    /// What --relative and --rate measure on: `motion` (each motion on its
+    /// own; a query is later treated the same way) or `library` (one
+    /// threshold per level for all input motions, recorded so queries reuse
+    /// it). Example: --scope library
+    #[arg(long, value_enum, default_value = "motion", conflicts_with = "params_from")]
+    scope: Scope,
+
+    /// The decreasing function f_d of Eq. 3: `reciprocal` (1/d, the paper's)
+    /// or `neg-exp` (exp(−d)). Same key-frames either way at the matching
+    /// threshold; only the trace's numbers change. Example: --similarity neg-exp
+    #[arg(long, value_enum, default_value = "reciprocal", conflicts_with = "params_from")]
+    similarity: SimArg,
+
+    /// Level weights of the full-body distance, five numbers for L1…L5.
+    /// Example: --weights 1,0.8,0.6,0.4,0.2 (the default)
+    #[arg(long, value_name = "W1,..,W5", value_parser = LevelWeights::parse, conflicts_with = "params_from")]
+    weights: Option<LevelWeights>,
+
+    /// Reuse the parameters recorded in the first line of a keyframes.jsonl
+    /// (method, thresholds, weights), e.g. to key-frame a query exactly as
+    /// its library was. Excludes the other threshold options.
+    /// Example: --params-from library/keyframes.jsonl
+    #[arg(long, value_name = "KEYFRAMES_JSONL")]
+    params_from: Option<PathBuf>,
+
+    /// Also write a per-frame CSV (id, level, frame, maxsim or sim,
+    /// threshold, keyframe, cluster): the data of the paper's Fig. 3.
+    /// Example: --trace trace.csv
+    #[arg(long, value_name = "CSV")]
+    trace: Option<PathBuf>,
+
+    /// Output keyframes.jsonl (`-` for stdout). Example: -o keyframes.jsonl
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+
+    /// Input motions.jsonl (`-` for stdin). Example: motions.jsonl
+    #[arg(value_name = "MOTIONS_JSONL")]
+    input: PathBuf,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum SimArg {
+    Reciprocal,
+    NegExp,
+}
+
+fn main() -> ExitCode {
+    cli::run("keyframe", || {
+        let args = Args::try_parse().map_err(|e| {
+            if matches!(e.kind(), clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                std::process::exit(0);
+            }
+            CliError::input(e.to_string().trim_end().trim_start_matches("error: "))
+        })?;
+        body(args)
+    })
+}
+
+fn request(args: &Args) -> Result<KeyframeParams, CliError> {
+    if let Some(path) = &args.params_from {
+        let mut first: Option<KeyframeRecord> = None;
+        io::for_each_jsonl(path, |_, rec: KeyframeRecord| {
+            if first.is_none() {
+                first = Some(rec);
+            }
+            Ok(())
+        })?;
+        let rec = first.ok_or_else(|| CliError::input(format!("{}: no key-frame records", path.display())))?;
+        let p: KeyframeParams = serde_json::from_value(rec.params)
+            .map_err(|e| CliError::input(format!("{}:1: params: {e}", path.display())))?;
+        return Ok(p);
+    }
+    let threshold = if let Some(value) = args.sim {
+        Threshold::Sim { value }
+    } else if let Some(value) = args.distance {
+        Threshold::Distance { value }
+    } else if let Some(factor) = args.relative {
+        Threshold::Relative { factor, scope: args.scope }
+    } else if let Some(per_second) = args.rate {
+        Threshold::Rate { per_second, scope: args.scope }
+    } else {
+        match keyframe::DEFAULT_THRESHOLD {
+            Threshold::Relative { factor, .. } => Threshold::Relative { factor, scope: args.scope },
+            t => t,
+        }
+    };
+    Ok(KeyframeParams {
+        method: args.method,
+        similarity: match args.similarity {
+            SimArg::Reciprocal => Similarity::Reciprocal,
+            SimArg::NegExp => Similarity::NegExp,
+        },
+        threshold,
+        distances: Default::default(),
+        weights: args.weights.unwrap_or_default(),
+    })
+}
+
+fn body(args: Args) -> Result<(), CliError> {
+    let mut params = request(&args)?;
+    params.check().map_err(CliError::input)?;
+
+    let mut motions: Vec<Motion> = Vec::new();
+    io::for_each_jsonl(&args.input, |_, m: Motion| {
+        m.validate()?;
+        motions.push(m);
+        Ok(())
+    })?;
+
+    let library_scope = matches!(
+        params.threshold,
+        Threshold::Relative { scope: Scope::Library, .. } | Threshold::Rate { scope: Scope::Library, .. }
+    );
+    if library_scope && params.distances.is_empty() {
+        if motions.is_empty() {
+            return Err(CliError::input(format!("{}: no motions to measure a library threshold on", args.input.display())));
+        }
+        params = resolve(&params, &motions).map_err(CliError::input)?;
+    }
+
+    let pb = cli::progress(motions.len() as u64, "key-frames");
+    let want_trace = args.trace.is_some();
+    let results: Vec<(KeyframeRecord, Vec<TraceRow>)> = motions
+        .par_iter()
+        .map(|m| {
+            let r = extract_traced(m, &params).map(|(rec, tr)| (rec, if want_trace { tr } else { Vec::new() }));
+            pb.inc(1);
+            r
+        })
+        .collect::<Result<_, _>>()
+        .map_err(CliError::input)?;
+    pb.finish_and_clear();
+
+    // Write the trace first and commit both only when both are complete, so
+    // a failure leaves neither file half-written.
+    let trace_out = match &args.trace {
+        Some(path) => Some(write_trace(path, params.method, &results)?),
+        None => None,
+    };
+    let mut out = Output::create(&args.output)?;
+    for (rec, _) in &results {
+        serde_json::to_writer(&mut out, rec)
+            .map_err(|e| CliError::runtime(format!("{}: {e}", args.output.display())))?;
+        out.write_all(b"\n").map_err(|e| CliError::runtime(format!("{}: {e}", args.output.display())))?;
+    }
+    if let Some(t) = trace_out {
+        t.commit()?;
+    }
+    out.commit()?;
+    summary(&params, &results);
+    Ok(())
+}
+
+fn write_trace(path: &std::path::Path, method: Method, results: &[(KeyframeRecord, Vec<TraceRow>)]) -> Result<Output, CliError> {
+    let fail = |e: std::io::Error| CliError::runtime(format!("{}: {e}", path.display()));
+    let out = Output::create(path)?;
+    let mut w = csv_writer(out);
+    let value_col = match method {
+        Method::Ace => "maxsim",
+        Method::Ce => "sim",
+    };
+    w.write_record(["id", "level", "frame", value_col, "threshold", "keyframe", "cluster"]).map_err(|e| fail(e.into()))?;
+    for (rec, rows) in results {
+        for r in rows {
+            w.write_record([
+                rec.id.as_str(),
+                r.sel.name(),
+                &r.frame.to_string(),
+                &r.value.map(fmt_f64).unwrap_or_default(),
+                &fmt_f64(r.threshold),
+                if r.keyframe { "1" } else { "0" },
+                &r.cluster.to_string(),
+            ])
+            .map_err(|e| fail(e.into()))?;
+        }
+    }
+    w.into_inner().map_err(|e| fail(std::io::Error::other(e.to_string())))
+}
+
+fn csv_writer(out: Output) -> csv::Writer<Output> {
+    csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(out)
+}
+
+fn summary(params: &KeyframeParams, results: &[(KeyframeRecord, Vec<TraceRow>)]) {
+    let n = results.len().max(1) as f64;
+    let mut kf = String::new();
+    let mut rms = String::new();
+    for sel in LevelSel::ALL {
+        let k: usize = results.iter().map(|(r, _)| r.get(sel).len()).sum();
+        let e: f64 = results
+            .iter()
+            .map(|(r, _)| r.meta["reconstruction_rms"][sel.name()].as_f64().unwrap_or(0.0))
+            .sum();
+        kf.push_str(&format!(" {sel} {:.1}", k as f64 / n));
+        rms.push_str(&format!(" {sel} {:.4}", e / n));
+    }
+    eprintln!(
+        "keyframe: {} motions, {}; mean key-frames per motion:{kf}; mean reconstruction RMS:{rms}",
+        results.len(),
+        params.method.name()
+    );
+}

@@ -194,7 +194,7 @@ pub fn distance_for_count(rows_set: &[Vec<Vec<f64>>], method: Method, sim: Simil
     let count = |d: f64| -> usize { rows_set.par_iter().map(|rows| run(rows, method, sim, d).len()).sum() };
     let (mut lo, mut hi) = (0.0f64, hi0);
     let mut best = (f64::INFINITY, hi0);
-    let mut consider = |d: f64, n: usize, best: &mut (f64, f64)| {
+    let consider = |d: f64, n: usize, best: &mut (f64, f64)| {
         let err = (n as f64 - target).abs();
         if err < best.0 || (err == best.0 && d > best.1) {
             *best = (err, d);
