@@ -1,0 +1,939 @@
+//! The paper's hierarchical motion description (§3, Eq. 1; §4.3 replaces
+//! root position by velocity) as per-frame feature vectors per level.
+//!
+//! ## From source joints to canonical body parts
+//!
+//! After forward kinematics every source joint `s` has a world orientation
+//! `W_s(f)` per frame. Its axes are whatever the exporter chose (BVH joints
+//! aligned with the world at rest, Bandai-Namco's bones along local +X with a
+//! ~90° constant baked into the channels, ASF bones with their `axis`
+//! frames), so raw `W` are not comparable across skeletons. Each canonical
+//! joint `c` (mapped onto source joint `s(c)`, see [`crate::mapping`]) gets
+//! an *anatomical frame* `F_c(f) = W_s(c)(f) · A_c`, where the constant
+//! `A_c` re-expresses the joint's axes anatomically:
+//!
+//! * `Y` = the bone direction, from the joint to its canonical child (Root →
+//!   Chest, Chest → Neck, Neck → Head, hip → knee → ankle, shoulder → elbow →
+//!   wrist). For the leaves (feet, head, hands) it points to the mean of the
+//!   source joint's children (toe, head end, fingers). When that vector is
+//!   shorter than 0.1 % of the body size (Bandai-Namco's `End Site` of `0 0
+//!   0`, PyMO's shared Neck/Head joint) the body part continues its parent's
+//!   direction (parent joint → joint).
+//! * a secondary body axis, made perpendicular to it: the pelvis lateral
+//!   (right hip → left hip) for Root, legs and feet; the shoulder lateral
+//!   (right → left upper arm) for Chest, Neck and Head; the chest forward
+//!   (shoulder lateral × chest up) for arms and hands.
+//! * Pelvis, spine, neck, head and feet: `Y` = bone, `X` = secondary,
+//!   `Z = X × Y` (the pelvis: `X` left, `Y` up, `Z` forward). Thighs and
+//!   shanks: `Y` = −bone (pointing up), so a standing leg has the pelvis's
+//!   axes. Arms and hands: `X` = bone for the left side, −bone for the
+//!   right (both point to the body's left in a T-pose), `Z` = chest forward,
+//!   `Y = Z × X`. So a T-pose has every canonical rotation at identity except
+//!   the feet (≈ 90°–115° about the lateral axis), and everyday poses stay far
+//!   from a rotation of π, where a rotation vector's sign is arbitrary.
+//!
+//! Those axes are defined by positions, per frame (`G_c(f)`). `A_c` is the
+//! weighted mean (sign-aligned, normalised quaternion sum) over the clip of
+//! `W_s(c)(f)⁻¹ · G_c(f)`, weighted by sin² of the angle between the bone
+//! and the secondary axis (frames under sin 0.1 are skipped: the secondary
+//! axis says nothing there). So the rotations keep the joint's own twist
+//! from the data, and only the constant change of axes is estimated. A
+//! skeleton whose joints carry different local axes (`W' = W · Q`) gets
+//! `A' = Q⁻¹ · A` and the same `F`: the features are independent of rest
+//! conventions (tested). The price: `A_c` is estimated per clip, so two
+//! clips of one skeleton can differ by a small constant change of axes, and
+//! a body part's twist about its own bone is measured from the clip's mean
+//! twist relative to the body (bend directions are exact: `Y` is the bone).
+//!
+//! A canonical joint's rotation is `R_c = F_parent(c)⁻¹ · F_c`, composed from
+//! world orientations, so intermediate source joints (spine links,
+//! clavicles, hip links) are accounted for.
+//!
+//! ## Up axis and body size
+//!
+//! Up is Y or Z, whichever the mean head-minus-feet vector points along more
+//! (Y when neither is positive); [`ParseOptions::up`] overrides. Z-up clips
+//! are turned to Y-up (`(x, y, z) → (x, z, −y)`, right-handed) before
+//! anything else. The body size is the leg length, the mean over frames and
+//! both legs of |hip → knee| + |knee → ankle| (canonical joint positions), in
+//! the file's units; velocities are divided by it.
+//!
+//! ## Feature components
+//!
+//! * `L1` (6 values): `[v_left, v_up, v_forward, yaw_rate, tilt_x, tilt_z]`.
+//!   `v` is the root (pelvis joint) velocity in body sizes per second,
+//!   expressed in the heading frame (rotation about up by the heading `ψ`,
+//!   the yaw of the pelvis forward axis, `ψ = atan2(fwd.x, fwd.z)`).
+//!   `yaw_rate = dψ/dt` in rad/s (ψ unwrapped). Derivatives are central
+//!   differences `(x[f+1] − x[f−1]) / (2Δt)`, one-sided at the first and last
+//!   frame, zero for a one-frame clip. The tilt is the rotation vector (rad)
+//!   of the swing taking up onto the pelvis up axis, expressed in the heading
+//!   frame; its up component is 0 by construction and left out
+//!   (`tilt_x` > 0: pelvis top tilted forward, `tilt_z` > 0: tilted to the right).
+//! * `L2` = LHip, RHip, Chest; `L3` = LKnee, RKnee, Neck, LShoulder,
+//!   RShoulder; `L4` = LAnkle, RAnkle, Head, LElbow, RElbow; `L5` = LWrist,
+//!   RWrist — 3 values per joint in CANON_JOINTS order: the rotation vector
+//!   (axis × angle, rad, `2·log q`) of `R_c`, in the parent body part's
+//!   anatomical frame. The quaternion hemisphere of each frame is the one
+//!   closer to the previous frame's (the first frame takes `w ≥ 0`), so the
+//!   track is continuous through ±180° (angles may then exceed π).
+//!
+//! Rotating a clip about the up axis and translating it leaves every
+//! feature unchanged (tested to 1e-5).
+
+use crate::error::ParseError;
+use crate::fk::{forward_kinematics, read_clip, Fk};
+use crate::mapping::{resolve, Mapping, Resolved};
+use crate::skeleton::{Clip, Skeleton};
+use glam::{DMat3, DQuat, DVec3};
+use motion_model::{Level, Motion, CANON_JOINTS};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// The world's up axis in a file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UpAxis {
+    Y,
+    Z,
+}
+
+impl fmt::Display for UpAxis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            UpAxis::Y => "y",
+            UpAxis::Z => "z",
+        })
+    }
+}
+
+impl FromStr for UpAxis {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "y" | "Y" => Ok(UpAxis::Y),
+            "z" | "Z" => Ok(UpAxis::Z),
+            _ => Err(format!("unknown up axis '{s}' (expected y or z)")),
+        }
+    }
+}
+
+/// How to read one file. `Default` = detect everything.
+#[derive(Clone, Debug, Default)]
+pub struct ParseOptions {
+    /// ASF skeleton for AMC files (default: found by naming convention).
+    pub asf: Option<PathBuf>,
+    /// Frame rate: AMC default 120; for BVH it overrides the frame time.
+    pub fps: Option<f64>,
+    /// Up axis; detected when `None`.
+    pub up: Option<UpAxis>,
+    /// A mapping file's entries, winning over the built-in tables.
+    pub mapping: Option<Mapping>,
+}
+
+/// World positions of the 16 canonical joints (CANON_JOINTS order) per
+/// frame, turned to Y-up, in the file's units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CanonPositions {
+    pub fps: f64,
+    pub body_size: f64,
+    pub frames: Vec<[[f64; 3]; 16]>,
+}
+
+/// Everything computed from one clip.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    pub fps: f64,
+    pub frames: usize,
+    pub up: UpAxis,
+    pub body_size: f64,
+    /// `frames × 16` canonical joint positions, Y-up, file units.
+    pub canon_pos: Vec<[DVec3; 16]>,
+    /// `L1`…`L5` feature rows.
+    pub features: BTreeMap<Level, Vec<Vec<f64>>>,
+    /// The anatomical frame corrections `A_c` (CANON_JOINTS order).
+    pub frame_fix: [DQuat; 16],
+}
+
+/// Index of a canonical joint's canonical child that gives its bone
+/// direction; `None` for the leaves.
+const TIP: [Option<usize>; 16] = [
+    Some(3),  // Root → Chest
+    Some(4),  // LHip → LKnee
+    Some(5),  // RHip → RKnee
+    Some(6),  // Chest → Neck
+    Some(9),  // LKnee → LAnkle
+    Some(10), // RKnee → RAnkle
+    Some(11), // Neck → Head
+    Some(12), // LShoulder → LElbow
+    Some(13), // RShoulder → RElbow
+    None,
+    None,
+    None,
+    Some(14), // LElbow → LWrist
+    Some(15), // RElbow → RWrist
+    None,
+    None,
+];
+
+/// Which body axis serves as secondary axis of each anatomical frame.
+#[derive(Clone, Copy)]
+enum Secondary {
+    PelvisLateral,
+    ShoulderLateral,
+    ChestForward,
+}
+
+/// How a body part's anatomical frame is built from its bone direction `b`
+/// and its secondary body axis `s`. Chosen so that in a neutral pose
+/// (standing, arms out in a T) every canonical rotation is near identity and
+/// ordinary poses stay far from the rotation-vector wrap at π.
+#[derive(Clone, Copy)]
+enum Axes {
+    /// `Y = sign·b`, `X = s ⊥ Y`, `Z = X × Y` (pelvis, spine, head: `b` up;
+    /// legs: `sign = −1` so `Y` points up along the thigh and shank; feet).
+    Y(f64, Secondary),
+    /// `X = sign·b`, `Z = s ⊥ X`, `Y = Z × X` (arms: `X` along the bone,
+    /// pointing to the body's left in a T-pose for both sides).
+    X(f64, Secondary),
+}
+
+const AXES: [Axes; 16] = {
+    use Axes::*;
+    use Secondary::*;
+    [
+        Y(1.0, PelvisLateral),    // Root
+        Y(-1.0, PelvisLateral),   // LHip
+        Y(-1.0, PelvisLateral),   // RHip
+        Y(1.0, ShoulderLateral),  // Chest
+        Y(-1.0, PelvisLateral),   // LKnee
+        Y(-1.0, PelvisLateral),   // RKnee
+        Y(1.0, ShoulderLateral),  // Neck
+        X(1.0, ChestForward),     // LShoulder
+        X(-1.0, ChestForward),    // RShoulder
+        Y(1.0, PelvisLateral),    // LAnkle
+        Y(1.0, PelvisLateral),    // RAnkle
+        Y(1.0, ShoulderLateral),  // Head
+        X(1.0, ChestForward),     // LElbow
+        X(-1.0, ChestForward),    // RElbow
+        X(1.0, ChestForward),     // LWrist
+        X(-1.0, ChestForward),    // RWrist
+    ]
+};
+
+const PARENT: [Option<usize>; 16] = {
+    let mut p = [None; 16];
+    let mut i = 0;
+    while i < 16 {
+        p[i] = match CANON_JOINTS[i].parent {
+            None => None,
+            Some(_) => Some(canon_parent_index(i)),
+        };
+        i += 1;
+    }
+    p
+};
+
+const fn canon_parent_index(i: usize) -> usize {
+    // CANON_JOINTS parents by index (checked against the names in a test).
+    [0, 0, 0, 0, 1, 2, 3, 3, 3, 4, 5, 6, 7, 8, 12, 13][i]
+}
+
+/// Frames under this sine between bone and secondary axis say nothing
+/// about the twist and do not enter `A_c`.
+const MIN_SINE: f64 = 0.1;
+/// A bone shorter than this share of the body size has no direction.
+const MIN_BONE: f64 = 1e-3;
+
+/// Analyses a clip whose forward kinematics is `fk` (see the module docs).
+pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &Path) -> Result<Analysis, ParseError> {
+    let n = clip.frames;
+    let nj = fk.joints;
+    if n == 0 {
+        return Err(ParseError::invalid(path, "the clip has no frames"));
+    }
+    if !(clip.fps.is_finite() && clip.fps > 0.0) {
+        return Err(ParseError::invalid(path, format!("frame rate must be positive, got {}", clip.fps)));
+    }
+    let raw_pos = |f: usize, c: usize| fk.world_pos[f * nj + map.source[c]];
+
+    let up = up.unwrap_or_else(|| detect_up(n, &raw_pos));
+    let to_y_up = match up {
+        UpAxis::Y => DQuat::IDENTITY,
+        UpAxis::Z => DQuat::from_rotation_x(-FRAC_PI_2),
+    };
+    let pos_all = |f: usize, j: usize| to_y_up * fk.world_pos[f * nj + j];
+    let rot_all = |f: usize, j: usize| to_y_up * fk.world_rot[f * nj + j];
+
+    let canon_pos: Vec<[DVec3; 16]> =
+        (0..n).map(|f| std::array::from_fn(|c| pos_all(f, map.source[c]))).collect();
+    let body_size = leg_length(&canon_pos);
+    if !(body_size.is_finite() && body_size > 0.0) {
+        return Err(ParseError::invalid(
+            path,
+            format!("leg length (hip → knee → ankle) is {body_size}: cannot scale features (check the mapping)"),
+        ));
+    }
+
+    // Positions of each canonical joint's "tip" for leaves: the mean of the
+    // source joint's children (end sites included).
+    let children: Vec<Vec<usize>> = (0..16).map(|c| clip.skeleton.children(map.source[c]).collect()).collect();
+    let min_bone = MIN_BONE * body_size;
+    let bone = |f: usize, c: usize| -> Option<DVec3> {
+        let p = canon_pos[f][c];
+        let tip = match TIP[c] {
+            Some(t) => Some(canon_pos[f][t]),
+            None if !children[c].is_empty() => Some(
+                children[c].iter().map(|&k| pos_all(f, k)).sum::<DVec3>() / children[c].len() as f64,
+            ),
+            None => None,
+        };
+        if let Some(t) = tip {
+            if (t - p).length() > min_bone {
+                return Some(t - p);
+            }
+        }
+        // Continue the parent's direction (zero-length end sites, shared joints).
+        let mut c2 = c;
+        while let Some(pc) = PARENT[c2] {
+            let d = canon_pos[f][c2] - canon_pos[f][pc];
+            if d.length() > min_bone {
+                return Some(d);
+            }
+            c2 = pc;
+        }
+        None
+    };
+    let secondary = |f: usize, c: usize| -> DVec3 {
+        let p = &canon_pos[f];
+        let pelvis_lat = p[1] - p[2];
+        let shoulder_lat = p[7] - p[8];
+        let sec = match AXES[c] {
+            Axes::Y(_, sec) | Axes::X(_, sec) => sec,
+        };
+        match sec {
+            Secondary::PelvisLateral => pelvis_lat,
+            Secondary::ShoulderLateral => shoulder_lat,
+            Secondary::ChestForward => {
+                let chest_up = bone(f, 3).unwrap_or(DVec3::Y);
+                shoulder_lat.cross(chest_up)
+            }
+        }
+    };
+
+    // A_c: the constant change from joint axes to anatomical axes.
+    let mut frame_fix = [DQuat::IDENTITY; 16];
+    for (c, fix) in frame_fix.iter_mut().enumerate() {
+        let s = map.source[c];
+        let mut sum = glam::DVec4::ZERO;
+        let mut reference: Option<DQuat> = None;
+        for f in 0..n {
+            let Some(b) = bone(f, c) else { continue };
+            let sec = secondary(f, c);
+            let sl = sec.length();
+            if !(sl > 0.0) {
+                continue;
+            }
+            let b = b.normalize();
+            let sine = b.cross(sec / sl).length();
+            if !(sine >= MIN_SINE) {
+                continue;
+            }
+            let sec = (sec - b * sec.dot(b)).normalize();
+            let m = match AXES[c] {
+                Axes::Y(sign, _) => {
+                    let y = b * sign;
+                    DMat3::from_cols(sec, y, sec.cross(y))
+                }
+                Axes::X(sign, _) => {
+                    let x = b * sign;
+                    DMat3::from_cols(x, sec.cross(x), sec)
+                }
+            };
+            let g = DQuat::from_mat3(&m).normalize();
+            let mut a = rot_all(f, s).inverse() * g;
+            let r = *reference.get_or_insert(a);
+            if a.dot(r) < 0.0 {
+                a = -a;
+            }
+            sum += glam::DVec4::from(a) * (sine * sine);
+        }
+        if sum.length() > 0.0 {
+            *fix = DQuat::from_vec4(sum.normalize());
+        }
+    }
+
+    let anat = |f: usize, c: usize| (rot_all(f, map.source[c]) * frame_fix[c]).normalize();
+
+    // L1: root velocity and turning in the heading frame, pelvis tilt.
+    let root: Vec<DVec3> = canon_pos.iter().map(|p| p[0]).collect();
+    let pelvis: Vec<DQuat> = (0..n).map(|f| anat(f, 0)).collect();
+    let mut heading: Vec<f64> = pelvis
+        .iter()
+        .map(|q| {
+            let fwd = *q * DVec3::Z;
+            fwd.x.atan2(fwd.z)
+        })
+        .collect();
+    unwrap_angles(&mut heading);
+    let dt_inv = clip.fps;
+    let vel = derivative(&root, dt_inv);
+    let yaw_rate = derivative(&heading, dt_inv);
+    let l1: Vec<Vec<f64>> = (0..n)
+        .map(|f| {
+            let h_inv = DQuat::from_rotation_y(-heading[f]);
+            let v = h_inv * vel[f] / body_size;
+            let u = h_inv * (pelvis[f] * DVec3::Y);
+            let tilt = swing_from_up(u);
+            vec![v.x, v.y, v.z, yaw_rate[f], tilt.x, tilt.z]
+        })
+        .collect();
+
+    // L2–L5: continuous rotation vectors of R_c = F_parent⁻¹ · F_c.
+    let mut tracks: Vec<Vec<DVec3>> = vec![Vec::with_capacity(n); 16];
+    for c in 1..16 {
+        let p = PARENT[c].expect("non-root joints have a parent");
+        let mut prev: Option<DQuat> = None;
+        for f in 0..n {
+            let mut r = (anat(f, p).inverse() * anat(f, c)).normalize();
+            match prev {
+                Some(q) if r.dot(q) < 0.0 => r = -r,
+                None if r.w < 0.0 => r = -r,
+                _ => {}
+            }
+            prev = Some(r);
+            tracks[c].push(rotation_vector(r));
+        }
+    }
+    let mut features = BTreeMap::new();
+    features.insert(Level::L1, l1);
+    for level in &Level::ALL[1..] {
+        let joints: Vec<usize> =
+            (0..16).filter(|&c| CANON_JOINTS[c].level == *level).collect();
+        let rows = (0..n)
+            .map(|f| joints.iter().flat_map(|&c| tracks[c][f].to_array()).collect())
+            .collect();
+        features.insert(*level, rows);
+    }
+    if let Some((level, f)) = features
+        .iter()
+        .find_map(|(l, rows)| rows.iter().position(|r| r.iter().any(|v| !v.is_finite())).map(|f| (*l, f)))
+    {
+        return Err(ParseError::invalid(path, format!("{level} features of frame {f} are not finite (degenerate pose?)")));
+    }
+    Ok(Analysis { fps: clip.fps, frames: n, up, body_size, canon_pos, features, frame_fix })
+}
+
+/// Y or Z, whichever the mean head-minus-feet vector points along more.
+fn detect_up(n: usize, raw_pos: &dyn Fn(usize, usize) -> DVec3) -> UpAxis {
+    let mut d = DVec3::ZERO;
+    for f in 0..n {
+        d += raw_pos(f, 11) - (raw_pos(f, 9) + raw_pos(f, 10)) * 0.5;
+    }
+    if d.z > d.y && d.z > 0.0 {
+        UpAxis::Z
+    } else {
+        UpAxis::Y
+    }
+}
+
+/// Mean over frames and both legs of |hip → knee| + |knee → ankle|.
+fn leg_length(canon_pos: &[[DVec3; 16]]) -> f64 {
+    let total: f64 = canon_pos
+        .iter()
+        .map(|p| {
+            let l = (p[4] - p[1]).length() + (p[9] - p[4]).length();
+            let r = (p[5] - p[2]).length() + (p[10] - p[5]).length();
+            (l + r) * 0.5
+        })
+        .sum();
+    total / canon_pos.len() as f64
+}
+
+/// Central differences, one-sided at the ends, zero for one sample.
+fn derivative<T>(x: &[T], rate: f64) -> Vec<T>
+where
+    T: Copy + std::ops::Sub<Output = T> + std::ops::Mul<f64, Output = T> + Default,
+{
+    let n = x.len();
+    (0..n)
+        .map(|f| {
+            if n < 2 {
+                T::default()
+            } else if f == 0 {
+                (x[1] - x[0]) * rate
+            } else if f == n - 1 {
+                (x[n - 1] - x[n - 2]) * rate
+            } else {
+                (x[f + 1] - x[f - 1]) * (rate * 0.5)
+            }
+        })
+        .collect()
+}
+
+/// Removes 2π jumps so consecutive angles differ by less than π.
+fn unwrap_angles(a: &mut [f64]) {
+    for i in 1..a.len() {
+        let mut d = a[i] - a[i - 1];
+        d -= TAU * (d / TAU).round();
+        a[i] = a[i - 1] + d;
+    }
+}
+
+/// Rotation vector of the shortest rotation taking +Y onto `u` (unit).
+fn swing_from_up(u: DVec3) -> DVec3 {
+    let axis = DVec3::Y.cross(u);
+    let s = axis.length();
+    let angle = s.atan2(u.y);
+    if s < 1e-12 {
+        // Straight up: no tilt; straight down: any horizontal axis, pick X.
+        return if u.y >= 0.0 { DVec3::ZERO } else { DVec3::X * PI };
+    }
+    axis / s * angle
+}
+
+/// `2·log q`: axis × angle, angle in [0, 2π] (q is not forced to w ≥ 0,
+/// which is what keeps a hemisphere-aligned track continuous).
+pub fn rotation_vector(q: DQuat) -> DVec3 {
+    let v = DVec3::new(q.x, q.y, q.z);
+    let s = v.length();
+    if s < 1e-12 {
+        // 2·atan2(s, w)/s → 2/w as s → 0.
+        return v * (2.0 / q.w);
+    }
+    v * (2.0 * s.atan2(q.w) / s)
+}
+
+/// Reads, maps and analyses one file.
+pub fn analyse_file(path: &Path, opts: &ParseOptions) -> Result<(Clip, Resolved, Analysis), ParseError> {
+    let clip = read_clip(path, opts.asf.as_deref(), opts.fps)?;
+    let map = resolve(&clip.skeleton, opts.mapping.as_ref(), path)?;
+    let fk = forward_kinematics(&clip);
+    let a = analyse(&clip, &fk, &map, opts.up, path)?;
+    Ok((clip, map, a))
+}
+
+/// The motion of one file: `id` = file name, `source` = `path` as given,
+/// `meta` = `body_size`, `up`, `skeleton` (mapping table) and `mapping`
+/// (canonical → source joint).
+pub fn parse_motion(path: &Path, opts: &ParseOptions) -> Result<Motion, ParseError> {
+    let (clip, map, a) = analyse_file(path, opts)?;
+    Ok(to_motion(path, &clip.skeleton, &map, a))
+}
+
+/// Builds the `motions.jsonl` record of an analysed clip.
+pub fn to_motion(path: &Path, skel: &Skeleton, map: &Resolved, a: Analysis) -> Motion {
+    let id = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let mut meta = BTreeMap::new();
+    meta.insert("body_size".to_string(), Value::from(a.body_size));
+    meta.insert("up".to_string(), Value::from(a.up.to_string()));
+    meta.insert("skeleton".to_string(), Value::from(map.table.clone()));
+    let mapping: serde_json::Map<String, Value> = CANON_JOINTS
+        .iter()
+        .zip(map.names(skel))
+        .map(|(c, s)| (c.name.to_string(), Value::from(s)))
+        .collect();
+    meta.insert("mapping".to_string(), Value::Object(mapping));
+    Motion {
+        id,
+        label: None,
+        fps: a.fps,
+        frames: a.frames,
+        features: a.features,
+        source: Some(path.display().to_string()),
+        meta,
+    }
+}
+
+/// World positions of the 16 canonical joints per frame, Y-up, file units.
+pub fn canonical_positions(path: &Path, opts: &ParseOptions) -> Result<CanonPositions, ParseError> {
+    let (_, _, a) = analyse_file(path, opts)?;
+    Ok(CanonPositions {
+        fps: a.fps,
+        body_size: a.body_size,
+        frames: a.canon_pos.iter().map(|p| std::array::from_fn(|c| p[c].to_array())).collect(),
+    })
+}
+
+/// Reads a labels CSV: a header with `file` and `label` columns (others
+/// allowed), one row per file. Errors name the file and 1-based line; a file
+/// listed twice is an error.
+pub fn read_labels(path: &Path) -> Result<BTreeMap<String, String>, ParseError> {
+    let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
+    let mut rdr = csv::ReaderBuilder::new().flexible(false).trim(csv::Trim::All).from_reader(bytes.as_slice());
+    let header = rdr.headers().map_err(|e| csv_error(path, &e))?.clone();
+    let col = |name: &str| header.iter().position(|h| h.eq_ignore_ascii_case(name));
+    let (Some(fc), Some(lc)) = (col("file"), col("label")) else {
+        return Err(ParseError::syntax(
+            path,
+            1,
+            format!("labels header must contain 'file' and 'label' columns, got '{}'", header.iter().collect::<Vec<_>>().join(",")),
+        ));
+    };
+    let mut out = BTreeMap::new();
+    let mut first_line: BTreeMap<String, u64> = BTreeMap::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| csv_error(path, &e))?;
+        let line = rec.position().map_or(0, |p| p.line()) as usize;
+        let (file, label) = (rec.get(fc).unwrap_or(""), rec.get(lc).unwrap_or(""));
+        if file.is_empty() || label.is_empty() {
+            return Err(ParseError::syntax(path, line, "empty 'file' or 'label'"));
+        }
+        if let Some(first) = first_line.insert(file.to_string(), line as u64) {
+            return Err(ParseError::syntax(path, line, format!("'{file}' is labelled twice (first at line {first})")));
+        }
+        out.insert(file.to_string(), label.to_string());
+    }
+    Ok(out)
+}
+
+fn csv_error(path: &Path, e: &csv::Error) -> ParseError {
+    let line = e.position().map_or(1, |p| p.line() as usize);
+    let msg = match e.kind() {
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+            format!("row has {len} fields, the header has {expected_len}")
+        }
+        csv::ErrorKind::Utf8 { .. } => "not UTF-8".to_string(),
+        _ => e.to_string(),
+    };
+    ParseError::syntax(path, line, msg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::Joint;
+
+    #[test]
+    fn parent_table_matches_the_canonical_names() {
+        for (i, j) in CANON_JOINTS.iter().enumerate() {
+            assert_eq!(PARENT[i].map(|p| CANON_JOINTS[p].name), j.parent, "{}", j.name);
+        }
+    }
+
+    #[test]
+    fn rotation_vector_is_axis_times_angle_and_continues_past_pi() {
+        let q = DQuat::from_axis_angle(DVec3::Z, 0.5);
+        assert!((rotation_vector(q) - DVec3::Z * 0.5).length() < 1e-12);
+        // The other hemisphere: same rotation, angle 2π − 0.5 about the same axis.
+        assert!((rotation_vector(-q) - DVec3::Z * (0.5 - TAU)).length() < 1e-12);
+        let near_pi = DQuat::from_axis_angle(DVec3::X, PI - 1e-3);
+        assert!((rotation_vector(near_pi).x - (PI - 1e-3)).abs() < 1e-9);
+        assert_eq!(rotation_vector(DQuat::IDENTITY), DVec3::ZERO);
+    }
+
+    #[test]
+    fn derivatives_are_central_inside_and_one_sided_at_the_ends() {
+        let x = [0.0, 1.0, 4.0, 9.0];
+        assert_eq!(derivative(&x, 10.0), vec![10.0, 20.0, 40.0, 50.0]);
+        assert_eq!(derivative(&[3.0], 10.0), vec![0.0]);
+        let mut a = [3.0, -3.0, 3.1];
+        unwrap_angles(&mut a);
+        assert!((a[1] - (TAU - 3.0)).abs() < 1e-12 && (a[2] - 3.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tilt_is_the_swing_off_vertical() {
+        let t = swing_from_up(DVec3::new(0.0, 0.5f64.sqrt(), 0.5f64.sqrt()));
+        assert!((t - DVec3::X * (PI / 4.0)).length() < 1e-12, "{t}");
+        assert_eq!(swing_from_up(DVec3::Y), DVec3::ZERO);
+    }
+
+    fn labels_file(text: &str) -> (tempfile::TempDir, PathBuf) {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("labels.csv");
+        std::fs::write(&p, text).unwrap();
+        (d, p)
+    }
+
+    #[test]
+    fn labels_read_with_extra_columns_and_errors_name_the_line() {
+        let (_d, p) = labels_file("take,file,label\n1,a.bvh,walk\n2,\"b,c.bvh\",run\n");
+        let l = read_labels(&p).unwrap();
+        assert_eq!(l.len(), 2);
+        assert_eq!(l["b,c.bvh"], "run");
+        let (_d, p) = labels_file("file,label\na.bvh,walk\nb.bvh\n");
+        let e = read_labels(&p).unwrap_err().to_string();
+        assert!(e.contains("labels.csv:3:"), "{e}");
+        let (_d, p) = labels_file("name,label\na.bvh,walk\n");
+        assert!(read_labels(&p).unwrap_err().to_string().contains("labels.csv:1:"));
+        let (_d, p) = labels_file("file,label\na.bvh,walk\na.bvh,run\n");
+        let e = read_labels(&p).unwrap_err().to_string();
+        assert!(e.contains(":3:") && e.contains("first at line 2"), "{e}");
+    }
+
+    // ---- clips built in code -------------------------------------------
+
+    /// A CMU-BVH-like body, Y-up, facing +Z, bone lengths in `unit`s; joint
+    /// frames aligned with the world at rest.
+    pub(crate) fn body(unit: f64) -> Skeleton {
+        let mut joints: Vec<Joint> = Vec::new();
+        let mut add = |name: &str, parent: Option<&str>, o: [f64; 3], end: bool| {
+            let parent = parent.map(|p| joints.iter().position(|j: &Joint| j.name == p).unwrap());
+            joints.push(Joint { name: name.into(), parent, offset: DVec3::from_array(o) * unit, end_site: end });
+        };
+        add("Hips", None, [0.0, 0.0, 0.0], false);
+        for (s, x) in [("Left", 1.0), ("Right", -1.0)] {
+            add(&format!("{s}UpLeg"), Some("Hips"), [0.1 * x, -0.05, 0.0], false);
+            add(&format!("{s}Leg"), Some(&format!("{s}UpLeg")), [0.0, -0.45, 0.0], false);
+            add(&format!("{s}Foot"), Some(&format!("{s}Leg")), [0.0, -0.42, 0.0], false);
+            add(&format!("{s}Toe"), Some(&format!("{s}Foot")), [0.0, -0.05, 0.12], true);
+        }
+        add("Spine", Some("Hips"), [0.0, 0.1, 0.0], false);
+        add("Spine1", Some("Spine"), [0.0, 0.25, 0.0], false);
+        add("Neck", Some("Spine1"), [0.0, 0.2, 0.0], false);
+        add("Head", Some("Neck"), [0.0, 0.1, 0.0], false);
+        add("Head_End", Some("Head"), [0.0, 0.15, 0.0], true);
+        for (s, x) in [("Left", 1.0), ("Right", -1.0)] {
+            add(&format!("{s}Shoulder"), Some("Spine1"), [0.05 * x, 0.17, 0.0], false);
+            add(&format!("{s}Arm"), Some(&format!("{s}Shoulder")), [0.12 * x, 0.0, 0.0], false);
+            add(&format!("{s}ForeArm"), Some(&format!("{s}Arm")), [0.28 * x, 0.0, 0.0], false);
+            add(&format!("{s}Hand"), Some(&format!("{s}ForeArm")), [0.25 * x, 0.0, 0.0], false);
+            add(&format!("{s}Hand_End"), Some(&format!("{s}Hand")), [0.08 * x, 0.0, 0.0], true);
+        }
+        Skeleton { joints }
+    }
+
+    /// A walk-like clip on `body(unit)`: the root moves forward (+Z) at
+    /// `speed` units/s turning slowly, and every joint swings.
+    pub(crate) fn walk(unit: f64, frames: usize, speed: f64) -> Clip {
+        let skeleton = body(unit);
+        let nj = skeleton.joints.len();
+        let fps = 30.0;
+        let mut local_rot = Vec::new();
+        let mut local_trans = Vec::new();
+        for f in 0..frames {
+            let t = f as f64 / fps;
+            for (j, joint) in skeleton.joints.iter().enumerate() {
+                let ph = t * 6.0 + j as f64 * 0.7;
+                let (r, tr) = if j == 0 {
+                    let yaw = 0.3 * t;
+                    let r = DQuat::from_rotation_y(yaw) * DQuat::from_rotation_x(0.05 * ph.sin());
+                    (r, DVec3::new(0.2 * unit * t.sin(), unit * (0.95 + 0.02 * ph.cos()), speed * t))
+                } else if joint.end_site {
+                    (DQuat::IDENTITY, joint.offset)
+                } else {
+                    let r = DQuat::from_euler(glam::EulerRot::ZXY, 0.2 * ph.sin(), 0.4 * ph.cos(), 0.15 * (ph * 1.3).sin());
+                    (r, joint.offset)
+                };
+                local_rot.push(r);
+                local_trans.push(tr);
+            }
+        }
+        assert_eq!(local_rot.len(), frames * nj);
+        Clip { skeleton, fps, frames, local_rot, local_trans }
+    }
+
+    fn run(clip: &Clip, up: Option<UpAxis>) -> Analysis {
+        let map = resolve(&clip.skeleton, None, Path::new("t.bvh")).unwrap();
+        analyse(clip, &forward_kinematics(clip), &map, up, Path::new("t.bvh")).unwrap()
+    }
+
+    fn max_diff(a: &Analysis, b: &Analysis) -> f64 {
+        let mut m = 0.0f64;
+        for l in Level::ALL {
+            for (ra, rb) in a.features[&l].iter().zip(&b.features[&l]) {
+                for (x, y) in ra.iter().zip(rb) {
+                    m = m.max((x - y).abs());
+                }
+            }
+        }
+        m
+    }
+
+    /// Applies a world transform (rotation `q`, translation `t`) to a clip.
+    fn moved(clip: &Clip, q: DQuat, t: DVec3) -> Clip {
+        let mut c = clip.clone();
+        let nj = c.n_joints();
+        for f in 0..c.frames {
+            c.local_rot[f * nj] = q * c.local_rot[f * nj];
+            c.local_trans[f * nj] = q * c.local_trans[f * nj] + t;
+        }
+        c
+    }
+
+    #[test]
+    fn features_have_the_documented_shape() {
+        let a = run(&walk(1.0, 40, 1.3), None);
+        let dims: Vec<usize> = Level::ALL.iter().map(|l| a.features[l][0].len()).collect();
+        assert_eq!(dims, vec![6, 9, 15, 15, 6]);
+        assert!(Level::ALL.iter().all(|l| a.features[l].len() == 40));
+        assert_eq!(a.up, UpAxis::Y);
+        // Leg length: 0.45 + 0.42 units.
+        assert!((a.body_size - 0.87).abs() < 1e-9, "{}", a.body_size);
+    }
+
+    #[test]
+    fn rotating_about_up_and_translating_changes_nothing() {
+        let clip = walk(1.0, 50, 1.3);
+        let a = run(&clip, None);
+        for (yaw, t) in [(1.0, DVec3::new(3.0, 0.0, -7.0)), (-2.9, DVec3::new(-100.0, 0.5, 40.0)), (PI, DVec3::ZERO)] {
+            let b = run(&moved(&clip, DQuat::from_rotation_y(yaw), t), None);
+            let d = max_diff(&a, &b);
+            assert!(d < 1e-5, "yaw {yaw}: max feature difference {d}");
+        }
+        // A different height changes the L1 vertical? No: only velocities enter.
+        let b = run(&moved(&clip, DQuat::IDENTITY, DVec3::Y * 5.0), None);
+        assert!(max_diff(&a, &b) < 1e-9);
+    }
+
+    #[test]
+    fn units_and_z_up_do_not_change_features() {
+        let a = run(&walk(1.0, 40, 1.3), None);
+        // Centimetres (bones and speed ×100) give the same body-size features.
+        let b = run(&walk(100.0, 40, 130.0), None);
+        assert!(max_diff(&a, &b) < 1e-6, "{}", max_diff(&a, &b));
+        assert!((b.body_size - 87.0).abs() < 1e-6);
+        // The same clip stored Z-up is detected and turned back.
+        let z_up = moved(&walk(1.0, 40, 1.3), DQuat::from_rotation_x(FRAC_PI_2), DVec3::ZERO);
+        let c = run(&z_up, None);
+        assert_eq!(c.up, UpAxis::Z);
+        assert!(max_diff(&a, &c) < 1e-6, "{}", max_diff(&a, &c));
+        // Forcing the wrong axis does change them (the override is honoured).
+        let d = run(&z_up, Some(UpAxis::Y));
+        assert!(max_diff(&a, &d) > 0.1);
+    }
+
+    #[test]
+    fn root_velocity_is_in_the_heading_frame_in_body_sizes() {
+        let fps = 30.0;
+        let skeleton = body(2.0);
+        let nj = skeleton.joints.len();
+        let frames = 20;
+        // Walks along world +X at 3 units/s, facing +X (yaw +90°), no limb motion.
+        let mut c = Clip { skeleton, fps, frames, local_rot: vec![], local_trans: vec![] };
+        for f in 0..frames {
+            for (j, joint) in c.skeleton.joints.iter().enumerate() {
+                if j == 0 {
+                    c.local_rot.push(DQuat::from_rotation_y(FRAC_PI_2));
+                    c.local_trans.push(DVec3::new(3.0 * f as f64 / fps, 2.0, 0.0));
+                } else {
+                    c.local_rot.push(DQuat::IDENTITY);
+                    c.local_trans.push(joint.offset);
+                }
+            }
+        }
+        assert_eq!(c.local_rot.len(), frames * nj);
+        let a = run(&c, None);
+        let body_size = 2.0 * 0.87;
+        for row in &a.features[&Level::L1] {
+            assert!(row[0].abs() < 1e-9 && row[1].abs() < 1e-9, "{row:?}");
+            assert!((row[2] - 3.0 / body_size).abs() < 1e-9, "{row:?}");
+            assert!(row[3].abs() < 1e-9 && row[4].abs() < 1e-9 && row[5].abs() < 1e-9, "{row:?}");
+        }
+        // Standing still in a T-pose: every joint rotation is zero but the
+        // feet's, which turn from the shank (up) to the toe direction, 112.6°
+        // about the lateral axis.
+        let toe = DVec3::new(0.0, -0.05, 0.12).normalize();
+        let foot = DVec3::X * toe.dot(DVec3::Y).acos();
+        for l in &Level::ALL[1..] {
+            for row in &a.features[l] {
+                for (k, c) in (0..16).filter(|&c| CANON_JOINTS[c].level == *l).enumerate() {
+                    let v = DVec3::new(row[3 * k], row[3 * k + 1], row[3 * k + 2]);
+                    let want = if c == 9 || c == 10 { foot } else { DVec3::ZERO };
+                    assert!((v - want).length() < 1e-9, "{}: {v}", CANON_JOINTS[c].name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn turning_rate_is_the_yaw_rate() {
+        let mut c = walk(1.0, 30, 0.0);
+        let nj = c.n_joints();
+        for f in 0..c.frames {
+            c.local_rot[f * nj] = DQuat::from_rotation_y(0.8 * f as f64 / c.fps);
+        }
+        let a = run(&c, None);
+        for row in &a.features[&Level::L1] {
+            assert!((row[3] - 0.8).abs() < 1e-9, "{row:?}");
+        }
+    }
+
+    /// Re-expresses a clip with different joint axes: joint j's frame turned
+    /// by a constant `q_j` (W' = W·q_j), children's offsets and all local
+    /// rotations adapted, so the world positions stay the same. This is what
+    /// another exporter (another rest convention) would have written.
+    fn re_axed(clip: &Clip, seed: u64) -> Clip {
+        let mut rng = motion_model::rng::SplitMix64::new(seed);
+        let nj = clip.n_joints();
+        let q: Vec<DQuat> = (0..nj)
+            .map(|_| {
+                let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
+                DQuat::from_axis_angle(axis, rng.range(-PI, PI))
+            })
+            .collect();
+        let mut c = clip.clone();
+        for joint in c.skeleton.joints.iter_mut() {
+            if let Some(p) = joint.parent {
+                joint.offset = q[p].inverse() * joint.offset;
+            }
+        }
+        for f in 0..c.frames {
+            for j in 0..nj {
+                let k = f * nj + j;
+                match clip.skeleton.joints[j].parent {
+                    Some(p) => {
+                        c.local_rot[k] = q[p].inverse() * clip.local_rot[k] * q[j];
+                        c.local_trans[k] = q[p].inverse() * clip.local_trans[k];
+                    }
+                    None => c.local_rot[k] = clip.local_rot[k] * q[j],
+                }
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn other_rest_conventions_give_the_same_features() {
+        let clip = walk(1.0, 60, 1.3);
+        let a = run(&clip, None);
+        let other = re_axed(&clip, 7);
+        // Same positions...
+        let (fa, fb) = (forward_kinematics(&clip), forward_kinematics(&other));
+        let dp = fa.world_pos.iter().zip(&fb.world_pos).map(|(x, y)| (*x - *y).length()).fold(0.0, f64::max);
+        assert!(dp < 1e-9, "{dp}");
+        // ...but joint axes far from the original ones.
+        assert!(fa.world_rot.iter().zip(&fb.world_rot).any(|(x, y)| x.angle_between(*y) > 1.0));
+        let b = run(&other, None);
+        let d = max_diff(&a, &b);
+        assert!(d < 1e-6, "max feature difference {d}");
+        // Raw parent⁻¹·child rotations would differ a lot: the test can fail.
+        let raw = |fk: &Fk, f: usize| {
+            let (p, c) = (clip.skeleton.index_of("LeftUpLeg").unwrap(), clip.skeleton.index_of("LeftLeg").unwrap());
+            rotation_vector(fk.rot(f, p).inverse() * fk.rot(f, c))
+        };
+        assert!((raw(&fa, 10) - raw(&fb, 10)).length() > 0.1);
+    }
+
+    #[test]
+    fn euler_channels_crossing_180_give_a_continuous_track() {
+        // The left knee's X channel (flexion about the lateral axis) runs
+        // 150° → 210°, written as Euler angles wrapped into (−180°, 180°], as
+        // exporters do.
+        let mut c = walk(1.0, 61, 1.0);
+        let nj = c.n_joints();
+        let knee = c.skeleton.index_of("LeftLeg").unwrap();
+        let mut wrapped = Vec::new();
+        for f in 0..c.frames {
+            let mut deg = 150.0 + f as f64;
+            if deg > 180.0 {
+                deg -= 360.0;
+            }
+            wrapped.push(deg);
+            c.local_rot[f * nj + knee] = DQuat::from_euler(glam::EulerRot::ZXY, 0.1, deg.to_radians(), 0.2);
+        }
+        assert!(wrapped.windows(2).any(|w| (w[1] - w[0]).abs() > 300.0), "the channel does jump");
+        let a = run(&c, None);
+        let k = 0; // LKnee is the first joint of L3
+        let track: Vec<DVec3> =
+            a.features[&Level::L3].iter().map(|r| DVec3::new(r[3 * k], r[3 * k + 1], r[3 * k + 2])).collect();
+        let max_step = track.windows(2).map(|w| (w[1] - w[0]).length()).fold(0.0, f64::max);
+        assert!(max_step < 0.1, "largest frame-to-frame step {max_step} rad");
+        // And the angle really went past π.
+        assert!(track.iter().any(|v| v.length() > PI + 0.1), "{:?}", track.last());
+    }
+}
