@@ -1,1 +1,499 @@
-//! indextree (to be written)
+//! The motion index tree of Liu, Zhuang, Wu, Pan, "3D motion retrieval with
+//! motion index tree" (CVIU 2003): building it (§4, steps 1–4) and
+//! classifying a query down it by the k-Nearest-Neighbour vote (§5).
+//!
+//! ## Building (§4)
+//!
+//! [`build`] takes one distance matrix per level of the joint hierarchy
+//! (L1 = root … L5 = hands; `elastic` writes them) and partitions the
+//! library level by level:
+//!
+//! 1. The root's members (the whole library) are partitioned with
+//!    [`nncluster::nn_cluster`] on the **L1** distances.
+//! 2. Each resulting sub-set is partitioned on the **L2** distances
+//!    *restricted to its members* — the NN ranks are recomputed inside the
+//!    sub-set, as §4.1 defines them on "the library" being partitioned — and
+//!    so on down to **L5** (steps 2–3).
+//! 3. The sub-sets left after L5 are the leaves (step 4).
+//!
+//! Choices the paper leaves open, and what this crate does:
+//!
+//! * **Pass-through.** When a level yields a single cluster for a sub-set,
+//!   the sub-set is not given a one-child node: the same node tries the next
+//!   level. [`Node::level`] is the level that actually split the node, so
+//!   levels strictly increase along every path but may skip.
+//! * **Minimum leaf size** ([`BuildOptions::min_leaf`], default
+//!   [`DEFAULT_MIN_LEAF`] = 10, a result list's length): a sub-set with fewer
+//!   members is not split further and becomes a leaf, because a leaf that
+//!   cannot fill a result list forces the retrieval to top up from other
+//!   leaves anyway. Children of a split may be smaller (§4.1 only guarantees
+//!   clusters of ≥ 2).
+//! * **The "centroid" of a set of sequences** does not exist, so the centre of
+//!   a child is its **medoid**: the member with the least summed distance to
+//!   the other members, on the distances of the level that split the parent
+//!   (the distances a query will be compared with at that node); ties go to
+//!   the smaller motion index. The child's samples are its `s` members
+//!   nearest the medoid (the medoid first; ties by index), or all of them
+//!   when it has fewer than `s` ([`BuildOptions::s`], default
+//!   [`DEFAULT_S`] = 3).
+//! * **k** of the kNN vote ([`Settings::k`], default [`DEFAULT_K`] = 3) is
+//!   stored in `index.json` for the retrieval.
+//! * **Node order**: breadth-first, `nodes[0]` is the root; children are
+//!   ordered by their smallest member; `path` is `0.i.j…`, child positions.
+//!
+//! ## Classifying a query (§5)
+//!
+//! [`IndexTree::descend`] starts at the root; at a node split on level `l`
+//! it measures the query against every sample (`dist(l, motion)`), takes the
+//! `k` nearest (ties: smaller distance, then smaller motion index), and
+//! counts how many belong to each child (the decision function g_i = k_i).
+//! The child with most votes wins. **Vote ties** go to the child whose
+//! voters have the smaller summed distance, then to the child whose nearest
+//! sample (voter or not) is nearer, then to the earlier child. A motion
+//! passed as `exclude` (leave-one-out) is never measured and never votes.
+//!
+//! `beam = 1` is the paper. A wider beam keeps the `beam` best nodes per
+//! round, scored by the product of their vote shares along the path (ties:
+//! the parent's rank in the beam, then the child's rank in its parent's
+//! vote), until all are leaves. Every leaf then appears once in
+//! [`Descent::leaves`]: the beam's leaves first, then the others in
+//! **backtracking order** — a depth-first walk from the root that visits the
+//! children of every node already voted on in vote order (others in child
+//! order), so the siblings of the reached leaf come first, then its parent's
+//! siblings, and so on, using only votes already computed.
+//!
+//! ## `index.json`
+//!
+//! [`IndexTree`] serialised: ids, labels (from `motions.jsonl`), the nodes,
+//! and [`Settings`]: `s`, `k`, `min_leaf`, the [`nncluster::NnOptions`], the
+//! key-frame parameters (the `params` of the first `keyframes.jsonl`
+//! record), the match parameters per level (the JSON of each
+//! `dist-*.csv.params.json` sidecar that `elastic` writes, verbatim), and the
+//! paths of `motions.jsonl` and `keyframes.jsonl` — **relative to the folder
+//! holding `index.json`** (absolute when no relative path exists), resolved
+//! with [`IndexTree::resolve`]. The library's motions are not embedded.
+//!
+//! ```
+//! use indextree::{build, BuildOptions};
+//! use motion_model::{DistMatrix, Level};
+//! // Four motions: {0,1} and {2,3} far apart on every level.
+//! let x = [0.0, 1.0, 10.0, 11.5_f64];
+//! let ids: Vec<String> = (0..4).map(|i| format!("m{i}")).collect();
+//! let d: Vec<f64> = x.iter().flat_map(|a| x.iter().map(move |b| (a - b).abs())).collect();
+//! let m = DistMatrix::square(ids.clone(), d.clone());
+//! let levels = [m.clone(), m.clone(), m.clone(), m.clone(), m];
+//! let opts = BuildOptions { min_leaf: 2, s: 1, k: 1, ..Default::default() };
+//! let tree = build(ids, vec![None; 4], &levels, None, &opts).unwrap();
+//! assert_eq!(tree.nodes[0].children.len(), 2);
+//! // A query at 10.2 is nearest the sample of the second child.
+//! let got = tree.descend(1, 1, None, &mut |_level: Level, j: usize| (10.2 - x[j]).abs());
+//! assert_eq!(tree.nodes[got.reached[0]].members, vec![2, 3]);
+//! ```
+
+use motion_model::{DistMatrix, Level};
+use nncluster::{nn_cluster, NnOptions};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+pub mod show;
+
+/// Default samples per child.
+pub const DEFAULT_S: usize = 3;
+/// Default k of the kNN vote.
+pub const DEFAULT_K: usize = 3;
+/// Default minimum size of a sub-set that is still split.
+pub const DEFAULT_MIN_LEAF: usize = 10;
+
+#[derive(Debug, thiserror::Error)]
+pub enum IndexError {
+    #[error(transparent)]
+    Model(#[from] motion_model::Error),
+    /// Inputs that do not fit together (ids, sizes); the message names the
+    /// file where there is one.
+    #[error("{0}")]
+    Mismatch(String),
+    /// An `index.json` that is not a valid tree.
+    #[error("{path}: {msg}")]
+    Invalid { path: PathBuf, msg: String },
+}
+
+impl IndexError {
+    /// DESIGN.md exit code: 2 for bad input, 1 for runtime failures.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            IndexError::Model(e) => e.exit_code(),
+            IndexError::Mismatch(_) | IndexError::Invalid { .. } => 2,
+        }
+    }
+}
+
+impl From<IndexError> for motion_model::cli::CliError {
+    fn from(e: IndexError) -> Self {
+        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct IndexTree {
+    pub ids: Vec<String>,
+    pub labels: Vec<Option<String>>,
+    /// `nodes[0]` is the root; breadth-first.
+    pub nodes: Vec<Node>,
+    pub settings: Settings,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Node {
+    pub depth: usize,
+    /// The level whose distances split this node and classify a query at it;
+    /// `None` for a leaf.
+    pub level: Option<Level>,
+    /// Motion indices, sorted.
+    pub members: Vec<usize>,
+    /// Node indices.
+    pub children: Vec<usize>,
+    pub samples: Vec<Sample>,
+    /// e.g. `"0.2.1"`: the root, its third child, that one's second child.
+    pub path: String,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Sample {
+    pub motion: usize,
+    /// Node index of the child it represents.
+    pub child: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Settings {
+    /// `motions.jsonl`, relative to the folder of `index.json`.
+    pub motions: String,
+    /// `keyframes.jsonl`, relative to the folder of `index.json`.
+    pub keyframes: String,
+    pub keyframe_params: serde_json::Value,
+    /// `"L1"`…`"L5"`, `"body"` → the matrix's sidecar parameters.
+    pub match_params: BTreeMap<String, serde_json::Value>,
+    pub s: usize,
+    pub k: usize,
+    pub min_leaf: usize,
+    pub nn: NnOptions,
+}
+
+/// What [`build`] needs besides the matrices.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BuildOptions {
+    pub s: usize,
+    pub k: usize,
+    pub min_leaf: usize,
+    pub nn: NnOptions,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions { s: DEFAULT_S, k: DEFAULT_K, min_leaf: DEFAULT_MIN_LEAF, nn: NnOptions::default() }
+    }
+}
+
+/// The result of [`IndexTree::descend`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Descent {
+    /// Every leaf exactly once, best first: the beam's leaves in vote order,
+    /// then the rest in backtracking order (see the crate docs).
+    pub leaves: Vec<usize>,
+    /// Number of `dist()` calls.
+    pub evals: usize,
+    /// The beam's leaves.
+    pub reached: Vec<usize>,
+}
+
+/// Builds the tree of §4 (see the crate docs). `levels[i]` is the square
+/// matrix of level L(i+1); all matrices (and `body`, checked only) must have
+/// `ids` as rows and columns, in that order. The returned settings carry
+/// empty paths and null parameters: the caller (the binary) fills them in.
+pub fn build(
+    ids: Vec<String>,
+    labels: Vec<Option<String>>,
+    levels: &[DistMatrix; 5],
+    body: Option<&DistMatrix>,
+    opts: &BuildOptions,
+) -> Result<IndexTree, IndexError> {
+    let n = ids.len();
+    if labels.len() != n {
+        return Err(IndexError::Mismatch(format!("{} labels for {n} motions", labels.len())));
+    }
+    if n == 0 {
+        return Err(IndexError::Mismatch("the library is empty".into()));
+    }
+    if opts.s == 0 || opts.k == 0 {
+        return Err(IndexError::Mismatch("s and k must be at least 1".into()));
+    }
+    let named = levels.iter().zip(Level::ALL.iter().map(|l| l.name())).chain(body.map(|b| (b, "body")));
+    for (m, name) in named {
+        if !m.is_square() || m.cols != ids {
+            return Err(IndexError::Mismatch(format!("the {name} matrix's ids differ from the library's ({})", first_diff(&m.cols, &ids))));
+        }
+    }
+
+    let mut nodes = vec![Node { depth: 0, level: None, members: (0..n).collect(), children: vec![], samples: vec![], path: "0".into() }];
+    // (node, first level index to try), breadth-first.
+    let mut queue = std::collections::VecDeque::from([(0usize, 0usize)]);
+    while let Some((id, first)) = queue.pop_front() {
+        let members = nodes[id].members.clone();
+        if members.len() < opts.min_leaf.max(2) {
+            continue;
+        }
+        for li in first..5 {
+            let m = &levels[li];
+            let sub = m.submatrix(&members);
+            let c = nn_cluster(members.len(), &sub, &opts.nn);
+            if c.clusters.len() < 2 {
+                continue;
+            }
+            nodes[id].level = Some(Level::ALL[li]);
+            for (pos, cl) in c.clusters.iter().enumerate() {
+                let child_members: Vec<usize> = cl.iter().map(|&i| members[i]).collect();
+                let child = nodes.len();
+                let samples = centre_samples(m, &child_members, opts.s);
+                nodes[id].samples.extend(samples.into_iter().map(|motion| Sample { motion, child }));
+                nodes[id].children.push(child);
+                let path = format!("{}.{pos}", nodes[id].path);
+                nodes.push(Node { depth: nodes[id].depth + 1, level: None, members: child_members, children: vec![], samples: vec![], path });
+                queue.push_back((child, li + 1));
+            }
+            break;
+        }
+    }
+    let settings = Settings {
+        motions: String::new(),
+        keyframes: String::new(),
+        keyframe_params: serde_json::Value::Null,
+        match_params: BTreeMap::new(),
+        s: opts.s,
+        k: opts.k,
+        min_leaf: opts.min_leaf,
+        nn: opts.nn.clone(),
+    };
+    Ok(IndexTree { ids, labels, nodes, settings })
+}
+
+fn first_diff(a: &[String], b: &[String]) -> String {
+    if a.len() != b.len() {
+        return format!("{} ids vs {}", a.len(), b.len());
+    }
+    match a.iter().zip(b).position(|(x, y)| x != y) {
+        Some(i) => format!("position {}: '{}' vs '{}'", i + 1, a[i], b[i]),
+        None => "rows are not in the header's order".into(),
+    }
+}
+
+/// The medoid of `members` on `m` and the `s` members nearest it (medoid
+/// first).
+pub fn centre_samples(m: &DistMatrix, members: &[usize], s: usize) -> Vec<usize> {
+    let medoid = medoid(m, members);
+    let mut rest: Vec<usize> = members.iter().copied().filter(|&j| j != medoid).collect();
+    rest.sort_by(|&a, &b| m.get(medoid, a).total_cmp(&m.get(medoid, b)).then(a.cmp(&b)));
+    std::iter::once(medoid).chain(rest).take(s).collect()
+}
+
+/// The member with the least summed distance to the others (ties: smaller
+/// index).
+pub fn medoid(m: &DistMatrix, members: &[usize]) -> usize {
+    let cost = |i: usize| -> f64 { members.iter().filter(|&&j| j != i).map(|&j| m.get(i, j)).sum() };
+    let mut best = members[0];
+    let mut best_cost = cost(best);
+    for &i in &members[1..] {
+        let c = cost(i);
+        if c.total_cmp(&best_cost).is_lt() {
+            best = i;
+            best_cost = c;
+        }
+    }
+    best
+}
+
+/// One child's standing in a node's vote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChildVote {
+    pub child: usize,
+    pub votes: usize,
+    /// Sum of the distances of this child's voters.
+    pub voter_sum: f64,
+    /// Distance to this child's nearest sample (∞ when none was measured).
+    pub nearest: f64,
+}
+
+impl IndexTree {
+    /// Reads and checks an `index.json`.
+    pub fn load(path: &Path) -> Result<IndexTree, IndexError> {
+        let tree: IndexTree = motion_model::io::read_json(path)?;
+        tree.check().map_err(|msg| IndexError::Invalid { path: path.to_path_buf(), msg })?;
+        Ok(tree)
+    }
+
+    /// Structural invariants a query relies on: indices in range, children
+    /// after their parents, samples from the child they name, every motion
+    /// in exactly one leaf.
+    pub fn check(&self) -> Result<(), String> {
+        let n = self.ids.len();
+        if self.labels.len() != n {
+            return Err(format!("{} labels for {n} ids", self.labels.len()));
+        }
+        if self.nodes.is_empty() {
+            return Err("the tree has no nodes".into());
+        }
+        let mut in_leaf = vec![0usize; n];
+        for (i, node) in self.nodes.iter().enumerate() {
+            if node.members.iter().any(|&m| m >= n) {
+                return Err(format!("node {i} has a member out of range"));
+            }
+            if node.children.iter().any(|&c| c <= i || c >= self.nodes.len()) {
+                return Err(format!("node {i} has a child index out of order or range"));
+            }
+            if node.children.is_empty() != node.level.is_none() {
+                return Err(format!("node {i}: a level is given exactly to inner nodes"));
+            }
+            for smp in &node.samples {
+                if !node.children.contains(&smp.child) || self.nodes[smp.child].members.binary_search(&smp.motion).is_err() {
+                    return Err(format!("node {i}: sample {} does not belong to child {}", smp.motion, smp.child));
+                }
+            }
+            if node.children.is_empty() {
+                for &m in &node.members {
+                    in_leaf[m] += 1;
+                }
+            }
+        }
+        if let Some(m) = in_leaf.iter().position(|&c| c != 1) {
+            return Err(format!("motion {m} is in {} leaves", in_leaf[m]));
+        }
+        Ok(())
+    }
+
+    /// A path from `Settings` (`motions`, `keyframes`), which is relative to
+    /// the folder of `index.json`, as a path usable from here.
+    pub fn resolve(&self, index_path: &Path, rel: &str) -> PathBuf {
+        let p = Path::new(rel);
+        if p.is_absolute() || rel == "-" {
+            return p.to_path_buf();
+        }
+        match index_path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.join(p),
+            _ => p.to_path_buf(),
+        }
+    }
+
+    /// Leaf node indices, in node order.
+    pub fn leaves(&self) -> Vec<usize> {
+        (0..self.nodes.len()).filter(|&i| self.nodes[i].children.is_empty()).collect()
+    }
+
+    /// The §5 vote at an inner node, children best first. `dist` is called
+    /// through `measure`, which caches and counts.
+    pub fn vote(&self, node: usize, k: usize, exclude: Option<usize>, measure: &mut dyn FnMut(Level, usize) -> f64) -> Vec<ChildVote> {
+        let nd = &self.nodes[node];
+        let Some(level) = nd.level else { return vec![] };
+        let mut voters: Vec<(f64, usize, usize)> = nd
+            .samples
+            .iter()
+            .filter(|s| Some(s.motion) != exclude)
+            .map(|s| (measure(level, s.motion), s.motion, s.child))
+            .collect();
+        let mut standing: Vec<ChildVote> =
+            nd.children.iter().map(|&c| ChildVote { child: c, votes: 0, voter_sum: 0.0, nearest: f64::INFINITY }).collect();
+        let pos = |c: usize| nd.children.iter().position(|&x| x == c).expect("sample child is a child");
+        for &(d, _, c) in &voters {
+            let s = &mut standing[pos(c)];
+            if d.total_cmp(&s.nearest).is_lt() {
+                s.nearest = d;
+            }
+        }
+        voters.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for &(d, _, c) in voters.iter().take(k) {
+            let s = &mut standing[pos(c)];
+            s.votes += 1;
+            s.voter_sum += d;
+        }
+        // Stable sort: the last tie-break is the child order.
+        standing.sort_by(|a, b| b.votes.cmp(&a.votes).then(a.voter_sum.total_cmp(&b.voter_sum)).then(a.nearest.total_cmp(&b.nearest)));
+        standing
+    }
+
+    /// §5: classify down the tree by the kNN vote among each node's samples,
+    /// `dist(level, motion)` giving the query's distance to a library motion
+    /// on that level; `exclude` (leave-one-out) is never a voter. `beam = 1`
+    /// is the paper (a `beam` of 0 is taken as 1).
+    pub fn descend(&self, k: usize, beam: usize, exclude: Option<usize>, dist: &mut dyn FnMut(Level, usize) -> f64) -> Descent {
+        let beam = beam.max(1);
+        let mut cache: BTreeMap<(Level, usize), f64> = BTreeMap::new();
+        let mut measure = |l: Level, m: usize| *cache.entry((l, m)).or_insert_with(|| dist(l, m));
+        let mut voted: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+        // (score, node), in beam order.
+        let mut frontier: Vec<(f64, usize)> = vec![(1.0, 0)];
+        while frontier.iter().any(|&(_, nd)| !self.nodes[nd].children.is_empty()) {
+            // (score, parent rank, child rank, node)
+            let mut cand: Vec<(f64, usize, usize, usize)> = Vec::new();
+            for (r, &(score, nd)) in frontier.iter().enumerate() {
+                if self.nodes[nd].children.is_empty() {
+                    cand.push((score, r, 0, nd));
+                    continue;
+                }
+                let standing = self.vote(nd, k, exclude, &mut measure);
+                let total: usize = standing.iter().map(|s| s.votes).sum();
+                for (q, s) in standing.iter().enumerate() {
+                    let share = if total == 0 { 0.0 } else { s.votes as f64 / total as f64 };
+                    cand.push((score * share, r, q, s.child));
+                }
+                voted.insert(nd, standing.into_iter().map(|s| s.child).collect());
+            }
+            cand.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+            cand.truncate(beam);
+            frontier = cand.into_iter().map(|(s, _, _, nd)| (s, nd)).collect();
+        }
+        let reached: Vec<usize> = frontier.iter().map(|&(_, nd)| nd).collect();
+        let mut leaves = reached.clone();
+        let seen: BTreeSet<usize> = reached.iter().copied().collect();
+        let mut stack = vec![0usize];
+        while let Some(nd) = stack.pop() {
+            let node = &self.nodes[nd];
+            if node.children.is_empty() {
+                if !seen.contains(&nd) {
+                    leaves.push(nd);
+                }
+                continue;
+            }
+            let order = voted.get(&nd).unwrap_or(&node.children);
+            stack.extend(order.iter().rev());
+        }
+        drop(measure);
+        Descent { leaves, evals: cache.len(), reached }
+    }
+}
+
+/// `target` relative to the folder `base` (both made absolute first), or
+/// `target` as given when that is not possible (e.g. `-`, another drive).
+pub fn relative_path(base: &Path, target: &Path) -> String {
+    if motion_model::io::is_stdio(target) {
+        return "-".into();
+    }
+    let (Ok(b), Ok(t)) = (std::fs::canonicalize(base), std::fs::canonicalize(target)) else {
+        return target.to_string_lossy().into_owned();
+    };
+    let bc: Vec<_> = b.components().collect();
+    let tc: Vec<_> = t.components().collect();
+    let common = bc.iter().zip(&tc).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return t.to_string_lossy().into_owned();
+    }
+    let mut rel = PathBuf::new();
+    for _ in common..bc.len() {
+        rel.push("..");
+    }
+    for c in &tc[common..] {
+        rel.push(c);
+    }
+    rel.to_string_lossy().into_owned()
+}
+
+#[cfg(test)]
+mod tests;
