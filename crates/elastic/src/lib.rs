@@ -1,1 +1,492 @@
-//! elastic (to be written)
+//! # elastic — the distance between two motions
+//!
+//! Liu, Zhuang, Wu, Pan (CVIU 2003) compare motions by their key-frame
+//! sequences with an **elastic match** (§4.3):
+//!
+//! * Eq. 7, the frame distance `d(i,j) = √(Σ_k w_k (F1_ik − F2_jk)²)`, with
+//!   the level weights of key-framing (`motion_model::LevelWeights`). A
+//!   [`Seq`] folds √w into the features once, so `d` is a plain Euclidean
+//!   distance. On a single level the features are used unscaled (one level,
+//!   one weight: a constant factor that changes no ranking).
+//! * Eq. 8, the dynamic programme
+//!   `D_L(i,j) = d(i,j) + min{D_L(i−1,j), D_L(i−1,j−1), D_L(i−1,j−2)}` from
+//!   `D_L(1,b) = d(1,b)`, where b is the first frame of M2 within the
+//!   boundary threshold of M1's first frame and the path ends at e, the last
+//!   frame within the threshold of M1's last frame.
+//! * Eq. 6, `D = ½(D_L + D_R)`, D_R being D_L with the motions' roles
+//!   swapped — so D is symmetric.
+//!
+//! [`elastic_match`] is that definition written plainly in f64;
+//! [`distance`] is the fast version every stage uses, tested equal to it
+//! (1e-5 relative), and [`distance_bounded`] adds exact early abandoning.
+//! [`Metric`] also offers the baselines of §6.2 — NC (distance of the
+//! key-frame centroids) and NN (each key-frame's distance to the nearest
+//! key-frame of the other motion, summed, symmetrised ½(a→b + b→a)) — and
+//! plain DTW exactly as dtaidistance 2.5.1's `dtw_ndim.distance` (square
+//! root of the least sum of squared frame differences, steps (1,0), (0,1),
+//! (1,1); tested against vectors it produced, `testdata/`).
+//!
+//! ## Choices where the paper is silent
+//!
+//! * **Threshold.** [`Threshold::Relative`]`(ρ)` (the default, ρ =
+//!   [`DEFAULT_RHO`]) applies to each boundary row `r = d(1,·)` (or
+//!   `d(N,·)`) the threshold `min r + ρ·(mean r − min r)`: the paper's
+//!   absolute threshold depends on the units and the number of dimensions
+//!   of the features, a row-relative one does not, and it is still a
+//!   function of the two motions only. [`Threshold::Absolute`] is the
+//!   paper's literal form. See the `elastic` binary's `--threshold-*`.
+//! * **No frame within the threshold**: the threshold is raised to the
+//!   row's minimum, so b is the first nearest frame and the candidate ends
+//!   are the nearest frames. (With the relative form this never arises.)
+//! * **e before b, or e out of reach** (N rows advance at most 2(N−1)
+//!   frames): the path ends at the last candidate end it can reach; if it
+//!   can reach none, at the cheapest cell of the last row it can reach (an
+//!   open end). Every pair thus gets a finite distance.
+//! * **One-frame sequences**: the path is the single cell (1, b).
+//! * **Very different lengths** need nothing special beyond the rule above:
+//!   the long side repeats frames with step (i−1, j); the short side skips
+//!   at most one frame per step and may end open.
+//! * **Normalisation** (`normalise`, off by default — the paper's sum): each
+//!   half divided by the number of frames it sums, `½(D_L/N + D_R/M)`, since
+//!   the raw sum favours short key-frame sequences. `retrieve eval` measures
+//!   which default serves retrieval better; the same flag applies to NN.
+//! * **Which frames**: the key-frames of the level (default, as the paper),
+//!   or all frames ([`Frames::All`]).
+//!
+//! ## Speed
+//!
+//! The sequences are contiguous f32 with a transposed, zero-padded copy. A
+//! tile of up to 4 rows × 16 frames of squared distances is computed at once
+//! (AVX2+FMA when the CPU has it, a scalar loop with `f32::mul_add`
+//! otherwise; both sum the dimensions in the same order, so they give the
+//! same bits). Frame distances are accumulated in f32 (`√` in f32), the
+//! dynamic programmes in f64, so that sums over hundreds of key-frames lose
+//! nothing. Each row of an elastic path holds exactly one cell and costs
+//! are ≥ 0, so a row minimum above the best distance so far ends a match
+//! without changing any ranking ([`distance_bounded`], [`rank`]); DTW
+//! crosses every row too and abandons the same way. D_L and D_R share one
+//! table of frame distances. The boundary rows are computed in f64 by both
+//! implementations, so the fast path always picks the reference's b and e.
+//!
+//! ```
+//! use elastic::{distance, MatchParams, Metric, Seq};
+//! let walk = Seq::from_rows(&[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
+//! let slow = Seq::from_rows(&[[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [1.5, 0.0], [2.0, 0.0]]);
+//! let p = MatchParams::default();
+//! let d = distance(&walk, &slow, &p);
+//! assert_eq!(d, distance(&slow, &walk, &p));
+//! assert_eq!(distance(&walk, &walk, &p), 0.0);
+//! let dtw = MatchParams { metric: Metric::Dtw, ..MatchParams::default() };
+//! assert!((distance(&walk, &slow, &dtw) - 0.5f64.sqrt()).abs() < 1e-6);
+//! ```
+
+mod baselines;
+mod dtw;
+mod elastic;
+pub mod kernel;
+pub mod load;
+mod seq;
+pub mod shard;
+
+pub use baselines::nn_reference;
+pub use dtw::dtw_reference;
+pub use elastic::elastic_match;
+pub use seq::{prepare, Seq};
+
+use motion_model::{LevelSel, LevelWeights};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// The default ρ of [`Threshold::Relative`] (see the crate docs for how it
+/// was chosen).
+pub const DEFAULT_RHO: f64 = 0.25;
+
+/// Which distance between two frame sequences.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Metric {
+    /// The elastic match of §4.3 (Eqs. 6–8).
+    Elastic,
+    /// Nearest centre (§6.2): distance of the key-frame centroids.
+    Nc,
+    /// Nearest neighbour (§6.2): summed nearest key-frame distances, symmetrised.
+    Nn,
+    /// Plain DTW as dtaidistance's `dtw_ndim.distance`.
+    Dtw,
+}
+
+impl Metric {
+    pub const ALL: [Metric; 4] = [Metric::Elastic, Metric::Nc, Metric::Nn, Metric::Dtw];
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::Elastic => "elastic",
+            Metric::Nc => "nc",
+            Metric::Nn => "nn",
+            Metric::Dtw => "dtw",
+        }
+    }
+}
+
+impl fmt::Display for Metric {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Metric {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Metric::ALL
+            .into_iter()
+            .find(|m| m.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown metric '{s}' (expected elastic, nc, nn or dtw)"))
+    }
+}
+
+/// The boundary threshold of §4.3 that places b and e.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Threshold {
+    /// The paper's form: a frame distance, in the units of the features.
+    Absolute(f64),
+    /// `min + ρ·(mean − min)` of each boundary row of frame distances.
+    Relative(f64),
+}
+
+/// Which frames of a motion are matched.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Frames {
+    /// The key-frames of the level (or of the body), as in the paper.
+    Keyframes,
+    /// Every frame.
+    All,
+}
+
+/// Everything a distance depends on besides the two motions. Stored beside
+/// every matrix (`<csv>.params.json`) so a query is matched exactly as the
+/// library was.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MatchParams {
+    pub metric: Metric,
+    /// Level weights of the full-body frame distance (Eq. 7); unused on a
+    /// single level.
+    pub weights: LevelWeights,
+    /// Boundary threshold (elastic only).
+    pub threshold: Threshold,
+    /// Divide each half of Eq. 6 (and of NN) by its number of frames.
+    pub normalise: bool,
+    pub frames: Frames,
+}
+
+impl Default for MatchParams {
+    /// Elastic match, default level weights (1, 0.8, 0.6, 0.4, 0.2),
+    /// relative threshold ρ = [`DEFAULT_RHO`], no normalisation (the paper's
+    /// sum), key-frames.
+    fn default() -> Self {
+        MatchParams {
+            metric: Metric::Elastic,
+            weights: LevelWeights::default(),
+            threshold: Threshold::Relative(DEFAULT_RHO),
+            normalise: false,
+            frames: Frames::Keyframes,
+        }
+    }
+}
+
+impl MatchParams {
+    /// Checks the numbers a user can get wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        match self.threshold {
+            Threshold::Absolute(t) if !(t.is_finite() && t >= 0.0) => {
+                return Err(format!("absolute threshold must be a finite number ≥ 0, got {t}"))
+            }
+            Threshold::Relative(r) if !(r.is_finite() && r >= 0.0) => {
+                return Err(format!("relative threshold must be a finite number ≥ 0, got {r}"))
+            }
+            _ => {}
+        }
+        if self.weights.0.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || self.weights.0.iter().all(|&w| w == 0.0) {
+            return Err(format!("level weights must be ≥ 0 and not all zero, got {:?}", self.weights.0));
+        }
+        Ok(())
+    }
+}
+
+/// The distance of `a` and `b` under `params.metric`.
+///
+/// # Panics
+/// If the sequences differ in dimension (they come from different levels).
+pub fn distance(a: &Seq, b: &Seq, params: &MatchParams) -> f64 {
+    distance_bounded(a, b, params, f64::INFINITY).expect("an unbounded distance is never abandoned")
+}
+
+/// [`distance`] with exact early abandoning: `None` only when the distance
+/// is above `bound`; otherwise `Some` of exactly [`distance`]'s value.
+pub fn distance_bounded(a: &Seq, b: &Seq, params: &MatchParams, bound: f64) -> Option<f64> {
+    assert_eq!(a.dim(), b.dim(), "sequences of different feature dimensions");
+    let within = |d: f64| (d <= bound).then_some(d);
+    // The abandoning tests inside the matches are lower bounds; the final
+    // comparison makes `None` exactly "above the bound".
+    match params.metric {
+        Metric::Elastic => elastic::elastic_fast(a, b, params.threshold, params.normalise, bound).and_then(within),
+        Metric::Dtw => dtw::dtw_fast(a, b, bound).and_then(within),
+        Metric::Nc => within(baselines::nc(a, b)),
+        Metric::Nn => within(baselines::nn(a, b, params.normalise)),
+    }
+}
+
+/// Rows `rows` of the distance matrix of `seqs`, row-major
+/// (`rows.len() × seqs.len()`), in parallel. Pairs with both ends inside
+/// `rows` are computed once and mirrored; every distance is symmetric bit
+/// for bit, so a block of rows equals the same rows of the full matrix and
+/// the result is the same for any thread count. `progress` advances by one
+/// per row.
+pub fn matrix(
+    seqs: &[Seq],
+    rows: std::ops::Range<usize>,
+    params: &MatchParams,
+    progress: Option<&indicatif::ProgressBar>,
+) -> Vec<f64> {
+    let n = seqs.len();
+    assert!(rows.end <= n, "rows beyond the library");
+    let r0 = rows.start;
+    let block: Vec<Vec<f64>> = rows
+        .clone()
+        .into_par_iter()
+        .map(|i| {
+            let row = (0..n)
+                .map(|j| if rows.contains(&j) && j < i { 0.0 } else { distance(&seqs[i], &seqs[j], params) })
+                .collect();
+            if let Some(p) = progress {
+                p.inc(1);
+            }
+            row
+        })
+        .collect();
+    let mut out = Vec::with_capacity(rows.len() * n);
+    for (bi, row) in block.iter().enumerate() {
+        let i = r0 + bi;
+        out.extend((0..n).map(|j| if rows.contains(&j) && j < i { block[j - r0][i] } else { row[j] }));
+    }
+    out
+}
+
+/// One query against a library, in parallel: the query's row.
+pub fn query_row(query: &Seq, library: &[Seq], params: &MatchParams) -> Vec<f64> {
+    library.par_iter().map(|s| distance(query, s, params)).collect()
+}
+
+/// The `k` nearest members of `library` to `query`, nearest first, ties by
+/// index, with exact early abandoning against the k-th best so far: the
+/// same list as sorting every [`distance`]. `skip` leaves one member out
+/// (leave-one-out). Sequential, so that it can run inside a parallel loop
+/// over queries.
+pub fn rank(query: &Seq, library: &[Seq], params: &MatchParams, k: usize, skip: Option<usize>) -> Vec<(usize, f64)> {
+    let mut best: Vec<(usize, f64)> = Vec::with_capacity(k + 1);
+    if k == 0 {
+        return best;
+    }
+    for (j, s) in library.iter().enumerate() {
+        if Some(j) == skip {
+            continue;
+        }
+        let bound = if best.len() == k { best[k - 1].1 } else { f64::INFINITY };
+        if let Some(d) = distance_bounded(query, s, params, bound) {
+            let pos = best.partition_point(|&(bj, bd)| bd < d || (bd == d && bj < j));
+            if pos < k {
+                best.insert(pos, (j, d));
+                best.truncate(k);
+            }
+        }
+    }
+    best
+}
+
+/// Errors of the library and the binary. Each names the file (and line)
+/// it concerns.
+#[derive(Debug, thiserror::Error)]
+pub enum ElasticError {
+    #[error(transparent)]
+    File(#[from] motion_model::Error),
+    /// Inputs that disagree with each other or bad usage (exit 2).
+    #[error("{0}")]
+    Input(String),
+}
+
+impl ElasticError {
+    /// 2 for bad input or usage, 1 for a failing read or write.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            ElasticError::File(e) => e.exit_code(),
+            ElasticError::Input(_) => 2,
+        }
+    }
+}
+
+/// What `elastic matrix` writes beside its CSV: the level and the resolved
+/// parameters, copied into index.json by indextree.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sidecar {
+    pub level: LevelSel,
+    #[serde(flatten)]
+    pub params: MatchParams,
+}
+
+/// `dist.csv` → `dist.csv.params.json`.
+pub fn sidecar_path(csv: &Path) -> PathBuf {
+    let mut s = csv.as_os_str().to_owned();
+    s.push(".params.json");
+    PathBuf::from(s)
+}
+
+/// Reads the sidecar of a matrix; `None` when there is none.
+pub fn read_sidecar(csv: &Path) -> Result<Option<Sidecar>, ElasticError> {
+    let p = sidecar_path(csv);
+    if !p.exists() {
+        return Ok(None);
+    }
+    let s: Sidecar = motion_model::io::read_json(&p)?;
+    s.params.validate().map_err(|m| ElasticError::Input(format!("{}: {m}", p.display())))?;
+    Ok(Some(s))
+}
+
+/// The parameters a matrix was computed with, from its sidecar; `None` when
+/// there is none.
+pub fn read_params_sidecar(csv: &Path) -> Result<Option<MatchParams>, ElasticError> {
+    Ok(read_sidecar(csv)?.map(|s| s.params))
+}
+
+/// Writes the sidecar of `csv` atomically (nothing for stdout).
+pub fn write_sidecar(csv: &Path, sidecar: &Sidecar) -> Result<(), ElasticError> {
+    if motion_model::io::is_stdio(csv) {
+        return Ok(());
+    }
+    Ok(motion_model::io::write_json(&sidecar_path(csv), sidecar)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use motion_model::rng::SplitMix64;
+
+    fn random_seqs(seed: u64, count: usize, dim: usize) -> Vec<Seq> {
+        let mut rng = SplitMix64::new(seed);
+        (0..count)
+            .map(|_| {
+                let len = 1 + rng.below(30);
+                let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
+                Seq::from_rows(&rows)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn params_serde_names_and_round_trip() {
+        let p = MatchParams::default();
+        let v = serde_json::to_value(&p).unwrap();
+        assert_eq!(v["metric"], "elastic");
+        assert_eq!(v["threshold"]["relative"], DEFAULT_RHO);
+        assert_eq!(v["frames"], "keyframes");
+        let s = Sidecar { level: LevelSel::Body, params: MatchParams { metric: Metric::Dtw, ..p } };
+        let js = serde_json::to_string(&s).unwrap();
+        assert!(js.contains(r#""level":"body""#) && js.contains(r#""metric":"dtw""#), "{js}");
+        assert_eq!(serde_json::from_str::<Sidecar>(&js).unwrap(), s);
+        for m in Metric::ALL {
+            assert_eq!(m.name().parse::<Metric>().unwrap(), m);
+            assert_eq!(serde_json::to_value(m).unwrap(), m.name());
+        }
+        assert!("euclid".parse::<Metric>().is_err());
+        assert!(MatchParams { threshold: Threshold::Relative(-1.0), ..MatchParams::default() }.validate().is_err());
+    }
+
+    #[test]
+    fn every_metric_is_a_semimetric_and_the_fast_paths_equal_the_references() {
+        let seqs = random_seqs(11, 12, 9);
+        for metric in Metric::ALL {
+            for normalise in [false, true] {
+                let p = MatchParams { metric, normalise, ..MatchParams::default() };
+                for a in &seqs {
+                    assert_eq!(distance(a, a, &p), 0.0, "{metric}");
+                    for b in &seqs {
+                        let d = distance(a, b, &p);
+                        assert!(d >= 0.0 && d.is_finite());
+                        assert_eq!(d.to_bits(), distance(b, a, &p).to_bits(), "{metric} not symmetric");
+                        let r = match metric {
+                            Metric::Elastic => elastic_match(a, b, p.threshold, normalise),
+                            Metric::Dtw => dtw_reference(a, b),
+                            Metric::Nn => nn_reference(a, b, normalise),
+                            Metric::Nc => d,
+                        };
+                        assert!((d - r).abs() <= 1e-5 * r.max(1e-9), "{metric}: fast {d} vs reference {r}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bounded_is_exact() {
+        let seqs = random_seqs(5, 10, 20);
+        for metric in Metric::ALL {
+            let p = MatchParams { metric, ..MatchParams::default() };
+            for a in &seqs {
+                for b in &seqs {
+                    let d = distance(a, b, &p);
+                    assert_eq!(distance_bounded(a, b, &p, d), Some(d));
+                    assert_eq!(distance_bounded(a, b, &p, f64::INFINITY), Some(d));
+                    if d > 0.0 {
+                        let below = d * (1.0 - 1e-12);
+                        assert_eq!(distance_bounded(a, b, &p, below), None, "{metric}");
+                        assert_eq!(distance_bounded(a, b, &p, d * 0.5), None, "{metric}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn matrix_blocks_equal_the_full_matrix_and_rank_equals_sorting() {
+        let seqs = random_seqs(9, 17, 6);
+        let p = MatchParams::default();
+        let n = seqs.len();
+        let full = matrix(&seqs, 0..n, &p, None);
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(full[i * n + j].to_bits(), distance(&seqs[i], &seqs[j], &p).to_bits());
+            }
+        }
+        let mut blocks = matrix(&seqs, 0..5, &p, None);
+        blocks.extend(matrix(&seqs, 5..6, &p, None));
+        blocks.extend(matrix(&seqs, 6..n, &p, None));
+        assert_eq!(blocks, full);
+        assert_eq!(query_row(&seqs[3], &seqs, &p), full[3 * n..4 * n].to_vec());
+        for q in 0..n {
+            let mut all: Vec<(usize, f64)> = (0..n).filter(|&j| j != q).map(|j| (j, full[q * n + j])).collect();
+            all.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+            for k in [1, 3, n] {
+                let want: Vec<_> = all.iter().copied().take(k).collect();
+                assert_eq!(rank(&seqs[q], &seqs, &p, k, Some(q)), want);
+            }
+        }
+    }
+
+    #[test]
+    fn vector_kernel_equals_scalar_bit_for_bit() {
+        let seqs = random_seqs(1, 6, 45);
+        for a in &seqs {
+            for b in &seqs {
+                for rows in 1..=kernel::TILE.min(a.len()) {
+                    let mut x = vec![0.0f32; rows * b.len_pad];
+                    let mut y = vec![1.0f32; rows * b.len_pad];
+                    kernel::sq_dists(a, 0, rows, b, &mut x);
+                    kernel::scalar_sq_dists(a, 0, rows, b, &mut y);
+                    assert_eq!(x, y);
+                }
+            }
+        }
+    }
+}

@@ -1,4 +1,266 @@
-fn main() {
-    eprintln!("elastic: not built yet");
-    std::process::exit(1);
+//! `elastic`: distance matrices between motions (elastic match, NC, NN,
+//! DTW), sharded by rows, and one query against a library. The algorithms
+//! live in the library; this only reads arguments.
+
+use clap::{Args, Parser, Subcommand};
+use elastic::load::{load_library, read_keyframes};
+use elastic::shard::{merge, Shard};
+use elastic::{
+    matrix, prepare, query_row, write_sidecar, ElasticError, Frames, MatchParams, Metric, Sidecar,
+    Threshold,
+};
+use motion_model::cli::{progress, run, CliError};
+use motion_model::{DistMatrix, LevelSel, LevelWeights, Motion};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "elastic",
+    version,
+    about = "Distances between motions: the elastic match of Liu et al. 2003 (Eqs. 6–8), NC, NN and DTW",
+    long_about = "Distances between motions: the elastic match of Liu et al. 2003 (§4.3, Eqs. 6–8) and the \
+                  baselines NC, NN (§6.2) and plain DTW (as dtaidistance's dtw_ndim.distance), as N×N CSV \
+                  matrices, sharded by rows for several machines.\n\n\
+                  Example:\n  elastic matrix --level body --metric elastic --motions motions.jsonl \
+                  --keyframes keyframes.jsonl -o dist-body.csv"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// The distance matrix of a library (or a block of its rows with --shard).
+    ///
+    /// Writes the CSV (header id,<id_1>,…,<id_N>; rows in motions.jsonl's
+    /// order) and, beside it, <OUT>.params.json: the level and the resolved
+    /// match parameters, which `merge` and indextree carry on.
+    ///
+    /// Example: elastic matrix --level L1 --metric elastic --motions motions.jsonl
+    /// --keyframes keyframes.jsonl --shard 0/4 -j 8 -o dist-L1.part0.csv
+    Matrix {
+        #[command(flatten)]
+        lib: LibArgs,
+        /// Compute only block I of N (0-based I) of the rows, under the full
+        /// header; join the blocks with `elastic merge`. Example: --shard 0/4.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<Shard>,
+        /// Worker threads (default: all cores). The output is the same for any number.
+        #[arg(short = 'j', long, value_name = "N")]
+        jobs: Option<usize>,
+        /// Output CSV, or - for stdout (then no .params.json is written).
+        #[arg(short = 'o', long, value_name = "OUT")]
+        output: PathBuf,
+    },
+    /// Joins shards into exactly the bytes of the unsharded matrix.
+    ///
+    /// The shards must share one header and cover every row once; their
+    /// .params.json files, when present, must agree and are merged too.
+    ///
+    /// Example: elastic merge -o dist-L1.csv dist-L1.part*.csv
+    Merge {
+        /// Output CSV, or - for stdout.
+        #[arg(short = 'o', long, value_name = "OUT")]
+        output: PathBuf,
+        /// Shard files, in any order.
+        #[arg(required = true, value_name = "SHARD")]
+        shards: Vec<PathBuf>,
+    },
+    /// One query against a library: a one-row CSV under the library's header.
+    ///
+    /// Example: elastic query --level body --motions motions.jsonl --keyframes keyframes.jsonl
+    /// --query-motion q.jsonl --query-keyframes q-kf.jsonl -o -
+    Query {
+        #[command(flatten)]
+        lib: LibArgs,
+        /// A motion of the library as the query (its own distance is 0).
+        #[arg(long, value_name = "ID", conflicts_with = "query_motion")]
+        query_id: Option<String>,
+        /// A motions.jsonl file whose first motion is the query.
+        #[arg(long, value_name = "FILE", required_unless_present = "query_id")]
+        query_motion: Option<PathBuf>,
+        /// Key-frames of the query (keyframes.jsonl form); needed with
+        /// --query-motion unless --all-frames.
+        #[arg(long, value_name = "FILE", requires = "query_motion")]
+        query_keyframes: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(short = 'j', long, value_name = "N")]
+        jobs: Option<usize>,
+        /// Output CSV, or - for stdout.
+        #[arg(short = 'o', long, value_name = "OUT", default_value = "-")]
+        output: PathBuf,
+    },
+}
+
+#[derive(Args)]
+struct LibArgs {
+    /// Level to compare: L1 … L5 (one level's features, unweighted) or body
+    /// (all levels, weighted by --weights). Example: --level body.
+    #[arg(long, value_name = "LEVEL")]
+    level: LevelSel,
+    /// elastic (§4.3), nc (nearest centre), nn (nearest neighbour) or dtw
+    /// (as dtaidistance's dtw_ndim.distance). Example: --metric dtw.
+    #[arg(long, value_name = "METRIC", default_value = "elastic")]
+    metric: Metric,
+    /// motions.jsonl (one motion per line, from mocap-parse).
+    #[arg(long, value_name = "FILE")]
+    motions: PathBuf,
+    /// keyframes.jsonl (from keyframe); not needed with --all-frames.
+    #[arg(long, value_name = "FILE", required_unless_present = "all_frames")]
+    keyframes: Option<PathBuf>,
+    /// Boundary threshold relative to each boundary row of frame distances:
+    /// min + R·(mean − min). Default 0.25. Example: --threshold-rel 0.5.
+    #[arg(long, value_name = "R", conflicts_with = "threshold_abs")]
+    threshold_rel: Option<f64>,
+    /// Absolute boundary threshold (the paper's form), in feature units.
+    /// Example: --threshold-abs 0.3.
+    #[arg(long, value_name = "T")]
+    threshold_abs: Option<f64>,
+    /// Divide each half of the distance by its number of frames
+    /// (½(D_L/N + D_R/M)); elastic and nn only. Off by default (the paper).
+    #[arg(long)]
+    normalise: bool,
+    /// Level weights w1,…,w5 of the full-body distance (Eq. 7).
+    /// Default 1,0.8,0.6,0.4,0.2. Example: --weights 1,1,1,1,1.
+    #[arg(long, value_name = "W1,…,W5", value_parser = LevelWeights::parse)]
+    weights: Option<LevelWeights>,
+    /// Match every frame instead of the key-frames.
+    #[arg(long)]
+    all_frames: bool,
+    /// Take all match parameters from a .params.json written by `elastic
+    /// matrix` (overrides the options above), so a query is matched exactly
+    /// as the library was. Example: --params dist-body.csv.params.json.
+    #[arg(long, value_name = "FILE")]
+    params: Option<PathBuf>,
+}
+
+impl LibArgs {
+    fn resolve(&self) -> Result<(LevelSel, MatchParams), CliError> {
+        if let Some(p) = &self.params {
+            let s: Sidecar = motion_model::io::read_json(p)?;
+            s.params.validate().map_err(|m| CliError::input(format!("{}: {m}", p.display())))?;
+            if s.level != self.level {
+                return Err(CliError::input(format!(
+                    "{}: parameters are for level {}, not {}",
+                    p.display(),
+                    s.level,
+                    self.level
+                )));
+            }
+            return Ok((s.level, s.params));
+        }
+        let d = MatchParams::default();
+        let params = MatchParams {
+            metric: self.metric,
+            weights: self.weights.unwrap_or(d.weights),
+            threshold: match (self.threshold_abs, self.threshold_rel) {
+                (Some(t), _) => Threshold::Absolute(t),
+                (None, Some(r)) => Threshold::Relative(r),
+                (None, None) => d.threshold,
+            },
+            normalise: self.normalise,
+            frames: if self.all_frames { Frames::All } else { Frames::Keyframes },
+        };
+        params.validate().map_err(CliError::input)?;
+        Ok((self.level, params))
+    }
+}
+
+fn err(e: ElasticError) -> CliError {
+    CliError { code: e.exit_code(), msg: e.to_string() }
+}
+
+fn threads(jobs: Option<usize>) -> Result<(), CliError> {
+    if let Some(j) = jobs {
+        if j == 0 {
+            return Err(CliError::input("-j needs at least 1 thread"));
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(j).build_global().map_err(CliError::runtime)?;
+    }
+    Ok(())
+}
+
+fn write_matrix(path: &Path, m: &DistMatrix, sidecar: Option<&Sidecar>) -> Result<(), CliError> {
+    // The sidecar goes first: a CSV never exists without its parameters.
+    if let Some(s) = sidecar {
+        write_sidecar(path, s).map_err(err)?;
+    }
+    m.write(path)?;
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    run("elastic", || match cli.cmd {
+        Cmd::Matrix { lib, shard, jobs, output } => {
+            threads(jobs)?;
+            let (level, params) = lib.resolve()?;
+            let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, &params).map_err(err)?;
+            let n = l.ids.len();
+            let rows = shard.map_or(0..n, |s| s.rows(n));
+            let pb = progress(rows.len() as u64, &format!("{level} {}", params.metric));
+            let data = matrix(&l.seqs, rows.clone(), &params, Some(&pb));
+            pb.finish_and_clear();
+            let m = DistMatrix { rows: l.ids[rows].to_vec(), cols: l.ids, data };
+            write_matrix(&output, &m, Some(&Sidecar { level, params }))
+        }
+        Cmd::Merge { output, shards } => {
+            let (m, sidecar) = merge(&shards).map_err(err)?;
+            write_matrix(&output, &m, sidecar.as_ref())
+        }
+        Cmd::Query { lib, query_id, query_motion, query_keyframes, jobs, output } => {
+            threads(jobs)?;
+            let (level, params) = lib.resolve()?;
+            let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, &params).map_err(err)?;
+            let (qid, q) = match (query_id, query_motion) {
+                (Some(id), _) => {
+                    let i = l.ids.iter().position(|x| *x == id).ok_or_else(|| {
+                        CliError::input(format!("query id '{id}' is not in {}", lib.motions.display()))
+                    })?;
+                    (id, l.seqs[i].clone())
+                }
+                (None, Some(qm)) => {
+                    let motions: Vec<Motion> = motion_model::io::read_jsonl(&qm)?;
+                    let m = motions
+                        .into_iter()
+                        .next()
+                        .ok_or_else(|| CliError::input(format!("{}: no motion", qm.display())))?;
+                    m.validate().map_err(|e| CliError::input(format!("{}:1: {e}", qm.display())))?;
+                    let kf = match (&query_keyframes, params.frames) {
+                        (Some(kp), _) => {
+                            let map = read_keyframes(kp).map_err(err)?;
+                            let (line, kf) = map.get(&m.id).cloned().ok_or_else(|| {
+                                CliError::input(format!("{}: no key-frames for query '{}'", kp.display(), m.id))
+                            })?;
+                            kf.validate(m.frames).map_err(|e| CliError::input(format!("{}:{line}: {e}", kp.display())))?;
+                            kf
+                        }
+                        (None, Frames::All) => serde_json::from_value(serde_json::json!({
+                            "id": m.id, "method": "", "keyframes": {}
+                        }))
+                        .map_err(CliError::runtime)?,
+                        (None, Frames::Keyframes) => {
+                            return Err(CliError::input("--query-motion needs --query-keyframes unless --all-frames"))
+                        }
+                    };
+                    let q = prepare(&m, &kf, level, &params);
+                    if q.dim() != l.seqs[0].dim() {
+                        return Err(CliError::input(format!(
+                            "{}: query has {} {level} features per frame, the library {}",
+                            qm.display(),
+                            q.dim(),
+                            l.seqs[0].dim()
+                        )));
+                    }
+                    (m.id, q)
+                }
+                (None, None) => return Err(CliError::input("give --query-id or --query-motion")),
+            };
+            let data = query_row(&q, &l.seqs, &params);
+            let m = DistMatrix { rows: vec![qid], cols: l.ids, data };
+            write_matrix(&output, &m, None)
+        }
+    })
 }

@@ -1,0 +1,401 @@
+//! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
+
+use crate::kernel::{sq_dists, TILE};
+use crate::{Seq, Threshold};
+
+/// Eq. 7 on prepared rows, in f64: the reference frame distance, and the one
+/// both implementations use to place the boundaries b and e, so a rounding
+/// difference of the fast kernel can never move a boundary.
+pub(crate) fn d64(x: &[f32], y: &[f32]) -> f64 {
+    let mut s = 0.0f64;
+    for (&p, &q) in x.iter().zip(y) {
+        let d = p as f64 - q as f64;
+        s += d * d;
+    }
+    s.sqrt()
+}
+
+/// The threshold applied to one boundary row of frame distances: the
+/// absolute value, or `min + ρ·(mean − min)` of the row for the relative
+/// form; never below the row's minimum, so that when no frame lies within
+/// the threshold the boundary falls on the nearest frame.
+pub(crate) fn effective_threshold(t: Threshold, row: &[f64]) -> f64 {
+    let min = row.iter().copied().fold(f64::INFINITY, f64::min);
+    let t = match t {
+        Threshold::Absolute(v) => v,
+        Threshold::Relative(r) => {
+            let mean = row.iter().sum::<f64>() / row.len() as f64;
+            min + r * (mean - min)
+        }
+    };
+    t.max(min)
+}
+
+/// The boundary conditions of one side: b (first frame within the threshold
+/// of the first row) and the set of candidate ends (frames within the
+/// threshold of the last row), of which the path ends at the last one it can
+/// reach.
+pub(crate) fn boundaries(first: &[f64], last: &[f64], t: Threshold) -> (usize, Vec<bool>) {
+    let t1 = effective_threshold(t, first);
+    let b = first.iter().position(|&d| d <= t1).expect("the minimum is within its own threshold");
+    let tn = effective_threshold(t, last);
+    (b, last.iter().map(|&d| d <= tn).collect())
+}
+
+/// The path's cost at its end: the last candidate end that is reachable
+/// (finite), or, when no candidate is reachable from b (e before b, or
+/// beyond the 2(N−1) frames that N rows can advance), the cheapest reachable
+/// cell of the last row — an open end, so that such pairs still get a
+/// finite, comparable distance.
+pub(crate) fn end_cost(last: &[f64], ends: &[bool]) -> f64 {
+    match (0..last.len()).rev().find(|&j| ends[j] && last[j].is_finite()) {
+        Some(e) => last[e],
+        None => last.iter().copied().fold(f64::INFINITY, f64::min),
+    }
+}
+
+/// Row by row D_L of Eq. 8. Two leading infinite cells stand for the
+/// columns before the first, so the three predecessors need no bounds check
+/// and the row loop has no dependency between its cells.
+struct Dp {
+    prev: Vec<f64>,
+    cur: Vec<f64>,
+}
+
+impl Dp {
+    fn new(m: usize) -> Dp {
+        Dp { prev: vec![f64::INFINITY; m + 2], cur: vec![f64::INFINITY; m + 2] }
+    }
+
+    /// Adds row `i` of frame distances; returns the row's minimum, a lower
+    /// bound of the side's final cost (every path holds one cell per row and
+    /// costs are ≥ 0).
+    fn step(&mut self, i: usize, d: &[f32], b: usize) -> f64 {
+        let m = d.len();
+        if i == 0 {
+            self.cur.fill(f64::INFINITY);
+            self.cur[b + 2] = d[b] as f64;
+        } else {
+            let (p, c) = (&self.prev, &mut self.cur[2..]);
+            for j in 0..m {
+                let best = p[j + 2].min(p[j + 1]).min(p[j]);
+                c[j] = d[j] as f64 + best;
+            }
+        }
+        std::mem::swap(&mut self.prev, &mut self.cur);
+        self.prev[2..].iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    fn last_row(&self) -> &[f64] {
+        &self.prev[2..]
+    }
+}
+
+/// The fast elastic distance with exact early abandoning: `None` only when
+/// the distance is above `bound` (pass infinity for the plain distance).
+/// Both halves of Eq. 6 share one matrix of frame distances; D_R reads it by
+/// columns.
+pub(crate) fn elastic_fast(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64) -> Option<f64> {
+    let (n, m) = (a.len, b.len);
+    let ra1: Vec<f64> = (0..m).map(|j| d64(a.row(0), b.row(j))).collect();
+    let ran: Vec<f64> = (0..m).map(|j| d64(a.row(n - 1), b.row(j))).collect();
+    let rb1: Vec<f64> = (0..n).map(|i| d64(b.row(0), a.row(i))).collect();
+    let rbm: Vec<f64> = (0..n).map(|i| d64(b.row(m - 1), a.row(i))).collect();
+    let (bl, el) = boundaries(&ra1, &ran, t);
+    let (br, er) = boundaries(&rb1, &rbm, t);
+    let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
+
+    let lp = b.len_pad;
+    let mut dm = vec![0.0f32; n * lp];
+    let mut dp = Dp::new(m);
+    let mut i0 = 0;
+    while i0 < n {
+        let rows = TILE.min(n - i0);
+        let tile = &mut dm[i0 * lp..(i0 + rows) * lp];
+        sq_dists(a, i0, rows, b, tile);
+        for v in tile.iter_mut() {
+            *v = v.sqrt();
+        }
+        for i in i0..i0 + rows {
+            let lo = dp.step(i, &dm[i * lp..i * lp + m], bl);
+            if 0.5 * (lo / sl) > bound {
+                return None;
+            }
+        }
+        i0 += rows;
+    }
+    let dl = end_cost(dp.last_row(), &el);
+
+    let mut dp = Dp::new(n);
+    let mut col = vec![0.0f32; n];
+    for j in 0..m {
+        for (i, c) in col.iter_mut().enumerate() {
+            *c = dm[i * lp + j];
+        }
+        let lo = dp.step(j, &col, br);
+        if 0.5 * (dl / sl + lo / sr) > bound {
+            return None;
+        }
+    }
+    let dr = end_cost(dp.last_row(), &er);
+    Some(0.5 * (dl / sl + dr / sr))
+}
+
+/// One half of Eq. 6 by Eq. 8, written plainly in f64 over a full table.
+fn side_reference(d: &[Vec<f64>], t: Threshold) -> f64 {
+    let (n, m) = (d.len(), d[0].len());
+    let (b, ends) = boundaries(&d[0], &d[n - 1], t);
+    let inf = f64::INFINITY;
+    let mut dl = vec![vec![inf; m]; n];
+    dl[0][b] = d[0][b];
+    for i in 1..n {
+        for j in 0..m {
+            let mut best = dl[i - 1][j];
+            if j >= 1 {
+                best = best.min(dl[i - 1][j - 1]);
+            }
+            if j >= 2 {
+                best = best.min(dl[i - 1][j - 2]);
+            }
+            dl[i][j] = d[i][j] + best;
+        }
+    }
+    end_cost(&dl[n - 1], &ends)
+}
+
+/// The elastic match of §4.3 as the paper writes it, in f64 throughout:
+/// D = ½(D_L + D_R) (Eq. 6), d(i,j) the weighted Euclidean frame distance
+/// (Eq. 7, weights already folded into the sequences), D_L by the
+/// recursion of Eq. 8 from D_L(1,b) = d(1,b) with steps (i−1,j),
+/// (i−1,j−1), (i−1,j−2), D_R the same with the roles of the motions
+/// swapped. With `normalise`, each half is divided by the number of frames
+/// it sums (D_L/N, D_R/M). The boundary rules for the cases the paper leaves
+/// open are those of the crate documentation. This is the reference the fast
+/// [`crate::distance`] is tested against.
+///
+/// ```
+/// use elastic::{elastic_match, Seq, Threshold};
+/// let a = Seq::from_rows(&[[0.0], [1.0], [2.0]]);
+/// let b = Seq::from_rows(&[[0.0], [2.0]]);
+/// // D_L: 0 + |1−2| + 0 (frame 2 of b serves frames 2 and 3 of a);
+/// // D_R: 0 + 0 (b's frames match a's frames 1 and 3, skipping 2).
+/// assert_eq!(elastic_match(&a, &b, Threshold::Absolute(0.5), false), 0.5);
+/// ```
+pub fn elastic_match(a: &Seq, b: &Seq, threshold: Threshold, normalise: bool) -> f64 {
+    let d: Vec<Vec<f64>> = (0..a.len).map(|i| (0..b.len).map(|j| d64(a.row(i), b.row(j))).collect()).collect();
+    let dt: Vec<Vec<f64>> = (0..b.len).map(|j| (0..a.len).map(|i| d[i][j]).collect()).collect();
+    let (sl, sr) = if normalise { (a.len as f64, b.len as f64) } else { (1.0, 1.0) };
+    0.5 * (side_reference(&d, threshold) / sl + side_reference(&dt, threshold) / sr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use motion_model::rng::SplitMix64;
+
+    fn seq(v: &[f64]) -> Seq {
+        let rows: Vec<[f64; 1]> = v.iter().map(|&x| [x]).collect();
+        Seq::from_rows(&rows)
+    }
+
+    fn both(a: &Seq, b: &Seq, t: Threshold, norm: bool) -> f64 {
+        let r = elastic_match(a, b, t, norm);
+        let f = elastic_fast(a, b, t, norm, f64::INFINITY).unwrap();
+        assert!((r - f).abs() <= 1e-5 * r.max(1e-12), "reference {r} vs fast {f}");
+        r
+    }
+
+    /// Every admissible warping path of one side, enumerated, and the rule
+    /// for its end applied to the set of paths — independently of the DP.
+    fn side_brute(d: &[Vec<f64>], t: Threshold) -> f64 {
+        let n = d.len();
+        let (b, ends) = boundaries(&d[0], &d[n - 1], t);
+        let mut paths: Vec<(usize, f64)> = Vec::new();
+        fn walk(d: &[Vec<f64>], i: usize, j: usize, cost: f64, out: &mut Vec<(usize, f64)>) {
+            let cost = cost + d[i][j];
+            if i + 1 == d.len() {
+                out.push((j, cost));
+                return;
+            }
+            for s in 0..3 {
+                if j + s < d[0].len() {
+                    walk(d, i + 1, j + s, cost, out);
+                }
+            }
+        }
+        walk(d, 0, b, 0.0, &mut paths);
+        let reachable_end = paths.iter().map(|p| p.0).filter(|&j| ends[j]).max();
+        paths
+            .iter()
+            .filter(|p| reachable_end.map_or(true, |e| p.0 == e))
+            .map(|p| p.1)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn dp_equals_exhaustive_enumeration_of_paths() {
+        let mut rng = SplitMix64::new(42);
+        for case in 0..400 {
+            let n = 1 + rng.below(6);
+            let m = 1 + rng.below(6);
+            let dim = 1 + rng.below(3);
+            let mk = |rng: &mut SplitMix64, len: usize| {
+                Seq::from_rows(&(0..len).map(|_| (0..dim).map(|_| rng.range(-1.0, 1.0)).collect::<Vec<f64>>()).collect::<Vec<_>>())
+            };
+            let a = mk(&mut rng, n);
+            let b = mk(&mut rng, m);
+            let t = match case % 3 {
+                0 => Threshold::Absolute(rng.range(0.0, 1.5)),
+                1 => Threshold::Relative(rng.range(0.0, 1.0)),
+                _ => Threshold::Absolute(0.0),
+            };
+            let d: Vec<Vec<f64>> = (0..n).map(|i| (0..m).map(|j| d64(a.row(i), b.row(j))).collect()).collect();
+            let dt: Vec<Vec<f64>> = (0..m).map(|j| (0..n).map(|i| d[i][j]).collect()).collect();
+            let want = 0.5 * (side_brute(&d, t) + side_brute(&dt, t));
+            let got = both(&a, &b, t, false);
+            assert!((got - want).abs() <= 1e-12 * want.max(1.0), "case {case}: dp {got} vs paths {want}");
+        }
+    }
+
+    #[test]
+    fn hand_computed_regular_case() {
+        // a = 0,1,2,3 ; b = 0,2,3 ; threshold 0.5 (absolute).
+        // D_L: b = frame 1 (d=0), e = frame 3 (d(4,3)=0).
+        //   path 1→1, 2→1 or 2 (cost 1 either way), 3→2 (0), 4→3 (0) → 1.
+        // D_R: b = frame 1, e = frame 4; path 1→1, 2→3 (skip a's 2nd), 3→4 → 0.
+        let a = seq(&[0.0, 1.0, 2.0, 3.0]);
+        let b = seq(&[0.0, 2.0, 3.0]);
+        assert_eq!(both(&a, &b, Threshold::Absolute(0.5), false), 0.5);
+        // Normalised: ½(1/4 + 0/3).
+        assert_eq!(both(&a, &b, Threshold::Absolute(0.5), true), 0.125);
+    }
+
+    #[test]
+    fn boundary_b_is_the_first_frame_within_the_threshold() {
+        // a = 5,6 ; b = 0,5,5,6. d(1,·) = 5,0,0,1 → b = 2nd frame (first ≤ 0.5);
+        // D_L = d(1,2) + min over j∈{2,3,4} reachable of d(2,j) with e: d(2,·) = 6,1,1,0,
+        // e = 4th frame (only one ≤ 0.5), reachable from 2 in one step of +2 → 0 + 0 = 0.
+        // D_R: rows are b's frames: d(·,1) of a = 5,6 → nothing within 0.5 →
+        // b' = nearest = a's 1st; e': d(a_i, b_4=6) = 1,0 → a's 2nd.
+        //   path: b1→a1 (5), b2→a1 (0) or a2(1), b3→a1 (0), b4→a2 (0) → 5.
+        let a = seq(&[5.0, 6.0]);
+        let b = seq(&[0.0, 5.0, 5.0, 6.0]);
+        assert_eq!(both(&a, &b, Threshold::Absolute(0.5), false), 2.5);
+    }
+
+    #[test]
+    fn no_frame_within_the_threshold_falls_back_to_the_nearest() {
+        // Threshold 0: b and e are the nearest frames (first and last argmin).
+        // a = 0,10 ; b = 1,9,9. D_L: b = 1st (d=1), e: d(2,·)=9,1,1 → last argmin = 3rd,
+        //   path 1→1 (1), 2→3 (1) = 2.
+        // D_R: b' from d(·, b1=1) = 1,9 → a1; e' from d(·, b3=9) = 9,1 → a2.
+        //   path b1→a1 (1), b2→a2 (1), b3→a2 (1) = 3.
+        let a = seq(&[0.0, 10.0]);
+        let b = seq(&[1.0, 9.0, 9.0]);
+        assert_eq!(both(&a, &b, Threshold::Absolute(0.0), false), 2.5);
+        // A huge threshold instead: every frame qualifies: b = first, e = last reachable.
+        // D_L: 1→1 (1), 2→3 (1) = 2; D_R: b1→a1 (1), b2→a2 (1), b3→a2 (1) = 3.
+        assert_eq!(both(&a, &b, Threshold::Absolute(100.0), false), 2.5);
+    }
+
+    #[test]
+    fn e_before_b_gives_an_open_end() {
+        // a = 0,5 against b = 5,5,0: first frame of a matches only b's 3rd,
+        // last frame of a matches only b's 1st/2nd: e < b.
+        // D_L: b = 3rd, no candidate end reachable (ends are 1st, 2nd) → open end:
+        //   the only reachable cell of row 2 is column 3: d(2,3) = 5 → D_L = 0 + 5 = 5.
+        // D_R (rows b): b' from d(·, b1=5) = 5,0 → a2; e' from d(·, b3=0) = 0,5 → a1 < b'.
+        //   path b1→a2 (0), b2→a2 (0), b3→a2 (5) = 5 (open end, a2 only reachable).
+        let a = seq(&[0.0, 5.0]);
+        let b = seq(&[5.0, 5.0, 0.0]);
+        assert_eq!(both(&a, &b, Threshold::Absolute(0.5), false), 5.0);
+    }
+
+    #[test]
+    fn e_beyond_reach_takes_the_last_reachable_candidate_or_opens() {
+        // a has 2 frames, b has 5: from b = 1st frame the path can reach the 3rd at most.
+        // a = 0,4 ; b = 0,1,2,3,4 ; threshold 1.5: candidates for e: d(2,·) = 4,3,2,1,0
+        //   → 4th, 5th (≤1.5) are both out of reach → open end: min(d(2,1..3)) = 2 → D_L = 2.
+        // D_R: rows b (5) over a (2): b' = a1 (d = 0), e' = a2 (d(a_i, 4) = 4, 0):
+        //   b1→a1 0, b2→a1 1, b3→a1 2 or a2 2, b4→a2 1, b5→a2 0 → 4. D = ½(2 + 4).
+        // With threshold 2.5 the 3rd frame (d = 2) is a reachable candidate → D_L = 2.
+        let a = seq(&[0.0, 4.0]);
+        let b = seq(&[0.0, 1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(both(&a, &b, Threshold::Absolute(1.5), false), 3.0);
+        assert_eq!(both(&a, &b, Threshold::Absolute(2.5), false), 3.0);
+        // Threshold 3.5: the 2nd and 3rd frames are reachable candidates; the
+        // last one (3rd, d = 2) ends the path → D_L = 2; D_R unchanged.
+        assert_eq!(both(&a, &b, Threshold::Absolute(3.5), false), 3.0);
+    }
+
+    #[test]
+    fn one_frame_sequences() {
+        // N = 1: the path is the single cell (1, b).
+        // a = 2 ; b = 0,2,2,5 ; threshold 0.5 → b = 2nd → D_L = 0.
+        // D_R: rows b (4) over a (1): every cell is column 1: 2+0+0+3 = 5.
+        let a = seq(&[2.0]);
+        let b = seq(&[0.0, 2.0, 2.0, 5.0]);
+        assert_eq!(both(&a, &b, Threshold::Absolute(0.5), false), 2.5);
+        assert_eq!(both(&a, &a, Threshold::Absolute(0.5), false), 0.0);
+        let c = seq(&[7.0]);
+        assert_eq!(both(&a, &c, Threshold::Relative(0.3), false), 5.0);
+    }
+
+    #[test]
+    fn very_different_lengths() {
+        // A 2-frame motion against a 40-frame ramp: finite, symmetric, and
+        // with normalisation comparable to an equal-length match.
+        let long: Vec<f64> = (0..40).map(|i| i as f64 / 39.0).collect();
+        let a = seq(&[0.0, 1.0]);
+        let b = seq(&long);
+        let d1 = both(&a, &b, Threshold::Relative(0.25), false);
+        let d2 = both(&b, &a, Threshold::Relative(0.25), false);
+        assert_eq!(d1, d2);
+        assert!(d1.is_finite() && d1 > 0.0);
+        // D_L: b = 1st frame (d = 0); the candidate ends (x ≥ 0.875, threshold
+        // 0 + 0.25·(0.5 − 0)) lie beyond the 3 frames two rows can reach →
+        // open end at the 3rd frame: 1 − 2/39. D_R: b's 40 frames each take
+        // the nearer of 0 and 1 along a monotone path: 2·Σ_{i<20} i/39 = 380/39.
+        let want = 0.5 * (37.0 / 39.0 + 380.0 / 39.0);
+        assert!((d1 - want).abs() < 1e-6, "{d1} vs {want}");
+        let n = both(&a, &b, Threshold::Relative(0.25), true);
+        let want = 0.5 * (37.0 / 39.0 / 2.0 + 380.0 / 39.0 / 40.0);
+        assert!((n - want).abs() < 1e-6, "{n} vs {want}");
+    }
+
+    #[test]
+    fn relative_threshold_takes_the_row_minimum_plus_a_share_of_the_spread() {
+        let row = [4.0, 1.0, 3.0, 2.0];
+        assert_eq!(effective_threshold(Threshold::Relative(0.0), &row), 1.0);
+        assert_eq!(effective_threshold(Threshold::Relative(1.0), &row), 2.5);
+        assert_eq!(effective_threshold(Threshold::Relative(0.5), &row), 1.75);
+        assert_eq!(effective_threshold(Threshold::Absolute(0.2), &row), 1.0);
+        assert_eq!(effective_threshold(Threshold::Absolute(3.2), &row), 3.2);
+        assert_eq!(boundaries(&row, &row, Threshold::Absolute(3.2)), (1, vec![false, true, true, true]));
+    }
+
+    #[test]
+    fn identity_symmetry_and_sign_on_random_sequences() {
+        let mut rng = SplitMix64::new(7);
+        for _ in 0..50 {
+            let dim = 1 + rng.below(50);
+            let mk = |rng: &mut SplitMix64| {
+                let len = 1 + rng.below(40);
+                Seq::from_rows(&(0..len).map(|_| (0..dim).map(|_| rng.normal()).collect::<Vec<f64>>()).collect::<Vec<_>>())
+            };
+            let (a, b) = (mk(&mut rng), mk(&mut rng));
+            for t in [Threshold::Relative(0.25), Threshold::Absolute(2.0)] {
+                for norm in [false, true] {
+                    assert_eq!(elastic_fast(&a, &a, t, norm, f64::INFINITY), Some(0.0));
+                    let ab = both(&a, &b, t, norm);
+                    let ba = both(&b, &a, t, norm);
+                    assert!(ab >= 0.0);
+                    let fab = elastic_fast(&a, &b, t, norm, f64::INFINITY).unwrap();
+                    let fba = elastic_fast(&b, &a, t, norm, f64::INFINITY).unwrap();
+                    assert_eq!(fab.to_bits(), fba.to_bits(), "fast distance must be symmetric bit for bit");
+                    assert_eq!(ab.to_bits(), ba.to_bits());
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,97 @@
+//! Reading a library: `motions.jsonl` + `keyframes.jsonl` → prepared
+//! sequences, in the order of `motions.jsonl` (the matrix header's order).
+
+use crate::{prepare, ElasticError, Frames, MatchParams, Seq};
+use motion_model::io::for_each_jsonl;
+use motion_model::{Error, KeyframeRecord, LevelSel, Motion};
+use std::collections::{BTreeMap, HashSet};
+use std::path::Path;
+
+/// Prepared sequences of a library at one level.
+#[derive(Clone, Debug)]
+pub struct Library {
+    pub ids: Vec<String>,
+    pub seqs: Vec<Seq>,
+}
+
+/// Reads key-frames by id, keeping each record's line for messages.
+pub fn read_keyframes(path: &Path) -> Result<BTreeMap<String, (usize, KeyframeRecord)>, ElasticError> {
+    let mut out = BTreeMap::new();
+    for_each_jsonl(path, |line, r: KeyframeRecord| {
+        if let Some((first, _)) = out.get(&r.id) {
+            return Err(format!("key-frames for '{}' again (first on line {first})", r.id));
+        }
+        out.insert(r.id.clone(), (line, r));
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// Loads every motion of `motions` with its key-frames from `keyframes`
+/// (not needed with [`Frames::All`]). Each motion is prepared as it is read,
+/// so the full frames are never all in memory. A malformed line, a
+/// repeated id, a motion without key-frames or key-frames without a motion
+/// are errors naming the file, the line and the id.
+pub fn load_library(
+    motions: &Path,
+    keyframes: Option<&Path>,
+    sel: LevelSel,
+    params: &MatchParams,
+) -> Result<Library, ElasticError> {
+    let kfs = match keyframes {
+        Some(p) => Some((p, read_keyframes(p)?)),
+        None if params.frames == Frames::Keyframes => {
+            return Err(ElasticError::Input("key-frames are needed unless all frames are matched".into()))
+        }
+        None => None,
+    };
+    let mut ids = Vec::new();
+    let mut seqs = Vec::new();
+    let mut seen = HashSet::new();
+    let mut dim = None;
+    for_each_jsonl(motions, |_, m: Motion| {
+        m.validate()?;
+        if !seen.insert(m.id.clone()) {
+            return Err(format!("motion '{}' appears twice", m.id));
+        }
+        let seq = match &kfs {
+            Some((kp, map)) => {
+                let Some((kline, kf)) = map.get(&m.id) else {
+                    return Err(format!("motion '{}' has no key-frames in {}", m.id, kp.display()));
+                };
+                kf.validate(m.frames).map_err(|e| format!("{}:{kline}: {e}", kp.display()))?;
+                prepare(&m, kf, sel, params)
+            }
+            None => prepare(&m, &empty_record(&m.id), sel, params),
+        };
+        match dim {
+            None => dim = Some(seq.dim()),
+            Some(d) if d != seq.dim() => {
+                return Err(format!("motion '{}' has {} {sel} features per frame, the first motion {d}", m.id, seq.dim()))
+            }
+            _ => {}
+        }
+        ids.push(m.id);
+        seqs.push(seq);
+        Ok(())
+    })?;
+    if let Some((kp, map)) = &kfs {
+        if let Some((id, (line, _))) = map.iter().filter(|(id, _)| !seen.contains(*id)).min_by_key(|(_, (l, _))| *l) {
+            return Err(Error::format(*kp, *line, format!("key-frames for '{id}', which is not in {}", motions.display())).into());
+        }
+    }
+    if ids.is_empty() {
+        return Err(Error::format(motions, 0, "no motions").into());
+    }
+    Ok(Library { ids, seqs })
+}
+
+fn empty_record(id: &str) -> KeyframeRecord {
+    KeyframeRecord {
+        id: id.to_string(),
+        method: String::new(),
+        keyframes: BTreeMap::new(),
+        params: serde_json::Value::Null,
+        meta: BTreeMap::new(),
+    }
+}
