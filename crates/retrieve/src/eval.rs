@@ -411,6 +411,74 @@ pub(crate) fn csv_field(s: &str) -> String {
     }
 }
 
+/// What `retrieve eval` runs.
+#[derive(Clone, Debug, Default)]
+pub struct EvalRequest {
+    /// top, k and beam of the tree queries (`exclude` is set per query).
+    pub query: QueryOptions,
+    /// Other metrics' brute-force body matrices, by name (`elastic`, `nc`, …).
+    pub compare: Vec<(String, std::path::PathBuf)>,
+    /// CE key-frames of the same motions (§6.1 counts).
+    pub ce_keyframes: Option<std::path::PathBuf>,
+    /// Wall seconds parse → index, measured by the caller.
+    pub build_s: Option<f64>,
+    /// Draw a progress bar.
+    pub progress: bool,
+}
+
+/// Metrics and the PR curves behind them (`tree`, `brute`, then each
+/// compared metric), each 11 precisions at recall 0, 0.1, …, 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    pub metrics: Metrics,
+    pub curves: Vec<(String, Vec<f64>)>,
+}
+
+/// Runs everything of `metrics.json` on a library.
+pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evaluation> {
+    use crate::RetrieveError;
+    let mut compare = BTreeMap::new();
+    let mut compare_curves = Vec::new();
+    for (name, path) in &req.compare {
+        let m = DistMatrix::read_square(path)?;
+        let mut labels = Vec::with_capacity(m.n_cols());
+        for id in &m.cols {
+            let i = lib.position(id).ok_or_else(|| {
+                RetrieveError::Input(format!("{}:1: id '{id}' is not a motion of the index", path.display()))
+            })?;
+            labels.push(lib.labels()[i].clone());
+        }
+        let s = evaluate_matrix(&m, &labels);
+        compare_curves.push((name.clone(), s.pr11.clone()));
+        compare.insert(name.clone(), s);
+    }
+    let ce: Option<Vec<KeyframeRecord>> = match &req.ce_keyframes {
+        Some(p) => Some(motion_model::io::read_jsonl(p)?),
+        None => None,
+    };
+    let loo = leave_one_out(lib, &req.query, req.progress);
+    let frames: Vec<usize> = lib.motions.iter().map(|m| m.frames).collect();
+    let keyframes = keyframe_comparison(lib.ids(), lib.labels(), &frames, &lib.keyframes, ce.as_deref());
+    let mut settings = BTreeMap::new();
+    settings.insert("top".to_string(), serde_json::json!(req.query.top));
+    settings.insert("k".to_string(), serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())));
+    settings.insert("beam".to_string(), serde_json::json!(req.query.beam.max(1)));
+    let mut curves = vec![("tree".to_string(), loo.tree.pr11.clone()), ("brute".to_string(), loo.brute.pr11.clone())];
+    curves.extend(compare_curves);
+    Ok(Evaluation {
+        metrics: Metrics {
+            tree: loo.tree,
+            brute: loo.brute,
+            top10_overlap: loo.top10_overlap,
+            build_s: req.build_s,
+            compare,
+            keyframes: Some(keyframes),
+            settings,
+        },
+        curves,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,3 +1,389 @@
-//! retrieve: query by example (paper §5), evaluation (§6).
+//! Query by example through the motion index tree (Liu et al., CVIU 2003,
+//! §5), its evaluation (§6, Fig. 7) and its pictures (Fig. 4, Fig. 8).
+//!
+//! # Retrieval (§5)
+//!
+//! A [`Library`] is an `index.json` (crate `indextree`) with the
+//! `motions.jsonl` and `keyframes.jsonl` it was built from. Loading it
+//! prepares, in parallel, every motion's key-frame sequence for each level
+//! L1…L5 and for the full body with the match parameters recorded in the
+//! index ([`elastic::prepare`]), so a query costs only distances.
+//!
+//! A query motion is key-framed exactly as the library was (the
+//! `keyframe_params` of the index), then [`query`]:
+//!
+//! 1. **Classification down the tree** (§5 steps 1–3): at each inner node,
+//!    the query's sequence of that node's level is matched (elastic match,
+//!    §4.3) against the node's sample set, and the k nearest samples vote
+//!    for the child they come from (`g_i = k_i`, the child with most votes
+//!    wins). This is [`indextree::IndexTree::descend`]; its tie rule is the
+//!    indextree crate's (documented there). `--beam B` follows the B
+//!    best-voted children at each level instead of one (B = 1 is the
+//!    paper); the descent then reaches up to B^depth leaves.
+//! 2. **Ranking the leaf** (§5 step 3, "select appropriate motions according
+//!    to the similarity"): every motion of the reached leaves is ranked by
+//!    full-body elastic distance (Eq. 6–8 on the body rows, Eq. 7 weights).
+//!    Only the best K matter, so each distance is computed with exact early
+//!    abandoning against the current K-th best
+//!    ([`elastic::distance_bounded`]); the result is identical to sorting
+//!    all exact distances ([`query::rank`]).
+//! 3. **Top-up** (our choice; the paper returns the leaf, whatever its
+//!    size): when the reached leaves hold fewer than K motions, whole
+//!    further leaves are added in the descent's order of preference
+//!    (`Descent::leaves`, best first: the next-best branches) until there
+//!    are at least K candidates, and all candidates are ranked together. So
+//!    a user always gets K results (fewer only if the library has fewer).
+//! 4. **Order**: by distance, then by id, so results are deterministic.
+//!
+//! `brute` ranks the whole library with the same code (steps 2 and 4).
+//! `exclude` removes one library motion from both the votes and the
+//! candidates: a query by a library id (`--id`) is leave-one-out.
+//!
+//! The k of the vote defaults to the index's own `settings.k`.
+//!
+//! # Evaluation
+//!
+//! See [`eval`]: leave-one-out mAP, P@10, 1-NN accuracy, 11-point
+//! interpolated precision–recall, time and distance evaluations per query,
+//! for the tree and brute force, other metrics from their distance matrices,
+//! and the ACE-vs-CE key-frame counts of §6.1.
+//!
+//! # Example
+//!
+//! ```
+//! use retrieve::query::{rank_leaves, LeafRef, QueryOptions};
+//! // Two leaves; the descent reached the first, which holds only one motion
+//! // besides the (excluded) query, so the second tops it up to K = 2.
+//! let ids: Vec<String> = ["a", "b", "c", "d"].iter().map(|s| s.to_string()).collect();
+//! let (l0, l1) = (vec![0, 1], vec![2, 3]);
+//! let leaves = [LeafRef { path: "0", members: &l0 }, LeafRef { path: "1", members: &l1 }];
+//! let dist = [0.0, 0.5, 0.2, 0.9];
+//! let opts = QueryOptions { top: 2, exclude: Some(0), ..Default::default() };
+//! let r = rank_leaves(&leaves, 1, &opts, &ids, &mut |m, _bound| Some(dist[m]));
+//! assert_eq!(r.order, vec![(2, 0.2), (1, 0.5)]);
+//! ```
+
 pub mod eval;
+pub mod plot;
 pub mod query;
+pub mod render;
+
+pub use query::{Hit, QueryOptions, QueryResult};
+
+use elastic::{MatchParams, Seq};
+use indextree::IndexTree;
+use keyframe::KeyframeParams;
+use motion_model::{KeyframeRecord, Level, LevelSel, Motion};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Why retrieval failed. Each message names the file (and line) at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum RetrieveError {
+    #[error(transparent)]
+    File(#[from] motion_model::Error),
+    /// An error of another stage (parse, key-frames, index), with its exit
+    /// code.
+    #[error("{msg}")]
+    Stage { msg: String, code: u8 },
+    /// Input that is well-formed but does not fit (unknown id, a motion the
+    /// index does not list, a query with other feature dimensions).
+    #[error("{0}")]
+    Input(String),
+}
+
+impl RetrieveError {
+    /// DESIGN.md exit codes: 2 bad input, 1 runtime failure.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            RetrieveError::File(e) => e.exit_code(),
+            RetrieveError::Stage { code, .. } => *code,
+            RetrieveError::Input(_) => 2,
+        }
+    }
+}
+
+impl From<mocap_parse::ParseError> for RetrieveError {
+    fn from(e: mocap_parse::ParseError) -> Self {
+        RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() }
+    }
+}
+
+pub type Result<T, E = RetrieveError> = std::result::Result<T, E>;
+
+/// Position of a level selection in per-motion arrays: L1…L5, then body.
+fn sel_index(sel: LevelSel) -> usize {
+    match sel {
+        LevelSel::Level(l) => l.index(),
+        LevelSel::Body => 5,
+    }
+}
+
+/// A query prepared for matching: its sequences for L1…L5 and the body.
+#[derive(Clone, Debug)]
+pub struct QuerySeqs {
+    pub seqs: Vec<Seq>,
+}
+
+impl QuerySeqs {
+    pub fn get(&self, sel: LevelSel) -> &Seq {
+        &self.seqs[sel_index(sel)]
+    }
+}
+
+/// An index tree with its motions, key-frames and prepared sequences.
+pub struct Library {
+    pub index_path: PathBuf,
+    pub tree: IndexTree,
+    /// In the tree's id order.
+    pub motions: Vec<Motion>,
+    /// In the tree's id order.
+    pub keyframes: Vec<KeyframeRecord>,
+    /// How queries are key-framed (the index's `keyframe_params`).
+    pub keyframe_params: KeyframeParams,
+    /// Match parameters for L1…L5 and body (index's `match_params`).
+    pub params: Vec<MatchParams>,
+    seqs: Vec<QuerySeqs>,
+    ids: Vec<String>,
+    labels: Vec<Option<String>>,
+    leaf_of: Vec<String>,
+    /// Leaf node indices in tree order.
+    leaves: Vec<usize>,
+    by_id: HashMap<String, usize>,
+}
+
+impl Library {
+    /// Reads `index.json` and the motions and key-frames it names (paths
+    /// relative to the index file), checks that they cover the index's ids,
+    /// and prepares every sequence.
+    pub fn load(index_path: &Path) -> Result<Library> {
+        let tree = IndexTree::load(index_path)
+            .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
+        let mpath = tree.resolve(index_path, &tree.settings.motions);
+        let kpath = tree.resolve(index_path, &tree.settings.keyframes);
+        let mut motions = Vec::new();
+        motion_model::io::for_each_jsonl(&mpath, |_, m: Motion| {
+            m.validate()?;
+            motions.push(m);
+            Ok(())
+        })?;
+        let mut kfs: Vec<KeyframeRecord> = motion_model::io::read_jsonl(&kpath)?;
+        Library::from_parts(index_path, tree, motions, std::mem::take(&mut kfs), &mpath, &kpath)
+    }
+
+    /// A library from parts already in memory (tests, in-process pipelines).
+    /// `mpath`/`kpath` only name the sources in error messages.
+    pub fn from_parts(
+        index_path: &Path,
+        tree: IndexTree,
+        motions: Vec<Motion>,
+        keyframes: Vec<KeyframeRecord>,
+        mpath: &Path,
+        kpath: &Path,
+    ) -> Result<Library> {
+        let mut m_by_id: HashMap<String, Motion> = motions.into_iter().map(|m| (m.id.clone(), m)).collect();
+        let mut k_by_id: HashMap<String, KeyframeRecord> = keyframes.into_iter().map(|k| (k.id.clone(), k)).collect();
+        let mut motions = Vec::with_capacity(tree.ids.len());
+        let mut kfs = Vec::with_capacity(tree.ids.len());
+        for id in &tree.ids {
+            let m = m_by_id.remove(id).ok_or_else(|| {
+                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", mpath.display()))
+            })?;
+            let k = k_by_id.remove(id).ok_or_else(|| {
+                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", kpath.display()))
+            })?;
+            k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
+            motions.push(m);
+            kfs.push(k);
+        }
+        let settings = &tree.settings;
+        let bad_settings =
+            |what: &str, e: String| RetrieveError::Input(format!("{}: settings.{what}: {e}", index_path.display()));
+        let keyframe_params: KeyframeParams = if settings.keyframe_params.is_null() {
+            // Records carry the parameters that produced them: a library-
+            // scope threshold is the same in all, so any record's will do.
+            match kfs.first() {
+                Some(k) if !k.params.is_null() => serde_json::from_value(k.params.clone())
+                    .map_err(|e| bad_settings("keyframe_params", e.to_string()))?,
+                _ => KeyframeParams::default(),
+            }
+        } else {
+            serde_json::from_value(settings.keyframe_params.clone())
+                .map_err(|e| bad_settings("keyframe_params", e.to_string()))?
+        };
+        let mut params = Vec::with_capacity(6);
+        for sel in LevelSel::ALL {
+            let p: MatchParams = match settings.match_params.get(sel.name()) {
+                Some(v) => serde_json::from_value(v.clone()).map_err(|e| bad_settings("match_params", format!("{sel}: {e}")))?,
+                None => MatchParams::default(),
+            };
+            params.push(p);
+        }
+        let seqs: Vec<QuerySeqs> = motions
+            .par_iter()
+            .zip(kfs.par_iter())
+            .map(|(m, k)| QuerySeqs {
+                seqs: LevelSel::ALL.iter().map(|&sel| elastic::prepare(m, k, sel, &params[sel_index(sel)])).collect(),
+            })
+            .collect();
+        let ids = tree.ids.clone();
+        let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
+        let mut leaf_of = vec![String::new(); ids.len()];
+        let mut leaves = Vec::new();
+        for (i, node) in tree.nodes.iter().enumerate() {
+            if node.children.is_empty() {
+                leaves.push(i);
+                for &m in &node.members {
+                    leaf_of[m] = node.path.clone();
+                }
+            }
+        }
+        let by_id = ids.iter().enumerate().map(|(i, s)| (s.clone(), i)).collect();
+        Ok(Library {
+            index_path: index_path.to_path_buf(),
+            tree,
+            motions,
+            keyframes: kfs,
+            keyframe_params,
+            params,
+            seqs,
+            ids,
+            labels,
+            leaf_of,
+            leaves,
+            by_id,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+    pub fn ids(&self) -> &[String] {
+        &self.ids
+    }
+    pub fn labels(&self) -> &[Option<String>] {
+        &self.labels
+    }
+    /// Index of a library id.
+    pub fn position(&self, id: &str) -> Option<usize> {
+        self.by_id.get(id).copied()
+    }
+    /// The prepared sequences of library motion `i`.
+    pub fn seqs(&self, i: usize) -> &QuerySeqs {
+        &self.seqs[i]
+    }
+    /// The leaf path of library motion `i`.
+    pub fn leaf_of(&self, i: usize) -> &str {
+        &self.leaf_of[i]
+    }
+    /// k of the kNN vote when a query does not say.
+    pub fn default_k(&self) -> usize {
+        self.tree.settings.k.max(1)
+    }
+
+    /// Key-frames a query motion as the library was, after checking that its
+    /// features have the library's dimensions. `source` names the query in
+    /// errors.
+    pub fn prepare_query(&self, motion: &Motion, source: &str) -> Result<(KeyframeRecord, QuerySeqs)> {
+        motion.validate().map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
+        if let Some(first) = self.motions.first() {
+            for level in Level::ALL {
+                if motion.dims(level) != first.dims(level) {
+                    return Err(RetrieveError::Input(format!(
+                        "{source}: {level} features have {} values per frame, the library's have {}",
+                        motion.dims(level),
+                        first.dims(level)
+                    )));
+                }
+            }
+        }
+        let kf = keyframe::extract(motion, &self.keyframe_params)
+            .map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
+        let seqs = self.seqs_of(motion, &kf);
+        Ok((kf, seqs))
+    }
+
+    /// Sequences of a motion with given key-frames.
+    pub fn seqs_of(&self, motion: &Motion, kf: &KeyframeRecord) -> QuerySeqs {
+        QuerySeqs {
+            seqs: LevelSel::ALL.iter().map(|&sel| elastic::prepare(motion, kf, sel, &self.params[sel_index(sel)])).collect(),
+        }
+    }
+
+    /// Parses a mocap file (BVH, ASF/AMC) and prepares it as a query.
+    pub fn prepare_file(&self, path: &Path, opts: &mocap_parse::ParseOptions) -> Result<(Motion, KeyframeRecord, QuerySeqs)> {
+        let motion = mocap_parse::parse_motion(path, opts)?;
+        let (kf, seqs) = self.prepare_query(&motion, &path.display().to_string())?;
+        Ok((motion, kf, seqs))
+    }
+
+    /// The query of §5 (see the crate docs).
+    pub fn query(&self, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
+        query(self, q, opts)
+    }
+
+    /// Leave-one-out query by library motion `i` (excluded from votes and
+    /// results whatever `opts.exclude` says).
+    pub fn query_id(&self, i: usize, opts: &QueryOptions) -> QueryResult {
+        let opts = QueryOptions { exclude: Some(i), ..opts.clone() };
+        query(self, &self.seqs[i], &opts)
+    }
+}
+
+impl eval::Searcher for Library {
+    fn ids(&self) -> &[String] {
+        &self.ids
+    }
+    fn labels(&self) -> &[Option<String>] {
+        &self.labels
+    }
+    fn query_member(&self, q: usize, opts: &QueryOptions) -> QueryResult {
+        query(self, &self.seqs[q], opts)
+    }
+}
+
+/// The retrieval of §5: classification down the tree by the kNN vote, then
+/// the reached leaves (topped up to K) ranked by full-body elastic distance
+/// with exact early abandoning; or, with `opts.brute`, the whole library.
+pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
+    let body = sel_index(LevelSel::Body);
+    let mut dist = |m: usize, bound: f64| elastic::distance_bounded(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body], bound);
+    if opts.brute {
+        let all: Vec<usize> = (0..lib.len()).collect();
+        let leaf = [query::LeafRef { path: "", members: &all }];
+        let r = query::rank_leaves(&leaf, 1, opts, &lib.ids, &mut dist);
+        return QueryResult {
+            hits: query::hits(&r.order, &lib.ids, &lib.labels, &lib.leaf_of),
+            evals: r.evals,
+            descent_evals: 0,
+            reached: lib.leaves.iter().map(|&l| lib.tree.nodes[l].path.clone()).collect(),
+            candidates: r.candidates,
+        };
+    }
+    let k = opts.k.unwrap_or_else(|| lib.default_k()).max(1);
+    let beam = opts.beam.max(1);
+    let descent = lib.tree.descend(k, beam, opts.exclude, &mut |level: Level, j: usize| {
+        let s = level.index();
+        elastic::distance(&q.seqs[s], &lib.seqs[j].seqs[s], &lib.params[s])
+    });
+    let paths: Vec<&str> = descent.leaves.iter().map(|&l| lib.tree.nodes[l].path.as_str()).collect();
+    let leaves: Vec<query::LeafRef> = descent
+        .leaves
+        .iter()
+        .zip(&paths)
+        .map(|(&l, p)| query::LeafRef { path: p, members: &lib.tree.nodes[l].members })
+        .collect();
+    let reached = descent.reached.len();
+    let r = query::rank_leaves(&leaves, reached, opts, &lib.ids, &mut dist);
+    QueryResult {
+        hits: query::hits(&r.order, &lib.ids, &lib.labels, &lib.leaf_of),
+        evals: descent.evals + r.evals,
+        descent_evals: descent.evals,
+        reached: paths[..reached.min(paths.len())].iter().map(|p| p.to_string()).collect(),
+        candidates: r.candidates,
+    }
+}

@@ -218,6 +218,51 @@ pub fn hits(order: &[(usize, f64)], ids: &[String], labels: &[Option<String>], l
         .collect()
 }
 
+/// Output formats of `retrieve query`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Header `rank,id,label,distance,leaf`.
+    Csv,
+    /// One object per hit with the same keys.
+    Jsonl,
+}
+
+/// Writes hits as CSV (`rank,id,label,distance,leaf`; distances in the
+/// project's float format, `inf` for no admissible match, empty label when
+/// unlabelled).
+pub fn write_csv(hits: &[Hit], w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    writeln!(w, "rank,id,label,distance,leaf")?;
+    for h in hits {
+        writeln!(
+            w,
+            "{},{},{},{},{}",
+            h.rank,
+            crate::eval::csv_field(&h.id),
+            crate::eval::csv_field(h.label.as_deref().unwrap_or("")),
+            motion_model::matrix::fmt_f64(h.distance),
+            crate::eval::csv_field(&h.leaf_path)
+        )?;
+    }
+    Ok(())
+}
+
+/// Writes hits as JSON Lines with the keys of the CSV (`distance` is
+/// `null` when infinite, JSON having no infinity).
+pub fn write_jsonl(hits: &[Hit], w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    for h in hits {
+        serde_json::to_writer(&mut *w, h)?;
+        writeln!(w)?;
+    }
+    Ok(())
+}
+
+pub fn write_hits(hits: &[Hit], format: Format, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    match format {
+        Format::Csv => write_csv(hits, w),
+        Format::Jsonl => write_jsonl(hits, w),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -326,6 +371,23 @@ mod tests {
         let brute = rank(&[0, 1, 2, 3], 3, &ids, &mut |m, _| Some(d[m]));
         assert_eq!(tree.order, brute.order);
         assert_eq!(tree.order, vec![(1, 0.1), (3, 0.2), (2, 0.3)]);
+    }
+
+    #[test]
+    fn output_formats() {
+        let h = vec![
+            Hit { rank: 1, id: "a,1.bvh".into(), label: Some("walk".into()), distance: 0.25, leaf_path: "0/1".into(), index: 3 },
+            Hit { rank: 2, id: "b.bvh".into(), label: None, distance: f64::INFINITY, leaf_path: "1".into(), index: 0 },
+        ];
+        let mut buf = Vec::new();
+        write_hits(&h, Format::Csv, &mut buf).unwrap();
+        assert_eq!(String::from_utf8(buf).unwrap(), "rank,id,label,distance,leaf\n1,\"a,1.bvh\",walk,0.25,0/1\n2,b.bvh,,inf,1\n");
+        let mut buf = Vec::new();
+        write_hits(&h, Format::Jsonl, &mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+        assert_eq!(first, serde_json::json!({"rank": 1, "id": "a,1.bvh", "label": "walk", "distance": 0.25, "leaf": "0/1"}));
+        assert!(text.lines().nth(1).unwrap().contains("\"distance\":null"));
     }
 
     #[test]
