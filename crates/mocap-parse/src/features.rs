@@ -51,8 +51,12 @@
 //!
 //! ## Up axis and body size
 //!
-//! Up is Y or Z, whichever the mean head-minus-feet vector points along more
-//! (Y when neither is positive); [`ParseOptions::up`] overrides. Z-up clips
+//! Up is Y or Z: the rest pose's (offsets chained without rotations) feet →
+//! head direction when it lies within 25° of +Y or +Z (BVH and ASF rest
+//! poses; this keeps lying-down clips right), else whichever the mean
+//! head-minus-feet vector over the clip points along more (Y when neither is
+//! positive; Bandai-Namco, whose rest pose is no pose).
+//! [`ParseOptions::up`] overrides. Z-up clips
 //! are turned to Y-up (`(x, y, z) → (x, z, −y)`, right-handed) before
 //! anything else. The body size is the leg length, the mean over frames and
 //! both legs of |hip → knee| + |knee → ankle| (canonical joint positions), in
@@ -260,7 +264,7 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
     }
     let raw_pos = |f: usize, c: usize| fk.world_pos[f * nj + map.source[c]];
 
-    let up = up.unwrap_or_else(|| detect_up(n, &raw_pos));
+    let up = up.unwrap_or_else(|| rest_up(&clip.skeleton, map).unwrap_or_else(|| detect_up(n, &raw_pos)));
     let to_y_up = match up {
         UpAxis::Y => DQuat::IDENTITY,
         UpAxis::Z => DQuat::from_rotation_x(-FRAC_PI_2),
@@ -427,7 +431,31 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
     Ok(Analysis { fps: clip.fps, frames: n, up, body_size, canon_pos, features, frame_fix })
 }
 
-/// Y or Z, whichever the mean head-minus-feet vector points along more.
+/// The up axis of the rest pose (joint offsets chained without rotations),
+/// when the feet → head vector lies within 25° of +Y or +Z; `None` when the
+/// rest pose says nothing (Bandai-Namco's bones all run along local +X).
+fn rest_up(skel: &Skeleton, map: &Resolved) -> Option<UpAxis> {
+    let mut rest = vec![DVec3::ZERO; skel.joints.len()];
+    for (j, joint) in skel.joints.iter().enumerate() {
+        rest[j] = joint.parent.map_or(DVec3::ZERO, |p| rest[p]) + joint.offset;
+    }
+    let d = rest[map.source[11]] - (rest[map.source[9]] + rest[map.source[10]]) * 0.5;
+    let l = d.length();
+    if !(l > 0.0) {
+        return None;
+    }
+    let cos_min = 25f64.to_radians().cos();
+    if d.y >= cos_min * l {
+        Some(UpAxis::Y)
+    } else if d.z >= cos_min * l {
+        Some(UpAxis::Z)
+    } else {
+        None
+    }
+}
+
+/// Y or Z, whichever the mean head-minus-feet vector over the clip points
+/// along more (Y when neither is positive).
 fn detect_up(n: usize, raw_pos: &dyn Fn(usize, usize) -> DVec3) -> UpAxis {
     let mut d = DVec3::ZERO;
     for f in 0..n {
@@ -787,14 +815,39 @@ mod tests {
         let b = run(&walk(100.0, 40, 130.0), None);
         assert!(max_diff(&a, &b) < 1e-6, "{}", max_diff(&a, &b));
         assert!((b.body_size - 87.0).abs() < 1e-6);
-        // The same clip stored Z-up is detected and turned back.
-        let z_up = moved(&walk(1.0, 40, 1.3), DQuat::from_rotation_x(FRAC_PI_2), DVec3::ZERO);
+        // The same clip stored Z-up (offsets and motion) is detected from
+        // its rest pose and turned back.
+        let z_up = z_up_version(&walk(1.0, 40, 1.3));
         let c = run(&z_up, None);
         assert_eq!(c.up, UpAxis::Z);
         assert!(max_diff(&a, &c) < 1e-6, "{}", max_diff(&a, &c));
         // Forcing the wrong axis does change them (the override is honoured).
         let d = run(&z_up, Some(UpAxis::Y));
         assert!(max_diff(&a, &d) > 0.1);
+        // A rest pose that says nothing (random joint axes): the motion decides.
+        let garbled = moved(&re_axed(&walk(1.0, 40, 1.3), 3), DQuat::from_rotation_x(FRAC_PI_2), DVec3::ZERO);
+        assert_eq!(rest_up(&garbled.skeleton, &resolve(&garbled.skeleton, None, Path::new("t")).unwrap()), None);
+        let e = run(&garbled, None);
+        assert_eq!(e.up, UpAxis::Z);
+        assert!(max_diff(&a, &e) < 1e-6, "{}", max_diff(&a, &e));
+        // Lying down on a Y-up skeleton stays Y-up (the motion alone would say Z).
+        let lying = moved(&walk(1.0, 40, 0.0), DQuat::from_rotation_x(FRAC_PI_2), DVec3::ZERO);
+        assert_eq!(run(&lying, None).up, UpAxis::Y);
+    }
+
+    /// The clip as a Z-up exporter writes it: offsets and motion turned by
+    /// +90° about X (Y → Z).
+    fn z_up_version(clip: &Clip) -> Clip {
+        let q = DQuat::from_rotation_x(FRAC_PI_2);
+        let mut c = clip.clone();
+        for j in c.skeleton.joints.iter_mut() {
+            j.offset = q * j.offset;
+        }
+        for (r, t) in c.local_rot.iter_mut().zip(c.local_trans.iter_mut()) {
+            *r = q * *r * q.inverse();
+            *t = q * *t;
+        }
+        c
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! mocap-parse (being written)
 pub mod asf;
 pub mod bvh;
+pub mod cli;
 pub mod error;
 pub mod features;
 pub mod fk;

@@ -1,4 +1,104 @@
-fn main() {
-    eprintln!("mocap-parse: not built yet");
-    std::process::exit(1);
+//! `mocap-parse`: mocap files in, `motions.jsonl` (or FK positions) out.
+//! Argument parsing only; the work is in the library.
+
+use clap::Parser;
+use mocap_parse::cli::{run_motions, run_positions, MotionsJob};
+use mocap_parse::{Mapping, ParseOptions, UpAxis};
+use motion_model::cli::{run, CliError};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Parse BVH and ASF/AMC motion capture into the canonical motion model.
+///
+/// Each input file is mapped onto the 16 canonical joints of Liu et al.
+/// (2003) and written as one line of motions.jsonl: per-frame features for
+/// levels L1 (root velocity, turning rate, pelvis tilt) to L5 (rotation
+/// vectors of the canonical joints).
+///
+/// Examples:
+///
+///   mocap-parse --labels data/labels.csv -o motions.jsonl data/
+///
+///   mocap-parse --fps 120 --asf 02.asf -o - 02_01.amc 02_02.amc
+///
+///   mocap-parse --positions -o positions.csv walk.bvh
+#[derive(Parser, Debug)]
+#[command(name = "mocap-parse", version, verbatim_doc_comment)]
+struct Args {
+    /// Input .bvh and .amc files, or folders searched recursively in sorted
+    /// order (extensions in any case). Outputs keep the input order.
+    #[arg(required = true, value_name = "INPUT")]
+    inputs: Vec<PathBuf>,
+
+    /// Output file; `-` writes to stdout. Written atomically: a failed run
+    /// leaves no file behind.
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+
+    /// Labels CSV with `file` and `label` columns (others allowed), e.g.
+    /// `--labels data/labels.csv`. `file` is the mocap file's name. Labels
+    /// for files not among the inputs, and inputs without a label, are
+    /// reported as warnings on stderr.
+    #[arg(long, value_name = "CSV")]
+    labels: Option<PathBuf>,
+
+    /// ASF skeleton for every AMC input, e.g. `--asf 02.asf` (default: by
+    /// naming convention beside each AMC: `02_01.amc` → `02.asf`,
+    /// `HDM_bd_….amc` → `HDM_bd.asf`).
+    #[arg(long, value_name = "ASF")]
+    asf: Option<PathBuf>,
+
+    /// Frame rate in frames per second, e.g. `--fps 120`. AMC files carry
+    /// none (default 120); for BVH it overrides the file's Frame Time.
+    #[arg(long, value_name = "FPS")]
+    fps: Option<f64>,
+
+    /// Up axis of the files, `y` or `z` (default: detected per file from
+    /// the direction from the feet to the head).
+    #[arg(long, value_name = "AXIS", value_parser = parse_up)]
+    up: Option<UpAxis>,
+
+    /// JSON mapping from canonical to source joint names, overriding the
+    /// built-in tables, e.g. `--mapping map.json` holding
+    /// `{"Root": "Hips", "LHip": "LeftUpLeg", "Chest": "Spine2"}`; joints it
+    /// leaves out come from the tables.
+    #[arg(long, value_name = "JSON")]
+    mapping: Option<PathBuf>,
+
+    /// Number of parsing threads, e.g. `-j 4` (default: all cores). The
+    /// output bytes do not depend on it.
+    #[arg(short = 'j', long = "jobs", value_name = "N")]
+    jobs: Option<usize>,
+
+    /// Instead of motions, write the forward-kinematics world positions of
+    /// every source joint of one FILE as CSV `frame,joint,x,y,z` (file units
+    /// and axes), e.g. `mocap-parse --positions -o positions.csv walk.bvh`.
+    #[arg(long)]
+    positions: bool,
+}
+
+fn parse_up(s: &str) -> Result<UpAxis, String> {
+    s.parse()
+}
+
+fn main() -> ExitCode {
+    run("mocap-parse", || {
+        let args = Args::parse();
+        let mapping = match &args.mapping {
+            Some(p) => Some(Mapping::from_file(p).map_err(CliError::from)?),
+            None => None,
+        };
+        let opts = ParseOptions { asf: args.asf, fps: args.fps, up: args.up, mapping };
+        if args.positions {
+            if args.inputs.len() != 1 || args.labels.is_some() {
+                return Err(CliError::input("--positions takes exactly one FILE and no --labels"));
+            }
+            return run_positions(&args.inputs[0], &opts, &args.output).map_err(CliError::from);
+        }
+        let job = MotionsJob { inputs: args.inputs, output: args.output, labels: args.labels, jobs: args.jobs, opts };
+        for w in run_motions(&job).map_err(CliError::from)? {
+            eprintln!("mocap-parse: warning: {w}");
+        }
+        Ok(())
+    })
 }
