@@ -212,8 +212,12 @@ pub fn reconstruction_error(rows: &[Vec<f64>], keyframes: &[usize]) -> f64 {
 /// Median of the frame-to-frame distances `‖F_{i+1} − F_i‖` (0 for fewer
 /// than two frames): the "typical step" relative thresholds are measured in.
 pub fn median_step(rows: &[Vec<f64>]) -> f64 {
-    let mut steps: Vec<f64> = rows.windows(2).map(|w| distance(&w[0], &w[1])).collect();
-    median(&mut steps)
+    median(&mut lagged_steps(rows, 1))
+}
+
+/// The distances `‖F_{i+k} − F_i‖` for every `i` (none when `k ≥ len`).
+pub fn lagged_steps(rows: &[Vec<f64>], k: usize) -> Vec<f64> {
+    (k..rows.len()).map(|i| distance(&rows[i], &rows[i - k])).collect()
 }
 
 /// Median (mean of the two middle values for an even count; 0 when empty).

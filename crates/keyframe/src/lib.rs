@@ -77,10 +77,10 @@
 pub mod algo;
 pub mod params;
 
-pub use algo::{ace, ace_with, ce, ce_with, distance, median_step, reconstruction_error, Ace, Ce, Similarity};
+pub use algo::{ace, ace_with, ce, ce_with, distance, lagged_steps, median_step, reconstruction_error, Ace, Ce, Similarity};
 pub use params::{
-    distance_for_count, level_set_rows, resolve, rows_for, KeyframeParams, Method, Scope, Threshold,
-    DEFAULT_THRESHOLD,
+    distance_for_count, level_set_rows, resolve, rows_for, step_lag, KeyframeParams, Method, Scope, Threshold,
+    DEFAULT_STEP_S, DEFAULT_THRESHOLD,
 };
 
 use motion_model::{KeyframeRecord, LevelSel, Motion};

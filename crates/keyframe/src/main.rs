@@ -21,7 +21,8 @@ use std::process::ExitCode;
 /// key-frame (CE) is below f_d(D) becomes a key-frame. State it one way:
 /// --sim (the paper's units), --distance (raw), --relative (a multiple of
 /// the median frame-to-frame distance) or --rate (key-frames per second).
-/// Default: --relative 4 --scope motion.
+/// Default: --relative 3 --scope motion (3 × the median distance covered
+/// in 1/30 s, per level; see the crate docs for the measurements).
 ///
 /// Examples:
 ///   keyframe --method ace -o keyframes.jsonl motions.jsonl
@@ -49,9 +50,16 @@ struct Args {
     distance: Option<f64>,
 
     /// Threshold = FACTOR × the median frame-to-frame distance, per level
-    /// and for the body (see --scope). Default 4. Example: --relative 3
+    /// and for the body (see --scope, --step). Default 3. Example: --relative 2
     #[arg(long, value_name = "FACTOR", allow_negative_numbers = true)]
     relative: Option<f64>,
+
+    /// The step --relative is measured in: the median distance the motion
+    /// covers in this many seconds (a lag of round(SECONDS × fps) frames, at
+    /// least 1), so takes at different frame rates get the same threshold.
+    /// Default 1/30 s (one frame at 30 fps). Example: --step 0.1
+    #[arg(long, value_name = "SECONDS", requires = "relative", allow_negative_numbers = true)]
+    step: Option<f64>,
 
     /// Aim at this many key-frames per second of motion, per level (see
     /// --scope); the threshold is found by bisection. Example: --rate 2.5
@@ -136,12 +144,12 @@ fn request(args: &Args) -> Result<KeyframeParams, CliError> {
     } else if let Some(value) = args.distance {
         Threshold::Distance { value }
     } else if let Some(factor) = args.relative {
-        Threshold::Relative { factor, scope: args.scope }
+        Threshold::Relative { factor, scope: args.scope, step_s: args.step.unwrap_or(keyframe::DEFAULT_STEP_S) }
     } else if let Some(per_second) = args.rate {
         Threshold::Rate { per_second, scope: args.scope }
     } else {
         match keyframe::DEFAULT_THRESHOLD {
-            Threshold::Relative { factor, .. } => Threshold::Relative { factor, scope: args.scope },
+            Threshold::Relative { factor, step_s, .. } => Threshold::Relative { factor, scope: args.scope, step_s },
             t => t,
         }
     };

@@ -52,18 +52,46 @@ pub enum Threshold {
     Sim { value: f64 },
     /// A raw weighted distance in feature units. Same on every level.
     Distance { value: f64 },
-    /// `D = factor × median frame-to-frame distance` of the level's rows.
-    Relative { factor: f64, scope: Scope },
+    /// `D = factor × median ‖F_{i+k} − F_i‖` of the level's rows, with the
+    /// lag `k = max(1, round(step_s × fps))` frames: the typical distance
+    /// covered in `step_s` seconds (default 1/30 s, one frame at 30 fps), so
+    /// that a 120 fps and a 30 fps take of the same motion get the same
+    /// threshold.
+    Relative {
+        factor: f64,
+        scope: Scope,
+        #[serde(default = "default_step_s")]
+        step_s: f64,
+    },
     /// The `D` whose key-frame count comes closest to `per_second ×
     /// duration` (bisection; see [`resolve`]).
     Rate { per_second: f64, scope: Scope },
 }
 
-/// The default threshold: 4 × the motion's own median step. Chosen by
-/// measurement (crate docs, "Choosing the default"): on real walks CE then
-/// keeps one frame in ~4, the density of the paper's Fig. 6 power-walk (29
-/// key-frames in 120 frames), while ACE keeps about one cycle's worth.
-pub const DEFAULT_THRESHOLD: Threshold = Threshold::Relative { factor: 4.0, scope: Scope::Motion };
+/// The reference span of a relative threshold's step, seconds.
+pub const DEFAULT_STEP_S: f64 = 1.0 / 30.0;
+
+fn default_step_s() -> f64 {
+    DEFAULT_STEP_S
+}
+
+impl Threshold {
+    /// `Relative` with the default step span.
+    pub const fn relative(factor: f64, scope: Scope) -> Threshold {
+        Threshold::Relative { factor, scope, step_s: DEFAULT_STEP_S }
+    }
+}
+
+/// The default threshold: 3 × the motion's own median 1/30 s step. Chosen
+/// by measurement (crate docs, "Choosing the default"): on walks it gives
+/// the density of the paper's Fig. 6 power-walk (CE ≈ 7–8 key-frames per
+/// second, the paper's 29 in 120 frames; ACE 4–6 in all, the paper's 5).
+pub const DEFAULT_THRESHOLD: Threshold = Threshold::relative(3.0, Scope::Motion);
+
+/// The lag in frames of a relative threshold's step at `fps`.
+pub fn step_lag(step_s: f64, fps: f64) -> usize {
+    ((step_s * fps).round() as usize).max(1)
+}
 
 /// Everything needed to reproduce a key-frame record; recorded in every
 /// line of `keyframes.jsonl`.
@@ -120,6 +148,9 @@ impl KeyframeParams {
             }
             Threshold::Relative { factor, .. } if !(factor.is_finite() && factor >= 0.0) => {
                 return bad(format!("relative threshold factor must be a finite number ≥ 0, got {factor}"))
+            }
+            Threshold::Relative { step_s, .. } if !(step_s.is_finite() && step_s > 0.0) => {
+                return bad(format!("relative threshold step must be a positive number of seconds, got {step_s}"))
             }
             Threshold::Rate { per_second, .. } if !(per_second.is_finite() && per_second > 0.0) => {
                 return bad(format!("key-frame rate must be a positive number per second, got {per_second}"))
@@ -221,8 +252,10 @@ pub fn distance_for_count(rows_set: &[Vec<Vec<f64>>], method: Method, sim: Simil
 /// `body` over `motions` (one motion for a motion-scope request, the library
 /// for a library-scope one). Raw forms need no motions.
 ///
-/// * Relative: `D = factor × median` of the frame-to-frame distances of all
-///   the motions' rows of that level, pooled.
+/// * Relative: `D = factor × median` of the lagged step distances
+///   `‖F_{i+k} − F_i‖` of all the motions' rows of that level, pooled (`k`
+///   from each motion's own fps, [`step_lag`]; a motion shorter than `k+1`
+///   frames uses its longest lag).
 /// * Rate: `D` from [`distance_for_count`] with target `per_second ×` the
 ///   total duration in seconds (`frames / fps`, summed).
 pub fn resolve(request: &KeyframeParams, motions: &[Motion]) -> Result<KeyframeParams, KeyframeError> {
@@ -241,12 +274,13 @@ pub fn resolve(request: &KeyframeParams, motions: &[Motion]) -> Result<KeyframeP
         let d = match p.threshold {
             Threshold::Sim { value } => sim.distance_of(value).expect("checked"),
             Threshold::Distance { value } => value,
-            Threshold::Relative { factor, .. } => {
+            Threshold::Relative { factor, step_s, .. } => {
                 let mut steps: Vec<f64> = motions
                     .par_iter()
                     .map(|m| {
                         let rows = rows_for(m, sel, &p.weights);
-                        rows.windows(2).map(|w| algo::distance(&w[0], &w[1])).collect::<Vec<_>>()
+                        let k = step_lag(step_s, m.fps).min(rows.len().saturating_sub(1)).max(1);
+                        algo::lagged_steps(&rows, k)
                     })
                     .flatten()
                     .collect();

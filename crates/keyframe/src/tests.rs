@@ -66,7 +66,7 @@ fn frame_zero_always_and_indices_increase() {
         for method in [Method::Ace, Method::Ce] {
             for threshold in [
                 DEFAULT_THRESHOLD,
-                Threshold::Relative { factor: 0.5, scope: Scope::Motion },
+                Threshold::relative(0.5, Scope::Motion),
                 Threshold::Distance { value: 0.0 },
                 Threshold::Sim { value: 0.5 },
                 Threshold::Rate { per_second: 3.0, scope: Scope::Motion },
@@ -141,7 +141,7 @@ fn output_is_deterministic_and_params_reproduce_the_record() {
 #[test]
 fn library_scope_resolves_once_for_all() {
     let lib: Vec<Motion> = (0..4).map(|s| wander(s, 120)).collect();
-    let req = KeyframeParams { threshold: Threshold::Relative { factor: 3.0, scope: Scope::Library }, ..Default::default() };
+    let req = KeyframeParams { threshold: Threshold::relative(3.0, Scope::Library), ..Default::default() };
     let err = extract(&lib[0], &req).unwrap_err();
     assert!(err.to_string().contains("resolve"), "{err}");
     let p = resolve(&req, &lib).unwrap();
@@ -216,7 +216,7 @@ fn four_identical_cycles_ace_stays_in_the_first() {
     // per cycle). At 3× and 4× a level leaks one key-frame into cycle 2:
     // see `ace_centroid_drift_can_leak_into_a_later_cycle`.
     for factor in [1.5, 2.0, 5.0] {
-        let threshold = Threshold::Relative { factor, scope: Scope::Motion };
+        let threshold = Threshold::relative(factor, Scope::Motion);
         let ace_rec = extract(&m, &KeyframeParams { method: Method::Ace, threshold, ..Default::default() }).unwrap();
         let ce_rec = extract(&m, &KeyframeParams { method: Method::Ce, threshold, ..Default::default() }).unwrap();
         let ap: KeyframeParams = serde_json::from_value(ace_rec.params.clone()).unwrap();
@@ -242,7 +242,7 @@ fn bad_params_and_motions_are_errors_not_panics() {
         Threshold::Sim { value: 0.0 },
         Threshold::Sim { value: -1.0 },
         Threshold::Distance { value: f64::NAN },
-        Threshold::Relative { factor: -1.0, scope: Scope::Motion },
+        Threshold::relative(-1.0, Scope::Motion),
         Threshold::Rate { per_second: 0.0, scope: Scope::Motion },
     ] {
         let p = KeyframeParams { threshold, ..Default::default() };
@@ -264,7 +264,11 @@ fn params_serialise_in_the_documented_shape() {
     assert_eq!(v["similarity"], "reciprocal");
     assert_eq!(v["threshold"]["kind"], "relative");
     assert_eq!(v["threshold"]["scope"], "motion");
-    assert_eq!(v["threshold"]["factor"], 4.0);
+    assert_eq!(v["threshold"]["factor"], 3.0);
+    assert_eq!(v["threshold"]["step_s"], 1.0 / 30.0);
+    // step_s may be left out of hand-written params.
+    let t: Threshold = serde_json::from_str(r#"{"kind":"relative","factor":2,"scope":"library"}"#).unwrap();
+    assert_eq!(t, Threshold::relative(2.0, Scope::Library));
     assert_eq!(serde_json::to_value(Method::Ace).unwrap(), "ace");
 }
 
@@ -309,4 +313,29 @@ fn ace_centroid_drift_can_leak_into_a_later_cycle() {
     assert_eq!(before.keyframes[k], 12);
     assert!(distance(&rows[12], &before.centroids[k]) > d);
     assert!(before.centroids.iter().all(|c| distance(&rows[42], c) > d));
+}
+
+#[test]
+fn relative_threshold_does_not_depend_on_the_frame_rate() {
+    // The same motion at 30 fps and upsampled ×4 to 120 fps (linear
+    // interpolation): the 1/30 s step is the same, the frame step is not.
+    let m30 = wander(4, 121);
+    let m120 = motion_from("m120", 120.0, 481, |l, f, j| {
+        let rows = m30.level(l);
+        let (a, r) = (f / 4, (f % 4) as f64 / 4.0);
+        let b = (a + 1).min(120);
+        rows[a][j] + r * (rows[b][j] - rows[a][j])
+    });
+    let p = KeyframeParams::default();
+    let d = |m: &Motion, p: &KeyframeParams| -> f64 {
+        let r = extract(m, p).unwrap();
+        serde_json::from_value::<KeyframeParams>(r.params).unwrap().distances[&LevelSel::Body]
+    };
+    let (d30, d120) = (d(&m30, &p), d(&m120, &p));
+    assert!((d120 / d30 - 1.0).abs() < 0.1, "{d30} vs {d120}");
+    let frame_step = KeyframeParams { threshold: Threshold::Relative { factor: 3.0, scope: Scope::Motion, step_s: 1.0 / 120.0 }, ..p.clone() };
+    let ratio = d(&m120, &frame_step) / d30;
+    assert!((ratio - 0.25).abs() < 0.03, "{ratio}");
+    assert_eq!(step_lag(1.0 / 30.0, 120.0), 4);
+    assert_eq!(step_lag(1.0 / 30.0, 15.0), 1);
 }

@@ -238,8 +238,8 @@ fn help_explains_every_option_with_an_example() {
     let o = run(&["--help"], &[]);
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
-    for opt in ["--method", "--sim", "--distance", "--relative", "--rate", "--scope", "--similarity", "--weights", "--params-from", "--trace", "--output"] {
+    for opt in ["--method", "--sim", "--distance", "--relative", "--step", "--rate", "--scope", "--similarity", "--weights", "--params-from", "--trace", "--output"] {
         assert!(text.contains(opt), "{opt}");
     }
-    assert!(text.matches("Example").count() >= 11, "{text}");
+    assert!(text.matches("Example").count() >= 12, "{text}");
 }
