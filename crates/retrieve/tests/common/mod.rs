@@ -1,0 +1,100 @@
+//! Builds libraries in-process through the stage libraries (key-frames,
+//! elastic matrices, index tree), writing the files `retrieve` reads.
+#![allow(dead_code)]
+
+use elastic::MatchParams;
+use indextree::BuildOptions;
+use keyframe::KeyframeParams;
+use motion_model::rng::SplitMix64;
+use motion_model::{DistMatrix, KeyframeRecord, Level, LevelSel, Motion};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Feature dimensions of the hand-made motions, per level.
+pub const DIMS: [usize; 5] = [4, 9, 15, 15, 6];
+
+/// A periodic motion of class `class`: per level and component a sine of
+/// the class's frequency, amplitude and phase, played at a random speed
+/// (±10 %) from a random start, with noise.
+pub fn synth_motion(id: &str, label: &str, class: u64, rng: &mut SplitMix64) -> Motion {
+    let mut crng = SplitMix64::new(1000 + class);
+    let freq = 0.6 + 0.5 * class as f64;
+    let frames = 60 + rng.below(30);
+    let speed = rng.range(0.9, 1.1);
+    let start = rng.range(0.0, 1.0);
+    let mut features = BTreeMap::new();
+    for l in Level::ALL {
+        let d = DIMS[l.index()];
+        let amp: Vec<f64> = (0..d).map(|_| crng.range(0.2, 1.0)).collect();
+        let phase: Vec<f64> = (0..d).map(|_| crng.range(0.0, std::f64::consts::TAU)).collect();
+        let rows = (0..frames)
+            .map(|f| {
+                let t = start + speed * f as f64 / 30.0;
+                (0..d)
+                    .map(|k| amp[k] * (std::f64::consts::TAU * freq * t + phase[k]).sin() + 0.03 * rng.normal())
+                    .collect()
+            })
+            .collect();
+        features.insert(l, rows);
+    }
+    Motion { id: id.into(), label: Some(label.into()), fps: 30.0, frames, features, source: None, meta: BTreeMap::new() }
+}
+
+/// `per_class` motions of each of `classes` classes, ids `c<class>_<i>.bvh`.
+pub fn synth_library(classes: u64, per_class: usize, seed: u64) -> Vec<Motion> {
+    let mut rng = SplitMix64::new(seed);
+    let mut out = Vec::new();
+    for c in 0..classes {
+        for i in 0..per_class {
+            out.push(synth_motion(&format!("c{c}_{i:02}.bvh"), &format!("class{c}"), c, &mut rng));
+        }
+    }
+    out
+}
+
+/// Key-frames with the default (ACE) parameters.
+pub fn keyframes(motions: &[Motion], params: &KeyframeParams) -> Vec<KeyframeRecord> {
+    motions.iter().map(|m| keyframe::extract(m, params).expect("key-frames")).collect()
+}
+
+/// The full matrix of one level selection.
+pub fn matrix(motions: &[Motion], kfs: &[KeyframeRecord], sel: LevelSel, params: &MatchParams) -> DistMatrix {
+    let seqs: Vec<elastic::Seq> = motions.iter().zip(kfs).map(|(m, k)| elastic::prepare(m, k, sel, params)).collect();
+    let ids = motions.iter().map(|m| m.id.clone()).collect();
+    DistMatrix::square(ids, elastic::matrix(&seqs, 0..seqs.len(), params, None))
+}
+
+/// A library on disk: `dir/{motions.jsonl, keyframes.jsonl, index.json}`.
+pub struct Built {
+    pub index: PathBuf,
+    pub body: DistMatrix,
+    pub motions: Vec<Motion>,
+    pub keyframes: Vec<KeyframeRecord>,
+}
+
+pub fn build(dir: &Path, motions: Vec<Motion>, opts: &BuildOptions) -> Built {
+    let kp = KeyframeParams::default();
+    let kfs = keyframes(&motions, &kp);
+    let mp = MatchParams::default();
+    let levels: [DistMatrix; 5] = std::array::from_fn(|i| matrix(&motions, &kfs, LevelSel::Level(Level::ALL[i]), &mp));
+    let body = matrix(&motions, &kfs, LevelSel::Body, &mp);
+    let ids: Vec<String> = motions.iter().map(|m| m.id.clone()).collect();
+    let labels = motions.iter().map(|m| m.label.clone()).collect();
+    let mut tree = indextree::build(ids, labels, &levels, Some(&body), opts).expect("tree");
+    tree.settings.motions = "motions.jsonl".into();
+    tree.settings.keyframes = "keyframes.jsonl".into();
+    tree.settings.keyframe_params = serde_json::to_value(&kp).unwrap();
+    for sel in LevelSel::ALL {
+        tree.settings.match_params.insert(sel.name().into(), serde_json::to_value(&mp).unwrap());
+    }
+    motion_model::io::write_jsonl(&dir.join("motions.jsonl"), &motions).unwrap();
+    motion_model::io::write_jsonl(&dir.join("keyframes.jsonl"), &kfs).unwrap();
+    let index = dir.join("index.json");
+    motion_model::io::write_json(&index, &tree).unwrap();
+    Built { index, body, motions, keyframes: kfs }
+}
+
+/// Small leaves, so the tree has several and top-up is exercised.
+pub fn small_tree() -> BuildOptions {
+    BuildOptions { min_leaf: 4, s: 2, k: 3, ..Default::default() }
+}
