@@ -1,0 +1,208 @@
+//! The canonical model on the real data ($MOCAP_DATA): every file maps onto
+//! all 16 canonical joints with finite features; walking clips of every
+//! skeleton, unit and direction move at a common speed in body sizes per
+//! second; features are invariant to where and which way a real clip is
+//! played; a mapping file overrides the tables on a real skeleton.
+
+use glam::{DQuat, DVec3};
+use mocap_parse::features::{analyse, ParseOptions};
+use mocap_parse::mapping::{resolve, Mapping};
+use mocap_parse::{forward_kinematics, parse_motion, read_clip, Clip};
+use motion_model::{Level, Motion};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+fn data_dir() -> Option<PathBuf> {
+    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
+        eprintln!("MOCAP_DATA unset: skipping");
+        return None;
+    };
+    let dir = PathBuf::from(dir);
+    assert!(dir.is_dir(), "MOCAP_DATA={} is not a folder", dir.display());
+    Some(dir)
+}
+
+fn motions(dir: &Path) -> Vec<(PathBuf, Motion)> {
+    let files = mocap_parse::cli::collect_inputs(&[dir.to_path_buf()]).unwrap();
+    files
+        .par_iter()
+        .map(|f| {
+            let m = parse_motion(f, &ParseOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+            (f.clone(), m)
+        })
+        .collect()
+}
+
+/// Mean horizontal root speed and mean forward velocity, body sizes / s.
+fn speeds(m: &Motion) -> (f64, f64) {
+    let l1 = m.level(Level::L1);
+    let n = l1.len() as f64;
+    (l1.iter().map(|r| r[0].hypot(r[2])).sum::<f64>() / n, l1.iter().map(|r| r[2]).sum::<f64>() / n)
+}
+
+#[test]
+fn every_file_maps_all_16_joints_with_finite_features() {
+    let Some(data) = data_dir() else { return };
+    let expect = [
+        ("bandai-namco-1", 174, &["bandai-namco"][..]),
+        ("hdm05-train", 189, &["asf"][..]),
+        ("cmu-asf-amc", 0, &["asf"][..]),
+        ("bvh-zoo", 10, &["cmu-bvh", "hip-knee-ankle"][..]),
+    ];
+    for (folder, count, tables) in expect {
+        let ms = motions(&data.join(folder));
+        if count > 0 {
+            assert_eq!(ms.len(), count, "{folder}");
+        }
+        assert!(!ms.is_empty(), "{folder}");
+        for (path, m) in &ms {
+            m.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let dims: Vec<usize> = Level::ALL.iter().map(|&l| m.dims(l)).collect();
+            assert_eq!(dims, vec![6, 9, 15, 15, 6], "{}", path.display());
+            let mapping = m.meta["mapping"].as_object().unwrap();
+            assert_eq!(mapping.len(), 16, "{}", path.display());
+            let table = m.meta["skeleton"].as_str().unwrap();
+            assert!(tables.contains(&table), "{}: table {table}", path.display());
+            assert_eq!(m.meta["up"], "y", "{}: every file in the data is Y-up", path.display());
+            // Root is the pelvis, never Bandai-Namco's dummy joint_Root.
+            assert_ne!(mapping["Root"], "joint_Root");
+            assert!(m.meta["body_size"].as_f64().unwrap() > 0.0);
+        }
+    }
+}
+
+#[test]
+fn walking_clips_share_a_speed_band_in_body_sizes_per_second() {
+    let Some(data) = data_dir() else { return };
+    // Band for walking, sneaking and jogging, in leg lengths per second.
+    // Measured (mean horizontal speed): Bandai-Namco walk 0.60–2.36 (30
+    // clips, cm), walk-back 0.57–1.49; CMU 02_01 1.41 (ASF, inches / 0.45);
+    // HDM05 sneak 0.50–1.15, jog 1.36–2.36 (ASF, 0.45 m units); Xia walk
+    // 1.19 and m21 walk 1.19 (BVH, other units); synthetic walk in
+    // tests/features_synth.rs.
+    const BAND: (f64, f64) = (0.4, 2.6);
+    let mut checked = Vec::new();
+    let bn = motions(&data.join("bandai-namco-1"));
+    let hdm = motions(&data.join("hdm05-train"));
+    let cmu = motions(&data.join("cmu-asf-amc"));
+    let zoo = motions(&data.join("bvh-zoo"));
+    for (_, m) in bn.iter().chain(&hdm).chain(&cmu).chain(&zoo) {
+        let id = m.id.as_str();
+        let walk_like = id.starts_with("dataset-1_walk_")
+            || id.starts_with("dataset-1_walk-back_")
+            || id.contains("_sneak2Steps")
+            || id.contains("_jogLeftCircle")
+            || id == "02_01.amc"
+            || id == "xia_neutral_01_000.bvh"
+            || id == "m21_walk.bvh";
+        if !walk_like {
+            continue;
+        }
+        let (speed, forward) = speeds(m);
+        assert!(speed > BAND.0 && speed < BAND.1, "{id}: {speed:.3} body sizes/s");
+        // Walking forwards is along the pelvis heading, backwards against it,
+        // whatever the direction in the file.
+        if id.starts_with("dataset-1_walk-back_") {
+            assert!(forward < -0.8 * speed, "{id}: forward {forward:.3} of {speed:.3}");
+        } else {
+            assert!(forward > 0.8 * speed, "{id}: forward {forward:.3} of {speed:.3}");
+        }
+        checked.push(id.to_string());
+    }
+    assert_eq!(checked.len(), 30 + 15 + 10 + 10 + 3, "{checked:?}");
+    // The same content is about as fast in every data set (units differ by
+    // 100× between Bandai-Namco cm and ASF units): medians within ×2.
+    let median = |prefix: &str, list: &[(PathBuf, Motion)]| {
+        let mut v: Vec<f64> = list.iter().filter(|(_, m)| m.id.starts_with(prefix)).map(|(_, m)| speeds(m).0).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let bn_walk = median("dataset-1_walk_", &bn);
+    let cmu_walk = speeds(&cmu.iter().find(|(_, m)| m.id == "02_01.amc").unwrap().1).0;
+    assert!((bn_walk / cmu_walk - 1.0).abs() < 0.5, "Bandai-Namco {bn_walk:.2}, CMU {cmu_walk:.2}");
+}
+
+fn features_of(clip: &Clip, path: &Path) -> std::collections::BTreeMap<Level, Vec<Vec<f64>>> {
+    let map = resolve(&clip.skeleton, None, path).unwrap();
+    analyse(clip, &forward_kinematics(clip), &map, None, path).unwrap().features
+}
+
+/// Plays the clip elsewhere: the root turned by `yaw` about up (Y) and moved.
+fn moved(clip: &Clip, yaw: f64, t: DVec3) -> Clip {
+    let q = DQuat::from_rotation_y(yaw);
+    let mut c = clip.clone();
+    let nj = c.n_joints();
+    let root = c.skeleton.joints.iter().position(|j| j.parent.is_none()).unwrap();
+    for f in 0..c.frames {
+        let k = f * nj + root;
+        c.local_rot[k] = q * c.local_rot[k];
+        c.local_trans[k] = q * c.local_trans[k] + t;
+    }
+    c
+}
+
+#[test]
+fn real_clips_turned_about_up_and_moved_give_the_same_features() {
+    let Some(data) = data_dir() else { return };
+    for rel in [
+        "bandai-namco-1/dataset-1_walk-left_normal_001.bvh",
+        "cmu-asf-amc/02_01.amc",
+        "hdm05-train/HDM_bk_jogLeftCircle4StepsRstart_003_120.amc",
+        "bvh-zoo/cmu-3dsmax_131_01.bvh",
+    ] {
+        let path = data.join(rel);
+        let clip = read_clip(&path, None, None).unwrap();
+        let a = features_of(&clip, &path);
+        for (yaw, t) in [(2.0, DVec3::new(120.0, 3.0, -45.0)), (-1.0, DVec3::new(-9.0, 0.0, 700.0))] {
+            let b = features_of(&moved(&clip, yaw, t), &path);
+            let mut worst = 0.0f64;
+            for l in Level::ALL {
+                for (ra, rb) in a[&l].iter().zip(&b[&l]) {
+                    for (x, y) in ra.iter().zip(rb) {
+                        worst = worst.max((x - y).abs());
+                    }
+                }
+            }
+            assert!(worst < 1e-5, "{rel}: yaw {yaw}: max difference {worst}");
+        }
+    }
+}
+
+#[test]
+fn a_mapping_file_overrides_the_table_on_a_real_skeleton() {
+    let Some(data) = data_dir() else { return };
+    let path = data.join("bvh-zoo/xia_neutral_01_000.bvh");
+    let default = parse_motion(&path, &ParseOptions::default()).unwrap();
+    assert_eq!(default.meta["mapping"]["Chest"], "Spine1");
+    let m = Mapping::from_json(r#"{"Chest": "Spine", "Neck": "Neck1"}"#).unwrap();
+    let opts = ParseOptions { mapping: Some(m), ..Default::default() };
+    let over = parse_motion(&path, &opts).unwrap();
+    assert_eq!(over.meta["mapping"]["Chest"], "Spine");
+    assert_eq!(over.meta["mapping"]["Neck"], "Neck1");
+    assert_eq!(over.meta["skeleton"], "cmu-bvh+mapping-file");
+    assert_ne!(over.level(Level::L2), default.level(Level::L2), "Chest moved, so its features did");
+    // Bandai-Namco joint names on a CMU skeleton: the error lists them all.
+    let m = Mapping::from_json(r#"{"LHip": "UpperLeg_L"}"#).unwrap();
+    let err = parse_motion(&path, &ParseOptions { mapping: Some(m), ..Default::default() }).unwrap_err();
+    assert_eq!(err.exit_code(), 2);
+    let msg = err.to_string();
+    assert!(msg.contains("xia_neutral_01_000.bvh") && msg.contains("'UpperLeg_L' is not a joint"), "{msg}");
+    assert!(msg.contains("LHipJoint, LeftUpLeg, LeftLeg"), "{msg}");
+}
+
+#[test]
+fn the_up_override_is_honoured() {
+    let Some(data) = data_dir() else { return };
+    let path = data.join("bandai-namco-1/dataset-1_walk_normal_001.bvh");
+    let y = parse_motion(&path, &ParseOptions::default()).unwrap();
+    let z = parse_motion(&path, &ParseOptions { up: Some(mocap_parse::UpAxis::Z), ..Default::default() }).unwrap();
+    assert_eq!(y.meta["up"], "y");
+    assert_eq!(z.meta["up"], "z");
+    // Read as Z-up, the upright pelvis lies on its side or back: the tilt
+    // (rotation off vertical) is about 90° instead of a few degrees.
+    let tilt = |m: &Motion| {
+        let l1 = m.level(Level::L1);
+        l1.iter().map(|r| r[4].hypot(r[5])).sum::<f64>() / l1.len() as f64
+    };
+    assert!(tilt(&y) < 0.3 && tilt(&z) > 1.2, "{} {}", tilt(&y), tilt(&z));
+}
