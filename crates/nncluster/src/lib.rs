@@ -203,18 +203,22 @@ pub struct Clustering {
 /// Step 2: `M[i*n + j]` = rank of `j` among `i`'s neighbours (1 = nearest),
 /// equal distances ordered by index; the diagonal is 0 (not a neighbour).
 pub fn nn_coefficients(n: usize, dist: &[f64]) -> Vec<usize> {
+    use rayon::prelude::*;
     assert_eq!(dist.len(), n * n, "distance matrix must be n×n");
     let mut m = vec![0usize; n * n];
-    let mut order: Vec<usize> = Vec::with_capacity(n);
-    for i in 0..n {
-        let row = &dist[i * n..(i + 1) * n];
-        order.clear();
-        order.extend((0..n).filter(|&j| j != i));
-        order.sort_by(|&a, &b| row[a].total_cmp(&row[b]).then(a.cmp(&b)));
-        for (r, &j) in order.iter().enumerate() {
-            m[i * n + j] = r + 1;
-        }
+    if n == 0 {
+        return m;
     }
+    // Rows are independent and each is written by exactly one task, so the
+    // result is the same for any thread count.
+    m.par_chunks_mut(n).enumerate().for_each(|(i, out)| {
+        let row = &dist[i * n..(i + 1) * n];
+        let mut order: Vec<usize> = (0..n).filter(|&j| j != i).collect();
+        order.sort_unstable_by(|&a, &b| row[a].total_cmp(&row[b]).then(a.cmp(&b)));
+        for (r, &j) in order.iter().enumerate() {
+            out[j] = r + 1;
+        }
+    });
     m
 }
 
