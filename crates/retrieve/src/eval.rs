@@ -34,6 +34,11 @@
 //!   the whole candidate list), so it is an upper bound on the time of a
 //!   `retrieve query` with early abandoning. `distance_evals_per_query`
 //!   counts every elastic distance evaluated (descent votes plus ranking).
+//! * **compare**: each `--compare NAME=dist.csv` matrix is evaluated
+//!   leave-one-out from the matrix alone (rows ranked by distance, then id,
+//!   the diagonal left out). `compare.elastic` is brute force's figures
+//!   unless a matrix is given under that name: brute force ranks by the same
+//!   elastic full-body distance (tested equal to evaluating `dist-body.csv`).
 //! * **build_s** is not measured here: the scripts time parse → index and
 //!   pass it in (`--build-s` or `--build-time FILE`); it is `null` otherwise.
 //! * **Periodic clips (§6.1)**: a clip is periodic when its label, lower
@@ -463,6 +468,15 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
     settings.insert("top".to_string(), serde_json::json!(req.query.top));
     settings.insert("k".to_string(), serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())));
     settings.insert("beam".to_string(), serde_json::json!(req.query.beam.max(1)));
+    // Brute force *is* the leave-one-out evaluation of the elastic body
+    // matrix (tested equal), so `compare.elastic` is filled from it unless
+    // a matrix was given under that name.
+    if !compare.contains_key("elastic") {
+        compare.insert(
+            "elastic".to_string(),
+            Summary { map: loo.brute.map, p_at_10: loo.brute.p_at_10, nn1_accuracy: loo.brute.nn1_accuracy, pr11: loo.brute.pr11.clone() },
+        );
+    }
     let mut curves = vec![("tree".to_string(), loo.tree.pr11.clone()), ("brute".to_string(), loo.brute.pr11.clone())];
     curves.extend(compare_curves);
     Ok(Evaluation {

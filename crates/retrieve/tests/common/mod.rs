@@ -98,3 +98,21 @@ pub fn build(dir: &Path, motions: Vec<Motion>, opts: &BuildOptions) -> Built {
 pub fn small_tree() -> BuildOptions {
     BuildOptions { min_leaf: 4, s: 2, k: 3, ..Default::default() }
 }
+
+/// The synthetic BVH library of mocap-parse (`per_class` clips of each of
+/// its 8 classes, short clips), parsed and built into `dir`. Returns the
+/// built library and the folder of BVH files.
+pub fn build_bvh(dir: &Path, per_class: usize) -> (Built, PathBuf) {
+    let data = dir.join("library");
+    let opts = mocap_parse::synth::SynthOptions { per_class, min_seconds: 1.5, max_seconds: 3.0, ..Default::default() };
+    let clips = mocap_parse::synth::generate(&data, &opts).expect("synthetic library");
+    let motions: Vec<Motion> = clips
+        .iter()
+        .map(|c| {
+            let mut m = mocap_parse::parse_motion(&data.join(&c.file), &Default::default()).expect("parse");
+            m.label = Some(c.class.name().to_string());
+            m
+        })
+        .collect();
+    (build(dir, motions, &small_tree()), data)
+}

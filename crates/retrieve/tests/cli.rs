@@ -1,0 +1,196 @@
+//! The `retrieve` binary as a user runs it.
+
+mod common;
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn retrieve(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_retrieve")).args(args).output().expect("run retrieve")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(out.status.success(), "exit {:?}\n{}", out.status.code(), String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+fn fails_with(out: &Output, code: i32, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "stderr: {err}");
+    assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
+    assert_eq!(err.matches("error:").count(), 1, "one error line: {err}");
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// One library for all binary tests (parse + key-frames + 6 matrices +
+/// tree are the slow part).
+struct Fixture {
+    _dir: tempfile::TempDir,
+    built: common::Built,
+    data: std::path::PathBuf,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: std::sync::OnceLock<Fixture> = std::sync::OnceLock::new();
+    F.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let (built, data) = common::build_bvh(dir.path(), 3);
+        Fixture { _dir: dir, built, data }
+    })
+}
+
+#[test]
+fn query_by_id_and_by_file_print_the_design_columns() {
+    let f = fixture();
+    let index = s(&f.built.index);
+    let id = f.built.motions[0].id.clone();
+    let csv = ok(&retrieve(&["query", "--index", index, "--top", "4", "--id", &id]));
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "rank,id,label,distance,leaf");
+    assert_eq!(lines.len(), 5, "{csv}");
+    assert!(lines[1].starts_with("1,"));
+    assert!(lines.iter().skip(1).all(|l| !l.contains(&format!(",{id},"))), "the query is left out: {csv}");
+    // The same clip given as a file finds itself first at distance 0.
+    let file = f.data.join(&id);
+    let jsonl = ok(&retrieve(&["query", "--index", index, "--top", "3", "--format", "jsonl", s(&file)]));
+    let first: Value = serde_json::from_str(jsonl.lines().next().unwrap()).unwrap();
+    assert_eq!(first["id"], id.as_str());
+    assert_eq!(first["distance"], 0.0);
+    for key in ["rank", "id", "label", "distance", "leaf"] {
+        assert!(first.get(key).is_some(), "{key} in {first}");
+    }
+    assert_eq!(jsonl.lines().count(), 3);
+    // --motion: a motions.jsonl line.
+    let line = f.built.index.parent().unwrap().join("q.jsonl");
+    motion_model::io::write_jsonl(&line, [&f.built.motions[1]]).unwrap();
+    let out = ok(&retrieve(&["query", "--index", index, "--brute", "--top", "2", "--motion", s(&line), "-o", "-"]));
+    assert!(out.lines().nth(1).unwrap().starts_with(&format!("1,{},", f.built.motions[1].id)), "{out}");
+}
+
+#[test]
+fn output_file_is_written_whole() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hits.csv");
+    ok(&retrieve(&["query", "--index", s(&f.built.index), "--id", &f.built.motions[2].id, "-o", s(&out)]));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(text.lines().count(), 11);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary left behind");
+}
+
+#[test]
+fn malformed_query_file_is_exit_2_with_file_and_line() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(f.data.join(&f.built.motions[0].id)).unwrap();
+    // Break a number in the MOTION section's third frame.
+    let lines: Vec<&str> = good.lines().collect();
+    let motion_at = lines.iter().position(|l| l.trim() == "MOTION").unwrap();
+    let broken_line = motion_at + 5; // MOTION, Frames, Frame Time, frame 0, 1, 2
+    let mut bad: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+    bad[broken_line] = bad[broken_line].replacen(' ', " x1.5q ", 1);
+    let path = dir.path().join("bad.bvh");
+    std::fs::write(&path, bad.join("\n") + "\n").unwrap();
+    let out = retrieve(&["query", "--index", s(&f.built.index), s(&path)]);
+    fails_with(&out, 2, &format!("bad.bvh:{}", broken_line + 1));
+    let out = retrieve(&["render", "--index", s(&f.built.index), s(&path), "-o", s(&dir.path().join("r.svg"))]);
+    fails_with(&out, 2, "bad.bvh:");
+    assert!(!dir.path().join("r.svg").exists());
+    // A malformed motions.jsonl line.
+    let q = dir.path().join("q.jsonl");
+    std::fs::write(&q, "{\"id\": \"x\", \"fps\": 30,\n").unwrap();
+    fails_with(&retrieve(&["query", "--index", s(&f.built.index), "--motion", s(&q)]), 2, "q.jsonl:1:");
+    // Missing query file, unknown id, missing index, bad usage.
+    fails_with(&retrieve(&["query", "--index", s(&f.built.index), "nope.bvh"]), 2, "nope.bvh");
+    fails_with(&retrieve(&["query", "--index", s(&f.built.index), "--id", "nope.bvh"]), 2, "nope.bvh");
+    fails_with(&retrieve(&["query", "--index", "missing/index.json", "--id", "a"]), 2, "missing/index.json");
+    assert_eq!(retrieve(&["query", "--index", s(&f.built.index)]).status.code(), Some(2));
+    assert_eq!(retrieve(&["query", "--index", s(&f.built.index), "--id", "a", "x.bvh"]).status.code(), Some(2));
+}
+
+#[test]
+fn eval_writes_metrics_in_the_design_shape() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n);
+    // An NC matrix for --compare, as `elastic matrix --metric nc` writes it.
+    let nc = elastic::MatchParams { metric: elastic::Metric::Nc, ..Default::default() };
+    let m = common::matrix(&f.built.motions, &f.built.keyframes, motion_model::LevelSel::Body, &nc);
+    m.write(&p("dist-body-nc.csv")).unwrap();
+    let ce_params = keyframe::KeyframeParams::new(keyframe::Method::Ce);
+    let ce = common::keyframes(&f.built.motions, &ce_params);
+    motion_model::io::write_jsonl(&p("keyframes-ce.jsonl"), &ce).unwrap();
+    std::fs::write(p("build_s.txt"), "12.5\n").unwrap();
+    let nc_arg = format!("nc={}", s(&p("dist-body-nc.csv")));
+    ok(&retrieve(&[
+        "eval", "--index", s(&f.built.index), "--compare", &nc_arg,
+        "--ce-keyframes", s(&p("keyframes-ce.jsonl")), "--build-time", s(&p("build_s.txt")),
+        "--pr-csv", s(&p("pr.csv")), "--pr-svg", s(&p("pr.svg")), "-o", s(&p("metrics.json")),
+    ]));
+    let v: Value = serde_json::from_slice(&std::fs::read(p("metrics.json")).unwrap()).unwrap();
+    let n = f.built.motions.len() as u64;
+    for method in ["tree", "brute"] {
+        let m = &v[method];
+        assert_eq!(m["motions"], n);
+        assert_eq!(m["queries"], n, "every synthetic class has 3 clips");
+        for key in ["map", "p_at_10", "nn1_accuracy", "ms_per_query", "distance_evals_per_query"] {
+            let x = m[key].as_f64().unwrap_or_else(|| panic!("{method}.{key} in {m}"));
+            assert!(x >= 0.0);
+        }
+        assert_eq!(m["pr11"].as_array().unwrap().len(), 11);
+    }
+    assert_eq!(v["brute"]["distance_evals_per_query"], (n - 1) as f64);
+    assert!((0.0..=1.0).contains(&v["top10_overlap"].as_f64().unwrap()));
+    assert_eq!(v["build_s"], 12.5);
+    for name in ["elastic", "nc"] {
+        let c = &v["compare"][name];
+        assert!(c["map"].is_f64() && c["p_at_10"].is_f64() && c["nn1_accuracy"].is_f64(), "{name}: {c}");
+    }
+    assert_eq!(v["compare"]["elastic"]["map"], v["brute"]["map"]);
+    let kf = &v["keyframes"];
+    // Synthetic walk, run and walk-back are periodic: 9 clips.
+    assert_eq!(kf["clips"], 9, "{kf}");
+    assert!(kf["ace"]["body"].as_f64().unwrap() >= 1.0 && kf["ce"]["body"].as_f64().unwrap() >= 1.0, "{kf}");
+    let pr = std::fs::read_to_string(p("pr.csv")).unwrap();
+    assert_eq!(pr.lines().next(), Some("curve,recall,precision"));
+    // tree, brute (= elastic) and nc.
+    assert_eq!(pr.lines().count(), 1 + 11 * 3, "{pr}");
+    let svg = std::fs::read_to_string(p("pr.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() == 3, "tree, brute, nc");
+    // Same inputs, same metrics apart from the times.
+    ok(&retrieve(&["eval", "--index", s(&f.built.index), "--compare", &nc_arg, "--build-s", "12.5", "-o", s(&p("again.json"))]));
+    let w: Value = serde_json::from_slice(&std::fs::read(p("again.json")).unwrap()).unwrap();
+    for method in ["tree", "brute"] {
+        assert_eq!(v[method]["map"], w[method]["map"]);
+        assert_eq!(v[method]["pr11"], w[method]["pr11"]);
+    }
+    // A compared matrix over other ids is refused, naming the file.
+    let other = motion_model::DistMatrix::square(vec!["zz.bvh".into()], vec![0.0]);
+    other.write(&p("other.csv")).unwrap();
+    let bad = format!("x={}", s(&p("other.csv")));
+    fails_with(&retrieve(&["eval", "--index", s(&f.built.index), "--compare", &bad, "-o", s(&p("m2.json"))]), 2, "other.csv");
+    assert!(!p("m2.json").exists());
+    fails_with(&retrieve(&["eval", "--index", s(&f.built.index), "--compare", "nc", "-o", "-"]), 2, "NAME=dist.csv");
+}
+
+#[test]
+fn render_draws_the_query_and_its_results() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("result.svg");
+    let id = &f.built.motions[4].id;
+    ok(&retrieve(&["render", "--index", s(&f.built.index), "--top", "3", "--id", id, "-o", s(&out)]));
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert_eq!(svg.matches("<g class=\"row\"").count(), 4, "query + 3 results");
+    assert!(svg.contains("distance"));
+    let strip = dir.path().join("strip.svg");
+    ok(&retrieve(&["render", "--strip", s(&f.data.join(id)), "--index", s(&f.built.index), "-o", s(&strip)]));
+    let svg = std::fs::read_to_string(&strip).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("key-frames"));
+    fails_with(&retrieve(&["render", "--id", id, "-o", "-"]), 2, "--index");
+}
