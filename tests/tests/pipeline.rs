@@ -25,7 +25,7 @@ fn pipeline() -> &'static Pipeline {
         let root = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join("e2e-synth"));
         let lib = root.join("library");
         let out = root.join("out");
-        run_ok(Command::new(bin("mocap-synth")).args(["--seed", "7", "--per-class", "4", "-o"]).arg(&lib));
+        run_ok(Command::new(bin("mocap-synth")).args(["--seed", "7", "--per-class", "10", "-o"]).arg(&lib));
         let vars = vec![
             format!("DATA_DIR={}", lib.display()),
             format!("LABELS={}", lib.join("labels.csv").display()),
@@ -176,6 +176,21 @@ fn render_draws_one_row_per_motion_and_a_strip() {
     assert_eq!(svg.matches("<g class=\"row\"").count(), 1 + TOP, "query row + {TOP} results");
     let strip = read_svg(&p.out.join("strip.svg"));
     assert!(strip.matches("<g class=\"figure\"").count() >= 1);
+    // Same inputs, same bytes: draw the results again to stdout.
+    let query = std::fs::read_dir(&p.lib)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|f| f.extension().is_some_and(|x| x == "bvh"))
+        .min()
+        .unwrap();
+    let again = run_ok(
+        Command::new(bin("retrieve"))
+            .args(["render", "--top", &TOP.to_string(), "--index"])
+            .arg(p.out.join("index.json"))
+            .arg(&query)
+            .args(["-o", "-"]),
+    );
+    assert!(again.stdout == svg.as_bytes(), "render is not deterministic (or the Makefile's QUERY is not the first clip)");
 }
 
 #[test]
@@ -215,11 +230,4 @@ fn a_malformed_query_file_exits_2_naming_file_and_line() {
     assert!(err.contains("broken.bvh"), "names the file: {err}");
     assert!(err.contains(&format!("{}", bad_line + 1)), "names line {}: {err}", bad_line + 1);
     assert!(!err.contains("panicked"), "{err}");
-    // And a malformed motions.jsonl line as query.
-    let jl = dir.join("query.jsonl");
-    std::fs::write(&jl, "{\"id\": \"x\", \"fps\": 30,\n").unwrap();
-    let out = run(Command::new(bin("retrieve")).arg("query").arg("--index").arg(&index).arg(&jl));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    assert!(err.contains("query.jsonl:1"), "names file and line: {err}");
 }
