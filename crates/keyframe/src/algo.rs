@@ -209,6 +209,23 @@ pub fn reconstruction_error(rows: &[Vec<f64>], keyframes: &[usize]) -> f64 {
     (sum / rows.len() as f64).sqrt()
 }
 
+/// RMS coverage error of `rows` by `keyframes`, order-free:
+/// `sqrt(mean_i min_k ‖F_i − F_k‖²)`, each frame represented by its nearest
+/// key-frame pose. [`reconstruction_error`] asks "can the motion be
+/// replayed from these key-frames in order?", which ACE's compact sets do
+/// not try to answer; this asks "is every pose of the motion near a
+/// key-frame?", which both extractors do. 0 for empty input.
+pub fn coverage_error(rows: &[Vec<f64>], keyframes: &[usize]) -> f64 {
+    if rows.is_empty() || keyframes.is_empty() {
+        return 0.0;
+    }
+    let sum: f64 = rows
+        .iter()
+        .map(|r| keyframes.iter().map(|&k| distance(r, &rows[k])).fold(f64::INFINITY, f64::min).powi(2))
+        .sum();
+    (sum / rows.len() as f64).sqrt()
+}
+
 /// Median of the frame-to-frame distances `‖F_{i+1} − F_i‖` (0 for fewer
 /// than two frames): the "typical step" relative thresholds are measured in.
 pub fn median_step(rows: &[Vec<f64>]) -> f64 {
@@ -379,6 +396,18 @@ mod tests {
         // Holding frame 0: sqrt(mean of squared distances to frame 0).
         let want = ((1.0 + 16.0 + 16.0 + 4.0) / 5.0f64).sqrt();
         assert!((reconstruction_error(&rows, &[0]) - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn coverage_error_by_hand() {
+        // 0, 1, 4, 4, 2 covered by frames 0 and 2 (poses 0 and 4): nearest
+        // distances 0, 1, 0, 0, 2 → sqrt(5/5) = 1.
+        let rows = r1(&[0.0, 1.0, 4.0, 4.0, 2.0]);
+        assert!((coverage_error(&rows, &[0, 2]) - 1.0).abs() < 1e-12);
+        // Order does not matter, a repeated pose is covered once.
+        let rows = r1(&[0.0, 3.0, 0.0, 3.0]);
+        assert_eq!(coverage_error(&rows, &[0, 1]), 0.0);
+        assert!(reconstruction_error(&rows, &[0, 1]) > 0.0);
     }
 
     #[test]

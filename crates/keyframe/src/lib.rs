@@ -50,10 +50,12 @@
 //! * **Quality figure**: [`reconstruction_error`], the RMS over frames of
 //!   the Euclidean error of linear interpolation between key-frames,
 //!   holding the last key-frame to the end. It is stored per level in
-//!   `record.meta["reconstruction_rms"]`, beside the key-frame counts. ACE's
-//!   compact first-cycle sets reconstruct later cycles badly by design: the
-//!   figure measures how well key-frames summarise a motion *in order*,
-//!   which is what CE optimises; ACE optimises a non-redundant pose set.
+//!   `record.meta["reconstruction_rms"]`. ACE's compact first-cycle sets
+//!   reconstruct later cycles badly by design: the figure measures how well
+//!   key-frames replay a motion *in order*, which is what CE does; ACE
+//!   builds a non-redundant pose set. So a second, order-free figure,
+//!   [`coverage_error`] (RMS distance of every frame to its nearest
+//!   key-frame), goes into `record.meta["coverage_rms"]`.
 //!
 //! # Choosing the default
 //!
@@ -77,7 +79,7 @@
 pub mod algo;
 pub mod params;
 
-pub use algo::{ace, ace_with, ce, ce_with, distance, lagged_steps, median_step, reconstruction_error, Ace, Ce, Similarity};
+pub use algo::{ace, ace_with, ce, ce_with, coverage_error, distance, lagged_steps, median_step, reconstruction_error, Ace, Ce, Similarity};
 pub use params::{
     distance_for_count, level_set_rows, resolve, rows_for, step_lag, KeyframeParams, Method, Scope, Threshold,
     DEFAULT_STEP_S, DEFAULT_THRESHOLD,
@@ -148,6 +150,7 @@ fn extract_inner(motion: &Motion, params: &KeyframeParams, trace: bool) -> Resul
     };
     let mut keyframes = BTreeMap::new();
     let mut rms = serde_json::Map::new();
+    let mut cov = serde_json::Map::new();
     let mut rows_trace = Vec::new();
     for sel in LevelSel::ALL {
         let rows = rows_for(motion, sel, &resolved.weights);
@@ -193,10 +196,12 @@ fn extract_inner(motion: &Motion, params: &KeyframeParams, trace: bool) -> Resul
             }
         };
         rms.insert(sel.name().to_string(), Value::from(reconstruction_error(&rows, &kf)));
+        cov.insert(sel.name().to_string(), Value::from(coverage_error(&rows, &kf)));
         keyframes.insert(sel, kf);
     }
     let mut meta = BTreeMap::new();
     meta.insert("reconstruction_rms".to_string(), Value::Object(rms));
+    meta.insert("coverage_rms".to_string(), Value::Object(cov));
     let params_value = serde_json::to_value(&resolved).map_err(|e| KeyframeError::Params(e.to_string()))?;
     let record = KeyframeRecord { id: motion.id.clone(), method: resolved.method.name().into(), keyframes, params: params_value, meta };
     Ok((record, rows_trace))

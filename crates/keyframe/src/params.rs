@@ -204,16 +204,21 @@ pub(crate) fn run(rows: &[Vec<f64>], method: Method, sim: Similarity, d: f64) ->
     }
 }
 
-/// Number of bisection steps of a rate request: the bracket [0, 2·max
-/// distance to frame 0] shrinks by 2⁻³⁰, far below any feature's precision.
-const BISECTIONS: usize = 30;
+/// Log-spaced probes of a count search: D from 2·max distance down by
+/// factors of 2^(−5/6) to ~2⁻²⁰ of it (D = 0 probed too), then bisection
+/// inside the first bracket that crosses the target.
+const GRID: usize = 24;
+const BISECTIONS: usize = 24;
 
 /// The distance threshold at which `method` keeps a total key-frame count
-/// closest to `target` over `rows_set`: bisection on `D`, key-frame counts
-/// fall (nearly monotonically) as `D` grows. Among the probed values, the
-/// one whose count is closest wins; ties go to the larger `D` (fewer
-/// key-frames). Deterministic: the probes depend on the data only, the
-/// parallel count is an integer sum.
+/// closest to `target` over `rows_set`. Key-frame counts fall as `D`
+/// grows, but not strictly monotonically (a larger `D` can move a CE
+/// key-frame and so open room for another), so plain bisection can get
+/// stuck: a log-spaced grid first finds the first bracket, scanning down
+/// from the largest `D`, whose counts straddle the target, then bisection
+/// refines inside it. Among all probes the count closest to `target` wins;
+/// ties go to the larger `D` (fewer key-frames). Deterministic: the probes
+/// depend on the data only and the parallel count is an integer sum.
 pub fn distance_for_count(rows_set: &[Vec<Vec<f64>>], method: Method, sim: Similarity, target: f64) -> f64 {
     // Beyond the diameter of every motion nothing is new; the diameter is at
     // most twice the largest distance to the first frame.
@@ -223,7 +228,6 @@ pub fn distance_for_count(rows_set: &[Vec<Vec<f64>>], method: Method, sim: Simil
         .fold(0.0, f64::max)
         * 2.0;
     let count = |d: f64| -> usize { rows_set.par_iter().map(|rows| run(rows, method, sim, d).len()).sum() };
-    let (mut lo, mut hi) = (0.0f64, hi0);
     let mut best = (f64::INFINITY, hi0);
     let consider = |d: f64, n: usize, best: &mut (f64, f64)| {
         let err = (n as f64 - target).abs();
@@ -231,18 +235,42 @@ pub fn distance_for_count(rows_set: &[Vec<Vec<f64>>], method: Method, sim: Simil
             *best = (err, d);
         }
     };
-    consider(hi0, count(hi0), &mut best);
-    for _ in 0..BISECTIONS {
-        if hi - lo <= 0.0 {
+    let mut grid: Vec<f64> = (0..GRID).map(|g| hi0 * 2f64.powf(-(g as f64) * 20.0 / (GRID - 1) as f64)).collect();
+    grid.push(0.0);
+    let mut bracket = None;
+    let mut prev: Option<(f64, usize)> = None;
+    for &d in &grid {
+        let n = count(d);
+        consider(d, n, &mut best);
+        if best.0 == 0.0 {
+            return best.1;
+        }
+        if let Some((pd, pn)) = prev {
+            if bracket.is_none() && (pn as f64) < target && (n as f64) > target {
+                bracket = Some((d, pd));
+            }
+        }
+        prev = Some((d, n));
+        if (n as f64) > target && bracket.is_some() {
             break;
         }
-        let mid = 0.5 * (lo + hi);
-        let n = count(mid);
-        consider(mid, n, &mut best);
-        if (n as f64) > target {
-            lo = mid;
-        } else {
-            hi = mid;
+    }
+    if let Some((mut lo, mut hi)) = bracket {
+        for _ in 0..BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if !(mid > lo && mid < hi) {
+                break;
+            }
+            let n = count(mid);
+            consider(mid, n, &mut best);
+            if best.0 == 0.0 {
+                break;
+            }
+            if (n as f64) > target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
         }
     }
     best.1

@@ -339,3 +339,21 @@ fn relative_threshold_does_not_depend_on_the_frame_rate() {
     assert_eq!(step_lag(1.0 / 30.0, 120.0), 4);
     assert_eq!(step_lag(1.0 / 30.0, 15.0), 1);
 }
+
+#[test]
+fn count_search_hits_every_target_count() {
+    // Brute force over targets: the search must land on the target or next
+    // to it (CE counts can jump by 2 where a key-frame moves).
+    let m = wander(7, 150);
+    let rows = rows_for(&m, LevelSel::Body, &Default::default());
+    for method in [Method::Ace, Method::Ce] {
+        let mut exact = 0;
+        for target in 1..=40 {
+            let d = distance_for_count(&[rows.clone()], method, Similarity::Reciprocal, target as f64);
+            let n = params::run(&rows, method, Similarity::Reciprocal, d).len();
+            assert!(n.abs_diff(target) <= 1, "{method:?} target {target}: got {n} at D={d}");
+            exact += (n == target) as usize;
+        }
+        assert!(exact >= 36, "{method:?}: only {exact}/40 exact");
+    }
+}
