@@ -1,0 +1,273 @@
+//! The `mocap-parse` binary: folders in sorted order, labels, thread-count
+//! independent bytes, stdout, the positions mode, mapping files and the
+//! errors users meet (exit 2, file and line, no output file left).
+//! Runs on small BVH files written here, and on the real data when
+//! $MOCAP_DATA is set.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_mocap-parse");
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A CMU-BVH-like skeleton, DFS order: (name, parent, offset in cm).
+fn skeleton(rename: &[(&str, &str)], drop: &[&str]) -> Vec<(String, Option<usize>, [f64; 3])> {
+    let raw: &[(&str, Option<&str>, [f64; 3])] = &[
+        ("Hips", None, [0.0, 95.0, 0.0]),
+        ("LeftUpLeg", Some("Hips"), [10.0, -5.0, 0.0]),
+        ("LeftLeg", Some("LeftUpLeg"), [0.0, -45.0, 0.0]),
+        ("LeftFoot", Some("LeftLeg"), [0.0, -42.0, 0.0]),
+        ("RightUpLeg", Some("Hips"), [-10.0, -5.0, 0.0]),
+        ("RightLeg", Some("RightUpLeg"), [0.0, -45.0, 0.0]),
+        ("RightFoot", Some("RightLeg"), [0.0, -42.0, 0.0]),
+        ("Spine", Some("Hips"), [0.0, 10.0, 0.0]),
+        ("Spine1", Some("Spine"), [0.0, 25.0, 0.0]),
+        ("Neck", Some("Spine1"), [0.0, 20.0, 0.0]),
+        ("Head", Some("Neck"), [0.0, 10.0, 0.0]),
+        ("LeftShoulder", Some("Spine1"), [5.0, 17.0, 0.0]),
+        ("LeftArm", Some("LeftShoulder"), [12.0, 0.0, 0.0]),
+        ("LeftForeArm", Some("LeftArm"), [28.0, 0.0, 0.0]),
+        ("LeftHand", Some("LeftForeArm"), [25.0, 0.0, 0.0]),
+        ("RightShoulder", Some("Spine1"), [-5.0, 17.0, 0.0]),
+        ("RightArm", Some("RightShoulder"), [-12.0, 0.0, 0.0]),
+        ("RightForeArm", Some("RightArm"), [-28.0, 0.0, 0.0]),
+        ("RightHand", Some("RightForeArm"), [-25.0, 0.0, 0.0]),
+    ];
+    let name = |n: &str| rename.iter().find(|(a, _)| *a == n).map_or(n.to_string(), |(_, b)| b.to_string());
+    let kept: Vec<_> = raw.iter().filter(|(n, _, _)| !drop.iter().any(|d| n.starts_with(d))).collect();
+    kept.iter()
+        .map(|(n, p, o)| {
+            let parent = p.map(|p| kept.iter().position(|(k, _, _)| *k == p).expect("parent kept"));
+            (name(n), parent, *o)
+        })
+        .collect()
+}
+
+/// Writes a walking-like BVH clip: the root moves along `dir` (unit, in the
+/// ground plane) facing it; every joint swings.
+fn write_bvh(path: &Path, skel: &[(String, Option<usize>, [f64; 3])], frames: usize, dir: f64) {
+    fn joint(out: &mut String, skel: &[(String, Option<usize>, [f64; 3])], j: usize, depth: usize) {
+        let pad = "  ".repeat(depth);
+        let (name, parent, o) = &skel[j];
+        let kind = if parent.is_none() { "ROOT" } else { "JOINT" };
+        let _ = writeln!(out, "{pad}{kind} {name}\n{pad}{{\n{pad}  OFFSET {} {} {}", o[0], o[1], o[2]);
+        if parent.is_none() {
+            let _ = writeln!(out, "{pad}  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation");
+        } else {
+            let _ = writeln!(out, "{pad}  CHANNELS 3 Zrotation Xrotation Yrotation");
+        }
+        let kids: Vec<usize> = (0..skel.len()).filter(|&k| skel[k].1 == Some(j)).collect();
+        if kids.is_empty() {
+            let _ = writeln!(out, "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET 0 -5 5\n{pad}  }}");
+        }
+        for k in kids {
+            joint(out, skel, k, depth + 1);
+        }
+        let _ = writeln!(out, "{pad}}}");
+    }
+    let mut out = String::from("HIERARCHY\n");
+    joint(&mut out, skel, 0, 0);
+    let _ = writeln!(out, "MOTION\nFrames: {frames}\nFrame Time: 0.0333333");
+    let yaw = dir.to_degrees();
+    for f in 0..frames {
+        let t = f as f64 / 30.0;
+        let (x, z) = (dir.sin() * 130.0 * t, dir.cos() * 130.0 * t);
+        let _ = write!(out, "{x:.5} 95 {z:.5} 0 0 {yaw:.5}");
+        for j in 1..skel.len() {
+            let ph = t * 6.0 + j as f64;
+            let _ = write!(out, " {:.4} {:.4} {:.4}", 5.0 * ph.sin(), 20.0 * ph.cos(), 3.0 * ph.sin());
+        }
+        out.push('\n');
+    }
+    std::fs::write(path, out).unwrap();
+}
+
+fn library() -> (tempfile::TempDir, PathBuf) {
+    let d = tempfile::tempdir().unwrap();
+    let lib = d.path().join("lib");
+    std::fs::create_dir_all(lib.join("sub")).unwrap();
+    let s = skeleton(&[], &[]);
+    write_bvh(&lib.join("b_walk.bvh"), &s, 40, 0.3);
+    write_bvh(&lib.join("a_walk.bvh"), &s, 30, 2.0);
+    write_bvh(&lib.join("sub/c_walk.BVH"), &s, 25, -1.0);
+    std::fs::write(lib.join("notes.txt"), "not mocap").unwrap();
+    (d, lib)
+}
+
+fn lines(path: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+fn only_file(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn folders_in_sorted_order_with_labels_and_warnings() {
+    let (d, lib) = library();
+    let labels = d.path().join("labels.csv");
+    std::fs::write(&labels, "file,label,style\nb_walk.bvh,walk,x\na_walk.bvh,walk-fast,y\nghost.bvh,run,z\n").unwrap();
+    let out = d.path().join("motions.jsonl");
+    let o = run(&["--labels", labels.to_str().unwrap(), "-o", out.to_str().unwrap(), lib.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ms = lines(&out);
+    let ids: Vec<&str> = ms.iter().map(|m| m["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["a_walk.bvh", "b_walk.bvh", "c_walk.BVH"]);
+    assert_eq!(ms[0]["label"], "walk-fast");
+    assert_eq!(ms[1]["label"], "walk");
+    assert!(ms[2].get("label").is_none());
+    assert_eq!(ms[0]["frames"], 30);
+    assert_eq!(ms[0]["features"]["L1"].as_array().unwrap().len(), 30);
+    assert_eq!(ms[0]["source"], lib.join("a_walk.bvh").to_str().unwrap());
+    assert_eq!(ms[0]["meta"]["skeleton"], "cmu-bvh");
+    // Walking 130 cm/s with 87 cm legs, whichever way the clip faces.
+    for m in &ms {
+        let l1 = m["features"]["L1"].as_array().unwrap();
+        let fwd = l1.iter().map(|r| r[2].as_f64().unwrap()).sum::<f64>() / l1.len() as f64;
+        assert!((fwd - 130.0 / 87.0).abs() < 0.05, "{}: {fwd}", m["id"]);
+    }
+    let err = stderr(&o);
+    assert!(err.contains("warning") && err.contains("no label for 'c_walk.BVH'"), "{err}");
+    assert!(err.contains("1 labelled file(s) not among the inputs (ghost.bvh)"), "{err}");
+    // Without --labels there is no label and no warning.
+    let o = run(&["-o", out.to_str().unwrap(), lib.join("b_walk.bvh").to_str().unwrap()]);
+    assert!(o.status.success() && stderr(&o).is_empty(), "{}", stderr(&o));
+    assert!(lines(&out)[0].get("label").is_none());
+}
+
+fn data_dir() -> Option<PathBuf> {
+    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
+        eprintln!("MOCAP_DATA unset: skipping the real-data part");
+        return None;
+    };
+    let dir = PathBuf::from(dir);
+    assert!(dir.is_dir(), "MOCAP_DATA={} is not a folder", dir.display());
+    Some(dir)
+}
+
+#[test]
+fn output_bytes_do_not_depend_on_threads_or_stdout() {
+    let (d, lib) = library();
+    let mut inputs = vec![lib.to_str().unwrap().to_string()];
+    if let Some(data) = data_dir() {
+        for f in ["bvh-zoo", "cmu-asf-amc"] {
+            inputs.push(data.join(f).to_str().unwrap().to_string());
+        }
+    }
+    let mut outs = Vec::new();
+    for j in ["1", "2"] {
+        let out = d.path().join(format!("m{j}.jsonl"));
+        let mut args = vec!["-j", j, "-o", out.to_str().unwrap()];
+        args.extend(inputs.iter().map(String::as_str));
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        outs.push(std::fs::read(&out).unwrap());
+    }
+    assert!(!outs[0].is_empty());
+    assert!(outs[0] == outs[1], "-j 1 and -j 2 differ");
+    let mut args = vec!["-o", "-"];
+    args.extend(inputs.iter().map(String::as_str));
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(o.stdout == outs[0], "stdout differs from the file");
+}
+
+#[test]
+fn malformed_input_is_exit_2_with_file_and_line_and_no_output() {
+    let (d, lib) = library();
+    let bad = lib.join("broken.bvh");
+    let text = std::fs::read_to_string(lib.join("a_walk.bvh")).unwrap();
+    // A number replaced by text in the third frame row.
+    let mut rows: Vec<String> = text.lines().map(String::from).collect();
+    let motion = rows.iter().position(|l| l == "MOTION").unwrap();
+    let row = motion + 5;
+    rows[row] = rows[row].replacen("95", "ninety-five", 1);
+    std::fs::write(&bad, rows.join("\n")).unwrap();
+    let out_dir = d.path().join("out");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let out = out_dir.join("motions.jsonl");
+    let o = run(&["-o", out.to_str().unwrap(), lib.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains(&format!("broken.bvh:{}:", row + 1)), "{err}");
+    assert!(only_file(&out_dir).is_empty(), "left behind: {:?}", only_file(&out_dir));
+    // A missing input is bad usage too.
+    let o = run(&["-o", out.to_str().unwrap(), d.path().join("nope.bvh").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("nope.bvh"));
+    // A folder without mocap files.
+    let o = run(&["-o", out.to_str().unwrap(), out_dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(only_file(&out_dir).is_empty());
+}
+
+#[test]
+fn unmapped_joints_are_exit_2_and_a_mapping_file_fixes_them() {
+    let d = tempfile::tempdir().unwrap();
+    let clip = d.path().join("odd.bvh");
+    // No right arm at all, and the chest is called "Torso".
+    write_bvh(&clip, &skeleton(&[("Spine1", "Torso")], &["RightShoulder", "RightArm", "RightForeArm", "RightHand"]), 10, 0.0);
+    let out = d.path().join("m.jsonl");
+    let o = run(&["-o", out.to_str().unwrap(), clip.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("odd.bvh: cannot map"), "{err}");
+    // The chest falls back to `Spine` (cmu-bvh's second choice); the right arm cannot.
+    assert!(err.contains("missing RShoulder, RElbow, RWrist;"), "{err}");
+    assert!(err.contains("source joints: Hips, LeftUpLeg, LeftLeg, LeftFoot, RightUpLeg"), "{err}");
+    assert!(!out.exists());
+
+    let map = d.path().join("map.json");
+    std::fs::write(&map, r#"{"Chest": "Torso", "RShoulder": "LeftArm", "RElbow": "LeftForeArm", "RWrist": "LeftHand"}"#)
+        .unwrap();
+    let o = run(&["--mapping", map.to_str().unwrap(), "-o", out.to_str().unwrap(), clip.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = &lines(&out)[0];
+    assert_eq!(m["meta"]["mapping"]["Chest"], "Torso");
+    // The joints the file leaves out come from the first table that has them all.
+    assert!(m["meta"]["skeleton"].as_str().unwrap().ends_with("+mapping-file"), "{}", m["meta"]["skeleton"]);
+
+    std::fs::write(&map, "{\n  \"Chest\": \"Torso\",\n  \"Belly\": \"Spine\"\n}\n").unwrap();
+    let o = run(&["--mapping", map.to_str().unwrap(), "-o", out.to_str().unwrap(), clip.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("map.json:3:") && stderr(&o).contains("Belly"), "{}", stderr(&o));
+}
+
+#[test]
+fn positions_mode_writes_fk_csv() {
+    let (d, lib) = library();
+    let out = d.path().join("pos.csv");
+    let o = run(&["--positions", "-o", out.to_str().unwrap(), lib.join("a_walk.bvh").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows[0], "frame,joint,x,y,z");
+    // 19 joints + 5 end sites (feet, head, hands), 30 frames.
+    assert_eq!(rows.len(), 1 + 30 * 24);
+    assert!(rows[1].starts_with("0,Hips,"), "{}", rows[1]);
+    let o = run(&["--positions", "-o", out.to_str().unwrap(), lib.to_str().unwrap(), lib.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn help_explains_every_option_and_bad_usage_is_exit_2() {
+    let o = run(&["--help"]);
+    assert!(o.status.success());
+    let help = String::from_utf8_lossy(&o.stdout);
+    for opt in ["--output", "--labels", "--asf", "--fps", "--up", "--mapping", "--jobs", "--positions", "Examples"] {
+        assert!(help.contains(opt), "--help lacks {opt}");
+    }
+    assert_eq!(run(&["--up", "x", "-o", "-", "a.bvh"]).status.code(), Some(2));
+    assert_eq!(run(&["a.bvh"]).status.code(), Some(2));
+}
