@@ -73,6 +73,26 @@
 //! holding `index.json`** (absolute when no relative path exists), resolved
 //! with [`IndexTree::resolve`]. The library's motions are not embedded.
 //!
+//! ## On real data
+//!
+//! bandai-namco-1 (174 clips), default matrices, leave-one-out descent with
+//! beam 1 (`examples/real_study.rs`); "evals" counts the query's distances
+//! to samples on its path plus to the members of the reached leaf (brute
+//! force: 173); "hit" is the share of queries whose leaf holds another clip
+//! of the same label:
+//!
+//! | nn options | root children | leaves | depth | leaf purity | evals | hit |
+//! |---|---|---|---|---|---|---|
+//! | both + spanning (default) | 17 | 38 | 5 | 0.62 | 80.9 | 0.78 |
+//! | both + all-pairs | 10 | 33 | 4 | 0.55 | 46.9 | 0.44 |
+//! | any + either | 0 (one leaf) | 1 | 0 | 0.17 | 173 | — |
+//!
+//! With the default options, s/k trade evaluations for hits: s = 1, k = 1:
+//! 38.8 evals, 0.75 hit; s = 2, k = 3: 63.9, 0.69; s = 3, k = 3 (default):
+//! 80.9, 0.78; s = 3, k = 5: 84.6, 0.74; s = 5, k = 5: 109.6, 0.83.
+//! `min_leaf` barely matters here (4: 41 leaves; 10: 38; 20: 37), since
+//! §4.1 already yields small clusters.
+//!
 //! ```
 //! use indextree::{build, BuildOptions};
 //! use motion_model::{DistMatrix, Level};

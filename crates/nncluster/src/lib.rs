@@ -55,6 +55,27 @@
 //!   reported, not minimised: the paper's iteration (steps 4–6) defines the
 //!   result.
 //!
+//! ## Effect of the choices on real data
+//!
+//! bandai-namco-1 (174 clips, 10 main contents), matrices from the
+//! project's stages with default parameters (ACE key-frames, elastic
+//! match); clusters of the whole library and their label purity (share of
+//! each cluster's majority label; one cluster = 0.17). `tests/real_data.rs`
+//! prints these figures:
+//!
+//! | level | both + spanning | both + all-pairs | any + either α_max |
+//! |---|---|---|---|
+//! | L1 | 17 clusters, 0.48 | 10, 0.31 | 1, 0.17 |
+//! | L2 | 21, 0.37 | 17, 0.34 | 1, 0.17 |
+//! | L3 | 13, 0.35 | 7, 0.26 | 1, 0.17 |
+//! | L4 | 16, 0.33 | 10, 0.28 | 1, 0.17 |
+//! | L5 | 9, 0.22 | 8, 0.21 | 1, 0.17 |
+//! | body | 13, 0.40 | 9, 0.35 | 1, 0.17 |
+//!
+//! The "any" reading merges the whole library into one cluster on every
+//! level, with either α_max, so the defaults are "both" and "spanning" (the
+//! purest partition, and the one that prunes: see the indextree docs).
+//!
 //! ```
 //! use nncluster::{nn_cluster, NnOptions};
 //! // Two tight pairs far apart on a line: 0, 1 | 10, 11.

@@ -1,6 +1,6 @@
 //! `nncluster`: §4.1 NN-rule dynamic clustering of one distance matrix.
 use clap::Parser;
-use motion_model::cli::{run, CliError};
+use motion_model::cli::{progress, run, CliError};
 use motion_model::DistMatrix;
 use nncluster::{nn_cluster, AlphaMax, MergeRule, NnOptions};
 use std::path::PathBuf;
@@ -40,9 +40,12 @@ fn parse_alpha(s: &str) -> Result<AlphaMax, String> {
 fn main() -> ExitCode {
     let args = Args::parse();
     run("nncluster", || {
+        let pb = progress(2, "nncluster");
         let m = DistMatrix::read_square(&args.input)?;
+        pb.inc(1);
         let opts = NnOptions { merge_rule: args.merge_rule, alpha_max: args.alpha_max };
         let c = nn_cluster(m.n_cols(), &m.data, &opts);
+        pb.finish_and_clear();
         let doc = nncluster::report(&m.cols, &c, &opts);
         motion_model::io::write_json(&args.output, &doc).map_err(CliError::from)
     })

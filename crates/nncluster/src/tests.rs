@@ -334,3 +334,15 @@ fn options_parse_and_serialise() {
     assert_eq!(s, r#"{"merge_rule":"any","alpha_max":"all-pairs"}"#);
     assert_eq!(serde_json::from_str::<NnOptions>(&s).unwrap(), o);
 }
+
+#[test]
+fn same_result_for_any_thread_count() {
+    let mut rng = SplitMix64::new(23);
+    let n = 300;
+    let d = random_points(n, &mut rng);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| (nn_coefficients(n, &d), nn_cluster(n, &d, &NnOptions::default())))
+    };
+    assert_eq!(run(1), run(3));
+}
