@@ -56,7 +56,7 @@
 //! ([`AMC_DEFAULT_FPS`] = 120 in the binary). Upper-case `.AMC` is the same
 //! format.
 
-use crate::bvh::scan_number;
+use crate::bvh::{mul_axis_rad, scan_number};
 use crate::error::ParseError;
 use crate::skeleton::{Clip, Joint, Skeleton};
 use glam::{DQuat, DVec3};
@@ -566,6 +566,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         names.insert(b.name.as_bytes(), i + 1);
     }
     let slot_name = |slot: usize| if slot == 0 { "root" } else { asf.bones[slot - 1].name.as_str() };
+    let slot_bytes: Vec<&[u8]> = (0..nslots).map(|sl| slot_name(sl).as_bytes()).collect();
     let mut degrees = asf.degrees;
     let mut vals = vec![0.0f64; *start.last().unwrap()];
     let mut seen = vec![false; nslots];
@@ -602,9 +603,11 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         // Root.
         let mut t = asf.root_position;
         let mut m = DQuat::IDENTITY;
-        for (d, v) in asf.root_order.iter().zip(&vals[start[0]..start[1]]) {
+        // First listed innermost: M = R_last ⋯ R_first, built from the
+        // left by walking the list backwards.
+        for (d, v) in asf.root_order.iter().zip(&vals[start[0]..start[1]]).rev() {
             if d.is_rotation() {
-                m = axis_quat(d.axis(), v * k) * m;
+                m = mul_axis_rad(m, d.axis() as u8, v * k);
             } else {
                 t[d.axis()] = *v;
             }
@@ -616,54 +619,107 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                 continue;
             }
             let mut m = DQuat::IDENTITY;
-            for (d, v) in bone.dof.iter().zip(&vals[start[b + 1]..start[b + 2]]) {
-                // First listed innermost: later dofs multiply on the left.
-                m = axis_quat(d.axis(), v * k) * m;
+            for (d, v) in bone.dof.iter().zip(&vals[start[b + 1]..start[b + 2]]).rev() {
+                m = mul_axis_rad(m, d.axis() as u8, v * k);
             }
-            local_rot[base + lay.bone_joint[b]] = bone.axis * m * bone.axis.inverse();
+            // Many bones have a zero axis (CMU spine, hips): skip the
+            // conjugation, which is the identity for them.
+            local_rot[base + lay.bone_joint[b]] =
+                if bone.axis == DQuat::IDENTITY { m } else { bone.axis * m * bone.axis.inverse() };
         }
         Ok(())
     };
 
-    for (ln, line) in lines(text) {
+    // One pass over the bytes, each visited about once: this loop is the
+    // AMC reader's hot path (HDM05 is tens of MB of short lines).
+    let b = text;
+    let n = b.len();
+    let mut i = 0usize;
+    let mut ln = 0usize;
+    let is_blank = |c: u8| c == b' ' || c == b'\t' || c == b'\r';
+    let line_end = |from: usize| b[from..].iter().position(|&c| c == b'\n').map_or(n, |k| from + k);
+    while i < n {
+        ln += 1;
         last_line = ln;
-        let t = line.trim_ascii();
-        if t.is_empty() || t[0] == b'#' {
-            continue;
+        let line_start = i;
+        while i < n && is_blank(b[i]) {
+            i += 1;
         }
-        if t[0] == b':' {
-            if frame_no.is_some() {
-                return Err(err(ln, format!("'{}' after the first frame", s(t))));
-            }
-            match t.to_ascii_lowercase().as_slice() {
-                b":degrees" => degrees = true,
-                b":radians" => degrees = false,
-                _ => {} // :FULLY-SPECIFIED and friends
-            }
-            continue;
+        if i >= n {
+            break;
         }
-        if t.iter().all(u8::is_ascii_digit) {
-            let no: u64 = s(t).parse().map_err(|_| err(ln, format!("bad frame number '{}'", s(t))))?;
-            if let Some((prev, pl)) = frame_no {
-                finish_frame(prev, pl, &vals, &mut seen, degrees, &mut local_rot, &mut local_trans)?;
-                frames += 1;
-                if no != prev + 1 {
-                    return Err(err(ln, format!("missing frame numbers: frame {prev} is followed by frame {no}")));
+        match b[i] {
+            b'\n' => {
+                i += 1;
+                continue;
+            }
+            b'#' => {
+                i = line_end(i) + 1;
+                continue;
+            }
+            b':' => {
+                let e = line_end(i);
+                let t = b[i..e].trim_ascii();
+                i = e + 1;
+                if frame_no.is_some() {
+                    return Err(err(ln, format!("'{}' after the first frame", s(t))));
                 }
-                std::mem::swap(&mut prev_order, &mut cur_order);
-                cur_order.clear();
+                match t.to_ascii_lowercase().as_slice() {
+                    b":degrees" => degrees = true,
+                    b":radians" => degrees = false,
+                    _ => {} // :FULLY-SPECIFIED and friends
+                }
+                continue;
             }
-            frame_no = Some((no, ln));
-            continue;
+            _ => {}
         }
+        // A frame number: only digits on the line.
+        if b[i].is_ascii_digit() {
+            let mut k = i;
+            while k < n && b[k].is_ascii_digit() {
+                k += 1;
+            }
+            let mut e = k;
+            while e < n && is_blank(b[e]) {
+                e += 1;
+            }
+            if e >= n || b[e] == b'\n' {
+                let digits = &b[i..k];
+                let no: u64 = s(digits).parse().map_err(|_| err(ln, format!("bad frame number '{}'", s(digits))))?;
+                if let Some((prev, pl)) = frame_no {
+                    finish_frame(prev, pl, &vals, &mut seen, degrees, &mut local_rot, &mut local_trans)?;
+                    frames += 1;
+                    if frames == 1 {
+                        // Frames are about equally long: reserve for the rest
+                        // from the first one's size instead of regrowing.
+                        let guess = (n / line_start.max(1) + 2) * nj;
+                        local_rot.reserve(guess);
+                        local_trans.reserve(guess);
+                    }
+                    if no != prev + 1 {
+                        return Err(err(ln, format!("missing frame numbers: frame {prev} is followed by frame {no}")));
+                    }
+                    std::mem::swap(&mut prev_order, &mut cur_order);
+                    cur_order.clear();
+                }
+                frame_no = Some((no, ln));
+                i = e + 1;
+                continue;
+            }
+        }
+        let name_start = i;
+        while i < n && !b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        let name = &b[name_start..i];
         let Some((no, _)) = frame_no else {
+            let e = line_end(name_start);
+            let t = b[name_start..e].trim_ascii();
             return Err(err(ln, format!("'{}' before the first frame number", s(&t[..t.len().min(40)]))));
         };
-        let name_end = t.iter().position(|b| b.is_ascii_whitespace()).unwrap_or(t.len());
-        let name = &t[..name_end];
         let k = cur_order.len();
         let slot = match prev_order.get(k) {
-            Some(&sl) if slot_name(sl).as_bytes() == name => sl,
+            Some(&sl) if slot_bytes[sl] == name => sl,
             _ => *names.get(name).ok_or_else(|| err(ln, format!("unknown bone '{}' in frame {no}", s(name))))?,
         };
         if seen[slot] {
@@ -672,16 +728,21 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         seen[slot] = true;
         cur_order.push(slot);
         let want = start[slot + 1] - start[slot];
-        let mut i = name_end;
         let mut got = 0usize;
         loop {
-            while i < t.len() && t[i].is_ascii_whitespace() {
+            while i < n && is_blank(b[i]) {
                 i += 1;
             }
-            if i >= t.len() {
+            if i >= n || b[i] == b'\n' {
                 break;
             }
-            let (v, end) = scan_number(t, i).map_err(|f| err(ln, format!("bone '{}': expected a number, found {f}", s(name))))?;
+            let (v, end) = match crate::bvh::scan_f64(b, i) {
+                Some((v, end)) if (end == n || b[end].is_ascii_whitespace()) && v.is_finite() => (v, end),
+                _ => {
+                    let f = scan_number(b, i).err().unwrap_or_default();
+                    return Err(err(ln, format!("bone '{}': expected a number, found {f}", s(name))));
+                }
+            };
             if got == want {
                 return Err(err(ln, format!("bone '{}' has more than its {want} dof values", s(name))));
             }
@@ -692,6 +753,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         if got < want {
             return Err(err(ln, format!("bone '{}' has {got} values, its dof needs {want}", s(name))));
         }
+        i += 1; // the newline
     }
     let Some((no, fl)) = frame_no else {
         return Err(err(last_line.max(1), "zero frames: no frame number found".into()));

@@ -210,76 +210,91 @@ const POW10: [f64; 23] = [
 /// decimal fits, the standard parser otherwise. `nan`/`inf` are not numbers
 /// here: a mocap file holding them is broken.
 #[inline]
-pub fn scan_f64(b: &[u8], mut i: usize) -> Option<(f64, usize)> {
-    let start = i;
-    let n = b.len();
-    let mut neg = false;
-    if i < n && (b[i] == b'-' || b[i] == b'+') {
-        neg = b[i] == b'-';
-        i += 1;
-    }
+pub fn scan_f64(b: &[u8], i: usize) -> Option<(f64, usize)> {
+    let s = b.get(i..)?;
+    let mut k = 0usize;
+    let neg = match s.first() {
+        Some(b'-') => {
+            k = 1;
+            true
+        }
+        Some(b'+') => {
+            k = 1;
+            false
+        }
+        _ => false,
+    };
+    // All mantissa digits, leading zeros included, go into `mant`; up to 19
+    // of them cannot overflow a u64, more take the slow path.
     let mut mant: u64 = 0;
+    let mut nd = 0usize;
+    while let Some(&c) = s.get(k) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        mant = mant.wrapping_mul(10).wrapping_add(d as u64);
+        nd += 1;
+        k += 1;
+    }
     let mut exp: i64 = 0;
-    let mut digits = false;
-    let mut inexact = false;
-    while i < n && b[i].is_ascii_digit() {
-        digits = true;
-        if mant < 100_000_000_000_000_000 {
-            mant = mant * 10 + (b[i] - b'0') as u64;
-        } else {
-            inexact = true;
-        }
-        i += 1;
-    }
-    if i < n && b[i] == b'.' {
-        i += 1;
-        while i < n && b[i].is_ascii_digit() {
-            digits = true;
-            if mant < 100_000_000_000_000_000 {
-                mant = mant * 10 + (b[i] - b'0') as u64;
-                exp -= 1;
-            } else {
-                inexact = true;
+    if s.get(k) == Some(&b'.') {
+        k += 1;
+        let f0 = k;
+        while let Some(&c) = s.get(k) {
+            let d = c.wrapping_sub(b'0');
+            if d > 9 {
+                break;
             }
-            i += 1;
+            mant = mant.wrapping_mul(10).wrapping_add(d as u64);
+            k += 1;
         }
+        nd += k - f0;
+        exp = -((k - f0) as i64);
     }
-    if !digits {
+    if nd == 0 {
         return None;
     }
-    if i < n && (b[i] | 0x20) == b'e' {
-        i += 1;
-        let mut eneg = false;
-        if i < n && (b[i] == b'-' || b[i] == b'+') {
-            eneg = b[i] == b'-';
-            i += 1;
-        }
-        let es = i;
-        let mut e: i64 = 0;
-        while i < n && b[i].is_ascii_digit() {
-            if e < 1_000_000 {
-                e = e * 10 + (b[i] - b'0') as i64;
+    if let Some(&c) = s.get(k) {
+        if c | 0x20 == b'e' {
+            k += 1;
+            let eneg = match s.get(k) {
+                Some(b'-') => {
+                    k += 1;
+                    true
+                }
+                Some(b'+') => {
+                    k += 1;
+                    false
+                }
+                _ => false,
+            };
+            let e0 = k;
+            let mut e: i64 = 0;
+            while let Some(&c) = s.get(k) {
+                let d = c.wrapping_sub(b'0');
+                if d > 9 {
+                    break;
+                }
+                if e < 1_000_000 {
+                    e = e * 10 + d as i64;
+                }
+                k += 1;
             }
-            i += 1;
+            if k == e0 {
+                return None;
+            }
+            exp += if eneg { -e } else { e };
         }
-        if i == es {
-            return None;
-        }
-        exp += if eneg { -e } else { e };
     }
-    let v = if !inexact && mant <= (1u64 << 53) && (-22..=22).contains(&exp) {
+    if nd <= 19 && mant <= (1u64 << 53) && (-22..=22).contains(&exp) {
         let m = mant as f64;
-        if exp < 0 {
-            m / POW10[(-exp) as usize]
-        } else {
-            m * POW10[exp as usize]
-        }
-    } else {
-        // Only ASCII digits, signs, '.' and 'e' were consumed.
-        let s = std::str::from_utf8(&b[start..i]).ok()?;
-        return s.parse::<f64>().ok().map(|v| (v, i));
-    };
-    Some((if neg { -v } else { v }, i))
+        let v = if exp < 0 { m / POW10[(-exp) as usize] } else { m * POW10[exp as usize] };
+        return Some((if neg { -v } else { v }, i + k));
+    }
+    // Only ASCII digits, signs, '.' and 'e' were consumed.
+    let txt = std::str::from_utf8(&s[..k]).ok()?;
+    txt.parse::<f64>().ok().map(|v| (v, i + k))
 }
 
 fn name_of(tok: &[u8]) -> String {
@@ -625,13 +640,32 @@ fn text_rows_bound(len: usize, ncol: usize) -> usize {
     len / (2 * ncol.max(1)) + 1
 }
 
-#[inline]
+#[cfg(test)]
 fn axis_quat(axis: u8, deg: f64) -> DQuat {
     let (s, c) = (deg.to_radians() * 0.5).sin_cos();
     match axis {
         0 => DQuat::from_xyzw(s, 0.0, 0.0, c),
         1 => DQuat::from_xyzw(0.0, s, 0.0, c),
         _ => DQuat::from_xyzw(0.0, 0.0, s, c),
+    }
+}
+
+/// `q · R_axis(deg)`, written out for a single-axis right factor (half the
+/// multiplications of a general quaternion product).
+#[inline]
+pub(crate) fn mul_axis(q: DQuat, axis: u8, deg: f64) -> DQuat {
+    mul_axis_rad(q, axis, deg.to_radians())
+}
+
+/// [`mul_axis`] with the angle in radians.
+#[inline]
+pub(crate) fn mul_axis_rad(q: DQuat, axis: u8, rad: f64) -> DQuat {
+    let (s, c) = (rad * 0.5).sin_cos();
+    let (x, y, z, w) = (q.x, q.y, q.z, q.w);
+    match axis {
+        0 => DQuat::from_xyzw(w * s + x * c, y * c + z * s, z * c - y * s, w * c - x * s),
+        1 => DQuat::from_xyzw(x * c - z * s, w * s + y * c, z * c + x * s, w * c - y * s),
+        _ => DQuat::from_xyzw(x * c + y * s, y * c - x * s, w * s + z * c, w * c - z * s),
     }
 }
 
@@ -652,7 +686,7 @@ fn apply_ops(ops: &[Op], joints: &[Joint], row: &[f64], rot: &mut Vec<DQuat>, tr
                 t = joints[j].offset;
             }
             // First channel outermost: append each later rotation on the right.
-            Op::Rot { axis, col } => q *= axis_quat(axis, row[col]),
+            Op::Rot { axis, col } => q = mul_axis(q, axis, row[col]),
             Op::Pos { axis, col } => t[axis as usize] = row[col],
         }
     }
@@ -723,6 +757,17 @@ mod tests {
         assert!(q.abs_diff_eq(DQuat::IDENTITY, 1e-12));
         // End sites keep their offsets and identity rotation.
         assert_eq!(clip.local(1, 4), (DQuat::IDENTITY, DVec3::new(0.0, -5.0, 0.0)));
+    }
+
+    #[test]
+    fn mul_axis_equals_the_general_product() {
+        let q = DQuat::from_xyzw(0.1, -0.7, 0.3, 0.6).normalize();
+        for axis in 0..3u8 {
+            for deg in [-170.0, -30.0, 0.0, 12.5, 90.0, 179.0] {
+                let want = q * axis_quat(axis, deg);
+                assert!(mul_axis(q, axis, deg).abs_diff_eq(want, 1e-15), "{axis} {deg}");
+            }
+        }
     }
 
     #[test]

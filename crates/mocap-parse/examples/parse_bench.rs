@@ -1,0 +1,128 @@
+//! Parse throughput of the BVH and AMC readers, in MB/s of file text.
+//!
+//! ```text
+//! cargo run --release -p mocap-parse --example parse_bench -- ../shared/data/*/
+//! ```
+//!
+//! Every `.bvh`/`.amc` under the given folders is read into memory first, so
+//! the disk is not measured; ASF skeletons are parsed once up front (they
+//! are a few kB). Each pass parses every file into the clip model (Euler to
+//! quaternions included); the best of several passes is reported, single
+//! threaded and on all rayon threads, plus the same with forward kinematics.
+//! On a shared machine wall time also counts other jobs' time slices, so the
+//! single-thread figure is also given per CPU-second of the benchmark's own
+//! thread (Linux schedstat).
+
+use mocap_parse::{asf, bvh, forward_kinematics, Clip};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+fn walk(p: &Path, out: &mut Vec<PathBuf>) {
+    if p.is_dir() {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(p).unwrap().map(|e| e.unwrap().path()).collect();
+        v.sort();
+        for q in v {
+            walk(&q, out);
+        }
+    } else if mocap_parse::fk::is_mocap_file(p) {
+        out.push(p.to_path_buf());
+    }
+}
+
+struct Item {
+    path: PathBuf,
+    text: Vec<u8>,
+    asf: Option<usize>,
+}
+
+fn parse(it: &Item, asfs: &[asf::Asf]) -> Clip {
+    match it.asf {
+        None => bvh::parse_bvh(&it.text, &it.path).unwrap_or_else(|e| panic!("{e}")),
+        Some(k) => asf::parse_amc(&it.text, &it.path, &asfs[k], 120.0).unwrap_or_else(|e| panic!("{e}")),
+    }
+}
+
+/// CPU time this thread has run, from Linux's schedstat (0 elsewhere).
+fn thread_cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()))
+        .map_or(0.0, |ns| ns * 1e-9)
+}
+
+/// Best wall time and best thread CPU time over `passes` runs of `f`.
+fn best_of(passes: usize, mut f: impl FnMut() -> usize) -> (f64, f64) {
+    let (mut wall, mut cpu) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..passes {
+        let (t, c) = (Instant::now(), thread_cpu_s());
+        std::hint::black_box(f());
+        wall = wall.min(t.elapsed().as_secs_f64());
+        cpu = cpu.min(thread_cpu_s() - c);
+    }
+    (wall, cpu)
+}
+
+fn main() {
+    let dirs: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
+    if dirs.is_empty() {
+        eprintln!("usage: parse_bench DIR…   (e.g. ../shared/data/*/)");
+        std::process::exit(2);
+    }
+    let mut files = Vec::new();
+    for d in &dirs {
+        walk(d, &mut files);
+    }
+    let mut asf_index: BTreeMap<PathBuf, usize> = BTreeMap::new();
+    let mut asfs = Vec::new();
+    let mut items = Vec::new();
+    for path in files {
+        let text = std::fs::read(&path).unwrap();
+        let is_bvh = path.extension().unwrap().eq_ignore_ascii_case("bvh");
+        let asf = if is_bvh {
+            None
+        } else {
+            let a = asf::find_asf(&path).unwrap_or_else(|| panic!("no ASF for {}", path.display()));
+            Some(*asf_index.entry(a.clone()).or_insert_with(|| {
+                asfs.push(asf::read_asf(&a).unwrap_or_else(|e| panic!("{e}")));
+                asfs.len() - 1
+            }))
+        };
+        items.push(Item { path, text, asf });
+    }
+    let mb = |sel: &dyn Fn(&Item) -> bool| items.iter().filter(|i| sel(i)).map(|i| i.text.len()).sum::<usize>() as f64 / 1e6;
+    println!(
+        "parse_bench: {} files, {:.1} MB ({:.1} MB BVH, {:.1} MB AMC), {} threads",
+        items.len(),
+        mb(&|_| true),
+        mb(&|i| i.asf.is_none()),
+        mb(&|i| i.asf.is_some()),
+        rayon::current_num_threads()
+    );
+    let passes = 3;
+    for (label, sel) in [("bvh", Some(false)), ("amc", Some(true)), ("all", None)] {
+        let subset: Vec<&Item> = items.iter().filter(|i| sel.is_none_or(|amc| i.asf.is_some() == amc)).collect();
+        if subset.is_empty() {
+            continue;
+        }
+        let bytes = subset.iter().map(|i| i.text.len()).sum::<usize>() as f64 / 1e6;
+        let (t1, c1) = best_of(passes, || subset.iter().map(|i| parse(i, &asfs).frames).sum());
+        let (tn, _) = best_of(passes, || subset.par_iter().map(|i| parse(i, &asfs).frames).sum());
+        println!(
+            "{label:>4} parse        single thread {:7.1} MB/s ({:7.1} MB per CPU-second)   all threads {:7.1} MB/s",
+            bytes / t1,
+            bytes / c1,
+            bytes / tn
+        );
+        let fk = |i: &&Item| forward_kinematics(&parse(i, &asfs)).frames();
+        let (t1, c1) = best_of(passes, || subset.iter().map(fk).sum());
+        let (tn, _) = best_of(passes, || subset.par_iter().map(fk).sum());
+        println!(
+            "{label:>4} parse + FK   single thread {:7.1} MB/s ({:7.1} MB per CPU-second)   all threads {:7.1} MB/s",
+            bytes / t1,
+            bytes / c1,
+            bytes / tn
+        );
+    }
+}
