@@ -1,0 +1,172 @@
+//! Retrieval on the real labelled mocap of `$MOCAP_DATA` (see
+//! ../shared/data/README.md), the whole pipeline run in-process through the
+//! stage libraries with their defaults.
+
+mod common;
+
+use elastic::{MatchParams, Metric};
+use motion_model::{LevelSel, Motion};
+use rayon::prelude::*;
+use retrieve::eval;
+use std::path::{Path, PathBuf};
+
+fn data_dir() -> Option<PathBuf> {
+    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
+        eprintln!("MOCAP_DATA unset: skipping");
+        return None;
+    };
+    let dir = PathBuf::from(dir);
+    assert!(dir.is_dir(), "MOCAP_DATA={} is set but is not a folder", dir.display());
+    Some(dir)
+}
+
+/// Every labelled mocap file of a data set, parsed with the defaults, in
+/// file-name order.
+fn load(set: &Path) -> Vec<Motion> {
+    assert!(set.is_dir(), "{} is missing from MOCAP_DATA", set.display());
+    let labels = mocap_parse::read_labels(&set.join("labels.csv")).expect("labels.csv");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(set)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| is_motion(p))
+        .collect();
+    files.sort();
+    files
+        .par_iter()
+        .filter_map(|p| {
+            let name = p.file_name()?.to_str()?.to_string();
+            let label = labels.get(&name)?.clone();
+            let mut m = mocap_parse::parse_motion(p, &Default::default()).unwrap_or_else(|e| panic!("{e}"));
+            m.label = Some(label);
+            Some(m)
+        })
+        .collect()
+}
+
+fn is_motion(p: &Path) -> bool {
+    matches!(p.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref(), Some("bvh" | "amc"))
+}
+
+fn body_matrix(motions: &[Motion], kfs: &[motion_model::KeyframeRecord], metric: Metric) -> motion_model::DistMatrix {
+    common::matrix(motions, kfs, LevelSel::Body, &MatchParams { metric, ..Default::default() })
+}
+
+/// Mean over queries of R / (N − 1): the mAP of a random ranking, roughly.
+fn chance_map(labels: &[Option<String>]) -> f64 {
+    let qs = eval::queries(labels);
+    qs.iter().map(|&(_, r)| r as f64 / (labels.len() - 1) as f64).sum::<f64>() / qs.len() as f64
+}
+
+/// Paper Fig. 7: elastic match against NC and NN (and DTW) on Bandai-Namco
+/// (walk, walk-back, run, … each in up to 15 acting styles), every metric
+/// with the elastic crate's defaults on the ACE key-frames, full body.
+///
+/// The paper's claim (elastic beats NC and NN) does NOT hold with these
+/// defaults: the numbers are printed and reported, and the test asserts only
+/// that every metric retrieves far above chance. The normalised variant
+/// (each half of Eq. 6 divided by its length) is printed beside it.
+#[test]
+fn bandai_elastic_against_nc_and_nn() {
+    let Some(dir) = data_dir() else { return };
+    let t0 = std::time::Instant::now();
+    let motions = load(&dir.join("bandai-namco-1"));
+    assert_eq!(motions.len(), 174);
+    let kfs = common::keyframes(&motions, &keyframe::KeyframeParams::default());
+    let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
+    let chance = chance_map(&labels);
+    eprintln!("bandai: {} motions parsed and key-framed in {:.1}s; chance mAP ≈ {chance:.4}", motions.len(), t0.elapsed().as_secs_f64());
+    let runs = [
+        ("elastic", MatchParams::default()),
+        ("nc", MatchParams { metric: Metric::Nc, ..Default::default() }),
+        ("nn", MatchParams { metric: Metric::Nn, ..Default::default() }),
+        ("dtw", MatchParams { metric: Metric::Dtw, ..Default::default() }),
+        ("elastic-normalised", MatchParams { normalise: true, ..Default::default() }),
+    ];
+    let mut maps = std::collections::BTreeMap::new();
+    for (name, p) in runs {
+        let m = common::matrix(&motions, &kfs, LevelSel::Body, &p);
+        let s = eval::evaluate_matrix(&m, &labels);
+        eprintln!("bandai {name:>18}: mAP {:.4}  P@10 {:.4}  1-NN {:.4}", s.map, s.p_at_10, s.nn1_accuracy);
+        assert!(s.map > 2.0 * chance, "{name}: mAP {} vs chance {chance}", s.map);
+        maps.insert(name, s.map);
+    }
+    let verdict = if maps["elastic"] > maps["nc"] && maps["elastic"] > maps["nn"] { "holds" } else { "does not hold" };
+    eprintln!(
+        "bandai: the Fig. 7 claim {verdict}: elastic − NC = {:+.4}, elastic − NN = {:+.4} ({:.1}s)",
+        maps["elastic"] - maps["nc"],
+        maps["elastic"] - maps["nn"],
+        t0.elapsed().as_secs_f64()
+    );
+}
+
+/// The index tree against brute force on Bandai-Namco, leave-one-out.
+#[test]
+fn bandai_tree_against_brute_force() {
+    let Some(dir) = data_dir() else { return };
+    let motions = load(&dir.join("bandai-namco-1"));
+    let tmp = tempfile::tempdir().unwrap();
+    let built = common::build(tmp.path(), motions, &indextree::BuildOptions::default());
+    let lib = retrieve::Library::load(&built.index).unwrap();
+    let loo = eval::leave_one_out(&lib, &retrieve::QueryOptions::default(), false);
+    eprintln!(
+        "bandai tree ({} leaves): mAP {:.4} P@10 {:.4} 1-NN {:.4}, {:.1} evals/query; brute: mAP {:.4} P@10 {:.4} 1-NN {:.4}, {:.1} evals/query; top-10 overlap {:.4}",
+        lib.tree.leaves().len(),
+        loo.tree.map,
+        loo.tree.p_at_10,
+        loo.tree.nn1_accuracy,
+        loo.tree.distance_evals_per_query,
+        loo.brute.map,
+        loo.brute.p_at_10,
+        loo.brute.nn1_accuracy,
+        loo.brute.distance_evals_per_query,
+        loo.top10_overlap
+    );
+    assert_eq!(loo.brute.queries, lib.len() - 3, "the singletons dance-short, kick and respond are distractors only");
+    // The point of the tree: far fewer distance evaluations per query.
+    assert!(loo.tree.distance_evals_per_query < 0.8 * loo.brute.distance_evals_per_query);
+    // Brute force is the elastic body matrix evaluated leave-one-out.
+    let from_matrix = eval::evaluate_matrix(&built.body, lib.labels());
+    assert_eq!(loo.brute.map, from_matrix.map);
+}
+
+/// HDM05: a query by one actor must find the same class performed by the
+/// others (the README's "real test").
+#[test]
+fn hdm05_cross_actor_retrieval() {
+    let Some(dir) = data_dir() else { return };
+    let t0 = std::time::Instant::now();
+    let motions = load(&dir.join("hdm05-train"));
+    let kfs = common::keyframes(&motions, &keyframe::KeyframeParams::default());
+    eprintln!("hdm05: {} motions parsed and key-framed in {:.1}s", motions.len(), t0.elapsed().as_secs_f64());
+    let actor = |m: &Motion| m.id.split('_').nth(1).unwrap_or("").to_string();
+    let m = body_matrix(&motions, &kfs, Metric::Elastic);
+    let n = motions.len();
+    let mut right = 0;
+    for q in 0..n {
+        let row = m.row(q);
+        let best = (0..n)
+            .filter(|&j| actor(&motions[j]) != actor(&motions[q]))
+            .min_by(|&a, &b| row[a].total_cmp(&row[b]).then(m.cols[a].cmp(&m.cols[b])))
+            .unwrap();
+        right += (motions[best].label == motions[q].label) as usize;
+    }
+    let acc = right as f64 / n as f64;
+    // Chance: the share of other-actor motions with the query's label.
+    let chance = (0..n)
+        .map(|q| {
+            let others: Vec<usize> = (0..n).filter(|&j| actor(&motions[j]) != actor(&motions[q])).collect();
+            others.iter().filter(|&&j| motions[j].label == motions[q].label).count() as f64 / others.len() as f64
+        })
+        .sum::<f64>()
+        / n as f64;
+    eprintln!(
+        "hdm05 cross-actor 1-NN accuracy {acc:.4} over {n} queries (chance {chance:.4}; {:.1}s)",
+        t0.elapsed().as_secs_f64()
+    );
+    assert!(acc > 0.5 && acc > 4.0 * chance, "cross-actor 1-NN accuracy {acc} (chance {chance})");
+    // And the full leave-one-out ranking finds the class far above chance.
+    let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
+    let s = eval::evaluate_matrix(&m, &labels);
+    eprintln!("hdm05 elastic: mAP {:.4} P@10 {:.4} 1-NN {:.4} (chance mAP ≈ {:.4})", s.map, s.p_at_10, s.nn1_accuracy, chance_map(&labels));
+    assert!(s.map > 2.0 * chance_map(&labels));
+}
