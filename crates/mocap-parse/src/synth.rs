@@ -1178,6 +1178,25 @@ fn write_hierarchy(out: &mut String, scale: f64) {
     rec(out, 0, 0, scale);
 }
 
+/// One frame as the generator built it, before the Euler conversion: the
+/// ground truth a parser's reading of the file must give back.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SynthFrame {
+    /// Root (`Hips`) position, cm.
+    pub root_pos: DVec3,
+    /// Local rotation of each channelled joint, in [`joint_names`] order
+    /// (the root's is its world rotation).
+    pub rotations: Vec<DQuat>,
+}
+
+/// The frames of a planned clip as exact quaternions.
+pub fn clip_frames(clip: &SynthClip) -> Vec<SynthFrame> {
+    animate(clip)
+        .into_iter()
+        .map(|(root_pos, q)| SynthFrame { root_pos, rotations: (0..NJ).filter(|&j| !is_end(j)).map(|j| q[j]).collect() })
+        .collect()
+}
+
 /// The whole BVH file of a planned clip.
 pub fn clip_bvh_text(clip: &SynthClip) -> String {
     let frames = animate(clip);

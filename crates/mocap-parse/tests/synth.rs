@@ -526,3 +526,33 @@ fn the_hierarchy_is_that_of_the_cmu_conversion_on_disk() {
         }
     }
 }
+
+#[test]
+fn the_parser_reads_back_the_generated_rotations() {
+    // The Euler conversion is exact up to the six written decimals: the
+    // crate's BVH reader must return the generator's quaternions and root
+    // positions, including where channels wrap at ±180° or sit near gimbal
+    // lock.
+    let opts = SynthOptions { per_class: 2, ..SynthOptions::default() };
+    let names = synth::joint_names();
+    let mut worst = 0.0f64;
+    for c in synth::plan(&opts).unwrap() {
+        let text = synth::clip_bvh_text(&c);
+        let clip = mocap_parse::parse_bvh(text.as_bytes(), Path::new(&c.file)).unwrap();
+        let truth = synth::clip_frames(&c);
+        assert_eq!((clip.frames, truth.len()), (c.frames, c.frames));
+        let cols: Vec<usize> = names.iter().map(|n| clip.skeleton.index_of(n).unwrap()).collect();
+        for (f, t) in truth.iter().enumerate() {
+            for (k, &j) in cols.iter().enumerate() {
+                let (q, p) = clip.local(f, j);
+                let angle = 2.0 * q.dot(t.rotations[k]).abs().min(1.0).acos();
+                worst = worst.max(angle);
+                assert!(angle < 1e-6, "{} frame {f} {}: off by {angle} rad", c.file, names[k]);
+                if k == 0 {
+                    assert!((p - t.root_pos).length() < 1e-5, "{} frame {f}: root {p} vs {}", c.file, t.root_pos);
+                }
+            }
+        }
+    }
+    eprintln!("largest rotation error {worst:e} rad");
+}

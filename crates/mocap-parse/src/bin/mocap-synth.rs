@@ -72,21 +72,33 @@ fn main() -> ExitCode {
         };
         let total = opts.per_class * opts.classes.len();
         let pb = cli::progress(total as u64, "synthesise");
+        let started = std::time::Instant::now();
         let clips = synth::generate_with(&args.output, &opts, |_| pb.inc(1)).map_err(|e| match e.kind() {
             std::io::ErrorKind::InvalidInput => CliError::input(e),
             _ => CliError::runtime(e),
         })?;
         pb.finish_and_clear();
+        // The summary doubles as the benchmark (clips and MB per second).
+        let secs = started.elapsed().as_secs_f64();
         let frames: usize = clips.iter().map(|c| c.frames).sum();
+        let bytes: u64 = clips
+            .iter()
+            .filter_map(|c| std::fs::metadata(args.output.join(&c.file)).ok())
+            .map(|m| m.len())
+            .sum();
         eprintln!(
-            "mocap-synth: wrote {} clips ({} classes × {}, {} frames, {:.1} s at {} fps) and labels.csv to {}",
+            "mocap-synth: wrote {} clips ({} classes × {}, {} frames, {:.1} s of motion at {} fps) and labels.csv to {} \
+             in {:.2} s ({:.0} clips/s, {:.1} MB/s)",
             clips.len(),
             opts.classes.len(),
             opts.per_class,
             frames,
             frames as f64 / opts.fps,
             opts.fps,
-            args.output.display()
+            args.output.display(),
+            secs,
+            clips.len() as f64 / secs.max(1e-9),
+            bytes as f64 / 1e6 / secs.max(1e-9),
         );
         Ok(())
     })

@@ -1,0 +1,96 @@
+//! The `mocap-synth` binary: what it writes, what it says, how it fails.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn synth(args: &[&str], out: Option<&Path>) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mocap-synth"));
+    c.args(args);
+    if let Some(o) = out {
+        c.arg("-o").arg(o);
+    }
+    c.output().unwrap()
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::Builder::new().prefix("synth-cli-").tempdir().unwrap()
+}
+
+#[test]
+fn writes_the_library_into_a_new_folder_and_says_so() {
+    let t = tmp();
+    let dir = t.path().join("lib/nested");
+    let out = synth(&["--seed", "7", "--per-class", "2", "--fps", "24"], Some(&dir));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(out.stdout.is_empty(), "stdout stays clean");
+    assert!(err.contains("16 clips") && err.contains("labels.csv"), "{err}");
+    let labels = std::fs::read_to_string(dir.join("labels.csv")).unwrap();
+    assert_eq!(labels.lines().count(), 17);
+    assert!(labels.starts_with("file,label,style\nsynth_walk_000.bvh,walk,"));
+    let bvh = std::fs::read_to_string(dir.join("synth_kick_001.bvh")).unwrap();
+    assert!(bvh.contains("\nFrame Time: 0.0416666667\n"), "24 fps");
+    // The binary writes what the library writes.
+    let opts = mocap_parse::synth::SynthOptions { seed: 7, per_class: 2, fps: 24.0, ..Default::default() };
+    let clips = mocap_parse::synth::plan(&opts).unwrap();
+    let kick = clips.iter().find(|c| c.file == "synth_kick_001.bvh").unwrap();
+    assert_eq!(bvh, mocap_parse::synth::clip_bvh_text(kick));
+}
+
+#[test]
+fn classes_can_be_chosen() {
+    let t = tmp();
+    let out = synth(&["--per-class", "1", "--classes", "wave,jump"], Some(t.path()));
+    assert_eq!(out.status.code(), Some(0));
+    let labels = std::fs::read_to_string(t.path().join("labels.csv")).unwrap();
+    assert!(labels.starts_with("file,label,style\n"));
+    let got: Vec<&str> = labels.lines().skip(1).map(|l| l.split(',').nth(1).unwrap()).collect();
+    assert_eq!(got, ["wave", "jump"]);
+}
+
+#[test]
+fn help_explains_every_option_with_an_example() {
+    let out = synth(&["--help"], None);
+    assert_eq!(out.status.code(), Some(0));
+    let help = String::from_utf8_lossy(&out.stdout);
+    for opt in ["--seed", "--per-class", "--fps", "--min-seconds", "--max-seconds", "--noise", "--classes", "--output", "Example: mocap-synth"] {
+        assert!(help.contains(opt), "--help lacks {opt}:\n{help}");
+    }
+}
+
+#[test]
+fn bad_options_exit_2_and_write_nothing() {
+    for args in [
+        vec!["--fps", "0"],
+        vec!["--per-class", "0"],
+        vec!["--min-seconds", "4", "--max-seconds", "3"],
+        vec!["--noise", "nan"],
+        vec!["--classes", "walk,moonwalk"],
+        vec!["--seed", "minus-one"],
+        vec!["--frobnicate"],
+    ] {
+        let t = tmp();
+        let dir = t.path().join("out");
+        let out = synth(&args, Some(&dir));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(!dir.exists(), "{args:?} created the output folder");
+    }
+    let out = synth(&["--classes", "moonwalk"], Some(Path::new("x")));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("mocap-synth: error: unknown class 'moonwalk'") && err.contains("walk-back"), "{err}");
+    // Missing -o is a usage error too.
+    assert_eq!(synth(&[], None).status.code(), Some(2));
+}
+
+#[test]
+fn an_unwritable_output_is_a_runtime_failure() {
+    let t = tmp();
+    let file = t.path().join("a-file");
+    std::fs::write(&file, "not a folder").unwrap();
+    let out = synth(&["--per-class", "1"], Some(&file.join("sub")));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("a-file"), "names the path: {err}");
+}
