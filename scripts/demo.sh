@@ -3,7 +3,7 @@
 # stage and leave outputs and pictures in out/demo/.
 #
 # Usage: scripts/demo.sh [MAKEVAR=VALUE…]
-# Environment: SEED (library seed, default 1), PER_CLASS (clips per class,
+# Environment: SEED (library seed, default: mocap-synth's), PER_CLASS (clips per class,
 # default: mocap-synth's), JOBS (parallel make jobs, default: CPUs),
 # FRESH=1 to regenerate the library (otherwise it is kept and a re-run
 # only redoes what changed).
@@ -17,15 +17,19 @@ bin=$PWD/target/release
 
 if [ "${FRESH:-0}" = 1 ] || [ ! -f "$lib/labels.csv" ]; then
   rm -rf "$lib.tmp"
-  "$bin/mocap-synth" --seed "${SEED:-1}" ${PER_CLASS:+--per-class "$PER_CLASS"} -o "$lib.tmp"
+  "$bin/mocap-synth" ${SEED:+--seed "$SEED"} ${PER_CLASS:+--per-class "$PER_CLASS"} -o "$lib.tmp"
   # Swap the library in whole, so an interrupted generation never leaves
   # half a library that make would take as up to date.
   rm -rf "$lib"
   mv "$lib.tmp" "$lib"
 fi
 
+# The pictures show a walk, as the paper's Fig. 8 does (QUERY=... on the
+# command line overrides it).
+query=$(find "$PWD/$lib" -name '*walk_000*.bvh' | sort | head -n 1)
 make -f scripts/Makefile -j"${JOBS:-$(nproc)}" \
-  DATA_DIR="$PWD/$lib" LABELS="$PWD/$lib/labels.csv" OUT="$PWD/$out" BIN="$bin" "$@"
+  DATA_DIR="$PWD/$lib" LABELS="$PWD/$lib/labels.csv" OUT="$PWD/$out" BIN="$bin" \
+  ${query:+QUERY="$query"} "$@"
 
 echo
 echo "== metrics ($out/metrics.json) =="
@@ -45,7 +49,9 @@ for k in ("top10_overlap", "build_s"):
 cmp = m.get("compare") or {}
 if cmp:
     print("\nfull-body distance, brute force (Fig. 7):")
-    rows = [("elastic", m.get("brute", {}))] + sorted(cmp.items())
+    rows = sorted(cmp.items())
+    if "elastic" not in cmp:
+        rows = [("elastic", m.get("brute", {}))] + rows
     print(f"{'':26}{'map':>12}{'p_at_10':>12}{'nn1_accuracy':>14}")
     for name, s in rows:
         print(f"{name:26}{fmt(s.get('map', '-')):>12}{fmt(s.get('p_at_10', '-')):>12}{fmt(s.get('nn1_accuracy', '-')):>14}")

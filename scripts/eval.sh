@@ -44,7 +44,9 @@ for k in ("top10_overlap", "build_s"):
 cmp = m.get("compare") or {}
 if cmp:
     print("\nfull-body distance, brute force (Fig. 7):")
-    rows = [("elastic", m.get("brute", {}))] + sorted(cmp.items())
+    rows = sorted(cmp.items())
+    if "elastic" not in cmp:
+        rows = [("elastic", m.get("brute", {}))] + rows
     print(f"{'':26}{'map':>12}{'p_at_10':>12}{'nn1_accuracy':>14}")
     for name, s in rows:
         print(f"{name:26}{fmt(s.get('map', '-')):>12}{fmt(s.get('p_at_10', '-')):>12}{fmt(s.get('nn1_accuracy', '-')):>14}")
