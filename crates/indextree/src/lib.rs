@@ -68,7 +68,8 @@
 //! and [`Settings`]: `s`, `k`, `min_leaf`, the [`nncluster::NnOptions`], the
 //! key-frame parameters (the `params` of the first `keyframes.jsonl`
 //! record), the match parameters per level (the JSON of each
-//! `dist-*.csv.params.json` sidecar that `elastic` writes, verbatim), and the
+//! `dist-*.csv.params.json` sidecar that `elastic` writes, verbatim; the
+//! binary refuses a sidecar whose `level` is not the slot it is given for), and the
 //! paths of `motions.jsonl` and `keyframes.jsonl` — **relative to the folder
 //! holding `index.json`** (absolute when no relative path exists), resolved
 //! with [`IndexTree::resolve`]. The library's motions are not embedded.
@@ -442,9 +443,10 @@ impl IndexTree {
     /// §5: classify down the tree by the kNN vote among each node's samples,
     /// `dist(level, motion)` giving the query's distance to a library motion
     /// on that level; `exclude` (leave-one-out) is never a voter. `beam = 1`
-    /// is the paper (a `beam` of 0 is taken as 1).
+    /// is the paper (a `beam` or `k` of 0 is taken as 1).
     pub fn descend(&self, k: usize, beam: usize, exclude: Option<usize>, dist: &mut dyn FnMut(Level, usize) -> f64) -> Descent {
         let beam = beam.max(1);
+        let k = k.max(1);
         let mut cache: BTreeMap<(Level, usize), f64> = BTreeMap::new();
         let mut measure = |l: Level, m: usize| *cache.entry((l, m)).or_insert_with(|| dist(l, m));
         let mut voted: BTreeMap<usize, Vec<usize>> = BTreeMap::new();

@@ -166,7 +166,7 @@ fn do_build(a: BuildArgs) -> Result<(), CliError> {
         let p = matrix_path(&a, g, l.name())
             .ok_or_else(|| CliError::input(format!("no {l} matrix: give --dist-dir or --{l}")))?;
         levels.push(read_matrix(&p, &ids)?);
-        if let Some(v) = sidecar(&p)? {
+        if let Some(v) = sidecar(&p, l.name())? {
             match_params.insert(l.name().to_string(), v);
         }
         pb.inc(1);
@@ -178,7 +178,7 @@ fn do_build(a: BuildArgs) -> Result<(), CliError> {
     };
     let body = match &body_path {
         Some(p) => {
-            if let Some(v) = sidecar(p)? {
+            if let Some(v) = sidecar(p, "body")? {
                 match_params.insert("body".into(), v);
             }
             Some(read_matrix(p, &ids)?)
@@ -223,13 +223,21 @@ fn read_matrix(p: &Path, ids: &[String]) -> Result<DistMatrix, CliError> {
     Ok(m)
 }
 
-/// `dist-X.csv.params.json` beside a matrix, verbatim.
-fn sidecar(p: &Path) -> Result<Option<serde_json::Value>, CliError> {
+/// `dist-X.csv.params.json` beside a matrix, verbatim. A sidecar that
+/// names another level (`"level": "L2"` given as `--L1`) is refused: the
+/// query would be matched on the wrong joints.
+fn sidecar(p: &Path, slot: &str) -> Result<Option<serde_json::Value>, CliError> {
     let mut name = p.file_name().map(|n| n.to_os_string()).unwrap_or_default();
     name.push(".params.json");
     let sc = p.with_file_name(name);
     if !sc.exists() {
         return Ok(None);
     }
-    Ok(Some(motion_model::io::read_json(&sc)?))
+    let v: serde_json::Value = motion_model::io::read_json(&sc)?;
+    if let Some(level) = v.get("level").and_then(|l| l.as_str()) {
+        if !level.eq_ignore_ascii_case(slot) {
+            return Err(CliError::input(format!("{}: computed on {level}, given as the {slot} matrix", sc.display())));
+        }
+    }
+    Ok(Some(v))
 }

@@ -86,15 +86,22 @@ fn build_then_show() {
     let o = indextree(&["show", "--dot", s(&idx)]);
     assert!(String::from_utf8_lossy(&o.stdout).starts_with("digraph"));
 
-    // Single files override the folder; --L1 from another matrix changes the tree.
+    // Single files override the folder: L1 from a copy of the L2 matrix
+    // without a sidecar, so no L1 match parameters are recorded.
     let idx2 = out_dir.join("index2.json");
-    let o = indextree(&[
-        "build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--L1", s(&dist.join("dist-L2.csv")), "--s", "1", "-o", s(&idx2),
-    ]);
+    let other = dir.path().join("other-L1.csv");
+    std::fs::copy(dist.join("dist-L2.csv"), &other).unwrap();
+    let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--L1", s(&other), "--s", "1", "-o", s(&idx2)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v2: serde_json::Value = serde_json::from_slice(&std::fs::read(&idx2).unwrap()).unwrap();
-    assert_eq!(v2["settings"]["match_params"]["L1"]["level"], "L2");
+    assert!(v2["settings"]["match_params"].get("L1").is_none());
+    assert_eq!(v2["settings"]["match_params"]["L2"]["level"], "L2");
     assert_eq!(v2["settings"]["s"], 1);
+    // A matrix whose sidecar names another level is refused.
+    let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--L1", s(&dist.join("dist-L2.csv")), "-o", s(&idx2)]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("dist-L2.csv.params.json") && err.contains("L1"), "{err}");
 }
 
 #[test]
