@@ -17,9 +17,12 @@
 //!    §4.3) against the node's sample set, and the k nearest samples vote
 //!    for the child they come from (`g_i = k_i`, the child with most votes
 //!    wins). This is [`indextree::IndexTree::descend`]; its tie rule is the
-//!    indextree crate's (documented there). `--beam B` follows the B
-//!    best-voted children at each level instead of one (B = 1 is the
-//!    paper); the descent then reaches up to B^depth leaves.
+//!    indextree crate's (documented there: fewer summed voter distances,
+//!    then the nearer sample, then the earlier child). `--beam B` keeps the
+//!    B best nodes of each round (scored by the product of their vote
+//!    shares along the path) instead of one, so up to B leaves are reached
+//!    and ranked (B = 1 is the paper; B ≥ the number of nodes reaches every
+//!    leaf and equals brute force, tested).
 //! 2. **Ranking the leaf** (§5 step 3, "select appropriate motions according
 //!    to the similarity"): every motion of the reached leaves is ranked by
 //!    full-body elastic distance (Eq. 6–8 on the body rows, Eq. 7 weights).

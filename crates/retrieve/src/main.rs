@@ -64,23 +64,23 @@ struct SearchArgs {
 #[derive(Args, Clone)]
 #[group(required = true, multiple = false)]
 struct QuerySource {
-    /// The query clip: a BVH or AMC file (AMC needs --asf). Example: walk.bvh
+    /// The query clip: a BVH or AMC file, parsed as mocap-parse does (an AMC's ASF is found by its naming convention unless --asf is given). Example: walk.bvh
     #[arg(value_name = "FILE")]
     file: Option<PathBuf>,
     /// A motion of the library by id; it is left out of votes and results (leave-one-out). Example: --id walk_001.bvh
     #[arg(long)]
     id: Option<String>,
-    /// A motions.jsonl file whose first motion is the query (as mocap-parse wrote it). Example: --motion q.jsonl
+    /// A motions.jsonl file whose first motion is the query (as mocap-parse wrote it); key-framed with the index's settings and not left out even if its id is in the library (use --id for that). Example: --motion q.jsonl
     #[arg(long, value_name = "line.jsonl")]
     motion: Option<PathBuf>,
 }
 
 #[derive(Args, Clone)]
 struct ParseArgs {
-    /// Skeleton for an AMC query. Example: --asf 02.asf
+    /// Skeleton of an AMC query (default: found by mocap-parse's naming convention). Example: --asf 02.asf
     #[arg(long)]
     asf: Option<PathBuf>,
-    /// Frame rate of an AMC query (AMC files carry none). Example: --fps 120
+    /// Frame rate of an AMC query (AMC files carry none; mocap-parse's default is 120), or an override of a BVH's frame time. Example: --fps 120
     #[arg(long)]
     fps: Option<f64>,
 }
@@ -106,7 +106,7 @@ struct QueryArgs {
     #[arg(long, value_enum, default_value = "csv")]
     format: FormatArg,
     /// Output file, `-` for stdout. Example: -o hits.csv
-    #[arg(short, long, default_value = "-")]
+    #[arg(short, long, default_value = "-", value_name = "FILE")]
     output: PathBuf,
 }
 
@@ -143,7 +143,7 @@ struct EvalArgs {
     #[arg(long, value_name = "FILE")]
     build_time: Option<PathBuf>,
     /// metrics.json, `-` for stdout. Example: -o out/metrics.json
-    #[arg(short, long, default_value = "-")]
+    #[arg(short, long, default_value = "-", value_name = "metrics.json")]
     output: PathBuf,
 }
 
@@ -176,7 +176,7 @@ struct RenderArgs {
     #[command(flatten)]
     parse: ParseArgs,
     /// The SVG file, `-` for stdout. Example: -o out/result.svg
-    #[arg(short, long, default_value = "-")]
+    #[arg(short, long, default_value = "-", value_name = "FILE")]
     output: PathBuf,
 }
 
@@ -321,11 +321,10 @@ fn member_positions(lib: &Library, i: usize) -> Result<Vec<render::Pose>, CliErr
     let src = m.source.as_deref().ok_or_else(|| {
         CliError::input(format!("motion '{}' records no source file, so it cannot be drawn", m.id))
     })?;
-    // An AMC's skeleton and rate come from its sibling ASF and the motion.
-    let mut opts = mocap_parse::ParseOptions { fps: Some(m.fps), ..Default::default() };
-    if let Some(asf) = m.meta.get("asf").and_then(|v| v.as_str()) {
-        opts.asf = Some(PathBuf::from(asf));
-    }
+    // An AMC carries no frame rate: reuse the one the library was parsed
+    // with (its skeleton is found by mocap-parse's naming convention).
+    let is_amc = Path::new(src).extension().is_some_and(|e| e.eq_ignore_ascii_case("amc"));
+    let opts = mocap_parse::ParseOptions { fps: is_amc.then_some(m.fps), ..Default::default() };
     positions(Some(lib), Path::new(src), &opts)
 }
 
@@ -382,13 +381,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
     }
     for h in &res.hits {
         rows.push(FigureRow {
-            title: format!(
-                "{}. {} — distance {} ({})",
-                h.rank,
-                h.label.as_deref().unwrap_or("unlabelled"),
-                motion_model::matrix::fmt_f64(h.distance),
-                h.id
-            ),
+            title: format!("{}. {} — distance {:.3} ({})", h.rank, h.label.as_deref().unwrap_or("unlabelled"), h.distance, h.id),
             frames: member_positions(&lib, h.index)?,
             keyframes: lib.keyframes[h.index].get(body).to_vec(),
         });
