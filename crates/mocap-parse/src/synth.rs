@@ -941,7 +941,14 @@ fn plan_frames(c: &SynthClip) -> Vec<Frame> {
                 // Advance along the heading at mid-step (exact for the drift-free line).
                 let hm = c.heading_deg + c.turn_rate_deg * (t + 0.5 * dt) + drift(t + 0.5 * dt);
                 let d = heading_dir(hm);
-                let step = c.speed * 100.0 * dt * if back { -1.0 } else { 1.0 };
+                // The pelvis is slowest at mid-stance (p = 0, π), where it
+                // vaults over the supporting leg, and fastest between:
+                // ±8 % walking, ±5 % running, as measured in real gait.
+                let surge = if c.class == SynthClass::Run { 0.05 } else { 0.08 };
+                let cyc_mid = TAU * c.cadence_hz * (t + 0.5 * dt);
+                let p_mid = c.phase + if back { -cyc_mid } else { cyc_mid };
+                let v = c.speed * (1.0 - surge * (2.0 * p_mid).cos());
+                let step = v * 100.0 * dt * if back { -1.0 } else { 1.0 };
                 xz = [xz[0] + step * d[0], xz[1] + step * d[1]];
             }
         }
@@ -1250,7 +1257,11 @@ pub fn generate(dir: &Path, opts: &SynthOptions) -> io::Result<Vec<SynthClip>> {
 }
 
 /// [`generate`], calling `on_clip` after each file is written (for a
-/// progress bar).
+/// progress bar). Files named like this generator's (`synth_*.bvh`) that
+/// are not part of this library are removed, so that a folder regenerated
+/// with fewer clips holds exactly what `labels.csv` lists (a pipeline that
+/// reads every BVH in the folder would otherwise pick up stale clips);
+/// nothing else in the folder is touched.
 pub fn generate_with(dir: &Path, opts: &SynthOptions, mut on_clip: impl FnMut(&SynthClip)) -> io::Result<Vec<SynthClip>> {
     let clips = plan(opts)?;
     std::fs::create_dir_all(dir).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
@@ -1262,6 +1273,17 @@ pub fn generate_with(dir: &Path, opts: &SynthOptions, mut on_clip: impl FnMut(&S
     }
     let labels = labels_csv(&clips);
     motion_model::io::write_with(&dir.join("labels.csv"), |o| o.write_all(labels.as_bytes())).map_err(to_io)?;
+    let ours: std::collections::BTreeSet<&str> = clips.iter().map(|c| c.file.as_str()).collect();
+    let listing = std::fs::read_dir(dir).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
+    for entry in listing {
+        let entry = entry?;
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        if name.starts_with("synth_") && name.ends_with(".bvh") && !ours.contains(name) && entry.file_type()?.is_file() {
+            std::fs::remove_file(entry.path())
+                .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", entry.path().display())))?;
+        }
+    }
     Ok(clips)
 }
 
@@ -1396,6 +1418,14 @@ mod tests {
         ] {
             assert_eq!(plan(&o).unwrap_err().kind(), io::ErrorKind::InvalidInput);
         }
+    }
+
+    #[test]
+    fn class_names_round_trip() {
+        for c in SynthClass::ALL {
+            assert_eq!(SynthClass::from_name(c.name()), Some(c));
+        }
+        assert_eq!(SynthClass::from_name("moonwalk"), None);
     }
 
     #[test]

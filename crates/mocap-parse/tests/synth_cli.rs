@@ -94,3 +94,19 @@ fn an_unwritable_output_is_a_runtime_failure() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("a-file"), "names the path: {err}");
 }
+
+#[test]
+fn regenerating_with_fewer_clips_removes_the_stale_ones_only() {
+    let t = tmp();
+    assert_eq!(synth(&["--per-class", "3"], Some(t.path())).status.code(), Some(0));
+    std::fs::write(t.path().join("mine.bvh"), "keep me").unwrap();
+    assert_eq!(synth(&["--per-class", "1"], Some(t.path())).status.code(), Some(0));
+    let mut names: Vec<String> =
+        std::fs::read_dir(t.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    let labels = std::fs::read_to_string(t.path().join("labels.csv")).unwrap();
+    let mut listed: Vec<String> = labels.lines().skip(1).map(|l| l.split(',').next().unwrap().to_string()).collect();
+    listed.extend(["labels.csv".to_string(), "mine.bvh".to_string()]);
+    listed.sort();
+    assert_eq!(names, listed);
+}

@@ -39,7 +39,9 @@ struct Args {
     /// Only these classes, comma-separated (e.g. walk,run,kick).
     #[arg(long, value_delimiter = ',')]
     classes: Vec<String>,
-    /// Output folder, created if missing; existing files of the same names are replaced.
+    /// Output folder, created if missing. Files of the same names are
+    /// replaced and older synth_*.bvh files not in this library removed;
+    /// nothing else there is touched.
     #[arg(short, long)]
     output: PathBuf,
 }
