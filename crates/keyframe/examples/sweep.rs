@@ -47,7 +47,7 @@ fn main() {
             for sel in [LevelSel::Level(motion_model::Level::L1), LevelSel::Level(motion_model::Level::L2), LevelSel::Level(motion_model::Level::L3), LevelSel::Body] {
                 let rows = rows_for(m, sel, &w);
                 let (an, cn) = (a.get(sel).len(), c.get(sel).len());
-                let d = keyframe::distance_for_count(&[rows.clone()], Method::Ce, Default::default(), an as f64);
+                let d = keyframe::distance_for_count(std::slice::from_ref(&rows), Method::Ce, Default::default(), an as f64);
                 let ce_eq = keyframe::ce_with(&rows, Default::default(), 1.0 / d).keyframes;
                 let secs = m.frames as f64 / m.fps;
                 println!(
@@ -102,7 +102,7 @@ fn summary(motions: &[Motion], w: &LevelWeights) {
             single += (ak.len() == 1) as u8 as f64;
             early += (*ak.last().unwrap() as f64 / m.fps <= 1.2) as u8 as f64;
             let rows = rows_for(m, LevelSel::Body, w);
-            let d = keyframe::distance_for_count(&[rows.clone()], Method::Ce, Default::default(), ak.len() as f64);
+            let d = keyframe::distance_for_count(std::slice::from_ref(&rows), Method::Ce, Default::default(), ak.len() as f64);
             let ce_eq = keyframe::ce_with(&rows, Default::default(), 1.0 / d).keyframes;
             cov_a += keyframe::coverage_error(&rows, ak);
             cov_c += keyframe::coverage_error(&rows, &ce_eq);

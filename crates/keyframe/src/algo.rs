@@ -36,7 +36,7 @@ impl Similarity {
     /// `f_d⁻¹(s)`: the distance whose similarity is `s`, or `None` when no
     /// distance has that similarity (`s ≤ 0`, or `s > 1` for `neg-exp`).
     pub fn distance_of(self, s: f64) -> Option<f64> {
-        if !(s > 0.0) {
+        if s.is_nan() || s <= 0.0 {
             return None;
         }
         match self {

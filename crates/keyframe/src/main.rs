@@ -254,17 +254,18 @@ fn summary(params: &KeyframeParams, results: &[(KeyframeRecord, Vec<TraceRow>)])
     let n = results.len().max(1) as f64;
     let mut kf = String::new();
     let mut rms = String::new();
+    let mut cov = String::new();
+    let mean = |key: &str, sel: LevelSel| -> f64 {
+        results.iter().map(|(r, _)| r.meta[key][sel.name()].as_f64().unwrap_or(0.0)).sum::<f64>() / n
+    };
     for sel in LevelSel::ALL {
         let k: usize = results.iter().map(|(r, _)| r.get(sel).len()).sum();
-        let e: f64 = results
-            .iter()
-            .map(|(r, _)| r.meta["reconstruction_rms"][sel.name()].as_f64().unwrap_or(0.0))
-            .sum();
         kf.push_str(&format!(" {sel} {:.1}", k as f64 / n));
-        rms.push_str(&format!(" {sel} {:.4}", e / n));
+        rms.push_str(&format!(" {sel} {:.4}", mean("reconstruction_rms", sel)));
+        cov.push_str(&format!(" {sel} {:.4}", mean("coverage_rms", sel)));
     }
     eprintln!(
-        "keyframe: {} motions, {}; mean key-frames per motion:{kf}; mean reconstruction RMS:{rms}",
+        "keyframe: {} motions, {}\n  mean key-frames per motion:{kf}\n  mean reconstruction RMS:{rms}\n  mean coverage RMS:{cov}",
         results.len(),
         params.method.name()
     );

@@ -2,7 +2,7 @@
 
 use super::*;
 use motion_model::rng::SplitMix64;
-use motion_model::Level;
+use motion_model::{Level, LevelWeights};
 
 /// Feature dimensions per level, as mocap-parse lays them out (root: 6
 /// values; 3 per joint rotation vector).
@@ -349,11 +349,28 @@ fn count_search_hits_every_target_count() {
     for method in [Method::Ace, Method::Ce] {
         let mut exact = 0;
         for target in 1..=40 {
-            let d = distance_for_count(&[rows.clone()], method, Similarity::Reciprocal, target as f64);
+            let d = distance_for_count(std::slice::from_ref(&rows), method, Similarity::Reciprocal, target as f64);
             let n = params::run(&rows, method, Similarity::Reciprocal, d).len();
             assert!(n.abs_diff(target) <= 1, "{method:?} target {target}: got {n} at D={d}");
             exact += (n == target) as usize;
         }
         assert!(exact >= 36, "{method:?}: only {exact}/40 exact");
     }
+}
+
+#[test]
+fn level_sets_weigh_levels_like_the_body() {
+    let m = wander(11, 30);
+    let w = LevelWeights::default();
+    assert_eq!(level_set_rows(&m, &Level::ALL, &w), motion_model::body_rows(&m, &w, None));
+    let set = level_set_rows(&m, &[Level::L2, Level::L3], &w);
+    let (l2, l3) = (m.level(Level::L2), m.level(Level::L3));
+    for f in 1..30 {
+        let want = (w.get(Level::L2) * distance(&l2[f], &l2[0]).powi(2) + w.get(Level::L3) * distance(&l3[f], &l3[0]).powi(2)).sqrt();
+        assert!((distance(&set[f], &set[0]) - want).abs() < 1e-12);
+    }
+    // ACE runs on a level set like on any rows.
+    let a = ace(&set, 1.0 / (3.0 * median_step(&set)));
+    assert_eq!(a.keyframes[0], 0);
+    assert!(a.keyframes.len() > 1);
 }

@@ -54,7 +54,7 @@ fn motions() -> Vec<Motion> {
 #[test]
 fn ace_keeps_fewer_keyframes_than_ce_at_equal_threshold() {
     let (ace_p, ce_p) = (KeyframeParams::new(Method::Ace), KeyframeParams::new(Method::Ce));
-    println!("{:<34} {:>6} {:>6} | {}", "clip (default threshold)", "frames", "sel", "ACE n / CE n");
+    println!("{:<34} {:>6} | ACE n / CE n per level", "clip (default threshold)", "frames");
     for m in motions() {
         let a = extract(&m, &ace_p).unwrap();
         let c = extract(&m, &ce_p).unwrap();
@@ -90,7 +90,7 @@ fn reconstruction_error_at_equal_keyframe_count() {
         let rows = rows_for(&m, LevelSel::Body, &w);
         let a = extract(&m, &KeyframeParams::new(Method::Ace)).unwrap();
         let akf = a.get(LevelSel::Body);
-        let d = distance_for_count(&[rows.clone()], Method::Ce, Similarity::Reciprocal, akf.len() as f64);
+        let d = distance_for_count(std::slice::from_ref(&rows), Method::Ce, Similarity::Reciprocal, akf.len() as f64);
         let ckf = ce_with(&rows, Similarity::Reciprocal, 1.0 / d).keyframes;
         let (ea, ec) = (reconstruction_error(&rows, akf), reconstruction_error(&rows, &ckf));
         let (ga, gc) = (coverage_error(&rows, akf), coverage_error(&rows, &ckf));
