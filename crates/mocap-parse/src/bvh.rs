@@ -479,7 +479,7 @@ fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
     } else {
         return Err(c.err(format!("expected 'Frames:', found '{}'", name_of(tok))));
     };
-    if frames.fract() != 0.0 || frames < 0.0 || frames > 1e12 {
+    if frames.fract() != 0.0 || !(0.0..=1e12).contains(&frames) {
         return Err(ParseError::syntax(c.path, frames_line, format!("bad frame count {frames}")));
     }
     if frames == 0.0 {
@@ -499,7 +499,8 @@ fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
     } else {
         return Err(c.err(format!("expected 'Frame Time:', found 'Frame {}'", name_of(t))));
     };
-    if !(ft > 0.0) {
+    // Finite by now: scan_number rejects inf and nan.
+    if ft <= 0.0 {
         return Err(c.err(format!("frame time must be positive, found {ft}")));
     }
     let rest = c.rest_of_line();

@@ -158,7 +158,9 @@ fn bvh_positions_equal_a_hand_computation() {
     let text = String::from_utf8(std::fs::read(&path).unwrap()).unwrap();
     // A deliberately naive reader: joint → (offset, channels with columns).
     let toks: Vec<&str> = text.split_whitespace().collect();
-    let mut joints: Vec<(String, [f64; 3], Vec<(String, usize)>)> = Vec::new();
+    // (name, offset, channels with their row columns)
+    type NaiveJoint = (String, [f64; 3], Vec<(String, usize)>);
+    let mut joints: Vec<NaiveJoint> = Vec::new();
     let mut col = 0;
     let mut i = 0;
     let mut in_end = false;
