@@ -394,3 +394,58 @@ fn quirks_of_real_exporters_parse() {
     let m = glam::DQuat::from_rotation_z(3.0) * glam::DQuat::from_rotation_y(2.0) * glam::DQuat::from_rotation_x(1.0);
     assert!((q.w.abs() - m.w.abs()).abs() < 1e-12);
 }
+
+// --- robustness ----------------------------------------------------------------
+
+/// Every error's line lies within the text (or just past its end).
+fn check_outcome<T>(r: Result<T, mocap_parse::ParseError>, text: &[u8], what: &str) {
+    if let Err(e) = r {
+        let lines = text.split(|&b| b == b'\n').count();
+        if let Some(l) = e.line() {
+            assert!(l >= 1 && l <= lines + 1, "{what}: line {l} of {lines}: {e}");
+        }
+        assert_eq!(e.exit_code(), 2, "{what}: {e}");
+    }
+}
+
+#[test]
+fn truncated_and_mutated_files_never_panic() {
+    let bvh = format!("{BVH_HEAD}MOTION\nFrames: 2\nFrame Time: 0.033333\n{ROW}\n{ROW}\n").into_bytes();
+    let asf = ASF.as_bytes().to_vec();
+    let amc = AMC_OK.as_bytes().to_vec();
+    let good_asf = mocap_parse::asf::parse_asf(&asf, Path::new("t.asf")).unwrap();
+    let p = Path::new("f");
+    for k in 0..=bvh.len() {
+        check_outcome(mocap_parse::parse_bvh(&bvh[..k], p), &bvh[..k], "bvh prefix");
+    }
+    for k in 0..=asf.len() {
+        check_outcome(mocap_parse::asf::parse_asf(&asf[..k], p), &asf[..k], "asf prefix");
+    }
+    for k in 0..=amc.len() {
+        check_outcome(mocap_parse::asf::parse_amc(&amc[..k], p, &good_asf, 120.0), &amc[..k], "amc prefix");
+    }
+    let alphabet = b"0123456789-+.eE \t\r\n{}:#()xX\xff\x00";
+    let mut rng = motion_model::rng::SplitMix64::new(2003);
+    for round in 0..3000 {
+        let (mut text, kind) = match round % 3 {
+            0 => (bvh.clone(), "bvh"),
+            1 => (asf.clone(), "asf"),
+            _ => (amc.clone(), "amc"),
+        };
+        for _ in 0..1 + rng.below(3) {
+            let at = rng.below(text.len());
+            match rng.below(3) {
+                0 => text[at] = alphabet[rng.below(alphabet.len())],
+                1 => {
+                    text.remove(at);
+                }
+                _ => text.insert(at, alphabet[rng.below(alphabet.len())]),
+            }
+        }
+        match kind {
+            "bvh" => check_outcome(mocap_parse::parse_bvh(&text, p), &text, "bvh mutant"),
+            "asf" => check_outcome(mocap_parse::asf::parse_asf(&text, p), &text, "asf mutant"),
+            _ => check_outcome(mocap_parse::asf::parse_amc(&text, p, &good_asf, 120.0), &text, "amc mutant"),
+        }
+    }
+}
