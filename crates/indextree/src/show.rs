@@ -66,8 +66,16 @@ pub fn summary(tree: &IndexTree) -> String {
             let _ = writeln!(s, "leaf purity: n/a (no labels)");
         }
     }
-    let _ = writeln!(s, "nodes:");
-    for (i, n) in tree.nodes.iter().enumerate() {
+    let _ = writeln!(s, "nodes (depth-first):");
+    // Depth-first so that the indentation reads as the tree.
+    let mut order = Vec::with_capacity(tree.nodes.len());
+    let mut stack = vec![0usize];
+    while let Some(i) = stack.pop() {
+        order.push(i);
+        stack.extend(tree.nodes[i].children.iter().rev());
+    }
+    for i in order {
+        let n = &tree.nodes[i];
         let indent = "  ".repeat(n.depth + 1);
         match n.level {
             Some(l) => {
