@@ -7,39 +7,57 @@ use crate::elastic::d64;
 use crate::kernel::{sq_dists, TILE};
 use crate::Seq;
 
+thread_local! {
+    static SCRATCH: std::cell::RefCell<(Vec<f32>, Vec<f64>, Vec<f64>)> = Default::default();
+}
+
 /// Fast DTW with exact early abandoning: every path crosses every row, so a
 /// row minimum whose root exceeds `bound` ends the match.
 pub(crate) fn dtw_fast(a: &Seq, b: &Seq, bound: f64) -> Option<f64> {
-    let (n, m) = (a.len, b.len);
-    let lp = b.len_pad;
-    let mut tile = vec![0.0f32; TILE * lp];
-    let mut prev = vec![f64::INFINITY; m];
-    let mut cur = vec![0.0f64; m];
-    let mut i0 = 0;
-    while i0 < n {
-        let rows = TILE.min(n - i0);
-        sq_dists(a, i0, rows, b, &mut tile);
-        for r in 0..rows {
-            let d = &tile[r * lp..r * lp + m];
-            let i = i0 + r;
-            // The row's left-to-right dependency (step (0,1)) makes this a
-            // scan; the squared distances above are the vectorised part.
-            let mut left = f64::INFINITY;
-            for j in 0..m {
-                let diag = if j == 0 { if i == 0 { 0.0 } else { f64::INFINITY } } else { prev[j - 1] };
-                let best = prev[j].min(diag).min(left);
-                left = d[j] as f64 + best;
-                cur[j] = left;
+    SCRATCH.with(|s| {
+        let (tile, prev, cur) = &mut *s.borrow_mut();
+        let (n, m) = (a.len, b.len);
+        let lp = b.len_pad;
+        tile.resize(TILE * lp, 0.0);
+        prev.clear();
+        prev.resize(m, f64::INFINITY);
+        cur.clear();
+        cur.resize(m, 0.0);
+        let mut i0 = 0;
+        while i0 < n {
+            let rows = TILE.min(n - i0);
+            sq_dists(a, i0, rows, b, tile);
+            for r in 0..rows {
+                let d = &tile[r * lp..r * lp + m];
+                if i0 + r == 0 {
+                    let mut acc = 0.0f64;
+                    for (c, &x) in cur.iter_mut().zip(d) {
+                        acc += x as f64;
+                        *c = acc;
+                    }
+                } else {
+                    // Steps (1,0) and (1,1) have no dependency within the row
+                    // and vectorise; only step (0,1) is left to the scan.
+                    cur[0] = d[0] as f64 + prev[0];
+                    for j in 1..m {
+                        cur[j] = prev[j].min(prev[j - 1]);
+                    }
+                    let mut left = cur[0];
+                    for j in 1..m {
+                        left = d[j] as f64 + cur[j].min(left);
+                        cur[j] = left;
+                    }
+                }
+                std::mem::swap(prev, cur);
+                let lo = prev.iter().copied().fold(f64::INFINITY, f64::min);
+                if lo.sqrt() > bound {
+                    return None;
+                }
             }
-            std::mem::swap(&mut prev, &mut cur);
-            let lo = prev.iter().copied().fold(f64::INFINITY, f64::min);
-            if lo.sqrt() > bound {
-                return None;
-            }
+            i0 += rows;
         }
-        i0 += rows;
-    }
-    Some(prev[m - 1].sqrt())
+        Some(prev[m - 1].sqrt())
+    })
 }
 
 /// DTW written plainly in f64 over the full table: the reference for tests.

@@ -3,9 +3,7 @@
 use crate::kernel::{sq_dists, TILE};
 use crate::{Seq, Threshold};
 
-/// Eq. 7 on prepared rows, in f64: the reference frame distance, and the one
-/// both implementations use to place the boundaries b and e, so a rounding
-/// difference of the fast kernel can never move a boundary.
+/// Eq. 7 on prepared rows, in f64: the reference frame distance.
 pub(crate) fn d64(x: &[f32], y: &[f32]) -> f64 {
     let mut s = 0.0f64;
     for (&p, &q) in x.iter().zip(y) {
@@ -15,16 +13,16 @@ pub(crate) fn d64(x: &[f32], y: &[f32]) -> f64 {
     s.sqrt()
 }
 
-/// The threshold applied to one boundary row of frame distances: the
-/// absolute value, or `min + ρ·(mean − min)` of the row for the relative
+/// The threshold applied to one boundary row of frame distances `row(0..len)`:
+/// the absolute value, or `min + ρ·(mean − min)` of the row for the relative
 /// form; never below the row's minimum, so that when no frame lies within
 /// the threshold the boundary falls on the nearest frame.
-pub(crate) fn effective_threshold(t: Threshold, row: &[f64]) -> f64 {
-    let min = row.iter().copied().fold(f64::INFINITY, f64::min);
+pub(crate) fn effective_threshold(t: Threshold, len: usize, row: impl Fn(usize) -> f64) -> f64 {
+    let min = (0..len).map(&row).fold(f64::INFINITY, f64::min);
     let t = match t {
         Threshold::Absolute(v) => v,
         Threshold::Relative(r) => {
-            let mean = row.iter().sum::<f64>() / row.len() as f64;
+            let mean = (0..len).map(&row).fold(0.0, |s, x| s + x) / len as f64;
             min + r * (mean - min)
         }
     };
@@ -32,23 +30,25 @@ pub(crate) fn effective_threshold(t: Threshold, row: &[f64]) -> f64 {
 }
 
 /// The boundary conditions of one side: b (first frame within the threshold
-/// of the first row) and the set of candidate ends (frames within the
-/// threshold of the last row), of which the path ends at the last one it can
-/// reach.
-pub(crate) fn boundaries(first: &[f64], last: &[f64], t: Threshold) -> (usize, Vec<bool>) {
-    let t1 = effective_threshold(t, first);
-    let b = first.iter().position(|&d| d <= t1).expect("the minimum is within its own threshold");
-    let tn = effective_threshold(t, last);
-    (b, last.iter().map(|&d| d <= tn).collect())
+/// of the first row) and the threshold of the last row, within which lie
+/// the candidate ends. The path ends at the last candidate it can reach.
+///
+/// Both implementations place b and e by the vector kernel's f32 frame
+/// distances, so that they always agree on the boundaries; a comparison
+/// with the threshold never hinges on a last-bit difference between them.
+pub(crate) fn boundaries(len: usize, first: impl Fn(usize) -> f64, last: impl Fn(usize) -> f64, t: Threshold) -> (usize, f64) {
+    let t1 = effective_threshold(t, len, &first);
+    let b = (0..len).position(|j| first(j) <= t1).expect("the minimum is within its own threshold");
+    (b, effective_threshold(t, len, last))
 }
 
-/// The path's cost at its end: the last candidate end that is reachable
-/// (finite), or, when no candidate is reachable from b (e before b, or
-/// beyond the 2(N−1) frames that N rows can advance), the cheapest reachable
-/// cell of the last row — an open end, so that such pairs still get a
-/// finite, comparable distance.
-pub(crate) fn end_cost(last: &[f64], ends: &[bool]) -> f64 {
-    match (0..last.len()).rev().find(|&j| ends[j] && last[j].is_finite()) {
+/// The path's cost at its end: the last candidate end (`last_d(j) ≤ tn`)
+/// that is reachable (finite), or, when no candidate is reachable from b
+/// (e before b, or beyond the 2(N−1) frames that N rows can advance), the
+/// cheapest reachable cell of the last row — an open end, so that such pairs
+/// still get a finite, comparable distance.
+pub(crate) fn end_cost(last: &[f64], last_d: impl Fn(usize) -> f64, tn: f64) -> f64 {
+    match (0..last.len()).rev().find(|&j| last[j].is_finite() && last_d(j) <= tn) {
         Some(e) => last[e],
         None => last.iter().copied().fold(f64::INFINITY, f64::min),
     }
@@ -57,33 +57,43 @@ pub(crate) fn end_cost(last: &[f64], ends: &[bool]) -> f64 {
 /// Row by row D_L of Eq. 8. Two leading infinite cells stand for the
 /// columns before the first, so the three predecessors need no bounds check
 /// and the row loop has no dependency between its cells.
+#[derive(Default)]
 struct Dp {
     prev: Vec<f64>,
     cur: Vec<f64>,
 }
 
 impl Dp {
-    fn new(m: usize) -> Dp {
-        Dp { prev: vec![f64::INFINITY; m + 2], cur: vec![f64::INFINITY; m + 2] }
+    fn reset(&mut self, m: usize) {
+        self.prev.clear();
+        self.prev.resize(m + 2, f64::INFINITY);
+        self.cur.clear();
+        self.cur.resize(m + 2, f64::INFINITY);
     }
 
     /// Adds row `i` of frame distances; returns the row's minimum, a lower
     /// bound of the side's final cost (every path holds one cell per row and
     /// costs are ≥ 0).
     fn step(&mut self, i: usize, d: &[f32], b: usize) -> f64 {
-        let m = d.len();
         if i == 0 {
             self.cur.fill(f64::INFINITY);
             self.cur[b + 2] = d[b] as f64;
-        } else {
-            let (p, c) = (&self.prev, &mut self.cur[2..]);
-            for j in 0..m {
-                let best = p[j + 2].min(p[j + 1]).min(p[j]);
-                c[j] = d[j] as f64 + best;
+            std::mem::swap(&mut self.prev, &mut self.cur);
+            return d[b] as f64;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            if crate::kernel::has_avx2() {
+                // SAFETY: the CPU has AVX2. Only min, add and conversions
+                // run here, exact operations: the same bits as the plain path.
+                let lo = unsafe { dp_row_avx2(&self.prev, &mut self.cur[2..], d) };
+                std::mem::swap(&mut self.prev, &mut self.cur);
+                return lo;
             }
         }
+        let lo = dp_row(&self.prev, &mut self.cur[2..], d);
         std::mem::swap(&mut self.prev, &mut self.cur);
-        self.prev[2..].iter().copied().fold(f64::INFINITY, f64::min)
+        lo
     }
 
     fn last_row(&self) -> &[f64] {
@@ -91,23 +101,76 @@ impl Dp {
     }
 }
 
+/// Smaller of two costs; costs are never NaN, so a compare-and-select does
+/// (it vectorises where `f64::min`'s NaN rule does not).
+#[inline(always)]
+fn mn(a: f64, b: f64) -> f64 {
+    if b < a { b } else { a }
+}
+
+/// One row of Eq. 8: `c[j] = d[j] + min(p[j+2], p[j+1], p[j])` (p has two
+/// leading infinite cells), returning the row's minimum. Four running
+/// minima let the loop vectorise; min is exact, so their order is free.
+#[inline(always)]
+fn dp_row(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
+    let m = d.len();
+    let mut lo = [f64::INFINITY; 4];
+    let mut j = 0;
+    while j + 4 <= m {
+        for k in 0..4 {
+            let v = d[j + k] as f64 + mn(mn(p[j + k + 2], p[j + k + 1]), p[j + k]);
+            c[j + k] = v;
+            lo[k] = mn(lo[k], v);
+        }
+        j += 4;
+    }
+    while j < m {
+        let v = d[j] as f64 + mn(mn(p[j + 2], p[j + 1]), p[j]);
+        c[j] = v;
+        lo[0] = mn(lo[0], v);
+        j += 1;
+    }
+    mn(mn(lo[0], lo[1]), mn(lo[2], lo[3]))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dp_row_avx2(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
+    dp_row(p, c, d)
+}
+
+/// Buffers reused across the matches of one thread.
+#[derive(Default)]
+struct Scratch {
+    dm: Vec<f32>,
+    col: Vec<f32>,
+    left: Dp,
+    right: Dp,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
 /// The fast elastic distance with exact early abandoning: `None` only when
 /// the distance is above `bound` (pass infinity for the plain distance).
-/// Both halves of Eq. 6 share one matrix of frame distances; D_R reads it by
+/// Both halves of Eq. 6 share one table of frame distances; D_R reads it by
 /// columns.
 pub(crate) fn elastic_fast(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64) -> Option<f64> {
-    let (n, m) = (a.len, b.len);
-    let ra1: Vec<f64> = (0..m).map(|j| d64(a.row(0), b.row(j))).collect();
-    let ran: Vec<f64> = (0..m).map(|j| d64(a.row(n - 1), b.row(j))).collect();
-    let rb1: Vec<f64> = (0..n).map(|i| d64(b.row(0), a.row(i))).collect();
-    let rbm: Vec<f64> = (0..n).map(|i| d64(b.row(m - 1), a.row(i))).collect();
-    let (bl, el) = boundaries(&ra1, &ran, t);
-    let (br, er) = boundaries(&rb1, &rbm, t);
-    let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
+    SCRATCH.with(|s| {
+        let s = &mut *s.borrow_mut();
+        elastic_with(a, b, t, normalise, bound, s)
+    })
+}
 
+fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: &mut Scratch) -> Option<f64> {
+    let (n, m) = (a.len, b.len);
+    let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
     let lp = b.len_pad;
-    let mut dm = vec![0.0f32; n * lp];
-    let mut dp = Dp::new(m);
+    s.dm.resize(n * lp, 0.0);
+    let dm = &mut s.dm[..n * lp];
+    s.left.reset(m);
+    let mut bl = 0;
     let mut i0 = 0;
     while i0 < n {
         let rows = TILE.min(n - i0);
@@ -116,35 +179,51 @@ pub(crate) fn elastic_fast(a: &Seq, b: &Seq, t: Threshold, normalise: bool, boun
         for v in tile.iter_mut() {
             *v = v.sqrt();
         }
+        if i0 == 0 {
+            bl = boundaries(m, |j| dm[j] as f64, |_| 0.0, t).0;
+        }
         for i in i0..i0 + rows {
-            let lo = dp.step(i, &dm[i * lp..i * lp + m], bl);
+            let lo = s.left.step(i, &dm[i * lp..i * lp + m], bl);
             if 0.5 * (lo / sl) > bound {
                 return None;
             }
         }
         i0 += rows;
     }
-    let dl = end_cost(dp.last_row(), &el);
+    let dm = &s.dm[..n * lp];
+    let last = (n - 1) * lp;
+    let tn = effective_threshold(t, m, |j| dm[last + j] as f64);
+    let dl = end_cost(s.left.last_row(), |j| dm[last + j] as f64, tn);
 
-    let mut dp = Dp::new(n);
-    let mut col = vec![0.0f32; n];
+    let (br, tm) = boundaries(n, |i| dm[i * lp] as f64, |i| dm[i * lp + m - 1] as f64, t);
+    s.right.reset(n);
+    s.col.resize(n, 0.0);
     for j in 0..m {
-        for (i, c) in col.iter_mut().enumerate() {
+        for (i, c) in s.col.iter_mut().enumerate() {
             *c = dm[i * lp + j];
         }
-        let lo = dp.step(j, &col, br);
+        let lo = s.right.step(j, &s.col, br);
         if 0.5 * (dl / sl + lo / sr) > bound {
             return None;
         }
     }
-    let dr = end_cost(dp.last_row(), &er);
+    let dr = end_cost(s.right.last_row(), |i| dm[i * lp + m - 1] as f64, tm);
     Some(0.5 * (dl / sl + dr / sr))
 }
 
-/// One half of Eq. 6 by Eq. 8, written plainly in f64 over a full table.
-fn side_reference(d: &[Vec<f64>], t: Threshold) -> f64 {
+/// Frame distances of frame `i` of `a` to every frame of `b` as the fast
+/// kernel computes them (f32), for placing the boundaries.
+fn kernel_row(a: &Seq, i: usize, b: &Seq) -> Vec<f64> {
+    let mut out = vec![0.0f32; b.len_pad];
+    crate::kernel::scalar_sq_dists(a, i, 1, b, &mut out);
+    out[..b.len].iter().map(|v| v.sqrt() as f64).collect()
+}
+
+/// One half of Eq. 6 by Eq. 8, written plainly in f64 over a full table
+/// `d`; `first` and `last` are the boundary rows (see [`boundaries`]).
+fn side_reference(d: &[Vec<f64>], first: &[f64], last: &[f64], t: Threshold) -> f64 {
     let (n, m) = (d.len(), d[0].len());
-    let (b, ends) = boundaries(&d[0], &d[n - 1], t);
+    let (b, tn) = boundaries(m, |j| first[j], |j| last[j], t);
     let inf = f64::INFINITY;
     let mut dl = vec![vec![inf; m]; n];
     dl[0][b] = d[0][b];
@@ -160,7 +239,7 @@ fn side_reference(d: &[Vec<f64>], t: Threshold) -> f64 {
             dl[i][j] = d[i][j] + best;
         }
     }
-    end_cost(&dl[n - 1], &ends)
+    end_cost(&dl[n - 1], |j| last[j], tn)
 }
 
 /// The elastic match of §4.3 as the paper writes it, in f64 throughout:
@@ -169,7 +248,9 @@ fn side_reference(d: &[Vec<f64>], t: Threshold) -> f64 {
 /// recursion of Eq. 8 from D_L(1,b) = d(1,b) with steps (i−1,j),
 /// (i−1,j−1), (i−1,j−2), D_R the same with the roles of the motions
 /// swapped. With `normalise`, each half is divided by the number of frames
-/// it sums (D_L/N, D_R/M). The boundary rules for the cases the paper leaves
+/// it sums (D_L/N, D_R/M). b and e are placed by the f32 frame distances of
+/// the fast kernel, so that the two implementations take the same
+/// boundaries. The boundary rules for the cases the paper leaves
 /// open are those of the crate documentation. This is the reference the fast
 /// [`crate::distance`] is tested against.
 ///
@@ -185,7 +266,9 @@ pub fn elastic_match(a: &Seq, b: &Seq, threshold: Threshold, normalise: bool) ->
     let d: Vec<Vec<f64>> = (0..a.len).map(|i| (0..b.len).map(|j| d64(a.row(i), b.row(j))).collect()).collect();
     let dt: Vec<Vec<f64>> = (0..b.len).map(|j| (0..a.len).map(|i| d[i][j]).collect()).collect();
     let (sl, sr) = if normalise { (a.len as f64, b.len as f64) } else { (1.0, 1.0) };
-    0.5 * (side_reference(&d, threshold) / sl + side_reference(&dt, threshold) / sr)
+    let (a1, an) = (kernel_row(a, 0, b), kernel_row(a, a.len - 1, b));
+    let (b1, bm) = (kernel_row(b, 0, a), kernel_row(b, b.len - 1, a));
+    0.5 * (side_reference(&d, &a1, &an, threshold) / sl + side_reference(&dt, &b1, &bm, threshold) / sr)
 }
 
 #[cfg(test)]
@@ -207,9 +290,9 @@ mod tests {
 
     /// Every admissible warping path of one side, enumerated, and the rule
     /// for its end applied to the set of paths — independently of the DP.
-    fn side_brute(d: &[Vec<f64>], t: Threshold) -> f64 {
-        let n = d.len();
-        let (b, ends) = boundaries(&d[0], &d[n - 1], t);
+    fn side_brute(d: &[Vec<f64>], first: &[f64], last: &[f64], t: Threshold) -> f64 {
+        let (b, tn) = boundaries(first.len(), |j| first[j], |j| last[j], t);
+        let ends: Vec<bool> = last.iter().map(|&x| x <= tn).collect();
         let mut paths: Vec<(usize, f64)> = Vec::new();
         fn walk(d: &[Vec<f64>], i: usize, j: usize, cost: f64, out: &mut Vec<(usize, f64)>) {
             let cost = cost + d[i][j];
@@ -251,7 +334,9 @@ mod tests {
             };
             let d: Vec<Vec<f64>> = (0..n).map(|i| (0..m).map(|j| d64(a.row(i), b.row(j))).collect()).collect();
             let dt: Vec<Vec<f64>> = (0..m).map(|j| (0..n).map(|i| d[i][j]).collect()).collect();
-            let want = 0.5 * (side_brute(&d, t) + side_brute(&dt, t));
+            let (a1, an) = (kernel_row(&a, 0, &b), kernel_row(&a, n - 1, &b));
+            let (b1, bm) = (kernel_row(&b, 0, &a), kernel_row(&b, m - 1, &a));
+            let want = 0.5 * (side_brute(&d, &a1, &an, t) + side_brute(&dt, &b1, &bm, t));
             let got = both(&a, &b, t, false);
             assert!((got - want).abs() <= 1e-12 * want.max(1.0), "case {case}: dp {got} vs paths {want}");
         }
@@ -366,12 +451,13 @@ mod tests {
     #[test]
     fn relative_threshold_takes_the_row_minimum_plus_a_share_of_the_spread() {
         let row = [4.0, 1.0, 3.0, 2.0];
-        assert_eq!(effective_threshold(Threshold::Relative(0.0), &row), 1.0);
-        assert_eq!(effective_threshold(Threshold::Relative(1.0), &row), 2.5);
-        assert_eq!(effective_threshold(Threshold::Relative(0.5), &row), 1.75);
-        assert_eq!(effective_threshold(Threshold::Absolute(0.2), &row), 1.0);
-        assert_eq!(effective_threshold(Threshold::Absolute(3.2), &row), 3.2);
-        assert_eq!(boundaries(&row, &row, Threshold::Absolute(3.2)), (1, vec![false, true, true, true]));
+        let r = |j: usize| row[j];
+        assert_eq!(effective_threshold(Threshold::Relative(0.0), 4, r), 1.0);
+        assert_eq!(effective_threshold(Threshold::Relative(1.0), 4, r), 2.5);
+        assert_eq!(effective_threshold(Threshold::Relative(0.5), 4, r), 1.75);
+        assert_eq!(effective_threshold(Threshold::Absolute(0.2), 4, r), 1.0);
+        assert_eq!(effective_threshold(Threshold::Absolute(3.2), 4, r), 3.2);
+        assert_eq!(boundaries(4, r, r, Threshold::Absolute(3.2)), (1, 3.2));
     }
 
     #[test]

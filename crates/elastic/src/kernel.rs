@@ -12,8 +12,9 @@
 
 use crate::Seq;
 
-/// Column padding of the transposed copy: two AVX registers of f32.
-pub const LANES: usize = 16;
+/// Column padding of the transposed copy: one AVX register of f32 (the
+/// kernel takes two registers at a time and one for an odd tail).
+pub const LANES: usize = 8;
 
 /// Rows computed together; they share each load of the other sequence.
 pub const TILE: usize = 4;
@@ -45,6 +46,14 @@ pub fn simd_name() -> &'static str {
         }
     }
     "scalar"
+}
+
+/// AVX2 alone (for the exact f64 passes of the dynamic programmes).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx2() -> bool {
+    use std::sync::OnceLock;
+    static HAS: OnceLock<bool> = OnceLock::new();
+    *HAS.get_or_init(|| is_x86_feature_detected!("avx2"))
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -92,14 +101,14 @@ mod avx2 {
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     unsafe fn tile<const R: usize>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
-        const _: () = assert!(LANES == 16);
+        const _: () = assert!(LANES == 8);
         debug_assert!(R <= TILE);
         let lp = b.len_pad;
         let dim = a.dim;
         let cols = b.cols.as_ptr();
         let arow: [*const f32; R] = std::array::from_fn(|r| a.rows.as_ptr().add((i0 + r) * dim));
         let mut j = 0;
-        while j < lp {
+        while j + 16 <= lp {
             let mut lo = [_mm256_setzero_ps(); R];
             let mut hi = [_mm256_setzero_ps(); R];
             for k in 0..dim {
@@ -119,7 +128,22 @@ mod avx2 {
                 _mm256_storeu_ps(o, lo[r]);
                 _mm256_storeu_ps(o.add(8), hi[r]);
             }
-            j += LANES;
+            j += 16;
+        }
+        if j < lp {
+            // The odd last 8 columns.
+            let mut acc = [_mm256_setzero_ps(); R];
+            for k in 0..dim {
+                let y = _mm256_loadu_ps(cols.add(k * lp + j));
+                for r in 0..R {
+                    let x = _mm256_broadcast_ss(&*arow[r].add(k));
+                    let d = _mm256_sub_ps(x, y);
+                    acc[r] = _mm256_fmadd_ps(d, d, acc[r]);
+                }
+            }
+            for r in 0..R {
+                _mm256_storeu_ps(out.as_mut_ptr().add(r * lp + j), acc[r]);
+            }
         }
     }
 }
