@@ -138,7 +138,8 @@ impl KeyframeParams {
     pub fn check(&self) -> Result<(), KeyframeError> {
         let bad = |m: String| Err(KeyframeError::Params(m));
         match self.threshold {
-            Threshold::Sim { value } if self.similarity.distance_of(value).is_none() => {
+            // Finite only: JSON has no +∞, and the record must read back.
+            Threshold::Sim { value } if !value.is_finite() || self.similarity.distance_of(value).is_none() => {
                 return bad(format!("similarity threshold {value} is not a similarity of the {:?} function", self.similarity));
             }
             Threshold::Distance { value } if !(value.is_finite() && value >= 0.0) => {

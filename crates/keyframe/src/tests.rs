@@ -241,6 +241,7 @@ fn bad_params_and_motions_are_errors_not_panics() {
     for threshold in [
         Threshold::Sim { value: 0.0 },
         Threshold::Sim { value: -1.0 },
+        Threshold::Sim { value: f64::INFINITY },
         Threshold::Distance { value: f64::NAN },
         Threshold::relative(-1.0, Scope::Motion),
         Threshold::Rate { per_second: 0.0, scope: Scope::Motion },

@@ -243,3 +243,17 @@ fn help_explains_every_option_with_an_example() {
     }
     assert!(text.matches("Example").count() >= 12, "{text}");
 }
+
+#[test]
+fn empty_input_gives_empty_output_unless_a_library_threshold_needs_motions() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("motions.jsonl");
+    std::fs::write(&input, "\n").unwrap();
+    let out = dir.path().join("kf.jsonl");
+    let o = run(&["-o", s(&out), s(&input)], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(&out).unwrap(), b"");
+    std::fs::remove_file(&out).unwrap();
+    let o = run(&["--relative", "2", "--scope", "library", "-o", s(&out), s(&input)], &[]);
+    assert_clean_failure(dir.path(), &o, "no motions");
+}
