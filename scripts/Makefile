@@ -110,13 +110,14 @@ $(OUT)/index.json: $(MATRICES) $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN
 # when its stages ran in different make runs that span would include idle
 # time, so a phase never counts more than the sum of its stages' durations.
 $(OUT)/build_s.txt: $(OUT)/index.json
-	awk 'FNR == 1 { phase = FILENAME; sub(/.*\//, "", phase); sub(/-.*/, "", phase); \
+	@awk 'FNR == 1 { phase = FILENAME; sub(/.*\//, "", phase); sub(/-.*/, "", phase); \
 	       d = $$2 - $$1; sum[phase] += d; \
 	       if (!(phase in lo) || $$1 < lo[phase]) lo[phase] = $$1; \
 	       if (!(phase in hi) || $$2 > hi[phase]) hi[phase] = $$2 } \
 	     END { t = 0; for (p in sum) { span = hi[p] - lo[p]; t += (span < sum[p] ? span : sum[p]) } \
 	           printf "%.3f\n", t }' \
 	  '$(TIMES)/parse' '$(TIMES)/keyframe' $(LEVELS:%='$(TIMES)/elastic-%') '$(TIMES)/indextree' > '$@'
+	@echo "build_s (parse → index, wall): $$(cat '$@') s"
 
 # metrics.json is the target; pr.csv and pr.svg are written by the same run.
 $(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $(OUT)/keyframes-ce.jsonl $(BIN)/retrieve
