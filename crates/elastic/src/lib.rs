@@ -35,6 +35,23 @@
 //!   of the features, a row-relative one does not, and it is still a
 //!   function of the two motions only. [`Threshold::Absolute`] is the
 //!   paper's literal form. See the `elastic` binary's `--threshold-*`.
+//!   ρ = 1 (threshold = the row's mean: "frames nearer than average") was
+//!   measured with `examples/threshold_scan.rs` — leave-one-out mAP,
+//!   relevant = same label, mocap-parse and keyframe defaults:
+//!
+//!   | data, level, normalise | ρ=0 | 0.1 | 0.25 | 0.5 | **1** | 2 | abs ∞ |
+//!   |---|---|---|---|---|---|---|---|
+//!   | bandai-namco-1 (174), body, off | .334 | .338 | .344 | .350 | **.350** | .345 | .343 |
+//!   | bandai-namco-1, body, on | .420 | .428 | .431 | .442 | **.452** | .447 | .443 |
+//!   | bandai-namco-1, L1, on | .408 | .414 | .427 | .449 | **.462** | .452 | .444 |
+//!   | hdm05-train (189), body, off | .514 | .529 | .554 | .581 | **.602** | .616 | .616 |
+//!   | hdm05-train, body, on | .597 | .624 | .669 | .716 | **.751** | .756 | .750 |
+//!   | hdm05-train, L1, on | .566 | .584 | .607 | .638 | **.664** | .680 | .681 |
+//!
+//!   Tight thresholds (ρ → 0: b and e the nearest frames) hurt everywhere;
+//!   ρ = 1 is best or within .02 of best on both data sets, while very loose
+//!   ones (ρ = 2, or an infinite absolute threshold, i.e. b = 1 and e the
+//!   last reachable frame) lose on bandai-namco.
 //! * **No frame within the threshold**: the threshold is raised to the
 //!   row's minimum, so b is the first nearest frame and the candidate ends
 //!   are the nearest frames. (With the relative form this never arises.)
@@ -48,8 +65,10 @@
 //!   at most one frame per step and may end open.
 //! * **Normalisation** (`normalise`, off by default — the paper's sum): each
 //!   half divided by the number of frames it sums, `½(D_L/N + D_R/M)`, since
-//!   the raw sum favours short key-frame sequences. `retrieve eval` measures
-//!   which default serves retrieval better; the same flag applies to NN.
+//!   the raw sum favours short key-frame sequences. `retrieve eval` decides
+//!   the default; the scan above already finds it much better on the full
+//!   body (mAP .350 → .452 on bandai-namco-1, .602 → .751 on hdm05-train at
+//!   ρ = 1). The same flag applies to NN.
 //! * **Which frames**: the key-frames of the level (default, as the paper),
 //!   or all frames ([`Frames::All`]).
 //!
@@ -102,7 +121,7 @@ use std::str::FromStr;
 
 /// The default ρ of [`Threshold::Relative`] (see the crate docs for how it
 /// was chosen).
-pub const DEFAULT_RHO: f64 = 0.25;
+pub const DEFAULT_RHO: f64 = 1.0;
 
 /// Which distance between two frame sequences.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

@@ -111,7 +111,7 @@ struct LibArgs {
     #[arg(long, value_name = "FILE", required_unless_present = "all_frames")]
     keyframes: Option<PathBuf>,
     /// Boundary threshold relative to each boundary row of frame distances:
-    /// min + R·(mean − min). Default 0.25. Example: --threshold-rel 0.5.
+    /// min + R·(mean − min). Default 1 (the row's mean). Example: --threshold-rel 0.5.
     #[arg(long, value_name = "R", conflicts_with = "threshold_abs")]
     threshold_rel: Option<f64>,
     /// Absolute boundary threshold (the paper's form), in feature units.
