@@ -719,4 +719,48 @@ mod tests {
         let all_bad = FigureRow { title: "t".into(), frames: vec![bad], keyframes: vec![0] };
         xmlcheck::elements(&strip_svg(&all_bad, &RenderOptions::default())).unwrap();
     }
+
+    /// Real clips: the side view faces the walking direction (a forward
+    /// walk travels towards +x on the page, a backward walk towards −x), and
+    /// skeletons in centimetres (Bandai-Namco), ASF units (CMU) and HDM05's
+    /// scaled ASF stand the same height on the page.
+    #[test]
+    fn real_clips_face_their_walk_and_share_one_scale() {
+        let Some(dir) = std::env::var_os("MOCAP_DATA") else {
+            eprintln!("MOCAP_DATA unset: skipping");
+            return;
+        };
+        let dir = std::path::PathBuf::from(dir);
+        assert!(dir.is_dir(), "MOCAP_DATA={} is set but missing", dir.display());
+        let load = |rel: &str| {
+            mocap_parse::canonical_positions(&dir.join(rel), &mocap_parse::ParseOptions::default())
+                .unwrap_or_else(|e| panic!("{rel}: {e}"))
+                .frames
+        };
+        // Travel of the root over the clip, along the first frame's heading.
+        let travel = |frames: &[Pose]| {
+            let h = heading(&frames[0]).unwrap();
+            let (a, b) = (frames[0][idx("Root")], frames[frames.len() - 1][idx("Root")]);
+            (b[0] - a[0]) * h.0 + (b[2] - a[2]) * h.1
+        };
+        let walk = load("bandai-namco-1/dataset-1_walk_normal_001.bvh");
+        let back = load("bandai-namco-1/dataset-1_walk-back_normal_001.bvh");
+        let cmu = load("cmu-asf-amc/02_01.amc");
+        assert!(travel(&walk) > 0.0, "a forward walk goes right on the page");
+        assert!(travel(&back) < 0.0, "a backward walk goes left on the page");
+        assert!(travel(&cmu) > 0.0, "CMU 02_01 walks forward");
+        // Standing height on the page: ground to head, first frame.
+        let o = RenderOptions::default();
+        let height = |frames: &[Pose]| {
+            let p = prepare(&FigureRow { title: String::new(), frames: frames.to_vec(), keyframes: vec![0] }, &[0], &o);
+            p.figures[0].1[idx("Head")][1] * p.scale
+        };
+        let hdm = load("hdm05-train/HDM_bd_depositFloorR_001_120.amc");
+        let hs = [height(&walk), height(&cmu), height(&hdm)];
+        let (lo, hi) = (hs.iter().copied().fold(f64::INFINITY, f64::min), hs.iter().copied().fold(0.0, f64::max));
+        eprintln!("standing heights on the page: {hs:?}");
+        assert!(hi / lo < 1.15, "standing heights on the page differ: {hs:?}");
+        assert!(lo > 0.5 * o.figure_height && hi < o.figure_height, "{hs:?}");
+    }
+
 }
