@@ -91,13 +91,21 @@ fn main() {
     time("tree (B=2, bounded)", QueryOptions { beam: 2, ..Default::default() });
     time("brute (bounded)", QueryOptions { brute: true, ..Default::default() });
     time("brute (no abandoning)", QueryOptions { brute: true, rank_all: true, ..Default::default() });
-    let t = Instant::now();
-    let loo = retrieve::eval::leave_one_out(&lib, &QueryOptions::default(), false);
-    println!(
-        "eval (all threads): {:.2}s; tree mAP {:.4} brute mAP {:.4} top-10 overlap {:.4}",
-        t.elapsed().as_secs_f64(),
-        loo.tree.map,
-        loo.brute.map,
-        loo.top10_overlap
-    );
+    println!("leave-one-out quality (all threads), top 10:");
+    for beam in [1, 2, 4, 8] {
+        let t = Instant::now();
+        let loo = retrieve::eval::leave_one_out(&lib, &QueryOptions { beam, ..Default::default() }, false);
+        println!(
+            "  tree B={beam}: mAP {:.4} P@10 {:.4} 1-NN {:.4} top-10 overlap {:.4} evals/query {:.1} | brute mAP {:.4} P@10 {:.4} 1-NN {:.4} ({:.2}s)",
+            loo.tree.map,
+            loo.tree.p_at_10,
+            loo.tree.nn1_accuracy,
+            loo.top10_overlap,
+            loo.tree.distance_evals_per_query,
+            loo.brute.map,
+            loo.brute.p_at_10,
+            loo.brute.nn1_accuracy,
+            t.elapsed().as_secs_f64()
+        );
+    }
 }

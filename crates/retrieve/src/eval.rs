@@ -27,13 +27,15 @@
 //! * **top10_overlap**: for each query, the share of brute force's first
 //!   min(10, N−1) results that are also among the tree's first K (the
 //!   `--top`, 10 by default); averaged.
-//! * **ms_per_query** is the wall time of each query measured on its own
-//!   thread while queries run in parallel over rayon (so it includes the
-//!   contention of a busy machine), averaged; it covers the kNN descent and
-//!   the ranking of every candidate without the top-K bound (scoring needs
-//!   the whole candidate list), so it is an upper bound on the time of a
-//!   `retrieve query` with early abandoning. `distance_evals_per_query`
-//!   counts every elastic distance evaluated (descent votes plus ranking).
+//! * **ms_per_query** is the wall time of the query a user runs (`retrieve
+//!   query --top K`: kNN descent, then ranking with early abandoning against
+//!   the K-th best), measured on its own thread while queries run in
+//!   parallel over rayon (so it includes the contention of a busy machine),
+//!   averaged. The scores come from a second, untimed run that ranks every
+//!   candidate; its first K hits are the timed run's (checked in debug
+//!   builds). `distance_evals_per_query` counts every elastic distance
+//!   evaluated by the timed run, descent votes plus ranking (an abandoned
+//!   one counts as one); `candidates_per_query` the motions ranked.
 //! * **compare**: each `--compare NAME=dist.csv` matrix is evaluated
 //!   leave-one-out from the matrix alone (rows ranked by distance, then id,
 //!   the diagonal left out). `compare.elastic` is brute force's figures
@@ -221,6 +223,9 @@ pub struct MethodMetrics {
     pub nn1_accuracy: f64,
     pub ms_per_query: f64,
     pub distance_evals_per_query: f64,
+    /// Motions ranked per query (reached leaves plus top-up; N − 1 for
+    /// brute force).
+    pub candidates_per_query: f64,
     pub pr11: Vec<f64>,
 }
 
@@ -272,6 +277,8 @@ struct OneQuery {
     brute_ms: f64,
     tree_evals: usize,
     brute_evals: usize,
+    tree_cands: usize,
+    brute_cands: usize,
 }
 
 /// Leave-one-out over every query of `lib` for the tree (with `opts`' top,
@@ -286,14 +293,20 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
     let per: Vec<OneQuery> = qs
         .par_iter()
         .map(|&(q, r)| {
-            let tree_opts = QueryOptions { exclude: Some(q), brute: false, rank_all: true, ..opts.clone() };
-            let t0 = std::time::Instant::now();
-            let tree = lib.query_member(q, &tree_opts);
-            let tree_ms = t0.elapsed().as_secs_f64() * 1e3;
-            let brute_opts = QueryOptions { exclude: Some(q), brute: true, rank_all: true, ..opts.clone() };
-            let t0 = std::time::Instant::now();
-            let brute = lib.query_member(q, &brute_opts);
-            let brute_ms = t0.elapsed().as_secs_f64() * 1e3;
+            // Each method twice: the user's top-K query (timed, with early
+            // abandoning) and the whole candidate list (scored). The first K
+            // of the second are the first, as exact abandoning promises.
+            let run = |brute: bool| {
+                let user = QueryOptions { exclude: Some(q), brute, rank_all: false, ..opts.clone() };
+                let t0 = std::time::Instant::now();
+                let top_k = lib.query_member(q, &user);
+                let ms = t0.elapsed().as_secs_f64() * 1e3;
+                let all = lib.query_member(q, &QueryOptions { rank_all: true, ..user });
+                debug_assert_eq!(top_k.hits[..], all.hits[..top_k.hits.len()]);
+                (all, ms, top_k.evals)
+            };
+            let (tree, tree_ms, tree_evals) = run(false);
+            let (brute, brute_ms, brute_evals) = run(true);
             let tree_rank: Vec<usize> = tree.hits.iter().map(|h| h.index).collect();
             let brute_rank: Vec<usize> = brute.hits.iter().map(|h| h.index).collect();
             let b10 = &brute_rank[..brute_rank.len().min(10)];
@@ -313,8 +326,10 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
                 overlap,
                 tree_ms,
                 brute_ms,
-                tree_evals: tree.evals,
-                brute_evals: brute.evals,
+                tree_evals,
+                brute_evals,
+                tree_cands: tree.candidates,
+                brute_cands: brute.candidates,
             }
         })
         .collect();
@@ -322,7 +337,7 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
         pb.finish_and_clear();
     }
     let n = per.len().max(1) as f64;
-    let method = |s: Vec<Score>, ms: f64, evals: usize| {
+    let method = |s: Vec<Score>, ms: f64, evals: usize, cands: usize| {
         let sum = summarize(&s);
         MethodMetrics {
             motions: lib.ids().len(),
@@ -332,6 +347,7 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
             nn1_accuracy: sum.nn1_accuracy,
             ms_per_query: ms / n,
             distance_evals_per_query: evals as f64 / n,
+            candidates_per_query: cands as f64 / n,
             pr11: sum.pr11,
         }
     };
@@ -340,11 +356,13 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
             per.iter().map(|p| p.tree.clone()).collect(),
             per.iter().map(|p| p.tree_ms).sum(),
             per.iter().map(|p| p.tree_evals).sum(),
+            per.iter().map(|p| p.tree_cands).sum(),
         ),
         brute: method(
             per.iter().map(|p| p.brute.clone()).collect(),
             per.iter().map(|p| p.brute_ms).sum(),
             per.iter().map(|p| p.brute_evals).sum(),
+            per.iter().map(|p| p.brute_cands).sum(),
         ),
         top10_overlap: per.iter().map(|p| p.overlap).sum::<f64>() / n,
     }
