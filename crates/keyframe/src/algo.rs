@@ -146,7 +146,7 @@ pub fn ce(rows: &[Vec<f64>], threshold: f64) -> Vec<usize> {
 }
 
 /// CE with any `f_d`; equality with the threshold is not "below" (as in ACE).
-/// No minimal interval between key-frames (the variant of [21] in §2.2 is
+/// No minimal interval between key-frames (the variant of ref. 21 in §2.2 is
 /// not the paper's baseline).
 pub fn ce_with(rows: &[Vec<f64>], sim: Similarity, threshold: f64) -> Ce {
     let mut out = Ce { keyframes: vec![], sim: vec![] };

@@ -16,8 +16,10 @@
 //! of `Maxsim`, whose centroid becomes the running mean (Eq. 5,
 //! `F_ck = (n F'_ck + F_i)/(n+1)`). The first frame of each cluster is its
 //! key-frame, so key-frames keep temporal order. Similar frames in later
-//! cycles of a periodic motion join the first cycle's clusters and add no
-//! key-frames (Fig. 6).
+//! cycles of a periodic motion join the first cycle's clusters and, as a
+//! rule (see "Choosing the default" for the exception), add no key-frames
+//! (Fig. 6). Eq. 5 is evaluated as `F'_ck + (F_i − F'_ck)/(n+1)`, the same
+//! value, so that a frame equal to a centroid leaves it bit-exact.
 //!
 //! # CE (§2.2, §6.1) — [`ce`], [`ce_with`]
 //!
@@ -104,6 +106,18 @@
 //! constructed motion of 4 bit-identical cycles ACE stays in cycle 1 at
 //! 1.5×, 2× and 5× but leaks one key-frame into cycle 2 on some levels at
 //! 3× and 4× (`src/tests.rs`, `ace_centroid_drift_can_leak_into_a_later_cycle`).
+//!
+//! # Known limits
+//!
+//! * A motion-scope relative threshold follows the motion's *median* step:
+//!   a clip that mostly stands still and moves fast briefly (a bow) gets a
+//!   small `D`, and its fast part a key-frame on nearly every frame. Use
+//!   `--scope library` (one `D` per level for the whole library) or a rate
+//!   when that matters.
+//! * On non-periodic motion ACE need not keep fewer key-frames than CE: on
+//!   smooth random walks (the binary's tests) it keeps ~20 per 120 frames
+//!   against CE's ~16 at the default. On real clips (walks, runs, CMU
+//!   jumps) it kept fewer on every level in every case measured.
 //!
 //! # Example
 //!
