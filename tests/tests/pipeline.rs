@@ -249,3 +249,31 @@ fn a_malformed_query_file_exits_2_naming_file_and_line() {
     assert!(err.contains(&format!("{}", bad_line + 1)), "names line {}: {err}", bad_line + 1);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn a_broken_library_file_stops_make_and_leaves_no_half_output() {
+    let p = pipeline();
+    let root = clean_dir(&p.out.join("broken-library"));
+    let (lib, out) = (root.join("lib"), root.join("out"));
+    std::fs::create_dir_all(&lib).unwrap();
+    let mut clips: Vec<PathBuf> = std::fs::read_dir(&p.lib)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|f| f.extension().is_some_and(|x| x == "bvh"))
+        .collect();
+    clips.sort();
+    for c in &clips[..2] {
+        std::fs::copy(c, lib.join(c.file_name().unwrap())).unwrap();
+    }
+    std::fs::write(lib.join("zz_broken.bvh"), "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n").unwrap();
+    let vars = vec![format!("DATA_DIR={}", lib.display()), "LABELS=".to_string(), format!("OUT={}", out.display())];
+    let res = run(&mut make(&vars, &[]));
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(!res.status.success(), "make succeeded on a broken library");
+    assert!(err.contains("zz_broken.bvh:4"), "the error names file and line: {err}");
+    let left: Vec<_> = std::fs::read_dir(&out).map(|d| d.map(|e| e.unwrap().file_name()).collect()).unwrap_or_default();
+    assert!(
+        left.iter().all(|n| n.to_string_lossy() == "times"),
+        "a failed parse left files behind: {left:?}"
+    );
+}
