@@ -1,7 +1,7 @@
 //! The effect of the two open choices of §4.1 (merge rule, α_max) on real
 //! data, for the crate docs and the report (nothing asserted):
 //!
-//!     cargo run --release -p indextree --example real_study -- /work/shared/data/bandai-namco-1 [s k min_leaf]
+//!     cargo run --release -p indextree --example real_study -- /work/shared/data/bandai-namco-1 [s k min_leaf min_child]
 //!
 //! Matrices come from mocap-parse → keyframe → elastic with default
 //! parameters. For each option pair it prints, per level, the number of
@@ -21,13 +21,13 @@ use std::time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let dir = PathBuf::from(args.first().expect("usage: real_study DIR [s k min_leaf]"));
+    let dir = PathBuf::from(args.first().expect("usage: real_study DIR [s k min_leaf min_child]"));
     let num = |i: usize, d: usize| args.get(i).and_then(|a| a.parse().ok()).unwrap_or(d);
-    let (s, k, min_leaf) = (num(1, indextree::DEFAULT_S), num(2, indextree::DEFAULT_K), num(3, indextree::DEFAULT_MIN_LEAF));
+    let (s, k, min_leaf, min_child) = (num(1, indextree::DEFAULT_S), num(2, indextree::DEFAULT_K), num(3, indextree::DEFAULT_MIN_LEAF), num(4, 0));
     let t = Instant::now();
     let lib = real::load(&dir);
     let n = lib.ids.len();
-    println!("{n} motions; matrices in {:.1} s; s={s} k={k} min_leaf={min_leaf}", t.elapsed().as_secs_f64());
+    println!("{n} motions; matrices in {:.1} s; s={s} k={k} min_leaf={min_leaf} min_child={min_child}", t.elapsed().as_secs_f64());
     for rule in [MergeRule::Both, MergeRule::Any] {
         for alpha in [AlphaMax::Spanning, AlphaMax::AllPairs] {
             let nn = NnOptions { merge_rule: rule, alpha_max: alpha };
@@ -38,7 +38,7 @@ fn main() {
             }
             let cb = nn_cluster(n, &lib.body.data, &nn);
             println!("  body {:>3} cl p={:.2}", cb.clusters.len(), real::purity(&lib.labels, &cb.clusters));
-            let opts = BuildOptions { s, k, min_leaf, nn };
+            let opts = BuildOptions { s, k, min_leaf, nn, min_child };
             let tree = build(lib.ids.clone(), lib.labels.clone(), &lib.levels, Some(&lib.body), &opts).unwrap();
             let leaves = tree.leaves();
             let depth = tree.nodes.iter().map(|x| x.depth).max().unwrap_or(0);

@@ -199,6 +199,11 @@ pub struct Settings {
     pub k: usize,
     pub min_leaf: usize,
     pub nn: NnOptions,
+    /// Not in the paper (0 = off, the faithful build): clusters smaller than
+    /// this are absorbed into their nearest cluster, see
+    /// [`BuildOptions::min_child`].
+    #[serde(default)]
+    pub min_child: usize,
 }
 
 /// What [`build`] needs besides the matrices.
@@ -208,11 +213,62 @@ pub struct BuildOptions {
     pub k: usize,
     pub min_leaf: usize,
     pub nn: NnOptions,
+    /// An improvement beside the paper, off by default (0): after §4.1 has
+    /// partitioned a node, the smallest cluster with fewer than `min_child`
+    /// members is merged into its nearest cluster (least NN value between
+    /// members, then distance, then index), repeatedly, while two or more
+    /// clusters remain. The faithful "both" rule leaves many pairs, each
+    /// costing a sample set at its parent; see [`absorb_small`].
+    #[serde(default)]
+    pub min_child: usize,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { s: DEFAULT_S, k: DEFAULT_K, min_leaf: DEFAULT_MIN_LEAF, nn: NnOptions::default() }
+        BuildOptions { s: DEFAULT_S, k: DEFAULT_K, min_leaf: DEFAULT_MIN_LEAF, nn: NnOptions::default(), min_child: 0 }
+    }
+}
+
+/// Merges small clusters of a partition of the `n × n` matrix `dist` into
+/// their nearest clusters until every cluster has at least `min_size`
+/// members or one cluster is left: the smallest (ties: smallest first
+/// member) goes into the cluster holding its least-NN-value partner (ties:
+/// smaller distance, then smaller partner index). Members stay sorted and
+/// clusters ordered by smallest member.
+pub fn absorb_small(n: usize, dist: &[f64], clusters: Vec<Vec<usize>>, min_size: usize) -> Vec<Vec<usize>> {
+    let l = nncluster::nn_value(n, &nncluster::nn_coefficients(n, dist));
+    let mut clusters = clusters;
+    loop {
+        if clusters.len() < 2 {
+            return clusters;
+        }
+        let Some(small) = (0..clusters.len()).filter(|&c| clusters[c].len() < min_size).min_by_key(|&c| (clusters[c].len(), clusters[c][0])) else {
+            return clusters;
+        };
+        let mut best: Option<(usize, f64, usize, usize)> = None; // (L, d, partner, cluster)
+        for (c, other) in clusters.iter().enumerate() {
+            if c == small {
+                continue;
+            }
+            for &a in &clusters[small] {
+                for &b in other {
+                    let key = (l[a * n + b], dist[a * n + b] + dist[b * n + a], b, c);
+                    let better = match best {
+                        None => true,
+                        Some(bk) => key.0.cmp(&bk.0).then(key.1.total_cmp(&bk.1)).then(key.2.cmp(&bk.2)).is_lt(),
+                    };
+                    if better {
+                        best = Some(key);
+                    }
+                }
+            }
+        }
+        let target = best.expect("two clusters").3;
+        let moved = std::mem::take(&mut clusters[small]);
+        clusters[target].extend(moved);
+        clusters[target].sort_unstable();
+        clusters.retain(|c| !c.is_empty());
+        clusters.sort_by_key(|c| c[0]);
     }
 }
 
@@ -267,12 +323,15 @@ pub fn build(
         for li in first..5 {
             let m = &levels[li];
             let sub = m.submatrix(&members);
-            let c = nn_cluster(members.len(), &sub, &opts.nn);
-            if c.clusters.len() < 2 {
+            let mut clusters = nn_cluster(members.len(), &sub, &opts.nn).clusters;
+            if opts.min_child > 0 {
+                clusters = absorb_small(members.len(), &sub, clusters, opts.min_child);
+            }
+            if clusters.len() < 2 {
                 continue;
             }
             nodes[id].level = Some(Level::ALL[li]);
-            for (pos, cl) in c.clusters.iter().enumerate() {
+            for (pos, cl) in clusters.iter().enumerate() {
                 let child_members: Vec<usize> = cl.iter().map(|&i| members[i]).collect();
                 let child = nodes.len();
                 let samples = centre_samples(m, &child_members, opts.s);
@@ -294,6 +353,7 @@ pub fn build(
         k: opts.k,
         min_leaf: opts.min_leaf,
         nn: opts.nn.clone(),
+        min_child: opts.min_child,
     };
     Ok(IndexTree { ids, labels, nodes, settings })
 }

@@ -77,6 +77,11 @@ struct BuildArgs {
     /// Sub-sets with fewer members are not split further. Example: --min-leaf 10
     #[arg(long, default_value_t = indextree::DEFAULT_MIN_LEAF)]
     min_leaf: usize,
+    /// Not in the paper (0 = off, default): after §4.1 partitions a node,
+    /// clusters smaller than N are merged into their nearest cluster, so a
+    /// node does not carry a sample set for every pair. Example: --min-child 5
+    #[arg(long, default_value_t = 0)]
+    min_child: usize,
     /// Step 5 of §4.1: merge when γ is below `both` α_max (default) or `any`.
     /// Example: --merge-rule any
     #[arg(long, default_value = "both", value_parser = |s: &str| s.parse::<MergeRule>())]
@@ -192,6 +197,7 @@ fn do_build(a: BuildArgs) -> Result<(), CliError> {
         k: a.k,
         min_leaf: a.min_leaf,
         nn: NnOptions { merge_rule: a.merge_rule, alpha_max: a.alpha_max },
+        min_child: a.min_child,
     };
     let mut tree = build(ids, labels, &levels, body.as_ref(), &opts)?;
     let base = match a.output.parent() {

@@ -45,7 +45,11 @@ pub fn summary(tree: &IndexTree) -> String {
     let st = &tree.settings;
     let _ = writeln!(s, "motions: {}", tree.ids.len());
     let _ = writeln!(s, "nodes: {}  inner: {}  leaves: {}  depth: {depth}", tree.nodes.len(), tree.nodes.len() - leaves.len(), leaves.len());
-    let _ = writeln!(s, "settings: s={} k={} min_leaf={} merge_rule={} alpha_max={}", st.s, st.k, st.min_leaf, st.nn.merge_rule, st.nn.alpha_max);
+    let _ = writeln!(
+        s,
+        "settings: s={} k={} min_leaf={} merge_rule={} alpha_max={} min_child={}",
+        st.s, st.k, st.min_leaf, st.nn.merge_rule, st.nn.alpha_max, st.min_child
+    );
     let mut sizes: Vec<usize> = leaves.iter().map(|&l| tree.nodes[l].members.len()).collect();
     sizes.sort_unstable();
     let _ = writeln!(

@@ -198,6 +198,7 @@ fn hand_tree() -> IndexTree {
             k: 3,
             min_leaf: 2,
             nn: NnOptions::default(),
+            min_child: 0,
         },
     }
 }
@@ -374,4 +375,49 @@ fn show_reports_purity_and_dot() {
     assert!(tree.leaves().len() >= 2);
     let dot = show::dot(&tree);
     assert!(dot.starts_with("digraph") && dot.contains("n0 -> n1"), "{dot}");
+}
+
+#[test]
+fn absorb_small_merges_into_the_nearest_cluster() {
+    // 0, 1 | 5, 6, 7, 8 | 20, 21.
+    let x = [0.0, 1.0, 5.0, 6.0, 7.0, 8.0, 20.0, 21.0_f64];
+    let d: Vec<f64> = x.iter().flat_map(|a| x.iter().map(move |b| (a - b).abs())).collect();
+    let parts = vec![vec![0, 1], vec![2, 3, 4, 5], vec![6, 7]];
+    assert_eq!(absorb_small(8, &d, parts.clone(), 2), parts, "nothing below 2");
+    // min 3: {0,1} (smallest first member among the two pairs) has its least
+    // NN value to the middle (L(1,2) = 2 + 4 − 2 = 4, vs L(1,6) = 6 + 6 − 2 = 10), so it
+    // joins it; then {20,21} is the only small one and joins the rest.
+    let l = nncluster::nn_value(8, &nncluster::nn_coefficients(8, &d));
+    assert_eq!((l[8 + 2], l[8 + 6]), (4, 10));
+    assert_eq!(absorb_small(8, &d, parts.clone(), 3), vec![(0..8).collect::<Vec<_>>()]);
+    // A far cluster big enough stays apart.
+    let parts = vec![vec![0, 1], vec![2, 3, 4, 5, 6, 7]];
+    let x = [0.0, 1.0, 30.0, 31.0, 32.0, 33.0, 34.0, 35.0_f64];
+    let d: Vec<f64> = x.iter().flat_map(|a| x.iter().map(move |b| (a - b).abs())).collect();
+    assert_eq!(absorb_small(8, &d, vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7]], 4), vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7]]);
+    assert_eq!(absorb_small(8, &d, parts, 3), vec![(0..8).collect::<Vec<_>>()]);
+}
+
+#[test]
+fn min_child_gives_children_of_at_least_that_size() {
+    let (ids, labels, mats, coords) = synthetic(6, [3, 2, 1, 1, 1], 12);
+    let faithful = build(ids.clone(), labels.clone(), &mats, None, &opts(4)).unwrap();
+    let o = BuildOptions { min_child: 4, ..opts(4) };
+    let tree = build(ids, labels, &mats, None, &o).unwrap();
+    tree.check().unwrap();
+    assert_eq!(tree.settings.min_child, 4);
+    for node in &tree.nodes {
+        for &c in &node.children {
+            assert!(tree.nodes[c].members.len() >= 4);
+        }
+        // Still never mixes far-apart branches of the splitting level.
+        if let Some(level) = node.level {
+            for &c in &node.children {
+                let m = &tree.nodes[c].members;
+                assert!(m.iter().all(|&i| branch(&coords, i, level.index()) == branch(&coords, m[0], level.index())));
+            }
+        }
+    }
+    assert!(tree.nodes[0].children.len() <= faithful.nodes[0].children.len());
+    assert!(tree.nodes[0].children.len() >= 3);
 }

@@ -97,6 +97,12 @@ fn build_then_show() {
     assert!(v2["settings"]["match_params"].get("L1").is_none());
     assert_eq!(v2["settings"]["match_params"]["L2"]["level"], "L2");
     assert_eq!(v2["settings"]["s"], 1);
+    // --min-child reaches the tree: no child below 5 members.
+    let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--min-leaf", "2", "--min-child", "5", "-o", s(&idx2)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t = indextree::IndexTree::load(&idx2).unwrap();
+    assert_eq!(t.settings.min_child, 5);
+    assert!(t.nodes.iter().skip(1).all(|n| n.members.len() >= 5));
     // A matrix whose sidecar names another level is refused.
     let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--L1", s(&dist.join("dist-L2.csv")), "-o", s(&idx2)]);
     assert_eq!(o.status.code(), Some(2));
@@ -162,7 +168,7 @@ fn bad_inputs_exit_2_naming_the_file() {
 fn help_explains_every_option() {
     let o = indextree(&["build", "--help"]);
     let text = String::from_utf8_lossy(&o.stdout);
-    for opt in ["--motions", "--keyframes", "--dist-dir", "--L1", "--body", "--s", "--k", "--min-leaf", "--merge-rule", "--alpha-max", "Example"] {
+    for opt in ["--motions", "--keyframes", "--dist-dir", "--L1", "--body", "--s", "--k", "--min-leaf", "--min-child", "--merge-rule", "--alpha-max", "Example"] {
         assert!(text.contains(opt), "{opt} missing: {text}");
     }
 }
