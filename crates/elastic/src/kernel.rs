@@ -23,7 +23,7 @@ pub const TILE: usize = 4;
 /// `r < rows ≤ TILE` and every padded column j (padding columns hold
 /// garbage the callers ignore).
 pub fn sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-    debug_assert!(rows >= 1 && rows <= TILE && i0 + rows <= a.len);
+    debug_assert!((1..=TILE).contains(&rows) && i0 + rows <= a.len);
     debug_assert_eq!(a.dim, b.dim);
     debug_assert!(out.len() >= rows * b.len_pad);
     #[cfg(target_arch = "x86_64")]
