@@ -10,40 +10,57 @@
 //! frames), so raw `W` are not comparable across skeletons. Each canonical
 //! joint `c` (mapped onto source joint `s(c)`, see [`crate::mapping`]) gets
 //! an *anatomical frame* `F_c(f) = W_s(c)(f) · A_c`, where the constant
-//! `A_c` re-expresses the joint's axes anatomically:
+//! `A_c` re-expresses the joint's axes anatomically. Each frame is built
+//! from a primary direction (exact in every frame) and a secondary one
+//! (which fixes the twist about the primary):
 //!
-//! * `Y` = the bone direction, from the joint to its canonical child (Root →
-//!   Chest, Chest → Neck, Neck → Head, hip → knee → ankle, shoulder → elbow →
-//!   wrist). For the leaves (feet, head, hands) it points to the mean of the
-//!   source joint's children (toe, head end, fingers). When that vector is
-//!   shorter than 0.1 % of the body size (Bandai-Namco's `End Site` of `0 0
-//!   0`, PyMO's shared Neck/Head joint) the body part continues its parent's
-//!   direction (parent joint → joint).
-//! * a secondary body axis, made perpendicular to it: the pelvis lateral
-//!   (right hip → left hip) for Root, legs and feet; the shoulder lateral
-//!   (right → left upper arm) for Chest, Neck and Head; the chest forward
-//!   (shoulder lateral × chest up) for arms and hands.
-//! * Pelvis, spine, neck, head and feet: `Y` = bone, `X` = secondary,
-//!   `Z = X × Y` (the pelvis: `X` left, `Y` up, `Z` forward). Thighs and
-//!   shanks: `Y` = −bone (pointing up), so a standing leg has the pelvis's
-//!   axes. Arms and hands: `X` = bone for the left side, −bone for the
-//!   right (both point to the body's left in a T-pose), `Z` = chest forward,
-//!   `Y = Z × X`. So a T-pose has every canonical rotation at identity except
-//!   the feet (≈ 90°–115° about the lateral axis), and everyday poses stay far
-//!   from a rotation of π, where a rotation vector's sign is arbitrary.
+//! | body part | primary | secondary (first valid wins) |
+//! |---|---|---|
+//! | Root (pelvis) | `X` = right hip → left hip | `Y` = mid-hip → root joint (if ≥ 2 % of the body size), else root → chest |
+//! | thighs, shanks | `Y` = −bone (up along the leg) | `X` = knee hinge axis, else the pelvis lateral |
+//! | Chest | `Y` = bone (chest → neck) | `X` = right → left upper arm |
+//! | upper arms | `X` = ±bone (left: +, right: −; both to the body's left in a T-pose) | `Y` = ∓ elbow hinge axis (up in a T-pose), else `Z` = chest forward |
+//! | Neck, Head, feet, forearms, hands | `Y` (neck, head, feet) or `X` = ±bone (forearms, hands) | the rest pose (below) |
 //!
-//! Those axes are defined by positions, per frame (`G_c(f)`). `A_c` is the
-//! weighted mean (sign-aligned, normalised quaternion sum) over the clip of
-//! `W_s(c)(f)⁻¹ · G_c(f)`, weighted by sin² of the angle between the bone
-//! and the secondary axis (frames under sin 0.1 are skipped: the secondary
-//! axis says nothing there). So the rotations keep the joint's own twist
-//! from the data, and only the constant change of axes is estimated. A
-//! skeleton whose joints carry different local axes (`W' = W · Q`) gets
-//! `A' = Q⁻¹ · A` and the same `F`: the features are independent of rest
-//! conventions (tested). The price: `A_c` is estimated per clip, so two
-//! clips of one skeleton can differ by a small constant change of axes, and
-//! a body part's twist about its own bone is measured from the clip's mean
-//! twist relative to the body (bend directions are exact: `Y` is the bone).
+//! *Bone* = joint → its canonical child (Root → Chest, Chest → Neck, Neck →
+//! Head, hip → knee → ankle, shoulder → elbow → wrist); for the leaves
+//! (feet, head, hands) joint → mean of the source joint's children (toe,
+//! head end, fingers); when shorter than 0.1 % of the body size
+//! (Bandai-Namco's `End Site` of `0 0 0`, PyMO's shared Neck/Head joint)
+//! parent joint → joint. *Hinge axis* = `(hip → knee) × (knee → ankle)`,
+//! resp. `(shoulder → elbow) × (elbow → wrist)`, used in frames where the
+//! hinge bends by more than 6°; it points to the body's left for a knee
+//! bending backwards.
+//!
+//! For position-defined secondaries `A_c` is the weighted mean
+//! (sign-aligned, normalised quaternion sum) over the clip of
+//! `W_s(c)(f)⁻¹ · G_c(f)`, `G_c(f)` the frame from the two directions,
+//! weighted by sin² of their angle (and sin² of the hinge bend); frames
+//! under sin 0.1 are skipped. The pelvis and chest directions are rigid in
+//! the body part, and a hinge axis turns with the limb, so `A_c` is nearly
+//! the same for every clip of a skeleton. *Rest* parts have no such
+//! direction (a head's yaw, a forearm's pronation and a hand's twist are
+//! real motion that a clip average would absorb): their frame is the
+//! parent's anatomical frame at the skeleton's rest pose (all local
+//! rotations identity, so joint frames coincide along the chain), swung by
+//! the shortest arc onto the part's rest bone; their twist is thus the
+//! source joint's own. Measured spread of `A_c` between clips of one
+//! skeleton (largest angle to the mean, `examples/frame_fix_spread.rs`):
+//! Bandai-Namco 174 clips ≤ 6.2°, CMU 02/09 ≤ 1.9°, HDM05 (three actors'
+//! skeletons pooled) ≤ 14.3°; a plain clip average of the body axes for
+//! every part gave up to 180° on forearms and hands.
+//!
+//! A skeleton whose joints carry other local axes (`W' = W · Q_j`) gets
+//! `A' = Q_j⁻¹ · A` and the same `F` for every part with position-defined
+//! axes (tested with random `Q_j`); with one `Q` for all joints (a rest pose
+//! turned as a whole, like Bandai-Namco's along +X) also the rest parts
+//! agree (tested). Rest parts of skeletons whose rest poses differ in a
+//! twist (T-pose palms down vs forward) differ by that constant twist.
+//!
+//! The axes are chosen so that a T-pose has every canonical rotation at
+//! identity except the feet (≈ 90°–115° about the lateral axis), and
+//! everyday poses stay far from a rotation of π, where a rotation vector's
+//! sign is arbitrary.
 //!
 //! A canonical joint's rotation is `R_c = F_parent(c)⁻¹ · F_c`, composed from
 //! world orientations, so intermediate source joints (spine links,
@@ -183,50 +200,148 @@ const TIP: [Option<usize>; 16] = [
     None,
 ];
 
-/// Which body axis serves as secondary axis of each anatomical frame.
-#[derive(Clone, Copy)]
-enum Secondary {
+/// A per-frame direction an anatomical frame axis is built from.
+#[derive(Clone, Copy, PartialEq)]
+enum Dir {
+    /// The body part's bone (see the module docs).
+    Bone,
+    /// Right hip → left hip (thigh joints).
     PelvisLateral,
+    /// Right → left upper-arm joint.
     ShoulderLateral,
+    /// Shoulder lateral × chest bone.
     ChestForward,
+    /// Mid-hip → root joint, when longer than 2 % of the body size: rigid
+    /// in the pelvis in most skeletons.
+    PelvisUp,
+    /// The hinge axis `(b − a) × (c − b)` of the canonical joints a, b, c
+    /// (knee: hip, knee, ankle; elbow: shoulder, elbow, wrist), used in
+    /// frames where the hinge is bent by more than sin⁻¹ 0.1 ≈ 6°.
+    Hinge(usize, usize, usize),
+    /// No direction: the body part's frame is its parent's frame at the
+    /// skeleton's rest pose (all local rotations identity), swung onto the
+    /// part's bone by the shortest arc. Its twist is then that of the
+    /// source joint's local rotation (see the module docs).
+    Rest,
 }
 
-/// How a body part's anatomical frame is built from its bone direction `b`
-/// and its secondary body axis `s`. Chosen so that in a neutral pose
-/// (standing, arms out in a T) every canonical rotation is near identity and
-/// ordinary poses stay far from the rotation-vector wrap at π.
+/// Which axis of the anatomical frame a direction gives, and its sign.
 #[derive(Clone, Copy)]
-enum Axes {
-    /// `Y = sign·b`, `X = s ⊥ Y`, `Z = X × Y` (pelvis, spine, head: `b` up;
-    /// legs: `sign = −1` so `Y` points up along the thigh and shank; feet).
-    Y(f64, Secondary),
-    /// `X = sign·b`, `Z = s ⊥ X`, `Y = Z × X` (arms: `X` along the bone,
-    /// pointing to the body's left in a T-pose for both sides).
-    X(f64, Secondary),
+enum Ax {
+    X(f64),
+    Y(f64),
+    Z(f64),
 }
 
-const AXES: [Axes; 16] = {
-    use Axes::*;
-    use Secondary::*;
+/// How a body part's anatomical frame is built: its primary direction and
+/// axis (exact), then secondary directions in order of preference (the
+/// first one valid in any frame is used). Directions rigid in the body part
+/// come first, so that `A_c` does not depend on the clip; hinge axes next
+/// (the knee and elbow axes turn with the limb, not with the pose); body
+/// axes last. Chosen so that a T-pose has every canonical rotation at
+/// identity except the feet, and everyday poses stay far from a rotation
+/// of π, where a rotation vector's sign is arbitrary.
+struct Recipe {
+    primary: (Dir, Ax),
+    secondary: &'static [(Dir, Ax)],
+}
+
+const KNEE_L: Dir = Dir::Hinge(1, 4, 9);
+const KNEE_R: Dir = Dir::Hinge(2, 5, 10);
+const ELBOW_L: Dir = Dir::Hinge(7, 12, 14);
+const ELBOW_R: Dir = Dir::Hinge(8, 13, 15);
+
+const RECIPES: [Recipe; 16] = {
+    use Ax::*;
+    use Dir::*;
+    const fn r(primary: (Dir, Ax), secondary: &'static [(Dir, Ax)]) -> Recipe {
+        Recipe { primary, secondary }
+    }
     [
-        Y(1.0, PelvisLateral),    // Root
-        Y(-1.0, PelvisLateral),   // LHip
-        Y(-1.0, PelvisLateral),   // RHip
-        Y(1.0, ShoulderLateral),  // Chest
-        Y(-1.0, PelvisLateral),   // LKnee
-        Y(-1.0, PelvisLateral),   // RKnee
-        Y(1.0, ShoulderLateral),  // Neck
-        X(1.0, ChestForward),     // LShoulder
-        X(-1.0, ChestForward),    // RShoulder
-        Y(1.0, PelvisLateral),    // LAnkle
-        Y(1.0, PelvisLateral),    // RAnkle
-        Y(1.0, ShoulderLateral),  // Head
-        X(1.0, ChestForward),     // LElbow
-        X(-1.0, ChestForward),    // RElbow
-        X(1.0, ChestForward),     // LWrist
-        X(-1.0, ChestForward),    // RWrist
+        // Root: X left (rigid: the hips), Y up.
+        r((PelvisLateral, X(1.0)), &[(PelvisUp, Y(1.0)), (Bone, Y(1.0))]),
+        // Thighs and shanks: Y up along the bone, X the knee axis (left).
+        r((Bone, Y(-1.0)), &[(KNEE_L, X(1.0)), (PelvisLateral, X(1.0))]),
+        r((Bone, Y(-1.0)), &[(KNEE_R, X(1.0)), (PelvisLateral, X(1.0))]),
+        // Chest: Y up, X left.
+        r((Bone, Y(1.0)), &[(ShoulderLateral, X(1.0))]),
+        r((Bone, Y(-1.0)), &[(KNEE_L, X(1.0)), (PelvisLateral, X(1.0))]),
+        r((Bone, Y(-1.0)), &[(KNEE_R, X(1.0)), (PelvisLateral, X(1.0))]),
+        // Neck: Y up, twist from the rest pose.
+        r((Bone, Y(1.0)), &[(Rest, X(1.0))]),
+        // Arms: X along the bone pointing to the body's left in a T-pose;
+        // the elbow axis points down on the left arm, up on the right in a
+        // T-pose (elbows bending forward), so Y = ∓ hinge is up on both.
+        r((Bone, X(1.0)), &[(ELBOW_L, Y(-1.0)), (ChestForward, Z(1.0))]),
+        r((Bone, X(-1.0)), &[(ELBOW_R, Y(1.0)), (ChestForward, Z(1.0))]),
+        // Feet, head, forearms, hands: primary along the bone, twist from
+        // the rest pose.
+        r((Bone, Y(1.0)), &[(Rest, X(1.0))]),
+        r((Bone, Y(1.0)), &[(Rest, X(1.0))]),
+        r((Bone, Y(1.0)), &[(Rest, X(1.0))]),
+        r((Bone, X(1.0)), &[(Rest, Y(-1.0))]),
+        r((Bone, X(-1.0)), &[(Rest, Y(1.0))]),
+        r((Bone, X(1.0)), &[(Rest, Y(-1.0))]),
+        r((Bone, X(-1.0)), &[(Rest, Y(1.0))]),
     ]
 };
+
+/// `A_c` of a [`Dir::Rest`] body part: the parent's anatomical frame `a_p`
+/// as seen from the part's source joint at the rest pose (all local
+/// rotations identity, so joint frames coincide along the chain), turned by
+/// the shortest arc that puts the part's primary axis on its rest bone.
+fn rest_frame(skel: &Skeleton, map: &Resolved, c: usize, a_p: DQuat, axis: Ax, min_bone: f64) -> DQuat {
+    let s = map.source[c];
+    // Rest position of joint j relative to joint `from`, an ancestor of it.
+    let rel = |from: usize, j: usize| -> Option<DVec3> {
+        let mut v = DVec3::ZERO;
+        let mut k = j;
+        while k != from {
+            v += skel.joints[k].offset;
+            k = skel.joints[k].parent?;
+        }
+        Some(v)
+    };
+    let kids: Vec<usize> = skel.children(s).collect();
+    let tip = match TIP[c] {
+        Some(t) => rel(s, map.source[t]),
+        None if !kids.is_empty() => Some(kids.iter().map(|&k| skel.joints[k].offset).sum::<DVec3>() / kids.len() as f64),
+        None => None,
+    };
+    let parent_src = map.source[PARENT[c].expect("non-root")];
+    let bone = tip
+        .filter(|b| b.length() > min_bone)
+        .or_else(|| rel(parent_src, s).filter(|b| b.length() > min_bone));
+    let (e, sign) = match axis {
+        Ax::X(g) => (DVec3::X, g),
+        Ax::Y(g) => (DVec3::Y, g),
+        Ax::Z(g) => (DVec3::Z, g),
+    };
+    match bone {
+        Some(b) => (DQuat::from_rotation_arc(a_p * e, b.normalize() * sign) * a_p).normalize(),
+        None => a_p,
+    }
+}
+
+/// The rotation whose axes are given by a primary and a secondary
+/// direction (unit, not parallel) on two different axes.
+fn frame_from(p: DVec3, pa: Ax, s: DVec3, sa: Ax) -> DQuat {
+    let sign = |a: Ax| match a {
+        Ax::X(g) | Ax::Y(g) | Ax::Z(g) => g,
+    };
+    let p = p * sign(pa);
+    let s = (s - p * s.dot(p)).normalize() * sign(sa);
+    let m = match (pa, sa) {
+        (Ax::X(_), Ax::Y(_)) => DMat3::from_cols(p, s, p.cross(s)),
+        (Ax::X(_), Ax::Z(_)) => DMat3::from_cols(p, s.cross(p), s),
+        (Ax::Y(_), Ax::X(_)) => DMat3::from_cols(s, p, s.cross(p)),
+        (Ax::Y(_), Ax::Z(_)) => DMat3::from_cols(p.cross(s), p, s),
+        (Ax::Z(_), Ax::X(_)) => DMat3::from_cols(s, p.cross(s), p),
+        (Ax::Z(_), Ax::Y(_)) => DMat3::from_cols(s.cross(p), s, p),
+        _ => unreachable!("primary and secondary on one axis"),
+    };
+    DQuat::from_mat3(&m).normalize()
+}
 
 const PARENT: [Option<usize>; 16] = {
     let mut p = [None; 16];
@@ -311,62 +426,63 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
         }
         None
     };
-    let secondary = |f: usize, c: usize| -> DVec3 {
+    // A direction in frame f with its weight (hinges: sin² of the bend).
+    let dir = |f: usize, c: usize, d: Dir| -> Option<(DVec3, f64)> {
         let p = &canon_pos[f];
-        let pelvis_lat = p[1] - p[2];
-        let shoulder_lat = p[7] - p[8];
-        let sec = match AXES[c] {
-            Axes::Y(_, sec) | Axes::X(_, sec) => sec,
-        };
-        match sec {
-            Secondary::PelvisLateral => pelvis_lat,
-            Secondary::ShoulderLateral => shoulder_lat,
-            Secondary::ChestForward => {
-                let chest_up = bone(f, 3).unwrap_or(DVec3::Y);
-                shoulder_lat.cross(chest_up)
+        let v = match d {
+            Dir::Bone => bone(f, c)?,
+            Dir::PelvisLateral => p[1] - p[2],
+            Dir::ShoulderLateral => p[7] - p[8],
+            Dir::ChestForward => (p[7] - p[8]).cross(bone(f, 3)?),
+            Dir::PelvisUp => p[0] - (p[1] + p[2]) * 0.5,
+            Dir::Hinge(a, b, c2) => {
+                let (u, w) = (p[b] - p[a], p[c2] - p[b]);
+                let n = u.cross(w);
+                let sine = n.length() / (u.length() * w.length());
+                if !(sine >= MIN_SINE) {
+                    return None;
+                }
+                return Some((n.normalize(), sine * sine));
             }
-        }
+            Dir::Rest => return None,
+        };
+        let min = if d == Dir::PelvisUp { 0.02 * body_size } else { min_bone };
+        (v.length() > min).then(|| (v.normalize(), 1.0))
     };
 
     // A_c: the constant change from joint axes to anatomical axes.
     let mut frame_fix = [DQuat::IDENTITY; 16];
-    for (c, fix) in frame_fix.iter_mut().enumerate() {
+    for c in 0..16 {
         let s = map.source[c];
-        let mut sum = glam::DVec4::ZERO;
-        let mut reference: Option<DQuat> = None;
-        for f in 0..n {
-            let Some(b) = bone(f, c) else { continue };
-            let sec = secondary(f, c);
-            let sl = sec.length();
-            if !(sl > 0.0) {
-                continue;
-            }
-            let b = b.normalize();
-            let sine = b.cross(sec / sl).length();
-            if !(sine >= MIN_SINE) {
-                continue;
-            }
-            let sec = (sec - b * sec.dot(b)).normalize();
-            let m = match AXES[c] {
-                Axes::Y(sign, _) => {
-                    let y = b * sign;
-                    DMat3::from_cols(sec, y, sec.cross(y))
-                }
-                Axes::X(sign, _) => {
-                    let x = b * sign;
-                    DMat3::from_cols(x, sec.cross(x), sec)
-                }
-            };
-            let g = DQuat::from_mat3(&m).normalize();
-            let mut a = rot_all(f, s).inverse() * g;
-            let r = *reference.get_or_insert(a);
-            if a.dot(r) < 0.0 {
-                a = -a;
-            }
-            sum += glam::DVec4::from(a) * (sine * sine);
+        let recipe = &RECIPES[c];
+        if recipe.secondary.first().map(|d| d.0) == Some(Dir::Rest) {
+            let p = PARENT[c].expect("the root has directions of its own");
+            frame_fix[c] = rest_frame(&clip.skeleton, map, c, frame_fix[p], recipe.primary.1, min_bone);
+            continue;
         }
-        if sum.length() > 0.0 {
-            *fix = DQuat::from_vec4(sum.normalize());
+        let fix = &mut frame_fix[c];
+        for &(sd, sa) in recipe.secondary {
+            let mut sum = glam::DVec4::ZERO;
+            let mut reference: Option<DQuat> = None;
+            for f in 0..n {
+                let Some((pv, _)) = dir(f, c, recipe.primary.0) else { continue };
+                let Some((sv, hinge_w)) = dir(f, c, sd) else { continue };
+                let sine = pv.cross(sv).length();
+                if !(sine >= MIN_SINE) {
+                    continue;
+                }
+                let g = frame_from(pv, recipe.primary.1, sv, sa);
+                let mut a = rot_all(f, s).inverse() * g;
+                let r = *reference.get_or_insert(a);
+                if a.dot(r) < 0.0 {
+                    a = -a;
+                }
+                sum += glam::DVec4::from(a) * (sine * sine * hinge_w);
+            }
+            if sum.length() > 0.0 {
+                *fix = DQuat::from_vec4(sum.normalize());
+                break;
+            }
         }
     }
 
@@ -743,6 +859,9 @@ mod tests {
                     (r, DVec3::new(0.2 * unit * t.sin(), unit * (0.95 + 0.02 * ph.cos()), speed * t))
                 } else if joint.end_site {
                     (DQuat::IDENTITY, joint.offset)
+                } else if joint.name.ends_with("Leg") && !joint.name.ends_with("UpLeg") {
+                    // Knees bend one way only, as real knees do.
+                    (DQuat::from_rotation_x(0.5 + 0.4 * ph.sin()), joint.offset)
                 } else {
                     let r = DQuat::from_euler(glam::EulerRot::ZXY, 0.2 * ph.sin(), 0.4 * ph.cos(), 0.15 * (ph * 1.3).sin());
                     (r, joint.offset)
@@ -824,8 +943,10 @@ mod tests {
         // Forcing the wrong axis does change them (the override is honoured).
         let d = run(&z_up, Some(UpAxis::Y));
         assert!(max_diff(&a, &d) > 0.1);
-        // A rest pose that says nothing (random joint axes): the motion decides.
-        let garbled = moved(&re_axed(&walk(1.0, 40, 1.3), 3), DQuat::from_rotation_x(FRAC_PI_2), DVec3::ZERO);
+        // A rest pose that says nothing (turned as a whole, like
+        // Bandai-Namco's): the motion decides.
+        let garbled =
+            moved(&re_axed_with(&walk(1.0, 40, 1.3), 3, true), DQuat::from_rotation_x(FRAC_PI_2), DVec3::ZERO);
         assert_eq!(rest_up(&garbled.skeleton, &resolve(&garbled.skeleton, None, Path::new("t")).unwrap()), None);
         let e = run(&garbled, None);
         assert_eq!(e.up, UpAxis::Z);
@@ -910,15 +1031,15 @@ mod tests {
     /// by a constant `q_j` (W' = W·q_j), children's offsets and all local
     /// rotations adapted, so the world positions stay the same. This is what
     /// another exporter (another rest convention) would have written.
-    fn re_axed(clip: &Clip, seed: u64) -> Clip {
+    /// `global`: one rotation for all joints (a rest pose turned as a whole).
+    fn re_axed_with(clip: &Clip, seed: u64, global: bool) -> Clip {
         let mut rng = motion_model::rng::SplitMix64::new(seed);
         let nj = clip.n_joints();
-        let q: Vec<DQuat> = (0..nj)
-            .map(|_| {
-                let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
-                DQuat::from_axis_angle(axis, rng.range(-PI, PI))
-            })
-            .collect();
+        let mut draw = || {
+            let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
+            DQuat::from_axis_angle(axis, rng.range(-PI, PI))
+        };
+        let q: Vec<DQuat> = if global { vec![draw(); nj] } else { (0..nj).map(|_| draw()).collect() };
         let mut c = clip.clone();
         for joint in c.skeleton.joints.iter_mut() {
             if let Some(p) = joint.parent {
@@ -940,10 +1061,22 @@ mod tests {
         c
     }
 
+    fn re_axed(clip: &Clip, seed: u64) -> Clip {
+        re_axed_with(clip, seed, false)
+    }
+
     #[test]
     fn other_rest_conventions_give_the_same_features() {
         let clip = walk(1.0, 60, 1.3);
         let a = run(&clip, None);
+        // A rest pose turned as a whole (Bandai-Namco's lies along +X):
+        // every feature agrees, the rest-pose parts included.
+        let turned = run(&re_axed_with(&clip, 11, true), None);
+        let d = max_diff(&a, &turned);
+        assert!(d < 1e-6, "max feature difference {d}");
+        // Each joint with axes of its own: every part with position-defined
+        // axes agrees (the rest-pose parts keep their bones but may differ
+        // in twist, see the module docs).
         let other = re_axed(&clip, 7);
         // Same positions...
         let (fa, fb) = (forward_kinematics(&clip), forward_kinematics(&other));
@@ -952,8 +1085,20 @@ mod tests {
         // ...but joint axes far from the original ones.
         assert!(fa.world_rot.iter().zip(&fb.world_rot).any(|(x, y)| x.angle_between(*y) > 1.0));
         let b = run(&other, None);
-        let d = max_diff(&a, &b);
-        assert!(d < 1e-6, "max feature difference {d}");
+        let mut worst = 0.0f64;
+        for l in Level::ALL {
+            let joints: Vec<usize> = (0..16).filter(|&c| CANON_JOINTS[c].level == l).collect();
+            for (ra, rb) in a.features[&l].iter().zip(&b.features[&l]) {
+                for (k, (x, y)) in ra.iter().zip(rb).enumerate() {
+                    let rest_part = l != Level::L1
+                        && RECIPES[joints[k / 3]].secondary.first().map(|d| d.0) == Some(Dir::Rest);
+                    if !rest_part {
+                        worst = worst.max((x - y).abs());
+                    }
+                }
+            }
+        }
+        assert!(worst < 1e-6, "max feature difference {worst}");
         // Raw parent⁻¹·child rotations would differ a lot: the test can fail.
         let raw = |fk: &Fk, f: usize| {
             let (p, c) = (clip.skeleton.index_of("LeftUpLeg").unwrap(), clip.skeleton.index_of("LeftLeg").unwrap());
@@ -964,11 +1109,12 @@ mod tests {
 
     #[test]
     fn euler_channels_crossing_180_give_a_continuous_track() {
-        // The left knee's X channel (flexion about the lateral axis) runs
+        // The left hip's X channel (flexion about the lateral axis) runs
         // 150° → 210°, written as Euler angles wrapped into (−180°, 180°], as
-        // exporters do.
+        // exporters do; the knee bends the natural way throughout.
         let mut c = walk(1.0, 61, 1.0);
         let nj = c.n_joints();
+        let hip = c.skeleton.index_of("LeftUpLeg").unwrap();
         let knee = c.skeleton.index_of("LeftLeg").unwrap();
         let mut wrapped = Vec::new();
         for f in 0..c.frames {
@@ -977,13 +1123,14 @@ mod tests {
                 deg -= 360.0;
             }
             wrapped.push(deg);
-            c.local_rot[f * nj + knee] = DQuat::from_euler(glam::EulerRot::ZXY, 0.1, deg.to_radians(), 0.2);
+            c.local_rot[f * nj + hip] = DQuat::from_euler(glam::EulerRot::ZXY, 0.1, deg.to_radians(), 0.2);
+            c.local_rot[f * nj + knee] = DQuat::from_rotation_x(0.3 + 0.2 * (f as f64 * 0.2).sin());
         }
         assert!(wrapped.windows(2).any(|w| (w[1] - w[0]).abs() > 300.0), "the channel does jump");
         let a = run(&c, None);
-        let k = 0; // LKnee is the first joint of L3
+        let k = 0; // LHip is the first joint of L2
         let track: Vec<DVec3> =
-            a.features[&Level::L3].iter().map(|r| DVec3::new(r[3 * k], r[3 * k + 1], r[3 * k + 2])).collect();
+            a.features[&Level::L2].iter().map(|r| DVec3::new(r[3 * k], r[3 * k + 1], r[3 * k + 2])).collect();
         let max_step = track.windows(2).map(|w| (w[1] - w[0]).length()).fold(0.0, f64::max);
         assert!(max_step < 0.1, "largest frame-to-frame step {max_step} rad");
         // And the angle really went past π.

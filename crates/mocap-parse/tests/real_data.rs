@@ -206,3 +206,37 @@ fn the_up_override_is_honoured() {
     };
     assert!(tilt(&y) < 0.3 && tilt(&z) > 1.2, "{} {}", tilt(&y), tilt(&z));
 }
+
+/// Largest angle (degrees) between any clip's anatomical frame correction
+/// and the mean over the clips, per canonical joint.
+fn frame_fix_spread(files: &[PathBuf]) -> [f64; 16] {
+    let fixes: Vec<[DQuat; 16]> = files
+        .par_iter()
+        .map(|f| mocap_parse::features::analyse_file(f, &ParseOptions::default()).unwrap().2.frame_fix)
+        .collect();
+    std::array::from_fn(|c| {
+        let r = fixes[0][c];
+        let sum = fixes.iter().map(|f| if f[c].dot(r) < 0.0 { -f[c] } else { f[c] }).fold(glam::DVec4::ZERO, |s, q| s + glam::DVec4::from(q));
+        let mean = DQuat::from_vec4(sum.normalize());
+        fixes.iter().map(|f| f[c].angle_between(mean).to_degrees()).fold(0.0, f64::max)
+    })
+}
+
+#[test]
+fn anatomical_frames_barely_depend_on_the_clip() {
+    let Some(data) = data_dir() else { return };
+    // One skeleton, many clips: the estimated change of axes A_c must be
+    // (nearly) the same, or the same pose would read differently per clip.
+    // Measured: Bandai-Namco ≤ 6.2° over 174 clips, CMU subject 02 ≤ 1.9°.
+    let bn = mocap_parse::cli::collect_inputs(&[data.join("bandai-namco-1")]).unwrap();
+    let spread = frame_fix_spread(&bn);
+    assert!(spread.iter().all(|&d| d < 10.0), "Bandai-Namco: {spread:.1?}");
+    let cmu02: Vec<PathBuf> = mocap_parse::cli::collect_inputs(&[data.join("cmu-asf-amc")])
+        .unwrap()
+        .into_iter()
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("02_"))
+        .collect();
+    assert!(cmu02.len() >= 2);
+    let spread = frame_fix_spread(&cmu02);
+    assert!(spread.iter().all(|&d| d < 5.0), "CMU 02: {spread:.1?}");
+}
