@@ -43,10 +43,13 @@
 //! ## Mapping files
 //!
 //! `--mapping map.json` holds `{"Root": "Hips", "LHip": "LeftUpLeg", …}`.
-//! Its entries win over the tables; canonical joints it leaves out are taken
-//! from the first table (in the order above) that has a candidate present for
-//! them, so a file only needs the joints the tables get wrong or miss. Source
-//! names match exactly first, then as above (prefix-stripped, any case).
+//! Its entries win over the tables; canonical joints it leaves out come from
+//! the skeleton's own table if one maps all 16 joints by itself, else from
+//! the first table that maps all the joints the file leaves out, else joint
+//! by joint from the first table with a candidate present (`mixed`). So a
+//! file only needs the joints the tables get wrong or miss. Source names
+//! match exactly first, then as above (prefix-stripped, any case). A name
+//! that is not a joint of the skeleton is a [`ParseError::Mapping`] too.
 
 use crate::error::ParseError;
 use crate::skeleton::Skeleton;
