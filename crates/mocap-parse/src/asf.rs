@@ -566,6 +566,11 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         names.insert(b.name.as_bytes(), i + 1);
     }
     let slot_name = |slot: usize| if slot == 0 { "root" } else { asf.bones[slot - 1].name.as_str() };
+    // Per dof value, the world axis C·e it turns about (see finish_frame).
+    let mut dof_axes = vec![DVec3::ZERO; asf.root_order.len()];
+    for bone in &asf.bones {
+        dof_axes.extend(bone.dof.iter().map(|d| bone.axis * [DVec3::X, DVec3::Y, DVec3::Z][d.axis()]));
+    }
     let slot_bytes: Vec<&[u8]> = (0..nslots).map(|sl| slot_name(sl).as_bytes()).collect();
     let mut degrees = asf.degrees;
     let mut vals = vec![0.0f64; *start.last().unwrap()];
@@ -614,18 +619,20 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         }
         local_rot[base] = asf.root_axis * m * asf.root_axis.inverse();
         local_trans[base] = t;
-        for (b, bone) in asf.bones.iter().enumerate() {
-            if bone.dof.is_empty() {
+        for b in 0..asf.bones.len() {
+            let (lo, hi) = (start[b + 1], start[b + 2]);
+            if lo == hi {
                 continue;
             }
-            let mut m = DQuat::IDENTITY;
-            for (d, v) in bone.dof.iter().zip(&vals[start[b + 1]..start[b + 2]]).rev() {
-                m = mul_axis_rad(m, d.axis() as u8, v * k);
+            // C·(R_n ⋯ R_1)·C⁻¹ = (C R_n C⁻¹) ⋯ (C R_1 C⁻¹): each factor is a
+            // turn about the world axis C·e, so L is built from those axes
+            // directly, first dof innermost.
+            let mut l = DQuat::IDENTITY;
+            for (a, v) in dof_axes[lo..hi].iter().zip(&vals[lo..hi]).rev() {
+                let (s, c) = (v * k * 0.5).sin_cos();
+                l *= DQuat::from_xyzw(a.x * s, a.y * s, a.z * s, c);
             }
-            // Many bones have a zero axis (CMU spine, hips): skip the
-            // conjugation, which is the identity for them.
-            local_rot[base + lay.bone_joint[b]] =
-                if bone.axis == DQuat::IDENTITY { m } else { bone.axis * m * bone.axis.inverse() };
+            local_rot[base + lay.bone_joint[b]] = l;
         }
         Ok(())
     };
@@ -708,20 +715,32 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             }
         }
         let name_start = i;
-        while i < n && !b[i].is_ascii_whitespace() {
-            i += 1;
-        }
-        let name = &b[name_start..i];
         let Some((no, _)) = frame_no else {
             let e = line_end(name_start);
             let t = b[name_start..e].trim_ascii();
             return Err(err(ln, format!("'{}' before the first frame number", s(&t[..t.len().min(40)]))));
         };
-        let k = cur_order.len();
-        let slot = match prev_order.get(k) {
-            Some(&sl) if slot_bytes[sl] == name => sl,
-            _ => *names.get(name).ok_or_else(|| err(ln, format!("unknown bone '{}' in frame {no}", s(name))))?,
+        // Files repeat the bone order of the previous frame: try that name
+        // first, without scanning for the end of the name.
+        let predicted = prev_order.get(cur_order.len()).copied().filter(|&sl| {
+            let nm = slot_bytes[sl];
+            let e = name_start + nm.len();
+            b.get(name_start..e) == Some(nm) && (e == n || b[e].is_ascii_whitespace())
+        });
+        let slot = match predicted {
+            Some(sl) => {
+                i += slot_bytes[sl].len();
+                sl
+            }
+            None => {
+                while i < n && !b[i].is_ascii_whitespace() {
+                    i += 1;
+                }
+                let name = &b[name_start..i];
+                *names.get(name).ok_or_else(|| err(ln, format!("unknown bone '{}' in frame {no}", s(name))))?
+            }
         };
+        let name = slot_bytes[slot];
         if seen[slot] {
             return Err(err(ln, format!("bone '{}' appears twice in frame {no}", s(name))));
         }
@@ -737,7 +756,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                 break;
             }
             let (v, end) = match crate::bvh::scan_f64(b, i) {
-                Some((v, end)) if (end == n || b[end].is_ascii_whitespace()) && v.is_finite() => (v, end),
+                Some((v, end)) if end == n || b[end].is_ascii_whitespace() => (v, end),
                 _ => {
                     let f = scan_number(b, i).err().unwrap_or_default();
                     return Err(err(ln, format!("bone '{}': expected a number, found {f}", s(name))));

@@ -188,14 +188,18 @@ pub(crate) fn scan_number(b: &[u8], i: usize) -> Result<(f64, usize), String> {
         }
     };
     match scan_f64(b, i) {
-        Some((v, end)) if end == b.len() || b[end].is_ascii_whitespace() => {
-            if v.is_finite() {
-                Ok((v, end))
-            } else {
+        Some((v, end)) if end == b.len() || b[end].is_ascii_whitespace() => Ok((v, end)),
+        _ => {
+            // scan_f64 refuses numbers beyond the f64 range; say so.
+            let end = b[i..].iter().position(|c| c.is_ascii_whitespace()).map_or(b.len(), |k| i + k);
+            let huge = std::str::from_utf8(&b[i..end]).ok().and_then(|t| t.parse::<f64>().ok()).is_some_and(|v| v.is_infinite());
+            let is_word = b[i..end].iter().any(|c| c.is_ascii_alphabetic() && (c | 0x20) != b'e');
+            if huge && !is_word {
                 Err(format!("{} (out of the f64 range)", found(i)))
+            } else {
+                Err(found(i))
             }
         }
-        _ => Err(found(i)),
     }
 }
 
@@ -207,9 +211,12 @@ const POW10: [f64; 23] = [
 /// Scans a decimal floating-point number (`[+-]digits[.digits][(e|E)[+-]digits]`,
 /// at least one mantissa digit) starting at `b[i]`, returning the value and
 /// the index after it. Correctly rounded: an exact fast path where the
-/// decimal fits, the standard parser otherwise. `nan`/`inf` are not numbers
-/// here: a mocap file holding them is broken.
-#[inline]
+/// decimal fits, the standard parser otherwise. `nan`/`inf` and numbers
+/// that overflow to infinity give `None`: a mocap file holding them is
+/// broken. The result is therefore always finite.
+// Inlined so the division of the fast path overlaps the scanning of the
+// next number instead of stalling the caller.
+#[inline(always)]
 pub fn scan_f64(b: &[u8], i: usize) -> Option<(f64, usize)> {
     let s = b.get(i..)?;
     let mut k = 0usize;
@@ -294,7 +301,7 @@ pub fn scan_f64(b: &[u8], i: usize) -> Option<(f64, usize)> {
     }
     // Only ASCII digits, signs, '.' and 'e' were consumed.
     let txt = std::str::from_utf8(&s[..k]).ok()?;
-    txt.parse::<f64>().ok().map(|v| (v, i + k))
+    txt.parse::<f64>().ok().filter(|v| v.is_finite()).map(|v| (v, i + k))
 }
 
 fn name_of(tok: &[u8]) -> String {
@@ -579,7 +586,7 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
                 break;
             }
             match scan_f64(b, i) {
-                Some((v, end)) if (end == n || b[end].is_ascii_whitespace()) && v.is_finite() => {
+                Some((v, end)) if end == n || b[end].is_ascii_whitespace() => {
                     if k == ncol {
                         return Err(ParseError::syntax(
                             c.path,
