@@ -130,9 +130,9 @@ struct LibArgs {
     #[arg(long)]
     all_frames: bool,
     /// Take all match parameters from a .params.json written by `elastic
-    /// matrix` (overrides the options above), so a query is matched exactly
+    /// matrix` (instead of the options above), so a query is matched exactly
     /// as the library was. Example: --params dist-body.csv.params.json.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["metric", "threshold_rel", "threshold_abs", "normalise", "weights", "all_frames"])]
     params: Option<PathBuf>,
 }
 

@@ -262,6 +262,9 @@ fn query_row_equals_the_matrix_row() {
     ]);
     assert_eq!(String::from_utf8(o.stdout).unwrap(), format!("{}\n{}\n", lines[0], lines[4]));
 
+    // --params excludes the options it replaces.
+    let o = run(&["query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--params", &params, "--metric", "dtw", "--query-id", "clip-03.bvh"]);
+    assert_eq!(o.status.code(), Some(2));
     // Parameters for another level are refused.
     let o = run(&["query", "--level", "L2", "--motions", s(&mp), "--keyframes", s(&kp), "--params", &params, "--query-id", "clip-03.bvh"]);
     assert_eq!(o.status.code(), Some(2));
