@@ -164,9 +164,10 @@ fn heading(p: &Pose) -> Option<(f64, f64)> {
     let (l, r) = (p[idx("LHip")], p[idx("RHip")]);
     let (lx, lz) = (l[0] - r[0], l[2] - r[2]);
     let n = (lx * lx + lz * lz).sqrt();
-    // A hip axis shorter than 1e-6 of nothing is no axis; relative tests
-    // need a scale, the absolute one is only there to avoid dividing by 0.
-    if !(n > 1e-9) {
+    // Relative to the hip width, so the test is the same in any unit: an
+    // axis pointing almost straight up (a cartwheel) gives no heading.
+    let width = dist(&l, &r);
+    if width.is_nan() || width == 0.0 || n <= 1e-3 * width {
         return None;
     }
     // left × up with up = +Y: (lx, 0, lz) × (0, 1, 0) = (-lz, 0, lx).
@@ -421,9 +422,6 @@ pub(crate) mod xmlcheck {
                     return Err(format!("bad entity near {:?}", &tail[..tail.len().min(10)]));
                 }
                 rest = &tail[1..];
-            }
-            if t.contains('>') && false {
-                return Err("raw >".into());
             }
             Ok(())
         };
@@ -690,6 +688,22 @@ mod tests {
     }
 
     #[test]
+    fn hips_without_a_horizontal_axis_keep_the_previous_heading() {
+        let p = standing([0.0; 3], 1.0);
+        let mut up = p;
+        up[idx("LHip")] = [0.0, 1.1, 0.0];
+        up[idx("RHip")] = [0.0, 0.9, 0.0];
+        assert_eq!(heading(&up), None);
+        assert_eq!(heading(&p), Some((0.0, 1.0)));
+        // Re-aimed per figure, the degenerate figure is seen as the one
+        // before it was: the wrist still reaches to the right.
+        let o = RenderOptions { view: View::PerFigure, ..Default::default() };
+        let svg = results_svg(&[row("x", vec![p, up])], &o);
+        let wrist = figure_lines(&svg, 1).last().unwrap().clone();
+        assert!(attr(&wrist, "x2") > MARGIN + o.figure_width * 1.5 + 5.0, "{wrist}");
+    }
+
+    #[test]
     fn spread_picks_evenly_with_both_ends() {
         assert_eq!(spread(5, 10), vec![0, 1, 2, 3, 4]);
         assert_eq!(spread(10, 4), vec![0, 3, 6, 9]);
@@ -711,7 +725,7 @@ mod tests {
         let mut bad = p;
         bad[3][1] = f64::NAN;
         let r = FigureRow { title: "t".into(), frames: vec![p, bad], keyframes: vec![0, 1, 9] };
-        let svg = results_svg(&[r.clone()], &RenderOptions::default());
+        let svg = results_svg(std::slice::from_ref(&r), &RenderOptions::default());
         xmlcheck::elements(&svg).unwrap();
         assert_eq!(svg.matches("<g class=\"figure\"").count(), 1);
         assert!(svg.contains("2 key-frame(s) skipped"));
