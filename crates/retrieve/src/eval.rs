@@ -10,13 +10,18 @@
 //! * **Relevance.** A result is relevant when its label equals the query's.
 //! * **Leave-one-out.** The query is passed as `exclude` to the search: it is
 //!   neither a candidate nor a voter in the kNN classification of the tree.
-//! * **Average precision** is `(1/R) Σ_k rel_k · P@k` over the ranking, R
-//!   the number of relevant motions in the library. Brute force ranks the
-//!   whole library. The tree is scored on what it returns when asked to rank
-//!   every candidate it would consider (reached leaves plus the top-up to
-//!   K): relevant motions outside that list are never found, so they add 0
-//!   to the sum but still count in R. This charges the tree honestly for
-//!   the recall its classification loses.
+//! * **Average precision** is `(1/R) Σ_k rel_k · P@k` over a ranking of
+//!   the whole library (minus the query), R the number of relevant motions.
+//!   Brute force ranks the library by distance. The tree's ranking is what a
+//!   user paging on through its answer would see
+//!   ([`QueryOptions::rank_all`]): its candidates (reached leaves plus the
+//!   top-up to K) ranked by distance, then every other leaf in the
+//!   descent's order of preference (siblings of the reached leaf first),
+//!   each ranked within itself. So a relevant motion the classification
+//!   sent elsewhere is found late, not never, and both PR curves reach
+//!   recall 1. `map_returned` is the stricter figure: AP over the
+//!   candidates alone, relevant motions outside them adding 0 but counting
+//!   in R (for brute force the two are equal).
 //! * **P@10** is the share of relevant motions among the first 10 results,
 //!   always divided by 10 (a list shorter than 10 counts the missing places
 //!   as misses).
@@ -219,6 +224,8 @@ pub struct MethodMetrics {
     pub motions: usize,
     pub queries: usize,
     pub map: f64,
+    /// AP over the candidates only (see the module docs).
+    pub map_returned: f64,
     pub p_at_10: f64,
     pub nn1_accuracy: f64,
     pub ms_per_query: f64,
@@ -271,6 +278,8 @@ pub struct LooResult {
 
 struct OneQuery {
     tree: Score,
+    tree_ap_returned: f64,
+    brute_ap_returned: f64,
     brute: Score,
     overlap: f64,
     tree_ms: f64,
@@ -320,9 +329,13 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
             if let Some(pb) = &pb {
                 pb.inc(1);
             }
+            let tree_rel = relevance(q, &tree_rank, labels);
+            let brute_rel = relevance(q, &brute_rank, labels);
             OneQuery {
-                tree: score(&relevance(q, &tree_rank, labels), r),
-                brute: score(&relevance(q, &brute_rank, labels), r),
+                tree_ap_returned: average_precision(&tree_rel[..tree.candidates.min(tree_rel.len())], r),
+                brute_ap_returned: average_precision(&brute_rel[..brute.candidates.min(brute_rel.len())], r),
+                tree: score(&tree_rel, r),
+                brute: score(&brute_rel, r),
                 overlap,
                 tree_ms,
                 brute_ms,
@@ -337,12 +350,13 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
         pb.finish_and_clear();
     }
     let n = per.len().max(1) as f64;
-    let method = |s: Vec<Score>, ms: f64, evals: usize, cands: usize| {
+    let method = |s: Vec<Score>, ap_returned: f64, ms: f64, evals: usize, cands: usize| {
         let sum = summarize(&s);
         MethodMetrics {
             motions: lib.ids().len(),
             queries: per.len(),
             map: sum.map,
+            map_returned: ap_returned / n,
             p_at_10: sum.p_at_10,
             nn1_accuracy: sum.nn1_accuracy,
             ms_per_query: ms / n,
@@ -354,12 +368,14 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
     LooResult {
         tree: method(
             per.iter().map(|p| p.tree.clone()).collect(),
+            per.iter().map(|p| p.tree_ap_returned).sum(),
             per.iter().map(|p| p.tree_ms).sum(),
             per.iter().map(|p| p.tree_evals).sum(),
             per.iter().map(|p| p.tree_cands).sum(),
         ),
         brute: method(
             per.iter().map(|p| p.brute.clone()).collect(),
+            per.iter().map(|p| p.brute_ap_returned).sum(),
             per.iter().map(|p| p.brute_ms).sum(),
             per.iter().map(|p| p.brute_evals).sum(),
             per.iter().map(|p| p.brute_cands).sum(),
@@ -656,8 +672,11 @@ mod tests {
         assert_eq!(honest.brute.nn1_accuracy, 0.0);
         assert_eq!(honest.tree.nn1_accuracy, 0.0);
         // The twin votes the query into the other class's leaf, which holds
-        // none of its 2 relevant motions (3 ≥ top 2: no top-up).
-        assert_eq!(honest.tree.map, 0.0);
+        // none of its 2 relevant motions (3 ≥ top 2: no top-up); paging on,
+        // they come at ranks 4 and 5 of the tree's list.
+        assert_eq!(honest.tree.map_returned, 0.0);
+        assert!((honest.tree.map - (1.0 / 4.0 + 2.0 / 5.0) / 2.0).abs() < 1e-12);
+        assert_eq!(honest.brute.map_returned, honest.brute.map);
         // Brute force: relevant at ranks 2, 3 of R = 2: (1/2 + 2/3) / 2.
         assert!((honest.brute.map - (0.5 + 2.0 / 3.0) / 2.0).abs() < 1e-12);
         assert_eq!(honest.brute.queries, 6);

@@ -80,6 +80,12 @@ struct ParseArgs {
     /// Skeleton of an AMC query (default: found by mocap-parse's naming convention). Example: --asf 02.asf
     #[arg(long)]
     asf: Option<PathBuf>,
+    /// Up axis of the query file, y or z (default: detected, as mocap-parse does). Example: --up z
+    #[arg(long, value_name = "AXIS")]
+    up: Option<mocap_parse::UpAxis>,
+    /// JSON mapping from canonical to source joint names for the query file, as mocap-parse --mapping (give the one the library was parsed with). Example: --mapping map.json
+    #[arg(long, value_name = "JSON")]
+    mapping: Option<PathBuf>,
     /// Frame rate of an AMC query (AMC files carry none; mocap-parse's default is 120), or an override of a BVH's frame time. Example: --fps 120
     #[arg(long)]
     fps: Option<f64>,
@@ -200,8 +206,12 @@ fn err(e: RetrieveError) -> CliError {
     CliError { code: e.exit_code(), msg: e.to_string() }
 }
 
-fn parse_options(p: &ParseArgs) -> mocap_parse::ParseOptions {
-    mocap_parse::ParseOptions { asf: p.asf.clone(), fps: p.fps, ..Default::default() }
+fn parse_options(p: &ParseArgs) -> Result<mocap_parse::ParseOptions, CliError> {
+    let mapping = match &p.mapping {
+        Some(path) => Some(mocap_parse::Mapping::from_file(path).map_err(|e| err(e.into()))?),
+        None => None,
+    };
+    Ok(mocap_parse::ParseOptions { asf: p.asf.clone(), fps: p.fps, up: p.up, mapping })
 }
 
 /// The query's sequences, the motion and its key-frames, and the library
@@ -233,7 +243,7 @@ fn resolve_query(
         return Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)));
     }
     let path = file.ok_or_else(|| CliError::input("give a query FILE, --id or --motion"))?;
-    let (m, kf, seqs) = lib.prepare_file(path, &parse_options(parse)).map_err(err)?;
+    let (m, kf, seqs) = lib.prepare_file(path, &parse_options(parse)?).map_err(err)?;
     Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)))
 }
 
@@ -324,7 +334,9 @@ fn member_positions(lib: &Library, i: usize) -> Result<Vec<render::Pose>, CliErr
     // An AMC carries no frame rate: reuse the one the library was parsed
     // with (its skeleton is found by mocap-parse's naming convention).
     let is_amc = Path::new(src).extension().is_some_and(|e| e.eq_ignore_ascii_case("amc"));
-    let opts = mocap_parse::ParseOptions { fps: is_amc.then_some(m.fps), ..Default::default() };
+    // The up axis mocap-parse detected (or was told) when it built the library.
+    let up = m.meta.get("up").and_then(|v| v.as_str()).and_then(|s| s.parse().ok());
+    let opts = mocap_parse::ParseOptions { fps: is_amc.then_some(m.fps), up, ..Default::default() };
     positions(Some(lib), Path::new(src), &opts)
 }
 
@@ -336,7 +348,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
             Some(p) => Some(Library::load(p).map_err(err)?),
             None => None,
         };
-        let popts = parse_options(&a.parse);
+        let popts = parse_options(&a.parse)?;
         let motion = mocap_parse::parse_motion(strip, &popts).map_err(|e| err(e.into()))?;
         let kf = match &lib {
             Some(lib) => lib.prepare_query(&motion, &strip.display().to_string()).map_err(err)?.0,
@@ -374,7 +386,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
             let file = a.file.as_deref().expect("a file query");
             rows.push(FigureRow {
                 title: format!("query: {}", m.id),
-                frames: positions(Some(&lib), file, &parse_options(&a.parse))?,
+                frames: positions(Some(&lib), file, &parse_options(&a.parse)?)?,
                 keyframes: kf.get(body).to_vec(),
             });
         }

@@ -26,9 +26,11 @@ pub struct QueryOptions {
     /// A library motion that must not take part: not in the results, not in
     /// the kNN votes (leave-one-out).
     pub exclude: Option<usize>,
-    /// Rank every candidate instead of keeping only the best `top` (used by
-    /// `eval` to score the whole returned candidate list). The first `top`
-    /// hits are the same either way.
+    /// List the whole library (used by `eval`): every candidate ranked, not
+    /// only the best `top`, then every other leaf in the descent's order of
+    /// preference, each ranked within itself — what a user paging on through
+    /// the tree's answer would see. The first `top` hits are the same either
+    /// way; [`QueryResult::candidates`] still counts only the candidates.
     pub rank_all: bool,
 }
 
@@ -188,7 +190,8 @@ pub fn rank(
 }
 
 /// [`candidates`] then [`rank`]: the retrieval step of §5 once the descent
-/// has ranked the leaves. `rank_all` keeps every candidate.
+/// has ranked the leaves. `rank_all` lists the whole library (see
+/// [`QueryOptions::rank_all`]).
 pub fn rank_leaves(
     leaves: &[LeafRef],
     reached: usize,
@@ -198,8 +201,24 @@ pub fn rank_leaves(
 ) -> Ranked {
     let top = opts.top.max(1);
     let cands = candidates(leaves, reached, top, opts.exclude);
-    let keep = if opts.rank_all { cands.len() } else { top };
-    rank(&cands, keep, ids, dist)
+    if !opts.rank_all {
+        return rank(&cands, top, ids, dist);
+    }
+    let mut out = rank(&cands, cands.len(), ids, dist);
+    let mut seen: std::collections::HashSet<usize> = cands.iter().copied().collect();
+    if let Some(x) = opts.exclude {
+        seen.insert(x);
+    }
+    for leaf in leaves {
+        let rest: Vec<usize> = leaf.members.iter().copied().filter(|m| seen.insert(*m)).collect();
+        if rest.is_empty() {
+            continue;
+        }
+        let r = rank(&rest, rest.len(), ids, dist);
+        out.evals += r.evals;
+        out.order.extend(r.order);
+    }
+    out
 }
 
 /// Turns a ranking into numbered hits.
@@ -357,6 +376,24 @@ mod tests {
             assert_eq!(r.order.len(), top.min(n - 1));
             assert!(r.order.iter().all(|&(m, _)| Some(m) != exclude));
         }
+    }
+
+    #[test]
+    fn rank_all_pages_on_leaf_by_leaf() {
+        let members = vec![vec![0, 1], vec![5, 6], vec![2, 3, 4]];
+        let paths: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+        let ls = leaves(&members, &paths);
+        let ids = ids(7);
+        let d = [0.9, 0.8, 0.1, 0.3, 0.2, 0.5, 0.4];
+        // K = 3 tops the reached leaf (0, 1; 1 excluded) up with leaf b;
+        // leaf c follows, ranked within itself, though nearer.
+        let opts = QueryOptions { top: 3, exclude: Some(1), rank_all: true, ..Default::default() };
+        let r = rank_leaves(&ls, 1, &opts, &ids, &mut |m, _| Some(d[m]));
+        let order: Vec<usize> = r.order.iter().map(|&(m, _)| m).collect();
+        assert_eq!(order, vec![6, 5, 0, 2, 4, 3]);
+        assert_eq!(r.candidates, 3);
+        let user = rank_leaves(&ls, 1, &QueryOptions { rank_all: false, ..opts }, &ids, &mut |m, _| Some(d[m]));
+        assert_eq!(user.order[..], r.order[..3]);
     }
 
     #[test]

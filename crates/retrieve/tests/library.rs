@@ -63,6 +63,12 @@ fn top_up_always_gives_k_results_and_never_the_query() {
             assert!(res.hits.windows(2).all(|w| (w[0].distance, &w[0].id) <= (w[1].distance, &w[1].id)));
             assert_eq!(res.hits.iter().map(|h| h.rank).collect::<Vec<_>>(), (1..=res.hits.len()).collect::<Vec<_>>());
             assert!(res.descent_evals > 0 && res.evals == res.descent_evals + res.candidates);
+            // Paging on lists the whole library once, starting with the answer.
+            let all = lib.query_id(q, &QueryOptions { top, rank_all: true, ..Default::default() });
+            assert_eq!(all.hits[..res.hits.len()], res.hits[..]);
+            let mut listed: Vec<usize> = all.hits.iter().map(|h| h.index).collect();
+            listed.sort();
+            assert_eq!(listed, (0..n).filter(|&m| m != q).collect::<Vec<_>>());
         }
     }
 }

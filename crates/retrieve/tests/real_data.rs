@@ -109,9 +109,10 @@ fn bandai_tree_against_brute_force() {
     let lib = retrieve::Library::load(&built.index).unwrap();
     let loo = eval::leave_one_out(&lib, &retrieve::QueryOptions::default(), false);
     eprintln!(
-        "bandai tree ({} leaves): mAP {:.4} P@10 {:.4} 1-NN {:.4}, {:.1} evals/query; brute: mAP {:.4} P@10 {:.4} 1-NN {:.4}, {:.1} evals/query; top-10 overlap {:.4}",
+        "bandai tree ({} leaves): mAP {:.4} (returned only {:.4}) P@10 {:.4} 1-NN {:.4}, {:.1} evals/query; brute: mAP {:.4} P@10 {:.4} 1-NN {:.4}, {:.1} evals/query; top-10 overlap {:.4}",
         lib.tree.leaves().len(),
         loo.tree.map,
+        loo.tree.map_returned,
         loo.tree.p_at_10,
         loo.tree.nn1_accuracy,
         loo.tree.distance_evals_per_query,
