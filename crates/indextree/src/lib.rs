@@ -76,23 +76,31 @@
 //!
 //! ## On real data
 //!
-//! bandai-namco-1 (174 clips), default matrices, leave-one-out descent with
-//! beam 1 (`examples/real_study.rs`); "evals" counts the query's distances
-//! to samples on its path plus to the members of the reached leaf (brute
+//! bandai-namco-1 (174 clips), matrices from the stages' library defaults
+//! (figures of 13 Dec 2026; they move a little as the feature and
+//! key-frame stages change), leave-one-out descent with beam 1
+//! (`examples/real_study.rs`). "evals" counts the query's distances to the
+//! samples on its path plus to the members of the reached leaf (brute
 //! force: 173); "hit" is the share of queries whose leaf holds another clip
 //! of the same label:
 //!
-//! | nn options | root children | leaves | depth | leaf purity | evals | hit |
+//! | options | root children | leaves | depth | leaf purity | evals | hit |
 //! |---|---|---|---|---|---|---|
-//! | both + spanning (default) | 17 | 38 | 5 | 0.62 | 80.9 | 0.78 |
-//! | both + all-pairs | 10 | 33 | 4 | 0.55 | 46.9 | 0.44 |
-//! | any + either | 0 (one leaf) | 1 | 0 | 0.17 | 173 | — |
+//! | both + spanning (default) | 18 | 44 | 4 | 0.63 | 74.0 | 0.78 |
+//! | both + all-pairs | 10 | 36 | 5 | 0.51 | 65.7 | 0.71 |
+//! | any + either α_max | 0 (one leaf) | 1 | 0 | 0.17 | 173 | — |
+//! | default + `min_child` 3 | 13 | 28 | 5 | 0.54 | 68.7 | 0.82 |
+//! | default + `min_child` 5 | 7 | 13 | 3 | 0.48 | 56.9 | 0.90 |
+//! | default + `min_child` 10 | 4 | 7 | 3 | 0.36 | 56.4 | 0.95 |
 //!
-//! With the default options, s/k trade evaluations for hits: s = 1, k = 1:
-//! 38.8 evals, 0.75 hit; s = 2, k = 3: 63.9, 0.69; s = 3, k = 3 (default):
-//! 80.9, 0.78; s = 3, k = 5: 84.6, 0.74; s = 5, k = 5: 109.6, 0.83.
-//! `min_leaf` barely matters here (4: 41 leaves; 10: 38; 20: 37), since
-//! §4.1 already yields small clusters.
+//! With the default options, s and k trade evaluations for hits: s = 1,
+//! k = 1: 32.8 evals, 0.72 hit; s = 2, k = 3: 54.8, 0.66; s = 3, k = 3
+//! (default): 74.0, 0.78; s = 3, k = 5: 81.4, 0.81; s = 5, k = 5: 102.0,
+//! 0.82. `min_leaf` barely matters here (4: 48 leaves; 10: 44; 20: 41),
+//! because §4.1 already yields small clusters. On uniform-noise synthetic
+//! classes (`examples/tree_bench.rs`) the faithful build fragments badly —
+//! 77 leaves for 250 motions, ~80 % of the library sampled at the root —
+//! while `min_child` 5 halves the evaluations.
 //!
 //! ```
 //! use indextree::{build, BuildOptions};

@@ -58,23 +58,26 @@
 //! ## Effect of the choices on real data
 //!
 //! bandai-namco-1 (174 clips, 10 main contents), matrices from the
-//! project's stages with default parameters (ACE key-frames, elastic
-//! match); clusters of the whole library and their label purity (share of
-//! each cluster's majority label; one cluster = 0.17). `tests/real_data.rs`
-//! prints these figures:
+//! project's stages with their library defaults (ACE key-frames, elastic
+//! match; figures of 13 Dec 2026 — they move a little whenever the feature
+//! or key-frame stages change); clusters of the whole library and their
+//! label purity (share of each cluster's majority label; one cluster =
+//! 0.17). `tests/real_data.rs` prints the per-level figures:
 //!
 //! | level | both + spanning | both + all-pairs | any + either α_max |
 //! |---|---|---|---|
-//! | L1 | 17 clusters, 0.48 | 10, 0.31 | 1, 0.17 |
-//! | L2 | 21, 0.37 | 17, 0.34 | 1, 0.17 |
-//! | L3 | 13, 0.35 | 7, 0.26 | 1, 0.17 |
-//! | L4 | 16, 0.33 | 10, 0.28 | 1, 0.17 |
-//! | L5 | 9, 0.22 | 8, 0.21 | 1, 0.17 |
-//! | body | 13, 0.40 | 9, 0.35 | 1, 0.17 |
+//! | L1 | 18 clusters, purity 0.49 | 10, 0.29 | 1, 0.17 |
+//! | L2 | 22, 0.36 | 20, 0.34 | 1, 0.17 |
+//! | L3 | 19, 0.34 | 16, 0.29 | 1, 0.17 |
+//! | L4 | 11, 0.28 | 5, 0.21 | 1, 0.17 |
+//! | L5 | 12, 0.25 | 11, 0.25 | 1, 0.17 |
+//! | body | 9, 0.25 | 6, 0.21 | 1, 0.17 |
 //!
 //! The "any" reading merges the whole library into one cluster on every
 //! level, with either α_max, so the defaults are "both" and "spanning" (the
 //! purest partition, and the one that prunes: see the indextree docs).
+//! "All pairs" makes α_max grow with the cluster, so clusters keep
+//! absorbing neighbours: fewer, less pure clusters.
 //!
 //! ```
 //! use nncluster::{nn_cluster, NnOptions};
