@@ -4,6 +4,7 @@
 #                                                          ▶ keyframes-ce.jsonl (CE, for the §6.1 counts)
 #   keyframes ─ elastic ─▶ dist-L1.csv … dist-L5.csv, dist-body.csv          (elastic match, Eq. 6–8)
 #                        ▶ dist-body-nc.csv, dist-body-nn.csv, dist-body-dtw.csv (Fig. 7 baselines)
+#   dist-body.csv ─ nncluster ─▶ clusters.json   (the §4.1 clustering on its own, to inspect)
 #   dist-*.csv ─ indextree ─▶ index.json ─ retrieve eval ─▶ metrics.json, pr.csv, pr.svg
 #                                        ─ retrieve render ─▶ result.svg, strip.svg
 #
@@ -46,6 +47,7 @@ PARSE_OPTS ?=
 KEYFRAME_OPTS ?=
 ELASTIC_OPTS ?=
 INDEX_OPTS ?=
+CLUSTER_OPTS ?=
 EVAL_OPTS ?=
 RENDER_OPTS ?=
 
@@ -65,7 +67,7 @@ s=$$(date +%s.%N); $(2); e=$$(date +%s.%N); mkdir -p '$(TIMES)'; echo "$$s $$e" 
 endef
 
 .PHONY: all index matrices pictures clean
-all: $(OUT)/metrics.json $(OUT)/result.svg $(OUT)/strip.svg
+all: $(OUT)/metrics.json $(OUT)/result.svg $(OUT)/strip.svg $(OUT)/clusters.json
 index: $(OUT)/index.json
 matrices: $(MATRICES) $(BASELINE_MATRICES)
 pictures: $(OUT)/result.svg $(OUT)/strip.svg
@@ -101,6 +103,11 @@ $(OUT)/dist-body-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/elast
 	'$(BIN)/elastic' matrix --level body --metric $* $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@'
 
+# indextree runs the same clustering level by level; this is the flat
+# full-body partition, for a look at what the NN rule makes of the library.
+$(OUT)/clusters.json: $(OUT)/dist-body.csv $(BIN)/nncluster
+	'$(BIN)/nncluster' $(CLUSTER_OPTS) -o '$@' '$<'
+
 $(OUT)/index.json: $(MATRICES) $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/indextree
 	$(call timed,indextree,'$(BIN)/indextree' build $(INDEX_OPTS) --motions '$(OUT)/motions.jsonl' \
 	  --keyframes '$(OUT)/keyframes.jsonl' --dist-dir '$(OUT)' -o '$@')
@@ -135,7 +142,7 @@ $(OUT)/strip.svg: $(QUERY) $(OUT)/index.json $(BIN)/retrieve
 
 # Removes only what this Makefile makes, never the folder itself.
 clean:
-	rm -f $(addprefix '$(OUT)'/,motions.jsonl keyframes.jsonl keyframes-ce.jsonl index.json build_s.txt \
+	rm -f $(addprefix '$(OUT)'/,motions.jsonl keyframes.jsonl keyframes-ce.jsonl index.json build_s.txt clusters.json \
 	  metrics.json pr.csv pr.svg result.svg strip.svg) $(MATRICES) $(BASELINE_MATRICES) \
 	  $(addsuffix .params.json,$(MATRICES) $(BASELINE_MATRICES))
 	rm -rf '$(TIMES)'

@@ -137,6 +137,23 @@ fn distance_matrices_are_square_over_the_library() {
 }
 
 #[test]
+fn clusters_json_partitions_the_library() {
+    let p = pipeline();
+    let ids: BTreeSet<String> = ids_of(&read_jsonl(&p.out.join("motions.jsonl"))).into_iter().collect();
+    let c = read_json(&p.out.join("clusters.json"));
+    assert!(num(&c, "j_nn").is_finite());
+    let mut seen = BTreeSet::new();
+    for cluster in c["clusters"].as_array().expect("clusters is an array") {
+        let members = cluster.as_array().expect("a cluster is an array of ids");
+        assert!(!members.is_empty());
+        for m in members {
+            assert!(seen.insert(m.as_str().expect("id").to_string()), "{m} in two clusters");
+        }
+    }
+    assert_eq!(seen, ids, "every motion in exactly one cluster");
+}
+
+#[test]
 fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
     let p = pipeline();
     let index = read_json(&p.out.join("index.json"));
