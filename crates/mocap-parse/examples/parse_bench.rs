@@ -91,7 +91,8 @@ fn main() {
         };
         items.push(Item { path, text, asf });
     }
-    let mb = |sel: &dyn Fn(&Item) -> bool| items.iter().filter(|i| sel(i)).map(|i| i.text.len()).sum::<usize>() as f64 / 1e6;
+    let mb =
+        |sel: &dyn Fn(&Item) -> bool| items.iter().filter(|i| sel(i)).map(|i| i.text.len()).sum::<usize>() as f64 / 1e6;
     println!(
         "parse_bench: {} files, {:.1} MB ({:.1} MB BVH, {:.1} MB AMC), {} threads",
         items.len(),

@@ -162,7 +162,9 @@ fn s(tok: &[u8]) -> String {
 fn number(path: &Path, line: usize, tok: Option<&[u8]>, what: &str) -> Result<f64, ParseError> {
     match tok {
         None => Err(ParseError::syntax(path, line, format!("expected {what}, found the end of the line"))),
-        Some(t) => scan_number(t, 0).map(|(v, _)| v).map_err(|f| ParseError::syntax(path, line, format!("expected {what}, found {f}"))),
+        Some(t) => scan_number(t, 0)
+            .map(|(v, _)| v)
+            .map_err(|f| ParseError::syntax(path, line, format!("expected {what}, found {f}"))),
     }
 }
 
@@ -184,7 +186,9 @@ fn axis_quat(axis: usize, rad: f64) -> DQuat {
 
 /// Parses an Euler order like `XYZ` (any case) into axis indices.
 fn euler_order(path: &Path, line: usize, tok: Option<&[u8]>) -> Result<[usize; 3], ParseError> {
-    let bad = || ParseError::syntax(path, line, format!("expected an axis order like XYZ, found '{}'", s(tok.unwrap_or(b""))));
+    let bad = || {
+        ParseError::syntax(path, line, format!("expected an axis order like XYZ, found '{}'", s(tok.unwrap_or(b""))))
+    };
     let t = tok.ok_or_else(bad)?;
     if t.len() != 3 {
         return Err(bad());
@@ -312,7 +316,8 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
                 b"order" => {
                     root_order.clear();
                     for t in toks {
-                        let d = Dof::parse(t).ok_or_else(|| err(ln, format!("unknown root order channel '{}'", s(t))))?;
+                        let d =
+                            Dof::parse(t).ok_or_else(|| err(ln, format!("unknown root order channel '{}'", s(t))))?;
                         if root_order.contains(&d) {
                             return Err(err(ln, format!("root order lists '{}' twice", s(t))));
                         }
@@ -328,7 +333,14 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
                 if !in_bone {
                     if key == b"begin" {
                         in_bone = true;
-                        raw.push(RawBone { name: None, direction: None, length: None, axis: None, dof: Vec::new(), line: ln });
+                        raw.push(RawBone {
+                            name: None,
+                            direction: None,
+                            length: None,
+                            axis: None,
+                            dof: Vec::new(),
+                            line: ln,
+                        });
                         continue;
                     }
                     return Err(err(ln, format!("expected 'begin' in :bonedata, found '{}'", s(first))));
@@ -354,7 +366,9 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
                         for t in toks {
                             match Dof::parse(t) {
                                 Some(d) if d.is_rotation() && !b.dof.contains(&d) => b.dof.push(d),
-                                Some(d) if d.is_rotation() => return Err(err(ln, format!("dof '{}' listed twice", s(t)))),
+                                Some(d) if d.is_rotation() => {
+                                    return Err(err(ln, format!("dof '{}' listed twice", s(t))))
+                                }
                                 _ => {
                                     return Err(err(
                                         ln,
@@ -431,7 +445,11 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
             root_seen = true;
             None
         } else {
-            Some(*index.get(&s(parent)).ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", s(parent))))?)
+            Some(
+                *index
+                    .get(&s(parent))
+                    .ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", s(parent))))?,
+            )
         };
         for c in children {
             let ci = *index.get(&s(c)).ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", s(c))))?;
@@ -493,7 +511,8 @@ pub fn find_asf(amc_path: &Path) -> Option<PathBuf> {
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("asf")) && p.is_file())
         .collect();
-    let by_stem = |want: &str| asfs.iter().find(|p| p.file_stem().is_some_and(|s| s.to_string_lossy() == want)).cloned();
+    let by_stem =
+        |want: &str| asfs.iter().find(|p| p.file_stem().is_some_and(|s| s.to_string_lossy() == want)).cloned();
     let fields: Vec<&str> = stem.split('_').collect();
     for k in (1..=fields.len()).rev() {
         if let Some(p) = by_stem(&fields[..k].join("_")) {
@@ -514,11 +533,17 @@ struct Layout {
 }
 
 fn layout(asf: &Asf) -> Layout {
-    let mut joints =
-        vec![Joint { name: "root".into(), parent: None, offset: DVec3::ZERO, end_site: false }];
+    let mut joints = vec![Joint { name: "root".into(), parent: None, offset: DVec3::ZERO, end_site: false }];
     let mut bone_joint = vec![usize::MAX; asf.bones.len()];
     // Depth first in :hierarchy order: parents precede children.
-    fn visit(asf: &Asf, b: usize, parent_joint: usize, offset: DVec3, joints: &mut Vec<Joint>, bone_joint: &mut [usize]) {
+    fn visit(
+        asf: &Asf,
+        b: usize,
+        parent_joint: usize,
+        offset: DVec3,
+        joints: &mut Vec<Joint>,
+        bone_joint: &mut [usize],
+    ) {
         let bone = &asf.bones[b];
         joints.push(Joint { name: bone.name.clone(), parent: Some(parent_joint), offset, end_site: false });
         let me = joints.len() - 1;
@@ -593,10 +618,8 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                         local_rot: &mut Vec<DQuat>,
                         local_trans: &mut Vec<DVec3>|
      -> Result<(), ParseError> {
-        let missing: Vec<&str> = (0..nslots)
-            .filter(|&sl| !seen[sl] && start[sl + 1] > start[sl])
-            .map(slot_name)
-            .collect();
+        let missing: Vec<&str> =
+            (0..nslots).filter(|&sl| !seen[sl] && start[sl + 1] > start[sl]).map(slot_name).collect();
         if !missing.is_empty() {
             return Err(err(line, format!("frame {no} lacks bone(s): {}", missing.join(", "))));
         }

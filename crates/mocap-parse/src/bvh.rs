@@ -192,7 +192,10 @@ pub(crate) fn scan_number(b: &[u8], i: usize) -> Result<(f64, usize), String> {
         _ => {
             // scan_f64 refuses numbers beyond the f64 range; say so.
             let end = b[i..].iter().position(|c| c.is_ascii_whitespace()).map_or(b.len(), |k| i + k);
-            let huge = std::str::from_utf8(&b[i..end]).ok().and_then(|t| t.parse::<f64>().ok()).is_some_and(|v| v.is_infinite());
+            let huge = std::str::from_utf8(&b[i..end])
+                .ok()
+                .and_then(|t| t.parse::<f64>().ok())
+                .is_some_and(|v| v.is_infinite());
             let is_word = b[i..end].iter().any(|c| c.is_ascii_alphabetic() && (c | 0x20) != b'e');
             if huge && !is_word {
                 Err(format!("{} (out of the f64 range)", found(i)))
@@ -204,8 +207,8 @@ pub(crate) fn scan_number(b: &[u8], i: usize) -> Result<(f64, usize), String> {
 }
 
 const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19,
-    1e20, 1e21, 1e22,
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
 ];
 
 /// Scans a decimal floating-point number (`[+-]digits[.digits][(e|E)[+-]digits]`,
@@ -327,7 +330,11 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
             return Err(ParseError::syntax(
                 c.path,
                 c.line,
-                if joints.is_empty() { "file ends inside HIERARCHY: no ROOT" } else { "file ends inside HIERARCHY: missing MOTION" },
+                if joints.is_empty() {
+                    "file ends inside HIERARCHY: no ROOT"
+                } else {
+                    "file ends inside HIERARCHY: missing MOTION"
+                },
             ));
         };
         let at = |msg: String| ParseError::syntax(c.path, line, msg);
@@ -351,7 +358,11 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
                     return Err(at("a second ROOT: only one skeleton per file is supported".into()));
                 }
                 if !is_root && open.is_empty() {
-                    return Err(at(if joints.is_empty() { "JOINT before ROOT".into() } else { "JOINT outside any joint".into() }));
+                    return Err(at(if joints.is_empty() {
+                        "JOINT before ROOT".into()
+                    } else {
+                        "JOINT outside any joint".into()
+                    }));
                 }
                 if let Some(&p) = open.last() {
                     if joints[p].end_site {
@@ -366,7 +377,12 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
                 if name.is_empty() {
                     return Err(at("joint without a name".into()));
                 }
-                joints.push(Joint { name: name_of(name), parent: open.last().copied(), offset: DVec3::ZERO, end_site: false });
+                joints.push(Joint {
+                    name: name_of(name),
+                    parent: open.last().copied(),
+                    offset: DVec3::ZERO,
+                    end_site: false,
+                });
                 channels.push(Vec::new());
                 if brace {
                     open.push(joints.len() - 1);
@@ -471,7 +487,11 @@ fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
     let frames_line = c.line;
     let lower = tok.to_ascii_lowercase();
     let Some(rest) = lower.strip_prefix(b"frames") else {
-        return Err(ParseError::syntax(c.path, c.line.max(line), format!("expected 'Frames:', found '{}'", name_of(tok))));
+        return Err(ParseError::syntax(
+            c.path,
+            c.line.max(line),
+            format!("expected 'Frames:', found '{}'", name_of(tok)),
+        ));
     };
     let frames = if rest == b":" || rest.is_empty() {
         if rest.is_empty() {
@@ -522,8 +542,14 @@ fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
 enum Op {
     /// Start joint `j`: reset rotation to identity, translation to offset.
     Joint(usize),
-    Rot { axis: u8, col: usize },
-    Pos { axis: u8, col: usize },
+    Rot {
+        axis: u8,
+        col: usize,
+    },
+    Pos {
+        axis: u8,
+        col: usize,
+    },
 }
 
 fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
@@ -574,7 +600,9 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
             return Err(ParseError::syntax(
                 c.path,
                 line,
-                format!("file ends after {f} frame rows, but 'Frames: {frames}' (line {header_line}) promises {frames}"),
+                format!(
+                    "file ends after {f} frame rows, but 'Frames: {frames}' (line {header_line}) promises {frames}"
+                ),
             ));
         }
         let mut k = 0usize;
@@ -632,13 +660,7 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
             format!("more frame rows than 'Frames: {frames}' (line {header_line}) declares"),
         ));
     }
-    let clip = Clip {
-        skeleton: Skeleton { joints: h.joints },
-        fps: 1.0 / frame_time,
-        frames,
-        local_rot,
-        local_trans,
-    };
+    let clip = Clip { skeleton: Skeleton { joints: h.joints }, fps: 1.0 / frame_time, frames, local_rot, local_trans };
     Ok(Bvh { clip, channels: h.channels, frame_time })
 }
 
@@ -711,10 +733,33 @@ mod tests {
     #[test]
     fn scan_f64_equals_std_parse() {
         let cases = [
-            "0", "-0", "1", "-1.5", "+2.25", "1e5", "1E-5", "-5.51765e-07", "1.87007e-05", "123456789012345678901234",
-            "0.1", "0.3", "3.141592653589793", "1e-320", "4.9e-324", "1.7976931348623157e308", "9007199254740993",
-            "0.000000000000000000000000001", "123.456e-3", "1.", ".5", "7.62852e-016", "-1.6201e-014",
-            "2.2250738585072014e-308", "1e22", "1e23", "8.98455",
+            "0",
+            "-0",
+            "1",
+            "-1.5",
+            "+2.25",
+            "1e5",
+            "1E-5",
+            "-5.51765e-07",
+            "1.87007e-05",
+            "123456789012345678901234",
+            "0.1",
+            "0.3",
+            "3.141592653589793",
+            "1e-320",
+            "4.9e-324",
+            "1.7976931348623157e308",
+            "9007199254740993",
+            "0.000000000000000000000000001",
+            "123.456e-3",
+            "1.",
+            ".5",
+            "7.62852e-016",
+            "-1.6201e-014",
+            "2.2250738585072014e-308",
+            "1e22",
+            "1e23",
+            "8.98455",
         ];
         for s in cases {
             let (v, end) = scan_f64(s.as_bytes(), 0).unwrap_or_else(|| panic!("{s}"));
@@ -825,7 +870,8 @@ mod tests {
 
     #[test]
     fn hierarchy_errors_name_the_line() {
-        let (l, m) = err_line("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation\nJOINT B\n{\n}\n}\nMOTION\n");
+        let (l, m) =
+            err_line("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation\nJOINT B\n{\n}\n}\nMOTION\n");
         assert_eq!(l, 5, "{m}");
         let (l, m) = err_line("HIERARCHY\nROOT A\n{\nOFFSET 0 zero 0\n}\nMOTION\n");
         assert_eq!(l, 4, "{m}");

@@ -49,7 +49,12 @@ fn check_rigid(path: &Path, clip: &Clip, fk: &Fk, offset_joints: &[bool]) {
             );
             if offset_joints[j] {
                 let o = joint.offset.length();
-                assert!((d - o).abs() <= 1e-6 * o.max(1e-3), "{} frame {f} joint {}: {d} vs offset {o}", path.display(), joint.name);
+                assert!(
+                    (d - o).abs() <= 1e-6 * o.max(1e-3),
+                    "{} frame {f} joint {}: {d} vs offset {o}",
+                    path.display(),
+                    joint.name
+                );
             }
         }
     }
@@ -90,7 +95,13 @@ fn every_real_file_parses_and_bones_keep_their_lengths() {
                     for c in clip.skeleton.children(b) {
                         for f in [0, clip.frames / 2, clip.frames - 1] {
                             let d = (fk.pos(f, c) - fk.pos(f, b)).length();
-                            assert!(rel(d, bone.length) < 1e-6, "{} bone {}: {d} vs {}", path.display(), bone.name, bone.length);
+                            assert!(
+                                rel(d, bone.length) < 1e-6,
+                                "{} bone {}: {d} vs {}",
+                                path.display(),
+                                bone.name,
+                                bone.length
+                            );
                         }
                     }
                 }
@@ -228,7 +239,10 @@ fn amc_positions_equal_a_hand_computation() {
     let asf_text = String::from_utf8_lossy(&std::fs::read(&asf_path).unwrap()).into_owned();
     // Naive ASF reading: name → (direction, length, axis angles).
     let bone = |name: &str| {
-        let block = asf_text.split("begin").find(|b| b.contains(&format!("name {name}\n")) || b.contains(&format!("name {name}\r"))).unwrap();
+        let block = asf_text
+            .split("begin")
+            .find(|b| b.contains(&format!("name {name}\n")) || b.contains(&format!("name {name}\r")))
+            .unwrap();
         let field = |k: &str| -> Vec<f64> {
             let line = block.lines().find(|l| l.trim_start().starts_with(k)).unwrap();
             line.split_whitespace().skip(1).take(3).map(|v| v.parse().unwrap()).collect()
@@ -281,7 +295,8 @@ const BVH_HEAD: &str = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xp
 const ROW: &str = "0 90 0 1 2 3 4 5 6";
 
 const ASF: &str = ":version 1.10\n:name t\n:units\n  mass 1.0\n  length 0.45\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n:bonedata\n  begin\n    id 1\n    name lfemur\n    direction 0 -1 0\n    length 7\n    axis 0 0 20 XYZ\n    dof rx ry rz\n    limits (-160.0 20.0)\n           (-70.0 70.0)\n           (-60.0 70.0)\n  end\n:hierarchy\n  begin\n    root lfemur\n  end\n";
-const AMC_OK: &str = ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nlfemur 1 2 3\n2\nroot 0 0 0 0 0 0\nlfemur 1 2 3\n";
+const AMC_OK: &str =
+    ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nlfemur 1 2 3\n2\nroot 0 0 0 0 0 0\nlfemur 1 2 3\n";
 
 /// (file name, content, expected line, a word the message must contain).
 fn corpus() -> Vec<(&'static str, String, usize, &'static str)> {
@@ -290,9 +305,24 @@ fn corpus() -> Vec<(&'static str, String, usize, &'static str)> {
         ("empty.bvh", String::new(), 1, "HIERARCHY"),
         ("truncated_header.bvh", "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0".into(), 4, "OFFSET"),
         ("missing_motion.bvh", BVH_HEAD.into(), 16, "MOTION"),
-        ("wrong_channel_count.bvh", BVH_HEAD.replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 4 Zrotation Xrotation Yrotation"), 9, "CHANNELS 4"),
-        ("unknown_channel.bvh", BVH_HEAD.replace("Xrotation Yrotation\n\t\tEnd", "Wrotation Yrotation\n\t\tEnd"), 9, "Wrotation"),
-        ("text_in_offset.bvh", BVH_HEAD.replace("OFFSET 0 -10 0\n\t\tCHANNELS", "OFFSET 0 ten 0\n\t\tCHANNELS"), 8, "'ten'"),
+        (
+            "wrong_channel_count.bvh",
+            BVH_HEAD.replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 4 Zrotation Xrotation Yrotation"),
+            9,
+            "CHANNELS 4",
+        ),
+        (
+            "unknown_channel.bvh",
+            BVH_HEAD.replace("Xrotation Yrotation\n\t\tEnd", "Wrotation Yrotation\n\t\tEnd"),
+            9,
+            "Wrotation",
+        ),
+        (
+            "text_in_offset.bvh",
+            BVH_HEAD.replace("OFFSET 0 -10 0\n\t\tCHANNELS", "OFFSET 0 ten 0\n\t\tCHANNELS"),
+            8,
+            "'ten'",
+        ),
         ("unbalanced_brace.bvh", format!("{BVH_HEAD}}}\nMOTION\n"), 16, "'}'"),
         ("zero_frames.bvh", motion("0", ""), 17, "zero frames"),
         ("bad_frame_time.bvh", motion("1", ROW).replace("0.033333", "fast"), 18, "'fast'"),
@@ -305,12 +335,27 @@ fn corpus() -> Vec<(&'static str, String, usize, &'static str)> {
         ("short_row.bvh", motion("2", &format!("{ROW}\n0 90 0 1 2 3 4 5\n")), 20, "short row"),
         ("long_row.bvh", motion("1", &format!("{ROW} 7\n")), 19, "more than the 9"),
         ("crlf_short_row.bvh", motion("2", &format!("{ROW}\n0 90 0 1 2\n")).replace('\n', "\r\n"), 20, "short row"),
-        ("unknown_bone.amc", AMC_OK.replace("2\nroot 0 0 0 0 0 0\nlfemur", "2\nroot 0 0 0 0 0 0\nrfemur"), 8, "unknown bone 'rfemur'"),
+        (
+            "unknown_bone.amc",
+            AMC_OK.replace("2\nroot 0 0 0 0 0 0\nlfemur", "2\nroot 0 0 0 0 0 0\nrfemur"),
+            8,
+            "unknown bone 'rfemur'",
+        ),
         ("missing_frame_number.amc", AMC_OK.replace("\n2\n", "\n3\n"), 6, "missing frame"),
         ("zero_frames.amc", ":FULLY-SPECIFIED\n:DEGREES\n".into(), 2, "zero frames"),
         ("short_bone_line.amc", AMC_OK.replace("lfemur 1 2 3\n2", "lfemur 1 2\n2"), 5, "lfemur"),
-        ("text_in_amc.amc", AMC_OK.replace("root 0 0 0 0 0 0\nlfemur 1 2 3\n2", "root 0 0 zero 0 0 0\nlfemur 1 2 3\n2"), 4, "'zero'"),
-        ("truncated_frame.amc", AMC_OK.replace("2\nroot 0 0 0 0 0 0\nlfemur 1 2 3\n", "2\nroot 0 0 0 0 0 0\n"), 6, "lacks bone"),
+        (
+            "text_in_amc.amc",
+            AMC_OK.replace("root 0 0 0 0 0 0\nlfemur 1 2 3\n2", "root 0 0 zero 0 0 0\nlfemur 1 2 3\n2"),
+            4,
+            "'zero'",
+        ),
+        (
+            "truncated_frame.amc",
+            AMC_OK.replace("2\nroot 0 0 0 0 0 0\nlfemur 1 2 3\n", "2\nroot 0 0 0 0 0 0\n"),
+            6,
+            "lacks bone",
+        ),
         ("data_before_frame.amc", "root 0 0 0 0 0 0\n1\n".into(), 1, "before the first frame"),
     ]
 }
@@ -318,7 +363,12 @@ fn corpus() -> Vec<(&'static str, String, usize, &'static str)> {
 /// ASF cases: (asf content, expected line in the ASF, word).
 fn asf_corpus() -> Vec<(&'static str, String, usize, &'static str)> {
     vec![
-        ("no_root.asf", ASF.replace(":root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n", ""), 22, ":root"),
+        (
+            "no_root.asf",
+            ASF.replace(":root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n", ""),
+            22,
+            ":root",
+        ),
         ("hierarchy_without_root.asf", ASF.replace("root lfemur", "lfemur"), 24, "root"),
         ("bad_angle_unit.asf", ASF.replace("angle deg", "angle gradians"), 6, "bad units"),
         ("bad_length_unit.asf", ASF.replace("length 0.45", "length 0"), 5, "bad units"),

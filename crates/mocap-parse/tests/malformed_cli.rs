@@ -23,7 +23,11 @@ fn corpus() -> Vec<(&'static str, String, usize)> {
         ("empty.bvh", String::new(), 1),
         ("truncated_header.bvh", "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0".into(), 4),
         ("missing_motion.bvh", HEAD.into(), 16),
-        ("wrong_channel_count.bvh", HEAD.replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 4 Zrotation Xrotation Yrotation"), 9),
+        (
+            "wrong_channel_count.bvh",
+            HEAD.replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 4 Zrotation Xrotation Yrotation"),
+            9,
+        ),
         ("text_in_offset.bvh", HEAD.replace("OFFSET 0 -10 0\n\t\tCHANNELS", "OFFSET 0 ten 0\n\t\tCHANNELS"), 8),
         ("zero_frames.bvh", motion("0", ""), 17),
         ("text_in_row.bvh", motion("2", &format!("{ROW}\n0 90 0 x 2 3 4 5 6\n")), 20),
