@@ -265,6 +265,36 @@ fn a_malformed_query_file_exits_2_naming_file_and_line() {
     assert!(err.contains("broken.bvh"), "names the file: {err}");
     assert!(err.contains(&format!("{}", bad_line + 1)), "names line {}: {err}", bad_line + 1);
     assert!(!err.contains("panicked"), "{err}");
+    // A malformed motions.jsonl as the query (--motion).
+    let jl = dir.join("query.jsonl");
+    std::fs::write(&jl, "{\"id\": \"x\", \"fps\": 30,\n").unwrap();
+    let out = run(Command::new(bin("retrieve")).arg("query").arg("--index").arg(&index).arg("--motion").arg(&jl));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(err.contains("query.jsonl:1"), "names file and line: {err}");
+}
+
+#[test]
+fn a_library_member_queried_by_id_is_left_out_of_its_results() {
+    let p = pipeline();
+    let ids = ids_of(&read_jsonl(&p.out.join("motions.jsonl")));
+    let index = p.out.join("index.json");
+    for id in [&ids[0], &ids[ids.len() / 2]] {
+        for mode in [&["--brute"][..], &[][..]] {
+            let out = run_ok(
+                Command::new(bin("retrieve"))
+                    .args(["query", "--top", "1000", "--id", id.as_str()])
+                    .args(mode)
+                    .arg("--index")
+                    .arg(&index),
+            );
+            let text = String::from_utf8_lossy(&out.stdout);
+            let got: Vec<&str> = text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap()).collect();
+            assert!(!got.contains(&id.as_str()), "{id} {mode:?} is among its own results");
+            assert_eq!(got.len(), ids.len() - 1, "{id} {mode:?}: every other motion, topped up");
+            assert_eq!(got.iter().collect::<BTreeSet<_>>().len(), got.len(), "{id} {mode:?}: no repeats");
+        }
+    }
 }
 
 #[test]
