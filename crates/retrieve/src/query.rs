@@ -131,7 +131,7 @@ impl PartialEq for Entry<'_> {
 impl Eq for Entry<'_> {}
 impl PartialOrd for Entry<'_> {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.key_cmp(o))
+        Some(self.cmp(o))
     }
 }
 impl Ord for Entry<'_> {

@@ -194,3 +194,35 @@ fn render_draws_the_query_and_its_results() {
     assert!(svg.starts_with("<svg") && svg.contains("key-frames"));
     fails_with(&retrieve(&["render", "--id", id, "-o", "-"]), 2, "--index");
 }
+
+#[test]
+fn broken_libraries_are_exit_2_naming_the_file() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let src = f.built.index.parent().unwrap();
+    for name in ["motions.jsonl", "keyframes.jsonl"] {
+        std::fs::copy(src.join(name), dir.path().join(name)).unwrap();
+    }
+    let index = dir.path().join("index.json");
+    let id = &f.built.motions[0].id;
+    // Malformed JSON.
+    std::fs::write(&index, "{\n  \"ids\": [\n").unwrap();
+    fails_with(&retrieve(&["query", "--index", s(&index), "--id", id]), 2, "index.json");
+    // An index listing a motion the motions file lacks.
+    let mut tree: Value = serde_json::from_slice(&std::fs::read(&f.built.index).unwrap()).unwrap();
+    tree["ids"][0] = Value::from("ghost.bvh");
+    std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
+    fails_with(&retrieve(&["query", "--index", s(&index), "--id", &f.built.motions[1].id]), 2, "ghost.bvh");
+    // A key-frame line that does not parse.
+    std::fs::copy(&f.built.index, &index).unwrap();
+    let mut kf = std::fs::read_to_string(dir.path().join("keyframes.jsonl")).unwrap();
+    kf.push_str("{\"id\": 3}\n");
+    std::fs::write(dir.path().join("keyframes.jsonl"), kf).unwrap();
+    let line = f.built.motions.len() + 1;
+    fails_with(&retrieve(&["eval", "--index", s(&index), "-o", "-"]), 2, &format!("keyframes.jsonl:{line}:"));
+    // A build-time file that holds no number.
+    std::fs::copy(src.join("keyframes.jsonl"), dir.path().join("keyframes.jsonl")).unwrap();
+    std::fs::write(dir.path().join("t.txt"), "soon\n").unwrap();
+    let out = retrieve(&["eval", "--index", s(&index), "--build-time", s(&dir.path().join("t.txt")), "-o", "-"]);
+    fails_with(&out, 2, "t.txt:1:");
+}
