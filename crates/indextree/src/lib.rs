@@ -328,8 +328,7 @@ pub fn build(
         if members.len() < opts.min_leaf.max(2) {
             continue;
         }
-        for li in first..5 {
-            let m = &levels[li];
+        for (li, m) in levels.iter().enumerate().skip(first) {
             let sub = m.submatrix(&members);
             let mut clusters = nn_cluster(members.len(), &sub, &opts.nn).clusters;
             if opts.min_child > 0 {
@@ -516,6 +515,8 @@ impl IndexTree {
         let beam = beam.max(1);
         let k = k.max(1);
         let mut cache: BTreeMap<(Level, usize), f64> = BTreeMap::new();
+        // Every (level, motion) is measured once, so `evals` is the number of
+        // dist() calls even if a motion were sampled at two nodes.
         let mut measure = |l: Level, m: usize| *cache.entry((l, m)).or_insert_with(|| dist(l, m));
         let mut voted: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
         // (score, node), in beam order.
@@ -555,7 +556,6 @@ impl IndexTree {
             let order = voted.get(&nd).unwrap_or(&node.children);
             stack.extend(order.iter().rev());
         }
-        drop(measure);
         Descent { leaves, evals: cache.len(), reached }
     }
 }

@@ -28,7 +28,7 @@ enum Cmd {
     /// Build index.json from the per-level distance matrices.
     ///
     /// Example: indextree build --motions motions.jsonl --keyframes keyframes.jsonl --dist-dir out -o out/index.json
-    Build(BuildArgs),
+    Build(Box<BuildArgs>),
     /// Print depth, node count, leaf sizes, sample counts and leaf label purity.
     ///
     /// Example: indextree show index.json; indextree show --dot index.json | dot -Tsvg > tree.svg
@@ -114,7 +114,7 @@ struct IdLabel {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     run("indextree", || match cli.cmd {
-        Cmd::Build(a) => do_build(a),
+        Cmd::Build(a) => do_build(*a),
         Cmd::Show(a) => do_show(a),
     })
 }

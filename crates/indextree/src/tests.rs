@@ -5,7 +5,9 @@ use motion_model::rng::SplitMix64;
 /// motions of the same branch close on that level (noise < 10), branches
 /// 100 apart. Returns ids, labels (the level-1 branch), matrices and the
 /// per-level coordinates.
-fn synthetic(per_leaf: usize, branching: [usize; 5], seed: u64) -> (Vec<String>, Vec<Option<String>>, [DistMatrix; 5], Vec<[f64; 5]>) {
+type Synthetic = (Vec<String>, Vec<Option<String>>, [DistMatrix; 5], Vec<[f64; 5]>);
+
+fn synthetic(per_leaf: usize, branching: [usize; 5], seed: u64) -> Synthetic {
     let mut rng = SplitMix64::new(seed);
     let mut coords: Vec<[f64; 5]> = Vec::new();
     let mut labels = Vec::new();
@@ -96,7 +98,7 @@ fn the_tree_follows_the_hierarchy_level_by_level() {
             let m = &tree.nodes[c].members;
             assert!(m.iter().all(|&i| branch(&coords, i, level.index()) == branch(&coords, m[0], level.index())), "child {c} mixes {level}");
             // Levels strictly increase down a path.
-            assert!(tree.nodes[c].level.map_or(true, |l| l > level));
+            assert!(!matches!(tree.nodes[c].level, Some(l) if l <= level));
             assert_eq!(tree.nodes[c].depth, node.depth + 1);
         }
     }
