@@ -7,8 +7,9 @@
 //! cells per distance (the elastic match's D_L and D_R share one table of
 //! frame distances). Every pair i < j of the library is compared, as a
 //! distance matrix does: on key-frames (full body and level 3) and, to show
-//! the kernel on long sequences, on all frames of 16 clips. Times are the
-//! fastest of several runs.
+//! the kernel on long sequences, on all frames of 16 clips. Wall times are
+//! the fastest of several runs; on a shared machine the CPU-seconds of a
+//! serial pass (Linux /proc) are the steadier per-core figure.
 //!
 //! ```text
 //! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1
@@ -70,31 +71,36 @@ fn main() {
             pairs.len(),
             cells
         );
-        let mut dtw_times = (0.0, 0.0);
+        let mut dtw_times = (0.0, 0.0, 0.0);
         for metric in [Metric::Elastic, Metric::Dtw] {
             let p = MatchParams { metric, ..base.clone() };
             let run = || -> (f64, f64) { best_of(|| pairs.par_iter().map(|&(i, j)| distance(&seqs[i], &seqs[j], &p)).sum::<f64>()) };
             let (t1, _) = one.install(run);
             let (tn, _) = run();
+            let cpu = cpu_time_per_pass(|| pairs.iter().map(|&(i, j)| distance(&seqs[i], &seqs[j], &p)).sum::<f64>());
             println!(
-                "  {metric:>7}: 1 thread {:.3e} cells/s ({:.3} s)   {threads} threads {:.3e} cells/s ({:.3} s, ×{:.2})",
+                "  {metric:>7}: 1 thread {:.3e} cells/s ({:.3} s){}   {threads} threads {:.3e} cells/s ({:.3} s, ×{:.2})",
                 cells / t1,
                 t1,
+                cpu.map_or(String::new(), |c| format!(", {:.3e} cells per CPU-second", cells / c)),
                 cells / tn,
                 tn,
                 t1 / tn
             );
             if metric == Metric::Dtw {
-                dtw_times = (t1, tn);
+                dtw_times = (t1, tn, cpu.unwrap_or(f64::NAN));
             }
         }
         if python {
             match time_dtai(&seqs) {
-                Some((s1, sn)) => println!(
-                    "  dtaidistance 2.5.1 C: 1 thread {:.3e} cells/s ({s1:.3} s)   parallel {:.3e} cells/s ({sn:.3} s)   → elastic DTW is ×{:.1} (1 thread), ×{:.1} (all)",
+                Some((s1, sn, sc)) => println!(
+                    "  dtaidistance 2.5.1 C: 1 thread {:.3e} cells/s ({s1:.3} s), {:.3e} cells per CPU-second   parallel {:.3e} cells/s ({sn:.3} s)\n  \
+                     → elastic's DTW is ×{:.1} dtaidistance (1 thread, wall), ×{:.1} (per CPU-second), ×{:.1} (all threads)",
                     cells / s1,
+                    cells / sc,
                     cells / sn,
                     s1 / dtw_times.0,
+                    sc / dtw_times.2,
                     sn / dtw_times.1
                 ),
                 None => println!("  dtaidistance: timing failed"),
@@ -122,6 +128,29 @@ fn best_of(mut f: impl FnMut() -> f64) -> (f64, f64) {
     (best, sum)
 }
 
+/// CPU seconds of this thread (Linux: /proc/thread-self/stat, 100 ticks
+/// per second), which a loaded machine does not inflate as it does wall time.
+fn thread_cpu() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// CPU time of one serial pass on this thread, over ≥ 2 CPU-seconds.
+fn cpu_time_per_pass(mut f: impl FnMut() -> f64) -> Option<f64> {
+    let c0 = thread_cpu()?;
+    let mut reps = 0;
+    let mut sink = 0.0;
+    while reps < 3 || thread_cpu()? - c0 < 2.0 {
+        sink += f();
+        reps += 1;
+    }
+    std::hint::black_box(sink);
+    Some((thread_cpu()? - c0) / reps as f64)
+}
+
 fn python_dtai() -> bool {
     Command::new("python3")
         .args(["-c", "import dtaidistance.dtw_ndim"])
@@ -133,7 +162,7 @@ fn python_dtai() -> bool {
 
 /// Times dtaidistance's C DTW on the same sequences (the f32 values the
 /// Rust side uses, widened to f64) over the same pairs i < j.
-fn time_dtai(seqs: &[Seq]) -> Option<(f64, f64)> {
+fn time_dtai(seqs: &[Seq]) -> Option<(f64, f64, f64)> {
     let data: Vec<Vec<Vec<f32>>> = seqs.iter().map(|s| (0..s.len()).map(|i| s.row(i).to_vec()).collect()).collect();
     let script = r#"
 import json, sys, time
@@ -149,7 +178,14 @@ def timed(parallel):
         best = min(best, time.perf_counter() - t)
         reps += 1
     return best
-print(timed(False), timed(True))
+def cpu(reps=0):
+    # CPU-seconds of this thread per serial pass, as on the Rust side.
+    c0 = time.thread_time()
+    while reps < 3 or time.thread_time() - c0 < 2.0:
+        dtw_ndim.distance_matrix(series, use_c=True, parallel=False, compact=True)
+        reps += 1
+    return (time.thread_time() - c0) / reps
+print(timed(False), timed(True), cpu())
 "#;
     let mut child = Command::new("python3")
         .args(["-c", script])
@@ -162,5 +198,5 @@ print(timed(False), timed(True))
     let out = child.wait_with_output().ok()?;
     let text = String::from_utf8(out.stdout).ok()?;
     let mut it = text.split_whitespace().filter_map(|x| x.parse::<f64>().ok());
-    Some((it.next()?, it.next()?))
+    Some((it.next()?, it.next()?, it.next()?))
 }
