@@ -11,7 +11,8 @@
 //! threaded and on all rayon threads, plus the same with forward kinematics.
 //! On a shared machine wall time also counts other jobs' time slices, so the
 //! single-thread figure is also given per CPU-second of the benchmark's own
-//! thread (Linux schedstat).
+//! thread (Linux schedstat), and a baseline (counting newlines) shows how
+//! fast the machine walks bytes at all.
 
 use mocap_parse::{asf, bvh, forward_kinematics, Clip};
 use rayon::prelude::*;
@@ -102,6 +103,14 @@ fn main() {
         rayon::current_num_threads()
     );
     let passes = 3;
+    // Calibration: how fast this machine merely walks the bytes. On a
+    // shared or throttled machine every figure below scales with it.
+    let (t1, c1) = best_of(passes, || items.iter().map(|i| i.text.iter().filter(|&&c| c == b'\n').count()).sum());
+    println!(
+        "baseline: counting newlines  single thread {:7.1} MB/s ({:7.1} MB per CPU-second)",
+        mb(&|_| true) / t1,
+        mb(&|_| true) / c1
+    );
     for (label, sel) in [("bvh", Some(false)), ("amc", Some(true)), ("all", None)] {
         let subset: Vec<&Item> = items.iter().filter(|i| sel.is_none_or(|amc| i.asf.is_some() == amc)).collect();
         if subset.is_empty() {
