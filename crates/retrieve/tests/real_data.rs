@@ -170,4 +170,17 @@ fn hdm05_cross_actor_retrieval() {
     let s = eval::evaluate_matrix(&m, &labels);
     eprintln!("hdm05 elastic: mAP {:.4} P@10 {:.4} 1-NN {:.4} (chance mAP ≈ {:.4})", s.map, s.p_at_10, s.nn1_accuracy, chance_map(&labels));
     assert!(s.map > 2.0 * chance_map(&labels));
+    // A library file given as a query file is parsed and key-framed exactly
+    // as the library was: it finds itself at distance 0.
+    let tmp = tempfile::tempdir().unwrap();
+    let sample: Vec<Motion> = motions.iter().step_by(12).cloned().collect();
+    let built = common::build(tmp.path(), sample, &indextree::BuildOptions::default());
+    let lib = retrieve::Library::load(&built.index).unwrap();
+    for m in built.motions.iter().take(4) {
+        let path = PathBuf::from(m.source.as_deref().unwrap());
+        let (_, kf, seqs) = lib.prepare_file(&path, &Default::default()).unwrap();
+        assert_eq!(kf.keyframes, built.keyframes[lib.position(&m.id).unwrap()].keyframes, "{}", m.id);
+        let res = lib.query(&seqs, &retrieve::QueryOptions { top: 1, ..Default::default() });
+        assert_eq!((res.hits[0].id.as_str(), res.hits[0].distance), (m.id.as_str(), 0.0));
+    }
 }

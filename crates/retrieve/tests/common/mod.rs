@@ -83,7 +83,10 @@ pub fn build(dir: &Path, motions: Vec<Motion>, opts: &BuildOptions) -> Built {
     let mut tree = indextree::build(ids, labels, &levels, Some(&body), opts).expect("tree");
     tree.settings.motions = "motions.jsonl".into();
     tree.settings.keyframes = "keyframes.jsonl".into();
-    tree.settings.keyframe_params = serde_json::to_value(&kp).unwrap();
+    // As the indextree binary records them: the params of the first
+    // key-frame record (resolved on that motion; a motion-scope request is
+    // resolved again on each query).
+    tree.settings.keyframe_params = kfs[0].params.clone();
     for sel in LevelSel::ALL {
         tree.settings.match_params.insert(sel.name().into(), serde_json::to_value(&mp).unwrap());
     }
