@@ -423,3 +423,55 @@ fn min_child_gives_children_of_at_least_that_size() {
     assert!(tree.nodes[0].children.len() <= faithful.nodes[0].children.len());
     assert!(tree.nodes[0].children.len() >= 3);
 }
+
+/// §5 walked by hand: at each node sort the samples by distance (then
+/// motion), take k, count per child, highest count wins, ties by the
+/// smaller voter sum, then the nearer nearest sample, then child order.
+fn reference_walk(tree: &IndexTree, k: usize, exclude: Option<usize>, d: &dyn Fn(Level, usize) -> f64) -> (usize, usize) {
+    let mut node = 0;
+    let mut evals = 0;
+    while let Some(level) = tree.nodes[node].level {
+        let mut voters: Vec<(f64, usize, usize)> =
+            tree.nodes[node].samples.iter().filter(|s| Some(s.motion) != exclude).map(|s| (d(level, s.motion), s.motion, s.child)).collect();
+        evals += voters.len();
+        let nearest = |c: usize| voters.iter().filter(|v| v.2 == c).map(|v| v.0).fold(f64::INFINITY, f64::min);
+        let near: Vec<f64> = tree.nodes[node].children.iter().map(|&c| nearest(c)).collect();
+        voters.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap().then(a.1.cmp(&b.1)));
+        let mut best: Option<(usize, f64, f64, usize)> = None;
+        for (pos, &c) in tree.nodes[node].children.iter().enumerate() {
+            let mine: Vec<f64> = voters.iter().take(k).filter(|v| v.2 == c).map(|v| v.0).collect();
+            let cand = (mine.len(), mine.iter().sum::<f64>(), near[pos], c);
+            let better = match best {
+                None => true,
+                Some(b) => cand.0 > b.0 || (cand.0 == b.0 && (cand.1 < b.1 || (cand.1 == b.1 && cand.2 < b.2))),
+            };
+            if better {
+                best = Some(cand);
+            }
+        }
+        node = best.unwrap().3;
+    }
+    (node, evals)
+}
+
+#[test]
+fn descend_matches_a_reference_walk() {
+    let mut rng = SplitMix64::new(31);
+    for seed in 0..4 {
+        let (ids, labels, mats, coords) = synthetic(4, [3, 2, 1, 2, 1], 40 + seed);
+        let n = ids.len();
+        let tree = build(ids, labels, &mats, None, &BuildOptions { s: 2, min_leaf: 4, ..Default::default() }).unwrap();
+        for _ in 0..30 {
+            // Queries near a random motion, so votes are close contests.
+            let at = rng.below(n);
+            let q: [f64; 5] = std::array::from_fn(|l| coords[at][l] + rng.range(-8.0, 8.0));
+            let d = |l: Level, m: usize| (q[l.index()] - coords[m][l.index()]).abs();
+            for k in [1, 2, 3, 5] {
+                let exclude = if k % 2 == 0 { Some(at) } else { None };
+                let got = tree.descend(k, 1, exclude, &mut |l, m| d(l, m));
+                let (leaf, evals) = reference_walk(&tree, k, exclude, &d);
+                assert_eq!((got.reached[0], got.evals), (leaf, evals), "k {k}");
+            }
+        }
+    }
+}
