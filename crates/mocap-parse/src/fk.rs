@@ -1,6 +1,12 @@
 //! Forward kinematics over the common clip model, dispatch on the file
 //! extension, and the FK positions CSV of DESIGN.md.
 //!
+//! A clip is already the paper's motion description (Liu et al. 2003, §3,
+//! Eq. 1): root translation, root orientation and each joint's rotation
+//! relative to its parent, per frame. FK turns it into world positions and
+//! orientations, from which the canonical joints' rotations are composed
+//! (parent⁻¹ · child world orientation) and positions can be checked.
+//!
 //! FK follows the convention of [`crate::skeleton`]:
 //! `world_rot[j] = world_rot[p] · local_rot[j]`,
 //! `world_pos[j] = world_pos[p] + world_rot[p] · local_trans[j]`, the root
