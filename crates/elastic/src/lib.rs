@@ -84,8 +84,27 @@
 //! are ≥ 0, so a row minimum above the best distance so far ends a match
 //! without changing any ranking ([`distance_bounded`], [`rank`]); DTW
 //! crosses every row too and abandons the same way. D_L and D_R share one
-//! table of frame distances. The boundary rows are computed in f64 by both
-//! implementations, so the fast path always picks the reference's b and e.
+//! table of frame distances. Both implementations place b and e by the
+//! kernel's f32 frame distances, so the fast path always takes the
+//! reference's boundaries (real data: largest difference fast vs f64
+//! reference 1e-7 relative).
+//!
+//! Measured with `cargo run --release -p elastic --example cells_bench --
+//! $MOCAP_DATA/bandai-namco-1` (cell = one frame pair; 174 clips, all
+//! 15 051 pairs; a 2-core AMD EPYC family 23 model 1 (Zen 1) at 2 GHz shared
+//! with other builds, so per CPU-second):
+//!
+//! | features | elastic | DTW | dtaidistance 2.5.1 C DTW |
+//! |---|---|---|---|
+//! | body (51 dims), 16.5 key-frames | 7.2e7 | 7.8e7 | 2.1e7 (ours ×3.7) |
+//! | L3 (15 dims), 18.7 key-frames | 1.2e8 | 1.3e8 | 6.5e7 (×2.0) |
+//! | body, all frames (144) | 1.0e8 | 9.5e7 | 2.2e7 (×4.3) |
+//!
+//! The kernel alone runs at ~1.9e8 cells per CPU-second at 51 dimensions.
+//! Zen 1 splits every 256-bit operation in two, so one subtraction and one
+//! FMA per dimension bound it near 3e8 cells/s at 2 GHz: the 5e8 target
+//! of the issue needs a full-width AVX2 core. (dtaidistance itself runs at
+//! a third of the 6e7 quoted for it on this machine.)
 //!
 //! ```
 //! use elastic::{distance, MatchParams, Metric, Seq};
