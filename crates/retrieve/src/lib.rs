@@ -9,8 +9,13 @@
 //! L1…L5 and for the full body with the match parameters recorded in the
 //! index ([`elastic::prepare`]), so a query costs only distances.
 //!
-//! A query motion is key-framed exactly as the library was (the
-//! `keyframe_params` of the index), then [`query`]:
+//! A query motion is key-framed exactly as the library was: with the
+//! `keyframe_params` the index records ([`keyframe::extract`]; a per-motion
+//! threshold is resolved on the query itself, as it was on every library
+//! motion; a library-wide one uses the recorded resolved thresholds). Its
+//! features must have the library's dimensions (else exit 2, naming the
+//! query). A library file given as a query finds itself at distance 0
+//! (tested on HDM05). Then [`query`]:
 //!
 //! 1. **Classification down the tree** (§5 steps 1–3): at each inner node,
 //!    the query's sequence of that node's level is matched (elastic match,
@@ -49,7 +54,10 @@
 //! See [`eval`]: leave-one-out mAP, P@10, 1-NN accuracy, 11-point
 //! interpolated precision–recall, time and distance evaluations per query,
 //! for the tree and brute force, other metrics from their distance matrices,
-//! and the ACE-vs-CE key-frame counts of §6.1.
+//! and the ACE-vs-CE key-frame counts of §6.1. The tree is scored on the
+//! list a user paging through its answer would see (its candidates, then
+//! the other leaves in the descent's order); `map_returned` is the strict
+//! figure on the candidates alone.
 //!
 //! # Example
 //!
@@ -223,13 +231,23 @@ impl Library {
             };
             params.push(p);
         }
+        // A big library takes a while: show it (hidden off-terminal).
+        let pb = (motions.len() > 2000).then(|| motion_model::cli::progress(motions.len() as u64, "sequences"));
         let seqs: Vec<QuerySeqs> = motions
             .par_iter()
             .zip(kfs.par_iter())
-            .map(|(m, k)| QuerySeqs {
-                seqs: LevelSel::ALL.iter().map(|&sel| elastic::prepare(m, k, sel, &params[sel_index(sel)])).collect(),
+            .map(|(m, k)| {
+                if let Some(pb) = &pb {
+                    pb.inc(1);
+                }
+                QuerySeqs {
+                    seqs: LevelSel::ALL.iter().map(|&sel| elastic::prepare(m, k, sel, &params[sel_index(sel)])).collect(),
+                }
             })
             .collect();
+        if let Some(pb) = pb {
+            pb.finish_and_clear();
+        }
         let ids = tree.ids.clone();
         let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
         let mut leaf_of = vec![String::new(); ids.len()];
