@@ -77,7 +77,11 @@
 //! level, with either α_max, so the defaults are "both" and "spanning" (the
 //! purest partition, and the one that prunes: see the indextree docs).
 //! "All pairs" makes α_max grow with the cluster, so clusters keep
-//! absorbing neighbours: fewer, less pure clusters.
+//! absorbing neighbours: fewer, less pure clusters. Step 4 alone gives 32,
+//! 41, 38, 27 and 32 clusters on L1–L5. The synchronous iteration is not
+//! what makes "any" collapse: a sequential one (one merge per pass, the
+//! least γ first), tried on the same matrices, ends with exactly the same
+//! cluster counts and purities for "both" and again one cluster for "any".
 //!
 //! ```
 //! use nncluster::{nn_cluster, NnOptions};
