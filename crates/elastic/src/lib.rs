@@ -433,6 +433,9 @@ mod tests {
         let js = serde_json::to_string(&s).unwrap();
         assert!(js.contains(r#""level":"body""#) && js.contains(r#""metric":"dtw""#), "{js}");
         assert_eq!(serde_json::from_str::<Sidecar>(&js).unwrap(), s);
+        // indextree copies the sidecar verbatim and retrieve reads it as
+        // MatchParams: the extra "level" must be ignored.
+        assert_eq!(serde_json::from_str::<MatchParams>(&js).unwrap(), s.params);
         for m in Metric::ALL {
             assert_eq!(m.name().parse::<Metric>().unwrap(), m);
             assert_eq!(serde_json::to_value(m).unwrap(), m.name());
