@@ -143,6 +143,13 @@ impl Asf {
     pub fn bone_index(&self, name: &str) -> Option<usize> {
         self.bones.iter().position(|b| b.name == name)
     }
+
+    /// Metres per file unit under the CMU reading of `:units length`
+    /// (`value / length` is inches): 0.0254 / 0.45 ≈ 0.0564 for CMU and
+    /// HDM05. Informational; nothing in the crate scales by it.
+    pub fn metres_per_unit(&self) -> f64 {
+        0.0254 / self.length_unit
+    }
 }
 
 /// Lines of a byte buffer with their 1-based numbers, `\r` stripped.
@@ -570,6 +577,20 @@ pub fn read_amc(path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
 }
 
 /// Parses AMC text against `asf`; `path` names the file in errors.
+///
+/// ```
+/// use mocap_parse::asf::{parse_amc, parse_asf};
+/// use std::path::Path;
+/// let asf = parse_asf(b":units\n angle deg\n:root\n order TX TY TZ RX RY RZ\n axis XYZ\n\
+///     :bonedata\n begin\n name femur\n direction 0 -1 0\n length 4\n axis 0 0 0 XYZ\n dof rx\n end\n\
+///     :hierarchy\n begin\n root femur\n end\n", Path::new("s.asf")).unwrap();
+/// let clip = parse_amc(b"1\nroot 0 10 0 0 0 0\nfemur 90\n", Path::new("s.amc"), &asf, 120.0).unwrap();
+/// let fk = mocap_parse::forward_kinematics(&clip);
+/// // Joints: root, femur (at the root), femur_End; rx 90° swings the
+/// // 4-unit bone from -y to -z.
+/// let tip = fk.pos(0, 2);
+/// assert!((tip - glam::DVec3::new(0.0, 10.0, -4.0)).length() < 1e-12);
+/// ```
 pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
     let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
     if !(fps.is_finite() && fps > 0.0) {
@@ -819,6 +840,7 @@ mod tests {
     fn asf_fields_and_layout() {
         let a = asf();
         assert_eq!(a.length_unit, 0.45);
+        assert!((a.metres_per_unit() - 0.056_444).abs() < 1e-6);
         assert!(a.degrees);
         assert_eq!(a.bones[0].direction, DVec3::new(0.0, -1.0, 0.0));
         assert_eq!(a.bones[1].dof, vec![Dof::Rx, Dof::Rz]);
