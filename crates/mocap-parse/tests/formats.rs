@@ -499,3 +499,28 @@ fn truncated_and_mutated_files_never_panic() {
         }
     }
 }
+
+#[test]
+fn asf_length_unit_reading_gives_human_sizes() {
+    // Under the documented reading (file value / `length` = inches), thighs
+    // are 0.3–0.55 m and a walker's pelvis 0.7–1.2 m above the floor.
+    let Some(data) = data_dir() else { return };
+    for asf in [
+        "cmu-asf-amc/02.asf",
+        "cmu-asf-amc/09.asf",
+        "hdm05-train/HDM_bd.asf",
+        "hdm05-train/HDM_bk.asf",
+        "hdm05-train/HDM_dg.asf",
+    ] {
+        let a = mocap_parse::read_asf(&data.join(asf)).unwrap();
+        let femur = a.bones[a.bone_index("lfemur").unwrap()].length * a.metres_per_unit();
+        assert!((0.3..0.55).contains(&femur), "{asf}: femur {femur} m");
+    }
+    let p = data.join("cmu-asf-amc/02_01.amc");
+    let clip = read_clip(&p, None, None).unwrap();
+    let a = mocap_parse::read_asf(&data.join("cmu-asf-amc/02.asf")).unwrap();
+    let fk = forward_kinematics(&clip);
+    let lowest = (0..clip.n_joints()).map(|j| fk.pos(0, j).y).fold(f64::INFINITY, f64::min);
+    let pelvis = (fk.pos(0, 0).y - lowest) * a.metres_per_unit();
+    assert!((0.7..1.2).contains(&pelvis), "pelvis {pelvis} m above the feet");
+}
