@@ -701,6 +701,26 @@ mod tests {
     }
 
     #[test]
+    fn keyframe_counts_by_hand() {
+        let rec = |id: &str, n: usize| {
+            let keyframes = LevelSel::ALL.iter().map(|&s| (s, (0..n).collect())).collect();
+            KeyframeRecord { id: id.into(), method: "x".into(), keyframes, params: serde_json::Value::Null, meta: BTreeMap::new() }
+        };
+        let ids: Vec<String> = ["w1", "w2", "bow", "run"].iter().map(|s| s.to_string()).collect();
+        let labels: Vec<Option<String>> = ["walk", "walk-back", "bow", "run"].iter().map(|s| Some(s.to_string())).collect();
+        let ace = [rec("w1", 2), rec("w2", 4), rec("bow", 9), rec("run", 3)];
+        let ce = [rec("w1", 10), rec("w2", 20), rec("bow", 1)];
+        let c = keyframe_comparison(&ids, &labels, &[100, 200, 50, 30], &ace, Some(&ce));
+        assert_eq!(c.clips, 3);
+        assert_eq!(c.mean_frames, 110.0);
+        assert_eq!(c.ace.as_ref().unwrap().body, 3.0);
+        assert_eq!(c.ace.as_ref().unwrap().levels["L4"], 3.0);
+        // CE lacks "run": the mean is over the periodic clips it has.
+        assert_eq!(c.ce.as_ref().unwrap().body, 15.0);
+        assert!(keyframe_comparison(&ids, &labels, &[1; 4], &ace, None).ce.is_none());
+    }
+
+    #[test]
     fn periodic_rule() {
         for l in ["walk", "walk-back", "run", "jogLeftCircle4StepsRstart", "sneak2StepsLStart", "dash", "hopBothLegs1hops"] {
             assert!(is_periodic(l), "{l}");
