@@ -226,3 +226,20 @@ fn broken_libraries_are_exit_2_naming_the_file() {
     let out = retrieve(&["eval", "--index", s(&index), "--build-time", s(&dir.path().join("t.txt")), "-o", "-"]);
     fails_with(&out, 2, "t.txt:1:");
 }
+
+#[test]
+fn output_bytes_do_not_depend_on_the_thread_count() {
+    let f = fixture();
+    let run = |threads: &str, args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_retrieve")).env("RAYON_NUM_THREADS", threads).args(args).output().unwrap();
+        ok(&out)
+    };
+    let id = &f.built.motions[5].id;
+    let q = ["query", "--index", s(&f.built.index), "--top", "8", "--beam", "2", "--id", id];
+    assert_eq!(run("1", &q), run("2", &q));
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
+    run("1", &["eval", "--index", s(&f.built.index), "--pr-csv", s(&a), "-o", "-"]);
+    run("2", &["eval", "--index", s(&f.built.index), "--pr-csv", s(&b), "-o", "-"]);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
