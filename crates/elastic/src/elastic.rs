@@ -74,7 +74,9 @@ impl Dp {
     /// Adds row `i` of frame distances; returns the row's minimum, a lower
     /// bound of the side's final cost (every path holds one cell per row and
     /// costs are ≥ 0).
-    fn step(&mut self, i: usize, d: &[f32], b: usize) -> f64 {
+    /// Without `track` the minimum is not needed (no bound) and is returned
+    /// as 0.
+    fn step(&mut self, i: usize, d: &[f32], b: usize, track: bool) -> f64 {
         if i == 0 {
             self.cur.fill(f64::INFINITY);
             self.cur[b + 2] = d[b] as f64;
@@ -86,12 +88,22 @@ impl Dp {
             if crate::kernel::has_avx2() {
                 // SAFETY: the CPU has AVX2. Only min, add and conversions
                 // run here, exact operations: the same bits as the plain path.
-                let lo = unsafe { dp_row_avx2(&self.prev, &mut self.cur[2..], d) };
+                let lo = unsafe {
+                    if track {
+                        dp_row_avx2::<true>(&self.prev, &mut self.cur[2..], d)
+                    } else {
+                        dp_row_avx2::<false>(&self.prev, &mut self.cur[2..], d)
+                    }
+                };
                 std::mem::swap(&mut self.prev, &mut self.cur);
                 return lo;
             }
         }
-        let lo = dp_row(&self.prev, &mut self.cur[2..], d);
+        let lo = if track {
+            dp_row::<true>(&self.prev, &mut self.cur[2..], d)
+        } else {
+            dp_row::<false>(&self.prev, &mut self.cur[2..], d)
+        };
         std::mem::swap(&mut self.prev, &mut self.cur);
         lo
     }
@@ -112,8 +124,14 @@ fn mn(a: f64, b: f64) -> f64 {
 /// leading infinite cells), returning the row's minimum. Four running
 /// minima let the loop vectorise; min is exact, so their order is free.
 #[inline(always)]
-fn dp_row(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
+fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
     let m = d.len();
+    if !TRACK {
+        for j in 0..m {
+            c[j] = d[j] as f64 + mn(mn(p[j + 2], p[j + 1]), p[j]);
+        }
+        return 0.0;
+    }
     let mut lo = [f64::INFINITY; 4];
     let mut j = 0;
     while j + 4 <= m {
@@ -135,8 +153,8 @@ fn dp_row(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn dp_row_avx2(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
-    dp_row(p, c, d)
+unsafe fn dp_row_avx2<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
+    dp_row::<TRACK>(p, c, d)
 }
 
 /// Buffers reused across the matches of one thread.
@@ -167,6 +185,7 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
     let (n, m) = (a.len, b.len);
     let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
     let lp = b.len_pad;
+    let track = bound.is_finite();
     s.dm.resize(n * lp, 0.0);
     let dm = &mut s.dm[..n * lp];
     s.left.reset(m);
@@ -183,7 +202,7 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
             bl = boundaries(m, |j| dm[j] as f64, |_| 0.0, t).0;
         }
         for i in i0..i0 + rows {
-            let lo = s.left.step(i, &dm[i * lp..i * lp + m], bl);
+            let lo = s.left.step(i, &dm[i * lp..i * lp + m], bl, track);
             if 0.5 * (lo / sl) > bound {
                 return None;
             }
@@ -202,7 +221,7 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
         for (i, c) in s.col.iter_mut().enumerate() {
             *c = dm[i * lp + j];
         }
-        let lo = s.right.step(j, &s.col, br);
+        let lo = s.right.step(j, &s.col, br, track);
         if 0.5 * (dl / sl + lo / sr) > bound {
             return None;
         }
