@@ -16,7 +16,7 @@
 //!
 //! | body part | primary | secondary (first valid wins) |
 //! |---|---|---|
-//! | Root (pelvis) | `X` = right hip → left hip | `Y` = mid-hip → root joint (if ≥ 2 % of the body size), else root → chest |
+//! | Root (pelvis) | `X` = right hip → left hip | `Y` = root → chest at the rest pose, carried by the root joint (rigid), if the rest pose stands upright or this lies within 45° of the clip's mean spine; else root → chest |
 //! | thighs, shanks | `Y` = −bone (up along the leg) | `X` = knee hinge axis, else the pelvis lateral |
 //! | Chest | `Y` = bone (chest → neck) | `X` = right → left upper arm |
 //! | upper arms | `X` = ±bone (left: +, right: −; both to the body's left in a T-pose) | `Y` = ∓ elbow hinge axis (up in a T-pose), else `Z` = chest forward |
@@ -50,12 +50,19 @@
 //! skeletons pooled) ≤ 14.3°; a plain clip average of the body axes for
 //! every part gave up to 180° on forearms and hands.
 //!
+//! The pelvis's forward tilt comes from the rest spine for the same reason:
+//! the mid-hip → root vector is rigid too but differs between skeletons by
+//! up to 29° from the actual spine, the rest spine by ≤ 11° on walking and
+//! kicking clips (≤ 28° on HDM05's crouched sneaks), and a clip's mean spine
+//! moves with bending (43° spread over HDM05 clips).
+//!
 //! A skeleton whose joints carry other local axes (`W' = W · Q_j`) gets
 //! `A' = Q_j⁻¹ · A` and the same `F` for every part with position-defined
-//! axes (tested with random `Q_j`); with one `Q` for all joints (a rest pose
-//! turned as a whole, like Bandai-Namco's along +X) also the rest parts
-//! agree (tested). Rest parts of skeletons whose rest poses differ in a
-//! twist (T-pose palms down vs forward) differ by that constant twist.
+//! axes (tested with random `Q_j`; the pelvis then falls back to the mean
+//! spine, within 1° here); with one `Q` for all joints (a rest pose turned
+//! as a whole, like Bandai-Namco's along +X) every part agrees exactly
+//! (tested). Rest parts of skeletons whose rest poses differ in a twist
+//! (T-pose palms down vs forward) differ by that constant twist.
 //!
 //! The axes are chosen so that a T-pose has every canonical rotation at
 //! identity except the feet (≈ 90°–115° about the lateral axis), and
@@ -110,7 +117,7 @@ use glam::{DMat3, DQuat, DVec3};
 use motion_model::{Level, Motion, CANON_JOINTS};
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -211,9 +218,9 @@ enum Dir {
     ShoulderLateral,
     /// Shoulder lateral × chest bone.
     ChestForward,
-    /// Mid-hip → root joint, when longer than 2 % of the body size: rigid
-    /// in the pelvis in most skeletons.
-    PelvisUp,
+    /// Root → chest at the rest pose (offsets chained, all local rotations
+    /// identity), carried by the root joint: rigid in the pelvis.
+    RestSpine,
     /// The hinge axis `(b − a) × (c − b)` of the canonical joints a, b, c
     /// (knee: hip, knee, ankle; elbow: shoulder, elbow, wrist), used in
     /// frames where the hinge is bent by more than sin⁻¹ 0.1 ≈ 6°.
@@ -259,7 +266,7 @@ const RECIPES: [Recipe; 16] = {
     }
     [
         // Root: X left (rigid: the hips), Y up.
-        r((PelvisLateral, X(1.0)), &[(PelvisUp, Y(1.0)), (Bone, Y(1.0))]),
+        r((PelvisLateral, X(1.0)), &[(RestSpine, Y(1.0)), (Bone, Y(1.0))]),
         // Thighs and shanks: Y up along the bone, X the knee axis (left).
         r((Bone, Y(-1.0)), &[(KNEE_L, X(1.0)), (PelvisLateral, X(1.0))]),
         r((Bone, Y(-1.0)), &[(KNEE_R, X(1.0)), (PelvisLateral, X(1.0))]),
@@ -426,6 +433,29 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
         }
         None
     };
+    let rest_spine = {
+        let mut v = DVec3::ZERO;
+        let mut k = Some(map.source[3]);
+        while let Some(j) = k.filter(|&j| j != map.source[0]) {
+            v += clip.skeleton.joints[j].offset;
+            k = clip.skeleton.joints[j].parent;
+        }
+        // Trusted when the rest pose is a pose (its feet → head is up, see
+        // `rest_up`), or else lies within 45° of the clip's mean spine (in
+        // the root's frame; Bandai-Namco: ≤ 1.3°); otherwise Bone takes over.
+        let mut mean = DVec3::ZERO;
+        for f in 0..n {
+            let d = canon_pos[f][3] - canon_pos[f][0];
+            if d.length() > min_bone {
+                mean += rot_all(f, map.source[0]).inverse() * d.normalize();
+            }
+        }
+        let pose_like = rest_up(&clip.skeleton, map).is_some();
+        let ok = k.is_some()
+            && v.length() > min_bone
+            && (pose_like || (mean.length() > 0.0 && v.angle_between(mean) < FRAC_PI_4));
+        if ok { v } else { DVec3::ZERO }
+    };
     // A direction in frame f with its weight (hinges: sin² of the bend).
     let dir = |f: usize, c: usize, d: Dir| -> Option<(DVec3, f64)> {
         let p = &canon_pos[f];
@@ -434,7 +464,7 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
             Dir::PelvisLateral => p[1] - p[2],
             Dir::ShoulderLateral => p[7] - p[8],
             Dir::ChestForward => (p[7] - p[8]).cross(bone(f, 3)?),
-            Dir::PelvisUp => p[0] - (p[1] + p[2]) * 0.5,
+            Dir::RestSpine => rot_all(f, map.source[0]) * rest_spine,
             Dir::Hinge(a, b, c2) => {
                 let (u, w) = (p[b] - p[a], p[c2] - p[b]);
                 let n = u.cross(w);
@@ -446,8 +476,7 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
             }
             Dir::Rest => return None,
         };
-        let min = if d == Dir::PelvisUp { 0.02 * body_size } else { min_bone };
-        (v.length() > min).then(|| (v.normalize(), 1.0))
+        (v.length() > min_bone).then(|| (v.normalize(), 1.0))
     };
 
     // A_c: the constant change from joint axes to anatomical axes.
@@ -1098,7 +1127,10 @@ mod tests {
                 }
             }
         }
-        assert!(worst < 1e-6, "max feature difference {worst}");
+        // Not exact: the original's pelvis pitch comes from its rest spine,
+        // the re-axed one's (rest pose no pose) from the clip's mean spine,
+        // which the swaying spine of this clip tilts by under a degree.
+        assert!(worst < 0.02, "max feature difference {worst}");
         // Raw parent⁻¹·child rotations would differ a lot: the test can fail.
         let raw = |fk: &Fk, f: usize| {
             let (p, c) = (clip.skeleton.index_of("LeftUpLeg").unwrap(), clip.skeleton.index_of("LeftLeg").unwrap());

@@ -239,4 +239,16 @@ fn anatomical_frames_barely_depend_on_the_clip() {
     assert!(cmu02.len() >= 2);
     let spread = frame_fix_spread(&cmu02);
     assert!(spread.iter().all(|&d| d < 5.0), "CMU 02: {spread:.1?}");
+    for actor in ["bd", "bk", "dg"] {
+        let files: Vec<PathBuf> = mocap_parse::cli::collect_inputs(&[data.join("hdm05-train")])
+            .unwrap()
+            .into_iter()
+            .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(&format!("HDM_{actor}_")))
+            .collect();
+        let spread = frame_fix_spread(&files);
+        eprintln!("HDM05 {actor}: {} clips, A_c spread {spread:.1?}", files.len());
+        // Measured: bd ≤ 0.5°, bk ≤ 10.9° (right leg), dg ≤ 11.6° (legs: the
+        // knee hinge of a clip that hardly bends a knee).
+        assert!(spread.iter().all(|&d| d < 15.0), "HDM05 {actor}: {spread:.1?}");
+    }
 }
