@@ -64,8 +64,20 @@ use std::collections::{BTreeMap, HashMap};
 pub const PR_POINTS: usize = 11;
 
 /// Label prefixes of periodic motions (lower case).
-pub const PERIODIC_PREFIXES: &[&str] =
-    &["walk", "run", "jog", "dash", "hop", "sneak", "skip", "march", "hurdle", "power-walk", "powerwalk", "stair"];
+pub const PERIODIC_PREFIXES: &[&str] = &[
+    "walk",
+    "run",
+    "jog",
+    "dash",
+    "hop",
+    "sneak",
+    "skip",
+    "march",
+    "hurdle",
+    "power-walk",
+    "powerwalk",
+    "stair",
+];
 
 /// Whether a label names a periodic (cyclic locomotion) motion.
 pub fn is_periodic(label: &str) -> bool {
@@ -124,7 +136,11 @@ pub fn pr11(rel: &[bool], total_relevant: usize) -> [f64; PR_POINTS] {
     for (i, slot) in out.iter_mut().enumerate() {
         let level = i as f64 / 10.0;
         // A tiny tolerance so that 3/10 counts as reaching recall 0.3.
-        *slot = points.iter().filter(|(r, _)| *r >= level - 1e-12).map(|&(_, p)| p).fold(0.0, f64::max);
+        *slot = points
+            .iter()
+            .filter(|(r, _)| *r >= level - 1e-12)
+            .map(|&(_, p)| p)
+            .fold(0.0, f64::max);
     }
     out
 }
@@ -184,7 +200,10 @@ pub fn queries(labels: &[Option<String>]) -> Vec<(usize, usize)> {
 /// Relevance flags of a ranking of library indices for query `q`.
 pub fn relevance(q: usize, ranking: &[usize], labels: &[Option<String>]) -> Vec<bool> {
     let want = labels[q].as_deref();
-    ranking.iter().map(|&m| m != q && want.is_some() && labels[m].as_deref() == want).collect()
+    ranking
+        .iter()
+        .map(|&m| m != q && want.is_some() && labels[m].as_deref() == want)
+        .collect()
 }
 
 /// Leave-one-out ranking of one row of a full distance matrix: every other
@@ -306,7 +325,12 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
             // abandoning) and the whole candidate list (scored). The first K
             // of the second are the first, as exact abandoning promises.
             let run = |brute: bool| {
-                let user = QueryOptions { exclude: Some(q), brute, rank_all: false, ..opts.clone() };
+                let user = QueryOptions {
+                    exclude: Some(q),
+                    brute,
+                    rank_all: false,
+                    ..opts.clone()
+                };
                 let t0 = std::time::Instant::now();
                 let top_k = lib.query_member(q, &user);
                 let ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -398,7 +422,10 @@ pub fn keyframe_counts(records: &[KeyframeRecord], ids: &[&str]) -> Option<Keyfr
         .filter(|&&s| s != LevelSel::Body)
         .map(|&s| (s.name().to_string(), mean(s)))
         .collect();
-    Some(KeyframeCounts { body: mean(LevelSel::Body), levels })
+    Some(KeyframeCounts {
+        body: mean(LevelSel::Body),
+        levels,
+    })
 }
 
 /// §6.1 on the periodic clips of a library: `ids`, `labels`, `frames` are
@@ -410,7 +437,9 @@ pub fn keyframe_comparison(
     ace: &[KeyframeRecord],
     ce: Option<&[KeyframeRecord]>,
 ) -> KeyframeComparison {
-    let periodic: Vec<usize> = (0..ids.len()).filter(|&i| labels[i].as_deref().is_some_and(is_periodic)).collect();
+    let periodic: Vec<usize> = (0..ids.len())
+        .filter(|&i| labels[i].as_deref().is_some_and(is_periodic))
+        .collect();
     let pids: Vec<&str> = periodic.iter().map(|&i| ids[i].as_str()).collect();
     let mean_frames = if periodic.is_empty() {
         0.0
@@ -418,7 +447,10 @@ pub fn keyframe_comparison(
         periodic.iter().map(|&i| frames[i] as f64).sum::<f64>() / periodic.len() as f64
     };
     KeyframeComparison {
-        rule: format!("label (lower case) starts with one of: {}", PERIODIC_PREFIXES.join(", ")),
+        rule: format!(
+            "label (lower case) starts with one of: {}",
+            PERIODIC_PREFIXES.join(", ")
+        ),
         clips: periodic.len(),
         mean_frames,
         ace: keyframe_counts(ace, &pids),
@@ -500,7 +532,10 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
     let keyframes = keyframe_comparison(lib.ids(), lib.labels(), &frames, &lib.keyframes, ce.as_deref());
     let mut settings = BTreeMap::new();
     settings.insert("top".to_string(), serde_json::json!(req.query.top));
-    settings.insert("k".to_string(), serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())));
+    settings.insert(
+        "k".to_string(),
+        serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())),
+    );
     settings.insert("beam".to_string(), serde_json::json!(req.query.beam.max(1)));
     // Brute force *is* the leave-one-out evaluation of the elastic body
     // matrix (tested equal), so `compare.elastic` is filled from it unless
@@ -508,10 +543,18 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
     if !compare.contains_key("elastic") {
         compare.insert(
             "elastic".to_string(),
-            Summary { map: loo.brute.map, p_at_10: loo.brute.p_at_10, nn1_accuracy: loo.brute.nn1_accuracy, pr11: loo.brute.pr11.clone() },
+            Summary {
+                map: loo.brute.map,
+                p_at_10: loo.brute.p_at_10,
+                nn1_accuracy: loo.brute.nn1_accuracy,
+                pr11: loo.brute.pr11.clone(),
+            },
         );
     }
-    let mut curves = vec![("tree".to_string(), loo.tree.pr11.clone()), ("brute".to_string(), loo.brute.pr11.clone())];
+    let mut curves = vec![
+        ("tree".to_string(), loo.tree.pr11.clone()),
+        ("brute".to_string(), loo.brute.pr11.clone()),
+    ];
     curves.extend(compare_curves);
     Ok(Evaluation {
         metrics: Metrics {
@@ -567,7 +610,13 @@ mod tests {
         let p = pr11(&[T, F, T, F], 3);
         let mut want = [0.0; 11];
         for (i, w) in want.iter_mut().enumerate() {
-            *w = if i <= 3 { 1.0 } else if i <= 6 { 2.0 / 3.0 } else { 0.0 };
+            *w = if i <= 3 {
+                1.0
+            } else if i <= 6 {
+                2.0 / 3.0
+            } else {
+                0.0
+            };
         }
         assert_eq!(p, want);
         // Recall 0.3 is reached exactly at 3 of 10 relevant.
@@ -580,8 +629,17 @@ mod tests {
 
     #[test]
     fn queries_skip_singletons_and_unlabelled() {
-        let labels: Vec<Option<String>> =
-            [Some("walk"), Some("run"), None, Some("walk"), Some("kick"), Some("walk")].iter().map(|l| l.map(String::from)).collect();
+        let labels: Vec<Option<String>> = [
+            Some("walk"),
+            Some("run"),
+            None,
+            Some("walk"),
+            Some("kick"),
+            Some("walk"),
+        ]
+        .iter()
+        .map(|l| l.map(String::from))
+        .collect();
         assert_eq!(queries(&labels), vec![(0, 2), (3, 2), (5, 2)]);
         assert_eq!(relevance(0, &[3, 1, 2, 5, 0], &labels), vec![T, F, F, T, F]);
     }
@@ -600,7 +658,10 @@ mod tests {
         let m = DistMatrix::square(ids, data);
         assert_eq!(matrix_ranking(&m, 1), vec![0, 2, 3]);
         // Tie 3.0 between c and d for b is broken by id.
-        let labels: Vec<Option<String>> = ["walk", "walk", "run", "run"].iter().map(|s| Some(s.to_string())).collect();
+        let labels: Vec<Option<String>> = ["walk", "walk", "run", "run"]
+            .iter()
+            .map(|s| Some(s.to_string()))
+            .collect();
         let s = evaluate_matrix(&m, &labels);
         // APs: a 1/2, b 1, c 1, d 1.
         assert!((s.map - 3.5 / 4.0).abs() < 1e-15);
@@ -629,16 +690,34 @@ mod tests {
             let exclude = if self.honour_exclude { opts.exclude } else { None };
             let row = self.m.row(q);
             let paths: Vec<String> = (0..self.leaves.len()).map(|i| i.to_string()).collect();
-            let voter = (0..row.len()).filter(|&j| Some(j) != exclude).min_by(|&a, &b| row[a].total_cmp(&row[b])).unwrap();
+            let voter = (0..row.len())
+                .filter(|&j| Some(j) != exclude)
+                .min_by(|&a, &b| row[a].total_cmp(&row[b]))
+                .unwrap();
             let mut order: Vec<usize> = (0..self.leaves.len()).collect();
             order.sort_by_key(|&l| !self.leaves[l].contains(&voter));
-            let ls: Vec<LeafRef> = order.iter().map(|&l| LeafRef { path: &paths[l], members: &self.leaves[l] }).collect();
+            let ls: Vec<LeafRef> = order
+                .iter()
+                .map(|&l| LeafRef {
+                    path: &paths[l],
+                    members: &self.leaves[l],
+                })
+                .collect();
             let reached = if opts.brute { ls.len() } else { 1 };
-            let o = QueryOptions { exclude, ..opts.clone() };
+            let o = QueryOptions {
+                exclude,
+                ..opts.clone()
+            };
             let r = query::rank_leaves(&ls, reached, &o, &self.m.cols, &mut |j, _| Some(row[j]));
             let leaf_of = vec![String::new(); row.len()];
             let hits: Vec<Hit> = query::hits(&r.order, &self.m.cols, &self.labels, &leaf_of);
-            QueryResult { hits, evals: r.evals, descent_evals: 0, reached: vec![], candidates: r.candidates }
+            QueryResult {
+                hits,
+                evals: r.evals,
+                descent_evals: 0,
+                reached: vec![],
+                candidates: r.candidates,
+            }
         }
     }
 
@@ -646,7 +725,9 @@ mod tests {
         // Two classes of 3; every motion's nearest other motion is of the
         // other class, and each motion is at distance 0 from itself.
         let ids: Vec<String> = (0..6).map(|i| format!("m{i}")).collect();
-        let labels = (0..6).map(|i| Some(if i < 3 { "a" } else { "b" }.to_string())).collect();
+        let labels = (0..6)
+            .map(|i| Some(if i < 3 { "a" } else { "b" }.to_string()))
+            .collect();
         let mut data = vec![0.0; 36];
         for i in 0..6 {
             for j in 0..6 {
@@ -661,12 +742,20 @@ mod tests {
                 };
             }
         }
-        Fake { m: DistMatrix::square(ids, data), labels, leaves: vec![vec![0, 1, 2], vec![3, 4, 5]], honour_exclude }
+        Fake {
+            m: DistMatrix::square(ids, data),
+            labels,
+            leaves: vec![vec![0, 1, 2], vec![3, 4, 5]],
+            honour_exclude,
+        }
     }
 
     #[test]
     fn leave_one_out_leaves_the_query_out() {
-        let opts = QueryOptions { top: 2, ..Default::default() };
+        let opts = QueryOptions {
+            top: 2,
+            ..Default::default()
+        };
         let honest = leave_one_out(&duplicated_library(true), &opts, false);
         // The 1-NN of every query is its twin of the other class.
         assert_eq!(honest.brute.nn1_accuracy, 0.0);
@@ -704,10 +793,19 @@ mod tests {
     fn keyframe_counts_by_hand() {
         let rec = |id: &str, n: usize| {
             let keyframes = LevelSel::ALL.iter().map(|&s| (s, (0..n).collect())).collect();
-            KeyframeRecord { id: id.into(), method: "x".into(), keyframes, params: serde_json::Value::Null, meta: BTreeMap::new() }
+            KeyframeRecord {
+                id: id.into(),
+                method: "x".into(),
+                keyframes,
+                params: serde_json::Value::Null,
+                meta: BTreeMap::new(),
+            }
         };
         let ids: Vec<String> = ["w1", "w2", "bow", "run"].iter().map(|s| s.to_string()).collect();
-        let labels: Vec<Option<String>> = ["walk", "walk-back", "bow", "run"].iter().map(|s| Some(s.to_string())).collect();
+        let labels: Vec<Option<String>> = ["walk", "walk-back", "bow", "run"]
+            .iter()
+            .map(|s| Some(s.to_string()))
+            .collect();
         let ace = [rec("w1", 2), rec("w2", 4), rec("bow", 9), rec("run", 3)];
         let ce = [rec("w1", 10), rec("w2", 20), rec("bow", 1)];
         let c = keyframe_comparison(&ids, &labels, &[100, 200, 50, 30], &ace, Some(&ce));
@@ -722,10 +820,24 @@ mod tests {
 
     #[test]
     fn periodic_rule() {
-        for l in ["walk", "walk-back", "run", "jogLeftCircle4StepsRstart", "sneak2StepsLStart", "dash", "hopBothLegs1hops"] {
+        for l in [
+            "walk",
+            "walk-back",
+            "run",
+            "jogLeftCircle4StepsRstart",
+            "sneak2StepsLStart",
+            "dash",
+            "hopBothLegs1hops",
+        ] {
             assert!(is_periodic(l), "{l}");
         }
-        for l in ["bow", "kickLFront1Reps", "squat1Reps", "rotateArmsBothBackward1Reps", "guide"] {
+        for l in [
+            "bow",
+            "kickLFront1Reps",
+            "squat1Reps",
+            "rotateArmsBothBackward1Reps",
+            "guide",
+        ] {
             assert!(!is_periodic(l), "{l}");
         }
     }

@@ -117,7 +117,10 @@ impl RetrieveError {
 
 impl From<mocap_parse::ParseError> for RetrieveError {
     fn from(e: mocap_parse::ParseError) -> Self {
-        RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() }
+        RetrieveError::Stage {
+            code: e.exit_code(),
+            msg: e.to_string(),
+        }
     }
 }
 
@@ -169,8 +172,10 @@ impl Library {
     /// relative to the index file), checks that they cover the index's ids,
     /// and prepares every sequence.
     pub fn load(index_path: &Path) -> Result<Library> {
-        let tree = IndexTree::load(index_path)
-            .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
+        let tree = IndexTree::load(index_path).map_err(|e| RetrieveError::Stage {
+            code: e.exit_code(),
+            msg: e.to_string(),
+        })?;
         let mpath = tree.resolve(index_path, &tree.settings.motions);
         let kpath = tree.resolve(index_path, &tree.settings.keyframes);
         let mut motions = Vec::new();
@@ -199,12 +204,19 @@ impl Library {
         let mut kfs = Vec::with_capacity(tree.ids.len());
         for id in &tree.ids {
             let m = m_by_id.remove(id).ok_or_else(|| {
-                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", mpath.display()))
+                RetrieveError::Input(format!(
+                    "{}: the index lists '{id}', which is not in this file",
+                    mpath.display()
+                ))
             })?;
             let k = k_by_id.remove(id).ok_or_else(|| {
-                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", kpath.display()))
+                RetrieveError::Input(format!(
+                    "{}: the index lists '{id}', which is not in this file",
+                    kpath.display()
+                ))
             })?;
-            k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
+            k.validate(m.frames)
+                .map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
             motions.push(m);
             kfs.push(k);
         }
@@ -226,7 +238,8 @@ impl Library {
         let mut params = Vec::with_capacity(6);
         for sel in LevelSel::ALL {
             let p: MatchParams = match settings.match_params.get(sel.name()) {
-                Some(v) => serde_json::from_value(v.clone()).map_err(|e| bad_settings("match_params", format!("{sel}: {e}")))?,
+                Some(v) => serde_json::from_value(v.clone())
+                    .map_err(|e| bad_settings("match_params", format!("{sel}: {e}")))?,
                 None => MatchParams::default(),
             };
             params.push(p);
@@ -241,7 +254,10 @@ impl Library {
                     pb.inc(1);
                 }
                 QuerySeqs {
-                    seqs: LevelSel::ALL.iter().map(|&sel| elastic::prepare(m, k, sel, &params[sel_index(sel)])).collect(),
+                    seqs: LevelSel::ALL
+                        .iter()
+                        .map(|&sel| elastic::prepare(m, k, sel, &params[sel_index(sel)]))
+                        .collect(),
                 }
             })
             .collect();
@@ -310,7 +326,9 @@ impl Library {
     /// features have the library's dimensions. `source` names the query in
     /// errors.
     pub fn prepare_query(&self, motion: &Motion, source: &str) -> Result<(KeyframeRecord, QuerySeqs)> {
-        motion.validate().map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
+        motion
+            .validate()
+            .map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
         if let Some(first) = self.motions.first() {
             for level in Level::ALL {
                 if motion.dims(level) != first.dims(level) {
@@ -331,12 +349,19 @@ impl Library {
     /// Sequences of a motion with given key-frames.
     pub fn seqs_of(&self, motion: &Motion, kf: &KeyframeRecord) -> QuerySeqs {
         QuerySeqs {
-            seqs: LevelSel::ALL.iter().map(|&sel| elastic::prepare(motion, kf, sel, &self.params[sel_index(sel)])).collect(),
+            seqs: LevelSel::ALL
+                .iter()
+                .map(|&sel| elastic::prepare(motion, kf, sel, &self.params[sel_index(sel)]))
+                .collect(),
         }
     }
 
     /// Parses a mocap file (BVH, ASF/AMC) and prepares it as a query.
-    pub fn prepare_file(&self, path: &Path, opts: &mocap_parse::ParseOptions) -> Result<(Motion, KeyframeRecord, QuerySeqs)> {
+    pub fn prepare_file(
+        &self,
+        path: &Path,
+        opts: &mocap_parse::ParseOptions,
+    ) -> Result<(Motion, KeyframeRecord, QuerySeqs)> {
         let motion = mocap_parse::parse_motion(path, opts)?;
         let (kf, seqs) = self.prepare_query(&motion, &path.display().to_string())?;
         Ok((motion, kf, seqs))
@@ -350,7 +375,10 @@ impl Library {
     /// Leave-one-out query by library motion `i` (excluded from votes and
     /// results whatever `opts.exclude` says).
     pub fn query_id(&self, i: usize, opts: &QueryOptions) -> QueryResult {
-        let opts = QueryOptions { exclude: Some(i), ..opts.clone() };
+        let opts = QueryOptions {
+            exclude: Some(i),
+            ..opts.clone()
+        };
         query(self, &self.seqs[i], &opts)
     }
 }
@@ -372,10 +400,15 @@ impl eval::Searcher for Library {
 /// with exact early abandoning; or, with `opts.brute`, the whole library.
 pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let body = sel_index(LevelSel::Body);
-    let mut dist = |m: usize, bound: f64| elastic::distance_bounded(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body], bound);
+    let mut dist = |m: usize, bound: f64| {
+        elastic::distance_bounded(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body], bound)
+    };
     if opts.brute {
         let all: Vec<usize> = (0..lib.len()).collect();
-        let leaf = [query::LeafRef { path: "", members: &all }];
+        let leaf = [query::LeafRef {
+            path: "",
+            members: &all,
+        }];
         let r = query::rank_leaves(&leaf, 1, opts, &lib.ids, &mut dist);
         return QueryResult {
             hits: query::hits(&r.order, &lib.ids, &lib.labels, &lib.leaf_of),
@@ -391,12 +424,19 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
         let s = level.index();
         elastic::distance(&q.seqs[s], &lib.seqs[j].seqs[s], &lib.params[s])
     });
-    let paths: Vec<&str> = descent.leaves.iter().map(|&l| lib.tree.nodes[l].path.as_str()).collect();
+    let paths: Vec<&str> = descent
+        .leaves
+        .iter()
+        .map(|&l| lib.tree.nodes[l].path.as_str())
+        .collect();
     let leaves: Vec<query::LeafRef> = descent
         .leaves
         .iter()
         .zip(&paths)
-        .map(|(&l, p)| query::LeafRef { path: p, members: &lib.tree.nodes[l].members })
+        .map(|(&l, p)| query::LeafRef {
+            path: p,
+            members: &lib.tree.nodes[l].members,
+        })
         .collect();
     let reached = descent.reached.len();
     let r = query::rank_leaves(&leaves, reached, opts, &lib.ids, &mut dist);
@@ -404,7 +444,10 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
         hits: query::hits(&r.order, &lib.ids, &lib.labels, &lib.leaf_of),
         evals: descent.evals + r.evals,
         descent_evals: descent.evals,
-        reached: paths[..reached.min(paths.len())].iter().map(|p| p.to_string()).collect(),
+        reached: paths[..reached.min(paths.len())]
+            .iter()
+            .map(|p| p.to_string())
+            .collect(),
         candidates: r.candidates,
     }
 }

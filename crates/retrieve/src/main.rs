@@ -203,7 +203,10 @@ fn main() -> ExitCode {
 }
 
 fn err(e: RetrieveError) -> CliError {
-    CliError { code: e.exit_code(), msg: e.to_string() }
+    CliError {
+        code: e.exit_code(),
+        msg: e.to_string(),
+    }
 }
 
 fn parse_options(p: &ParseArgs) -> Result<mocap_parse::ParseOptions, CliError> {
@@ -211,7 +214,12 @@ fn parse_options(p: &ParseArgs) -> Result<mocap_parse::ParseOptions, CliError> {
         Some(path) => Some(mocap_parse::Mapping::from_file(path).map_err(|e| err(e.into()))?),
         None => None,
     };
-    Ok(mocap_parse::ParseOptions { asf: p.asf.clone(), fps: p.fps, up: p.up, mapping })
+    Ok(mocap_parse::ParseOptions {
+        asf: p.asf.clone(),
+        fps: p.fps,
+        up: p.up,
+        mapping,
+    })
 }
 
 /// The query's sequences, the motion and its key-frames, and the library
@@ -254,8 +262,13 @@ enum QueryMotion {
 
 fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
     let lib = Library::load(&a.search.index).map_err(err)?;
-    let (seqs, exclude, _) =
-        resolve_query(&lib, a.source.file.as_deref(), a.source.id.as_deref(), a.source.motion.as_deref(), &a.parse)?;
+    let (seqs, exclude, _) = resolve_query(
+        &lib,
+        a.source.file.as_deref(),
+        a.source.id.as_deref(),
+        a.source.motion.as_deref(),
+        &a.parse,
+    )?;
     let opts = QueryOptions {
         top: a.top.max(1),
         k: a.search.k,
@@ -277,17 +290,25 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
         (Some(s), _) => Some(*s),
         (None, Some(p)) => {
             let text = std::fs::read_to_string(p).map_err(|e| CliError::from(motion_model::Error::io(p, e)))?;
-            let v: f64 = text
-                .trim()
-                .parse()
-                .map_err(|_| CliError::input(format!("{}:1: expected a number of seconds, got '{}'", p.display(), text.trim())))?;
+            let v: f64 = text.trim().parse().map_err(|_| {
+                CliError::input(format!(
+                    "{}:1: expected a number of seconds, got '{}'",
+                    p.display(),
+                    text.trim()
+                ))
+            })?;
             Some(v)
         }
         _ => None,
     };
     let lib = Library::load(&a.index).map_err(err)?;
     let req = EvalRequest {
-        query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, ..Default::default() },
+        query: QueryOptions {
+            top: a.top.max(1),
+            k: a.k,
+            beam: a.beam,
+            ..Default::default()
+        },
         compare: a.compare.clone(),
         ce_keyframes: a.ce_keyframes.clone(),
         build_s,
@@ -302,9 +323,17 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
         let curves: Vec<(String, Vec<(f64, f64)>)> = ev
             .curves
             .iter()
-            .map(|(n, pr)| (n.clone(), pr.iter().enumerate().map(|(i, &p)| (i as f64 / 10.0, p)).collect()))
+            .map(|(n, pr)| {
+                (
+                    n.clone(),
+                    pr.iter().enumerate().map(|(i, &p)| (i as f64 / 10.0, p)).collect(),
+                )
+            })
             .collect();
-        let title = format!("11-point interpolated precision–recall, {} queries", ev.metrics.tree.queries);
+        let title = format!(
+            "11-point interpolated precision–recall, {} queries",
+            ev.metrics.tree.queries
+        );
         let svg = retrieve::plot::pr_svg(&curves, &title);
         motion_model::io::write_with(p, |w| w.write_all(svg.as_bytes())).map_err(CliError::from)?;
     }
@@ -312,7 +341,11 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
 }
 
 /// Frames of a motion for drawing: parsed again from its source file.
-fn positions(lib: Option<&Library>, source: &Path, parse: &mocap_parse::ParseOptions) -> Result<Vec<render::Pose>, CliError> {
+fn positions(
+    lib: Option<&Library>,
+    source: &Path,
+    parse: &mocap_parse::ParseOptions,
+) -> Result<Vec<render::Pose>, CliError> {
     let mut path = source.to_path_buf();
     if !path.exists() && path.is_relative() {
         if let Some(dir) = lib.and_then(|l| l.index_path.parent()) {
@@ -329,14 +362,23 @@ fn positions(lib: Option<&Library>, source: &Path, parse: &mocap_parse::ParseOpt
 fn member_positions(lib: &Library, i: usize) -> Result<Vec<render::Pose>, CliError> {
     let m = &lib.motions[i];
     let src = m.source.as_deref().ok_or_else(|| {
-        CliError::input(format!("motion '{}' records no source file, so it cannot be drawn", m.id))
+        CliError::input(format!(
+            "motion '{}' records no source file, so it cannot be drawn",
+            m.id
+        ))
     })?;
     // An AMC carries no frame rate: reuse the one the library was parsed
     // with (its skeleton is found by mocap-parse's naming convention).
-    let is_amc = Path::new(src).extension().is_some_and(|e| e.eq_ignore_ascii_case("amc"));
+    let is_amc = Path::new(src)
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("amc"));
     // The up axis mocap-parse detected (or was told) when it built the library.
     let up = m.meta.get("up").and_then(|v| v.as_str()).and_then(|s| s.parse().ok());
-    let opts = mocap_parse::ParseOptions { fps: is_amc.then_some(m.fps), up, ..Default::default() };
+    let opts = mocap_parse::ParseOptions {
+        fps: is_amc.then_some(m.fps),
+        up,
+        ..Default::default()
+    };
     positions(Some(lib), Path::new(src), &opts)
 }
 
@@ -364,13 +406,30 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
             motion.frames,
             kf.method
         );
-        let svg = render::strip_svg(&FigureRow { title, frames, keyframes }, &ropts);
+        let svg = render::strip_svg(
+            &FigureRow {
+                title,
+                frames,
+                keyframes,
+            },
+            &ropts,
+        );
         return motion_model::io::write_with(&a.output, |w| w.write_all(svg.as_bytes())).map_err(CliError::from);
     }
-    let index = a.index.as_ref().ok_or_else(|| CliError::input("a results picture needs --index (or use --strip FILE)"))?;
+    let index = a
+        .index
+        .as_ref()
+        .ok_or_else(|| CliError::input("a results picture needs --index (or use --strip FILE)"))?;
     let lib = Library::load(index).map_err(err)?;
     let (seqs, exclude, qm) = resolve_query(&lib, a.file.as_deref(), a.id.as_deref(), None, &a.parse)?;
-    let opts = QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, brute: a.brute, exclude, rank_all: false };
+    let opts = QueryOptions {
+        top: a.top.max(1),
+        k: a.k,
+        beam: a.beam,
+        brute: a.brute,
+        exclude,
+        rank_all: false,
+    };
     let res = lib.query(&seqs, &opts);
     let mut rows = Vec::with_capacity(res.hits.len() + 1);
     match &qm {
@@ -393,7 +452,13 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
     }
     for h in &res.hits {
         rows.push(FigureRow {
-            title: format!("{}. {} — distance {:.3} ({})", h.rank, h.label.as_deref().unwrap_or("unlabelled"), h.distance, h.id),
+            title: format!(
+                "{}. {} — distance {:.3} ({})",
+                h.rank,
+                h.label.as_deref().unwrap_or("unlabelled"),
+                h.distance,
+                h.id
+            ),
             frames: member_positions(&lib, h.index)?,
             keyframes: lib.keyframes[h.index].get(body).to_vec(),
         });

@@ -36,7 +36,14 @@ pub struct QueryOptions {
 
 impl Default for QueryOptions {
     fn default() -> Self {
-        QueryOptions { top: 10, k: None, beam: 1, brute: false, exclude: None, rank_all: false }
+        QueryOptions {
+            top: 10,
+            k: None,
+            beam: 1,
+            brute: false,
+            exclude: None,
+            rank_all: false,
+        }
     }
 }
 
@@ -120,7 +127,10 @@ struct Entry<'a> {
 
 impl Entry<'_> {
     fn key_cmp(&self, other: &Self) -> Ordering {
-        self.d.total_cmp(&other.d).then_with(|| self.id.cmp(other.id)).then(self.m.cmp(&other.m))
+        self.d
+            .total_cmp(&other.d)
+            .then_with(|| self.id.cmp(other.id))
+            .then(self.m.cmp(&other.m))
     }
 }
 impl PartialEq for Entry<'_> {
@@ -159,17 +169,16 @@ fn bound_above(b: f64) -> f64 {
 /// `distance_bounded`). The bound handed over is the current K-th best once
 /// K candidates are known (infinity before), so abandoning never changes
 /// the result: the output equals sorting all exact distances.
-pub fn rank(
-    cands: &[usize],
-    keep: usize,
-    ids: &[String],
-    dist: &mut dyn FnMut(usize, f64) -> Option<f64>,
-) -> Ranked {
+pub fn rank(cands: &[usize], keep: usize, ids: &[String], dist: &mut dyn FnMut(usize, f64) -> Option<f64>) -> Ranked {
     let keep = keep.max(1);
     let mut heap: BinaryHeap<Entry> = BinaryHeap::with_capacity(keep.min(cands.len()) + 1);
     let mut evals = 0;
     for &m in cands {
-        let bound = if heap.len() >= keep { heap.peek().map_or(f64::INFINITY, |e| e.d) } else { f64::INFINITY };
+        let bound = if heap.len() >= keep {
+            heap.peek().map_or(f64::INFINITY, |e| e.d)
+        } else {
+            f64::INFINITY
+        };
         evals += 1;
         let Some(d) = dist(m, bound_above(bound)) else { continue };
         // NaN would break the order; a distance function never returns it,
@@ -186,7 +195,11 @@ pub fn rank(
         }
     }
     let order = heap.into_sorted_vec().into_iter().map(|e| (e.m, e.d)).collect();
-    Ranked { order, evals, candidates: cands.len() }
+    Ranked {
+        order,
+        evals,
+        candidates: cands.len(),
+    }
 }
 
 /// [`candidates`] then [`rank`]: the retrieval step of §5 once the descent
@@ -296,7 +309,10 @@ mod tests {
         let ids = ids(5);
         let d = [3.0, 1.0, 2.0, 1.0, f64::INFINITY];
         let r = rank(&[4, 3, 2, 1, 0], 10, &ids, &mut |m, _| Some(d[m]));
-        assert_eq!(r.order, vec![(1, 1.0), (3, 1.0), (2, 2.0), (0, 3.0), (4, f64::INFINITY)]);
+        assert_eq!(
+            r.order,
+            vec![(1, 1.0), (3, 1.0), (2, 2.0), (0, 3.0), (4, f64::INFINITY)]
+        );
         assert_eq!(r.evals, 5);
     }
 
@@ -335,7 +351,11 @@ mod tests {
     }
 
     fn leaves<'a>(members: &'a [Vec<usize>], paths: &'a [String]) -> Vec<LeafRef<'a>> {
-        members.iter().zip(paths).map(|(m, p)| LeafRef { path: p, members: m }).collect()
+        members
+            .iter()
+            .zip(paths)
+            .map(|(m, p)| LeafRef { path: p, members: m })
+            .collect()
     }
 
     #[test]
@@ -370,7 +390,11 @@ mod tests {
             let ls = leaves(&members, &paths);
             let exclude = Some(rng.below(n));
             let top = 1 + rng.below(n);
-            let opts = QueryOptions { top, exclude, ..Default::default() };
+            let opts = QueryOptions {
+                top,
+                exclude,
+                ..Default::default()
+            };
             let d: Vec<f64> = (0..n).map(|_| rng.f64()).collect();
             let r = rank_leaves(&ls, 1, &opts, &ids, &mut |m, _| Some(d[m]));
             assert_eq!(r.order.len(), top.min(n - 1));
@@ -387,12 +411,26 @@ mod tests {
         let d = [0.9, 0.8, 0.1, 0.3, 0.2, 0.5, 0.4];
         // K = 3 tops the reached leaf (0, 1; 1 excluded) up with leaf b;
         // leaf c follows, ranked within itself, though nearer.
-        let opts = QueryOptions { top: 3, exclude: Some(1), rank_all: true, ..Default::default() };
+        let opts = QueryOptions {
+            top: 3,
+            exclude: Some(1),
+            rank_all: true,
+            ..Default::default()
+        };
         let r = rank_leaves(&ls, 1, &opts, &ids, &mut |m, _| Some(d[m]));
         let order: Vec<usize> = r.order.iter().map(|&(m, _)| m).collect();
         assert_eq!(order, vec![6, 5, 0, 2, 4, 3]);
         assert_eq!(r.candidates, 3);
-        let user = rank_leaves(&ls, 1, &QueryOptions { rank_all: false, ..opts }, &ids, &mut |m, _| Some(d[m]));
+        let user = rank_leaves(
+            &ls,
+            1,
+            &QueryOptions {
+                rank_all: false,
+                ..opts
+            },
+            &ids,
+            &mut |m, _| Some(d[m]),
+        );
         assert_eq!(user.order[..], r.order[..3]);
     }
 
@@ -403,7 +441,11 @@ mod tests {
         let ls = leaves(&members, &paths);
         let ids = ids(5);
         let d = [0.4, 0.1, 0.3, 0.2, 0.0];
-        let opts = QueryOptions { top: 3, exclude: Some(4), ..Default::default() };
+        let opts = QueryOptions {
+            top: 3,
+            exclude: Some(4),
+            ..Default::default()
+        };
         let tree = rank_leaves(&ls, 3, &opts, &ids, &mut |m, _| Some(d[m]));
         let brute = rank(&[0, 1, 2, 3], 3, &ids, &mut |m, _| Some(d[m]));
         assert_eq!(tree.order, brute.order);
@@ -413,17 +455,37 @@ mod tests {
     #[test]
     fn output_formats() {
         let h = vec![
-            Hit { rank: 1, id: "a,1.bvh".into(), label: Some("walk".into()), distance: 0.25, leaf_path: "0/1".into(), index: 3 },
-            Hit { rank: 2, id: "b.bvh".into(), label: None, distance: f64::INFINITY, leaf_path: "1".into(), index: 0 },
+            Hit {
+                rank: 1,
+                id: "a,1.bvh".into(),
+                label: Some("walk".into()),
+                distance: 0.25,
+                leaf_path: "0/1".into(),
+                index: 3,
+            },
+            Hit {
+                rank: 2,
+                id: "b.bvh".into(),
+                label: None,
+                distance: f64::INFINITY,
+                leaf_path: "1".into(),
+                index: 0,
+            },
         ];
         let mut buf = Vec::new();
         write_hits(&h, Format::Csv, &mut buf).unwrap();
-        assert_eq!(String::from_utf8(buf).unwrap(), "rank,id,label,distance,leaf\n1,\"a,1.bvh\",walk,0.25,0/1\n2,b.bvh,,inf,1\n");
+        assert_eq!(
+            String::from_utf8(buf).unwrap(),
+            "rank,id,label,distance,leaf\n1,\"a,1.bvh\",walk,0.25,0/1\n2,b.bvh,,inf,1\n"
+        );
         let mut buf = Vec::new();
         write_hits(&h, Format::Jsonl, &mut buf).unwrap();
         let text = String::from_utf8(buf).unwrap();
         let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
-        assert_eq!(first, serde_json::json!({"rank": 1, "id": "a,1.bvh", "label": "walk", "distance": 0.25, "leaf": "0/1"}));
+        assert_eq!(
+            first,
+            serde_json::json!({"rank": 1, "id": "a,1.bvh", "label": "walk", "distance": 0.25, "leaf": "0/1"})
+        );
         assert!(text.lines().nth(1).unwrap().contains("\"distance\":null"));
     }
 
