@@ -387,9 +387,14 @@ pub fn read_sidecar(csv: &Path) -> Result<Option<Sidecar>, ElasticError> {
     if !p.exists() {
         return Ok(None);
     }
-    let s: Sidecar = motion_model::io::read_json(&p)?;
-    s.params.validate().map_err(|m| ElasticError::Input(format!("{}: {m}", p.display())))?;
-    Ok(Some(s))
+    read_sidecar_file(&p).map(Some)
+}
+
+/// Reads and checks a `.params.json` file itself.
+pub fn read_sidecar_file(path: &Path) -> Result<Sidecar, ElasticError> {
+    let s: Sidecar = motion_model::io::read_json(path)?;
+    s.params.validate().map_err(|m| ElasticError::Input(format!("{}: {m}", path.display())))?;
+    Ok(s)
 }
 
 /// The parameters a matrix was computed with, from its sidecar; `None` when

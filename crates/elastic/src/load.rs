@@ -86,6 +86,42 @@ pub fn load_library(
     Ok(Library { ids, seqs })
 }
 
+/// Loads a query: the first motion of `motions` with its key-frames from
+/// `keyframes` (not needed with [`Frames::All`]), prepared as a library
+/// member would be. Returns its id and sequence.
+pub fn load_query(
+    motions: &Path,
+    keyframes: Option<&Path>,
+    sel: LevelSel,
+    params: &MatchParams,
+) -> Result<(String, Seq), ElasticError> {
+    let mut first: Option<Motion> = None;
+    for_each_jsonl(motions, |_, m: Motion| {
+        if first.is_none() {
+            m.validate()?;
+            first = Some(m);
+        }
+        Ok(())
+    })?;
+    let m = first.ok_or_else(|| Error::format(motions, 0, "no motion"))?;
+    let kf = match (keyframes, params.frames) {
+        (Some(kp), _) => {
+            let map = read_keyframes(kp)?;
+            let (line, kf) = map
+                .get(&m.id)
+                .ok_or_else(|| Error::format(kp, 0, format!("no key-frames for the query '{}'", m.id)))?;
+            kf.validate(m.frames).map_err(|e| Error::format(kp, *line, e))?;
+            kf.clone()
+        }
+        (None, Frames::All) => empty_record(&m.id),
+        (None, Frames::Keyframes) => {
+            return Err(ElasticError::Input("the query needs key-frames unless all frames are matched".into()))
+        }
+    };
+    let q = prepare(&m, &kf, sel, params);
+    Ok((m.id, q))
+}
+
 fn empty_record(id: &str) -> KeyframeRecord {
     KeyframeRecord {
         id: id.to_string(),

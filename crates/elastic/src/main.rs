@@ -3,14 +3,14 @@
 //! live in the library; this only reads arguments.
 
 use clap::{Args, Parser, Subcommand};
-use elastic::load::{load_library, read_keyframes};
+use elastic::load::{load_library, load_query};
 use elastic::shard::{merge, Shard};
 use elastic::{
-    matrix, prepare, query_row, write_sidecar, ElasticError, Frames, MatchParams, Metric, Sidecar,
+    matrix, query_row, read_sidecar_file, write_sidecar, ElasticError, Frames, MatchParams, Metric, Sidecar,
     Threshold,
 };
 use motion_model::cli::{progress, run, CliError};
-use motion_model::{DistMatrix, LevelSel, LevelWeights, Motion};
+use motion_model::{DistMatrix, LevelSel, LevelWeights};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -139,8 +139,7 @@ struct LibArgs {
 impl LibArgs {
     fn resolve(&self) -> Result<(LevelSel, MatchParams), CliError> {
         if let Some(p) = &self.params {
-            let s: Sidecar = motion_model::io::read_json(p)?;
-            s.params.validate().map_err(|m| CliError::input(format!("{}: {m}", p.display())))?;
+            let s = read_sidecar_file(p).map_err(err)?;
             if s.level != self.level {
                 return Err(CliError::input(format!(
                     "{}: parameters are for level {}, not {}",
@@ -222,30 +221,7 @@ fn main() -> ExitCode {
                     (id, l.seqs[i].clone())
                 }
                 (None, Some(qm)) => {
-                    let motions: Vec<Motion> = motion_model::io::read_jsonl(&qm)?;
-                    let m = motions
-                        .into_iter()
-                        .next()
-                        .ok_or_else(|| CliError::input(format!("{}: no motion", qm.display())))?;
-                    m.validate().map_err(|e| CliError::input(format!("{}:1: {e}", qm.display())))?;
-                    let kf = match (&query_keyframes, params.frames) {
-                        (Some(kp), _) => {
-                            let map = read_keyframes(kp).map_err(err)?;
-                            let (line, kf) = map.get(&m.id).cloned().ok_or_else(|| {
-                                CliError::input(format!("{}: no key-frames for query '{}'", kp.display(), m.id))
-                            })?;
-                            kf.validate(m.frames).map_err(|e| CliError::input(format!("{}:{line}: {e}", kp.display())))?;
-                            kf
-                        }
-                        (None, Frames::All) => serde_json::from_value(serde_json::json!({
-                            "id": m.id, "method": "", "keyframes": {}
-                        }))
-                        .map_err(CliError::runtime)?,
-                        (None, Frames::Keyframes) => {
-                            return Err(CliError::input("--query-motion needs --query-keyframes unless --all-frames"))
-                        }
-                    };
-                    let q = prepare(&m, &kf, level, &params);
+                    let (id, q) = load_query(&qm, query_keyframes.as_deref(), level, &params).map_err(err)?;
                     if q.dim() != l.seqs[0].dim() {
                         return Err(CliError::input(format!(
                             "{}: query has {} {level} features per frame, the library {}",
@@ -254,7 +230,7 @@ fn main() -> ExitCode {
                             l.seqs[0].dim()
                         )));
                     }
-                    (m.id, q)
+                    (id, q)
                 }
                 (None, None) => return Err(CliError::input("give --query-id or --query-motion")),
             };
