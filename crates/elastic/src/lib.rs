@@ -59,6 +59,14 @@
 //!   frames): the path ends at the last candidate end it can reach; if it
 //!   can reach none, at the cheapest cell of the last row it can reach (an
 //!   open end). Every pair thus gets a finite distance.
+//!
+//!   The same scan compares the baselines (§6.2, Fig. 7), leave-one-out mAP
+//!   on the full body: bandai-namco-1 — elastic .350 (normalised .452), NN
+//!   .377 (.474), NC .507, DTW .450; hdm05-train — elastic .602 (.751), NN
+//!   .615 (.741), NC .719, DTW .800. On these features and key-frames the
+//!   paper's ranking (elastic ahead of NC and NN) does not reproduce:
+//!   normalised elastic is on a par with NN, and NC (bandai-namco) or DTW
+//!   (hdm05) do best. `retrieve eval` is the place to confirm this.
 //! * **One-frame sequences**: the path is the single cell (1, b).
 //! * **Very different lengths** need nothing special beyond the rule above:
 //!   the long side repeats frames with step (i−1, j); the short side skips
