@@ -48,7 +48,7 @@
 //! | `run` | gait with short flight, 2.6–3.8 m/s, knees 75–100° in swing | speed, knee flexion |
 //! | `walk-back` | the walking cycle played backwards, 0.5–1.0 m/s | travels opposite its facing |
 //! | `turn` | walking on a circle (70 %) or stepping in place (30 %), 45–120 °/s either way | turning rate |
-//! | `jump` | 1–3 two-footed jumps, 12–35 cm high, in place or up to 0.8 m forward | crouch, flight |
+//! | `jump` | 1–3 two-footed jumps, 12–35 cm high, in place (50 %) or 0.2–0.8 m forward | crouch, flight |
 //! | `squat` | 1–3 squats, knees to 75–125°, arms forward or kept low | deep knee and hip flexion in place |
 //! | `wave` | one or both arms raised, forearm waving at 1.5–3 Hz | arm above the shoulder |
 //! | `kick` | repeated front kicks, either leg, kick height ×0.7–1.3 | one thigh raised, leg extended |
@@ -74,17 +74,30 @@
 //! * per-joint noise ([`SynthOptions::noise_deg`], default 1°): a constant
 //!   posture offset (σ = 0.7·noise), two slow sinusoids (0.2–1.2 Hz and
 //!   1–3 Hz, σ = noise and 0.5·noise) and white jitter (σ = 0.1·noise),
-//!   about all three axes; so no two clips, even of one class and style,
-//!   are alike.
+//!   about all three axes, at 0.3× on the pelvis and legs (they carry
+//!   the contacts); so no two clips, even of one class and style, are
+//!   alike.
 //!
-//! Feet: after posing, the root height of every frame is set so that the
-//! lowest of the foot points (heel, ball and toe tip of both feet) touches
-//! y = 0, plus the ballistic arc of a jump or a run's flight. Standing
-//! classes (`squat`, `wave`, `kick`, `jump`) also pin the feet (the
-//! supporting foot for `kick`) horizontally, so they do not slide; gait
-//! classes move the root at constant speed along the path and accept a
-//! little foot sliding. That is plenty for retrieval, which never sees the
-//! contacts.
+//! # Feet
+//!
+//! After posing, the root height of every frame is set so that the lowest
+//! of the foot points (heel, ball and toe tip of both feet) touches y = 0,
+//! plus the ballistic arc of a jump or a run's flight (airborne around the
+//! swaps of support). Standing classes (`squat`, `wave`, `kick`, `jump`) pin
+//! the balls of the feet (the supporting ball for `kick`) horizontally.
+//! Gaits move the root so that the supporting foot's contact point stays
+//! where it is: a foot supports with weight 1 on the floor (fading out by
+//! 3 cm up) while it moves backwards relative to the body; whatever weight
+//! is missing (a run's flight) follows the planned path. So the travel
+//! speed comes out of the legs; the stride amplitude is calibrated (two
+//! proportional corrections) so that it matches the planned speed within a
+//! few per cent. The thigh sweeps back at a nearly even rate in stance
+//! (85 % linear), so the body's speed varies by tens of per cent over a
+//! step, not to zero as a sine-driven hip would make it. Measured on the
+//! default library, the ball of a supporting foot moves under 10 % of the
+//! body's way over the middle of a support (a root moved at constant speed
+//! slid it 60 %); touch-down and lift-off still roll the ball for a few
+//! frames.
 //!
 //! # Determinism
 //!
@@ -611,10 +624,14 @@ fn body_to_local(b: &Body) -> [DQuat; NJ] {
     let mut q = [DQuat::IDENTITY; NJ];
     let tilt = b.pelvis[1];
     q[HIPS] = ry(b.pelvis[0]) * rx(tilt) * rz(b.pelvis[2]);
+    // Leg angles are relative to the heading frame turned by the pelvis
+    // yaw: the hips take back the pelvis tilt and roll, as a stance leg
+    // does (otherwise a pelvis roll of 3° would swing the feet sideways).
+    let upright = (rx(tilt) * rz(b.pelvis[2])).inverse();
     for (k, (up, leg, foot, toe)) in [(LUPLEG, LLEG, LFOOT, LTOE), (RUPLEG, RLEG, RFOOT, RTOE)].into_iter().enumerate() {
         let l = &b.legs[k];
         let s = if k == 0 { 1.0 } else { -1.0 };
-        q[up] = rx(-(l.flex + tilt)) * rz(s * l.abd) * ry(s * l.rot);
+        q[up] = upright * rx(-l.flex) * rz(s * l.abd) * ry(s * l.rot);
         q[leg] = rx(l.knee);
         // Keeps the foot level when `ankle` is 0: the foot's pitch is the
         // sum of the X rotations down the chain.
@@ -646,8 +663,10 @@ fn body_to_local(b: &Body) -> [DQuat; NJ] {
 /// A relaxed standing pose, the base of the standing classes.
 fn stand(c: &SynthClip) -> Body {
     let mut b = Body::default();
+    // No hip abduction: an abducted leg's ankle moves sideways as the knee
+    // bends, and the feet of a crouch must stay put (the stance width comes
+    // from the hip joints, 17 cm × body scale apart).
     for l in &mut b.legs {
-        l.abd = 4.0;
         l.knee = 4.0;
         l.flex = 2.0;
     }
@@ -738,6 +757,30 @@ fn smooth(x: f64, a: f64, b: f64) -> f64 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// The thigh's swing over a gait cycle, ±1 at heel strike (p = π/2) and
+/// toe-off (3π/2). In stance the thigh sweeps back at a nearly even rate
+/// (85 % linear, 15 % cosine), so the body, carried by the stance foot,
+/// moves at a nearly even speed (±12 %) as in real gait; a sine would stop
+/// the body at every step. The swing is a cubic Hermite curve whose end
+/// slopes continue the stance sweep: the thigh goes on extending a little
+/// after toe-off and retracts before heel strike, as real thighs do.
+fn thigh(p: f64) -> f64 {
+    const LIN: f64 = 0.85;
+    let x = (p - PI / 2.0).rem_euclid(TAU) / PI; // 0..1 stance, 1..2 swing
+    if x < 1.0 {
+        (1.0 - LIN) * (PI * x).cos() + LIN * (1.0 - 2.0 * x)
+    } else {
+        let v = x - 1.0;
+        let m = -2.0 * LIN; // d/dv at both ends (stance slope, per half cycle)
+        let (v2, v3) = (v * v, v * v * v);
+        let h00 = 2.0 * v3 - 3.0 * v2 + 1.0;
+        let h10 = v3 - 2.0 * v2 + v;
+        let h01 = -2.0 * v3 + 3.0 * v2;
+        let h11 = v3 - v2;
+        -h00 + h10 * m + h01 + h11 * m
+    }
+}
+
 /// The gait pose at phase `p` of the left leg (the right is half a cycle
 /// on). The thigh swings forward while cos p > 0; heel strike is at
 /// p = π/2, toe-off at 3π/2.
@@ -747,7 +790,7 @@ fn gait_body(c: &SynthClip, g: &Gait, p: f64) -> Body {
         let q = p + k as f64 * PI;
         let swing = q.cos().max(0.0).powf(1.5);
         let l = &mut b.legs[k];
-        l.flex = g.hip_off + g.hip_amp * q.sin();
+        l.flex = g.hip_off + g.hip_amp * thigh(q);
         l.knee = g.knee_stance + g.knee_swing * (q - 0.35).cos().max(0.0).powf(1.5)
             + 10.0 * bump(q, PI / 2.0 + 0.5, 0.35);
         l.ankle = g.push * bump(q, 1.5 * PI - 0.25, 0.35) - 10.0 * bump(q, PI / 2.0, 0.35) - 5.0 * swing;
@@ -781,9 +824,9 @@ struct Frame {
 enum Pin {
     /// The root moves along `root_xz`.
     Free,
-    /// The midpoint of both ankles stays at this (x, z), cm.
+    /// The midpoint of both balls of the feet stays at this (x, z), cm.
     Feet([f64; 2]),
-    /// The given foot (LFOOT or RFOOT) stays at this (x, z), cm.
+    /// The given foot's ball (LTOE or RTOE) stays at this (x, z), cm.
     Foot(usize, [f64; 2]),
 }
 
@@ -809,7 +852,7 @@ impl Noise {
         let mut waves = Vec::with_capacity(NJ);
         for j in 0..NJ {
             // The legs carry the contacts: less noise keeps the feet planted.
-            let k = if (LUPLEG..=RTOE).contains(&j) || j == HIPS { 0.5 } else { 1.0 };
+            let k = if (LUPLEG..=RTOE).contains(&j) || j == HIPS { 0.3 } else { 1.0 };
             let mut o = [0.0; 3];
             let mut w = [[0.0; 6]; 3];
             for ax in 0..3 {
@@ -881,10 +924,43 @@ fn foot_points(pos: &[DVec3; NJ], rot: &[DQuat; NJ], scale: f64) -> [DVec3; 6] {
 
 /// The clip's frames as (root position, local rotations with the root's
 /// world rotation at index 0).
+///
+/// Gaits are calibrated: the root of a gait follows the supporting foot
+/// (see [`place_roots`]), so the travel speed comes out of the legs; the
+/// stride amplitude is corrected twice by the ratio of planned to obtained
+/// speed, which brings the speed within a few per cent of the plan.
 fn animate(c: &SynthClip) -> Vec<(DVec3, [DQuat; NJ])> {
-    let frames = plan_frames(c);
+    let gait = matches!(c.class, SynthClass::Walk | SynthClass::Run | SynthClass::WalkBack | SynthClass::Turn);
+    let mut gain = 1.0;
+    if gait && c.speed > 0.3 * c.scale && c.frames > 2 {
+        for _ in 0..2 {
+            let got = path_speed(&place_roots(c, gain), c.fps);
+            if got > 1e-6 {
+                gain = (gain * c.speed * 100.0 / got).clamp(0.5, 2.0);
+            }
+        }
+    }
+    place_roots(c, gain)
+}
+
+/// Mean speed along the root's ground path, cm/s.
+fn path_speed(frames: &[(DVec3, [DQuat; NJ])], fps: f64) -> f64 {
+    let len: f64 = frames.windows(2).map(|w| (w[1].0 - w[0].0).with_y(0.0).length()).sum();
+    len / (frames.len() - 1) as f64 * fps
+}
+
+/// Poses every frame (noise included), sets the root height from the
+/// ground contact, and the root's ground position: pinned feet for the
+/// standing classes; for gaits, the root moves so that the supporting
+/// foot's contact point stays where it is. A foot supports with weight 1
+/// on the ground, fading to 0 at 3 cm up; whatever weight is missing
+/// (a run's flight) moves along the planned path instead.
+fn place_roots(c: &SynthClip, gain: f64) -> Vec<(DVec3, [DQuat; NJ])> {
+    let frames = plan_frames(c, gain);
     let mut noise = Noise::new(c);
     let mut out = Vec::with_capacity(frames.len());
+    let mut prev_feet: Option<([DVec3; 6], f64)> = None;
+    let mut xz = frames.first().map_or([0.0; 2], |f| f.root_xz);
     for (f, fr) in frames.iter().enumerate() {
         let t = f as f64 / c.fps;
         let mut q = body_to_local(&fr.body);
@@ -895,9 +971,45 @@ fn animate(c: &SynthClip) -> Vec<(DVec3, [DQuat; NJ])> {
         let ground = feet.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
         let y = -ground + fr.lift;
         let root = match fr.pin {
-            Pin::Free => DVec3::new(fr.root_xz[0], y, fr.root_xz[1]),
+            Pin::Free => {
+                if let Some((before, lift_before)) = prev_feet {
+                    let sign = if c.class == SynthClass::WalkBack { -1.0 } else { 1.0 };
+                    let h = heading_dir(fr.heading);
+                    let travel = [sign * h[0], sign * h[1]];
+                    let mut lock = DVec3::ZERO;
+                    let mut weight = 0.0;
+                    for k in 0..2 {
+                        let (a, b) = (&before[3 * k..3 * k + 3], &feet[3 * k..3 * k + 3]);
+                        // The contact point: a soft minimum over heel, ball
+                        // and toe (weights of the earlier frame, so one
+                        // material point of the foot is followed).
+                        let low = a.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+                        let ws: Vec<f64> = a.iter().map(|p| (-(p.y - low) / 1.0).exp()).collect();
+                        let sum: f64 = ws.iter().sum();
+                        let moved: DVec3 = (0..3).map(|i| (b[i] - a[i]) * (ws[i] / sum)).sum();
+                        let lowest_all = before.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+                        // A foot that still swings ahead (relative to the
+                        // body, in the direction of travel) touching the
+                        // floor is landing, not yet carrying the body.
+                        let back_speed = -(moved.x * travel[0] + moved.z * travel[1]) * c.fps;
+                        let w = (1.0 - smooth(low - lowest_all + lift_before, 0.5, 3.0)) * smooth(back_speed, 0.0, 15.0);
+                        lock -= moved * w;
+                        weight += w;
+                    }
+                    if weight > 1.0 {
+                        lock /= weight;
+                        weight = 1.0;
+                    }
+                    let planned = [fr.root_xz[0] - frames[f - 1].root_xz[0], fr.root_xz[1] - frames[f - 1].root_xz[1]];
+                    xz = [xz[0] + lock.x + (1.0 - weight) * planned[0], xz[1] + lock.z + (1.0 - weight) * planned[1]];
+                }
+                prev_feet = Some((feet, fr.lift));
+                DVec3::new(xz[0], y, xz[1])
+            }
+            // The balls of the feet are pinned: they stay put when the heels
+            // rise (push-off, landing) as well as with flat feet.
             Pin::Feet(at) => {
-                let mid = (pos[LFOOT] + pos[RFOOT]) * 0.5;
+                let mid = (pos[LTOE] + pos[RTOE]) * 0.5;
                 DVec3::new(at[0] - mid.x, y, at[1] - mid.z)
             }
             Pin::Foot(j, at) => DVec3::new(at[0] - pos[j].x, y, at[1] - pos[j].z),
@@ -907,8 +1019,9 @@ fn animate(c: &SynthClip) -> Vec<(DVec3, [DQuat; NJ])> {
     out
 }
 
-/// The per-frame poses and paths of a clip, before noise and feet.
-fn plan_frames(c: &SynthClip) -> Vec<Frame> {
+/// The per-frame poses and paths of a clip, before noise and feet; `gain`
+/// scales the gait's stride amplitude.
+fn plan_frames(c: &SynthClip, gain: f64) -> Vec<Frame> {
     let n = c.frames;
     let dt = 1.0 / c.fps;
     // A slow drift of the heading: nobody walks a ruler-straight line.
@@ -919,7 +1032,8 @@ fn plan_frames(c: &SynthClip) -> Vec<Frame> {
     let mut out = Vec::with_capacity(n);
     match c.class {
         SynthClass::Walk | SynthClass::Run | SynthClass::WalkBack | SynthClass::Turn => {
-            let g = gait_params(c);
+            let mut g = gait_params(c);
+            g.hip_amp = (g.hip_amp * gain).min(50.0);
             let back = c.class == SynthClass::WalkBack;
             let mut xz = start;
             for f in 0..n {
@@ -933,7 +1047,9 @@ fn plan_frames(c: &SynthClip) -> Vec<Frame> {
                 let centripetal = c.speed * c.turn_rate_deg.to_radians() / 9.81;
                 body.pelvis[2] += (-centripetal.atan().to_degrees()).clamp(-8.0, 8.0);
                 let lift = if c.class == SynthClass::Run {
-                    c.height_cm * (2.0 * p - 0.4).cos().max(0.0).powi(2)
+                    // Airborne around the swaps of support (p ≈ π/2, 3π/2),
+                    // on the ground at mid-stance (p = 0, π).
+                    c.height_cm * (2.0 * p - PI - 0.4).cos().max(0.0).powi(2)
                 } else {
                     0.0
                 };
@@ -999,8 +1115,8 @@ fn plan_frames(c: &SynthClip) -> Vec<Frame> {
                     arm.flex = flex * (1.0 - swing_down) + 3.0 * swing_down;
                     arm.elbow = 15.0 + 20.0 * crouch;
                 }
-                // Forward jumps cover their distance during the flight.
-                let done = k + smooth(u, prep - 0.1, prep + flight + 0.1);
+                // Forward jumps cover their distance in the air only.
+                let done = k + smooth(u, prep, prep + flight);
                 let at = [start[0] + dir[0] * c.distance_cm * done, start[1] + dir[1] * c.distance_cm * done];
                 let lift = if airborne {
                     let x = (u - prep) / flight;
@@ -1020,8 +1136,6 @@ fn plan_frames(c: &SynthClip) -> Vec<Frame> {
                 for l in &mut b.legs {
                     l.flex = 2.0 + 95.0 * d;
                     l.knee = 4.0 + 120.0 * d;
-                    l.abd = 6.0 + 8.0 * d;
-                    l.rot = 8.0 * d;
                 }
                 b.trunk[0] = c.lean_deg + 40.0 * d;
                 for a in &mut b.arms {
@@ -1073,8 +1187,8 @@ fn plan_frames(c: &SynthClip) -> Vec<Frame> {
         }
         SynthClass::Kick => {
             let (kick, support, support_joint) = match c.side {
-                Side::Right => (1, 0, LFOOT),
-                _ => (0, 1, RFOOT),
+                Side::Right => (1, 0, LTOE),
+                _ => (0, 1, RTOE),
             };
             let a = c.amplitude;
             for f in 0..n {
@@ -1417,6 +1531,23 @@ mod tests {
             SynthOptions { classes: vec![], ..SynthOptions::default() },
         ] {
             assert_eq!(plan(&o).unwrap_err().kind(), io::ErrorKind::InvalidInput);
+        }
+    }
+
+    #[test]
+    fn thigh_profile_is_continuous_and_sweeps_evenly_in_stance() {
+        let n = 3600;
+        let vals: Vec<f64> = (0..=n).map(|i| thigh(TAU * i as f64 / n as f64)).collect();
+        for w in vals.windows(2) {
+            assert!((w[1] - w[0]).abs() < 0.01, "jump {w:?}");
+        }
+        assert!((thigh(PI / 2.0) - 1.0).abs() < 1e-12 && (thigh(1.5 * PI) + 1.0).abs() < 1e-12);
+        // In stance the sweep rate stays within ±15 % of its mean.
+        let rate = |p: f64| (thigh(p + 1e-6) - thigh(p - 1e-6)) / 2e-6;
+        let mean = -2.0 / PI;
+        for i in 1..100 {
+            let r = rate(PI / 2.0 + PI * i as f64 / 100.0);
+            assert!((r / mean - 1.0).abs() < 0.15, "{r} vs {mean}");
         }
     }
 

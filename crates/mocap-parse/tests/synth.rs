@@ -417,6 +417,77 @@ fn travel_speed_and_direction_fit_the_class() {
 }
 
 #[test]
+fn supporting_feet_do_not_slide() {
+    // Gaits: while a foot's ball stays on the floor (under 1.5 cm) it
+    // carries the body, so over the middle of the stretch it moves a small fraction of what the body moves. A
+    // root moved at constant speed over sine-driven legs slid its stance
+    // feet at 60 % of its speed.
+    // Standing classes: the supporting balls stay within 5 cm of where
+    // they started, all clip long.
+    let dist = |a: &[f64; 3], b: &[f64; 3]| ((a[0] - b[0]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    for (clip, text) in library() {
+        let b = read(&text, &clip.file);
+        let p = fk(&b);
+        let balls = [idx(&b, "LeftToeBase"), idx(&b, "RightToeBase")];
+        match clip.class {
+            SynthClass::Walk | SynthClass::WalkBack | SynthClass::Run | SynthClass::Turn => {
+                // The middle of the support: touch-down and lift-off roll
+                // the ball for up to 4 frames (a run's stance is short).
+                let (min_len, trim) = if clip.class == SynthClass::Run { (5, 1) } else { (12, 4) };
+                let mut ratios = Vec::new();
+                let mut on_floor = 0;
+                for j in balls {
+                    let mut f = 0;
+                    while f < p.len() {
+                        if p[f][j][1] >= 1.5 {
+                            f += 1;
+                            continue;
+                        }
+                        let s = f;
+                        while f < p.len() && p[f][j][1] < 1.5 {
+                            f += 1;
+                        }
+                        on_floor += f - s;
+                        if f - s >= min_len {
+                            let (a, e) = (s + trim, f - 1 - trim);
+                            let body = dist(&p[e][0], &p[a][0]);
+                            if body > 5.0 {
+                                ratios.push(dist(&p[e][j], &p[a][j]) / body);
+                            }
+                        }
+                    }
+                }
+                // Runs fly and land on the heel: fewer frames on the ball.
+                let share = if clip.class == SynthClass::Run { 5 } else { 2 };
+                assert!(on_floor > b.rows.len() / share, "{}: feet rarely on the floor", clip.file);
+                if clip.speed < 0.3 {
+                    continue; // turning on the spot: the body hardly moves
+                }
+                assert!(!ratios.is_empty(), "{}: no support of {min_len} frames", clip.file);
+                ratios.sort_by(f64::total_cmp);
+                let median = ratios[ratios.len() / 2];
+                // A turning foot pivots about its contact, which is not
+                // exactly the ball.
+                let limit = if clip.class == SynthClass::Turn { 0.25 } else { 0.1 };
+                assert!(median < limit, "{}: the supporting foot moves {median} of the body's way", clip.file);
+            }
+            SynthClass::Squat | SynthClass::Wave | SynthClass::Kick => {
+                let support: Vec<usize> = match clip.class {
+                    SynthClass::Kick => balls.into_iter().filter(|&j| p.iter().all(|f| f[j][1] < 3.0)).collect(),
+                    _ => balls.to_vec(),
+                };
+                assert!(!support.is_empty(), "{}: no foot stays down", clip.file);
+                for j in support {
+                    let worst = p.iter().map(|f| dist(&f[j], &p[0][j])).fold(0.0, f64::max);
+                    assert!(worst < 5.0, "{}: a standing foot wanders {worst} cm", clip.file);
+                }
+            }
+            SynthClass::Jump => {}
+        }
+    }
+}
+
+#[test]
 fn standing_classes_show_their_action() {
     for (clip, text) in library() {
         let m = measure(&read(&text, &clip.file));
