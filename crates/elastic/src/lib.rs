@@ -300,23 +300,26 @@ pub fn matrix(
     let n = seqs.len();
     assert!(rows.end <= n, "rows beyond the library");
     let r0 = rows.start;
-    let block: Vec<Vec<f64>> = rows
-        .clone()
-        .into_par_iter()
-        .map(|i| {
-            let row = (0..n)
-                .map(|j| if rows.contains(&j) && j < i { 0.0 } else { distance(&seqs[i], &seqs[j], params) })
-                .collect();
-            if let Some(p) = progress {
-                p.inc(1);
-            }
-            row
-        })
-        .collect();
-    let mut out = Vec::with_capacity(rows.len() * n);
-    for (bi, row) in block.iter().enumerate() {
+    let mut out = vec![0.0f64; rows.len() * n];
+    if n == 0 {
+        return out;
+    }
+    out.par_chunks_mut(n).enumerate().for_each(|(bi, row)| {
         let i = r0 + bi;
-        out.extend((0..n).map(|j| if rows.contains(&j) && j < i { block[j - r0][i] } else { row[j] }));
+        for (j, v) in row.iter_mut().enumerate() {
+            // The lower triangle of the block is mirrored below.
+            if !(rows.contains(&j) && j < i) {
+                *v = distance(&seqs[i], &seqs[j], params);
+            }
+        }
+        if let Some(p) = progress {
+            p.inc(1);
+        }
+    });
+    for i in rows.clone() {
+        for j in r0..i {
+            out[(i - r0) * n + j] = out[(j - r0) * n + i];
+        }
     }
     out
 }
