@@ -296,8 +296,9 @@ pub struct SynthClip {
     /// Root position at frame 0 on the ground plane (x, z), centimetres
     /// (before the standing classes pin the feet).
     pub start_cm: [f64; 2],
-    /// Travel speed along the path, m/s (0 for the standing classes;
-    /// `walk-back` travels backwards at this speed).
+    /// Planned travel speed along the path, m/s (0 for the standing
+    /// classes; `walk-back` travels backwards at this speed). Gaits get it
+    /// from their legs, calibrated to within a few per cent of this.
     pub speed: f64,
     /// Turning rate, degrees per second (non-zero for `turn` only).
     pub turn_rate_deg: f64,
