@@ -22,6 +22,8 @@ fn data_dir() -> Option<PathBuf> {
     Some(dir)
 }
 
+const FOLDERS: [&str; 4] = ["bandai-namco-1", "bvh-zoo", "cmu-asf-amc", "hdm05-train"];
+
 fn motions(dir: &Path) -> Vec<(PathBuf, Motion)> {
     let files = mocap_parse::cli::collect_inputs(&[dir.to_path_buf()]).unwrap();
     files
@@ -251,4 +253,53 @@ fn anatomical_frames_barely_depend_on_the_clip() {
         // knee hinge of a clip that hardly bends a knee).
         assert!(spread.iter().all(|&d| d < 15.0), "HDM05 {actor}: {spread:.1?}");
     }
+}
+
+#[test]
+fn rotation_tracks_are_continuous_wherever_the_data_is() {
+    let Some(data) = data_dir() else { return };
+    // Between two frames, R_c = F_parent⁻¹ · F_c turns by at most the sum
+    // δ of the steps of the two source joints' world orientations, and its
+    // rotation vector (angle θ) then moves by at most δ·(θ/2)/sin(θ/2)
+    // (checked for θ < 2π − 0.5). A hemisphere flip or an Euler wrap
+    // leaking through would move it by about 2π − 2θ with δ ≈ 0. Fast
+    // motions at 30 fps (punches: > 1 rad a frame) and data glitches (HDM05
+    // squats twist a femur by 180° in one frame) are allowed: δ is large.
+    let files = mocap_parse::cli::collect_inputs(&FOLDERS.map(|f| data.join(f))).unwrap();
+    let worst: Vec<(f64, String)> = files
+        .par_iter()
+        .map(|path| {
+            let (clip, map, a) = mocap_parse::features::analyse_file(path, &ParseOptions::default()).unwrap();
+            let fk = forward_kinematics(&clip);
+            let mut worst = (0.0f64, String::new());
+            for l in &Level::ALL[1..] {
+                let joints: Vec<usize> = (0..16).filter(|&c| motion_model::CANON_JOINTS[c].level == *l).collect();
+                let rows = &a.features[l];
+                for f in 1..clip.frames {
+                    for (k, &c) in joints.iter().enumerate() {
+                        let p = motion_model::canon::joint_index(motion_model::CANON_JOINTS[c].parent.unwrap()).unwrap();
+                        let step = |j: usize| fk.rot(f, map.source[j]).angle_between(fk.rot(f - 1, map.source[j]));
+                        let delta = step(c) + step(p);
+                        let v = |r: &[f64]| DVec3::new(r[3 * k], r[3 * k + 1], r[3 * k + 2]);
+                        let (a0, a1) = (v(&rows[f - 1]), v(&rows[f]));
+                        if a0.length().max(a1.length()) > std::f64::consts::TAU - 0.5 {
+                            continue;
+                        }
+                        // |d log| ≤ (θ/2)/sin(θ/2) · δ (the inverse SO(3) Jacobian's largest
+                        // singular value), θ the largest angle along the step.
+                        let theta = (a0.length().max(a1.length()) + delta).min(std::f64::consts::TAU - 0.5);
+                        let gain = if theta < 1e-6 { 1.0 } else { (theta / 2.0) / (theta / 2.0).sin() };
+                        let ratio = (a1 - a0).length() / (gain * delta + 1e-6);
+                        if ratio > worst.0 {
+                            worst = (ratio, format!("{} frame {f} {}", path.display(), motion_model::CANON_JOINTS[c].name));
+                        }
+                    }
+                }
+            }
+            worst
+        })
+        .collect();
+    let (ratio, at) = worst.into_iter().fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
+    assert!(ratio <= 1.0, "{at}: rotation vector moved {ratio:.2}× its bound");
+    eprintln!("largest step relative to its bound: {ratio:.3} at {at}");
 }
