@@ -1381,10 +1381,15 @@ pub fn generate_with(dir: &Path, opts: &SynthOptions, mut on_clip: impl FnMut(&S
     let clips = plan(opts)?;
     std::fs::create_dir_all(dir).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
     let to_io = |e: motion_model::Error| io::Error::new(io::ErrorKind::Other, e.to_string());
-    for c in &clips {
-        let text = clip_bvh_text(c);
-        motion_model::io::write_with(&dir.join(&c.file), |o| o.write_all(text.as_bytes())).map_err(to_io)?;
-        on_clip(c);
+    // Clips are independent: render a batch in parallel, write it in
+    // order. The bytes do not depend on the thread count.
+    use rayon::prelude::*;
+    for batch in clips.chunks(32) {
+        let texts: Vec<String> = batch.par_iter().map(clip_bvh_text).collect();
+        for (c, text) in batch.iter().zip(texts) {
+            motion_model::io::write_with(&dir.join(&c.file), |o| o.write_all(text.as_bytes())).map_err(to_io)?;
+            on_clip(c);
+        }
     }
     let labels = labels_csv(&clips);
     motion_model::io::write_with(&dir.join("labels.csv"), |o| o.write_all(labels.as_bytes())).map_err(to_io)?;

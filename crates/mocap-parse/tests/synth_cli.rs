@@ -110,3 +110,31 @@ fn regenerating_with_fewer_clips_removes_the_stale_ones_only() {
     listed.sort();
     assert_eq!(names, listed);
 }
+
+#[test]
+fn the_bytes_do_not_depend_on_the_thread_count() {
+    let (a, b) = (tmp(), tmp());
+    for (dir, threads) in [(&a, "1"), (&b, "4")] {
+        let out = Command::new(env!("CARGO_BIN_EXE_mocap-synth"))
+            .args(["--per-class", "5", "-o"])
+            .arg(dir.path())
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0));
+    }
+    let read = |d: &Path| -> Vec<(String, Vec<u8>)> {
+        let mut v: Vec<_> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| {
+                let p = e.unwrap().path();
+                (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap())
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let (fa, fb) = (read(a.path()), read(b.path()));
+    assert_eq!(fa.len(), 41);
+    assert!(fa == fb, "outputs differ between 1 and 4 threads");
+}
