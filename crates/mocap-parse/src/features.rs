@@ -73,6 +73,11 @@
 //! world orientations, so intermediate source joints (spine links,
 //! clavicles, hip links) are accounted for.
 //!
+//! Known data effect: some HDM05 squat, deposit and lie-down clips turn a
+//! femur by 180° about its own bone within one frame (joint positions stay
+//! put); the features show that turn as it is (a jump in `LHip`/`RHip`),
+//! since they follow the file's orientations, not only its positions.
+//!
 //! ## Up axis and body size
 //!
 //! Up is Y or Z: the rest pose's (offsets chained without rotations) feet →
@@ -108,6 +113,9 @@
 //!
 //! Rotating a clip about the up axis and translating it leaves every
 //! feature unchanged (tested to 1e-5).
+
+// `!(x >= y)` is meant: it is also true for NaN, which must be rejected.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use crate::error::ParseError;
 use crate::fk::{forward_kinematics, read_clip, Fk};
@@ -542,7 +550,7 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
         .collect();
 
     // L2–L5: continuous rotation vectors of R_c = F_parent⁻¹ · F_c.
-    let mut tracks: Vec<Vec<DVec3>> = vec![Vec::with_capacity(n); 16];
+    let mut tracks: Vec<Vec<DVec3>> = (0..16).map(|_| Vec::with_capacity(n)).collect();
     for c in 1..16 {
         let p = PARENT[c].expect("non-root joints have a parent");
         let mut prev: Option<DQuat> = None;
@@ -951,7 +959,7 @@ mod tests {
             let d = max_diff(&a, &b);
             assert!(d < 1e-5, "yaw {yaw}: max feature difference {d}");
         }
-        // A different height changes the L1 vertical? No: only velocities enter.
+        // Raised off the floor: nothing changes either (only velocities enter L1).
         let b = run(&moved(&clip, DQuat::IDENTITY, DVec3::Y * 5.0), None);
         assert!(max_diff(&a, &b) < 1e-9);
     }
