@@ -15,7 +15,8 @@
 //! `LeftUpLeg`, `LeftLeg`, `LeftFoot`, `LeftToeBase`, the right leg,
 //! `LowerBack`, `Spine`, `Spine1`, `Neck`, `Neck1`, `Head`, `LeftShoulder`,
 //! `LeftArm`, `LeftForeArm`, `LeftHand`, `LeftFingerBase`, `LeftHandIndex1`,
-//! `LThumb`, the right arm, and End Sites; every other joint has 3 channels
+//! `LThumb`, the right arm, and End Sites (given real offsets: toe tip,
+//! head top, finger and thumb tips, where the CMU conversion writes zeros); every other joint has 3 channels
 //! `Zrotation Yrotation Xrotation`. So the parser's built-in CMU table maps
 //! it. Y is up, the rest pose faces +Z with the character's left on +X,
 //! units are centimetres. Proportions are those of a 1.70 m adult (thigh
@@ -35,7 +36,10 @@
 //! (`R = Rz(a)·Ry(b)·Rx(c)`, the BVH reading of `Zrotation Yrotation
 //! Xrotation`). Of the two Euler triples of a rotation the one nearest the
 //! previous frame's is written, each angle wrapped into (-180°, 180°], so
-//! channels are continuous except where an angle crosses ±180°. The root's
+//! channels are continuous except where an angle crosses ±180°. Angles are
+//! written in degrees with six decimals (the crate's BVH reader gets the
+//! generator's quaternions back within 1e-7 rad, tested), the frame time
+//! with ten. The root's
 //! yaw is continuous in time but its channels do cross ±180° (all `turn`
 //! clips turn by more than 90°; any clip may face ±X, ZYX's gimbal-lock
 //! direction for yaw): a test of the parser's continuity handling.
