@@ -547,6 +547,12 @@ fn every_clip_parses_and_maps_with_features_that_fit_the_class() {
         assert_eq!(m.frames, c.frames);
         assert!((m.fps - c.fps).abs() < 1e-6);
         m.validate().unwrap();
+        // Mapped by the built-in table of the CMU conversions, onto all 16
+        // canonical joints (a missing one is an error above).
+        assert_eq!(m.meta["skeleton"], "cmu-bvh", "{}", c.file);
+        for level in motion_model::Level::ALL {
+            assert_eq!(m.level(level)[0].len(), if level == motion_model::Level::L1 { 6 } else { 3 * level.joints().count() });
+        }
         let l1 = m.level(motion_model::Level::L1);
         let n = l1.len() as f64;
         let fwd = l1.iter().map(|r| r[2]).sum::<f64>() / n;
