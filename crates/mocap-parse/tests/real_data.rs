@@ -303,3 +303,54 @@ fn rotation_tracks_are_continuous_wherever_the_data_is() {
     assert!(ratio <= 1.0, "{at}: rotation vector moved {ratio:.2}× its bound");
     eprintln!("largest step relative to its bound: {ratio:.3} at {at}");
 }
+
+/// The clip as an exporter with other joint axes would write it: joint j's
+/// frame turned by `q[j]` (W' = W·q_j), offsets and local rotations adapted
+/// so every position stays the same.
+fn re_axed(clip: &Clip, q: &[DQuat]) -> Clip {
+    let nj = clip.n_joints();
+    let mut c = clip.clone();
+    for joint in c.skeleton.joints.iter_mut() {
+        if let Some(p) = joint.parent {
+            joint.offset = q[p].inverse() * joint.offset;
+        }
+    }
+    for f in 0..c.frames {
+        for j in 0..nj {
+            let k = f * nj + j;
+            match clip.skeleton.joints[j].parent {
+                Some(p) => {
+                    c.local_rot[k] = q[p].inverse() * clip.local_rot[k] * q[j];
+                    c.local_trans[k] = q[p].inverse() * clip.local_trans[k];
+                }
+                None => c.local_rot[k] = clip.local_rot[k] * q[j],
+            }
+        }
+    }
+    c
+}
+
+#[test]
+fn real_clips_with_other_joint_axes_give_the_same_features() {
+    let Some(data) = data_dir() else { return };
+    let mut rng = motion_model::rng::SplitMix64::new(5);
+    for rel in ["bandai-namco-1/dataset-1_walk_normal_001.bvh", "cmu-asf-amc/02_01.amc", "bvh-zoo/xia_neutral_01_000.bvh"] {
+        let path = data.join(rel);
+        let clip = read_clip(&path, None, None).unwrap();
+        let a = features_of(&clip, &path);
+        // One turn for every joint: the whole rest pose turned (as
+        // Bandai-Namco's lies along +X while CMU's stands).
+        let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
+        let q = vec![DQuat::from_axis_angle(axis, rng.range(0.5, 3.0)); clip.n_joints()];
+        let b = features_of(&re_axed(&clip, &q), &path);
+        let mut worst = 0.0f64;
+        for l in Level::ALL {
+            for (ra, rb) in a[&l].iter().zip(&b[&l]) {
+                for (x, y) in ra.iter().zip(rb) {
+                    worst = worst.max((x - y).abs());
+                }
+            }
+        }
+        assert!(worst < 1e-6, "{rel}: max difference {worst}");
+    }
+}
