@@ -746,7 +746,8 @@ pub fn read_labels(path: &Path) -> Result<BTreeMap<String, String>, ParseError> 
     let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
     let mut rdr = csv::ReaderBuilder::new().flexible(false).trim(csv::Trim::All).from_reader(bytes.as_slice());
     let header = rdr.headers().map_err(|e| csv_error(path, &e))?.clone();
-    let col = |name: &str| header.iter().position(|h| h.eq_ignore_ascii_case(name));
+    // A spreadsheet's UTF-8 byte-order mark must not hide the first column.
+    let col = |name: &str| header.iter().position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name));
     let (Some(fc), Some(lc)) = (col("file"), col("label")) else {
         return Err(ParseError::syntax(
             path,
@@ -841,6 +842,8 @@ mod tests {
         assert!(e.contains("labels.csv:3:"), "{e}");
         let (_d, p) = labels_file("name,label\na.bvh,walk\n");
         assert!(read_labels(&p).unwrap_err().to_string().contains("labels.csv:1:"));
+        let (_d, p) = labels_file("\u{feff}file,label\r\nc.bvh,jump\r\n");
+        assert_eq!(read_labels(&p).unwrap()["c.bvh"], "jump");
         let (_d, p) = labels_file("file,label\na.bvh,walk\na.bvh,run\n");
         let e = read_labels(&p).unwrap_err().to_string();
         assert!(e.contains(":3:") && e.contains("first at line 2"), "{e}");
