@@ -96,7 +96,9 @@
 //! * `L1` (6 values): `[v_left, v_up, v_forward, yaw_rate, tilt_x, tilt_z]`.
 //!   `v` is the root (pelvis joint) velocity in body sizes per second,
 //!   expressed in the heading frame (rotation about up by the heading `ψ`,
-//!   the yaw of the pelvis forward axis, `ψ = atan2(fwd.x, fwd.z)`).
+//!   `ψ = atan2(fwd.x, fwd.z)`, `fwd = pelvis left axis × up`: the pelvis's
+//!   forward direction in the ground plane, still defined when the pelvis
+//!   pitches forward or back by 90°).
 //!   `yaw_rate = dψ/dt` in rad/s (ψ unwrapped). Derivatives are central
 //!   differences `(x[f+1] − x[f−1]) / (2Δt)`, one-sided at the first and last
 //!   frame, zero for a one-frame clip. The tilt is the rotation vector (rad)
@@ -531,7 +533,10 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
     let mut heading: Vec<f64> = pelvis
         .iter()
         .map(|q| {
-            let fwd = *q * DVec3::Z;
+            // Forward = left × up: the hip-to-hip axis stays horizontal when
+            // the pelvis pitches (bowing, squatting, lying on the back), where
+            // the pelvis's own forward axis turns vertical and its yaw is noise.
+            let fwd = (*q * DVec3::X).cross(DVec3::Y);
             fwd.x.atan2(fwd.z)
         })
         .collect();
