@@ -46,9 +46,11 @@
 //! the shortest arc onto the part's rest bone; their twist is thus the
 //! source joint's own. Measured spread of `A_c` between clips of one
 //! skeleton (largest angle to the mean, `examples/frame_fix_spread.rs`):
-//! Bandai-Namco 174 clips ≤ 6.2°, CMU 02/09 ≤ 1.9°, HDM05 (three actors'
-//! skeletons pooled) ≤ 14.3°; a plain clip average of the body axes for
-//! every part gave up to 180° on forearms and hands.
+//! Bandai-Namco 174 clips ≤ 6.2°, CMU 02/09 ≤ 1.9°, HDM05 per actor bd ≤
+//! 0.5°, bk ≤ 10.9°, dg ≤ 11.6° (legs of clips that hardly bend a knee;
+//! three actors pooled ≤ 14.3°); a plain clip average of body axes for every
+//! part gave up to 180° on forearms and hands (tested in
+//! `tests/real_data.rs`).
 //!
 //! The pelvis's forward tilt comes from the rest spine for the same reason:
 //! the mid-hip → root vector is rigid too but differs between skeletons by
