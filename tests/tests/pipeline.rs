@@ -231,19 +231,52 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
     );
 }
 
-/// The floor: the index tree loses at most 0.05 mAP against brute
-/// force. Not met yet (measured 20:10 UTC with the stages of that time:
-/// tree 0.717 vs brute 0.783 on this library, beam 1; beam 2 gives 0.731;
-/// it holds on 3 of 7 seeds tried and gets worse with 20 clips per class,
-/// 0.53 vs 0.75), so it is ignored until the tree keeps up. Run it with
-/// `cargo test -p motion-index-tests --test pipeline -- --ignored`.
+/// The floor on the synthetic library: the index tree loses at
+/// most 0.05 mAP against brute force (leave-one-out, beam 1, the paper's
+/// descent).
 #[test]
-#[ignore = "index tree mAP is 0.066 below brute force on the synthetic library; see the doc comment"]
 fn tree_map_is_within_0_05_of_brute_force() {
     let p = pipeline();
     let m = read_json(&p.out.join("metrics.json"));
     let (tree, brute) = (num(&m, "tree.map"), num(&m, "brute.map"));
     assert!(tree >= brute - 0.05, "tree mAP {tree} < brute mAP {brute} − 0.05");
+}
+
+/// The same floor on other seeds of the same generator. It does not hold
+/// yet: measured at 20:40 UTC with the stages of that time, tree vs brute
+/// mAP was 0.704/0.759 (seed 1), 0.700/0.790 (2), 0.709/0.781 (3),
+/// 0.698/0.753 (4), 0.725/0.742 (5), against 0.737/0.757 on the default
+/// seed 2003 above — so the default library passes by a margin the other
+/// seeds do not have. Ignored until the tree keeps up; run it with
+/// `cargo test -p motion-index-tests --test pipeline -- --ignored`.
+#[test]
+#[ignore = "the tree misses the 0.05 floor on 4 of seeds 1-5; see the doc comment"]
+fn tree_keeps_up_with_brute_force_on_other_seeds() {
+    let mut misses = Vec::new();
+    for seed in 1..=5 {
+        let root = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("e2e-seed-{seed}")));
+        let (lib, out) = (root.join("library"), root.join("out"));
+        run_ok(
+            Command::new(bin("mocap-synth"))
+                .args(["--seed", &seed.to_string(), "-o"])
+                .arg(&lib),
+        );
+        let vars = vec![
+            format!("DATA_DIR={}", lib.display()),
+            format!("LABELS={}", lib.join("labels.csv").display()),
+            format!("OUT={}", out.display()),
+        ];
+        run_ok(&mut make(&vars, &["-j2", &format!("{}/metrics.json", out.display())]));
+        let m = read_json(&out.join("metrics.json"));
+        let (tree, brute) = (num(&m, "tree.map"), num(&m, "brute.map"));
+        if tree < brute - 0.05 {
+            misses.push(format!("seed {seed}: tree {tree:.3} brute {brute:.3}"));
+        }
+    }
+    assert!(
+        misses.is_empty(),
+        "tree mAP more than 0.05 below brute force: {misses:?}"
+    );
 }
 
 #[test]
