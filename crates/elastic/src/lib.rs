@@ -14,7 +14,12 @@
 //!   boundary threshold of M1's first frame and the path ends at e, the last
 //!   frame within the threshold of M1's last frame.
 //! * Eq. 6, `D = ½(D_L + D_R)`, D_R being D_L with the motions' roles
-//!   swapped — so D is symmetric.
+//!   swapped — so D is symmetric. This sum is the paper's form, kept
+//!   behind `normalise: false` (the binary's `--paper-sum`). **The default
+//!   divides each half by the number of frames it sums,
+//!   `D = ½(D_L/N + D_R/M)`** ([`DEFAULT_NORMALISE`]), because that
+//!   retrieves better on every data set measured (see **Normalisation**
+//!   below).
 //!
 //! [`elastic_match`] is that definition written plainly in f64;
 //! [`distance`] is the fast version every stage uses, tested equal to it
@@ -59,24 +64,42 @@
 //!   frames): the path ends at the last candidate end it can reach; if it
 //!   can reach none, at the cheapest cell of the last row it can reach (an
 //!   open end). Every pair thus gets a finite distance.
-//!
-//!   The same scan compares the baselines (§6.2, Fig. 7), leave-one-out mAP
-//!   on the full body: bandai-namco-1 — elastic .350 (normalised .452), NN
-//!   .377 (.474), NC .507, DTW .450; hdm05-train — elastic .602 (.751), NN
-//!   .615 (.741), NC .719, DTW .800. On these features and key-frames the
-//!   paper's ranking (elastic ahead of NC and NN) does not reproduce:
-//!   normalised elastic is on a par with NN, and NC (bandai-namco) or DTW
-//!   (hdm05) do best. `retrieve eval` is the place to confirm this.
 //! * **One-frame sequences**: the path is the single cell (1, b).
 //! * **Very different lengths** need nothing special beyond the rule above:
 //!   the long side repeats frames with step (i−1, j); the short side skips
 //!   at most one frame per step and may end open.
-//! * **Normalisation** (`normalise`, off by default — the paper's sum): each
-//!   half divided by the number of frames it sums, `½(D_L/N + D_R/M)`, since
-//!   the raw sum favours short key-frame sequences. `retrieve eval` decides
-//!   the default; the scan above already finds it much better on the full
-//!   body (mAP .350 → .452 on bandai-namco-1, .602 → .751 on hdm05-train at
-//!   ρ = 1). The same flag applies to NN.
+//! * **Normalisation** (`normalise`, **on by default**): each half of Eq. 6
+//!   divided by the number of frames it sums, `½(D_L/N + D_R/M)`; the same
+//!   flag divides each half of NN by its key-frame count. The paper's raw
+//!   sum grows with the number of key-frames, so it favours short
+//!   key-frame sequences whatever they show. Measured with the real
+//!   pipeline, `scripts/Makefile` run as `scripts/eval.sh` does (mocap-parse,
+//!   keyframe ACE and indextree defaults, every level's matrix with the
+//!   same setting), `retrieve eval` leave-one-out, relevant = same label,
+//!   ρ = 1, full body; `paper` = `--paper-sum`, `norm` = the default:
+//!
+//!   | data set (clips) | mAP brute paper → norm | tree | P@10 brute | 1-NN brute |
+//!   |---|---|---|---|---|
+//!   | bandai-namco-1 (174) | .345 → **.452** | .369 → .469 | .384 → .484 | .520 → .649 |
+//!   | hdm05-train (189) | .600 → **.741** | .668 → .694 | .667 → .824 | .889 → .995 |
+//!   | mocap-synth defaults (80) | .756 → **.831** | .747 → .772 | .626 → .704 | .988 → .975 |
+//!
+//!   Brute-force mAP rises by .075–.141 and tree mAP by .025–.100 (the
+//!   one loss is a single synthetic query's 1-NN). The baselines of Fig. 7
+//!   in the same runs (`retrieve eval --compare`, brute force, mAP; NN
+//!   follows the same flag): bandai-namco-1 — NC
+//!   .511, NN .372 (normalised .467), DTW .450; hdm05-train — NC .693, NN
+//!   .605 (.723), DTW .793; synthetic — NC .823, NN .839 (.843), DTW .840.
+//!   Normalised, elastic passes NC and NN on hdm05-train and ties DTW on
+//!   bandai-namco-1, but the paper's claim (elastic ahead of NC and NN)
+//!   still fails on bandai-namco-1 (NC by .059, normalised NN by .015) and
+//!   on the synthetic library (NN by .012); with the paper's sum it fails
+//!   everywhere. The threshold barely moves this: elastic mAP at ρ = 0.5 /
+//!   1 / 2, normalised, is .439 / .452 / .449 (bandai-namco-1), .700 / .741
+//!   / .745 (hdm05-train), .821 / .831 / .835 (synthetic); with the paper's
+//!   sum .344 / .345 / .340, .573 / .600 / .609, .733 / .756 / .761. The
+//!   only change of rank is hdm05-train at ρ = 0.5, where normalised
+//!   elastic drops behind normalised NN (.700 vs .723), still ahead of NC.
 //! * **Which frames**: the key-frames of the level (default, as the paper),
 //!   or all frames ([`Frames::All`]).
 //!
@@ -122,6 +145,10 @@
 //! let d = distance(&walk, &slow, &p);
 //! assert_eq!(d, distance(&slow, &walk, &p));
 //! assert_eq!(distance(&walk, &walk, &p), 0.0);
+//! // The default divides each half of Eq. 6 by its length; the paper's
+//! // sum is one option away.
+//! let paper = MatchParams { normalise: false, ..MatchParams::default() };
+//! assert!(distance(&walk, &slow, &paper) > d);
 //! let dtw = MatchParams { metric: Metric::Dtw, ..MatchParams::default() };
 //! assert!((distance(&walk, &slow, &dtw) - 0.5f64.sqrt()).abs() < 1e-6);
 //! ```
@@ -149,6 +176,11 @@ use std::str::FromStr;
 /// The default ρ of [`Threshold::Relative`] (see the crate docs for how it
 /// was chosen).
 pub const DEFAULT_RHO: f64 = 1.0;
+
+/// Whether [`MatchParams::default`] divides each half of Eq. 6 (and of NN)
+/// by its length: yes, because `retrieve eval` finds it better on every
+/// data set measured (see the crate docs); `false` is the paper's sum.
+pub const DEFAULT_NORMALISE: bool = true;
 
 /// Which distance between two frame sequences.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -223,21 +255,24 @@ pub struct MatchParams {
     pub weights: LevelWeights,
     /// Boundary threshold (elastic only).
     pub threshold: Threshold,
-    /// Divide each half of Eq. 6 (and of NN) by its number of frames.
+    /// Divide each half of Eq. 6 (and of NN) by its number of frames:
+    /// `½(D_L/N + D_R/M)`. On by default (measured, see the crate docs);
+    /// `false` is the paper's Eq. 6 as written, `½(D_L + D_R)`.
     pub normalise: bool,
     pub frames: Frames,
 }
 
 impl Default for MatchParams {
     /// Elastic match, default level weights (1, 0.8, 0.6, 0.4, 0.2),
-    /// relative threshold ρ = [`DEFAULT_RHO`], no normalisation (the paper's
-    /// sum), key-frames.
+    /// relative threshold ρ = [`DEFAULT_RHO`], per-length normalisation
+    /// ([`DEFAULT_NORMALISE`]; `normalise: false` is the paper's sum),
+    /// key-frames.
     fn default() -> Self {
         MatchParams {
             metric: Metric::Elastic,
             weights: LevelWeights::default(),
             threshold: Threshold::Relative(DEFAULT_RHO),
-            normalise: false,
+            normalise: DEFAULT_NORMALISE,
             frames: Frames::Keyframes,
         }
     }
@@ -486,10 +521,31 @@ mod tests {
     }
 
     #[test]
+    fn the_default_is_the_normalised_form_and_the_paper_sum_is_one_field_away() {
+        // a = 0,1,2,3 ; b = 0,2,3 ; absolute threshold 0.5 (elastic.rs works
+        // the paths by hand): D_L = 1 over 4 frames, D_R = 0 over 3 frames.
+        let a = Seq::from_rows(&[[0.0], [1.0], [2.0], [3.0]]);
+        let b = Seq::from_rows(&[[0.0], [2.0], [3.0]]);
+        let d = MatchParams { threshold: Threshold::Absolute(0.5), ..MatchParams::default() };
+        assert!(d.normalise && DEFAULT_NORMALISE);
+        assert_eq!(distance(&a, &b, &d), 0.5 * (1.0 / 4.0 + 0.0 / 3.0));
+        let paper = MatchParams { normalise: false, ..d.clone() };
+        assert_eq!(distance(&a, &b, &paper), 0.5 * (1.0 + 0.0));
+        // NN follows the same flag: a→b nearest distances 0,1,0,0 (sum 1),
+        // b→a 0,0,0 (sum 0).
+        let nn = MatchParams { metric: Metric::Nn, ..d };
+        assert_eq!(distance(&a, &b, &nn), 0.5 * (1.0 / 4.0));
+        assert_eq!(distance(&a, &b, &MatchParams { normalise: false, ..nn }), 0.5);
+        // The sidecar spells the setting out, so an old matrix keeps its meaning.
+        let v = serde_json::to_value(MatchParams::default()).unwrap();
+        assert_eq!(v["normalise"], true);
+    }
+
+    #[test]
     fn bounded_is_exact() {
         let seqs = random_seqs(5, 10, 20);
-        for metric in Metric::ALL {
-            let p = MatchParams { metric, ..MatchParams::default() };
+        for (metric, normalise) in Metric::ALL.into_iter().flat_map(|m| [(m, false), (m, true)]) {
+            let p = MatchParams { metric, normalise, ..MatchParams::default() };
             for a in &seqs {
                 for b in &seqs {
                     let d = distance(a, b, &p);

@@ -119,9 +119,15 @@ struct LibArgs {
     #[arg(long, value_name = "T")]
     threshold_abs: Option<f64>,
     /// Divide each half of the distance by its number of frames
-    /// (½(D_L/N + D_R/M)); elastic and nn only. Off by default (the paper).
+    /// (½(D_L/N + D_R/M)); elastic and nn only. This is the default (it
+    /// retrieves better on every data set measured); the option is accepted
+    /// to say so explicitly.
     #[arg(long)]
     normalise: bool,
+    /// The paper's Eq. 6 as written, ½(D_L + D_R): no division by the
+    /// lengths (elastic and nn). Example: --paper-sum.
+    #[arg(long, visible_alias = "no-normalise", conflicts_with = "normalise")]
+    paper_sum: bool,
     /// Level weights w1,…,w5 of the full-body distance (Eq. 7).
     /// Default 1,0.8,0.6,0.4,0.2. Example: --weights 1,1,1,1,1.
     #[arg(long, value_name = "W1,…,W5", value_parser = LevelWeights::parse)]
@@ -132,7 +138,7 @@ struct LibArgs {
     /// Take all match parameters from a .params.json written by `elastic
     /// matrix` (instead of the options above), so a query is matched exactly
     /// as the library was. Example: --params dist-body.csv.params.json.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["metric", "threshold_rel", "threshold_abs", "normalise", "weights", "all_frames"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["metric", "threshold_rel", "threshold_abs", "normalise", "paper_sum", "weights", "all_frames"])]
     params: Option<PathBuf>,
 }
 
@@ -159,7 +165,7 @@ impl LibArgs {
                 (None, Some(r)) => Threshold::Relative(r),
                 (None, None) => d.threshold,
             },
-            normalise: self.normalise,
+            normalise: if self.paper_sum { false } else { self.normalise || d.normalise },
             frames: if self.all_frames { Frames::All } else { Frames::Keyframes },
         };
         params.validate().map_err(CliError::input)?;

@@ -148,9 +148,10 @@ fn merge_rejects_gaps_overlaps_and_foreign_shards() {
     let o = run(&["merge", "-o", s(&out), s(&a), s(&x), s(&c)]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("header differs"));
-    // Shards computed with different parameters.
+    // Shards computed with different parameters (the paper's sum against the
+    // normalised default).
     let d = dir.path().join("d.csv");
-    ok(&["matrix", "--level", "L2", "--motions", s(&mp), "--keyframes", s(&kp), "--shard", "1/3", "--normalise", "-o", s(&d)]);
+    ok(&["matrix", "--level", "L2", "--motions", s(&mp), "--keyframes", s(&kp), "--shard", "1/3", "--paper-sum", "-o", s(&d)]);
     let o = run(&["merge", "-o", s(&out), s(&a), s(&d), s(&c)]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("differ"));
@@ -244,7 +245,8 @@ fn query_row_equals_the_matrix_row() {
     let dir = tempfile::tempdir().unwrap();
     let (mp, kp) = write_library(dir.path(), 7, 5);
     let full = dir.path().join("full.csv");
-    ok(&["matrix", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--normalise", "-o", s(&full)]);
+    // A non-default setting, so that --params has to carry it to the query.
+    ok(&["matrix", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--paper-sum", "-o", s(&full)]);
     let text = std::fs::read_to_string(&full).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let params = format!("{}.params.json", s(&full));
@@ -257,10 +259,13 @@ fn query_row_equals_the_matrix_row() {
     std::fs::write(&q, std::fs::read_to_string(&mp).unwrap().lines().nth(3).unwrap()).unwrap();
     std::fs::write(&qk, std::fs::read_to_string(&kp).unwrap().lines().nth(3).unwrap()).unwrap();
     let o = ok(&[
-        "query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--normalise",
+        "query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--paper-sum",
         "--query-motion", s(&q), "--query-keyframes", s(&qk),
     ]);
     assert_eq!(String::from_utf8(o.stdout).unwrap(), format!("{}\n{}\n", lines[0], lines[4]));
+    // Without it the query is matched normalised and the row differs.
+    let o = ok(&["query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--query-id", "clip-03.bvh"]);
+    assert_ne!(String::from_utf8(o.stdout).unwrap(), format!("{}\n{}\n", lines[0], lines[4]));
 
     // --params excludes the options it replaces.
     let o = run(&["query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--params", &params, "--metric", "dtw", "--query-id", "clip-03.bvh"]);
@@ -284,7 +289,36 @@ fn all_frames_needs_no_keyframes_and_help_gives_examples() {
         assert!(h.contains("Example"), "{sub} --help: {h}");
     }
     let h = String::from_utf8(ok(&["matrix", "--help"]).stdout).unwrap();
-    for opt in ["--level", "--metric", "--shard", "--threshold-rel", "--threshold-abs", "--normalise", "--weights", "--all-frames", "--params", "-j"] {
+    for opt in ["--level", "--metric", "--shard", "--threshold-rel", "--threshold-abs", "--normalise", "--paper-sum", "--no-normalise", "--weights", "--all-frames", "--params", "-j"] {
         assert!(h.contains(opt), "matrix --help lacks {opt}");
     }
+}
+
+#[test]
+fn normalised_by_default_paper_sum_on_request() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mp, kp) = write_library(dir.path(), 5, 8);
+    let side = |name: &str, extra: &[&str]| -> (Value, Vec<u8>) {
+        let out = dir.path().join(name);
+        let mut args = vec!["matrix", "--level", "body", "--motions", s(&mp), "--keyframes", s(&kp), "-o", s(&out)];
+        args.extend_from_slice(extra);
+        ok(&args);
+        let v = serde_json::from_str(&std::fs::read_to_string(format!("{}.params.json", s(&out))).unwrap()).unwrap();
+        (v, std::fs::read(&out).unwrap())
+    };
+    let (default, d_bytes) = side("default.csv", &[]);
+    let (explicit, e_bytes) = side("explicit.csv", &["--normalise"]);
+    let (paper, p_bytes) = side("paper.csv", &["--paper-sum"]);
+    let (alias, a_bytes) = side("alias.csv", &["--no-normalise"]);
+    assert_eq!(default["normalise"], true);
+    assert_eq!(explicit, default);
+    assert_eq!(e_bytes, d_bytes);
+    assert_eq!(paper["normalise"], false);
+    assert_eq!(alias, paper);
+    assert_eq!(a_bytes, p_bytes);
+    assert_ne!(p_bytes, d_bytes, "the paper's sum gives other distances");
+    let out = dir.path().join("both.csv");
+    let o = run(&["matrix", "--level", "body", "--motions", s(&mp), "--keyframes", s(&kp), "--normalise", "--paper-sum", "-o", s(&out)]);
+    assert_eq!(o.status.code(), Some(2), "--normalise and --paper-sum contradict each other");
+    assert!(!out.exists());
 }

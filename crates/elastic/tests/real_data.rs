@@ -81,20 +81,20 @@ fn fast_elastic_equals_the_f64_reference_on_real_keyframes() {
     }
     // All frames: long sequences, where f32 frame distances are summed over
     // hundreds of rows (elastic and DTW).
-    for metric in [Metric::Elastic, Metric::Dtw] {
-        let p = MatchParams { metric, frames: elastic::Frames::All, ..MatchParams::default() };
+    for (metric, normalise) in [(Metric::Elastic, false), (Metric::Elastic, true), (Metric::Dtw, false)] {
+        let p = MatchParams { metric, normalise, frames: elastic::Frames::All, ..MatchParams::default() };
         let seqs: Vec<Seq> = lib.iter().take(5).map(|(m, k)| prepare(m, k, LevelSel::Body, &p)).collect();
         assert!(seqs.iter().all(|s| s.len() > 50));
         for a in &seqs {
             for b in &seqs {
                 let f = distance(a, b, &p);
                 let r = match metric {
-                    Metric::Elastic => elastic_match(a, b, p.threshold, false),
+                    Metric::Elastic => elastic_match(a, b, p.threshold, normalise),
                     _ => elastic::dtw_reference(a, b),
                 };
                 let rel = (f - r).abs() / r.max(1e-12);
                 worst = worst.max(if r == 0.0 { f } else { rel });
-                assert!(rel <= 1e-5 || (r == 0.0 && f == 0.0), "{metric} all frames: fast {f} vs reference {r}");
+                assert!(rel <= 1e-5 || (r == 0.0 && f == 0.0), "{metric} normalise={normalise} all frames: fast {f} vs reference {r}");
             }
         }
     }
