@@ -79,9 +79,9 @@ fn chance_map(labels: &[Option<String>]) -> f64 {
 /// with the elastic crate's defaults on the ACE key-frames, full body.
 ///
 /// The paper's claim (elastic beats NC and NN) does NOT hold with these
-/// defaults: the numbers are printed and reported, and the test asserts only
-/// that every metric retrieves far above chance. The normalised variant
-/// (each half of Eq. 6 divided by its length) is printed beside it.
+/// defaults (elastic and NN normalised per length): the numbers are printed
+/// and reported, and the test asserts only that every metric retrieves far
+/// above chance. The paper's un-normalised Eq. 6 sum is printed beside it.
 #[test]
 fn bandai_elastic_against_nc_and_nn() {
     let Some(dir) = data_dir() else { return };
@@ -120,9 +120,9 @@ fn bandai_elastic_against_nc_and_nn() {
             },
         ),
         (
-            "elastic-normalised",
+            "elastic-paper-sum",
             MatchParams {
-                normalise: true,
+                normalise: false,
                 ..Default::default()
             },
         ),
