@@ -6,9 +6,9 @@
 #   N=16
 #   jid=$(sbatch --parsable --array=0-$((N-1)) --export=ALL,N=$N,LEVEL=body,METRIC=elastic,\
 #   MOTIONS=$PWD/out/motions.jsonl,KEYFRAMES=$PWD/out/keyframes.jsonl,OUT=$PWD/out/dist-body.csv \
-#     crates/elastic/shards/slurm-array.sbatch)
+#     scripts/shards/slurm-array.sbatch)
 #   sbatch --dependency=afterok:$jid --export=ALL,MERGE=1,OUT=$PWD/out/dist-body.csv \
-#     crates/elastic/shards/slurm-array.sbatch
+#     scripts/shards/slurm-array.sbatch
 #
 # SLURM_ARRAY_TASK_ID is the 0-based shard index I of `--shard I/N` (use
 # --array=0-(N-1), not 1-N). Paths must be on a file system every node sees.

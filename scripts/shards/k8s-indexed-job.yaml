@@ -3,7 +3,7 @@
 # expects) into a shared volume; a second Job (the second document below)
 # waits for all N shard files and merges them.
 #
-#   kubectl apply -f crates/elastic/shards/k8s-indexed-job.yaml
+#   kubectl apply -f scripts/shards/k8s-indexed-job.yaml
 #   kubectl wait --for=condition=complete job/elastic-merge --timeout=2h
 #
 # Shard files appear only when complete (elastic writes to a temporary file
