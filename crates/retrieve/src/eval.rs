@@ -15,7 +15,8 @@
 //!   Brute force ranks the library by distance. The tree's ranking is what a
 //!   user paging on through its answer would see
 //!   ([`QueryOptions::rank_all`]): its candidates (reached leaves plus the
-//!   top-up to K) ranked by distance, then every other leaf in the
+//!   top-up to max(K, pool), see [`QueryOptions::pool`]) ranked by
+//!   distance, then every other leaf in the
 //!   descent's order of preference (siblings of the reached leaf first),
 //!   each ranked within itself. So a relevant motion the classification
 //!   sent elsewhere is found late, not never, and both PR curves reach
@@ -283,7 +284,7 @@ pub struct Metrics {
     pub build_s: Option<f64>,
     pub compare: BTreeMap<String, Summary>,
     pub keyframes: Option<KeyframeComparison>,
-    /// What was run: top, k, beam.
+    /// What was run: top, k, beam, pool.
     pub settings: BTreeMap<String, serde_json::Value>,
 }
 
@@ -485,7 +486,7 @@ pub(crate) fn csv_field(s: &str) -> String {
 /// What `retrieve eval` runs.
 #[derive(Clone, Debug, Default)]
 pub struct EvalRequest {
-    /// top, k and beam of the tree queries (`exclude` is set per query).
+    /// top, k, beam and pool of the tree queries (`exclude` is set per query).
     pub query: QueryOptions,
     /// Other metrics' brute-force body matrices, by name (`elastic`, `nc`, …).
     pub compare: Vec<(String, std::path::PathBuf)>,
@@ -537,6 +538,7 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
         serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())),
     );
     settings.insert("beam".to_string(), serde_json::json!(req.query.beam.max(1)));
+    settings.insert("pool".to_string(), serde_json::json!(req.query.pool));
     // Brute force *is* the leave-one-out evaluation of the elastic body
     // matrix (tested equal), so `compare.elastic` is filled from it unless
     // a matrix was given under that name.

@@ -5,7 +5,7 @@ use motion_model::cli::{run, CliError};
 use retrieve::eval::{self, EvalRequest};
 use retrieve::query::{self, Format};
 use retrieve::render::{self, FigureRow, RenderOptions};
-use retrieve::{Library, QueryOptions, RetrieveError};
+use retrieve::{Library, QueryOptions, RetrieveError, DEFAULT_POOL};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -56,6 +56,9 @@ struct SearchArgs {
     /// Children followed at each level; 1 is the paper, more buys recall with time. Example: --beam 2
     #[arg(long, default_value_t = 1)]
     beam: usize,
+    /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
+    #[arg(long, default_value_t = DEFAULT_POOL)]
+    pool: usize,
     /// Rank the whole library instead of walking the tree.
     #[arg(long)]
     brute: bool,
@@ -130,6 +133,9 @@ struct EvalArgs {
     /// Children followed at each level (1 is the paper). Example: --beam 2
     #[arg(long, default_value_t = 1)]
     beam: usize,
+    /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
+    #[arg(long, default_value_t = DEFAULT_POOL)]
+    pool: usize,
     /// Another metric's full-body distance matrix, evaluated leave-one-out from the matrix alone; repeatable. Example: --compare nc=out/dist-body-nc.csv
     #[arg(long, value_name = "NAME=dist.csv", value_parser = parse_compare)]
     compare: Vec<(String, PathBuf)>,
@@ -176,6 +182,9 @@ struct RenderArgs {
     /// Children followed at each level.
     #[arg(long, default_value_t = 1)]
     beam: usize,
+    /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
+    #[arg(long, default_value_t = DEFAULT_POOL)]
+    pool: usize,
     /// Rank the whole library instead of walking the tree.
     #[arg(long)]
     brute: bool,
@@ -273,6 +282,7 @@ fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
         top: a.top.max(1),
         k: a.search.k,
         beam: a.search.beam,
+        pool: a.search.pool,
         brute: a.search.brute,
         exclude,
         rank_all: false,
@@ -307,6 +317,7 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
             top: a.top.max(1),
             k: a.k,
             beam: a.beam,
+            pool: a.pool,
             ..Default::default()
         },
         compare: a.compare.clone(),
@@ -426,6 +437,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
         top: a.top.max(1),
         k: a.k,
         beam: a.beam,
+        pool: a.pool,
         brute: a.brute,
         exclude,
         rank_all: false,

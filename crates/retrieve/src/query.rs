@@ -21,6 +21,12 @@ pub struct QueryOptions {
     pub k: Option<usize>,
     /// Children followed at each level (B = 1 is the paper).
     pub beam: usize,
+    /// Candidate pool P (our addition, not the paper's): the reached leaves
+    /// are topped up with whole further leaves, in the descent's order of
+    /// preference, until at least max(K, P) motions are ranked by full-body
+    /// distance. `pool ≤ top` is the paper's leaf with the top-up to K;
+    /// `pool ≥ N` ranks the whole library (brute force).
+    pub pool: usize,
     /// Rank the whole library instead of walking the tree.
     pub brute: bool,
     /// A library motion that must not take part: not in the results, not in
@@ -34,12 +40,19 @@ pub struct QueryOptions {
     pub rank_all: bool,
 }
 
+/// The candidate pool of `retrieve query`, `eval` and `render` when
+/// `--pool` is not given (3 × the default K of 10; the measurements behind
+/// it are in the crate docs). [`QueryOptions::default`] keeps `pool: 0`,
+/// the paper's descent.
+pub const DEFAULT_POOL: usize = 30;
+
 impl Default for QueryOptions {
     fn default() -> Self {
         QueryOptions {
             top: 10,
             k: None,
             beam: 1,
+            pool: 0,
             brute: false,
             exclude: None,
             rank_all: false,
@@ -180,7 +193,9 @@ pub fn rank(cands: &[usize], keep: usize, ids: &[String], dist: &mut dyn FnMut(u
             f64::INFINITY
         };
         evals += 1;
-        let Some(d) = dist(m, bound_above(bound)) else { continue };
+        let Some(d) = dist(m, bound_above(bound)) else {
+            continue;
+        };
         // NaN would break the order; a distance function never returns it,
         // but if one did, treat it as "no admissible match".
         let d = if d.is_nan() { f64::INFINITY } else { d };
@@ -203,8 +218,9 @@ pub fn rank(cands: &[usize], keep: usize, ids: &[String], dist: &mut dyn FnMut(u
 }
 
 /// [`candidates`] then [`rank`]: the retrieval step of §5 once the descent
-/// has ranked the leaves. `rank_all` lists the whole library (see
-/// [`QueryOptions::rank_all`]).
+/// has ranked the leaves. The candidate set is topped up to
+/// max(K, [`QueryOptions::pool`]) motions; the best K are kept. `rank_all`
+/// lists the whole library (see [`QueryOptions::rank_all`]).
 pub fn rank_leaves(
     leaves: &[LeafRef],
     reached: usize,
@@ -213,7 +229,7 @@ pub fn rank_leaves(
     dist: &mut dyn FnMut(usize, f64) -> Option<f64>,
 ) -> Ranked {
     let top = opts.top.max(1);
-    let cands = candidates(leaves, reached, top, opts.exclude);
+    let cands = candidates(leaves, reached, top.max(opts.pool), opts.exclude);
     if !opts.rank_all {
         return rank(&cands, top, ids, dist);
     }
@@ -487,6 +503,111 @@ mod tests {
             serde_json::json!({"rank": 1, "id": "a,1.bvh", "label": "walk", "distance": 0.25, "leaf": "0/1"})
         );
         assert!(text.lines().nth(1).unwrap().contains("\"distance\":null"));
+    }
+
+    /// Random leaves, reached count, exclusion and distances (few distinct
+    /// values, so ties matter).
+    fn random_case(rng: &mut SplitMix64) -> (Vec<Vec<usize>>, Vec<String>, usize, Option<usize>, Vec<f64>) {
+        let n = 2 + rng.below(30);
+        let n_leaves = 1 + rng.below(n);
+        let mut members = vec![Vec::new(); n_leaves];
+        for m in 0..n {
+            members[if m < n_leaves { m } else { rng.below(n_leaves) }].push(m);
+        }
+        let paths: Vec<String> = (0..n_leaves).map(|i| i.to_string()).collect();
+        let reached = 1 + rng.below(n_leaves);
+        let exclude = (rng.below(2) == 0).then(|| rng.below(n));
+        let d: Vec<f64> = (0..n).map(|_| rng.below(5) as f64 * 0.25).collect();
+        (members, paths, reached, exclude, d)
+    }
+
+    /// A pool no larger than K is the paper's descent with the top-up to K:
+    /// same candidates, same hits, same evaluations, same paged list.
+    #[test]
+    fn pool_up_to_k_is_the_old_behaviour() {
+        let mut rng = SplitMix64::new(21);
+        for trial in 0..300 {
+            let (members, paths, reached, exclude, d) = random_case(&mut rng);
+            let ls = leaves(&members, &paths);
+            let ids = ids(d.len());
+            let top = 1 + rng.below(d.len() + 1);
+            let rank_all = rng.below(2) == 0;
+            let old = QueryOptions {
+                top,
+                exclude,
+                rank_all,
+                ..Default::default()
+            };
+            let pooled = QueryOptions {
+                pool: rng.below(top + 1),
+                ..old.clone()
+            };
+            let a = rank_leaves(&ls, reached, &old, &ids, &mut |m, _| Some(d[m]));
+            let b = rank_leaves(&ls, reached, &pooled, &ids, &mut |m, _| Some(d[m]));
+            assert_eq!(a, b, "trial {trial}");
+        }
+    }
+
+    /// A pool as large as the library ranks everything together: exactly
+    /// brute force's ranking, whichever leaf the descent reached.
+    #[test]
+    fn pool_of_the_whole_library_is_brute_force() {
+        let mut rng = SplitMix64::new(22);
+        for trial in 0..300 {
+            let (members, paths, reached, exclude, d) = random_case(&mut rng);
+            let ls = leaves(&members, &paths);
+            let n = d.len();
+            let ids = ids(n);
+            let all: Vec<usize> = (0..n).filter(|&m| Some(m) != exclude).collect();
+            for rank_all in [false, true] {
+                let top = if rank_all { 1 } else { 1 + rng.below(n) };
+                let opts = QueryOptions {
+                    top,
+                    pool: n + rng.below(3),
+                    exclude,
+                    rank_all,
+                    ..Default::default()
+                };
+                let tree = rank_leaves(&ls, reached, &opts, &ids, &mut |m, _| Some(d[m]));
+                let keep = if rank_all { all.len() } else { top };
+                let brute = rank(&all, keep, &ids, &mut |m, _| Some(d[m]));
+                assert_eq!(tree.order, brute.order, "trial {trial}");
+                assert_eq!(tree.candidates, all.len());
+            }
+        }
+    }
+
+    #[test]
+    fn pool_tops_up_whole_leaves_in_descent_order() {
+        let members = vec![vec![0, 1], vec![5, 6, 7], vec![2, 3, 4]];
+        let paths: Vec<String> = ["0/1", "1/0", "0/0"].iter().map(|s| s.to_string()).collect();
+        let ls = leaves(&members, &paths);
+        let ids = ids(8);
+        let d = [0.9, 0.8, 0.1, 0.3, 0.2, 0.5, 0.4, 0.6];
+        // K = 2 alone ranks the reached leaf {0, 1}; a pool of 3 adds the
+        // whole next leaf {5, 6, 7}, but not {2, 3, 4}, though nearer.
+        let opts = QueryOptions {
+            top: 2,
+            pool: 3,
+            ..Default::default()
+        };
+        let r = rank_leaves(&ls, 1, &opts, &ids, &mut |m, _| Some(d[m]));
+        assert_eq!(r.order, vec![(6, 0.4), (5, 0.5)]);
+        assert_eq!((r.candidates, r.evals), (5, 5));
+        let paper = rank_leaves(
+            &ls,
+            1,
+            &QueryOptions {
+                pool: 0,
+                ..opts.clone()
+            },
+            &ids,
+            &mut |m, _| Some(d[m]),
+        );
+        assert_eq!(paper.order, vec![(1, 0.8), (0, 0.9)]);
+        // A pool of 6 reaches the third leaf.
+        let r = rank_leaves(&ls, 1, &QueryOptions { pool: 6, ..opts }, &ids, &mut |m, _| Some(d[m]));
+        assert_eq!(r.order, vec![(2, 0.1), (4, 0.2)]);
     }
 
     #[test]

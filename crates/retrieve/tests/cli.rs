@@ -433,3 +433,31 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
     );
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
+
+/// `--pool` defaults to retrieve::DEFAULT_POOL and is recorded; a pool as
+/// large as the library makes the tree's figures brute force's, and
+/// `--pool 0` (the paper's descent) ranks fewer candidates.
+#[test]
+fn eval_records_the_pool_and_the_paper_setting_stays_available() {
+    let f = fixture();
+    let n = f.built.motions.len();
+    let eval = |extra: &[&str]| -> Value {
+        let mut args = vec!["eval", "--index", s(&f.built.index)];
+        args.extend_from_slice(extra);
+        args.extend(["-o", "-"]);
+        serde_json::from_str(&ok(&retrieve(&args))).unwrap()
+    };
+    let default = eval(&[]);
+    assert_eq!(default["settings"]["pool"], retrieve::DEFAULT_POOL as u64);
+    let all = n.to_string();
+    let whole = eval(&["--pool", &all]);
+    assert_eq!(whole["settings"]["pool"], n as u64);
+    for key in ["map", "map_returned", "p_at_10", "nn1_accuracy", "candidates_per_query"] {
+        assert_eq!(whole["tree"][key], whole["brute"][key], "{key}");
+    }
+    let paper = eval(&["--beam", "1", "--pool", "0"]);
+    assert_eq!(paper["settings"]["pool"], 0);
+    assert_eq!(paper["settings"]["beam"], 1);
+    let cands = paper["tree"]["candidates_per_query"].as_f64().unwrap();
+    assert!(cands < (n - 1) as f64, "the paper's descent ranks {cands} of {}", n - 1);
+}

@@ -71,6 +71,35 @@ fn tree_with_a_beam_over_every_leaf_is_brute_force() {
     }
 }
 
+/// A candidate pool as large as the library ranks every motion, whatever
+/// leaf the descent reached: the tree's hits are brute force's.
+#[test]
+fn pool_of_the_whole_library_is_brute_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let (lib, _) = library(dir.path(), 3, 6);
+    let n = lib.len();
+    for q in 0..n {
+        let tree = lib.query_id(
+            q,
+            &QueryOptions {
+                top: 5,
+                pool: n,
+                ..Default::default()
+            },
+        );
+        let brute = lib.query_id(
+            q,
+            &QueryOptions {
+                top: 5,
+                brute: true,
+                ..Default::default()
+            },
+        );
+        assert_eq!(tree.hits, brute.hits, "query {q}");
+        assert_eq!(tree.candidates, n - 1);
+    }
+}
+
 #[test]
 fn top_up_always_gives_k_results_and_never_the_query() {
     let dir = tempfile::tempdir().unwrap();
