@@ -247,14 +247,14 @@ fn tree_map_is_within_0_05_of_brute_force() {
     assert!(tree >= brute - 0.05, "tree mAP {tree} < brute mAP {brute} − 0.05");
 }
 
-/// The same floor on other seeds of the same generator. It does not hold
-/// yet: measured at 20:40 UTC with the stages of that time, tree vs brute
-/// mAP was 0.704/0.759 (seed 1), 0.700/0.790 (2), 0.709/0.781 (3),
-/// 0.698/0.753 (4), 0.725/0.742 (5), against 0.737/0.757 on the default
-/// seed 2003 then. Ignored until the tree keeps up; run it with
-/// `cargo test -p motion-index-tests --test pipeline -- --ignored`.
+/// The same floor on other seeds of the same generator, with `retrieve
+/// eval`'s defaults (beam 1, candidate pool 30; `--pool 0` is the paper's
+/// descent). Measured at 20:50 UTC: tree vs brute mAP 0.780/0.825 (seed
+/// 1, the closest, gap 0.045), 0.844/0.833 (2), 0.845/0.830 (3),
+/// 0.813/0.816 (4), 0.793/0.797 (5); 0.831/0.826 on the default seed 2003.
+/// The paper's descent alone (pool 0) missed the floor on seeds 1, 2, 4
+/// and 5 (gaps 0.140, 0.069, 0.063, 0.067).
 #[test]
-#[ignore = "the tree misses the 0.05 floor on 4 of seeds 1-5; see the doc comment"]
 fn tree_keeps_up_with_brute_force_on_other_seeds() {
     let mut misses = Vec::new();
     for seed in 1..=5 {
