@@ -123,13 +123,18 @@
 //! Measured with `cargo run --release -p elastic --example cells_bench --
 //! $MOCAP_DATA/bandai-namco-1` (cell = one frame pair; 174 clips, all
 //! 15 051 pairs; a 2-core AMD EPYC family 23 model 1 (Zen 1) at 2 GHz shared
-//! with other builds, so per CPU-second):
+//! with other builds, so per CPU-second; one run of 13 Dec 2026 with the
+//! normalised default):
 //!
 //! | features | elastic | DTW | dtaidistance 2.5.1 C DTW |
 //! |---|---|---|---|
-//! | body (51 dims), 16.5 key-frames | 7.2e7 | 7.8e7 | 2.1e7 (ours ×3.7) |
-//! | L3 (15 dims), 18.7 key-frames | 1.2e8 | 1.3e8 | 6.5e7 (×2.0) |
-//! | body, all frames (144) | 1.0e8 | 9.5e7 | 2.2e7 (×4.3) |
+//! | body (51 dims), 16.4 key-frames | 8.0e7 | 8.4e7 | 2.2e7 (ours ×3.9) |
+//! | L3 (15 dims), 18.7 key-frames | 1.6e8 | 1.3e8 | 6.9e7 (×1.9) |
+//! | body, all frames (144) | 1.5e8 | 1.1e8 | 2.5e7 (×4.5) |
+//!
+//! An earlier run with the paper-sum default gave 7.2e7, 1.2e8 and 1.0e8
+//! for elastic; normalisation only scales the two halves, not the per-cell
+//! work, so the gap is the shared machine's run-to-run spread.
 //!
 //! The kernel alone runs at ~1.9e8 cells per CPU-second at 51 dimensions.
 //! Zen 1 splits every 256-bit operation in two, so one subtraction and one

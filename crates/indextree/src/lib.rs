@@ -77,30 +77,34 @@
 //! ## On real data
 //!
 //! bandai-namco-1 (174 clips), matrices from the stages' library defaults
-//! (figures of 13 Dec 2026; they move a little as the feature and
-//! key-frame stages change), leave-one-out descent with beam 1
-//! (`examples/real_study.rs`). "evals" counts the query's distances to the
-//! samples on its path plus to the members of the reached leaf (brute
-//! force: 173); "hit" is the share of queries whose leaf holds another clip
-//! of the same label:
+//! (elastic match **with per-length normalisation**, elastic's default since
+//! commit 66fbebf; re-measured 13 Dec 2026 — the figures move whenever the
+//! feature, key-frame or match stages change), leave-one-out descent with
+//! beam 1 (`examples/real_study.rs`). "evals" counts the query's distances
+//! to the samples on its path plus to the members of the reached leaf
+//! (brute force: 173); "hit" is the share of queries whose leaf holds
+//! another clip of the same label:
 //!
 //! | options | root children | leaves | depth | leaf purity | evals | hit |
 //! |---|---|---|---|---|---|---|
-//! | both + spanning (default) | 18 | 44 | 4 | 0.63 | 74.0 | 0.78 |
-//! | both + all-pairs | 10 | 36 | 5 | 0.51 | 65.7 | 0.71 |
-//! | any + either α_max | 0 (one leaf) | 1 | 0 | 0.17 | 173 | — |
-//! | default + `min_child` 3 | 13 | 28 | 5 | 0.54 | 68.7 | 0.82 |
-//! | default + `min_child` 5 | 7 | 13 | 3 | 0.48 | 56.9 | 0.90 |
-//! | default + `min_child` 10 | 4 | 7 | 3 | 0.36 | 56.4 | 0.95 |
+//! | both + spanning (default) | 19 | 45 | 4 | 0.68 | 66.3 | 0.66 |
+//! | both + all-pairs | 13 | 49 | 4 | 0.68 | 51.8 | 0.60 |
+//! | any + spanning | 2 (split on L4) | 2 | 1 | 0.18 | 176.0 | 0.98 |
+//! | any + all-pairs | 0 (one leaf) | 1 | 0 | 0.17 | 173.0 | 0.98 |
+//! | default + `min_child` 3 | 13 | 36 | 3 | 0.64 | 58.6 | 0.70 |
+//! | default + `min_child` 5 | 10 | 25 | 4 | 0.57 | 48.0 | 0.80 |
+//! | default + `min_child` 10 | 5 | 11 | 3 | 0.47 | 40.1 | 0.93 |
 //!
-//! With the default options, s and k trade evaluations for hits: s = 1,
-//! k = 1: 32.8 evals, 0.72 hit; s = 2, k = 3: 54.8, 0.66; s = 3, k = 3
-//! (default): 74.0, 0.78; s = 3, k = 5: 81.4, 0.81; s = 5, k = 5: 102.0,
-//! 0.82. `min_leaf` barely matters here (4: 48 leaves; 10: 44; 20: 41),
-//! because §4.1 already yields small clusters. On uniform-noise synthetic
-//! classes (`examples/tree_bench.rs`) the faithful build fragments badly —
-//! 77 leaves for 250 motions, ~80 % of the library sampled at the root —
-//! while `min_child` 5 halves the evaluations.
+//! With the default options, s and k change the evaluations much more than
+//! the hits: s = 1, k = 1: 26.4 evals, 0.63 hit; s = 2, k = 3: 49.0, 0.62;
+//! s = 3, k = 3 (default): 66.3, 0.66; s = 3, k = 5: 69.8, 0.64; s = 5,
+//! k = 5: 90.4, 0.63. `min_leaf` 4 gives 65 leaves (depth 5, leaf purity
+//! 0.75, hit 0.55), 10 gives 45, 20 gives 39 (depth 3, 0.66, hit 0.67): the
+//! smaller the leaves, the purer they are and the more often the query's
+//! label misses its leaf. On uniform-noise synthetic classes
+//! (`examples/tree_bench.rs`, no elastic stage involved) the faithful build
+//! fragments badly — 77 leaves for 250 motions, 197.5 of the 250 measured
+//! per query (beam 1) — while `min_child` 5 cuts that to 83.4 (38 leaves).
 //!
 //! ```
 //! use indextree::{build, BuildOptions};
