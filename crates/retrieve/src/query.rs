@@ -507,7 +507,11 @@ mod tests {
 
     /// Random leaves, reached count, exclusion and distances (few distinct
     /// values, so ties matter).
-    fn random_case(rng: &mut SplitMix64) -> (Vec<Vec<usize>>, Vec<String>, usize, Option<usize>, Vec<f64>) {
+    /// Leaves' members and paths, leaves reached, the excluded motion, and
+    /// the distances.
+    type Case = (Vec<Vec<usize>>, Vec<String>, usize, Option<usize>, Vec<f64>);
+
+    fn random_case(rng: &mut SplitMix64) -> Case {
         let n = 2 + rng.below(30);
         let n_leaves = 1 + rng.below(n);
         let mut members = vec![Vec::new(); n_leaves];
