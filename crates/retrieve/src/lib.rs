@@ -15,7 +15,7 @@
 //! motion; a library-wide one uses the recorded resolved thresholds). Its
 //! features must have the library's dimensions (else exit 2, naming the
 //! query). A library file given as a query finds itself at distance 0
-//! (tested on HDM05). Then [`query`]:
+//! (tested on HDM05). Then [`query()`]:
 //!
 //! 1. **Classification down the tree** (§5 steps 1–3): at each inner node,
 //!    the query's sequence of that node's level is matched (elastic match,
