@@ -232,14 +232,11 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
 }
 
 /// The floor on the synthetic library: the index tree loses at
-/// most 0.05 mAP against brute force (leave-one-out, beam 1, the paper's
-/// descent). Not met: it passed at 20:35 UTC (tree 0.737, brute 0.757)
-/// and failed again at 20:50 after the other stages changed (tree 0.760,
-/// brute 0.826), and it fails on most other seeds (next test). Ignored
-/// until the tree keeps up; run it with
-/// `cargo test -p motion-index-tests --test pipeline -- --ignored`.
+/// most 0.05 mAP against brute force (leave-one-out, `retrieve eval`'s
+/// defaults: beam 1, candidate pool 30). History: the paper's descent
+/// alone missed it (20:50 UTC: tree 0.760, brute 0.826); with the pool,
+/// 0.831 vs 0.826 (21:00 UTC).
 #[test]
-#[ignore = "index tree mAP 0.066 below brute force on the default synthetic library at 20:50 UTC; see the doc comment"]
 fn tree_map_is_within_0_05_of_brute_force() {
     let p = pipeline();
     let m = read_json(&p.out.join("metrics.json"));
