@@ -129,6 +129,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+pub mod cli;
 pub mod show;
 
 /// Default samples per child.

@@ -1,0 +1,205 @@
+//! What the `indextree` binary does, as library calls: read and cross-check
+//! a library's files, build the tree and write `index.json` ([`run_build`]),
+//! or describe a tree ([`run_show`]).
+//!
+//! The files of a build must describe one library: `motions.jsonl` gives
+//! the ids (no id twice) and labels; `keyframes.jsonl` must hold the same
+//! ids in the same order (its first record's `params` are stored); every
+//! matrix must be square with exactly those ids as columns. A mismatch is
+//! bad input (exit 2) naming the file, and the line where there is one, so
+//! a tree is never built from matrices of another library or order.
+//!
+//! ```no_run
+//! use indextree::cli::{run_build, BuildFiles};
+//! use indextree::BuildOptions;
+//! use std::path::PathBuf;
+//! let files = BuildFiles {
+//!     motions: "out/motions.jsonl".into(),
+//!     keyframes: "out/keyframes.jsonl".into(),
+//!     dist_dir: Some(PathBuf::from("out")),
+//!     levels: Default::default(),
+//!     body: None,
+//! };
+//! run_build(&files, &BuildOptions::default(), "out/index.json".as_ref()).unwrap();
+//! ```
+
+use crate::{build, relative_path, BuildOptions, IndexError, IndexTree};
+use motion_model::cli::progress;
+use motion_model::io::for_each_jsonl;
+use motion_model::{DistMatrix, KeyframeRecord, Level};
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Where a build's inputs are.
+#[derive(Clone, Debug, Default)]
+pub struct BuildFiles {
+    pub motions: PathBuf,
+    pub keyframes: PathBuf,
+    /// Folder holding `dist-L1.csv` … `dist-L5.csv` and, optionally,
+    /// `dist-body.csv`.
+    pub dist_dir: Option<PathBuf>,
+    /// Single level matrices (L1 … L5), overriding `dist_dir`.
+    pub levels: [Option<PathBuf>; 5],
+    /// The full-body matrix, overriding `dist_dir/dist-body.csv`.
+    pub body: Option<PathBuf>,
+}
+
+/// A build's inputs, read and checked against each other.
+#[derive(Clone, Debug)]
+pub struct Inputs {
+    pub ids: Vec<String>,
+    pub labels: Vec<Option<String>>,
+    /// The `params` of the first key-frame record.
+    pub keyframe_params: serde_json::Value,
+    pub levels: [DistMatrix; 5],
+    pub body: Option<DistMatrix>,
+    /// The `.params.json` sidecars found beside the matrices, by slot
+    /// (`L1` … `L5`, `body`).
+    pub match_params: BTreeMap<String, serde_json::Value>,
+}
+
+#[derive(Deserialize)]
+struct IdLabel {
+    id: String,
+    #[serde(default)]
+    label: Option<String>,
+}
+
+/// Reads and cross-checks everything a build needs.
+pub fn load_inputs(files: &BuildFiles) -> Result<Inputs, IndexError> {
+    let mut ids: Vec<String> = Vec::new();
+    let mut labels = Vec::new();
+    let mut seen = HashSet::new();
+    for_each_jsonl(&files.motions, |_, r: IdLabel| {
+        if !seen.insert(r.id.clone()) {
+            return Err(format!("motion id '{}' appears twice", r.id));
+        }
+        ids.push(r.id);
+        labels.push(r.label);
+        Ok(())
+    })?;
+    if ids.is_empty() {
+        return Err(IndexError::Mismatch(format!("{}: no motions", files.motions.display())));
+    }
+    let mut keyframe_params = serde_json::Value::Null;
+    let mut row = 0usize;
+    for_each_jsonl(&files.keyframes, |_, r: KeyframeRecord| {
+        match ids.get(row) {
+            Some(id) if *id == r.id => {}
+            Some(id) => return Err(format!("key-frames of '{}' where motions.jsonl has '{id}' (same ids, same order)", r.id)),
+            None => return Err(format!("key-frames of '{}' beyond the {} motions", r.id, ids.len())),
+        }
+        if row == 0 {
+            keyframe_params = r.params;
+        }
+        row += 1;
+        Ok(())
+    })?;
+    if row != ids.len() {
+        return Err(IndexError::Mismatch(format!("{}: {row} records for {} motions", files.keyframes.display(), ids.len())));
+    }
+
+    let pb = progress(6, "matrices");
+    let mut levels = Vec::with_capacity(5);
+    let mut match_params = BTreeMap::new();
+    for (l, given) in Level::ALL.iter().zip(&files.levels) {
+        let p = given
+            .clone()
+            .or_else(|| files.dist_dir.as_ref().map(|d| d.join(format!("dist-{}.csv", l.name()))))
+            .ok_or_else(|| IndexError::Mismatch(format!("no {l} matrix: give --dist-dir or --{l}")))?;
+        levels.push(read_matrix(&p, &ids)?);
+        if let Some(v) = sidecar(&p, l.name())? {
+            match_params.insert(l.name().to_string(), v);
+        }
+        pb.inc(1);
+    }
+    let body_path = match (&files.body, &files.dist_dir) {
+        (Some(p), _) => Some(p.clone()),
+        (None, Some(d)) if d.join("dist-body.csv").exists() => Some(d.join("dist-body.csv")),
+        _ => None,
+    };
+    let body = match &body_path {
+        Some(p) => {
+            if let Some(v) = sidecar(p, "body")? {
+                match_params.insert("body".into(), v);
+            }
+            Some(read_matrix(p, &ids)?)
+        }
+        None => None,
+    };
+    pb.finish_and_clear();
+    let levels: [DistMatrix; 5] = levels.try_into().expect("five levels");
+    Ok(Inputs { ids, labels, keyframe_params, levels, body, match_params })
+}
+
+/// Builds the tree of `files` whose `index.json` will live in the folder
+/// `base`: the settings record the key-frame and match parameters and the
+/// paths of `motions.jsonl` and `keyframes.jsonl` relative to `base`.
+pub fn build_from_files(files: &BuildFiles, opts: &BuildOptions, base: &Path) -> Result<IndexTree, IndexError> {
+    let inputs = load_inputs(files)?;
+    let mut tree = build(inputs.ids, inputs.labels, &inputs.levels, inputs.body.as_ref(), opts)?;
+    tree.settings.motions = relative_path(base, &files.motions);
+    tree.settings.keyframes = relative_path(base, &files.keyframes);
+    tree.settings.keyframe_params = inputs.keyframe_params;
+    tree.settings.match_params = inputs.match_params;
+    Ok(tree)
+}
+
+/// `indextree build`: builds the tree of `files` and writes it to `output`
+/// (atomically; `-` = stdout, paths then relative to the working folder).
+pub fn run_build(files: &BuildFiles, opts: &BuildOptions, output: &Path) -> Result<(), IndexError> {
+    let base = match output.parent() {
+        _ if motion_model::io::is_stdio(output) => PathBuf::from("."),
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let tree = build_from_files(files, opts, &base)?;
+    motion_model::io::write_json(output, &tree)?;
+    Ok(())
+}
+
+/// `indextree show`: the text summary (or Graphviz dot) of the tree in
+/// `index` written to `out`.
+pub fn run_show(index: &Path, dot: bool, out: &mut dyn Write) -> Result<(), IndexError> {
+    let tree = IndexTree::load(index)?;
+    let text = if dot { crate::show::dot(&tree) } else { crate::show::summary(&tree) };
+    out.write_all(text.as_bytes()).map_err(|e| motion_model::Error::io("stdout", e))?;
+    Ok(())
+}
+
+/// A square matrix whose ids are the library's, in order; else bad input
+/// naming the file.
+fn read_matrix(p: &Path, ids: &[String]) -> Result<DistMatrix, IndexError> {
+    let m = DistMatrix::read_square(p)?;
+    if m.cols != ids {
+        let why = if m.cols.len() != ids.len() {
+            format!("{} ids, motions.jsonl has {}", m.cols.len(), ids.len())
+        } else {
+            let i = m.cols.iter().zip(ids).position(|(x, y)| x != y).unwrap_or(0);
+            format!("column {} is '{}', motions.jsonl has '{}'", i + 2, m.cols[i], ids[i])
+        };
+        return Err(IndexError::Mismatch(format!("{}:1: ids differ from motions.jsonl: {why}", p.display())));
+    }
+    Ok(m)
+}
+
+/// `dist-X.csv.params.json` beside a matrix, verbatim. A sidecar that
+/// names another level (`"level": "L2"` given as `--L1`) is refused: the
+/// query would be matched on the wrong joints.
+fn sidecar(p: &Path, slot: &str) -> Result<Option<serde_json::Value>, IndexError> {
+    let mut name = p.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".params.json");
+    let sc = p.with_file_name(name);
+    if !sc.exists() {
+        return Ok(None);
+    }
+    let v: serde_json::Value = motion_model::io::read_json(&sc)?;
+    if let Some(level) = v.get("level").and_then(|l| l.as_str()) {
+        if !level.eq_ignore_ascii_case(slot) {
+            return Err(IndexError::Mismatch(format!("{}: computed on {level}, given as the {slot} matrix", sc.display())));
+        }
+    }
+    Ok(Some(v))
+}
