@@ -134,7 +134,9 @@
 //! ```
 
 pub mod algo;
+pub mod cli;
 pub mod params;
+pub mod trace;
 
 pub use algo::{ace, ace_with, ce, ce_with, coverage_error, distance, lagged_steps, median_step, reconstruction_error, Ace, Ce, Similarity};
 pub use params::{

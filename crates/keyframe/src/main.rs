@@ -1,14 +1,11 @@
 //! `keyframe`: motions.jsonl → keyframes.jsonl (paper §4.2). Argument
-//! parsing and file plumbing only; the algorithm lives in the library.
+//! parsing only; the work is in the library ([`keyframe::cli`]).
 
 use clap::{ArgGroup, Parser};
-use keyframe::{extract_traced, resolve, KeyframeParams, Method, Scope, Similarity, Threshold, TraceRow};
+use keyframe::cli::Job;
+use keyframe::{KeyframeParams, Method, Scope, Similarity, Threshold};
 use motion_model::cli::{self, CliError};
-use motion_model::io::{self, Output};
-use motion_model::matrix::fmt_f64;
-use motion_model::{KeyframeRecord, LevelSel, LevelWeights, Motion};
-use rayon::prelude::*;
-use std::io::Write;
+use motion_model::LevelWeights;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -127,17 +124,7 @@ fn main() -> ExitCode {
 
 fn request(args: &Args) -> Result<KeyframeParams, CliError> {
     if let Some(path) = &args.params_from {
-        let mut first: Option<KeyframeRecord> = None;
-        io::for_each_jsonl(path, |_, rec: KeyframeRecord| {
-            if first.is_none() {
-                first = Some(rec);
-            }
-            Ok(())
-        })?;
-        let rec = first.ok_or_else(|| CliError::input(format!("{}: no key-frame records", path.display())))?;
-        let p: KeyframeParams = serde_json::from_value(rec.params)
-            .map_err(|e| CliError::input(format!("{}:1: params: {e}", path.display())))?;
-        return Ok(p);
+        return Ok(keyframe::cli::params_from(path)?);
     }
     let threshold = if let Some(value) = args.sim {
         Threshold::Sim { value }
@@ -166,107 +153,9 @@ fn request(args: &Args) -> Result<KeyframeParams, CliError> {
 }
 
 fn body(args: Args) -> Result<(), CliError> {
-    let mut params = request(&args)?;
-    params.check().map_err(CliError::input)?;
-
-    let mut motions: Vec<Motion> = Vec::new();
-    io::for_each_jsonl(&args.input, |_, m: Motion| {
-        m.validate()?;
-        motions.push(m);
-        Ok(())
-    })?;
-
-    let library_scope = matches!(
-        params.threshold,
-        Threshold::Relative { scope: Scope::Library, .. } | Threshold::Rate { scope: Scope::Library, .. }
-    );
-    if library_scope && params.distances.is_empty() {
-        if motions.is_empty() {
-            return Err(CliError::input(format!("{}: no motions to measure a library threshold on", args.input.display())));
-        }
-        params = resolve(&params, &motions).map_err(CliError::input)?;
-    }
-
-    let pb = cli::progress(motions.len() as u64, "key-frames");
-    let want_trace = args.trace.is_some();
-    let results: Vec<(KeyframeRecord, Vec<TraceRow>)> = motions
-        .par_iter()
-        .map(|m| {
-            let r = extract_traced(m, &params).map(|(rec, tr)| (rec, if want_trace { tr } else { Vec::new() }));
-            pb.inc(1);
-            r
-        })
-        .collect::<Result<_, _>>()
-        .map_err(CliError::input)?;
-    pb.finish_and_clear();
-
-    // Write the trace first and commit both only when both are complete, so
-    // a failure leaves neither file half-written.
-    let trace_out = match &args.trace {
-        Some(path) => Some(write_trace(path, params.method, &results)?),
-        None => None,
-    };
-    let mut out = Output::create(&args.output)?;
-    for (rec, _) in &results {
-        serde_json::to_writer(&mut out, rec)
-            .map_err(|e| CliError::runtime(format!("{}: {e}", args.output.display())))?;
-        out.write_all(b"\n").map_err(|e| CliError::runtime(format!("{}: {e}", args.output.display())))?;
-    }
-    if let Some(t) = trace_out {
-        t.commit()?;
-    }
-    out.commit()?;
-    summary(&params, &results);
+    let request = request(&args)?;
+    let job = Job { input: args.input, output: args.output, trace: args.trace };
+    let (params, results) = keyframe::cli::run(request, &job)?;
+    eprintln!("{}", keyframe::cli::summary(&params, &results));
     Ok(())
-}
-
-fn write_trace(path: &std::path::Path, method: Method, results: &[(KeyframeRecord, Vec<TraceRow>)]) -> Result<Output, CliError> {
-    let fail = |e: std::io::Error| CliError::runtime(format!("{}: {e}", path.display()));
-    let out = Output::create(path)?;
-    let mut w = csv_writer(out);
-    let value_col = match method {
-        Method::Ace => "maxsim",
-        Method::Ce => "sim",
-    };
-    w.write_record(["id", "level", "frame", value_col, "threshold", "keyframe", "cluster"]).map_err(|e| fail(e.into()))?;
-    for (rec, rows) in results {
-        for r in rows {
-            w.write_record([
-                rec.id.as_str(),
-                r.sel.name(),
-                &r.frame.to_string(),
-                &r.value.map(fmt_f64).unwrap_or_default(),
-                &fmt_f64(r.threshold),
-                if r.keyframe { "1" } else { "0" },
-                &r.cluster.to_string(),
-            ])
-            .map_err(|e| fail(e.into()))?;
-        }
-    }
-    w.into_inner().map_err(|e| fail(std::io::Error::other(e.to_string())))
-}
-
-fn csv_writer(out: Output) -> csv::Writer<Output> {
-    csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(out)
-}
-
-fn summary(params: &KeyframeParams, results: &[(KeyframeRecord, Vec<TraceRow>)]) {
-    let n = results.len().max(1) as f64;
-    let mut kf = String::new();
-    let mut rms = String::new();
-    let mut cov = String::new();
-    let mean = |key: &str, sel: LevelSel| -> f64 {
-        results.iter().map(|(r, _)| r.meta[key][sel.name()].as_f64().unwrap_or(0.0)).sum::<f64>() / n
-    };
-    for sel in LevelSel::ALL {
-        let k: usize = results.iter().map(|(r, _)| r.get(sel).len()).sum();
-        kf.push_str(&format!(" {sel} {:.1}", k as f64 / n));
-        rms.push_str(&format!(" {sel} {:.4}", mean("reconstruction_rms", sel)));
-        cov.push_str(&format!(" {sel} {:.4}", mean("coverage_rms", sel)));
-    }
-    eprintln!(
-        "keyframe: {} motions, {}\n  mean key-frames per motion:{kf}\n  mean reconstruction RMS:{rms}\n  mean coverage RMS:{cov}",
-        results.len(),
-        params.method.name()
-    );
 }

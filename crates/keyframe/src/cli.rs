@@ -1,0 +1,160 @@
+//! What the `keyframe` binary does, as library calls: read a request's
+//! parameters from an earlier `keyframes.jsonl` ([`params_from`]), key-frame
+//! every motion of a `motions.jsonl` into `keyframes.jsonl` and optionally a
+//! trace CSV ([`run`]), and the summary it prints ([`summary`]).
+//!
+//! Motions are key-framed in parallel (rayon) and written in input order, so
+//! the bytes never depend on the thread count. A library-scope threshold is
+//! resolved once on all input motions before any is key-framed. The trace is
+//! written first and both files are committed only when both are complete,
+//! so a failure leaves neither half-written.
+//!
+//! ```no_run
+//! use keyframe::cli::{run, Job};
+//! use keyframe::KeyframeParams;
+//! let job = Job { input: "motions.jsonl".into(), output: "keyframes.jsonl".into(), trace: None };
+//! let (params, results) = run(KeyframeParams::default(), &job).unwrap();
+//! eprintln!("{}", keyframe::cli::summary(&params, &results));
+//! ```
+
+use crate::{extract_traced, resolve, KeyframeError, KeyframeParams, Scope, Threshold, TraceRow};
+use motion_model::io::{self, Output};
+use motion_model::{Error, KeyframeRecord, LevelSel, Motion};
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Why a run of the binary failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Reading or writing a file, or a malformed line (names file and line).
+    #[error(transparent)]
+    File(#[from] Error),
+    /// Parameters out of range, or a motion that cannot be key-framed.
+    #[error(transparent)]
+    Keyframe(#[from] KeyframeError),
+}
+
+impl RunError {
+    /// DESIGN.md exit code: 2 for bad input, 1 for runtime failures.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            RunError::File(e) => e.exit_code(),
+            RunError::Keyframe(_) => 2,
+        }
+    }
+}
+
+impl From<RunError> for motion_model::cli::CliError {
+    fn from(e: RunError) -> Self {
+        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
+    }
+}
+
+/// The files of one run.
+#[derive(Clone, Debug, Default)]
+pub struct Job {
+    /// motions.jsonl (`-` = stdin).
+    pub input: PathBuf,
+    /// keyframes.jsonl (`-` = stdout), written atomically.
+    pub output: PathBuf,
+    /// The per-frame trace CSV ([`crate::trace`]), when wanted.
+    pub trace: Option<PathBuf>,
+}
+
+/// The parameters recorded in the first record of a keyframes.jsonl, so a
+/// query is key-framed exactly as its library was.
+pub fn params_from(path: &Path) -> Result<KeyframeParams, RunError> {
+    let mut first: Option<KeyframeRecord> = None;
+    io::for_each_jsonl(path, |_, rec: KeyframeRecord| {
+        if first.is_none() {
+            first = Some(rec);
+        }
+        Ok(())
+    })?;
+    let rec = first.ok_or_else(|| Error::format(path, 0, "no key-frame records"))?;
+    let p = serde_json::from_value(rec.params).map_err(|e| Error::format(path, 1, format!("params: {e}")))?;
+    Ok(p)
+}
+
+/// Key-frames every motion of `job.input` with `request` and writes the
+/// records (and the trace). Returns the parameters as resolved (a
+/// library-scope threshold measured) and each motion's record with its
+/// trace rows (empty unless a trace was asked for).
+#[allow(clippy::type_complexity)]
+pub fn run(request: KeyframeParams, job: &Job) -> Result<(KeyframeParams, Vec<(KeyframeRecord, Vec<TraceRow>)>), RunError> {
+    let mut params = request;
+    params.check()?;
+
+    let mut motions: Vec<Motion> = Vec::new();
+    io::for_each_jsonl(&job.input, |_, m: Motion| {
+        m.validate()?;
+        motions.push(m);
+        Ok(())
+    })?;
+
+    let library_scope = matches!(
+        params.threshold,
+        Threshold::Relative { scope: Scope::Library, .. } | Threshold::Rate { scope: Scope::Library, .. }
+    );
+    if library_scope && params.distances.is_empty() {
+        if motions.is_empty() {
+            return Err(Error::format(&job.input, 0, "no motions to measure a library threshold on").into());
+        }
+        params = resolve(&params, &motions)?;
+    }
+
+    let pb = motion_model::cli::progress(motions.len() as u64, "key-frames");
+    let want_trace = job.trace.is_some();
+    let results: Vec<(KeyframeRecord, Vec<TraceRow>)> = motions
+        .par_iter()
+        .map(|m| {
+            let r = extract_traced(m, &params).map(|(rec, tr)| (rec, if want_trace { tr } else { Vec::new() }));
+            pb.inc(1);
+            r
+        })
+        .collect::<Result<_, _>>()?;
+    pb.finish_and_clear();
+
+    let trace_out = match &job.trace {
+        Some(path) => {
+            let out = Output::create(path)?;
+            Some(crate::trace::write_csv(out, params.method, &results).map_err(|e| Error::io(path, e))?)
+        }
+        None => None,
+    };
+    let mut out = Output::create(&job.output)?;
+    let fail = |e: std::io::Error| Error::io(&job.output, e);
+    for (rec, _) in &results {
+        serde_json::to_writer(&mut out, rec).map_err(|e| fail(e.into()))?;
+        out.write_all(b"\n").map_err(fail)?;
+    }
+    if let Some(t) = trace_out {
+        t.commit()?;
+    }
+    out.commit()?;
+    Ok((params, results))
+}
+
+/// The summary the binary prints on stderr: mean key-frames per motion and
+/// the mean reconstruction and coverage RMS, per level and for the body.
+pub fn summary(params: &KeyframeParams, results: &[(KeyframeRecord, Vec<TraceRow>)]) -> String {
+    let n = results.len().max(1) as f64;
+    let mut kf = String::new();
+    let mut rms = String::new();
+    let mut cov = String::new();
+    let mean = |key: &str, sel: LevelSel| -> f64 {
+        results.iter().map(|(r, _)| r.meta[key][sel.name()].as_f64().unwrap_or(0.0)).sum::<f64>() / n
+    };
+    for sel in LevelSel::ALL {
+        let k: usize = results.iter().map(|(r, _)| r.get(sel).len()).sum();
+        kf.push_str(&format!(" {sel} {:.1}", k as f64 / n));
+        rms.push_str(&format!(" {sel} {:.4}", mean("reconstruction_rms", sel)));
+        cov.push_str(&format!(" {sel} {:.4}", mean("coverage_rms", sel)));
+    }
+    format!(
+        "keyframe: {} motions, {}\n  mean key-frames per motion:{kf}\n  mean reconstruction RMS:{rms}\n  mean coverage RMS:{cov}",
+        results.len(),
+        params.method.name()
+    )
+}
