@@ -134,6 +134,7 @@
 //! assert_eq!(r.order, vec![(2, 0.2), (1, 0.5)]);
 //! ```
 
+pub mod cli;
 pub mod eval;
 pub mod plot;
 pub mod query;
@@ -172,6 +173,12 @@ impl RetrieveError {
             RetrieveError::Stage { code, .. } => *code,
             RetrieveError::Input(_) => 2,
         }
+    }
+}
+
+impl From<RetrieveError> for motion_model::cli::CliError {
+    fn from(e: RetrieveError) -> Self {
+        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
     }
 }
 

@@ -1,13 +1,13 @@
 //! `retrieve`: query a motion index by example, evaluate it, draw results.
+//! Argument parsing only; the work is in the library ([`retrieve::cli`]).
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use motion_model::cli::{run, CliError};
-use retrieve::eval::{self, EvalRequest};
-use retrieve::query::{self, Format};
-use retrieve::render::{self, FigureRow, RenderOptions};
-use retrieve::{Library, QueryOptions, RetrieveError, DEFAULT_POOL};
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use retrieve::cli::{self, EvalFiles, ParseSpec, QuerySpec};
+use retrieve::eval::EvalRequest;
+use retrieve::query::Format;
+use retrieve::{QueryOptions, DEFAULT_POOL};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -211,270 +211,58 @@ fn main() -> ExitCode {
     })
 }
 
-fn err(e: RetrieveError) -> CliError {
-    CliError {
-        code: e.exit_code(),
-        msg: e.to_string(),
-    }
-}
-
-fn parse_options(p: &ParseArgs) -> Result<mocap_parse::ParseOptions, CliError> {
-    let mapping = match &p.mapping {
-        Some(path) => Some(mocap_parse::Mapping::from_file(path).map_err(|e| err(e.into()))?),
-        None => None,
-    };
-    Ok(mocap_parse::ParseOptions {
-        asf: p.asf.clone(),
-        fps: p.fps,
-        up: p.up,
-        mapping,
-    })
-}
-
-/// The query's sequences, the motion and its key-frames, and the library
-/// motion to leave out.
-fn resolve_query(
-    lib: &Library,
-    file: Option<&Path>,
-    id: Option<&str>,
-    motion: Option<&Path>,
-    parse: &ParseArgs,
-) -> Result<(retrieve::QuerySeqs, Option<usize>, QueryMotion), CliError> {
-    if let Some(id) = id {
-        let i = lib
-            .position(id)
-            .ok_or_else(|| CliError::input(format!("{}: no motion with id '{id}'", lib.index_path.display())))?;
-        return Ok((lib.seqs(i).clone(), Some(i), QueryMotion::Member(i)));
-    }
-    if let Some(path) = motion {
-        let mut first = None;
-        motion_model::io::for_each_jsonl(path, |_, m: motion_model::Motion| {
-            if first.is_none() {
-                first = Some(m);
-            }
-            Ok(())
-        })
-        .map_err(CliError::from)?;
-        let m = first.ok_or_else(|| CliError::input(format!("{}: no motion in this file", path.display())))?;
-        let (kf, seqs) = lib.prepare_query(&m, &format!("{}:1", path.display())).map_err(err)?;
-        return Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)));
-    }
-    let path = file.ok_or_else(|| CliError::input("give a query FILE, --id or --motion"))?;
-    let (m, kf, seqs) = lib.prepare_file(path, &parse_options(parse)?).map_err(err)?;
-    Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)))
-}
-
-enum QueryMotion {
-    Member(usize),
-    Other(Box<motion_model::Motion>, motion_model::KeyframeRecord),
+fn parse_spec(p: ParseArgs) -> ParseSpec {
+    ParseSpec { asf: p.asf, up: p.up, mapping: p.mapping, fps: p.fps }
 }
 
 fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
-    let lib = Library::load(&a.search.index).map_err(err)?;
-    let (seqs, exclude, _) = resolve_query(
-        &lib,
-        a.source.file.as_deref(),
-        a.source.id.as_deref(),
-        a.source.motion.as_deref(),
-        &a.parse,
-    )?;
+    let spec = QuerySpec { file: a.source.file, id: a.source.id, motion: a.source.motion };
     let opts = QueryOptions {
         top: a.top.max(1),
         k: a.search.k,
         beam: a.search.beam,
         pool: a.search.pool,
         brute: a.search.brute,
-        exclude,
+        exclude: None,
         rank_all: false,
     };
-    let res = lib.query(&seqs, &opts);
     let format = match a.format {
         FormatArg::Csv => Format::Csv,
         FormatArg::Jsonl => Format::Jsonl,
     };
-    motion_model::io::write_with(&a.output, |w| query::write_hits(&res.hits, format, w)).map_err(CliError::from)
+    Ok(cli::run_query(&a.search.index, &spec, &parse_spec(a.parse), &opts, format, &a.output)?)
 }
 
 fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
-    let build_s = match (&a.build_s, &a.build_time) {
-        (Some(s), _) => Some(*s),
-        (None, Some(p)) => {
-            let text = std::fs::read_to_string(p).map_err(|e| CliError::from(motion_model::Error::io(p, e)))?;
-            let v: f64 = text.trim().parse().map_err(|_| {
-                CliError::input(format!(
-                    "{}:1: expected a number of seconds, got '{}'",
-                    p.display(),
-                    text.trim()
-                ))
-            })?;
-            Some(v)
-        }
-        _ => None,
-    };
-    let lib = Library::load(&a.index).map_err(err)?;
+    let files = EvalFiles { index: a.index, build_time: a.build_time, pr_csv: a.pr_csv, pr_svg: a.pr_svg, output: a.output };
     let req = EvalRequest {
-        query: QueryOptions {
-            top: a.top.max(1),
-            k: a.k,
-            beam: a.beam,
-            pool: a.pool,
-            ..Default::default()
-        },
-        compare: a.compare.clone(),
-        ce_keyframes: a.ce_keyframes.clone(),
-        build_s,
+        query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, pool: a.pool, ..Default::default() },
+        compare: a.compare,
+        ce_keyframes: a.ce_keyframes,
+        build_s: a.build_s,
         progress: true,
     };
-    let ev = eval::evaluate(&lib, &req).map_err(err)?;
-    if let Some(p) = &a.pr_csv {
-        let text = eval::pr_csv(&ev.curves);
-        motion_model::io::write_with(p, |w| w.write_all(text.as_bytes())).map_err(CliError::from)?;
-    }
-    if let Some(p) = &a.pr_svg {
-        let curves: Vec<(String, Vec<(f64, f64)>)> = ev
-            .curves
-            .iter()
-            .map(|(n, pr)| {
-                (
-                    n.clone(),
-                    pr.iter().enumerate().map(|(i, &p)| (i as f64 / 10.0, p)).collect(),
-                )
-            })
-            .collect();
-        let title = format!(
-            "11-point interpolated precision–recall, {} queries",
-            ev.metrics.tree.queries
-        );
-        let svg = retrieve::plot::pr_svg(&curves, &title);
-        motion_model::io::write_with(p, |w| w.write_all(svg.as_bytes())).map_err(CliError::from)?;
-    }
-    motion_model::io::write_json(&a.output, &ev.metrics).map_err(CliError::from)
-}
-
-/// Frames of a motion for drawing: parsed again from its source file.
-fn positions(
-    lib: Option<&Library>,
-    source: &Path,
-    parse: &mocap_parse::ParseOptions,
-) -> Result<Vec<render::Pose>, CliError> {
-    let mut path = source.to_path_buf();
-    if !path.exists() && path.is_relative() {
-        if let Some(dir) = lib.and_then(|l| l.index_path.parent()) {
-            let alt = dir.join(source);
-            if alt.exists() {
-                path = alt;
-            }
-        }
-    }
-    let pos = mocap_parse::canonical_positions(&path, parse).map_err(|e| err(e.into()))?;
-    Ok(pos.frames)
-}
-
-fn member_positions(lib: &Library, i: usize) -> Result<Vec<render::Pose>, CliError> {
-    let m = &lib.motions[i];
-    let src = m.source.as_deref().ok_or_else(|| {
-        CliError::input(format!(
-            "motion '{}' records no source file, so it cannot be drawn",
-            m.id
-        ))
-    })?;
-    // An AMC carries no frame rate: reuse the one the library was parsed
-    // with (its skeleton is found by mocap-parse's naming convention).
-    let is_amc = Path::new(src)
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("amc"));
-    // The up axis mocap-parse detected (or was told) when it built the library.
-    let up = m.meta.get("up").and_then(|v| v.as_str()).and_then(|s| s.parse().ok());
-    let opts = mocap_parse::ParseOptions {
-        fps: is_amc.then_some(m.fps),
-        up,
-        ..Default::default()
-    };
-    positions(Some(lib), Path::new(src), &opts)
+    Ok(cli::run_eval(&files, &req)?)
 }
 
 fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
-    let ropts = RenderOptions::default();
-    let body = motion_model::LevelSel::Body;
+    let parse = parse_spec(a.parse);
     if let Some(strip) = &a.strip {
-        let lib = match &a.index {
-            Some(p) => Some(Library::load(p).map_err(err)?),
-            None => None,
-        };
-        let popts = parse_options(&a.parse)?;
-        let motion = mocap_parse::parse_motion(strip, &popts).map_err(|e| err(e.into()))?;
-        let kf = match &lib {
-            Some(lib) => lib.prepare_query(&motion, &strip.display().to_string()).map_err(err)?.0,
-            None => keyframe::extract(&motion, &keyframe::KeyframeParams::default())
-                .map_err(|e| CliError::input(format!("{}: {e}", strip.display())))?,
-        };
-        let frames = positions(lib.as_ref(), strip, &popts)?;
-        let keyframes = kf.get(body).to_vec();
-        let title = format!(
-            "{}: {} key-frames of {} frames ({})",
-            motion.id,
-            keyframes.len(),
-            motion.frames,
-            kf.method
-        );
-        let svg = render::strip_svg(
-            &FigureRow {
-                title,
-                frames,
-                keyframes,
-            },
-            &ropts,
-        );
-        return motion_model::io::write_with(&a.output, |w| w.write_all(svg.as_bytes())).map_err(CliError::from);
+        return Ok(cli::run_strip(a.index.as_deref(), strip, &parse, &a.output)?);
     }
     let index = a
         .index
         .as_ref()
         .ok_or_else(|| CliError::input("a results picture needs --index (or use --strip FILE)"))?;
-    let lib = Library::load(index).map_err(err)?;
-    let (seqs, exclude, qm) = resolve_query(&lib, a.file.as_deref(), a.id.as_deref(), None, &a.parse)?;
+    let spec = QuerySpec { file: a.file, id: a.id, motion: None };
     let opts = QueryOptions {
         top: a.top.max(1),
         k: a.k,
         beam: a.beam,
         pool: a.pool,
         brute: a.brute,
-        exclude,
+        exclude: None,
         rank_all: false,
     };
-    let res = lib.query(&seqs, &opts);
-    let mut rows = Vec::with_capacity(res.hits.len() + 1);
-    match &qm {
-        QueryMotion::Member(i) => {
-            let m = &lib.motions[*i];
-            rows.push(FigureRow {
-                title: format!("query: {} ({})", m.label.as_deref().unwrap_or("unlabelled"), m.id),
-                frames: member_positions(&lib, *i)?,
-                keyframes: lib.keyframes[*i].get(body).to_vec(),
-            });
-        }
-        QueryMotion::Other(m, kf) => {
-            let file = a.file.as_deref().expect("a file query");
-            rows.push(FigureRow {
-                title: format!("query: {}", m.id),
-                frames: positions(Some(&lib), file, &parse_options(&a.parse)?)?,
-                keyframes: kf.get(body).to_vec(),
-            });
-        }
-    }
-    for h in &res.hits {
-        rows.push(FigureRow {
-            title: format!(
-                "{}. {} — distance {:.3} ({})",
-                h.rank,
-                h.label.as_deref().unwrap_or("unlabelled"),
-                h.distance,
-                h.id
-            ),
-            frames: member_positions(&lib, h.index)?,
-            keyframes: lib.keyframes[h.index].get(body).to_vec(),
-        });
-    }
-    let svg = render::results_svg(&rows, &ropts);
-    motion_model::io::write_with(&a.output, |w| w.write_all(svg.as_bytes())).map_err(CliError::from)
+    Ok(cli::run_render(index, &spec, &parse, &opts, &a.output)?)
 }

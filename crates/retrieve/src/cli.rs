@@ -1,0 +1,264 @@
+//! What the `retrieve` binary does, as library calls: resolve a query given
+//! as a file, a library id or a motions.jsonl line ([`resolve_query`]), and
+//! run `query` ([`run_query`]), `eval` ([`run_eval`]) and `render`
+//! ([`run_render`], [`run_strip`]) from files to files.
+//!
+//! A query by `id` is a library member: it is left out of votes and results
+//! (leave-one-out). A query given as a `motion` line or a mocap `file` is
+//! key-framed with the index's settings and never left out, even when its
+//! id is in the library. Pictures re-parse each motion's source file
+//! (recorded by mocap-parse, resolved beside `index.json` when relative and
+//! not found from the working folder) to get joint positions: an AMC source
+//! reuses the library's frame rate and every source the up axis
+//! mocap-parse recorded.
+//!
+//! ```no_run
+//! use retrieve::cli::{run_query, ParseSpec, QuerySpec};
+//! use retrieve::query::Format;
+//! use retrieve::QueryOptions;
+//! let spec = QuerySpec { id: Some("walk_001.bvh".into()), ..Default::default() };
+//! let opts = QueryOptions { top: 5, ..Default::default() };
+//! run_query("out/index.json".as_ref(), &spec, &ParseSpec::default(), &opts, Format::Csv, "-".as_ref()).unwrap();
+//! ```
+
+use crate::eval::{self, EvalRequest};
+use crate::query::{self, Format};
+use crate::render::{self, FigureRow, Pose, RenderOptions};
+use crate::{Library, QueryOptions, QuerySeqs, Result, RetrieveError};
+use motion_model::{KeyframeRecord, LevelSel, Motion};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// How a query mocap file is parsed, as `mocap-parse`'s options; the
+/// mapping file is read only when a file is actually parsed.
+#[derive(Clone, Debug, Default)]
+pub struct ParseSpec {
+    pub asf: Option<PathBuf>,
+    pub up: Option<mocap_parse::UpAxis>,
+    pub mapping: Option<PathBuf>,
+    pub fps: Option<f64>,
+}
+
+impl ParseSpec {
+    /// The parse options, reading the mapping file.
+    pub fn options(&self) -> Result<mocap_parse::ParseOptions> {
+        let mapping = match &self.mapping {
+            Some(path) => Some(mocap_parse::Mapping::from_file(path)?),
+            None => None,
+        };
+        Ok(mocap_parse::ParseOptions { asf: self.asf.clone(), fps: self.fps, up: self.up, mapping })
+    }
+}
+
+/// Where the query comes from; the first given of `id`, `motion`, `file`
+/// is used.
+#[derive(Clone, Debug, Default)]
+pub struct QuerySpec {
+    /// A mocap file (BVH or AMC).
+    pub file: Option<PathBuf>,
+    /// A library motion, left out of votes and results.
+    pub id: Option<String>,
+    /// A motions.jsonl file whose first motion is the query.
+    pub motion: Option<PathBuf>,
+}
+
+/// The motion behind a resolved query, for drawing it.
+pub enum QueryMotion {
+    /// Library motion `i`.
+    Member(usize),
+    /// A motion from outside the library, with its key-frames.
+    Other(Box<Motion>, KeyframeRecord),
+}
+
+/// The query's sequences, the library motion to leave out, and the motion
+/// itself.
+pub fn resolve_query(lib: &Library, spec: &QuerySpec, parse: &ParseSpec) -> Result<(QuerySeqs, Option<usize>, QueryMotion)> {
+    if let Some(id) = &spec.id {
+        let i = lib
+            .position(id)
+            .ok_or_else(|| RetrieveError::Input(format!("{}: no motion with id '{id}'", lib.index_path.display())))?;
+        return Ok((lib.seqs(i).clone(), Some(i), QueryMotion::Member(i)));
+    }
+    if let Some(path) = &spec.motion {
+        let mut first = None;
+        motion_model::io::for_each_jsonl(path, |_, m: Motion| {
+            if first.is_none() {
+                first = Some(m);
+            }
+            Ok(())
+        })?;
+        let m = first.ok_or_else(|| RetrieveError::Input(format!("{}: no motion in this file", path.display())))?;
+        let (kf, seqs) = lib.prepare_query(&m, &format!("{}:1", path.display()))?;
+        return Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)));
+    }
+    let path = spec.file.as_deref().ok_or_else(|| RetrieveError::Input("give a query FILE, --id or --motion".into()))?;
+    let (m, kf, seqs) = lib.prepare_file(path, &parse.options()?)?;
+    Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)))
+}
+
+/// `retrieve query`: the ranked hits of the query in `format` to `output`
+/// (atomically; `-` = stdout). `opts.exclude` is set from the query.
+pub fn run_query(
+    index: &Path,
+    spec: &QuerySpec,
+    parse: &ParseSpec,
+    opts: &QueryOptions,
+    format: Format,
+    output: &Path,
+) -> Result<()> {
+    let lib = Library::load(index)?;
+    let (seqs, exclude, _) = resolve_query(&lib, spec, parse)?;
+    let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
+    motion_model::io::write_with(output, |w| query::write_hits(&res.hits, format, w))?;
+    Ok(())
+}
+
+/// The files of `retrieve eval`.
+#[derive(Clone, Debug, Default)]
+pub struct EvalFiles {
+    pub index: PathBuf,
+    /// A file holding the build time in seconds, used when the request
+    /// carries no `build_s`.
+    pub build_time: Option<PathBuf>,
+    /// PR curves as CSV (`curve,recall,precision`).
+    pub pr_csv: Option<PathBuf>,
+    /// PR curves as an SVG plot (Fig. 7).
+    pub pr_svg: Option<PathBuf>,
+    /// metrics.json (`-` = stdout).
+    pub output: PathBuf,
+}
+
+/// A build time in seconds from a file holding one number, as scripts
+/// write it.
+pub fn read_build_time(p: &Path) -> Result<f64> {
+    let text = std::fs::read_to_string(p).map_err(|e| motion_model::Error::io(p, e))?;
+    text.trim()
+        .parse()
+        .map_err(|_| RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{}'", p.display(), text.trim())))
+}
+
+/// `retrieve eval`: leave-one-out evaluation written as metrics.json, and
+/// the PR curves as CSV and SVG when asked for.
+pub fn run_eval(files: &EvalFiles, request: &EvalRequest) -> Result<()> {
+    let mut req = request.clone();
+    if req.build_s.is_none() {
+        if let Some(p) = &files.build_time {
+            req.build_s = Some(read_build_time(p)?);
+        }
+    }
+    let lib = Library::load(&files.index)?;
+    let ev = eval::evaluate(&lib, &req)?;
+    if let Some(p) = &files.pr_csv {
+        write_text(p, &eval::pr_csv(&ev.curves))?;
+    }
+    if let Some(p) = &files.pr_svg {
+        let curves: Vec<(String, Vec<(f64, f64)>)> = ev
+            .curves
+            .iter()
+            .map(|(n, pr)| (n.clone(), pr.iter().enumerate().map(|(i, &p)| (i as f64 / 10.0, p)).collect()))
+            .collect();
+        let title = format!("11-point interpolated precision–recall, {} queries", ev.metrics.tree.queries);
+        write_text(p, &crate::plot::pr_svg(&curves, &title))?;
+    }
+    motion_model::io::write_json(&files.output, &ev.metrics)?;
+    Ok(())
+}
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    motion_model::io::write_with(path, |w| w.write_all(text.as_bytes()))?;
+    Ok(())
+}
+
+/// Frames of a motion for drawing, parsed again from its source file (a
+/// relative path not found from the working folder is looked up beside
+/// the library's index.json).
+pub fn positions(lib: Option<&Library>, source: &Path, parse: &mocap_parse::ParseOptions) -> Result<Vec<Pose>> {
+    let mut path = source.to_path_buf();
+    if !path.exists() && path.is_relative() {
+        if let Some(dir) = lib.and_then(|l| l.index_path.parent()) {
+            let alt = dir.join(source);
+            if alt.exists() {
+                path = alt;
+            }
+        }
+    }
+    Ok(mocap_parse::canonical_positions(&path, parse)?.frames)
+}
+
+/// Frames of library motion `i` for drawing.
+pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
+    let m = &lib.motions[i];
+    let src = m
+        .source
+        .as_deref()
+        .ok_or_else(|| RetrieveError::Input(format!("motion '{}' records no source file, so it cannot be drawn", m.id)))?;
+    // An AMC carries no frame rate: reuse the one the library was parsed
+    // with (its skeleton is found by mocap-parse's naming convention).
+    let is_amc = Path::new(src).extension().is_some_and(|e| e.eq_ignore_ascii_case("amc"));
+    // The up axis mocap-parse detected (or was told) when it built the library.
+    let up = m.meta.get("up").and_then(|v| v.as_str()).and_then(|s| s.parse().ok());
+    let opts = mocap_parse::ParseOptions { fps: is_amc.then_some(m.fps), up, ..Default::default() };
+    positions(Some(lib), Path::new(src), &opts)
+}
+
+/// `retrieve render --strip`: one motion's key-frame strip (Fig. 4) as SVG.
+/// With an index the motion is key-framed as its library was, else with
+/// the key-frame defaults.
+pub fn run_strip(index: Option<&Path>, strip: &Path, parse: &ParseSpec, output: &Path) -> Result<()> {
+    let lib = index.map(Library::load).transpose()?;
+    let popts = parse.options()?;
+    let motion = mocap_parse::parse_motion(strip, &popts)?;
+    let kf = match &lib {
+        Some(lib) => lib.prepare_query(&motion, &strip.display().to_string())?.0,
+        None => keyframe::extract(&motion, &keyframe::KeyframeParams::default())
+            .map_err(|e| RetrieveError::Input(format!("{}: {e}", strip.display())))?,
+    };
+    let frames = positions(lib.as_ref(), strip, &popts)?;
+    let keyframes = kf.get(LevelSel::Body).to_vec();
+    let title = format!("{}: {} key-frames of {} frames ({})", motion.id, keyframes.len(), motion.frames, kf.method);
+    let svg = render::strip_svg(&FigureRow { title, frames, keyframes }, &RenderOptions::default());
+    write_text(output, &svg)
+}
+
+/// `retrieve render`: the query and its results as stick figures at their
+/// key-frames (Fig. 8) as SVG. `opts.exclude` is set from the query.
+pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &QueryOptions, output: &Path) -> Result<()> {
+    let body = LevelSel::Body;
+    let lib = Library::load(index)?;
+    let (seqs, exclude, qm) = resolve_query(&lib, spec, parse)?;
+    let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
+    let mut rows = Vec::with_capacity(res.hits.len() + 1);
+    match &qm {
+        QueryMotion::Member(i) => {
+            let m = &lib.motions[*i];
+            rows.push(FigureRow {
+                title: format!("query: {} ({})", m.label.as_deref().unwrap_or("unlabelled"), m.id),
+                frames: member_positions(&lib, *i)?,
+                keyframes: lib.keyframes[*i].get(body).to_vec(),
+            });
+        }
+        QueryMotion::Other(m, kf) => {
+            let file = spec.file.as_deref().expect("a file query");
+            rows.push(FigureRow {
+                title: format!("query: {}", m.id),
+                frames: positions(Some(&lib), file, &parse.options()?)?,
+                keyframes: kf.get(body).to_vec(),
+            });
+        }
+    }
+    for h in &res.hits {
+        rows.push(FigureRow {
+            title: format!(
+                "{}. {} — distance {:.3} ({})",
+                h.rank,
+                h.label.as_deref().unwrap_or("unlabelled"),
+                h.distance,
+                h.id
+            ),
+            frames: member_positions(&lib, h.index)?,
+            keyframes: lib.keyframes[h.index].get(body).to_vec(),
+        });
+    }
+    let svg = render::results_svg(&rows, &RenderOptions::default());
+    write_text(output, &svg)
+}
