@@ -540,6 +540,8 @@ pub fn j_nn(n: usize, dist: &[f64], clusters: &[Vec<usize>]) -> f64 {
 #[cfg(test)]
 mod tests;
 
+pub mod cli;
+
 /// The `clusters.json` document (DESIGN.md shape `{"clusters": [[id, …], …],
 /// "j_nn": x}` plus details): `clusters` as id lists, then per cluster its
 /// members, α_max, γ, β and nearest cluster, the options, L_IA, L_IR, the
