@@ -1,17 +1,16 @@
 //! `elastic`: distance matrices between motions (elastic match, NC, NN,
 //! DTW), sharded by rows, and one query against a library. The algorithms
-//! live in the library; this only reads arguments.
+//! live in the library and the runs in [`cli`]; this only reads arguments.
+
+mod cli;
 
 use clap::{Args, Parser, Subcommand};
-use elastic::load::{load_library, load_query};
-use elastic::shard::{merge, Shard};
-use elastic::{
-    matrix, query_row, read_sidecar_file, write_sidecar, ElasticError, Frames, MatchParams, Metric, Sidecar,
-    Threshold,
-};
-use motion_model::cli::{progress, run, CliError};
-use motion_model::{DistMatrix, LevelSel, LevelWeights};
-use std::path::{Path, PathBuf};
+use cli::{LibFiles, ParamsSource, Query};
+use elastic::shard::Shard;
+use elastic::{ElasticError, Frames, MatchParams, Metric, Threshold};
+use motion_model::cli::{run, CliError};
+use motion_model::{LevelSel, LevelWeights};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -143,21 +142,14 @@ struct LibArgs {
 }
 
 impl LibArgs {
-    fn resolve(&self) -> Result<(LevelSel, MatchParams), CliError> {
+    /// The match parameters the options ask for (read by
+    /// [`cli::resolve_params`]).
+    fn params_source(&self) -> ParamsSource {
         if let Some(p) = &self.params {
-            let s = read_sidecar_file(p).map_err(err)?;
-            if s.level != self.level {
-                return Err(CliError::input(format!(
-                    "{}: parameters are for level {}, not {}",
-                    p.display(),
-                    s.level,
-                    self.level
-                )));
-            }
-            return Ok((s.level, s.params));
+            return ParamsSource::File(p.clone());
         }
         let d = MatchParams::default();
-        let params = MatchParams {
+        ParamsSource::Given(MatchParams {
             metric: self.metric,
             weights: self.weights.unwrap_or(d.weights),
             threshold: match (self.threshold_abs, self.threshold_rel) {
@@ -167,12 +159,17 @@ impl LibArgs {
             },
             normalise: if self.paper_sum { false } else { self.normalise || d.normalise },
             frames: if self.all_frames { Frames::All } else { Frames::Keyframes },
-        };
-        params.validate().map_err(CliError::input)?;
-        Ok((self.level, params))
+        })
+    }
+
+    fn files(&self) -> LibFiles {
+        LibFiles { motions: self.motions.clone(), keyframes: self.keyframes.clone() }
     }
 }
 
+/// The library's error as the binary reports it (`ElasticError` has no
+/// `From` into `CliError` in the library, and the orphan rule forbids one
+/// here).
 fn err(e: ElasticError) -> CliError {
     CliError { code: e.exit_code(), msg: e.to_string() }
 }
@@ -187,62 +184,24 @@ fn threads(jobs: Option<usize>) -> Result<(), CliError> {
     Ok(())
 }
 
-fn write_matrix(path: &Path, m: &DistMatrix, sidecar: Option<&Sidecar>) -> Result<(), CliError> {
-    // The sidecar goes first: a CSV never exists without its parameters.
-    if let Some(s) = sidecar {
-        write_sidecar(path, s).map_err(err)?;
-    }
-    m.write(path)?;
-    Ok(())
-}
-
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    run("elastic", || match cli.cmd {
+    let args = Cli::parse();
+    run("elastic", || match args.cmd {
         Cmd::Matrix { lib, shard, jobs, output } => {
             threads(jobs)?;
-            let (level, params) = lib.resolve()?;
-            let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, &params).map_err(err)?;
-            let n = l.ids.len();
-            let rows = shard.map_or(0..n, |s| s.rows(n));
-            let pb = progress(rows.len() as u64, &format!("{level} {}", params.metric));
-            let data = matrix(&l.seqs, rows.clone(), &params, Some(&pb));
-            pb.finish_and_clear();
-            let m = DistMatrix { rows: l.ids[rows].to_vec(), cols: l.ids, data };
-            write_matrix(&output, &m, Some(&Sidecar { level, params }))
+            let (level, params) = cli::resolve_params(lib.level, &lib.params_source()).map_err(err)?;
+            cli::run_matrix(&lib.files(), level, params, shard, &output).map_err(err)
         }
-        Cmd::Merge { output, shards } => {
-            let (m, sidecar) = merge(&shards).map_err(err)?;
-            write_matrix(&output, &m, sidecar.as_ref())
-        }
+        Cmd::Merge { output, shards } => cli::run_merge(&shards, &output).map_err(err),
         Cmd::Query { lib, query_id, query_motion, query_keyframes, jobs, output } => {
             threads(jobs)?;
-            let (level, params) = lib.resolve()?;
-            let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, &params).map_err(err)?;
-            let (qid, q) = match (query_id, query_motion) {
-                (Some(id), _) => {
-                    let i = l.ids.iter().position(|x| *x == id).ok_or_else(|| {
-                        CliError::input(format!("query id '{id}' is not in {}", lib.motions.display()))
-                    })?;
-                    (id, l.seqs[i].clone())
-                }
-                (None, Some(qm)) => {
-                    let (id, q) = load_query(&qm, query_keyframes.as_deref(), level, &params).map_err(err)?;
-                    if q.dim() != l.seqs[0].dim() {
-                        return Err(CliError::input(format!(
-                            "{}: query has {} {level} features per frame, the library {}",
-                            qm.display(),
-                            q.dim(),
-                            l.seqs[0].dim()
-                        )));
-                    }
-                    (id, q)
-                }
+            let (level, params) = cli::resolve_params(lib.level, &lib.params_source()).map_err(err)?;
+            let query = match (query_id, query_motion) {
+                (Some(id), _) => Query::Id(id),
+                (None, Some(motions)) => Query::Motion { motions, keyframes: query_keyframes },
                 (None, None) => return Err(CliError::input("give --query-id or --query-motion")),
             };
-            let data = query_row(&q, &l.seqs, &params);
-            let m = DistMatrix { rows: vec![qid], cols: l.ids, data };
-            write_matrix(&output, &m, None)
+            cli::run_query(&lib.files(), level, &params, query, &output).map_err(err)
         }
     })
 }

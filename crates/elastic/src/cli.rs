@@ -1,0 +1,135 @@
+//! What the `elastic` binary does once its arguments are read: resolve the
+//! match parameters (from the options or a `.params.json`), and compute a
+//! library's matrix (or a shard of its rows), merge shards, or match one
+//! query against a library.
+//!
+//! Every function returns the library's typed [`ElasticError`]; the binary
+//! turns it into its exit code once, at the top.
+//!
+//! The sidecar is written before the CSV, so a matrix never exists without
+//! the parameters it was computed with (indextree copies them into
+//! index.json, and a query must be matched exactly as its library was).
+//!
+//! This module is compiled into the binary (`mod cli;` in main.rs) rather
+//! than the library: the library's module list (src/lib.rs) is outside what
+//! this change could touch. Every path it uses is a public `elastic::` item,
+//! so it moves into the library by adding `pub mod cli;` to src/lib.rs and
+//! writing `crate::` for `elastic::`.
+
+use elastic::load::{load_library, load_query};
+use elastic::shard::{merge, Shard};
+use elastic::{matrix, query_row, read_sidecar_file, write_sidecar, ElasticError, MatchParams, Sidecar};
+use motion_model::{DistMatrix, LevelSel};
+use std::path::{Path, PathBuf};
+
+/// Where the match parameters come from.
+pub enum ParamsSource {
+    /// Given as options; checked with [`MatchParams::validate`].
+    Given(MatchParams),
+    /// A `.params.json` written by `elastic matrix`, which must be for the
+    /// requested level.
+    File(PathBuf),
+}
+
+/// The level and match parameters of a run.
+pub fn resolve_params(level: LevelSel, source: &ParamsSource) -> Result<(LevelSel, MatchParams), ElasticError> {
+    match source {
+        ParamsSource::File(p) => {
+            let s = read_sidecar_file(p)?;
+            if s.level != level {
+                return Err(ElasticError::Input(format!(
+                    "{}: parameters are for level {}, not {}",
+                    p.display(),
+                    s.level,
+                    level
+                )));
+            }
+            Ok((s.level, s.params))
+        }
+        ParamsSource::Given(params) => {
+            params.validate().map_err(ElasticError::Input)?;
+            Ok((level, params.clone()))
+        }
+    }
+}
+
+/// A library's files: motions.jsonl and (unless every frame is matched)
+/// keyframes.jsonl.
+pub struct LibFiles {
+    pub motions: PathBuf,
+    pub keyframes: Option<PathBuf>,
+}
+
+/// The query of `elastic query`.
+pub enum Query {
+    /// A motion of the library by id (its own distance is 0).
+    Id(String),
+    /// The first motion of a motions.jsonl file, with its key-frames.
+    Motion { motions: PathBuf, keyframes: Option<PathBuf> },
+}
+
+/// Writes the CSV and, when given, its sidecar first.
+pub fn write_matrix(path: &Path, m: &DistMatrix, sidecar: Option<&Sidecar>) -> Result<(), ElasticError> {
+    if let Some(s) = sidecar {
+        write_sidecar(path, s)?;
+    }
+    m.write(path)?;
+    Ok(())
+}
+
+/// `elastic matrix`: the rows of `shard` (all rows without one) of the
+/// library's matrix under the full header, with its sidecar.
+pub fn run_matrix(
+    lib: &LibFiles,
+    level: LevelSel,
+    params: MatchParams,
+    shard: Option<Shard>,
+    output: &Path,
+) -> Result<(), ElasticError> {
+    let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, &params)?;
+    let n = l.ids.len();
+    let rows = shard.map_or(0..n, |s| s.rows(n));
+    let pb = motion_model::cli::progress(rows.len() as u64, &format!("{level} {}", params.metric));
+    let data = matrix(&l.seqs, rows.clone(), &params, Some(&pb));
+    pb.finish_and_clear();
+    let m = DistMatrix { rows: l.ids[rows].to_vec(), cols: l.ids, data };
+    write_matrix(output, &m, Some(&Sidecar { level, params }))
+}
+
+/// `elastic merge`: the shards joined into the unsharded matrix's bytes.
+pub fn run_merge(shards: &[PathBuf], output: &Path) -> Result<(), ElasticError> {
+    let (m, sidecar) = merge(shards)?;
+    write_matrix(output, &m, sidecar.as_ref())
+}
+
+/// `elastic query`: a one-row CSV of the query's distances under the
+/// library's header. A query from outside the library must have the
+/// library's number of features per frame.
+pub fn run_query(lib: &LibFiles, level: LevelSel, params: &MatchParams, query: Query, output: &Path) -> Result<(), ElasticError> {
+    let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, params)?;
+    let (qid, q) = match query {
+        Query::Id(id) => {
+            let i = l
+                .ids
+                .iter()
+                .position(|x| *x == id)
+                .ok_or_else(|| ElasticError::Input(format!("query id '{id}' is not in {}", lib.motions.display())))?;
+            (id, l.seqs[i].clone())
+        }
+        Query::Motion { motions: qm, keyframes } => {
+            let (id, q) = load_query(&qm, keyframes.as_deref(), level, params)?;
+            if q.dim() != l.seqs[0].dim() {
+                return Err(ElasticError::Input(format!(
+                    "{}: query has {} {level} features per frame, the library {}",
+                    qm.display(),
+                    q.dim(),
+                    l.seqs[0].dim()
+                )));
+            }
+            (id, q)
+        }
+    };
+    let data = query_row(&q, &l.seqs, params);
+    let m = DistMatrix { rows: vec![qid], cols: l.ids, data };
+    write_matrix(output, &m, None)
+}
