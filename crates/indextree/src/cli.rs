@@ -203,3 +203,76 @@ fn sidecar(p: &Path, slot: &str) -> Result<Option<serde_json::Value>, IndexError
     }
     Ok(Some(v))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three motions a, b, c with keyframes and the five level matrices in
+    /// `dir`; `kf_order` is the id order of keyframes.jsonl.
+    fn files(dir: &Path, kf_order: &[&str]) -> BuildFiles {
+        let ids = ["a", "b", "c"];
+        let motions: String = ids.iter().map(|id| format!("{{\"id\":\"{id}\",\"label\":\"x\"}}\n")).collect();
+        let kf: String = kf_order
+            .iter()
+            .map(|id| format!("{{\"id\":\"{id}\",\"method\":\"ace\",\"keyframes\":{{}},\"params\":{{\"t\":1}}}}\n"))
+            .collect();
+        std::fs::write(dir.join("motions.jsonl"), motions).unwrap();
+        std::fs::write(dir.join("keyframes.jsonl"), kf).unwrap();
+        let d = vec![0.0, 1.0, 5.0, 1.0, 0.0, 4.0, 5.0, 4.0, 0.0];
+        let m = DistMatrix::square(ids.iter().map(|s| s.to_string()).collect(), d);
+        for l in Level::ALL {
+            m.write(&dir.join(format!("dist-{}.csv", l.name()))).unwrap();
+        }
+        BuildFiles {
+            motions: dir.join("motions.jsonl"),
+            keyframes: dir.join("keyframes.jsonl"),
+            dist_dir: Some(dir.to_path_buf()),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn inputs_are_read_and_cross_checked() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = files(dir.path(), &["a", "b", "c"]);
+        let got = load_inputs(&f).unwrap();
+        assert_eq!(got.ids, ["a", "b", "c"]);
+        assert_eq!(got.keyframe_params, serde_json::json!({"t": 1}));
+        assert!(got.body.is_none() && got.match_params.is_empty());
+
+        // Key-frames in another order: the line of the first misfit.
+        let f = files(dir.path(), &["a", "c", "b"]);
+        let e = load_inputs(&f).unwrap_err();
+        assert!(e.to_string().contains("keyframes.jsonl:2: key-frames of 'c' where motions.jsonl has 'b'"), "{e}");
+        assert_eq!(e.exit_code(), 2);
+
+        // A sidecar of another level given for L3.
+        let f = files(dir.path(), &["a", "b", "c"]);
+        std::fs::write(dir.path().join("dist-L3.csv.params.json"), "{\"level\":\"L2\"}").unwrap();
+        let e = load_inputs(&f).unwrap_err().to_string();
+        assert!(e.ends_with("dist-L3.csv.params.json: computed on L2, given as the L3 matrix"), "{e}");
+        std::fs::remove_file(dir.path().join("dist-L3.csv.params.json")).unwrap();
+
+        // No folder and no single files: usage, exit 2.
+        let e = load_inputs(&BuildFiles { dist_dir: None, ..f }).unwrap_err();
+        assert_eq!(e.to_string(), "no L1 matrix: give --dist-dir or --L1");
+        assert_eq!(e.exit_code(), 2);
+    }
+
+    #[test]
+    fn build_records_paths_relative_to_the_index_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = files(dir.path(), &["a", "b", "c"]);
+        let out = dir.path().join("idx").join("index.json");
+        std::fs::create_dir(out.parent().unwrap()).unwrap();
+        let opts = BuildOptions { min_leaf: 2, ..Default::default() };
+        run_build(&f, &opts, &out).unwrap();
+        let tree = IndexTree::load(&out).unwrap();
+        assert_eq!(tree.settings.motions, Path::new("..").join("motions.jsonl").to_string_lossy());
+        assert_eq!(tree.resolve(&out, &tree.settings.keyframes).canonicalize().unwrap(), f.keyframes.canonicalize().unwrap());
+        let mut text = Vec::new();
+        run_show(&out, false, &mut text).unwrap();
+        assert!(!text.is_empty());
+    }
+}
