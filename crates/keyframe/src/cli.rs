@@ -158,3 +158,47 @@ pub fn summary(params: &KeyframeParams, results: &[(KeyframeRecord, Vec<TraceRow
         params.method.name()
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MOTION: &str = r#"{"id":"a","fps":30.0,"frames":4,"features":{"L1":[[0.0],[1.0],[2.0],[3.0]],"L2":[[0.0],[0.0],[0.0],[0.0]],"L3":[[0.0],[0.0],[0.0],[0.0]],"L4":[[0.0],[0.0],[0.0],[0.0]],"L5":[[0.0],[0.0],[0.0],[0.0]]}}"#;
+
+    #[test]
+    fn run_writes_records_and_trace_that_read_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("m.jsonl");
+        std::fs::write(&input, format!("{MOTION}\n")).unwrap();
+        let job = Job { input, output: dir.path().join("kf.jsonl"), trace: Some(dir.path().join("t.csv")) };
+        let (params, results) = run(KeyframeParams::default(), &job).unwrap();
+        assert_eq!(results.len(), 1);
+        // The written record's params reproduce it (what --params-from relies on).
+        let again = params_from(&job.output).unwrap();
+        assert_eq!(crate::extract(&io::read_jsonl::<Motion>(&job.input).unwrap()[0], &again).unwrap(), results[0].0);
+        let trace = std::fs::read_to_string(job.trace.as_ref().unwrap()).unwrap();
+        // Header plus 4 frames × (5 levels + body).
+        assert_eq!(trace.lines().count(), 1 + 4 * 6, "{trace}");
+        assert!(summary(&params, &results).starts_with("keyframe: 1 motions, ace\n"));
+    }
+
+    #[test]
+    fn failures_name_the_file_and_leave_no_output() {
+        let dir = tempfile::tempdir().unwrap();
+        let empty = dir.path().join("empty.jsonl");
+        std::fs::write(&empty, "").unwrap();
+        let e = params_from(&empty).unwrap_err();
+        assert_eq!(e.to_string(), format!("{}: no key-frame records", empty.display()));
+        assert_eq!(e.exit_code(), 2);
+
+        let lib_scope = KeyframeParams {
+            threshold: Threshold::Relative { factor: 3.0, scope: Scope::Library, step_s: crate::DEFAULT_STEP_S },
+            ..KeyframeParams::default()
+        };
+        let job = Job { input: empty.clone(), output: dir.path().join("kf.jsonl"), trace: Some(dir.path().join("t.csv")) };
+        let e = run(lib_scope, &job).unwrap_err();
+        assert!(e.to_string().ends_with("no motions to measure a library threshold on"), "{e}");
+        assert_eq!(e.exit_code(), 2);
+        assert!(!job.output.exists() && !job.trace.as_ref().unwrap().exists());
+    }
+}

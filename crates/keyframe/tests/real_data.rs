@@ -5,7 +5,7 @@
 
 use keyframe::{ce_with, coverage_error, distance_for_count, extract, reconstruction_error, rows_for, KeyframeParams, Method, Similarity};
 use motion_model::{LevelSel, LevelWeights, Motion};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const CLIPS: [&str; 5] = [
     "bandai-namco-1/dataset-1_walk_normal_001.bvh",
@@ -15,15 +15,7 @@ const CLIPS: [&str; 5] = [
     "cmu-asf-amc/09_01.amc",
 ];
 
-fn data_dir() -> Option<PathBuf> {
-    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping");
-        return None;
-    };
-    let dir = PathBuf::from(dir);
-    assert!(dir.is_dir(), "MOCAP_DATA={} is set but is not a folder", dir.display());
-    Some(dir)
-}
+use motion_model::testdata::mocap_data as data_dir;
 
 fn parse(path: &Path) -> Motion {
     assert!(path.is_file(), "missing {}", path.display());
