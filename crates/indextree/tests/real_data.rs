@@ -10,12 +10,7 @@ use std::process::Command;
 
 #[test]
 fn bandai_namco_tree() {
-    let Some(data) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping");
-        return;
-    };
-    let dir = std::path::Path::new(&data).join("bandai-namco-1");
-    assert!(dir.is_dir(), "MOCAP_DATA is set but {} is missing", dir.display());
+    let Some(dir) = motion_model::testdata::mocap_data_set("bandai-namco-1") else { return };
     let lib = real::load(&dir);
     let n = lib.ids.len();
     assert_eq!(n, 174);

@@ -18,6 +18,7 @@
 //!   half-written file.
 //! * [`weights`]: the level weights of Eq. 3 and Eq. 7 and the full-body
 //!   feature row.
+//! * [`testdata`]: where tests find the real data (`MOCAP_DATA`).
 //! * [`cli`]: the exit-code convention (0 ok, 1 runtime, 2 bad input) and the
 //!   progress bar every binary draws on stderr.
 //!
@@ -39,6 +40,7 @@ pub mod io;
 pub mod matrix;
 pub mod motion;
 pub mod rng;
+pub mod testdata;
 pub mod weights;
 
 pub use canon::{CanonJoint, Level, LevelSel, CANON_JOINTS};

@@ -850,12 +850,7 @@ mod tests {
     /// scaled ASF stand the same height on the page.
     #[test]
     fn real_clips_face_their_walk_and_share_one_scale() {
-        let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-            eprintln!("MOCAP_DATA unset: skipping");
-            return;
-        };
-        let dir = std::path::PathBuf::from(dir);
-        assert!(dir.is_dir(), "MOCAP_DATA={} is set but missing", dir.display());
+        let Some(dir) = motion_model::testdata::mocap_data() else { return };
         let load = |rel: &str| {
             mocap_parse::canonical_positions(&dir.join(rel), &mocap_parse::ParseOptions::default())
                 .unwrap_or_else(|e| panic!("{rel}: {e}"))

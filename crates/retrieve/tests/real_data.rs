@@ -10,15 +10,7 @@ use rayon::prelude::*;
 use retrieve::eval;
 use std::path::{Path, PathBuf};
 
-fn data_dir() -> Option<PathBuf> {
-    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping");
-        return None;
-    };
-    let dir = PathBuf::from(dir);
-    assert!(dir.is_dir(), "MOCAP_DATA={} is set but is not a folder", dir.display());
-    Some(dir)
-}
+use motion_model::testdata::mocap_data as data_dir;
 
 /// Every labelled mocap file of a data set, parsed with the defaults, in
 /// file-name order.
