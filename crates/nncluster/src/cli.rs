@@ -22,3 +22,26 @@ pub fn run(input: &Path, output: &Path, opts: &NnOptions) -> Result<(), Error> {
     pb.finish_and_clear();
     motion_model::io::write_json(output, &report(&m.cols, &c, opts))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clusters_a_file_and_refuses_a_non_square_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("d.csv");
+        // Two pairs far apart.
+        std::fs::write(&input, "id,a,b,c,d\na,0,1,9,9\nb,1,0,9,9\nc,9,9,0,1\nd,9,9,1,0\n").unwrap();
+        let output = dir.path().join("c.json");
+        run(&input, &output, &NnOptions::default()).unwrap();
+        let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&output).unwrap()).unwrap();
+        assert_eq!(doc["clusters"], serde_json::json!([["a", "b"], ["c", "d"]]));
+
+        std::fs::write(&input, "id,a,b\na,0,1\n").unwrap();
+        let e = run(&input, &dir.path().join("x.json"), &NnOptions::default()).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().starts_with(&format!("{}: expected a full 2×2 matrix", input.display())), "{e}");
+        assert!(!dir.path().join("x.json").exists());
+    }
+}

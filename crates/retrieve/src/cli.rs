@@ -262,3 +262,29 @@ pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &Quer
     let svg = render::results_svg(&rows, &RenderOptions::default());
     write_text(output, &svg)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn build_time_is_one_number_else_file_and_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("build_s.txt");
+        std::fs::write(&p, " 12.5\n").unwrap();
+        assert_eq!(read_build_time(&p).unwrap(), 12.5);
+        std::fs::write(&p, "12 s\n").unwrap();
+        let e = read_build_time(&p).unwrap_err();
+        assert_eq!(e.to_string(), format!("{}:1: expected a number of seconds, got '12 s'", p.display()));
+        assert_eq!(e.exit_code(), 2);
+        let missing = read_build_time(&dir.path().join("none.txt")).unwrap_err();
+        assert_eq!(missing.exit_code(), 2, "a missing input file is bad usage");
+    }
+
+    #[test]
+    fn parse_options_read_the_mapping_file_and_name_it_on_failure() {
+        assert!(ParseSpec::default().options().unwrap().mapping.is_none());
+        let bad = ParseSpec { mapping: Some("/nonexistent/map.json".into()), ..Default::default() };
+        assert!(bad.options().unwrap_err().to_string().contains("/nonexistent/map.json"));
+    }
+}
