@@ -554,8 +554,8 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
         );
     }
     let mut curves = vec![
-        ("tree".to_string(), loo.tree.pr11.clone()),
-        ("brute".to_string(), loo.brute.pr11.clone()),
+        ("elastic, tree".to_string(), loo.tree.pr11.clone()),
+        ("elastic, brute force".to_string(), loo.brute.pr11.clone()),
     ];
     curves.extend(compare_curves);
     Ok(Evaluation {
