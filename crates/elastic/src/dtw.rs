@@ -11,6 +11,12 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<(Vec<f32>, Vec<f64>, Vec<f64>)> = Default::default();
 }
 
+/// Smaller of two costs (never NaN).
+#[inline(always)]
+fn mn(a: f64, b: f64) -> f64 {
+    if b < a { b } else { a }
+}
+
 /// Fast DTW with exact early abandoning: every path crosses every row, so a
 /// row minimum whose root exceeds `bound` ends the match.
 pub(crate) fn dtw_fast(a: &Seq, b: &Seq, bound: f64) -> Option<f64> {
@@ -36,17 +42,30 @@ pub(crate) fn dtw_fast(a: &Seq, b: &Seq, bound: f64) -> Option<f64> {
                         *c = acc;
                     }
                 } else {
-                    // Steps (1,0) and (1,1) have no dependency within the row
-                    // and vectorise; only step (0,1) is left to the scan.
-                    cur[0] = d[0] as f64 + prev[0];
+                    // One scalar pass: every load of `prev` reads back exactly
+                    // one earlier scalar store, which the CPU forwards, so the
+                    // next row can start while this one finishes. (Splitting
+                    // off steps (1,0) and (1,1) into a vectorised loop made
+                    // its wide loads straddle those stores and stall.)
+                    // Only the scan of step (0,1) is serial.
+                    // Slices of length m let the compiler drop the bounds checks.
+                    let (p, c) = (&prev[..m], &mut cur[..m]);
+                    let mut left = d[0] as f64 + p[0];
+                    c[0] = left;
+                    let mut diag = p[0];
+                    let mut lo = left;
                     for j in 1..m {
-                        cur[j] = prev[j].min(prev[j - 1]);
+                        let up = p[j];
+                        left = d[j] as f64 + mn(mn(up, diag), left);
+                        c[j] = left;
+                        diag = up;
+                        lo = mn(lo, left);
                     }
-                    let mut left = cur[0];
-                    for j in 1..m {
-                        left = d[j] as f64 + cur[j].min(left);
-                        cur[j] = left;
+                    std::mem::swap(prev, cur);
+                    if lo.sqrt() > bound {
+                        return None;
                     }
+                    continue;
                 }
                 std::mem::swap(prev, cur);
                 let lo = prev.iter().copied().fold(f64::INFINITY, f64::min);

@@ -1,6 +1,6 @@
 //! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
 
-use crate::kernel::{sq_dists, TILE};
+use crate::kernel::{dists, TILE};
 use crate::{Seq, Threshold};
 
 /// Eq. 7 on prepared rows, in f64: the reference frame distance.
@@ -71,34 +71,20 @@ impl Dp {
         self.cur.resize(m + 2, f64::INFINITY);
     }
 
-    /// Adds row `i` of frame distances; returns the row's minimum, a lower
-    /// bound of the side's final cost (every path holds one cell per row and
-    /// costs are ≥ 0).
-    /// Without `track` the minimum is not needed (no bound) and is returned
-    /// as 0.
+    /// Adds row `i` of frame distances `d[..m]`; returns the row's minimum,
+    /// a lower bound of the side's final cost (every path holds one cell per
+    /// row and costs are ≥ 0). Without `track` the minimum is not needed (no
+    /// bound) and is returned as 0.
+    #[inline(always)]
     fn step(&mut self, i: usize, d: &[f32], b: usize, track: bool) -> f64 {
+        let m = self.cur.len() - 2;
         if i == 0 {
             self.cur.fill(f64::INFINITY);
             self.cur[b + 2] = d[b] as f64;
             std::mem::swap(&mut self.prev, &mut self.cur);
             return d[b] as f64;
         }
-        #[cfg(target_arch = "x86_64")]
-        {
-            if crate::kernel::has_avx2() {
-                // SAFETY: the CPU has AVX2. Only min, add and conversions
-                // run here, exact operations: the same bits as the plain path.
-                let lo = unsafe {
-                    if track {
-                        dp_row_avx2::<true>(&self.prev, &mut self.cur[2..], d)
-                    } else {
-                        dp_row_avx2::<false>(&self.prev, &mut self.cur[2..], d)
-                    }
-                };
-                std::mem::swap(&mut self.prev, &mut self.cur);
-                return lo;
-            }
-        }
+        let d = &d[..m];
         let lo = if track {
             dp_row::<true>(&self.prev, &mut self.cur[2..], d)
         } else {
@@ -120,11 +106,29 @@ fn mn(a: f64, b: f64) -> f64 {
     if b < a { b } else { a }
 }
 
-/// One row of Eq. 8: `c[j] = d[j] + min(p[j+2], p[j+1], p[j])` (p has two
-/// leading infinite cells), returning the row's minimum. Four running
-/// minima let the loop vectorise; min is exact, so their order is free.
+/// One row of Eq. 8 (`p` has two leading infinite cells): the SSE2 form on
+/// x86_64 (part of the base instruction set), the plain form elsewhere.
+/// Both give the same bits: min, the f32 → f64 conversion and one addition
+/// per cell are exact or rounded the same way, and costs are never NaN or
+/// −0, so the order of the minima is free.
 #[inline(always)]
 fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        dp_row_sse2::<TRACK>(p, c, d)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        dp_row_plain::<TRACK>(p, c, d)
+    }
+}
+
+/// `c[j] = d[j] + min(p[j+2], p[j+1], p[j])`, returning the row's minimum.
+/// Four running minima let the loop vectorise; min is exact, so their order
+/// is free. The reference of [`dp_row_sse2`].
+#[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
+#[inline(always)]
+fn dp_row_plain<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
     let m = d.len();
     if !TRACK {
         for j in 0..m {
@@ -151,17 +155,57 @@ fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
     mn(mn(lo[0], lo[1]), mn(lo[2], lo[3]))
 }
 
+/// The row in pairs of cells. Each pair of the previous row is loaded
+/// exactly as it was stored (same address, same width) and the shifted
+/// predecessors are made with one shuffle, so every load is forwarded from
+/// the store before it. The compiler's version of the plain loop loads
+/// `p[j+1..j+5]` and `p[j..j+4]` across the previous row's stores, which the
+/// CPU cannot forward: each row then waits for the last one to reach the
+/// cache (callgrind cannot see this; the bench can).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn dp_row_avx2<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
-    dp_row::<TRACK>(p, c, d)
+#[inline(always)]
+fn dp_row_sse2<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
+    use std::arch::x86_64::*;
+    let m = d.len();
+    assert!(p.len() >= m + 2 && c.len() >= m);
+    let m2 = m & !1;
+    // SAFETY: SSE2 is part of x86_64; every access is below m + 2 cells of
+    // `p` and m of `c` and `d` (checked above).
+    unsafe {
+        let (pp, cp, dp) = (p.as_ptr(), c.as_mut_ptr(), d.as_ptr());
+        let mut lo = _mm_set1_pd(f64::INFINITY);
+        let mut back = _mm_loadu_pd(pp); // cells j−2, j−1
+        let mut j = 0;
+        while j < m2 {
+            let here = _mm_loadu_pd(pp.add(j + 2)); // cells j, j+1
+            let one = _mm_shuffle_pd::<0b01>(back, here); // cells j−1, j
+            let best = _mm_min_pd(_mm_min_pd(here, one), back);
+            let dd = _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(dp.add(j) as *const __m128i)));
+            let v = _mm_add_pd(dd, best);
+            _mm_storeu_pd(cp.add(j), v);
+            if TRACK {
+                lo = _mm_min_pd(lo, v);
+            }
+            back = here;
+            j += 2;
+        }
+        let mut low = if TRACK { mn(_mm_cvtsd_f64(lo), _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo))) } else { 0.0 };
+        if m2 < m {
+            let v = *dp.add(m2) as f64 + mn(mn(*pp.add(m2 + 2), *pp.add(m2 + 1)), *pp.add(m2));
+            *cp.add(m2) = v;
+            if TRACK {
+                low = mn(low, v);
+            }
+        }
+        low
+    }
 }
 
 /// Buffers reused across the matches of one thread.
 #[derive(Default)]
 struct Scratch {
     dm: Vec<f32>,
-    col: Vec<f32>,
+    dmt: Vec<f32>,
     left: Dp,
     right: Dp,
 }
@@ -172,8 +216,8 @@ thread_local! {
 
 /// The fast elastic distance with exact early abandoning: `None` only when
 /// the distance is above `bound` (pass infinity for the plain distance).
-/// Both halves of Eq. 6 share one table of frame distances; D_R reads it by
-/// columns.
+/// Both halves of Eq. 6 share one table of frame distances; D_R reads its
+/// transpose, written once.
 pub(crate) fn elastic_fast(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64) -> Option<f64> {
     SCRATCH.with(|s| {
         let s = &mut *s.borrow_mut();
@@ -186,17 +230,25 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
     let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
     let lp = b.len_pad;
     let track = bound.is_finite();
-    s.dm.resize(n * lp, 0.0);
+    if s.dm.len() < n * lp {
+        s.dm.resize(n * lp, 0.0);
+    }
+    if s.dmt.len() < n * m {
+        s.dmt.resize(n * m, 0.0);
+    }
     let dm = &mut s.dm[..n * lp];
+    let dmt = &mut s.dmt[..n * m];
     s.left.reset(m);
     let mut bl = 0;
     let mut i0 = 0;
     while i0 < n {
         let rows = TILE.min(n - i0);
         let tile = &mut dm[i0 * lp..(i0 + rows) * lp];
-        sq_dists(a, i0, rows, b, tile);
-        for v in tile.iter_mut() {
-            *v = v.sqrt();
+        dists(a, i0, rows, b, tile);
+        for (r, row) in tile.chunks_exact(lp).enumerate() {
+            for (j, &v) in row[..m].iter().enumerate() {
+                dmt[j * n + i0 + r] = v;
+            }
         }
         if i0 == 0 {
             bl = boundaries(m, |j| dm[j] as f64, |_| 0.0, t).0;
@@ -214,19 +266,17 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
     let tn = effective_threshold(t, m, |j| dm[last + j] as f64);
     let dl = end_cost(s.left.last_row(), |j| dm[last + j] as f64, tn);
 
-    let (br, tm) = boundaries(n, |i| dm[i * lp] as f64, |i| dm[i * lp + m - 1] as f64, t);
+    let dmt = &s.dmt[..n * m];
+    let lastc = (m - 1) * n;
+    let (br, tm) = boundaries(n, |i| dmt[i] as f64, |i| dmt[lastc + i] as f64, t);
     s.right.reset(n);
-    s.col.resize(n, 0.0);
-    for j in 0..m {
-        for (i, c) in s.col.iter_mut().enumerate() {
-            *c = dm[i * lp + j];
-        }
-        let lo = s.right.step(j, &s.col, br, track);
+    for (j, col) in dmt.chunks_exact(n).enumerate() {
+        let lo = s.right.step(j, col, br, track);
         if 0.5 * (dl / sl + lo / sr) > bound {
             return None;
         }
     }
-    let dr = end_cost(s.right.last_row(), |i| dm[i * lp + m - 1] as f64, tm);
+    let dr = end_cost(s.right.last_row(), |i| dmt[lastc + i] as f64, tm);
     Some(0.5 * (dl / sl + dr / sr))
 }
 
@@ -234,8 +284,8 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
 /// kernel computes them (f32), for placing the boundaries.
 fn kernel_row(a: &Seq, i: usize, b: &Seq) -> Vec<f64> {
     let mut out = vec![0.0f32; b.len_pad];
-    crate::kernel::scalar_sq_dists(a, i, 1, b, &mut out);
-    out[..b.len].iter().map(|v| v.sqrt() as f64).collect()
+    crate::kernel::scalar_dists(a, i, 1, b, &mut out);
+    out[..b.len].iter().map(|&v| v as f64).collect()
 }
 
 /// One half of Eq. 6 by Eq. 8, written plainly in f64 over a full table
@@ -358,6 +408,27 @@ mod tests {
             let want = 0.5 * (side_brute(&d, &a1, &an, t) + side_brute(&dt, &b1, &bm, t));
             let got = both(&a, &b, t, false);
             assert!((got - want).abs() <= 1e-12 * want.max(1.0), "case {case}: dp {got} vs paths {want}");
+        }
+    }
+
+    #[test]
+    fn vector_dp_row_equals_the_plain_row_bit_for_bit() {
+        let mut rng = SplitMix64::new(13);
+        for case in 0..500 {
+            let m = 1 + rng.below(21);
+            // Infinite cells (unreachable) and ties (zero distances) included.
+            let mut p: Vec<f64> = (0..m + 2).map(|_| if rng.below(4) == 0 { f64::INFINITY } else { rng.range(0.0, 3.0) }).collect();
+            p[0] = f64::INFINITY;
+            p[1] = f64::INFINITY;
+            let d: Vec<f32> = (0..m).map(|_| if rng.below(5) == 0 { 0.0 } else { rng.range(0.0, 2.0) as f32 }).collect();
+            let (mut c1, mut c2) = (vec![-1.0; m], vec![-2.0; m]);
+            let lo1 = dp_row::<true>(&p, &mut c1, &d);
+            let lo2 = dp_row_plain::<true>(&p, &mut c2, &d);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&c1), bits(&c2), "case {case}");
+            assert_eq!(lo1.to_bits(), lo2.to_bits(), "case {case}");
+            dp_row::<false>(&p, &mut c1, &d);
+            assert_eq!(bits(&c1), bits(&c2), "case {case}");
         }
     }
 

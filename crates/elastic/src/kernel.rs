@@ -23,18 +23,33 @@ pub const TILE: usize = 4;
 /// `r < rows ≤ TILE` and every padded column j (padding columns hold
 /// garbage the callers ignore).
 pub fn sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-    debug_assert!((1..=TILE).contains(&rows) && i0 + rows <= a.len);
-    debug_assert_eq!(a.dim, b.dim);
-    debug_assert!(out.len() >= rows * b.len_pad);
+    tile_dispatch::<false>(a, i0, rows, b, out)
+}
+
+/// [`sq_dists`] followed by a square root of every value, fused into the
+/// tile (`_mm256_sqrt_ps` before the store): the frame distances of Eq. 7.
+/// Both square roots are correctly rounded (IEEE 754), so the vector and
+/// scalar paths still agree bit for bit.
+pub fn dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+    tile_dispatch::<true>(a, i0, rows, b, out)
+}
+
+#[inline(always)]
+fn tile_dispatch<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+    // Real checks, not debug ones: the vector path writes through raw
+    // pointers, and these few compares per tile cost nothing measurable.
+    assert!((1..=TILE).contains(&rows) && i0 + rows <= a.len);
+    assert_eq!(a.dim, b.dim);
+    assert!(out.len() >= rows * b.len_pad);
     #[cfg(target_arch = "x86_64")]
     {
         if has_avx2_fma() {
             // SAFETY: the CPU supports the features the function is compiled for.
-            unsafe { avx2::sq_dists(a, i0, rows, b, out) };
+            unsafe { avx2::sq_dists::<SQRT>(a, i0, rows, b, out) };
             return;
         }
     }
-    scalar_sq_dists(a, i0, rows, b, out);
+    scalar_tile::<SQRT>(a, i0, rows, b, out);
 }
 
 /// Whether the vector path runs here (reported by the benchmark).
@@ -48,14 +63,6 @@ pub fn simd_name() -> &'static str {
     "scalar"
 }
 
-/// AVX2 alone (for the exact f64 passes of the dynamic programmes).
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn has_avx2() -> bool {
-    use std::sync::OnceLock;
-    static HAS: OnceLock<bool> = OnceLock::new();
-    *HAS.get_or_init(|| is_x86_feature_detected!("avx2"))
-}
-
 #[cfg(target_arch = "x86_64")]
 fn has_avx2_fma() -> bool {
     use std::sync::OnceLock;
@@ -66,6 +73,15 @@ fn has_avx2_fma() -> bool {
 /// The reference order of operations; the vector path must equal it bit for
 /// bit (tested).
 pub fn scalar_sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+    scalar_tile::<false>(a, i0, rows, b, out)
+}
+
+/// The reference of [`dists`].
+pub fn scalar_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+    scalar_tile::<true>(a, i0, rows, b, out)
+}
+
+fn scalar_tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
     let lp = b.len_pad;
     for r in 0..rows {
         let x = a.row(i0 + r);
@@ -78,6 +94,9 @@ pub fn scalar_sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]
                 *acc = d.mul_add(d, *acc);
             }
         }
+        if SQRT {
+            o.iter_mut().for_each(|v| *v = v.sqrt());
+        }
     }
 }
 
@@ -87,20 +106,32 @@ mod avx2 {
     use std::arch::x86_64::*;
 
     #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+    pub unsafe fn sq_dists<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
         match rows {
-            4 => tile::<4>(a, i0, b, out),
-            3 => tile::<3>(a, i0, b, out),
-            2 => tile::<2>(a, i0, b, out),
-            _ => tile::<1>(a, i0, b, out),
+            4 => tile::<4, SQRT>(a, i0, b, out),
+            3 => tile::<3, SQRT>(a, i0, b, out),
+            2 => tile::<2, SQRT>(a, i0, b, out),
+            _ => tile::<1, SQRT>(a, i0, b, out),
         }
+    }
+
+    /// The square root of the fused variant, written inline at each store
+    /// so that it is compiled with the tile's target features.
+    macro_rules! fin {
+        ($sqrt:expr, $v:expr) => {
+            if $sqrt {
+                _mm256_sqrt_ps($v)
+            } else {
+                $v
+            }
+        };
     }
 
     /// R rows × 16 columns of accumulators (up to 8 registers) hide the FMA
     /// latency; each column load is shared by the R rows.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn tile<const R: usize>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
+    unsafe fn tile<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
         const _: () = assert!(LANES == 8);
         debug_assert!(R <= TILE);
         let lp = b.len_pad;
@@ -125,8 +156,8 @@ mod avx2 {
             }
             for r in 0..R {
                 let o = out.as_mut_ptr().add(r * lp + j);
-                _mm256_storeu_ps(o, lo[r]);
-                _mm256_storeu_ps(o.add(8), hi[r]);
+                _mm256_storeu_ps(o, fin!(SQRT, lo[r]));
+                _mm256_storeu_ps(o.add(8), fin!(SQRT, hi[r]));
             }
             j += 16;
         }
@@ -142,7 +173,7 @@ mod avx2 {
                 }
             }
             for r in 0..R {
-                _mm256_storeu_ps(out.as_mut_ptr().add(r * lp + j), acc[r]);
+                _mm256_storeu_ps(out.as_mut_ptr().add(r * lp + j), fin!(SQRT, acc[r]));
             }
         }
     }

@@ -603,6 +603,13 @@ mod tests {
                     kernel::sq_dists(a, 0, rows, b, &mut x);
                     kernel::scalar_sq_dists(a, 0, rows, b, &mut y);
                     assert_eq!(x, y);
+                    // The fused square root: same bits as the scalar path,
+                    // and as the square root of the squared tile.
+                    let mut r = vec![2.0f32; rows * b.len_pad];
+                    kernel::dists(a, 0, rows, b, &mut x);
+                    kernel::scalar_dists(a, 0, rows, b, &mut r);
+                    assert_eq!(x, r);
+                    assert!(y.iter().zip(&r).all(|(q, s)| q.sqrt().to_bits() == s.to_bits()));
                 }
             }
         }

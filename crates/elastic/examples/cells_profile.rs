@@ -1,0 +1,89 @@
+//! A fixed workload for instruction counts (callgrind), beside the timed
+//! `cells_bench`: every pair i < j of the first 60 clips of a directory, once,
+//! for elastic and DTW on full-body key-frames. Only `workload` is meant to
+//! be counted:
+//!
+//! ```text
+//! cargo build --release -p elastic --example cells_profile
+//! valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*workload*' \
+//!     target/release/examples/cells_profile $MOCAP_DATA/bandai-namco-1
+//! ```
+//!
+//! Instructions per cell = the counted Ir divided by the cells printed.
+
+use elastic::{distance, prepare, MatchParams, Metric, Seq};
+use motion_model::LevelSel;
+use std::path::PathBuf;
+
+#[inline(never)]
+fn workload(seqs: &[Seq], p: &MatchParams) -> f64 {
+    let n = seqs.len();
+    let mut s = 0.0;
+    for i in 0..n {
+        for j in i + 1..n {
+            s += distance(&seqs[i], &seqs[j], p);
+        }
+    }
+    s
+}
+
+#[inline(never)]
+fn kernel_only(seqs: &[Seq], sqrt: bool) -> f32 {
+    let mut out = vec![0.0f32; elastic::kernel::TILE * 1024];
+    let mut s = 0.0;
+    for (i, a) in seqs.iter().enumerate() {
+        for b in &seqs[i + 1..] {
+            let mut i0 = 0;
+            while i0 < a.len() {
+                let rows = elastic::kernel::TILE.min(a.len() - i0);
+                if sqrt {
+                    elastic::kernel::dists(a, i0, rows, b, &mut out);
+                } else {
+                    elastic::kernel::sq_dists(a, i0, rows, b, &mut out);
+                }
+                s += out[0];
+                i0 += rows;
+            }
+        }
+    }
+    s
+}
+
+fn main() {
+    let dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "../shared/data/bandai-namco-1".into()));
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh")))
+        .collect();
+    files.sort();
+    files.truncate(60);
+    let base = MatchParams::default();
+    let seqs: Vec<Seq> = files
+        .iter()
+        .map(|f| {
+            let m = mocap_parse::parse_motion(f, &mocap_parse::ParseOptions::default()).expect("parse");
+            let k = keyframe::extract(&m, &keyframe::KeyframeParams::default()).expect("key-frames");
+            prepare(&m, &k, LevelSel::Body, &base)
+        })
+        .collect();
+    let n = seqs.len();
+    let cells: usize = (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))).map(|(i, j)| seqs[i].len() * seqs[j].len()).sum();
+    let which = std::env::args().nth(2).unwrap_or_else(|| "elastic".into());
+    if which == "kernel" || which == "kernel-sq" {
+        // The frame-distance tiles alone, as the elastic match (or, with
+        // kernel-sq, DTW) computes them: the bound on everything else.
+        let sqrt = which == "kernel";
+        let mut best = f64::INFINITY;
+        for _ in 0..7 {
+            let t = std::time::Instant::now();
+            std::hint::black_box(kernel_only(&seqs, sqrt));
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        println!("{which}: {n} sequences, {cells} cells, {:.3e} cells/s (fastest of 7)", cells as f64 / best);
+        return;
+    }
+    let metric: Metric = which.parse().expect("metric");
+    let s = workload(&seqs, &MatchParams { metric, ..base });
+    println!("{metric}: {n} sequences, {cells} cells, checksum {s:.9}");
+}
