@@ -13,6 +13,17 @@
 //! single-thread figure is also given per CPU-second of the benchmark's own
 //! thread (Linux schedstat), and a baseline (counting newlines) shows how
 //! fast the machine walks bytes at all.
+//!
+//! Two modes for working on the readers:
+//!
+//! * `--once bvh|amc|all DIR…` parses each file of the subset once, with
+//!   forward kinematics, and prints nothing else: a fixed workload for
+//!   `valgrind --tool=callgrind`, whose instruction counts do not depend on
+//!   the machine's load as timings do.
+//! * `--digest DIR…` prints an FNV-1a hash of the bits of every clip's
+//!   local rotations and translations and of the FK world transforms, per
+//!   subset, so a faster reader can be checked to give bit-identical
+//!   results.
 
 use mocap_parse::{asf, bvh, forward_kinematics, Clip};
 use rayon::prelude::*;
@@ -65,10 +76,53 @@ fn best_of(passes: usize, mut f: impl FnMut() -> usize) -> (f64, f64) {
     (wall, cpu)
 }
 
+/// FNV-1a over the bits of every number of a clip and its FK.
+fn digest(h: &mut u64, clip: &Clip) {
+    let fk = forward_kinematics(clip);
+    let mut eat = |v: f64| {
+        for byte in v.to_bits().to_le_bytes() {
+            *h = (*h ^ byte as u64).wrapping_mul(0x100_0000_01b3);
+        }
+    };
+    for q in clip.local_rot.iter().chain(&fk.world_rot) {
+        q.to_array().into_iter().for_each(&mut eat);
+    }
+    for t in clip.local_trans.iter().chain(&fk.world_pos) {
+        t.to_array().into_iter().for_each(&mut eat);
+    }
+}
+
+enum Mode {
+    Bench,
+    Once(Option<bool>),
+    Digest,
+}
+
 fn main() {
-    let dirs: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
+    let mut args: Vec<std::ffi::OsString> = std::env::args_os().skip(1).collect();
+    let mode = match args.first().and_then(|a| a.to_str()) {
+        Some("--once") => {
+            let sel = match args.get(1).and_then(|a| a.to_str()) {
+                Some("bvh") => Some(false),
+                Some("amc") => Some(true),
+                Some("all") => None,
+                _ => {
+                    eprintln!("usage: parse_bench --once bvh|amc|all DIR…");
+                    std::process::exit(2);
+                }
+            };
+            args.drain(..2);
+            Mode::Once(sel)
+        }
+        Some("--digest") => {
+            args.remove(0);
+            Mode::Digest
+        }
+        _ => Mode::Bench,
+    };
+    let dirs: Vec<PathBuf> = args.into_iter().map(PathBuf::from).collect();
     if dirs.is_empty() {
-        eprintln!("usage: parse_bench DIR…   (e.g. ../shared/data/*/)");
+        eprintln!("usage: parse_bench [--once bvh|amc|all | --digest] DIR…   (e.g. ../shared/data/*/)");
         std::process::exit(2);
     }
     let mut files = Vec::new();
@@ -92,6 +146,28 @@ fn main() {
         };
         items.push(Item { path, text, asf });
     }
+    let in_subset = |i: &Item, sel: Option<bool>| sel.is_none_or(|amc| i.asf.is_some() == amc);
+    match mode {
+        Mode::Bench => {}
+        Mode::Once(sel) => {
+            let frames: usize =
+                items.iter().filter(|i| in_subset(i, sel)).map(|i| forward_kinematics(&parse(i, &asfs)).frames()).sum();
+            println!("{frames} frames");
+            return;
+        }
+        Mode::Digest => {
+            for (label, sel) in [("bvh", Some(false)), ("amc", Some(true))] {
+                let mut h = 0xcbf2_9ce4_8422_2325u64;
+                let mut n = 0;
+                for i in items.iter().filter(|i| in_subset(i, sel)) {
+                    digest(&mut h, &parse(i, &asfs));
+                    n += 1;
+                }
+                println!("{label}: {n} files, digest {h:016x}");
+            }
+            return;
+        }
+    }
     let mb =
         |sel: &dyn Fn(&Item) -> bool| items.iter().filter(|i| sel(i)).map(|i| i.text.len()).sum::<usize>() as f64 / 1e6;
     println!(
@@ -112,7 +188,7 @@ fn main() {
         mb(&|_| true) / c1
     );
     for (label, sel) in [("bvh", Some(false)), ("amc", Some(true)), ("all", None)] {
-        let subset: Vec<&Item> = items.iter().filter(|i| sel.is_none_or(|amc| i.asf.is_some() == amc)).collect();
+        let subset: Vec<&Item> = items.iter().filter(|i| in_subset(i, sel)).collect();
         if subset.is_empty() {
             continue;
         }

@@ -236,29 +236,14 @@ pub fn scan_f64(b: &[u8], i: usize) -> Option<(f64, usize)> {
     };
     // All mantissa digits, leading zeros included, go into `mant`; up to 19
     // of them cannot overflow a u64, more take the slow path.
-    let mut mant: u64 = 0;
-    let mut nd = 0usize;
-    while let Some(&c) = s.get(k) {
-        let d = c.wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        mant = mant.wrapping_mul(10).wrapping_add(d as u64);
-        nd += 1;
-        k += 1;
-    }
+    let (mut mant, k0) = (0u64, k);
+    (mant, k) = digit_run(s, k, mant);
+    let mut nd = k - k0;
     let mut exp: i64 = 0;
     if s.get(k) == Some(&b'.') {
         k += 1;
         let f0 = k;
-        while let Some(&c) = s.get(k) {
-            let d = c.wrapping_sub(b'0');
-            if d > 9 {
-                break;
-            }
-            mant = mant.wrapping_mul(10).wrapping_add(d as u64);
-            k += 1;
-        }
+        (mant, k) = digit_run(s, k, mant);
         nd += k - f0;
         exp = -((k - f0) as i64);
     }
@@ -305,6 +290,55 @@ pub fn scan_f64(b: &[u8], i: usize) -> Option<(f64, usize)> {
     // Only ASCII digits, signs, '.' and 'e' were consumed.
     let txt = std::str::from_utf8(&s[..k]).ok()?;
     txt.parse::<f64>().ok().filter(|v| v.is_finite()).map(|v| (v, i + k))
+}
+
+const POW10_U64: [u64; 9] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000];
+
+/// Appends the run of ASCII digits at `s[k..]` to `mant` (`mant · 10 + d`
+/// per digit, wrapping: callers only trust it up to 19 digits) and returns
+/// it with the index after the run. Eight bytes at a time where the input
+/// has them (the usual SWAR digit tricks, as in fast_float), so a typical
+/// mocap number costs two word steps instead of a loop trip per digit; the
+/// value is the same as the digit-by-digit loop's.
+#[inline(always)]
+fn digit_run(s: &[u8], mut k: usize, mut mant: u64) -> (u64, usize) {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    while let Some(w) = s.get(k..k + 8) {
+        let v = u64::from_le_bytes(w.try_into().expect("8 bytes"));
+        // A byte is a digit iff its high nibble is 3 both as is and after
+        // adding 6 (0x30..=0x3F and 0x2A..=0x39). The carries of the
+        // addition and the borrows of the subtraction below only travel to
+        // later bytes than the non-digit that causes them, so the bytes
+        // before the first non-digit are exact.
+        let hi = 0xF0 * ONES;
+        let non = ((v & hi) ^ (0x30 * ONES)) | ((v.wrapping_add(0x06 * ONES) & hi) ^ (0x30 * ONES));
+        let n = (non.trailing_zeros() / 8) as usize;
+        if n == 0 {
+            return (mant, k);
+        }
+        // The n digit values moved to the top bytes, zeros (leading zeros)
+        // below them, then combined pairwise: 8 digits → one number.
+        let d = v.wrapping_sub(0x30 * ONES) << (64 - 8 * n as u32);
+        let d = d.wrapping_mul(10).wrapping_add(d >> 8);
+        const MASK: u64 = 0x0000_00FF_0000_00FF;
+        const MUL1: u64 = 0x000F_4240_0000_0064;
+        const MUL2: u64 = 0x0000_2710_0000_0001;
+        let val = (d & MASK).wrapping_mul(MUL1).wrapping_add(((d >> 16) & MASK).wrapping_mul(MUL2)) >> 32;
+        mant = mant.wrapping_mul(POW10_U64[n]).wrapping_add(val);
+        k += n;
+        if n < 8 {
+            return (mant, k);
+        }
+    }
+    while let Some(&c) = s.get(k) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        mant = mant.wrapping_mul(10).wrapping_add(d as u64);
+        k += 1;
+    }
+    (mant, k)
 }
 
 fn name_of(tok: &[u8]) -> String {
@@ -782,6 +816,42 @@ mod tests {
             for s in [format!("{v}"), format!("{v:e}"), format!("{v:.6}"), format!("{v:.3e}")] {
                 let (got, _) = scan_f64(s.as_bytes(), 0).unwrap();
                 assert_eq!(got.to_bits(), s.parse::<f64>().unwrap().to_bits(), "{s}");
+            }
+        }
+    }
+
+    #[test]
+    fn digit_run_equals_the_digit_loop() {
+        // Digit runs of every length up to 30, followed by every kind of
+        // byte and at every distance from the end of the input.
+        let mut rng = motion_model::rng::SplitMix64::new(11);
+        for len in 0..30 {
+            for _ in 0..200 {
+                let mut t: Vec<u8> = (0..len).map(|_| b'0' + rng.below(10) as u8).collect();
+                let after = rng.below(256) as u8;
+                let tail = rng.below(12);
+                t.push(after);
+                t.extend((0..tail).map(|_| rng.below(256) as u8));
+                let start = rng.below(3) as u64;
+                let (mut want, mut k) = (start, 0);
+                while k < t.len() && t[k].is_ascii_digit() {
+                    want = want.wrapping_mul(10).wrapping_add((t[k] - b'0') as u64);
+                    k += 1;
+                }
+                assert_eq!(digit_run(&t, 0, start), (want, k), "{t:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn scan_f64_inside_longer_input() {
+        let mut rng = motion_model::rng::SplitMix64::new(13);
+        for _ in 0..20000 {
+            let v = (rng.f64() - 0.5) * 10f64.powi(rng.below(40) as i32 - 20);
+            for s in [format!("{v}"), format!("{v:e}"), format!("{v:.6}"), format!("{v:.3e}")] {
+                let t = format!("{s} 12345678.9\r\n");
+                let (got, end) = scan_f64(t.as_bytes(), 0).unwrap();
+                assert_eq!((got.to_bits(), end), (s.parse::<f64>().unwrap().to_bits(), s.len()), "{s}");
             }
         }
     }
