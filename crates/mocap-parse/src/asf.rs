@@ -598,7 +598,9 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
     }
     let lay = layout(asf);
     let nj = lay.joints.len();
-    // Slots: 0 is the root, 1 + b is bone b. Each owns a range of `vals`.
+    // Slots: 0 is the root, 1 + b is bone b. Slot `sl` has `start[sl + 1] -
+    // start[sl]` dof values; for bones, `dof_axes[start[sl]..]` are the
+    // world axes C·e they turn about.
     let nslots = asf.bones.len() + 1;
     let mut start = Vec::with_capacity(nslots + 1);
     start.push(0usize);
@@ -612,15 +614,25 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         names.insert(b.name.as_bytes(), i + 1);
     }
     let slot_name = |slot: usize| if slot == 0 { "root" } else { asf.bones[slot - 1].name.as_str() };
-    // Per dof value, the world axis C·e it turns about (see finish_frame).
     let mut dof_axes = vec![DVec3::ZERO; asf.root_order.len()];
     for bone in &asf.bones {
         dof_axes.extend(bone.dof.iter().map(|d| bone.axis * [DVec3::X, DVec3::Y, DVec3::Z][d.axis()]));
     }
     let slot_bytes: Vec<&[u8]> = (0..nslots).map(|sl| slot_name(sl).as_bytes()).collect();
+    let slot_joint: Vec<usize> = (0..nslots).map(|sl| if sl == 0 { 0 } else { lay.bone_joint[sl - 1] }).collect();
+    let dof_slots = (0..nslots).filter(|&sl| start[sl + 1] > start[sl]).count();
+    // What a frame holds before its lines are read: identity for bones
+    // without dof, rest offsets as translations.
+    let rest_rot = vec![DQuat::IDENTITY; nj];
+    let rest_trans: Vec<DVec3> = lay.joints.iter().map(|j| j.offset).collect();
+    let root_axis_inv = asf.root_axis.inverse();
     let mut degrees = asf.degrees;
-    let mut vals = vec![0.0f64; *start.last().unwrap()];
-    let mut seen = vec![false; nslots];
+    let mut k = 1.0;
+    // `seen[sl] == frames + 1` marks slot `sl` as read in the current frame
+    // (a stamp instead of clearing a flag array per frame); `nseen` counts
+    // the slots with dof read so far, so a complete frame is one compare.
+    let mut seen = vec![0usize; nslots];
+    let mut nseen = 0usize;
     // Bone order of the previous frame: files repeat it, so the next name is
     // usually predicted without hashing.
     let mut prev_order: Vec<usize> = Vec::new();
@@ -628,61 +640,23 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
     let mut frame_no: Option<(u64, usize)> = None;
     let mut local_rot: Vec<DQuat> = Vec::new();
     let mut local_trans: Vec<DVec3> = Vec::new();
+    // Frames whose number line has been read; the current one is `frames - 1`.
     let mut frames = 0usize;
     let mut last_line = 0usize;
+    let mut first_frame_at = 0usize;
 
-    let finish_frame = |no: u64,
-                        line: usize,
-                        vals: &[f64],
-                        seen: &mut [bool],
-                        degrees: bool,
-                        local_rot: &mut Vec<DQuat>,
-                        local_trans: &mut Vec<DVec3>|
-     -> Result<(), ParseError> {
+    let check_frame = |no: u64, line: usize, seen: &[usize], nseen: usize, stamp: usize| -> Result<(), ParseError> {
+        if nseen == dof_slots {
+            return Ok(());
+        }
         let missing: Vec<&str> =
-            (0..nslots).filter(|&sl| !seen[sl] && start[sl + 1] > start[sl]).map(slot_name).collect();
-        if !missing.is_empty() {
-            return Err(err(line, format!("frame {no} lacks bone(s): {}", missing.join(", "))));
-        }
-        seen.iter_mut().for_each(|s| *s = false);
-        let k = if degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
-        let base = local_rot.len();
-        local_rot.resize(base + nj, DQuat::IDENTITY);
-        local_trans.extend(lay.joints.iter().map(|j| j.offset));
-        // Root.
-        let mut t = asf.root_position;
-        let mut m = DQuat::IDENTITY;
-        // First listed innermost: M = R_last ⋯ R_first, built from the
-        // left by walking the list backwards.
-        for (d, v) in asf.root_order.iter().zip(&vals[start[0]..start[1]]).rev() {
-            if d.is_rotation() {
-                m = mul_axis_rad(m, d.axis() as u8, v * k);
-            } else {
-                t[d.axis()] = *v;
-            }
-        }
-        local_rot[base] = asf.root_axis * m * asf.root_axis.inverse();
-        local_trans[base] = t;
-        for b in 0..asf.bones.len() {
-            let (lo, hi) = (start[b + 1], start[b + 2]);
-            if lo == hi {
-                continue;
-            }
-            // C·(R_n ⋯ R_1)·C⁻¹ = (C R_n C⁻¹) ⋯ (C R_1 C⁻¹): each factor is a
-            // turn about the world axis C·e, so L is built from those axes
-            // directly, first dof innermost.
-            let mut l = DQuat::IDENTITY;
-            for (a, v) in dof_axes[lo..hi].iter().zip(&vals[lo..hi]).rev() {
-                let (s, c) = (v * k * 0.5).sin_cos();
-                l *= DQuat::from_xyzw(a.x * s, a.y * s, a.z * s, c);
-            }
-            local_rot[base + lay.bone_joint[b]] = l;
-        }
-        Ok(())
+            (0..nslots).filter(|&sl| seen[sl] != stamp && start[sl + 1] > start[sl]).map(slot_name).collect();
+        Err(err(line, format!("frame {no} lacks bone(s): {}", missing.join(", "))))
     };
 
-    // One pass over the bytes, each visited about once: this loop is the
-    // AMC reader's hot path (HDM05 is tens of MB of short lines).
+    // One pass over the bytes, each visited about once, each bone's
+    // rotation built as soon as its line is read: this loop is the AMC
+    // reader's hot path (HDM05 is tens of MB of short lines).
     let b = text;
     let n = b.len();
     let mut i = 0usize;
@@ -699,63 +673,82 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         if i >= n {
             break;
         }
-        match b[i] {
-            b'\n' => {
-                i += 1;
-                continue;
-            }
-            b'#' => {
-                i = line_end(i) + 1;
-                continue;
-            }
-            b':' => {
-                let e = line_end(i);
-                let t = b[i..e].trim_ascii();
-                i = e + 1;
-                if frame_no.is_some() {
-                    return Err(err(ln, format!("'{}' after the first frame", s(t))));
+        // Bone names start with a letter: anything above ':' skips the
+        // rarer cases below.
+        if b[i] <= b':' {
+            match b[i] {
+                b'\n' => {
+                    i += 1;
+                    continue;
                 }
-                match t.to_ascii_lowercase().as_slice() {
-                    b":degrees" => degrees = true,
-                    b":radians" => degrees = false,
-                    _ => {} // :FULLY-SPECIFIED and friends
+                b'#' => {
+                    i = line_end(i) + 1;
+                    continue;
                 }
-                continue;
+                b':' => {
+                    let e = line_end(i);
+                    let t = b[i..e].trim_ascii();
+                    i = e + 1;
+                    if frame_no.is_some() {
+                        return Err(err(ln, format!("'{}' after the first frame", s(t))));
+                    }
+                    match t.to_ascii_lowercase().as_slice() {
+                        b":degrees" => degrees = true,
+                        b":radians" => degrees = false,
+                        _ => {} // :FULLY-SPECIFIED and friends
+                    }
+                    continue;
+                }
+                _ => {}
             }
-            _ => {}
-        }
-        // A frame number: only digits on the line.
-        if b[i].is_ascii_digit() {
-            let mut k = i;
-            while k < n && b[k].is_ascii_digit() {
-                k += 1;
-            }
-            let mut e = k;
-            while e < n && is_blank(b[e]) {
-                e += 1;
-            }
-            if e >= n || b[e] == b'\n' {
-                let digits = &b[i..k];
-                let no: u64 = s(digits).parse().map_err(|_| err(ln, format!("bad frame number '{}'", s(digits))))?;
-                if let Some((prev, pl)) = frame_no {
-                    finish_frame(prev, pl, &vals, &mut seen, degrees, &mut local_rot, &mut local_trans)?;
+            // A frame number: only digits on the line.
+            if b[i].is_ascii_digit() {
+                let mut e = i;
+                let mut no = Some(0u64);
+                while e < n && b[e].is_ascii_digit() {
+                    no = no.and_then(|v| v.checked_mul(10)).and_then(|v| v.checked_add((b[e] - b'0') as u64));
+                    e += 1;
+                }
+                let digits = &b[i..e];
+                while e < n && is_blank(b[e]) {
+                    e += 1;
+                }
+                if e >= n || b[e] == b'\n' {
+                    let no = no.ok_or_else(|| err(ln, format!("bad frame number '{}'", s(digits))))?;
+                    if let Some((prev, pl)) = frame_no {
+                        check_frame(prev, pl, &seen, nseen, frames)?;
+                        if frames == 1 {
+                            // Frames are about equally long: reserve for the
+                            // rest from the first one's size, with a quarter
+                            // to spare (later frames may write longer
+                            // numbers), instead of regrowing. One regrowth
+                            // copies the whole clip: it was 5% of the AMC
+                            // reader's instructions on HDM05 and CMU.
+                            let frame_len = (line_start - first_frame_at).max(1);
+                            let guess = ((n - line_start) / frame_len * 5 / 4 + 2) * nj;
+                            local_rot.reserve(guess);
+                            local_trans.reserve(guess);
+                        }
+                        if no != prev + 1 {
+                            return Err(err(
+                                ln,
+                                format!("missing frame numbers: frame {prev} is followed by frame {no}"),
+                            ));
+                        }
+                        std::mem::swap(&mut prev_order, &mut cur_order);
+                        cur_order.clear();
+                    } else {
+                        k = if degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
+                        first_frame_at = line_start;
+                    }
+                    frame_no = Some((no, ln));
                     frames += 1;
-                    if frames == 1 {
-                        // Frames are about equally long: reserve for the rest
-                        // from the first one's size instead of regrowing.
-                        let guess = (n / line_start.max(1) + 2) * nj;
-                        local_rot.reserve(guess);
-                        local_trans.reserve(guess);
-                    }
-                    if no != prev + 1 {
-                        return Err(err(ln, format!("missing frame numbers: frame {prev} is followed by frame {no}")));
-                    }
-                    std::mem::swap(&mut prev_order, &mut cur_order);
-                    cur_order.clear();
+                    nseen = 0;
+                    local_rot.extend_from_slice(&rest_rot);
+                    local_trans.extend_from_slice(&rest_trans);
+                    i = e + 1;
+                    continue;
                 }
-                frame_no = Some((no, ln));
-                i = e + 1;
-                continue;
             }
         }
         let name_start = i;
@@ -765,11 +758,11 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             return Err(err(ln, format!("'{}' before the first frame number", s(&t[..t.len().min(40)]))));
         };
         // Files repeat the bone order of the previous frame: try that name
-        // first, without scanning for the end of the name.
+        // first, in place, without scanning for the end of the name.
         let predicted = prev_order.get(cur_order.len()).copied().filter(|&sl| {
             let nm = slot_bytes[sl];
             let e = name_start + nm.len();
-            b.get(name_start..e) == Some(nm) && (e == n || b[e].is_ascii_whitespace())
+            e <= n && nm.iter().zip(&b[name_start..e]).all(|(x, y)| x == y) && (e == n || b[e].is_ascii_whitespace())
         });
         let slot = match predicted {
             Some(sl) => {
@@ -785,12 +778,15 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             }
         };
         let name = slot_bytes[slot];
-        if seen[slot] {
+        if seen[slot] == frames {
             return Err(err(ln, format!("bone '{}' appears twice in frame {no}", s(name))));
         }
-        seen[slot] = true;
+        seen[slot] = frames;
         cur_order.push(slot);
-        let want = start[slot + 1] - start[slot];
+        let (lo, hi) = (start[slot], start[slot + 1]);
+        let want = hi - lo;
+        // Root 6 dof at most, bones 3.
+        let mut v = [0.0f64; 6];
         let mut got = 0usize;
         loop {
             while i < n && is_blank(b[i]) {
@@ -799,8 +795,8 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             if i >= n || b[i] == b'\n' {
                 break;
             }
-            let (v, end) = match crate::bvh::scan_f64(b, i) {
-                Some((v, end)) if end == n || b[end].is_ascii_whitespace() => (v, end),
+            let (x, end) = match crate::bvh::scan_f64(b, i) {
+                Some((x, end)) if end == n || b[end].is_ascii_whitespace() => (x, end),
                 _ => {
                     let f = scan_number(b, i).err().unwrap_or_default();
                     return Err(err(ln, format!("bone '{}': expected a number, found {f}", s(name))));
@@ -809,7 +805,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             if got == want {
                 return Err(err(ln, format!("bone '{}' has more than its {want} dof values", s(name))));
             }
-            vals[start[slot] + got] = v;
+            v[got] = x;
             got += 1;
             i = end;
         }
@@ -817,12 +813,41 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             return Err(err(ln, format!("bone '{}' has {got} values, its dof needs {want}", s(name))));
         }
         i += 1; // the newline
+        if want == 0 {
+            continue;
+        }
+        nseen += 1;
+        let base = (frames - 1) * nj;
+        if slot == 0 {
+            let mut t = asf.root_position;
+            let mut m = DQuat::IDENTITY;
+            // First listed innermost: M = R_last ⋯ R_first, built from the
+            // left by walking the list backwards.
+            for (d, x) in asf.root_order.iter().zip(&v[..want]).rev() {
+                if d.is_rotation() {
+                    m = mul_axis_rad(m, d.axis() as u8, x * k);
+                } else {
+                    t[d.axis()] = *x;
+                }
+            }
+            local_rot[base] = asf.root_axis * m * root_axis_inv;
+            local_trans[base] = t;
+        } else {
+            // C·(R_n ⋯ R_1)·C⁻¹ = (C R_n C⁻¹) ⋯ (C R_1 C⁻¹): each factor is a
+            // turn about the world axis C·e, so L is built from those axes
+            // directly, first dof innermost.
+            let mut l = DQuat::IDENTITY;
+            for (a, x) in dof_axes[lo..hi].iter().zip(&v[..want]).rev() {
+                let (s, c) = (x * k * 0.5).sin_cos();
+                l *= DQuat::from_xyzw(a.x * s, a.y * s, a.z * s, c);
+            }
+            local_rot[base + slot_joint[slot]] = l;
+        }
     }
     let Some((no, fl)) = frame_no else {
         return Err(err(last_line.max(1), "zero frames: no frame number found".into()));
     };
-    finish_frame(no, fl, &vals, &mut seen, degrees, &mut local_rot, &mut local_trans)?;
-    frames += 1;
+    check_frame(no, fl, &seen, nseen, frames)?;
     Ok(Clip { skeleton: Skeleton { joints: lay.joints }, fps, frames, local_rot, local_trans })
 }
 
