@@ -2,7 +2,7 @@
 //! against every frame of another.
 //!
 //! The columns of the other sequence are read from its transposed copy
-//! (`dim × len_pad`, zero-padded to a multiple of [`LANES`]), so one row of
+//! (`dim × len_pad`, zero-padded to a multiple of [`PAD`]), so one row of
 //! distances is a set of independent lanes and the sum over the feature
 //! dimensions runs down each lane in the same order, `acc = fma(x−y, x−y,
 //! acc)` for k = 0, 1, …. Vectorising across frames therefore never reorders
@@ -15,6 +15,13 @@ use crate::Seq;
 /// Column padding of the transposed copy: one AVX register of f32 (the
 /// kernel takes two registers at a time and one for an odd tail).
 pub const LANES: usize = 8;
+
+/// Column padding of the transposed copy: half an AVX register. Key-frame
+/// sequences are short (16 frames on average on bandai-namco-1), so padding
+/// to 8 computed up to 7 wasted columns per row (17 frames → 24 columns);
+/// the kernel finishes a multiple of 4 with one 128-bit register, which
+/// costs half a 256-bit one on Zen 1.
+pub const PAD: usize = 4;
 
 /// Rows computed together; they share each load of the other sequence.
 pub const TILE: usize = 4;
@@ -161,7 +168,7 @@ mod avx2 {
             }
             j += 16;
         }
-        if j < lp {
+        if j + 8 <= lp {
             // The odd last 8 columns.
             let mut acc = [_mm256_setzero_ps(); R];
             for k in 0..dim {
@@ -174,6 +181,25 @@ mod avx2 {
             }
             for r in 0..R {
                 _mm256_storeu_ps(out.as_mut_ptr().add(r * lp + j), fin!(SQRT, acc[r]));
+            }
+            j += 8;
+        }
+        if j < lp {
+            // The last 4 columns (lp is a multiple of PAD = 4), same order of
+            // operations per lane.
+            const _: () = assert!(super::PAD == 4);
+            let mut acc = [_mm_setzero_ps(); R];
+            for k in 0..dim {
+                let y = _mm_loadu_ps(cols.add(k * lp + j));
+                for r in 0..R {
+                    let x = _mm_broadcast_ss(&*arow[r].add(k));
+                    let d = _mm_sub_ps(x, y);
+                    acc[r] = _mm_fmadd_ps(d, d, acc[r]);
+                }
+            }
+            for r in 0..R {
+                let v = if SQRT { _mm_sqrt_ps(acc[r]) } else { acc[r] };
+                _mm_storeu_ps(out.as_mut_ptr().add(r * lp + j), v);
             }
         }
     }

@@ -1,6 +1,6 @@
 //! A motion's frames prepared once for many matches.
 
-use crate::kernel::LANES;
+use crate::kernel::PAD;
 use crate::{Frames, MatchParams};
 use motion_model::{body_rows, KeyframeRecord, LevelSel, Motion};
 
@@ -31,7 +31,7 @@ impl Seq {
         assert!(!rows.is_empty(), "a sequence needs at least one frame");
         let dim = rows[0].as_ref().len();
         let len = rows.len();
-        let len_pad = len.div_ceil(LANES) * LANES;
+        let len_pad = len.div_ceil(PAD) * PAD;
         let mut flat = Vec::with_capacity(len * dim);
         let mut cols = vec![0.0f32; dim * len_pad];
         for (j, r) in rows.iter().enumerate() {
@@ -95,10 +95,10 @@ mod tests {
     #[test]
     fn transposed_copy_matches_rows_and_pads_with_zero() {
         let s = Seq::from_rows(&[vec![1.0, 2.0], vec![3.0, 4.0], vec![5.0, 6.0]]);
-        assert_eq!((s.len(), s.dim(), s.len_pad), (3, 2, LANES));
+        assert_eq!((s.len(), s.dim(), s.len_pad), (3, 2, PAD));
         assert_eq!(s.row(1), &[3.0, 4.0]);
         assert_eq!(&s.cols[..3], &[1.0, 3.0, 5.0]);
-        assert_eq!(&s.cols[LANES..LANES + 3], &[2.0, 4.0, 6.0]);
-        assert!(s.cols[3..LANES].iter().all(|&v| v == 0.0));
+        assert_eq!(&s.cols[PAD..PAD + 3], &[2.0, 4.0, 6.0]);
+        assert!(s.cols[3..PAD].iter().all(|&v| v == 0.0));
     }
 }
