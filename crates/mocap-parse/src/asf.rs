@@ -661,7 +661,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
     let n = b.len();
     let mut i = 0usize;
     let mut ln = 0usize;
-    let is_blank = |c: u8| c == b' ' || c == b'\t' || c == b'\r';
+    use crate::bvh::is_blank;
     let line_end = |from: usize| b[from..].iter().position(|&c| c == b'\n').map_or(n, |k| from + k);
     while i < n {
         ln += 1;

@@ -236,8 +236,18 @@ pub fn scan_f64(b: &[u8], i: usize) -> Option<(f64, usize)> {
     };
     // All mantissa digits, leading zeros included, go into `mant`; up to 19
     // of them cannot overflow a u64, more take the slow path.
-    let (mut mant, k0) = (0u64, k);
-    (mant, k) = digit_run(s, k, mant);
+    // The integer part is mostly one to three digits: a plain loop is
+    // fewer instructions there than a word step.
+    let k0 = k;
+    let mut mant = 0u64;
+    while let Some(&c) = s.get(k) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        mant = mant.wrapping_mul(10).wrapping_add(d as u64);
+        k += 1;
+    }
     let mut nd = k - k0;
     let mut exp: i64 = 0;
     if s.get(k) == Some(&b'.') {
@@ -619,7 +629,7 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
         // Skip blank lines.
         loop {
             let mut k = i;
-            while k < n && matches!(b[k], b' ' | b'\t' | b'\r') {
+            while k < n && is_blank(b[k]) {
                 k += 1;
             }
             if k < n && b[k] == b'\n' {
@@ -641,7 +651,7 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
         }
         let mut k = 0usize;
         loop {
-            while i < n && matches!(b[i], b' ' | b'\t' | b'\r') {
+            while i < n && is_blank(b[i]) {
                 i += 1;
             }
             if i >= n || b[i] == b'\n' {
@@ -696,6 +706,14 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
     }
     let clip = Clip { skeleton: Skeleton { joints: h.joints }, fps: 1.0 / frame_time, frames, local_rot, local_trans };
     Ok(Bvh { clip, channels: h.channels, frame_time })
+}
+
+/// Space, tab or CR, as one bit test: a chain of compares was compiled to
+/// a jump table, an indirect branch per byte in the hot loops.
+#[inline(always)]
+pub(crate) fn is_blank(c: u8) -> bool {
+    const SET: u64 = 1 << b' ' | 1 << b'\t' | 1 << b'\r';
+    c < 64 && SET >> c & 1 != 0
 }
 
 /// An upper bound on the number of rows `len` bytes can hold (each value
