@@ -836,12 +836,21 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             // C·(R_n ⋯ R_1)·C⁻¹ = (C R_n C⁻¹) ⋯ (C R_1 C⁻¹): each factor is a
             // turn about the world axis C·e, so L is built from those axes
             // directly, first dof innermost.
-            let mut l = DQuat::IDENTITY;
-            for (a, x) in dof_axes[lo..hi].iter().zip(&v[..want]).rev() {
-                let (s, c) = (x * k * 0.5).sin_cos();
-                l *= DQuat::from_xyzw(a.x * s, a.y * s, a.z * s, c);
-            }
-            local_rot[base + slot_joint[slot]] = l;
+            // Written out per dof count (ASF bones have 1 to 3), the same
+            // products in the same order as a loop from the identity, but
+            // without a loop of 1 to 3 trips per line (its iterator and
+            // exit branch were 5% of the reader's instructions).
+            let axes = &dof_axes[lo..hi];
+            let turn = |j: usize| {
+                let (s, c) = (v[j] * k * 0.5).sin_cos();
+                DQuat::from_xyzw(axes[j].x * s, axes[j].y * s, axes[j].z * s, c)
+            };
+            let id = DQuat::IDENTITY;
+            local_rot[base + slot_joint[slot]] = match want {
+                1 => id * turn(0),
+                2 => id * turn(1) * turn(0),
+                _ => id * turn(2) * turn(1) * turn(0),
+            };
         }
     }
     let Some((no, fl)) = frame_no else {
