@@ -10,6 +10,9 @@
 //! ```
 //!
 //! Instructions per cell = the counted Ir divided by the cells printed.
+//! A third argument `dtw` counts DTW instead; `kernel` (or `kernel-sq`)
+//! times the distance tiles alone, natively (fastest of 7), the bound on
+//! everything else.
 
 use elastic::{distance, prepare, MatchParams, Metric, Seq};
 use motion_model::LevelSel;

@@ -18,11 +18,13 @@ pub(crate) fn d64(x: &[f32], y: &[f32]) -> f64 {
 /// form; never below the row's minimum, so that when no frame lies within
 /// the threshold the boundary falls on the nearest frame.
 pub(crate) fn effective_threshold(t: Threshold, len: usize, row: impl Fn(usize) -> f64) -> f64 {
-    let min = (0..len).map(&row).fold(f64::INFINITY, f64::min);
+    // One pass for the minimum and the sum (the sum in index order, as the
+    // reference takes it).
+    let (min, sum) = (0..len).map(&row).fold((f64::INFINITY, 0.0), |(m, s), x| (m.min(x), s + x));
     let t = match t {
         Threshold::Absolute(v) => v,
         Threshold::Relative(r) => {
-            let mean = (0..len).map(&row).fold(0.0, |s, x| s + x) / len as f64;
+            let mean = sum / len as f64;
             min + r * (mean - min)
         }
     };
@@ -255,7 +257,7 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
         }
         for i in i0..i0 + rows {
             let lo = s.left.step(i, &dm[i * lp..i * lp + m], bl, track);
-            if 0.5 * (lo / sl) > bound {
+            if track && 0.5 * (lo / sl) > bound {
                 return None;
             }
         }
@@ -272,7 +274,7 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
     s.right.reset(n);
     for (j, col) in dmt.chunks_exact(n).enumerate() {
         let lo = s.right.step(j, col, br, track);
-        if 0.5 * (dl / sl + lo / sr) > bound {
+        if track && 0.5 * (dl / sl + lo / sr) > bound {
             return None;
         }
     }
@@ -379,7 +381,7 @@ mod tests {
         let reachable_end = paths.iter().map(|p| p.0).filter(|&j| ends[j]).max();
         paths
             .iter()
-            .filter(|p| reachable_end.map_or(true, |e| p.0 == e))
+            .filter(|p| reachable_end.is_none_or(|e| p.0 == e))
             .map(|p| p.1)
             .fold(f64::INFINITY, f64::min)
     }

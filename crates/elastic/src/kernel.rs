@@ -179,8 +179,8 @@ mod avx2 {
                     acc[r] = _mm256_fmadd_ps(d, d, acc[r]);
                 }
             }
-            for r in 0..R {
-                _mm256_storeu_ps(out.as_mut_ptr().add(r * lp + j), fin!(SQRT, acc[r]));
+            for (r, &v) in acc.iter().enumerate() {
+                _mm256_storeu_ps(out.as_mut_ptr().add(r * lp + j), fin!(SQRT, v));
             }
             j += 8;
         }
@@ -197,8 +197,8 @@ mod avx2 {
                     acc[r] = _mm_fmadd_ps(d, d, acc[r]);
                 }
             }
-            for r in 0..R {
-                let v = if SQRT { _mm_sqrt_ps(acc[r]) } else { acc[r] };
+            for (r, &v) in acc.iter().enumerate() {
+                let v = if SQRT { _mm_sqrt_ps(v) } else { v };
                 _mm_storeu_ps(out.as_mut_ptr().add(r * lp + j), v);
             }
         }

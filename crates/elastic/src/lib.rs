@@ -105,17 +105,24 @@
 //!
 //! ## Speed
 //!
-//! The sequences are contiguous f32 with a transposed, zero-padded copy. A
-//! tile of up to 4 rows × 16 frames of squared distances is computed at once
-//! (AVX2+FMA when the CPU has it, a scalar loop with `f32::mul_add`
-//! otherwise; both sum the dimensions in the same order, so they give the
-//! same bits). Frame distances are accumulated in f32 (`√` in f32), the
-//! dynamic programmes in f64, so that sums over hundreds of key-frames lose
-//! nothing. Each row of an elastic path holds exactly one cell and costs
-//! are ≥ 0, so a row minimum above the best distance so far ends a match
-//! without changing any ranking ([`distance_bounded`], [`rank`]); DTW
-//! crosses every row too and abandons the same way. D_L and D_R share one
-//! table of frame distances. Both implementations place b and e by the
+//! The sequences are contiguous f32 with a transposed copy zero-padded to a
+//! multiple of 4 frames. A tile of up to 4 rows × 16 frames of squared
+//! distances is computed at once, the last 8 and 4 frames with one 256-bit
+//! and one 128-bit register (AVX2+FMA when the CPU has it, a scalar loop
+//! with `f32::mul_add` otherwise; both sum the dimensions in the same order,
+//! so they give the same bits). The elastic match takes the square root in
+//! the tile (`_mm256_sqrt_ps` / `f32::sqrt`, both correctly rounded: same
+//! bits). The dynamic programmes run in f64, so that sums over hundreds of
+//! key-frames lose nothing: the elastic rows in pairs of cells loaded
+//! exactly as they were stored (SSE2, tested bit-equal to the plain row),
+//! DTW's row in one scalar pass — in both, every load of the previous row
+//! is forwarded from its store, where the compiler's wide loads across
+//! those stores made each row wait for the last. Each row of an elastic
+//! path holds exactly one cell and costs are ≥ 0, so a row minimum above
+//! the best distance so far ends a match without changing any ranking
+//! ([`distance_bounded`], [`rank`]); DTW crosses every row too and abandons
+//! the same way. D_L and D_R share one table of frame distances (D_R reads
+//! its transpose, written once). Both implementations place b and e by the
 //! kernel's f32 frame distances, so the fast path always takes the
 //! reference's boundaries (real data: largest difference fast vs f64
 //! reference 1e-7 relative).
@@ -123,23 +130,40 @@
 //! Measured with `cargo run --release -p elastic --example cells_bench --
 //! $MOCAP_DATA/bandai-namco-1` (cell = one frame pair; 174 clips, all
 //! 15 051 pairs; a 2-core AMD EPYC family 23 model 1 (Zen 1) at 2 GHz shared
-//! with other builds, so per CPU-second; one run of 13 Dec 2026 with the
-//! normalised default):
+//! with other builds, so per CPU-second; best of 5 runs of 13 Dec 2026,
+//! the spread in brackets; "before" is the previous version of this
+//! table, re-run beside it):
 //!
-//! | features | elastic | DTW | dtaidistance 2.5.1 C DTW |
+//! | features | elastic (before) | DTW (before) | dtaidistance 2.5.1 C DTW |
 //! |---|---|---|---|
-//! | body (51 dims), 16.4 key-frames | 8.0e7 | 8.4e7 | 2.2e7 (ours ×3.9) |
-//! | L3 (15 dims), 18.7 key-frames | 1.6e8 | 1.3e8 | 6.9e7 (×1.9) |
-//! | body, all frames (144) | 1.5e8 | 1.1e8 | 2.5e7 (×4.5) |
+//! | body (51 dims), 16.4 key-frames | 1.05e8 (8.7e7–1.05e8; 9.3e7) | 1.31e8 (1.1e8–1.3e8; 8.0e7) | 2.1e7–2.6e7 (ours ×5) |
+//! | L3 (15 dims), 18.7 key-frames | 1.82e8 (1.5e8–1.8e8; 1.39e8) | 2.75e8 (2.3e8–2.75e8; 1.47e8) | 6.7e7–7.1e7 (×3.5–3.8) |
+//! | body, all frames (144) | 1.45e8 (1.23e8–1.45e8; 1.46e8) | 1.37e8 (1.36e8–1.37e8; 9.7e7) | 2.2e7–2.6e7 (×5–6) |
 //!
-//! An earlier run with the paper-sum default gave 7.2e7, 1.2e8 and 1.0e8
-//! for elastic; normalisation only scales the two halves, not the per-cell
-//! work, so the gap is the shared machine's run-to-run spread.
+//! Fixed-workload instruction counts (`examples/cells_profile`, callgrind,
+//! 60 clips, 1 770 pairs, 689 945 body key-frame cells; identical
+//! checksums before and after): elastic 67 → 62 instructions per cell,
+//! DTW 79 → 47; the distance tiles are 30 of them.
 //!
-//! The kernel alone runs at ~1.9e8 cells per CPU-second at 51 dimensions.
-//! Zen 1 splits every 256-bit operation in two, so one subtraction and one
-//! FMA per dimension bound it near 3e8 cells/s at 2 GHz: the 5e8 target
-//! of the issue needs a full-width AVX2 core. (dtaidistance itself runs at
+//! **What bounds it.** The issue's target, 5e8 cells/s per core on the
+//! full body, is out of reach on this CPU. Each cell needs one subtraction
+//! and one multiply-add per dimension (51); Zen 1 splits each 256-bit FMA
+//! into two 128-bit halves on its two FMA pipes, so at most 8 f32
+//! multiplies per cycle: 51 / 8 = 6.4 cycles per cell, 3.1e8 cells/s at
+//! 2 GHz for the distances alone, before any dynamic programme. Forming
+//! `|x|² + |y|² − 2x·y` instead saves the subtraction (not the multiply;
+//! the subtractions run on the other two pipes anyway) and loses
+//! d(a,a) = 0 in f32. Measured, the tiles alone (`cells_profile …
+//! kernel`, 60 clips) run at 1.53e8 cells/s with the square root, 1.59e8
+//! squared (1.40e8 / 1.46e8 with the old padding to 8) — 13 cycles per
+//! cell, about twice the multiply bound on this shared machine; the elastic
+//! match adds two f64 dynamic programmes, the transpose and four boundary
+//! rows (6–9 cycles per cell at 16 × 16 by the spread above), DTW one
+//! serial scan (3–5). 5e8
+//! needs 4 cycles per cell in all, below this core's 6.4 for the
+//! multiplies: it takes a core with two full-width 256-bit FMA pipes (Zen
+//! 2 and later, Intel since Haswell: 3.2 cycles per cell at 51 dims, so
+//! 5e8 only at ≥ 1.6 GHz with nothing else). (dtaidistance itself runs at
 //! a third of the 6e7 quoted for it on this machine.)
 //!
 //! ```
