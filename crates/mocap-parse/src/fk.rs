@@ -46,22 +46,26 @@ pub fn forward_kinematics(clip: &Clip) -> Fk {
     let n = clip.frames * nj;
     let mut world_pos = Vec::with_capacity(n);
     let mut world_rot = Vec::with_capacity(n);
-    let parents: Vec<Option<usize>> = clip.skeleton.joints.iter().map(|j| j.parent).collect();
-    for f in 0..clip.frames {
-        let base = f * nj;
-        for (j, parent) in parents.iter().enumerate() {
-            let (lr, lt) = (clip.local_rot[base + j], clip.local_trans[base + j]);
-            let (r, p) = match *parent {
-                // Parents come first, so theirs are already in the output.
-                Some(p) => {
-                    let (pr, pp): (DQuat, DVec3) = (world_rot[base + p], world_pos[base + p]);
-                    ((pr * lr).normalize(), pp + pr * lt)
-                }
-                None => (lr.normalize(), lt),
+    // Parent index, or `usize::MAX` for a root; checked against the joint
+    // once here so the per-frame loop indexes without Option matching.
+    let parents: Vec<usize> = clip.skeleton.joints.iter().map(|j| j.parent.unwrap_or(usize::MAX)).collect();
+    assert!(parents.iter().enumerate().all(|(j, &p)| p == usize::MAX || p < j), "parents come before children");
+    let mut rot = vec![DQuat::IDENTITY; nj];
+    let mut pos = vec![DVec3::ZERO; nj];
+    let frames = clip.local_rot.chunks_exact(nj.max(1)).zip(clip.local_trans.chunks_exact(nj.max(1)));
+    for (lrs, lts) in frames.take(if nj == 0 { 0 } else { clip.frames }) {
+        for (j, &p) in parents.iter().enumerate() {
+            let (lr, lt) = (lrs[j], lts[j]);
+            (rot[j], pos[j]) = if p == usize::MAX {
+                (lr.normalize(), lt)
+            } else {
+                // Parents come first, so theirs are already in this frame.
+                let (pr, pp) = (rot[p], pos[p]);
+                ((pr * lr).normalize(), pp + pr * lt)
             };
-            world_rot.push(r);
-            world_pos.push(p);
         }
+        world_rot.extend_from_slice(&rot);
+        world_pos.extend_from_slice(&pos);
     }
     Fk { joints: nj, world_pos, world_rot }
 }
