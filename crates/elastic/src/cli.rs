@@ -9,16 +9,10 @@
 //! The sidecar is written before the CSV, so a matrix never exists without
 //! the parameters it was computed with (indextree copies them into
 //! index.json, and a query must be matched exactly as its library was).
-//!
-//! This module is compiled into the binary (`mod cli;` in main.rs) rather
-//! than the library: the library's module list (src/lib.rs) is outside what
-//! this change could touch. Every path it uses is a public `elastic::` item,
-//! so it moves into the library by adding `pub mod cli;` to src/lib.rs and
-//! writing `crate::` for `elastic::`.
 
-use elastic::load::{load_library, load_query};
-use elastic::shard::{merge, Shard};
-use elastic::{matrix, query_row, read_sidecar_file, write_sidecar, ElasticError, MatchParams, Sidecar};
+use crate::load::{load_library, load_query};
+use crate::shard::{merge, Shard};
+use crate::{matrix, query_row, read_sidecar_file, write_sidecar, ElasticError, MatchParams, Sidecar};
 use motion_model::{DistMatrix, LevelSel};
 use std::path::{Path, PathBuf};
 

@@ -183,6 +183,7 @@
 //! ```
 
 mod baselines;
+pub mod cli;
 mod dtw;
 mod elastic;
 pub mod kernel;
@@ -428,6 +429,12 @@ pub enum ElasticError {
     /// Inputs that disagree with each other or bad usage (exit 2).
     #[error("{0}")]
     Input(String),
+}
+
+impl From<ElasticError> for motion_model::cli::CliError {
+    fn from(e: ElasticError) -> Self {
+        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
+    }
 }
 
 impl ElasticError {

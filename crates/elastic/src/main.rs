@@ -1,13 +1,12 @@
 //! `elastic`: distance matrices between motions (elastic match, NC, NN,
 //! DTW), sharded by rows, and one query against a library. The algorithms
-//! live in the library and the runs in [`cli`]; this only reads arguments.
-
-mod cli;
+//! live in the library and the runs in [`elastic::cli`]; this only reads
+//! arguments.
 
 use clap::{Args, Parser, Subcommand};
-use cli::{LibFiles, ParamsSource, Query};
+use elastic::cli::{self, LibFiles, ParamsSource, Query};
 use elastic::shard::Shard;
-use elastic::{ElasticError, Frames, MatchParams, Metric, Threshold};
+use elastic::{Frames, MatchParams, Metric, Threshold};
 use motion_model::cli::{run, CliError};
 use motion_model::{LevelSel, LevelWeights};
 use std::path::PathBuf;
@@ -167,13 +166,6 @@ impl LibArgs {
     }
 }
 
-/// The library's error as the binary reports it (`ElasticError` has no
-/// `From` into `CliError` in the library, and the orphan rule forbids one
-/// here).
-fn err(e: ElasticError) -> CliError {
-    CliError { code: e.exit_code(), msg: e.to_string() }
-}
-
 fn threads(jobs: Option<usize>) -> Result<(), CliError> {
     if let Some(j) = jobs {
         if j == 0 {
@@ -189,19 +181,19 @@ fn main() -> ExitCode {
     run("elastic", || match args.cmd {
         Cmd::Matrix { lib, shard, jobs, output } => {
             threads(jobs)?;
-            let (level, params) = cli::resolve_params(lib.level, &lib.params_source()).map_err(err)?;
-            cli::run_matrix(&lib.files(), level, params, shard, &output).map_err(err)
+            let (level, params) = cli::resolve_params(lib.level, &lib.params_source())?;
+            cli::run_matrix(&lib.files(), level, params, shard, &output).map_err(CliError::from)
         }
-        Cmd::Merge { output, shards } => cli::run_merge(&shards, &output).map_err(err),
+        Cmd::Merge { output, shards } => cli::run_merge(&shards, &output).map_err(CliError::from),
         Cmd::Query { lib, query_id, query_motion, query_keyframes, jobs, output } => {
             threads(jobs)?;
-            let (level, params) = cli::resolve_params(lib.level, &lib.params_source()).map_err(err)?;
+            let (level, params) = cli::resolve_params(lib.level, &lib.params_source())?;
             let query = match (query_id, query_motion) {
                 (Some(id), _) => Query::Id(id),
                 (None, Some(motions)) => Query::Motion { motions, keyframes: query_keyframes },
                 (None, None) => return Err(CliError::input("give --query-id or --query-motion")),
             };
-            cli::run_query(&lib.files(), level, &params, query, &output).map_err(err)
+            cli::run_query(&lib.files(), level, &params, query, &output).map_err(CliError::from)
         }
     })
 }
