@@ -16,3 +16,11 @@ cargo run --quiet --release -p mocap-parse --example parse_bench -- \
 echo
 echo "== elastic: cells per second =="
 cargo run --quiet --release -p elastic --example cells_bench -- "$data/bandai-namco-1"
+
+echo
+echo "== keyframe: frames per second (ACE, CE) =="
+cargo run --quiet --release -p keyframe --example bench -- "$data/bandai-namco-1" "$data/cmu-asf-amc"
+
+echo
+echo "== retrieve: ms and distance evaluations per query, tree vs brute force =="
+cargo run --quiet --release -p retrieve --example query_bench -- "$data/bandai-namco-1"
