@@ -30,12 +30,9 @@ fn library(dir: PathBuf, every: usize) -> Vec<(motion_model::Motion, motion_mode
 
 #[test]
 fn early_abandoned_ranking_equals_full_ranking_on_real_keyframes() {
-    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping");
-        return;
-    };
+    let Some(dir) = motion_model::testdata::mocap_data() else { return };
     // Every 4th clip: ~44 motions of all ten contents.
-    let lib = library(PathBuf::from(dir), 4);
+    let lib = library(dir, 4);
     for sel in [LevelSel::Body, LevelSel::Level(motion_model::Level::L2)] {
         for metric in [Metric::Elastic, Metric::Dtw, Metric::Nn] {
             for normalise in [false, true] {
@@ -58,11 +55,8 @@ fn early_abandoned_ranking_equals_full_ranking_on_real_keyframes() {
 
 #[test]
 fn fast_elastic_equals_the_f64_reference_on_real_keyframes() {
-    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping");
-        return;
-    };
-    let lib = library(PathBuf::from(dir), 7);
+    let Some(dir) = motion_model::testdata::mocap_data() else { return };
+    let lib = library(dir, 7);
     let mut worst = 0.0f64;
     for sel in [LevelSel::Body, LevelSel::Level(motion_model::Level::L1), LevelSel::Level(motion_model::Level::L5)] {
         for normalise in [false, true] {

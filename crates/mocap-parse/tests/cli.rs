@@ -146,15 +146,7 @@ fn folders_in_sorted_order_with_labels_and_warnings() {
     assert!(lines(&out)[0].get("label").is_none());
 }
 
-fn data_dir() -> Option<PathBuf> {
-    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping the real-data part");
-        return None;
-    };
-    let dir = PathBuf::from(dir);
-    assert!(dir.is_dir(), "MOCAP_DATA={} is not a folder", dir.display());
-    Some(dir)
-}
+use motion_model::testdata::mocap_data as data_dir;
 
 #[test]
 fn output_bytes_do_not_depend_on_threads_or_stdout() {

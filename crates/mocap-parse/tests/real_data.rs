@@ -12,15 +12,7 @@ use motion_model::{Level, Motion};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-fn data_dir() -> Option<PathBuf> {
-    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping");
-        return None;
-    };
-    let dir = PathBuf::from(dir);
-    assert!(dir.is_dir(), "MOCAP_DATA={} is not a folder", dir.display());
-    Some(dir)
-}
+use motion_model::testdata::mocap_data as data_dir;
 
 const FOLDERS: [&str; 4] = ["bandai-namco-1", "bvh-zoo", "cmu-asf-amc", "hdm05-train"];
 

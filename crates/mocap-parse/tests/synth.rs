@@ -577,11 +577,8 @@ fn every_clip_parses_and_maps_with_features_that_fit_the_class() {
 
 #[test]
 fn the_hierarchy_is_that_of_the_cmu_conversion_on_disk() {
-    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping");
-        return;
-    };
-    let path = Path::new(&dir).join("bvh-zoo/xia_neutral_01_000.bvh");
+    let Some(dir) = motion_model::testdata::mocap_data_set("bvh-zoo") else { return };
+    let path = dir.join("xia_neutral_01_000.bvh");
     assert!(path.is_file(), "MOCAP_DATA is set but {} is missing", path.display());
     let real = std::fs::read_to_string(&path).unwrap();
     // The real file's header only: its motion rows are read by the parser tests.
