@@ -1087,25 +1087,7 @@ mod tests {
             DQuat::from_axis_angle(axis, rng.range(-PI, PI))
         };
         let q: Vec<DQuat> = if global { vec![draw(); nj] } else { (0..nj).map(|_| draw()).collect() };
-        let mut c = clip.clone();
-        for joint in c.skeleton.joints.iter_mut() {
-            if let Some(p) = joint.parent {
-                joint.offset = q[p].inverse() * joint.offset;
-            }
-        }
-        for f in 0..c.frames {
-            for j in 0..nj {
-                let k = f * nj + j;
-                match clip.skeleton.joints[j].parent {
-                    Some(p) => {
-                        c.local_rot[k] = q[p].inverse() * clip.local_rot[k] * q[j];
-                        c.local_trans[k] = q[p].inverse() * clip.local_trans[k];
-                    }
-                    None => c.local_rot[k] = clip.local_rot[k] * q[j],
-                }
-            }
-        }
-        c
+        clip.re_axed(&q)
     }
 
     fn re_axed(clip: &Clip, seed: u64) -> Clip {

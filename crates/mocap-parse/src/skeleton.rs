@@ -71,4 +71,33 @@ impl Clip {
         let k = frame * self.n_joints() + joint;
         (self.local_rot[k], self.local_trans[k])
     }
+
+    /// The clip as an exporter with other joint axes would write it: joint
+    /// j's frame turned by `q[j]` (W' = W·q_j), children's offsets and all
+    /// local rotations and translations adapted, so every world position
+    /// stays the same. `q` holds one rotation per joint. The features must
+    /// not depend on such a choice of axes; this is the transform their unit
+    /// tests and the real-data tests (`tests/real_data.rs`) check that with.
+    pub fn re_axed(&self, q: &[DQuat]) -> Clip {
+        let nj = self.n_joints();
+        let mut c = self.clone();
+        for joint in c.skeleton.joints.iter_mut() {
+            if let Some(p) = joint.parent {
+                joint.offset = q[p].inverse() * joint.offset;
+            }
+        }
+        for f in 0..c.frames {
+            for j in 0..nj {
+                let k = f * nj + j;
+                match self.skeleton.joints[j].parent {
+                    Some(p) => {
+                        c.local_rot[k] = q[p].inverse() * self.local_rot[k] * q[j];
+                        c.local_trans[k] = q[p].inverse() * self.local_trans[k];
+                    }
+                    None => c.local_rot[k] = self.local_rot[k] * q[j],
+                }
+            }
+        }
+        c
+    }
 }

@@ -296,32 +296,6 @@ fn rotation_tracks_are_continuous_wherever_the_data_is() {
     eprintln!("largest step relative to its bound: {ratio:.3} at {at}");
 }
 
-/// The clip as an exporter with other joint axes would write it: joint j's
-/// frame turned by `q[j]` (W' = W·q_j), offsets and local rotations adapted
-/// so every position stays the same.
-fn re_axed(clip: &Clip, q: &[DQuat]) -> Clip {
-    let nj = clip.n_joints();
-    let mut c = clip.clone();
-    for joint in c.skeleton.joints.iter_mut() {
-        if let Some(p) = joint.parent {
-            joint.offset = q[p].inverse() * joint.offset;
-        }
-    }
-    for f in 0..c.frames {
-        for j in 0..nj {
-            let k = f * nj + j;
-            match clip.skeleton.joints[j].parent {
-                Some(p) => {
-                    c.local_rot[k] = q[p].inverse() * clip.local_rot[k] * q[j];
-                    c.local_trans[k] = q[p].inverse() * clip.local_trans[k];
-                }
-                None => c.local_rot[k] = clip.local_rot[k] * q[j],
-            }
-        }
-    }
-    c
-}
-
 #[test]
 fn real_clips_with_other_joint_axes_give_the_same_features() {
     let Some(data) = data_dir() else { return };
@@ -334,7 +308,7 @@ fn real_clips_with_other_joint_axes_give_the_same_features() {
         // Bandai-Namco's lies along +X while CMU's stands).
         let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
         let q = vec![DQuat::from_axis_angle(axis, rng.range(0.5, 3.0)); clip.n_joints()];
-        let b = features_of(&re_axed(&clip, &q), &path);
+        let b = features_of(&clip.re_axed(&q), &path);
         let mut worst = 0.0f64;
         for l in Level::ALL {
             for (ra, rb) in a[&l].iter().zip(&b[&l]) {
