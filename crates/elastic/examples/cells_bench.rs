@@ -15,30 +15,22 @@
 //! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1
 //! ```
 
+mod common;
+
 use elastic::{distance, prepare, Frames, MatchParams, Metric, Seq};
 use motion_model::{Level, LevelSel};
 use rayon::prelude::*;
 use std::io::Write;
-use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
 fn main() {
-    let dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "../shared/data/bandai-namco-1".into()));
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh")))
-        .collect();
-    files.sort();
+    let dir = common::data_dir();
+    let files = common::bvh_files(&dir);
     let t = Instant::now();
     let lib: Vec<_> = files
         .par_iter()
-        .map(|f| {
-            let m = mocap_parse::parse_motion(f, &mocap_parse::ParseOptions::default()).expect("parse");
-            let k = keyframe::extract(&m, &keyframe::KeyframeParams::default()).expect("key-frames");
-            (m, k)
-        })
+        .map(|f| common::motion_and_keyframes(f))
         .collect();
     let threads = rayon::current_num_threads();
     println!(

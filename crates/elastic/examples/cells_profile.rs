@@ -14,9 +14,10 @@
 //! times the distance tiles alone, natively (fastest of 7), the bound on
 //! everything else.
 
+mod common;
+
 use elastic::{distance, prepare, MatchParams, Metric, Seq};
 use motion_model::LevelSel;
-use std::path::PathBuf;
 
 #[inline(never)]
 fn workload(seqs: &[Seq], p: &MatchParams) -> f64 {
@@ -53,20 +54,14 @@ fn kernel_only(seqs: &[Seq], sqrt: bool) -> f32 {
 }
 
 fn main() {
-    let dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "../shared/data/bandai-namco-1".into()));
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh")))
-        .collect();
-    files.sort();
+    let dir = common::data_dir();
+    let mut files = common::bvh_files(&dir);
     files.truncate(60);
     let base = MatchParams::default();
     let seqs: Vec<Seq> = files
         .iter()
         .map(|f| {
-            let m = mocap_parse::parse_motion(f, &mocap_parse::ParseOptions::default()).expect("parse");
-            let k = keyframe::extract(&m, &keyframe::KeyframeParams::default()).expect("key-frames");
+            let (m, k) = common::motion_and_keyframes(f);
             prepare(&m, &k, LevelSel::Body, &base)
         })
         .collect();

@@ -8,6 +8,8 @@
 //! cargo run --release -p elastic --example threshold_scan -- $MOCAP_DATA/bandai-namco-1
 //! ```
 
+mod common;
+
 use elastic::{matrix, prepare, MatchParams, Metric, Seq, Threshold};
 use motion_model::{Level, LevelSel};
 use rayon::prelude::*;
@@ -15,7 +17,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 fn main() {
-    let dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "../shared/data/bandai-namco-1".into()));
+    let dir = common::data_dir();
     let labels: HashMap<String, String> = std::fs::read_to_string(dir.join("labels.csv"))
         .expect("labels.csv")
         .lines()
@@ -33,11 +35,7 @@ fn main() {
     files.sort();
     let lib: Vec<_> = files
         .par_iter()
-        .map(|f| {
-            let m = mocap_parse::parse_motion(f, &mocap_parse::ParseOptions::default()).expect("parse");
-            let k = keyframe::extract(&m, &keyframe::KeyframeParams::default()).expect("key-frames");
-            (m, k)
-        })
+        .map(|f| common::motion_and_keyframes(f))
         .collect();
     let label: Vec<&str> = files.iter().map(|f| labels[f.file_name().unwrap().to_str().unwrap()].as_str()).collect();
     println!("{} labelled motions from {}", lib.len(), dir.display());
