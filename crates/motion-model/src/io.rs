@@ -68,6 +68,27 @@ pub fn for_each_jsonl<T: DeserializeOwned>(
     Ok(())
 }
 
+/// The first record of a JSON Lines file, or `None` when it holds none
+/// (the caller says what is missing). The rest of the file is read too, so a
+/// broken later line is an error as with [`for_each_jsonl`]; `check` may
+/// reject the first record with a message, which becomes a file:line error
+/// before any later line is looked at.
+pub fn read_first_jsonl<T: DeserializeOwned>(
+    path: &Path,
+    check: impl FnOnce(&T) -> std::result::Result<(), String>,
+) -> Result<Option<T>> {
+    let mut check = Some(check);
+    let mut first = None;
+    for_each_jsonl(path, |_, v: T| {
+        if let Some(check) = check.take() {
+            check(&v)?;
+            first = Some(v);
+        }
+        Ok(())
+    })?;
+    Ok(first)
+}
+
 /// Reads one JSON document.
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
     let bytes = read_bytes(path)?;
@@ -168,6 +189,26 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         d
+    }
+
+    #[test]
+    fn first_jsonl_record_checked_and_the_rest_still_read() {
+        let d = tmpdir("first");
+        let p = d.join("x.jsonl");
+        std::fs::write(&p, "\n{\"a\":1}\n{\"a\":2}\n").unwrap();
+        let v: Option<serde_json::Value> = read_first_jsonl(&p, |_| Ok(())).unwrap();
+        assert_eq!(v, Some(serde_json::json!({"a": 1})));
+        // A rejected first record names its line (the 2nd: the 1st is blank).
+        let err = read_first_jsonl::<serde_json::Value>(&p, |_| Err("no good".into())).unwrap_err().to_string();
+        assert!(err.contains("x.jsonl:2") && err.contains("no good"), "{err}");
+        // A broken later line is still an error.
+        std::fs::write(&p, "{\"a\":1}\n{\"a\":oops}\n").unwrap();
+        let err = read_first_jsonl::<serde_json::Value>(&p, |_| Ok(())).unwrap_err().to_string();
+        assert!(err.contains("x.jsonl:2"), "{err}");
+        // A file of blank lines has no first record.
+        std::fs::write(&p, "\n  \n").unwrap();
+        assert_eq!(read_first_jsonl::<serde_json::Value>(&p, |_| Ok(())).unwrap(), None);
+        std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]
