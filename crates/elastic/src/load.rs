@@ -2,7 +2,7 @@
 //! sequences, in the order of `motions.jsonl` (the matrix header's order).
 
 use crate::{prepare, ElasticError, Frames, MatchParams, Seq};
-use motion_model::io::for_each_jsonl;
+use motion_model::io::{for_each_jsonl, read_first_jsonl};
 use motion_model::{Error, KeyframeRecord, LevelSel, Motion};
 use std::collections::{BTreeMap, HashSet};
 use std::path::Path;
@@ -95,14 +95,7 @@ pub fn load_query(
     sel: LevelSel,
     params: &MatchParams,
 ) -> Result<(String, Seq), ElasticError> {
-    let mut first: Option<Motion> = None;
-    for_each_jsonl(motions, |_, m: Motion| {
-        if first.is_none() {
-            m.validate()?;
-            first = Some(m);
-        }
-        Ok(())
-    })?;
+    let first: Option<Motion> = read_first_jsonl(motions, Motion::validate)?;
     let m = first.ok_or_else(|| Error::format(motions, 0, "no motion"))?;
     let kf = match (keyframes, params.frames) {
         (Some(kp), _) => {

@@ -65,13 +65,7 @@ pub struct Job {
 /// The parameters recorded in the first record of a keyframes.jsonl, so a
 /// query is key-framed exactly as its library was.
 pub fn params_from(path: &Path) -> Result<KeyframeParams, RunError> {
-    let mut first: Option<KeyframeRecord> = None;
-    io::for_each_jsonl(path, |_, rec: KeyframeRecord| {
-        if first.is_none() {
-            first = Some(rec);
-        }
-        Ok(())
-    })?;
+    let first: Option<KeyframeRecord> = io::read_first_jsonl(path, |_| Ok(()))?;
     let rec = first.ok_or_else(|| Error::format(path, 0, "no key-frame records"))?;
     let p = serde_json::from_value(rec.params).map_err(|e| Error::format(path, 1, format!("params: {e}")))?;
     Ok(p)

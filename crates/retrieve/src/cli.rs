@@ -80,13 +80,7 @@ pub fn resolve_query(lib: &Library, spec: &QuerySpec, parse: &ParseSpec) -> Resu
         return Ok((lib.seqs(i).clone(), Some(i), QueryMotion::Member(i)));
     }
     if let Some(path) = &spec.motion {
-        let mut first = None;
-        motion_model::io::for_each_jsonl(path, |_, m: Motion| {
-            if first.is_none() {
-                first = Some(m);
-            }
-            Ok(())
-        })?;
+        let first: Option<Motion> = motion_model::io::read_first_jsonl(path, |_| Ok(()))?;
         let m = first.ok_or_else(|| RetrieveError::Input(format!("{}: no motion in this file", path.display())))?;
         let (kf, seqs) = lib.prepare_query(&m, &format!("{}:1", path.display()))?;
         return Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)));
