@@ -18,7 +18,7 @@ fn main() {
             let mut v: Vec<PathBuf> = std::fs::read_dir(&p)
                 .expect("read dir")
                 .map(|e| e.unwrap().path())
-                .filter(|f| matches!(f.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(), Some("bvh" | "amc")))
+                .filter(|f| mocap_parse::fk::is_mocap_file(f))
                 .collect();
             v.sort();
             files.extend(v);

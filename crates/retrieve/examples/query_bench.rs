@@ -26,15 +26,7 @@ fn main() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
                 .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
                 .map(|e| e.unwrap().path())
-                .filter(|p| {
-                    matches!(
-                        p.extension()
-                            .and_then(|e| e.to_str())
-                            .map(|e| e.to_ascii_lowercase())
-                            .as_deref(),
-                        Some("bvh" | "amc")
-                    )
-                })
+                .filter(|p| mocap_parse::fk::is_mocap_file(p))
                 .collect();
             files.sort();
             files

@@ -20,7 +20,7 @@ fn load(set: &Path) -> Vec<Motion> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(set)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| is_motion(p))
+        .filter(|p| mocap_parse::fk::is_mocap_file(p))
         .collect();
     files.sort();
     files
@@ -33,16 +33,6 @@ fn load(set: &Path) -> Vec<Motion> {
             Some(m)
         })
         .collect()
-}
-
-fn is_motion(p: &Path) -> bool {
-    matches!(
-        p.extension()
-            .and_then(|e| e.to_str())
-            .map(|e| e.to_ascii_lowercase())
-            .as_deref(),
-        Some("bvh" | "amc")
-    )
 }
 
 fn body_matrix(motions: &[Motion], kfs: &[motion_model::KeyframeRecord], metric: Metric) -> motion_model::DistMatrix {
