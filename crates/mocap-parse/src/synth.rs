@@ -1384,7 +1384,7 @@ pub fn generate(dir: &Path, opts: &SynthOptions) -> io::Result<Vec<SynthClip>> {
 pub fn generate_with(dir: &Path, opts: &SynthOptions, mut on_clip: impl FnMut(&SynthClip)) -> io::Result<Vec<SynthClip>> {
     let clips = plan(opts)?;
     std::fs::create_dir_all(dir).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
-    let to_io = |e: motion_model::Error| io::Error::new(io::ErrorKind::Other, e.to_string());
+    let to_io = |e: motion_model::Error| io::Error::other(e.to_string());
     // Clips are independent: render a batch in parallel, write it in
     // order. The bytes do not depend on the thread count.
     use rayon::prelude::*;
