@@ -208,15 +208,10 @@ pub struct Settings {
     pub keyframe_params: serde_json::Value,
     /// `"L1"`…`"L5"`, `"body"` → the matrix's sidecar parameters.
     pub match_params: BTreeMap<String, serde_json::Value>,
-    pub s: usize,
-    pub k: usize,
-    pub min_leaf: usize,
-    pub nn: NnOptions,
-    /// Not in the paper (0 = off, the faithful build): clusters smaller than
-    /// this are absorbed into their nearest cluster, see
-    /// [`BuildOptions::min_child`].
-    #[serde(default)]
-    pub min_child: usize,
+    /// The options the tree was built with (s, k, min_leaf, nn, min_child),
+    /// stored as fields of `settings` in index.json.
+    #[serde(flatten)]
+    pub build: BuildOptions,
 }
 
 /// What [`build`] needs besides the matrices.
@@ -361,11 +356,7 @@ pub fn build(
         keyframes: String::new(),
         keyframe_params: serde_json::Value::Null,
         match_params: BTreeMap::new(),
-        s: opts.s,
-        k: opts.k,
-        min_leaf: opts.min_leaf,
-        nn: opts.nn.clone(),
-        min_child: opts.min_child,
+        build: opts.clone(),
     };
     Ok(IndexTree { ids, labels, nodes, settings })
 }

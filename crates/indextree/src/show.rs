@@ -42,7 +42,7 @@ pub fn summary(tree: &IndexTree) -> String {
     let mut s = String::new();
     let leaves = tree.leaves();
     let depth = tree.nodes.iter().map(|n| n.depth).max().unwrap_or(0);
-    let st = &tree.settings;
+    let st = &tree.settings.build;
     let _ = writeln!(s, "motions: {}", tree.ids.len());
     let _ = writeln!(s, "nodes: {}  inner: {}  leaves: {}  depth: {depth}", tree.nodes.len(), tree.nodes.len() - leaves.len(), leaves.len());
     let _ = writeln!(

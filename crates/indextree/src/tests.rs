@@ -70,7 +70,7 @@ fn every_motion_in_exactly_one_leaf_and_samples_in_their_child() {
             }
             for &c in &node.children {
                 let k = node.samples.iter().filter(|s| s.child == c).count();
-                assert_eq!(k, tree.settings.s.min(tree.nodes[c].members.len()));
+                assert_eq!(k, tree.settings.build.s.min(tree.nodes[c].members.len()));
             }
         }
     }
@@ -196,11 +196,7 @@ fn hand_tree() -> IndexTree {
             keyframes: "keyframes.jsonl".into(),
             keyframe_params: serde_json::Value::Null,
             match_params: BTreeMap::new(),
-            s: 3,
-            k: 3,
-            min_leaf: 2,
-            nn: NnOptions::default(),
-            min_child: 0,
+            build: BuildOptions { s: 3, k: 3, min_leaf: 2, nn: NnOptions::default(), min_child: 0 },
         },
     }
 }
@@ -407,7 +403,7 @@ fn min_child_gives_children_of_at_least_that_size() {
     let o = BuildOptions { min_child: 4, ..opts(4) };
     let tree = build(ids, labels, &mats, None, &o).unwrap();
     tree.check().unwrap();
-    assert_eq!(tree.settings.min_child, 4);
+    assert_eq!(tree.settings.build.min_child, 4);
     for node in &tree.nodes {
         for &c in &node.children {
             assert!(tree.nodes[c].members.len() >= 4);

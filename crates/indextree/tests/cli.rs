@@ -101,7 +101,7 @@ fn build_then_show() {
     let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--min-leaf", "2", "--min-child", "5", "-o", s(&idx2)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let t = indextree::IndexTree::load(&idx2).unwrap();
-    assert_eq!(t.settings.min_child, 5);
+    assert_eq!(t.settings.build.min_child, 5);
     assert!(t.nodes.iter().skip(1).all(|n| n.members.len() >= 5));
     // A matrix whose sidecar names another level is refused.
     let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--L1", s(&dist.join("dist-L2.csv")), "-o", s(&idx2)]);

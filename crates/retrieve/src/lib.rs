@@ -386,7 +386,7 @@ impl Library {
     }
     /// k of the kNN vote when a query does not say.
     pub fn default_k(&self) -> usize {
-        self.tree.settings.k.max(1)
+        self.tree.settings.build.k.max(1)
     }
 
     /// Key-frames a query motion as the library was, after checking that its
