@@ -9,10 +9,7 @@ use std::process::{Command, Output};
 
 /// The workspace root.
 pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tests/ has a parent")
-        .to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
 }
 
 /// The folder holding the built binaries: the test executable lives in
@@ -121,9 +118,7 @@ pub fn check_xml(s: &str) -> Result<Vec<String>, String> {
         let mut rest = t;
         while let Some(p) = rest.find('&') {
             let tail = &rest[p..];
-            let known = ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;"]
-                .iter()
-                .any(|e| tail.starts_with(e));
+            let known = ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;"].iter().any(|e| tail.starts_with(e));
             let numeric = tail.starts_with("&#") && tail.find(';').is_some_and(|k| k > 2);
             if !known && !numeric {
                 return Err(format!("bad entity near {:?}", &tail[..tail.len().min(10)]));
@@ -163,11 +158,7 @@ pub fn check_xml(s: &str) -> Result<Vec<String>, String> {
             let self_closing = tag.ends_with('/');
             let body = tag.trim_end_matches('/');
             let name: String = body.chars().take_while(|c| !c.is_whitespace()).collect();
-            if name.is_empty()
-                || !name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == ':' || c == '_')
-            {
+            if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == ':' || c == '_') {
                 return Err(format!("bad tag name in <{tag}>"));
             }
             if stack.is_empty() && !names.is_empty() {
@@ -175,9 +166,7 @@ pub fn check_xml(s: &str) -> Result<Vec<String>, String> {
             }
             let mut rest = body[name.len()..].trim_start();
             while !rest.is_empty() {
-                let eq = rest
-                    .find('=')
-                    .ok_or_else(|| format!("attribute without value in <{tag}>"))?;
+                let eq = rest.find('=').ok_or_else(|| format!("attribute without value in <{tag}>"))?;
                 let aname = rest[..eq].trim();
                 if aname.is_empty() || aname.contains(char::is_whitespace) {
                     return Err(format!("bad attribute in <{tag}>"));
@@ -226,8 +215,7 @@ pub fn num(v: &Value, path: &str) -> f64 {
     for k in path.split('.') {
         cur = cur.get(k).unwrap_or_else(|| panic!("missing key '{path}' in {v}"));
     }
-    cur.as_f64()
-        .unwrap_or_else(|| panic!("'{path}' is not a number: {cur}"))
+    cur.as_f64().unwrap_or_else(|| panic!("'{path}' is not a number: {cur}"))
 }
 
 #[cfg(test)]
@@ -237,15 +225,9 @@ mod tests {
     #[test]
     fn xml_checker_accepts_good_and_rejects_bad() {
         assert!(check_xml(r#"<?xml version="1.0"?><svg a="1"><!-- c --><g><text>a &amp; b</text></g></svg>"#).is_ok());
-        for bad in [
-            "<svg><g></svg>",
-            "<svg>a & b</svg>",
-            "<svg><line x=1/></svg>",
-            "<svg/><svg/>",
-            "<g/>",
-            "<svg>",
-            "x<svg/>",
-        ] {
+        for bad in
+            ["<svg><g></svg>", "<svg>a & b</svg>", "<svg><line x=1/></svg>", "<svg/><svg/>", "<g/>", "<svg>", "x<svg/>"]
+        {
             assert!(check_xml(bad).is_err(), "{bad}");
         }
     }

@@ -27,11 +27,7 @@ fn pipeline() -> &'static Pipeline {
         let out = root.join("out");
         // mocap-synth's defaults (seed 2003, 8 classes × 10 clips), spelt out
         // so a change of defaults does not silently change this test.
-        run_ok(
-            Command::new(bin("mocap-synth"))
-                .args(["--seed", "2003", "--per-class", "10", "-o"])
-                .arg(&lib),
-        );
+        run_ok(Command::new(bin("mocap-synth")).args(["--seed", "2003", "--per-class", "10", "-o"]).arg(&lib));
         let vars = vec![
             format!("DATA_DIR={}", lib.display()),
             format!("LABELS={}", lib.join("labels.csv").display()),
@@ -48,14 +44,8 @@ fn labels(lib: &Path) -> Vec<(String, String)> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let (f, l) = (
-        header
-            .iter()
-            .position(|h| *h == "file")
-            .expect("labels.csv has a file column"),
-        header
-            .iter()
-            .position(|h| *h == "label")
-            .expect("labels.csv has a label column"),
+        header.iter().position(|h| *h == "file").expect("labels.csv has a file column"),
+        header.iter().position(|h| *h == "label").expect("labels.csv has a label column"),
     );
     lines
         .filter(|l| !l.trim().is_empty())
@@ -67,10 +57,7 @@ fn labels(lib: &Path) -> Vec<(String, String)> {
 }
 
 fn ids_of(records: &[Value]) -> Vec<String> {
-    records
-        .iter()
-        .map(|r| r["id"].as_str().expect("record has a string id").to_string())
-        .collect()
+    records.iter().map(|r| r["id"].as_str().expect("record has a string id").to_string()).collect()
 }
 
 #[test]
@@ -90,17 +77,12 @@ fn motions_jsonl_has_the_design_shape() {
         let frames = m["frames"].as_u64().unwrap_or_else(|| panic!("{id}: frames")) as usize;
         assert!(frames > 1, "{id}");
         for level in ["L1", "L2", "L3", "L4", "L5"] {
-            let rows = m["features"][level]
-                .as_array()
-                .unwrap_or_else(|| panic!("{id}: features.{level}"));
+            let rows = m["features"][level].as_array().unwrap_or_else(|| panic!("{id}: features.{level}"));
             assert_eq!(rows.len(), frames, "{id} {level}");
             let dim = rows[0].as_array().unwrap().len();
             assert!(dim > 0, "{id} {level}");
             assert!(rows.iter().all(|r| r.as_array().unwrap().len() == dim
-                && r.as_array()
-                    .unwrap()
-                    .iter()
-                    .all(|v| v.as_f64().is_some_and(f64::is_finite))));
+                && r.as_array().unwrap().iter().all(|v| v.as_f64().is_some_and(f64::is_finite))));
         }
     }
 }
@@ -141,20 +123,14 @@ fn distance_matrices_are_square_over_the_library() {
         let (cols, d) = read_matrix(&path);
         assert_eq!(cols, ids, "{name}: header in motions.jsonl order");
         assert!(d.iter().all(|v| *v >= 0.0), "{name}");
-        assert!(
-            p.out.join(format!("dist-{name}.csv.params.json")).is_file(),
-            "{name}: params.json"
-        );
+        assert!(p.out.join(format!("dist-{name}.csv.params.json")).is_file(), "{name}: params.json");
         if !name.contains('-') || name.ends_with("dtw") {
             // Elastic match (symmetric, §4.3) and DTW: zero on the diagonal, symmetric.
             for i in 0..n {
                 assert_eq!(d[i * n + i], 0.0, "{name}: d({0},{0})", ids[i]);
                 for j in 0..n {
                     let (a, b) = (d[i * n + j], d[j * n + i]);
-                    assert!(
-                        (a - b).abs() <= 1e-9 * a.max(b).max(1.0),
-                        "{name}: d({i},{j})={a} d({j},{i})={b}"
-                    );
+                    assert!((a - b).abs() <= 1e-9 * a.max(b).max(1.0), "{name}: d({i},{j})={a} d({j},{i})={b}");
                 }
             }
         }
@@ -187,11 +163,7 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
     let n = read_jsonl(&p.out.join("motions.jsonl")).len() as f64;
     for mode in ["tree", "brute"] {
         assert_eq!(num(&m, &format!("{mode}.motions")), n);
-        assert_eq!(
-            num(&m, &format!("{mode}.queries")),
-            n,
-            "leave-one-out: every motion is a query"
-        );
+        assert_eq!(num(&m, &format!("{mode}.queries")), n, "leave-one-out: every motion is a query");
         for k in ["map", "p_at_10", "nn1_accuracy"] {
             let v = num(&m, &format!("{mode}.{k}"));
             assert!((0.0..=1.0).contains(&v), "{mode}.{k} = {v}");
@@ -200,22 +172,12 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
         assert!(num(&m, &format!("{mode}.distance_evals_per_query")) > 0.0);
     }
     // Leave-one-out: brute force ranks n−1 motions per query, never itself.
-    assert!(
-        num(&m, "brute.distance_evals_per_query") <= n - 1.0 + 1e-9,
-        "brute force compares a query with itself"
-    );
+    assert!(num(&m, "brute.distance_evals_per_query") <= n - 1.0 + 1e-9, "brute force compares a query with itself");
     let overlap = num(&m, "top10_overlap");
     assert!((0.0..=1.0).contains(&overlap));
     let build_s = num(&m, "build_s");
-    let recorded: f64 = std::fs::read_to_string(p.out.join("build_s.txt"))
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
-    assert!(
-        build_s > 0.0 && (build_s - recorded).abs() < 1e-3,
-        "build_s {build_s} vs build_s.txt {recorded}"
-    );
+    let recorded: f64 = std::fs::read_to_string(p.out.join("build_s.txt")).unwrap().trim().parse().unwrap();
+    assert!(build_s > 0.0 && (build_s - recorded).abs() < 1e-3, "build_s {build_s} vs build_s.txt {recorded}");
     // The synthetic classes are distinct by construction: both must find
     // them far better than chance (a random ranking scores about the share
     // of relevant motions, 9/79 ≈ 0.11 here).
@@ -225,10 +187,7 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
     let pr = std::fs::read_to_string(p.out.join("pr.csv")).unwrap();
     assert!(pr.lines().count() > 1, "pr.csv has rows");
     let svg = read_svg(&p.out.join("pr.svg"));
-    assert!(
-        svg.matches("<polyline").count() >= 4,
-        "PR plot compares elastic, nc, nn, dtw"
-    );
+    assert!(svg.matches("<polyline").count() >= 4, "PR plot compares elastic, nc, nn, dtw");
 }
 
 /// The floor on the synthetic library: the index tree loses at
@@ -257,11 +216,7 @@ fn tree_keeps_up_with_brute_force_on_other_seeds() {
     for seed in 1..=5 {
         let root = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("e2e-seed-{seed}")));
         let (lib, out) = (root.join("library"), root.join("out"));
-        run_ok(
-            Command::new(bin("mocap-synth"))
-                .args(["--seed", &seed.to_string(), "-o"])
-                .arg(&lib),
-        );
+        run_ok(Command::new(bin("mocap-synth")).args(["--seed", &seed.to_string(), "-o"]).arg(&lib));
         let vars = vec![
             format!("DATA_DIR={}", lib.display()),
             format!("LABELS={}", lib.join("labels.csv").display()),
@@ -274,21 +229,14 @@ fn tree_keeps_up_with_brute_force_on_other_seeds() {
             misses.push(format!("seed {seed}: tree {tree:.3} brute {brute:.3}"));
         }
     }
-    assert!(
-        misses.is_empty(),
-        "tree mAP more than 0.05 below brute force: {misses:?}"
-    );
+    assert!(misses.is_empty(), "tree mAP more than 0.05 below brute force: {misses:?}");
 }
 
 #[test]
 fn render_draws_one_row_per_motion_and_a_strip() {
     let p = pipeline();
     let svg = read_svg(&p.out.join("result.svg"));
-    assert_eq!(
-        svg.matches("<g class=\"row\"").count(),
-        1 + TOP,
-        "query row + {TOP} results"
-    );
+    assert_eq!(svg.matches("<g class=\"row\"").count(), 1 + TOP, "query row + {TOP} results");
     let strip = read_svg(&p.out.join("strip.svg"));
     assert!(strip.matches("<g class=\"figure\"").count() >= 1);
     // Same inputs, same bytes: draw the results again to stdout.
@@ -340,39 +288,24 @@ fn a_malformed_query_file_exits_2_naming_file_and_line() {
         .expect("the synthetic library holds BVH files");
     let text = std::fs::read_to_string(&good).unwrap();
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
-    let motion = lines
-        .iter()
-        .position(|l| l.trim_start().starts_with("Frame Time"))
-        .expect("BVH has a Frame Time line");
+    let motion =
+        lines.iter().position(|l| l.trim_start().starts_with("Frame Time")).expect("BVH has a Frame Time line");
     let bad_line = motion + 3; // 0-based index of the second frame line
     assert!(bad_line < lines.len());
     lines[bad_line] = "0.0 oops 1.0".to_string();
     let bad = dir.join("broken.bvh");
     std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
     let index = p.out.join("index.json");
-    let out = run(Command::new(bin("retrieve"))
-        .arg("query")
-        .arg("--index")
-        .arg(&index)
-        .arg(&bad));
+    let out = run(Command::new(bin("retrieve")).arg("query").arg("--index").arg(&index).arg(&bad));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "stderr: {err}");
     assert!(err.contains("broken.bvh"), "names the file: {err}");
-    assert!(
-        err.contains(&format!("{}", bad_line + 1)),
-        "names line {}: {err}",
-        bad_line + 1
-    );
+    assert!(err.contains(&format!("{}", bad_line + 1)), "names line {}: {err}", bad_line + 1);
     assert!(!err.contains("panicked"), "{err}");
     // A malformed motions.jsonl as the query (--motion).
     let jl = dir.join("query.jsonl");
     std::fs::write(&jl, "{\"id\": \"x\", \"fps\": 30,\n").unwrap();
-    let out = run(Command::new(bin("retrieve"))
-        .arg("query")
-        .arg("--index")
-        .arg(&index)
-        .arg("--motion")
-        .arg(&jl));
+    let out = run(Command::new(bin("retrieve")).arg("query").arg("--index").arg(&index).arg("--motion").arg(&jl));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "stderr: {err}");
     assert!(err.contains("query.jsonl:1"), "names file and line: {err}");
@@ -396,11 +329,7 @@ fn a_library_member_queried_by_id_is_left_out_of_its_results() {
             let got: Vec<&str> = text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap()).collect();
             assert!(!got.contains(&id.as_str()), "{id} {mode:?} is among its own results");
             assert_eq!(got.len(), ids.len() - 1, "{id} {mode:?}: every other motion, topped up");
-            assert_eq!(
-                got.iter().collect::<BTreeSet<_>>().len(),
-                got.len(),
-                "{id} {mode:?}: no repeats"
-            );
+            assert_eq!(got.iter().collect::<BTreeSet<_>>().len(), got.len(), "{id} {mode:?}: no repeats");
         }
     }
 }
@@ -420,25 +349,12 @@ fn a_broken_library_file_stops_make_and_leaves_no_half_output() {
     for c in &clips[..2] {
         std::fs::copy(c, lib.join(c.file_name().unwrap())).unwrap();
     }
-    std::fs::write(
-        lib.join("zz_broken.bvh"),
-        "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n",
-    )
-    .unwrap();
-    let vars = vec![
-        format!("DATA_DIR={}", lib.display()),
-        "LABELS=".to_string(),
-        format!("OUT={}", out.display()),
-    ];
+    std::fs::write(lib.join("zz_broken.bvh"), "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n").unwrap();
+    let vars = vec![format!("DATA_DIR={}", lib.display()), "LABELS=".to_string(), format!("OUT={}", out.display())];
     let res = run(&mut make(&vars, &[]));
     let err = String::from_utf8_lossy(&res.stderr);
     assert!(!res.status.success(), "make succeeded on a broken library");
     assert!(err.contains("zz_broken.bvh:4"), "the error names file and line: {err}");
-    let left: Vec<_> = std::fs::read_dir(&out)
-        .map(|d| d.map(|e| e.unwrap().file_name()).collect())
-        .unwrap_or_default();
-    assert!(
-        left.iter().all(|n| n.to_string_lossy() == "times"),
-        "a failed parse left files behind: {left:?}"
-    );
+    let left: Vec<_> = std::fs::read_dir(&out).map(|d| d.map(|e| e.unwrap().file_name()).collect()).unwrap_or_default();
+    assert!(left.iter().all(|n| n.to_string_lossy() == "times"), "a failed parse left files behind: {left:?}");
 }

@@ -31,9 +31,5 @@ fn cmu_asf_amc_runs_through_the_whole_pipeline() {
     }
     let svg = read_svg(&out.join("result.svg"));
     assert_eq!(svg.matches("<g class=\"row\"").count(), 4);
-    assert_eq!(
-        run(&mut make(&vars, &["-q"])).status.code(),
-        Some(0),
-        "make -q after a run"
-    );
+    assert_eq!(run(&mut make(&vars, &["-q"])).status.code(), Some(0), "make -q after a run");
 }

@@ -28,10 +28,7 @@ fn main() {
     let dir = common::data_dir();
     let files = common::bvh_files(&dir);
     let t = Instant::now();
-    let lib: Vec<_> = files
-        .par_iter()
-        .map(|f| common::motion_and_keyframes(f))
-        .collect();
+    let lib: Vec<_> = files.par_iter().map(|f| common::motion_and_keyframes(f)).collect();
     let threads = rayon::current_num_threads();
     println!(
         "{} motions from {} parsed and key-framed in {:.2} s; kernel {}; {threads} threads",
@@ -66,7 +63,9 @@ fn main() {
         let mut dtw_times = (0.0, 0.0, 0.0);
         for metric in [Metric::Elastic, Metric::Dtw] {
             let p = MatchParams { metric, ..base.clone() };
-            let run = || -> (f64, f64) { best_of(|| pairs.par_iter().map(|&(i, j)| distance(&seqs[i], &seqs[j], &p)).sum::<f64>()) };
+            let run = || -> (f64, f64) {
+                best_of(|| pairs.par_iter().map(|&(i, j)| distance(&seqs[i], &seqs[j], &p)).sum::<f64>())
+            };
             let (t1, _) = one.install(run);
             let (tn, _) = run();
             let cpu = cpu_time_per_pass(|| pairs.iter().map(|&(i, j)| distance(&seqs[i], &seqs[j], &p)).sum::<f64>());

@@ -66,7 +66,8 @@ fn main() {
         })
         .collect();
     let n = seqs.len();
-    let cells: usize = (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))).map(|(i, j)| seqs[i].len() * seqs[j].len()).sum();
+    let cells: usize =
+        (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))).map(|(i, j)| seqs[i].len() * seqs[j].len()).sum();
     let which = std::env::args().nth(2).unwrap_or_else(|| "elastic".into());
     if which == "kernel" || which == "kernel-sq" {
         // The frame-distance tiles alone, as the elastic match (or, with

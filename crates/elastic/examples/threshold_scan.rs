@@ -33,10 +33,7 @@ fn main() {
         .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| labels.contains_key(n)))
         .collect();
     files.sort();
-    let lib: Vec<_> = files
-        .par_iter()
-        .map(|f| common::motion_and_keyframes(f))
-        .collect();
+    let lib: Vec<_> = files.par_iter().map(|f| common::motion_and_keyframes(f)).collect();
     let label: Vec<&str> = files.iter().map(|f| labels[f.file_name().unwrap().to_str().unwrap()].as_str()).collect();
     println!("{} labelled motions from {}", lib.len(), dir.display());
 
@@ -52,7 +49,10 @@ fn main() {
             format!("elastic abs ∞      norm={normalise}"),
             MatchParams { threshold: Threshold::Absolute(1e300), normalise, ..MatchParams::default() },
         ));
-        configs.push((format!("nn                 norm={normalise}"), MatchParams { metric: Metric::Nn, normalise, ..MatchParams::default() }));
+        configs.push((
+            format!("nn                 norm={normalise}"),
+            MatchParams { metric: Metric::Nn, normalise, ..MatchParams::default() },
+        ));
     }
     configs.push(("nc".into(), MatchParams { metric: Metric::Nc, ..MatchParams::default() }));
     configs.push(("dtw".into(), MatchParams { metric: Metric::Dtw, ..MatchParams::default() }));

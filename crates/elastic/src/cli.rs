@@ -99,15 +99,20 @@ pub fn run_merge(shards: &[PathBuf], output: &Path) -> Result<(), ElasticError> 
 /// `elastic query`: a one-row CSV of the query's distances under the
 /// library's header. A query from outside the library must have the
 /// library's number of features per frame.
-pub fn run_query(lib: &LibFiles, level: LevelSel, params: &MatchParams, query: Query, output: &Path) -> Result<(), ElasticError> {
+pub fn run_query(
+    lib: &LibFiles,
+    level: LevelSel,
+    params: &MatchParams,
+    query: Query,
+    output: &Path,
+) -> Result<(), ElasticError> {
     let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, params)?;
     let (qid, q) = match query {
         Query::Id(id) => {
-            let i = l
-                .ids
-                .iter()
-                .position(|x| *x == id)
-                .ok_or_else(|| ElasticError::Input(format!("query id '{id}' is not in {}", lib.motions.display())))?;
+            let i =
+                l.ids.iter().position(|x| *x == id).ok_or_else(|| {
+                    ElasticError::Input(format!("query id '{id}' is not in {}", lib.motions.display()))
+                })?;
             (id, l.seqs[i].clone())
         }
         Query::Motion { motions: qm, keyframes } => {

@@ -14,7 +14,11 @@ thread_local! {
 /// Smaller of two costs (never NaN).
 #[inline(always)]
 fn mn(a: f64, b: f64) -> f64 {
-    if b < a { b } else { a }
+    if b < a {
+        b
+    } else {
+        a
+    }
 }
 
 /// Fast DTW with exact early abandoning: every path crosses every row, so a
@@ -129,7 +133,9 @@ mod tests {
             let dim = 1 + rng.below(4);
             let mk = |rng: &mut SplitMix64| {
                 let len = 1 + rng.below(6);
-                Seq::from_rows(&(0..len).map(|_| (0..dim).map(|_| rng.range(-2.0, 2.0)).collect::<Vec<f64>>()).collect::<Vec<_>>())
+                Seq::from_rows(
+                    &(0..len).map(|_| (0..dim).map(|_| rng.range(-2.0, 2.0)).collect::<Vec<f64>>()).collect::<Vec<_>>(),
+                )
             };
             let (a, b) = (mk(&mut rng), mk(&mut rng));
             let want = brute(&a, &b);

@@ -38,7 +38,12 @@ pub(crate) fn effective_threshold(t: Threshold, len: usize, row: impl Fn(usize) 
 /// Both implementations place b and e by the vector kernel's f32 frame
 /// distances, so that they always agree on the boundaries; a comparison
 /// with the threshold never hinges on a last-bit difference between them.
-pub(crate) fn boundaries(len: usize, first: impl Fn(usize) -> f64, last: impl Fn(usize) -> f64, t: Threshold) -> (usize, f64) {
+pub(crate) fn boundaries(
+    len: usize,
+    first: impl Fn(usize) -> f64,
+    last: impl Fn(usize) -> f64,
+    t: Threshold,
+) -> (usize, f64) {
     let t1 = effective_threshold(t, len, &first);
     let b = (0..len).position(|j| first(j) <= t1).expect("the minimum is within its own threshold");
     (b, effective_threshold(t, len, last))
@@ -105,7 +110,11 @@ impl Dp {
 /// (it vectorises where `f64::min`'s NaN rule does not).
 #[inline(always)]
 fn mn(a: f64, b: f64) -> f64 {
-    if b < a { b } else { a }
+    if b < a {
+        b
+    } else {
+        a
+    }
 }
 
 /// One row of Eq. 8 (`p` has two leading infinite cells): the SSE2 form on
@@ -379,11 +388,7 @@ mod tests {
         }
         walk(d, 0, b, 0.0, &mut paths);
         let reachable_end = paths.iter().map(|p| p.0).filter(|&j| ends[j]).max();
-        paths
-            .iter()
-            .filter(|p| reachable_end.is_none_or(|e| p.0 == e))
-            .map(|p| p.1)
-            .fold(f64::INFINITY, f64::min)
+        paths.iter().filter(|p| reachable_end.is_none_or(|e| p.0 == e)).map(|p| p.1).fold(f64::INFINITY, f64::min)
     }
 
     #[test]
@@ -394,7 +399,9 @@ mod tests {
             let m = 1 + rng.below(6);
             let dim = 1 + rng.below(3);
             let mk = |rng: &mut SplitMix64, len: usize| {
-                Seq::from_rows(&(0..len).map(|_| (0..dim).map(|_| rng.range(-1.0, 1.0)).collect::<Vec<f64>>()).collect::<Vec<_>>())
+                Seq::from_rows(
+                    &(0..len).map(|_| (0..dim).map(|_| rng.range(-1.0, 1.0)).collect::<Vec<f64>>()).collect::<Vec<_>>(),
+                )
             };
             let a = mk(&mut rng, n);
             let b = mk(&mut rng, m);
@@ -419,10 +426,12 @@ mod tests {
         for case in 0..500 {
             let m = 1 + rng.below(21);
             // Infinite cells (unreachable) and ties (zero distances) included.
-            let mut p: Vec<f64> = (0..m + 2).map(|_| if rng.below(4) == 0 { f64::INFINITY } else { rng.range(0.0, 3.0) }).collect();
+            let mut p: Vec<f64> =
+                (0..m + 2).map(|_| if rng.below(4) == 0 { f64::INFINITY } else { rng.range(0.0, 3.0) }).collect();
             p[0] = f64::INFINITY;
             p[1] = f64::INFINITY;
-            let d: Vec<f32> = (0..m).map(|_| if rng.below(5) == 0 { 0.0 } else { rng.range(0.0, 2.0) as f32 }).collect();
+            let d: Vec<f32> =
+                (0..m).map(|_| if rng.below(5) == 0 { 0.0 } else { rng.range(0.0, 2.0) as f32 }).collect();
             let (mut c1, mut c2) = (vec![-1.0; m], vec![-2.0; m]);
             let lo1 = dp_row::<true>(&p, &mut c1, &d);
             let lo2 = dp_row_plain::<true>(&p, &mut c2, &d);
@@ -559,7 +568,9 @@ mod tests {
             let dim = 1 + rng.below(50);
             let mk = |rng: &mut SplitMix64| {
                 let len = 1 + rng.below(40);
-                Seq::from_rows(&(0..len).map(|_| (0..dim).map(|_| rng.normal()).collect::<Vec<f64>>()).collect::<Vec<_>>())
+                Seq::from_rows(
+                    &(0..len).map(|_| (0..dim).map(|_| rng.normal()).collect::<Vec<f64>>()).collect::<Vec<_>>(),
+                )
             };
             let (a, b) = (mk(&mut rng), mk(&mut rng));
             for t in [Threshold::Relative(0.25), Threshold::Absolute(2.0)] {

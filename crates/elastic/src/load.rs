@@ -67,7 +67,11 @@ pub fn load_library(
         match dim {
             None => dim = Some(seq.dim()),
             Some(d) if d != seq.dim() => {
-                return Err(format!("motion '{}' has {} {sel} features per frame, the first motion {d}", m.id, seq.dim()))
+                return Err(format!(
+                    "motion '{}' has {} {sel} features per frame, the first motion {d}",
+                    m.id,
+                    seq.dim()
+                ))
             }
             _ => {}
         }
@@ -77,7 +81,12 @@ pub fn load_library(
     })?;
     if let Some((kp, map)) = &kfs {
         if let Some((id, (line, _))) = map.iter().filter(|(id, _)| !seen.contains(*id)).min_by_key(|(_, (l, _))| *l) {
-            return Err(Error::format(*kp, *line, format!("key-frames for '{id}', which is not in {}", motions.display())).into());
+            return Err(Error::format(
+                *kp,
+                *line,
+                format!("key-frames for '{id}', which is not in {}", motions.display()),
+            )
+            .into());
         }
     }
     if ids.is_empty() {

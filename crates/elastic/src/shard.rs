@@ -60,7 +60,12 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(DistMatrix, Option<Sidecar>), Elasti
         parts.push((p, DistMatrix::read(p)?));
     }
     let cols = parts[0].1.cols.clone();
-    let index = parts[0].1.col_index().into_iter().map(|(k, v)| (k.to_string(), v)).collect::<std::collections::HashMap<_, _>>();
+    let index = parts[0]
+        .1
+        .col_index()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect::<std::collections::HashMap<_, _>>();
     let mut blocks: Vec<(usize, usize, usize)> = Vec::new(); // (first row, rows, part)
     for (k, (p, m)) in parts.iter().enumerate() {
         if m.cols != cols {

@@ -80,7 +80,9 @@ fn shards_merge_into_the_unsharded_bytes_for_every_metric_and_thread_count() {
         let text = String::from_utf8(bytes.clone()).unwrap();
         assert_eq!(text.lines().count(), 12, "{text}");
         assert!(text.starts_with("id,clip-00.bvh,clip-01.bvh,"));
-        let side: Value = serde_json::from_slice(&std::fs::read(dir.path().join(format!("{metric}.csv.params.json"))).unwrap()).unwrap();
+        let side: Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join(format!("{metric}.csv.params.json"))).unwrap())
+                .unwrap();
         assert_eq!(side["metric"], metric);
         assert_eq!(side["level"], level);
 
@@ -127,11 +129,9 @@ fn merge_rejects_gaps_overlaps_and_foreign_shards() {
     };
     let (a, b, c) = (part(0, 3, "a.csv"), part(1, 3, "b.csv"), part(2, 3, "c.csv"));
     let out = dir.path().join("out.csv");
-    for (shards, want) in [
-        (vec![&a, &c], "in no shard"),
-        (vec![&a, &b, &b, &c], "also in another shard"),
-        (vec![&a, &b], "in no shard"),
-    ] {
+    for (shards, want) in
+        [(vec![&a, &c], "in no shard"), (vec![&a, &b, &b, &c], "also in another shard"), (vec![&a, &b], "in no shard")]
+    {
         let mut args = vec!["merge", "-o", s(&out)];
         args.extend(shards.iter().map(|p| s(p)));
         let o = run(&args);
@@ -151,7 +151,20 @@ fn merge_rejects_gaps_overlaps_and_foreign_shards() {
     // Shards computed with different parameters (the paper's sum against the
     // normalised default).
     let d = dir.path().join("d.csv");
-    ok(&["matrix", "--level", "L2", "--motions", s(&mp), "--keyframes", s(&kp), "--shard", "1/3", "--paper-sum", "-o", s(&d)]);
+    ok(&[
+        "matrix",
+        "--level",
+        "L2",
+        "--motions",
+        s(&mp),
+        "--keyframes",
+        s(&kp),
+        "--shard",
+        "1/3",
+        "--paper-sum",
+        "-o",
+        s(&d),
+    ]);
     let o = run(&["merge", "-o", s(&out), s(&a), s(&d), s(&c)]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("differ"));
@@ -182,7 +195,10 @@ fn bad_input_exits_2_naming_file_line_and_id() {
     let (mp, kp) = write_library(dir.path(), 4, 4);
     let out = dir.path().join("out.csv");
     let matrix = |m: &Path, k: &Path| -> Vec<String> {
-        ["matrix", "--level", "body", "--motions", s(m), "--keyframes", s(k), "-o", s(&out)].iter().map(|x| x.to_string()).collect()
+        ["matrix", "--level", "body", "--motions", s(m), "--keyframes", s(k), "-o", s(&out)]
+            .iter()
+            .map(|x| x.to_string())
+            .collect()
     };
     let call = |m: &Path, k: &Path, wants: &[&str]| {
         let a = matrix(m, k);
@@ -250,7 +266,19 @@ fn query_row_equals_the_matrix_row() {
     let text = std::fs::read_to_string(&full).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let params = format!("{}.params.json", s(&full));
-    let o = ok(&["query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--params", &params, "--query-id", "clip-03.bvh"]);
+    let o = ok(&[
+        "query",
+        "--level",
+        "L4",
+        "--motions",
+        s(&mp),
+        "--keyframes",
+        s(&kp),
+        "--params",
+        &params,
+        "--query-id",
+        "clip-03.bvh",
+    ]);
     assert_eq!(String::from_utf8(o.stdout).unwrap(), format!("{}\n{}\n", lines[0], lines[4]));
 
     // The same motion given as a separate file.
@@ -259,8 +287,18 @@ fn query_row_equals_the_matrix_row() {
     std::fs::write(&q, std::fs::read_to_string(&mp).unwrap().lines().nth(3).unwrap()).unwrap();
     std::fs::write(&qk, std::fs::read_to_string(&kp).unwrap().lines().nth(3).unwrap()).unwrap();
     let o = ok(&[
-        "query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--paper-sum",
-        "--query-motion", s(&q), "--query-keyframes", s(&qk),
+        "query",
+        "--level",
+        "L4",
+        "--motions",
+        s(&mp),
+        "--keyframes",
+        s(&kp),
+        "--paper-sum",
+        "--query-motion",
+        s(&q),
+        "--query-keyframes",
+        s(&qk),
     ]);
     assert_eq!(String::from_utf8(o.stdout).unwrap(), format!("{}\n{}\n", lines[0], lines[4]));
     // Without it the query is matched normalised and the row differs.
@@ -268,10 +306,36 @@ fn query_row_equals_the_matrix_row() {
     assert_ne!(String::from_utf8(o.stdout).unwrap(), format!("{}\n{}\n", lines[0], lines[4]));
 
     // --params excludes the options it replaces.
-    let o = run(&["query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--params", &params, "--metric", "dtw", "--query-id", "clip-03.bvh"]);
+    let o = run(&[
+        "query",
+        "--level",
+        "L4",
+        "--motions",
+        s(&mp),
+        "--keyframes",
+        s(&kp),
+        "--params",
+        &params,
+        "--metric",
+        "dtw",
+        "--query-id",
+        "clip-03.bvh",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     // Parameters for another level are refused.
-    let o = run(&["query", "--level", "L2", "--motions", s(&mp), "--keyframes", s(&kp), "--params", &params, "--query-id", "clip-03.bvh"]);
+    let o = run(&[
+        "query",
+        "--level",
+        "L2",
+        "--motions",
+        s(&mp),
+        "--keyframes",
+        s(&kp),
+        "--params",
+        &params,
+        "--query-id",
+        "clip-03.bvh",
+    ]);
     assert_eq!(o.status.code(), Some(2));
 }
 
@@ -281,7 +345,8 @@ fn all_frames_needs_no_keyframes_and_help_gives_examples() {
     let (mp, _) = write_library(dir.path(), 3, 6);
     let out = dir.path().join("all.csv");
     ok(&["matrix", "--level", "L1", "--metric", "dtw", "--all-frames", "--motions", s(&mp), "-o", s(&out)]);
-    let side: Value = serde_json::from_str(&std::fs::read_to_string(format!("{}.params.json", s(&out))).unwrap()).unwrap();
+    let side: Value =
+        serde_json::from_str(&std::fs::read_to_string(format!("{}.params.json", s(&out))).unwrap()).unwrap();
     assert_eq!(side["frames"], "all");
     for sub in ["matrix", "merge", "query"] {
         let o = ok(&[sub, "--help"]);
@@ -289,7 +354,20 @@ fn all_frames_needs_no_keyframes_and_help_gives_examples() {
         assert!(h.contains("Example"), "{sub} --help: {h}");
     }
     let h = String::from_utf8(ok(&["matrix", "--help"]).stdout).unwrap();
-    for opt in ["--level", "--metric", "--shard", "--threshold-rel", "--threshold-abs", "--normalise", "--paper-sum", "--no-normalise", "--weights", "--all-frames", "--params", "-j"] {
+    for opt in [
+        "--level",
+        "--metric",
+        "--shard",
+        "--threshold-rel",
+        "--threshold-abs",
+        "--normalise",
+        "--paper-sum",
+        "--no-normalise",
+        "--weights",
+        "--all-frames",
+        "--params",
+        "-j",
+    ] {
         assert!(h.contains(opt), "matrix --help lacks {opt}");
     }
 }
@@ -318,7 +396,19 @@ fn normalised_by_default_paper_sum_on_request() {
     assert_eq!(a_bytes, p_bytes);
     assert_ne!(p_bytes, d_bytes, "the paper's sum gives other distances");
     let out = dir.path().join("both.csv");
-    let o = run(&["matrix", "--level", "body", "--motions", s(&mp), "--keyframes", s(&kp), "--normalise", "--paper-sum", "-o", s(&out)]);
+    let o = run(&[
+        "matrix",
+        "--level",
+        "body",
+        "--motions",
+        s(&mp),
+        "--keyframes",
+        s(&kp),
+        "--normalise",
+        "--paper-sum",
+        "-o",
+        s(&out),
+    ]);
     assert_eq!(o.status.code(), Some(2), "--normalise and --paper-sum contradict each other");
     assert!(!out.exists());
 }

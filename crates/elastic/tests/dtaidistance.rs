@@ -13,7 +13,11 @@ fn dtw_equals_dtaidistance_vectors() {
     assert!(cases.len() >= 10);
     let p = MatchParams { metric: Metric::Dtw, ..MatchParams::default() };
     let rows = |x: &Value| -> Vec<Vec<f64>> {
-        x.as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|c| c.as_f64().unwrap()).collect()).collect()
+        x.as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_array().unwrap().iter().map(|c| c.as_f64().unwrap()).collect())
+            .collect()
     };
     let mut nd = 0;
     for c in cases {

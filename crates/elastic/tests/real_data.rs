@@ -39,7 +39,8 @@ fn early_abandoned_ranking_equals_full_ranking_on_real_keyframes() {
                 let p = MatchParams { metric, normalise, ..MatchParams::default() };
                 let seqs: Vec<Seq> = lib.iter().map(|(m, k)| prepare(m, k, sel, &p)).collect();
                 let n = seqs.len();
-                let full: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| distance(&seqs[i], &seqs[j], &p)).collect()).collect();
+                let full: Vec<Vec<f64>> =
+                    (0..n).map(|i| (0..n).map(|j| distance(&seqs[i], &seqs[j], &p)).collect()).collect();
                 for q in 0..n {
                     let mut want: Vec<(usize, f64)> = (0..n).filter(|&j| j != q).map(|j| (j, full[q][j])).collect();
                     want.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
@@ -88,7 +89,10 @@ fn fast_elastic_equals_the_f64_reference_on_real_keyframes() {
                 };
                 let rel = (f - r).abs() / r.max(1e-12);
                 worst = worst.max(if r == 0.0 { f } else { rel });
-                assert!(rel <= 1e-5 || (r == 0.0 && f == 0.0), "{metric} normalise={normalise} all frames: fast {f} vs reference {r}");
+                assert!(
+                    rel <= 1e-5 || (r == 0.0 && f == 0.0),
+                    "{metric} normalise={normalise} all frames: fast {f} vs reference {r}"
+                );
             }
         }
     }

@@ -23,11 +23,15 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let dir = PathBuf::from(args.first().expect("usage: real_study DIR [s k min_leaf min_child]"));
     let num = |i: usize, d: usize| args.get(i).and_then(|a| a.parse().ok()).unwrap_or(d);
-    let (s, k, min_leaf, min_child) = (num(1, indextree::DEFAULT_S), num(2, indextree::DEFAULT_K), num(3, indextree::DEFAULT_MIN_LEAF), num(4, 0));
+    let (s, k, min_leaf, min_child) =
+        (num(1, indextree::DEFAULT_S), num(2, indextree::DEFAULT_K), num(3, indextree::DEFAULT_MIN_LEAF), num(4, 0));
     let t = Instant::now();
     let lib = real::load(&dir);
     let n = lib.ids.len();
-    println!("{n} motions; matrices in {:.1} s; s={s} k={k} min_leaf={min_leaf} min_child={min_child}", t.elapsed().as_secs_f64());
+    println!(
+        "{n} motions; matrices in {:.1} s; s={s} k={k} min_leaf={min_leaf} min_child={min_child}",
+        t.elapsed().as_secs_f64()
+    );
     for rule in [MergeRule::Both, MergeRule::Any] {
         for alpha in [AlphaMax::Spanning, AlphaMax::AllPairs] {
             let nn = NnOptions { merge_rule: rule, alpha_max: alpha };

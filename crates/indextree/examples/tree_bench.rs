@@ -19,7 +19,15 @@ fn main() {
     let sizes = if sizes.is_empty() { vec![250, 1000, 2000] } else { sizes };
     println!(
         "{:>6} {:>12} {:>10} {:>6} {:>7} {:>14} {:>14} {:>12} {:>16}",
-        "N", "nn_cluster_s", "build_s", "leaves", "depth", "evals_beam1", "evals_beam4", "leaves_mc5", "evals_beam1_mc5"
+        "N",
+        "nn_cluster_s",
+        "build_s",
+        "leaves",
+        "depth",
+        "evals_beam1",
+        "evals_beam4",
+        "leaves_mc5",
+        "evals_beam1_mc5"
     );
     for n in sizes {
         let mut rng = SplitMix64::new(n as u64);
@@ -36,7 +44,11 @@ fn main() {
             let dims = 3 * l..3 * l + 3;
             let d: Vec<f64> = pts
                 .iter()
-                .flat_map(|a| pts.iter().map(|b| dims.clone().map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()).collect::<Vec<_>>())
+                .flat_map(|a| {
+                    pts.iter()
+                        .map(|b| dims.clone().map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
+                        .collect::<Vec<_>>()
+                })
                 .collect();
             DistMatrix::square(ids.clone(), d)
         };
@@ -49,7 +61,9 @@ fn main() {
         let tree = build(ids.clone(), vec![None; n], &mats, None, &BuildOptions::default()).unwrap();
         let t_build = t.elapsed().as_secs_f64();
         let depth = tree.nodes.iter().map(|x| x.depth).max().unwrap_or(0);
-        let small = build(ids.clone(), vec![None; n], &mats, None, &BuildOptions { min_child: 5, ..Default::default() }).unwrap();
+        let small =
+            build(ids.clone(), vec![None; n], &mats, None, &BuildOptions { min_child: 5, ..Default::default() })
+                .unwrap();
         let mut evals = [0usize; 3];
         let queries = n.min(200);
         for q in 0..queries {

@@ -88,7 +88,9 @@ pub fn load_inputs(files: &BuildFiles) -> Result<Inputs, IndexError> {
     for_each_jsonl(&files.keyframes, |_, r: KeyframeRecord| {
         match ids.get(row) {
             Some(id) if *id == r.id => {}
-            Some(id) => return Err(format!("key-frames of '{}' where motions.jsonl has '{id}' (same ids, same order)", r.id)),
+            Some(id) => {
+                return Err(format!("key-frames of '{}' where motions.jsonl has '{id}' (same ids, same order)", r.id))
+            }
             None => return Err(format!("key-frames of '{}' beyond the {} motions", r.id, ids.len())),
         }
         if row == 0 {
@@ -98,7 +100,11 @@ pub fn load_inputs(files: &BuildFiles) -> Result<Inputs, IndexError> {
         Ok(())
     })?;
     if row != ids.len() {
-        return Err(IndexError::Mismatch(format!("{}: {row} records for {} motions", files.keyframes.display(), ids.len())));
+        return Err(IndexError::Mismatch(format!(
+            "{}: {row} records for {} motions",
+            files.keyframes.display(),
+            ids.len()
+        )));
     }
 
     let pb = progress(6, "matrices");
@@ -198,7 +204,10 @@ fn sidecar(p: &Path, slot: &str) -> Result<Option<serde_json::Value>, IndexError
     let v: serde_json::Value = motion_model::io::read_json(&sc)?;
     if let Some(level) = v.get("level").and_then(|l| l.as_str()) {
         if !level.eq_ignore_ascii_case(slot) {
-            return Err(IndexError::Mismatch(format!("{}: computed on {level}, given as the {slot} matrix", sc.display())));
+            return Err(IndexError::Mismatch(format!(
+                "{}: computed on {level}, given as the {slot} matrix",
+                sc.display()
+            )));
         }
     }
     Ok(Some(v))
@@ -270,7 +279,10 @@ mod tests {
         run_build(&f, &opts, &out).unwrap();
         let tree = IndexTree::load(&out).unwrap();
         assert_eq!(tree.settings.motions, Path::new("..").join("motions.jsonl").to_string_lossy());
-        assert_eq!(tree.resolve(&out, &tree.settings.keyframes).canonicalize().unwrap(), f.keyframes.canonicalize().unwrap());
+        assert_eq!(
+            tree.resolve(&out, &tree.settings.keyframes).canonicalize().unwrap(),
+            f.keyframes.canonicalize().unwrap()
+        );
         let mut text = Vec::new();
         run_show(&out, false, &mut text).unwrap();
         assert!(!text.is_empty());

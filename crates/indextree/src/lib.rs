@@ -250,7 +250,10 @@ pub fn absorb_small(n: usize, dist: &[f64], clusters: Vec<Vec<usize>>, min_size:
         if clusters.len() < 2 {
             return clusters;
         }
-        let Some(small) = (0..clusters.len()).filter(|&c| clusters[c].len() < min_size).min_by_key(|&c| (clusters[c].len(), clusters[c][0])) else {
+        let Some(small) = (0..clusters.len())
+            .filter(|&c| clusters[c].len() < min_size)
+            .min_by_key(|&c| (clusters[c].len(), clusters[c][0]))
+        else {
             return clusters;
         };
         let mut best: Option<(usize, f64, usize, usize)> = None; // (L, d, partner, cluster)
@@ -316,11 +319,21 @@ pub fn build(
     let named = levels.iter().zip(Level::ALL.iter().map(|l| l.name())).chain(body.map(|b| (b, "body")));
     for (m, name) in named {
         if !m.is_square() || m.cols != ids {
-            return Err(IndexError::Mismatch(format!("the {name} matrix's ids differ from the library's ({})", first_diff(&m.cols, &ids))));
+            return Err(IndexError::Mismatch(format!(
+                "the {name} matrix's ids differ from the library's ({})",
+                first_diff(&m.cols, &ids)
+            )));
         }
     }
 
-    let mut nodes = vec![Node { depth: 0, level: None, members: (0..n).collect(), children: vec![], samples: vec![], path: "0".into() }];
+    let mut nodes = vec![Node {
+        depth: 0,
+        level: None,
+        members: (0..n).collect(),
+        children: vec![],
+        samples: vec![],
+        path: "0".into(),
+    }];
     // (node, first level index to try), breadth-first.
     let mut queue = std::collections::VecDeque::from([(0usize, 0usize)]);
     while let Some((id, first)) = queue.pop_front() {
@@ -345,7 +358,14 @@ pub fn build(
                 nodes[id].samples.extend(samples.into_iter().map(|motion| Sample { motion, child }));
                 nodes[id].children.push(child);
                 let path = format!("{}.{pos}", nodes[id].path);
-                nodes.push(Node { depth: nodes[id].depth + 1, level: None, members: child_members, children: vec![], samples: vec![], path });
+                nodes.push(Node {
+                    depth: nodes[id].depth + 1,
+                    level: None,
+                    members: child_members,
+                    children: vec![],
+                    samples: vec![],
+                    path,
+                });
                 queue.push_back((child, li + 1));
             }
             break;
@@ -438,7 +458,9 @@ impl IndexTree {
                 return Err(format!("node {i}: a level is given exactly to inner nodes"));
             }
             for smp in &node.samples {
-                if !node.children.contains(&smp.child) || self.nodes[smp.child].members.binary_search(&smp.motion).is_err() {
+                if !node.children.contains(&smp.child)
+                    || self.nodes[smp.child].members.binary_search(&smp.motion).is_err()
+                {
                     return Err(format!("node {i}: sample {} does not belong to child {}", smp.motion, smp.child));
                 }
             }
@@ -474,7 +496,13 @@ impl IndexTree {
 
     /// The §5 vote at an inner node, children best first. `dist` is called
     /// through `measure`, which caches and counts.
-    pub fn vote(&self, node: usize, k: usize, exclude: Option<usize>, measure: &mut dyn FnMut(Level, usize) -> f64) -> Vec<ChildVote> {
+    pub fn vote(
+        &self,
+        node: usize,
+        k: usize,
+        exclude: Option<usize>,
+        measure: &mut dyn FnMut(Level, usize) -> f64,
+    ) -> Vec<ChildVote> {
         let nd = &self.nodes[node];
         let Some(level) = nd.level else { return vec![] };
         let mut voters: Vec<(f64, usize, usize)> = nd
@@ -483,8 +511,11 @@ impl IndexTree {
             .filter(|s| Some(s.motion) != exclude)
             .map(|s| (measure(level, s.motion), s.motion, s.child))
             .collect();
-        let mut standing: Vec<ChildVote> =
-            nd.children.iter().map(|&c| ChildVote { child: c, votes: 0, voter_sum: 0.0, nearest: f64::INFINITY }).collect();
+        let mut standing: Vec<ChildVote> = nd
+            .children
+            .iter()
+            .map(|&c| ChildVote { child: c, votes: 0, voter_sum: 0.0, nearest: f64::INFINITY })
+            .collect();
         let pos = |c: usize| nd.children.iter().position(|&x| x == c).expect("sample child is a child");
         for &(d, _, c) in &voters {
             let s = &mut standing[pos(c)];
@@ -499,7 +530,9 @@ impl IndexTree {
             s.voter_sum += d;
         }
         // Stable sort: the last tie-break is the child order.
-        standing.sort_by(|a, b| b.votes.cmp(&a.votes).then(a.voter_sum.total_cmp(&b.voter_sum)).then(a.nearest.total_cmp(&b.nearest)));
+        standing.sort_by(|a, b| {
+            b.votes.cmp(&a.votes).then(a.voter_sum.total_cmp(&b.voter_sum)).then(a.nearest.total_cmp(&b.nearest))
+        });
         standing
     }
 
@@ -507,7 +540,13 @@ impl IndexTree {
     /// `dist(level, motion)` giving the query's distance to a library motion
     /// on that level; `exclude` (leave-one-out) is never a voter. `beam = 1`
     /// is the paper (a `beam` or `k` of 0 is taken as 1).
-    pub fn descend(&self, k: usize, beam: usize, exclude: Option<usize>, dist: &mut dyn FnMut(Level, usize) -> f64) -> Descent {
+    pub fn descend(
+        &self,
+        k: usize,
+        beam: usize,
+        exclude: Option<usize>,
+        dist: &mut dyn FnMut(Level, usize) -> f64,
+    ) -> Descent {
         let beam = beam.max(1);
         let k = k.max(1);
         let mut cache: BTreeMap<(Level, usize), f64> = BTreeMap::new();

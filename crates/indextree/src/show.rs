@@ -44,7 +44,13 @@ pub fn summary(tree: &IndexTree) -> String {
     let depth = tree.nodes.iter().map(|n| n.depth).max().unwrap_or(0);
     let st = &tree.settings.build;
     let _ = writeln!(s, "motions: {}", tree.ids.len());
-    let _ = writeln!(s, "nodes: {}  inner: {}  leaves: {}  depth: {depth}", tree.nodes.len(), tree.nodes.len() - leaves.len(), leaves.len());
+    let _ = writeln!(
+        s,
+        "nodes: {}  inner: {}  leaves: {}  depth: {depth}",
+        tree.nodes.len(),
+        tree.nodes.len() - leaves.len(),
+        leaves.len()
+    );
     let _ = writeln!(
         s,
         "settings: s={} k={} min_leaf={} merge_rule={} alpha_max={} min_child={}",
@@ -93,9 +99,8 @@ pub fn summary(tree: &IndexTree) -> String {
                 );
             }
             None => {
-                let pur = purity(tree, &n.members)
-                    .map(|(p, l, _)| format!(", purity {p:.3} ({l})"))
-                    .unwrap_or_default();
+                let pur =
+                    purity(tree, &n.members).map(|(p, l, _)| format!(", purity {p:.3} ({l})")).unwrap_or_default();
                 let _ = writeln!(s, "{indent}{} #{i} leaf: {} members{pur}", n.path, n.members.len());
             }
         }

@@ -66,7 +66,12 @@ fn every_motion_in_exactly_one_leaf_and_samples_in_their_child() {
             }
             for s in &node.samples {
                 assert!(node.children.contains(&s.child));
-                assert!(tree.nodes[s.child].members.contains(&s.motion), "sample {} not in child {}", s.motion, s.child);
+                assert!(
+                    tree.nodes[s.child].members.contains(&s.motion),
+                    "sample {} not in child {}",
+                    s.motion,
+                    s.child
+                );
             }
             for &c in &node.children {
                 let k = node.samples.iter().filter(|s| s.child == c).count();
@@ -96,7 +101,10 @@ fn the_tree_follows_the_hierarchy_level_by_level() {
         let Some(level) = node.level else { continue };
         for &c in &node.children {
             let m = &tree.nodes[c].members;
-            assert!(m.iter().all(|&i| branch(&coords, i, level.index()) == branch(&coords, m[0], level.index())), "child {c} mixes {level}");
+            assert!(
+                m.iter().all(|&i| branch(&coords, i, level.index()) == branch(&coords, m[0], level.index())),
+                "child {c} mixes {level}"
+            );
             // Levels strictly increase down a path.
             assert!(!matches!(tree.nodes[c].level, Some(l) if l <= level));
             assert_eq!(tree.nodes[c].depth, node.depth + 1);
@@ -184,9 +192,26 @@ fn mismatched_ids_are_refused() {
 /// Root with three leaf children; samples: child A (node 1) = motions 0, 1,
 /// 2; B (node 2) = 3, 4, 5; C (node 3) = 6, 7.
 fn hand_tree() -> IndexTree {
-    let leaf = |members: Vec<usize>, path: &str| Node { depth: 1, level: None, members, children: vec![], samples: vec![], path: path.into() };
-    let samples = [(0, 1), (1, 1), (2, 1), (3, 2), (4, 2), (5, 2), (6, 3), (7, 3)].iter().map(|&(motion, child)| Sample { motion, child }).collect();
-    let root = Node { depth: 0, level: Some(Level::L1), members: (0..9).collect(), children: vec![1, 2, 3], samples, path: "0".into() };
+    let leaf = |members: Vec<usize>, path: &str| Node {
+        depth: 1,
+        level: None,
+        members,
+        children: vec![],
+        samples: vec![],
+        path: path.into(),
+    };
+    let samples = [(0, 1), (1, 1), (2, 1), (3, 2), (4, 2), (5, 2), (6, 3), (7, 3)]
+        .iter()
+        .map(|&(motion, child)| Sample { motion, child })
+        .collect();
+    let root = Node {
+        depth: 0,
+        level: Some(Level::L1),
+        members: (0..9).collect(),
+        children: vec![1, 2, 3],
+        samples,
+        path: "0".into(),
+    };
     IndexTree {
         ids: (0..9).map(|i| format!("m{i}")).collect(),
         labels: vec![None; 9],
@@ -392,7 +417,10 @@ fn absorb_small_merges_into_the_nearest_cluster() {
     let parts = vec![vec![0, 1], vec![2, 3, 4, 5, 6, 7]];
     let x = [0.0, 1.0, 30.0, 31.0, 32.0, 33.0, 34.0, 35.0_f64];
     let d: Vec<f64> = x.iter().flat_map(|a| x.iter().map(move |b| (a - b).abs())).collect();
-    assert_eq!(absorb_small(8, &d, vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7]], 4), vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7]]);
+    assert_eq!(
+        absorb_small(8, &d, vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7]], 4),
+        vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7]]
+    );
     assert_eq!(absorb_small(8, &d, parts, 3), vec![(0..8).collect::<Vec<_>>()]);
 }
 
@@ -423,12 +451,21 @@ fn min_child_gives_children_of_at_least_that_size() {
 /// §5 walked by hand: at each node sort the samples by distance (then
 /// motion), take k, count per child, highest count wins, ties by the
 /// smaller voter sum, then the nearer nearest sample, then child order.
-fn reference_walk(tree: &IndexTree, k: usize, exclude: Option<usize>, d: &dyn Fn(Level, usize) -> f64) -> (usize, usize) {
+fn reference_walk(
+    tree: &IndexTree,
+    k: usize,
+    exclude: Option<usize>,
+    d: &dyn Fn(Level, usize) -> f64,
+) -> (usize, usize) {
     let mut node = 0;
     let mut evals = 0;
     while let Some(level) = tree.nodes[node].level {
-        let mut voters: Vec<(f64, usize, usize)> =
-            tree.nodes[node].samples.iter().filter(|s| Some(s.motion) != exclude).map(|s| (d(level, s.motion), s.motion, s.child)).collect();
+        let mut voters: Vec<(f64, usize, usize)> = tree.nodes[node]
+            .samples
+            .iter()
+            .filter(|s| Some(s.motion) != exclude)
+            .map(|s| (d(level, s.motion), s.motion, s.child))
+            .collect();
         evals += voters.len();
         let nearest = |c: usize| voters.iter().filter(|v| v.2 == c).map(|v| v.0).fold(f64::INFINITY, f64::min);
         let near: Vec<f64> = tree.nodes[node].children.iter().map(|&c| nearest(c)).collect();

@@ -35,7 +35,8 @@ fn library(root: &Path) -> (PathBuf, PathBuf, PathBuf) {
     std::fs::write(inp.join("motions.jsonl"), motions).unwrap();
     std::fs::write(inp.join("keyframes.jsonl"), keyframes).unwrap();
     for (li, name) in ["L1", "L2", "L3", "L4", "L5", "body"].iter().enumerate() {
-        let x: Vec<f64> = (0..n).map(|i| (i as f64) * (1.0 + 0.1 * li as f64) + if i < 6 { 0.0 } else { 100.0 }).collect();
+        let x: Vec<f64> =
+            (0..n).map(|i| (i as f64) * (1.0 + 0.1 * li as f64) + if i < 6 { 0.0 } else { 100.0 }).collect();
         let mut csv = format!("id,{}\n", ids.join(","));
         for i in 0..n {
             csv.push_str(&ids[i]);
@@ -45,7 +46,11 @@ fn library(root: &Path) -> (PathBuf, PathBuf, PathBuf) {
             csv.push('\n');
         }
         std::fs::write(dist.join(format!("dist-{name}.csv")), csv).unwrap();
-        std::fs::write(dist.join(format!("dist-{name}.csv.params.json")), format!("{{\"metric\":\"elastic\",\"level\":\"{name}\"}}")).unwrap();
+        std::fs::write(
+            dist.join(format!("dist-{name}.csv.params.json")),
+            format!("{{\"metric\":\"elastic\",\"level\":\"{name}\"}}"),
+        )
+        .unwrap();
     }
     (inp.join("motions.jsonl"), inp.join("keyframes.jsonl"), dist)
 }
@@ -57,7 +62,19 @@ fn build_then_show() {
     let out_dir = dir.path().join("out");
     std::fs::create_dir_all(&out_dir).unwrap();
     let idx = out_dir.join("index.json");
-    let args = ["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--min-leaf", "4", "-o", s(&idx)];
+    let args = [
+        "build",
+        "--motions",
+        s(&motions),
+        "--keyframes",
+        s(&keyframes),
+        "--dist-dir",
+        s(&dist),
+        "--min-leaf",
+        "4",
+        "-o",
+        s(&idx),
+    ];
     let o = indextree(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let first = std::fs::read(&idx).unwrap();
@@ -91,20 +108,60 @@ fn build_then_show() {
     let idx2 = out_dir.join("index2.json");
     let other = dir.path().join("other-L1.csv");
     std::fs::copy(dist.join("dist-L2.csv"), &other).unwrap();
-    let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--L1", s(&other), "--s", "1", "-o", s(&idx2)]);
+    let o = indextree(&[
+        "build",
+        "--motions",
+        s(&motions),
+        "--keyframes",
+        s(&keyframes),
+        "--dist-dir",
+        s(&dist),
+        "--L1",
+        s(&other),
+        "--s",
+        "1",
+        "-o",
+        s(&idx2),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v2: serde_json::Value = serde_json::from_slice(&std::fs::read(&idx2).unwrap()).unwrap();
     assert!(v2["settings"]["match_params"].get("L1").is_none());
     assert_eq!(v2["settings"]["match_params"]["L2"]["level"], "L2");
     assert_eq!(v2["settings"]["s"], 1);
     // --min-child reaches the tree: no child below 5 members.
-    let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--min-leaf", "2", "--min-child", "5", "-o", s(&idx2)]);
+    let o = indextree(&[
+        "build",
+        "--motions",
+        s(&motions),
+        "--keyframes",
+        s(&keyframes),
+        "--dist-dir",
+        s(&dist),
+        "--min-leaf",
+        "2",
+        "--min-child",
+        "5",
+        "-o",
+        s(&idx2),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let t = indextree::IndexTree::load(&idx2).unwrap();
     assert_eq!(t.settings.build.min_child, 5);
     assert!(t.nodes.iter().skip(1).all(|n| n.members.len() >= 5));
     // A matrix whose sidecar names another level is refused.
-    let o = indextree(&["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "--L1", s(&dist.join("dist-L2.csv")), "-o", s(&idx2)]);
+    let o = indextree(&[
+        "build",
+        "--motions",
+        s(&motions),
+        "--keyframes",
+        s(&keyframes),
+        "--dist-dir",
+        s(&dist),
+        "--L1",
+        s(&dist.join("dist-L2.csv")),
+        "-o",
+        s(&idx2),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("dist-L2.csv.params.json") && err.contains("L1"), "{err}");
@@ -116,7 +173,17 @@ fn bad_inputs_exit_2_naming_the_file() {
     let (motions, keyframes, dist) = library(dir.path());
     let idx = dir.path().join("index.json");
     let run = |extra: &[&str]| {
-        let mut args = vec!["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(&dist), "-o", s(&idx)];
+        let mut args = vec![
+            "build",
+            "--motions",
+            s(&motions),
+            "--keyframes",
+            s(&keyframes),
+            "--dist-dir",
+            s(&dist),
+            "-o",
+            s(&idx),
+        ];
         args.extend_from_slice(extra);
         indextree(&args)
     };
@@ -168,7 +235,20 @@ fn bad_inputs_exit_2_naming_the_file() {
 fn help_explains_every_option() {
     let o = indextree(&["build", "--help"]);
     let text = String::from_utf8_lossy(&o.stdout);
-    for opt in ["--motions", "--keyframes", "--dist-dir", "--L1", "--body", "--s", "--k", "--min-leaf", "--min-child", "--merge-rule", "--alpha-max", "Example"] {
+    for opt in [
+        "--motions",
+        "--keyframes",
+        "--dist-dir",
+        "--L1",
+        "--body",
+        "--s",
+        "--k",
+        "--min-leaf",
+        "--min-child",
+        "--merge-rule",
+        "--alpha-max",
+        "Example",
+    ] {
         assert!(text.contains(opt), "{opt} missing: {text}");
     }
 }

@@ -15,7 +15,8 @@ fn bandai_namco_tree() {
     let n = lib.ids.len();
     assert_eq!(n, 174);
 
-    let tree = build(lib.ids.clone(), lib.labels.clone(), &lib.levels, Some(&lib.body), &BuildOptions::default()).unwrap();
+    let tree =
+        build(lib.ids.clone(), lib.labels.clone(), &lib.levels, Some(&lib.body), &BuildOptions::default()).unwrap();
     tree.check().unwrap();
     let root = &tree.nodes[0];
     assert_eq!(root.level, Some(Level::L1));

@@ -26,7 +26,8 @@ fn main() {
             files.push(p);
         }
     }
-    let motions: Vec<Motion> = files.iter().filter_map(|f| mocap_parse::parse_motion(f, &Default::default()).ok()).collect();
+    let motions: Vec<Motion> =
+        files.iter().filter_map(|f| mocap_parse::parse_motion(f, &Default::default()).ok()).collect();
     let frames: usize = motions.iter().map(|m| m.frames).sum();
     if motions.is_empty() {
         eprintln!("bench: no motions parsed (give folders of .bvh/.amc files)");

@@ -18,7 +18,8 @@ fn main() {
     for a in std::env::args().skip(1) {
         if a == "--synth" {
             let dir = std::env::temp_dir().join(format!("keyframe-sweep-{}", std::process::id()));
-            let clips = mocap_parse::synth::generate(&dir, &mocap_parse::synth::SynthOptions::default()).expect("synth");
+            let clips =
+                mocap_parse::synth::generate(&dir, &mocap_parse::synth::SynthOptions::default()).expect("synth");
             for c in clips.iter().filter(|c| c.index < 3 && matches!(c.class.name(), "walk" | "run")) {
                 files.push(dir.join(&c.file));
             }
@@ -44,10 +45,20 @@ fn main() {
             let threshold = Threshold::relative(factor, Scope::Motion);
             let a = extract(m, &KeyframeParams { method: Method::Ace, threshold, ..Default::default() }).unwrap();
             let c = extract(m, &KeyframeParams { method: Method::Ce, threshold, ..Default::default() }).unwrap();
-            for sel in [LevelSel::Level(motion_model::Level::L1), LevelSel::Level(motion_model::Level::L2), LevelSel::Level(motion_model::Level::L3), LevelSel::Body] {
+            for sel in [
+                LevelSel::Level(motion_model::Level::L1),
+                LevelSel::Level(motion_model::Level::L2),
+                LevelSel::Level(motion_model::Level::L3),
+                LevelSel::Body,
+            ] {
                 let rows = rows_for(m, sel, &w);
                 let (an, cn) = (a.get(sel).len(), c.get(sel).len());
-                let d = keyframe::distance_for_count(std::slice::from_ref(&rows), Method::Ce, Default::default(), an as f64);
+                let d = keyframe::distance_for_count(
+                    std::slice::from_ref(&rows),
+                    Method::Ce,
+                    Default::default(),
+                    an as f64,
+                );
                 let ce_eq = keyframe::ce_with(&rows, Default::default(), 1.0 / d).keyframes;
                 let secs = m.frames as f64 / m.fps;
                 println!(
@@ -90,7 +101,8 @@ fn summary(motions: &[Motion], w: &LevelWeights) {
     eprintln!("factor | CE kf/s | ACE kf/clip | ACE kf/s | ACE=1 share | ACE last kf ≤ 1.2 s | coverage ACE / CE-at-ACE-count");
     for factor in [1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0] {
         let threshold = Threshold::relative(factor, Scope::Motion);
-        let (mut ce_rate, mut ace_n, mut ace_rate, mut single, mut early, mut cov_a, mut cov_c) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut ce_rate, mut ace_n, mut ace_rate, mut single, mut early, mut cov_a, mut cov_c) =
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         for m in motions {
             let a = extract(m, &KeyframeParams { method: Method::Ace, threshold, ..Default::default() }).unwrap();
             let c = extract(m, &KeyframeParams { method: Method::Ce, threshold, ..Default::default() }).unwrap();
@@ -102,7 +114,12 @@ fn summary(motions: &[Motion], w: &LevelWeights) {
             single += (ak.len() == 1) as u8 as f64;
             early += (*ak.last().unwrap() as f64 / m.fps <= 1.2) as u8 as f64;
             let rows = rows_for(m, LevelSel::Body, w);
-            let d = keyframe::distance_for_count(std::slice::from_ref(&rows), Method::Ce, Default::default(), ak.len() as f64);
+            let d = keyframe::distance_for_count(
+                std::slice::from_ref(&rows),
+                Method::Ce,
+                Default::default(),
+                ak.len() as f64,
+            );
             let ce_eq = keyframe::ce_with(&rows, Default::default(), 1.0 / d).keyframes;
             cov_a += keyframe::coverage_error(&rows, ak);
             cov_c += keyframe::coverage_error(&rows, &ce_eq);

@@ -76,7 +76,10 @@ pub fn params_from(path: &Path) -> Result<KeyframeParams, RunError> {
 /// library-scope threshold measured) and each motion's record with its
 /// trace rows (empty unless a trace was asked for).
 #[allow(clippy::type_complexity)]
-pub fn run(request: KeyframeParams, job: &Job) -> Result<(KeyframeParams, Vec<(KeyframeRecord, Vec<TraceRow>)>), RunError> {
+pub fn run(
+    request: KeyframeParams,
+    job: &Job,
+) -> Result<(KeyframeParams, Vec<(KeyframeRecord, Vec<TraceRow>)>), RunError> {
     let mut params = request;
     params.check()?;
 
@@ -189,7 +192,8 @@ mod tests {
             threshold: Threshold::Relative { factor: 3.0, scope: Scope::Library, step_s: crate::DEFAULT_STEP_S },
             ..KeyframeParams::default()
         };
-        let job = Job { input: empty.clone(), output: dir.path().join("kf.jsonl"), trace: Some(dir.path().join("t.csv")) };
+        let job =
+            Job { input: empty.clone(), output: dir.path().join("kf.jsonl"), trace: Some(dir.path().join("t.csv")) };
         let e = run(lib_scope, &job).unwrap_err();
         assert!(e.to_string().ends_with("no motions to measure a library threshold on"), "{e}");
         assert_eq!(e.exit_code(), 2);

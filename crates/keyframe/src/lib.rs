@@ -138,7 +138,10 @@ pub mod cli;
 pub mod params;
 pub mod trace;
 
-pub use algo::{ace, ace_with, ce, ce_with, coverage_error, distance, lagged_steps, median_step, reconstruction_error, Ace, Ce, Similarity};
+pub use algo::{
+    ace, ace_with, ce, ce_with, coverage_error, distance, lagged_steps, median_step, reconstruction_error, Ace, Ce,
+    Similarity,
+};
 pub use params::{
     distance_for_count, level_set_rows, resolve, rows_for, step_lag, KeyframeParams, Method, Scope, Threshold,
     DEFAULT_STEP_S, DEFAULT_THRESHOLD,
@@ -186,11 +189,18 @@ pub fn extract(motion: &Motion, params: &KeyframeParams) -> Result<KeyframeRecor
 }
 
 /// [`extract`] plus the per-frame trace of every level and the body.
-pub fn extract_traced(motion: &Motion, params: &KeyframeParams) -> Result<(KeyframeRecord, Vec<TraceRow>), KeyframeError> {
+pub fn extract_traced(
+    motion: &Motion,
+    params: &KeyframeParams,
+) -> Result<(KeyframeRecord, Vec<TraceRow>), KeyframeError> {
     extract_inner(motion, params, true)
 }
 
-fn extract_inner(motion: &Motion, params: &KeyframeParams, trace: bool) -> Result<(KeyframeRecord, Vec<TraceRow>), KeyframeError> {
+fn extract_inner(
+    motion: &Motion,
+    params: &KeyframeParams,
+    trace: bool,
+) -> Result<(KeyframeRecord, Vec<TraceRow>), KeyframeError> {
     params.check()?;
     motion.validate().map_err(|msg| KeyframeError::Motion { id: motion.id.clone(), msg })?;
     let resolved = match params.threshold {
@@ -262,7 +272,13 @@ fn extract_inner(motion: &Motion, params: &KeyframeParams, trace: bool) -> Resul
     meta.insert("reconstruction_rms".to_string(), Value::Object(rms));
     meta.insert("coverage_rms".to_string(), Value::Object(cov));
     let params_value = serde_json::to_value(&resolved).map_err(|e| KeyframeError::Params(e.to_string()))?;
-    let record = KeyframeRecord { id: motion.id.clone(), method: resolved.method.name().into(), keyframes, params: params_value, meta };
+    let record = KeyframeRecord {
+        id: motion.id.clone(),
+        method: resolved.method.name().into(),
+        keyframes,
+        params: params_value,
+        meta,
+    };
     Ok((record, rows_trace))
 }
 

@@ -140,7 +140,10 @@ impl KeyframeParams {
         match self.threshold {
             // Finite only: JSON has no +∞, and the record must read back.
             Threshold::Sim { value } if !value.is_finite() || self.similarity.distance_of(value).is_none() => {
-                return bad(format!("similarity threshold {value} is not a similarity of the {:?} function", self.similarity));
+                return bad(format!(
+                    "similarity threshold {value} is not a similarity of the {:?} function",
+                    self.similarity
+                ));
             }
             Threshold::Distance { value } if !(value.is_finite() && value >= 0.0) => {
                 return bad(format!("distance threshold must be a finite number ≥ 0, got {value}"))
@@ -221,11 +224,9 @@ const BISECTIONS: usize = 24;
 pub fn distance_for_count(rows_set: &[Vec<Vec<f64>>], method: Method, sim: Similarity, target: f64) -> f64 {
     // Beyond the diameter of every motion nothing is new; the diameter is at
     // most twice the largest distance to the first frame.
-    let hi0 = rows_set
-        .iter()
-        .flat_map(|rows| rows.iter().map(move |r| algo::distance(r, &rows[0])))
-        .fold(0.0, f64::max)
-        * 2.0;
+    let hi0 =
+        rows_set.iter().flat_map(|rows| rows.iter().map(move |r| algo::distance(r, &rows[0]))).fold(0.0, f64::max)
+            * 2.0;
     let count = |d: f64| -> usize { rows_set.par_iter().map(|rows| run(rows, method, sim, d).len()).sum() };
     let mut best = (f64::INFINITY, hi0);
     let consider = |d: f64, n: usize, best: &mut (f64, f64)| {

@@ -8,7 +8,12 @@ use motion_model::{Level, LevelWeights};
 /// values; 3 per joint rotation vector).
 pub(crate) const DIMS: [usize; 5] = [6, 9, 15, 15, 6];
 
-pub(crate) fn motion_from(id: &str, fps: f64, frames: usize, mut value: impl FnMut(Level, usize, usize) -> f64) -> Motion {
+pub(crate) fn motion_from(
+    id: &str,
+    fps: f64,
+    frames: usize,
+    mut value: impl FnMut(Level, usize, usize) -> f64,
+) -> Motion {
     let mut features = BTreeMap::new();
     for l in Level::ALL {
         let rows = (0..frames).map(|f| (0..DIMS[l.index()]).map(|j| value(l, f, j)).collect()).collect();
@@ -40,7 +45,11 @@ pub(crate) fn cyclic(period: usize, cycles: usize) -> Motion {
     let mut rng = SplitMix64::new(42);
     let coef: Vec<Vec<[f64; 4]>> = DIMS
         .iter()
-        .map(|&d| (0..d).map(|_| [rng.range(0.2, 1.0), rng.range(0.0, 6.3), rng.range(0.0, 0.3), rng.range(0.0, 6.3)]).collect())
+        .map(|&d| {
+            (0..d)
+                .map(|_| [rng.range(0.2, 1.0), rng.range(0.0, 6.3), rng.range(0.0, 0.3), rng.range(0.0, 6.3)])
+                .collect()
+        })
         .collect();
     motion_from("cyclic", 30.0, period * cycles, |l, f, j| {
         let [a, p, b, q] = coef[l.index()][j];
@@ -122,7 +131,11 @@ fn single_frame_motion() {
 fn output_is_deterministic_and_params_reproduce_the_record() {
     let m = wander(3, 200);
     for method in [Method::Ace, Method::Ce] {
-        for threshold in [DEFAULT_THRESHOLD, Threshold::Rate { per_second: 5.0, scope: Scope::Motion }, Threshold::Sim { value: 3.0 }] {
+        for threshold in [
+            DEFAULT_THRESHOLD,
+            Threshold::Rate { per_second: 5.0, scope: Scope::Motion },
+            Threshold::Sim { value: 3.0 },
+        ] {
             let p = KeyframeParams { method, threshold, ..Default::default() };
             let a = extract(&m, &p).unwrap();
             let b = extract(&m, &p).unwrap();
@@ -161,7 +174,8 @@ fn library_scope_resolves_once_for_all() {
         assert_eq!(back, p);
     }
     // A rate over the library: total key-frames near rate × seconds.
-    let req = KeyframeParams { threshold: Threshold::Rate { per_second: 6.0, scope: Scope::Library }, ..Default::default() };
+    let req =
+        KeyframeParams { threshold: Threshold::Rate { per_second: 6.0, scope: Scope::Library }, ..Default::default() };
     let p = resolve(&req, &lib).unwrap();
     let total: usize = lib.iter().map(|m| extract(m, &p).unwrap().get(LevelSel::Body).len()).sum();
     let want = 6.0 * 4.0 * 120.0 / 30.0;
@@ -197,7 +211,11 @@ fn rate_hits_its_target_per_motion() {
     let m = wander(5, 300); // 10 s
     for method in [Method::Ace, Method::Ce] {
         for rate in [1.0, 4.0, 10.0] {
-            let p = KeyframeParams { method, threshold: Threshold::Rate { per_second: rate, scope: Scope::Motion }, ..Default::default() };
+            let p = KeyframeParams {
+                method,
+                threshold: Threshold::Rate { per_second: rate, scope: Scope::Motion },
+                ..Default::default()
+            };
             let rec = extract(&m, &p).unwrap();
             for sel in LevelSel::ALL {
                 let n = rec.get(sel).len() as f64;
@@ -249,7 +267,11 @@ fn bad_params_and_motions_are_errors_not_panics() {
         let p = KeyframeParams { threshold, ..Default::default() };
         assert!(matches!(extract(&m, &p), Err(KeyframeError::Params(_))), "{threshold:?}");
     }
-    let p = KeyframeParams { similarity: Similarity::NegExp, threshold: Threshold::Sim { value: 1.5 }, ..Default::default() };
+    let p = KeyframeParams {
+        similarity: Similarity::NegExp,
+        threshold: Threshold::Sim { value: 1.5 },
+        ..Default::default()
+    };
     assert!(extract(&m, &p).is_err());
     let mut bad = m.clone();
     bad.features.get_mut(&Level::L2).unwrap().pop();
@@ -293,7 +315,6 @@ fn trace_matches_the_record() {
     }
 }
 
-
 /// The paper's compactness claim (§6.1) is not a theorem: running-mean
 /// centroids (Eq. 5) move away from the frame that founded them, so the
 /// same pose one cycle later can be farther than D from every centroid.
@@ -334,7 +355,10 @@ fn relative_threshold_does_not_depend_on_the_frame_rate() {
     };
     let (d30, d120) = (d(&m30, &p), d(&m120, &p));
     assert!((d120 / d30 - 1.0).abs() < 0.1, "{d30} vs {d120}");
-    let frame_step = KeyframeParams { threshold: Threshold::Relative { factor: 3.0, scope: Scope::Motion, step_s: 1.0 / 120.0 }, ..p.clone() };
+    let frame_step = KeyframeParams {
+        threshold: Threshold::Relative { factor: 3.0, scope: Scope::Motion, step_s: 1.0 / 120.0 },
+        ..p.clone()
+    };
     let ratio = d(&m120, &frame_step) / d30;
     assert!((ratio - 0.25).abs() < 0.03, "{ratio}");
     assert_eq!(step_lag(1.0 / 30.0, 120.0), 4);
@@ -367,7 +391,9 @@ fn level_sets_weigh_levels_like_the_body() {
     let set = level_set_rows(&m, &[Level::L2, Level::L3], &w);
     let (l2, l3) = (m.level(Level::L2), m.level(Level::L3));
     for f in 1..30 {
-        let want = (w.get(Level::L2) * distance(&l2[f], &l2[0]).powi(2) + w.get(Level::L3) * distance(&l3[f], &l3[0]).powi(2)).sqrt();
+        let want = (w.get(Level::L2) * distance(&l2[f], &l2[0]).powi(2)
+            + w.get(Level::L3) * distance(&l3[f], &l3[0]).powi(2))
+        .sqrt();
         assert!((distance(&set[f], &set[0]) - want).abs() < 1e-12);
     }
     // ACE runs on a level set like on any rows.

@@ -25,7 +25,15 @@ fn wander(id: &str, seed: u64, frames: usize) -> Motion {
         }
         features.insert(l, rows);
     }
-    Motion { id: id.into(), label: Some("wander".into()), fps: 30.0, frames, features, source: None, meta: BTreeMap::new() }
+    Motion {
+        id: id.into(),
+        label: Some("wander".into()),
+        fps: 30.0,
+        frames,
+        features,
+        source: None,
+        meta: BTreeMap::new(),
+    }
 }
 
 fn write_motions(path: &Path, motions: &[Motion]) {
@@ -238,7 +246,20 @@ fn help_explains_every_option_with_an_example() {
     let o = run(&["--help"], &[]);
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
-    for opt in ["--method", "--sim", "--distance", "--relative", "--step", "--rate", "--scope", "--similarity", "--weights", "--params-from", "--trace", "--output"] {
+    for opt in [
+        "--method",
+        "--sim",
+        "--distance",
+        "--relative",
+        "--step",
+        "--rate",
+        "--scope",
+        "--similarity",
+        "--weights",
+        "--params-from",
+        "--trace",
+        "--output",
+    ] {
         assert!(text.contains(opt), "{opt}");
     }
     assert!(text.matches("Example").count() >= 12, "{text}");

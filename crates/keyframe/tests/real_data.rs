@@ -3,7 +3,10 @@
 //!
 //! `MOCAP_DATA=/work/shared/data cargo test -p keyframe --test real_data -- --nocapture`
 
-use keyframe::{ce_with, coverage_error, distance_for_count, extract, reconstruction_error, rows_for, KeyframeParams, Method, Similarity};
+use keyframe::{
+    ce_with, coverage_error, distance_for_count, extract, reconstruction_error, rows_for, KeyframeParams, Method,
+    Similarity,
+};
 use motion_model::{LevelSel, LevelWeights, Motion};
 use std::path::Path;
 
@@ -96,10 +99,21 @@ fn reconstruction_error_at_equal_keyframe_count() {
         // scan of 400 thresholds.
         let hi = 2.0 * rows.iter().map(|r| keyframe::distance(r, &rows[0])).fold(0.0, f64::max);
         let brute = (0..=400)
-            .map(|i| ce_with(&rows, Similarity::Reciprocal, 1.0 / (hi * i as f64 / 400.0)).keyframes.len().abs_diff(akf.len()))
+            .map(|i| {
+                ce_with(&rows, Similarity::Reciprocal, 1.0 / (hi * i as f64 / 400.0))
+                    .keyframes
+                    .len()
+                    .abs_diff(akf.len())
+            })
             .min()
             .unwrap();
-        assert!(ckf.len().abs_diff(akf.len()) <= brute, "{}: CE count {} vs ACE {}, brute gap {brute}", m.id, ckf.len(), akf.len());
+        assert!(
+            ckf.len().abs_diff(akf.len()) <= brute,
+            "{}: CE count {} vs ACE {}, brute gap {brute}",
+            m.id,
+            ckf.len(),
+            akf.len()
+        );
         // The record carries the same figure.
         assert_eq!(a.meta["reconstruction_rms"]["body"].as_f64().unwrap(), ea);
         if akf.len() > 1 {

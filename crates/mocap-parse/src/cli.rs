@@ -105,12 +105,7 @@ pub fn run_motions(job: &MotionsJob) -> Result<Vec<String>, ParseError> {
     let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
     for (i, m) in motions.iter().enumerate() {
         if let Some(first) = seen.insert(&m.id, i) {
-            warnings.push(format!(
-                "{} and {} share the id '{}'",
-                files[first].display(),
-                files[i].display(),
-                m.id
-            ));
+            warnings.push(format!("{} and {} share the id '{}'", files[first].display(), files[i].display(), m.id));
         }
     }
     if let (Some(labels), Some(lpath)) = (&labels, &job.labels) {

@@ -324,13 +324,13 @@ fn rest_frame(skel: &Skeleton, map: &Resolved, c: usize, a_p: DQuat, axis: Ax, m
     let kids: Vec<usize> = skel.children(s).collect();
     let tip = match TIP[c] {
         Some(t) => rel(s, map.source[t]),
-        None if !kids.is_empty() => Some(kids.iter().map(|&k| skel.joints[k].offset).sum::<DVec3>() / kids.len() as f64),
+        None if !kids.is_empty() => {
+            Some(kids.iter().map(|&k| skel.joints[k].offset).sum::<DVec3>() / kids.len() as f64)
+        }
         None => None,
     };
     let parent_src = map.source[PARENT[c].expect("non-root")];
-    let bone = tip
-        .filter(|b| b.length() > min_bone)
-        .or_else(|| rel(parent_src, s).filter(|b| b.length() > min_bone));
+    let bone = tip.filter(|b| b.length() > min_bone).or_else(|| rel(parent_src, s).filter(|b| b.length() > min_bone));
     let (e, sign) = match axis {
         Ax::X(g) => (DVec3::X, g),
         Ax::Y(g) => (DVec3::Y, g),
@@ -406,8 +406,7 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
     let pos_all = |f: usize, j: usize| to_y_up * fk.world_pos[f * nj + j];
     let rot_all = |f: usize, j: usize| to_y_up * fk.world_rot[f * nj + j];
 
-    let canon_pos: Vec<[DVec3; 16]> =
-        (0..n).map(|f| std::array::from_fn(|c| pos_all(f, map.source[c]))).collect();
+    let canon_pos: Vec<[DVec3; 16]> = (0..n).map(|f| std::array::from_fn(|c| pos_all(f, map.source[c]))).collect();
     let body_size = leg_length(&canon_pos);
     if !(body_size.is_finite() && body_size > 0.0) {
         return Err(ParseError::invalid(
@@ -424,9 +423,9 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
         let p = canon_pos[f][c];
         let tip = match TIP[c] {
             Some(t) => Some(canon_pos[f][t]),
-            None if !children[c].is_empty() => Some(
-                children[c].iter().map(|&k| pos_all(f, k)).sum::<DVec3>() / children[c].len() as f64,
-            ),
+            None if !children[c].is_empty() => {
+                Some(children[c].iter().map(|&k| pos_all(f, k)).sum::<DVec3>() / children[c].len() as f64)
+            }
             None => None,
         };
         if let Some(t) = tip {
@@ -466,7 +465,11 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
         let ok = k.is_some()
             && v.length() > min_bone
             && (pose_like || (mean.length() > 0.0 && v.angle_between(mean) < FRAC_PI_4));
-        if ok { v } else { DVec3::ZERO }
+        if ok {
+            v
+        } else {
+            DVec3::ZERO
+        }
     };
     // A direction in frame f with its weight (hinges: sin² of the bend).
     let dir = |f: usize, c: usize, d: Dir| -> Option<(DVec3, f64)> {
@@ -575,18 +578,18 @@ pub fn analyse(clip: &Clip, fk: &Fk, map: &Resolved, up: Option<UpAxis>, path: &
     let mut features = BTreeMap::new();
     features.insert(Level::L1, l1);
     for level in &Level::ALL[1..] {
-        let joints: Vec<usize> =
-            (0..16).filter(|&c| CANON_JOINTS[c].level == *level).collect();
-        let rows = (0..n)
-            .map(|f| joints.iter().flat_map(|&c| tracks[c][f].to_array()).collect())
-            .collect();
+        let joints: Vec<usize> = (0..16).filter(|&c| CANON_JOINTS[c].level == *level).collect();
+        let rows = (0..n).map(|f| joints.iter().flat_map(|&c| tracks[c][f].to_array()).collect()).collect();
         features.insert(*level, rows);
     }
     if let Some((level, f)) = features
         .iter()
         .find_map(|(l, rows)| rows.iter().position(|r| r.iter().any(|v| !v.is_finite())).map(|f| (*l, f)))
     {
-        return Err(ParseError::invalid(path, format!("{level} features of frame {f} are not finite (degenerate pose?)")));
+        return Err(ParseError::invalid(
+            path,
+            format!("{level} features of frame {f} are not finite (degenerate pose?)"),
+        ));
     }
     Ok(Analysis { fps: clip.fps, frames: n, up, body_size, canon_pos, features, frame_fix })
 }
@@ -719,11 +722,8 @@ pub fn to_motion(path: &Path, skel: &Skeleton, map: &Resolved, a: Analysis) -> M
     meta.insert("body_size".to_string(), Value::from(a.body_size));
     meta.insert("up".to_string(), Value::from(a.up.to_string()));
     meta.insert("skeleton".to_string(), Value::from(map.table.clone()));
-    let mapping: serde_json::Map<String, Value> = CANON_JOINTS
-        .iter()
-        .zip(map.names(skel))
-        .map(|(c, s)| (c.name.to_string(), Value::from(s)))
-        .collect();
+    let mapping: serde_json::Map<String, Value> =
+        CANON_JOINTS.iter().zip(map.names(skel)).map(|(c, s)| (c.name.to_string(), Value::from(s))).collect();
     meta.insert("mapping".to_string(), Value::Object(mapping));
     Motion {
         id,
@@ -759,7 +759,10 @@ pub fn read_labels(path: &Path) -> Result<BTreeMap<String, String>, ParseError> 
         return Err(ParseError::syntax(
             path,
             1,
-            format!("labels header must contain 'file' and 'label' columns, got '{}'", header.iter().collect::<Vec<_>>().join(",")),
+            format!(
+                "labels header must contain 'file' and 'label' columns, got '{}'",
+                header.iter().collect::<Vec<_>>().join(",")
+            ),
         ));
     };
     let mut out = BTreeMap::new();
@@ -910,7 +913,8 @@ mod tests {
                     // Knees bend one way only, as real knees do.
                     (DQuat::from_rotation_x(0.5 + 0.4 * ph.sin()), joint.offset)
                 } else {
-                    let r = DQuat::from_euler(glam::EulerRot::ZXY, 0.2 * ph.sin(), 0.4 * ph.cos(), 0.15 * (ph * 1.3).sin());
+                    let r =
+                        DQuat::from_euler(glam::EulerRot::ZXY, 0.2 * ph.sin(), 0.4 * ph.cos(), 0.15 * (ph * 1.3).sin());
                     (r, joint.offset)
                 };
                 local_rot.push(r);
@@ -1119,8 +1123,8 @@ mod tests {
             let joints: Vec<usize> = (0..16).filter(|&c| CANON_JOINTS[c].level == l).collect();
             for (ra, rb) in a.features[&l].iter().zip(&b.features[&l]) {
                 for (k, (x, y)) in ra.iter().zip(rb).enumerate() {
-                    let rest_part = l != Level::L1
-                        && RECIPES[joints[k / 3]].secondary.first().map(|d| d.0) == Some(Dir::Rest);
+                    let rest_part =
+                        l != Level::L1 && RECIPES[joints[k / 3]].secondary.first().map(|d| d.0) == Some(Dir::Rest);
                     if !rest_part {
                         worst = worst.max((x - y).abs());
                     }

@@ -78,9 +78,13 @@ impl Mapping {
         for (k, v) in obj {
             if motion_model::canon::joint_index(k).is_none() {
                 let names: Vec<&str> = CANON_JOINTS.iter().map(|j| j.name).collect();
-                return Err((line_of(text, k), format!("unknown canonical joint '{k}' (expected one of {})", names.join(", "))));
+                return Err((
+                    line_of(text, k),
+                    format!("unknown canonical joint '{k}' (expected one of {})", names.join(", ")),
+                ));
             }
-            let s = v.as_str().ok_or((line_of(text, k), format!("'{k}' must map to a source joint name (a string)")))?;
+            let s =
+                v.as_str().ok_or((line_of(text, k), format!("'{k}' must map to a source joint name (a string)")))?;
             map.insert(k.clone(), s.to_string());
         }
         Ok(Mapping(map))
@@ -258,9 +262,7 @@ pub fn strip_namespace(name: &str) -> &str {
 /// Index of the first joint whose prefix-stripped name equals `want`, any
 /// ASCII case. End sites never match: they have no rotation of their own.
 fn find(skel: &Skeleton, want: &str) -> Option<usize> {
-    skel.joints
-        .iter()
-        .position(|j| !j.end_site && strip_namespace(&j.name).eq_ignore_ascii_case(want))
+    skel.joints.iter().position(|j| !j.end_site && strip_namespace(&j.name).eq_ignore_ascii_case(want))
 }
 
 fn first_candidate(skel: &Skeleton, cands: &[&str]) -> Option<usize> {
@@ -308,9 +310,9 @@ pub fn resolve(skel: &Skeleton, user: Option<&Mapping>, path: &Path) -> Result<R
         Some(s)
     };
     let own = TABLES.iter().find(|t| fill([None; 16], t).is_some());
-    let whole = own.map(|t| (t.name, fill(source, t).expect("a full table fills any subset"))).or_else(|| {
-        TABLES.iter().find_map(|t| Some((t.name, fill(source, t)?)))
-    });
+    let whole = own
+        .map(|t| (t.name, fill(source, t).expect("a full table fills any subset")))
+        .or_else(|| TABLES.iter().find_map(|t| Some((t.name, fill(source, t)?))));
     let (table, filled) = match whole {
         Some((name, s)) => (name.to_string(), s),
         None => {

@@ -633,7 +633,8 @@ fn body_to_local(b: &Body) -> [DQuat; NJ] {
     // yaw: the hips take back the pelvis tilt and roll, as a stance leg
     // does (otherwise a pelvis roll of 3° would swing the feet sideways).
     let upright = (rx(tilt) * rz(b.pelvis[2])).inverse();
-    for (k, (up, leg, foot, toe)) in [(LUPLEG, LLEG, LFOOT, LTOE), (RUPLEG, RLEG, RFOOT, RTOE)].into_iter().enumerate() {
+    for (k, (up, leg, foot, toe)) in [(LUPLEG, LLEG, LFOOT, LTOE), (RUPLEG, RLEG, RFOOT, RTOE)].into_iter().enumerate()
+    {
         let l = &b.legs[k];
         let s = if k == 0 { 1.0 } else { -1.0 };
         q[up] = upright * rx(-l.flex) * rz(s * l.abd) * ry(s * l.rot);
@@ -796,8 +797,8 @@ fn gait_body(c: &SynthClip, g: &Gait, p: f64) -> Body {
         let swing = q.cos().max(0.0).powf(1.5);
         let l = &mut b.legs[k];
         l.flex = g.hip_off + g.hip_amp * thigh(q);
-        l.knee = g.knee_stance + g.knee_swing * (q - 0.35).cos().max(0.0).powf(1.5)
-            + 10.0 * bump(q, PI / 2.0 + 0.5, 0.35);
+        l.knee =
+            g.knee_stance + g.knee_swing * (q - 0.35).cos().max(0.0).powf(1.5) + 10.0 * bump(q, PI / 2.0 + 0.5, 0.35);
         l.ankle = g.push * bump(q, 1.5 * PI - 0.25, 0.35) - 10.0 * bump(q, PI / 2.0, 0.35) - 5.0 * swing;
         l.toe = 0.8 * g.push * bump(q, 1.5 * PI - 0.3, 0.3);
         l.abd = 3.0;
@@ -917,14 +918,7 @@ fn fk(q: &[DQuat; NJ], root_pos: DVec3, scale: f64) -> ([DVec3; NJ], [DQuat; NJ]
 /// Heel, ball and toe tip of both feet.
 fn foot_points(pos: &[DVec3; NJ], rot: &[DQuat; NJ], scale: f64) -> [DVec3; 6] {
     let heel = DVec3::from(HEEL) * scale;
-    [
-        pos[LFOOT] + rot[LFOOT] * heel,
-        pos[LTOE],
-        pos[LTOE + 1],
-        pos[RFOOT] + rot[RFOOT] * heel,
-        pos[RTOE],
-        pos[RTOE + 1],
-    ]
+    [pos[LFOOT] + rot[LFOOT] * heel, pos[LTOE], pos[LTOE + 1], pos[RFOOT] + rot[RFOOT] * heel, pos[RTOE], pos[RTOE + 1]]
 }
 
 /// The clip's frames as (root position, local rotations with the root's
@@ -997,7 +991,8 @@ fn place_roots(c: &SynthClip, gain: f64) -> Vec<(DVec3, [DQuat; NJ])> {
                         // body, in the direction of travel) touching the
                         // floor is landing, not yet carrying the body.
                         let back_speed = -(moved.x * travel[0] + moved.z * travel[1]) * c.fps;
-                        let w = (1.0 - smooth(low - lowest_all + lift_before, 0.5, 3.0)) * smooth(back_speed, 0.0, 15.0);
+                        let w =
+                            (1.0 - smooth(low - lowest_all + lift_before, 0.5, 3.0)) * smooth(back_speed, 0.0, 15.0);
                         lock -= moved * w;
                         weight += w;
                     }
@@ -1129,7 +1124,13 @@ fn plan_frames(c: &SynthClip, gain: f64) -> Vec<Frame> {
                 } else {
                     0.0
                 };
-                out.push(Frame { body: b, heading: c.heading_deg + drift(t), root_xz: start, pin: Pin::Feet(at), lift });
+                out.push(Frame {
+                    body: b,
+                    heading: c.heading_deg + drift(t),
+                    root_xz: start,
+                    pin: Pin::Feet(at),
+                    lift,
+                });
             }
         }
         SynthClass::Squat => {
@@ -1151,7 +1152,13 @@ fn plan_frames(c: &SynthClip, gain: f64) -> Vec<Frame> {
                         a.elbow = 12.0 + 60.0 * d;
                     }
                 }
-                out.push(Frame { body: b, heading: c.heading_deg + drift(t), root_xz: start, pin: Pin::Feet(start), lift: 0.0 });
+                out.push(Frame {
+                    body: b,
+                    heading: c.heading_deg + drift(t),
+                    root_xz: start,
+                    pin: Pin::Feet(start),
+                    lift: 0.0,
+                });
             }
         }
         SynthClass::Wave => {
@@ -1187,7 +1194,13 @@ fn plan_frames(c: &SynthClip, gain: f64) -> Vec<Frame> {
                 b.trunk[1] = 3.0 * away * raise + 1.5 * sway;
                 b.pelvis[2] = 1.5 * sway;
                 b.head[2] = -8.0 * away * raise;
-                out.push(Frame { body: b, heading: c.heading_deg + drift(t), root_xz: start, pin: Pin::Feet(start), lift: 0.0 });
+                out.push(Frame {
+                    body: b,
+                    heading: c.heading_deg + drift(t),
+                    root_xz: start,
+                    pin: Pin::Feet(start),
+                    lift: 0.0,
+                });
             }
         }
         SynthClass::Kick => {
@@ -1319,7 +1332,10 @@ pub struct SynthFrame {
 pub fn clip_frames(clip: &SynthClip) -> Vec<SynthFrame> {
     animate(clip)
         .into_iter()
-        .map(|(root_pos, q)| SynthFrame { root_pos, rotations: (0..NJ).filter(|&j| !is_end(j)).map(|j| q[j]).collect() })
+        .map(|(root_pos, q)| SynthFrame {
+            root_pos,
+            rotations: (0..NJ).filter(|&j| !is_end(j)).map(|j| q[j]).collect(),
+        })
         .collect()
 }
 
@@ -1381,7 +1397,11 @@ pub fn generate(dir: &Path, opts: &SynthOptions) -> io::Result<Vec<SynthClip>> {
 /// with fewer clips holds exactly what `labels.csv` lists (a pipeline that
 /// reads every BVH in the folder would otherwise pick up stale clips);
 /// nothing else in the folder is touched.
-pub fn generate_with(dir: &Path, opts: &SynthOptions, mut on_clip: impl FnMut(&SynthClip)) -> io::Result<Vec<SynthClip>> {
+pub fn generate_with(
+    dir: &Path,
+    opts: &SynthOptions,
+    mut on_clip: impl FnMut(&SynthClip),
+) -> io::Result<Vec<SynthClip>> {
     let clips = plan(opts)?;
     std::fs::create_dir_all(dir).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
     let to_io = |e: motion_model::Error| io::Error::other(e.to_string());
@@ -1403,7 +1423,8 @@ pub fn generate_with(dir: &Path, opts: &SynthOptions, mut on_clip: impl FnMut(&S
         let entry = entry?;
         let name = entry.file_name();
         let Some(name) = name.to_str() else { continue };
-        if name.starts_with("synth_") && name.ends_with(".bvh") && !ours.contains(name) && entry.file_type()?.is_file() {
+        if name.starts_with("synth_") && name.ends_with(".bvh") && !ours.contains(name) && entry.file_type()?.is_file()
+        {
             std::fs::remove_file(entry.path())
                 .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", entry.path().display())))?;
         }
@@ -1422,9 +1443,8 @@ mod tests {
     #[test]
     fn euler_round_trips_including_gimbal_lock() {
         let mut r = SplitMix64::new(5);
-        let mut cases: Vec<DQuat> = (0..2000)
-            .map(|_| DQuat::from_xyzw(r.normal(), r.normal(), r.normal(), r.normal()).normalize())
-            .collect();
+        let mut cases: Vec<DQuat> =
+            (0..2000).map(|_| DQuat::from_xyzw(r.normal(), r.normal(), r.normal(), r.normal()).normalize()).collect();
         cases.push(euler_quat([0.3, PI / 2.0, -0.2]));
         cases.push(euler_quat([0.3, -PI / 2.0, 1.2]));
         cases.push(ry(180.0));

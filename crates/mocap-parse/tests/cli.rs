@@ -209,7 +209,12 @@ fn unmapped_joints_are_exit_2_and_a_mapping_file_fixes_them() {
     let d = tempfile::tempdir().unwrap();
     let clip = d.path().join("odd.bvh");
     // No right arm at all, and the chest is called "Torso".
-    write_bvh(&clip, &skeleton(&[("Spine1", "Torso")], &["RightShoulder", "RightArm", "RightForeArm", "RightHand"]), 10, 0.0);
+    write_bvh(
+        &clip,
+        &skeleton(&[("Spine1", "Torso")], &["RightShoulder", "RightArm", "RightForeArm", "RightHand"]),
+        10,
+        0.0,
+    );
     let out = d.path().join("m.jsonl");
     let o = run(&["-o", out.to_str().unwrap(), clip.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
@@ -221,8 +226,11 @@ fn unmapped_joints_are_exit_2_and_a_mapping_file_fixes_them() {
     assert!(!out.exists());
 
     let map = d.path().join("map.json");
-    std::fs::write(&map, r#"{"Chest": "Torso", "RShoulder": "LeftArm", "RElbow": "LeftForeArm", "RWrist": "LeftHand"}"#)
-        .unwrap();
+    std::fs::write(
+        &map,
+        r#"{"Chest": "Torso", "RShoulder": "LeftArm", "RElbow": "LeftForeArm", "RWrist": "LeftHand"}"#,
+    )
+    .unwrap();
     let o = run(&["--mapping", map.to_str().unwrap(), "-o", out.to_str().unwrap(), clip.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let m = &lines(&out)[0];

@@ -51,7 +51,11 @@ fn synthetic_gaits_move_at_their_planned_speed_and_turns_at_their_rate() {
             }
             SynthClass::Turn => {
                 let want = c.turn_rate_deg.to_radians();
-                assert!((yaw_rate - want).abs() < 0.15 * want.abs() + 0.05, "{}: yaw rate {yaw_rate:.3} vs {want:.3}", c.file);
+                assert!(
+                    (yaw_rate - want).abs() < 0.15 * want.abs() + 0.05,
+                    "{}: yaw rate {yaw_rate:.3} vs {want:.3}",
+                    c.file
+                );
             }
             _ => unreachable!(),
         }

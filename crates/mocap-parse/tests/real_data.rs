@@ -210,7 +210,10 @@ fn frame_fix_spread(files: &[PathBuf]) -> [f64; 16] {
         .collect();
     std::array::from_fn(|c| {
         let r = fixes[0][c];
-        let sum = fixes.iter().map(|f| if f[c].dot(r) < 0.0 { -f[c] } else { f[c] }).fold(glam::DVec4::ZERO, |s, q| s + glam::DVec4::from(q));
+        let sum = fixes
+            .iter()
+            .map(|f| if f[c].dot(r) < 0.0 { -f[c] } else { f[c] })
+            .fold(glam::DVec4::ZERO, |s, q| s + glam::DVec4::from(q));
         let mean = DQuat::from_vec4(sum.normalize());
         fixes.iter().map(|f| f[c].angle_between(mean).to_degrees()).fold(0.0, f64::max)
     })
@@ -269,7 +272,8 @@ fn rotation_tracks_are_continuous_wherever_the_data_is() {
                 let rows = &a.features[l];
                 for f in 1..clip.frames {
                     for (k, &c) in joints.iter().enumerate() {
-                        let p = motion_model::canon::joint_index(motion_model::CANON_JOINTS[c].parent.unwrap()).unwrap();
+                        let p =
+                            motion_model::canon::joint_index(motion_model::CANON_JOINTS[c].parent.unwrap()).unwrap();
                         let step = |j: usize| fk.rot(f, map.source[j]).angle_between(fk.rot(f - 1, map.source[j]));
                         let delta = step(c) + step(p);
                         let v = |r: &[f64]| DVec3::new(r[3 * k], r[3 * k + 1], r[3 * k + 2]);
@@ -283,7 +287,8 @@ fn rotation_tracks_are_continuous_wherever_the_data_is() {
                         let gain = if theta < 1e-6 { 1.0 } else { (theta / 2.0) / (theta / 2.0).sin() };
                         let ratio = (a1 - a0).length() / (gain * delta + 1e-6);
                         if ratio > worst.0 {
-                            worst = (ratio, format!("{} frame {f} {}", path.display(), motion_model::CANON_JOINTS[c].name));
+                            worst =
+                                (ratio, format!("{} frame {f} {}", path.display(), motion_model::CANON_JOINTS[c].name));
                         }
                     }
                 }
@@ -300,7 +305,9 @@ fn rotation_tracks_are_continuous_wherever_the_data_is() {
 fn real_clips_with_other_joint_axes_give_the_same_features() {
     let Some(data) = data_dir() else { return };
     let mut rng = motion_model::rng::SplitMix64::new(5);
-    for rel in ["bandai-namco-1/dataset-1_walk_normal_001.bvh", "cmu-asf-amc/02_01.amc", "bvh-zoo/xia_neutral_01_000.bvh"] {
+    for rel in
+        ["bandai-namco-1/dataset-1_walk_normal_001.bvh", "cmu-asf-amc/02_01.amc", "bvh-zoo/xia_neutral_01_000.bvh"]
+    {
         let path = data.join(rel);
         let clip = read_clip(&path, None, None).unwrap();
         let a = features_of(&clip, &path);

@@ -36,13 +36,23 @@ fn read(text: &str, file: &str) -> Bvh {
         match toks[i] {
             "ROOT" | "JOINT" => {
                 assert_eq!(toks[i] == "ROOT", joints.is_empty(), "{file}: ROOT first and once");
-                joints.push(Joint { name: toks[i + 1].into(), parent: stack.last().copied(), offset: [0.0; 3], channels: vec![] });
+                joints.push(Joint {
+                    name: toks[i + 1].into(),
+                    parent: stack.last().copied(),
+                    offset: [0.0; 3],
+                    channels: vec![],
+                });
                 i += 2;
             }
             "End" => {
                 assert_eq!(toks[i + 1], "Site");
                 let p = *stack.last().unwrap();
-                joints.push(Joint { name: format!("{}_End", joints[p].name), parent: Some(p), offset: [0.0; 3], channels: vec![] });
+                joints.push(Joint {
+                    name: format!("{}_End", joints[p].name),
+                    parent: Some(p),
+                    offset: [0.0; 3],
+                    channels: vec![],
+                });
                 i += 2;
             }
             "{" => {
@@ -184,10 +194,11 @@ struct Measured {
 
 fn measure(b: &Bvh) -> Measured {
     let p = fk(b);
-    let feet: Vec<usize> = ["LeftFoot", "LeftToeBase", "LeftToeBase_End", "RightFoot", "RightToeBase", "RightToeBase_End"]
-        .iter()
-        .map(|n| idx(b, n))
-        .collect();
+    let feet: Vec<usize> =
+        ["LeftFoot", "LeftToeBase", "LeftToeBase_End", "RightFoot", "RightToeBase", "RightToeBase_End"]
+            .iter()
+            .map(|n| idx(b, n))
+            .collect();
     let (lh, rh, root) = (idx(b, "LeftUpLeg"), idx(b, "RightUpLeg"), 0);
     let size = (norm(b.joints[idx(b, "LeftLeg")].offset) + norm(b.joints[idx(b, "LeftFoot")].offset)) / 83.0;
     let lowest: Vec<f64> = p.iter().map(|f| feet.iter().map(|&j| f[j][1]).fold(f64::INFINITY, f64::min)).collect();
@@ -229,16 +240,23 @@ fn measure(b: &Bvh) -> Measured {
         max_step_deg: max_step,
         root_min: p.iter().map(|f| f[root][1]).fold(f64::INFINITY, f64::min),
         root_rest: 99.0 * size,
-        hand_over_head: p.iter().map(|f| hands.iter().map(|&h| f[h][1] - f[head][1]).fold(f64::MIN, f64::max)).fold(f64::MIN, f64::max),
+        hand_over_head: p
+            .iter()
+            .map(|f| hands.iter().map(|&h| f[h][1] - f[head][1]).fold(f64::MIN, f64::max))
+            .fold(f64::MIN, f64::max),
         ankle_max: p.iter().map(|f| ankles.iter().map(|&a| f[a][1]).fold(f64::MIN, f64::max)).fold(f64::MIN, f64::max),
     }
 }
 
 fn library() -> Vec<(SynthClip, String)> {
-    synth::plan(&SynthOptions::default()).unwrap().into_iter().map(|c| {
-        let t = synth::clip_bvh_text(&c);
-        (c, t)
-    }).collect()
+    synth::plan(&SynthOptions::default())
+        .unwrap()
+        .into_iter()
+        .map(|c| {
+            let t = synth::clip_bvh_text(&c);
+            (c, t)
+        })
+        .collect()
 }
 
 fn tmp(name: &str) -> tempfile::TempDir {
@@ -325,11 +343,44 @@ fn styles_vary_within_classes() {
 #[test]
 fn bvh_is_well_formed_with_the_cmu_hierarchy() {
     let cmu = [
-        "Hips", "LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "LeftToeBase_End", "RHipJoint",
-        "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase", "RightToeBase_End", "LowerBack", "Spine", "Spine1",
-        "Neck", "Neck1", "Head", "Head_End", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "LeftFingerBase",
-        "LeftHandIndex1", "LeftHandIndex1_End", "LThumb", "LThumb_End", "RightShoulder", "RightArm", "RightForeArm",
-        "RightHand", "RightFingerBase", "RightHandIndex1", "RightHandIndex1_End", "RThumb", "RThumb_End",
+        "Hips",
+        "LHipJoint",
+        "LeftUpLeg",
+        "LeftLeg",
+        "LeftFoot",
+        "LeftToeBase",
+        "LeftToeBase_End",
+        "RHipJoint",
+        "RightUpLeg",
+        "RightLeg",
+        "RightFoot",
+        "RightToeBase",
+        "RightToeBase_End",
+        "LowerBack",
+        "Spine",
+        "Spine1",
+        "Neck",
+        "Neck1",
+        "Head",
+        "Head_End",
+        "LeftShoulder",
+        "LeftArm",
+        "LeftForeArm",
+        "LeftHand",
+        "LeftFingerBase",
+        "LeftHandIndex1",
+        "LeftHandIndex1_End",
+        "LThumb",
+        "LThumb_End",
+        "RightShoulder",
+        "RightArm",
+        "RightForeArm",
+        "RightHand",
+        "RightFingerBase",
+        "RightHandIndex1",
+        "RightHandIndex1_End",
+        "RThumb",
+        "RThumb_End",
     ];
     for (clip, text) in library() {
         let b = read(&text, &clip.file);
@@ -495,7 +546,9 @@ fn standing_classes_show_their_action() {
             SynthClass::Squat => {
                 assert!(m.root_min < 0.8 * m.root_rest, "{}: hips down to {} of {}", clip.file, m.root_min, m.root_rest)
             }
-            SynthClass::Wave => assert!(m.hand_over_head > 0.0, "{}: hand {} cm over the head", clip.file, m.hand_over_head),
+            SynthClass::Wave => {
+                assert!(m.hand_over_head > 0.0, "{}: hand {} cm over the head", clip.file, m.hand_over_head)
+            }
             SynthClass::Kick => assert!(m.ankle_max > 45.0 * m.size, "{}: ankle up to {}", clip.file, m.ankle_max),
             SynthClass::Walk => {
                 assert!(m.hand_over_head < -20.0, "{}: hand {}", clip.file, m.hand_over_head);
@@ -541,8 +594,8 @@ fn every_clip_parses_and_maps_with_features_that_fit_the_class() {
     let opts = mocap_parse::ParseOptions::default();
     let mut mean_fwd: BTreeMap<SynthClass, Vec<f64>> = BTreeMap::new();
     for c in &clips {
-        let m = mocap_parse::parse_motion(&dir.path().join(&c.file), &opts)
-            .unwrap_or_else(|e| panic!("{}: {e}", c.file));
+        let m =
+            mocap_parse::parse_motion(&dir.path().join(&c.file), &opts).unwrap_or_else(|e| panic!("{}: {e}", c.file));
         assert_eq!(m.id, c.file);
         assert_eq!(m.frames, c.frames);
         assert!((m.fps - c.fps).abs() < 1e-6);
@@ -551,7 +604,10 @@ fn every_clip_parses_and_maps_with_features_that_fit_the_class() {
         // canonical joints (a missing one is an error above).
         assert_eq!(m.meta["skeleton"], "cmu-bvh", "{}", c.file);
         for level in motion_model::Level::ALL {
-            assert_eq!(m.level(level)[0].len(), if level == motion_model::Level::L1 { 6 } else { 3 * level.joints().count() });
+            assert_eq!(
+                m.level(level)[0].len(),
+                if level == motion_model::Level::L1 { 6 } else { 3 * level.joints().count() }
+            );
         }
         let l1 = m.level(motion_model::Level::L1);
         let n = l1.len() as f64;

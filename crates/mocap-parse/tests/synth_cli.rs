@@ -53,7 +53,17 @@ fn help_explains_every_option_with_an_example() {
     let out = synth(&["--help"], None);
     assert_eq!(out.status.code(), Some(0));
     let help = String::from_utf8_lossy(&out.stdout);
-    for opt in ["--seed", "--per-class", "--fps", "--min-seconds", "--max-seconds", "--noise", "--classes", "--output", "Example: mocap-synth"] {
+    for opt in [
+        "--seed",
+        "--per-class",
+        "--fps",
+        "--min-seconds",
+        "--max-seconds",
+        "--noise",
+        "--classes",
+        "--output",
+        "Example: mocap-synth",
+    ] {
         assert!(help.contains(opt), "--help lacks {opt}:\n{help}");
     }
 }

@@ -45,11 +45,8 @@ pub fn run(bin: &str, body: impl FnOnce() -> Result<(), CliError>) -> ExitCode {
 /// A progress bar on stderr, hidden when stderr is not a terminal (pipes,
 /// CI, make logs stay clean).
 pub fn progress(len: u64, msg: &str) -> ProgressBar {
-    let target = if std::io::stderr().is_terminal() {
-        ProgressDrawTarget::stderr()
-    } else {
-        ProgressDrawTarget::hidden()
-    };
+    let target =
+        if std::io::stderr().is_terminal() { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() };
     let pb = ProgressBar::with_draw_target(Some(len), target);
     pb.set_style(
         ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")

@@ -15,11 +15,7 @@ pub enum Error {
     },
     /// Malformed content: `line` is 1-based; 0 means the whole file.
     #[error("{}", fmt_at(path, *line, msg))]
-    Format {
-        path: PathBuf,
-        line: usize,
-        msg: String,
-    },
+    Format { path: PathBuf, line: usize, msg: String },
 }
 
 fn fmt_at(path: &std::path::Path, line: usize, msg: &str) -> String {

@@ -56,9 +56,7 @@ pub fn for_each_jsonl<T: DeserializeOwned>(
     let reader = open_input(path)?;
     for (i, line) in reader.split(b'\n').enumerate() {
         let line = line.map_err(|e| Error::io(path, e))?;
-        let text = std::str::from_utf8(&line)
-            .map_err(|_| Error::format(path, i + 1, "not UTF-8"))?
-            .trim();
+        let text = std::str::from_utf8(&line).map_err(|_| Error::format(path, i + 1, "not UTF-8"))?.trim();
         if text.is_empty() {
             continue;
         }

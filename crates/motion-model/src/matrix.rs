@@ -26,7 +26,11 @@ pub struct DistMatrix {
 /// Formats a distance the way every matrix and table of the project does.
 pub fn fmt_f64(v: f64) -> String {
     if v.is_infinite() {
-        if v > 0.0 { "inf".into() } else { "-inf".into() }
+        if v > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        }
     } else {
         format!("{v}")
     }
@@ -154,7 +158,11 @@ impl DistMatrix {
             return Err(Error::format(
                 path,
                 0,
-                format!("expected a full {n}×{n} matrix with rows in the header's order, got {} rows", m.n_rows(), n = m.n_cols()),
+                format!(
+                    "expected a full {n}×{n} matrix with rows in the header's order, got {} rows",
+                    m.n_rows(),
+                    n = m.n_cols()
+                ),
             ));
         }
         Ok(m)

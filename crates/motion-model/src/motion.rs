@@ -54,10 +54,8 @@ impl Motion {
             return Err(format!("motion '{}' has no frames", self.id));
         }
         for level in Level::ALL {
-            let rows = self
-                .features
-                .get(&level)
-                .ok_or_else(|| format!("motion '{}' has no {level} features", self.id))?;
+            let rows =
+                self.features.get(&level).ok_or_else(|| format!("motion '{}' has no {level} features", self.id))?;
             if rows.len() != self.frames {
                 return Err(format!(
                     "motion '{}': {level} has {} rows but frames = {}",
@@ -112,10 +110,7 @@ impl KeyframeRecord {
     /// indices below `frames`.
     pub fn validate(&self, frames: usize) -> Result<(), String> {
         for sel in LevelSel::ALL {
-            let kf = self
-                .keyframes
-                .get(&sel)
-                .ok_or_else(|| format!("key-frames of '{}' lack {sel}", self.id))?;
+            let kf = self.keyframes.get(&sel).ok_or_else(|| format!("key-frames of '{}' lack {sel}", self.id))?;
             if kf.is_empty() {
                 return Err(format!("key-frames of '{}' for {sel} are empty", self.id));
             }
@@ -124,10 +119,7 @@ impl KeyframeRecord {
             }
             if let Some(&last) = kf.last() {
                 if last >= frames {
-                    return Err(format!(
-                        "key-frame {last} of '{}' for {sel} is past its {frames} frames",
-                        self.id
-                    ));
+                    return Err(format!("key-frame {last} of '{}' for {sel} is past its {frames} frames", self.id));
                 }
             }
         }
@@ -144,7 +136,15 @@ mod tests {
         for l in Level::ALL {
             features.insert(l, vec![vec![0.5, l.number() as f64]; frames]);
         }
-        Motion { id: "m.bvh".into(), label: Some("walk".into()), fps: 30.0, frames, features, source: None, meta: BTreeMap::new() }
+        Motion {
+            id: "m.bvh".into(),
+            label: Some("walk".into()),
+            fps: 30.0,
+            frames,
+            features,
+            source: None,
+            meta: BTreeMap::new(),
+        }
     }
 
     #[test]
@@ -179,7 +179,13 @@ mod tests {
         for sel in LevelSel::ALL {
             keyframes.insert(sel, vec![0, 4, 7]);
         }
-        let r = KeyframeRecord { id: "m".into(), method: "ace".into(), keyframes, params: Value::Null, meta: BTreeMap::new() };
+        let r = KeyframeRecord {
+            id: "m".into(),
+            method: "ace".into(),
+            keyframes,
+            params: Value::Null,
+            meta: BTreeMap::new(),
+        };
         let s = serde_json::to_string(&r).unwrap();
         assert!(s.contains(r#""body":[0,4,7]"#), "{s}");
         assert!(s.contains(r#""L1":[0,4,7]"#), "{s}");

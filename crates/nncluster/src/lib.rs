@@ -303,7 +303,11 @@ struct Link {
 }
 impl Link {
     fn cmp_key(&self, o: &Link) -> Ordering {
-        self.l.cmp(&o.l).then(self.d.total_cmp(&o.d)).then(self.a.min(self.b).cmp(&o.a.min(o.b))).then(self.a.max(self.b).cmp(&o.a.max(o.b)))
+        self.l
+            .cmp(&o.l)
+            .then(self.d.total_cmp(&o.d))
+            .then(self.a.min(self.b).cmp(&o.a.min(o.b)))
+            .then(self.a.max(self.b).cmp(&o.a.max(o.b)))
     }
 }
 
@@ -350,7 +354,14 @@ fn nearest_links(n: usize, l: &[usize], dist: &[f64], cluster_of: &[usize], c: u
 
 /// α_max of every cluster under `mode`; `edges` are the connections that built
 /// the clusters (used by [`AlphaMax::Spanning`]).
-fn alpha_maxes(n: usize, l: &[usize], cluster_of: &[usize], c: usize, edges: &[(usize, usize)], mode: AlphaMax) -> Vec<usize> {
+fn alpha_maxes(
+    n: usize,
+    l: &[usize],
+    cluster_of: &[usize],
+    c: usize,
+    edges: &[(usize, usize)],
+    mode: AlphaMax,
+) -> Vec<usize> {
     let mut alpha = vec![0usize; c];
     match mode {
         AlphaMax::Spanning => {
@@ -442,7 +453,15 @@ pub fn nn_cluster(n: usize, dist: &[f64], opts: &NnOptions) -> Clustering {
             let gamma = link.l as f64;
             let (ai, ak) = (alpha[ci] as f64, alpha[ck] as f64);
             if opts.merge_rule.admits(gamma, ai, ak) {
-                merges.push(Merge { pass, from: clusters[ci][0], into: clusters[ck][0], gamma, alpha_i: ai, alpha_k: ak, edge: (link.a, link.b) });
+                merges.push(Merge {
+                    pass,
+                    from: clusters[ci][0],
+                    into: clusters[ck][0],
+                    gamma,
+                    alpha_i: ai,
+                    alpha_k: ak,
+                    edge: (link.a, link.b),
+                });
                 new_edges.push((link.a, link.b));
                 any = true;
             }
@@ -467,12 +486,24 @@ pub fn nn_cluster(n: usize, dist: &[f64], opts: &NnOptions) -> Clustering {
             cluster_of[m] = ci;
         }
     }
-    let alpha: Vec<f64> = alpha_maxes(n, &l, &cluster_of, c, &edges, opts.alpha_max).into_iter().map(|a| a as f64).collect();
+    let alpha: Vec<f64> =
+        alpha_maxes(n, &l, &cluster_of, c, &edges, opts.alpha_max).into_iter().map(|a| a as f64).collect();
     let near = if c >= 2 { nearest_links(n, &l, dist, &cluster_of, c) } else { vec![None; c] };
     let gamma: Vec<Option<f64>> = near.iter().map(|x| x.map(|(link, _)| link.l as f64)).collect();
     let nearest: Vec<Option<usize>> = near.iter().map(|x| x.map(|(_, k)| k)).collect();
     let (l_ia, l_ir, beta) = j_nn_parts(n, &l, &clusters, &alpha, &gamma, &nearest);
-    Clustering { clusters, j_nn: l_ia + l_ir, alpha_max: alpha, gamma, merges, l_ia, l_ir, beta, nearest, initial_clusters }
+    Clustering {
+        clusters,
+        j_nn: l_ia + l_ir,
+        alpha_max: alpha,
+        gamma,
+        merges,
+        l_ia,
+        l_ir,
+        beta,
+        nearest,
+        initial_clusters,
+    }
 }
 
 /// β_i of the paper's four cases.
@@ -529,7 +560,8 @@ pub fn j_nn(n: usize, dist: &[f64], clusters: &[Vec<usize>]) -> f64 {
     }
     assert!(cluster_of.iter().all(|&c| c != usize::MAX), "clusters must cover 0..n");
     let c = clusters.len();
-    let alpha: Vec<f64> = alpha_maxes(n, &l, &cluster_of, c, &[], AlphaMax::AllPairs).into_iter().map(|a| a as f64).collect();
+    let alpha: Vec<f64> =
+        alpha_maxes(n, &l, &cluster_of, c, &[], AlphaMax::AllPairs).into_iter().map(|a| a as f64).collect();
     let near = if c >= 2 { nearest_links(n, &l, dist, &cluster_of, c) } else { vec![None; c] };
     let gamma: Vec<Option<f64>> = near.iter().map(|x| x.map(|(link, _)| link.l as f64)).collect();
     let nearest: Vec<Option<usize>> = near.iter().map(|x| x.map(|(_, k)| k)).collect();

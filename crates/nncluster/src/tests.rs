@@ -225,7 +225,11 @@ fn permuting_the_input_permutes_the_output() {
 /// β by the paper's four cases — no code shared with the library except the
 /// clustering under test (and, for the spanning α_max, its reported α).
 fn j_nn_by_hand(n: usize, d: &[f64], clusters: &[Vec<usize>], alpha_over_pairs: bool, reported_alpha: &[f64]) -> f64 {
-    let rank = |i: usize, j: usize| 1 + (0..n).filter(|&k| k != i && (d[i * n + k] < d[i * n + j] || (d[i * n + k] == d[i * n + j] && k < j))).count();
+    let rank = |i: usize, j: usize| {
+        1 + (0..n)
+            .filter(|&k| k != i && (d[i * n + k] < d[i * n + j] || (d[i * n + k] == d[i * n + j] && k < j)))
+            .count()
+    };
     let nv = |i: usize, j: usize| (rank(i, j) + rank(j, i) - 2) as f64;
     let mut inner = 0.0;
     for g in clusters {
@@ -241,7 +245,12 @@ fn j_nn_by_hand(n: usize, d: &[f64], clusters: &[Vec<usize>], alpha_over_pairs: 
         }
     }
     let alpha: Vec<f64> = if alpha_over_pairs {
-        clusters.iter().map(|g| g.iter().flat_map(|&a| g.iter().filter(move |&&b| b != a).map(move |&b| nv(a, b))).fold(0.0, f64::max)).collect()
+        clusters
+            .iter()
+            .map(|g| {
+                g.iter().flat_map(|&a| g.iter().filter(move |&&b| b != a).map(move |&b| nv(a, b))).fold(0.0, f64::max)
+            })
+            .collect()
     } else {
         reported_alpha.to_vec()
     };
@@ -311,13 +320,17 @@ fn spanning_alpha_is_the_largest_building_connection() {
             let c = nn_cluster(n, &d, &NnOptions { merge_rule: rule, alpha_max: AlphaMax::Spanning });
             let mut edges: Vec<(usize, usize)> = (0..n)
                 .map(|i| {
-                    let j = (0..n).filter(|&j| j != i).min_by(|&a, &b| l[i * n + a].cmp(&l[i * n + b]).then(d[i * n + a].total_cmp(&d[i * n + b]))).unwrap();
+                    let j = (0..n)
+                        .filter(|&j| j != i)
+                        .min_by(|&a, &b| l[i * n + a].cmp(&l[i * n + b]).then(d[i * n + a].total_cmp(&d[i * n + b])))
+                        .unwrap();
                     (i, j)
                 })
                 .collect();
             edges.extend(c.merges.iter().map(|m| m.edge));
             for (cl, &alpha) in c.clusters.iter().zip(&c.alpha_max) {
-                let want = edges.iter().filter(|(a, _)| cl.contains(a)).map(|&(a, b)| l[a * n + b]).max().unwrap() as f64;
+                let want =
+                    edges.iter().filter(|(a, _)| cl.contains(a)).map(|&(a, b)| l[a * n + b]).max().unwrap() as f64;
                 assert_eq!(alpha, want);
             }
         }

@@ -50,7 +50,12 @@ fn options_reach_the_algorithm() {
     write_matrix(&csv, &["p0", "p1", "p2", "p3", "p4", "p5"], &[0.0, 1.0, 3.0, 6.5, 10.5, 15.5]);
     let out = dir.path().join("c.json");
     let count = |rule: &str| {
-        let st = Command::new(BIN).args(["--alpha-max", "all-pairs", "--merge-rule", rule, "-o"]).arg(&out).arg(&csv).status().unwrap();
+        let st = Command::new(BIN)
+            .args(["--alpha-max", "all-pairs", "--merge-rule", rule, "-o"])
+            .arg(&out)
+            .arg(&csv)
+            .status()
+            .unwrap();
         assert!(st.success());
         let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
         v["clusters"].as_array().unwrap().len()

@@ -23,7 +23,12 @@ fn bandai_namco_clusters() {
                 if alpha == AlphaMax::AllPairs {
                     assert_eq!(c.j_nn, j_nn(n, d, &c.clusters));
                 }
-                eprintln!("{l} {rule:>4} {alpha:>9}: {:>3} clusters, purity {:.2}, J_NN {}", c.clusters.len(), real::purity(&lib.labels, &c.clusters), c.j_nn);
+                eprintln!(
+                    "{l} {rule:>4} {alpha:>9}: {:>3} clusters, purity {:.2}, J_NN {}",
+                    c.clusters.len(),
+                    real::purity(&lib.labels, &c.clusters),
+                    c.j_nn
+                );
                 counts.push(c.clusters.len());
             }
         }

@@ -63,10 +63,7 @@ fn main() {
         "library: {n} motions, {} leaves; parse {parse_s:.2}s, key-frames + matrices + tree {build_s:.2}s, load {load_s:.3}s",
         lib.tree.leaves().len()
     );
-    let queries: Vec<usize> = retrieve::eval::queries(lib.labels())
-        .into_iter()
-        .map(|(q, _)| q)
-        .collect();
+    let queries: Vec<usize> = retrieve::eval::queries(lib.labels()).into_iter().map(|(q, _)| q).collect();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let time = |name: &str, opts: QueryOptions| {
         pool.install(|| {
@@ -89,39 +86,13 @@ fn main() {
     };
     println!("{} leave-one-out queries, 1 thread, top 10:", queries.len());
     time("tree (B=1, bounded)", QueryOptions::default());
-    time(
-        "tree (B=2, bounded)",
-        QueryOptions {
-            beam: 2,
-            ..Default::default()
-        },
-    );
-    time(
-        "brute (bounded)",
-        QueryOptions {
-            brute: true,
-            ..Default::default()
-        },
-    );
-    time(
-        "brute (no abandoning)",
-        QueryOptions {
-            brute: true,
-            rank_all: true,
-            ..Default::default()
-        },
-    );
+    time("tree (B=2, bounded)", QueryOptions { beam: 2, ..Default::default() });
+    time("brute (bounded)", QueryOptions { brute: true, ..Default::default() });
+    time("brute (no abandoning)", QueryOptions { brute: true, rank_all: true, ..Default::default() });
     println!("leave-one-out quality (all threads), top 10:");
     for beam in [1, 2, 4, 8] {
         let t = Instant::now();
-        let loo = retrieve::eval::leave_one_out(
-            &lib,
-            &QueryOptions {
-                beam,
-                ..Default::default()
-            },
-            false,
-        );
+        let loo = retrieve::eval::leave_one_out(&lib, &QueryOptions { beam, ..Default::default() }, false);
         println!(
             "  tree B={beam}: mAP {:.4} P@10 {:.4} 1-NN {:.4} top-10 overlap {:.4} evals/query {:.1} | brute mAP {:.4} P@10 {:.4} 1-NN {:.4} ({:.2}s)",
             loo.tree.map,

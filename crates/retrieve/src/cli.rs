@@ -72,7 +72,11 @@ pub enum QueryMotion {
 
 /// The query's sequences, the library motion to leave out, and the motion
 /// itself.
-pub fn resolve_query(lib: &Library, spec: &QuerySpec, parse: &ParseSpec) -> Result<(QuerySeqs, Option<usize>, QueryMotion)> {
+pub fn resolve_query(
+    lib: &Library,
+    spec: &QuerySpec,
+    parse: &ParseSpec,
+) -> Result<(QuerySeqs, Option<usize>, QueryMotion)> {
     if let Some(id) = &spec.id {
         let i = lib
             .position(id)
@@ -85,7 +89,8 @@ pub fn resolve_query(lib: &Library, spec: &QuerySpec, parse: &ParseSpec) -> Resu
         let (kf, seqs) = lib.prepare_query(&m, &format!("{}:1", path.display()))?;
         return Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)));
     }
-    let path = spec.file.as_deref().ok_or_else(|| RetrieveError::Input("give a query FILE, --id or --motion".into()))?;
+    let path =
+        spec.file.as_deref().ok_or_else(|| RetrieveError::Input("give a query FILE, --id or --motion".into()))?;
     let (m, kf, seqs) = lib.prepare_file(path, &parse.options()?)?;
     Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)))
 }
@@ -126,9 +131,9 @@ pub struct EvalFiles {
 /// write it.
 pub fn read_build_time(p: &Path) -> Result<f64> {
     let text = std::fs::read_to_string(p).map_err(|e| motion_model::Error::io(p, e))?;
-    text.trim()
-        .parse()
-        .map_err(|_| RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{}'", p.display(), text.trim())))
+    text.trim().parse().map_err(|_| {
+        RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{}'", p.display(), text.trim()))
+    })
 }
 
 /// `retrieve eval`: leave-one-out evaluation written as metrics.json, and
@@ -182,10 +187,9 @@ pub fn positions(lib: Option<&Library>, source: &Path, parse: &mocap_parse::Pars
 /// Frames of library motion `i` for drawing.
 pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
     let m = &lib.motions[i];
-    let src = m
-        .source
-        .as_deref()
-        .ok_or_else(|| RetrieveError::Input(format!("motion '{}' records no source file, so it cannot be drawn", m.id)))?;
+    let src = m.source.as_deref().ok_or_else(|| {
+        RetrieveError::Input(format!("motion '{}' records no source file, so it cannot be drawn", m.id))
+    })?;
     // An AMC carries no frame rate: reuse the one the library was parsed
     // with (its skeleton is found by mocap-parse's naming convention).
     let is_amc = Path::new(src).extension().is_some_and(|e| e.eq_ignore_ascii_case("amc"));

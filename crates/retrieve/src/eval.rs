@@ -65,20 +65,8 @@ use std::collections::{BTreeMap, HashMap};
 pub const PR_POINTS: usize = 11;
 
 /// Label prefixes of periodic motions (lower case).
-pub const PERIODIC_PREFIXES: &[&str] = &[
-    "walk",
-    "run",
-    "jog",
-    "dash",
-    "hop",
-    "sneak",
-    "skip",
-    "march",
-    "hurdle",
-    "power-walk",
-    "powerwalk",
-    "stair",
-];
+pub const PERIODIC_PREFIXES: &[&str] =
+    &["walk", "run", "jog", "dash", "hop", "sneak", "skip", "march", "hurdle", "power-walk", "powerwalk", "stair"];
 
 /// Whether a label names a periodic (cyclic locomotion) motion.
 pub fn is_periodic(label: &str) -> bool {
@@ -137,11 +125,7 @@ pub fn pr11(rel: &[bool], total_relevant: usize) -> [f64; PR_POINTS] {
     for (i, slot) in out.iter_mut().enumerate() {
         let level = i as f64 / 10.0;
         // A tiny tolerance so that 3/10 counts as reaching recall 0.3.
-        *slot = points
-            .iter()
-            .filter(|(r, _)| *r >= level - 1e-12)
-            .map(|&(_, p)| p)
-            .fold(0.0, f64::max);
+        *slot = points.iter().filter(|(r, _)| *r >= level - 1e-12).map(|&(_, p)| p).fold(0.0, f64::max);
     }
     out
 }
@@ -201,10 +185,7 @@ pub fn queries(labels: &[Option<String>]) -> Vec<(usize, usize)> {
 /// Relevance flags of a ranking of library indices for query `q`.
 pub fn relevance(q: usize, ranking: &[usize], labels: &[Option<String>]) -> Vec<bool> {
     let want = labels[q].as_deref();
-    ranking
-        .iter()
-        .map(|&m| m != q && want.is_some() && labels[m].as_deref() == want)
-        .collect()
+    ranking.iter().map(|&m| m != q && want.is_some() && labels[m].as_deref() == want).collect()
 }
 
 /// Leave-one-out ranking of one row of a full distance matrix: every other
@@ -221,10 +202,8 @@ pub fn matrix_ranking(m: &DistMatrix, q: usize) -> Vec<usize> {
 /// matrix's ids, in its order.
 pub fn evaluate_matrix(m: &DistMatrix, labels: &[Option<String>]) -> Summary {
     let qs = queries(labels);
-    let scores: Vec<Score> = qs
-        .par_iter()
-        .map(|&(q, r)| score(&relevance(q, &matrix_ranking(m, q), labels), r))
-        .collect();
+    let scores: Vec<Score> =
+        qs.par_iter().map(|&(q, r)| score(&relevance(q, &matrix_ranking(m, q), labels), r)).collect();
     summarize(&scores)
 }
 
@@ -326,12 +305,7 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
             // abandoning) and the whole candidate list (scored). The first K
             // of the second are the first, as exact abandoning promises.
             let run = |brute: bool| {
-                let user = QueryOptions {
-                    exclude: Some(q),
-                    brute,
-                    rank_all: false,
-                    ..opts.clone()
-                };
+                let user = QueryOptions { exclude: Some(q), brute, rank_all: false, ..opts.clone() };
                 let t0 = std::time::Instant::now();
                 let top_k = lib.query_member(q, &user);
                 let ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -418,15 +392,9 @@ pub fn keyframe_counts(records: &[KeyframeRecord], ids: &[&str]) -> Option<Keyfr
     }
     let n = picked.len() as f64;
     let mean = |sel: LevelSel| picked.iter().map(|r| r.get(sel).len() as f64).sum::<f64>() / n;
-    let levels = LevelSel::ALL
-        .iter()
-        .filter(|&&s| s != LevelSel::Body)
-        .map(|&s| (s.name().to_string(), mean(s)))
-        .collect();
-    Some(KeyframeCounts {
-        body: mean(LevelSel::Body),
-        levels,
-    })
+    let levels =
+        LevelSel::ALL.iter().filter(|&&s| s != LevelSel::Body).map(|&s| (s.name().to_string(), mean(s))).collect();
+    Some(KeyframeCounts { body: mean(LevelSel::Body), levels })
 }
 
 /// §6.1 on the periodic clips of a library: `ids`, `labels`, `frames` are
@@ -438,9 +406,7 @@ pub fn keyframe_comparison(
     ace: &[KeyframeRecord],
     ce: Option<&[KeyframeRecord]>,
 ) -> KeyframeComparison {
-    let periodic: Vec<usize> = (0..ids.len())
-        .filter(|&i| labels[i].as_deref().is_some_and(is_periodic))
-        .collect();
+    let periodic: Vec<usize> = (0..ids.len()).filter(|&i| labels[i].as_deref().is_some_and(is_periodic)).collect();
     let pids: Vec<&str> = periodic.iter().map(|&i| ids[i].as_str()).collect();
     let mean_frames = if periodic.is_empty() {
         0.0
@@ -448,10 +414,7 @@ pub fn keyframe_comparison(
         periodic.iter().map(|&i| frames[i] as f64).sum::<f64>() / periodic.len() as f64
     };
     KeyframeComparison {
-        rule: format!(
-            "label (lower case) starts with one of: {}",
-            PERIODIC_PREFIXES.join(", ")
-        ),
+        rule: format!("label (lower case) starts with one of: {}", PERIODIC_PREFIXES.join(", ")),
         clips: periodic.len(),
         mean_frames,
         ace: keyframe_counts(ace, &pids),
@@ -533,10 +496,7 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
     let keyframes = keyframe_comparison(lib.ids(), lib.labels(), &frames, &lib.keyframes, ce.as_deref());
     let mut settings = BTreeMap::new();
     settings.insert("top".to_string(), serde_json::json!(req.query.top));
-    settings.insert(
-        "k".to_string(),
-        serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())),
-    );
+    settings.insert("k".to_string(), serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())));
     settings.insert("beam".to_string(), serde_json::json!(req.query.beam.max(1)));
     settings.insert("pool".to_string(), serde_json::json!(req.query.pool));
     // Brute force *is* the leave-one-out evaluation of the elastic body
@@ -631,17 +591,10 @@ mod tests {
 
     #[test]
     fn queries_skip_singletons_and_unlabelled() {
-        let labels: Vec<Option<String>> = [
-            Some("walk"),
-            Some("run"),
-            None,
-            Some("walk"),
-            Some("kick"),
-            Some("walk"),
-        ]
-        .iter()
-        .map(|l| l.map(String::from))
-        .collect();
+        let labels: Vec<Option<String>> = [Some("walk"), Some("run"), None, Some("walk"), Some("kick"), Some("walk")]
+            .iter()
+            .map(|l| l.map(String::from))
+            .collect();
         assert_eq!(queries(&labels), vec![(0, 2), (3, 2), (5, 2)]);
         assert_eq!(relevance(0, &[3, 1, 2, 5, 0], &labels), vec![T, F, F, T, F]);
     }
@@ -660,10 +613,7 @@ mod tests {
         let m = DistMatrix::square(ids, data);
         assert_eq!(matrix_ranking(&m, 1), vec![0, 2, 3]);
         // Tie 3.0 between c and d for b is broken by id.
-        let labels: Vec<Option<String>> = ["walk", "walk", "run", "run"]
-            .iter()
-            .map(|s| Some(s.to_string()))
-            .collect();
+        let labels: Vec<Option<String>> = ["walk", "walk", "run", "run"].iter().map(|s| Some(s.to_string())).collect();
         let s = evaluate_matrix(&m, &labels);
         // APs: a 1/2, b 1, c 1, d 1.
         assert!((s.map - 3.5 / 4.0).abs() < 1e-15);
@@ -692,34 +642,18 @@ mod tests {
             let exclude = if self.honour_exclude { opts.exclude } else { None };
             let row = self.m.row(q);
             let paths: Vec<String> = (0..self.leaves.len()).map(|i| i.to_string()).collect();
-            let voter = (0..row.len())
-                .filter(|&j| Some(j) != exclude)
-                .min_by(|&a, &b| row[a].total_cmp(&row[b]))
-                .unwrap();
+            let voter =
+                (0..row.len()).filter(|&j| Some(j) != exclude).min_by(|&a, &b| row[a].total_cmp(&row[b])).unwrap();
             let mut order: Vec<usize> = (0..self.leaves.len()).collect();
             order.sort_by_key(|&l| !self.leaves[l].contains(&voter));
-            let ls: Vec<LeafRef> = order
-                .iter()
-                .map(|&l| LeafRef {
-                    path: &paths[l],
-                    members: &self.leaves[l],
-                })
-                .collect();
+            let ls: Vec<LeafRef> =
+                order.iter().map(|&l| LeafRef { path: &paths[l], members: &self.leaves[l] }).collect();
             let reached = if opts.brute { ls.len() } else { 1 };
-            let o = QueryOptions {
-                exclude,
-                ..opts.clone()
-            };
+            let o = QueryOptions { exclude, ..opts.clone() };
             let r = query::rank_leaves(&ls, reached, &o, &self.m.cols, &mut |j, _| Some(row[j]));
             let leaf_of = vec![String::new(); row.len()];
             let hits: Vec<Hit> = query::hits(&r.order, &self.m.cols, &self.labels, &leaf_of);
-            QueryResult {
-                hits,
-                evals: r.evals,
-                descent_evals: 0,
-                reached: vec![],
-                candidates: r.candidates,
-            }
+            QueryResult { hits, evals: r.evals, descent_evals: 0, reached: vec![], candidates: r.candidates }
         }
     }
 
@@ -727,9 +661,7 @@ mod tests {
         // Two classes of 3; every motion's nearest other motion is of the
         // other class, and each motion is at distance 0 from itself.
         let ids: Vec<String> = (0..6).map(|i| format!("m{i}")).collect();
-        let labels = (0..6)
-            .map(|i| Some(if i < 3 { "a" } else { "b" }.to_string()))
-            .collect();
+        let labels = (0..6).map(|i| Some(if i < 3 { "a" } else { "b" }.to_string())).collect();
         let mut data = vec![0.0; 36];
         for i in 0..6 {
             for j in 0..6 {
@@ -744,20 +676,12 @@ mod tests {
                 };
             }
         }
-        Fake {
-            m: DistMatrix::square(ids, data),
-            labels,
-            leaves: vec![vec![0, 1, 2], vec![3, 4, 5]],
-            honour_exclude,
-        }
+        Fake { m: DistMatrix::square(ids, data), labels, leaves: vec![vec![0, 1, 2], vec![3, 4, 5]], honour_exclude }
     }
 
     #[test]
     fn leave_one_out_leaves_the_query_out() {
-        let opts = QueryOptions {
-            top: 2,
-            ..Default::default()
-        };
+        let opts = QueryOptions { top: 2, ..Default::default() };
         let honest = leave_one_out(&duplicated_library(true), &opts, false);
         // The 1-NN of every query is its twin of the other class.
         assert_eq!(honest.brute.nn1_accuracy, 0.0);
@@ -804,10 +728,8 @@ mod tests {
             }
         };
         let ids: Vec<String> = ["w1", "w2", "bow", "run"].iter().map(|s| s.to_string()).collect();
-        let labels: Vec<Option<String>> = ["walk", "walk-back", "bow", "run"]
-            .iter()
-            .map(|s| Some(s.to_string()))
-            .collect();
+        let labels: Vec<Option<String>> =
+            ["walk", "walk-back", "bow", "run"].iter().map(|s| Some(s.to_string())).collect();
         let ace = [rec("w1", 2), rec("w2", 4), rec("bow", 9), rec("run", 3)];
         let ce = [rec("w1", 10), rec("w2", 20), rec("bow", 1)];
         let c = keyframe_comparison(&ids, &labels, &[100, 200, 50, 30], &ace, Some(&ce));
@@ -822,24 +744,12 @@ mod tests {
 
     #[test]
     fn periodic_rule() {
-        for l in [
-            "walk",
-            "walk-back",
-            "run",
-            "jogLeftCircle4StepsRstart",
-            "sneak2StepsLStart",
-            "dash",
-            "hopBothLegs1hops",
-        ] {
+        for l in
+            ["walk", "walk-back", "run", "jogLeftCircle4StepsRstart", "sneak2StepsLStart", "dash", "hopBothLegs1hops"]
+        {
             assert!(is_periodic(l), "{l}");
         }
-        for l in [
-            "bow",
-            "kickLFront1Reps",
-            "squat1Reps",
-            "rotateArmsBothBackward1Reps",
-            "guide",
-        ] {
+        for l in ["bow", "kickLFront1Reps", "squat1Reps", "rotateArmsBothBackward1Reps", "guide"] {
             assert!(!is_periodic(l), "{l}");
         }
     }

@@ -184,10 +184,7 @@ impl From<RetrieveError> for motion_model::cli::CliError {
 
 impl From<mocap_parse::ParseError> for RetrieveError {
     fn from(e: mocap_parse::ParseError) -> Self {
-        RetrieveError::Stage {
-            code: e.exit_code(),
-            msg: e.to_string(),
-        }
+        RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() }
     }
 }
 
@@ -239,10 +236,8 @@ impl Library {
     /// relative to the index file), checks that they cover the index's ids,
     /// and prepares every sequence.
     pub fn load(index_path: &Path) -> Result<Library> {
-        let tree = IndexTree::load(index_path).map_err(|e| RetrieveError::Stage {
-            code: e.exit_code(),
-            msg: e.to_string(),
-        })?;
+        let tree = IndexTree::load(index_path)
+            .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
         let mpath = tree.resolve(index_path, &tree.settings.motions);
         let kpath = tree.resolve(index_path, &tree.settings.keyframes);
         let mut motions = Vec::new();
@@ -271,19 +266,12 @@ impl Library {
         let mut kfs = Vec::with_capacity(tree.ids.len());
         for id in &tree.ids {
             let m = m_by_id.remove(id).ok_or_else(|| {
-                RetrieveError::Input(format!(
-                    "{}: the index lists '{id}', which is not in this file",
-                    mpath.display()
-                ))
+                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", mpath.display()))
             })?;
             let k = k_by_id.remove(id).ok_or_else(|| {
-                RetrieveError::Input(format!(
-                    "{}: the index lists '{id}', which is not in this file",
-                    kpath.display()
-                ))
+                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", kpath.display()))
             })?;
-            k.validate(m.frames)
-                .map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
+            k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
             motions.push(m);
             kfs.push(k);
         }
@@ -393,9 +381,7 @@ impl Library {
     /// features have the library's dimensions. `source` names the query in
     /// errors.
     pub fn prepare_query(&self, motion: &Motion, source: &str) -> Result<(KeyframeRecord, QuerySeqs)> {
-        motion
-            .validate()
-            .map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
+        motion.validate().map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
         if let Some(first) = self.motions.first() {
             for level in Level::ALL {
                 if motion.dims(level) != first.dims(level) {
@@ -442,10 +428,7 @@ impl Library {
     /// Leave-one-out query by library motion `i` (excluded from votes and
     /// results whatever `opts.exclude` says).
     pub fn query_id(&self, i: usize, opts: &QueryOptions) -> QueryResult {
-        let opts = QueryOptions {
-            exclude: Some(i),
-            ..opts.clone()
-        };
+        let opts = QueryOptions { exclude: Some(i), ..opts.clone() };
         query(self, &self.seqs[i], &opts)
     }
 }
@@ -472,10 +455,7 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     };
     if opts.brute {
         let all: Vec<usize> = (0..lib.len()).collect();
-        let leaf = [query::LeafRef {
-            path: "",
-            members: &all,
-        }];
+        let leaf = [query::LeafRef { path: "", members: &all }];
         let r = query::rank_leaves(&leaf, 1, opts, &lib.ids, &mut dist);
         return QueryResult {
             hits: query::hits(&r.order, &lib.ids, &lib.labels, &lib.leaf_of),
@@ -491,19 +471,12 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
         let s = level.index();
         elastic::distance(&q.seqs[s], &lib.seqs[j].seqs[s], &lib.params[s])
     });
-    let paths: Vec<&str> = descent
-        .leaves
-        .iter()
-        .map(|&l| lib.tree.nodes[l].path.as_str())
-        .collect();
+    let paths: Vec<&str> = descent.leaves.iter().map(|&l| lib.tree.nodes[l].path.as_str()).collect();
     let leaves: Vec<query::LeafRef> = descent
         .leaves
         .iter()
         .zip(&paths)
-        .map(|(&l, p)| query::LeafRef {
-            path: p,
-            members: &lib.tree.nodes[l].members,
-        })
+        .map(|(&l, p)| query::LeafRef { path: p, members: &lib.tree.nodes[l].members })
         .collect();
     let reached = descent.reached.len();
     let r = query::rank_leaves(&leaves, reached, opts, &lib.ids, &mut dist);
@@ -511,10 +484,7 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
         hits: query::hits(&r.order, &lib.ids, &lib.labels, &lib.leaf_of),
         evals: descent.evals + r.evals,
         descent_evals: descent.evals,
-        reached: paths[..reached.min(paths.len())]
-            .iter()
-            .map(|p| p.to_string())
-            .collect(),
+        reached: paths[..reached.min(paths.len())].iter().map(|p| p.to_string()).collect(),
         candidates: r.candidates,
     }
 }

@@ -234,7 +234,8 @@ fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
 }
 
 fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
-    let files = EvalFiles { index: a.index, build_time: a.build_time, pr_csv: a.pr_csv, pr_svg: a.pr_svg, output: a.output };
+    let files =
+        EvalFiles { index: a.index, build_time: a.build_time, pr_csv: a.pr_csv, pr_svg: a.pr_svg, output: a.output };
     let req = EvalRequest {
         query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, pool: a.pool, ..Default::default() },
         compare: a.compare,
@@ -250,10 +251,8 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
     if let Some(strip) = &a.strip {
         return Ok(cli::run_strip(a.index.as_deref(), strip, &parse, &a.output)?);
     }
-    let index = a
-        .index
-        .as_ref()
-        .ok_or_else(|| CliError::input("a results picture needs --index (or use --strip FILE)"))?;
+    let index =
+        a.index.as_ref().ok_or_else(|| CliError::input("a results picture needs --index (or use --strip FILE)"))?;
     let spec = QuerySpec { file: a.file, id: a.id, motion: None };
     let opts = QueryOptions {
         top: a.top.max(1),

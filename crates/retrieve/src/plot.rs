@@ -17,9 +17,8 @@ use crate::render::xml_escape;
 use std::fmt::Write as _;
 
 /// Distinct colours (Tableau 10 order), reused cyclically past ten curves.
-pub const PALETTE: [&str; 10] = [
-    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf",
-];
+pub const PALETTE: [&str; 10] =
+    ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"];
 
 /// Plot frame in px: the axes box is [LEFT, LEFT+SIZE] × [TOP, TOP+SIZE].
 pub const LEFT: f64 = 60.0;
@@ -43,10 +42,7 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
         s,
         r##"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.1}" height="{height:.1}" viewBox="0 0 {width:.1} {height:.1}" font-family="sans-serif" font-size="12">"##
     );
-    let _ = writeln!(
-        s,
-        r##"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#ffffff"/>"##
-    );
+    let _ = writeln!(s, r##"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#ffffff"/>"##);
     let _ = writeln!(
         s,
         r##"<text class="title" x="{:.1}" y="24.0" text-anchor="middle" font-size="14" font-weight="bold">{}</text>"##,
@@ -56,20 +52,10 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
     let _ = writeln!(s, r##"<g class="grid" stroke="#e0e0e0" stroke-width="1">"##);
     for k in 1..10 {
         let v = k as f64 / 10.0;
-        let _ = writeln!(
-            s,
-            r##"<line x1="{:.1}" y1="{TOP:.1}" x2="{:.1}" y2="{:.1}"/>"##,
-            x_of(v),
-            x_of(v),
-            TOP + SIZE
-        );
-        let _ = writeln!(
-            s,
-            r##"<line x1="{LEFT:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}"/>"##,
-            y_of(v),
-            LEFT + SIZE,
-            y_of(v)
-        );
+        let _ =
+            writeln!(s, r##"<line x1="{:.1}" y1="{TOP:.1}" x2="{:.1}" y2="{:.1}"/>"##, x_of(v), x_of(v), TOP + SIZE);
+        let _ =
+            writeln!(s, r##"<line x1="{LEFT:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}"/>"##, y_of(v), LEFT + SIZE, y_of(v));
     }
     let _ = writeln!(s, "</g>");
     let _ = writeln!(s, r##"<g class="axes">"##);
@@ -86,22 +72,10 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
             TOP + SIZE,
             TOP + SIZE + 5.0
         );
-        let _ = writeln!(
-            s,
-            r##"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{v:.1}</text>"##,
-            TOP + SIZE + 18.0
-        );
-        let _ = writeln!(
-            s,
-            r##"<line x1="{:.1}" y1="{y:.1}" x2="{LEFT:.1}" y2="{y:.1}" stroke="#333333"/>"##,
-            LEFT - 5.0
-        );
-        let _ = writeln!(
-            s,
-            r##"<text x="{:.1}" y="{:.1}" text-anchor="end">{v:.1}</text>"##,
-            LEFT - 8.0,
-            y + 4.0
-        );
+        let _ = writeln!(s, r##"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{v:.1}</text>"##, TOP + SIZE + 18.0);
+        let _ =
+            writeln!(s, r##"<line x1="{:.1}" y1="{y:.1}" x2="{LEFT:.1}" y2="{y:.1}" stroke="#333333"/>"##, LEFT - 5.0);
+        let _ = writeln!(s, r##"<text x="{:.1}" y="{:.1}" text-anchor="end">{v:.1}</text>"##, LEFT - 8.0, y + 4.0);
     }
     let _ = writeln!(
         s,
@@ -118,18 +92,12 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
     let _ = writeln!(s, "</g>");
     for (i, (name, pts)) in curves.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
-        let pts: Vec<(f64, f64)> = pts
-            .iter()
-            .filter(|(r, p)| r.is_finite() && p.is_finite())
-            .map(|&(r, p)| (x_of(r), y_of(p)))
-            .collect();
+        let pts: Vec<(f64, f64)> =
+            pts.iter().filter(|(r, p)| r.is_finite() && p.is_finite()).map(|&(r, p)| (x_of(r), y_of(p))).collect();
         let _ = writeln!(s, r##"<g class="curve" data-name="{}">"##, xml_escape(name));
         let list: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
-        let _ = writeln!(
-            s,
-            r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"##,
-            list.join(" ")
-        );
+        let _ =
+            writeln!(s, r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"##, list.join(" "));
         for (x, y) in &pts {
             let _ = writeln!(s, r##"<circle cx="{x:.1}" cy="{y:.1}" r="2.5" fill="{colour}"/>"##);
         }
@@ -145,13 +113,7 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
             r##"<line x1="{lx:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{colour}" stroke-width="3"/>"##,
             lx + 22.0
         );
-        let _ = writeln!(
-            s,
-            r##"<text x="{:.1}" y="{:.1}">{}</text>"##,
-            lx + 28.0,
-            y + 4.0,
-            xml_escape(name)
-        );
+        let _ = writeln!(s, r##"<text x="{:.1}" y="{:.1}">{}</text>"##, lx + 28.0, y + 4.0, xml_escape(name));
     }
     let _ = writeln!(s, "</g>");
     s.push_str("</svg>\n");
@@ -197,10 +159,7 @@ mod tests {
         assert_eq!(pts.len(), 4);
         assert_eq!(pts.iter().map(Vec::len).collect::<Vec<_>>(), vec![11, 11, 11, 2]);
         for (x, y) in pts.iter().flatten() {
-            assert!(
-                (LEFT..=LEFT + SIZE).contains(x) && (TOP..=TOP + SIZE).contains(y),
-                "{x},{y}"
-            );
+            assert!((LEFT..=LEFT + SIZE).contains(x) && (TOP..=TOP + SIZE).contains(y), "{x},{y}");
         }
         // (0, 1) is the top-left corner, (1, 0.6) on the right edge.
         assert_eq!(pts[0][0], (LEFT, TOP));

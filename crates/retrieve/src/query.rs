@@ -48,15 +48,7 @@ pub const DEFAULT_POOL: usize = 30;
 
 impl Default for QueryOptions {
     fn default() -> Self {
-        QueryOptions {
-            top: 10,
-            k: None,
-            beam: 1,
-            pool: 0,
-            brute: false,
-            exclude: None,
-            rank_all: false,
-        }
+        QueryOptions { top: 10, k: None, beam: 1, pool: 0, brute: false, exclude: None, rank_all: false }
     }
 }
 
@@ -140,10 +132,7 @@ struct Entry<'a> {
 
 impl Entry<'_> {
     fn key_cmp(&self, other: &Self) -> Ordering {
-        self.d
-            .total_cmp(&other.d)
-            .then_with(|| self.id.cmp(other.id))
-            .then(self.m.cmp(&other.m))
+        self.d.total_cmp(&other.d).then_with(|| self.id.cmp(other.id)).then(self.m.cmp(&other.m))
     }
 }
 impl PartialEq for Entry<'_> {
@@ -187,11 +176,7 @@ pub fn rank(cands: &[usize], keep: usize, ids: &[String], dist: &mut dyn FnMut(u
     let mut heap: BinaryHeap<Entry> = BinaryHeap::with_capacity(keep.min(cands.len()) + 1);
     let mut evals = 0;
     for &m in cands {
-        let bound = if heap.len() >= keep {
-            heap.peek().map_or(f64::INFINITY, |e| e.d)
-        } else {
-            f64::INFINITY
-        };
+        let bound = if heap.len() >= keep { heap.peek().map_or(f64::INFINITY, |e| e.d) } else { f64::INFINITY };
         evals += 1;
         let Some(d) = dist(m, bound_above(bound)) else {
             continue;
@@ -210,11 +195,7 @@ pub fn rank(cands: &[usize], keep: usize, ids: &[String], dist: &mut dyn FnMut(u
         }
     }
     let order = heap.into_sorted_vec().into_iter().map(|e| (e.m, e.d)).collect();
-    Ranked {
-        order,
-        evals,
-        candidates: cands.len(),
-    }
+    Ranked { order, evals, candidates: cands.len() }
 }
 
 /// [`candidates`] then [`rank`]: the retrieval step of §5 once the descent
@@ -325,10 +306,7 @@ mod tests {
         let ids = ids(5);
         let d = [3.0, 1.0, 2.0, 1.0, f64::INFINITY];
         let r = rank(&[4, 3, 2, 1, 0], 10, &ids, &mut |m, _| Some(d[m]));
-        assert_eq!(
-            r.order,
-            vec![(1, 1.0), (3, 1.0), (2, 2.0), (0, 3.0), (4, f64::INFINITY)]
-        );
+        assert_eq!(r.order, vec![(1, 1.0), (3, 1.0), (2, 2.0), (0, 3.0), (4, f64::INFINITY)]);
         assert_eq!(r.evals, 5);
     }
 
@@ -367,11 +345,7 @@ mod tests {
     }
 
     fn leaves<'a>(members: &'a [Vec<usize>], paths: &'a [String]) -> Vec<LeafRef<'a>> {
-        members
-            .iter()
-            .zip(paths)
-            .map(|(m, p)| LeafRef { path: p, members: m })
-            .collect()
+        members.iter().zip(paths).map(|(m, p)| LeafRef { path: p, members: m }).collect()
     }
 
     #[test]
@@ -406,11 +380,7 @@ mod tests {
             let ls = leaves(&members, &paths);
             let exclude = Some(rng.below(n));
             let top = 1 + rng.below(n);
-            let opts = QueryOptions {
-                top,
-                exclude,
-                ..Default::default()
-            };
+            let opts = QueryOptions { top, exclude, ..Default::default() };
             let d: Vec<f64> = (0..n).map(|_| rng.f64()).collect();
             let r = rank_leaves(&ls, 1, &opts, &ids, &mut |m, _| Some(d[m]));
             assert_eq!(r.order.len(), top.min(n - 1));
@@ -427,26 +397,12 @@ mod tests {
         let d = [0.9, 0.8, 0.1, 0.3, 0.2, 0.5, 0.4];
         // K = 3 tops the reached leaf (0, 1; 1 excluded) up with leaf b;
         // leaf c follows, ranked within itself, though nearer.
-        let opts = QueryOptions {
-            top: 3,
-            exclude: Some(1),
-            rank_all: true,
-            ..Default::default()
-        };
+        let opts = QueryOptions { top: 3, exclude: Some(1), rank_all: true, ..Default::default() };
         let r = rank_leaves(&ls, 1, &opts, &ids, &mut |m, _| Some(d[m]));
         let order: Vec<usize> = r.order.iter().map(|&(m, _)| m).collect();
         assert_eq!(order, vec![6, 5, 0, 2, 4, 3]);
         assert_eq!(r.candidates, 3);
-        let user = rank_leaves(
-            &ls,
-            1,
-            &QueryOptions {
-                rank_all: false,
-                ..opts
-            },
-            &ids,
-            &mut |m, _| Some(d[m]),
-        );
+        let user = rank_leaves(&ls, 1, &QueryOptions { rank_all: false, ..opts }, &ids, &mut |m, _| Some(d[m]));
         assert_eq!(user.order[..], r.order[..3]);
     }
 
@@ -457,11 +413,7 @@ mod tests {
         let ls = leaves(&members, &paths);
         let ids = ids(5);
         let d = [0.4, 0.1, 0.3, 0.2, 0.0];
-        let opts = QueryOptions {
-            top: 3,
-            exclude: Some(4),
-            ..Default::default()
-        };
+        let opts = QueryOptions { top: 3, exclude: Some(4), ..Default::default() };
         let tree = rank_leaves(&ls, 3, &opts, &ids, &mut |m, _| Some(d[m]));
         let brute = rank(&[0, 1, 2, 3], 3, &ids, &mut |m, _| Some(d[m]));
         assert_eq!(tree.order, brute.order);
@@ -479,14 +431,7 @@ mod tests {
                 leaf_path: "0/1".into(),
                 index: 3,
             },
-            Hit {
-                rank: 2,
-                id: "b.bvh".into(),
-                label: None,
-                distance: f64::INFINITY,
-                leaf_path: "1".into(),
-                index: 0,
-            },
+            Hit { rank: 2, id: "b.bvh".into(), label: None, distance: f64::INFINITY, leaf_path: "1".into(), index: 0 },
         ];
         let mut buf = Vec::new();
         write_hits(&h, Format::Csv, &mut buf).unwrap();
@@ -536,16 +481,8 @@ mod tests {
             let ids = ids(d.len());
             let top = 1 + rng.below(d.len() + 1);
             let rank_all = rng.below(2) == 0;
-            let old = QueryOptions {
-                top,
-                exclude,
-                rank_all,
-                ..Default::default()
-            };
-            let pooled = QueryOptions {
-                pool: rng.below(top + 1),
-                ..old.clone()
-            };
+            let old = QueryOptions { top, exclude, rank_all, ..Default::default() };
+            let pooled = QueryOptions { pool: rng.below(top + 1), ..old.clone() };
             let a = rank_leaves(&ls, reached, &old, &ids, &mut |m, _| Some(d[m]));
             let b = rank_leaves(&ls, reached, &pooled, &ids, &mut |m, _| Some(d[m]));
             assert_eq!(a, b, "trial {trial}");
@@ -565,13 +502,7 @@ mod tests {
             let all: Vec<usize> = (0..n).filter(|&m| Some(m) != exclude).collect();
             for rank_all in [false, true] {
                 let top = if rank_all { 1 } else { 1 + rng.below(n) };
-                let opts = QueryOptions {
-                    top,
-                    pool: n + rng.below(3),
-                    exclude,
-                    rank_all,
-                    ..Default::default()
-                };
+                let opts = QueryOptions { top, pool: n + rng.below(3), exclude, rank_all, ..Default::default() };
                 let tree = rank_leaves(&ls, reached, &opts, &ids, &mut |m, _| Some(d[m]));
                 let keep = if rank_all { all.len() } else { top };
                 let brute = rank(&all, keep, &ids, &mut |m, _| Some(d[m]));
@@ -590,24 +521,11 @@ mod tests {
         let d = [0.9, 0.8, 0.1, 0.3, 0.2, 0.5, 0.4, 0.6];
         // K = 2 alone ranks the reached leaf {0, 1}; a pool of 3 adds the
         // whole next leaf {5, 6, 7}, but not {2, 3, 4}, though nearer.
-        let opts = QueryOptions {
-            top: 2,
-            pool: 3,
-            ..Default::default()
-        };
+        let opts = QueryOptions { top: 2, pool: 3, ..Default::default() };
         let r = rank_leaves(&ls, 1, &opts, &ids, &mut |m, _| Some(d[m]));
         assert_eq!(r.order, vec![(6, 0.4), (5, 0.5)]);
         assert_eq!((r.candidates, r.evals), (5, 5));
-        let paper = rank_leaves(
-            &ls,
-            1,
-            &QueryOptions {
-                pool: 0,
-                ..opts.clone()
-            },
-            &ids,
-            &mut |m, _| Some(d[m]),
-        );
+        let paper = rank_leaves(&ls, 1, &QueryOptions { pool: 0, ..opts.clone() }, &ids, &mut |m, _| Some(d[m]));
         assert_eq!(paper.order, vec![(1, 0.8), (0, 0.9)]);
         // A pool of 6 reaches the third leaf.
         let r = rank_leaves(&ls, 1, &QueryOptions { pool: 6, ..opts }, &ids, &mut |m, _| Some(d[m]));

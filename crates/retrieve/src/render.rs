@@ -131,10 +131,7 @@ fn bones() -> Vec<(usize, usize)> {
     CANON_JOINTS
         .iter()
         .enumerate()
-        .filter_map(|(c, j)| {
-            j.parent
-                .map(|p| (motion_model::canon::joint_index(p).expect("canonical parent"), c))
-        })
+        .filter_map(|(c, j)| j.parent.map(|p| (motion_model::canon::joint_index(p).expect("canonical parent"), c)))
         .collect()
 }
 
@@ -205,12 +202,8 @@ struct Prepared {
 }
 
 fn prepare(row: &FigureRow, keys: &[usize], opts: &RenderOptions) -> Prepared {
-    let ground = row
-        .frames
-        .iter()
-        .filter(|p| finite(p))
-        .flat_map(|p| p.iter().map(|j| j[1]))
-        .fold(f64::INFINITY, f64::min);
+    let ground =
+        row.frames.iter().filter(|p| finite(p)).flat_map(|p| p.iter().map(|j| j[1])).fold(f64::INFINITY, f64::min);
     let ground = if ground.is_finite() { ground } else { 0.0 };
     let scale = opts.figure_height * opts.body_frac / body_size(&row.frames);
     let mut skipped = 0;
@@ -236,11 +229,7 @@ fn prepare(row: &FigureRow, keys: &[usize], opts: &RenderOptions) -> Prepared {
         }
         figures.push((k, out));
     }
-    Prepared {
-        scale,
-        figures,
-        skipped,
-    }
+    Prepared { scale, figures, skipped }
 }
 
 /// Escapes text for XML content and attribute values.
@@ -274,18 +263,12 @@ fn draw_figure(svg: &mut String, pose: &Pose, cx: f64, base: f64, scale: f64, fr
         for &(p, c) in bones.iter().filter(|(_, c)| side(*c) == want) {
             let (x1, y1) = at(p);
             let (x2, y2) = at(c);
-            let _ = writeln!(
-                svg,
-                r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}"/>"##
-            );
+            let _ = writeln!(svg, r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}"/>"##);
         }
     }
     let (hx, hy) = at(idx("Head"));
     let r = (opts.figure_height * 0.045).max(2.0);
-    let _ = writeln!(
-        svg,
-        r##"<circle cx="{hx:.1}" cy="{hy:.1}" r="{r:.1}" fill="{CENTRE}"/>"##
-    );
+    let _ = writeln!(svg, r##"<circle cx="{hx:.1}" cy="{hy:.1}" r="{r:.1}" fill="{CENTRE}"/>"##);
     let _ = writeln!(
         svg,
         r##"<text class="frame" x="{cx:.1}" y="{:.1}" text-anchor="middle">{frame}</text>"##,
@@ -307,12 +290,7 @@ fn draw_row(
     let _ = writeln!(svg, r##"<g class="row">"##);
     let mut y = y0;
     if let Some(t) = title {
-        let _ = writeln!(
-            svg,
-            r##"<text class="title" x="{MARGIN:.1}" y="{:.1}">{}</text>"##,
-            y + 14.0,
-            xml_escape(t)
-        );
+        let _ = writeln!(svg, r##"<text class="title" x="{MARGIN:.1}" y="{:.1}">{}</text>"##, y + 14.0, xml_escape(t));
         y += TITLE_H;
     }
     let base = y + opts.figure_height;
@@ -356,10 +334,7 @@ fn header(width: f64, height: f64, opts: &RenderOptions) -> String {
         svg,
         r##"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.1}" height="{height:.1}" viewBox="0 0 {width:.1} {height:.1}" font-family="sans-serif" font-size="12">"##
     );
-    let _ = writeln!(
-        svg,
-        r##"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#ffffff"/>"##
-    );
+    let _ = writeln!(svg, r##"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#ffffff"/>"##);
     let _ = writeln!(
         svg,
         r##"<style>line{{stroke-linecap:round}} .figure line{{stroke-width:{:.1}px}} .frame,.note{{font-size:10px;fill:#666666}} .title{{font-weight:bold}}</style>"##,
@@ -371,9 +346,8 @@ fn header(width: f64, height: f64, opts: &RenderOptions) -> String {
 fn legend(svg: &mut String) {
     let y = MARGIN + 8.0;
     let _ = writeln!(svg, r##"<g class="legend">"##);
-    for (k, (name, colour)) in [("left limbs", LEFT), ("right limbs", RIGHT), ("centre body", CENTRE)]
-        .iter()
-        .enumerate()
+    for (k, (name, colour)) in
+        [("left limbs", LEFT), ("right limbs", RIGHT), ("centre body", CENTRE)].iter().enumerate()
     {
         let x = MARGIN + 110.0 * k as f64;
         let _ = writeln!(
@@ -422,10 +396,7 @@ pub fn results_svg(rows: &[FigureRow], opts: &RenderOptions) -> String {
     let width = width.max(2.0 * MARGIN + 330.0);
     let height = MARGIN
         + LEGEND_H
-        + prepared
-            .iter()
-            .map(|(_, _, c)| row_height(opts, true, !c.is_empty()))
-            .sum::<f64>()
+        + prepared.iter().map(|(_, _, c)| row_height(opts, true, !c.is_empty())).sum::<f64>()
         + MARGIN;
     let mut svg = header(width, height, opts);
     legend(&mut svg);
@@ -443,11 +414,8 @@ pub fn strip_svg(row: &FigureRow, opts: &RenderOptions) -> String {
     let max = opts.max_figures.max(1);
     let prep = prepare(row, &row.keyframes, opts);
     let n = prep.figures.len();
-    let lines: Vec<Vec<usize>> = if n == 0 {
-        vec![vec![]]
-    } else {
-        (0..n).collect::<Vec<_>>().chunks(max).map(<[usize]>::to_vec).collect()
-    };
+    let lines: Vec<Vec<usize>> =
+        if n == 0 { vec![vec![]] } else { (0..n).collect::<Vec<_>>().chunks(max).map(<[usize]>::to_vec).collect() };
     let cap = caption(n, n, prep.skipped);
     let width = (2.0 * MARGIN + opts.figure_width * max.min(n.max(1)) as f64).max(2.0 * MARGIN + 330.0);
     let height = MARGIN
@@ -483,9 +451,7 @@ pub(crate) mod xmlcheck {
             let mut rest = t;
             while let Some(p) = rest.find('&') {
                 let tail = &rest[p..];
-                let ok = ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;"]
-                    .iter()
-                    .any(|e| tail.starts_with(e));
+                let ok = ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;"].iter().any(|e| tail.starts_with(e));
                 if !ok {
                     return Err(format!("bad entity near {:?}", &tail[..tail.len().min(10)]));
                 }
@@ -523,9 +489,7 @@ pub(crate) mod xmlcheck {
                 // Attributes: name="value" pairs, values without < or ".
                 let mut rest = body[name.len()..].trim_start();
                 while !rest.is_empty() {
-                    let eq = rest
-                        .find('=')
-                        .ok_or_else(|| format!("attribute without value in <{tag}>"))?;
+                    let eq = rest.find('=').ok_or_else(|| format!("attribute without value in <{tag}>"))?;
                     let aname = rest[..eq].trim();
                     if aname.is_empty() || aname.contains(char::is_whitespace) {
                         return Err(format!("bad attribute in <{tag}>"));
@@ -616,29 +580,18 @@ mod tests {
     fn figure_lines(svg: &str, n: usize) -> Vec<String> {
         let fig = svg.split("<g class=\"figure\"").nth(n + 1).unwrap();
         let fig = &fig[..fig.find("</g>").unwrap()];
-        fig.lines()
-            .filter(|l| l.starts_with("<line"))
-            .map(str::to_string)
-            .collect()
+        fig.lines().filter(|l| l.starts_with("<line")).map(str::to_string).collect()
     }
 
     fn row(title: &str, frames: Vec<Pose>) -> FigureRow {
         let n = frames.len();
-        FigureRow {
-            title: title.into(),
-            frames,
-            keyframes: (0..n).collect(),
-        }
+        FigureRow { title: title.into(), frames, keyframes: (0..n).collect() }
     }
 
     #[test]
     fn one_row_group_per_motion_and_well_formed() {
         let p = standing([0.0; 3], 1.0);
-        let rows = vec![
-            row("query & <walk>", vec![p; 3]),
-            row("2. run d=0.5", vec![p; 2]),
-            row("3. none", vec![]),
-        ];
+        let rows = vec![row("query & <walk>", vec![p; 3]), row("2. run d=0.5", vec![p; 2]), row("3. none", vec![])];
         let svg = results_svg(&rows, &RenderOptions::default());
         let names = xmlcheck::elements(&svg).unwrap();
         assert_eq!(names[0], "svg");
@@ -681,10 +634,7 @@ mod tests {
         let ground = o.figure_height + MARGIN + LEGEND_H + TITLE_H;
         let chain = body_size(&[m]);
         let expect = 1.7 / chain * o.figure_height * o.body_frac;
-        assert!(
-            (ground - head - expect).abs() < 0.11,
-            "head at {head}, ground {ground}, expect {expect}"
-        );
+        assert!((ground - head - expect).abs() < 0.11, "head at {head}, ground {ground}, expect {expect}");
     }
 
     fn svg_head(svg: &str) -> f64 {
@@ -722,13 +672,7 @@ mod tests {
         // Shifted by one slot, the two figures differ under a fixed camera…
         let shift = |l: &String| attr(l, "x2");
         assert!((shift(l1.last().unwrap()) - shift(l0.last().unwrap()) - 70.0).abs() > 1.0);
-        let per = results_svg(
-            &[row("x", frames)],
-            &RenderOptions {
-                view: View::PerFigure,
-                ..Default::default()
-            },
-        );
+        let per = results_svg(&[row("x", frames)], &RenderOptions { view: View::PerFigure, ..Default::default() });
         let m0 = figure_lines(&per, 0);
         let m1 = figure_lines(&per, 1);
         // …and are the same figure one slot apart when re-aimed per figure.
@@ -766,15 +710,8 @@ mod tests {
     #[test]
     fn long_rows_are_thinned_strips_are_wrapped() {
         let p = standing([0.0; 3], 1.0);
-        let r = FigureRow {
-            title: "t".into(),
-            frames: vec![p; 30],
-            keyframes: (0..30).collect(),
-        };
-        let o = RenderOptions {
-            max_figures: 7,
-            ..Default::default()
-        };
+        let r = FigureRow { title: "t".into(), frames: vec![p; 30], keyframes: (0..30).collect() };
+        let o = RenderOptions { max_figures: 7, ..Default::default() };
         let res = results_svg(std::slice::from_ref(&r), &o);
         assert_eq!(res.matches("<g class=\"figure\"").count(), 7);
         assert!(res.contains("data-frame=\"0\"") && res.contains("data-frame=\"29\""));
@@ -796,10 +733,7 @@ mod tests {
         assert_eq!(heading(&p), Some((0.0, 1.0)));
         // Re-aimed per figure, the degenerate figure is seen as the one
         // before it was: the wrist still reaches to the right.
-        let o = RenderOptions {
-            view: View::PerFigure,
-            ..Default::default()
-        };
+        let o = RenderOptions { view: View::PerFigure, ..Default::default() };
         let svg = results_svg(&[row("x", vec![p, up])], &o);
         let wrist = figure_lines(&svg, 1).last().unwrap().clone();
         assert!(attr(&wrist, "x2") > MARGIN + o.figure_width * 1.5 + 5.0, "{wrist}");
@@ -826,21 +760,13 @@ mod tests {
         let p = standing([0.0; 3], 1.0);
         let mut bad = p;
         bad[3][1] = f64::NAN;
-        let r = FigureRow {
-            title: "t".into(),
-            frames: vec![p, bad],
-            keyframes: vec![0, 1, 9],
-        };
+        let r = FigureRow { title: "t".into(), frames: vec![p, bad], keyframes: vec![0, 1, 9] };
         let svg = results_svg(std::slice::from_ref(&r), &RenderOptions::default());
         xmlcheck::elements(&svg).unwrap();
         assert_eq!(svg.matches("<g class=\"figure\"").count(), 1);
         assert!(svg.contains("2 key-frame(s) skipped"));
         assert!(!svg.contains("NaN") && !svg.contains("inf"));
-        let all_bad = FigureRow {
-            title: "t".into(),
-            frames: vec![bad],
-            keyframes: vec![0],
-        };
+        let all_bad = FigureRow { title: "t".into(), frames: vec![bad], keyframes: vec![0] };
         xmlcheck::elements(&strip_svg(&all_bad, &RenderOptions::default())).unwrap();
     }
 
@@ -871,23 +797,12 @@ mod tests {
         // Standing height on the page: ground to head, first frame.
         let o = RenderOptions::default();
         let height = |frames: &[Pose]| {
-            let p = prepare(
-                &FigureRow {
-                    title: String::new(),
-                    frames: frames.to_vec(),
-                    keyframes: vec![0],
-                },
-                &[0],
-                &o,
-            );
+            let p = prepare(&FigureRow { title: String::new(), frames: frames.to_vec(), keyframes: vec![0] }, &[0], &o);
             p.figures[0].1[idx("Head")][1] * p.scale
         };
         let hdm = load("hdm05-train/HDM_bd_depositFloorR_001_120.amc");
         let hs = [height(&walk), height(&cmu), height(&hdm)];
-        let (lo, hi) = (
-            hs.iter().copied().fold(f64::INFINITY, f64::min),
-            hs.iter().copied().fold(0.0, f64::max),
-        );
+        let (lo, hi) = (hs.iter().copied().fold(f64::INFINITY, f64::min), hs.iter().copied().fold(0.0, f64::max));
         eprintln!("standing heights on the page: {hs:?}");
         assert!(hi / lo < 1.15, "standing heights on the page differ: {hs:?}");
         assert!(lo > 0.5 * o.figure_height && hi < o.figure_height, "{hs:?}");

@@ -7,19 +7,11 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn retrieve(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_retrieve"))
-        .args(args)
-        .output()
-        .expect("run retrieve")
+    Command::new(env!("CARGO_BIN_EXE_retrieve")).args(args).output().expect("run retrieve")
 }
 
 fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "exit {:?}\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "exit {:?}\n{}", out.status.code(), String::from_utf8_lossy(&out.stderr));
     String::from_utf8(out.stdout.clone()).unwrap()
 }
 
@@ -61,22 +53,10 @@ fn query_by_id_and_by_file_print_the_design_columns() {
     assert_eq!(lines[0], "rank,id,label,distance,leaf");
     assert_eq!(lines.len(), 5, "{csv}");
     assert!(lines[1].starts_with("1,"));
-    assert!(
-        lines.iter().skip(1).all(|l| !l.contains(&format!(",{id},"))),
-        "the query is left out: {csv}"
-    );
+    assert!(lines.iter().skip(1).all(|l| !l.contains(&format!(",{id},"))), "the query is left out: {csv}");
     // The same clip given as a file finds itself first at distance 0.
     let file = f.data.join(&id);
-    let jsonl = ok(&retrieve(&[
-        "query",
-        "--index",
-        index,
-        "--top",
-        "3",
-        "--format",
-        "jsonl",
-        s(&file),
-    ]));
+    let jsonl = ok(&retrieve(&["query", "--index", index, "--top", "3", "--format", "jsonl", s(&file)]));
     let first: Value = serde_json::from_str(jsonl.lines().next().unwrap()).unwrap();
     assert_eq!(first["id"], id.as_str());
     assert_eq!(first["distance"], 0.0);
@@ -87,25 +67,8 @@ fn query_by_id_and_by_file_print_the_design_columns() {
     // --motion: a motions.jsonl line.
     let line = f.built.index.parent().unwrap().join("q.jsonl");
     motion_model::io::write_jsonl(&line, [&f.built.motions[1]]).unwrap();
-    let out = ok(&retrieve(&[
-        "query",
-        "--index",
-        index,
-        "--brute",
-        "--top",
-        "2",
-        "--motion",
-        s(&line),
-        "-o",
-        "-",
-    ]));
-    assert!(
-        out.lines()
-            .nth(1)
-            .unwrap()
-            .starts_with(&format!("1,{},", f.built.motions[1].id)),
-        "{out}"
-    );
+    let out = ok(&retrieve(&["query", "--index", index, "--brute", "--top", "2", "--motion", s(&line), "-o", "-"]));
+    assert!(out.lines().nth(1).unwrap().starts_with(&format!("1,{},", f.built.motions[1].id)), "{out}");
 }
 
 #[test]
@@ -113,22 +76,10 @@ fn output_file_is_written_whole() {
     let f = fixture();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("hits.csv");
-    ok(&retrieve(&[
-        "query",
-        "--index",
-        s(&f.built.index),
-        "--id",
-        &f.built.motions[2].id,
-        "-o",
-        s(&out),
-    ]));
+    ok(&retrieve(&["query", "--index", s(&f.built.index), "--id", &f.built.motions[2].id, "-o", s(&out)]));
     let text = std::fs::read_to_string(&out).unwrap();
     assert_eq!(text.lines().count(), 11);
-    assert_eq!(
-        std::fs::read_dir(dir.path()).unwrap().count(),
-        1,
-        "no temporary left behind"
-    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary left behind");
 }
 
 #[test]
@@ -146,50 +97,19 @@ fn malformed_query_file_is_exit_2_with_file_and_line() {
     std::fs::write(&path, bad.join("\n") + "\n").unwrap();
     let out = retrieve(&["query", "--index", s(&f.built.index), s(&path)]);
     fails_with(&out, 2, &format!("bad.bvh:{}", broken_line + 1));
-    let out = retrieve(&[
-        "render",
-        "--index",
-        s(&f.built.index),
-        s(&path),
-        "-o",
-        s(&dir.path().join("r.svg")),
-    ]);
+    let out = retrieve(&["render", "--index", s(&f.built.index), s(&path), "-o", s(&dir.path().join("r.svg"))]);
     fails_with(&out, 2, "bad.bvh:");
     assert!(!dir.path().join("r.svg").exists());
     // A malformed motions.jsonl line.
     let q = dir.path().join("q.jsonl");
     std::fs::write(&q, "{\"id\": \"x\", \"fps\": 30,\n").unwrap();
-    fails_with(
-        &retrieve(&["query", "--index", s(&f.built.index), "--motion", s(&q)]),
-        2,
-        "q.jsonl:1:",
-    );
+    fails_with(&retrieve(&["query", "--index", s(&f.built.index), "--motion", s(&q)]), 2, "q.jsonl:1:");
     // Missing query file, unknown id, missing index, bad usage.
-    fails_with(
-        &retrieve(&["query", "--index", s(&f.built.index), "nope.bvh"]),
-        2,
-        "nope.bvh",
-    );
-    fails_with(
-        &retrieve(&["query", "--index", s(&f.built.index), "--id", "nope.bvh"]),
-        2,
-        "nope.bvh",
-    );
-    fails_with(
-        &retrieve(&["query", "--index", "missing/index.json", "--id", "a"]),
-        2,
-        "missing/index.json",
-    );
-    assert_eq!(
-        retrieve(&["query", "--index", s(&f.built.index)]).status.code(),
-        Some(2)
-    );
-    assert_eq!(
-        retrieve(&["query", "--index", s(&f.built.index), "--id", "a", "x.bvh"])
-            .status
-            .code(),
-        Some(2)
-    );
+    fails_with(&retrieve(&["query", "--index", s(&f.built.index), "nope.bvh"]), 2, "nope.bvh");
+    fails_with(&retrieve(&["query", "--index", s(&f.built.index), "--id", "nope.bvh"]), 2, "nope.bvh");
+    fails_with(&retrieve(&["query", "--index", "missing/index.json", "--id", "a"]), 2, "missing/index.json");
+    assert_eq!(retrieve(&["query", "--index", s(&f.built.index)]).status.code(), Some(2));
+    assert_eq!(retrieve(&["query", "--index", s(&f.built.index), "--id", "a", "x.bvh"]).status.code(), Some(2));
 }
 
 #[test]
@@ -198,10 +118,7 @@ fn eval_writes_metrics_in_the_design_shape() {
     let dir = tempfile::tempdir().unwrap();
     let p = |n: &str| dir.path().join(n);
     // An NC matrix for --compare, as `elastic matrix --metric nc` writes it.
-    let nc = elastic::MatchParams {
-        metric: elastic::Metric::Nc,
-        ..Default::default()
-    };
+    let nc = elastic::MatchParams { metric: elastic::Metric::Nc, ..Default::default() };
     let m = common::matrix(&f.built.motions, &f.built.keyframes, motion_model::LevelSel::Body, &nc);
     m.write(&p("dist-body-nc.csv")).unwrap();
     let ce_params = keyframe::KeyframeParams::new(keyframe::Method::Ce);
@@ -232,13 +149,7 @@ fn eval_writes_metrics_in_the_design_shape() {
         let m = &v[method];
         assert_eq!(m["motions"], n);
         assert_eq!(m["queries"], n, "every synthetic class has 3 clips");
-        for key in [
-            "map",
-            "p_at_10",
-            "nn1_accuracy",
-            "ms_per_query",
-            "distance_evals_per_query",
-        ] {
+        for key in ["map", "p_at_10", "nn1_accuracy", "ms_per_query", "distance_evals_per_query"] {
             let x = m[key].as_f64().unwrap_or_else(|| panic!("{method}.{key} in {m}"));
             assert!(x >= 0.0);
         }
@@ -249,28 +160,19 @@ fn eval_writes_metrics_in_the_design_shape() {
     assert_eq!(v["build_s"], 12.5);
     for name in ["elastic", "nc"] {
         let c = &v["compare"][name];
-        assert!(
-            c["map"].is_f64() && c["p_at_10"].is_f64() && c["nn1_accuracy"].is_f64(),
-            "{name}: {c}"
-        );
+        assert!(c["map"].is_f64() && c["p_at_10"].is_f64() && c["nn1_accuracy"].is_f64(), "{name}: {c}");
     }
     assert_eq!(v["compare"]["elastic"]["map"], v["brute"]["map"]);
     let kf = &v["keyframes"];
     // Synthetic walk, run and walk-back are periodic: 9 clips.
     assert_eq!(kf["clips"], 9, "{kf}");
-    assert!(
-        kf["ace"]["body"].as_f64().unwrap() >= 1.0 && kf["ce"]["body"].as_f64().unwrap() >= 1.0,
-        "{kf}"
-    );
+    assert!(kf["ace"]["body"].as_f64().unwrap() >= 1.0 && kf["ce"]["body"].as_f64().unwrap() >= 1.0, "{kf}");
     let pr = std::fs::read_to_string(p("pr.csv")).unwrap();
     assert_eq!(pr.lines().next(), Some("curve,recall,precision"));
     // tree, brute (= elastic) and nc.
     assert_eq!(pr.lines().count(), 1 + 11 * 3, "{pr}");
     let svg = std::fs::read_to_string(p("pr.svg")).unwrap();
-    assert!(
-        svg.starts_with("<svg") && svg.matches("<polyline").count() == 3,
-        "tree, brute, nc"
-    );
+    assert!(svg.starts_with("<svg") && svg.matches("<polyline").count() == 3, "tree, brute, nc");
     // Same inputs, same metrics apart from the times.
     ok(&retrieve(&[
         "eval",
@@ -293,24 +195,12 @@ fn eval_writes_metrics_in_the_design_shape() {
     other.write(&p("other.csv")).unwrap();
     let bad = format!("x={}", s(&p("other.csv")));
     fails_with(
-        &retrieve(&[
-            "eval",
-            "--index",
-            s(&f.built.index),
-            "--compare",
-            &bad,
-            "-o",
-            s(&p("m2.json")),
-        ]),
+        &retrieve(&["eval", "--index", s(&f.built.index), "--compare", &bad, "-o", s(&p("m2.json"))]),
         2,
         "other.csv",
     );
     assert!(!p("m2.json").exists());
-    fails_with(
-        &retrieve(&["eval", "--index", s(&f.built.index), "--compare", "nc", "-o", "-"]),
-        2,
-        "NAME=dist.csv",
-    );
+    fails_with(&retrieve(&["eval", "--index", s(&f.built.index), "--compare", "nc", "-o", "-"]), 2, "NAME=dist.csv");
 }
 
 #[test]
@@ -319,31 +209,13 @@ fn render_draws_the_query_and_its_results() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("result.svg");
     let id = &f.built.motions[4].id;
-    ok(&retrieve(&[
-        "render",
-        "--index",
-        s(&f.built.index),
-        "--top",
-        "3",
-        "--id",
-        id,
-        "-o",
-        s(&out),
-    ]));
+    ok(&retrieve(&["render", "--index", s(&f.built.index), "--top", "3", "--id", id, "-o", s(&out)]));
     let svg = std::fs::read_to_string(&out).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     assert_eq!(svg.matches("<g class=\"row\"").count(), 4, "query + 3 results");
     assert!(svg.contains("distance"));
     let strip = dir.path().join("strip.svg");
-    ok(&retrieve(&[
-        "render",
-        "--strip",
-        s(&f.data.join(id)),
-        "--index",
-        s(&f.built.index),
-        "-o",
-        s(&strip),
-    ]));
+    ok(&retrieve(&["render", "--strip", s(&f.data.join(id)), "--index", s(&f.built.index), "-o", s(&strip)]));
     let svg = std::fs::read_to_string(&strip).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("key-frames"));
     fails_with(&retrieve(&["render", "--id", id, "-o", "-"]), 2, "--index");
@@ -366,34 +238,18 @@ fn broken_libraries_are_exit_2_naming_the_file() {
     let mut tree: Value = serde_json::from_slice(&std::fs::read(&f.built.index).unwrap()).unwrap();
     tree["ids"][0] = Value::from("ghost.bvh");
     std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
-    fails_with(
-        &retrieve(&["query", "--index", s(&index), "--id", &f.built.motions[1].id]),
-        2,
-        "ghost.bvh",
-    );
+    fails_with(&retrieve(&["query", "--index", s(&index), "--id", &f.built.motions[1].id]), 2, "ghost.bvh");
     // A key-frame line that does not parse.
     std::fs::copy(&f.built.index, &index).unwrap();
     let mut kf = std::fs::read_to_string(dir.path().join("keyframes.jsonl")).unwrap();
     kf.push_str("{\"id\": 3}\n");
     std::fs::write(dir.path().join("keyframes.jsonl"), kf).unwrap();
     let line = f.built.motions.len() + 1;
-    fails_with(
-        &retrieve(&["eval", "--index", s(&index), "-o", "-"]),
-        2,
-        &format!("keyframes.jsonl:{line}:"),
-    );
+    fails_with(&retrieve(&["eval", "--index", s(&index), "-o", "-"]), 2, &format!("keyframes.jsonl:{line}:"));
     // A build-time file that holds no number.
     std::fs::copy(src.join("keyframes.jsonl"), dir.path().join("keyframes.jsonl")).unwrap();
     std::fs::write(dir.path().join("t.txt"), "soon\n").unwrap();
-    let out = retrieve(&[
-        "eval",
-        "--index",
-        s(&index),
-        "--build-time",
-        s(&dir.path().join("t.txt")),
-        "-o",
-        "-",
-    ]);
+    let out = retrieve(&["eval", "--index", s(&index), "--build-time", s(&dir.path().join("t.txt")), "-o", "-"]);
     fails_with(&out, 2, "t.txt:1:");
 }
 
@@ -401,36 +257,17 @@ fn broken_libraries_are_exit_2_naming_the_file() {
 fn output_bytes_do_not_depend_on_the_thread_count() {
     let f = fixture();
     let run = |threads: &str, args: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_retrieve"))
-            .env("RAYON_NUM_THREADS", threads)
-            .args(args)
-            .output()
-            .unwrap();
+        let out =
+            Command::new(env!("CARGO_BIN_EXE_retrieve")).env("RAYON_NUM_THREADS", threads).args(args).output().unwrap();
         ok(&out)
     };
     let id = &f.built.motions[5].id;
-    let q = [
-        "query",
-        "--index",
-        s(&f.built.index),
-        "--top",
-        "8",
-        "--beam",
-        "2",
-        "--id",
-        id,
-    ];
+    let q = ["query", "--index", s(&f.built.index), "--top", "8", "--beam", "2", "--id", id];
     assert_eq!(run("1", &q), run("2", &q));
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
-    run(
-        "1",
-        &["eval", "--index", s(&f.built.index), "--pr-csv", s(&a), "-o", "-"],
-    );
-    run(
-        "2",
-        &["eval", "--index", s(&f.built.index), "--pr-csv", s(&b), "-o", "-"],
-    );
+    run("1", &["eval", "--index", s(&f.built.index), "--pr-csv", s(&a), "-o", "-"]);
+    run("2", &["eval", "--index", s(&f.built.index), "--pr-csv", s(&b), "-o", "-"]);
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
 

@@ -19,11 +19,7 @@ fn brute_force_ranking_is_the_sorted_body_matrix_row() {
     let (lib, built) = library(dir.path(), 3, 5);
     let n = lib.len();
     for q in 0..n {
-        let opts = QueryOptions {
-            top: n,
-            brute: true,
-            ..Default::default()
-        };
+        let opts = QueryOptions { top: n, brute: true, ..Default::default() };
         let res = lib.query_id(q, &opts);
         let want = eval::matrix_ranking(&built.body, q);
         let got: Vec<usize> = res.hits.iter().map(|h| h.index).collect();
@@ -33,14 +29,7 @@ fn brute_force_ranking_is_the_sorted_body_matrix_row() {
             assert_eq!(h.leaf_path, lib.leaf_of(h.index));
         }
         // Early abandoning with a top-3 bound changes nothing but the length.
-        let top3 = lib.query_id(
-            q,
-            &QueryOptions {
-                top: 3,
-                brute: true,
-                ..Default::default()
-            },
-        );
+        let top3 = lib.query_id(q, &QueryOptions { top: 3, brute: true, ..Default::default() });
         assert_eq!(top3.hits, res.hits[..3].to_vec());
     }
 }
@@ -52,21 +41,10 @@ fn tree_with_a_beam_over_every_leaf_is_brute_force() {
     let leaves = lib.tree.leaves().len();
     assert!(leaves >= 3, "the test needs a tree with several leaves, got {leaves}");
     for q in 0..lib.len() {
-        let wide = QueryOptions {
-            top: 6,
-            beam: lib.tree.nodes.len(),
-            ..Default::default()
-        };
+        let wide = QueryOptions { top: 6, beam: lib.tree.nodes.len(), ..Default::default() };
         let tree = lib.query_id(q, &wide);
         assert_eq!(tree.reached.len(), leaves);
-        let brute = lib.query_id(
-            q,
-            &QueryOptions {
-                top: 6,
-                brute: true,
-                ..Default::default()
-            },
-        );
+        let brute = lib.query_id(q, &QueryOptions { top: 6, brute: true, ..Default::default() });
         assert_eq!(tree.hits, brute.hits, "query {q}");
     }
 }
@@ -79,22 +57,8 @@ fn pool_of_the_whole_library_is_brute_force() {
     let (lib, _) = library(dir.path(), 3, 6);
     let n = lib.len();
     for q in 0..n {
-        let tree = lib.query_id(
-            q,
-            &QueryOptions {
-                top: 5,
-                pool: n,
-                ..Default::default()
-            },
-        );
-        let brute = lib.query_id(
-            q,
-            &QueryOptions {
-                top: 5,
-                brute: true,
-                ..Default::default()
-            },
-        );
+        let tree = lib.query_id(q, &QueryOptions { top: 5, pool: n, ..Default::default() });
+        let brute = lib.query_id(q, &QueryOptions { top: 5, brute: true, ..Default::default() });
         assert_eq!(tree.hits, brute.hits, "query {q}");
         assert_eq!(tree.candidates, n - 1);
     }
@@ -105,42 +69,17 @@ fn top_up_always_gives_k_results_and_never_the_query() {
     let dir = tempfile::tempdir().unwrap();
     let (lib, _) = library(dir.path(), 3, 6);
     let n = lib.len();
-    let smallest = lib
-        .tree
-        .leaves()
-        .iter()
-        .map(|&l| lib.tree.nodes[l].members.len())
-        .min()
-        .unwrap();
+    let smallest = lib.tree.leaves().iter().map(|&l| lib.tree.nodes[l].members.len()).min().unwrap();
     for q in 0..n {
         for top in [1, 3, smallest, smallest + 1, n - 1, n + 5] {
-            let res = lib.query_id(
-                q,
-                &QueryOptions {
-                    top,
-                    ..Default::default()
-                },
-            );
+            let res = lib.query_id(q, &QueryOptions { top, ..Default::default() });
             assert_eq!(res.hits.len(), top.min(n - 1), "query {q} top {top}");
             assert!(res.hits.iter().all(|h| h.index != q));
-            assert!(res
-                .hits
-                .windows(2)
-                .all(|w| (w[0].distance, &w[0].id) <= (w[1].distance, &w[1].id)));
-            assert_eq!(
-                res.hits.iter().map(|h| h.rank).collect::<Vec<_>>(),
-                (1..=res.hits.len()).collect::<Vec<_>>()
-            );
+            assert!(res.hits.windows(2).all(|w| (w[0].distance, &w[0].id) <= (w[1].distance, &w[1].id)));
+            assert_eq!(res.hits.iter().map(|h| h.rank).collect::<Vec<_>>(), (1..=res.hits.len()).collect::<Vec<_>>());
             assert!(res.descent_evals > 0 && res.evals == res.descent_evals + res.candidates);
             // Paging on lists the whole library once, starting with the answer.
-            let all = lib.query_id(
-                q,
-                &QueryOptions {
-                    top,
-                    rank_all: true,
-                    ..Default::default()
-                },
-            );
+            let all = lib.query_id(q, &QueryOptions { top, rank_all: true, ..Default::default() });
             assert_eq!(all.hits[..res.hits.len()], res.hits[..]);
             let mut listed: Vec<usize> = all.hits.iter().map(|h| h.index).collect();
             listed.sort();
@@ -168,12 +107,7 @@ fn leave_one_out_leaves_the_query_out() {
     // of the samples).
     let wide = lib.tree.nodes.len();
     for (brute, beam) in [(true, 1), (false, wide)] {
-        let opts = QueryOptions {
-            top: 5,
-            brute,
-            beam,
-            ..Default::default()
-        };
+        let opts = QueryOptions { top: 5, brute, beam, ..Default::default() };
         let res = lib.query_id(orig, &opts);
         assert_eq!(res.hits[0].index, copy, "brute {brute}: {:?}", res.hits);
         assert_eq!(res.hits[0].distance, 0.0);
@@ -183,23 +117,12 @@ fn leave_one_out_leaves_the_query_out() {
         assert_eq!(cheat.hits[0].index, orig);
     }
     for q in 0..lib.len() {
-        assert!(lib
-            .query_id(q, &QueryOptions::default())
-            .hits
-            .iter()
-            .all(|h| h.index != q));
+        assert!(lib.query_id(q, &QueryOptions::default()).hits.iter().all(|h| h.index != q));
     }
     // The evaluation uses the same exclusion: brute force's leave-one-out
     // equals the evaluation of the body matrix row by row without the
     // diagonal.
-    let loo = eval::leave_one_out(
-        &lib,
-        &QueryOptions {
-            top: 10,
-            ..Default::default()
-        },
-        false,
-    );
+    let loo = eval::leave_one_out(&lib, &QueryOptions { top: 10, ..Default::default() }, false);
     let from_matrix = eval::evaluate_matrix(&built.body, lib.labels());
     assert_eq!(loo.brute.map, from_matrix.map);
     assert_eq!(loo.brute.nn1_accuracy, from_matrix.nn1_accuracy);
@@ -211,10 +134,7 @@ fn leave_one_out_leaves_the_query_out() {
 fn evaluation_is_the_same_for_any_thread_count() {
     let dir = tempfile::tempdir().unwrap();
     let (lib, _) = library(dir.path(), 3, 5);
-    let opts = QueryOptions {
-        top: 5,
-        ..Default::default()
-    };
+    let opts = QueryOptions { top: 5, ..Default::default() };
     let run = |threads| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let mut r = pool.install(|| eval::leave_one_out(&lib, &opts, false));
@@ -241,13 +161,7 @@ fn query_by_motion_is_key_framed_as_the_library() {
     let m = &built.motions[2];
     let (kf, seqs) = lib.prepare_query(m, "q").unwrap();
     assert_eq!(kf.keyframes, built.keyframes[2].keyframes);
-    let res = lib.query(
-        &seqs,
-        &QueryOptions {
-            top: 3,
-            ..Default::default()
-        },
-    );
+    let res = lib.query(&seqs, &QueryOptions { top: 3, ..Default::default() });
     assert_eq!(res.hits[0].id, m.id);
     assert_eq!(res.hits[0].distance, 0.0);
     // Other dimensions are refused with the source named.
@@ -257,9 +171,6 @@ fn query_by_motion_is_key_framed_as_the_library() {
     }
     let err = lib.prepare_query(&bad, "q.jsonl:1").unwrap_err();
     assert_eq!(err.exit_code(), 2);
-    assert!(
-        err.to_string().contains("q.jsonl:1") && err.to_string().contains("L3"),
-        "{err}"
-    );
+    assert!(err.to_string().contains("q.jsonl:1") && err.to_string().contains("L3"), "{err}");
     assert_eq!(Searcher::ids(&lib).len(), lib.len());
 }

@@ -36,24 +36,13 @@ fn load(set: &Path) -> Vec<Motion> {
 }
 
 fn body_matrix(motions: &[Motion], kfs: &[motion_model::KeyframeRecord], metric: Metric) -> motion_model::DistMatrix {
-    common::matrix(
-        motions,
-        kfs,
-        LevelSel::Body,
-        &MatchParams {
-            metric,
-            ..Default::default()
-        },
-    )
+    common::matrix(motions, kfs, LevelSel::Body, &MatchParams { metric, ..Default::default() })
 }
 
 /// Mean over queries of R / (N − 1): the mAP of a random ranking, roughly.
 fn chance_map(labels: &[Option<String>]) -> f64 {
     let qs = eval::queries(labels);
-    qs.iter()
-        .map(|&(_, r)| r as f64 / (labels.len() - 1) as f64)
-        .sum::<f64>()
-        / qs.len() as f64
+    qs.iter().map(|&(_, r)| r as f64 / (labels.len() - 1) as f64).sum::<f64>() / qs.len() as f64
 }
 
 /// Paper Fig. 7: elastic match against NC and NN (and DTW) on Bandai-Namco
@@ -80,51 +69,20 @@ fn bandai_elastic_against_nc_and_nn() {
     );
     let runs = [
         ("elastic", MatchParams::default()),
-        (
-            "nc",
-            MatchParams {
-                metric: Metric::Nc,
-                ..Default::default()
-            },
-        ),
-        (
-            "nn",
-            MatchParams {
-                metric: Metric::Nn,
-                ..Default::default()
-            },
-        ),
-        (
-            "dtw",
-            MatchParams {
-                metric: Metric::Dtw,
-                ..Default::default()
-            },
-        ),
-        (
-            "elastic-paper-sum",
-            MatchParams {
-                normalise: false,
-                ..Default::default()
-            },
-        ),
+        ("nc", MatchParams { metric: Metric::Nc, ..Default::default() }),
+        ("nn", MatchParams { metric: Metric::Nn, ..Default::default() }),
+        ("dtw", MatchParams { metric: Metric::Dtw, ..Default::default() }),
+        ("elastic-paper-sum", MatchParams { normalise: false, ..Default::default() }),
     ];
     let mut maps = std::collections::BTreeMap::new();
     for (name, p) in runs {
         let m = common::matrix(&motions, &kfs, LevelSel::Body, &p);
         let s = eval::evaluate_matrix(&m, &labels);
-        eprintln!(
-            "bandai {name:>18}: mAP {:.4}  P@10 {:.4}  1-NN {:.4}",
-            s.map, s.p_at_10, s.nn1_accuracy
-        );
+        eprintln!("bandai {name:>18}: mAP {:.4}  P@10 {:.4}  1-NN {:.4}", s.map, s.p_at_10, s.nn1_accuracy);
         assert!(s.map > 2.0 * chance, "{name}: mAP {} vs chance {chance}", s.map);
         maps.insert(name, s.map);
     }
-    let verdict = if maps["elastic"] > maps["nc"] && maps["elastic"] > maps["nn"] {
-        "holds"
-    } else {
-        "does not hold"
-    };
+    let verdict = if maps["elastic"] > maps["nc"] && maps["elastic"] > maps["nn"] { "holds" } else { "does not hold" };
     eprintln!(
         "bandai: the Fig. 7 claim {verdict}: elastic − NC = {:+.4}, elastic − NN = {:+.4} ({:.1}s)",
         maps["elastic"] - maps["nc"],
@@ -156,11 +114,7 @@ fn bandai_tree_against_brute_force() {
         loo.brute.distance_evals_per_query,
         loo.top10_overlap
     );
-    assert_eq!(
-        loo.brute.queries,
-        lib.len() - 3,
-        "the singletons dance-short, kick and respond are distractors only"
-    );
+    assert_eq!(loo.brute.queries, lib.len() - 3, "the singletons dance-short, kick and respond are distractors only");
     // The point of the tree: far fewer distance evaluations per query.
     assert!(loo.tree.distance_evals_per_query < 0.8 * loo.brute.distance_evals_per_query);
     // Brute force is the elastic body matrix evaluated leave-one-out.
@@ -176,11 +130,7 @@ fn hdm05_cross_actor_retrieval() {
     let t0 = std::time::Instant::now();
     let motions = load(&dir.join("hdm05-train"));
     let kfs = common::keyframes(&motions, &keyframe::KeyframeParams::default());
-    eprintln!(
-        "hdm05: {} motions parsed and key-framed in {:.1}s",
-        motions.len(),
-        t0.elapsed().as_secs_f64()
-    );
+    eprintln!("hdm05: {} motions parsed and key-framed in {:.1}s", motions.len(), t0.elapsed().as_secs_f64());
     let actor = |m: &Motion| m.id.split('_').nth(1).unwrap_or("").to_string();
     let m = body_matrix(&motions, &kfs, Metric::Elastic);
     let n = motions.len();
@@ -206,10 +156,7 @@ fn hdm05_cross_actor_retrieval() {
         "hdm05 cross-actor 1-NN accuracy {acc:.4} over {n} queries (chance {chance:.4}; {:.1}s)",
         t0.elapsed().as_secs_f64()
     );
-    assert!(
-        acc > 4.0 * chance,
-        "cross-actor 1-NN accuracy {acc} (chance {chance})"
-    );
+    assert!(acc > 4.0 * chance, "cross-actor 1-NN accuracy {acc} (chance {chance})");
     // And the full leave-one-out ranking finds the class far above chance.
     let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
     let s = eval::evaluate_matrix(&m, &labels);
@@ -230,19 +177,8 @@ fn hdm05_cross_actor_retrieval() {
     for m in built.motions.iter().take(4) {
         let path = PathBuf::from(m.source.as_deref().unwrap());
         let (_, kf, seqs) = lib.prepare_file(&path, &Default::default()).unwrap();
-        assert_eq!(
-            kf.keyframes,
-            built.keyframes[lib.position(&m.id).unwrap()].keyframes,
-            "{}",
-            m.id
-        );
-        let res = lib.query(
-            &seqs,
-            &retrieve::QueryOptions {
-                top: 1,
-                ..Default::default()
-            },
-        );
+        assert_eq!(kf.keyframes, built.keyframes[lib.position(&m.id).unwrap()].keyframes, "{}", m.id);
+        let res = lib.query(&seqs, &retrieve::QueryOptions { top: 1, ..Default::default() });
         assert_eq!((res.hits[0].id.as_str(), res.hits[0].distance), (m.id.as_str(), 0.0));
     }
 }

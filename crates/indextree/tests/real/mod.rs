@@ -6,8 +6,8 @@
 
 use elastic::{matrix, prepare, MatchParams};
 use keyframe::KeyframeParams;
-use motion_model::{DistMatrix, Level, LevelSel};
 use mocap_parse::{parse_motion, read_labels, ParseOptions};
+use motion_model::{DistMatrix, Level, LevelSel};
 use rayon::prelude::*;
 use std::path::Path;
 

@@ -2,8 +2,8 @@
 //! `mocap_parse::synth`).
 
 use clap::Parser;
-use motion_model::cli::{self, CliError};
 use mocap_parse::synth::{self, SynthClass, SynthOptions};
+use motion_model::cli::{self, CliError};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -83,11 +83,8 @@ fn main() -> ExitCode {
         // The summary doubles as the benchmark (clips and MB per second).
         let secs = started.elapsed().as_secs_f64();
         let frames: usize = clips.iter().map(|c| c.frames).sum();
-        let bytes: u64 = clips
-            .iter()
-            .filter_map(|c| std::fs::metadata(args.output.join(&c.file)).ok())
-            .map(|m| m.len())
-            .sum();
+        let bytes: u64 =
+            clips.iter().filter_map(|c| std::fs::metadata(args.output.join(&c.file)).ok()).map(|m| m.len()).sum();
         eprintln!(
             "mocap-synth: wrote {} clips ({} classes × {}, {} frames, {:.1} s of motion at {} fps) and labels.csv to {} \
              in {:.2} s ({:.0} clips/s, {:.1} MB/s)",

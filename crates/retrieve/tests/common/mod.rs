@@ -54,12 +54,7 @@ pub fn synth_library(classes: u64, per_class: usize, seed: u64) -> Vec<Motion> {
     let mut out = Vec::new();
     for c in 0..classes {
         for i in 0..per_class {
-            out.push(synth_motion(
-                &format!("c{c}_{i:02}.bvh"),
-                &format!("class{c}"),
-                c,
-                &mut rng,
-            ));
+            out.push(synth_motion(&format!("c{c}_{i:02}.bvh"), &format!("class{c}"), c, &mut rng));
         }
     }
     out
@@ -67,19 +62,12 @@ pub fn synth_library(classes: u64, per_class: usize, seed: u64) -> Vec<Motion> {
 
 /// Key-frames with the default (ACE) parameters.
 pub fn keyframes(motions: &[Motion], params: &KeyframeParams) -> Vec<KeyframeRecord> {
-    motions
-        .iter()
-        .map(|m| keyframe::extract(m, params).expect("key-frames"))
-        .collect()
+    motions.iter().map(|m| keyframe::extract(m, params).expect("key-frames")).collect()
 }
 
 /// The full matrix of one level selection.
 pub fn matrix(motions: &[Motion], kfs: &[KeyframeRecord], sel: LevelSel, params: &MatchParams) -> DistMatrix {
-    let seqs: Vec<elastic::Seq> = motions
-        .iter()
-        .zip(kfs)
-        .map(|(m, k)| elastic::prepare(m, k, sel, params))
-        .collect();
+    let seqs: Vec<elastic::Seq> = motions.iter().zip(kfs).map(|(m, k)| elastic::prepare(m, k, sel, params)).collect();
     let ids = motions.iter().map(|m| m.id.clone()).collect();
     DistMatrix::square(ids, elastic::matrix(&seqs, 0..seqs.len(), params, None))
 }
@@ -108,30 +96,18 @@ pub fn build(dir: &Path, motions: Vec<Motion>, opts: &BuildOptions) -> Built {
     // resolved again on each query).
     tree.settings.keyframe_params = kfs[0].params.clone();
     for sel in LevelSel::ALL {
-        tree.settings
-            .match_params
-            .insert(sel.name().into(), serde_json::to_value(&mp).unwrap());
+        tree.settings.match_params.insert(sel.name().into(), serde_json::to_value(&mp).unwrap());
     }
     motion_model::io::write_jsonl(&dir.join("motions.jsonl"), &motions).unwrap();
     motion_model::io::write_jsonl(&dir.join("keyframes.jsonl"), &kfs).unwrap();
     let index = dir.join("index.json");
     motion_model::io::write_json(&index, &tree).unwrap();
-    Built {
-        index,
-        body,
-        motions,
-        keyframes: kfs,
-    }
+    Built { index, body, motions, keyframes: kfs }
 }
 
 /// Small leaves, so the tree has several and top-up is exercised.
 pub fn small_tree() -> BuildOptions {
-    BuildOptions {
-        min_leaf: 4,
-        s: 2,
-        k: 3,
-        ..Default::default()
-    }
+    BuildOptions { min_leaf: 4, s: 2, k: 3, ..Default::default() }
 }
 
 /// The synthetic BVH library of mocap-parse (`per_class` clips of each of
@@ -139,12 +115,7 @@ pub fn small_tree() -> BuildOptions {
 /// built library and the folder of BVH files.
 pub fn build_bvh(dir: &Path, per_class: usize) -> (Built, PathBuf) {
     let data = dir.join("library");
-    let opts = mocap_parse::synth::SynthOptions {
-        per_class,
-        min_seconds: 1.5,
-        max_seconds: 3.0,
-        ..Default::default()
-    };
+    let opts = mocap_parse::synth::SynthOptions { per_class, min_seconds: 1.5, max_seconds: 3.0, ..Default::default() };
     let clips = mocap_parse::synth::generate(&data, &opts).expect("synthetic library");
     let motions: Vec<Motion> = clips
         .iter()
