@@ -28,7 +28,7 @@ fn parse(path: &Path) -> Motion {
 /// The synthetic library's first walk and run (always available).
 fn synth() -> Vec<Motion> {
     let dir = tempfile::tempdir().unwrap();
-    let clips = mocap_parse::synth::generate(dir.path(), &mocap_parse::synth::SynthOptions::default()).unwrap();
+    let clips = mocap_synth::generate(dir.path(), &mocap_synth::SynthOptions::default()).unwrap();
     ["walk", "run"]
         .iter()
         .map(|class| {

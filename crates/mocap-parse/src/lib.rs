@@ -29,13 +29,12 @@
 //! 5. **The binary** ([`cli`]): files and folders in, `motions.jsonl` out,
 //!    labels attached, parsed in parallel with output bytes independent of
 //!    the thread count.
-//! 6. **A synthetic labelled library** ([`synth`], binary `mocap-synth`).
 //!
 //! Every error names the file, and for text formats the line
 //! ([`ParseError`]); bad input is exit code 2.
 //!
 //! ```
-//! use mocap_parse::synth::{clip_bvh_text, plan, SynthClass, SynthOptions};
+//! use mocap_synth::{clip_bvh_text, plan, SynthClass, SynthOptions};
 //! use mocap_parse::{canonical_positions, parse_motion, ParseOptions};
 //! use motion_model::Level;
 //!
@@ -69,7 +68,6 @@ pub mod features;
 pub mod fk;
 pub mod mapping;
 pub mod skeleton;
-pub mod synth;
 
 pub use asf::{find_asf, read_amc, read_asf, Asf};
 pub use bvh::{parse_bvh, read_bvh};

@@ -3,7 +3,7 @@
 //! second and yaw rate come out as planned, whatever the heading and scale.
 //! Needs no external data.
 
-use mocap_parse::synth::{clip_bvh_text, plan, SynthClass, SynthOptions};
+use mocap_synth::{clip_bvh_text, plan, SynthClass, SynthOptions};
 use mocap_parse::{parse_motion, ParseOptions};
 use motion_model::Level;
 

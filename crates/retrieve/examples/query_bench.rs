@@ -40,7 +40,7 @@ fn main() {
         }
         None => {
             let data = tmp.path().join("synth");
-            let clips = mocap_parse::synth::generate(&data, &Default::default()).expect("synthetic library");
+            let clips = mocap_synth::generate(&data, &Default::default()).expect("synthetic library");
             clips
                 .iter()
                 .map(|c| {

@@ -115,8 +115,8 @@ pub fn small_tree() -> BuildOptions {
 /// built library and the folder of BVH files.
 pub fn build_bvh(dir: &Path, per_class: usize) -> (Built, PathBuf) {
     let data = dir.join("library");
-    let opts = mocap_parse::synth::SynthOptions { per_class, min_seconds: 1.5, max_seconds: 3.0, ..Default::default() };
-    let clips = mocap_parse::synth::generate(&data, &opts).expect("synthetic library");
+    let opts = mocap_synth::SynthOptions { per_class, min_seconds: 1.5, max_seconds: 3.0, ..Default::default() };
+    let clips = mocap_synth::generate(&data, &opts).expect("synthetic library");
     let motions: Vec<Motion> = clips
         .iter()
         .map(|c| {

@@ -112,7 +112,7 @@
 //! last bit of `sin`/`cos`, which at six decimals essentially never shows.
 //!
 //! ```
-//! use mocap_parse::synth::{plan, clip_bvh_text, SynthOptions};
+//! use mocap_synth::{plan, clip_bvh_text, SynthOptions};
 //! let opts = SynthOptions { per_class: 1, ..SynthOptions::default() };
 //! let clips = plan(&opts).unwrap();
 //! assert_eq!(clips.len(), 8);
@@ -1377,11 +1377,13 @@ pub fn write_bvh(w: &mut impl Write, clip: &SynthClip) -> io::Result<()> {
 /// `labels.csv` of the clips: header `file,label,style`, one row per clip
 /// in the given order.
 pub fn labels_csv(clips: &[SynthClip]) -> String {
-    let mut s = String::from("file,label,style\n");
-    for c in clips {
-        let _ = writeln!(s, "{},{},{}", c.file, c.class.name(), c.style.name());
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let rows = std::iter::once(["file", "label", "style"])
+        .chain(clips.iter().map(|c| [c.file.as_str(), c.class.name(), c.style.name()]));
+    for row in rows {
+        w.write_record(row).expect("writing CSV to memory cannot fail");
     }
-    s
+    String::from_utf8(w.into_inner().expect("in-memory writer")).expect("CSV of UTF-8 fields is UTF-8")
 }
 
 /// Generates the library into `dir` (created if missing): one BVH per clip

@@ -31,10 +31,10 @@ fn writes_the_library_into_a_new_folder_and_says_so() {
     let bvh = std::fs::read_to_string(dir.join("synth_kick_001.bvh")).unwrap();
     assert!(bvh.contains("\nFrame Time: 0.0416666667\n"), "24 fps");
     // The binary writes what the library writes.
-    let opts = mocap_parse::synth::SynthOptions { seed: 7, per_class: 2, fps: 24.0, ..Default::default() };
-    let clips = mocap_parse::synth::plan(&opts).unwrap();
+    let opts = mocap_synth::SynthOptions { seed: 7, per_class: 2, fps: 24.0, ..Default::default() };
+    let clips = mocap_synth::plan(&opts).unwrap();
     let kick = clips.iter().find(|c| c.file == "synth_kick_001.bvh").unwrap();
-    assert_eq!(bvh, mocap_parse::synth::clip_bvh_text(kick));
+    assert_eq!(bvh, mocap_synth::clip_bvh_text(kick));
 }
 
 #[test]

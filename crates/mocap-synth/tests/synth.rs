@@ -3,7 +3,7 @@
 //! the generator's own code (and of the crate's parser, which gets its own
 //! test at the end).
 
-use mocap_parse::synth::{self, SynthClass, SynthClip, SynthOptions};
+use mocap_synth::{self as synth, SynthClass, SynthClip, SynthOptions};
 use std::collections::BTreeMap;
 use std::path::Path;
 

@@ -1,8 +1,8 @@
 //! `mocap-synth`: writes the synthetic labelled BVH library (see
-//! `mocap_parse::synth`).
+//! the `mocap_synth` library).
 
 use clap::Parser;
-use mocap_parse::synth::{self, SynthClass, SynthOptions};
+use mocap_synth::{self as synth, SynthClass, SynthOptions};
 use motion_model::cli::{self, CliError};
 use std::path::PathBuf;
 use std::process::ExitCode;
