@@ -42,6 +42,16 @@ QUERY ?= $(firstword $(MOTION_FILES))
 TOP ?= 5
 # Distance metrics compared with elastic match on the full body (Fig. 7).
 BASELINES ?= nc nn dtw
+# PAPER=1 runs the paper's configuration (§3 rotation features, ACE
+# key-frames, Eq. 7 default level weights) instead of the measured default
+# (docs/retrieval.md): joint positions and trajectory, every frame at RATE
+# frames a second.
+PAPER ?= 0
+# Frames matched per second (default pipeline).
+RATE ?= 10
+# The peer a user would write by hand (issue: DTW over root-relative world
+# joint positions at 10 fps); PEER= (empty) leaves it out.
+PEER ?= posdtw
 # Extra options per stage (e.g. PARSE_OPTS=--mapping map.json).
 PARSE_OPTS ?=
 KEYFRAME_OPTS ?=
@@ -51,11 +61,22 @@ CLUSTER_OPTS ?=
 EVAL_OPTS ?=
 RENDER_OPTS ?=
 
+ifeq ($(PAPER),1)
+DEFAULT_PARSE :=--paper
+DEFAULT_KEYFRAME :=--method ace
+DEFAULT_ELASTIC :=
+else
+DEFAULT_PARSE :=
+DEFAULT_KEYFRAME :=--method uniform --rate $(RATE)
+DEFAULT_ELASTIC :=--weights 1,1,1,1,1
+endif
+
 LEVELS := L1 L2 L3 L4 L5 body
 MOTION_FILES := $(sort $(shell find '$(DATA_DIR)' -type f \( -iname '*.bvh' -o -iname '*.amc' \) 2>/dev/null))
 SKELETON_FILES := $(sort $(shell find '$(DATA_DIR)' -type f -iname '*.asf' 2>/dev/null))
 MATRICES := $(LEVELS:%=$(OUT)/dist-%.csv)
 BASELINE_MATRICES := $(BASELINES:%=$(OUT)/dist-body-%.csv)
+PEER_MATRIX := $(PEER:%=$(OUT)/dist-body-%.csv)
 LABELS_OPT := $(if $(LABELS),--labels '$(LABELS)',)
 TIMES := $(OUT)/times
 
@@ -85,22 +106,44 @@ $(OUT):
 	mkdir -p '$@'
 
 $(OUT)/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse | $(OUT)
-	$(call timed,parse,'$(BIN)/mocap-parse' $(LABELS_OPT) $(PARSE_OPTS) -o '$@' '$(DATA_DIR)')
+	$(call timed,parse,'$(BIN)/mocap-parse' $(LABELS_OPT) $(DEFAULT_PARSE) $(PARSE_OPTS) -o '$@' '$(DATA_DIR)')
 
 $(OUT)/keyframes.jsonl: $(OUT)/motions.jsonl $(BIN)/keyframe
-	$(call timed,keyframe,'$(BIN)/keyframe' --method ace $(KEYFRAME_OPTS) -o '$@' '$<')
+	$(call timed,keyframe,'$(BIN)/keyframe' $(DEFAULT_KEYFRAME) $(KEYFRAME_OPTS) -o '$@' '$<')
 
-$(OUT)/keyframes-ce.jsonl: $(OUT)/motions.jsonl $(BIN)/keyframe
-	'$(BIN)/keyframe' --method ce $(KEYFRAME_OPTS) -o '$@' '$<'
+# The §6.1 comparison always uses the paper's extractors on the paper's
+# features, whatever the matching uses.
+$(OUT)/paper/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse | $(OUT)
+	mkdir -p '$(OUT)/paper'
+	'$(BIN)/mocap-parse' $(LABELS_OPT) --paper $(PARSE_OPTS) -o '$@' '$(DATA_DIR)'
+
+$(OUT)/keyframes-ace.jsonl: $(OUT)/paper/motions.jsonl $(BIN)/keyframe
+	'$(BIN)/keyframe' --method ace -o '$@' '$<'
+
+$(OUT)/keyframes-ce.jsonl: $(OUT)/paper/motions.jsonl $(BIN)/keyframe
+	'$(BIN)/keyframe' --method ce -o '$@' '$<'
+
+# The peer: plain DTW (dtaidistance's dtw_ndim) over every canonical joint
+# relative to the file's root joint, world axes and units, 10 frames a second.
+$(OUT)/peer/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse | $(OUT)
+	mkdir -p '$(OUT)/peer'
+	'$(BIN)/mocap-parse' $(LABELS_OPT) --features world $(PARSE_OPTS) -o '$@' '$(DATA_DIR)'
+
+$(OUT)/peer/keyframes.jsonl: $(OUT)/peer/motions.jsonl $(BIN)/keyframe
+	'$(BIN)/keyframe' --method uniform --rate 10 -o '$@' '$<'
+
+$(OUT)/dist-body-posdtw.csv: $(OUT)/peer/motions.jsonl $(OUT)/peer/keyframes.jsonl $(BIN)/elastic
+	'$(BIN)/elastic' matrix --level body --metric dtw --weights 1,1,1,1,1 \
+	  --motions '$(OUT)/peer/motions.jsonl' --keyframes '$(OUT)/peer/keyframes.jsonl' -o '$@'
 
 $(OUT)/dist-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/elastic
-	$(call timed,elastic-$*,'$(BIN)/elastic' matrix --level $* --metric elastic $(ELASTIC_OPTS) \
+	$(call timed,elastic-$*,'$(BIN)/elastic' matrix --level $* --metric elastic $(DEFAULT_ELASTIC) $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@')
 
 # GNU make prefers the pattern with the shorter stem, so dist-body-nc.csv
 # comes here and not from dist-%.csv.
 $(OUT)/dist-body-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/elastic
-	'$(BIN)/elastic' matrix --level body --metric $* $(ELASTIC_OPTS) \
+	'$(BIN)/elastic' matrix --level body --metric $* $(DEFAULT_ELASTIC) $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@'
 
 # indextree runs the same clustering level by level; this is the flat
@@ -127,10 +170,10 @@ $(OUT)/build_s.txt: $(OUT)/index.json
 	@echo "build_s (parse → index, wall): $$(cat '$@') s"
 
 # metrics.json is the target; pr.csv and pr.svg are written by the same run.
-$(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $(OUT)/keyframes-ce.jsonl $(BIN)/retrieve
+$(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $(PEER_MATRIX) $(OUT)/keyframes-ace.jsonl $(OUT)/keyframes-ce.jsonl $(BIN)/retrieve
 	'$(BIN)/retrieve' eval --index '$(OUT)/index.json' \
-	  $(foreach b,$(BASELINES),--compare $(b)='$(OUT)/dist-body-$(b).csv') \
-	  --ce-keyframes '$(OUT)/keyframes-ce.jsonl' \
+	  $(foreach b,$(BASELINES) $(PEER),--compare $(b)='$(OUT)/dist-body-$(b).csv') \
+	  --ace-keyframes '$(OUT)/keyframes-ace.jsonl' --ce-keyframes '$(OUT)/keyframes-ce.jsonl' \
 	  --pr-csv '$(OUT)/pr.csv' --pr-svg '$(OUT)/pr.svg' \
 	  --build-s "$$(cat '$(OUT)/build_s.txt')" $(EVAL_OPTS) -o '$@'
 
@@ -142,7 +185,8 @@ $(OUT)/strip.svg: $(QUERY) $(OUT)/index.json $(BIN)/retrieve
 
 # Removes only what this Makefile makes, never the folder itself.
 clean:
-	rm -f $(addprefix '$(OUT)'/,motions.jsonl keyframes.jsonl keyframes-ce.jsonl index.json build_s.txt clusters.json \
-	  metrics.json pr.csv pr.svg result.svg strip.svg) $(MATRICES) $(BASELINE_MATRICES) \
-	  $(addsuffix .params.json,$(MATRICES) $(BASELINE_MATRICES))
+	rm -f $(addprefix '$(OUT)'/,motions.jsonl keyframes.jsonl keyframes-ace.jsonl keyframes-ce.jsonl index.json \
+	  build_s.txt clusters.json metrics.json pr.csv pr.svg result.svg strip.svg) $(MATRICES) $(BASELINE_MATRICES) \
+	  $(PEER_MATRIX) $(addsuffix .params.json,$(MATRICES) $(BASELINE_MATRICES) $(PEER_MATRIX))
+	rm -rf '$(OUT)/paper' '$(OUT)/peer'
 	rm -rf '$(TIMES)'

@@ -92,7 +92,9 @@ fn keyframes_jsonl_have_the_design_shape_for_ace_and_ce() {
     let p = pipeline();
     let motions = read_jsonl(&p.out.join("motions.jsonl"));
     let ids = ids_of(&motions);
-    for (file, method) in [("keyframes.jsonl", "ace"), ("keyframes-ce.jsonl", "ce")] {
+    // The matcher's frames (uniform, 10 a second) and the §6.1 pair.
+    for (file, method) in [("keyframes.jsonl", "uniform"), ("keyframes-ace.jsonl", "ace"), ("keyframes-ce.jsonl", "ce")]
+    {
         let kfs = read_jsonl(&p.out.join(file));
         assert_eq!(ids_of(&kfs), ids, "{file}: one record per motion, in order");
         for (k, m) in kfs.iter().zip(&motions) {

@@ -196,7 +196,7 @@ pub use dtw::dtw_reference;
 pub use elastic::elastic_match;
 pub use seq::{prepare, Seq};
 
-use motion_model::{LevelSel, LevelWeights};
+use motion_model::{FamilySel, LevelSel, LevelWeights};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -290,6 +290,10 @@ pub struct MatchParams {
     /// `false` is the paper's Eq. 6 as written, `½(D_L + D_R)`.
     pub normalise: bool,
     pub frames: Frames,
+    /// The feature families compared, with weights (empty: every family
+    /// the motions hold, weight 1). A motion lacking one is an error.
+    #[serde(default, skip_serializing_if = "FamilySel::is_all")]
+    pub families: FamilySel,
 }
 
 impl Default for MatchParams {
@@ -304,6 +308,7 @@ impl Default for MatchParams {
             threshold: Threshold::Relative(DEFAULT_RHO),
             normalise: DEFAULT_NORMALISE,
             frames: Frames::Keyframes,
+            families: FamilySel::default(),
         }
     }
 }

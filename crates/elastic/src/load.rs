@@ -49,8 +49,11 @@ pub fn load_library(
     let mut seqs = Vec::new();
     let mut seen = HashSet::new();
     let mut dim = None;
+    let mut spec = motion_model::family::SpecGuard::default();
     for_each_jsonl(motions, |_, m: Motion| {
         m.validate()?;
+        spec.check(&m)?;
+        let m = motion_model::family::select(&m, &params.families)?;
         if !seen.insert(m.id.clone()) {
             return Err(format!("motion '{}' appears twice", m.id));
         }
@@ -106,6 +109,7 @@ pub fn load_query(
 ) -> Result<(String, Seq), ElasticError> {
     let first: Option<Motion> = read_first_jsonl(motions, Motion::validate)?;
     let m = first.ok_or_else(|| Error::format(motions, 0, "no motion"))?;
+    let m = motion_model::family::select(&m, &params.families).map_err(|e| Error::format(motions, 1, e))?;
     let kf = match (keyframes, params.frames) {
         (Some(kp), _) => {
             let map = read_keyframes(kp)?;

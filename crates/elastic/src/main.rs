@@ -8,6 +8,7 @@ use elastic::cli::{self, LibFiles, ParamsSource, Query};
 use elastic::shard::Shard;
 use elastic::{Frames, MatchParams, Metric, Threshold};
 use motion_model::cli::{run, CliError};
+use motion_model::FamilySel;
 use motion_model::{LevelSel, LevelWeights};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -133,10 +134,15 @@ struct LibArgs {
     /// Match every frame instead of the key-frames.
     #[arg(long)]
     all_frames: bool,
+    /// Feature families to compare, with weights, e.g. `--families position`
+    /// or `position,velocity:0.5` (default: every family the motions hold,
+    /// weight 1).
+    #[arg(long, value_name = "LIST")]
+    families: Option<FamilySel>,
     /// Take all match parameters from a .params.json written by `elastic
     /// matrix` (instead of the options above), so a query is matched exactly
     /// as the library was. Example: --params dist-body.csv.params.json.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["metric", "threshold_rel", "threshold_abs", "normalise", "paper_sum", "weights", "all_frames"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["metric", "threshold_rel", "threshold_abs", "normalise", "paper_sum", "weights", "all_frames", "families"])]
     params: Option<PathBuf>,
 }
 
@@ -158,6 +164,7 @@ impl LibArgs {
             },
             normalise: if self.paper_sum { false } else { self.normalise || d.normalise },
             frames: if self.all_frames { Frames::All } else { Frames::Keyframes },
+            families: self.families.clone().unwrap_or_default(),
         })
     }
 

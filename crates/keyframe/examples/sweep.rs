@@ -18,8 +18,7 @@ fn main() {
     for a in std::env::args().skip(1) {
         if a == "--synth" {
             let dir = std::env::temp_dir().join(format!("keyframe-sweep-{}", std::process::id()));
-            let clips =
-                mocap_synth::generate(&dir, &mocap_synth::SynthOptions::default()).expect("synth");
+            let clips = mocap_synth::generate(&dir, &mocap_synth::SynthOptions::default()).expect("synth");
             for c in clips.iter().filter(|c| c.index < 3 && matches!(c.class.name(), "walk" | "run")) {
                 files.push(dir.join(&c.file));
             }

@@ -141,7 +141,8 @@ pub fn summary(params: &KeyframeParams, results: &[(KeyframeRecord, Vec<TraceRow
     let mut rms = String::new();
     let mut cov = String::new();
     let mean = |key: &str, sel: LevelSel| -> f64 {
-        results.iter().map(|(r, _)| r.meta[key][sel.name()].as_f64().unwrap_or(0.0)).sum::<f64>() / n
+        results.iter().map(|(r, _)| r.meta.get(key).and_then(|m| m[sel.name()].as_f64()).unwrap_or(0.0)).sum::<f64>()
+            / n
     };
     for sel in LevelSel::ALL {
         let k: usize = results.iter().map(|(r, _)| r.get(sel).len()).sum();

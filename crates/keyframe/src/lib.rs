@@ -203,6 +203,11 @@ fn extract_inner(
 ) -> Result<(KeyframeRecord, Vec<TraceRow>), KeyframeError> {
     params.check()?;
     motion.validate().map_err(|msg| KeyframeError::Motion { id: motion.id.clone(), msg })?;
+    if params.method == Method::Uniform {
+        return uniform_record(motion, params).map(|r| (r, Vec::new()));
+    }
+    let selected = params::select_families(motion, &params.families)?;
+    let motion = &selected;
     let resolved = match params.threshold {
         Threshold::Relative { scope: Scope::Motion, .. } | Threshold::Rate { scope: Scope::Motion, .. } => {
             resolve(params, std::slice::from_ref(motion))?
@@ -263,6 +268,7 @@ fn extract_inner(
                 }
                 c.keyframes
             }
+            Method::Uniform => unreachable!("handled before thresholds are resolved"),
         };
         rms.insert(sel.name().to_string(), Value::from(reconstruction_error(&rows, &kf)));
         cov.insert(sel.name().to_string(), Value::from(coverage_error(&rows, &kf)));
@@ -280,6 +286,33 @@ fn extract_inner(
         meta,
     };
     Ok((record, rows_trace))
+}
+
+/// The record of [`Method::Uniform`]: the same evenly spaced frames on
+/// every level and the body.
+fn uniform_record(motion: &Motion, params: &KeyframeParams) -> Result<KeyframeRecord, KeyframeError> {
+    let Threshold::Rate { per_second, .. } = params.threshold else {
+        unreachable!("KeyframeParams::check asks the uniform method for a rate")
+    };
+    let frames = params::uniform_frames(motion.frames, motion.fps, per_second);
+    let selected = params::select_families(motion, &params.families)?;
+    let (mut rms, mut cov) = (serde_json::Map::new(), serde_json::Map::new());
+    for sel in LevelSel::ALL {
+        let rows = rows_for(&selected, sel, &params.weights);
+        rms.insert(sel.name().to_string(), Value::from(reconstruction_error(&rows, &frames)));
+        cov.insert(sel.name().to_string(), Value::from(coverage_error(&rows, &frames)));
+    }
+    let mut meta = BTreeMap::new();
+    meta.insert("reconstruction_rms".to_string(), Value::Object(rms));
+    meta.insert("coverage_rms".to_string(), Value::Object(cov));
+    let params_value = serde_json::to_value(params).map_err(|e| KeyframeError::Params(e.to_string()))?;
+    Ok(KeyframeRecord {
+        id: motion.id.clone(),
+        method: Method::Uniform.name().into(),
+        keyframes: LevelSel::ALL.into_iter().map(|sel| (sel, frames.clone())).collect(),
+        params: params_value,
+        meta,
+    })
 }
 
 #[cfg(test)]

@@ -5,13 +5,14 @@ use clap::{ArgGroup, Parser};
 use keyframe::cli::Job;
 use keyframe::{KeyframeParams, Method, Scope, Similarity, Threshold};
 use motion_model::cli::{self, CliError};
-use motion_model::LevelWeights;
+use motion_model::{FamilySel, LevelWeights};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Extract key-frames per level (L1…L5) and for the full body from every
 /// motion of a motions.jsonl, with adaptive clustering (ACE, paper §4.2) or
-/// sequential comparison (CE, §6.1).
+/// sequential comparison (CE, §6.1) — or keep frames evenly spaced in time
+/// (`--method uniform --rate 10`: ten frames a second on every level).
 ///
 /// The threshold is a distance D in feature units per level: a frame whose
 /// similarity f_d(d) to every cluster centroid (ACE) or to the last
@@ -25,14 +26,15 @@ use std::process::ExitCode;
 ///   keyframe --method ace -o keyframes.jsonl motions.jsonl
 ///   keyframe --method ce --relative 3 --scope library -o kf.jsonl motions.jsonl
 ///   keyframe --rate 2.5 --trace trace.csv -o kf.jsonl motions.jsonl
+///   keyframe --method uniform --rate 10 -o kf.jsonl motions.jsonl
 ///   keyframe --params-from library-keyframes.jsonl -o query-kf.jsonl query.jsonl
 #[derive(Parser, Debug)]
 #[command(name = "keyframe", version, verbatim_doc_comment)]
 #[command(group(ArgGroup::new("thr").args(["sim", "distance", "relative", "rate", "params_from"])))]
 struct Args {
     /// Extractor: `ace` (clusters; a later cycle of a periodic motion adds
-    /// no key-frames) or `ce` (compare with the last key-frame).
-    /// Example: --method ce
+    /// no key-frames), `ce` (compare with the last key-frame) or `uniform`
+    /// (exactly --rate frames a second, evenly spaced). Example: --method ce
     #[arg(long, value_enum, default_value = "ace", conflicts_with = "params_from")]
     method: Method,
 
@@ -59,7 +61,8 @@ struct Args {
     step: Option<f64>,
 
     /// Aim at this many key-frames per second of motion, per level (see
-    /// --scope); the threshold is found by bisection. Example: --rate 2.5
+    /// --scope); the threshold is found by bisection. With --method uniform,
+    /// exactly this many a second. Example: --rate 2.5
     #[arg(long, value_name = "PER_S", allow_negative_numbers = true)]
     rate: Option<f64>,
 
@@ -80,6 +83,12 @@ struct Args {
     /// Example: --weights 1,0.8,0.6,0.4,0.2 (the default)
     #[arg(long, value_name = "W1,..,W5", value_parser = LevelWeights::parse, conflicts_with = "params_from")]
     weights: Option<LevelWeights>,
+
+    /// Feature families the key-frames are chosen on, with weights, e.g.
+    /// `--families position` or `position,velocity:0.5` (default: every
+    /// family the motions hold, weight 1).
+    #[arg(long, value_name = "LIST", conflicts_with = "params_from")]
+    families: Option<FamilySel>,
 
     /// Reuse the parameters recorded in the first line of a keyframes.jsonl
     /// (method, thresholds, weights), e.g. to key-frame a query exactly as
@@ -149,6 +158,7 @@ fn request(args: &Args) -> Result<KeyframeParams, CliError> {
         threshold,
         distances: Default::default(),
         weights: args.weights.unwrap_or_default(),
+        families: args.families.clone().unwrap_or_default(),
     })
 }
 

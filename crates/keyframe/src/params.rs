@@ -3,7 +3,7 @@
 
 use crate::algo::{self, Similarity};
 use crate::KeyframeError;
-use motion_model::{body_rows, Level, LevelSel, LevelWeights, Motion};
+use motion_model::{body_rows, FamilySel, Level, LevelSel, LevelWeights, Motion};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -17,6 +17,10 @@ pub enum Method {
     Ace,
     /// Sequential comparison with the last key-frame (the §6.1 baseline).
     Ce,
+    /// Not the paper's: frames evenly spaced in time at a fixed rate (the
+    /// threshold's `Rate { per_second }`), the same on every level — for
+    /// matchers that compare whole motions at one rate (docs/retrieval.md).
+    Uniform,
 }
 
 impl Method {
@@ -24,6 +28,7 @@ impl Method {
         match self {
             Method::Ace => "ace",
             Method::Ce => "ce",
+            Method::Uniform => "uniform",
         }
     }
 }
@@ -109,6 +114,10 @@ pub struct KeyframeParams {
     pub distances: BTreeMap<LevelSel, f64>,
     /// Level weights of the full-body rows (Eq. 3 `w_k`, shared with Eq. 7).
     pub weights: LevelWeights,
+    /// The feature families the rows are made of (empty: all the records
+    /// hold).
+    #[serde(default, skip_serializing_if = "FamilySel::is_all")]
+    pub families: FamilySel,
 }
 
 impl Default for KeyframeParams {
@@ -119,6 +128,7 @@ impl Default for KeyframeParams {
             threshold: DEFAULT_THRESHOLD,
             distances: BTreeMap::new(),
             weights: LevelWeights::default(),
+            families: FamilySel::default(),
         }
     }
 }
@@ -137,6 +147,9 @@ impl KeyframeParams {
     /// Checks the numbers a user can get wrong.
     pub fn check(&self) -> Result<(), KeyframeError> {
         let bad = |m: String| Err(KeyframeError::Params(m));
+        if self.method == Method::Uniform && !matches!(self.threshold, Threshold::Rate { .. }) {
+            return bad("the uniform method needs a rate (e.g. --rate 10): it keeps that many frames a second".into());
+        }
         match self.threshold {
             // Finite only: JSON has no +∞, and the record must read back.
             Threshold::Sim { value } if !value.is_finite() || self.similarity.distance_of(value).is_none() => {
@@ -171,6 +184,11 @@ impl KeyframeParams {
     }
 }
 
+/// `motion` as the key-framer sees it: the families `families` asks for.
+pub(crate) fn select_families(motion: &Motion, families: &FamilySel) -> Result<Motion, KeyframeError> {
+    motion_model::family::select(motion, families).map_err(KeyframeError::Params)
+}
+
 /// The rows a key-frame set of `sel` is extracted from: a level's features
 /// as they are (one level: every joint weighs the same), or the full body
 /// with level weights ([`motion_model::body_rows`]).
@@ -197,12 +215,31 @@ pub fn level_set_rows(motion: &Motion, levels: &[Level], weights: &LevelWeights)
         .collect()
 }
 
+/// Frames `round(k·fps/rate)`, k = 0, 1, …, within the motion: evenly
+/// spaced at `rate` a second, the first frame always kept.
+pub fn uniform_frames(frames: usize, fps: f64, rate: f64) -> Vec<usize> {
+    let step = fps / rate;
+    let mut out: Vec<usize> = Vec::new();
+    for k in 0.. {
+        let f = (k as f64 * step).round() as usize;
+        if f >= frames {
+            break;
+        }
+        if out.last() != Some(&f) {
+            out.push(f);
+        }
+    }
+    out
+}
+
 /// Runs one extractor at distance threshold `d` and returns the key-frames.
 pub(crate) fn run(rows: &[Vec<f64>], method: Method, sim: Similarity, d: f64) -> Vec<usize> {
     let t = sim.of_distance(d);
     match method {
         Method::Ace => algo::ace_with(rows, sim, t).keyframes,
         Method::Ce => algo::ce_with(rows, sim, t).keyframes,
+        // Thresholds do not enter: uniform frames are placed by time.
+        Method::Uniform => (0..rows.len()).collect(),
     }
 }
 
@@ -290,6 +327,11 @@ pub fn resolve(request: &KeyframeParams, motions: &[Motion]) -> Result<KeyframeP
     request.check()?;
     let mut p = request.clone();
     p.distances.clear();
+    if p.method == Method::Uniform {
+        return Ok(p);
+    }
+    let selected: Vec<Motion> = motions.iter().map(|m| select_families(m, &p.families)).collect::<Result<_, _>>()?;
+    let motions = selected.as_slice();
     let sim = p.similarity;
     let needs_motions = matches!(p.threshold, Threshold::Relative { .. } | Threshold::Rate { .. });
     if needs_motions && motions.is_empty() {

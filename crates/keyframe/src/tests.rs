@@ -19,7 +19,16 @@ pub(crate) fn motion_from(
         let rows = (0..frames).map(|f| (0..DIMS[l.index()]).map(|j| value(l, f, j)).collect()).collect();
         features.insert(l, rows);
     }
-    Motion { id: id.into(), label: None, fps, frames, features, source: None, meta: BTreeMap::new() }
+    Motion {
+        id: id.into(),
+        label: None,
+        fps,
+        frames,
+        features,
+        source: None,
+        meta: BTreeMap::new(),
+        ..Default::default()
+    }
 }
 
 /// A smooth random walk: every component drifts with a random velocity.
@@ -400,4 +409,51 @@ fn level_sets_weigh_levels_like_the_body() {
     let a = ace(&set, 1.0 / (3.0 * median_step(&set)));
     assert_eq!(a.keyframes[0], 0);
     assert!(a.keyframes.len() > 1);
+}
+
+#[test]
+fn uniform_keeps_evenly_spaced_frames_on_every_level() {
+    let p = KeyframeParams {
+        method: Method::Uniform,
+        threshold: Threshold::Rate { per_second: 10.0, scope: Scope::Motion },
+        ..Default::default()
+    };
+    let rec = extract(&wander(1, 31), &p).unwrap();
+    for sel in LevelSel::ALL {
+        assert_eq!(rec.get(sel), &[0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30], "{sel}");
+    }
+    assert_eq!(rec.method, "uniform");
+    // The record reproduces itself, and 120 fps keeps every 12th frame.
+    let back: KeyframeParams = serde_json::from_value(rec.params.clone()).unwrap();
+    assert_eq!(extract(&wander(1, 31), &back).unwrap(), rec);
+    assert_eq!(params::uniform_frames(40, 120.0, 10.0), vec![0, 12, 24, 36]);
+    // A rate above the frame rate keeps every frame once.
+    assert_eq!(params::uniform_frames(4, 30.0, 100.0), vec![0, 1, 2, 3]);
+    let no_rate = KeyframeParams { method: Method::Uniform, ..Default::default() };
+    assert!(extract(&wander(1, 31), &no_rate).unwrap_err().to_string().contains("rate"));
+}
+
+#[test]
+fn families_choose_the_columns_key_frames_see() {
+    use motion_model::family::{FamilySpec, FeatureSpec};
+    // The same walk twice side by side with a constant family: selecting
+    // the walk gives the walk's own key-frames.
+    let walk = wander(3, 60);
+    let mut both = walk.clone();
+    for l in Level::ALL {
+        for row in both.features.get_mut(&l).unwrap() {
+            row.extend(std::iter::repeat_n(7.0, 2));
+        }
+    }
+    let dims = DIMS.map(|d| d);
+    both.feature_spec = Some(FeatureSpec {
+        families: vec![FamilySpec::new("walk", dims), FamilySpec::new("still", [2; 5])],
+        settings: Default::default(),
+    });
+    let p = KeyframeParams { families: "walk".parse().unwrap(), ..Default::default() };
+    let plain = extract(&walk, &KeyframeParams::default()).unwrap();
+    assert_eq!(extract(&both, &p).unwrap().keyframes, plain.keyframes);
+    let missing = KeyframeParams { families: "speed".parse().unwrap(), ..Default::default() };
+    let e = extract(&both, &missing).unwrap_err().to_string();
+    assert!(e.contains("speed") && e.contains("walk,still"), "{e}");
 }

@@ -31,6 +31,8 @@ pub fn write_csv<W: Write>(w: W, method: Method, results: &[(KeyframeRecord, Vec
     let value_col = match method {
         Method::Ace => "maxsim",
         Method::Ce => "sim",
+        // No per-frame similarity is traced (its rows are empty).
+        Method::Uniform => "value",
     };
     w.write_record(["id", "level", "frame", value_col, "threshold", "keyframe", "cluster"])?;
     for (rec, rows) in results {

@@ -33,6 +33,7 @@ fn wander(id: &str, seed: u64, frames: usize) -> Motion {
         features,
         source: None,
         meta: BTreeMap::new(),
+        ..Default::default()
     }
 }
 

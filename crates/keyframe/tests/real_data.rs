@@ -22,7 +22,9 @@ use motion_model::testdata::mocap_data as data_dir;
 
 fn parse(path: &Path) -> Motion {
     assert!(path.is_file(), "missing {}", path.display());
-    mocap_parse::parse_motion(path, &Default::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    // The paper's features: these tests reproduce its §6.1 claims.
+    let opts = mocap_parse::ParseOptions { features: mocap_parse::FeatureOptions::paper(), ..Default::default() };
+    mocap_parse::parse_motion(path, &opts).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// The synthetic library's first walk and run (always available).

@@ -15,8 +15,9 @@
 //! warning too: their ids clash in every later stage.
 
 use crate::error::ParseError;
-use crate::features::{parse_motion, read_labels, ParseOptions};
+use crate::features::{parse_motion, ParseOptions};
 use crate::fk::{forward_kinematics, is_mocap_file, read_clip, write_positions_csv};
+use crate::labels::read_labels;
 use motion_model::io::Output;
 use rayon::prelude::*;
 use std::collections::BTreeMap;

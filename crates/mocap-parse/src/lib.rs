@@ -66,13 +66,15 @@ pub mod cli;
 pub mod error;
 pub mod features;
 pub mod fk;
+pub mod labels;
 pub mod mapping;
 pub mod skeleton;
 
 pub use asf::{find_asf, read_amc, read_asf, Asf};
 pub use bvh::{parse_bvh, read_bvh};
 pub use error::ParseError;
-pub use features::{canonical_positions, parse_motion, read_labels, CanonPositions, ParseOptions, UpAxis};
+pub use features::{canonical_positions, parse_motion, CanonPositions, Family, FeatureOptions, ParseOptions, UpAxis};
 pub use fk::{forward_kinematics, read_clip, write_positions_csv, Fk};
+pub use labels::read_labels;
 pub use mapping::Mapping;
 pub use skeleton::{Clip, Joint, Skeleton};

@@ -3,7 +3,8 @@
 
 use clap::Parser;
 use mocap_parse::cli::{run_motions, run_positions, MotionsJob};
-use mocap_parse::{Mapping, ParseOptions, UpAxis};
+use mocap_parse::features::{DEFAULT_HEADING_SMOOTHING_S, DEFAULT_VELOCITY_SMOOTHING_S};
+use mocap_parse::{Family, FeatureOptions, Mapping, ParseOptions, UpAxis};
 use motion_model::cli::{run, CliError};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,14 +13,17 @@ use std::process::ExitCode;
 ///
 /// Each input file is mapped onto the 16 canonical joints of Liu et al.
 /// (2003) and written as one line of motions.jsonl: per-frame features for
-/// levels L1 (root velocity, turning rate, pelvis tilt) to L5 (rotation
-/// vectors of the canonical joints).
+/// levels L1 (the root) to L5 (the hands), in the feature families asked
+/// for (default: joint positions and the root's trajectory; --paper: the
+/// paper's rotation vectors).
 ///
 /// Examples:
 ///
 ///   mocap-parse --labels data/labels.csv -o motions.jsonl data/
 ///
 ///   mocap-parse --fps 120 --asf 02.asf -o - 02_01.amc 02_02.amc
+///
+///   mocap-parse --features position,velocity -o motions.jsonl data/
 ///
 ///   mocap-parse --positions -o positions.csv walk.bvh
 #[derive(Parser, Debug)]
@@ -65,6 +69,27 @@ struct Args {
     #[arg(long, value_name = "JSON")]
     mapping: Option<PathBuf>,
 
+    /// Feature families to compute, side by side, e.g. `--features
+    /// position,velocity` (rotation, position, velocity, direction,
+    /// trajectory, world; see the mocap-parse crate docs). Default:
+    /// position,trajectory (measured best, docs/retrieval.md).
+    #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "paper")]
+    features: Vec<Family>,
+
+    /// The paper's description (§3): the rotation family alone, as
+    /// `--features rotation`.
+    #[arg(long)]
+    paper: bool,
+
+    /// σ of the Gaussian smoothing the heading, seconds, e.g.
+    /// `--heading-smoothing 1` (default 2; heading-frame families only).
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_HEADING_SMOOTHING_S)]
+    heading_smoothing: f64,
+
+    /// σ of the Gaussian smoothing the root velocity, seconds (default 0.5).
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_VELOCITY_SMOOTHING_S)]
+    velocity_smoothing: f64,
+
     /// Number of parsing threads, e.g. `-j 4` (default: all cores). The
     /// output bytes do not depend on it.
     #[arg(short = 'j', long = "jobs", value_name = "N")]
@@ -81,6 +106,18 @@ fn parse_up(s: &str) -> Result<UpAxis, String> {
     s.parse()
 }
 
+fn feature_options(args: &Args) -> Result<FeatureOptions, CliError> {
+    let mut f = match (args.paper, args.features.is_empty()) {
+        (true, _) => FeatureOptions::paper(),
+        (false, true) => FeatureOptions::default(),
+        (false, false) => FeatureOptions::with(args.features.clone()),
+    };
+    f.heading_smoothing_s = args.heading_smoothing;
+    f.velocity_smoothing_s = args.velocity_smoothing;
+    f.validate().map_err(CliError::input)?;
+    Ok(f)
+}
+
 fn main() -> ExitCode {
     run("mocap-parse", || {
         let args = Args::parse();
@@ -88,7 +125,8 @@ fn main() -> ExitCode {
             Some(p) => Some(Mapping::from_file(p).map_err(CliError::from)?),
             None => None,
         };
-        let opts = ParseOptions { asf: args.asf, fps: args.fps, up: args.up, mapping };
+        let features = feature_options(&args)?;
+        let opts = ParseOptions { asf: args.asf, fps: args.fps, up: args.up, mapping, features };
         if args.positions {
             if args.inputs.len() != 1 || args.labels.is_some() {
                 return Err(CliError::input("--positions takes exactly one FILE and no --labels"));

@@ -3,8 +3,8 @@
 //! second and yaw rate come out as planned, whatever the heading and scale.
 //! Needs no external data.
 
-use mocap_synth::{clip_bvh_text, plan, SynthClass, SynthOptions};
 use mocap_parse::{parse_motion, ParseOptions};
+use mocap_synth::{clip_bvh_text, plan, SynthClass, SynthOptions};
 use motion_model::Level;
 
 fn mean(rows: &[Vec<f64>], f: impl Fn(&[f64]) -> f64) -> f64 {

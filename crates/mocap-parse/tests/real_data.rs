@@ -188,8 +188,8 @@ fn a_mapping_file_overrides_the_table_on_a_real_skeleton() {
 fn the_up_override_is_honoured() {
     let Some(data) = data_dir() else { return };
     let path = data.join("bandai-namco-1/dataset-1_walk_normal_001.bvh");
-    let y = parse_motion(&path, &ParseOptions::default()).unwrap();
-    let z = parse_motion(&path, &ParseOptions { up: Some(mocap_parse::UpAxis::Z), ..Default::default() }).unwrap();
+    let y = parse_motion(&path, &paper()).unwrap();
+    let z = parse_motion(&path, &ParseOptions { up: Some(mocap_parse::UpAxis::Z), ..paper() }).unwrap();
     assert_eq!(y.meta["up"], "y");
     assert_eq!(z.meta["up"], "z");
     // Read as Z-up, the upright pelvis lies on its side or back: the tilt
@@ -264,7 +264,7 @@ fn rotation_tracks_are_continuous_wherever_the_data_is() {
     let worst: Vec<(f64, String)> = files
         .par_iter()
         .map(|path| {
-            let (clip, map, a) = mocap_parse::features::analyse_file(path, &ParseOptions::default()).unwrap();
+            let (clip, map, a) = mocap_parse::features::analyse_file(path, &paper()).unwrap();
             let fk = forward_kinematics(&clip);
             let mut worst = (0.0f64, String::new());
             for l in &Level::ALL[1..] {
@@ -326,4 +326,9 @@ fn real_clips_with_other_joint_axes_give_the_same_features() {
         }
         assert!(worst < 1e-6, "{rel}: max difference {worst}");
     }
+}
+
+/// The options of the paper's rotation family, which these tests are about.
+fn paper() -> ParseOptions {
+    ParseOptions { features: mocap_parse::FeatureOptions::paper(), ..Default::default() }
 }

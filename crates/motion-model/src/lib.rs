@@ -16,6 +16,8 @@
 //! * [`io`]: JSON Lines reading with file/line errors, `-` for stdin/stdout,
 //!   and atomic output (temp file + rename) so a failed run never leaves a
 //!   half-written file.
+//! * [`family`]: the feature families a record holds and the selection a
+//!   stage compares.
 //! * [`weights`]: the level weights of Eq. 3 and Eq. 7 and the full-body
 //!   feature row.
 //! * [`testdata`]: where tests find the real data (`MOCAP_DATA`).
@@ -36,6 +38,7 @@
 pub mod canon;
 pub mod cli;
 pub mod error;
+pub mod family;
 pub mod io;
 pub mod matrix;
 pub mod motion;
@@ -45,6 +48,7 @@ pub mod weights;
 
 pub use canon::{CanonJoint, Level, LevelSel, CANON_JOINTS};
 pub use error::{Error, Result};
+pub use family::{FamilySel, FeatureSpec};
 pub use matrix::DistMatrix;
-pub use motion::{KeyframeRecord, Motion};
+pub use motion::{KeyframeRecord, Motion, MOTION_FORMAT_VERSION};
 pub use weights::{body_rows, LevelWeights};

@@ -4,15 +4,26 @@
 //! stage-specific facts.
 
 use crate::canon::{Level, LevelSel};
+use crate::family::FeatureSpec;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::BTreeMap;
 
+/// The `motions.jsonl` format this crate writes: 2 added `format_version`
+/// and `feature_spec` (docs/formats.md).
+pub const MOTION_FORMAT_VERSION: u32 = 2;
+
+fn version_1() -> u32 {
+    1
+}
+
 /// One motion: the hierarchical description of paper §3 reduced to per-frame
-/// feature vectors per level (root features on L1, rotation vectors of the
-/// canonical joints on L2–L5; see `mocap-parse`).
+/// feature vectors per level (see `mocap-parse` for the feature families).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Motion {
+    /// 1 for records written before the field existed.
+    #[serde(default = "version_1")]
+    pub format_version: u32,
     /// The input file's name, e.g. `dataset-1_walk_normal_001.bvh`.
     pub id: String,
     /// Content label, when labels were given.
@@ -26,12 +37,40 @@ pub struct Motion {
     /// go back to the skeleton (FK pictures, re-parsing a query).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+    /// Which feature families the level rows hold, in column order; `None`
+    /// (version 1) means the paper's rotation family alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feature_spec: Option<FeatureSpec>,
     /// Stage-specific extras (body size, up axis, skeleton, …).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub meta: BTreeMap<String, Value>,
 }
 
+impl Default for Motion {
+    /// An empty motion of the current format (no frames: it does not
+    /// validate until features are filled in).
+    fn default() -> Self {
+        Motion {
+            format_version: MOTION_FORMAT_VERSION,
+            id: String::new(),
+            label: None,
+            fps: 0.0,
+            frames: 0,
+            features: BTreeMap::new(),
+            source: None,
+            feature_spec: None,
+            meta: BTreeMap::new(),
+        }
+    }
+}
+
 impl Motion {
+    /// What the feature rows hold (the legacy rotation family for a record
+    /// without a spec).
+    pub fn spec(&self) -> FeatureSpec {
+        self.feature_spec.clone().unwrap_or_else(|| FeatureSpec::legacy(self))
+    }
+
     /// The feature rows of one level (empty if the level is missing; a
     /// validated motion has all five).
     pub fn level(&self, level: Level) -> &[Vec<f64>] {
@@ -47,6 +86,12 @@ impl Motion {
     /// `frames ≥ 1` rows each, one dimension per level, finite values, a
     /// positive frame rate. Returns a message fit for a file:line error.
     pub fn validate(&self) -> Result<(), String> {
+        if self.format_version > MOTION_FORMAT_VERSION {
+            return Err(format!(
+                "motion '{}' is of format version {}; this build reads up to {MOTION_FORMAT_VERSION}",
+                self.id, self.format_version
+            ));
+        }
         if !(self.fps.is_finite() && self.fps > 0.0) {
             return Err(format!("motion '{}': fps must be a positive number, got {}", self.id, self.fps));
         }
@@ -65,6 +110,15 @@ impl Motion {
                 ));
             }
             let dim = rows[0].len();
+            if let Some(spec) = &self.feature_spec {
+                let want = spec.widths()[level.index()];
+                if dim != want {
+                    return Err(format!(
+                        "motion '{}': {level} rows have {dim} values, its feature_spec ({spec}) says {want}",
+                        self.id
+                    ));
+                }
+            }
             for (f, row) in rows.iter().enumerate() {
                 if row.len() != dim {
                     return Err(format!(
@@ -144,6 +198,7 @@ mod tests {
             features,
             source: None,
             meta: BTreeMap::new(),
+            ..Default::default()
         }
     }
 

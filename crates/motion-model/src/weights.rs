@@ -89,8 +89,16 @@ mod tests {
             let k = l.number() as f64;
             features.insert(l, vec![vec![0.0, 0.0], vec![k, 2.0 * k]]);
         }
-        let m =
-            Motion { id: "m".into(), label: None, fps: 30.0, frames: 2, features, source: None, meta: BTreeMap::new() };
+        let m = Motion {
+            id: "m".into(),
+            label: None,
+            fps: 30.0,
+            frames: 2,
+            features,
+            source: None,
+            meta: BTreeMap::new(),
+            ..Default::default()
+        };
         let w = LevelWeights::default();
         let rows = body_rows(&m, &w, None);
         assert_eq!(rows[0].len(), 10);

@@ -46,7 +46,19 @@ impl ParseSpec {
             Some(path) => Some(mocap_parse::Mapping::from_file(path)?),
             None => None,
         };
-        Ok(mocap_parse::ParseOptions { asf: self.asf.clone(), fps: self.fps, up: self.up, mapping })
+        Ok(mocap_parse::ParseOptions {
+            asf: self.asf.clone(),
+            fps: self.fps,
+            up: self.up,
+            mapping,
+            ..Default::default()
+        })
+    }
+
+    /// The parse options of a query file for `lib`: these, with the feature
+    /// families and settings the library's motions were computed with.
+    pub fn query_options(&self, lib: &Library) -> Result<mocap_parse::ParseOptions> {
+        Ok(mocap_parse::ParseOptions { features: lib.feature_options()?, ..self.options()? })
     }
 }
 
@@ -91,7 +103,7 @@ pub fn resolve_query(
     }
     let path =
         spec.file.as_deref().ok_or_else(|| RetrieveError::Input("give a query FILE, --id or --motion".into()))?;
-    let (m, kf, seqs) = lib.prepare_file(path, &parse.options()?)?;
+    let (m, kf, seqs) = lib.prepare_file(path, &parse.query_options(lib)?)?;
     Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)))
 }
 
@@ -204,7 +216,10 @@ pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
 /// the key-frame defaults.
 pub fn run_strip(index: Option<&Path>, strip: &Path, parse: &ParseSpec, output: &Path) -> Result<()> {
     let lib = index.map(Library::load).transpose()?;
-    let popts = parse.options()?;
+    let popts = match &lib {
+        Some(lib) => parse.query_options(lib)?,
+        None => parse.options()?,
+    };
     let motion = mocap_parse::parse_motion(strip, &popts)?;
     let kf = match &lib {
         Some(lib) => lib.prepare_query(&motion, &strip.display().to_string())?.0,

@@ -453,6 +453,9 @@ pub struct EvalRequest {
     pub query: QueryOptions,
     /// Other metrics' brute-force body matrices, by name (`elastic`, `nc`, …).
     pub compare: Vec<(String, std::path::PathBuf)>,
+    /// ACE key-frames of the same motions for the §6.1 counts, when the
+    /// library's own key-frames are not ACE's (default: the library's).
+    pub ace_keyframes: Option<std::path::PathBuf>,
     /// CE key-frames of the same motions (§6.1 counts).
     pub ce_keyframes: Option<std::path::PathBuf>,
     /// Wall seconds parse → index, measured by the caller.
@@ -487,13 +490,17 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
         compare_curves.push((name.clone(), s.pr11.clone()));
         compare.insert(name.clone(), s);
     }
-    let ce: Option<Vec<KeyframeRecord>> = match &req.ce_keyframes {
-        Some(p) => Some(motion_model::io::read_jsonl(p)?),
-        None => None,
+    let read = |p: &Option<std::path::PathBuf>| -> crate::Result<Option<Vec<KeyframeRecord>>> {
+        Ok(match p {
+            Some(p) => Some(motion_model::io::read_jsonl(p)?),
+            None => None,
+        })
     };
+    let (ace, ce) = (read(&req.ace_keyframes)?, read(&req.ce_keyframes)?);
     let loo = leave_one_out(lib, &req.query, req.progress);
     let frames: Vec<usize> = lib.motions.iter().map(|m| m.frames).collect();
-    let keyframes = keyframe_comparison(lib.ids(), lib.labels(), &frames, &lib.keyframes, ce.as_deref());
+    let ace = ace.as_deref().unwrap_or(&lib.keyframes);
+    let keyframes = keyframe_comparison(lib.ids(), lib.labels(), &frames, ace, ce.as_deref());
     let mut settings = BTreeMap::new();
     settings.insert("top".to_string(), serde_json::json!(req.query.top));
     settings.insert("k".to_string(), serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())));

@@ -145,7 +145,7 @@ pub use query::{Hit, QueryOptions, QueryResult, DEFAULT_POOL};
 use elastic::{MatchParams, Seq};
 use indextree::IndexTree;
 use keyframe::KeyframeParams;
-use motion_model::{KeyframeRecord, Level, LevelSel, Motion};
+use motion_model::{FeatureSpec, KeyframeRecord, Level, LevelSel, Motion};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -198,6 +198,25 @@ fn sel_index(sel: LevelSel) -> usize {
     }
 }
 
+/// The sequences of `m` for L1…L5 and the body, each level seeing the
+/// families its match parameters name (one selection per distinct set).
+fn prepare_seqs(m: &Motion, k: &KeyframeRecord, params: &[MatchParams]) -> std::result::Result<QuerySeqs, String> {
+    let mut views: Vec<(&motion_model::FamilySel, Motion)> = Vec::new();
+    let mut seqs = Vec::with_capacity(LevelSel::ALL.len());
+    for sel in LevelSel::ALL {
+        let p = &params[sel_index(sel)];
+        let view = match views.iter().position(|(f, _)| *f == &p.families) {
+            Some(i) => i,
+            None => {
+                views.push((&p.families, motion_model::family::select(m, &p.families)?));
+                views.len() - 1
+            }
+        };
+        seqs.push(elastic::prepare(&views[view].1, k, sel, p));
+    }
+    Ok(QuerySeqs { seqs })
+}
+
 /// A query prepared for matching: its sequences for L1…L5 and the body.
 #[derive(Clone, Debug)]
 pub struct QuerySeqs {
@@ -213,6 +232,8 @@ impl QuerySeqs {
 /// An index tree with its motions, key-frames and prepared sequences.
 pub struct Library {
     pub index_path: PathBuf,
+    /// The feature families of the library's motions (`None`: no motions).
+    pub spec: Option<FeatureSpec>,
     pub tree: IndexTree,
     /// In the tree's id order.
     pub motions: Vec<Motion>,
@@ -299,6 +320,8 @@ impl Library {
             };
             params.push(p);
         }
+        let spec = motion_model::family::check_uniform(&motions)
+            .map_err(|e| RetrieveError::Input(format!("{}: {e}", mpath.display())))?;
         // A big library takes a while: show it (hidden off-terminal).
         let pb = (motions.len() > 2000).then(|| motion_model::cli::progress(motions.len() as u64, "sequences"));
         let seqs: Vec<QuerySeqs> = motions
@@ -308,14 +331,10 @@ impl Library {
                 if let Some(pb) = &pb {
                     pb.inc(1);
                 }
-                QuerySeqs {
-                    seqs: LevelSel::ALL
-                        .iter()
-                        .map(|&sel| elastic::prepare(m, k, sel, &params[sel_index(sel)]))
-                        .collect(),
-                }
+                prepare_seqs(m, k, &params)
             })
-            .collect();
+            .collect::<std::result::Result<_, String>>()
+            .map_err(|e| RetrieveError::Input(format!("{}: {e}", index_path.display())))?;
         if let Some(pb) = pb {
             pb.finish_and_clear();
         }
@@ -334,6 +353,7 @@ impl Library {
         let by_id = ids.iter().enumerate().map(|(i, s)| (s.clone(), i)).collect();
         Ok(Library {
             index_path: index_path.to_path_buf(),
+            spec,
             tree,
             motions,
             keyframes: kfs,
@@ -377,35 +397,46 @@ impl Library {
         self.tree.settings.build.k.max(1)
     }
 
-    /// Key-frames a query motion as the library was, after checking that its
-    /// features have the library's dimensions. `source` names the query in
-    /// errors.
+    /// Key-frames a query motion as the library was, after checking that it
+    /// holds the library's feature families, computed alike. `source`
+    /// names the query in errors.
     pub fn prepare_query(&self, motion: &Motion, source: &str) -> Result<(KeyframeRecord, QuerySeqs)> {
         motion.validate().map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
-        if let Some(first) = self.motions.first() {
-            for level in Level::ALL {
-                if motion.dims(level) != first.dims(level) {
-                    return Err(RetrieveError::Input(format!(
-                        "{source}: {level} features have {} values per frame, the library's have {}",
-                        motion.dims(level),
-                        first.dims(level)
-                    )));
-                }
+        if let Some(spec) = &self.spec {
+            let q = motion.spec();
+            let (qw, lw) = (q.widths(), spec.widths());
+            if let Some(level) = Level::ALL.into_iter().find(|l| qw[l.index()] != lw[l.index()]) {
+                return Err(RetrieveError::Input(format!(
+                    "{source}: {level} features have {} values per frame, the library's have {}",
+                    qw[level.index()],
+                    lw[level.index()]
+                )));
+            }
+            if q != *spec {
+                return Err(RetrieveError::Input(format!(
+                    "{source}: the query holds features {q}, the library {spec} ({})",
+                    self.index_path.display()
+                )));
             }
         }
         let kf = keyframe::extract(motion, &self.keyframe_params)
             .map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
-        let seqs = self.seqs_of(motion, &kf);
+        let seqs = self.seqs_of(motion, &kf).map_err(|e| RetrieveError::Input(format!("{source}: {e}")))?;
         Ok((kf, seqs))
     }
 
     /// Sequences of a motion with given key-frames.
-    pub fn seqs_of(&self, motion: &Motion, kf: &KeyframeRecord) -> QuerySeqs {
-        QuerySeqs {
-            seqs: LevelSel::ALL
-                .iter()
-                .map(|&sel| elastic::prepare(motion, kf, sel, &self.params[sel_index(sel)]))
-                .collect(),
+    pub fn seqs_of(&self, motion: &Motion, kf: &KeyframeRecord) -> std::result::Result<QuerySeqs, String> {
+        prepare_seqs(motion, kf, &self.params)
+    }
+
+    /// The parse options' feature part that reproduces the library's
+    /// motions (so a query file is described as they are).
+    pub fn feature_options(&self) -> Result<mocap_parse::FeatureOptions> {
+        match &self.spec {
+            Some(spec) => mocap_parse::FeatureOptions::from_spec(spec)
+                .map_err(|e| RetrieveError::Input(format!("{}: {e}", self.index_path.display()))),
+            None => Ok(mocap_parse::FeatureOptions::default()),
         }
     }
 

@@ -139,6 +139,9 @@ struct EvalArgs {
     /// Another metric's full-body distance matrix, evaluated leave-one-out from the matrix alone; repeatable. Example: --compare nc=out/dist-body-nc.csv
     #[arg(long, value_name = "NAME=dist.csv", value_parser = parse_compare)]
     compare: Vec<(String, PathBuf)>,
+    /// ACE key-frames of the same library for the §6.1 counts, when the index was built on other frames (default: the index's own key-frames). Example: --ace-keyframes out/keyframes-ace.jsonl
+    #[arg(long, value_name = "keyframes-ace.jsonl")]
+    ace_keyframes: Option<PathBuf>,
     /// CE key-frames of the same library, for the §6.1 ACE-vs-CE counts on periodic clips. Example: --ce-keyframes out/keyframes-ce.jsonl
     #[arg(long, value_name = "keyframes-ce.jsonl")]
     ce_keyframes: Option<PathBuf>,
@@ -239,6 +242,7 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
     let req = EvalRequest {
         query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, pool: a.pool, ..Default::default() },
         compare: a.compare,
+        ace_keyframes: a.ace_keyframes,
         ce_keyframes: a.ce_keyframes,
         build_s: a.build_s,
         progress: true,

@@ -45,6 +45,7 @@ pub fn synth_motion(id: &str, label: &str, class: u64, rng: &mut SplitMix64) -> 
         features,
         source: None,
         meta: BTreeMap::new(),
+        ..Default::default()
     }
 }
 
