@@ -34,12 +34,15 @@ pub fn unwrap_angles(a: &mut [f64]) {
     }
 }
 
-/// Gaussian smoothing with standard deviation `sigma` samples, the kernel
-/// cut at 4σ. Past each end the signal is continued by point reflection
-/// about its end value (`x[−k] = 2·x[0] − x[k]`), so a linear trend — a
-/// steady turn, a steady speed — comes out unchanged right up to the ends,
-/// where holding the end value would flatten it (tested against numpy's
-/// odd-reflect padding). `sigma ≤ 0` returns `x` unchanged.
+/// Gaussian-weighted local linear smoothing: each sample is replaced by
+/// the value at its own time of the straight line fitted, by least squares
+/// with Gaussian weights of standard deviation `sigma` samples (cut at 4σ),
+/// to the samples around it. Inside the signal this is a Gaussian blur with
+/// the trend kept; near the ends the fit simply has fewer samples, so a
+/// steady turn or a steady speed comes out unchanged right up to the ends
+/// (a blur that holds the end value flattens it there, one that reflects
+/// the signal about its end value doubles the end sample's noise; measured
+/// in docs/retrieval.md). `sigma ≤ 0` returns `x` unchanged.
 pub fn gaussian_smooth<T>(x: &[T], sigma: f64) -> Vec<T>
 where
     T: Copy + Add<Output = T> + Mul<f64, Output = T> + Default,
@@ -48,33 +51,28 @@ where
         return x.to_vec();
     }
     let radius = (4.0 * sigma + 0.5) as isize;
-    let kernel: Vec<f64> = (-radius..=radius).map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp()).collect();
-    let total: f64 = kernel.iter().sum();
+    let weight: Vec<f64> = (-radius..=radius).map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp()).collect();
     let last = x.len() as isize - 1;
-    // Repeated point reflections about the two ends: exact for a line,
-    // whatever the signal's length against the kernel's.
-    let at = |mut i: isize| -> T {
-        let (mut sign, mut off) = (1.0, T::default());
-        loop {
-            if i < 0 {
-                off = off + x[0] * (2.0 * sign);
-                i = -i;
-            } else if i > last {
-                off = off + x[last as usize] * (2.0 * sign);
-                i = 2 * last - i;
-            } else {
-                return off + x[i as usize] * sign;
-            }
-            sign = -sign;
-        }
-    };
     (0..=last)
         .map(|i| {
-            let mut acc = T::default();
-            for (k, w) in (-radius..=radius).zip(&kernel) {
-                acc = acc + at(i + k) * (w / total);
+            let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
+            let (mut t0, mut t1) = (T::default(), T::default());
+            for k in (-radius).max(-i)..=radius.min(last - i) {
+                let (w, t, v) = (weight[(k + radius) as usize], k as f64, x[(i + k) as usize]);
+                s0 += w;
+                s1 += w * t;
+                s2 += w * t * t;
+                t0 = t0 + v * w;
+                t1 = t1 + v * (w * t);
             }
-            acc
+            // The line's value at t = 0; a single sample in reach (det = 0)
+            // leaves the weighted mean.
+            let det = s0 * s2 - s1 * s1;
+            if det > 1e-12 * s0 * s0 {
+                t0 * (s2 / det) + t1 * (-s1 / det)
+            } else {
+                t0 * (1.0 / s0)
+            }
         })
         .collect()
 }
@@ -91,10 +89,10 @@ mod tests {
     }
 
     #[test]
-    fn gaussian_matches_numpy_odd_reflection() {
-        // k = exp(-k²/2), |k| ≤ 4, normalised; np.convolve(np.pad(x, 4,
-        // mode="reflect", reflect_type="odd"), k, "valid")
-        let want = [0.0000000000, 0.2379410759, 0.4125067155, 0.4176419047, 0.9559774153, 2.1165441424, 3.0000000000];
+    fn gaussian_matches_a_weighted_least_squares_line() {
+        // For each i: numpy.polyfit over |t| ≤ 4 with weights
+        // sqrt(exp(-t²/2)), evaluated at t = 0.
+        let want = [-0.0565330105, 0.2196354609, 0.4140143833, 0.4173521218, 0.9600534614, 2.2184500641, 3.2069477125];
         let got = gaussian_smooth(&[0.0, 0.0, 1.0, 0.0, 0.0, 3.0, 3.0], 1.0);
         for (g, w) in got.iter().zip(want) {
             assert!((g - w).abs() < 1e-7, "{got:?}");
