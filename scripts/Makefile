@@ -42,13 +42,21 @@ QUERY ?= $(firstword $(MOTION_FILES))
 TOP ?= 5
 # Distance metrics compared with elastic match on the full body (Fig. 7).
 BASELINES ?= nc nn dtw
-# PAPER=1 runs the paper's configuration (§3 rotation features, ACE
-# key-frames, Eq. 7 default level weights) instead of the measured default
-# (docs/retrieval.md): joint positions and trajectory, every frame at RATE
-# frames a second.
+# The configuration (docs/retrieval.md measures each choice):
+#   PAPER=1      the paper's: §3 rotation features, ACE key-frames, Eq. 7
+#                default level weights (the other variables are ignored);
+#   FEATURES     mocap-parse families (empty: its default, position and
+#                trajectory), e.g. FEATURES=position,velocity;
+#   FRAMES       uniform (RATE frames a second), ace or ce;
+#   WEIGHTS      level weights of the full-body match;
+#   PARAMS       a params file from `tune` (key-framing and matching then
+#                come from it; FRAMES, RATE and WEIGHTS are ignored).
 PAPER ?= 0
-# Frames matched per second (default pipeline).
+FEATURES ?=
+FRAMES ?= uniform
 RATE ?= 10
+WEIGHTS ?= 1,1,1,1,1
+PARAMS ?=
 # The peer a user would write by hand (issue: DTW over root-relative world
 # joint positions at 10 fps); PEER= (empty) leaves it out.
 PEER ?= posdtw
@@ -62,13 +70,17 @@ EVAL_OPTS ?=
 RENDER_OPTS ?=
 
 ifeq ($(PAPER),1)
-DEFAULT_PARSE :=--paper
-DEFAULT_KEYFRAME :=--method ace
+DEFAULT_PARSE := --paper
+DEFAULT_KEYFRAME := --method ace
 DEFAULT_ELASTIC :=
+else ifneq ($(PARAMS),)
+DEFAULT_PARSE := $(if $(FEATURES),--features $(FEATURES))
+DEFAULT_KEYFRAME := --params '$(PARAMS)'
+DEFAULT_ELASTIC := --params '$(PARAMS)'
 else
-DEFAULT_PARSE :=
-DEFAULT_KEYFRAME :=--method uniform --rate $(RATE)
-DEFAULT_ELASTIC :=--weights 1,1,1,1,1
+DEFAULT_PARSE := $(if $(FEATURES),--features $(FEATURES))
+DEFAULT_KEYFRAME := --method $(FRAMES) $(if $(filter uniform,$(FRAMES)),--rate $(RATE))
+DEFAULT_ELASTIC := --weights $(WEIGHTS)
 endif
 
 LEVELS := L1 L2 L3 L4 L5 body
@@ -108,7 +120,7 @@ $(OUT):
 $(OUT)/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse | $(OUT)
 	$(call timed,parse,'$(BIN)/mocap-parse' $(LABELS_OPT) $(DEFAULT_PARSE) $(PARSE_OPTS) -o '$@' '$(DATA_DIR)')
 
-$(OUT)/keyframes.jsonl: $(OUT)/motions.jsonl $(BIN)/keyframe
+$(OUT)/keyframes.jsonl: $(OUT)/motions.jsonl $(PARAMS) $(BIN)/keyframe
 	$(call timed,keyframe,'$(BIN)/keyframe' $(DEFAULT_KEYFRAME) $(KEYFRAME_OPTS) -o '$@' '$<')
 
 # The §6.1 comparison always uses the paper's extractors on the paper's
@@ -136,13 +148,13 @@ $(OUT)/dist-body-posdtw.csv: $(OUT)/peer/motions.jsonl $(OUT)/peer/keyframes.jso
 	'$(BIN)/elastic' matrix --level body --metric dtw --weights 1,1,1,1,1 \
 	  --motions '$(OUT)/peer/motions.jsonl' --keyframes '$(OUT)/peer/keyframes.jsonl' -o '$@'
 
-$(OUT)/dist-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/elastic
+$(OUT)/dist-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic
 	$(call timed,elastic-$*,'$(BIN)/elastic' matrix --level $* --metric elastic $(DEFAULT_ELASTIC) $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@')
 
 # GNU make prefers the pattern with the shorter stem, so dist-body-nc.csv
 # comes here and not from dist-%.csv.
-$(OUT)/dist-body-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/elastic
+$(OUT)/dist-body-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic
 	'$(BIN)/elastic' matrix --level body --metric $* $(DEFAULT_ELASTIC) $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@'
 

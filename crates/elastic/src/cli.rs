@@ -12,7 +12,7 @@
 
 use crate::load::{load_library, load_query};
 use crate::shard::{merge, Shard};
-use crate::{matrix, query_row, read_sidecar_file, write_sidecar, ElasticError, MatchParams, Sidecar};
+use crate::{matrix, query_row, read_sidecar_file, write_sidecar, ElasticError, MatchParams, Metric, Sidecar};
 use motion_model::{DistMatrix, LevelSel};
 use std::path::{Path, PathBuf};
 
@@ -21,30 +21,47 @@ pub enum ParamsSource {
     /// Given as options; checked with [`MatchParams::validate`].
     Given(MatchParams),
     /// A `.params.json` written by `elastic matrix`, which must be for the
-    /// requested level.
-    File(PathBuf),
+    /// requested level, or a params file written by `tune` (its `match`
+    /// section, for any level); with a metric that replaces the file's.
+    File(PathBuf, Option<Metric>),
 }
 
 /// The level and match parameters of a run.
 pub fn resolve_params(level: LevelSel, source: &ParamsSource) -> Result<(LevelSel, MatchParams), ElasticError> {
     match source {
-        ParamsSource::File(p) => {
-            let s = read_sidecar_file(p)?;
-            if s.level != level {
-                return Err(ElasticError::Input(format!(
-                    "{}: parameters are for level {}, not {}",
-                    p.display(),
-                    s.level,
-                    level
-                )));
+        ParamsSource::File(p, metric) => {
+            let (sel, mut params) = read_params_file(p, level)?;
+            if let Some(m) = metric {
+                params.metric = *m;
             }
-            Ok((s.level, s.params))
+            Ok((sel, params))
         }
         ParamsSource::Given(params) => {
             params.validate().map_err(ElasticError::Input)?;
             Ok((level, params.clone()))
         }
     }
+}
+
+/// The match parameters of a sidecar (which must be for `level`) or of a
+/// params file from `tune` (one match for every level).
+fn read_params_file(p: &Path, level: LevelSel) -> Result<(LevelSel, MatchParams), ElasticError> {
+    if let Some(file) = motion_model::params::ParamsFile::read(p)? {
+        let params: MatchParams = serde_json::from_value(file.match_params)
+            .map_err(|e| ElasticError::Input(format!("{}: match: {e}", p.display())))?;
+        params.validate().map_err(|m| ElasticError::Input(format!("{}: {m}", p.display())))?;
+        return Ok((level, params));
+    }
+    let s = read_sidecar_file(p)?;
+    if s.level != level {
+        return Err(ElasticError::Input(format!(
+            "{}: parameters are for level {}, not {}",
+            p.display(),
+            s.level,
+            level
+        )));
+    }
+    Ok((s.level, s.params))
 }
 
 /// A library's files: motions.jsonl and (unless every frame is matched)

@@ -99,10 +99,12 @@ struct LibArgs {
     /// (all levels, weighted by --weights). Example: --level body.
     #[arg(long, value_name = "LEVEL")]
     level: LevelSel,
-    /// elastic (§4.3), nc (nearest centre), nn (nearest neighbour) or dtw
-    /// (as dtaidistance's dtw_ndim.distance). Example: --metric dtw.
-    #[arg(long, value_name = "METRIC", default_value = "elastic")]
-    metric: Metric,
+    /// elastic (§4.3, the default), nc (nearest centre), nn (nearest
+    /// neighbour) or dtw (as dtaidistance's dtw_ndim.distance); with
+    /// --params it replaces the file's metric (for the Fig. 7 baselines).
+    /// Example: --metric dtw.
+    #[arg(long, value_name = "METRIC")]
+    metric: Option<Metric>,
     /// motions.jsonl (one motion per line, from mocap-parse).
     #[arg(long, value_name = "FILE")]
     motions: PathBuf,
@@ -141,8 +143,9 @@ struct LibArgs {
     families: Option<FamilySel>,
     /// Take all match parameters from a .params.json written by `elastic
     /// matrix` (instead of the options above), so a query is matched exactly
-    /// as the library was. Example: --params dist-body.csv.params.json.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["metric", "threshold_rel", "threshold_abs", "normalise", "paper_sum", "weights", "all_frames", "families"])]
+    /// as the library was, or from a params file written by `tune`.
+    /// Example: --params dist-body.csv.params.json.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["threshold_rel", "threshold_abs", "normalise", "paper_sum", "weights", "all_frames", "families"])]
     params: Option<PathBuf>,
 }
 
@@ -151,11 +154,11 @@ impl LibArgs {
     /// [`cli::resolve_params`]).
     fn params_source(&self) -> ParamsSource {
         if let Some(p) = &self.params {
-            return ParamsSource::File(p.clone());
+            return ParamsSource::File(p.clone(), self.metric);
         }
         let d = MatchParams::default();
         ParamsSource::Given(MatchParams {
-            metric: self.metric,
+            metric: self.metric.unwrap_or(d.metric),
             weights: self.weights.unwrap_or(d.weights),
             threshold: match (self.threshold_abs, self.threshold_rel) {
                 (Some(t), _) => Threshold::Absolute(t),

@@ -305,7 +305,8 @@ fn query_row_equals_the_matrix_row() {
     let o = ok(&["query", "--level", "L4", "--motions", s(&mp), "--keyframes", s(&kp), "--query-id", "clip-03.bvh"]);
     assert_ne!(String::from_utf8(o.stdout).unwrap(), format!("{}\n{}\n", lines[0], lines[4]));
 
-    // --params excludes the options it replaces.
+    // --params excludes the options it replaces (only --metric may replace
+    // the file's metric, for the Fig. 7 baselines).
     let o = run(&[
         "query",
         "--level",
@@ -316,8 +317,8 @@ fn query_row_equals_the_matrix_row() {
         s(&kp),
         "--params",
         &params,
-        "--metric",
-        "dtw",
+        "--threshold-rel",
+        "2",
         "--query-id",
         "clip-03.bvh",
     ]);
@@ -411,4 +412,23 @@ fn normalised_by_default_paper_sum_on_request() {
     ]);
     assert_eq!(o.status.code(), Some(2), "--normalise and --paper-sum contradict each other");
     assert!(!out.exists());
+}
+
+#[test]
+fn families_the_motions_do_not_hold_are_named_with_what_they_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mp, kp) = write_library(dir.path(), 3, 9);
+    let out = dir.path().join("d.csv");
+    // These records predate families: they hold the paper's rotation family.
+    let args =
+        ["matrix", "--level", "body", "--families", "position", "--motions", s(&mp), "--keyframes", s(&kp), "-o"];
+    expect_input_error(&[&args[..], &[s(&out)]].concat(), &out, &["'position'", "rotation"]);
+    // A params file naming another family is refused the same way.
+    let params = dir.path().join("params.json");
+    let file = json!({"format_version": 1, "kind": "motion-index/params", "keyframe": {},
+        "match": {"metric": "elastic", "weights": [1, 1, 1, 1, 1], "threshold": {"relative": 1.0},
+                  "normalise": true, "frames": "keyframes", "families": [["velocity", 1.0]]}});
+    std::fs::write(&params, file.to_string()).unwrap();
+    let args = ["matrix", "--level", "L2", "--params", s(&params), "--motions", s(&mp), "--keyframes", s(&kp), "-o"];
+    expect_input_error(&[&args[..], &[s(&out)]].concat(), &out, &["'velocity'", "rotation"]);
 }

@@ -71,6 +71,15 @@ pub fn params_from(path: &Path) -> Result<KeyframeParams, RunError> {
     Ok(p)
 }
 
+/// The `keyframe` section of a params file (`tune`'s output).
+pub fn params_file(path: &Path) -> Result<KeyframeParams, RunError> {
+    let file = motion_model::params::ParamsFile::read(path)?
+        .ok_or_else(|| Error::format(path, 1, "not a params file (its kind is not motion-index/params)"))?;
+    let p: KeyframeParams =
+        serde_json::from_value(file.keyframe).map_err(|e| Error::format(path, 1, format!("keyframe: {e}")))?;
+    Ok(p)
+}
+
 /// Key-frames every motion of `job.input` with `request` and writes the
 /// records (and the trace). Returns the parameters as resolved (a
 /// library-scope threshold measured) and each motion's record with its

@@ -30,7 +30,7 @@ use std::process::ExitCode;
 ///   keyframe --params-from library-keyframes.jsonl -o query-kf.jsonl query.jsonl
 #[derive(Parser, Debug)]
 #[command(name = "keyframe", version, verbatim_doc_comment)]
-#[command(group(ArgGroup::new("thr").args(["sim", "distance", "relative", "rate", "params_from"])))]
+#[command(group(ArgGroup::new("thr").args(["sim", "distance", "relative", "rate", "params_from", "params"])))]
 struct Args {
     /// Extractor: `ace` (clusters; a later cycle of a periodic motion adds
     /// no key-frames), `ce` (compare with the last key-frame) or `uniform`
@@ -90,6 +90,11 @@ struct Args {
     #[arg(long, value_name = "LIST", conflicts_with = "params_from")]
     families: Option<FamilySel>,
 
+    /// Take the parameters from a params file written by `tune` (its
+    /// `keyframe` section). Example: --params params.json
+    #[arg(long, value_name = "PARAMS_JSON", conflicts_with_all = ["method", "params_from", "families", "weights", "scope", "similarity"])]
+    params: Option<PathBuf>,
+
     /// Reuse the parameters recorded in the first line of a keyframes.jsonl
     /// (method, thresholds, weights), e.g. to key-frame a query exactly as
     /// its library was. Excludes the other threshold options.
@@ -134,6 +139,9 @@ fn main() -> ExitCode {
 fn request(args: &Args) -> Result<KeyframeParams, CliError> {
     if let Some(path) = &args.params_from {
         return Ok(keyframe::cli::params_from(path)?);
+    }
+    if let Some(path) = &args.params {
+        return Ok(keyframe::cli::params_file(path)?);
     }
     let threshold = if let Some(value) = args.sim {
         Threshold::Sim { value }

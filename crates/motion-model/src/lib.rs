@@ -42,6 +42,7 @@ pub mod family;
 pub mod io;
 pub mod matrix;
 pub mod motion;
+pub mod params;
 pub mod rng;
 pub mod testdata;
 pub mod weights;

@@ -1,0 +1,82 @@
+//! What the `tune` binary does, as library calls: read the library, split
+//! it, tune, write the params file atomically, summarise.
+
+use crate::{groups, tune, Report, TuneError, TuneRequest};
+use motion_model::Motion;
+use std::collections::HashSet;
+use std::path::PathBuf;
+
+/// One run of the binary.
+#[derive(Clone, Debug)]
+pub struct TuneJob {
+    pub motions: PathBuf,
+    /// The labels CSV, for its grouping column.
+    pub labels: Option<PathBuf>,
+    pub group_by: Option<String>,
+    pub folds: usize,
+    pub output: PathBuf,
+    pub request: TuneRequest,
+}
+
+/// Reads the labelled motions of a motions.jsonl (unlabelled ones cannot
+/// score and are left out; the count is returned).
+pub fn read_labelled(path: &std::path::Path) -> Result<(Vec<Motion>, usize), TuneError> {
+    let mut motions = Vec::new();
+    let mut seen = HashSet::new();
+    let mut unlabelled = 0;
+    motion_model::io::for_each_jsonl(path, |_, m: Motion| {
+        m.validate()?;
+        if !seen.insert(m.id.clone()) {
+            return Err(format!("motion '{}' appears twice", m.id));
+        }
+        if m.label.is_some() {
+            motions.push(m);
+        } else {
+            unlabelled += 1;
+        }
+        Ok(())
+    })?;
+    Ok((motions, unlabelled))
+}
+
+/// Runs `job` and returns the report and a warning line (if any).
+pub fn run(job: &TuneJob) -> Result<(Report, Option<String>), TuneError> {
+    let (motions, unlabelled) = read_labelled(&job.motions)?;
+    let ids: Vec<String> = motions.iter().map(|m| m.id.clone()).collect();
+    let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
+    let split = groups::split(&ids, &labels, job.labels.as_deref(), job.group_by.as_deref(), job.folds)?;
+    let out = tune(&motions, &split, &job.request)?;
+    motion_model::io::write_json(&job.output, &out.params)?;
+    let warning = (unlabelled > 0).then(|| format!("{unlabelled} unlabelled motions left out of tuning"));
+    Ok((out.report, warning))
+}
+
+/// The lines the binary prints on stderr.
+pub fn summary(r: &Report) -> String {
+    let mut s = format!(
+        "tune: {} clips, {} folds by {}\n",
+        r.clips,
+        r.folds.len(),
+        r.group_by.as_deref().unwrap_or("label-stratified slots")
+    );
+    for (i, f) in r.folds.iter().enumerate() {
+        s.push_str(&format!(
+            "  fold {i} ({} clips, {} groups): train {:.3}, validation {:.3} (equal weights {:.3}), rate {}, rho {}\n",
+            f.clips,
+            f.groups.len(),
+            f.train_map,
+            f.validation_map,
+            f.equal_weights_validation_map,
+            f.rate,
+            f.rho
+        ));
+    }
+    s.push_str(&format!(
+        "  mean: train {:.3}, validation {:.3}, equal weights {:.3}; final fit {:.3}",
+        r.train_map, r.validation_map, r.equal_weights_validation_map, r.map
+    ));
+    if let Some(b) = r.body_map {
+        s.push_str(&format!(", its full-body match {b:.3}"));
+    }
+    s
+}

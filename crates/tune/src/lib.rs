@@ -1,0 +1,249 @@
+//! # tune — learn motion-index's weights and thresholds from labels
+//!
+//! The paper sets the level weights of Eq. 3 and Eq. 7 "empirically" and
+//! names their automatic choice as future work (§7). `tune` learns them,
+//! with the weights of the feature families and the match's boundary
+//! threshold and frame rate, from a labelled library, maximising
+//! leave-one-out mean average precision (relevant = same label):
+//!
+//! 1. **Matrices once.** For each setting of the grid (frame rate × ρ of
+//!    the boundary threshold) every level's matrix is computed on each
+//!    feature family alone ([`matrices`]). The full-body distance for any
+//!    weights is then stood in for by `√(Σ w_level u_family D²)`
+//!    ([`search`]), so a weight change costs a weighted sum, not a match.
+//! 2. **Folds that keep groups apart** ([`groups`]): clips are split by
+//!    actor, subject, style or take (the first such column of the labels
+//!    CSV that has two or more values), never splitting a group. For each
+//!    fold the weights are fitted on the other folds alone — the fold's
+//!    clips are neither queries nor library members while fitting — and
+//!    scored on the fold's clips as queries against the whole library: the
+//!    *validation* mAP, on groups never seen in tuning.
+//! 3. **The parameters file** is fitted on every clip and written as a
+//!    `motion_model::params::ParamsFile` that `keyframe`, `elastic`,
+//!    `indextree` and `retrieve` accept (`--params`), with the report (train
+//!    and validation mAP per fold, against equal weights) inside.
+//!
+//! ```no_run
+//! use tune::{tune, TuneRequest};
+//! # let motions: Vec<motion_model::Motion> = Vec::new();
+//! let split = tune::groups::split(&[], &[], None, None, 3).unwrap();
+//! let out = tune(&motions, &split, &TuneRequest::default()).unwrap();
+//! println!("validation mAP {:.3}", out.report.validation_map);
+//! ```
+//!
+//! Measurements: docs/retrieval.md.
+
+pub mod cli;
+pub mod groups;
+pub mod matrices;
+pub mod search;
+
+use elastic::Metric;
+use groups::Split;
+use matrices::Setting;
+use motion_model::params::ParamsFile;
+use motion_model::{FamilySel, Motion};
+use search::{fit, map_of, Components, Weights};
+use serde::Serialize;
+
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    #[error(transparent)]
+    File(#[from] motion_model::Error),
+    #[error("{0}")]
+    Input(String),
+}
+
+impl TuneError {
+    /// 2 for bad input, 1 for a failing read or write.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            TuneError::File(e) => e.exit_code(),
+            TuneError::Input(_) => 2,
+        }
+    }
+}
+
+impl From<TuneError> for motion_model::cli::CliError {
+    fn from(e: TuneError) -> Self {
+        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
+    }
+}
+
+/// What to tune over.
+#[derive(Clone, Debug)]
+pub struct TuneRequest {
+    /// Families to weigh (default: every family the motions hold).
+    pub families: Option<Vec<String>>,
+    /// Frame rates to try (frames a second, uniform frames).
+    pub rates: Vec<f64>,
+    /// ρ values of the boundary threshold to try.
+    pub rhos: Vec<f64>,
+    pub metric: Metric,
+    pub progress: bool,
+    /// Check the chosen weights with the true full-body match (one more
+    /// matrix).
+    pub verify: bool,
+}
+
+impl Default for TuneRequest {
+    fn default() -> Self {
+        TuneRequest {
+            families: None,
+            rates: vec![10.0],
+            rhos: vec![1.0, 0.5, 2.0],
+            metric: Metric::Elastic,
+            progress: false,
+            verify: true,
+        }
+    }
+}
+
+/// One fold's result.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FoldReport {
+    pub groups: Vec<String>,
+    pub clips: usize,
+    pub rate: f64,
+    pub rho: f64,
+    pub level_weights: [f64; 5],
+    pub family_weights: Vec<(String, f64)>,
+    /// Fitted on the other folds: their mAP among themselves.
+    pub train_map: f64,
+    /// This fold's clips as queries against the whole library.
+    pub validation_map: f64,
+    /// The same, with equal weights at the first setting of the grid.
+    pub equal_weights_validation_map: f64,
+}
+
+/// What a tuning run measured (written into the params file).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Report {
+    pub clips: usize,
+    pub group_by: Option<String>,
+    pub folds: Vec<FoldReport>,
+    /// Means over the folds.
+    pub train_map: f64,
+    pub validation_map: f64,
+    pub equal_weights_validation_map: f64,
+    /// The final fit on every clip (in-sample, stand-in distance).
+    pub map: f64,
+    /// The final parameters' true full-body match, leave-one-out (in-sample).
+    pub body_map: Option<f64>,
+    pub evaluations: usize,
+}
+
+pub struct TuneOutput {
+    pub params: ParamsFile,
+    pub report: Report,
+}
+
+/// Tunes on `motions` split by `split` (see the crate docs).
+pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<TuneOutput, TuneError> {
+    if motions.len() < 4 {
+        return Err(TuneError::Input(format!("tuning needs at least 4 labelled motions, got {}", motions.len())));
+    }
+    let families = families_of(motions, req)?;
+    let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
+    let settings: Vec<Setting> = req
+        .rates
+        .iter()
+        .flat_map(|&rate| req.rhos.iter().map(move |&rho| Setting { rate, rho, metric: req.metric }))
+        .collect();
+    if settings.is_empty() {
+        return Err(TuneError::Input("no setting to try (empty rate or ρ list)".into()));
+    }
+    let comps: Vec<Components> =
+        settings.iter().map(|s| matrices::components(motions, &families, s, req.progress)).collect::<Result<_, _>>()?;
+    let all: Vec<usize> = (0..motions.len()).collect();
+    let equal = Weights::equal(&families);
+    let mut evaluations = 0;
+    let mut folds = Vec::with_capacity(split.folds);
+    for f in 0..split.folds {
+        let (val, train): (Vec<usize>, Vec<usize>) = all.iter().partition(|&&i| split.fold[i] == f);
+        let (si, fitted) = best_fit(&comps, &labels, &train, &equal);
+        evaluations += fitted.evaluations;
+        let validation = map_of(&comps[si], &fitted.weights, &labels, &val, &all).unwrap_or(0.0);
+        let equal_val = map_of(&comps[0], &equal, &labels, &val, &all).unwrap_or(0.0);
+        let mut groups: Vec<String> = val.iter().map(|&i| split.group[i].clone()).collect();
+        groups.sort();
+        groups.dedup();
+        folds.push(FoldReport {
+            groups,
+            clips: val.len(),
+            rate: settings[si].rate,
+            rho: settings[si].rho,
+            level_weights: fitted.weights.levels,
+            family_weights: fitted.weights.families.clone(),
+            train_map: fitted.map,
+            validation_map: validation,
+            equal_weights_validation_map: equal_val,
+        });
+    }
+    let (si, fitted) = best_fit(&comps, &labels, &all, &equal);
+    evaluations += fitted.evaluations;
+    let setting = settings[si];
+    let sel = FamilySel(fitted.weights.families.clone());
+    let match_params = setting.match_params(sel, fitted.weights.levels);
+    let body_map = if req.verify {
+        let d = matrices::body_matrix(motions, &setting, &match_params)?;
+        let sq = d.iter().map(|v| v * v).collect();
+        let body = Components {
+            n: motions.len(),
+            comps: vec![search::Component { level: motion_model::Level::L1, family: "body".into(), sq }],
+        };
+        map_of(&body, &Weights::equal(&["body".into()]), &labels, &all, &all)
+    } else {
+        None
+    };
+    let mean = |f: fn(&FoldReport) -> f64| folds.iter().map(f).sum::<f64>() / folds.len() as f64;
+    let report = Report {
+        clips: motions.len(),
+        group_by: split.column.clone(),
+        train_map: mean(|f| f.train_map),
+        validation_map: mean(|f| f.validation_map),
+        equal_weights_validation_map: mean(|f| f.equal_weights_validation_map),
+        folds,
+        map: fitted.map,
+        body_map,
+        evaluations,
+    };
+    let params = ParamsFile::new(json(&setting.keyframe_params())?, json(&match_params)?, json(&report)?);
+    Ok(TuneOutput { params, report })
+}
+
+/// The setting (index) and weights with the best training mAP.
+fn best_fit(comps: &[Components], labels: &[Option<String>], train: &[usize], start: &Weights) -> (usize, search::Fit) {
+    let fits: Vec<search::Fit> = comps.iter().map(|c| fit(c, labels, train, start)).collect();
+    let evaluations = fits.iter().map(|f| f.evaluations).sum();
+    // Earliest setting wins ties, so the grid's order is the preference.
+    let (si, best) = fits
+        .into_iter()
+        .enumerate()
+        .fold(None, |acc: Option<(usize, search::Fit)>, (i, f)| match acc {
+            Some((j, b)) if b.map >= f.map => Some((j, b)),
+            _ => Some((i, f)),
+        })
+        .expect("at least one setting");
+    (si, search::Fit { evaluations, ..best })
+}
+
+/// The families to weigh: those asked for, which every motion must hold,
+/// or all the motions hold.
+fn families_of(motions: &[Motion], req: &TuneRequest) -> Result<Vec<String>, TuneError> {
+    let spec = motion_model::family::check_uniform(motions).map_err(TuneError::Input)?.unwrap_or_default();
+    let held: Vec<String> = spec.names().into_iter().map(String::from).collect();
+    match &req.families {
+        None => Ok(held),
+        Some(fs) => {
+            if let Some(f) = fs.iter().find(|f| !held.contains(f)) {
+                return Err(TuneError::Input(format!("the motions hold the families {spec}, not '{f}'")));
+            }
+            Ok(fs.clone())
+        }
+    }
+}
+
+fn json<T: Serialize>(v: &T) -> Result<serde_json::Value, TuneError> {
+    serde_json::to_value(v).map_err(|e| TuneError::Input(e.to_string()))
+}

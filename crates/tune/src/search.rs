@@ -1,0 +1,238 @@
+//! The objective and the search: leave-one-out mAP of a weighted sum of
+//! per-level, per-family squared distances, maximised by coordinate
+//! descent on the weights.
+//!
+//! The full-body elastic match sums frame distances `d = √(Σ w_l u_f
+//! d_lf²)` along one path. Its stand-in here, `D = √(Σ w_l u_f D_lf²)`
+//! from the per-level, per-family matches `D_lf` (each with its own path),
+//! is what makes tuning cheap: the `D_lf` are computed once and any weights
+//! are a weighted sum. On the real sets the two rank alike (mAP 0.728 vs
+//! 0.728 on bandai-namco-1, 0.920 vs 0.921 on hdm05-train with equal
+//! weights; docs/retrieval.md), and `tune` reports the true body match of
+//! the weights it picks beside the stand-in's figures.
+
+use motion_model::Level;
+use rayon::prelude::*;
+use retrieve::eval::average_precision;
+
+/// One level's matrix restricted to one family: squared distances, row
+/// major, `n × n`.
+#[derive(Clone, Debug)]
+pub struct Component {
+    pub level: Level,
+    pub family: String,
+    pub sq: Vec<f64>,
+}
+
+/// Every component of one match setting over the same `n` motions.
+#[derive(Clone, Debug)]
+pub struct Components {
+    pub n: usize,
+    pub comps: Vec<Component>,
+}
+
+/// Level weights (Eq. 3 and 7) and family weights.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Weights {
+    pub levels: [f64; 5],
+    pub families: Vec<(String, f64)>,
+}
+
+impl Weights {
+    /// Weight 1 for every level and for each of `families`.
+    pub fn equal(families: &[String]) -> Self {
+        Weights { levels: [1.0; 5], families: families.iter().map(|f| (f.clone(), 1.0)).collect() }
+    }
+
+    fn coef(&self, c: &Component) -> f64 {
+        let u = self.families.iter().find(|(f, _)| *f == c.family).map_or(0.0, |(_, u)| *u);
+        self.levels[c.level.index()] * u
+    }
+
+    /// Scaled so that the largest level weight and the largest family
+    /// weight are 1 (the ranking does not depend on a common factor).
+    pub fn normalised(&self) -> Self {
+        let lm = self.levels.iter().cloned().fold(0.0, f64::max);
+        let fm = self.families.iter().map(|(_, u)| *u).fold(0.0, f64::max);
+        Weights {
+            levels: self.levels.map(|w| if lm > 0.0 { w / lm } else { w }),
+            families: self.families.iter().map(|(f, u)| (f.clone(), if fm > 0.0 { u / fm } else { *u })).collect(),
+        }
+    }
+
+    fn get(&self, p: usize) -> f64 {
+        if p < 5 {
+            self.levels[p]
+        } else {
+            self.families[p - 5].1
+        }
+    }
+
+    fn with(&self, p: usize, v: f64) -> Self {
+        let mut w = self.clone();
+        if p < 5 {
+            w.levels[p] = v;
+        } else {
+            w.families[p - 5].1 = v;
+        }
+        w
+    }
+}
+
+/// Mean average precision of every query in `queries` ranked against the
+/// motions of `library` (itself left out), relevant = same label, by the
+/// weighted distance. Queries with nothing relevant in `library` do not
+/// count; `None` when none counts. Reads only the `queries × library`
+/// entries of the matrices.
+pub fn map_of(
+    c: &Components,
+    w: &Weights,
+    labels: &[Option<String>],
+    queries: &[usize],
+    library: &[usize],
+) -> Option<f64> {
+    let coefs: Vec<(f64, &[f64])> =
+        c.comps.iter().map(|k| (w.coef(k), k.sq.as_slice())).filter(|(a, _)| *a > 0.0).collect();
+    let aps: Vec<Option<f64>> = queries
+        .par_iter()
+        .map(|&q| {
+            let label = labels[q].as_ref()?;
+            let mut row: Vec<(f64, usize, bool)> = library
+                .iter()
+                .filter(|&&j| j != q)
+                .map(|&j| {
+                    let d: f64 = coefs.iter().map(|(a, sq)| a * sq[q * c.n + j]).sum();
+                    (d, j, labels[j].as_ref() == Some(label))
+                })
+                .collect();
+            let relevant = row.iter().filter(|r| r.2).count();
+            if relevant == 0 {
+                return None;
+            }
+            row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let rel: Vec<bool> = row.iter().map(|r| r.2).collect();
+            Some(average_precision(&rel, relevant))
+        })
+        .collect();
+    let counted: Vec<f64> = aps.into_iter().flatten().collect();
+    (!counted.is_empty()).then(|| counted.iter().sum::<f64>() / counted.len() as f64)
+}
+
+/// The multiplicative steps tried on each weight, largest first.
+const STEPS: [f64; 6] = [2.0, 0.5, std::f64::consts::SQRT_2, std::f64::consts::FRAC_1_SQRT_2, 1.19, 0.84];
+/// Weights stay within this factor of 1 (either way).
+const RANGE: f64 = 64.0;
+/// A step must gain more than this much mAP to be taken.
+const MIN_GAIN: f64 = 1e-4;
+/// Rounds over all weights at most.
+const ROUNDS: usize = 8;
+
+/// The result of [`fit`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fit {
+    pub weights: Weights,
+    /// mAP of the fitted weights on the training motions.
+    pub map: f64,
+    pub evaluations: usize,
+}
+
+/// Coordinate descent from `start`: each weight in turn is multiplied by
+/// the first of [`STEPS`] that raises the leave-one-out mAP of the
+/// `train` motions among themselves, until a round changes nothing. Only
+/// `train × train` entries are read, so motions outside `train` (a
+/// validation fold) cannot influence the result. Deterministic.
+pub fn fit(c: &Components, labels: &[Option<String>], train: &[usize], start: &Weights) -> Fit {
+    let score = |w: &Weights| map_of(c, w, labels, train, train).unwrap_or(0.0);
+    let mut w = start.clone();
+    let mut best = score(&w);
+    let mut evaluations = 1;
+    let params = 5 + w.families.len();
+    for _ in 0..ROUNDS {
+        let mut improved = false;
+        for p in 0..params {
+            for s in STEPS {
+                let v = w.get(p) * s;
+                if !(1.0 / RANGE..=RANGE).contains(&v) {
+                    continue;
+                }
+                let cand = w.with(p, v);
+                let m = score(&cand);
+                evaluations += 1;
+                if m > best + MIN_GAIN {
+                    (w, best, improved) = (cand, m, true);
+                    break;
+                }
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    Fit { weights: w.normalised(), map: best, evaluations }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use motion_model::rng::SplitMix64;
+
+    /// Two components: one that separates the labels, one of noise.
+    fn toy(n: usize, seed: u64) -> (Components, Vec<Option<String>>) {
+        let mut rng = SplitMix64::new(seed);
+        let labels: Vec<Option<String>> = (0..n).map(|i| Some(format!("c{}", i % 3))).collect();
+        let pos: Vec<f64> = (0..n).map(|i| (i % 3) as f64 + 0.6 * rng.normal()).collect();
+        let noise: Vec<f64> = (0..n).map(|_| 3.0 * rng.normal()).collect();
+        let sq = |x: &[f64]| (0..n * n).map(|k| (x[k / n] - x[k % n]).powi(2)).collect();
+        let comps = vec![
+            Component { level: Level::L1, family: "good".into(), sq: sq(&pos) },
+            Component { level: Level::L2, family: "good".into(), sq: sq(&noise) },
+        ];
+        (Components { n, comps }, labels)
+    }
+
+    #[test]
+    fn map_is_one_when_the_classes_are_apart() {
+        let n = 6;
+        let labels: Vec<Option<String>> = (0..n).map(|i| Some(format!("c{}", i / 3))).collect();
+        let x: Vec<f64> = (0..n).map(|i| (i / 3) as f64 * 10.0 + i as f64 * 0.1).collect();
+        let sq = (0..n * n).map(|k| (x[k / n] - x[k % n]).powi(2)).collect();
+        let c = Components { n, comps: vec![Component { level: Level::L1, family: "f".into(), sq }] };
+        let all: Vec<usize> = (0..n).collect();
+        assert_eq!(map_of(&c, &Weights::equal(&["f".into()]), &labels, &all, &all), Some(1.0));
+        // Average precision by hand: hits at ranks 1 and 3 of 2 relevant.
+        assert!((average_precision(&[true, false, true], 2) - (1.0 + 2.0 / 3.0) / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fitting_turns_the_noise_down_and_gains() {
+        let (c, labels) = toy(60, 1);
+        let train: Vec<usize> = (0..60).collect();
+        let start = Weights::equal(&["good".into()]);
+        let before = map_of(&c, &start, &labels, &train, &train).unwrap();
+        let f = fit(&c, &labels, &train, &start);
+        assert!(f.map > before + 0.05, "{before} -> {}", f.map);
+        assert!(f.weights.levels[1] < 0.1 * f.weights.levels[0], "{:?}", f.weights);
+        assert_eq!(fit(&c, &labels, &train, &start), f, "deterministic");
+    }
+
+    #[test]
+    fn nothing_outside_train_is_read() {
+        let (c, labels) = toy(60, 2);
+        let train: Vec<usize> = (0..40).collect();
+        let start = Weights::equal(&["good".into()]);
+        let f = fit(&c, &labels, &train, &start);
+        // Garbage in every entry that touches a non-training motion, and
+        // other labels for those motions: the same fit.
+        let mut g = c.clone();
+        for comp in &mut g.comps {
+            for (k, v) in comp.sq.iter_mut().enumerate() {
+                if k / 60 >= 40 || k % 60 >= 40 {
+                    *v = f64::NAN;
+                }
+            }
+        }
+        let mut other = labels.clone();
+        other[40..].iter_mut().for_each(|l| *l = Some("c0".into()));
+        assert_eq!(fit(&g, &other, &train, &start), f);
+    }
+}
