@@ -45,8 +45,8 @@ BASELINES ?= nc nn dtw
 # The configuration (docs/retrieval.md measures each choice):
 #   PAPER=1      the paper's: §3 rotation features, ACE key-frames, Eq. 7
 #                default level weights (the other variables are ignored);
-#   FEATURES     mocap-parse families (empty: its default, position and
-#                trajectory), e.g. FEATURES=position,velocity;
+#   FEATURES     mocap-parse families (empty: its default, position,
+#                trajectory and shape), e.g. FEATURES=position,velocity;
 #   FRAMES       uniform (RATE frames a second), ace or ce;
 #   WEIGHTS      level weights of the full-body match;
 #   PARAMS       a params file from `tune` (key-framing and matching then

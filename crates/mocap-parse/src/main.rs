@@ -14,8 +14,8 @@ use std::process::ExitCode;
 /// Each input file is mapped onto the 16 canonical joints of Liu et al.
 /// (2003) and written as one line of motions.jsonl: per-frame features for
 /// levels L1 (the root) to L5 (the hands), in the feature families asked
-/// for (default: joint positions and the root's trajectory; --paper: the
-/// paper's rotation vectors).
+/// for (default: joint positions, the root's trajectory and the shape of
+/// the movement; --paper: the paper's rotation vectors).
 ///
 /// Examples:
 ///
@@ -71,8 +71,8 @@ struct Args {
 
     /// Feature families to compute, side by side, e.g. `--features
     /// position,velocity` (rotation, position, velocity, direction,
-    /// trajectory, world; see the mocap-parse crate docs). Default:
-    /// position,trajectory (measured best, docs/retrieval.md).
+    /// trajectory, shape, world; see the mocap-parse crate docs). Default:
+    /// position,trajectory,shape (measured best, docs/retrieval.md).
     #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "paper")]
     features: Vec<Family>,
 

@@ -14,6 +14,7 @@
 //! | `velocity` | d/dt of `position`'s L1 (4) | d/dt of the position (3) | [`position`] |
 //! | `direction` | pelvis up axis (3) | unit bone direction from the parent (3) | [`position`] |
 //! | `trajectory` | displacement since the first frame, x and z (2) | — | [`position`] |
+//! | `shape` | — | `position` about the clip's mean, over its RMS amplitude (3) | [`position`] |
 //! | `world` | pelvis relative to the file's root joint (3) | position relative to the file's root joint, world axes, file units (3) | [`position`] |
 //!
 //! All but `world` are expressed in the body's heading frame and divided by
@@ -106,12 +107,20 @@ pub enum Family {
     Velocity,
     Direction,
     Trajectory,
+    Shape,
     World,
 }
 
 impl Family {
-    pub const ALL: [Family; 6] =
-        [Family::Rotation, Family::Position, Family::Velocity, Family::Direction, Family::Trajectory, Family::World];
+    pub const ALL: [Family; 7] = [
+        Family::Rotation,
+        Family::Position,
+        Family::Velocity,
+        Family::Direction,
+        Family::Trajectory,
+        Family::Shape,
+        Family::World,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -120,6 +129,7 @@ impl Family {
             Family::Velocity => "velocity",
             Family::Direction => "direction",
             Family::Trajectory => "trajectory",
+            Family::Shape => "shape",
             Family::World => "world",
         }
     }
@@ -131,6 +141,7 @@ impl Family {
             Family::Position | Family::Velocity => position::joint_dims(4),
             Family::Direction | Family::World => position::joint_dims(3),
             Family::Trajectory => [2, 0, 0, 0, 0],
+            Family::Shape => position::joint_dims(0),
         }
     }
 
@@ -147,6 +158,7 @@ impl Family {
             Family::Velocity => position::velocity(b),
             Family::Direction => position::direction(b),
             Family::Trajectory => position::trajectory(b),
+            Family::Shape => position::shape(b),
             Family::World => position::world(b),
         }
     }
@@ -187,9 +199,9 @@ pub const DEFAULT_VELOCITY_SMOOTHING_S: f64 = 0.5;
 
 impl Default for FeatureOptions {
     /// The project's default families, chosen on validation folds
-    /// (docs/retrieval.md): `position` and `trajectory`.
+    /// (docs/retrieval.md): `position`, `trajectory` and `shape`.
     fn default() -> Self {
-        FeatureOptions::with(vec![Family::Position, Family::Trajectory])
+        FeatureOptions::with(vec![Family::Position, Family::Trajectory, Family::Shape])
     }
 }
 
@@ -218,6 +230,9 @@ impl FeatureOptions {
         }
         if self.families.iter().all(|f| *f == Family::Trajectory) {
             return Err("the trajectory family alone gives levels L2–L5 no features; add another".into());
+        }
+        if self.families.iter().all(|f| *f == Family::Shape) {
+            return Err("the shape family alone gives level L1 no features; add another".into());
         }
         for (what, v) in [("heading", self.heading_smoothing_s), ("velocity", self.velocity_smoothing_s)] {
             if !(v.is_finite() && (0.0..=60.0).contains(&v)) {

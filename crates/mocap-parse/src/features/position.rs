@@ -18,6 +18,13 @@
 //!   every `position` row, level by level.
 //! * `direction` — L1 the pelvis's up axis; L2–L5 the unit direction of each
 //!   joint's bone from its canonical parent (ignores bone lengths).
+//! * `shape` — L2–L5 only: the `position` rows of the clip about their
+//!   mean over the clip, all divided by one number, the clip's RMS
+//!   amplitude (plus 0.05 body sizes, so a still clip stays small), times
+//!   √0.1 (so that weight 1 beside `position` is the weight measured
+//!   best): the pattern of the movement whatever its size and resting
+//!   posture (a small wave and a big one alike). A whole-clip statistic,
+//!   so not for searching inside long takes.
 //! * `trajectory` — L1 only, `[x, z]`: the root's displacement since the
 //!   clip's first frame, in the first frame's smoothed heading frame: where
 //!   the motion went (forward, sideways, back; curving left or right).
@@ -85,6 +92,39 @@ pub(super) fn world(b: &Body) -> LevelRows {
     let rel = |f: usize, c: usize| (p.canon_pos[f][c] - p.pos_all(f, file_root)).to_array().to_vec();
     let l1 = (0..p.n).map(|f| rel(f, 0)).collect();
     by_level(l1, p.n, rel)
+}
+
+/// Below this RMS amplitude (body sizes) a clip is treated as still: its
+/// shape is not blown up from noise.
+const SHAPE_FLOOR: f64 = 0.05;
+/// The shape rows are scaled by √0.1, so that at weight 1 beside
+/// `position` a shape difference counts a tenth as much as a position
+/// difference of the same size: the weight `tune` chose on every
+/// validation fold of bandai-namco-1 and hdm05-train (0.07–0.15;
+/// docs/retrieval.md).
+const SHAPE_SCALE: f64 = 0.316_227_766_016_837_94;
+
+pub(super) fn shape(b: &Body) -> LevelRows {
+    let mut rows = position(b);
+    let n = b.posed.n as f64;
+    // Each column about its mean over the clip, then one scale for all.
+    let mut sum_sq = 0.0;
+    let mut count = 0usize;
+    for level in rows.iter_mut().skip(1) {
+        let dim = level.first().map_or(0, Vec::len);
+        for k in 0..dim {
+            let mean = level.iter().map(|r| r[k]).sum::<f64>() / n;
+            for r in level.iter_mut() {
+                r[k] -= mean;
+                sum_sq += r[k] * r[k];
+            }
+        }
+        count += dim * level.len();
+    }
+    let scale = SHAPE_SCALE / ((sum_sq / count.max(1) as f64).sqrt() + SHAPE_FLOOR);
+    rows.iter_mut().skip(1).flatten().flatten().for_each(|v| *v *= scale);
+    rows[0] = vec![Vec::new(); b.posed.n];
+    rows
 }
 
 /// Central differences of every column of a level's rows.

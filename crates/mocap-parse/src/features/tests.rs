@@ -345,7 +345,8 @@ fn euler_channels_crossing_180_give_a_continuous_track() {
 
 // ---- the position-based families ---------------------------------------
 
-const HEADING_FAMILIES: [Family; 4] = [Family::Position, Family::Velocity, Family::Direction, Family::Trajectory];
+const HEADING_FAMILIES: [Family; 5] =
+    [Family::Position, Family::Velocity, Family::Direction, Family::Trajectory, Family::Shape];
 
 fn run_with(clip: &Clip, families: &[Family]) -> Analysis {
     let map = resolve(&clip.skeleton, None, Path::new("t.bvh")).unwrap();
@@ -426,4 +427,31 @@ fn positions_are_pelvis_offsets_in_the_heading_frame() {
     let want = 1.3 * 39.0 / clip.fps / 0.87;
     assert!(end[3] > 0.0 && end[4] > 0.0 && end[4] < want / 3.0, "{end:?}");
     assert!((end[5] - want).abs() < 0.1 * want, "{end:?} vs {want}");
+}
+
+#[test]
+fn shape_is_the_movement_about_its_mean_at_one_scale() {
+    let a = run_with(&walk(1.0, 40, 1.3), &[Family::Position, Family::Shape]);
+    let mut sum_sq = 0.0;
+    let mut count = 0;
+    for l in &Level::ALL[1..] {
+        let pos = a.spec.range("position", *l).unwrap();
+        let shape = a.spec.range("shape", *l).unwrap();
+        let rows = &a.features[l];
+        for (p, k) in pos.zip(shape) {
+            let mean = rows.iter().map(|r| r[k]).sum::<f64>() / rows.len() as f64;
+            assert!(mean.abs() < 1e-12, "{l}: column mean {mean}");
+            // The same movement as the position column, at one common scale.
+            let (p0, k0) = (rows[0][p] - rows[20][p], rows[0][k] - rows[20][k]);
+            if p0.abs() > 1e-6 {
+                let ratio = k0 / p0;
+                assert!(ratio > 0.0, "{l}: {ratio}");
+            }
+            sum_sq += rows.iter().map(|r| r[k] * r[k]).sum::<f64>();
+            count += rows.len();
+        }
+    }
+    let rms = (sum_sq / count as f64).sqrt();
+    assert!(rms > 0.0 && rms < 0.1f64.sqrt(), "rms {rms}");
+    assert!(a.spec.range("shape", Level::L1).unwrap().is_empty());
 }
