@@ -51,4 +51,4 @@ default=$root/position-trajectory-shape-10-s-default-
 scripts/eval.sh "$data" "$labels" "$root/tuned" PARAMS="$root/params.json" PEER= BASELINES= >"$root/tuned.log" 2>&1 || { cat "$root/tuned.log" >&2; exit 1; }
 names+=("tuned (tune, in-sample)|$root/tuned")
 
-printf '%s\n' "${names[@]}" | python3 scripts/choices-table.py "$default" "$root/params.json"
+printf '%s\n' "${names[@]}" | python3 scripts/choices-table.py "$default" "$root/params.json" "$root/choices.json"

@@ -14,6 +14,9 @@ pub struct TuneJob {
     pub labels: Option<PathBuf>,
     pub group_by: Option<String>,
     pub folds: usize,
+    /// Tune on at most this many motions, evenly spaced in file order
+    /// (matrices grow with the square of the count).
+    pub max_clips: Option<usize>,
     pub output: PathBuf,
     pub request: TuneRequest,
 }
@@ -41,14 +44,30 @@ pub fn read_labelled(path: &std::path::Path) -> Result<(Vec<Motion>, usize), Tun
 
 /// Runs `job` and returns the report and a warning line (if any).
 pub fn run(job: &TuneJob) -> Result<(Report, Option<String>), TuneError> {
-    let (motions, unlabelled) = read_labelled(&job.motions)?;
+    let (mut motions, unlabelled) = read_labelled(&job.motions)?;
+    let total = motions.len();
+    if let Some(max) = job.max_clips.filter(|&m| m < total) {
+        motions = evenly_spaced(motions, max);
+    }
     let ids: Vec<String> = motions.iter().map(|m| m.id.clone()).collect();
     let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
     let split = groups::split(&ids, &labels, job.labels.as_deref(), job.group_by.as_deref(), job.folds)?;
     let out = tune(&motions, &split, &job.request)?;
     motion_model::io::write_json(&job.output, &out.params)?;
-    let warning = (unlabelled > 0).then(|| format!("{unlabelled} unlabelled motions left out of tuning"));
-    Ok((out.report, warning))
+    let mut warnings = Vec::new();
+    if unlabelled > 0 {
+        warnings.push(format!("{unlabelled} unlabelled motions left out of tuning"));
+    }
+    if motions.len() < total {
+        warnings.push(format!("tuned on {} of the {total} labelled motions (--max-clips)", motions.len()));
+    }
+    Ok((out.report, (!warnings.is_empty()).then(|| warnings.join("; "))))
+}
+
+/// `max` of `items`, evenly spaced in their order (the first kept).
+fn evenly_spaced<T>(items: Vec<T>, max: usize) -> Vec<T> {
+    let n = items.len();
+    items.into_iter().enumerate().filter(|(j, _)| (j * max) % n < max).map(|(_, m)| m).collect()
 }
 
 /// The lines the binary prints on stderr.

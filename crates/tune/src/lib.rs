@@ -187,7 +187,7 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     let match_params = setting.match_params(sel, fitted.weights.levels);
     let body_map = if req.verify {
         let d = matrices::body_matrix(motions, &setting, &match_params)?;
-        let sq = d.iter().map(|v| v * v).collect();
+        let sq = d.iter().map(|v| (v * v) as f32).collect();
         let body = Components {
             n: motions.len(),
             comps: vec![search::Component { level: motion_model::Level::L1, family: "body".into(), sq }],

@@ -38,6 +38,10 @@ struct Args {
     /// Number of validation folds, e.g. `--folds 5`.
     #[arg(long, default_value_t = 3)]
     folds: usize,
+    /// Tune on at most this many motions, evenly spaced in file order (the
+    /// matrices grow with the square of the count; 0 = all).
+    #[arg(long, value_name = "N", default_value_t = 2000)]
+    max_clips: usize,
     /// Families to weigh, e.g. `--families position,trajectory` (default:
     /// every family the motions hold).
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
@@ -91,6 +95,7 @@ fn main() -> ExitCode {
             labels: a.labels,
             group_by: a.group_by,
             folds: a.folds,
+            max_clips: (a.max_clips > 0).then_some(a.max_clips),
             output: a.output,
             request,
         };

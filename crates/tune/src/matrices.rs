@@ -82,7 +82,7 @@ pub fn components(
             })
             .collect();
         let d = elastic::matrix(&seqs, 0..n, &params, pb.as_ref());
-        comps.push(Component { level, family: family.clone(), sq: d.iter().map(|v| v * v).collect() });
+        comps.push(Component { level, family: family.clone(), sq: d.iter().map(|v| (v * v) as f32).collect() });
     }
     if let Some(pb) = pb {
         pb.finish_and_clear();

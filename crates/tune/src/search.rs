@@ -16,12 +16,12 @@ use rayon::prelude::*;
 use retrieve::eval::average_precision;
 
 /// One level's matrix restricted to one family: squared distances, row
-/// major, `n × n`.
+/// major, `n × n`, in f32 (half the memory; the ranking sums them in f64).
 #[derive(Clone, Debug)]
 pub struct Component {
     pub level: Level,
     pub family: String,
-    pub sq: Vec<f64>,
+    pub sq: Vec<f32>,
 }
 
 /// Every component of one match setting over the same `n` motions.
@@ -91,7 +91,7 @@ pub fn map_of(
     queries: &[usize],
     library: &[usize],
 ) -> Option<f64> {
-    let coefs: Vec<(f64, &[f64])> =
+    let coefs: Vec<(f64, &[f32])> =
         c.comps.iter().map(|k| (w.coef(k), k.sq.as_slice())).filter(|(a, _)| *a > 0.0).collect();
     let aps: Vec<Option<f64>> = queries
         .par_iter()
@@ -101,7 +101,7 @@ pub fn map_of(
                 .iter()
                 .filter(|&&j| j != q)
                 .map(|&j| {
-                    let d: f64 = coefs.iter().map(|(a, sq)| a * sq[q * c.n + j]).sum();
+                    let d: f64 = coefs.iter().map(|(a, sq)| a * f64::from(sq[q * c.n + j])).sum();
                     (d, j, labels[j].as_ref() == Some(label))
                 })
                 .collect();
@@ -182,7 +182,7 @@ mod tests {
         let labels: Vec<Option<String>> = (0..n).map(|i| Some(format!("c{}", i % 3))).collect();
         let pos: Vec<f64> = (0..n).map(|i| (i % 3) as f64 + 0.6 * rng.normal()).collect();
         let noise: Vec<f64> = (0..n).map(|_| 3.0 * rng.normal()).collect();
-        let sq = |x: &[f64]| (0..n * n).map(|k| (x[k / n] - x[k % n]).powi(2)).collect();
+        let sq = |x: &[f64]| (0..n * n).map(|k| (x[k / n] - x[k % n]).powi(2) as f32).collect();
         let comps = vec![
             Component { level: Level::L1, family: "good".into(), sq: sq(&pos) },
             Component { level: Level::L2, family: "good".into(), sq: sq(&noise) },
@@ -195,7 +195,7 @@ mod tests {
         let n = 6;
         let labels: Vec<Option<String>> = (0..n).map(|i| Some(format!("c{}", i / 3))).collect();
         let x: Vec<f64> = (0..n).map(|i| (i / 3) as f64 * 10.0 + i as f64 * 0.1).collect();
-        let sq = (0..n * n).map(|k| (x[k / n] - x[k % n]).powi(2)).collect();
+        let sq = (0..n * n).map(|k| (x[k / n] - x[k % n]).powi(2) as f32).collect();
         let c = Components { n, comps: vec![Component { level: Level::L1, family: "f".into(), sq }] };
         let all: Vec<usize> = (0..n).collect();
         assert_eq!(map_of(&c, &Weights::equal(&["f".into()]), &labels, &all, &all), Some(1.0));
@@ -227,7 +227,7 @@ mod tests {
         for comp in &mut g.comps {
             for (k, v) in comp.sq.iter_mut().enumerate() {
                 if k / 60 >= 40 || k % 60 >= 40 {
-                    *v = f64::NAN;
+                    *v = f32::NAN;
                 }
             }
         }
