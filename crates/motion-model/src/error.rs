@@ -33,13 +33,16 @@ impl Error {
     pub fn format(path: impl Into<PathBuf>, line: usize, msg: impl Into<String>) -> Self {
         Error::Format { path: path.into(), line, msg: msg.into() }
     }
-    /// Exit code of the convention in DESIGN.md: malformed input is the
-    /// user's to fix (2); a failing read or write is a runtime failure (1),
-    /// except a missing input file, which is bad usage (2).
+    /// Exit code of the convention in docs/formats.md: malformed input is
+    /// the user's to fix (2); a failing read or write is a runtime failure
+    /// (1), except a missing input file, which is bad usage (2), and input
+    /// a reader refused as invalid (`InvalidData`: a line past the input
+    /// limit), which is bad input (2).
     pub fn exit_code(&self) -> u8 {
+        use std::io::ErrorKind::{InvalidData, NotFound};
         match self {
             Error::Format { .. } => 2,
-            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
+            Error::Io { source, .. } if matches!(source.kind(), NotFound | InvalidData) => 2,
             Error::Io { .. } => 1,
         }
     }

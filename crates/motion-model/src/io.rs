@@ -1,11 +1,29 @@
-//! File plumbing shared by every binary: `-` for stdin/stdout, JSON Lines
-//! with file:line errors, and atomic outputs.
+//! File plumbing shared by every binary: `-` for stdin/stdout, bounded
+//! reading, JSON Lines with file:line errors, and atomic outputs.
 //!
-//! Outputs are written to a temporary file beside the target and renamed
-//! into place by [`Output::commit`]; dropping an uncommitted [`Output`]
-//! removes the temporary file. So a run that fails half-way leaves neither a
-//! half-written file nor a stale temporary behind, and `make`'s timestamps
-//! stay honest.
+//! **Inputs.** A named input must be a regular file: a FIFO, a socket or a
+//! device (`/dev/zero`) is refused before it is opened, so it can neither
+//! hang the run nor fill memory; `-` reads standard input. No input is read
+//! without a bound: a file read whole may hold at most [`max_input`] bytes,
+//! and a file read line by line (JSON Lines, CSV) may hold lines of at most
+//! that many bytes ([`DEFAULT_MAX_INPUT`], 1 GiB, unless a binary's
+//! `--max-input-mib` raised it). Going past it is bad input (exit 2) naming
+//! the file and the limit.
+//!
+//! **Outputs.** [`Output`] writes to a temporary file created with an
+//! unpredictable name beside the target (`tempfile`), flushes and fsyncs
+//! it, and renames it into place on [`Output::commit`]; dropping an
+//! uncommitted [`Output`] removes the temporary file. So a run that fails
+//! half-way leaves neither a half-written file nor a stray temporary, and
+//! `make`'s timestamps stay honest. A missing output folder is created.
+//! Temporary names carry the writer's process id (`.NAME.PID.XXXXXX.tmp`),
+//! so the temporaries of a killed run (kill -9 runs no clean-up) are
+//! removed by the next run writing the same file, once that process is
+//! gone. Errors name the target, never the temporary.
+//!
+//! **Broken pipes.** A write to stdout that fails because the reader went
+//! away (`… | head -1`) is remembered ([`broken_pipe`]); the binaries then
+//! end quietly with exit 0 (`crate::cli::run`), as Unix tools do.
 
 use crate::error::{Error, Result};
 use serde::de::DeserializeOwned;
@@ -13,26 +31,135 @@ use serde::Serialize;
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// The default bound on one input read whole, and on one line of an input
+/// read line by line: 1 GiB, far above any real mocap file or motion record
+/// (the largest in the test data is under 4 MiB) and far below the memory
+/// of the machines the project runs on.
+pub const DEFAULT_MAX_INPUT: u64 = 1 << 30;
+
+static MAX_INPUT: AtomicU64 = AtomicU64::new(DEFAULT_MAX_INPUT);
+static BROKEN_PIPE: AtomicBool = AtomicBool::new(false);
+
+/// The current input bound in bytes (see the module docs).
+pub fn max_input() -> u64 {
+    MAX_INPUT.load(Ordering::Relaxed)
+}
+
+/// Sets the input bound for the rest of the process (a binary's
+/// `--max-input-mib`).
+pub fn set_max_input(bytes: u64) {
+    MAX_INPUT.store(bytes.max(1), Ordering::Relaxed);
+}
+
+/// True once a write to stdout failed because its reader closed the pipe.
+pub fn broken_pipe() -> bool {
+    BROKEN_PIPE.load(Ordering::Relaxed)
+}
 
 /// True for the conventional `-` meaning stdin or stdout.
 pub fn is_stdio(path: &Path) -> bool {
     path.as_os_str() == "-"
 }
 
-/// Opens a file, or stdin for `-`, buffered.
-pub fn open_input(path: &Path) -> Result<Box<dyn BufRead>> {
-    if is_stdio(path) {
-        Ok(Box::new(BufReader::new(io::stdin())))
+fn limit_text(limit: u64) -> String {
+    if limit >= 1 << 20 {
+        format!("{} MiB", limit >> 20)
     } else {
-        let f = File::open(path).map_err(|e| Error::io(path, e))?;
-        Ok(Box::new(BufReader::with_capacity(1 << 16, f)))
+        format!("{limit} bytes")
     }
 }
 
-/// Reads a whole file (or stdin) as bytes.
+/// The message of an input over the bound `limit` (`what`: "file" or "a line").
+fn over_limit(what: &str, limit: u64) -> String {
+    format!("{what} larger than the input limit of {} (raise it with --max-input-mib)", limit_text(limit))
+}
+
+/// Checks that `path` names a regular file (following symlinks) and returns
+/// its size. A folder, FIFO, socket or device is bad input: reading a FIFO
+/// may never end and a device may never run dry.
+pub fn check_regular(path: &Path) -> Result<u64> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if meta.is_dir() {
+        return Err(Error::format(path, 0, "is a folder, not a file"));
+    }
+    if !meta.is_file() {
+        return Err(Error::format(
+            path,
+            0,
+            "not a regular file (a FIFO, socket or device); give - to read standard input",
+        ));
+    }
+    Ok(meta.len())
+}
+
+/// A reader that fails with `InvalidData` once a line (bytes between
+/// newlines) grows past the input bound, so line-by-line readers never
+/// buffer an endless line.
+struct LineLimit<R> {
+    inner: R,
+    limit: u64,
+    since_newline: u64,
+}
+
+impl<R: Read> Read for LineLimit<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        let got = &buf[..n];
+        self.since_newline = match got.iter().rposition(|&b| b == b'\n') {
+            Some(k) => (n - k - 1) as u64,
+            None => self.since_newline + n as u64,
+        };
+        if self.since_newline > self.limit {
+            return Err(io::Error::new(io::ErrorKind::InvalidData, over_limit("a line", self.limit)));
+        }
+        Ok(n)
+    }
+}
+
+/// Opens a file, or stdin for `-`, buffered, for reading line by line: a
+/// named input must be a regular file, and no line may pass the input
+/// bound.
+pub fn open_input(path: &Path) -> Result<Box<dyn BufRead>> {
+    open_input_within(path, max_input())
+}
+
+fn open_input_within(path: &Path, limit: u64) -> Result<Box<dyn BufRead>> {
+    let inner: Box<dyn Read> = if is_stdio(path) {
+        Box::new(io::stdin())
+    } else {
+        check_regular(path)?;
+        Box::new(File::open(path).map_err(|e| Error::io(path, e))?)
+    };
+    Ok(Box::new(BufReader::with_capacity(1 << 16, LineLimit { inner, limit, since_newline: 0 })))
+}
+
+/// Reads a whole file (or stdin) as bytes: a named input must be a regular
+/// file, and neither may hold more than the input bound.
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    read_bytes_within(path, max_input())
+}
+
+fn read_bytes_within(path: &Path, limit: u64) -> Result<Vec<u8>> {
+    let too_big = || Error::format(path, 0, over_limit("file", limit));
     let mut buf = Vec::new();
-    open_input(path)?.read_to_end(&mut buf).map_err(|e| Error::io(path, e))?;
+    let reader: Box<dyn Read> = if is_stdio(path) {
+        Box::new(io::stdin())
+    } else {
+        let len = check_regular(path)?;
+        if len > limit {
+            return Err(too_big());
+        }
+        buf.reserve_exact(len as usize);
+        Box::new(File::open(path).map_err(|e| Error::io(path, e))?)
+    };
+    // One byte past the bound tells a file at the bound from a longer one
+    // (a file may grow while it is read; stdin has no size).
+    reader.take(limit + 1).read_to_end(&mut buf).map_err(|e| Error::io(path, e))?;
+    if buf.len() as u64 > limit {
+        return Err(too_big());
+    }
     Ok(buf)
 }
 
@@ -93,62 +220,143 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
     serde_json::from_slice(&bytes).map_err(|e| Error::format(path, e.line(), e.to_string()))
 }
 
-/// An output file written atomically (temp + rename), or stdout for `-`.
+/// Stdout that remembers a broken pipe (see the module docs).
+struct Stdout(io::Stdout);
+
+impl Stdout {
+    fn note<T>(r: io::Result<T>) -> io::Result<T> {
+        if let Err(e) = &r {
+            if e.kind() == io::ErrorKind::BrokenPipe {
+                BROKEN_PIPE.store(true, Ordering::Relaxed);
+            }
+        }
+        r
+    }
+}
+
+impl Write for Stdout {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        Stdout::note(self.0.write(buf))
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Stdout::note(self.0.flush())
+    }
+}
+
+enum Sink {
+    Stdout(BufWriter<Stdout>),
+    File(BufWriter<tempfile::NamedTempFile>),
+}
+
+/// An output file written atomically (temp + fsync + rename), or stdout for
+/// `-` (see the module docs).
 pub struct Output {
     target: PathBuf,
-    tmp: Option<PathBuf>,
-    inner: Option<BufWriter<Box<dyn Write>>>,
+    sink: Option<Sink>,
+}
+
+/// The folder an output goes to (`.` for a bare file name).
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Removes the temporaries `.NAME.PID.*.tmp` of `name` in `dir` left by
+/// processes that no longer run (a kill -9 between create and commit).
+/// Where the system cannot tell whether a process runs (no `/proc`),
+/// nothing is removed.
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let prefix = format!(".{name}.");
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)).and_then(|r| r.strip_suffix(".tmp"))
+        else {
+            continue;
+        };
+        let pid = rest.split('.').next().unwrap_or_default();
+        if pid.parse::<u32>().is_ok() && !proc.join(pid).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 impl Output {
+    /// Starts writing `path` (`-`: stdout). The output folder is created
+    /// when missing.
     pub fn create(path: &Path) -> Result<Output> {
         if is_stdio(path) {
-            return Ok(Output { target: path.into(), tmp: None, inner: Some(BufWriter::new(Box::new(io::stdout()))) });
+            let out = BufWriter::new(Stdout(io::stdout()));
+            return Ok(Output { target: path.into(), sink: Some(Sink::Stdout(out)) });
         }
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
         let name = path.file_name().ok_or_else(|| Error::format(path, 0, "output path has no file name"))?;
-        let tmp = dir.join(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
-        let f = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        Ok(Output { target: path.into(), tmp: Some(tmp), inner: Some(BufWriter::with_capacity(1 << 16, Box::new(f))) })
+        let dir = folder_of(path);
+        if let Err(e) = std::fs::create_dir_all(&dir) {
+            if dir.exists() && !dir.is_dir() {
+                return Err(Error::format(
+                    &dir,
+                    0,
+                    format!("is not a folder, so {} cannot be written", path.display()),
+                ));
+            }
+            return Err(Error::io(&dir, e));
+        }
+        let name = name.to_string_lossy();
+        remove_stale_temporaries(&dir, &name);
+        let prefix = format!(".{name}.{}.", std::process::id());
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        // The permissions File::create gives (0666 less the umask), not
+        // tempfile's private 0600: the output is an ordinary file.
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let tmp = builder.tempfile_in(&dir).map_err(|e| Error::io(path, e))?;
+        Ok(Output { target: path.into(), sink: Some(Sink::File(BufWriter::with_capacity(1 << 16, tmp))) })
     }
 
     pub fn path(&self) -> &Path {
         &self.target
     }
 
-    /// Flushes and moves the file into place.
+    /// Flushes, syncs and moves the file into place.
     pub fn commit(mut self) -> Result<()> {
-        let mut w = self.inner.take().expect("output used after commit");
-        w.flush().map_err(|e| Error::io(&self.target, e))?;
-        drop(w);
-        if let Some(tmp) = self.tmp.take() {
-            if let Err(e) = std::fs::rename(&tmp, &self.target) {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(Error::io(&self.target, e));
+        let fail = |e| Error::io(&self.target, e);
+        match self.sink.take().expect("output used after commit") {
+            Sink::Stdout(mut w) => w.flush().map_err(fail),
+            Sink::File(w) => {
+                let tmp = w.into_inner().map_err(|e| fail(e.into_error()))?;
+                tmp.as_file().sync_all().map_err(fail)?;
+                tmp.persist(&self.target).map_err(|e| fail(e.error))?;
+                // The rename itself is durable once the folder is synced;
+                // best effort, as not every file system allows it.
+                if let Ok(d) = File::open(folder_of(&self.target)) {
+                    let _ = d.sync_all();
+                }
+                Ok(())
             }
         }
-        Ok(())
+    }
+
+    fn writer(&mut self) -> &mut dyn Write {
+        match self.sink.as_mut().expect("output used after commit") {
+            Sink::Stdout(w) => w,
+            Sink::File(w) => w,
+        }
     }
 }
 
 impl Write for Output {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.inner.as_mut().expect("output used after commit").write(buf)
+        self.writer().write(buf)
     }
     fn flush(&mut self) -> io::Result<()> {
-        self.inner.as_mut().expect("output used after commit").flush()
-    }
-}
-
-impl Drop for Output {
-    fn drop(&mut self) {
-        self.inner.take();
-        if let Some(tmp) = self.tmp.take() {
-            let _ = std::fs::remove_file(tmp);
-        }
+        self.writer().flush()
     }
 }
 
@@ -182,17 +390,17 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
 mod tests {
     use super::*;
 
-    fn tmpdir(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("motion-model-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    fn names_in(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
     }
 
     #[test]
     fn first_jsonl_record_checked_and_the_rest_still_read() {
-        let d = tmpdir("first");
-        let p = d.join("x.jsonl");
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("x.jsonl");
         std::fs::write(&p, "\n{\"a\":1}\n{\"a\":2}\n").unwrap();
         let v: Option<serde_json::Value> = read_first_jsonl(&p, |_| Ok(())).unwrap();
         assert_eq!(v, Some(serde_json::json!({"a": 1})));
@@ -206,13 +414,12 @@ mod tests {
         // A file of blank lines has no first record.
         std::fs::write(&p, "\n  \n").unwrap();
         assert_eq!(read_first_jsonl::<serde_json::Value>(&p, |_| Ok(())).unwrap(), None);
-        std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]
     fn jsonl_errors_name_file_and_line() {
-        let d = tmpdir("jsonl");
-        let p = d.join("x.jsonl");
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("x.jsonl");
         std::fs::write(&p, "{\"a\":1}\n\n{\"a\":oops}\n").unwrap();
         let err = read_jsonl::<serde_json::Value>(&p).unwrap_err().to_string();
         assert!(err.contains("x.jsonl:3:"), "{err}");
@@ -220,15 +427,90 @@ mod tests {
 
     #[test]
     fn uncommitted_output_leaves_nothing() {
-        let d = tmpdir("atomic");
-        let p = d.join("out.csv");
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("out.csv");
         {
             let mut o = Output::create(&p).unwrap();
             o.write_all(b"half").unwrap();
+            assert_eq!(names_in(d.path()).len(), 1, "the temporary is beside the target");
+            assert!(names_in(d.path())[0].starts_with(&format!(".out.csv.{}.", std::process::id())));
         }
-        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0);
+        assert!(names_in(d.path()).is_empty());
         write_with(&p, |o| o.write_all(b"whole")).unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"whole");
-        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+        assert_eq!(names_in(d.path()), ["out.csv"]);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&p).unwrap().permissions().mode();
+            assert_ne!(mode & 0o044, 0, "an ordinary file's permissions, not a private temporary's: {mode:o}");
+        }
+    }
+
+    #[test]
+    fn a_missing_output_folder_is_created_and_errors_name_the_target() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("new/deeper/out.json");
+        write_json(&p, &serde_json::json!({"a": 1})).unwrap();
+        assert!(p.is_file());
+        // A folder where the output's folder should be: the error names a
+        // real path the user gave, never a temporary.
+        std::fs::write(d.path().join("plain"), "").unwrap();
+        let e = write_json(&d.path().join("plain/out.json"), &1).unwrap_err().to_string();
+        assert!(e.contains("plain: is not a folder") && !e.contains(".out.json."), "{e}");
+    }
+
+    #[test]
+    fn temporaries_of_dead_processes_are_cleaned_up_by_the_next_run() {
+        if !Path::new("/proc/self").exists() {
+            return;
+        }
+        let d = tempfile::tempdir().unwrap();
+        // A pid above the kernel's maximum (2^22) never runs; the old
+        // naming `.NAME.PID.tmp` is recognised too. Our own live
+        // temporary and other files stay.
+        let stale = [".dist.csv.4999999.AbC123.tmp", ".dist.csv.4999998.tmp"];
+        let kept = [".dist.csv.1.x.tmp", ".other.csv.4999999.a.tmp", "dist.csv.4999999.tmp"];
+        for f in stale.iter().chain(&kept) {
+            std::fs::write(d.path().join(f), "x").unwrap();
+        }
+        write_with(&d.path().join("dist.csv"), |o| o.write_all(b"m")).unwrap();
+        let mut want: Vec<String> = kept.iter().map(|s| s.to_string()).collect();
+        want.push("dist.csv".into());
+        want.sort();
+        assert_eq!(names_in(d.path()), want);
+    }
+
+    #[test]
+    fn non_regular_and_oversized_inputs_are_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let e = read_bytes(d.path()).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().contains("is a folder"), "{e}");
+        if Path::new("/dev/zero").exists() {
+            let e = read_bytes(Path::new("/dev/zero")).unwrap_err();
+            assert_eq!(e.exit_code(), 2);
+            assert!(e.to_string().starts_with("/dev/zero: not a regular file"), "{e}");
+            assert!(open_input(Path::new("/dev/zero")).is_err());
+        }
+    }
+
+    #[test]
+    fn the_bound_applies_to_whole_files_and_to_lines() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("x.jsonl");
+        std::fs::write(&p, "{\"a\":1}\n{\"a\":22222}\n").unwrap();
+        let whole = read_bytes_within(&p, 10).unwrap_err();
+        assert_eq!(whole.exit_code(), 2);
+        assert!(whole.to_string().contains("file larger than the input limit of 10 bytes"), "{whole}");
+        assert_eq!(read_bytes_within(&p, 20).unwrap().len(), 20, "a file at the bound is read");
+        // Lines are checked as they stream in: a 100 kB line fails a bound
+        // of 60 kB once it has grown past it.
+        std::fs::write(&p, format!("{{\"a\":1}}\n{{\"a\":\"{}\"}}\n", "x".repeat(100_000))).unwrap();
+        let lines = open_input_within(&p, 60_000).unwrap().split(b'\n');
+        let e = Error::io(&p, lines.filter_map(|l| l.err()).next().expect("the long line fails"));
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().contains("a line larger than the input limit of 60000 bytes"), "{e}");
+        assert_eq!(read_jsonl::<serde_json::Value>(&p).unwrap().len(), 2);
     }
 }
