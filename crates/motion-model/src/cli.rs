@@ -1,8 +1,11 @@
 //! What every binary does the same way: report an error once, at the top,
-//! with the exit codes of DESIGN.md (0 ok, 1 runtime failure, 2 bad input or
-//! usage), and draw progress on stderr only when it is a terminal.
+//! with the exit codes of docs/formats.md (0 ok, 1 runtime failure, 2 bad
+//! input or usage), end quietly with 0 when the reader of its stdout went
+//! away (`… | head -1`), escape control characters that messages echo from
+//! input files, and draw progress on stderr only when it is a terminal.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::borrow::Cow;
 use std::io::IsTerminal;
 use std::process::ExitCode;
 
@@ -31,14 +34,44 @@ impl From<crate::Error> for CliError {
 }
 
 /// Runs a binary's body and turns its result into the process exit code,
-/// printing `<bin>: error: <msg>` once on stderr.
+/// printing `<bin>: error: <msg>` once on stderr. A body that failed
+/// because its stdout's reader closed the pipe ends with 0 and says
+/// nothing: the reader had all it wanted.
 pub fn run(bin: &str, body: impl FnOnce() -> Result<(), CliError>) -> ExitCode {
-    match body() {
+    let result = body();
+    if crate::io::broken_pipe() {
+        return ExitCode::SUCCESS;
+    }
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{bin}: error: {}", e.msg);
+            eprintln!("{bin}: error: {}", printable(&e.msg));
             ExitCode::from(e.code)
         }
+    }
+}
+
+/// Prints `<bin>: warning: <msg>` on stderr, control characters escaped.
+pub fn warn(bin: &str, msg: &str) {
+    eprintln!("{bin}: warning: {}", printable(msg));
+}
+
+/// A message fit for a terminal: control characters other than newline and
+/// tab, which messages quote from input files (a BVH that is really
+/// `/etc/passwd`, an escape sequence in a joint name), are written as
+/// `\u{..}` escapes instead of being sent to the terminal.
+pub fn printable(msg: &str) -> Cow<'_, str> {
+    let bad = |c: char| c.is_control() && c != '\n' && c != '\t';
+    if !msg.chars().any(bad) {
+        return Cow::Borrowed(msg);
+    }
+    Cow::Owned(msg.chars().map(|c| if bad(c) { c.escape_unicode().to_string() } else { c.to_string() }).collect())
+}
+
+/// Applies a binary's `--max-input-mib` (see [`crate::io::max_input`]).
+pub fn set_max_input_mib(mib: Option<u64>) {
+    if let Some(m) = mib {
+        crate::io::set_max_input(m.saturating_mul(1 << 20));
     }
 }
 
@@ -55,4 +88,15 @@ pub fn progress(len: u64, msg: &str) -> ProgressBar {
     );
     pb.set_message(msg.to_string());
     pb
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn control_characters_are_escaped_but_newlines_kept() {
+        assert!(matches!(printable("a.bvh:1: expected HIERARCHY"), Cow::Borrowed(_)));
+        assert_eq!(printable("found '\u{1b}[2Jx\r'\nnext\tline"), "found '\\u{1b}[2Jx\\u{d}'\nnext\tline");
+    }
 }
