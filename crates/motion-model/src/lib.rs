@@ -51,5 +51,5 @@ pub use canon::{CanonJoint, Level, LevelSel, CANON_JOINTS};
 pub use error::{Error, Result};
 pub use family::{FamilySel, FeatureSpec};
 pub use matrix::DistMatrix;
-pub use motion::{KeyframeRecord, Motion, MOTION_FORMAT_VERSION};
+pub use motion::{KeyframeRecord, Motion, FEATURE_LIMIT, FPS_RANGE, MOTION_FORMAT_VERSION};
 pub use weights::{body_rows, LevelWeights};

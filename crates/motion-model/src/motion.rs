@@ -17,6 +17,19 @@ fn version_1() -> u32 {
     1
 }
 
+/// The frame rates a motion may have, in frames per second: from one frame
+/// every 1000 s to 100 000 frames a second. Outside them a rate is a broken
+/// header (`Frame Time: 1e-308`), not a recording, and it would turn
+/// velocities into nonsense or overflow; every stage refuses it.
+pub const FPS_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=1e5;
+
+/// The largest magnitude a feature value may have. mocap-parse's features
+/// are angles in radians, velocities in body sizes per second and turning
+/// rates in rad/s: the real data sets stay below 200. The matchers compute
+/// in f32 and sum squares along paths; a bound of 10⁶ keeps every such sum
+/// finite (and leaves room for other programs' features).
+pub const FEATURE_LIMIT: f64 = 1e6;
+
 /// One motion: the hierarchical description of paper §3 reduced to per-frame
 /// feature vectors per level (see `mocap-parse` for the feature families).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -83,8 +96,9 @@ impl Motion {
     }
 
     /// Checks the invariants every stage relies on: all five levels present,
-    /// `frames ≥ 1` rows each, one dimension per level, finite values, a
-    /// positive frame rate. Returns a message fit for a file:line error.
+    /// `frames ≥ 1` rows each, one dimension per level, finite values of at
+    /// most [`FEATURE_LIMIT`], a frame rate in [`FPS_RANGE`]. Returns a
+    /// message fit for a file:line error.
     pub fn validate(&self) -> Result<(), String> {
         if self.format_version > MOTION_FORMAT_VERSION {
             return Err(format!(
@@ -92,8 +106,14 @@ impl Motion {
                 self.id, self.format_version
             ));
         }
-        if !(self.fps.is_finite() && self.fps > 0.0) {
-            return Err(format!("motion '{}': fps must be a positive number, got {}", self.id, self.fps));
+        if !FPS_RANGE.contains(&self.fps) {
+            return Err(format!(
+                "motion '{}': fps {} is outside {} … {}",
+                self.id,
+                self.fps,
+                FPS_RANGE.start(),
+                FPS_RANGE.end()
+            ));
         }
         if self.frames == 0 {
             return Err(format!("motion '{}' has no frames", self.id));
@@ -127,8 +147,11 @@ impl Motion {
                         row.len()
                     ));
                 }
-                if let Some(v) = row.iter().find(|v| !v.is_finite()) {
-                    return Err(format!("motion '{}': {level} frame {f} holds {v}", self.id));
+                if let Some(v) = row.iter().find(|v| !(v.abs() <= FEATURE_LIMIT)) {
+                    return Err(format!(
+                        "motion '{}': {level} frame {f} holds {v} (features must be finite, at most {FEATURE_LIMIT:e} in size)",
+                        self.id
+                    ));
                 }
             }
         }
@@ -226,6 +249,16 @@ mod tests {
         let mut m = motion(3);
         m.features.remove(&Level::L5);
         assert!(m.validate().is_err());
+        // Finite but absurd: a value the f32 matchers would overflow on, a
+        // frame rate from a broken header.
+        let mut m = motion(3);
+        m.features.get_mut(&Level::L1).unwrap()[2][1] = 1e30;
+        assert!(m.validate().unwrap_err().contains("L1 frame 2 holds 1000000000000000000000000000000"));
+        for fps in [0.0, -30.0, 1e308, f64::NAN, 1e-4] {
+            let m = Motion { fps, ..motion(3) };
+            assert!(m.validate().unwrap_err().contains("fps"), "{fps}");
+        }
+        assert!(Motion { fps: 0.5, ..motion(3) }.validate().is_ok());
     }
 
     #[test]
