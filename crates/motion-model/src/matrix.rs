@@ -183,7 +183,7 @@ impl DistMatrix {
         let scale = self.data.iter().copied().filter(|v| v.is_finite()).fold(0.0f64, f64::max);
         for i in 0..n {
             let d = self.get(i, i);
-            if !(d <= tol * scale) {
+            if d > tol * scale {
                 let msg = format!(
                     "d('{0}', '{0}') = {1} on the diagonal: a distance matrix has zeros there",
                     self.cols[i],

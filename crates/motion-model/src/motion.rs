@@ -147,7 +147,7 @@ impl Motion {
                         row.len()
                     ));
                 }
-                if let Some(v) = row.iter().find(|v| !(v.abs() <= FEATURE_LIMIT)) {
+                if let Some(v) = row.iter().find(|v| v.is_nan() || v.abs() > FEATURE_LIMIT) {
                     return Err(format!(
                         "motion '{}': {level} frame {f} holds {v} (features must be finite, at most {FEATURE_LIMIT:e} in size)",
                         self.id
