@@ -177,13 +177,17 @@ fn a_mapping_file_overrides_the_table_on_a_real_skeleton() {
     assert_eq!(over.meta["mapping"]["Neck"], "Neck1");
     assert_eq!(over.meta["skeleton"], "cmu-bvh+mapping-file");
     assert_ne!(over.level(Level::L2), default.level(Level::L2), "Chest moved, so its features did");
-    // Bandai-Namco joint names on a CMU skeleton: the error lists them all.
-    let m = Mapping::from_json(r#"{"LHip": "UpperLeg_L"}"#).unwrap();
-    let err = parse_motion(&path, &ParseOptions { mapping: Some(m), ..Default::default() }).unwrap_err();
-    assert_eq!(err.exit_code(), 2);
-    let msg = err.to_string();
-    assert!(msg.contains("xia_neutral_01_000.bvh") && msg.contains("'UpperLeg_L' is not a joint"), "{msg}");
-    assert!(msg.contains("LHipJoint, LeftUpLeg, LeftLeg"), "{msg}");
+    // A table of Bandai-Namco joint names does not apply to a CMU skeleton,
+    // which keeps its own table; it applies to a Bandai-Namco clip.
+    let m =
+        Mapping::from_json(r#"{"bandai": {"Chest": "Spine"}, "xia": {"Chest": "Spine", "Neck": "Neck1"}}"#).unwrap();
+    let opts = ParseOptions { mapping: Some(m), ..Default::default() };
+    let xia = parse_motion(&path, &opts).unwrap();
+    assert_eq!(xia.meta["skeleton"], "cmu-bvh+mapping-file:xia");
+    assert_eq!(xia.level(Level::L3), over.level(Level::L3));
+    let bandai = parse_motion(&data.join("bandai-namco-1/dataset-1_walk_normal_001.bvh"), &opts).unwrap();
+    assert_eq!(bandai.meta["skeleton"], "bandai-namco+mapping-file:bandai");
+    assert_eq!(bandai.meta["mapping"]["Chest"], "Spine");
 }
 
 #[test]
