@@ -57,7 +57,7 @@
 //! format.
 
 use crate::bvh::{mul_axis_rad, scan_number};
-use crate::error::ParseError;
+use crate::error::{quoted, ParseError};
 use crate::skeleton::{Clip, Joint, Skeleton};
 use glam::{DQuat, DVec3};
 use std::collections::HashMap;
@@ -194,7 +194,11 @@ fn axis_quat(axis: usize, rad: f64) -> DQuat {
 /// Parses an Euler order like `XYZ` (any case) into axis indices.
 fn euler_order(path: &Path, line: usize, tok: Option<&[u8]>) -> Result<[usize; 3], ParseError> {
     let bad = || {
-        ParseError::syntax(path, line, format!("expected an axis order like XYZ, found '{}'", s(tok.unwrap_or(b""))))
+        ParseError::syntax(
+            path,
+            line,
+            format!("expected an axis order like XYZ, found '{}'", quoted(tok.unwrap_or(b""))),
+        )
     };
     let t = tok.ok_or_else(bad)?;
     if t.len() != 3 {
@@ -223,7 +227,7 @@ fn euler_first_innermost(a: DVec3, order: [usize; 3]) -> DQuat {
 
 /// Reads an ASF skeleton file.
 pub fn read_asf(path: &Path) -> Result<Asf, ParseError> {
-    let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
+    let bytes = crate::error::read_input(path)?;
     parse_asf(&bytes, path)
 }
 
@@ -298,7 +302,9 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
         }
         let key = first.to_ascii_lowercase();
         match section {
-            Section::None => return Err(err(ln, format!("'{}' before any ASF section (not an ASF file?)", s(first)))),
+            Section::None => {
+                return Err(err(ln, format!("'{}' before any ASF section (not an ASF file?)", quoted(first))))
+            }
             Section::Skip => {}
             Section::Units => match key.as_slice() {
                 b"mass" => {}
@@ -314,19 +320,21 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
                     degrees = Some(match u.as_slice() {
                         b"deg" | b"degree" | b"degrees" => true,
                         b"rad" | b"radian" | b"radians" => false,
-                        _ => return Err(err(ln, format!("bad units: angle must be deg or rad, found '{}'", s(&u)))),
+                        _ => {
+                            return Err(err(ln, format!("bad units: angle must be deg or rad, found '{}'", quoted(&u))))
+                        }
                     });
                 }
-                _ => return Err(err(ln, format!("bad units: unknown unit '{}'", s(first)))),
+                _ => return Err(err(ln, format!("bad units: unknown unit '{}'", quoted(first)))),
             },
             Section::Root => match key.as_slice() {
                 b"order" => {
                     root_order.clear();
                     for t in toks {
-                        let d =
-                            Dof::parse(t).ok_or_else(|| err(ln, format!("unknown root order channel '{}'", s(t))))?;
+                        let d = Dof::parse(t)
+                            .ok_or_else(|| err(ln, format!("unknown root order channel '{}'", quoted(t))))?;
                         if root_order.contains(&d) {
-                            return Err(err(ln, format!("root order lists '{}' twice", s(t))));
+                            return Err(err(ln, format!("root order lists '{}' twice", quoted(t))));
                         }
                         root_order.push(d);
                     }
@@ -334,7 +342,7 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
                 b"axis" => root_axis_order = euler_order(path, ln, toks.next())?,
                 b"position" => root_position = vec3(path, ln, &mut toks, "a root position number")?,
                 b"orientation" => root_orientation = vec3(path, ln, &mut toks, "a root orientation number")?,
-                _ => return Err(err(ln, format!("unknown :root field '{}'", s(first)))),
+                _ => return Err(err(ln, format!("unknown :root field '{}'", quoted(first)))),
             },
             Section::Bones => {
                 if !in_bone {
@@ -350,7 +358,7 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
                         });
                         continue;
                     }
-                    return Err(err(ln, format!("expected 'begin' in :bonedata, found '{}'", s(first))));
+                    return Err(err(ln, format!("expected 'begin' in :bonedata, found '{}'", quoted(first))));
                 }
                 let b = raw.last_mut().expect("in a bone");
                 match key.as_slice() {
@@ -374,12 +382,15 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
                             match Dof::parse(t) {
                                 Some(d) if d.is_rotation() && !b.dof.contains(&d) => b.dof.push(d),
                                 Some(d) if d.is_rotation() => {
-                                    return Err(err(ln, format!("dof '{}' listed twice", s(t))))
+                                    return Err(err(ln, format!("dof '{}' listed twice", quoted(t))))
                                 }
                                 _ => {
                                     return Err(err(
                                         ln,
-                                        format!("unsupported dof '{}': only rx, ry, rz are supported on bones", s(t)),
+                                        format!(
+                                            "unsupported dof '{}': only rx, ry, rz are supported on bones",
+                                            quoted(t)
+                                        ),
                                     ))
                                 }
                             }
@@ -394,7 +405,7 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
                         in_hier = true;
                         continue;
                     }
-                    return Err(err(ln, format!("expected 'begin' in :hierarchy, found '{}'", s(first))));
+                    return Err(err(ln, format!("expected 'begin' in :hierarchy, found '{}'", quoted(first))));
                 }
                 if key == b"end" {
                     in_hier = false;
@@ -455,13 +466,14 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
             Some(
                 *index
                     .get(&s(parent))
-                    .ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", s(parent))))?,
+                    .ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", quoted(parent))))?,
             )
         };
         for c in children {
-            let ci = *index.get(&s(c)).ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", s(c))))?;
+            let ci =
+                *index.get(&s(c)).ok_or_else(|| err(*ln, format!("unknown bone '{}' in :hierarchy", quoted(c))))?;
             if has_parent[ci] {
-                return Err(err(*ln, format!("bone '{}' has two parents in :hierarchy", s(c))));
+                return Err(err(*ln, format!("bone '{}' has two parents in :hierarchy", quoted(c))));
             }
             has_parent[ci] = true;
             bones[ci].parent = p;
@@ -542,15 +554,11 @@ struct Layout {
 fn layout(asf: &Asf) -> Layout {
     let mut joints = vec![Joint { name: "root".into(), parent: None, offset: DVec3::ZERO, end_site: false }];
     let mut bone_joint = vec![usize::MAX; asf.bones.len()];
-    // Depth first in :hierarchy order: parents precede children.
-    fn visit(
-        asf: &Asf,
-        b: usize,
-        parent_joint: usize,
-        offset: DVec3,
-        joints: &mut Vec<Joint>,
-        bone_joint: &mut [usize],
-    ) {
+    // Depth first in :hierarchy order, so parents precede children; with an
+    // explicit stack (children pushed in reverse), as a chain of bones may
+    // be deeper than the thread's stack allows a recursion to go.
+    let mut stack: Vec<(usize, usize, DVec3)> = asf.root_children.iter().rev().map(|&b| (b, 0, DVec3::ZERO)).collect();
+    while let Some((b, parent_joint, offset)) = stack.pop() {
         let bone = &asf.bones[b];
         joints.push(Joint { name: bone.name.clone(), parent: Some(parent_joint), offset, end_site: false });
         let me = joints.len() - 1;
@@ -559,12 +567,7 @@ fn layout(asf: &Asf) -> Layout {
         if bone.children.is_empty() {
             joints.push(Joint { name: format!("{}_End", bone.name), parent: Some(me), offset: tip, end_site: true });
         }
-        for &c in &bone.children {
-            visit(asf, c, me, tip, joints, bone_joint);
-        }
-    }
-    for &c in &asf.root_children {
-        visit(asf, c, 0, DVec3::ZERO, &mut joints, &mut bone_joint);
+        stack.extend(bone.children.iter().rev().map(|&c| (c, me, tip)));
     }
     Layout { joints, bone_joint }
 }
@@ -572,7 +575,7 @@ fn layout(asf: &Asf) -> Layout {
 /// Reads an AMC motion against its ASF skeleton, at `fps` frames per
 /// second.
 pub fn read_amc(path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
-    let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
+    let bytes = crate::error::read_input(path)?;
     parse_amc(&bytes, path, asf, fps)
 }
 
@@ -593,8 +596,9 @@ pub fn read_amc(path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
 /// ```
 pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
     let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
-    if !(fps.is_finite() && fps > 0.0) {
-        return Err(ParseError::invalid(path, format!("frame rate must be positive, got {fps}")));
+    if !motion_model::FPS_RANGE.contains(&fps) {
+        let (lo, hi) = (motion_model::FPS_RANGE.start(), motion_model::FPS_RANGE.end());
+        return Err(ParseError::invalid(path, format!("frame rate must lie in {lo} … {hi}, got {fps}")));
     }
     let lay = layout(asf);
     let nj = lay.joints.len();
@@ -690,7 +694,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                     let t = b[i..e].trim_ascii();
                     i = e + 1;
                     if frame_no.is_some() {
-                        return Err(err(ln, format!("'{}' after the first frame", s(t))));
+                        return Err(err(ln, format!("'{}' after the first frame", quoted(t))));
                     }
                     match t.to_ascii_lowercase().as_slice() {
                         b":degrees" => degrees = true,
@@ -714,7 +718,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                     e += 1;
                 }
                 if e >= n || b[e] == b'\n' {
-                    let no = no.ok_or_else(|| err(ln, format!("bad frame number '{}'", s(digits))))?;
+                    let no = no.ok_or_else(|| err(ln, format!("bad frame number '{}'", quoted(digits))))?;
                     if let Some((prev, pl)) = frame_no {
                         check_frame(prev, pl, &seen, nseen, frames)?;
                         if frames == 1 {
@@ -774,12 +778,12 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                     i += 1;
                 }
                 let name = &b[name_start..i];
-                *names.get(name).ok_or_else(|| err(ln, format!("unknown bone '{}' in frame {no}", s(name))))?
+                *names.get(name).ok_or_else(|| err(ln, format!("unknown bone '{}' in frame {no}", quoted(name))))?
             }
         };
         let name = slot_bytes[slot];
         if seen[slot] == frames {
-            return Err(err(ln, format!("bone '{}' appears twice in frame {no}", s(name))));
+            return Err(err(ln, format!("bone '{}' appears twice in frame {no}", quoted(name))));
         }
         seen[slot] = frames;
         cur_order.push(slot);
@@ -799,18 +803,18 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                 Some((x, end)) if end == n || b[end].is_ascii_whitespace() => (x, end),
                 _ => {
                     let f = scan_number(b, i).err().unwrap_or_default();
-                    return Err(err(ln, format!("bone '{}': expected a number, found {f}", s(name))));
+                    return Err(err(ln, format!("bone '{}': expected a number, found {f}", quoted(name))));
                 }
             };
             if got == want {
-                return Err(err(ln, format!("bone '{}' has more than its {want} dof values", s(name))));
+                return Err(err(ln, format!("bone '{}' has more than its {want} dof values", quoted(name))));
             }
             v[got] = x;
             got += 1;
             i = end;
         }
         if got < want {
-            return Err(err(ln, format!("bone '{}' has {got} values, its dof needs {want}", s(name))));
+            return Err(err(ln, format!("bone '{}' has {got} values, its dof needs {want}", quoted(name))));
         }
         i += 1; // the newline
         if want == 0 {
@@ -968,6 +972,34 @@ mod tests {
         let (l, m) = asf_err(&ASF.replace("    hip leg\n", ""));
         assert_eq!(l, 23, "{m}");
         assert!(m.contains("not connected"), "{m}");
+    }
+
+    /// One chain of 20 000 bones: read and laid out without recursion (it
+    /// overflowed the stack).
+    #[test]
+    fn a_very_deep_chain_of_bones_is_laid_out() {
+        let n = 20_000;
+        let mut text = String::from(":units\n angle deg\n:root\n order TX TY TZ RX RY RZ\n axis XYZ\n:bonedata\n");
+        for i in 0..n {
+            text.push_str(&format!(" begin\n name b{i}\n direction 0 1 0\n length 1\n dof rx\n end\n"));
+        }
+        text.push_str(":hierarchy\n begin\n root b0\n");
+        for i in 1..n {
+            text.push_str(&format!(" b{} b{i}\n", i - 1));
+        }
+        text.push_str(" end\n");
+        let a = parse_asf(text.as_bytes(), Path::new("deep.asf")).unwrap();
+        let lay = layout(&a);
+        assert_eq!(lay.joints.len(), n + 2);
+        assert_eq!(lay.joints[n].parent, Some(n - 1));
+        assert_eq!(lay.joints[n + 1].name, format!("b{}_End", n - 1));
+        let mut amc = String::from("1\nroot 0 0 0 0 0 0\n");
+        for i in 0..n {
+            amc.push_str(&format!("b{i} 1\n"));
+        }
+        let clip = parse_amc(amc.as_bytes(), Path::new("deep.amc"), &a, 120.0).unwrap();
+        let fk = crate::fk::forward_kinematics(&clip);
+        assert_eq!(fk.joints, n + 2);
     }
 
     #[test]

@@ -33,7 +33,7 @@
 //! result from one multiplication or division) with the standard library as
 //! the fallback for everything else, so results equal `str::parse::<f64>`.
 
-use crate::error::ParseError;
+use crate::error::{quoted, ParseError};
 use crate::skeleton::{Clip, Joint, Skeleton};
 use glam::{DQuat, DVec3};
 use std::path::Path;
@@ -87,7 +87,7 @@ pub struct Bvh {
 
 /// Reads a BVH file into the common clip model.
 pub fn read_bvh(path: &Path) -> Result<Clip, ParseError> {
-    let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
+    let bytes = crate::error::read_input(path)?;
     parse_bvh(&bytes, path)
 }
 
@@ -184,7 +184,7 @@ pub(crate) fn scan_number(b: &[u8], i: usize) -> Result<(f64, usize), String> {
         if end == i {
             "the end of the line".to_string()
         } else {
-            format!("'{}'", String::from_utf8_lossy(&b[i..end.min(i + 40)]))
+            format!("'{}'", quoted(&b[i..end]))
         }
     };
     match scan_f64(b, i) {
@@ -358,7 +358,7 @@ fn name_of(tok: &[u8]) -> String {
 fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
     match c.token() {
         Some(t) if t.eq_ignore_ascii_case(b"HIERARCHY") => {}
-        Some(t) => return Err(c.err(format!("expected HIERARCHY, found '{}'", name_of(t)))),
+        Some(t) => return Err(c.err(format!("expected HIERARCHY, found '{}'", quoted(t)))),
         None => return Err(c.err("empty file: expected HIERARCHY")),
     }
     let mut joints: Vec<Joint> = Vec::new();
@@ -383,7 +383,7 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
         };
         let at = |msg: String| ParseError::syntax(c.path, line, msg);
         if pending.is_some() && tok != b"{" {
-            return Err(at(format!("expected '{{' after the joint name, found '{}'", name_of(tok))));
+            return Err(at(format!("expected '{{' after the joint name, found '{}'", quoted(tok))));
         }
         match tok {
             b"{" => {
@@ -441,7 +441,7 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
                     None => (rest, false),
                 };
                 if !site.eq_ignore_ascii_case(b"Site") {
-                    return Err(at(format!("expected 'End Site', found 'End {}'", name_of(rest))));
+                    return Err(at(format!("expected 'End Site', found 'End {}'", quoted(rest))));
                 }
                 let &p = open.last().ok_or_else(|| at("End Site outside any joint".into()))?;
                 if joints[p].end_site {
@@ -489,7 +489,7 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
                                 n as usize,
                                 joints[j].name,
                                 match tok {
-                                    Some(t) if cl == line => format!(" (then '{}')", name_of(t)),
+                                    Some(t) if cl == line => format!(" (then '{}')", quoted(t)),
                                     _ => String::new(),
                                 }
                             )))
@@ -518,7 +518,7 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
                 }
                 return Ok(Header { joints, channels });
             }
-            other => return Err(at(format!("unexpected '{}' in HIERARCHY", name_of(other)))),
+            other => return Err(at(format!("unexpected '{}' in HIERARCHY", quoted(other)))),
         }
     }
 }
@@ -534,7 +534,7 @@ fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
         return Err(ParseError::syntax(
             c.path,
             c.line.max(line),
-            format!("expected 'Frames:', found '{}'", name_of(tok)),
+            format!("expected 'Frames:', found '{}'", quoted(tok)),
         ));
     };
     let frames = if rest == b":" || rest.is_empty() {
@@ -548,7 +548,7 @@ fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
     } else if let Some(num) = rest.strip_prefix(b":") {
         scan_number(num, 0).map_err(|f| c.err(format!("expected the frame count, found {f}")))?.0
     } else {
-        return Err(c.err(format!("expected 'Frames:', found '{}'", name_of(tok))));
+        return Err(c.err(format!("expected 'Frames:', found '{}'", quoted(tok))));
     };
     if frames.fract() != 0.0 || !(0.0..=1e12).contains(&frames) {
         return Err(ParseError::syntax(c.path, frames_line, format!("bad frame count {frames}")));
@@ -558,7 +558,7 @@ fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
     }
     match c.token() {
         Some(t) if t.eq_ignore_ascii_case(b"Frame") => {}
-        Some(t) => return Err(c.err(format!("expected 'Frame Time:', found '{}'", name_of(t)))),
+        Some(t) => return Err(c.err(format!("expected 'Frame Time:', found '{}'", quoted(t)))),
         None => return Err(c.err("file ends before 'Frame Time:'")),
     }
     let t = c.token().unwrap_or(b"");
@@ -568,15 +568,21 @@ fn motion_header(c: &mut Cursor) -> Result<(usize, f64, usize), ParseError> {
     } else if let Some(num) = lt.strip_prefix(b"time:") {
         scan_number(num, 0).map_err(|f| c.err(format!("expected the frame time, found {f}")))?.0
     } else {
-        return Err(c.err(format!("expected 'Frame Time:', found 'Frame {}'", name_of(t))));
+        return Err(c.err(format!("expected 'Frame Time:', found 'Frame {}'", quoted(t))));
     };
     // Finite by now: scan_number rejects inf and nan.
     if ft <= 0.0 {
         return Err(c.err(format!("frame time must be positive, found {ft}")));
     }
+    if !motion_model::FPS_RANGE.contains(&(1.0 / ft)) {
+        let (lo, hi) = (motion_model::FPS_RANGE.start(), motion_model::FPS_RANGE.end());
+        return Err(
+            c.err(format!("frame time {ft:e} s is not a recording's: the frame rate must lie in {lo} … {hi} fps"))
+        );
+    }
     let rest = c.rest_of_line();
     if !rest.is_empty() {
-        return Err(c.err(format!("unexpected '{}' after the frame time", name_of(rest))));
+        return Err(c.err(format!("unexpected '{}' after the frame time", quoted(rest))));
     }
     Ok((frames as usize, ft, frames_line))
 }
@@ -954,6 +960,11 @@ mod tests {
         assert_eq!(l, 8, "{m}");
         let (l, _) = err_line(&format!("{HEAD}Frames: 1\nFrame Time: 0\n1 2 3\n"));
         assert_eq!(l, 9);
+        for absurd in ["1e-308", "1e-6", "5000"] {
+            let (l, m) = err_line(&format!("{HEAD}Frames: 1\nFrame Time: {absurd}\n1 2 3\n"));
+            assert_eq!(l, 9, "{m}");
+            assert!(m.contains("frame rate must lie in"), "{m}");
+        }
     }
 
     #[test]

@@ -48,15 +48,53 @@ impl ParseError {
         }
     }
 
-    /// Exit code of the DESIGN.md convention: bad input (malformed content,
-    /// a missing input file) is the user's to fix, 2; any other failing read
-    /// or write is a runtime failure, 1.
+    /// Exit code of the convention of docs/formats.md: bad input (malformed
+    /// content, a missing input file) is the user's to fix, 2; any other
+    /// failing read or write is a runtime failure, 1.
     pub fn exit_code(&self) -> u8 {
+        use std::io::ErrorKind::{InvalidData, NotFound};
         match self {
-            ParseError::Io { source, .. } if source.kind() != std::io::ErrorKind::NotFound => 1,
+            ParseError::Io { source, .. } if !matches!(source.kind(), NotFound | InvalidData) => 1,
             _ => 2,
         }
     }
+
+    /// True when the file itself is fine but its skeleton does not map (a
+    /// folder of mixed skeletons skips such files by default).
+    pub fn is_mapping(&self) -> bool {
+        matches!(self, ParseError::Mapping { .. })
+    }
+}
+
+impl From<motion_model::Error> for ParseError {
+    fn from(e: motion_model::Error) -> Self {
+        match e {
+            motion_model::Error::Io { path, source } => ParseError::Io { path, source },
+            motion_model::Error::Format { path, line: 0, msg } => ParseError::Invalid { path, msg },
+            motion_model::Error::Format { path, line, msg } => ParseError::Syntax { path, line, msg },
+        }
+    }
+}
+
+/// Reads a whole input file (`-`: stdin) the way every stage does
+/// (`motion_model::io::read_bytes`): a FIFO or device is refused, and so is
+/// a file over the input limit.
+pub fn read_input(path: &Path) -> Result<Vec<u8>, ParseError> {
+    Ok(motion_model::io::read_bytes(path)?)
+}
+
+/// A token of an input file as error messages quote it: at most 40 bytes
+/// (a binary file's first "word" may be megabytes long), invalid UTF-8
+/// replaced. Control characters are escaped when the message is printed
+/// (`motion_model::cli::printable`).
+pub fn quoted(tok: &[u8]) -> String {
+    const MAX: usize = 40;
+    let cut = &tok[..tok.len().min(MAX)];
+    let mut s = String::from_utf8_lossy(cut).into_owned();
+    if tok.len() > MAX {
+        s.push('…');
+    }
+    s
 }
 
 impl From<ParseError> for motion_model::cli::CliError {
@@ -82,5 +120,7 @@ mod tests {
         assert_eq!(denied.exit_code(), 1);
         assert_eq!(ParseError::mapping(p, "no LHip").exit_code(), 2);
         assert!(ParseError::invalid(p, "x").to_string().starts_with("dir/a.bvh: "));
+        assert_eq!(quoted(b"root:x:0:0"), "root:x:0:0");
+        assert_eq!(quoted(&[b'a'; 50]), format!("{}…", "a".repeat(40)));
     }
 }

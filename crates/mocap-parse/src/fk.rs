@@ -70,46 +70,58 @@ pub fn forward_kinematics(clip: &Clip) -> Fk {
     Fk { joints: nj, world_pos, world_rot }
 }
 
-/// Reads a BVH or AMC file, chosen by extension (case-insensitive). AMC
-/// needs its ASF: `asf` if given, else [`crate::asf::find_asf`]; its frame
-/// rate is `fps`, default 120 (AMC files carry none). For BVH `fps`, when
-/// given, overrides the file's frame time.
+/// Reads a BVH or AMC file, chosen by extension (case-insensitive; `-` is
+/// stdin, read as AMC when `asf` is given, else as BVH). AMC needs its ASF:
+/// `asf` if given, else [`crate::asf::find_asf`]; its frame rate is `fps`,
+/// default 120 (AMC files carry none). For BVH `fps`, when given, overrides
+/// the file's frame time.
 pub fn read_clip(path: &Path, asf: Option<&Path>, fps: Option<f64>) -> Result<Clip, ParseError> {
     if let Some(f) = fps {
-        if !(f.is_finite() && f > 0.0) {
-            return Err(ParseError::invalid(path, format!("--fps must be a positive number, got {f}")));
+        if !motion_model::FPS_RANGE.contains(&f) {
+            let (lo, hi) = (motion_model::FPS_RANGE.start(), motion_model::FPS_RANGE.end());
+            return Err(ParseError::invalid(path, format!("--fps must lie in {lo} … {hi}, got {f}")));
         }
     }
-    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
-    match ext.as_str() {
-        "bvh" => {
-            let mut clip = crate::bvh::read_bvh(path)?;
-            if let Some(f) = fps {
-                clip.fps = f;
-            }
-            Ok(clip)
-        }
-        "amc" => {
-            let asf_path = match asf {
-                Some(a) => a.to_path_buf(),
-                None => crate::asf::find_asf(path).ok_or_else(|| {
-                    ParseError::invalid(
-                        path,
-                        "no ASF skeleton found beside this AMC (tried <subject>.asf, HDM_<actor>.asf and a single .asf in the folder); give one with --asf",
-                    )
-                })?,
-            };
-            let asf = crate::asf::read_asf(&asf_path)?;
-            crate::asf::read_amc(path, &asf, fps.unwrap_or(crate::asf::AMC_DEFAULT_FPS))
-        }
-        _ => Err(ParseError::invalid(path, "unknown file type: expected .bvh or .amc")),
+    if is_amc(path, asf) {
+        let asf_path = match asf {
+            Some(a) => a.to_path_buf(),
+            None => crate::asf::find_asf(path).ok_or_else(|| {
+                ParseError::invalid(
+                    path,
+                    "no ASF skeleton found beside this AMC (tried <subject>.asf, HDM_<actor>.asf and a single .asf in the folder); give one with --asf",
+                )
+            })?,
+        };
+        let asf = crate::asf::read_asf(&asf_path)?;
+        return crate::asf::read_amc(path, &asf, fps.unwrap_or(crate::asf::AMC_DEFAULT_FPS));
+    }
+    if !(motion_model::io::is_stdio(path) || extension(path) == "bvh") {
+        return Err(ParseError::invalid(path, "unknown file type: expected .bvh or .amc"));
+    }
+    let mut clip = crate::bvh::read_bvh(path)?;
+    if let Some(f) = fps {
+        clip.fps = f;
+    }
+    Ok(clip)
+}
+
+fn extension(path: &Path) -> String {
+    path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
+}
+
+/// True when [`read_clip`] reads `path` as AMC: by its extension, or stdin
+/// with an ASF given.
+pub fn is_amc(path: &Path, asf: Option<&Path>) -> bool {
+    if motion_model::io::is_stdio(path) {
+        asf.is_some()
+    } else {
+        extension(path) == "amc"
     }
 }
 
 /// True for the extensions [`read_clip`] reads (`.bvh`, `.amc`, any case).
 pub fn is_mocap_file(path: &Path) -> bool {
-    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
-    matches!(ext.as_deref(), Some("bvh" | "amc"))
+    matches!(extension(path).as_str(), "bvh" | "amc")
 }
 
 /// Writes the FK positions CSV of DESIGN.md: header `frame,joint,x,y,z`,

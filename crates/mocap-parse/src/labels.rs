@@ -8,7 +8,7 @@ use std::path::Path;
 /// allowed), one row per file. Errors name the file and 1-based line; a file
 /// listed twice is an error.
 pub fn read_labels(path: &Path) -> Result<BTreeMap<String, String>, ParseError> {
-    let bytes = std::fs::read(path).map_err(|e| ParseError::io(path, e))?;
+    let bytes = crate::error::read_input(path)?;
     let mut rdr = csv::ReaderBuilder::new().flexible(false).trim(csv::Trim::All).from_reader(bytes.as_slice());
     let header = rdr.headers().map_err(|e| csv_error(path, &e))?.clone();
     // A spreadsheet's UTF-8 byte-order mark must not hide the first column.

@@ -2,7 +2,7 @@
 //! Argument parsing only; the work is in the library.
 
 use clap::Parser;
-use mocap_parse::cli::{run_motions, run_positions, MotionsJob};
+use mocap_parse::cli::{run_motions, run_positions, MotionsJob, OnError};
 use mocap_parse::features::{DEFAULT_HEADING_SMOOTHING_S, DEFAULT_VELOCITY_SMOOTHING_S};
 use mocap_parse::{Family, FeatureOptions, Mapping, ParseOptions, UpAxis};
 use motion_model::cli::{run, CliError};
@@ -21,6 +21,10 @@ use std::process::ExitCode;
 ///
 ///   mocap-parse --labels data/labels.csv -o motions.jsonl data/
 ///
+///   mocap-parse --mapping skeletons.json --on-error skip -o motions.jsonl mixed/
+///
+///   cat walk.bvh | mocap-parse -o - -
+///
 ///   mocap-parse --fps 120 --asf 02.asf -o - 02_01.amc 02_02.amc
 ///
 ///   mocap-parse --features position,velocity -o motions.jsonl data/
@@ -30,12 +34,13 @@ use std::process::ExitCode;
 #[command(name = "mocap-parse", version, verbatim_doc_comment)]
 struct Args {
     /// Input .bvh and .amc files, or folders searched recursively in sorted
-    /// order (extensions in any case). Outputs keep the input order.
+    /// order (extensions in any case); `-` reads one clip from stdin (BVH,
+    /// or AMC with --asf). Outputs keep the input order.
     #[arg(required = true, value_name = "INPUT")]
     inputs: Vec<PathBuf>,
 
     /// Output file; `-` writes to stdout. Written atomically: a failed run
-    /// leaves no file behind.
+    /// leaves no file behind; a missing folder is created.
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
 
@@ -65,7 +70,9 @@ struct Args {
     /// JSON mapping from canonical to source joint names, overriding the
     /// built-in tables, e.g. `--mapping map.json` holding
     /// `{"Root": "Hips", "LHip": "LeftUpLeg", "Chest": "Spine2"}`; joints it
-    /// leaves out come from the tables.
+    /// leaves out come from the tables. For a folder of several skeletons,
+    /// name one table per skeleton: `{"robot": {"Root": "base", …},
+    /// "puppet": {…}}`; each file takes the table whose joint names it has.
     #[arg(long, value_name = "JSON")]
     mapping: Option<PathBuf>,
 
@@ -89,6 +96,19 @@ struct Args {
     /// σ of the Gaussian smoothing the root velocity, seconds (default 0.5).
     #[arg(long, value_name = "S", default_value_t = DEFAULT_VELOCITY_SMOOTHING_S)]
     velocity_smoothing: f64,
+
+    /// What to do with an input that cannot be used: `skip-unmapped` (the
+    /// default: skip and report files whose skeleton does not map, then exit
+    /// 1; stop at a broken file), `fail` (stop at either, exit 2, nothing
+    /// written) or `skip` (skip and report both, exit 0).
+    /// Example: --on-error skip
+    #[arg(long, value_name = "WHAT", default_value = "skip-unmapped", value_parser = |s: &str| s.parse::<OnError>())]
+    on_error: OnError,
+
+    /// Largest input file read whole, in MiB (default 1024). Example:
+    /// --max-input-mib 4096
+    #[arg(long, value_name = "MIB")]
+    max_input_mib: Option<u64>,
 
     /// Number of parsing threads, e.g. `-j 4` (default: all cores). The
     /// output bytes do not depend on it.
@@ -121,6 +141,11 @@ fn feature_options(args: &Args) -> Result<FeatureOptions, CliError> {
 fn main() -> ExitCode {
     run("mocap-parse", || {
         let args = Args::parse();
+        motion_model::cli::set_max_input_mib(args.max_input_mib);
+        let stdin_uses = args.inputs.iter().chain(&args.labels).chain(&args.asf).chain(&args.mapping);
+        if stdin_uses.filter(|p| motion_model::io::is_stdio(p)).count() > 1 {
+            return Err(CliError::input("only one input can be `-` (stdin)"));
+        }
         let mapping = match &args.mapping {
             Some(p) => Some(Mapping::from_file(p).map_err(CliError::from)?),
             None => None,
@@ -133,10 +158,26 @@ fn main() -> ExitCode {
             }
             return run_positions(&args.inputs[0], &opts, &args.output).map_err(CliError::from);
         }
-        let job = MotionsJob { inputs: args.inputs, output: args.output, labels: args.labels, jobs: args.jobs, opts };
-        for w in run_motions(&job).map_err(CliError::from)? {
-            eprintln!("mocap-parse: warning: {w}");
+        let job = MotionsJob {
+            inputs: args.inputs,
+            output: args.output,
+            labels: args.labels,
+            jobs: args.jobs,
+            opts,
+            on_error: args.on_error,
+        };
+        let report = run_motions(&job).map_err(CliError::from)?;
+        for w in &report.warnings {
+            motion_model::cli::warn("mocap-parse", w);
         }
-        Ok(())
+        let skipped = report.skipped_summary(&job.output);
+        match job.on_error {
+            _ if skipped.is_empty() => Ok(()),
+            OnError::Skip => {
+                motion_model::cli::warn("mocap-parse", &skipped);
+                Ok(())
+            }
+            _ => Err(CliError::runtime(skipped)),
+        }
     })
 }

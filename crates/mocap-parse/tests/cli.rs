@@ -265,9 +265,286 @@ fn help_explains_every_option_and_bad_usage_is_exit_2() {
     let o = run(&["--help"]);
     assert!(o.status.success());
     let help = String::from_utf8_lossy(&o.stdout);
-    for opt in ["--output", "--labels", "--asf", "--fps", "--up", "--mapping", "--jobs", "--positions", "Examples"] {
+    for opt in [
+        "--output",
+        "--labels",
+        "--asf",
+        "--fps",
+        "--up",
+        "--mapping",
+        "--on-error",
+        "--max-input-mib",
+        "--jobs",
+        "--positions",
+        "Examples",
+    ] {
         assert!(help.contains(opt), "--help lacks {opt}");
     }
     assert_eq!(run(&["--up", "x", "-o", "-", "a.bvh"]).status.code(), Some(2));
     assert_eq!(run(&["a.bvh"]).status.code(), Some(2));
+}
+
+/// Renames for the CMU-like skeleton of [`skeleton`]: (left side, with
+/// `{s}`/`{S}` standing for the side letter in lower/upper case).
+fn sided(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for (from, to) in pairs {
+        if from.contains("{Side}") {
+            for (side, s, big) in [("Left", "l", "L"), ("Right", "r", "R")] {
+                out.push((from.replace("{Side}", side), to.replace("{s}", s).replace("{S}", big)));
+            }
+        } else {
+            out.push((from.to_string(), to.to_string()));
+        }
+    }
+    out
+}
+
+fn renamed(pairs: &[(String, String)], drop: &[&str]) -> Vec<(String, Option<usize>, [f64; 3])> {
+    let r: Vec<(&str, &str)> = pairs.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    skeleton(&r, drop)
+}
+
+/// Three skeleton families of real exporters, written by hand from the
+/// CMU-like skeleton above: iClone / Character Creator, Rigify (deform
+/// bones, no hands) and Mixamo; plus a robot no built-in table knows.
+fn mixed_folder(dir: &Path) {
+    let cc = sided(&[
+        ("Hips", "CC_Base_Hip"),
+        ("{Side}UpLeg", "CC_Base_{S}_Thigh"),
+        ("{Side}Leg", "CC_Base_{S}_Calf"),
+        ("{Side}Foot", "CC_Base_{S}_Foot"),
+        ("Spine", "CC_Base_Spine01"),
+        ("Spine1", "CC_Base_Spine02"),
+        ("Neck", "CC_Base_NeckTwist01"),
+        ("Head", "CC_Base_Head"),
+        ("{Side}Shoulder", "CC_Base_{S}_Clavicle"),
+        ("{Side}Arm", "CC_Base_{S}_Upperarm"),
+        ("{Side}ForeArm", "CC_Base_{S}_Forearm"),
+        ("{Side}Hand", "CC_Base_{S}_Hand"),
+    ]);
+    let rigify = sided(&[
+        ("Hips", "DEF-spine"),
+        ("{Side}UpLeg", "DEF-thigh.{S}"),
+        ("{Side}Leg", "DEF-shin.{S}"),
+        ("{Side}Foot", "DEF-foot.{S}"),
+        ("Spine", "DEF-spine.001"),
+        ("Spine1", "DEF-spine.003"),
+        ("Neck", "DEF-spine.004"),
+        ("Head", "DEF-spine.006"),
+        ("{Side}Shoulder", "DEF-shoulder.{S}"),
+        ("{Side}Arm", "DEF-upper_arm.{S}"),
+        ("{Side}ForeArm", "DEF-forearm.{S}"),
+    ]);
+    let names = ["Hips", "Spine", "Spine1", "Neck", "Head"];
+    let sides = ["UpLeg", "Leg", "Foot", "Shoulder", "Arm", "ForeArm", "Hand"];
+    let mut mixamo: Vec<(String, String)> = names.iter().map(|n| (n.to_string(), format!("mixamorig:{n}"))).collect();
+    mixamo[2].1 = "mixamorig:Spine2".into();
+    for side in ["Left", "Right"] {
+        mixamo.extend(sides.iter().map(|n| (format!("{side}{n}"), format!("mixamorig:{side}{n}"))));
+    }
+    let robot: Vec<(String, String)> =
+        mixamo.iter().enumerate().map(|(i, (from, _))| (from.clone(), format!("link_{i:02}"))).collect();
+    write_bvh(&dir.join("cc_walk.bvh"), &renamed(&cc, &[]), 30, 0.5);
+    write_bvh(&dir.join("mixamo_walk.bvh"), &renamed(&mixamo, &[]), 30, -0.5);
+    write_bvh(&dir.join("rigify_walk.bvh"), &renamed(&rigify, &["LeftHand", "RightHand"]), 30, 1.0);
+    write_bvh(&dir.join("robot_walk.bvh"), &renamed(&robot, &[]), 30, 2.0);
+}
+
+#[test]
+fn a_folder_of_mixed_skeletons_parses_with_one_command() {
+    let d = tempfile::tempdir().unwrap();
+    let lib = d.path().join("mixed");
+    std::fs::create_dir(&lib).unwrap();
+    mixed_folder(&lib);
+    let out = d.path().join("out/motions.jsonl");
+    let (o_s, lib_s) = (out.to_str().unwrap(), lib.to_str().unwrap());
+    // Default: the robot is skipped and reported, the rest written, exit 1.
+    let o = run(&["-o", o_s, lib_s]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("skipped 1 of 4 inputs; the other 3 are in"), "{err}");
+    assert!(err.contains("robot_walk.bvh: cannot map the skeleton"), "{err}");
+    let ms = lines(&out);
+    let tables: Vec<&str> = ms.iter().map(|m| m["meta"]["skeleton"].as_str().unwrap()).collect();
+    assert_eq!(tables, ["character-creator", "mixamo", "rigify"]);
+    // Rigify has no hands: L5 is zero throughout, and the motion says why.
+    let rig = &ms[2];
+    assert_eq!(rig["meta"]["missing"], serde_json::json!(["LWrist", "RWrist"]));
+    assert_eq!(rig["meta"]["mapping"]["LWrist"], "DEF-forearm.L_End");
+    let l5 = rig["features"]["L5"].as_array().unwrap();
+    assert!(l5.iter().all(|r| r.as_array().unwrap().iter().all(|v| v.as_f64() == Some(0.0))));
+    assert!(ms[0]["features"]["L5"][3].as_array().unwrap().iter().any(|v| v.as_f64() != Some(0.0)));
+    // The same motion on every skeleton: the hips' features agree (the
+    // joints after the dropped hands swing differently: `write_bvh` phases
+    // each joint by its index).
+    let l2 = |m: &serde_json::Value| -> Vec<f64> {
+        m["features"]["L2"][10].as_array().unwrap()[..6].iter().map(|v| v.as_f64().unwrap()).collect()
+    };
+    for m in &ms[1..] {
+        let worst = l2(&ms[0]).iter().zip(l2(m)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(worst < 1e-6, "{}: L2 differs by {worst}", m["id"]);
+    }
+    // --on-error skip: the same file, reported as a warning, exit 0.
+    let o = run(&["--on-error", "skip", "-o", o_s, lib_s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning: skipped 1 of 4 inputs"), "{}", stderr(&o));
+    // --on-error fail: nothing written.
+    std::fs::remove_file(&out).unwrap();
+    let o = run(&["--on-error", "fail", "-o", o_s, lib_s]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("robot_walk.bvh: cannot map"), "{}", stderr(&o));
+    assert!(!out.exists());
+    // A mapping file with a table for the robot: every file, exit 0; the
+    // other skeletons keep their tables, and the options are recorded.
+    let map = d.path().join("skeletons.json");
+    let canon = [
+        ("Root", 0),
+        ("LHip", 5),
+        ("RHip", 12),
+        ("Chest", 2),
+        ("LKnee", 6),
+        ("RKnee", 13),
+        ("Neck", 3),
+        ("LShoulder", 9),
+        ("RShoulder", 16),
+        ("LAnkle", 7),
+        ("RAnkle", 14),
+        ("Head", 4),
+        ("LElbow", 10),
+        ("RElbow", 17),
+        ("LWrist", 11),
+        ("RWrist", 18),
+    ];
+    let table: serde_json::Map<String, serde_json::Value> =
+        canon.iter().map(|(c, i)| (c.to_string(), format!("link_{i:02}").into())).collect();
+    std::fs::write(&map, serde_json::json!({"robot": table, "unused": {"Root": "nobody"}}).to_string()).unwrap();
+    let o = run(&["--mapping", map.to_str().unwrap(), "-o", o_s, lib_s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("mapping-file:unused applied to no input"), "{}", stderr(&o));
+    let ms = lines(&out);
+    let tables: Vec<&str> = ms.iter().map(|m| m["meta"]["skeleton"].as_str().unwrap()).collect();
+    assert_eq!(tables, ["character-creator", "mixamo", "rigify", "mapping-file:robot"]);
+    assert_eq!(ms[3]["meta"]["parse"]["mapping"]["robot"]["Chest"], "link_02");
+    let worst = l2(&ms[0]).iter().zip(l2(&ms[3])).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-6, "robot: L2 differs by {worst}");
+}
+
+#[test]
+fn stdin_is_an_input_and_only_once() {
+    let (d, lib) = library();
+    let clip = std::fs::read(lib.join("a_walk.bvh")).unwrap();
+    let mut child = Command::new(BIN)
+        .args(["-o", "-", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::io::Write::write_all(&mut child.stdin.take().unwrap(), &clip).unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((m["id"].as_str(), m["frames"].as_u64()), (Some("-"), Some(30)));
+    assert!(m.get("source").is_none(), "stdin cannot be parsed again");
+    let labels = d.path().join("labels.csv");
+    let o = run(&["--labels", "-", "-o", "-", "-"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("only one input can be `-`"), "{}", stderr(&o));
+    drop(labels);
+}
+
+#[test]
+fn piping_into_head_ends_quietly() {
+    let (_d, lib) = library();
+    // Enough output to fill the pipe: the writer is still writing when the
+    // reader goes.
+    for k in 0..12 {
+        write_bvh(&lib.join(format!("more_{k:02}.bvh")), &skeleton(&[], &[]), 200, k as f64);
+    }
+    let mut child = Command::new(BIN)
+        .args(["-o", "-", lib.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(child.stdout.take().unwrap()), &mut first).unwrap();
+    assert!(first.starts_with("{\"id\":"), "{first}");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(o.stderr.is_empty(), "{}", stderr(&o));
+}
+
+#[test]
+fn absurd_numbers_non_regular_files_and_echoed_bytes() {
+    let (d, lib) = library();
+    let text = std::fs::read_to_string(lib.join("a_walk.bvh")).unwrap();
+    let out = d.path().join("o.jsonl");
+    let o_s = out.to_str().unwrap();
+    let bad = d.path().join("tiny_frame_time.bvh");
+    std::fs::write(&bad, text.replace("Frame Time: 0.0333333", "Frame Time: 1e-308")).unwrap();
+    let line = text.lines().position(|l| l.starts_with("Frame Time")).unwrap() + 1;
+    let o = run(&["-o", o_s, bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains(&format!("tiny_frame_time.bvh:{line}: frame time 1e-308 s")), "{}", stderr(&o));
+    // A huge but finite root position: features beyond any recording.
+    let mut rows: Vec<String> = text.lines().map(String::from).collect();
+    let row = line + 3;
+    let mut cells: Vec<&str> = rows[row].split(' ').collect();
+    cells[0] = "1e30";
+    rows[row] = cells.join(" ");
+    let bad = d.path().join("huge.bvh");
+    std::fs::write(&bad, rows.join("\n")).unwrap();
+    let o = run(&["-o", o_s, bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("huge.bvh: motion 'huge.bvh': L1 frame"), "{}", stderr(&o));
+    // A device behind a .bvh name, a FIFO: refused at once, no hang.
+    #[cfg(unix)]
+    {
+        let zero = d.path().join("zero.bvh");
+        std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+        let o = run(&["-o", o_s, zero.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains("zero.bvh: not a regular file"), "{}", stderr(&o));
+        let fifo = d.path().join("f.bvh");
+        if Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success()) {
+            let o = run(&["-o", o_s, fifo.to_str().unwrap()]);
+            assert_eq!(o.status.code(), Some(2));
+            assert!(stderr(&o).contains("f.bvh: not a regular file"), "{}", stderr(&o));
+        }
+    }
+    // Control characters from the file are escaped, not sent to the terminal.
+    let bin = d.path().join("passwd.bvh");
+    std::fs::write(&bin, "\u{1b}[2Jroot:x:0:0:root:/root:/bin/bash\n").unwrap();
+    let o = run(&["-o", o_s, bin.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!o.stderr.contains(&0x1b), "{:?}", stderr(&o));
+    assert!(
+        stderr(&o).contains("expected HIERARCHY, found '\\u{1b}[2Jroot:x:0:0:root:/root:/bin/bash'"),
+        "{}",
+        stderr(&o)
+    );
+    // Over the input limit (raised or lowered by --max-input-mib).
+    let o = run(&["--max-input-mib", "0", "-o", o_s, lib.join("a_walk.bvh").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("a_walk.bvh: file larger than the input limit"), "{}", stderr(&o));
+    assert!(!out.exists());
+}
+
+#[test]
+fn two_inputs_of_one_name_are_an_error_and_missing_output_folders_are_made() {
+    let (d, lib) = library();
+    let other = d.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::copy(lib.join("a_walk.bvh"), other.join("a_walk.bvh")).unwrap();
+    let out = d.path().join("new/folder/m.jsonl");
+    let o = run(&["-o", out.to_str().unwrap(), lib.to_str().unwrap(), other.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("other/a_walk.bvh: same id 'a_walk.bvh' as") && err.contains("lib/a_walk.bvh"), "{err}");
+    assert!(!out.exists());
+    let o = run(&["-o", out.to_str().unwrap(), lib.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(lines(&out).len(), 3);
 }

@@ -486,8 +486,9 @@ pub fn analyse_file(path: &Path, opts: &ParseOptions) -> Result<(Clip, Resolved,
 }
 
 /// The motion of one file: `id` = file name, `source` = `path` as given,
-/// `meta` = `body_size`, `up`, `skeleton` (mapping table) and `mapping`
-/// (canonical → source joint).
+/// `meta` = `body_size`, `up`, `skeleton` (mapping table), `mapping`
+/// (canonical → source joint) and, when the skeleton lacks some, `missing`
+/// (canonical joints standing on an end point, see `crate::mapping`).
 pub fn parse_motion(path: &Path, opts: &ParseOptions) -> Result<Motion, ParseError> {
     let (clip, map, a) = analyse_file(path, opts)?;
     Ok(to_motion(path, &clip.skeleton, &map, a))
@@ -503,6 +504,10 @@ pub fn to_motion(path: &Path, skel: &Skeleton, map: &Resolved, a: Analysis) -> M
     let mapping: serde_json::Map<String, Value> =
         CANON_JOINTS.iter().zip(map.names(skel)).map(|(c, s)| (c.name.to_string(), Value::from(s))).collect();
     meta.insert("mapping".to_string(), Value::Object(mapping));
+    if !map.missing.is_empty() {
+        let missing = map.missing.iter().map(|&c| Value::from(CANON_JOINTS[c].name)).collect();
+        meta.insert("missing".to_string(), Value::Array(missing));
+    }
     Motion {
         id,
         fps: a.fps,

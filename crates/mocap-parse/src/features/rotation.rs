@@ -57,6 +57,11 @@ pub(super) fn rows(b: &Body) -> LevelRows {
             })
             .collect();
     }
+    // A joint the skeleton lacks (the wrists of a hand-less skeleton) does
+    // not turn: see `crate::mapping`.
+    for &c in &b.posed.map.missing {
+        tracks[c].fill(DVec3::ZERO);
+    }
     by_level(l1, n, |f, c| tracks[c][f].to_array().to_vec())
 }
 
