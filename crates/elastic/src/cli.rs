@@ -6,13 +6,21 @@
 //! Every function returns the library's typed [`ElasticError`]; the binary
 //! turns it into its exit code once, at the top.
 //!
-//! The sidecar is written before the CSV, so a matrix never exists without
-//! the parameters it was computed with (indextree copies them into
-//! index.json, and a query must be matched exactly as its library was).
+//! A matrix and its sidecar are two files, and no file system renames two
+//! at once: [`write_matrix`] computes the CSV into its temporary, writes
+//! the sidecar carrying the CSV's checksum, then renames the CSV into
+//! place. Killed in between, the run leaves a new sidecar beside the old
+//! matrix (or none); readers compare the checksum and refuse the pair
+//! ([`crate::read_sidecar`], indextree), and `make` runs elastic again, the
+//! matrix being its target. So a matrix is never used with parameters it
+//! was not computed with (indextree copies them into index.json, and a
+//! query must be matched exactly as its library was).
 
 use crate::load::{load_library, load_query};
 use crate::shard::{merge, Shard};
 use crate::{matrix, query_row, read_sidecar_file, write_sidecar, ElasticError, MatchParams, Metric, Sidecar};
+use motion_model::io::Output;
+use motion_model::matrix::{Checksum, Summed};
 use motion_model::{DistMatrix, LevelSel};
 use std::path::{Path, PathBuf};
 
@@ -79,12 +87,31 @@ pub enum Query {
     Motion { motions: PathBuf, keyframes: Option<PathBuf> },
 }
 
-/// Writes the CSV and, when given, its sidecar first.
-pub fn write_matrix(path: &Path, m: &DistMatrix, sidecar: Option<&Sidecar>) -> Result<(), ElasticError> {
-    if let Some(s) = sidecar {
-        write_sidecar(path, s)?;
+/// Writes the CSV and, when given, its sidecar (see the module docs).
+pub fn write_matrix(path: &Path, m: &DistMatrix, sidecar: Option<Sidecar>) -> Result<(), ElasticError> {
+    write_matrix_then(path, m, sidecar, || Ok(()))
+}
+
+/// [`write_matrix`] with `between` run after the sidecar is in place and
+/// before the matrix is: the moment a kill would part them (the tests
+/// inject a failure there).
+pub fn write_matrix_then(
+    path: &Path,
+    m: &DistMatrix,
+    sidecar: Option<Sidecar>,
+    between: impl FnOnce() -> Result<(), ElasticError>,
+) -> Result<(), ElasticError> {
+    let mut out = Output::create(path)?;
+    let mut summed = Summed { inner: &mut out, sum: Checksum::default() };
+    m.write_csv(&mut summed).map_err(|e| motion_model::Error::io(path, e))?;
+    let sum = summed.sum;
+    if let Some(mut s) = sidecar {
+        s.format_version = crate::SIDECAR_VERSION;
+        s.matrix_fnv1a64 = Some(sum.hex());
+        write_sidecar(path, &s)?;
     }
-    m.write(path)?;
+    between()?;
+    out.commit()?;
     Ok(())
 }
 
@@ -104,13 +131,13 @@ pub fn run_matrix(
     let data = matrix(&l.seqs, rows.clone(), &params, Some(&pb));
     pb.finish_and_clear();
     let m = DistMatrix { rows: l.ids[rows].to_vec(), cols: l.ids, data };
-    write_matrix(output, &m, Some(&Sidecar { level, params }))
+    write_matrix(output, &m, Some(Sidecar::new(level, params)))
 }
 
 /// `elastic merge`: the shards joined into the unsharded matrix's bytes.
 pub fn run_merge(shards: &[PathBuf], output: &Path) -> Result<(), ElasticError> {
     let (m, sidecar) = merge(shards)?;
-    write_matrix(output, &m, sidecar.as_ref())
+    write_matrix(output, &m, sidecar)
 }
 
 /// `elastic query`: a one-row CSV of the query's distances under the
@@ -148,4 +175,48 @@ pub fn run_query(
     let data = query_row(&q, &l.seqs, params);
     let m = DistMatrix { rows: vec![qid], cols: l.ids, data };
     write_matrix(output, &m, None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Metric;
+
+    fn names_in(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    }
+
+    /// A failure between the two writes (where a kill -9 would strike)
+    /// leaves the new sidecar beside the old matrix: reading the pair
+    /// refuses it instead of taking the new parameters for the old
+    /// distances; the next complete run makes them agree again.
+    #[test]
+    fn a_sidecar_parted_from_its_matrix_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("dist-L1.csv");
+        let ids = vec!["a".to_string(), "b".to_string()];
+        let old = DistMatrix::square(ids.clone(), vec![0.0, 1.0, 1.0, 0.0]);
+        let new = DistMatrix::square(ids, vec![0.0, 2.0, 2.0, 0.0]);
+        let nc = MatchParams { metric: Metric::Nc, ..MatchParams::default() };
+        let level = LevelSel::Level(motion_model::Level::L1);
+        write_matrix(&path, &old, Some(Sidecar::new(level, MatchParams::default()))).unwrap();
+        let read = crate::read_sidecar(&path).unwrap().unwrap();
+        assert_eq!((read.params.metric, read.format_version), (Metric::Elastic, crate::SIDECAR_VERSION));
+
+        let killed = || Err(ElasticError::Input("killed".into()));
+        let e = write_matrix_then(&path, &new, Some(Sidecar::new(level, nc.clone())), killed).unwrap_err();
+        assert_eq!(e.to_string(), "killed");
+        assert_eq!(DistMatrix::read(&path).unwrap(), old, "the matrix is the old one");
+        assert_eq!(names_in(dir.path()), ["dist-L1.csv", "dist-L1.csv.params.json"], "no temporary left");
+        let e = crate::read_sidecar(&path).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().contains("describes another matrix than"), "{e}");
+
+        write_matrix(&path, &new, Some(Sidecar::new(level, nc))).unwrap();
+        assert_eq!(crate::read_sidecar(&path).unwrap().unwrap().params.metric, Metric::Nc);
+        assert_eq!(DistMatrix::read(&path).unwrap(), new);
+    }
 }

@@ -325,12 +325,18 @@ impl MatchParams {
             }
             _ => {}
         }
-        if self.weights.0.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || self.weights.0.iter().all(|&w| w == 0.0) {
-            return Err(format!("level weights must be ≥ 0 and not all zero, got {:?}", self.weights.0));
+        // Up to 1e6: with features of at most motion_model::FEATURE_LIMIT,
+        // every weighted f32 sum of squares stays finite.
+        let bad = |w: &f64| !(w.is_finite() && (0.0..=MAX_WEIGHT).contains(w));
+        if self.weights.0.iter().any(bad) || self.weights.0.iter().all(|&w| w == 0.0) {
+            return Err(format!("level weights must be 0 … 1e6 and not all zero, got {:?}", self.weights.0));
         }
         Ok(())
     }
 }
+
+/// The largest level weight [`MatchParams::validate`] accepts.
+pub const MAX_WEIGHT: f64 = 1e6;
 
 /// The distance of `a` and `b` under `params.metric`.
 ///
@@ -453,12 +459,41 @@ impl ElasticError {
 }
 
 /// What `elastic matrix` writes beside its CSV: the level and the resolved
-/// parameters, copied into index.json by indextree.
+/// parameters, copied into index.json by indextree, and the checksum of the
+/// CSV's bytes, so that a sidecar is never taken for a matrix it does not
+/// describe (a run killed between the two writes; see [`cli::write_matrix`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sidecar {
+    /// 2 since the checksum (docs/formats.md); a sidecar without the field
+    /// is version 1.
+    #[serde(default = "version_1")]
+    pub format_version: u32,
     pub level: LevelSel,
     #[serde(flatten)]
     pub params: MatchParams,
+    /// FNV-1a 64 of the matrix file ([`motion_model::matrix::Checksum`]);
+    /// absent in version 1 and for a matrix written to stdout.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matrix_fnv1a64: Option<String>,
+}
+
+/// The sidecar version this crate writes.
+pub const SIDECAR_VERSION: u32 = 2;
+
+fn version_1() -> u32 {
+    1
+}
+
+impl Sidecar {
+    /// The sidecar of a matrix not yet written (its checksum comes with it).
+    pub fn new(level: LevelSel, params: MatchParams) -> Sidecar {
+        Sidecar { format_version: SIDECAR_VERSION, level, params, matrix_fnv1a64: None }
+    }
+
+    /// Same level and parameters (the checksums of two shards differ).
+    pub fn same_match(&self, other: &Sidecar) -> bool {
+        self.level == other.level && self.params == other.params
+    }
 }
 
 /// `dist.csv` → `dist.csv.params.json`.
@@ -468,18 +503,31 @@ pub fn sidecar_path(csv: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Reads the sidecar of a matrix; `None` when there is none.
+/// Reads the sidecar of a matrix, checked against the matrix file when it
+/// carries a checksum; `None` when there is none.
 pub fn read_sidecar(csv: &Path) -> Result<Option<Sidecar>, ElasticError> {
     let p = sidecar_path(csv);
     if !p.exists() {
         return Ok(None);
     }
-    read_sidecar_file(&p).map(Some)
+    let s = read_sidecar_file(&p)?;
+    if let Some(want) = &s.matrix_fnv1a64 {
+        motion_model::matrix::verify_checksum(csv, want, &p)?;
+    }
+    Ok(Some(s))
 }
 
-/// Reads and checks a `.params.json` file itself.
+/// Reads and checks a `.params.json` file itself (its parameters; the
+/// matrix beside it is not looked at).
 pub fn read_sidecar_file(path: &Path) -> Result<Sidecar, ElasticError> {
     let s: Sidecar = motion_model::io::read_json(path)?;
+    if s.format_version > SIDECAR_VERSION {
+        return Err(ElasticError::Input(format!(
+            "{}: format_version {} is newer than this elastic reads ({SIDECAR_VERSION})",
+            path.display(),
+            s.format_version
+        )));
+    }
     s.params.validate().map_err(|m| ElasticError::Input(format!("{}: {m}", path.display())))?;
     Ok(s)
 }
@@ -521,7 +569,7 @@ mod tests {
         assert_eq!(v["metric"], "elastic");
         assert_eq!(v["threshold"]["relative"], DEFAULT_RHO);
         assert_eq!(v["frames"], "keyframes");
-        let s = Sidecar { level: LevelSel::Body, params: MatchParams { metric: Metric::Dtw, ..p } };
+        let s = Sidecar::new(LevelSel::Body, MatchParams { metric: Metric::Dtw, ..p });
         let js = serde_json::to_string(&s).unwrap();
         assert!(js.contains(r#""level":"body""#) && js.contains(r#""metric":"dtw""#), "{js}");
         assert_eq!(serde_json::from_str::<Sidecar>(&js).unwrap(), s);
@@ -534,6 +582,11 @@ mod tests {
         }
         assert!("euclid".parse::<Metric>().is_err());
         assert!(MatchParams { threshold: Threshold::Relative(-1.0), ..MatchParams::default() }.validate().is_err());
+        let huge = LevelWeights([1e30, 1.0, 1.0, 1.0, 1.0]);
+        assert!(MatchParams { weights: huge, ..MatchParams::default() }.validate().is_err());
+        // A version-1 sidecar (no format_version, no checksum) still reads.
+        let v1: Sidecar = serde_json::from_str(r#"{"level":"L1","metric":"nc","weights":[1,1,1,1,1],"threshold":{"relative":1.0},"normalise":true,"frames":"keyframes"}"#).unwrap();
+        assert_eq!((v1.format_version, v1.matrix_fnv1a64), (1, None));
     }
 
     #[test]

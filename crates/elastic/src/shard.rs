@@ -105,12 +105,17 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(DistMatrix, Option<Sidecar>), Elasti
     if next != cols.len() {
         return Err(ElasticError::Input(format!("rows '{}'…'{}' are in no shard", cols[next], cols[cols.len() - 1])));
     }
+    let same = |a: &Option<Sidecar>, b: &Option<Sidecar>| match (a, b) {
+        (Some(a), Some(b)) => a.same_match(b),
+        (None, None) => true,
+        _ => false,
+    };
     let mut sidecar: Option<(Option<Sidecar>, &PathBuf)> = None;
     for p in inputs {
         let s = read_sidecar(p)?;
         match &sidecar {
             None => sidecar = Some((s, p)),
-            Some((s0, p0)) if *s0 != s => {
+            Some((s0, p0)) if !same(s0, &s) => {
                 return Err(ElasticError::Input(format!(
                     "{}: match parameters (.params.json) differ from {}'s",
                     p.display(),

@@ -239,6 +239,27 @@ fn bad_input_exits_2_naming_file_line_and_id() {
     std::fs::write(&bad, format!("{}\n{}\n", lines[0], lines[0])).unwrap();
     call(&bad, &kp, &["bad.jsonl:2:", "twice"]);
 
+    // Finite but absurd: a feature the f32 matchers overflowed to inf (a
+    // panic for elastic and dtw, `inf` distances for retrieve), and a
+    // frame rate from `Frame Time: 1e-308`; every metric refuses them.
+    let mut huge: Value = serde_json::from_str(lines[1]).unwrap();
+    huge["features"]["L1"][2][0] = json!(1e300);
+    let mut fast: Value = serde_json::from_str(lines[1]).unwrap();
+    fast["fps"] = json!(1e308);
+    for (case, want) in [(huge, "L1 frame 2 holds"), (fast, "fps 1e308")] {
+        std::fs::write(&bad, format!("{}\n{case}\n", lines[0])).unwrap();
+        for metric in ["elastic", "dtw", "nc", "nn"] {
+            let mut a = matrix(&bad, &kp);
+            a.extend(["--metric".into(), metric.into()]);
+            let a: Vec<&str> = a.iter().map(String::as_str).collect();
+            expect_input_error(&a, &out, &["bad.jsonl:2:", "clip-01.bvh", want]);
+        }
+    }
+    let base = matrix(&mp, &kp);
+    let mut args: Vec<&str> = base.iter().map(String::as_str).collect();
+    args.extend(["--weights", "1e30,1,1,1,1"]);
+    expect_input_error(&args, &out, &["level weights must be 0 … 1e6"]);
+
     // Missing files and bad options.
     call(&dir.path().join("nope.jsonl"), &kp, &["nope.jsonl"]);
     let base = matrix(&mp, &kp);

@@ -108,7 +108,7 @@ impl Motion {
         }
         if !FPS_RANGE.contains(&self.fps) {
             return Err(format!(
-                "motion '{}': fps {} is outside {} … {}",
+                "motion '{}': fps {:e} is outside {} … {}",
                 self.id,
                 self.fps,
                 FPS_RANGE.start(),
@@ -149,7 +149,7 @@ impl Motion {
                 }
                 if let Some(v) = row.iter().find(|v| v.is_nan() || v.abs() > FEATURE_LIMIT) {
                     return Err(format!(
-                        "motion '{}': {level} frame {f} holds {v} (features must be finite, at most {FEATURE_LIMIT:e} in size)",
+                        "motion '{}': {level} frame {f} holds {v:e} (features must be finite, at most {FEATURE_LIMIT:e} in size)",
                         self.id
                     ));
                 }
@@ -253,7 +253,7 @@ mod tests {
         // frame rate from a broken header.
         let mut m = motion(3);
         m.features.get_mut(&Level::L1).unwrap()[2][1] = 1e30;
-        assert!(m.validate().unwrap_err().contains("L1 frame 2 holds 1000000000000000000000000000000"));
+        assert!(m.validate().unwrap_err().contains("L1 frame 2 holds 1e30"));
         for fps in [0.0, -30.0, 1e308, f64::NAN, 1e-4] {
             let m = Motion { fps, ..motion(3) };
             assert!(m.validate().unwrap_err().contains("fps"), "{fps}");
