@@ -178,7 +178,7 @@ pub fn run_show(index: &Path, dot: bool, out: &mut dyn Write) -> Result<(), Inde
 /// A square matrix whose ids are the library's, in order; else bad input
 /// naming the file.
 fn read_matrix(p: &Path, ids: &[String]) -> Result<DistMatrix, IndexError> {
-    let m = DistMatrix::read_square(p)?;
+    let m = DistMatrix::read_distances(p)?;
     if m.cols != ids {
         let why = if m.cols.len() != ids.len() {
             format!("{} ids, motions.jsonl has {}", m.cols.len(), ids.len())
@@ -193,7 +193,9 @@ fn read_matrix(p: &Path, ids: &[String]) -> Result<DistMatrix, IndexError> {
 
 /// `dist-X.csv.params.json` beside a matrix, verbatim. A sidecar that
 /// names another level (`"level": "L2"` given as `--L1`) is refused: the
-/// query would be matched on the wrong joints.
+/// query would be matched on the wrong joints; so is one whose checksum
+/// (`matrix_fnv1a64`, written by elastic) is not the matrix's: a run killed
+/// between writing the two left them apart.
 fn sidecar(p: &Path, slot: &str) -> Result<Option<serde_json::Value>, IndexError> {
     let mut name = p.file_name().map(|n| n.to_os_string()).unwrap_or_default();
     name.push(".params.json");
@@ -202,6 +204,9 @@ fn sidecar(p: &Path, slot: &str) -> Result<Option<serde_json::Value>, IndexError
         return Ok(None);
     }
     let v: serde_json::Value = motion_model::io::read_json(&sc)?;
+    if let Some(want) = v.get("matrix_fnv1a64").and_then(|c| c.as_str()) {
+        motion_model::matrix::verify_checksum(p, want, &sc)?;
+    }
     if let Some(level) = v.get("level").and_then(|l| l.as_str()) {
         if !level.eq_ignore_ascii_case(slot) {
             return Err(IndexError::Mismatch(format!(

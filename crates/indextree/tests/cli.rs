@@ -201,7 +201,34 @@ fn bad_inputs_exit_2_naming_the_file() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("dist-L3.csv:2:"), "{err}");
+    // Not distances: asymmetric, or a nonzero diagonal.
+    let rows: Vec<&str> = good.lines().collect();
+    let mut cells: Vec<String> = rows[2].split(',').map(String::from).collect();
+    cells[1] = "0.5".into();
+    let mut asym: Vec<String> = rows.iter().map(|r| r.to_string()).collect();
+    asym[2] = cells.join(",");
+    std::fs::write(&l3, asym.join("\n")).unwrap();
+    let err = String::from_utf8_lossy(&run(&[]).stderr).into_owned();
+    assert!(err.contains("dist-L3.csv:3: d('clip_01.bvh', 'clip_00.bvh') = 0.5 but"), "{err}");
+    let mut cells: Vec<String> = rows[1].split(',').map(String::from).collect();
+    cells[1] = "0.5".into();
+    let mut diag: Vec<String> = rows.iter().map(|r| r.to_string()).collect();
+    diag[1] = cells.join(",");
+    std::fs::write(&l3, diag.join("\n")).unwrap();
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("dist-L3.csv:2: d('clip_00.bvh', 'clip_00.bvh') = 0.5 on the diagonal"));
     std::fs::write(&l3, &good).unwrap();
+    // A sidecar whose checksum is another matrix's (a kill between elastic's
+    // two writes).
+    let side = dist.join("dist-L3.csv.params.json");
+    let side_good = std::fs::read_to_string(&side).unwrap();
+    std::fs::write(&side, "{\"metric\":\"elastic\",\"level\":\"L3\",\"matrix_fnv1a64\":\"0123456789abcdef\"}").unwrap();
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("dist-L3.csv.params.json: describes another matrix"));
+    std::fs::write(&side, side_good).unwrap();
     // Key-frames out of order.
     let kf = std::fs::read_to_string(&keyframes).unwrap();
     let mut lines: Vec<&str> = kf.lines().collect();

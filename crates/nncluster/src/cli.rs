@@ -12,11 +12,12 @@ use std::path::Path;
 
 /// Clusters the motions of the square distance CSV `input` (`-` = stdin)
 /// and writes the report to `output` (atomically; `-` = stdout). A matrix
-/// that is not the full square with rows in the header's order is refused
-/// ([`DistMatrix::read_square`]), naming the file.
+/// that is not the full square with rows in the header's order, or not
+/// distances (zero diagonal, symmetric: [`DistMatrix::read_distances`]), is
+/// refused, naming the file.
 pub fn run(input: &Path, output: &Path, opts: &NnOptions) -> Result<(), Error> {
     let pb = motion_model::cli::progress(2, "nncluster");
-    let m = DistMatrix::read_square(input)?;
+    let m = DistMatrix::read_distances(input)?;
     pb.inc(1);
     let c = nn_cluster(m.n_cols(), &m.data, opts);
     pb.finish_and_clear();
@@ -42,6 +43,13 @@ mod tests {
         let e = run(&input, &dir.path().join("x.json"), &NnOptions::default()).unwrap_err();
         assert_eq!(e.exit_code(), 2);
         assert!(e.to_string().starts_with(&format!("{}: expected a full 2×2 matrix", input.display())), "{e}");
+        assert!(!dir.path().join("x.json").exists());
+        for bad in ["id,a,b\na,0,1\nb,2,0\n", "id,a,b\na,1,1\nb,1,0\n"] {
+            std::fs::write(&input, bad).unwrap();
+            let e = run(&input, &dir.path().join("x.json"), &NnOptions::default()).unwrap_err();
+            assert_eq!(e.exit_code(), 2);
+            assert!(e.to_string().starts_with(&format!("{}:", input.display())), "{e}");
+        }
         assert!(!dir.path().join("x.json").exists());
     }
 }
