@@ -21,6 +21,7 @@ use crate::{extract_traced, resolve, KeyframeError, KeyframeParams, Scope, Thres
 use motion_model::io::{self, Output};
 use motion_model::{Error, KeyframeRecord, LevelSel, Motion};
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -93,20 +94,26 @@ pub fn run(
     params.check()?;
 
     let mut motions: Vec<Motion> = Vec::new();
-    io::for_each_jsonl(&job.input, |_, m: Motion| {
+    let mut first_line: HashMap<String, usize> = HashMap::new();
+    io::for_each_jsonl(&job.input, |line, m: Motion| {
         m.validate()?;
+        if let Some(first) = first_line.insert(m.id.clone(), line) {
+            return Err(format!("motion '{}' again (first on line {first}): ids must be unique", m.id));
+        }
         motions.push(m);
         Ok(())
     })?;
+    // An empty library is a mistake upstream (a filter that matched
+    // nothing), not an empty result.
+    if motions.is_empty() {
+        return Err(Error::format(&job.input, 0, "no motions").into());
+    }
 
     let library_scope = matches!(
         params.threshold,
         Threshold::Relative { scope: Scope::Library, .. } | Threshold::Rate { scope: Scope::Library, .. }
     );
     if library_scope && params.distances.is_empty() {
-        if motions.is_empty() {
-            return Err(Error::format(&job.input, 0, "no motions to measure a library threshold on").into());
-        }
         params = resolve(&params, &motions)?;
     }
 
@@ -205,8 +212,17 @@ mod tests {
         let job =
             Job { input: empty.clone(), output: dir.path().join("kf.jsonl"), trace: Some(dir.path().join("t.csv")) };
         let e = run(lib_scope, &job).unwrap_err();
-        assert!(e.to_string().ends_with("no motions to measure a library threshold on"), "{e}");
+        assert_eq!(e.to_string(), format!("{}: no motions", empty.display()));
         assert_eq!(e.exit_code(), 2);
+        assert!(!job.output.exists() && !job.trace.as_ref().unwrap().exists());
+        // Every threshold refuses an empty input, and a repeated id.
+        assert_eq!(run(KeyframeParams::default(), &job).unwrap_err().exit_code(), 2);
+        std::fs::write(&empty, format!("{MOTION}\n\n{MOTION}\n")).unwrap();
+        let e = run(KeyframeParams::default(), &job).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("{}:3: motion 'a' again (first on line 1): ids must be unique", empty.display())
+        );
         assert!(!job.output.exists() && !job.trace.as_ref().unwrap().exists());
     }
 }

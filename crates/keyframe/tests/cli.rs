@@ -267,15 +267,15 @@ fn help_explains_every_option_with_an_example() {
 }
 
 #[test]
-fn empty_input_gives_empty_output_unless_a_library_threshold_needs_motions() {
+fn empty_input_and_repeated_ids_are_bad_input() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("motions.jsonl");
     std::fs::write(&input, "\n").unwrap();
     let out = dir.path().join("kf.jsonl");
-    let o = run(&["-o", s(&out), s(&input)], &[]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(std::fs::read(&out).unwrap(), b"");
-    std::fs::remove_file(&out).unwrap();
-    let o = run(&["--relative", "2", "--scope", "library", "-o", s(&out), s(&input)], &[]);
-    assert_clean_failure(dir.path(), &o, "no motions");
+    for extra in [&[][..], &["--relative", "2", "--scope", "library"][..]] {
+        let mut args = extra.to_vec();
+        args.extend(["-o", s(&out), s(&input)]);
+        let o = run(&args, &[]);
+        assert_clean_failure(dir.path(), &o, "motions.jsonl: no motions");
+    }
 }
