@@ -14,10 +14,17 @@
 #   make -f scripts/Makefile -q ...   # exit 0: everything is up to date
 #
 # Every target is a real file whose prerequisites include the binary that
-# makes it, so a re-run with nothing changed does nothing and a rebuilt
-# binary redoes exactly the stages it feeds. Outputs are written atomically
+# makes it and a stamp of the options it is made with (below), so a re-run
+# with nothing changed does nothing, a rebuilt binary redoes exactly the
+# stages it feeds, and a changed option (`make TOP=3`, `ELASTIC_OPTS=…`)
+# redoes exactly the stages that take it. Outputs are written atomically
 # by the binaries; .DELETE_ON_ERROR removes anything a failed recipe left.
 # `make -j` runs the nine distance matrices in parallel.
+#
+# A folder that mixes skeletons: mocap-parse skips and reports the files
+# whose skeleton does not map and fails (exit 1), so make stops; give the
+# skeletons a mapping file (PARSE_OPTS=--mapping skeletons.json) or let it
+# skip them (PARSE_OPTS=--on-error skip).
 
 SHELL := bash
 .SHELLFLAGS := -euo pipefail -c
@@ -92,6 +99,17 @@ PEER_MATRIX := $(PEER:%=$(OUT)/dist-body-%.csv)
 LABELS_OPT := $(if $(LABELS),--labels '$(LABELS)',)
 TIMES := $(OUT)/times
 
+# Option stamps: $(call stamp,NAME,VARIABLES) is the file $(STAMPS)/NAME
+# holding VARIABLES' values as `VAR=value` words. It is rewritten, and so
+# gets a new time, only when they differ from what it holds, and it is
+# written while make reads this file ($(file …)), not by a recipe, so
+# `make -q` and "Nothing to be done" stay true when nothing changed.
+# The values are read by name, so they may hold commas.
+STAMPS := $(OUT)/.options
+stamp_text = $(foreach v,$(2),$(v)=$($(v)))
+same_text = $(and $(findstring x$(1),x$(2)),$(findstring x$(2),x$(1)))
+stamp = $(STAMPS)/$(1)$(if $(and $(wildcard $(STAMPS)/$(1)),$(call same_text,$(file <$(STAMPS)/$(1)),$(call stamp_text,$(1),$(2)))),,$(shell mkdir -p '$(STAMPS)')$(file >$(STAMPS)/$(1),$(call stamp_text,$(1),$(2))))
+
 # Runs a recipe and records "start end" wall-clock seconds in
 # $(TIMES)/<name>, which build_s.txt adds up.
 # $(call timed,name,command)
@@ -117,15 +135,18 @@ $(BIN)/%:
 $(OUT):
 	mkdir -p '$@'
 
-$(OUT)/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse | $(OUT)
+$(OUT)/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse \
+  $(call stamp,parse,DATA_DIR MOTION_FILES SKELETON_FILES LABELS DEFAULT_PARSE PARSE_OPTS) | $(OUT)
 	$(call timed,parse,'$(BIN)/mocap-parse' $(LABELS_OPT) $(DEFAULT_PARSE) $(PARSE_OPTS) -o '$@' '$(DATA_DIR)')
 
-$(OUT)/keyframes.jsonl: $(OUT)/motions.jsonl $(PARAMS) $(BIN)/keyframe
+$(OUT)/keyframes.jsonl: $(OUT)/motions.jsonl $(PARAMS) $(BIN)/keyframe \
+  $(call stamp,keyframe,PARAMS DEFAULT_KEYFRAME KEYFRAME_OPTS)
 	$(call timed,keyframe,'$(BIN)/keyframe' $(DEFAULT_KEYFRAME) $(KEYFRAME_OPTS) -o '$@' '$<')
 
 # The §6.1 comparison always uses the paper's extractors on the paper's
 # features, whatever the matching uses.
-$(OUT)/paper/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse | $(OUT)
+$(OUT)/paper/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse \
+  $(call stamp,parse-others,DATA_DIR MOTION_FILES SKELETON_FILES LABELS PARSE_OPTS) | $(OUT)
 	mkdir -p '$(OUT)/paper'
 	'$(BIN)/mocap-parse' $(LABELS_OPT) --paper $(PARSE_OPTS) -o '$@' '$(DATA_DIR)'
 
@@ -137,7 +158,8 @@ $(OUT)/keyframes-ce.jsonl: $(OUT)/paper/motions.jsonl $(BIN)/keyframe
 
 # The peer: plain DTW (dtaidistance's dtw_ndim) over every canonical joint
 # relative to the file's root joint, world axes and units, 10 frames a second.
-$(OUT)/peer/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse | $(OUT)
+$(OUT)/peer/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mocap-parse \
+  $(call stamp,parse-others,DATA_DIR MOTION_FILES SKELETON_FILES LABELS PARSE_OPTS) | $(OUT)
 	mkdir -p '$(OUT)/peer'
 	'$(BIN)/mocap-parse' $(LABELS_OPT) --features world $(PARSE_OPTS) -o '$@' '$(DATA_DIR)'
 
@@ -148,22 +170,25 @@ $(OUT)/dist-body-posdtw.csv: $(OUT)/peer/motions.jsonl $(OUT)/peer/keyframes.jso
 	'$(BIN)/elastic' matrix --level body --metric dtw --weights 1,1,1,1,1 \
 	  --motions '$(OUT)/peer/motions.jsonl' --keyframes '$(OUT)/peer/keyframes.jsonl' -o '$@'
 
-$(OUT)/dist-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic
+$(OUT)/dist-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic \
+  $(call stamp,elastic,PARAMS DEFAULT_ELASTIC ELASTIC_OPTS)
 	$(call timed,elastic-$*,'$(BIN)/elastic' matrix --level $* --metric elastic $(DEFAULT_ELASTIC) $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@')
 
 # GNU make prefers the pattern with the shorter stem, so dist-body-nc.csv
 # comes here and not from dist-%.csv.
-$(OUT)/dist-body-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic
+$(OUT)/dist-body-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic \
+  $(call stamp,elastic,PARAMS DEFAULT_ELASTIC ELASTIC_OPTS)
 	'$(BIN)/elastic' matrix --level body --metric $* $(DEFAULT_ELASTIC) $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@'
 
 # indextree runs the same clustering level by level; this is the flat
 # full-body partition, for a look at what the NN rule makes of the library.
-$(OUT)/clusters.json: $(OUT)/dist-body.csv $(BIN)/nncluster
+$(OUT)/clusters.json: $(OUT)/dist-body.csv $(BIN)/nncluster $(call stamp,cluster,CLUSTER_OPTS)
 	'$(BIN)/nncluster' $(CLUSTER_OPTS) -o '$@' '$<'
 
-$(OUT)/index.json: $(MATRICES) $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/indextree
+$(OUT)/index.json: $(MATRICES) $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/indextree \
+  $(call stamp,index,INDEX_OPTS)
 	$(call timed,indextree,'$(BIN)/indextree' build $(INDEX_OPTS) --motions '$(OUT)/motions.jsonl' \
 	  --keyframes '$(OUT)/keyframes.jsonl' --dist-dir '$(OUT)' -o '$@')
 
@@ -182,23 +207,25 @@ $(OUT)/build_s.txt: $(OUT)/index.json
 	@echo "build_s (parse → index, wall): $$(cat '$@') s"
 
 # metrics.json is the target; pr.csv and pr.svg are written by the same run.
-$(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $(PEER_MATRIX) $(OUT)/keyframes-ace.jsonl $(OUT)/keyframes-ce.jsonl $(BIN)/retrieve
+$(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $(PEER_MATRIX) $(OUT)/keyframes-ace.jsonl $(OUT)/keyframes-ce.jsonl $(BIN)/retrieve \
+  $(call stamp,eval,BASELINES PEER EVAL_OPTS)
 	'$(BIN)/retrieve' eval --index '$(OUT)/index.json' \
 	  $(foreach b,$(BASELINES) $(PEER),--compare $(b)='$(OUT)/dist-body-$(b).csv') \
 	  --ace-keyframes '$(OUT)/keyframes-ace.jsonl' --ce-keyframes '$(OUT)/keyframes-ce.jsonl' \
 	  --pr-csv '$(OUT)/pr.csv' --pr-svg '$(OUT)/pr.svg' \
 	  --build-s "$$(cat '$(OUT)/build_s.txt')" $(EVAL_OPTS) -o '$@'
 
-$(OUT)/result.svg: $(OUT)/index.json $(QUERY) $(BIN)/retrieve
+$(OUT)/result.svg: $(OUT)/index.json $(QUERY) $(BIN)/retrieve $(call stamp,result,QUERY TOP RENDER_OPTS)
 	'$(BIN)/retrieve' render --index '$(OUT)/index.json' --top $(TOP) $(RENDER_OPTS) '$(QUERY)' -o '$@'
 
-$(OUT)/strip.svg: $(QUERY) $(OUT)/index.json $(BIN)/retrieve
+$(OUT)/strip.svg: $(QUERY) $(OUT)/index.json $(BIN)/retrieve $(call stamp,strip,QUERY RENDER_OPTS)
 	'$(BIN)/retrieve' render --index '$(OUT)/index.json' --strip '$(QUERY)' $(RENDER_OPTS) -o '$@'
 
-# Removes only what this Makefile makes, never the folder itself.
+# Removes only what this Makefile makes (and the temporaries a killed
+# stage left), never the folder itself.
 clean:
 	rm -f $(addprefix '$(OUT)'/,motions.jsonl keyframes.jsonl keyframes-ace.jsonl keyframes-ce.jsonl index.json \
 	  build_s.txt clusters.json metrics.json pr.csv pr.svg result.svg strip.svg) $(MATRICES) $(BASELINE_MATRICES) \
-	  $(PEER_MATRIX) $(addsuffix .params.json,$(MATRICES) $(BASELINE_MATRICES) $(PEER_MATRIX))
+	  $(PEER_MATRIX) $(addsuffix .params.json,$(MATRICES) $(BASELINE_MATRICES) $(PEER_MATRIX)) '$(OUT)'/.*.tmp
 	rm -rf '$(OUT)/paper' '$(OUT)/peer'
-	rm -rf '$(TIMES)'
+	rm -rf '$(TIMES)' '$(STAMPS)'

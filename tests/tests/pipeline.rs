@@ -358,5 +358,7 @@ fn a_broken_library_file_stops_make_and_leaves_no_half_output() {
     assert!(!res.status.success(), "make succeeded on a broken library");
     assert!(err.contains("zz_broken.bvh:4"), "the error names file and line: {err}");
     let left: Vec<_> = std::fs::read_dir(&out).map(|d| d.map(|e| e.unwrap().file_name()).collect()).unwrap_or_default();
-    assert!(left.iter().all(|n| n.to_string_lossy() == "times"), "a failed parse left files behind: {left:?}");
+    // The run's times and option stamps are make's bookkeeping, not outputs.
+    let bookkeeping = |n: &std::ffi::OsString| n == "times" || n == ".options";
+    assert!(left.iter().all(bookkeeping), "a failed parse left files behind: {left:?}");
 }
