@@ -25,6 +25,11 @@ use std::process::ExitCode;
                   --keyframes keyframes.jsonl -o dist-body.csv"
 )]
 struct Cli {
+    /// Largest input file read whole, and longest line of one read line by
+    /// line, in MiB (default 1024). Example: --max-input-mib 4096
+    #[arg(long, value_name = "MIB", global = true)]
+    max_input_mib: Option<u64>,
+
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -188,6 +193,7 @@ fn threads(jobs: Option<usize>) -> Result<(), CliError> {
 
 fn main() -> ExitCode {
     let args = Cli::parse();
+    motion_model::cli::set_max_input_mib(args.max_input_mib);
     run("elastic", || match args.cmd {
         Cmd::Matrix { lib, shard, jobs, output } => {
             threads(jobs)?;

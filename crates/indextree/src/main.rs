@@ -19,6 +19,11 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "indextree", version, about, long_about)]
 struct Cli {
+    /// Largest input file read whole, and longest line of one read line by
+    /// line, in MiB (default 1024). Example: --max-input-mib 4096
+    #[arg(long, value_name = "MIB", global = true)]
+    max_input_mib: Option<u64>,
+
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -106,6 +111,7 @@ struct ShowArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    motion_model::cli::set_max_input_mib(cli.max_input_mib);
     run("indextree", || match cli.cmd {
         Cmd::Build(a) => {
             let files = BuildFiles {
@@ -124,6 +130,10 @@ fn main() -> ExitCode {
             };
             run_build(&files, &opts, &a.output).map_err(CliError::from)
         }
-        Cmd::Show(a) => run_show(&a.index, a.dot, &mut std::io::stdout().lock()).map_err(CliError::from),
+        Cmd::Show(a) => {
+            let mut out = motion_model::io::Output::create("-".as_ref())?;
+            run_show(&a.index, a.dot, &mut out)?;
+            Ok(out.commit()?)
+        }
     })
 }

@@ -32,6 +32,11 @@ use std::process::ExitCode;
 #[command(name = "keyframe", version, verbatim_doc_comment)]
 #[command(group(ArgGroup::new("thr").args(["sim", "distance", "relative", "rate", "params_from", "params"])))]
 struct Args {
+    /// Largest input file read whole, and longest line of one read line by
+    /// line, in MiB (default 1024). Example: --max-input-mib 4096
+    #[arg(long, value_name = "MIB")]
+    max_input_mib: Option<u64>,
+
     /// Extractor: `ace` (clusters; a later cycle of a periodic motion adds
     /// no key-frames), `ce` (compare with the last key-frame) or `uniform`
     /// (exactly --rate frames a second, evenly spaced). Example: --method ce
@@ -132,6 +137,7 @@ fn main() -> ExitCode {
             }
             CliError::input(e.to_string().trim_end().trim_start_matches("error: "))
         })?;
+        motion_model::cli::set_max_input_mib(args.max_input_mib);
         body(args)
     })
 }

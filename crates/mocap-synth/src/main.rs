@@ -50,6 +50,11 @@ fn main() -> ExitCode {
     // clap exits 2 on a usage error and 0 for --help, as DESIGN.md wants.
     let args = Args::parse();
     cli::run("mocap-synth", || {
+        if motion_model::io::is_stdio(&args.output) {
+            return Err(CliError::input(
+                "-o names a folder (one BVH file per clip and labels.csv), so it cannot be - (stdout)",
+            ));
+        }
         let classes = if args.classes.is_empty() {
             SynthClass::ALL.to_vec()
         } else {

@@ -13,6 +13,11 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "nncluster", version, about, long_about)]
 struct Args {
+    /// Largest input file read whole, and longest line of one read line by
+    /// line, in MiB (default 1024). Example: --max-input-mib 4096
+    #[arg(long, value_name = "MIB")]
+    max_input_mib: Option<u64>,
+
     /// How to read step 5's "γ_i smaller than either of α_i,max and α_k,max":
     /// `both` (γ below each, the English reading; default) or `any` (γ below
     /// at least one). Example: --merge-rule any
@@ -33,6 +38,7 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     run("nncluster", || {
+        motion_model::cli::set_max_input_mib(args.max_input_mib);
         let opts = NnOptions { merge_rule: args.merge_rule, alpha_max: args.alpha_max };
         nncluster::cli::run(&args.input, &args.output, &opts).map_err(CliError::from)
     })

@@ -6,11 +6,17 @@
 //! A query by `id` is a library member: it is left out of votes and results
 //! (leave-one-out). A query given as a `motion` line or a mocap `file` is
 //! key-framed with the index's settings and never left out, even when its
-//! id is in the library. Pictures re-parse each motion's source file
-//! (recorded by mocap-parse, resolved beside `index.json` when relative and
-//! not found from the working folder) to get joint positions: an AMC source
-//! reuses the library's frame rate and every source the up axis
-//! mocap-parse recorded.
+//! id is in the library.
+//!
+//! **Parsing as the library was.** A query file is parsed with the options
+//! its library was parsed with (`--mapping`, `--asf`, `--fps`, `--up`, which
+//! mocap-parse records in each motion's `meta.parse`; index.json names the
+//! motions.jsonl), each overridden by the option given here. Pictures
+//! re-parse each library motion's source file to get joint positions,
+//! exactly as mocap-parse read it: its frame rate, the up axis and the
+//! joint mapping it recorded (`fps`, `meta.up`, `meta.mapping`) and, for an
+//! AMC file, its ASF (`meta.asf`). Recorded paths relative and not found
+//! from the working folder are looked up beside `index.json`.
 //!
 //! ```no_run
 //! use retrieve::cli::{run_query, ParseSpec, QuerySpec};
@@ -42,24 +48,75 @@ pub struct ParseSpec {
 impl ParseSpec {
     /// The parse options, reading the mapping file.
     pub fn options(&self) -> Result<mocap_parse::ParseOptions> {
+        self.options_over(mocap_parse::ParseOptions::default())
+    }
+
+    /// The options given here, over those the library's motions were parsed
+    /// with (see the module docs).
+    pub fn options_for(&self, lib: Option<&Library>) -> Result<mocap_parse::ParseOptions> {
+        self.options_over(lib.map(recorded_options).transpose()?.unwrap_or_default())
+    }
+
+    fn options_over(&self, base: mocap_parse::ParseOptions) -> Result<mocap_parse::ParseOptions> {
         let mapping = match &self.mapping {
             Some(path) => Some(mocap_parse::Mapping::from_file(path)?),
-            None => None,
+            None => base.mapping,
         };
         Ok(mocap_parse::ParseOptions {
-            asf: self.asf.clone(),
-            fps: self.fps,
-            up: self.up,
+            asf: self.asf.clone().or(base.asf),
+            fps: self.fps.or(base.fps),
+            up: self.up.or(base.up),
             mapping,
-            ..Default::default()
+            features: base.features,
         })
     }
 
-    /// The parse options of a query file for `lib`: these, with the feature
-    /// families and settings the library's motions were computed with.
+    /// The parse options of a query file for `lib`: these, over those the
+    /// library's motions were parsed with, and the feature families and
+    /// settings they were computed with.
     pub fn query_options(&self, lib: &Library) -> Result<mocap_parse::ParseOptions> {
-        Ok(mocap_parse::ParseOptions { features: lib.feature_options()?, ..self.options()? })
+        Ok(mocap_parse::ParseOptions { features: lib.feature_options()?, ..self.options_for(Some(lib))? })
     }
+}
+
+/// A path a library recorded (a motion's source, its ASF): as it is when it
+/// exists or is absolute, else beside the library's index.json when there.
+fn locate(lib: Option<&Library>, recorded: &Path) -> PathBuf {
+    if !recorded.exists() && recorded.is_relative() {
+        if let Some(dir) = lib.and_then(|l| l.index_path.parent()) {
+            let alt = dir.join(recorded);
+            if alt.exists() {
+                return alt;
+            }
+        }
+    }
+    recorded.to_path_buf()
+}
+
+/// The options mocap-parse recorded in the library's first motion
+/// (`meta.parse`: only those that were given).
+fn recorded_options(lib: &Library) -> Result<mocap_parse::ParseOptions> {
+    let Some((m, rec)) = lib.motions.iter().find_map(|m| Some((m, m.meta.get("parse")?))) else {
+        return Ok(mocap_parse::ParseOptions::default());
+    };
+    let bad = |what: &str, why: String| {
+        RetrieveError::Input(format!("{}: motion '{}': meta.parse.{what}: {why}", lib.index_path.display(), m.id))
+    };
+    let mapping = match rec.get("mapping") {
+        Some(v) => Some(mocap_parse::Mapping::from_json(&v.to_string()).map_err(|(_, e)| bad("mapping", e))?),
+        None => None,
+    };
+    let up = match rec.get("up").and_then(|u| u.as_str()) {
+        Some(u) => Some(u.parse().map_err(|e| bad("up", e))?),
+        None => None,
+    };
+    Ok(mocap_parse::ParseOptions {
+        asf: rec.get("asf").and_then(|a| a.as_str()).map(|a| locate(Some(lib), Path::new(a))),
+        fps: rec.get("fps").and_then(|f| f.as_f64()),
+        up,
+        mapping,
+        ..Default::default()
+    })
 }
 
 /// Where the query comes from; the first given of `id`, `motion`, `file`
@@ -184,30 +241,29 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
 /// relative path not found from the working folder is looked up beside
 /// the library's index.json).
 pub fn positions(lib: Option<&Library>, source: &Path, parse: &mocap_parse::ParseOptions) -> Result<Vec<Pose>> {
-    let mut path = source.to_path_buf();
-    if !path.exists() && path.is_relative() {
-        if let Some(dir) = lib.and_then(|l| l.index_path.parent()) {
-            let alt = dir.join(source);
-            if alt.exists() {
-                path = alt;
-            }
-        }
-    }
-    Ok(mocap_parse::canonical_positions(&path, parse)?.frames)
+    Ok(mocap_parse::canonical_positions(&locate(lib, source), parse)?.frames)
 }
 
-/// Frames of library motion `i` for drawing.
+/// Frames of library motion `i` for drawing, its source read exactly as
+/// mocap-parse read it (see the module docs).
 pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
     let m = &lib.motions[i];
     let src = m.source.as_deref().ok_or_else(|| {
         RetrieveError::Input(format!("motion '{}' records no source file, so it cannot be drawn", m.id))
     })?;
-    // An AMC carries no frame rate: reuse the one the library was parsed
-    // with (its skeleton is found by mocap-parse's naming convention).
-    let is_amc = Path::new(src).extension().is_some_and(|e| e.eq_ignore_ascii_case("amc"));
-    // The up axis mocap-parse detected (or was told) when it built the library.
-    let up = m.meta.get("up").and_then(|v| v.as_str()).and_then(|s| s.parse().ok());
-    let opts = mocap_parse::ParseOptions { fps: is_amc.then_some(m.fps), up, ..Default::default() };
+    let text = |key: &str| m.meta.get(key).and_then(|v| v.as_str());
+    let mapping = m
+        .meta
+        .get("mapping")
+        .and_then(|v| v.as_object())
+        .map(|o| mocap_parse::Mapping::plain(o.iter().filter_map(|(c, s)| Some((c.as_str(), s.as_str()?)))));
+    let opts = mocap_parse::ParseOptions {
+        asf: text("asf").map(|a| locate(Some(lib), Path::new(a))),
+        fps: Some(m.fps),
+        up: text("up").and_then(|s| s.parse().ok()),
+        mapping,
+        ..Default::default()
+    };
     positions(Some(lib), Path::new(src), &opts)
 }
 
@@ -236,6 +292,11 @@ pub fn run_strip(index: Option<&Path>, strip: &Path, parse: &ParseSpec, output: 
 /// `retrieve render`: the query and its results as stick figures at their
 /// key-frames (Fig. 8) as SVG. `opts.exclude` is set from the query.
 pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &QueryOptions, output: &Path) -> Result<()> {
+    if spec.file.as_deref().is_some_and(motion_model::io::is_stdio) {
+        return Err(RetrieveError::Input(
+            "render reads the query file twice (to match it and to draw it): give a file, not - (stdin)".into(),
+        ));
+    }
     let body = LevelSel::Body;
     let lib = Library::load(index)?;
     let (seqs, exclude, qm) = resolve_query(&lib, spec, parse)?;
@@ -254,7 +315,7 @@ pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &Quer
             let file = spec.file.as_deref().expect("a file query");
             rows.push(FigureRow {
                 title: format!("query: {}", m.id),
-                frames: positions(Some(&lib), file, &parse.options()?)?,
+                frames: positions(Some(&lib), file, &parse.options_for(Some(&lib))?)?,
                 keyframes: kf.get(body).to_vec(),
             });
         }

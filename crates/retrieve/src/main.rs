@@ -25,6 +25,11 @@ retrieve render --index out/index.json --top 5 walk.bvh -o out/result.svg\n  \
 retrieve render --strip walk.bvh -o out/strip.svg"
 )]
 struct Cli {
+    /// Largest input file read whole, and longest line of one read line by
+    /// line, in MiB (default 1024). Example: --max-input-mib 4096
+    #[arg(long, value_name = "MIB", global = true)]
+    max_input_mib: Option<u64>,
+
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -207,6 +212,7 @@ fn parse_compare(s: &str) -> Result<(String, PathBuf), String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    motion_model::cli::set_max_input_mib(cli.max_input_mib);
     run("retrieve", || match cli.cmd {
         Cmd::Query(a) => cmd_query(a),
         Cmd::Eval(a) => cmd_eval(a),
