@@ -1,0 +1,377 @@
+//! Real libraries as users have them, end to end (issue 12): a library of a
+//! skeleton no built-in table knows, parsed with a mapping file through
+//! scripts/Makefile and drawn; option changes; outputs into folders that do
+//! not exist; readers that go away; kill -9 in the middle of a write;
+//! inputs that are not files or not sane. Each failure the issue lists has
+//! its regression test here or beside the stage it concerns.
+
+use motion_index_tests::*;
+use motion_model::matrix::Checksum;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// The synthetic library with every joint renamed `robot_<name>`: no
+/// built-in table maps it, `robot.json` does.
+struct Robot {
+    lib: PathBuf,
+    map: PathBuf,
+    out: PathBuf,
+    vars: Vec<String>,
+}
+
+/// The canonical joints onto the synthetic skeleton's names (its cmu-bvh
+/// mapping).
+const ROBOT_TABLE: [(&str, &str); 16] = [
+    ("Root", "Hips"),
+    ("LHip", "LeftUpLeg"),
+    ("RHip", "RightUpLeg"),
+    ("Chest", "Spine1"),
+    ("LKnee", "LeftLeg"),
+    ("RKnee", "RightLeg"),
+    ("Neck", "Neck"),
+    ("LShoulder", "LeftArm"),
+    ("RShoulder", "RightArm"),
+    ("LAnkle", "LeftFoot"),
+    ("RAnkle", "RightFoot"),
+    ("Head", "Head"),
+    ("LElbow", "LeftForeArm"),
+    ("RElbow", "RightForeArm"),
+    ("LWrist", "LeftHand"),
+    ("RWrist", "RightHand"),
+];
+
+/// A BVH text with every `ROOT`/`JOINT` name prefixed by `robot_`.
+fn robot_names(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 1024);
+    for line in text.lines() {
+        let t = line.trim_start();
+        match t.split_once(' ') {
+            Some((kw @ ("ROOT" | "JOINT"), name)) => {
+                out.push_str(&line[..line.len() - t.len()]);
+                out.push_str(&format!("{kw} robot_{name}"));
+            }
+            _ => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
+}
+
+fn robot() -> &'static Robot {
+    static R: OnceLock<Robot> = OnceLock::new();
+    R.get_or_init(|| {
+        let root = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join("e2e-robot"));
+        let synth = root.join("synth");
+        run_ok(Command::new(bin("mocap-synth")).args(["--seed", "12", "--per-class", "2", "-o"]).arg(&synth));
+        let lib = root.join("library");
+        std::fs::create_dir_all(&lib).unwrap();
+        for e in std::fs::read_dir(&synth).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap();
+            match p.extension().and_then(|x| x.to_str()) {
+                Some("bvh") => std::fs::write(lib.join(name), robot_names(&std::fs::read_to_string(&p).unwrap())),
+                _ => std::fs::copy(&p, lib.join(name)).map(|_| ()),
+            }
+            .unwrap();
+        }
+        let table: serde_json::Map<String, serde_json::Value> =
+            ROBOT_TABLE.iter().map(|(c, s)| (c.to_string(), format!("robot_{s}").into())).collect();
+        let map = root.join("robot.json");
+        std::fs::write(&map, serde_json::json!({ "robot": table }).to_string()).unwrap();
+        let out = root.join("out");
+        let vars = vec![
+            format!("DATA_DIR={}", lib.display()),
+            format!("LABELS={}", lib.join("labels.csv").display()),
+            format!("OUT={}", out.display()),
+            format!("PARSE_OPTS=--mapping {}", map.display()),
+            "TOP=4".to_string(),
+        ];
+        run_ok(&mut make(&vars, &["-j2"]));
+        Robot { lib, map, out, vars }
+    })
+}
+
+fn first_clip(lib: &Path) -> PathBuf {
+    let mut clips: Vec<PathBuf> = std::fs::read_dir(lib)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "bvh"))
+        .collect();
+    clips.sort();
+    clips.remove(0)
+}
+
+fn stderr_of(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn a_library_built_with_a_mapping_file_renders_and_queries() {
+    let r = robot();
+    let motions = read_jsonl(&r.out.join("motions.jsonl"));
+    assert_eq!(motions.len(), 16);
+    assert!(motions.iter().all(|m| m["meta"]["skeleton"] == "mapping-file:robot"));
+    // Without the mapping the skeleton does not map: the file is skipped.
+    let plain = run(Command::new(bin("mocap-parse")).arg("-o").arg(r.out.join("plain.jsonl")).arg(first_clip(&r.lib)));
+    assert_eq!(plain.status.code(), Some(2), "{}", stderr_of(&plain));
+    assert!(stderr_of(&plain).contains("cannot map the skeleton"));
+    // The Makefile drew the query (a robot file, parsed with the recorded
+    // mapping) and its results (re-read with theirs).
+    let svg = read_svg(&r.out.join("result.svg"));
+    assert_eq!(svg.matches("<g class=\"row\"").count(), 1 + 4);
+    read_svg(&r.out.join("strip.svg"));
+    let index = r.out.join("index.json");
+    let query = first_clip(&r.lib);
+    let q = run_ok(Command::new(bin("retrieve")).args(["query", "--top", "3", "--index"]).arg(&index).arg(&query));
+    let text = String::from_utf8_lossy(&q.stdout);
+    let top = text.lines().nth(1).expect("a result");
+    assert!(top.contains(&format!(",{},", query.file_name().unwrap().to_string_lossy())), "{text}");
+    let id = query.file_name().unwrap().to_str().unwrap();
+    run_ok(Command::new(bin("retrieve")).args(["render", "--id", id, "--index"]).arg(&index).args(["-o", "-"]));
+    // A query from stdin, parsed with the library's options.
+    let q2 = run_ok(
+        Command::new(bin("retrieve"))
+            .args(["query", "--top", "3", "--index"])
+            .arg(&index)
+            .arg("-")
+            .stdin(std::fs::File::open(&query).unwrap()),
+    );
+    assert_eq!(q2.stdout, q.stdout);
+    assert!(r.map.is_file());
+}
+
+#[test]
+fn an_option_change_redoes_exactly_its_stage() {
+    let r = robot();
+    // A copy of the pipeline's outputs, so the other tests keep theirs.
+    let out = clean_dir(&r.out.with_file_name("out-options"));
+    for e in std::fs::read_dir(&r.out).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, out.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let with_out = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> =
+            r.vars.iter().filter(|v| !v.starts_with("OUT=") && !v.starts_with("TOP=")).cloned().collect();
+        v.push(format!("OUT={}", out.display()));
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    // The copies are newer than their inputs but have no option stamps yet:
+    // a first run records them and redoes every stage once.
+    run_ok(&mut make(&with_out(&["TOP=4"]), &["-j2"]));
+    assert_eq!(run(&mut make(&with_out(&["TOP=4"]), &["-q"])).status.code(), Some(0));
+    let mtime = |f: &str| std::fs::metadata(out.join(f)).unwrap().modified().unwrap();
+    let before: Vec<_> =
+        ["motions.jsonl", "dist-body.csv", "index.json", "metrics.json", "result.svg"].map(mtime).into();
+    assert_eq!(run(&mut make(&with_out(&["TOP=2"]), &["-q"])).status.code(), Some(1), "TOP changed: out of date");
+    let said = String::from_utf8_lossy(&run_ok(&mut make(&with_out(&["TOP=2"]), &[])).stdout).into_owned();
+    assert_eq!(said.lines().filter(|l| l.contains("/retrieve' render")).count(), 1, "{said}");
+    assert!(!said.contains("mocap-parse") && !said.contains("elastic"), "{said}");
+    let after: Vec<_> =
+        ["motions.jsonl", "dist-body.csv", "index.json", "metrics.json", "result.svg"].map(mtime).into();
+    assert_eq!(before[..4], after[..4]);
+    assert!(after[4] > before[4], "result.svg redrawn");
+    assert_eq!(read_svg(&out.join("result.svg")).matches("<g class=\"row\"").count(), 1 + 2);
+    // A match option changes every matrix and what follows, not the parse.
+    let e = with_out(&["TOP=2", "ELASTIC_OPTS=--weights 1,1,1,1,1"]);
+    let said = String::from_utf8_lossy(&run_ok(&mut make(&e, &["-n"])).stdout).into_owned();
+    assert_eq!(said.lines().filter(|l| l.contains("/elastic' matrix")).count(), 9, "{said}");
+    assert!(!said.contains("/mocap-parse'") && !said.contains("/keyframe' --method"), "{said}");
+}
+
+#[test]
+fn the_readme_walkthrough_needs_no_output_folder_and_errors_name_real_paths() {
+    let r = robot();
+    let root = clean_dir(&r.out.with_file_name("walkthrough"));
+    let out = root.join("out");
+    let parse = |o: &Path| {
+        run(Command::new(bin("mocap-parse")).arg("--mapping").arg(&r.map).arg("-o").arg(o).arg(first_clip(&r.lib)))
+    };
+    let ok = parse(&out.join("motions.jsonl"));
+    assert!(ok.status.success(), "{}", stderr_of(&ok));
+    assert_eq!(read_jsonl(&out.join("motions.jsonl")).len(), 1);
+    // An output folder that cannot exist (a file is in the way): the error
+    // names the folder the user gave, never a hidden temporary.
+    std::fs::write(root.join("blocker"), "").unwrap();
+    let bad = parse(&root.join("blocker/motions.jsonl"));
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr_of(&bad));
+    let err = stderr_of(&bad);
+    assert!(err.contains("blocker: is not a folder") && !err.contains(".tmp"), "{err}");
+}
+
+/// Runs a stage with its stdout closed before it writes: the reader went
+/// away (`… | head -1`). It must end with 0 and say nothing.
+fn quiet_when_the_reader_goes(args: &[&str], cmd: &mut Command) {
+    let mut child = cmd.args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr_of(&o));
+    assert!(o.stderr.is_empty(), "{args:?}: {}", stderr_of(&o));
+}
+
+#[test]
+fn piping_into_head_ends_quietly_for_every_stage() {
+    let r = robot();
+    let o = |f: &str| r.out.join(f).to_str().unwrap().to_string();
+    let (motions, keyframes, index, body) =
+        (o("motions.jsonl"), o("keyframes.jsonl"), o("index.json"), o("dist-body.csv"));
+    let map = r.map.to_str().unwrap();
+    let lib = r.lib.to_str().unwrap();
+    let query = first_clip(&r.lib);
+    let query = query.to_str().unwrap();
+    let cases: Vec<(&str, Vec<&str>)> = vec![
+        ("mocap-parse", vec!["--mapping", map, "-o", "-", lib]),
+        ("keyframe", vec!["-o", "-", &motions]),
+        ("elastic", vec!["matrix", "--level", "body", "--motions", &motions, "--keyframes", &keyframes, "-o", "-"]),
+        ("nncluster", vec!["-o", "-", &body]),
+        ("indextree", vec!["show", &index]),
+        ("retrieve", vec!["query", "--index", &index, "--top", "100", query]),
+        ("retrieve", vec!["render", "--index", &index, query, "-o", "-"]),
+    ];
+    for (stage, args) in cases {
+        quiet_when_the_reader_goes(&args, &mut Command::new(bin(stage)));
+    }
+}
+
+/// kill -9 at random moments of `elastic matrix`, over a matrix and sidecar
+/// of an earlier run with other parameters: whatever is left, a sidecar is
+/// either its matrix's (checksums agree) or refused by the readers; the
+/// temporaries of the killed runs go with the next complete run.
+#[test]
+fn kill_9_of_elastic_never_leaves_a_sidecar_taken_for_another_matrix() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("kill"));
+    let out = dir.join("dist-body.csv");
+    let side = dir.join("dist-body.csv.params.json");
+    let elastic = |metric: &str| {
+        let mut c = Command::new(bin("elastic"));
+        c.args(["matrix", "--level", "body", "--metric", metric, "--all-frames", "-j", "1", "--motions"])
+            .arg(r.out.join("motions.jsonl"))
+            .arg("-o")
+            .arg(&out);
+        c
+    };
+    run_ok(&mut elastic("nc"));
+    let started = Instant::now();
+    run_ok(&mut elastic("elastic"));
+    let full = started.elapsed();
+    run_ok(&mut elastic("nc"));
+    let mut rng = motion_model::rng::SplitMix64::new(12);
+    let (mut parted, mut mid_run) = (0, 0);
+    for _ in 0..10 {
+        let mut child = elastic("elastic").stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+        std::thread::sleep(full.mul_f64(rng.f64() * 0.9));
+        mid_run += child.try_wait().unwrap().is_none() as usize;
+        let _ = child.kill();
+        let _ = child.wait();
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&side).unwrap()).unwrap();
+        let want = s["matrix_fnv1a64"].as_str().expect("the sidecar carries its matrix's checksum");
+        if Checksum::of_file(&out).unwrap() != want {
+            parted += 1;
+            // Both readers of sidecars refuse the pair.
+            let merge = run(Command::new(bin("elastic")).arg("merge").arg("-o").arg(dir.join("m.csv")).arg(&out));
+            assert_eq!(merge.status.code(), Some(2), "{}", stderr_of(&merge));
+            assert!(stderr_of(&merge).contains("describes another matrix"), "{}", stderr_of(&merge));
+        }
+    }
+    // The window between the two renames is short; the unit test of
+    // elastic's write_matrix_then injects a failure right there.
+    eprintln!("{mid_run} of 10 kills struck a running elastic, {parted} parted a sidecar from its matrix");
+    assert!(mid_run >= 5, "only {mid_run} kills struck a running elastic");
+    run_ok(&mut elastic("elastic"));
+    let mut left: Vec<String> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    left.sort();
+    assert_eq!(left, ["dist-body.csv", "dist-body.csv.params.json"], "temporaries of killed runs stay");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&side).unwrap()).unwrap();
+    assert_eq!(s["matrix_fnv1a64"].as_str().unwrap(), Checksum::of_file(&out).unwrap());
+}
+
+/// Runs a command that must end within 20 s (a FIFO must not hang it).
+fn run_bounded(cmd: &mut Command) -> std::process::Output {
+    let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let t = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t.elapsed() > Duration::from_secs(20) {
+            let _ = child.kill();
+            panic!("{cmd:?} hangs");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn devices_fifos_and_absurd_inputs_are_refused_at_the_first_stage_that_sees_them() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("refused"));
+    let refused = |o: std::process::Output, want: &str| {
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(want), "'{want}' not in: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    };
+    // /dev/zero as motions, directly and through an index.json.
+    if Path::new("/dev/zero").exists() {
+        refused(
+            run_bounded(Command::new(bin("keyframe")).args(["-o"]).arg(dir.join("k.jsonl")).arg("/dev/zero")),
+            "/dev/zero: not a regular file",
+        );
+        let mut idx = read_json(&r.out.join("index.json"));
+        idx["settings"]["motions"] = "/dev/zero".into();
+        let bad_index = dir.join("index.json");
+        std::fs::write(&bad_index, idx.to_string()).unwrap();
+        refused(
+            run_bounded(Command::new(bin("retrieve")).args(["query", "--id", "x", "--index"]).arg(&bad_index)),
+            "/dev/zero: not a regular file",
+        );
+    }
+    #[cfg(unix)]
+    {
+        let fifo = dir.join("dist.csv");
+        if Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success()) {
+            refused(
+                run_bounded(Command::new(bin("nncluster")).arg("-o").arg(dir.join("c.json")).arg(&fifo)),
+                "dist.csv: not a regular file",
+            );
+        }
+    }
+    // A motion whose features overflow the matchers (a MOTION value of
+    // 1e30): refused by every later stage too, where elastic panicked and
+    // retrieve answered `inf`.
+    let motions = std::fs::read_to_string(r.out.join("motions.jsonl")).unwrap();
+    let mut m: serde_json::Value = serde_json::from_str(motions.lines().next().unwrap()).unwrap();
+    m["features"]["L1"][1][0] = 1e30.into();
+    let huge = dir.join("huge.jsonl");
+    std::fs::write(&huge, format!("{m}\n")).unwrap();
+    refused(run(Command::new(bin("keyframe")).arg("-o").arg(dir.join("k.jsonl")).arg(&huge)), "huge.jsonl:1:");
+    let q = Command::new(bin("retrieve"))
+        .args(["query", "--index"])
+        .arg(r.out.join("index.json"))
+        .arg("--motion")
+        .arg(&huge)
+        .output()
+        .unwrap();
+    refused(q, "holds 1e30");
+    // Frame Time: 1e-308 stops at mocap-parse.
+    let text = std::fs::read_to_string(first_clip(&r.lib)).unwrap();
+    let line = text.lines().position(|l| l.starts_with("Frame Time")).unwrap() + 1;
+    let fast: Vec<String> = text
+        .lines()
+        .map(|l| if l.starts_with("Frame Time") { "Frame Time: 1e-308".into() } else { l.into() })
+        .collect();
+    let bvh = dir.join("fast.bvh");
+    std::fs::write(&bvh, fast.join("\n")).unwrap();
+    refused(
+        run(Command::new(bin("mocap-parse")).arg("--mapping").arg(&r.map).arg("-o").arg(dir.join("m.jsonl")).arg(&bvh)),
+        &format!("fast.bvh:{line}: frame time 1e-308 s"),
+    );
+    // mocap-synth writes a folder: `-o -` is refused, not a folder named `-`.
+    let o = run(Command::new(bin("mocap-synth")).args(["-o", "-"]).current_dir(&dir));
+    refused(o, "cannot be - (stdout)");
+    assert!(!dir.join("-").exists());
+}
