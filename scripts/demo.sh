@@ -6,14 +6,22 @@
 # Environment: SEED (library seed, default: mocap-synth's), PER_CLASS (clips per class,
 # default: mocap-synth's), JOBS (parallel make jobs, default: CPUs),
 # FRESH=1 to regenerate the library (otherwise it is kept and a re-run
-# only redoes what changed).
+# only redoes what changed), PROFILE=release for release binaries
+# (scripts/results-table.sh uses them for its timings).
+#
+# By default the demo runs the binaries scripts/test.sh builds (the dev
+# profile: optimised, debug assertions on), so the README's two commands
+# share one build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=out/demo
 lib=$out/library
 
-cargo build --release --bins
-bin=$PWD/target/release
+case "${PROFILE:-dev}" in
+  dev) cargo build --workspace --bins; bin=$PWD/target/debug ;;
+  release) cargo build --release --workspace --bins; bin=$PWD/target/release ;;
+  *) echo "demo.sh: PROFILE must be dev or release, not '${PROFILE}'" >&2; exit 2 ;;
+esac
 
 if [ "${FRESH:-0}" = 1 ] || [ ! -f "$lib/labels.csv" ]; then
   rm -rf "$lib.tmp"

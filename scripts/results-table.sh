@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 data="${1:-${MOCAP_DATA:-../shared/data}}"
 [ -d "$data" ] || { echo "results-table: no data folder at '$data'" >&2; exit 2; }
-scripts/demo.sh >/dev/null
+PROFILE=release scripts/demo.sh >/dev/null
 sets=(bandai-namco-1 hdm05-train cmu-asf-amc)
 for s in "${sets[@]}"; do
   scripts/eval.sh "$data/$s" "$data/$s/labels.csv" "out/results/$s" >/dev/null

@@ -63,17 +63,17 @@ pub fn make(vars: &[String], extra: &[&str]) -> Command {
     cmd
 }
 
-/// The real-data folder, following the project rule: `None` (and a note)
-/// when MOCAP_DATA is unset, a panic when it is set but missing.
-pub fn mocap_data() -> Option<PathBuf> {
-    let Some(dir) = std::env::var_os("MOCAP_DATA") else {
-        eprintln!("MOCAP_DATA unset: skipping");
-        return None;
-    };
-    let dir = PathBuf::from(dir);
-    let dir = if dir.is_relative() { repo_root().join(dir) } else { dir };
-    assert!(dir.is_dir(), "MOCAP_DATA={} is set but is not a folder", dir.display());
-    Some(dir)
+/// The real-data folder for a test that needs it, marked `#[ignore =
+/// "needs MOCAP_DATA"]` (see `motion_model::testdata`); a relative
+/// MOCAP_DATA is taken from the repository root. Panics when it is unset or
+/// not a folder.
+pub fn need_data() -> PathBuf {
+    let dir = motion_model::testdata::need_data();
+    if dir.is_relative() {
+        repo_root().join(dir)
+    } else {
+        dir
+    }
 }
 
 /// A fresh, empty folder under the target dir (CI lays ../shared read-only;

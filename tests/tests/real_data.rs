@@ -7,8 +7,9 @@ use motion_index_tests::*;
 use std::path::Path;
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn cmu_asf_amc_runs_through_the_whole_pipeline() {
-    let Some(data) = mocap_data() else { return };
+    let data = need_data();
     let lib = data.join("cmu-asf-amc");
     assert!(lib.is_dir(), "{} missing", lib.display());
     let out = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join("e2e-cmu"));

@@ -29,8 +29,9 @@ fn library(dir: PathBuf, every: usize) -> Vec<(motion_model::Motion, motion_mode
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn early_abandoned_ranking_equals_full_ranking_on_real_keyframes() {
-    let Some(dir) = motion_model::testdata::mocap_data() else { return };
+    let dir = motion_model::testdata::need_data();
     // Every 4th clip: ~44 motions of all ten contents.
     let lib = library(dir, 4);
     for sel in [LevelSel::Body, LevelSel::Level(motion_model::Level::L2)] {
@@ -55,8 +56,9 @@ fn early_abandoned_ranking_equals_full_ranking_on_real_keyframes() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn fast_elastic_equals_the_f64_reference_on_real_keyframes() {
-    let Some(dir) = motion_model::testdata::mocap_data() else { return };
+    let dir = motion_model::testdata::need_data();
     let lib = library(dir, 7);
     let mut worst = 0.0f64;
     for sel in [LevelSel::Body, LevelSel::Level(motion_model::Level::L1), LevelSel::Level(motion_model::Level::L5)] {

@@ -9,8 +9,9 @@ use std::io::Write;
 use std::process::Command;
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn bandai_namco_tree() {
-    let Some(dir) = motion_model::testdata::mocap_data_set("bandai-namco-1") else { return };
+    let dir = motion_model::testdata::need_data_set("bandai-namco-1");
     let lib = real::load(&dir);
     let n = lib.ids.len();
     assert_eq!(n, 174);

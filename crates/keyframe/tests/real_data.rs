@@ -142,10 +142,11 @@ fn reconstruction_error_at_equal_keyframe_count() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn ace_keyframes_of_a_real_walk_lie_in_its_first_cycle() {
     // Fig. 6 on real data: the Bandai-Namco normal walk (6.5 s, ~1.1 s
     // gait cycle) at the default threshold.
-    let Some(dir) = data_dir() else { return };
+    let dir = motion_model::testdata::need_data();
     let m = parse(&dir.join(CLIPS[0]));
     let a = extract(&m, &KeyframeParams::new(Method::Ace)).unwrap();
     let c = extract(&m, &KeyframeParams::new(Method::Ce)).unwrap();

@@ -6,8 +6,6 @@
 use mocap_parse::{forward_kinematics, read_clip, Clip, Fk};
 use std::path::{Path, PathBuf};
 
-use motion_model::testdata::mocap_data as data_dir;
-
 const FOLDERS: [&str; 4] = ["bandai-namco-1", "bvh-zoo", "cmu-asf-amc", "hdm05-train"];
 
 fn mocap_files(dir: &Path) -> Vec<PathBuf> {
@@ -53,8 +51,9 @@ fn check_rigid(path: &Path, clip: &Clip, fk: &Fk, offset_joints: &[bool]) {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn every_real_file_parses_and_bones_keep_their_lengths() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     let mut n = 0;
     for folder in FOLDERS {
         let files = mocap_files(&data.join(folder));
@@ -155,8 +154,9 @@ fn assert_close(path: &Path, what: &str, got: glam::DVec3, want: [f64; 3]) {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn bvh_positions_equal_a_hand_computation() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     let path = data.join("bvh-zoo/cmu-3dsmax_131_01.bvh");
     let text = String::from_utf8(std::fs::read(&path).unwrap()).unwrap();
     // A deliberately naive reader: joint → (offset, channels with columns).
@@ -224,8 +224,9 @@ fn bvh_positions_equal_a_hand_computation() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn amc_positions_equal_a_hand_computation() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     let asf_path = data.join("cmu-asf-amc/02.asf");
     let amc_path = data.join("cmu-asf-amc/02_01.amc");
     let asf_text = String::from_utf8_lossy(&std::fs::read(&asf_path).unwrap()).into_owned();
@@ -493,10 +494,11 @@ fn truncated_and_mutated_files_never_panic() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn asf_length_unit_reading_gives_human_sizes() {
     // Under the documented reading (file value / `length` = inches), thighs
     // are 0.3–0.55 m and a walker's pelvis 0.7–1.2 m above the floor.
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     for asf in [
         "cmu-asf-amc/02.asf",
         "cmu-asf-amc/09.asf",

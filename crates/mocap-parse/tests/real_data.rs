@@ -12,8 +12,6 @@ use motion_model::{Level, Motion};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-use motion_model::testdata::mocap_data as data_dir;
-
 const FOLDERS: [&str; 4] = ["bandai-namco-1", "bvh-zoo", "cmu-asf-amc", "hdm05-train"];
 
 fn motions(dir: &Path) -> Vec<(PathBuf, Motion)> {
@@ -35,8 +33,9 @@ fn speeds(m: &Motion) -> (f64, f64) {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn every_file_maps_all_16_joints_with_finite_features() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     let expect = [
         ("bandai-namco-1", 174, &["bandai-namco"][..]),
         ("hdm05-train", 189, &["asf"][..]),
@@ -68,8 +67,9 @@ fn every_file_maps_all_16_joints_with_finite_features() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn walking_clips_share_a_speed_band_in_body_sizes_per_second() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     // Band for walking, sneaking and jogging, in leg lengths per second.
     // Measured (mean horizontal speed): Bandai-Namco walk 0.60–2.36 (30
     // clips, cm), walk-back 0.57–1.49; CMU 02_01 1.41 (ASF, inches / 0.45);
@@ -138,8 +138,9 @@ fn moved(clip: &Clip, yaw: f64, t: DVec3) -> Clip {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn real_clips_turned_about_up_and_moved_give_the_same_features() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     for rel in [
         "bandai-namco-1/dataset-1_walk-left_normal_001.bvh",
         "cmu-asf-amc/02_01.amc",
@@ -165,8 +166,9 @@ fn real_clips_turned_about_up_and_moved_give_the_same_features() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn a_mapping_file_overrides_the_table_on_a_real_skeleton() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     let path = data.join("bvh-zoo/xia_neutral_01_000.bvh");
     let default = parse_motion(&path, &ParseOptions::default()).unwrap();
     assert_eq!(default.meta["mapping"]["Chest"], "Spine1");
@@ -191,8 +193,9 @@ fn a_mapping_file_overrides_the_table_on_a_real_skeleton() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn the_up_override_is_honoured() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     let path = data.join("bandai-namco-1/dataset-1_walk_normal_001.bvh");
     let y = parse_motion(&path, &paper()).unwrap();
     let z = parse_motion(&path, &ParseOptions { up: Some(mocap_parse::UpAxis::Z), ..paper() }).unwrap();
@@ -226,8 +229,9 @@ fn frame_fix_spread(files: &[PathBuf]) -> [f64; 16] {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn anatomical_frames_barely_depend_on_the_clip() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     // One skeleton, many clips: the estimated change of axes A_c must be
     // (nearly) the same, or the same pose would read differently per clip.
     // Measured: Bandai-Namco ≤ 6.2° over 174 clips, CMU subject 02 ≤ 1.9°.
@@ -257,8 +261,9 @@ fn anatomical_frames_barely_depend_on_the_clip() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn rotation_tracks_are_continuous_wherever_the_data_is() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     // Between two frames, R_c = F_parent⁻¹ · F_c turns by at most the sum
     // δ of the steps of the two source joints' world orientations, and its
     // rotation vector (angle θ) then moves by at most δ·(θ/2)/sin(θ/2)
@@ -308,8 +313,9 @@ fn rotation_tracks_are_continuous_wherever_the_data_is() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn real_clips_with_other_joint_axes_give_the_same_features() {
-    let Some(data) = data_dir() else { return };
+    let data = motion_model::testdata::need_data();
     let mut rng = motion_model::rng::SplitMix64::new(5);
     for rel in
         ["bandai-namco-1/dataset-1_walk_normal_001.bvh", "cmu-asf-amc/02_01.amc", "bvh-zoo/xia_neutral_01_000.bvh"]

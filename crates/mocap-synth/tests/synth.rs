@@ -633,8 +633,9 @@ fn every_clip_parses_and_maps_with_features_that_fit_the_class() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn the_hierarchy_is_that_of_the_cmu_conversion_on_disk() {
-    let Some(dir) = motion_model::testdata::mocap_data_set("bvh-zoo") else { return };
+    let dir = motion_model::testdata::need_data_set("bvh-zoo");
     let path = dir.join("xia_neutral_01_000.bvh");
     assert!(path.is_file(), "MOCAP_DATA is set but {} is missing", path.display());
     let real = std::fs::read_to_string(&path).unwrap();

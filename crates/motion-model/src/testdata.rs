@@ -2,9 +2,13 @@
 //! "Data"): the folder named by `MOCAP_DATA`, read in place because its
 //! licence forbids copying it into the project.
 //!
-//! Unset means "no real data here": a test skips, saying so. Set but
-//! missing is a broken set-up (CI sets it), so it fails loudly instead of
-//! passing by skipping.
+//! A test that needs the data is marked `#[ignore = "needs MOCAP_DATA"]`,
+//! so `cargo test` lists it as ignored instead of passing it unseen, and
+//! calls [`need_data`]; `scripts/test.sh` runs the ignored tests too when
+//! `MOCAP_DATA` is set (CI sets it). Run without it, such a test fails: it
+//! was asked for and cannot run. Set but missing is a broken set-up, so it
+//! fails loudly too. [`mocap_data`] is for tests that use the data when it
+//! is there and run on synthetic data without it.
 
 use std::path::PathBuf;
 
@@ -21,6 +25,26 @@ pub fn mocap_data() -> Option<PathBuf> {
     let dir = PathBuf::from(dir);
     assert!(dir.is_dir(), "{VAR}={} is set but is not a folder", dir.display());
     Some(dir)
+}
+
+/// The data folder for a test that needs it (marked `#[ignore = "needs
+/// MOCAP_DATA"]`); panics, naming the variable, when it is unset or not a
+/// folder.
+pub fn need_data() -> PathBuf {
+    let Some(dir) = std::env::var_os(VAR) else {
+        panic!("this test needs the real data: set {VAR} (scripts/test.sh runs it when {VAR} is set)");
+    };
+    let dir = PathBuf::from(dir);
+    assert!(dir.is_dir(), "{VAR}={} is set but is not a folder", dir.display());
+    dir
+}
+
+/// One data set inside the data folder, for a test that needs it (see
+/// [`need_data`]).
+pub fn need_data_set(name: &str) -> PathBuf {
+    let dir = need_data().join(name);
+    assert!(dir.is_dir(), "{VAR} is set but {} is missing", dir.display());
+    dir
 }
 
 /// One data set inside the data folder (e.g. `bandai-namco-1`), or `None`

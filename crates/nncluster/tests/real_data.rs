@@ -8,8 +8,9 @@ use motion_model::Level;
 use nncluster::{j_nn, nn_cluster, AlphaMax, MergeRule, NnOptions};
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn bandai_namco_clusters() {
-    let Some(dir) = motion_model::testdata::mocap_data_set("bandai-namco-1") else { return };
+    let dir = motion_model::testdata::need_data_set("bandai-namco-1");
     let lib = real::load(&dir);
     let n = lib.ids.len();
     for l in Level::ALL {

@@ -775,8 +775,9 @@ mod tests {
     /// skeletons in centimetres (Bandai-Namco), ASF units (CMU) and HDM05's
     /// scaled ASF stand the same height on the page.
     #[test]
+    #[ignore = "needs MOCAP_DATA"]
     fn real_clips_face_their_walk_and_share_one_scale() {
-        let Some(dir) = motion_model::testdata::mocap_data() else { return };
+        let dir = motion_model::testdata::need_data();
         let load = |rel: &str| {
             mocap_parse::canonical_positions(&dir.join(rel), &mocap_parse::ParseOptions::default())
                 .unwrap_or_else(|e| panic!("{rel}: {e}"))

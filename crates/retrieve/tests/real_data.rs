@@ -10,8 +10,6 @@ use rayon::prelude::*;
 use retrieve::eval;
 use std::path::{Path, PathBuf};
 
-use motion_model::testdata::mocap_data as data_dir;
-
 /// Every labelled mocap file of a data set, parsed with the defaults, in
 /// file-name order.
 fn load(set: &Path) -> Vec<Motion> {
@@ -54,8 +52,9 @@ fn chance_map(labels: &[Option<String>]) -> f64 {
 /// and reported, and the test asserts only that every metric retrieves far
 /// above chance. The paper's un-normalised Eq. 6 sum is printed beside it.
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn bandai_elastic_against_nc_and_nn() {
-    let Some(dir) = data_dir() else { return };
+    let dir = motion_model::testdata::need_data();
     let t0 = std::time::Instant::now();
     let motions = load(&dir.join("bandai-namco-1"));
     assert_eq!(motions.len(), 174);
@@ -93,8 +92,9 @@ fn bandai_elastic_against_nc_and_nn() {
 
 /// The index tree against brute force on Bandai-Namco, leave-one-out.
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn bandai_tree_against_brute_force() {
-    let Some(dir) = data_dir() else { return };
+    let dir = motion_model::testdata::need_data();
     let motions = load(&dir.join("bandai-namco-1"));
     let tmp = tempfile::tempdir().unwrap();
     let built = common::build(tmp.path(), motions, &indextree::BuildOptions::default());
@@ -125,8 +125,9 @@ fn bandai_tree_against_brute_force() {
 /// HDM05: a query by one actor must find the same class performed by the
 /// others (the README's "real test").
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn hdm05_cross_actor_retrieval() {
-    let Some(dir) = data_dir() else { return };
+    let dir = motion_model::testdata::need_data();
     let t0 = std::time::Instant::now();
     let motions = load(&dir.join("hdm05-train"));
     let kfs = common::keyframes(&motions, &keyframe::KeyframeParams::default());
