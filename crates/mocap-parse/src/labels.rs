@@ -8,8 +8,12 @@ use std::path::Path;
 /// allowed), one row per file. Errors name the file and 1-based line; a file
 /// listed twice is an error.
 pub fn read_labels(path: &Path) -> Result<BTreeMap<String, String>, ParseError> {
-    let bytes = crate::error::read_input(path)?;
-    let mut rdr = csv::ReaderBuilder::new().flexible(false).trim(csv::Trim::All).from_reader(bytes.as_slice());
+    parse_labels(&crate::error::read_input(path)?, path)
+}
+
+/// [`read_labels`] on the file's bytes; `path` names it in errors.
+pub fn parse_labels(bytes: &[u8], path: &Path) -> Result<BTreeMap<String, String>, ParseError> {
+    let mut rdr = csv::ReaderBuilder::new().flexible(false).trim(csv::Trim::All).from_reader(bytes);
     let header = rdr.headers().map_err(|e| csv_error(path, &e))?.clone();
     // A spreadsheet's UTF-8 byte-order mark must not hide the first column.
     let col = |name: &str| header.iter().position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name));

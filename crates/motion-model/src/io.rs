@@ -176,11 +176,16 @@ pub fn read_jsonl<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
 
 /// Streams JSON Lines into `f(line_number, value)`; `f` may reject a value
 /// with a message, which becomes a file:line error.
-pub fn for_each_jsonl<T: DeserializeOwned>(
+pub fn for_each_jsonl<T: DeserializeOwned>(path: &Path, f: impl FnMut(usize, T) -> Result<(), String>) -> Result<()> {
+    for_each_jsonl_in(open_input(path)?, path, f)
+}
+
+/// [`for_each_jsonl`] over any reader; `path` names it in errors.
+pub fn for_each_jsonl_in<T: DeserializeOwned>(
+    reader: impl BufRead,
     path: &Path,
     mut f: impl FnMut(usize, T) -> Result<(), String>,
 ) -> Result<()> {
-    let reader = open_input(path)?;
     for (i, line) in reader.split(b'\n').enumerate() {
         let line = line.map_err(|e| Error::io(path, e))?;
         let text = std::str::from_utf8(&line).map_err(|_| Error::format(path, i + 1, "not UTF-8"))?.trim();
