@@ -534,8 +534,16 @@ pub fn resolve(skel: &Skeleton, user: Option<&Mapping>, path: &Path) -> Result<R
     Ok(Resolved { table, source, missing })
 }
 
+/// The skeleton's joint names for a message: all of a real skeleton's, the
+/// first 100 of a larger one.
 fn joint_list(skel: &Skeleton) -> String {
-    skel.joints.iter().filter(|j| !j.end_site).map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
+    const SHOWN: usize = 100;
+    let names: Vec<&str> = skel.joints.iter().filter(|j| !j.end_site).map(|j| j.name.as_str()).collect();
+    let mut s = names[..names.len().min(SHOWN)].join(", ");
+    if names.len() > SHOWN {
+        s.push_str(&format!(", … ({} in all)", names.len()));
+    }
+    s
 }
 
 #[cfg(test)]

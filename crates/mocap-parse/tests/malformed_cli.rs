@@ -188,3 +188,33 @@ fn missing_input_is_exit_2_and_a_good_file_still_works() {
     assert_eq!(lines.len(), 1 + 2 * 3);
     assert_eq!(lines[1], "0,Hips,0,90,0");
 }
+
+/// An ASF whose bones form one chain 20 000 deep (the recursive layout
+/// overflowed the stack and aborted the process): now read, and refused
+/// only because no table maps a chain (exit 2, the file named).
+#[test]
+fn a_20000_bone_chain_is_read_without_overflowing_the_stack() {
+    let tmp = tempfile::tempdir().unwrap();
+    let n = 20_000;
+    let mut asf = String::from(":units\n angle deg\n:root\n order TX TY TZ RX RY RZ\n axis XYZ\n:bonedata\n");
+    for i in 0..n {
+        asf.push_str(&format!(" begin\n name b{i}\n direction 0 1 0\n length 1\n dof rx\n end\n"));
+    }
+    asf.push_str(":hierarchy\n begin\n root b0\n");
+    for i in 1..n {
+        asf.push_str(&format!(" b{} b{i}\n", i - 1));
+    }
+    asf.push_str(" end\n");
+    std::fs::write(tmp.path().join("chain.asf"), asf).unwrap();
+    let mut amc = String::from("1\nroot 0 0 0 0 0 0\n");
+    for i in 0..n {
+        amc.push_str(&format!("b{i} 1\n"));
+    }
+    let input = tmp.path().join("chain.amc");
+    std::fs::write(&input, amc).unwrap();
+    let out = tmp.path().join("m.jsonl");
+    let (code, stderr) = run(&["-o".as_ref(), out.as_os_str(), input.as_os_str()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("chain.amc: cannot map the skeleton"), "{stderr}");
+    assert!(stderr.contains("b98, … (20001 in all)") && stderr.len() < 4000, "{stderr}");
+}
