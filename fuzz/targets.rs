@@ -61,11 +61,13 @@ pub fn motions_jsonl(data: &[u8]) {
     });
 }
 
-/// What mocap-parse does with a clip, then the later stages.
+/// What mocap-parse does with a clip (every feature family), then the
+/// later stages.
 fn analyse(clip: &mocap_parse::Clip, path: &Path) {
     let fk = mocap_parse::forward_kinematics(clip);
     let Ok(map) = mocap_parse::mapping::resolve(&clip.skeleton, None, path) else { return };
-    let Ok(a) = mocap_parse::features::analyse(clip, &fk, &map, None, path) else { return };
+    let every = mocap_parse::FeatureOptions::with(mocap_parse::Family::ALL.to_vec());
+    let Ok(a) = mocap_parse::features::analyse_with(clip, &fk, &map, None, &every, path) else { return };
     downstream(&mocap_parse::features::to_motion(path, &clip.skeleton, &map, a));
 }
 

@@ -13,7 +13,7 @@ use std::path::Path;
 use std::sync::Mutex;
 
 /// Mutations per seed.
-const MUTATIONS: usize = 300;
+const MUTATIONS: usize = 1000;
 
 /// Tokens the parsers treat specially, spliced in by the mutator.
 const TOKENS: &[&str] = &[
@@ -57,11 +57,31 @@ const TOKENS: &[&str] = &[
     "[[1e300]]",
 ];
 
+/// Numbers that have broken the stages (overflow, zero, huge counts).
+const NUMBERS: &[&str] = &["1e308", "-1e308", "1e-308", "1e30", "-0", "0", "4294967297", "1e-5", "123456789"];
+
+/// Replaces the number around `at` (if any) by one of [`NUMBERS`]: the
+/// structure of the file survives, so the value reaches the later stages.
+fn swap_number(v: &mut Vec<u8>, at: usize, rng: &mut SplitMix64) {
+    let is_num = |c: u8| c.is_ascii_digit() || c == b'.' || c == b'-' || c == b'e';
+    let (mut a, mut b) = (at.min(v.len()), at.min(v.len()));
+    while a > 0 && is_num(v[a - 1]) {
+        a -= 1;
+    }
+    while b < v.len() && is_num(v[b]) {
+        b += 1;
+    }
+    if a < b {
+        v.splice(a..b, NUMBERS[rng.below(NUMBERS.len())].bytes());
+    }
+}
+
 fn mutate(seed: &[u8], rng: &mut SplitMix64) -> Vec<u8> {
     let mut v = seed.to_vec();
     for _ in 0..1 + rng.below(4) {
         let at = rng.below(v.len() + 1);
-        match rng.below(6) {
+        match rng.below(9) {
+            6..=8 => swap_number(&mut v, at, rng),
             0 if !v.is_empty() => {
                 let i = at.min(v.len() - 1);
                 v[i] ^= 1 << rng.below(8);

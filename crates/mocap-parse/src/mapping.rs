@@ -43,15 +43,18 @@
 //! * **A skeleton without hands** (a forearm that ends in an `End Site`, as
 //!   Rigify exports often do) maps `LWrist`/`RWrist` onto that end point and
 //!   marks them missing ([`Resolved::missing`], `meta.missing` in
-//!   `motions.jsonl`): the wrist position is where the forearm ends, so the
-//!   elbow still has its hinge, and the wrist rotation is taken as zero (the
-//!   hand in line with the forearm; an end site has no rotation of its
-//!   own). Level L5 is then zero in every frame: between two such motions
-//!   its distance is 0, and between one and a motion with hands it is how
-//!   far the other's wrists turn from straight; the full-body distance
-//!   weighs it by L5's level weight (0.2 by default, Eq. 7). A forearm
-//!   whose child is a joint of an unknown name is not taken for hand-less:
-//!   that joint may be the hand, and the mapping error asks for it.
+//!   `motions.jsonl`) instead of failing. The wrist *position* is then where
+//!   the forearm ends, which is where a hand's wrist joint is: the
+//!   position-based families (the default ones) describe L5 as for any
+//!   skeleton, and the elbow keeps its hinge. The wrist *rotation* is
+//!   unknown and taken as zero (the hand in line with the forearm; an end
+//!   site has no rotation of its own), so in the rotation family (`--paper`)
+//!   L5 is zero in every frame: between two such motions its distance is
+//!   0, and between one and a motion with hands it is how far the other's
+//!   wrists turn from straight; the full-body distance weighs it by L5's
+//!   level weight (0.2 by default, Eq. 7). A forearm whose child is a joint
+//!   of an unknown name is not taken for hand-less: that joint may be the
+//!   hand, and the mapping error asks for it.
 //! * If no table maps all 16 joints, the missing ones are reported, together
 //!   with every source joint name, as [`ParseError::Mapping`] (exit 2).
 //!
