@@ -368,11 +368,15 @@ fn a_folder_of_mixed_skeletons_parses_with_one_command() {
     let ms = lines(&out);
     let tables: Vec<&str> = ms.iter().map(|m| m["meta"]["skeleton"].as_str().unwrap()).collect();
     assert_eq!(tables, ["character-creator", "mixamo", "rigify"]);
-    // Rigify has no hands: L5 is zero throughout, and the motion says why.
+    // Rigify has no hands: the motion says so, its wrists stand where the
+    // forearms end, and their rotations (the paper's L5) are zero.
     let rig = &ms[2];
     assert_eq!(rig["meta"]["missing"], serde_json::json!(["LWrist", "RWrist"]));
     assert_eq!(rig["meta"]["mapping"]["LWrist"], "DEF-forearm.L_End");
-    let l5 = rig["features"]["L5"].as_array().unwrap();
+    let paper = d.path().join("paper.jsonl");
+    let o = run(&["--paper", "-o", paper.to_str().unwrap(), lib.join("rigify_walk.bvh").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let l5 = lines(&paper)[0]["features"]["L5"].as_array().unwrap().clone();
     assert!(l5.iter().all(|r| r.as_array().unwrap().iter().all(|v| v.as_f64() == Some(0.0))));
     assert!(ms[0]["features"]["L5"][3].as_array().unwrap().iter().any(|v| v.as_f64() != Some(0.0)));
     // The same motion on every skeleton: the hips' features agree (the
@@ -470,7 +474,7 @@ fn piping_into_head_ends_quietly() {
         .unwrap();
     let mut first = String::new();
     std::io::BufRead::read_line(&mut std::io::BufReader::new(child.stdout.take().unwrap()), &mut first).unwrap();
-    assert!(first.starts_with("{\"id\":"), "{first}");
+    assert!(first.starts_with('{') && first.contains("\"id\":\"a_walk.bvh\""), "{}", &first[..100]);
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(o.stderr.is_empty(), "{}", stderr(&o));
