@@ -13,9 +13,12 @@ use motion_model::{LevelSel, Motion};
 use std::path::Path;
 use std::sync::OnceLock;
 
+/// A target: bytes in, a panic if something is wrong.
+pub type Target = fn(&[u8]);
+
 /// The targets by name (the names of `fuzz_targets/*.rs` and of the
 /// corpus folders).
-pub const TARGETS: [(&str, fn(&[u8])); 5] =
+pub const TARGETS: [(&str, Target); 5] =
     [("bvh", bvh), ("asf", asf), ("amc", amc), ("labels", labels), ("motions_jsonl", motions_jsonl)];
 
 pub fn bvh(data: &[u8]) {
