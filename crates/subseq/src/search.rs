@@ -1,0 +1,615 @@
+//! The search: every window of every take against the query at every
+//! length of its speed range, through the cascade of lower bounds, then the
+//! best non-overlapping windows per take (see the crate docs for the
+//! definitions, and why the cascade returns what the exhaustive scan does).
+
+use crate::bounds::{envelope, lb_keogh, lb_kim};
+use crate::dtw::{dtw_banded, Scratch};
+use crate::series::Series;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::ops::Range;
+
+/// Default largest speed ratio between a segment and the query.
+pub const DEFAULT_SPEED: f64 = 1.25;
+/// Default Sakoe–Chiba band, as a share of the window length.
+pub const DEFAULT_BAND: f64 = 0.1;
+/// Relative slack on every pruning comparison: a bound is summed in another
+/// order than the path it bounds, so it may exceed it by a few ulps.
+const SLACK: f64 = 1e-9;
+/// Tasks run together between two updates of the shared pruning threshold:
+/// batches of 1, 1, 2, 4, … up to this many, a fixed schedule, so the
+/// threshold each task sees (and so every prune count) does not depend on
+/// the number of threads, and the first tasks seed a threshold for the rest.
+const BATCH: usize = 32;
+
+/// How to search.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchParams {
+    /// Segments returned over the whole library, best first.
+    pub top: usize,
+    /// At most this many segments from one take.
+    pub per_take: usize,
+    /// Largest speed ratio S ≥ 1: segments are m/S … m·S frames long for a
+    /// query of m frames.
+    pub speed: f64,
+    /// Sakoe–Chiba band radius as a share of the window length (0 = no
+    /// local warping).
+    pub band: f64,
+    /// Compute every window's full DTW (no bounds, no abandoning): the
+    /// reference the cascade is tested against.
+    pub exhaustive: bool,
+}
+
+impl Default for SearchParams {
+    fn default() -> Self {
+        SearchParams { top: 10, per_take: usize::MAX, speed: DEFAULT_SPEED, band: DEFAULT_BAND, exhaustive: false }
+    }
+}
+
+impl SearchParams {
+    /// Checks the numbers a user can get wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.top == 0 || self.per_take == 0 {
+            return Err("--top and --per-take must be at least 1".into());
+        }
+        if !(self.speed.is_finite() && self.speed >= 1.0 && self.speed <= 4.0) {
+            return Err(format!("--speed must be a ratio between 1 and 4, got {}", self.speed));
+        }
+        if !(self.band.is_finite() && (0.0..=1.0).contains(&self.band)) {
+            return Err(format!("--band must be a share between 0 and 1, got {}", self.band));
+        }
+        Ok(())
+    }
+}
+
+/// The window lengths searched for a query of `m` frames: `m·S^(k/n)` for
+/// k = −n…n, rounded, without repeats, where n is the least number of steps
+/// per side that keeps adjacent lengths within a factor `1 + max(band,
+/// 0.05)` (so the band absorbs the speeds between two lengths).
+pub fn window_lengths(m: usize, speed: f64, band: f64) -> Vec<usize> {
+    if m <= 1 || speed <= 1.0 {
+        return vec![m.max(1)];
+    }
+    let step = 1.0 + band.max(0.05);
+    let n = (speed.ln() / step.ln()).ceil().max(1.0) as i32;
+    let mut out: Vec<usize> = (-n..=n)
+        .map(|k| ((m as f64 * speed.powf(k as f64 / n as f64)).round() as usize).max(2))
+        .collect();
+    out.dedup();
+    out
+}
+
+/// The query resampled to one window length, with its envelope.
+#[derive(Clone, Debug)]
+pub struct Scale {
+    pub len: usize,
+    /// Band radius in frames.
+    pub radius: usize,
+    pub rows: Series,
+    lower: Vec<f32>,
+    upper: Vec<f32>,
+}
+
+/// A query prepared for the search: one [`Scale`] per window length.
+#[derive(Clone, Debug)]
+pub struct Query {
+    pub len: usize,
+    pub dim: usize,
+    pub scales: Vec<Scale>,
+}
+
+impl Query {
+    /// # Panics
+    /// On an empty series (callers check a query has frames).
+    pub fn new(q: &Series, speed: f64, band: f64) -> Query {
+        assert!(!q.is_empty(), "a query needs frames");
+        let scales = window_lengths(q.len(), speed, band)
+            .into_iter()
+            .map(|len| {
+                let rows = q.resampled(len);
+                let radius = (band * len as f64).floor() as usize;
+                let (lower, upper) = envelope(&rows.rows, q.dim, radius);
+                Scale { len, radius, rows, lower, upper }
+            })
+            .collect();
+        Query { len: q.len(), dim: q.dim, scales }
+    }
+    fn max_len(&self) -> usize {
+        self.scales.iter().map(|s| s.len).max().unwrap_or(1)
+    }
+    fn min_len(&self) -> usize {
+        self.scales.iter().map(|s| s.len).min().unwrap_or(1)
+    }
+}
+
+/// One matched window: rows `start .. start + len` of take `take`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Hit {
+    pub take: usize,
+    pub start: usize,
+    pub len: usize,
+    /// `√(cost / len)`: the root mean squared frame distance along the path,
+    /// per window frame, so windows of different lengths compare.
+    pub distance: f64,
+}
+
+impl Hit {
+    pub fn end(&self) -> usize {
+        self.start + self.len
+    }
+    /// The result order: distance, then take, start and length.
+    pub fn order(&self, o: &Hit) -> std::cmp::Ordering {
+        self.distance
+            .total_cmp(&o.distance)
+            .then(self.take.cmp(&o.take))
+            .then(self.start.cmp(&o.start))
+            .then(self.len.cmp(&o.len))
+    }
+}
+
+/// Windows looked at, and where the cascade stopped them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Stats {
+    pub windows: u64,
+    /// Pruned by LB_Kim (first and last frames).
+    pub kim: u64,
+    /// Pruned by LB_Keogh of the window against the query's envelope.
+    pub keogh_query: u64,
+    /// Pruned by LB_Keogh of the query against the window's envelope.
+    pub keogh_window: u64,
+    /// DTW started and abandoned early.
+    pub dtw_abandoned: u64,
+    /// DTW computed to the end.
+    pub dtw_full: u64,
+}
+
+impl Stats {
+    fn add(&mut self, o: &Stats) {
+        self.windows += o.windows;
+        self.kim += o.kim;
+        self.keogh_query += o.keogh_query;
+        self.keogh_window += o.keogh_window;
+        self.dtw_abandoned += o.dtw_abandoned;
+        self.dtw_full += o.dtw_full;
+    }
+}
+
+/// Rows of one take left out of the search (the query's own frames).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Exclude {
+    pub take: usize,
+    pub rows: Range<usize>,
+}
+
+/// The search's result: the best segments, best first, and the counts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Found {
+    pub hits: Vec<Hit>,
+    pub stats: Stats,
+}
+
+/// Searches takes `takes` (indices into `library`) for `query`.
+pub fn search(query: &Query, library: &[Series], takes: &[usize], p: &SearchParams, exclude: Option<&Exclude>) -> Found {
+    let per_take = p.per_take.min(p.top).max(1);
+    let chunk = (4 * query.max_len()).max(1024);
+    let mut tasks = Vec::new();
+    for &t in takes {
+        let n = library[t].len();
+        if n < query.min_len() {
+            continue;
+        }
+        let starts = n - query.min_len() + 1;
+        let mut a = 0;
+        while a < starts {
+            let b = (a + chunk).min(starts);
+            tasks.push(Task { take: t, starts: a..b, last: b == starts });
+            a = b;
+        }
+    }
+    let mut store = Witnesses { per_take: BTreeMap::new(), best: Vec::new(), k: p.top, m: per_take };
+    let mut cands: BTreeMap<usize, Vec<Hit>> = BTreeMap::new();
+    let mut stats = Stats::default();
+    let mut next = 0;
+    let mut size = 1;
+    while next < tasks.len() {
+        let batch = &tasks[next..(next + size).min(tasks.len())];
+        next += batch.len();
+        size = (2 * size).min(BATCH);
+        let outs: Vec<TaskOut> = batch
+            .par_iter()
+            .map_init(Scratch::default, |scratch, task| {
+                let bound = store.bound_for(task.take);
+                let ex = exclude.filter(|e| e.take == task.take).map(|e| e.rows.clone());
+                run_task(query, &library[task.take], task, &bound, p, ex, scratch)
+            })
+            .collect();
+        for (task, out) in batch.iter().zip(outs) {
+            stats.add(&out.stats);
+            store.add(task.take, out.witnesses);
+            cands.entry(task.take).or_default().extend(out.cands);
+        }
+    }
+    let mut hits: Vec<Hit> = cands.into_values().flat_map(|c| suppress_overlaps(c, per_take)).collect();
+    hits.sort_by(Hit::order);
+    hits.truncate(p.top);
+    Found { hits, stats }
+}
+
+/// Greedy non-maximum suppression within one take: windows in result
+/// order, each kept unless it shares a frame with one kept before, until
+/// `max` are kept. The result is in result order.
+pub fn suppress_overlaps(mut cands: Vec<Hit>, max: usize) -> Vec<Hit> {
+    cands.sort_by(Hit::order);
+    let mut kept: BTreeMap<usize, usize> = BTreeMap::new(); // start → end
+    let mut out = Vec::new();
+    for h in cands {
+        if out.len() >= max {
+            break;
+        }
+        let before = kept.range(..h.end()).next_back();
+        if before.is_some_and(|(_, &e)| e > h.start) {
+            continue;
+        }
+        kept.insert(h.start, h.end());
+        out.push(h);
+    }
+    out
+}
+
+struct Task {
+    take: usize,
+    /// Window starts of this task.
+    starts: Range<usize>,
+    /// The take's last task (its windows may run to the take's end).
+    last: bool,
+}
+
+struct TaskOut {
+    cands: Vec<Hit>,
+    witnesses: Vec<f64>,
+    stats: Stats,
+}
+
+/// Witnesses: windows whose exact distances are known and no two of which
+/// one kept segment can both overlap (gaps of at least the longest window
+/// between them). K of them, at most M per take, bound the K-th final
+/// segment's distance (crate docs).
+struct Witnesses {
+    per_take: BTreeMap<usize, Vec<f64>>,
+    /// The K + M smallest witness distances overall, with their takes.
+    best: Vec<(f64, usize)>,
+    k: usize,
+    m: usize,
+}
+
+/// What one task sees of the other tasks' witnesses.
+struct Bound {
+    others: Vec<f64>,
+    own: Vec<f64>,
+    k: usize,
+    m: usize,
+}
+
+impl Witnesses {
+    fn bound_for(&self, take: usize) -> Bound {
+        let others = self.best.iter().filter(|(_, t)| *t != take).map(|(d, _)| *d).take(self.k).collect();
+        let own = self.per_take.get(&take).cloned().unwrap_or_default();
+        Bound { others, own, k: self.k, m: self.m }
+    }
+    fn add(&mut self, take: usize, found: Vec<f64>) {
+        if found.is_empty() {
+            return;
+        }
+        let own = self.per_take.entry(take).or_default();
+        own.extend(found);
+        own.sort_by(f64::total_cmp);
+        own.truncate(self.m);
+        self.best.retain(|(_, t)| *t != take);
+        self.best.extend(own.iter().map(|&d| (d, take)));
+        self.best.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.best.truncate(self.k + self.m);
+    }
+}
+
+impl Bound {
+    /// The K-th smallest distance of a valid witness set: the others', and
+    /// the M smallest of this take's earlier and new ones.
+    fn tau(&self, local: &[f64]) -> f64 {
+        let mut own: Vec<f64> = self.own.iter().chain(local).copied().collect();
+        own.sort_by(f64::total_cmp);
+        own.truncate(self.m);
+        let mut all: Vec<f64> = self.others.iter().copied().chain(own).collect();
+        all.sort_by(f64::total_cmp);
+        all.get(self.k - 1).copied().unwrap_or(f64::INFINITY)
+    }
+}
+
+/// The window's envelope rows of one scale over the task's span, computed
+/// when the first window of the task reaches the third stage.
+struct DataEnv {
+    from: usize,
+    lower: Vec<f32>,
+    upper: Vec<f32>,
+}
+
+fn run_task(
+    q: &Query,
+    take: &Series,
+    task: &Task,
+    bound: &Bound,
+    p: &SearchParams,
+    exclude: Option<Range<usize>>,
+    scratch: &mut Scratch,
+) -> TaskOut {
+    let (n, dim) = (take.len(), q.dim);
+    let lmax = q.max_len();
+    let mut tau = if p.exhaustive { f64::INFINITY } else { bound.tau(&[]) };
+    let mut wit: Vec<(usize, usize, f64)> = Vec::new();
+    let mut out = TaskOut { cands: Vec::new(), witnesses: Vec::new(), stats: Stats::default() };
+    let mut envs: Vec<Option<DataEnv>> = q.scales.iter().map(|_| None).collect();
+    let mut terms = vec![0.0f64; lmax];
+    let mut terms2 = vec![0.0f64; lmax];
+    let mut tail = vec![0.0f64; lmax + 1];
+    for s in task.starts.clone() {
+        for (si, sc) in q.scales.iter().enumerate() {
+            let len = sc.len;
+            if s + len > n || exclude.as_ref().is_some_and(|e| e.start < s + len && s < e.end) {
+                continue;
+            }
+            out.stats.windows += 1;
+            let w = &take.rows[s * dim..(s + len) * dim];
+            let cost = if p.exhaustive {
+                tail[..=len].fill(0.0);
+                dtw_banded(&sc.rows.rows, w, dim, len, sc.radius, &tail[..=len], f64::INFINITY, scratch)
+            } else {
+                let thr = tau * tau * len as f64 * (1.0 + SLACK);
+                cascade(sc, w, dim, thr, &mut envs[si], take, task, s, CascadeBuf { terms: &mut terms, terms2: &mut terms2, tail: &mut tail }, &mut out.stats, scratch)
+            };
+            let Some(cost) = cost else { continue };
+            let d = (cost / len as f64).sqrt();
+            if d > tau {
+                continue;
+            }
+            out.cands.push(Hit { take: task.take, start: s, len, distance: d });
+            let eligible = (task.starts.start == 0 || s >= task.starts.start + lmax) && (task.last || s + len <= task.starts.end);
+            if eligible && add_witness(&mut wit, s, s + len, d, lmax) && !p.exhaustive {
+                let local: Vec<f64> = wit.iter().map(|w| w.2).collect();
+                tau = tau.min(bound.tau(&local));
+            }
+        }
+    }
+    out.witnesses = wit.into_iter().map(|w| w.2).collect();
+    out
+}
+
+struct CascadeBuf<'a> {
+    terms: &'a mut [f64],
+    terms2: &'a mut [f64],
+    tail: &'a mut [f64],
+}
+
+/// The cascade for one window: `None` when a bound or the abandoning DTW
+/// shows its cost is above `thr`, else the exact cost.
+#[allow(clippy::too_many_arguments)]
+fn cascade(
+    sc: &Scale,
+    w: &[f32],
+    dim: usize,
+    thr: f64,
+    env: &mut Option<DataEnv>,
+    take: &Series,
+    task: &Task,
+    s: usize,
+    buf: CascadeBuf,
+    stats: &mut Stats,
+    scratch: &mut Scratch,
+) -> Option<f64> {
+    let len = sc.len;
+    if lb_kim(&sc.rows.rows, w, dim, len) > thr {
+        stats.kim += 1;
+        return None;
+    }
+    let eq = &mut buf.terms[..len];
+    if lb_keogh(w, &sc.lower, &sc.upper, dim, thr, eq).is_none() {
+        stats.keogh_query += 1;
+        return None;
+    }
+    let e = env.get_or_insert_with(|| {
+        let from = task.starts.start.saturating_sub(sc.radius);
+        let to = (task.starts.end + len + sc.radius).min(take.len());
+        let (lower, upper) = envelope(&take.rows[from * dim..to * dim], dim, sc.radius);
+        DataEnv { from, lower, upper }
+    });
+    let off = (s - e.from) * dim;
+    let ec = &mut buf.terms2[..len];
+    let span = off..off + len * dim;
+    if lb_keogh(&sc.rows.rows, &e.lower[span.clone()], &e.upper[span], dim, thr, ec).is_none() {
+        stats.keogh_window += 1;
+        return None;
+    }
+    // Rows ≥ j cost at least the window frames ≥ j against the query's
+    // envelope, and the query frames ≥ j + r (no row before j reaches them)
+    // against the window's.
+    let tail = &mut buf.tail[..=len];
+    let (mut a, mut b) = (0.0f64, 0.0f64);
+    tail[len] = 0.0;
+    for j in (0..len).rev() {
+        a += eq[j];
+        if j + sc.radius < len {
+            b += ec[j + sc.radius];
+        }
+        tail[j] = a.max(b);
+    }
+    let r = dtw_banded(&sc.rows.rows, w, dim, len, sc.radius, tail, thr, scratch);
+    if r.is_none() {
+        stats.dtw_abandoned += 1;
+    } else {
+        stats.dtw_full += 1;
+    }
+    r
+}
+
+/// Adds window `[s, e)` at distance `d` to the task's witnesses if it keeps
+/// them at least `gap` frames apart (replacing the last one when it
+/// conflicts only with it and is nearer). Returns whether they changed.
+fn add_witness(wit: &mut Vec<(usize, usize, f64)>, s: usize, e: usize, d: f64, gap: usize) -> bool {
+    match wit.last() {
+        None => {
+            wit.push((s, e, d));
+            true
+        }
+        Some(&(_, le, _)) if s >= le + gap => {
+            wit.push((s, e, d));
+            true
+        }
+        Some(&(_, _, ld)) if d < ld => {
+            let n = wit.len();
+            if n >= 2 && s < wit[n - 2].1 + gap {
+                return false;
+            }
+            wit[n - 1] = (s, e, d);
+            true
+        }
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dtw::dtw_reference;
+    use motion_model::rng::SplitMix64;
+
+    /// A smooth random walk of `n` frames (so windows resemble each other,
+    /// as motion does, and the bounds are tested where they are tight).
+    fn walk(rng: &mut SplitMix64, n: usize, dim: usize) -> Series {
+        let mut x = vec![0.0f64; dim];
+        let mut v = vec![0.0f64; dim];
+        let rows: Vec<Vec<f64>> = (0..n)
+            .map(|_| {
+                for k in 0..dim {
+                    v[k] = 0.9 * v[k] + 0.1 * rng.normal();
+                    x[k] += v[k];
+                }
+                x.clone()
+            })
+            .collect();
+        Series::from_rows(&rows)
+    }
+
+    #[test]
+    fn window_lengths_cover_the_speed_range() {
+        assert_eq!(window_lengths(30, 1.25, 0.1), vec![24, 26, 28, 30, 32, 35, 38]);
+        assert_eq!(window_lengths(30, 1.0, 0.1), vec![30]);
+        assert_eq!(window_lengths(1, 2.0, 0.1), vec![1]);
+        let l = window_lengths(100, 2.0, 0.2);
+        assert_eq!((l[0], *l.last().unwrap()), (50, 200));
+        assert!(l.windows(2).all(|w| w[1] as f64 <= w[0] as f64 * 1.2 + 1.0));
+    }
+
+    #[test]
+    fn every_bound_is_below_the_banded_dtw() {
+        let mut rng = SplitMix64::new(21);
+        for case in 0..300 {
+            let dim = 1 + rng.below(9);
+            let take = walk(&mut rng, 200, dim);
+            let qlen = 2 + rng.below(40);
+            let qs = rng.below(200 - qlen);
+            // The query: a window of the take, noisy (so some bounds are tight),
+            // or an unrelated walk.
+            let mut q = if rng.below(2) == 0 { take.clone() } else { walk(&mut rng, 200, dim) };
+            q.rows = q.rows[qs * dim..(qs + qlen) * dim].iter().map(|v| v + 0.05 * rng.normal() as f32).collect();
+            q.frames = (0..qlen).collect();
+            let band = [0.0, 0.1, 0.3, 1.0][rng.below(4)];
+            let query = Query::new(&q, 1.3, band);
+            for sc in &query.scales {
+                let len = sc.len;
+                let s = rng.below(200 - len + 1);
+                let w = &take.rows[s * dim..(s + len) * dim];
+                let cost = dtw_reference(&sc.rows.rows, w, dim, len, sc.radius);
+                assert!(lb_kim(&sc.rows.rows, w, dim, len) <= cost, "case {case}: kim");
+                let mut terms = vec![0.0; len];
+                let eq = lb_keogh(w, &sc.lower, &sc.upper, dim, f64::INFINITY, &mut terms).unwrap();
+                assert!(eq <= cost, "case {case}: keogh query {eq} > {cost}");
+                // The window's envelope over a span of the take around it.
+                let from = s.saturating_sub(sc.radius + rng.below(5));
+                let to = (s + len + sc.radius + rng.below(5)).min(200);
+                let (lo, up) = envelope(&take.rows[from * dim..to * dim], dim, sc.radius);
+                let o = (s - from) * dim..(s - from + len) * dim;
+                let ec = lb_keogh(&sc.rows.rows, &lo[o.clone()], &up[o], dim, f64::INFINITY, &mut terms).unwrap();
+                assert!(ec <= cost, "case {case}: keogh window {ec} > {cost}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_cascade_returns_what_the_exhaustive_scan_returns() {
+        let mut rng = SplitMix64::new(5);
+        for case in 0..12 {
+            let dim = 1 + rng.below(6);
+            // Several takes, one longer than a task, so chunk borders are crossed.
+            let lens = [2600, 300, 40, 900];
+            let lib: Vec<Series> = lens.iter().map(|&n| walk(&mut rng, n, dim)).collect();
+            let qlen = 10 + rng.below(30);
+            let src = &lib[rng.below(2)];
+            let qs = rng.below(src.len() - qlen);
+            let q = Series::from_rows(
+                &(qs..qs + qlen)
+                    .map(|i| src.row(i).iter().map(|&v| v as f64 + 0.1 * rng.normal()).collect::<Vec<_>>())
+                    .collect::<Vec<_>>(),
+            );
+            let top = [1, 3, 10, 40][case % 4];
+            let per_take = [usize::MAX, 1, 2, 5][(case / 4) % 4];
+            let base = SearchParams { top, per_take, speed: 1.2, band: 0.1, exhaustive: false };
+            let query = Query::new(&q, base.speed, base.band);
+            let takes: Vec<usize> = (0..lib.len()).collect();
+            let ex = (case % 3 == 0).then(|| Exclude { take: 0, rows: 100..400 });
+            let fast = search(&query, &lib, &takes, &base, ex.as_ref());
+            let slow = search(&query, &lib, &takes, &SearchParams { exhaustive: true, ..base.clone() }, ex.as_ref());
+            assert_eq!(fast.hits, slow.hits, "case {case}");
+            assert_eq!(fast.stats.windows, slow.stats.windows);
+            assert!(fast.hits.len() == top.min(slow.hits.len()));
+            let pruned = fast.stats.kim + fast.stats.keogh_query + fast.stats.keogh_window + fast.stats.dtw_abandoned;
+            eprintln!("case {case}: top {top}, per take {per_take}: pruned {pruned} of {} ({:?})", fast.stats.windows, fast.stats);
+            if top == 1 {
+                assert!(pruned > fast.stats.windows / 2, "case {case}: the cascade pruned only {pruned}");
+            }
+            // Sharding over takes and merging gives the same list.
+            let mut merged: Vec<Hit> = takes
+                .chunks(2)
+                .flat_map(|part| search(&query, &lib, part, &base, ex.as_ref()).hits)
+                .collect();
+            merged.sort_by(Hit::order);
+            merged.truncate(top);
+            assert_eq!(merged, fast.hits, "case {case}: shards");
+        }
+    }
+
+    #[test]
+    fn a_window_of_the_take_is_found_at_distance_zero_where_it_is() {
+        let mut rng = SplitMix64::new(9);
+        let take = walk(&mut rng, 500, 3);
+        let q = Series { dim: 3, rows: take.rows[120 * 3..170 * 3].to_vec(), frames: (0..50).collect() };
+        let p = SearchParams { top: 3, ..SearchParams::default() };
+        let f = search(&Query::new(&q, p.speed, p.band), &[take], &[0], &p, None);
+        assert_eq!((f.hits[0].start, f.hits[0].len, f.hits[0].distance), (120, 50, 0.0));
+        // The other segments do not share a frame with it or with each other.
+        for (i, a) in f.hits.iter().enumerate() {
+            for b in &f.hits[i + 1..] {
+                assert!(a.end() <= b.start || b.end() <= a.start, "{a:?} overlaps {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn overlapping_windows_are_suppressed_best_first() {
+        let h = |start, len, distance| Hit { take: 0, start, len, distance };
+        let c = vec![h(10, 10, 0.5), h(0, 10, 0.2), h(5, 10, 0.1), h(15, 10, 0.3), h(30, 5, 0.9), h(25, 5, 0.4)];
+        // 5..15 first; 0..10 and 10..20 share frames with it; 15..25 does not;
+        // 25..30 touches 15..25 without sharing a frame.
+        assert_eq!(suppress_overlaps(c.clone(), 10), vec![h(5, 10, 0.1), h(15, 10, 0.3), h(25, 5, 0.4), h(30, 5, 0.9)]);
+        assert_eq!(suppress_overlaps(c, 2), vec![h(5, 10, 0.1), h(15, 10, 0.3)]);
+    }
+}
