@@ -136,6 +136,7 @@
 
 pub mod cli;
 pub mod eval;
+pub mod find;
 pub mod plot;
 pub mod query;
 pub mod render;

@@ -10,6 +10,8 @@ use retrieve::{QueryOptions, DEFAULT_POOL};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod find_args;
+
 #[derive(Parser)]
 #[command(
     name = "retrieve",
@@ -48,6 +50,14 @@ enum Cmd {
     ///
     /// Example: retrieve render --index out/index.json --id walk_001.bvh -o out/result.svg
     Render(RenderArgs),
+    /// Segments of long takes that match a query clip or a key-pose sketch (subsequence DTW with lower bounds).
+    ///
+    /// Example: retrieve find --motions out/takes.jsonl --sketch sketches/crouch-jump.json --top 5
+    Find(find_args::FindArgs),
+    /// Join the JSON Lines outputs of `retrieve find --shard I/N` into one ranked list.
+    ///
+    /// Example: retrieve find-merge --top 10 -o hits.csv shard-0.jsonl shard-1.jsonl
+    FindMerge(find_args::FindMergeArgs),
 }
 
 #[derive(Args, Clone)]
@@ -217,6 +227,8 @@ fn main() -> ExitCode {
         Cmd::Query(a) => cmd_query(a),
         Cmd::Eval(a) => cmd_eval(a),
         Cmd::Render(a) => cmd_render(a),
+        Cmd::Find(a) => find_args::cmd_find(a),
+        Cmd::FindMerge(a) => find_args::cmd_find_merge(a),
     })
 }
 

@@ -1,0 +1,234 @@
+//! `retrieve find`: a motion inside long takes, or a few key poses, from
+//! files to files. The search is the `subseq` crate's; this module reads the
+//! library and the query, runs it, and writes the segments
+//! (`docs/formats.md`, "Segments").
+//!
+//! A query by `--id` is a library motion (optionally only `--frames A:B` of
+//! it, inclusive); its own frames are left out of the results, as
+//! `retrieve query --id` leaves the query out.
+
+use crate::cli::ParseSpec;
+use crate::query::Format;
+use crate::{Result, RetrieveError};
+use elastic::shard::Shard;
+use motion_model::{Level, Motion};
+use std::io::Write;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use subseq::{FindOptions, Segment, Stats};
+
+/// Where the query comes from.
+#[derive(Clone, Debug)]
+pub enum FindQuery {
+    /// A mocap file (BVH, AMC).
+    File(PathBuf),
+    /// A library motion, all of it or frames `A..=B`.
+    Id { id: String, frames: Option<(usize, usize)> },
+    /// The first motion of a motions.jsonl file.
+    Motion(PathBuf),
+    /// A key-pose sketch (JSON, or a few-frame BVH/AMC).
+    Sketch(PathBuf),
+}
+
+/// Everything `retrieve find` was asked.
+#[derive(Clone, Debug)]
+pub struct FindRequest {
+    pub motions: PathBuf,
+    pub query: FindQuery,
+    pub parse: ParseSpec,
+    pub opts: FindOptions,
+    pub shard: Option<Shard>,
+    pub format: Format,
+    pub output: PathBuf,
+    /// The cascade's counts as JSON.
+    pub stats: Option<PathBuf>,
+}
+
+/// Reads a library: every motion validated, one feature shape throughout.
+pub fn load_library(path: &Path) -> Result<Vec<Motion>> {
+    let mut out: Vec<Motion> = Vec::new();
+    motion_model::io::for_each_jsonl(path, |_, m: Motion| {
+        m.validate()?;
+        if let Some(first) = out.first() {
+            check_dims(&m, first)?;
+        }
+        out.push(m);
+        Ok(())
+    })?;
+    if out.is_empty() {
+        return Err(motion_model::Error::format(path, 0, "no motions").into());
+    }
+    Ok(out)
+}
+
+fn check_dims(m: &Motion, first: &Motion) -> std::result::Result<(), String> {
+    match Level::ALL.into_iter().find(|&l| m.dims(l) != first.dims(l)) {
+        Some(l) => Err(format!(
+            "motion '{}' has {} {l} values per frame, the library's first motion '{}' {}",
+            m.id,
+            m.dims(l),
+            first.id,
+            first.dims(l)
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Runs `retrieve find`.
+pub fn run(req: &FindRequest) -> Result<()> {
+    req.opts.search.validate().map_err(RetrieveError::Input)?;
+    if let Some(r) = req.opts.rate {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(RetrieveError::Input(format!("--rate must be a positive number of frames per second, got {r}")));
+        }
+    }
+    let library = load_library(&req.motions)?;
+    let takes: Vec<usize> = match req.shard {
+        Some(s) => s.rows(library.len()).collect(),
+        None => (0..library.len()).collect(),
+    };
+    let (segments, stats) = match &req.query {
+        FindQuery::Sketch(path) => {
+            let sketch = subseq::read_sketch(path, &req.parse.options()?, &req.opts.weights)
+                .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
+            check_dims(&sketch.poses, &library[0]).map_err(|e| RetrieveError::Input(format!("{}: {e}", path.display())))?;
+            let series = subseq::library_series(&library, &sketch.weights, req.opts.rate);
+            (subseq::find_sketch(&sketch, &library, &series, &takes, &req.opts), None)
+        }
+        q => {
+            let (query, within, exclude) = resolve(q, &library, &req.parse)?;
+            let rate = req.opts.rate.or(Some(query.fps));
+            let series = subseq::library_series(&library, &req.opts.weights, rate);
+            let (s, st) = subseq::find(&query, within, &library, &series, &takes, &req.opts, exclude);
+            (s, Some(st))
+        }
+    };
+    write_segments(&req.output, &segments, req.format)?;
+    if let Some(st) = stats {
+        eprintln!("{}", stats_line(&st));
+        if let Some(p) = &req.stats {
+            motion_model::io::write_json(p, &st)?;
+        }
+    }
+    Ok(())
+}
+
+type Resolved = (Motion, Option<Range<usize>>, Option<(usize, Range<usize>)>);
+
+fn resolve(q: &FindQuery, library: &[Motion], parse: &ParseSpec) -> Result<Resolved> {
+    match q {
+        FindQuery::File(path) => {
+            let m = mocap_parse::parse_motion(path, &parse.options()?)?;
+            check_dims(&m, &library[0]).map_err(|e| RetrieveError::Input(format!("{}: {e}", path.display())))?;
+            Ok((m, None, None))
+        }
+        FindQuery::Motion(path) => {
+            let m: Motion = motion_model::io::read_first_jsonl(path, |m: &Motion| {
+                m.validate()?;
+                check_dims(m, &library[0])
+            })?
+            .ok_or_else(|| motion_model::Error::format(path, 0, "no motion"))?;
+            Ok((m, None, None))
+        }
+        FindQuery::Id { id, frames } => {
+            let i = library
+                .iter()
+                .position(|m| &m.id == id)
+                .ok_or_else(|| RetrieveError::Input(format!("no motion '{id}' in the library")))?;
+            let m = &library[i];
+            let range = match *frames {
+                Some((a, b)) if a <= b && b < m.frames => a..b + 1,
+                Some((a, b)) => {
+                    return Err(RetrieveError::Input(format!(
+                        "--frames {a}:{b} is not a range within the {} frames of '{id}'",
+                        m.frames
+                    )))
+                }
+                None => 0..m.frames,
+            };
+            Ok((m.clone(), Some(range.clone()), Some((i, range))))
+        }
+        FindQuery::Sketch(_) => unreachable!("sketches are matched by find_sketch"),
+    }
+}
+
+/// One line for stderr: windows and the share each stage of the cascade stopped.
+pub fn stats_line(s: &Stats) -> String {
+    let pct = |x: u64| if s.windows == 0 { 0.0 } else { 100.0 * x as f64 / s.windows as f64 };
+    format!(
+        "find: {} windows; pruned by LB_Kim {:.1}%, LB_Keogh (query envelope) {:.1}%, LB_Keogh (window envelope) {:.1}%, \
+         abandoned DTW {:.1}%; full DTW {:.1}%",
+        s.windows,
+        pct(s.kim),
+        pct(s.keogh_query),
+        pct(s.keogh_window),
+        pct(s.dtw_abandoned),
+        pct(s.dtw_full)
+    )
+}
+
+/// Writes segments as CSV (header below) or JSON Lines, atomically.
+pub fn write_segments(path: &Path, segs: &[Segment], format: Format) -> Result<()> {
+    motion_model::io::write_with(path, |out| match format {
+        Format::Jsonl => {
+            for s in segs {
+                serde_json::to_writer(&mut *out, s)?;
+                out.write_all(b"\n")?;
+            }
+            Ok(())
+        }
+        Format::Csv => {
+            let mut w = csv::Writer::from_writer(out);
+            w.write_record([
+                "rank",
+                "id",
+                "label",
+                "start_frame",
+                "end_frame",
+                "start_s",
+                "end_s",
+                "distance",
+                "speed",
+                "take",
+                "format_version",
+            ])?;
+            for s in segs {
+                w.write_record([
+                    s.rank.to_string(),
+                    s.id.clone(),
+                    s.label.clone().unwrap_or_default(),
+                    s.start_frame.to_string(),
+                    s.end_frame.to_string(),
+                    s.start_s.to_string(),
+                    s.end_s.to_string(),
+                    s.distance.to_string(),
+                    s.speed.to_string(),
+                    s.take.to_string(),
+                    s.format_version.to_string(),
+                ])?;
+            }
+            w.flush()
+        }
+    })?;
+    Ok(())
+}
+
+/// `retrieve find-merge`: shard outputs (JSON Lines) into one list of the
+/// best `top`.
+pub fn run_merge(inputs: &[PathBuf], top: usize, format: Format, output: &Path) -> Result<()> {
+    let mut all = Vec::new();
+    for p in inputs {
+        motion_model::io::for_each_jsonl(p, |_, s: Segment| {
+            if s.format_version > subseq::find::FORMAT_VERSION {
+                return Err(format!(
+                    "format_version {} is newer than this reader's {}",
+                    s.format_version,
+                    subseq::find::FORMAT_VERSION
+                ));
+            }
+            all.push(s);
+            Ok(())
+        })?;
+    }
+    write_segments(output, &subseq::merge(all, top.max(1)), format)
+}

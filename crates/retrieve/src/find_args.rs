@@ -1,0 +1,160 @@
+//! The arguments of `retrieve find` and `retrieve find-merge` (parsing only;
+//! the work is in [`retrieve::find`]).
+
+use clap::Args;
+use motion_model::cli::CliError;
+use motion_model::LevelWeights;
+use retrieve::find::{FindQuery, FindRequest};
+use retrieve::query::Format;
+use std::path::PathBuf;
+use subseq::{FindOptions, SearchParams};
+
+#[derive(Args, Clone)]
+#[group(required = true, multiple = false)]
+pub struct FindSource {
+    /// The query clip: a BVH or AMC file, parsed as mocap-parse does. Example: kick.bvh
+    #[arg(value_name = "FILE")]
+    file: Option<PathBuf>,
+    /// A library motion by id as the query (its own frames are left out of the results). Example: --id take-003
+    #[arg(long)]
+    id: Option<String>,
+    /// A motions.jsonl file whose first motion is the query. Example: --motion q.jsonl
+    #[arg(long, value_name = "line.jsonl")]
+    motion: Option<PathBuf>,
+    /// A key-pose sketch: JSON of canonical joint positions (docs/formats.md, "Sketches") or a BVH/AMC of a few frames, one pose each. Example: --sketch sketches/crouch-jump.json
+    #[arg(long, value_name = "sketch.json")]
+    sketch: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct FindArgs {
+    /// The library: motions.jsonl as mocap-parse writes it, motions of any length. Example: --motions out/takes.jsonl
+    #[arg(long, value_name = "motions.jsonl")]
+    motions: PathBuf,
+    #[command(flatten)]
+    source: FindSource,
+    /// With --id: only frames START..=END of that motion (0-based, inclusive, as find's output). Example: --frames 120:480
+    #[arg(long, value_name = "START:END", requires = "id", value_parser = parse_frames)]
+    frames: Option<(usize, usize)>,
+    /// Segments returned over the whole library, best first. Example: --top 20
+    #[arg(long, default_value_t = 10)]
+    top: usize,
+    /// At most this many segments from one take (default: --top). Example: --per-take 1
+    #[arg(long)]
+    per_take: Option<usize>,
+    /// Frames per second both sides are compared at (the library is subsampled; `native` keeps the query's own rate). Example: --rate 30
+    #[arg(long, default_value = "10", value_parser = parse_rate)]
+    rate: RateArg,
+    /// Largest speed ratio S between a segment and the query: segments are m/S … m·S frames long. Example: --speed 1.5
+    #[arg(long, default_value_t = subseq::search::DEFAULT_SPEED)]
+    speed: f64,
+    /// Sakoe–Chiba band radius as a share of the window length. Example: --band 0.2
+    #[arg(long, default_value_t = subseq::search::DEFAULT_BAND)]
+    band: f64,
+    /// Level weights w1,…,w5 of the frame distance (Eq. 7; a sketch's own weights win). Example: --weights 1,0.8,0.6,0.4,0.2
+    #[arg(long, value_parser = LevelWeights::parse)]
+    weights: Option<LevelWeights>,
+    /// Compute every window's full DTW, without lower bounds (the reference; slow).
+    #[arg(long)]
+    exhaustive: bool,
+    /// Search only shard I of N of the takes (0-based, contiguous blocks); join the shards with find-merge. Example: --shard 0/4
+    #[arg(long, value_name = "I/N")]
+    shard: Option<elastic::shard::Shard>,
+    #[command(flatten)]
+    parse: crate::ParseArgs,
+    /// csv (header rank,id,label,start_frame,end_frame,start_s,end_s,distance,speed,take,format_version) or jsonl.
+    #[arg(long, value_enum, default_value = "csv")]
+    format: crate::FormatArg,
+    /// The cascade's counts (windows, pruned per stage) as JSON. Example: --stats out/find-stats.json
+    #[arg(long, value_name = "FILE")]
+    stats: Option<PathBuf>,
+    /// Output file, `-` for stdout. Example: -o hits.csv
+    #[arg(short, long, default_value = "-", value_name = "FILE")]
+    output: PathBuf,
+}
+
+#[derive(Args)]
+pub struct FindMergeArgs {
+    /// Shard outputs of `retrieve find --format jsonl --shard I/N`. Example: shard-0.jsonl shard-1.jsonl
+    #[arg(required = true, value_name = "SHARD")]
+    inputs: Vec<PathBuf>,
+    /// Segments kept (give the shards' --top). Example: --top 20
+    #[arg(long, default_value_t = 10)]
+    top: usize,
+    #[arg(long, value_enum, default_value = "csv")]
+    format: crate::FormatArg,
+    /// Output file, `-` for stdout.
+    #[arg(short, long, default_value = "-", value_name = "FILE")]
+    output: PathBuf,
+}
+
+#[derive(Clone, Copy)]
+pub enum RateArg {
+    Native,
+    Hz(f64),
+}
+
+fn parse_rate(s: &str) -> Result<RateArg, String> {
+    if s.eq_ignore_ascii_case("native") {
+        return Ok(RateArg::Native);
+    }
+    match s.parse::<f64>() {
+        Ok(r) if r.is_finite() && r > 0.0 => Ok(RateArg::Hz(r)),
+        _ => Err(format!("expected frames per second or 'native', got '{s}'")),
+    }
+}
+
+fn parse_frames(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("expected START:END (0-based frames, inclusive), got '{s}'");
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    Ok((a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?))
+}
+
+pub fn cmd_find(a: FindArgs) -> Result<(), CliError> {
+    let s = a.source;
+    let query = match (s.file, s.id, s.motion, s.sketch) {
+        (Some(f), ..) => FindQuery::File(f),
+        (_, Some(id), ..) => FindQuery::Id { id, frames: a.frames },
+        (_, _, Some(m), _) => FindQuery::Motion(m),
+        (.., Some(k)) => FindQuery::Sketch(k),
+        _ => return Err(CliError::input("give a query: FILE, --id, --motion or --sketch")),
+    };
+    let opts = FindOptions {
+        rate: match a.rate {
+            RateArg::Native => None,
+            RateArg::Hz(r) => Some(r),
+        },
+        weights: a.weights.unwrap_or_default(),
+        search: SearchParams {
+            top: a.top,
+            per_take: a.per_take.unwrap_or(a.top),
+            speed: a.speed,
+            band: a.band,
+            exhaustive: a.exhaustive,
+        },
+    };
+    let req = FindRequest {
+        motions: a.motions,
+        query,
+        parse: crate::parse_spec(a.parse),
+        opts,
+        shard: a.shard,
+        format: a.format.into(),
+        output: a.output,
+        stats: a.stats,
+    };
+    Ok(retrieve::find::run(&req)?)
+}
+
+pub fn cmd_find_merge(a: FindMergeArgs) -> Result<(), CliError> {
+    Ok(retrieve::find::run_merge(&a.inputs, a.top, a.format.into(), &a.output)?)
+}
+
+impl From<crate::FormatArg> for Format {
+    fn from(f: crate::FormatArg) -> Format {
+        match f {
+            crate::FormatArg::Csv => Format::Csv,
+            crate::FormatArg::Jsonl => Format::Jsonl,
+        }
+    }
+}

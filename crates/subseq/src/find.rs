@@ -1,0 +1,212 @@
+//! Motions in, segments out: the search of [`crate::search`] on
+//! `motions.jsonl` records, with frames and seconds in each take's own
+//! numbering.
+
+use crate::search::{search, suppress_overlaps, Exclude, Hit, Query, SearchParams, Stats};
+use crate::sketch::{gaps, match_take, Sketch};
+use crate::series::Series;
+use motion_model::{LevelWeights, Motion};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::ops::Range;
+
+/// The version of the segment records (`docs/formats.md`, "Segments").
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Default frame rate of the comparison, frames per second.
+pub const DEFAULT_RATE: f64 = 10.0;
+
+/// Everything a search depends on besides the query and the library.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FindOptions {
+    /// Both sides are picked at this rate (`None`: the query's own rate,
+    /// the library subsampled to it).
+    pub rate: Option<f64>,
+    pub weights: LevelWeights,
+    pub search: SearchParams,
+}
+
+impl Default for FindOptions {
+    fn default() -> Self {
+        FindOptions { rate: Some(DEFAULT_RATE), weights: LevelWeights::default(), search: SearchParams::default() }
+    }
+}
+
+/// One found segment, as `retrieve find` writes it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    pub format_version: u32,
+    pub rank: usize,
+    pub id: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// First and last frame of the segment (0-based, inclusive) in the
+    /// take's own frames.
+    pub start_frame: usize,
+    pub end_frame: usize,
+    /// `start_frame / fps` and `end_frame / fps`.
+    pub start_s: f64,
+    pub end_s: f64,
+    pub distance: f64,
+    /// Query duration over segment duration: above 1 the take performs the
+    /// motion faster than the query.
+    pub speed: f64,
+    /// Index of the take in the library file (line order), for merging shards.
+    pub take: usize,
+    /// The take frames matched to a sketch's poses, in pose order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub keyframes: Vec<usize>,
+}
+
+/// The rows of each library motion at the comparison rate: the query's
+/// own rate when `rate` is `None`.
+pub fn library_series(library: &[Motion], weights: &LevelWeights, rate: Option<f64>) -> Vec<Series> {
+    library.par_iter().map(|m| Series::from_motion(m, weights, rate)).collect()
+}
+
+/// Searches `takes` of `library` for `query` (rows `within` of it, in its
+/// own frames, or all of it). `exclude` leaves frames of one take out (the
+/// query's own, for a query taken from the library), in that take's
+/// frames. Returns the segments, best first, and the cascade's counts.
+pub fn find(
+    query: &Motion,
+    within: Option<Range<usize>>,
+    library: &[Motion],
+    series: &[Series],
+    takes: &[usize],
+    opts: &FindOptions,
+    exclude: Option<(usize, Range<usize>)>,
+) -> (Vec<Segment>, Stats) {
+    let rate = opts.rate.or(Some(query.fps));
+    let mut q = Series::from_motion(query, &opts.weights, rate);
+    if let Some(w) = within {
+        let keep: Vec<usize> = (0..q.len()).filter(|&i| w.contains(&q.frames[i])).collect();
+        q = Series {
+            dim: q.dim,
+            rows: keep.iter().flat_map(|&i| q.row(i).to_vec()).collect(),
+            frames: keep.iter().map(|&i| q.frames[i]).collect(),
+        };
+    }
+    if q.is_empty() {
+        return (Vec::new(), Stats::default());
+    }
+    let prepared = Query::new(&q, opts.search.speed, opts.search.band);
+    let ex = exclude.map(|(take, frames)| {
+        let f = &series[take].frames;
+        let lo = f.partition_point(|&x| x < frames.start);
+        let hi = f.partition_point(|&x| x < frames.end);
+        Exclude { take, rows: lo..hi }
+    });
+    let found = search(&prepared, series, takes, &opts.search, ex.as_ref());
+    let qdur = q.len() as f64;
+    let segs = found
+        .hits
+        .iter()
+        .enumerate()
+        .map(|(i, h)| segment(i + 1, h, &library[h.take], &series[h.take], qdur / h.len as f64, Vec::new()))
+        .collect();
+    (segs, found.stats)
+}
+
+/// Searches `takes` of `library` (`series`: its rows with the sketch's
+/// weights, [`library_series`]) for the poses of `sketch`, in order, frames
+/// between them skipped (module [`crate::sketch`]). Segments run from the
+/// frame of the first pose to that of the last; `keyframes` lists the
+/// frame of each pose.
+pub fn find_sketch(
+    sketch: &Sketch,
+    library: &[Motion],
+    series: &[Series],
+    takes: &[usize],
+    opts: &FindOptions,
+) -> Vec<Segment> {
+    let variants: Vec<Series> = std::iter::once(&sketch.poses)
+        .chain(sketch.mirrored.as_ref())
+        .map(|m| Series::from_motion(m, &sketch.weights, None))
+        .collect();
+    let k = variants[0].len();
+    let per_take = opts.search.per_take.min(opts.search.top).max(1);
+    let mut found: Vec<(Hit, Vec<usize>)> = takes
+        .par_iter()
+        .flat_map_iter(|&t| {
+            let m = &library[t];
+            let rate = opts.rate.map_or(m.fps, |r| r.min(m.fps));
+            let g = gaps(sketch.times.as_deref(), k, rate);
+            // The better variant at each end frame (the first on a tie).
+            let mut best: Vec<Option<(f64, Vec<usize>)>> = vec![None; series[t].len()];
+            for v in &variants {
+                for (b, c) in best.iter_mut().zip(match_take(v, &g, &series[t])) {
+                    if c.as_ref().is_some_and(|c| b.as_ref().is_none_or(|b| c.0 < b.0)) {
+                        *b = c;
+                    }
+                }
+            }
+            let mut by_end: HashMap<usize, Vec<usize>> = HashMap::new();
+            let mut hits = Vec::new();
+            for (end, c) in best.into_iter().enumerate() {
+                if let Some((cost, chain)) = c {
+                    hits.push(Hit { take: t, start: chain[0], len: end - chain[0] + 1, distance: (cost / k as f64).sqrt() });
+                    by_end.insert(end, chain);
+                }
+            }
+            suppress_overlaps(hits, per_take).into_iter().map(move |h| {
+                let chain = by_end.remove(&(h.end() - 1)).expect("every hit has its chain");
+                (h, chain)
+            })
+        })
+        .collect();
+    found.sort_by(|a, b| a.0.order(&b.0));
+    found.truncate(opts.search.top);
+    found
+        .into_iter()
+        .enumerate()
+        .map(|(i, (h, chain))| {
+            let s = &series[h.take];
+            let kf = chain.iter().map(|&r| s.frames[r]).collect();
+            let speed = sketch.times.as_ref().map_or(1.0, |t| {
+                let rate = opts.rate.map_or(library[h.take].fps, |r| r.min(library[h.take].fps));
+                let want = (t[t.len() - 1] - t[0]) * rate;
+                if h.len > 1 { want / (h.len - 1) as f64 } else { 1.0 }
+            });
+            segment(i + 1, &h, &library[h.take], s, speed, kf)
+        })
+        .collect()
+}
+
+/// The segment of hit `h` (rows of `s`, the rows of motion `m`).
+pub fn segment(rank: usize, h: &Hit, m: &Motion, s: &Series, speed: f64, keyframes: Vec<usize>) -> Segment {
+    let (a, b) = (s.frames[h.start], s.frames[h.end() - 1]);
+    Segment {
+        format_version: FORMAT_VERSION,
+        rank,
+        id: m.id.clone(),
+        label: m.label.clone(),
+        start_frame: a,
+        end_frame: b,
+        start_s: a as f64 / m.fps,
+        end_s: b as f64 / m.fps,
+        distance: h.distance,
+        speed,
+        take: h.take,
+        keyframes,
+    }
+}
+
+/// Joins the segment lists of shards over disjoint takes: the best `top`
+/// in the result order (distance, take, start frame, end frame), ranked
+/// anew. Equal to one search over all the takes.
+pub fn merge(mut parts: Vec<Segment>, top: usize) -> Vec<Segment> {
+    parts.sort_by(|a, b| {
+        a.distance
+            .total_cmp(&b.distance)
+            .then(a.take.cmp(&b.take))
+            .then(a.start_frame.cmp(&b.start_frame))
+            .then(a.end_frame.cmp(&b.end_frame))
+    });
+    parts.truncate(top);
+    for (i, s) in parts.iter_mut().enumerate() {
+        s.rank = i + 1;
+    }
+    parts
+}

@@ -1,0 +1,158 @@
+//! Long takes with known content: labelled clips joined end to end with
+//! short blends, and the ground-truth segment of every clip. The
+//! evaluation's data (`examples/make_takes.rs`, `scripts/find-eval.sh`)
+//! and the tests' known takes.
+//!
+//! Clips are joined as feature rows (`motions.jsonl` records), not as
+//! skeletons, so clips of any skeleton can be joined: every clip's rows
+//! are copied unchanged, and between two clips `blend` rows interpolate
+//! linearly from the last row of one to the first row of the next (the
+//! root velocity ramps, the joint rotations turn over). The features are
+//! invariant to the heading and place of the body (`mocap-parse`), so a
+//! joined take reads as one capture whose actor turns and walks between
+//! takes only as the clips did.
+
+use motion_model::rng::SplitMix64;
+use motion_model::{Level, Motion};
+use std::collections::BTreeMap;
+
+/// Where one clip lies in a take: frames `start_frame ..= end_frame`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TruthSegment {
+    pub take: String,
+    pub start_frame: usize,
+    pub end_frame: usize,
+    pub label: Option<String>,
+    pub clip: String,
+}
+
+/// Joins `clips` (one frame rate, one feature shape) into one take with
+/// `blend` interpolated frames between clips.
+///
+/// # Errors
+/// When the clips differ in frame rate or feature dimensions.
+pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion, Vec<TruthSegment>), String> {
+    let first = clips.first().ok_or("a take needs at least one clip")?;
+    let mut features: BTreeMap<Level, Vec<Vec<f64>>> = Level::ALL.iter().map(|&l| (l, Vec::new())).collect();
+    let mut truth = Vec::new();
+    let mut frames = 0;
+    for (i, c) in clips.iter().enumerate() {
+        if c.fps != first.fps {
+            return Err(format!("clip '{}' runs at {} fps, '{}' at {}", c.id, c.fps, first.id, first.fps));
+        }
+        if let Some(l) = Level::ALL.into_iter().find(|&l| c.dims(l) != first.dims(l)) {
+            return Err(format!("clip '{}' has {} {l} values per frame, '{}' {}", c.id, c.dims(l), first.id, first.dims(l)));
+        }
+        if i > 0 {
+            for l in Level::ALL {
+                let rows = features.get_mut(&l).expect("every level");
+                let (a, b) = (rows.last().expect("the previous clip").clone(), &c.level(l)[0]);
+                for k in 1..=blend {
+                    let t = k as f64 / (blend + 1) as f64;
+                    rows.push(a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect());
+                }
+            }
+            frames += blend;
+        }
+        for l in Level::ALL {
+            features.get_mut(&l).expect("every level").extend(c.level(l).iter().cloned());
+        }
+        truth.push(TruthSegment {
+            take: id.to_string(),
+            start_frame: frames,
+            end_frame: frames + c.frames - 1,
+            label: c.label.clone(),
+            clip: c.id.clone(),
+        });
+        frames += c.frames;
+    }
+    let take = Motion {
+        id: id.to_string(),
+        label: None,
+        fps: first.fps,
+        frames,
+        features,
+        source: None,
+        meta: BTreeMap::from([("clips".to_string(), serde_json::Value::from(clips.len()))]),
+    };
+    Ok((take, truth))
+}
+
+/// Takes of `per_take` clips each from `clips` in a seeded random order,
+/// clips grouped by frame rate first (a take has one rate); `blend_s`
+/// seconds of blend between clips. Take ids are `<prefix>-<n>` (3 digits).
+pub fn build_takes(
+    clips: &[Motion],
+    per_take: usize,
+    blend_s: f64,
+    seed: u64,
+    prefix: &str,
+) -> Result<(Vec<Motion>, Vec<TruthSegment>), String> {
+    let mut by_rate: BTreeMap<u64, Vec<&Motion>> = BTreeMap::new();
+    for c in clips {
+        by_rate.entry(c.fps.to_bits()).or_default().push(c);
+    }
+    let mut rng = SplitMix64::new(seed);
+    let (mut takes, mut truth) = (Vec::new(), Vec::new());
+    for group in by_rate.values_mut() {
+        // Fisher–Yates with the project's own generator: the same takes on
+        // every machine.
+        for i in (1..group.len()).rev() {
+            group.swap(i, rng.below(i + 1));
+        }
+        for part in group.chunks(per_take.max(1)) {
+            let id = format!("{prefix}-{:03}", takes.len());
+            let blend = (blend_s * part[0].fps).round() as usize;
+            let (t, s) = concatenate(&id, part, blend)?;
+            takes.push(t);
+            truth.extend(s);
+        }
+    }
+    Ok((takes, truth))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn clip(id: &str, frames: usize, v: f64) -> Motion {
+        let features = Level::ALL.iter().map(|&l| (l, (0..frames).map(|f| vec![v + f as f64; 2]).collect())).collect();
+        Motion {
+            id: id.into(),
+            label: Some(format!("label-{id}")),
+            fps: 30.0,
+            frames,
+            features,
+            source: None,
+            meta: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn clips_are_copied_with_blends_between() {
+        let (a, b) = (clip("a", 3, 0.0), clip("b", 2, 10.0));
+        let (t, truth) = concatenate("take", &[&a, &b], 2).unwrap();
+        t.validate().unwrap();
+        assert_eq!(t.frames, 7);
+        let l1: Vec<f64> = t.level(Level::L1).iter().map(|r| r[0]).collect();
+        // a = 0,1,2 ; two blend rows a third and two thirds from 2 to 10 ; b = 10,11.
+        assert_eq!(l1, vec![0.0, 1.0, 2.0, 2.0 + 8.0 / 3.0, 2.0 + 16.0 / 3.0, 10.0, 11.0]);
+        assert_eq!((truth[0].start_frame, truth[0].end_frame), (0, 2));
+        assert_eq!((truth[1].start_frame, truth[1].end_frame, truth[1].label.as_deref()), (5, 6, Some("label-b")));
+        let mut c = clip("c", 2, 0.0);
+        c.fps = 120.0;
+        assert!(concatenate("x", &[&a, &c], 0).unwrap_err().contains("fps"));
+    }
+
+    #[test]
+    fn takes_are_seeded_and_hold_every_clip_once() {
+        let clips: Vec<Motion> = (0..7).map(|i| clip(&format!("c{i}"), 4, i as f64)).collect();
+        let (takes, truth) = build_takes(&clips, 3, 0.1, 1, "t").unwrap();
+        assert_eq!(takes.iter().map(|t| t.id.as_str()).collect::<Vec<_>>(), ["t-000", "t-001", "t-002"]);
+        let mut seen: Vec<&str> = truth.iter().map(|s| s.clip.as_str()).collect();
+        seen.sort();
+        assert_eq!(seen, ["c0", "c1", "c2", "c3", "c4", "c5", "c6"]);
+        assert_eq!(build_takes(&clips, 3, 0.1, 1, "t").unwrap().1, truth);
+        assert_ne!(build_takes(&clips, 3, 0.1, 2, "t").unwrap().1, truth);
+    }
+}
