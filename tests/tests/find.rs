@@ -1,0 +1,135 @@
+//! `retrieve find` end to end: synthetic clips parsed by mocap-parse,
+//! joined into takes whose content is known, searched through the binary.
+
+use motion_index_tests::*;
+use motion_model::Motion;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+struct Takes {
+    dir: PathBuf,
+    lib: PathBuf,
+    takes: PathBuf,
+    truth: Vec<subseq::takes::TruthSegment>,
+}
+
+/// 3 clips of each class, joined 4 a take with 0.2 s blends.
+fn takes() -> &'static Takes {
+    static T: OnceLock<Takes> = OnceLock::new();
+    T.get_or_init(|| {
+        let dir = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join("e2e-find"));
+        let lib = dir.join("library");
+        run_ok(Command::new(bin("mocap-synth")).args(["--seed", "7", "--per-class", "3", "-o"]).arg(&lib));
+        let motions = dir.join("motions.jsonl");
+        run_ok(Command::new(bin("mocap-parse")).arg("--labels").arg(lib.join("labels.csv")).arg("-o").arg(&motions).arg(&lib));
+        let clips: Vec<Motion> = motion_model::io::read_jsonl(&motions).unwrap();
+        let (takes, truth) = subseq::takes::build_takes(&clips, 4, 0.2, 1, "take").unwrap();
+        let path = dir.join("takes.jsonl");
+        motion_model::io::write_jsonl(&path, &takes).unwrap();
+        Takes { dir, lib, takes: path, truth }
+    })
+}
+
+fn find(args: &[&str]) -> Command {
+    let mut c = Command::new(bin("retrieve"));
+    c.arg("find").arg("--motions").arg(&takes().takes).args(args);
+    c
+}
+
+fn csv_rows(out: &[u8]) -> Vec<Vec<String>> {
+    String::from_utf8_lossy(out).lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect()
+}
+
+#[test]
+fn a_clip_of_a_take_is_found_at_its_exact_frames_at_distance_zero() {
+    let t = takes();
+    for seg in t.truth.iter().step_by(5) {
+        let file = t.lib.join(&seg.clip);
+        // At the clip's own rate every frame is compared, so the copy in the take is exact.
+        let out = run_ok(find(&["--rate", "native", "--top", "3"]).arg(&file));
+        let rows = csv_rows(&out.stdout);
+        let best = &rows[0];
+        assert_eq!(best[1], seg.take, "{}: {rows:?}", seg.clip);
+        assert_eq!((best[3].parse::<usize>().unwrap(), best[4].parse::<usize>().unwrap()), (seg.start_frame, seg.end_frame));
+        let d: f64 = best[7].parse().unwrap();
+        assert!(d < 1e-6, "{}: distance {d}", seg.clip);
+    }
+}
+
+#[test]
+fn the_cascade_returns_the_exhaustive_scans_segments_and_shards_merge_to_them() {
+    let t = takes();
+    let q = t.lib.join(&t.truth[2].clip);
+    let args = ["--top", "15", "--per-take", "3", "--rate", "15"];
+    let fast = run_ok(find(&args).arg(&q));
+    let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
+    assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
+    // Every segment of one take is disjoint from the others of that take.
+    let rows = csv_rows(&fast.stdout);
+    for (i, a) in rows.iter().enumerate() {
+        for b in &rows[i + 1..] {
+            let span = |r: &Vec<String>| (r[3].parse::<usize>().unwrap(), r[4].parse::<usize>().unwrap());
+            let ((a0, a1), (b0, b1)) = (span(a), span(b));
+            assert!(a[1] != b[1] || a1 < b0 || b1 < a0, "{a:?} overlaps {b:?}");
+        }
+    }
+    let mut parts = Vec::new();
+    for i in 0..3 {
+        let p = t.dir.join(format!("shard-{i}.jsonl"));
+        run_ok(find(&args).arg(&q).args(["--format", "jsonl", "--shard", &format!("{i}/3"), "-o"]).arg(&p));
+        parts.push(p);
+    }
+    let merged = run_ok(Command::new(bin("retrieve")).args(["find-merge", "--top", "15"]).args(&parts));
+    assert_eq!(String::from_utf8_lossy(&merged.stdout), String::from_utf8_lossy(&fast.stdout));
+}
+
+#[test]
+fn a_library_id_leaves_its_own_frames_out() {
+    let t = takes();
+    let seg = &t.truth[1];
+    let frames = format!("{}:{}", seg.start_frame, seg.end_frame);
+    let out = run_ok(&mut find(&["--id", &seg.take, "--frames", &frames, "--top", "5"]));
+    for r in csv_rows(&out.stdout) {
+        let (a, b): (usize, usize) = (r[3].parse().unwrap(), r[4].parse().unwrap());
+        assert!(r[1] != seg.take || b < seg.start_frame || a > seg.end_frame, "{r:?} overlaps the query");
+    }
+}
+
+#[test]
+fn the_example_sketches_find_their_class() {
+    for (file, label) in [("arm-raise-lower.json", "wave"), ("crouch-jump.json", "jump"), ("front-kick.json", "kick")] {
+        let sketch = repo_root().join("sketches").join(file);
+        // The two best segments (the library holds 3 clips of each class).
+        let out = run_ok(find(&["--top", "2", "--per-take", "1", "--format", "jsonl", "--sketch"]).arg(&sketch));
+        let hits: Vec<serde_json::Value> =
+            String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let t = takes();
+        for h in &hits {
+            // The truth segment under the hit's middle frame has the sketch's class.
+            let mid = (h["start_frame"].as_u64().unwrap() + h["end_frame"].as_u64().unwrap()) as usize / 2;
+            let under = t.truth.iter().find(|s| s.take == h["id"] && s.start_frame <= mid && mid <= s.end_frame);
+            assert_eq!(under.and_then(|s| s.label.as_deref()), Some(label), "{file}: {h}");
+            assert!(!h["keyframes"].as_array().unwrap().is_empty());
+        }
+    }
+}
+
+#[test]
+fn a_sketch_with_a_bad_pose_exits_2_naming_file_and_line() {
+    let dir = &takes().dir;
+    let cases = [
+        ("unknown.json", "{\"poses\": [\n  {\"joints\": {}},\n  {\"joints\": {\"RElbw\": [0, 1, 0]}}\n]}\n", 3, "RElbw"),
+        ("nan.json", "{\"poses\": [\n  {\"joints\": {\"Head\": [0, NaN, 0]}}\n]}\n", 2, ""),
+        ("huge.json", "{\"poses\": [\n  {\"joints\": {}},\n\n  {\"joints\": {\"Head\": [0, 1e999, 0]}}\n]}\n", 4, ""),
+    ];
+    for (name, text, line, word) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        let out = run(find(&["--sketch"]).arg(&p));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(&format!("{}:{line}:", p.display())) && err.contains(word), "{name}: {err}");
+        assert!(out.stdout.is_empty(), "{name}: no half output");
+    }
+}
