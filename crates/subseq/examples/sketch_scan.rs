@@ -11,7 +11,6 @@ fn main() {
     let lib: Vec<motion_model::Motion> = motion_model::io::read_jsonl(&args[0]).expect("motions");
     for p in &args[1..] {
         let sk = read_sketch(p, &Default::default(), &Default::default()).expect("sketch");
-        if std::env::var_os("DUMP").is_some() { dump(&sk); }
         let opts = FindOptions { search: SearchParams { top: 10, per_take: 1, ..Default::default() }, ..Default::default() };
         let series = library_series(&lib, &sk.weights, opts.rate);
         let takes: Vec<usize> = (0..lib.len()).collect();
@@ -24,7 +23,3 @@ fn main() {
     }
 }
 
-#[allow(dead_code)]
-fn dump(sk: &subseq::Sketch) {
-    std::fs::write("/tmp/fw/sketch.json", serde_json::to_string(&sk.poses).unwrap()).unwrap();
-}
