@@ -22,7 +22,14 @@ fn takes() -> &'static Takes {
         let lib = dir.join("library");
         run_ok(Command::new(bin("mocap-synth")).args(["--seed", "7", "--per-class", "3", "-o"]).arg(&lib));
         let motions = dir.join("motions.jsonl");
-        run_ok(Command::new(bin("mocap-parse")).arg("--labels").arg(lib.join("labels.csv")).arg("-o").arg(&motions).arg(&lib));
+        run_ok(
+            Command::new(bin("mocap-parse"))
+                .arg("--labels")
+                .arg(lib.join("labels.csv"))
+                .arg("-o")
+                .arg(&motions)
+                .arg(&lib),
+        );
         let clips: Vec<Motion> = motion_model::io::read_jsonl(&motions).unwrap();
         let (takes, truth) = subseq::takes::build_takes(&clips, 4, 0.2, 1, "take").unwrap();
         let path = dir.join("takes.jsonl");
@@ -51,7 +58,10 @@ fn a_clip_of_a_take_is_found_at_its_exact_frames_at_distance_zero() {
         let rows = csv_rows(&out.stdout);
         let best = &rows[0];
         assert_eq!(best[1], seg.take, "{}: {rows:?}", seg.clip);
-        assert_eq!((best[3].parse::<usize>().unwrap(), best[4].parse::<usize>().unwrap()), (seg.start_frame, seg.end_frame));
+        assert_eq!(
+            (best[3].parse::<usize>().unwrap(), best[4].parse::<usize>().unwrap()),
+            (seg.start_frame, seg.end_frame)
+        );
         let d: f64 = best[7].parse().unwrap();
         assert!(d < 1e-6, "{}: distance {d}", seg.clip);
     }
@@ -119,7 +129,12 @@ fn the_example_sketches_find_their_class() {
 fn a_sketch_with_a_bad_pose_exits_2_naming_file_and_line() {
     let dir = &takes().dir;
     let cases = [
-        ("unknown.json", "{\"poses\": [\n  {\"joints\": {}},\n  {\"joints\": {\"RElbw\": [0, 1, 0]}}\n]}\n", 3, "RElbw"),
+        (
+            "unknown.json",
+            "{\"poses\": [\n  {\"joints\": {}},\n  {\"joints\": {\"RElbw\": [0, 1, 0]}}\n]}\n",
+            3,
+            "RElbw",
+        ),
         ("nan.json", "{\"poses\": [\n  {\"joints\": {\"Head\": [0, NaN, 0]}}\n]}\n", 2, ""),
         ("huge.json", "{\"poses\": [\n  {\"joints\": {}},\n\n  {\"joints\": {\"Head\": [0, 1e999, 0]}}\n]}\n", 4, ""),
     ];

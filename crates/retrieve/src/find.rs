@@ -79,7 +79,9 @@ pub fn run(req: &FindRequest) -> Result<()> {
     req.opts.search.validate().map_err(RetrieveError::Input)?;
     if let Some(r) = req.opts.rate {
         if !(r.is_finite() && r > 0.0) {
-            return Err(RetrieveError::Input(format!("--rate must be a positive number of frames per second, got {r}")));
+            return Err(RetrieveError::Input(format!(
+                "--rate must be a positive number of frames per second, got {r}"
+            )));
         }
     }
     let library = load_library(&req.motions)?;
@@ -91,7 +93,8 @@ pub fn run(req: &FindRequest) -> Result<()> {
         FindQuery::Sketch(path) => {
             let sketch = subseq::read_sketch(path, &req.parse.options()?, &req.opts.weights)
                 .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
-            check_dims(&sketch.poses, &library[0]).map_err(|e| RetrieveError::Input(format!("{}: {e}", path.display())))?;
+            check_dims(&sketch.poses, &library[0])
+                .map_err(|e| RetrieveError::Input(format!("{}: {e}", path.display())))?;
             let series = subseq::library_series(&library, &sketch.weights, req.opts.rate);
             (subseq::find_sketch(&sketch, &library, &series, &takes, &req.opts), None)
         }

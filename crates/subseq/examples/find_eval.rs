@@ -8,6 +8,8 @@
 //! whole-clip baseline (DTW of the query against every other clip at the
 //! same rate, elastic's `Metric::Dtw`) is cut the same way.
 //!
+//! `find_eval takes MOTIONS.jsonl OUT_DIR` — the same takes written as files.
+//!
 //! `find_eval speed MOTIONS.jsonl SECONDS FPS` — MOTIONS joined until SECONDS
 //! of take, resampled to FPS by linear interpolation, one 3-second query
 //! (a window of the take, noisy copy elsewhere not needed: the take holds
@@ -22,10 +24,39 @@ fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let lib: Vec<Motion> = motion_model::io::read_jsonl(a[1].as_ref()).expect("motions");
     match a[0].as_str() {
-        "quality" => quality(&lib, a.get(2).map_or(10.0, |r| r.parse().unwrap()), a.get(3).map_or(1, |s| s.parse().unwrap())),
+        "quality" => {
+            quality(&lib, a.get(2).map_or(10.0, |r| r.parse().unwrap()), a.get(3).map_or(1, |s| s.parse().unwrap()))
+        }
         "speed" => speed(&lib, a[2].parse().unwrap(), a[3].parse().unwrap()),
+        "takes" => write_takes(&lib, a[2].as_ref()),
         _ => panic!("quality or speed"),
     }
+}
+
+/// `find_eval takes MOTIONS OUT_DIR`: the quality run's takes as files,
+/// `OUT_DIR/takes.jsonl` (motions.jsonl records) and `OUT_DIR/truth.csv`
+/// (docs/formats.md, "Ground-truth segments").
+fn write_takes(clips: &[Motion], dir: &std::path::Path) {
+    let (takes, truth) = build_takes(clips, 8, 0.3, 1, "take").expect("takes");
+    std::fs::create_dir_all(dir).expect("output folder");
+    motion_model::io::write_jsonl(&dir.join("takes.jsonl"), &takes).expect("takes.jsonl");
+    motion_model::io::write_with(&dir.join("truth.csv"), |out| {
+        let mut w = csv::Writer::from_writer(out);
+        w.write_record(["take", "start_frame", "end_frame", "label", "clip", "format_version"])?;
+        for t in &truth {
+            let row = [
+                t.take.clone(),
+                t.start_frame.to_string(),
+                t.end_frame.to_string(),
+                t.label.clone().unwrap_or_default(),
+                t.clip.clone(),
+                "1".into(),
+            ];
+            w.write_record(&row)?;
+        }
+        w.flush()
+    })
+    .expect("truth.csv");
 }
 
 fn iou_ok(a: (usize, usize), b: (usize, usize)) -> bool {
@@ -44,20 +75,27 @@ fn ap(flags: &[bool], relevant: usize) -> f64 {
             sum += hits as f64 / (i + 1) as f64;
         }
     }
-    if relevant == 0 { 0.0 } else { sum / relevant as f64 }
+    if relevant == 0 {
+        0.0
+    } else {
+        sum / relevant as f64
+    }
 }
 
 fn quality(clips: &[Motion], rate: f64, step: usize) {
     let (takes, truth) = build_takes(clips, 8, 0.3, 1, "take").expect("takes");
     let by_clip: std::collections::HashMap<&str, &TruthSegment> = truth.iter().map(|t| (t.clip.as_str(), t)).collect();
-    let take_idx: std::collections::HashMap<&str, usize> = takes.iter().enumerate().map(|(i, t)| (t.id.as_str(), i)).collect();
+    let take_idx: std::collections::HashMap<&str, usize> =
+        takes.iter().enumerate().map(|(i, t)| (t.id.as_str(), i)).collect();
     let opts0 = FindOptions { rate: Some(rate), ..Default::default() };
     let series = library_series(&takes, &opts0.weights, opts0.rate);
     let clip_seqs: Vec<elastic::Seq> = clips
         .iter()
         .map(|c| {
             let s = Series::from_motion(c, &opts0.weights, Some(rate));
-            elastic::Seq::from_rows(&(0..s.len()).map(|i| s.row(i).iter().map(|&v| v as f64).collect::<Vec<_>>()).collect::<Vec<_>>())
+            elastic::Seq::from_rows(
+                &(0..s.len()).map(|i| s.row(i).iter().map(|&v| v as f64).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            )
         })
         .collect();
     let dtw = elastic::MatchParams { metric: elastic::Metric::Dtw, frames: elastic::Frames::All, ..Default::default() };
@@ -69,7 +107,8 @@ fn quality(clips: &[Motion], rate: f64, step: usize) {
     for (qi, q) in clips.iter().enumerate().step_by(step.max(1)) {
         let Some(label) = &q.label else { continue };
         let own = by_clip[q.id.as_str()];
-        let rel: Vec<&TruthSegment> = truth.iter().filter(|t| t.label.as_ref() == Some(label) && t.clip != q.id).collect();
+        let rel: Vec<&TruthSegment> =
+            truth.iter().filter(|t| t.label.as_ref() == Some(label) && t.clip != q.id).collect();
         if rel.is_empty() {
             continue;
         }
@@ -77,7 +116,14 @@ fn quality(clips: &[Motion], rate: f64, step: usize) {
         let opts = FindOptions { search: SearchParams { top: cut, ..Default::default() }, ..opts0.clone() };
         let ex = Some((take_idx[own.take.as_str()], own.start_frame..own.end_frame + 1));
         let (segs, st) = find(q, None, &takes, &series, &all_takes, &opts, ex);
-        for (k, v) in [(&mut stats.windows, st.windows), (&mut stats.kim, st.kim), (&mut stats.keogh_query, st.keogh_query), (&mut stats.keogh_window, st.keogh_window), (&mut stats.dtw_abandoned, st.dtw_abandoned), (&mut stats.dtw_full, st.dtw_full)] {
+        for (k, v) in [
+            (&mut stats.windows, st.windows),
+            (&mut stats.kim, st.kim),
+            (&mut stats.keogh_query, st.keogh_query),
+            (&mut stats.keogh_window, st.keogh_window),
+            (&mut stats.dtw_abandoned, st.dtw_abandoned),
+            (&mut stats.dtw_full, st.dtw_full),
+        ] {
             *k += v;
         }
         take_s += takes.iter().map(|t| t.frames as f64 / t.fps).sum::<f64>();
@@ -85,7 +131,9 @@ fn quality(clips: &[Motion], rate: f64, step: usize) {
         let flags: Vec<bool> = segs
             .iter()
             .map(|s| {
-                let hit = rel.iter().enumerate().position(|(i, r)| !used[i] && r.take == s.id && iou_ok((s.start_frame, s.end_frame), (r.start_frame, r.end_frame)));
+                let hit = rel.iter().enumerate().position(|(i, r)| {
+                    !used[i] && r.take == s.id && iou_ok((s.start_frame, s.end_frame), (r.start_frame, r.end_frame))
+                });
                 if let Some(i) = hit {
                     used[i] = true;
                 }
@@ -97,7 +145,10 @@ fn quality(clips: &[Motion], rate: f64, step: usize) {
         sum_p += flags[..r].iter().filter(|&&f| f).count() as f64 / r.max(1) as f64;
         sum_r += used.iter().filter(|&&u| u).count() as f64 / rel.len() as f64;
         // Whole clips: DTW of the query clip against every other clip.
-        let mut d: Vec<(f64, usize)> = (0..clips.len()).filter(|&j| j != qi).map(|j| (elastic::distance(&clip_seqs[qi], &clip_seqs[j], &dtw), j)).collect();
+        let mut d: Vec<(f64, usize)> = (0..clips.len())
+            .filter(|&j| j != qi)
+            .map(|j| (elastic::distance(&clip_seqs[qi], &clip_seqs[j], &dtw), j))
+            .collect();
         d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let cf: Vec<bool> = d.iter().take(cut).map(|&(_, j)| clips[j].label.as_ref() == Some(label)).collect();
         sum_ap_clip += ap(&cf, rel.len());
@@ -160,7 +211,8 @@ fn speed(clips: &[Motion], seconds: f64, fps: f64) {
         let opts = FindOptions { rate, ..Default::default() };
         let series = library_series(&lib, &opts.weights, rate.or(Some(fps)));
         let t0 = Instant::now();
-        let (segs, st) = find(&lib[0], Some(q0..q0 + q_frames), &lib, &series, &[0], &opts, Some((0, q0..q0 + q_frames)));
+        let (segs, st) =
+            find(&lib[0], Some(q0..q0 + q_frames), &lib, &series, &[0], &opts, Some((0, q0..q0 + q_frames)));
         let secs = t0.elapsed().as_secs_f64();
         let w = st.windows.max(1) as f64;
         println!(

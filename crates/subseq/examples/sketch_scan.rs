@@ -11,7 +11,8 @@ fn main() {
     let lib: Vec<motion_model::Motion> = motion_model::io::read_jsonl(&args[0]).expect("motions");
     for p in &args[1..] {
         let sk = read_sketch(p, &Default::default(), &Default::default()).expect("sketch");
-        let opts = FindOptions { search: SearchParams { top: 10, per_take: 1, ..Default::default() }, ..Default::default() };
+        let opts =
+            FindOptions { search: SearchParams { top: 10, per_take: 1, ..Default::default() }, ..Default::default() };
         let series = library_series(&lib, &sk.weights, opts.rate);
         let takes: Vec<usize> = (0..lib.len()).collect();
         let segs = find_sketch(&sk, &lib, &series, &takes, &opts);
@@ -22,4 +23,3 @@ fn main() {
         }
     }
 }
-

@@ -61,7 +61,7 @@ pub fn sq_dist_to_box(x: &[f32], lo: &[f32], up: &[f32]) -> f32 {
 /// `(lower, upper)`, each `n × dim`, `upper[j][k] = max{rows[t][k] : |t − j| ≤ r}`
 /// (and min for `lower`). Monotone deques: O(n·dim) whatever r.
 pub fn envelope(rows: &[f32], dim: usize, r: usize) -> (Vec<f32>, Vec<f32>) {
-    let n = if dim == 0 { 0 } else { rows.len() / dim };
+    let n = rows.len().checked_div(dim).unwrap_or(0);
     let mut lower = vec![0.0f32; rows.len()];
     let mut upper = vec![0.0f32; rows.len()];
     let mut dq_max = std::collections::VecDeque::with_capacity(2 * r + 2);

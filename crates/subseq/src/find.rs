@@ -3,8 +3,8 @@
 //! numbering.
 
 use crate::search::{search, suppress_overlaps, Exclude, Hit, Query, SearchParams, Stats};
-use crate::sketch::{gaps, match_take, Sketch};
 use crate::series::Series;
+use crate::sketch::{gaps, match_take, Sketch};
 use motion_model::{LevelWeights, Motion};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -146,7 +146,12 @@ pub fn find_sketch(
             let mut hits = Vec::new();
             for (end, c) in best.into_iter().enumerate() {
                 if let Some((cost, chain)) = c {
-                    hits.push(Hit { take: t, start: chain[0], len: end - chain[0] + 1, distance: (cost / k as f64).sqrt() });
+                    hits.push(Hit {
+                        take: t,
+                        start: chain[0],
+                        len: end - chain[0] + 1,
+                        distance: (cost / k as f64).sqrt(),
+                    });
                     by_end.insert(end, chain);
                 }
             }
@@ -167,7 +172,11 @@ pub fn find_sketch(
             let speed = sketch.times.as_ref().map_or(1.0, |t| {
                 let rate = opts.rate.map_or(library[h.take].fps, |r| r.min(library[h.take].fps));
                 let want = (t[t.len() - 1] - t[0]) * rate;
-                if h.len > 1 { want / (h.len - 1) as f64 } else { 1.0 }
+                if h.len > 1 {
+                    want / (h.len - 1) as f64
+                } else {
+                    1.0
+                }
             });
             segment(i + 1, &h, &library[h.take], s, speed, kf)
         })

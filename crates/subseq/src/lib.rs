@@ -1,4 +1,77 @@
-//! subseq (overview written below)
+//! # subseq — a motion inside long takes, and queries by a few key poses
+//!
+//! `retrieve` ranks whole clips; a capture session is long takes, and a
+//! 2-second kick inside a 10-minute take is lost in a whole-take distance.
+//! This crate finds **segments**: every window of every take is compared
+//! with the query, the best non-overlapping ones per take are kept, and the
+//! best over the library are returned (`retrieve find`). The paper (Liu et
+//! al. 2003) stops at whole clips; the search follows the UCR Suite
+//! (Rakthanmanon et al., KDD 2012).
+//!
+//! ## The distance
+//!
+//! * **Frames**: the library's features (whatever family `motions.jsonl`
+//!   holds), level weights folded in as `elastic` does (Eq. 7 becomes a
+//!   Euclidean distance, [`Series`]), both sides picked at a common rate
+//!   (default [`find::DEFAULT_RATE`] = 10 fps; `None` = the query's own).
+//! * **Windows and speed**: a query of m frames is resampled (linearly) to
+//!   each length of [`window_lengths`]: m·S^(k/n), k = −n…n, S = `speed`
+//!   (default 1.25), so a segment may be up to S times slower or faster than
+//!   the query; adjacent lengths differ by at most 1 + band. Within a window
+//!   the match is **DTW with a Sakoe–Chiba band** of `band` × length
+//!   (default 0.1) on squared frame distances (elastic's DTW, dtaidistance's
+//!   `dtw_ndim`, inside a band). A window's distance is `√(cost / length)`,
+//!   the RMS frame distance, so lengths compare. Both ends are open on the
+//!   library side: a window may start at any frame.
+//! * **Segments**: per take, windows in order of distance (then start and
+//!   length), each kept unless it **shares a frame** with one kept before
+//!   (greedy suppression, [`search::suppress_overlaps`]), up to `per_take`;
+//!   then the best `top` over all takes. Ties break by take, start, length.
+//!
+//! ## Speed: the cascade
+//!
+//! Each window meets, in order, LB_Kim (first and last frames), LB_Keogh of
+//! the window against the query's envelope, LB_Keogh of the query against
+//! the window's envelope ([`bounds`]), and a DTW that abandons a row as soon
+//! as the row's least cost plus a lower bound of the rows left (from both
+//! LB_Keogh's per-frame terms) passes the threshold ([`dtw`]). [`Stats`]
+//! counts where each window stopped.
+//!
+//! **Why this returns exactly the exhaustive scan's segments.** The
+//! threshold τ is the K-th smallest exact distance of a set of *witness*
+//! windows that are at least the longest window apart within a take (at
+//! most `per_take` of them per take). A kept segment can overlap at most one
+//! witness, and every witness is either kept or suppressed by a kept segment
+//! no farther; so at least K kept segments lie at or below τ, and a window
+//! above τ can neither be among the best K nor suppress one of them. Every
+//! bound sums terms that are no larger than the cells they bound in the
+//! same f32 rounding, and is compared with a relative slack of 1e-9. Tests:
+//! the bounds below the DTW on random and real windows, the cascade equal to
+//! `exhaustive` (and to merged shards) bit for bit.
+//!
+//! Work is split into tasks of ≥ 1024 window starts per take, run in
+//! parallel in batches of 1, 1, 2, 4, … 32; witnesses are shared between
+//! batches only, so every count and every result is the same for any number
+//! of threads. `retrieve find --shard I/N` searches a contiguous block of
+//! takes; `retrieve find-merge` joins the shards' lists.
+//!
+//! ## Key poses
+//!
+//! See [`sketch`]: a sketch's poses become a tiny clip that `mocap-parse`
+//! turns into features; they are found in order, frames between them
+//! skipped (as §4.3's elastic match skips frames), with rough timing.
+//!
+//! Measurements (`scripts/find-eval.sh`) are in `docs/find.md`.
+//!
+//! ```
+//! use subseq::{search, Query, SearchParams, Series};
+//! // A take of 1-D frames and a query equal to frames 4..8 of it.
+//! let take = Series::from_rows(&(0..20).map(|i| [((i * 7) % 5) as f64]).collect::<Vec<_>>());
+//! let q = Series::from_rows(&(4..8).map(|i| [((i * 7) % 5) as f64]).collect::<Vec<_>>());
+//! let p = SearchParams { top: 2, speed: 1.0, ..SearchParams::default() };
+//! let found = search(&Query::new(&q, p.speed, p.band), &[take], &[0], &p, None);
+//! assert_eq!((found.hits[0].start, found.hits[0].len, found.hits[0].distance), (4, 4, 0.0));
+//! ```
 
 pub mod bounds;
 pub mod dtw;
@@ -9,6 +82,6 @@ pub mod sketch;
 pub mod takes;
 
 pub use find::{find, find_sketch, library_series, merge, FindOptions, Segment};
-pub use sketch::{read_sketch, Sketch};
 pub use search::{search, window_lengths, Exclude, Found, Hit, Query, SearchParams, Stats};
 pub use series::Series;
+pub use sketch::{read_sketch, Sketch};

@@ -74,9 +74,8 @@ pub fn window_lengths(m: usize, speed: f64, band: f64) -> Vec<usize> {
     }
     let step = 1.0 + band.max(0.05);
     let n = (speed.ln() / step.ln()).ceil().max(1.0) as i32;
-    let mut out: Vec<usize> = (-n..=n)
-        .map(|k| ((m as f64 * speed.powf(k as f64 / n as f64)).round() as usize).max(2))
-        .collect();
+    let mut out: Vec<usize> =
+        (-n..=n).map(|k| ((m as f64 * speed.powf(k as f64 / n as f64)).round() as usize).max(2)).collect();
     out.dedup();
     out
 }
@@ -191,7 +190,13 @@ pub struct Found {
 }
 
 /// Searches takes `takes` (indices into `library`) for `query`.
-pub fn search(query: &Query, library: &[Series], takes: &[usize], p: &SearchParams, exclude: Option<&Exclude>) -> Found {
+pub fn search(
+    query: &Query,
+    library: &[Series],
+    takes: &[usize],
+    p: &SearchParams,
+    exclude: Option<&Exclude>,
+) -> Found {
     let per_take = p.per_take.min(p.top).max(1);
     let chunk = (4 * query.max_len()).max(1024);
     let mut tasks = Vec::new();
@@ -365,7 +370,19 @@ fn run_task(
                 dtw_banded(&sc.rows.rows, w, dim, len, sc.radius, &tail[..=len], f64::INFINITY, scratch)
             } else {
                 let thr = tau * tau * len as f64 * (1.0 + SLACK);
-                cascade(sc, w, dim, thr, &mut envs[si], take, task, s, CascadeBuf { terms: &mut terms, terms2: &mut terms2, tail: &mut tail }, &mut out.stats, scratch)
+                cascade(
+                    sc,
+                    w,
+                    dim,
+                    thr,
+                    &mut envs[si],
+                    take,
+                    task,
+                    s,
+                    CascadeBuf { terms: &mut terms, terms2: &mut terms2, tail: &mut tail },
+                    &mut out.stats,
+                    scratch,
+                )
             };
             let Some(cost) = cost else { continue };
             let d = (cost / len as f64).sqrt();
@@ -373,7 +390,8 @@ fn run_task(
                 continue;
             }
             out.cands.push(Hit { take: task.take, start: s, len, distance: d });
-            let eligible = (task.starts.start == 0 || s >= task.starts.start + lmax) && (task.last || s + len <= task.starts.end);
+            let eligible =
+                (task.starts.start == 0 || s >= task.starts.start + lmax) && (task.last || s + len <= task.starts.end);
             if eligible && add_witness(&mut wit, s, s + len, d, lmax) && !p.exhaustive {
                 let local: Vec<f64> = wit.iter().map(|w| w.2).collect();
                 tau = tau.min(bound.tau(&local));
@@ -565,22 +583,23 @@ mod tests {
             let base = SearchParams { top, per_take, speed: 1.2, band: 0.1, exhaustive: false };
             let query = Query::new(&q, base.speed, base.band);
             let takes: Vec<usize> = (0..lib.len()).collect();
-            let ex = (case % 3 == 0).then(|| Exclude { take: 0, rows: 100..400 });
+            let ex = (case % 3 == 0).then_some(Exclude { take: 0, rows: 100..400 });
             let fast = search(&query, &lib, &takes, &base, ex.as_ref());
             let slow = search(&query, &lib, &takes, &SearchParams { exhaustive: true, ..base.clone() }, ex.as_ref());
             assert_eq!(fast.hits, slow.hits, "case {case}");
             assert_eq!(fast.stats.windows, slow.stats.windows);
             assert!(fast.hits.len() == top.min(slow.hits.len()));
             let pruned = fast.stats.kim + fast.stats.keogh_query + fast.stats.keogh_window + fast.stats.dtw_abandoned;
-            eprintln!("case {case}: top {top}, per take {per_take}: pruned {pruned} of {} ({:?})", fast.stats.windows, fast.stats);
+            eprintln!(
+                "case {case}: top {top}, per take {per_take}: pruned {pruned} of {} ({:?})",
+                fast.stats.windows, fast.stats
+            );
             if top == 1 {
                 assert!(pruned > fast.stats.windows / 2, "case {case}: the cascade pruned only {pruned}");
             }
             // Sharding over takes and merging gives the same list.
-            let mut merged: Vec<Hit> = takes
-                .chunks(2)
-                .flat_map(|part| search(&query, &lib, part, &base, ex.as_ref()).hits)
-                .collect();
+            let mut merged: Vec<Hit> =
+                takes.chunks(2).flat_map(|part| search(&query, &lib, part, &base, ex.as_ref()).hits).collect();
             merged.sort_by(Hit::order);
             merged.truncate(top);
             assert_eq!(merged, fast.hits, "case {case}: shards");

@@ -25,8 +25,8 @@
 //! suppressed as for clip queries.
 
 use glam::{DMat3, DQuat, DVec3};
-use motion_model::{LevelWeights, Motion, CANON_JOINTS};
 use mocap_parse::skeleton::{Clip, Joint, Skeleton};
+use motion_model::{LevelWeights, Motion, CANON_JOINTS};
 use serde::{Deserialize, Deserializer};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
@@ -73,7 +73,6 @@ impl<'de> Deserialize<'de> for JointName {
 
 /// One pose of a JSON sketch.
 #[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
 struct PoseRecord {
     /// Seconds from the first pose (all poses or none).
     #[serde(default)]
@@ -145,7 +144,11 @@ pub fn read_sketch(
     let at = |line: usize, msg: String| motion_model::Error::format(path, line, msg);
     let file: SketchFile = serde_json::from_slice(&bytes).map_err(|e| at(e.line(), e.to_string()))?;
     if file.format_version > FORMAT_VERSION {
-        return Err(at(0, format!("format_version {} is newer than this reader's {FORMAT_VERSION}", file.format_version)).into());
+        return Err(at(
+            0,
+            format!("format_version {} is newer than this reader's {FORMAT_VERSION}", file.format_version),
+        )
+        .into());
     }
     let weights = match file.weights {
         Some(w) => LevelWeights::parse(&w.map(|x| x.to_string()).join(",")).map_err(|m| at(0, m))?,
@@ -176,7 +179,8 @@ fn pose_times(poses: &[PoseRecord]) -> Result<Option<Vec<f64>>, String> {
         return Err("give every pose a time \"t\", or none".into());
     }
     let t: Vec<f64> = poses.iter().map(|p| p.t.expect("checked")).collect();
-    if t.windows(2).any(|w| !(w[1] > w[0])) {
+    // Also rejects NaN, which no comparison admits.
+    if t.windows(2).any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater)) {
         return Err(format!("pose times must increase, got {t:?}"));
     }
     Ok(Some(t))
@@ -237,7 +241,10 @@ fn pose_of(r: &PoseRecord) -> Pose {
 
 /// The canonical skeleton of JSON sketches: source joint name, canonical
 /// joint it maps to (or None for an end site), parent, rest offset.
-const SKELETON: [(&str, Option<&str>, Option<usize>, [f64; 3]); 21] = [
+/// (source name, canonical joint or None for an end site, parent, rest offset).
+type SkeletonJoint = (&'static str, Option<&'static str>, Option<usize>, [f64; 3]);
+
+const SKELETON: [SkeletonJoint; 21] = [
     ("Hips", Some("Root"), None, [0.0, 1.05, 0.0]),
     ("LeftHip", Some("LHip"), Some(0), [0.1, -0.05, 0.0]),
     ("LeftKnee", Some("LKnee"), Some(1), [0.0, -0.5, 0.0]),
@@ -301,7 +308,9 @@ fn world_rotations(p: &Pose) -> Vec<DQuat> {
             Some("Chest") => frame(v("LShoulder") - v("RShoulder"), v("Neck") - v("Chest"), false),
             Some(name) => {
                 // The body part runs to the joint's canonical child, if it has one.
-                let child = CANON_JOINTS.iter().position(|k| k.parent == Some(name) && !matches!(k.name, "LShoulder" | "RShoulder"));
+                let child = CANON_JOINTS
+                    .iter()
+                    .position(|k| k.parent == Some(name) && !matches!(k.name, "LShoulder" | "RShoulder"));
                 let child_joint = SKELETON.iter().position(|s| s.2 == Some(j) && s.1.is_some());
                 match (child, child_joint) {
                     (Some(k), Some(cj)) => {
@@ -372,7 +381,11 @@ pub fn gaps(times: Option<&[f64]>, poses: usize, rate: f64) -> Vec<(usize, usize
 /// The best chain of frames ending at each frame of `take` (rows), as
 /// `(cost, frames)`; `None` where no chain ends. `poses` are the sketch's
 /// rows, `gaps` from [`gaps`].
-pub fn match_take(poses: &crate::Series, gaps: &[(usize, usize)], take: &crate::Series) -> Vec<Option<(f64, Vec<usize>)>> {
+pub fn match_take(
+    poses: &crate::Series,
+    gaps: &[(usize, usize)],
+    take: &crate::Series,
+) -> Vec<Option<(f64, Vec<usize>)>> {
     let (n, k) = (take.len(), poses.len());
     let cost_at = |i: usize, t: usize| crate::series::sq_dist(poses.row(i), take.row(t)) as f64;
     let mut cur: Vec<f64> = (0..n).map(|t| cost_at(0, t)).collect();

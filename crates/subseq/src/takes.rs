@@ -41,7 +41,13 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
             return Err(format!("clip '{}' runs at {} fps, '{}' at {}", c.id, c.fps, first.id, first.fps));
         }
         if let Some(l) = Level::ALL.into_iter().find(|&l| c.dims(l) != first.dims(l)) {
-            return Err(format!("clip '{}' has {} {l} values per frame, '{}' {}", c.id, c.dims(l), first.id, first.dims(l)));
+            return Err(format!(
+                "clip '{}' has {} {l} values per frame, '{}' {}",
+                c.id,
+                c.dims(l),
+                first.id,
+                first.dims(l)
+            ));
         }
         if i > 0 {
             for l in Level::ALL {
