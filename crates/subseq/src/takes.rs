@@ -72,7 +72,12 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
         });
         frames += c.frames;
     }
+    if let Some(c) = clips.iter().find(|c| c.feature_spec != first.feature_spec) {
+        return Err(format!("clip '{}' holds other feature families than '{}'", c.id, first.id));
+    }
     let take = Motion {
+        format_version: first.format_version,
+        feature_spec: first.feature_spec.clone(),
         id: id.to_string(),
         label: None,
         fps: first.fps,
@@ -124,6 +129,8 @@ mod tests {
     fn clip(id: &str, frames: usize, v: f64) -> Motion {
         let features = Level::ALL.iter().map(|&l| (l, (0..frames).map(|f| vec![v + f as f64; 2]).collect())).collect();
         Motion {
+            format_version: 1,
+            feature_spec: None,
             id: id.into(),
             label: Some(format!("label-{id}")),
             fps: 30.0,
