@@ -107,7 +107,7 @@ fn a_library_id_leaves_its_own_frames_out() {
 }
 
 #[test]
-#[ignore = "fails since main's position/velocity feature families (issue 9): a sketch's few poses give no velocities, and they now sit in levels L2–L5; the sketch match must mask them by the motion's feature_spec"]
+
 fn the_example_sketches_find_their_class() {
     for (file, label) in [("arm-raise-lower.json", "wave"), ("crouch-jump.json", "jump"), ("front-kick.json", "kick")] {
         let sketch = repo_root().join("sketches").join(file);

@@ -11,11 +11,11 @@ use crate::cli::ParseSpec;
 use crate::query::Format;
 use crate::{Result, RetrieveError};
 use elastic::shard::Shard;
-use motion_model::{Level, Motion};
+use motion_model::Motion;
 use std::io::Write;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use subseq::{FindOptions, Segment, Stats};
+use subseq::{FindOptions, Library, Purpose, Segment, Stats};
 
 /// Where the query comes from.
 #[derive(Clone, Debug)]
@@ -44,14 +44,13 @@ pub struct FindRequest {
     pub stats: Option<PathBuf>,
 }
 
-/// Reads a library: every motion validated, one feature shape throughout.
+/// Reads a library: every motion validated, one feature spec throughout.
 pub fn load_library(path: &Path) -> Result<Vec<Motion>> {
     let mut out: Vec<Motion> = Vec::new();
+    let mut spec = motion_model::family::SpecGuard::default();
     motion_model::io::for_each_jsonl(path, |_, m: Motion| {
         m.validate()?;
-        if let Some(first) = out.first() {
-            check_dims(&m, first)?;
-        }
+        spec.check(&m)?;
         out.push(m);
         Ok(())
     })?;
@@ -61,17 +60,16 @@ pub fn load_library(path: &Path) -> Result<Vec<Motion>> {
     Ok(out)
 }
 
-fn check_dims(m: &Motion, first: &Motion) -> std::result::Result<(), String> {
-    match Level::ALL.into_iter().find(|&l| m.dims(l) != first.dims(l)) {
-        Some(l) => Err(format!(
-            "motion '{}' has {} {l} values per frame, the library's first motion '{}' {}",
-            m.id,
-            m.dims(l),
-            first.id,
-            first.dims(l)
-        )),
-        None => Ok(()),
+/// A query or sketch whose features differ from the library's, named.
+fn check_spec(m: &Motion, library: &[Motion], source: &Path) -> Result<()> {
+    let (q, l) = (m.spec(), library[0].spec());
+    if q != l {
+        return Err(RetrieveError::Input(format!(
+            "{}: the query holds features {q}, the library {l} (parse both alike)",
+            source.display()
+        )));
     }
+    Ok(())
 }
 
 /// Runs `retrieve find`.
@@ -89,20 +87,26 @@ pub fn run(req: &FindRequest) -> Result<()> {
         Some(s) => s.rows(library.len()).collect(),
         None => (0..library.len()).collect(),
     };
+    // Queries and sketches are described as the library was.
+    let features = mocap_parse::FeatureOptions::from_spec(&library[0].spec())
+        .map_err(|e| RetrieveError::Input(format!("{}: {e}", req.motions.display())))?;
+    let parse = mocap_parse::ParseOptions { features, ..req.parse.options()? };
+    let bad_layout = |e: String| RetrieveError::Input(format!("{}: {e}", req.motions.display()));
+    let o = &req.opts;
     let (segments, stats) = match &req.query {
         FindQuery::Sketch(path) => {
-            let sketch = subseq::read_sketch(path, &req.parse.options()?, &req.opts.weights)
+            let sketch = subseq::read_sketch(path, &parse)
                 .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
-            check_dims(&sketch.poses, &library[0])
-                .map_err(|e| RetrieveError::Input(format!("{}: {e}", path.display())))?;
-            let series = subseq::library_series(&library, &sketch.weights, req.opts.rate);
-            (subseq::find_sketch(&sketch, &library, &series, &takes, &req.opts), None)
+            check_spec(&sketch.poses, &library, path)?;
+            let weights = sketch.weights.unwrap_or(o.weights);
+            let lib = Library::new(&library, &o.families, &weights, Purpose::Poses, o.rate).map_err(bad_layout)?;
+            (subseq::find_sketch(&sketch, &lib, &takes, o), None)
         }
         q => {
-            let (query, within, exclude) = resolve(q, &library, &req.parse)?;
-            let rate = req.opts.rate.or(Some(query.fps));
-            let series = subseq::library_series(&library, &req.opts.weights, rate);
-            let (s, st) = subseq::find(&query, within, &library, &series, &takes, &req.opts, exclude);
+            let (query, within, exclude) = resolve(q, &library, &parse)?;
+            let rate = o.rate.or(Some(query.fps));
+            let lib = Library::new(&library, &o.families, &o.weights, Purpose::Clip, rate).map_err(bad_layout)?;
+            let (s, st) = subseq::find(&query, within, &lib, &takes, rate, &o.search, exclude);
             (s, Some(st))
         }
     };
@@ -118,19 +122,17 @@ pub fn run(req: &FindRequest) -> Result<()> {
 
 type Resolved = (Motion, Option<Range<usize>>, Option<(usize, Range<usize>)>);
 
-fn resolve(q: &FindQuery, library: &[Motion], parse: &ParseSpec) -> Result<Resolved> {
+fn resolve(q: &FindQuery, library: &[Motion], parse: &mocap_parse::ParseOptions) -> Result<Resolved> {
     match q {
         FindQuery::File(path) => {
-            let m = mocap_parse::parse_motion(path, &parse.options()?)?;
-            check_dims(&m, &library[0]).map_err(|e| RetrieveError::Input(format!("{}: {e}", path.display())))?;
+            let m = mocap_parse::parse_motion(path, parse)?;
+            check_spec(&m, library, path)?;
             Ok((m, None, None))
         }
         FindQuery::Motion(path) => {
-            let m: Motion = motion_model::io::read_first_jsonl(path, |m: &Motion| {
-                m.validate()?;
-                check_dims(m, &library[0])
-            })?
-            .ok_or_else(|| motion_model::Error::format(path, 0, "no motion"))?;
+            let m: Motion = motion_model::io::read_first_jsonl(path, |m: &Motion| m.validate())?
+                .ok_or_else(|| motion_model::Error::format(path, 0, "no motion"))?;
+            check_spec(&m, library, path)?;
             Ok((m, None, None))
         }
         FindQuery::Id { id, frames } => {

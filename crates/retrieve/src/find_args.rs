@@ -3,7 +3,7 @@
 
 use clap::Args;
 use motion_model::cli::CliError;
-use motion_model::LevelWeights;
+use motion_model::{FamilySel, LevelWeights};
 use retrieve::find::{FindQuery, FindRequest};
 use retrieve::query::Format;
 use std::path::PathBuf;
@@ -51,9 +51,12 @@ pub struct FindArgs {
     /// Sakoe–Chiba band radius as a share of the window length. Example: --band 0.2
     #[arg(long, default_value_t = subseq::search::DEFAULT_BAND)]
     band: f64,
-    /// Level weights w1,…,w5 of the frame distance (Eq. 7; a sketch's own weights win). Example: --weights 1,0.8,0.6,0.4,0.2
+    /// Level weights w1,…,w5 of the frame distance (Eq. 7; default 1,1,1,1,1 as the default pipeline's elastic; a sketch's own weights win). Example: --weights 1,0.8,0.6,0.4,0.2
     #[arg(long, value_parser = LevelWeights::parse)]
     weights: Option<LevelWeights>,
+    /// Feature families compared, with weights (default: every family the motions hold, as elastic). Example: --families position
+    #[arg(long, value_name = "NAME[:W],…")]
+    families: Option<FamilySel>,
     /// Compute every window's full DTW, without lower bounds (the reference; slow).
     #[arg(long)]
     exhaustive: bool,
@@ -124,7 +127,8 @@ pub fn cmd_find(a: FindArgs) -> Result<(), CliError> {
             RateArg::Native => None,
             RateArg::Hz(r) => Some(r),
         },
-        weights: a.weights.unwrap_or_default(),
+        families: a.families.unwrap_or_default(),
+        weights: a.weights.unwrap_or(subseq::find::DEFAULT_WEIGHTS),
         search: SearchParams {
             top: a.top,
             per_take: a.per_take.unwrap_or(a.top),

@@ -1,41 +1,79 @@
-//! The evaluation of `retrieve find` (scripts/find-eval.sh prints its rows):
+//! The evaluation of `retrieve find` (scripts/find-eval.sh prints its rows).
 //!
-//! `find_eval quality MOTIONS.jsonl [RATE] [QUERY_STEP]` — the labelled clips of MOTIONS joined
-//! into takes of 8 clips with 0.3 s blends (seed 1); every QUERY_STEP-th clip
-//! is a query, its own segment left out; relevant = the other segments of
-//! its label. A result counts at IoU ≥ 0.5 with a relevant segment not yet
-//! found. Lists are cut at 3× the relevant count (at least 30), and the
-//! whole-clip baseline (DTW of the query against every other clip at the
-//! same rate, elastic's `Metric::Dtw`) is cut the same way.
+//! `find_eval quality MOTIONS.jsonl [key=value …]` — the labelled clips of
+//! MOTIONS joined into takes of 8 clips with 0.3 s blends (seed 1,
+//! `subseq::takes`); every `step`-th clip is a query, its own segment left
+//! out; relevant = the other clips of its label. A segment counts when its
+//! IoU with a relevant clip not yet found is ≥ 0.5 (and, for the *instance*
+//! mAP, when its middle frame lies in one). The list holds as many
+//! segments as the library has other clips (`top`, default N − 1), as the
+//! whole-clip list does. Printed: segment mAP, instance mAP, the
+//! whole-clip baselines over the same clips — the default pipeline's
+//! brute-force elastic match (uniform key-frames at 10 fps, weights
+//! 1,1,1,1,1, elastic defaults: `retrieve eval`'s brute mAP) and plain DTW
+//! on the same frames — P@R, recall, the *reachable* share of relevant
+//! clips (a window length of the speed range whose best IoU with the clip
+//! is ≥ 0.5: an upper bound on recall), seconds, and where the cascade
+//! stopped the windows. Keys: `speed`, `band`, `rate`, `top`, `step`,
+//! `families`, `per_take`, `verbose` (per query on stderr).
 //!
-//! `find_eval takes MOTIONS.jsonl OUT_DIR` — the same takes written as files.
+//! `find_eval takes MOTIONS.jsonl OUT_DIR` — the same takes written as files
+//! (`takes.jsonl`, `truth.csv`).
 //!
-//! `find_eval speed MOTIONS.jsonl SECONDS FPS` — MOTIONS joined until SECONDS
-//! of take, resampled to FPS by linear interpolation, one 3-second query
-//! (a window of the take, noisy copy elsewhere not needed: the take holds
-//! its own repeats), searched on the current thread pool.
+//! `find_eval speed MOTIONS.jsonl SECONDS FPS [key=value …]` — the query is
+//! the first 3 s of the first clip that long; the take is the other clips
+//! joined again and again, each copy resampled to FPS and played 0.85–1.15
+//! times as fast, until SECONDS; one search on the current thread pool,
+//! best of 5: CPU seconds, wall seconds, take-seconds per CPU-second, and
+//! where the cascade stopped the windows.
+//!
+//! `find_eval dump MOTIONS.jsonl q=I [top=N]` — the segments found for clip
+//! I, each with the clip it overlaps most.
 
-use motion_model::Motion;
+use motion_model::{FamilySel, Motion};
+use std::collections::HashMap;
 use std::time::Instant;
 use subseq::takes::{build_takes, TruthSegment};
-use subseq::{find, library_series, FindOptions, SearchParams, Series};
+use subseq::{find, FindOptions, Library, Purpose, SearchParams};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let lib: Vec<Motion> = motion_model::io::read_jsonl(a[1].as_ref()).expect("motions");
     match a[0].as_str() {
-        "quality" => {
-            quality(&lib, a.get(2).map_or(10.0, |r| r.parse().unwrap()), a.get(3).map_or(1, |s| s.parse().unwrap()))
-        }
-        "speed" => speed(&lib, a[2].parse().unwrap(), a[3].parse().unwrap()),
+        "quality" => quality(&lib, &Keys::parse(&a[2..])),
+        "speed" => speed(&lib, a[2].parse().unwrap(), a[3].parse().unwrap(), &Keys::parse(&a[4..])),
         "takes" => write_takes(&lib, a[2].as_ref()),
-        _ => panic!("quality or speed"),
+        "dump" => dump(&lib, &Keys::parse(&a[2..])),
+        _ => panic!("quality, speed or takes"),
     }
 }
 
-/// `find_eval takes MOTIONS OUT_DIR`: the quality run's takes as files,
-/// `OUT_DIR/takes.jsonl` (motions.jsonl records) and `OUT_DIR/truth.csv`
-/// (docs/formats.md, "Ground-truth segments").
+/// `key=value` options.
+struct Keys(HashMap<String, String>);
+
+impl Keys {
+    fn parse(args: &[String]) -> Keys {
+        Keys(args.iter().map(|a| a.split_once('=').expect("key=value")).map(|(k, v)| (k.into(), v.into())).collect())
+    }
+    fn get<T: std::str::FromStr>(&self, k: &str, d: T) -> T {
+        self.0.get(k).map_or(d, |v| v.parse().unwrap_or_else(|_| panic!("bad {k}={v}")))
+    }
+    fn options(&self) -> FindOptions {
+        let d = SearchParams::default();
+        FindOptions {
+            rate: Some(self.get("rate", subseq::find::DEFAULT_RATE)),
+            families: self.0.get("families").map_or_else(FamilySel::default, |f| f.parse().expect("families")),
+            search: SearchParams {
+                speed: self.get("speed", d.speed),
+                band: self.get("band", d.band),
+                per_take: self.get("per_take", d.per_take),
+                ..d
+            },
+            ..FindOptions::default()
+        }
+    }
+}
+
 fn write_takes(clips: &[Motion], dir: &std::path::Path) {
     let (takes, truth) = build_takes(clips, 8, 0.3, 1, "take").expect("takes");
     std::fs::create_dir_all(dir).expect("output folder");
@@ -44,65 +82,102 @@ fn write_takes(clips: &[Motion], dir: &std::path::Path) {
         let mut w = csv::Writer::from_writer(out);
         w.write_record(["take", "start_frame", "end_frame", "label", "clip", "format_version"])?;
         for t in &truth {
-            let row = [
-                t.take.clone(),
-                t.start_frame.to_string(),
-                t.end_frame.to_string(),
-                t.label.clone().unwrap_or_default(),
-                t.clip.clone(),
-                "1".into(),
-            ];
-            w.write_record(&row)?;
+            let (s, e) = (t.start_frame.to_string(), t.end_frame.to_string());
+            w.write_record([&t.take, &s, &e, t.label.as_deref().unwrap_or(""), &t.clip, "1"])?;
         }
         w.flush()
     })
     .expect("truth.csv");
 }
 
-fn iou_ok(a: (usize, usize), b: (usize, usize)) -> bool {
+fn iou(a: (usize, usize), b: (usize, usize)) -> f64 {
     let inter = (a.1.min(b.1) + 1).saturating_sub(a.0.max(b.0)) as f64;
-    let union = ((a.1 - a.0 + 1) + (b.1 - b.0 + 1)) as f64 - inter;
-    inter / union >= 0.5
+    inter / (((a.1 - a.0 + 1) + (b.1 - b.0 + 1)) as f64 - inter)
 }
 
 /// Average precision of a ranked list of relevance flags over `relevant` items.
 fn ap(flags: &[bool], relevant: usize) -> f64 {
     let mut hits = 0;
     let mut sum = 0.0;
-    for (i, &f) in flags.iter().enumerate() {
-        if f {
-            hits += 1;
-            sum += hits as f64 / (i + 1) as f64;
-        }
+    for (i, _) in flags.iter().enumerate().filter(|(_, &f)| f) {
+        hits += 1;
+        sum += hits as f64 / (i + 1) as f64;
     }
-    if relevant == 0 {
-        0.0
-    } else {
-        sum / relevant as f64
-    }
+    sum / relevant.max(1) as f64
 }
 
-fn quality(clips: &[Motion], rate: f64, step: usize) {
-    let (takes, truth) = build_takes(clips, 8, 0.3, 1, "take").expect("takes");
-    let by_clip: std::collections::HashMap<&str, &TruthSegment> = truth.iter().map(|t| (t.clip.as_str(), t)).collect();
-    let take_idx: std::collections::HashMap<&str, usize> =
-        takes.iter().enumerate().map(|(i, t)| (t.id.as_str(), i)).collect();
-    let opts0 = FindOptions { rate: Some(rate), ..Default::default() };
-    let series = library_series(&takes, &opts0.weights, opts0.rate);
-    let clip_seqs: Vec<elastic::Seq> = clips
+/// Means of the per-query figures.
+#[derive(Default)]
+struct Sums {
+    n: usize,
+    ap: f64,
+    p_at_r: f64,
+    recall: f64,
+    reachable: f64,
+    ap_elastic: f64,
+    ap_dtw: f64,
+    ap_instance: f64,
+}
+
+/// Per segment of `segs`, whether it is a hit: `hit` with a relevant clip
+/// of its take not yet found (greedy, in rank order); and which were found.
+fn matches(
+    segs: &[subseq::Segment],
+    rel: &[&TruthSegment],
+    hit: impl Fn(&subseq::Segment, &TruthSegment) -> bool,
+) -> (Vec<bool>, Vec<bool>) {
+    let mut used = vec![false; rel.len()];
+    let flags = segs
         .iter()
-        .map(|c| {
-            let s = Series::from_motion(c, &opts0.weights, Some(rate));
-            elastic::Seq::from_rows(
-                &(0..s.len()).map(|i| s.row(i).iter().map(|&v| v as f64).collect::<Vec<_>>()).collect::<Vec<_>>(),
-            )
+        .map(|s| {
+            let i = (0..rel.len()).find(|&i| !used[i] && rel[i].take == s.id && hit(s, rel[i]));
+            i.inspect(|&i| used[i] = true).is_some()
         })
         .collect();
-    let dtw = elastic::MatchParams { metric: elastic::Metric::Dtw, frames: elastic::Frames::All, ..Default::default() };
+    (flags, used)
+}
+
+/// The whole-clip rankings of the default pipeline: elastic match (and
+/// plain DTW) on every clip's uniform 10 fps frames, weights 1,1,1,1,1.
+fn whole_clip_aps(clips: &[Motion], qi: usize, label: &str, relevant: usize, seqs: &[elastic::Seq]) -> (f64, f64) {
+    let weights = subseq::find::DEFAULT_WEIGHTS;
+    let mut out = [0.0; 2];
+    for (o, metric) in out.iter_mut().zip([elastic::Metric::Elastic, elastic::Metric::Dtw]) {
+        let p = elastic::MatchParams { metric, weights, frames: elastic::Frames::All, ..Default::default() };
+        let mut d: Vec<(f64, usize)> =
+            (0..clips.len()).filter(|&j| j != qi).map(|j| (elastic::distance(&seqs[qi], &seqs[j], &p), j)).collect();
+        d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let flags: Vec<bool> = d.iter().map(|&(_, j)| clips[j].label.as_deref() == Some(label)).collect();
+        *o = ap(&flags, relevant);
+    }
+    (out[0], out[1])
+}
+
+/// Whether some window length of `lengths` can overlap a clip of `c` rows
+/// with IoU ≥ 0.5 (at best one inside the other: min / max).
+fn reachable(lengths: &[usize], c: usize) -> bool {
+    lengths.iter().any(|&l| 2 * l.min(c) >= l.max(c))
+}
+
+fn quality(clips: &[Motion], keys: &Keys) {
+    let opts = keys.options();
+    let step: usize = keys.get("step", 1);
+    let (takes, truth) = build_takes(clips, 8, 0.3, 1, "take").expect("takes");
+    let by_clip: HashMap<&str, &TruthSegment> = truth.iter().map(|t| (t.clip.as_str(), t)).collect();
+    let take_idx: HashMap<&str, usize> = takes.iter().enumerate().map(|(i, t)| (t.id.as_str(), i)).collect();
+    let lib = Library::new(&takes, &opts.families, &opts.weights, Purpose::Clip, opts.rate).expect("layout");
+    let rows_of = |m: &Motion| subseq::series::pick_frames(m.frames, m.fps, opts.rate).len();
+    let seqs: Vec<elastic::Seq> = clips
+        .iter()
+        .map(|c| {
+            let frames = subseq::series::pick_frames(c.frames, c.fps, opts.rate);
+            let m = motion_model::family::select(c, &opts.families).expect("families");
+            elastic::Seq::from_rows(&motion_model::body_rows(&m, &opts.weights, Some(&frames)))
+        })
+        .collect();
     let all_takes: Vec<usize> = (0..takes.len()).collect();
-    let (mut sum_ap, mut sum_ap_clip, mut sum_p, mut sum_r, mut n) = (0.0, 0.0, 0.0, 0.0, 0);
+    let mut sums = Sums::default();
     let mut stats = subseq::Stats::default();
-    let mut take_s = 0.0;
     let t0 = Instant::now();
     for (qi, q) in clips.iter().enumerate().step_by(step.max(1)) {
         let Some(label) = &q.label else { continue };
@@ -112,89 +187,71 @@ fn quality(clips: &[Motion], rate: f64, step: usize) {
         if rel.is_empty() {
             continue;
         }
-        let cut = (3 * rel.len()).max(30);
-        let opts = FindOptions { search: SearchParams { top: cut, ..Default::default() }, ..opts0.clone() };
+        let top = keys.get("top", clips.len() - 1);
+        let sp = SearchParams { top, per_take: opts.search.per_take.min(top), ..opts.search.clone() };
         let ex = Some((take_idx[own.take.as_str()], own.start_frame..own.end_frame + 1));
-        let (segs, st) = find(q, None, &takes, &series, &all_takes, &opts, ex);
-        for (k, v) in [
-            (&mut stats.windows, st.windows),
-            (&mut stats.kim, st.kim),
-            (&mut stats.keogh_query, st.keogh_query),
-            (&mut stats.keogh_window, st.keogh_window),
-            (&mut stats.dtw_abandoned, st.dtw_abandoned),
-            (&mut stats.dtw_full, st.dtw_full),
-        ] {
-            *k += v;
-        }
-        take_s += takes.iter().map(|t| t.frames as f64 / t.fps).sum::<f64>();
-        let mut used = vec![false; rel.len()];
-        let flags: Vec<bool> = segs
-            .iter()
-            .map(|s| {
-                let hit = rel.iter().enumerate().position(|(i, r)| {
-                    !used[i] && r.take == s.id && iou_ok((s.start_frame, s.end_frame), (r.start_frame, r.end_frame))
-                });
-                if let Some(i) = hit {
-                    used[i] = true;
-                }
-                hit.is_some()
-            })
-            .collect();
-        sum_ap += ap(&flags, rel.len());
+        let (segs, st) = find(q, None, &lib, &all_takes, opts.rate, &sp, ex);
+        stats.add(&st);
+        let (flags, used) =
+            matches(&segs, &rel, |s, r| iou((s.start_frame, s.end_frame), (r.start_frame, r.end_frame)) >= 0.5);
+        let (inst, _) = matches(&segs, &rel, |s, r| {
+            let mid = (s.start_frame + s.end_frame) / 2;
+            r.start_frame <= mid && mid <= r.end_frame
+        });
+        sums.ap_instance += ap(&inst, rel.len());
+        let lengths = subseq::window_lengths(rows_of(q), sp.speed, sp.band);
+        let by_id: HashMap<&str, &Motion> = clips.iter().map(|c| (c.id.as_str(), c)).collect();
+        sums.reachable += rel.iter().filter(|r| reachable(&lengths, rows_of(by_id[r.clip.as_str()]))).count() as f64
+            / rel.len() as f64;
+        sums.ap += ap(&flags, rel.len());
         let r = rel.len().min(flags.len());
-        sum_p += flags[..r].iter().filter(|&&f| f).count() as f64 / r.max(1) as f64;
-        sum_r += used.iter().filter(|&&u| u).count() as f64 / rel.len() as f64;
-        // Whole clips: DTW of the query clip against every other clip.
-        let mut d: Vec<(f64, usize)> = (0..clips.len())
-            .filter(|&j| j != qi)
-            .map(|j| (elastic::distance(&clip_seqs[qi], &clip_seqs[j], &dtw), j))
-            .collect();
-        d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let cf: Vec<bool> = d.iter().take(cut).map(|&(_, j)| clips[j].label.as_ref() == Some(label)).collect();
-        sum_ap_clip += ap(&cf, rel.len());
-        n += 1;
+        sums.p_at_r += flags[..r].iter().filter(|&&f| f).count() as f64 / rel.len() as f64;
+        sums.recall += used.iter().filter(|&&u| u).count() as f64 / rel.len() as f64;
+        let (e, d) = whole_clip_aps(clips, qi, label, rel.len(), &seqs);
+        if keys.get("verbose", 0) > 0 {
+            eprintln!("{label} {} seg {:.3} elastic {e:.3} dtw {d:.3}", q.id, ap(&flags, rel.len()));
+        }
+        sums.ap_elastic += e;
+        sums.ap_dtw += d;
+        sums.n += 1;
     }
     let secs = t0.elapsed().as_secs_f64();
-    let w = stats.windows.max(1) as f64;
+    let n = sums.n.max(1) as f64;
     println!(
-        "| {} | {} | {n} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} | {:.1} / {:.1} / {:.1} / {:.1} / {:.1} |",
+        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} | {} |",
         clips.len(),
         takes.len(),
-        sum_ap / n as f64,
-        sum_ap_clip / n as f64,
-        sum_p / n as f64,
-        sum_r / n as f64,
-        take_s / secs,
-        100.0 * stats.kim as f64 / w,
-        100.0 * stats.keogh_query as f64 / w,
-        100.0 * stats.keogh_window as f64 / w,
-        100.0 * stats.dtw_abandoned as f64 / w,
-        100.0 * stats.dtw_full as f64 / w,
+        sums.n,
+        sums.ap / n,
+        sums.ap_instance / n,
+        sums.ap_elastic / n,
+        sums.ap_dtw / n,
+        sums.p_at_r / n,
+        sums.recall / n,
+        sums.reachable / n,
+        secs,
+        prune_cells(&stats),
     );
 }
 
-fn speed(clips: &[Motion], seconds: f64, fps: f64) {
-    // Clips joined again and again until the take lasts `seconds`.
-    let mut parts = Vec::new();
-    let mut dur = 0.0;
-    while dur < seconds {
-        for c in clips {
-            if dur >= seconds {
-                break;
-            }
-            parts.push(c.clone());
-            dur += c.frames as f64 / c.fps;
-        }
-    }
-    let refs: Vec<&Motion> = parts.iter().collect();
-    let (mut take, _) = subseq::takes::concatenate("hour", &refs, 3).expect("one rate");
-    // Linear interpolation to `fps`.
-    let n = ((take.frames - 1) as f64 * fps / take.fps) as usize + 1;
-    for rows in take.features.values_mut() {
+/// `Kim / Keogh-q / Keogh-w / abandoned / full` as percentages of the windows.
+fn prune_cells(st: &subseq::Stats) -> String {
+    let w = st.windows.max(1) as f64;
+    let parts = [st.kim, st.keogh_query, st.keogh_window, st.dtw_abandoned, st.dtw_full];
+    parts.map(|x| format!("{:.1}", 100.0 * x as f64 / w)).join(" / ")
+}
+
+/// `m` resampled by linear interpolation to `fps`, played `factor` times
+/// faster.
+fn resample(m: &Motion, fps: f64, factor: f64) -> Motion {
+    let step = m.fps * factor / fps; // source frames per output frame
+    let n = ((m.frames - 1) as f64 / step).floor() as usize + 1;
+    let mut out = m.clone();
+    for rows in out.features.values_mut() {
         let src = std::mem::take(rows);
         *rows = (0..n)
             .map(|i| {
-                let x = i as f64 * take.fps / fps;
+                let x = i as f64 * step;
                 let lo = (x.floor() as usize).min(src.len() - 1);
                 let hi = (lo + 1).min(src.len() - 1);
                 let t = x - lo as f64;
@@ -202,31 +259,114 @@ fn speed(clips: &[Motion], seconds: f64, fps: f64) {
             })
             .collect();
     }
-    take.frames = n;
-    take.fps = fps;
+    (out.frames, out.fps) = (n, fps);
+    out
+}
+
+fn speed(clips: &[Motion], seconds: f64, fps: f64, keys: &Keys) {
+    // The query: the first 3 s of the first clip that long, left out of the
+    // take; the take: the other clips again and again, each copy played
+    // 0.85–1.15 times as fast (seeded), so no two copies are alike.
+    let qc = clips.iter().position(|c| c.frames as f64 >= 3.0 * c.fps).expect("a clip of 3 s");
+    let query = resample(&clips[qc], fps, 1.0);
+    let mut rng = motion_model::rng::SplitMix64::new(3);
+    let mut parts = Vec::new();
+    let mut dur = 0.0;
+    while dur < seconds {
+        for (i, c) in clips.iter().enumerate() {
+            if i == qc || dur >= seconds {
+                continue;
+            }
+            let copy = resample(c, fps, rng.range(0.85, 1.15));
+            dur += copy.frames as f64 / fps;
+            parts.push(copy);
+        }
+    }
+    let refs: Vec<&Motion> = parts.iter().collect();
+    let (take, _) = subseq::takes::concatenate("hour", &refs, (0.1 * fps) as usize).expect("one rate");
+    drop(parts);
     let q_frames = (3.0 * fps) as usize;
-    let q0 = n / 3;
-    let lib = vec![take];
-    for rate in [Some(10.0), Some(30.0)] {
-        let opts = FindOptions { rate, ..Default::default() };
-        let series = library_series(&lib, &opts.weights, rate.or(Some(fps)));
-        let t0 = Instant::now();
-        let (segs, st) =
-            find(&lib[0], Some(q0..q0 + q_frames), &lib, &series, &[0], &opts, Some((0, q0..q0 + q_frames)));
-        let secs = t0.elapsed().as_secs_f64();
-        let w = st.windows.max(1) as f64;
+    let takes = vec![take];
+    let opts = keys.options();
+    let lib = Library::new(&takes, &opts.families, &opts.weights, Purpose::Clip, opts.rate).expect("layout");
+    let (mut best, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
+    let mut result = None;
+    for _ in 0..5 {
+        let (t0, c0) = (Instant::now(), cpu_seconds());
+        let r = find(&query, Some(0..q_frames), &lib, &[0], opts.rate, &opts.search, None);
+        best = best.min(t0.elapsed().as_secs_f64());
+        best_cpu = best_cpu.min(cpu_seconds() - c0);
+        result = Some(r);
+    }
+    let (segs, st) = result.expect("three runs");
+    println!(
+        "| {:.0} s at {fps} fps | {} | {} | {} | {} | {:.3} | {:.3} | {:.0} | {} | {:.3} |",
+        takes[0].frames as f64 / fps,
+        query.id,
+        opts.rate.map_or("native".to_string(), |r| format!("{r}")),
+        lib.layout.dim(),
+        st.windows,
+        best_cpu,
+        best,
+        takes[0].frames as f64 / fps / best_cpu,
+        prune_cells(&st),
+        segs.first().map_or(f64::NAN, |s| s.distance),
+    );
+}
+
+/// `find_eval dump MOTIONS q=I [top=N]`: the segments found for clip I of
+/// MOTIONS, each with the clip it overlaps most and the IoU.
+fn dump(clips: &[Motion], keys: &Keys) {
+    let opts = keys.options();
+    let (takes, truth) = build_takes(clips, 8, 0.3, 1, "take").expect("takes");
+    let by_clip: HashMap<&str, &TruthSegment> = truth.iter().map(|t| (t.clip.as_str(), t)).collect();
+    let take_idx: HashMap<&str, usize> = takes.iter().enumerate().map(|(i, t)| (t.id.as_str(), i)).collect();
+    let lib = Library::new(&takes, &opts.families, &opts.weights, Purpose::Clip, opts.rate).expect("layout");
+    let all_takes: Vec<usize> = (0..takes.len()).collect();
+    let qi: usize = keys.get("q", 0);
+    let q = &clips[qi];
+    let own = by_clip[q.id.as_str()];
+    let sp = SearchParams { top: keys.get("top", 20), ..opts.search.clone() };
+    let ex = Some((take_idx[own.take.as_str()], own.start_frame..own.end_frame + 1));
+    let (segs, _) = find(q, None, &lib, &all_takes, opts.rate, &sp, ex);
+    println!("query {} {:?} frames {}", q.id, q.label, q.frames);
+    for s in segs {
+        let best = truth
+            .iter()
+            .filter(|t| t.take == s.id)
+            .map(|t| (iou((s.start_frame, s.end_frame), (t.start_frame, t.end_frame)), t))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap();
         println!(
-            "| {:.0} s at {fps} fps | {} | {} | {:.3} | {:.1} / {:.1} / {:.1} / {:.1} / {:.1} | {:.3} |",
-            seconds,
-            rate.map_or("native".to_string(), |r| format!("{r}")),
-            st.windows,
-            secs,
-            100.0 * st.kim as f64 / w,
-            100.0 * st.keogh_query as f64 / w,
-            100.0 * st.keogh_window as f64 / w,
-            100.0 * st.dtw_abandoned as f64 / w,
-            100.0 * st.dtw_full as f64 / w,
-            segs.first().map_or(f64::NAN, |s| s.distance),
+            "{:3} {} {:5}..{:5} d {:.3} speed {:.2} | {:.2} {} {} ({}..{})",
+            s.rank,
+            s.id,
+            s.start_frame,
+            s.end_frame,
+            s.distance,
+            s.speed,
+            best.0,
+            best.1.label.as_deref().unwrap_or(""),
+            best.1.clip,
+            best.1.start_frame,
+            best.1.end_frame
         );
+    }
+}
+
+/// CPU seconds used so far by every thread of this process (Linux
+/// schedstat, nanoseconds; the search's own time on a shared machine,
+/// where wall time includes waiting for a core), or wall-clock seconds
+/// elsewhere.
+fn cpu_seconds() -> f64 {
+    let ns: Option<u64> = std::fs::read_dir("/proc/self/task").ok().map(|tasks| {
+        tasks
+            .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
+            .filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+            .sum()
+    });
+    match ns {
+        Some(ns) if ns > 0 => ns as f64 * 1e-9,
+        _ => std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64()),
     }
 }

@@ -2,10 +2,11 @@
 //! `motions.jsonl` records, with frames and seconds in each take's own
 //! numbering.
 
+use crate::columns::{Layout, Purpose};
 use crate::search::{search, suppress_overlaps, Exclude, Hit, Query, SearchParams, Stats};
 use crate::series::Series;
 use crate::sketch::{gaps, match_take, Sketch};
-use motion_model::{LevelWeights, Motion};
+use motion_model::{FamilySel, LevelWeights, Motion};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -14,8 +15,13 @@ use std::ops::Range;
 /// The version of the segment records (`docs/formats.md`, "Segments").
 pub const FORMAT_VERSION: u32 = 1;
 
-/// Default frame rate of the comparison, frames per second.
+/// Default frame rate of the comparison, frames per second: the default
+/// pipeline's key-frames (`keyframe --method uniform --rate 10`).
 pub const DEFAULT_RATE: f64 = 10.0;
+
+/// Default level weights: the default pipeline's (`elastic --weights
+/// 1,1,1,1,1`).
+pub const DEFAULT_WEIGHTS: LevelWeights = LevelWeights([1.0; 5]);
 
 /// Everything a search depends on besides the query and the library.
 #[derive(Clone, Debug, PartialEq)]
@@ -23,13 +29,48 @@ pub struct FindOptions {
     /// Both sides are picked at this rate (`None`: the query's own rate,
     /// the library subsampled to it).
     pub rate: Option<f64>,
+    /// The feature families compared, with weights (empty: all held).
+    pub families: FamilySel,
     pub weights: LevelWeights,
     pub search: SearchParams,
 }
 
 impl Default for FindOptions {
     fn default() -> Self {
-        FindOptions { rate: Some(DEFAULT_RATE), weights: LevelWeights::default(), search: SearchParams::default() }
+        FindOptions {
+            rate: Some(DEFAULT_RATE),
+            families: FamilySel::default(),
+            weights: DEFAULT_WEIGHTS,
+            search: SearchParams::default(),
+        }
+    }
+}
+
+/// A library ready to search: its motions, the columns compared and every
+/// motion's rows in them.
+pub struct Library<'a> {
+    pub motions: &'a [Motion],
+    pub layout: Layout,
+    pub series: Vec<Series>,
+}
+
+impl<'a> Library<'a> {
+    /// `motions` (one feature spec throughout) in the layout `opts` and
+    /// `purpose` give, weighted by `weights`, at `rate`.
+    ///
+    /// # Errors
+    /// Mixed feature specs, or a layout that cannot be built (see [`Layout::new`]).
+    pub fn new(
+        motions: &'a [Motion],
+        families: &FamilySel,
+        weights: &LevelWeights,
+        purpose: Purpose,
+        rate: Option<f64>,
+    ) -> Result<Library<'a>, String> {
+        let spec = motion_model::family::check_uniform(motions)?.ok_or("the library has no motions")?;
+        let layout = Layout::new(&spec, families, weights, purpose)?;
+        let series = motions.par_iter().map(|m| Series::from_motion(m, &layout, rate)).collect();
+        Ok(Library { motions, layout, series })
     }
 }
 
@@ -59,84 +100,64 @@ pub struct Segment {
     pub keyframes: Vec<usize>,
 }
 
-/// The rows of each library motion at the comparison rate: the query's
-/// own rate when `rate` is `None`.
-pub fn library_series(library: &[Motion], weights: &LevelWeights, rate: Option<f64>) -> Vec<Series> {
-    library.par_iter().map(|m| Series::from_motion(m, weights, rate)).collect()
-}
-
-/// Searches `takes` of `library` for `query` (rows `within` of it, in its
-/// own frames, or all of it). `exclude` leaves frames of one take out (the
-/// query's own, for a query taken from the library), in that take's
-/// frames. Returns the segments, best first, and the cascade's counts.
+/// Searches `takes` of `lib` for `query` (rows `within` of it, in its own
+/// frames, or all of it), picked at `rate` (the library's). `exclude`
+/// leaves frames of one take out (the query's own, for a query taken from
+/// the library), in that take's frames. Returns the segments, best first,
+/// and the cascade's counts.
 pub fn find(
     query: &Motion,
     within: Option<Range<usize>>,
-    library: &[Motion],
-    series: &[Series],
+    lib: &Library,
     takes: &[usize],
-    opts: &FindOptions,
+    rate: Option<f64>,
+    search_params: &SearchParams,
     exclude: Option<(usize, Range<usize>)>,
 ) -> (Vec<Segment>, Stats) {
-    let rate = opts.rate.or(Some(query.fps));
-    let mut q = Series::from_motion(query, &opts.weights, rate);
+    let mut q = Series::from_motion(query, &lib.layout, rate);
     if let Some(w) = within {
-        let keep: Vec<usize> = (0..q.len()).filter(|&i| w.contains(&q.frames[i])).collect();
-        q = Series {
-            dim: q.dim,
-            rows: keep.iter().flat_map(|&i| q.row(i).to_vec()).collect(),
-            frames: keep.iter().map(|&i| q.frames[i]).collect(),
-        };
+        q = q.window(q.frames.partition_point(|&f| f < w.start)..q.frames.partition_point(|&f| f < w.end));
     }
     if q.is_empty() {
         return (Vec::new(), Stats::default());
     }
-    let prepared = Query::new(&q, opts.search.speed, opts.search.band);
+    let prepared = Query::new(&q, search_params.speed, search_params.band);
     let ex = exclude.map(|(take, frames)| {
-        let f = &series[take].frames;
-        let lo = f.partition_point(|&x| x < frames.start);
-        let hi = f.partition_point(|&x| x < frames.end);
-        Exclude { take, rows: lo..hi }
+        let f = &lib.series[take].frames;
+        Exclude { take, rows: f.partition_point(|&x| x < frames.start)..f.partition_point(|&x| x < frames.end) }
     });
-    let found = search(&prepared, series, takes, &opts.search, ex.as_ref());
+    let found = search(&prepared, &lib.series, takes, search_params, ex.as_ref());
     let qdur = q.len() as f64;
     let segs = found
         .hits
         .iter()
         .enumerate()
-        .map(|(i, h)| segment(i + 1, h, &library[h.take], &series[h.take], qdur / h.len as f64, Vec::new()))
+        .map(|(i, h)| segment(i + 1, h, &lib.motions[h.take], &lib.series[h.take], qdur / h.len as f64, Vec::new()))
         .collect();
     (segs, found.stats)
 }
 
-/// Searches `takes` of `library` (`series`: its rows with the sketch's
-/// weights, [`library_series`]) for the poses of `sketch`, in order, frames
-/// between them skipped (module [`crate::sketch`]). Segments run from the
-/// frame of the first pose to that of the last; `keyframes` lists the
-/// frame of each pose.
-pub fn find_sketch(
-    sketch: &Sketch,
-    library: &[Motion],
-    series: &[Series],
-    takes: &[usize],
-    opts: &FindOptions,
-) -> Vec<Segment> {
+/// Searches `takes` of `lib` (built for [`Purpose::Poses`]) for the poses
+/// of `sketch`, in order, frames between them skipped (module
+/// [`crate::sketch`]). Segments run from the frame of the first pose to
+/// that of the last; `keyframes` lists the frame of each pose.
+pub fn find_sketch(sketch: &Sketch, lib: &Library, takes: &[usize], opts: &FindOptions) -> Vec<Segment> {
     let variants: Vec<Series> = std::iter::once(&sketch.poses)
         .chain(sketch.mirrored.as_ref())
-        .map(|m| Series::from_motion(m, &sketch.weights, None))
+        .map(|m| Series::from_motion(m, &lib.layout, None))
         .collect();
     let k = variants[0].len();
     let per_take = opts.search.per_take.min(opts.search.top).max(1);
+    let rate_of = |t: usize| opts.rate.map_or(lib.motions[t].fps, |r| r.min(lib.motions[t].fps));
     let mut found: Vec<(Hit, Vec<usize>)> = takes
         .par_iter()
         .flat_map_iter(|&t| {
-            let m = &library[t];
-            let rate = opts.rate.map_or(m.fps, |r| r.min(m.fps));
-            let g = gaps(sketch.times.as_deref(), k, rate);
+            let g = gaps(sketch.times.as_deref(), k, rate_of(t));
+            let take = &lib.series[t];
             // The better variant at each end frame (the first on a tie).
-            let mut best: Vec<Option<(f64, Vec<usize>)>> = vec![None; series[t].len()];
+            let mut best: Vec<Option<(f64, Vec<usize>)>> = vec![None; take.len()];
             for v in &variants {
-                for (b, c) in best.iter_mut().zip(match_take(v, &g, &series[t])) {
+                for (b, c) in best.iter_mut().zip(match_take(v, &g, take)) {
                     if c.as_ref().is_some_and(|c| b.as_ref().is_none_or(|b| c.0 < b.0)) {
                         *b = c;
                     }
@@ -146,12 +167,8 @@ pub fn find_sketch(
             let mut hits = Vec::new();
             for (end, c) in best.into_iter().enumerate() {
                 if let Some((cost, chain)) = c {
-                    hits.push(Hit {
-                        take: t,
-                        start: chain[0],
-                        len: end - chain[0] + 1,
-                        distance: (cost / k as f64).sqrt(),
-                    });
+                    let distance = (cost / k as f64).sqrt();
+                    hits.push(Hit { take: t, start: chain[0], len: end - chain[0] + 1, distance });
                     by_end.insert(end, chain);
                 }
             }
@@ -167,18 +184,14 @@ pub fn find_sketch(
         .into_iter()
         .enumerate()
         .map(|(i, (h, chain))| {
-            let s = &series[h.take];
+            let s = &lib.series[h.take];
             let kf = chain.iter().map(|&r| s.frames[r]).collect();
-            let speed = sketch.times.as_ref().map_or(1.0, |t| {
-                let rate = opts.rate.map_or(library[h.take].fps, |r| r.min(library[h.take].fps));
-                let want = (t[t.len() - 1] - t[0]) * rate;
-                if h.len > 1 {
-                    want / (h.len - 1) as f64
-                } else {
-                    1.0
-                }
-            });
-            segment(i + 1, &h, &library[h.take], s, speed, kf)
+            // Sketch duration over segment duration, when the sketch is timed.
+            let speed = match &sketch.times {
+                Some(t) if h.len > 1 => (t[t.len() - 1] - t[0]) * rate_of(h.take) / (h.len - 1) as f64,
+                _ => 1.0,
+            };
+            segment(i + 1, &h, &lib.motions[h.take], s, speed, kf)
         })
         .collect()
 }

@@ -74,6 +74,8 @@
 //! ```
 
 pub mod bounds;
+pub mod cascade;
+pub mod columns;
 pub mod dtw;
 pub mod find;
 pub mod search;
@@ -81,7 +83,9 @@ pub mod series;
 pub mod sketch;
 pub mod takes;
 
-pub use find::{find, find_sketch, library_series, merge, FindOptions, Segment};
+pub use cascade::{window_bounds, WindowBounds};
+pub use columns::{Layout, Purpose};
+pub use find::{find, find_sketch, merge, FindOptions, Library, Segment};
 pub use search::{search, window_lengths, Exclude, Found, Hit, Query, SearchParams, Stats};
 pub use series::Series;
 pub use sketch::{read_sketch, Sketch};

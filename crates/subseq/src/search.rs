@@ -3,8 +3,9 @@
 //! best non-overlapping windows per take (see the crate docs for the
 //! definitions, and why the cascade returns what the exhaustive scan does).
 
-use crate::bounds::{envelope, lb_keogh, lb_kim};
-use crate::dtw::{dtw_banded, Scratch};
+use crate::bounds::envelope;
+use crate::cascade::{cascade, exact_cost, Buffers, Stop, TakeEnvelope};
+use crate::dtw::Scratch;
 use crate::series::Series;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -17,7 +18,7 @@ pub const DEFAULT_SPEED: f64 = 1.25;
 pub const DEFAULT_BAND: f64 = 0.1;
 /// Relative slack on every pruning comparison: a bound is summed in another
 /// order than the path it bounds, so it may exceed it by a few ulps.
-const SLACK: f64 = 1e-9;
+pub(crate) const SLACK: f64 = 1e-9;
 /// Tasks run together between two updates of the shared pruning threshold:
 /// batches of 1, 1, 2, 4, … up to this many, a fixed schedule, so the
 /// threshold each task sees (and so every prune count) does not depend on
@@ -87,8 +88,9 @@ pub struct Scale {
     /// Band radius in frames.
     pub radius: usize,
     pub rows: Series,
-    lower: Vec<f32>,
-    upper: Vec<f32>,
+    /// The envelope of `rows` with radius `radius` (LB_Keogh).
+    pub(crate) lower: Vec<f32>,
+    pub(crate) upper: Vec<f32>,
 }
 
 /// A query prepared for the search: one [`Scale`] per window length.
@@ -104,6 +106,8 @@ impl Query {
     /// On an empty series (callers check a query has frames).
     pub fn new(q: &Series, speed: f64, band: f64) -> Query {
         assert!(!q.is_empty(), "a query needs frames");
+        // Its path starts at its first row, as a window's does.
+        let q = &q.window(0..q.len());
         let scales = window_lengths(q.len(), speed, band)
             .into_iter()
             .map(|len| {
@@ -115,7 +119,7 @@ impl Query {
             .collect();
         Query { len: q.len(), dim: q.dim, scales }
     }
-    fn max_len(&self) -> usize {
+    pub(crate) fn max_len(&self) -> usize {
         self.scales.iter().map(|s| s.len).max().unwrap_or(1)
     }
     fn min_len(&self) -> usize {
@@ -165,7 +169,18 @@ pub struct Stats {
 }
 
 impl Stats {
-    fn add(&mut self, o: &Stats) {
+    /// One window more, stopped at `stop` (`None`: its DTW ran to the end).
+    fn count(&mut self, stop: Option<Stop>) {
+        *match stop {
+            Some(Stop::Kim) => &mut self.kim,
+            Some(Stop::KeoghQuery) => &mut self.keogh_query,
+            Some(Stop::KeoghWindow) => &mut self.keogh_window,
+            Some(Stop::Abandoned) => &mut self.dtw_abandoned,
+            None => &mut self.dtw_full,
+        } += 1;
+    }
+
+    pub fn add(&mut self, o: &Stats) {
         self.windows += o.windows;
         self.kim += o.kim;
         self.keogh_query += o.keogh_query;
@@ -331,14 +346,6 @@ impl Bound {
     }
 }
 
-/// The window's envelope rows of one scale over the task's span, computed
-/// when the first window of the task reaches the third stage.
-struct DataEnv {
-    from: usize,
-    lower: Vec<f32>,
-    upper: Vec<f32>,
-}
-
 fn run_task(
     q: &Query,
     take: &Series,
@@ -353,38 +360,58 @@ fn run_task(
     let mut tau = if p.exhaustive { f64::INFINITY } else { bound.tau(&[]) };
     let mut wit: Vec<(usize, usize, f64)> = Vec::new();
     let mut out = TaskOut { cands: Vec::new(), witnesses: Vec::new(), stats: Stats::default() };
-    let mut envs: Vec<Option<DataEnv>> = q.scales.iter().map(|_| None).collect();
-    let mut terms = vec![0.0f64; lmax];
-    let mut terms2 = vec![0.0f64; lmax];
-    let mut tail = vec![0.0f64; lmax + 1];
+    // The take's envelope per band radius (scales of one radius share it),
+    // made when a window of that radius first reaches the third stage.
+    let mut envs: Vec<(usize, TakeEnvelope)> = Vec::new();
+    let mut buf = Buffers::new(lmax);
+    // With a path, the task's rows are copied once and each start rewrites
+    // the path columns of the rows after it.
+    let from = task.starts.start;
+    let mut restarted =
+        take.path.as_ref().map(|_| take.rows[from * dim..(task.starts.end + lmax).min(n) * dim].to_vec());
     for s in task.starts.clone() {
-        for (si, sc) in q.scales.iter().enumerate() {
+        let rows: &[f32] = match (&mut restarted, &take.path) {
+            (Some(buf), Some(path)) => {
+                let end = (s + lmax).min(n);
+                let span = (s - from) * dim..(end - from) * dim;
+                path.restart(&mut buf[span], dim, &take.rows[s * dim..end * dim], path.heading[s]);
+                &buf[(s - from) * dim..]
+            }
+            _ => &take.rows[s * dim..],
+        };
+        for sc in &q.scales {
             let len = sc.len;
             if s + len > n || exclude.as_ref().is_some_and(|e| e.start < s + len && s < e.end) {
                 continue;
             }
             out.stats.windows += 1;
-            let w = &take.rows[s * dim..(s + len) * dim];
+            let w = &rows[..len * dim];
             let cost = if p.exhaustive {
-                tail[..=len].fill(0.0);
-                dtw_banded(&sc.rows.rows, w, dim, len, sc.radius, &tail[..=len], f64::INFINITY, scratch)
+                Ok(exact_cost(sc, w, dim, &mut buf, scratch))
             } else {
                 let thr = tau * tau * len as f64 * (1.0 + SLACK);
-                cascade(
-                    sc,
-                    w,
-                    dim,
-                    thr,
-                    &mut envs[si],
-                    take,
-                    task,
-                    s,
-                    CascadeBuf { terms: &mut terms, terms2: &mut terms2, tail: &mut tail },
-                    &mut out.stats,
-                    scratch,
-                )
+                let at = match envs.iter().position(|e| e.0 == sc.radius) {
+                    Some(i) => i,
+                    None => {
+                        // Every window of the task, and the band around them.
+                        let r = sc.radius;
+                        let span = task.starts.start.saturating_sub(r)..(task.starts.end + lmax + r).min(n);
+                        envs.push((r, TakeEnvelope::new(take, span, r)));
+                        envs.len() - 1
+                    }
+                };
+                cascade(sc, w, dim, thr, &envs[at].1, s, &mut buf, scratch)
             };
-            let Some(cost) = cost else { continue };
+            let cost = match cost {
+                Ok(c) => {
+                    out.stats.count(None);
+                    c
+                }
+                Err(stop) => {
+                    out.stats.count(Some(stop));
+                    continue;
+                }
+            };
             let d = (cost / len as f64).sqrt();
             if d > tau {
                 continue;
@@ -400,73 +427,6 @@ fn run_task(
     }
     out.witnesses = wit.into_iter().map(|w| w.2).collect();
     out
-}
-
-struct CascadeBuf<'a> {
-    terms: &'a mut [f64],
-    terms2: &'a mut [f64],
-    tail: &'a mut [f64],
-}
-
-/// The cascade for one window: `None` when a bound or the abandoning DTW
-/// shows its cost is above `thr`, else the exact cost.
-#[allow(clippy::too_many_arguments)]
-fn cascade(
-    sc: &Scale,
-    w: &[f32],
-    dim: usize,
-    thr: f64,
-    env: &mut Option<DataEnv>,
-    take: &Series,
-    task: &Task,
-    s: usize,
-    buf: CascadeBuf,
-    stats: &mut Stats,
-    scratch: &mut Scratch,
-) -> Option<f64> {
-    let len = sc.len;
-    if lb_kim(&sc.rows.rows, w, dim, len) > thr {
-        stats.kim += 1;
-        return None;
-    }
-    let eq = &mut buf.terms[..len];
-    if lb_keogh(w, &sc.lower, &sc.upper, dim, thr, eq).is_none() {
-        stats.keogh_query += 1;
-        return None;
-    }
-    let e = env.get_or_insert_with(|| {
-        let from = task.starts.start.saturating_sub(sc.radius);
-        let to = (task.starts.end + len + sc.radius).min(take.len());
-        let (lower, upper) = envelope(&take.rows[from * dim..to * dim], dim, sc.radius);
-        DataEnv { from, lower, upper }
-    });
-    let off = (s - e.from) * dim;
-    let ec = &mut buf.terms2[..len];
-    let span = off..off + len * dim;
-    if lb_keogh(&sc.rows.rows, &e.lower[span.clone()], &e.upper[span], dim, thr, ec).is_none() {
-        stats.keogh_window += 1;
-        return None;
-    }
-    // Rows ≥ j cost at least the window frames ≥ j against the query's
-    // envelope, and the query frames ≥ j + r (no row before j reaches them)
-    // against the window's.
-    let tail = &mut buf.tail[..=len];
-    let (mut a, mut b) = (0.0f64, 0.0f64);
-    tail[len] = 0.0;
-    for j in (0..len).rev() {
-        a += eq[j];
-        if j + sc.radius < len {
-            b += ec[j + sc.radius];
-        }
-        tail[j] = a.max(b);
-    }
-    let r = dtw_banded(&sc.rows.rows, w, dim, len, sc.radius, tail, thr, scratch);
-    if r.is_none() {
-        stats.dtw_abandoned += 1;
-    } else {
-        stats.dtw_full += 1;
-    }
-    r
 }
 
 /// Adds window `[s, e)` at distance `d` to the task's witnesses if it keeps
@@ -497,7 +457,7 @@ fn add_witness(wit: &mut Vec<(usize, usize, f64)>, s: usize, e: usize, d: f64, g
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dtw::dtw_reference;
+    use crate::cascade::window_bounds;
     use motion_model::rng::SplitMix64;
 
     /// A smooth random walk of `n` frames (so windows resemble each other,
@@ -527,37 +487,48 @@ mod tests {
         assert!(l.windows(2).all(|w| w[1] as f64 <= w[0] as f64 * 1.2 + 1.0));
     }
 
+    /// `s` with a path in its columns 0 and 1 (when it has two), turned by
+    /// a wandering heading.
+    fn with_path(mut s: Series, rng: &mut SplitMix64) -> Series {
+        if s.dim >= 2 {
+            let mut h = 0.0f64;
+            let heading = (0..s.len())
+                .map(|_| {
+                    h += 0.1 * rng.normal();
+                    h
+                })
+                .collect();
+            s.path = Some(crate::series::Path { col: 0, heading });
+        }
+        s
+    }
+
     #[test]
     fn every_bound_is_below_the_banded_dtw() {
         let mut rng = SplitMix64::new(21);
         for case in 0..300 {
             let dim = 1 + rng.below(9);
-            let take = walk(&mut rng, 200, dim);
+            let mut take = walk(&mut rng, 200, dim);
+            if case % 2 == 1 {
+                take = with_path(take, &mut rng);
+            }
             let qlen = 2 + rng.below(40);
             let qs = rng.below(200 - qlen);
             // The query: a window of the take, noisy (so some bounds are tight),
             // or an unrelated walk.
-            let mut q = if rng.below(2) == 0 { take.clone() } else { walk(&mut rng, 200, dim) };
-            q.rows = q.rows[qs * dim..(qs + qlen) * dim].iter().map(|v| v + 0.05 * rng.normal() as f32).collect();
-            q.frames = (0..qlen).collect();
+            let src = if rng.below(2) == 0 { take.clone() } else { with_path(walk(&mut rng, 200, dim), &mut rng) };
+            let mut q = src.window(qs..qs + qlen);
+            q.rows.iter_mut().for_each(|v| *v += 0.05 * rng.normal() as f32);
             let band = [0.0, 0.1, 0.3, 1.0][rng.below(4)];
             let query = Query::new(&q, 1.3, band);
-            for sc in &query.scales {
-                let len = sc.len;
-                let s = rng.below(200 - len + 1);
-                let w = &take.rows[s * dim..(s + len) * dim];
-                let cost = dtw_reference(&sc.rows.rows, w, dim, len, sc.radius);
-                assert!(lb_kim(&sc.rows.rows, w, dim, len) <= cost, "case {case}: kim");
-                let mut terms = vec![0.0; len];
-                let eq = lb_keogh(w, &sc.lower, &sc.upper, dim, f64::INFINITY, &mut terms).unwrap();
-                assert!(eq <= cost, "case {case}: keogh query {eq} > {cost}");
-                // The window's envelope over a span of the take around it.
-                let from = s.saturating_sub(sc.radius + rng.below(5));
-                let to = (s + len + sc.radius + rng.below(5)).min(200);
-                let (lo, up) = envelope(&take.rows[from * dim..to * dim], dim, sc.radius);
-                let o = (s - from) * dim..(s - from + len) * dim;
-                let ec = lb_keogh(&sc.rows.rows, &lo[o.clone()], &up[o], dim, f64::INFINITY, &mut terms).unwrap();
-                assert!(ec <= cost, "case {case}: keogh window {ec} > {cost}");
+            for (si, sc) in query.scales.iter().enumerate() {
+                let s = rng.below(200 - sc.len + 1);
+                // The take's envelope over a span around the window.
+                let span = s.saturating_sub(sc.radius + rng.below(5))..(s + sc.len + sc.radius + rng.below(5)).min(200);
+                let b = window_bounds(&query, &take, si, s, span);
+                assert!(b.kim <= b.cost, "case {case}: {b:?}");
+                assert!(b.keogh_query <= b.cost, "case {case}: {b:?}");
+                assert!(b.keogh_window <= b.cost, "case {case}: {b:?}");
             }
         }
     }
@@ -569,15 +540,15 @@ mod tests {
             let dim = 1 + rng.below(6);
             // Several takes, one longer than a task, so chunk borders are crossed.
             let lens = [2600, 300, 40, 900];
-            let lib: Vec<Series> = lens.iter().map(|&n| walk(&mut rng, n, dim)).collect();
+            let mut lib: Vec<Series> = lens.iter().map(|&n| walk(&mut rng, n, dim)).collect();
+            if case % 2 == 1 {
+                lib = lib.into_iter().map(|t| with_path(t, &mut rng)).collect();
+            }
             let qlen = 10 + rng.below(30);
             let src = &lib[rng.below(2)];
             let qs = rng.below(src.len() - qlen);
-            let q = Series::from_rows(
-                &(qs..qs + qlen)
-                    .map(|i| src.row(i).iter().map(|&v| v as f64 + 0.1 * rng.normal()).collect::<Vec<_>>())
-                    .collect::<Vec<_>>(),
-            );
+            let mut q = src.window(qs..qs + qlen);
+            q.rows.iter_mut().for_each(|v| *v += 0.1 * rng.normal() as f32);
             let top = [1, 3, 10, 40][case % 4];
             let per_take = [usize::MAX, 1, 2, 5][(case / 4) % 4];
             let base = SearchParams { top, per_take, speed: 1.2, band: 0.1, exhaustive: false };
@@ -610,7 +581,7 @@ mod tests {
     fn a_window_of_the_take_is_found_at_distance_zero_where_it_is() {
         let mut rng = SplitMix64::new(9);
         let take = walk(&mut rng, 500, 3);
-        let q = Series { dim: 3, rows: take.rows[120 * 3..170 * 3].to_vec(), frames: (0..50).collect() };
+        let q = take.window(120..170);
         let p = SearchParams { top: 3, ..SearchParams::default() };
         let f = search(&Query::new(&q, p.speed, p.band), &[take], &[0], &p, None);
         assert_eq!((f.hits[0].start, f.hits[0].len, f.hits[0].distance), (120, 50, 0.0));

@@ -1,8 +1,9 @@
-//! A motion's frames as the search reads them: f32 rows with the level
-//! weights folded in (`motion_model::body_rows`, as `elastic` prepares its
-//! sequences), picked at a common frame rate.
+//! A motion's frames as the search reads them: f32 rows in a
+//! [`Layout`] (the columns compared, weights folded in, as `elastic`
+//! prepares its sequences), picked at a common frame rate.
 
-use motion_model::{body_rows, LevelWeights, Motion};
+use crate::columns::{turn, Layout};
+use motion_model::Motion;
 
 /// `len` rows of `dim` f32 values, row-major, and for each row the source
 /// frame it was taken from.
@@ -12,6 +13,18 @@ pub struct Series {
     pub rows: Vec<f32>,
     /// Source frame (0-based, in the motion's own numbering) of each row.
     pub frames: Vec<usize>,
+    /// The path columns, when the rows hold them: they start again at each
+    /// window ([`Series::window`]).
+    pub path: Option<Path>,
+}
+
+/// Where a series' path columns are, and the heading they turn by.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Path {
+    /// Row column of x; z is the next.
+    pub col: usize,
+    /// Per row, the heading relative to the motion's first frame (rad).
+    pub heading: Vec<f64>,
 }
 
 impl Series {
@@ -26,16 +39,22 @@ impl Series {
             assert_eq!(r.as_ref().len(), dim, "ragged feature rows");
             flat.extend(r.as_ref().iter().map(|&v| v as f32));
         }
-        Series { dim, rows: flat, frames: (0..rows.len()).collect() }
+        Series { dim, rows: flat, frames: (0..rows.len()).collect(), path: None }
     }
 
-    /// The full-body rows of `motion` (each level scaled by √w) at `rate`
-    /// frames per second (see [`pick_frames`]).
-    pub fn from_motion(motion: &Motion, weights: &LevelWeights, rate: Option<f64>) -> Series {
+    /// The rows of `motion` in `layout` at `rate` frames per second (see
+    /// [`pick_frames`]).
+    pub fn from_motion(motion: &Motion, layout: &Layout, rate: Option<f64>) -> Series {
         let frames = pick_frames(motion.frames, motion.fps, rate);
-        let mut s = Series::from_rows(&body_rows(motion, weights, Some(&frames)));
-        s.frames = frames;
-        s
+        let mut rows = Vec::with_capacity(frames.len() * layout.dim());
+        for &f in &frames {
+            layout.push_row(motion, f, &mut rows);
+        }
+        let path = layout.path.map(|col| {
+            let h = layout.heading(motion).expect("a layout with a path has a heading");
+            Path { col, heading: frames.iter().map(|&f| h[f]).collect() }
+        });
+        Series { dim: layout.dim(), rows, frames, path }
     }
 
     pub fn len(&self) -> usize {
@@ -48,6 +67,17 @@ impl Series {
         &self.rows[i * self.dim..(i + 1) * self.dim]
     }
 
+    /// Rows `range` as a series of their own: the path columns (if any)
+    /// re-expressed from the first of them, as if the motion began there.
+    pub fn window(&self, range: std::ops::Range<usize>) -> Series {
+        let mut rows = self.rows[range.start * self.dim..range.end * self.dim].to_vec();
+        let path = self.path.as_ref().map(|p| {
+            p.restart(&mut rows, self.dim, &self.rows[range.start * self.dim..], p.heading[range.start]);
+            Path { col: p.col, heading: p.heading[range.clone()].iter().map(|h| h - p.heading[range.start]).collect() }
+        });
+        Series { dim: self.dim, rows, frames: self.frames[range].to_vec(), path }
+    }
+
     /// `len` rows resampled evenly from this series by linear interpolation
     /// (row `i` at position `i·(n−1)/(len−1)`); the same series for `len = n`.
     /// The frames of the result are those of the nearest source rows.
@@ -58,6 +88,7 @@ impl Series {
         }
         let mut rows = Vec::with_capacity(len * self.dim);
         let mut frames = Vec::with_capacity(len);
+        let mut heading = Vec::with_capacity(len);
         for i in 0..len {
             let x = if len == 1 { 0.0 } else { i as f64 * (n - 1) as f64 / (len - 1) as f64 };
             let lo = (x.floor() as usize).min(n - 1);
@@ -66,21 +97,37 @@ impl Series {
             let (a, b) = (self.row(lo), self.row(hi));
             rows.extend(a.iter().zip(b).map(|(&p, &q)| p + t * (q - p)));
             frames.push(self.frames[if t < 0.5 { lo } else { hi }]);
+            if let Some(p) = &self.path {
+                heading.push(p.heading[lo] + t as f64 * (p.heading[hi] - p.heading[lo]));
+            }
         }
-        Series { dim: self.dim, rows, frames }
+        let path = self.path.as_ref().map(|p| Path { col: p.col, heading });
+        Series { dim: self.dim, rows, frames, path }
     }
 }
 
-/// The source frames kept at `rate` frames per second: frame `round(k·fps/rate)`
-/// for k = 0, 1, … up to the last frame. `None`, or a rate at or above the
-/// motion's own, keeps every frame (the search never invents frames).
+impl Path {
+    /// Writes into `out` (rows of `dim`, row-major) the path of `src`'s rows
+    /// (the same rows, same layout) relative to the first of them, whose
+    /// heading is `h0`: translated to start at 0, turned by `-h0`.
+    #[inline]
+    pub fn restart(&self, out: &mut [f32], dim: usize, src: &[f32], h0: f64) {
+        let (x0, z0) = (src[self.col] as f64, src[self.col + 1] as f64);
+        for (o, s) in out.chunks_exact_mut(dim).zip(src.chunks_exact(dim)) {
+            let (x, z) = turn(s[self.col] as f64 - x0, s[self.col + 1] as f64 - z0, h0);
+            o[self.col] = x as f32;
+            o[self.col + 1] = z as f32;
+        }
+    }
+}
+
+/// The source frames kept at `rate` frames per second: the key-frames of
+/// `keyframe --method uniform --rate R` (`round(k·fps/rate)`, k = 0, 1, …).
+/// `None`, or a rate at or above the motion's own, keeps every frame (the
+/// search never invents frames).
 pub fn pick_frames(frames: usize, fps: f64, rate: Option<f64>) -> Vec<usize> {
     match rate {
-        Some(r) if r < fps && frames > 0 => {
-            let step = fps / r;
-            let last = ((frames - 1) as f64 / step + 1e-9).floor() as usize;
-            (0..=last).map(|k| ((k as f64 * step).round() as usize).min(frames - 1)).collect()
-        }
+        Some(r) if r < fps => keyframe::params::uniform_frames(frames, fps, r),
         _ => (0..frames).collect(),
     }
 }
@@ -120,5 +167,24 @@ mod tests {
         assert_eq!(r.frames, vec![0, 1, 1, 2, 2]);
         assert_eq!(s.resampled(3), s);
         assert_eq!(s.resampled(2).rows, vec![0.0, 2.0]);
+    }
+
+    #[test]
+    fn a_window_restarts_the_path_where_it_begins() {
+        // A steady left turn at 1 rad/s, 1 unit/s forward, 10 rows a second:
+        // the path from any row on is the path from row 0 (columns 1, 2; column
+        // 0 is a pose value and stays).
+        let at = |t: f64| [t, (1.0 - t.cos()), t.sin()];
+        let rows: Vec<[f64; 3]> = (0..40).map(|f| at(f as f64 / 10.0)).collect();
+        let mut s = Series::from_rows(&rows);
+        s.path = Some(Path { col: 1, heading: (0..40).map(|f| f as f64 / 10.0).collect() });
+        let w = s.window(13..33);
+        for (i, r) in w.rows.chunks(3).enumerate() {
+            let want = at(i as f64 / 10.0);
+            assert_eq!(r[0], rows[13 + i][0] as f32);
+            assert!((r[1] as f64 - want[1]).abs() < 1e-5 && (r[2] as f64 - want[2]).abs() < 1e-5, "{i}: {r:?}");
+        }
+        assert_eq!(w.frames, (13..33).collect::<Vec<_>>());
+        assert!(w.path.unwrap().heading[0] == 0.0);
     }
 }

@@ -10,12 +10,14 @@
 //! `hip-knee-ankle` table, leg length 1): each body part is swung, by the
 //! least rotation from its parent's frame, onto the direction its joint
 //! positions give. Then `mocap-parse` computes the clip's features exactly
-//! as it computes a library's, whatever feature family that is; the bone
-//! lengths are the canonical ones (positions give directions).
+//! as it computed the library's (the families and settings of its
+//! `feature_spec`); the bone lengths are the canonical ones (positions give
+//! directions).
 //!
 //! The match ([`match_take`]): with pose rows p₁…p_K and take rows f_t (both
-//! at the comparison rate, level weights folded in, L1 — root motion, which
-//! a few poses do not have — weighted 0 by default), the cost of frames
+//! at the comparison rate, level weights folded in, and only the **pose
+//! columns** of each family — [`crate::columns`]: a few poses have no
+//! velocities, yaw rates or path), the cost of frames
 //! t₁ < … < t_K is `Σ_k d²(p_k, f_{t_k})` with each gap `t_{k+1} − t_k` in a
 //! range: from the timing when the poses give times (`t`, seconds), within a
 //! factor [`TIMING_TOLERANCE`] either way; else 1 frame to
@@ -42,7 +44,7 @@ pub const FORMAT_VERSION: u32 = 1;
 pub type Pose = [[f64; 3]; 16];
 
 /// A sketch ready to match: its poses as a motion (one frame per pose),
-/// their times if given, the level weights of the match, and the canonical
+/// their times if given, the level weights it asks for, and the canonical
 /// joint positions of each pose (for pictures).
 #[derive(Clone, Debug)]
 pub struct Sketch {
@@ -52,7 +54,8 @@ pub struct Sketch {
     /// side (`"mirror": true`): a take matches the better of the two.
     pub mirrored: Option<Motion>,
     pub times: Option<Vec<f64>>,
-    pub weights: LevelWeights,
+    /// The file's own level weights, winning over the search's.
+    pub weights: Option<LevelWeights>,
     pub positions: Vec<Pose>,
 }
 
@@ -90,7 +93,7 @@ pub struct SketchFile {
     format_version: u32,
     #[serde(default)]
     name: Option<String>,
-    /// Level weights L1…L5 of the match (default: the library's with L1 0).
+    /// Level weights L1…L5 of the match (default: the search's).
     #[serde(default)]
     weights: Option<[f64; 5]>,
     /// Match the poses mirrored left to right too.
@@ -122,23 +125,16 @@ impl SketchError {
 }
 
 /// Reads a sketch: JSON by its extension, else a mocap file (BVH, AMC)
-/// parsed with `opts`, one pose per frame. `library_weights` are the
-/// library's level weights; a sketch's default is them with L1 set to 0.
-pub fn read_sketch(
-    path: &Path,
-    opts: &mocap_parse::ParseOptions,
-    library_weights: &LevelWeights,
-) -> Result<Sketch, SketchError> {
-    let mut w = library_weights.0;
-    w[0] = 0.0;
-    let default_weights = LevelWeights(w);
+/// parsed with `opts`, one pose per frame. Either way its features are
+/// `opts.features` (give the library's, `FeatureOptions::from_spec`).
+pub fn read_sketch(path: &Path, opts: &mocap_parse::ParseOptions) -> Result<Sketch, SketchError> {
     let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
     if !is_json {
         let poses = mocap_parse::parse_motion(path, opts)?;
         let pos = mocap_parse::canonical_positions(path, opts)?;
         let times = Some((0..poses.frames).map(|f| f as f64 / poses.fps).collect());
         let name = poses.id.clone();
-        return Ok(Sketch { name, poses, mirrored: None, times, weights: default_weights, positions: pos.frames });
+        return Ok(Sketch { name, poses, mirrored: None, times, weights: None, positions: pos.frames });
     }
     let bytes = motion_model::io::read_bytes(path)?;
     let at = |line: usize, msg: String| motion_model::Error::format(path, line, msg);
@@ -151,16 +147,16 @@ pub fn read_sketch(
         .into());
     }
     let weights = match file.weights {
-        Some(w) => LevelWeights::parse(&w.map(|x| x.to_string()).join(",")).map_err(|m| at(0, m))?,
-        None => default_weights,
+        Some(w) => Some(LevelWeights::parse(&w.map(|x| x.to_string()).join(",")).map_err(|m| at(0, m))?),
+        None => None,
     };
     let times = pose_times(&file.poses).map_err(|m| at(0, m))?;
     let positions: Vec<Pose> = file.poses.iter().map(pose_of).collect();
     let name = file.name.unwrap_or_else(|| path.display().to_string());
-    let poses = analyse(&sketch_clip(&positions), path)?;
+    let poses = analyse(&sketch_clip(&positions), &opts.features, path)?;
     let mirrored = if file.mirror {
         let m: Vec<Pose> = positions.iter().map(mirror).collect();
-        Some(analyse(&sketch_clip(&m), path)?)
+        Some(analyse(&sketch_clip(&m), &opts.features, path)?)
     } else {
         None
     };
@@ -357,10 +353,14 @@ fn sketch_clip(poses: &[Pose]) -> Clip {
     Clip { skeleton: Skeleton { joints }, fps: 1.0, frames: poses.len(), local_rot, local_trans }
 }
 
-fn analyse(clip: &Clip, path: &Path) -> Result<Motion, mocap_parse::ParseError> {
+fn analyse(
+    clip: &Clip,
+    features: &mocap_parse::FeatureOptions,
+    path: &Path,
+) -> Result<Motion, mocap_parse::ParseError> {
     let map = mocap_parse::mapping::resolve(&clip.skeleton, None, path)?;
     let fk = mocap_parse::forward_kinematics(clip);
-    let a = mocap_parse::features::analyse(clip, &fk, &map, Some(mocap_parse::UpAxis::Y), path)?;
+    let a = mocap_parse::features::analyse_with(clip, &fk, &map, Some(mocap_parse::UpAxis::Y), features, path)?;
     Ok(mocap_parse::features::to_motion(path, &clip.skeleton, &map, a))
 }
 

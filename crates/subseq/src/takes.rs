@@ -7,10 +7,15 @@
 //! skeletons, so clips of any skeleton can be joined: every clip's rows
 //! are copied unchanged, and between two clips `blend` rows interpolate
 //! linearly from the last row of one to the first row of the next (the
-//! root velocity ramps, the joint rotations turn over). The features are
+//! root velocity ramps, the joint positions move over). The features are
 //! invariant to the heading and place of the body (`mocap-parse`), so a
 //! joined take reads as one capture whose actor turns and walks between
-//! takes only as the clips did.
+//! takes only as the clips did. The one feature that is not, the
+//! `trajectory` family's path since the first frame, is made one path: each
+//! clip's path continues from where the last one ended (the blend rows
+//! stand still), turned by the take's heading there (the integral of its
+//! yaw rate, as [`crate::Series::window`] turns it back), so a window at a
+//! clip's first frame sees exactly the clip's own path.
 
 use motion_model::rng::SplitMix64;
 use motion_model::{Level, Motion};
@@ -75,6 +80,9 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
     if let Some(c) = clips.iter().find(|c| c.feature_spec != first.feature_spec) {
         return Err(format!("clip '{}' holds other feature families than '{}'", c.id, first.id));
     }
+    if let Some(cols) = crate::columns::path_columns(&first.spec()) {
+        join_paths(features.get_mut(&Level::L1).expect("every level"), &truth, cols, first.fps);
+    }
     let take = Motion {
         format_version: first.format_version,
         feature_spec: first.feature_spec.clone(),
@@ -87,6 +95,29 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
         meta: BTreeMap::from([("clips".to_string(), serde_json::Value::from(clips.len()))]),
     };
     Ok((take, truth))
+}
+
+/// Rewrites the path columns (`cols`: path x, yaw rate) of the take's L1
+/// `rows` into one path: clip `k` (rows of `clips`) from the end of clip
+/// `k − 1`, turned by the take's heading at its first row; blend rows keep
+/// the last point.
+fn join_paths(rows: &mut [Vec<f64>], clips: &[TruthSegment], (x, yaw): (usize, usize), fps: f64) {
+    let heading = crate::columns::heading(&rows.iter().map(|r| r[yaw]).collect::<Vec<_>>(), fps);
+    let mut origin = (0.0, 0.0);
+    let mut next = 0;
+    for c in clips {
+        for r in &mut rows[next..c.start_frame] {
+            (r[x], r[x + 1]) = origin;
+        }
+        let h = heading[c.start_frame];
+        for r in &mut rows[c.start_frame..=c.end_frame] {
+            let (dx, dz) = crate::columns::turn(r[x], r[x + 1], -h);
+            (r[x], r[x + 1]) = (origin.0 + dx, origin.1 + dz);
+        }
+        let last = &rows[c.end_frame];
+        origin = (last[x], last[x + 1]);
+        next = c.end_frame + 1;
+    }
 }
 
 /// Takes of `per_take` clips each from `clips` in a seeded random order,
@@ -125,6 +156,7 @@ pub fn build_takes(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use motion_model::LevelWeights;
 
     fn clip(id: &str, frames: usize, v: f64) -> Motion {
         let features = Level::ALL.iter().map(|&l| (l, (0..frames).map(|f| vec![v + f as f64; 2]).collect())).collect();
@@ -155,6 +187,49 @@ mod tests {
         let mut c = clip("c", 2, 0.0);
         c.fps = 120.0;
         assert!(concatenate("x", &[&a, &c], 0).unwrap_err().contains("fps"));
+    }
+
+    /// A clip of the default families walking a circle: L1 `[v (3), yaw
+    /// rate, path x, z]` at 1 rad/s, one pose column elsewhere.
+    fn turning(id: &str, frames: usize, phase: f64) -> Motion {
+        use motion_model::family::{FamilySpec, FeatureSpec};
+        let fps = 10.0;
+        let mut m = clip(id, frames, 0.0);
+        m.fps = fps;
+        m.feature_spec = Some(FeatureSpec {
+            families: vec![
+                FamilySpec::new("position", [4, 1, 1, 1, 1]),
+                FamilySpec::new("trajectory", [2, 0, 0, 0, 0]),
+            ],
+            settings: Default::default(),
+        });
+        for (f, r) in m.features.get_mut(&Level::L1).unwrap().iter_mut().enumerate() {
+            let t = f as f64 / fps;
+            *r = vec![0.0, 0.0, 1.0, 1.0, 1.0 - t.cos(), t.sin()];
+        }
+        for l in &Level::ALL[1..] {
+            m.features.insert(*l, (0..frames).map(|f| vec![phase + f as f64]).collect());
+        }
+        m
+    }
+
+    #[test]
+    fn a_window_at_a_clip_of_a_take_sees_the_clips_own_path() {
+        let (a, b) = (turning("a", 17, 0.0), turning("b", 12, 100.0));
+        let (t, truth) = concatenate("take", &[&a, &b], 3).unwrap();
+        t.validate().unwrap();
+        let layout = crate::Layout::of(&t, &LevelWeights([1.0; 5]), crate::Purpose::Clip).unwrap();
+        let (take, own) =
+            (crate::Series::from_motion(&t, &layout, None), crate::Series::from_motion(&b, &layout, None));
+        let s = truth[1].start_frame;
+        let w = take.window(s..s + b.frames);
+        for (x, y) in w.rows.iter().zip(&own.rows) {
+            assert!((x - y).abs() < 1e-5, "{:?} vs {:?}", w.rows, own.rows);
+        }
+        // The path goes on from the end of clip a, through the standing blend.
+        let l1 = t.level(Level::L1);
+        assert_eq!(l1[16][4..], l1[17][4..]);
+        assert_eq!(l1[19][4..], l1[20][4..]);
     }
 
     #[test]
