@@ -26,74 +26,68 @@ fn fold(a: [f32; LANES]) -> f32 {
     ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]))
 }
 
-/// `Σ_k term(k)` for k < n in f32: term k added to lane k mod [`LANES`] in
-/// increasing k, the lanes folded in a fixed order. Rounding is monotone, so
-/// termwise smaller terms give a sum that is no larger.
+/// `Σ_k term(a_k, b_k, c_k)` over the dimensions of `a` in f32: term k added
+/// to lane k mod [`LANES`] in increasing k, the lanes folded in a fixed
+/// order. Rounding is monotone, so termwise smaller terms give a sum that
+/// is no larger. Whole chunks of 8 values at a time, which the compiler
+/// turns into vector instructions (one 256-bit register, or two 128-bit
+/// ones) without changing the order of any sum.
 #[inline(always)]
-pub fn lanes_sum(n: usize, term: impl Fn(usize) -> f32) -> f32 {
+pub fn lanes_sum(a: &[f32], b: &[f32], c: &[f32], term: impl Fn(f32, f32, f32) -> f32) -> f32 {
+    let (b, c) = (&b[..a.len()], &c[..a.len()]);
     let mut acc = [0.0f32; LANES];
-    let full = n / LANES * LANES;
-    let mut k = 0;
-    while k < full {
-        for (l, a) in acc.iter_mut().enumerate() {
-            *a += term(k + l);
+    let (ca, cb, cc) = (a.chunks_exact(LANES), b.chunks_exact(LANES), c.chunks_exact(LANES));
+    let (ra, rb, rc) = (ca.remainder(), cb.remainder(), cc.remainder());
+    for ((x, y), z) in ca.zip(cb).zip(cc) {
+        for l in 0..LANES {
+            acc[l] += term(x[l], y[l], z[l]);
         }
-        k += LANES;
     }
-    for (l, a) in acc.iter_mut().enumerate().take(n - full) {
-        *a += term(full + l);
+    for (l, ((&x, &y), &z)) in ra.iter().zip(rb).zip(rc).enumerate() {
+        acc[l] += term(x, y, z);
     }
     fold(acc)
 }
 
-/// Squared distance of `x` to the box `[lo, up]`, dimension by dimension.
-#[inline]
+/// Squared distance of `x` to the box `[lo, up]`, dimension by dimension
+/// (at most one side is outside, so one square per dimension; written with
+/// comparisons rather than `f32::max`, whose NaN rule keeps it scalar).
+#[inline(always)]
 pub fn sq_dist_to_box(x: &[f32], lo: &[f32], up: &[f32]) -> f32 {
-    let (lo, up) = (&lo[..x.len()], &up[..x.len()]);
-    lanes_sum(x.len(), |k| {
-        let above = (x[k] - up[k]).max(0.0);
-        let below = (lo[k] - x[k]).max(0.0);
-        above * above + below * below
+    lanes_sum(x, lo, up, |x, lo, up| {
+        let (above, below) = (x - up, lo - x);
+        let d = if above > below { above } else { below };
+        let d = if d > 0.0 { d } else { 0.0 };
+        d * d
     })
 }
 
 /// The envelope of `rows` (`n × dim`, row-major) with radius `r`:
 /// `(lower, upper)`, each `n × dim`, `upper[j][k] = max{rows[t][k] : |t − j| ≤ r}`
-/// (and min for `lower`). Monotone deques: O(n·dim) whatever r.
+/// (and min for `lower`). Two windows of radius a ≥ r/2 centred r − a
+/// before and after j cover the one of radius r around j (clamped at the
+/// ends, each stays inside it), so radius r comes from radius ⌈r/2⌉ in one
+/// pass: O(n·dim·log r), whole rows at a time.
 pub fn envelope(rows: &[f32], dim: usize, r: usize) -> (Vec<f32>, Vec<f32>) {
     let n = rows.len().checked_div(dim).unwrap_or(0);
-    let mut lower = vec![0.0f32; rows.len()];
-    let mut upper = vec![0.0f32; rows.len()];
-    let mut dq_max = std::collections::VecDeque::with_capacity(2 * r + 2);
-    let mut dq_min = std::collections::VecDeque::with_capacity(2 * r + 2);
-    for k in 0..dim {
-        let v = |t: usize| rows[t * dim + k];
-        dq_max.clear();
-        dq_min.clear();
-        // Frame t enters when the centre j = t − r is reached.
-        for t in 0..n + r {
-            if t < n {
-                while dq_max.back().is_some_and(|&b| v(b) <= v(t)) {
-                    dq_max.pop_back();
-                }
-                dq_max.push_back(t);
-                while dq_min.back().is_some_and(|&b| v(b) >= v(t)) {
-                    dq_min.pop_back();
-                }
-                dq_min.push_back(t);
+    if r == 0 || n <= 1 {
+        return (rows.to_vec(), rows.to_vec());
+    }
+    let (shift, (lo, up)) =
+        if r == 1 { (1, (rows.to_vec(), rows.to_vec())) } else { (r / 2, envelope(rows, dim, r - r / 2)) };
+    // r == 1: the rows themselves (radius 0) one before and after, and the row itself.
+    let mut lower = lo.clone();
+    let mut upper = up.clone();
+    for j in 0..n {
+        let out = j * dim..(j + 1) * dim;
+        for c in [j.saturating_sub(shift), (j + shift).min(n - 1)] {
+            let src = c * dim..(c + 1) * dim;
+            for ((l, u), (&a, &b)) in
+                lower[out.clone()].iter_mut().zip(&mut upper[out.clone()]).zip(lo[src.clone()].iter().zip(&up[src]))
+            {
+                *l = l.min(a);
+                *u = u.max(b);
             }
-            if t < r {
-                continue;
-            }
-            let j = t - r;
-            while dq_max.front().is_some_and(|&f| f + r < j) {
-                dq_max.pop_front();
-            }
-            while dq_min.front().is_some_and(|&f| f + r < j) {
-                dq_min.pop_front();
-            }
-            upper[j * dim + k] = v(*dq_max.front().expect("the centre itself is in the window"));
-            lower[j * dim + k] = v(*dq_min.front().expect("the centre itself is in the window"));
         }
     }
     (lower, upper)
@@ -101,7 +95,7 @@ pub fn envelope(rows: &[f32], dim: usize, r: usize) -> (Vec<f32>, Vec<f32>) {
 
 /// LB_Kim: the first and the last cell, which every path holds (one cell
 /// when the sequences have one frame). `q` and `w` have `len` rows.
-#[inline]
+#[inline(always)]
 pub fn lb_kim(q: &[f32], w: &[f32], dim: usize, len: usize) -> f64 {
     let first = crate::series::sq_dist(&q[..dim], &w[..dim]) as f64;
     if len < 2 {
@@ -115,6 +109,7 @@ pub fn lb_kim(q: &[f32], w: &[f32], dim: usize, len: usize) -> f64 {
 /// aligned with `x`): `Σ_j d²(x_j, box_j)`. Each frame's term is written to
 /// `terms` (for the cumulative bound of the DTW's early abandoning). Stops
 /// and returns `None` as soon as the sum exceeds `bound`.
+#[inline(always)]
 pub fn lb_keogh(x: &[f32], lo: &[f32], up: &[f32], dim: usize, bound: f64, terms: &mut [f64]) -> Option<f64> {
     let mut sum = 0.0f64;
     for j in 0..terms.len() {
@@ -137,10 +132,10 @@ mod tests {
     #[test]
     fn envelope_equals_the_definition() {
         let mut rng = SplitMix64::new(4);
-        for case in 0..50 {
+        for case in 0..200 {
             let dim = 1 + rng.below(5);
             let n = 1 + rng.below(40);
-            let r = rng.below(8);
+            let r = if case % 5 == 0 { rng.below(60) } else { rng.below(8) };
             let rows: Vec<f32> = (0..n * dim).map(|_| rng.normal() as f32).collect();
             let (lo, up) = envelope(&rows, dim, r);
             for j in 0..n {

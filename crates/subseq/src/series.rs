@@ -133,14 +133,13 @@ pub fn pick_frames(frames: usize, fps: f64, rate: Option<f64>) -> Vec<usize> {
 }
 
 /// Squared Euclidean distance of two rows in f32: the cell cost of the DTW
-/// and of the sketch match. Dimension k is summed in lane k mod 8, the lanes
-/// folded in one fixed order ([`crate::bounds::lanes_sum`]), as every lower
-/// bound sums its terms, so a bound and the cell it bounds round alike.
-#[inline]
+/// and of the sketch match, summed as every lower bound sums its terms
+/// ([`crate::bounds::lanes_sum`]), so a bound and the cell it bounds round
+/// alike.
+#[inline(always)]
 pub fn sq_dist(a: &[f32], b: &[f32]) -> f32 {
-    let b = &b[..a.len()];
-    crate::bounds::lanes_sum(a.len(), |k| {
-        let d = a[k] - b[k];
+    crate::bounds::lanes_sum(a, b, b, |x, y, _| {
+        let d = x - y;
         d * d
     })
 }
