@@ -247,7 +247,12 @@ pub fn positions(lib: Option<&Library>, source: &Path, parse: &mocap_parse::Pars
 /// Frames of library motion `i` for drawing, its source read exactly as
 /// mocap-parse read it (see the module docs).
 pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
-    let m = &lib.motions[i];
+    motion_positions(&lib.motions[i], Some(lib))
+}
+
+/// Frames of a motion for drawing, parsed again from its source file as
+/// its library was parsed (`lib`, when there is one, to find relative paths).
+pub fn motion_positions(m: &Motion, lib: Option<&Library>) -> Result<Vec<Pose>> {
     let src = m.source.as_deref().ok_or_else(|| {
         RetrieveError::Input(format!("motion '{}' records no source file, so it cannot be drawn", m.id))
     })?;
@@ -258,13 +263,13 @@ pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
         .and_then(|v| v.as_object())
         .map(|o| mocap_parse::Mapping::plain(o.iter().filter_map(|(c, s)| Some((c.as_str(), s.as_str()?)))));
     let opts = mocap_parse::ParseOptions {
-        asf: text("asf").map(|a| locate(Some(lib), Path::new(a))),
+        asf: text("asf").map(|a| locate(lib, Path::new(a))),
         fps: Some(m.fps),
         up: text("up").and_then(|s| s.parse().ok()),
         mapping,
         ..Default::default()
     };
-    positions(Some(lib), Path::new(src), &opts)
+    positions(lib, Path::new(src), &opts)
 }
 
 /// `retrieve render --strip`: one motion's key-frame strip (Fig. 4) as SVG.

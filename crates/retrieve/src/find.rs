@@ -9,6 +9,7 @@
 
 use crate::cli::ParseSpec;
 use crate::query::Format;
+use crate::render::{self, FigureRow, Pose, RenderOptions};
 use crate::{Result, RetrieveError};
 use elastic::shard::Shard;
 use motion_model::Motion;
@@ -42,6 +43,8 @@ pub struct FindRequest {
     pub output: PathBuf,
     /// The cascade's counts as JSON.
     pub stats: Option<PathBuf>,
+    /// Stick figures of the query and the segments (SVG).
+    pub svg: Option<PathBuf>,
 }
 
 /// Reads a library: every motion validated, one feature spec throughout.
@@ -93,23 +96,40 @@ pub fn run(req: &FindRequest) -> Result<()> {
     let parse = mocap_parse::ParseOptions { features, ..req.parse.options()? };
     let bad_layout = |e: String| RetrieveError::Input(format!("{}: {e}", req.motions.display()));
     let o = &req.opts;
-    let (segments, stats) = match &req.query {
+    let (segments, stats, query_row) = match &req.query {
         FindQuery::Sketch(path) => {
             let sketch = subseq::read_sketch(path, &parse)
                 .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
             check_spec(&sketch.poses, &library, path)?;
             let weights = sketch.weights.unwrap_or(o.weights);
             let lib = Library::new(&library, &o.families, &weights, Purpose::Poses, o.rate).map_err(bad_layout)?;
-            (subseq::find_sketch(&sketch, &lib, &takes, o), None)
+            let row = FigureRow {
+                title: format!("sketch: {}", sketch.name),
+                keyframes: (0..sketch.positions.len()).collect(),
+                frames: sketch.positions.clone(),
+            };
+            (subseq::find_sketch(&sketch, &lib, &takes, o), None, Some(row))
         }
         q => {
             let (query, within, exclude) = resolve(q, &library, &parse)?;
             let rate = o.rate.or(Some(query.fps));
             let lib = Library::new(&library, &o.families, &o.weights, Purpose::Clip, rate).map_err(bad_layout)?;
-            let (s, st) = subseq::find(&query, within, &lib, &takes, rate, &o.search, exclude);
-            (s, Some(st))
+            let (s, st) = subseq::find(&query, within.clone(), &lib, &takes, rate, &o.search, exclude);
+            let row = match (&req.svg, q) {
+                (None, _) => None,
+                (Some(_), FindQuery::File(file)) => Some(crate::cli::positions(None, file, &parse)?),
+                (Some(_), _) => drawable(&query)?,
+            }
+            .map(|frames| {
+                let span = within.unwrap_or(0..query.frames);
+                FigureRow { title: format!("query: {}", query.id), keyframes: spread(span.start, span.end - 1), frames }
+            });
+            (s, Some(st), row)
         }
     };
+    if let Some(p) = &req.svg {
+        write_picture(p, query_row, &segments, &library)?;
+    }
     write_segments(&req.output, &segments, req.format)?;
     if let Some(st) = stats {
         eprintln!("{}", stats_line(&st));
@@ -155,6 +175,55 @@ fn resolve(q: &FindQuery, library: &[Motion], parse: &mocap_parse::ParseOptions)
         }
         FindQuery::Sketch(_) => unreachable!("sketches are matched by find_sketch"),
     }
+}
+
+/// Frames drawn of a segment or query without key poses.
+const FIGURES: usize = 6;
+
+/// `FIGURES` frames evenly spread over `first ..= last`.
+fn spread(first: usize, last: usize) -> Vec<usize> {
+    let mut v: Vec<usize> = (0..FIGURES)
+        .map(|k| first + ((last - first) as f64 * k as f64 / (FIGURES - 1) as f64).round() as usize)
+        .collect();
+    v.dedup();
+    v
+}
+
+/// The frames of a motion parsed again from its source file; `None` (with
+/// a note) for one that has none, such as a take joined from clips.
+fn drawable(m: &Motion) -> Result<Option<Vec<Pose>>> {
+    if m.source.is_none() {
+        eprintln!("find: '{}' records no source file, so it is not drawn", m.id);
+        return Ok(None);
+    }
+    crate::cli::motion_positions(m, None).map(Some)
+}
+
+/// The query (or sketch) and every drawable segment as stick figures at
+/// the segment's key poses (or frames spread over it), one row each.
+fn write_picture(path: &Path, query: Option<FigureRow>, segs: &[Segment], library: &[Motion]) -> Result<()> {
+    let mut rows: Vec<FigureRow> = query.into_iter().collect();
+    let mut cache: std::collections::HashMap<usize, Option<Vec<Pose>>> = Default::default();
+    for s in segs {
+        if !cache.contains_key(&s.take) {
+            cache.insert(s.take, drawable(&library[s.take])?);
+        }
+        let Some(frames) = &cache[&s.take] else { continue };
+        let keyframes = if s.keyframes.is_empty() { spread(s.start_frame, s.end_frame) } else { s.keyframes.clone() };
+        let title = format!(
+            "{}. {} — distance {:.3} ({}, frames {}–{})",
+            s.rank,
+            s.label.as_deref().unwrap_or("unlabelled"),
+            s.distance,
+            s.id,
+            s.start_frame,
+            s.end_frame
+        );
+        rows.push(FigureRow { title, frames: frames.clone(), keyframes });
+    }
+    let svg = render::results_svg(&rows, &RenderOptions::default());
+    motion_model::io::write_with(path, |w| w.write_all(svg.as_bytes()))?;
+    Ok(())
 }
 
 /// One line for stderr: windows and the share each stage of the cascade stopped.

@@ -71,6 +71,9 @@ pub struct FindArgs {
     /// The cascade's counts (windows, pruned per stage) as JSON. Example: --stats out/find-stats.json
     #[arg(long, value_name = "FILE")]
     stats: Option<PathBuf>,
+    /// Stick figures (SVG) of the query or sketch and of every segment whose motion records a source file, at the sketch's poses or frames spread over the segment. Example: --svg out/kick.svg
+    #[arg(long, value_name = "FILE")]
+    svg: Option<PathBuf>,
     /// Output file, `-` for stdout. Example: -o hits.csv
     #[arg(short, long, default_value = "-", value_name = "FILE")]
     output: PathBuf,
@@ -146,6 +149,7 @@ pub fn cmd_find(a: FindArgs) -> Result<(), CliError> {
         format: a.format.into(),
         output: a.output,
         stats: a.stats,
+        svg: a.svg,
     };
     Ok(retrieve::find::run(&req)?)
 }
