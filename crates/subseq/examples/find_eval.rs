@@ -117,6 +117,7 @@ struct Sums {
     ap_elastic: f64,
     ap_dtw: f64,
     ap_instance: f64,
+    ap_clips: f64,
 }
 
 /// Per segment of `segs`, whether it is a hit: `hit` with a relevant clip
@@ -199,6 +200,17 @@ fn quality(clips: &[Motion], keys: &Keys) {
             r.start_frame <= mid && mid <= r.end_frame
         });
         sums.ap_instance += ap(&inst, rel.len());
+        // Clips in the order of their first segment (the clip under its middle).
+        let mut seen = std::collections::HashSet::new();
+        let clip_flags: Vec<bool> = segs
+            .iter()
+            .filter_map(|s| {
+                let mid = (s.start_frame + s.end_frame) / 2;
+                let under = truth.iter().find(|t| t.take == s.id && t.start_frame <= mid && mid <= t.end_frame)?;
+                seen.insert(under.clip.as_str()).then(|| under.label.as_ref() == Some(label))
+            })
+            .collect();
+        sums.ap_clips += ap(&clip_flags, rel.len());
         let lengths = subseq::window_lengths(rows_of(q), sp.speed, sp.band);
         let by_id: HashMap<&str, &Motion> = clips.iter().map(|c| (c.id.as_str(), c)).collect();
         sums.reachable += rel.iter().filter(|r| reachable(&lengths, rows_of(by_id[r.clip.as_str()]))).count() as f64
@@ -218,12 +230,13 @@ fn quality(clips: &[Motion], keys: &Keys) {
     let secs = t0.elapsed().as_secs_f64();
     let n = sums.n.max(1) as f64;
     println!(
-        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} | {} |",
+        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} | {} |",
         clips.len(),
         takes.len(),
         sums.n,
         sums.ap / n,
         sums.ap_instance / n,
+        sums.ap_clips / n,
         sums.ap_elastic / n,
         sums.ap_dtw / n,
         sums.p_at_r / n,
