@@ -31,8 +31,8 @@ impl Buffers {
 }
 
 /// The envelope of a take's rows over a span, for one band radius: the
-/// window side of LB_Keogh. The path columns restart at every window, so
-/// the take bounds them nowhere (±∞: a zero term).
+/// window side of LB_Keogh. The path and shape columns are made again for
+/// every window, so the take bounds them nowhere (±∞: a zero term).
 pub(crate) struct TakeEnvelope {
     from: usize,
     lower: Vec<f32>,
@@ -43,10 +43,11 @@ impl TakeEnvelope {
     pub(crate) fn new(take: &Series, span: Range<usize>, radius: usize) -> Self {
         let dim = take.dim;
         let (mut lower, mut upper) = envelope(&take.rows[span.start * dim..span.end * dim], dim, radius);
-        if let Some(p) = &take.path {
-            for (lo, up) in lower.chunks_exact_mut(dim).zip(upper.chunks_exact_mut(dim)) {
-                lo[p.col..p.col + 2].fill(f32::NEG_INFINITY);
-                up[p.col..p.col + 2].fill(f32::INFINITY);
+        let mut free: Vec<usize> = take.path.as_ref().map_or(vec![], |p| vec![p.col, p.col + 1]);
+        free.extend(take.shape.iter().flat_map(|s| s.columns()));
+        for (lo, up) in lower.chunks_exact_mut(dim).zip(upper.chunks_exact_mut(dim)) {
+            for &c in &free {
+                (lo[c], up[c]) = (f32::NEG_INFINITY, f32::INFINITY);
             }
         }
         TakeEnvelope { from: span.start, lower, upper }

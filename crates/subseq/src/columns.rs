@@ -2,7 +2,7 @@
 //! `feature_spec` (`motion_model::family`), so the rule holds for any
 //! family a library was parsed with.
 //!
-//! Every column of a family says one of three things ([`role`]):
+//! Every column of a family says one of four things ([`role`]):
 //!
 //! | family | L1 | L2–L5 |
 //! |---|---|---|
@@ -12,20 +12,26 @@
 //! | `world` | pose | pose |
 //! | `velocity` | motion | motion |
 //! | `trajectory` | path (root displacement) | — |
+//! | `shape` | — | shape (positions about the clip's mean, over its amplitude) |
 //! | any other | motion | motion |
 //!
 //! * A **clip query** compares every selected column, as the whole-clip
-//!   distance does. The `trajectory` family is the root's displacement
-//!   since the motion's first frame, in that frame's heading: inside a long
-//!   take it must start again at each window, so a window's path columns
-//!   are re-expressed relative to its first row ([`crate::Series::window`]):
-//!   translated to start at 0 and turned by the heading change since the
-//!   take's first frame. That heading is the integral of the smoothed yaw
-//!   rate of the `position` family (trapezoid rule, [`heading`]), or of
-//!   `rotation`'s (unsmoothed) when the library has no `position`.
+//!   distance does. Two families describe a motion relative to the whole
+//!   clip, and inside a long take each window is a clip of its own
+//!   ([`crate::Series::window`]):
+//!   * the `trajectory` path, the root's displacement since the motion's
+//!     first frame in that frame's heading, starts again at each window:
+//!     translated to 0 and turned by the heading change since the take's
+//!     first frame — the integral of the smoothed yaw rate of the
+//!     `position` family (trapezoid rule, [`heading`]), or of `rotation`'s
+//!     (unsmoothed) when the library has no `position`;
+//!   * the `shape` columns are made again from the `position` family's
+//!     joint positions as mocap-parse makes them for a clip
+//!     (`mocap_parse::features::position::shape_scale`): each column about
+//!     its mean over the window's rows, all over their RMS amplitude.
 //! * A **sketch** (a few static poses) compares only the **pose** columns:
-//!   velocities, yaw rates and displacements of a handful of poses a second
-//!   apart mean nothing.
+//!   velocities, yaw rates, displacements, and the amplitude of a handful of
+//!   poses a second apart mean nothing.
 
 use motion_model::family::FeatureSpec;
 use motion_model::{FamilySel, Level, LevelWeights, Motion};
@@ -39,6 +45,8 @@ pub enum Role {
     Motion,
     /// The root's displacement since the motion's first frame.
     Path,
+    /// Joint positions about the motion's mean, over its RMS amplitude.
+    Shape,
 }
 
 /// The role of column `col` (counted within the family's columns of
@@ -46,6 +54,7 @@ pub enum Role {
 pub fn role(family: &str, level: Level, col: usize) -> Role {
     match (family, level) {
         ("trajectory", _) => Role::Path,
+        ("shape", _) => Role::Shape,
         ("position", Level::L1) | ("velocity", _) => Role::Motion,
         ("rotation", Level::L1) if col < 4 => Role::Motion,
         ("position" | "rotation" | "direction" | "world", _) => Role::Pose,
@@ -56,7 +65,8 @@ pub fn role(family: &str, level: Level, col: usize) -> Role {
 /// What a search compares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Purpose {
-    /// A captured clip: every selected column, the path window-relative.
+    /// A captured clip: every selected column, the path and the shape
+    /// made again for each window.
     Clip,
     /// Key poses: the pose columns only.
     Poses,
@@ -73,6 +83,18 @@ pub struct Layout {
     pub path: Option<usize>,
     /// The L1 column of the yaw rate the path's heading integrates.
     yaw: Option<usize>,
+    /// The shape columns, when compared.
+    pub shape: Option<ShapeLayout>,
+}
+
+/// Where a layout's shape columns come from: every L2–L5 column of the
+/// `position` family (all of them enter the amplitude), and for each shape
+/// column of the row, the position column it is made from and its scale.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeLayout {
+    pub(crate) positions: Vec<(Level, usize)>,
+    /// (row column, index into `positions`, scale).
+    pub(crate) cols: Vec<(usize, usize, f64)>,
 }
 
 impl Layout {
@@ -89,8 +111,12 @@ impl Layout {
         purpose: Purpose,
     ) -> Result<Layout, String> {
         let chosen = families.columns(spec)?;
+        let positions: Vec<(Level, usize)> = Level::ALL[1..]
+            .iter()
+            .flat_map(|&l| spec.range("position", l).into_iter().flatten().map(move |c| (l, c)))
+            .collect();
         let mut cols = Vec::new();
-        let mut path = None;
+        let (mut path, mut shape) = (None, Vec::new());
         for l in Level::ALL {
             for (range, s) in &chosen[l.index()] {
                 let scale = s * weights.get(l).sqrt();
@@ -102,6 +128,16 @@ impl Layout {
                     }
                     if r == Role::Path && within == 0 {
                         path = Some(cols.len());
+                    }
+                    if r == Role::Shape {
+                        let from = spec.range("position", l).map(|p| (l, p.start + within));
+                        let k = from.and_then(|f| positions.iter().position(|&q| q == f)).ok_or_else(|| {
+                            format!(
+                                "the shape family is made again for each window from the position family, and the \
+                                 features hold {spec}: leave it out (--families)"
+                            )
+                        })?;
+                        shape.push((cols.len(), k, scale));
                     }
                     cols.push((l, c, scale));
                 }
@@ -122,7 +158,8 @@ impl Layout {
                 )
             })?),
         };
-        Ok(Layout { cols, path, yaw })
+        let shape = (!shape.is_empty()).then_some(ShapeLayout { positions, cols: shape });
+        Ok(Layout { cols, path, yaw, shape })
     }
 
     /// The layout of a library's own motions: every column, `weights`.

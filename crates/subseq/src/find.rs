@@ -1,4 +1,4 @@
-//! Motions in, segments out: the search of [`crate::search`] on
+//! Motions in, segments out: the search of [`crate::search()`] on
 //! `motions.jsonl` records, with frames and seconds in each take's own
 //! numbering.
 

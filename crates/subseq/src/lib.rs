@@ -10,10 +10,16 @@
 //!
 //! ## The distance
 //!
-//! * **Frames**: the library's features (whatever family `motions.jsonl`
-//!   holds), level weights folded in as `elastic` does (Eq. 7 becomes a
-//!   Euclidean distance, [`Series`]), both sides picked at a common rate
-//!   (default [`find::DEFAULT_RATE`] = 10 fps; `None` = the query's own).
+//! * **Frames**: the default pipeline's — every family `motions.jsonl`
+//!   holds (or those of `--families`), both sides at the frames of `keyframe
+//!   --method uniform --rate 10` ([`find::DEFAULT_RATE`]; `None` = the
+//!   query's own rate), level weights 1,1,1,1,1 ([`find::DEFAULT_WEIGHTS`],
+//!   `elastic --weights 1,1,1,1,1`) folded in as `elastic` does (Eq. 7
+//!   becomes a Euclidean distance, [`Series`]). Which columns, and how, is
+//!   read from the records' `feature_spec` ([`columns`]): the `trajectory`
+//!   family, the root's path since a motion's first frame, starts again at
+//!   every window (translated to 0 and turned by the heading change), as
+//!   the query's starts at its first frame.
 //! * **Windows and speed**: a query of m frames is resampled (linearly) to
 //!   each length of [`window_lengths`]: m·S^(k/n), k = −n…n, S = `speed`
 //!   (default 1.25), so a segment may be up to S times slower or faster than
@@ -55,11 +61,27 @@
 //! of threads. `retrieve find --shard I/N` searches a contiguous block of
 //! takes; `retrieve find-merge` joins the shards' lists.
 //!
+//! The inner loops (cell cost, box distance) sum 8 lanes of f32 in chunks
+//! the compiler vectorises without reordering a sum; the take's envelope is
+//! built by halving its radius, once per task and band radius. A 3-second
+//! query through an hour of 120 fps capture takes 0.15–0.22 CPU-seconds at
+//! 10 fps on one core of an Intel Xeon (docs/find.md, with the prune rates
+//! of every stage).
+//!
 //! ## Key poses
 //!
 //! See [`sketch`]: a sketch's poses become a tiny clip that `mocap-parse`
-//! turns into features; they are found in order, frames between them
-//! skipped (as §4.3's elastic match skips frames), with rough timing.
+//! turns into the library's feature families; they are found in order,
+//! frames between them skipped (as §4.3's elastic match skips frames), with
+//! rough timing, on the **pose columns** only ([`columns::Purpose::Poses`]).
+//!
+//! ## Defaults, chosen by measurement
+//!
+//! Speed range 1.25 and band 0.1 were the best of speed 1.25 / 1.5 / 2 and
+//! band 0.1 / 0.2 / 0.3 / 0.5 / 1 by segment mAP summed over the
+//! synthetic, hdm05-train and bandai-namco-1 takes (each other setting
+//! within +0.006 on one set and lower on another; `docs/find.md`). The
+//! cascade is exact, so its thresholds change speed, never results.
 //!
 //! Measurements (`scripts/find-eval.sh`) are in `docs/find.md`.
 //!

@@ -3,7 +3,7 @@
 //! best non-overlapping windows per take (see the crate docs for the
 //! definitions, and why the cascade returns what the exhaustive scan does).
 
-use crate::bounds::envelope;
+use crate::bounds::{envelope, lb_kim};
 use crate::cascade::{cascade, exact_cost, Buffers, Stop, TakeEnvelope};
 use crate::dtw::Scratch;
 use crate::series::Series;
@@ -364,28 +364,46 @@ fn run_task(
     // made when a window of that radius first reaches the third stage.
     let mut envs: Vec<(usize, TakeEnvelope)> = Vec::new();
     let mut buf = Buffers::new(lmax);
-    // With a path, the task's rows are copied once and each start rewrites
-    // the path columns of the rows after it.
+    // With a path or a shape, the task's rows are copied once; each start
+    // rewrites the path columns of the rows after it, each window its shape
+    // columns.
     let from = task.starts.start;
-    let mut restarted =
-        take.path.as_ref().map(|_| take.rows[from * dim..(task.starts.end + lmax).min(n) * dim].to_vec());
+    let mut coef = Vec::new();
+    let mut local = (take.path.is_some() || take.shape.is_some())
+        .then(|| take.rows[from * dim..(task.starts.end + lmax).min(n) * dim].to_vec());
     for s in task.starts.clone() {
-        let rows: &[f32] = match (&mut restarted, &take.path) {
-            (Some(buf), Some(path)) => {
-                let end = (s + lmax).min(n);
-                let span = (s - from) * dim..(end - from) * dim;
-                path.restart(&mut buf[span], dim, &take.rows[s * dim..end * dim], path.heading[s]);
-                &buf[(s - from) * dim..]
-            }
-            _ => &take.rows[s * dim..],
-        };
+        if let (Some(buf), Some(path)) = (&mut local, &take.path) {
+            let end = (s + lmax).min(n);
+            path.restart(
+                &mut buf[(s - from) * dim..(end - from) * dim],
+                dim,
+                &take.rows[s * dim..end * dim],
+                path.heading[s],
+            );
+        }
         for sc in &q.scales {
             let len = sc.len;
             if s + len > n || exclude.as_ref().is_some_and(|e| e.start < s + len && s < e.end) {
                 continue;
             }
             out.stats.windows += 1;
-            let w = &rows[..len * dim];
+            if let (Some(buf), Some(shape)) = (&mut local, &take.shape) {
+                // The first and last rows for LB_Kim, the others only if it passes.
+                let w = &mut buf[(s - from) * dim..(s + len - from) * dim];
+                shape.affine(s..s + len, &mut coef);
+                shape.write(w, dim, s..s + 1, &coef);
+                shape.write(&mut w[(len - 1) * dim..], dim, s + len - 1..s + len, &coef);
+                let thr = tau * tau * len as f64 * (1.0 + SLACK);
+                if !p.exhaustive && lb_kim(&sc.rows.rows, w, dim, len) > thr {
+                    out.stats.count(Some(Stop::Kim));
+                    continue;
+                }
+                shape.write(&mut w[dim..], dim, s + 1..s + len - 1, &coef);
+            }
+            let w = match &local {
+                Some(buf) => &buf[(s - from) * dim..(s + len - from) * dim],
+                None => &take.rows[s * dim..(s + len) * dim],
+            };
             let cost = if p.exhaustive {
                 Ok(exact_cost(sc, w, dim, &mut buf, scratch))
             } else {
@@ -503,6 +521,18 @@ mod tests {
         s
     }
 
+    /// `s` with shape columns 2.. (when it has more than three), made from
+    /// positions that wander on their own.
+    fn with_shape(mut s: Series, rng: &mut SplitMix64) -> Series {
+        if s.dim > 3 {
+            let k = s.dim - 2;
+            let cols = (0..k).map(|j| (2 + j, j, 1.0 + j as f64 / k as f64)).collect();
+            let pos = walk(rng, s.len(), k).rows;
+            s.shape = Some(crate::series::Shape::new(cols, k, pos));
+        }
+        s
+    }
+
     #[test]
     fn every_bound_is_below_the_banded_dtw() {
         let mut rng = SplitMix64::new(21);
@@ -511,6 +541,9 @@ mod tests {
             let mut take = walk(&mut rng, 200, dim);
             if case % 2 == 1 {
                 take = with_path(take, &mut rng);
+            }
+            if case % 3 == 1 {
+                take = with_shape(take, &mut rng);
             }
             let qlen = 2 + rng.below(40);
             let qs = rng.below(200 - qlen);
@@ -544,6 +577,9 @@ mod tests {
             if case % 2 == 1 {
                 lib = lib.into_iter().map(|t| with_path(t, &mut rng)).collect();
             }
+            if case % 3 != 0 {
+                lib = lib.into_iter().map(|t| with_shape(t, &mut rng)).collect();
+            }
             let qlen = 10 + rng.below(30);
             let src = &lib[rng.below(2)];
             let qs = rng.below(src.len() - qlen);
@@ -558,6 +594,13 @@ mod tests {
             let fast = search(&query, &lib, &takes, &base, ex.as_ref());
             let slow = search(&query, &lib, &takes, &SearchParams { exhaustive: true, ..base.clone() }, ex.as_ref());
             assert_eq!(fast.hits, slow.hits, "case {case}");
+            // Each distance is that of the window made on its own.
+            for h in &fast.hits {
+                let si = query.scales.iter().position(|sc| sc.len == h.len).unwrap();
+                let t = &lib[h.take];
+                let b = window_bounds(&query, t, si, h.start, h.start..h.end());
+                assert!((b.cost / h.len as f64).sqrt() == h.distance, "case {case}: {h:?} vs {b:?}");
+            }
             assert_eq!(fast.stats.windows, slow.stats.windows);
             assert!(fast.hits.len() == top.min(slow.hits.len()));
             let pruned = fast.stats.kim + fast.stats.keogh_query + fast.stats.keogh_window + fast.stats.dtw_abandoned;

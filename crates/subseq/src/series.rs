@@ -4,6 +4,7 @@
 
 use crate::columns::{turn, Layout};
 use motion_model::Motion;
+use std::ops::Range;
 
 /// `len` rows of `dim` f32 values, row-major, and for each row the source
 /// frame it was taken from.
@@ -16,6 +17,9 @@ pub struct Series {
     /// The path columns, when the rows hold them: they start again at each
     /// window ([`Series::window`]).
     pub path: Option<Path>,
+    /// The shape columns, when the rows hold them: made again for each
+    /// window ([`Series::window`]).
+    pub shape: Option<Shape>,
 }
 
 /// Where a series' path columns are, and the heading they turn by.
@@ -39,7 +43,7 @@ impl Series {
             assert_eq!(r.as_ref().len(), dim, "ragged feature rows");
             flat.extend(r.as_ref().iter().map(|&v| v as f32));
         }
-        Series { dim, rows: flat, frames: (0..rows.len()).collect(), path: None }
+        Series { dim, rows: flat, frames: (0..rows.len()).collect(), path: None, shape: None }
     }
 
     /// The rows of `motion` in `layout` at `rate` frames per second (see
@@ -54,7 +58,11 @@ impl Series {
             let h = layout.heading(motion).expect("a layout with a path has a heading");
             Path { col, heading: frames.iter().map(|&f| h[f]).collect() }
         });
-        Series { dim: layout.dim(), rows, frames, path }
+        let shape = layout.shape.as_ref().map(|sl| {
+            let pos = frames.iter().flat_map(|&f| sl.positions.iter().map(move |&(l, c)| motion.level(l)[f][c] as f32));
+            Shape::new(sl.cols.clone(), sl.positions.len(), pos.collect())
+        });
+        Series { dim: layout.dim(), rows, frames, path, shape }
     }
 
     pub fn len(&self) -> usize {
@@ -67,15 +75,20 @@ impl Series {
         &self.rows[i * self.dim..(i + 1) * self.dim]
     }
 
-    /// Rows `range` as a series of their own: the path columns (if any)
-    /// re-expressed from the first of them, as if the motion began there.
-    pub fn window(&self, range: std::ops::Range<usize>) -> Series {
+    /// Rows `range` as a series of their own, as if the motion began and
+    /// ended there: the path columns (if any) re-expressed from the first of
+    /// them, the shape columns (if any) made from them alone.
+    pub fn window(&self, range: Range<usize>) -> Series {
         let mut rows = self.rows[range.start * self.dim..range.end * self.dim].to_vec();
         let path = self.path.as_ref().map(|p| {
             p.restart(&mut rows, self.dim, &self.rows[range.start * self.dim..], p.heading[range.start]);
             Path { col: p.col, heading: p.heading[range.clone()].iter().map(|h| h - p.heading[range.start]).collect() }
         });
-        Series { dim: self.dim, rows, frames: self.frames[range].to_vec(), path }
+        let shape = self.shape.as_ref().map(|sh| {
+            sh.standardise(&mut rows, self.dim, range.clone());
+            sh.window(range.clone())
+        });
+        Series { dim: self.dim, rows, frames: self.frames[range].to_vec(), path, shape }
     }
 
     /// `len` rows resampled evenly from this series by linear interpolation
@@ -102,7 +115,8 @@ impl Series {
             }
         }
         let path = self.path.as_ref().map(|p| Path { col: p.col, heading });
-        Series { dim: self.dim, rows, frames, path }
+        // Resampled rows are a query's scale: never windowed again.
+        Series { dim: self.dim, rows, frames, path, shape: None }
     }
 }
 
@@ -118,6 +132,96 @@ impl Path {
             o[self.col] = x as f32;
             o[self.col + 1] = z as f32;
         }
+    }
+}
+
+/// The unweighted joint positions a series' shape columns are made from,
+/// with their running sums, so that a window's mean and amplitude cost
+/// O(positions) whatever its length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shape {
+    /// (row column, position index, scale) of each shape column.
+    cols: Vec<(usize, usize, f64)>,
+    /// Positions per row.
+    k: usize,
+    /// `rows × k`.
+    pos: Vec<f32>,
+    /// `(rows + 1) × k` running sums of `pos`, and `rows + 1` of its squares
+    /// summed over a row.
+    sum: Vec<f64>,
+    sum_sq: Vec<f64>,
+    /// `cols` as runs (first index, length) of adjacent row columns made
+    /// from adjacent positions.
+    runs: Vec<(usize, usize)>,
+}
+
+impl Shape {
+    pub(crate) fn new(cols: Vec<(usize, usize, f64)>, k: usize, pos: Vec<f32>) -> Shape {
+        let n = pos.len().checked_div(k).unwrap_or(0);
+        let mut sum = vec![0.0; (n + 1) * k];
+        let mut sum_sq = vec![0.0; n + 1];
+        for t in 0..n {
+            let row = &pos[t * k..(t + 1) * k];
+            for (j, &p) in row.iter().enumerate() {
+                sum[(t + 1) * k + j] = sum[t * k + j] + p as f64;
+            }
+            sum_sq[t + 1] = sum_sq[t] + row.iter().map(|&p| p as f64 * p as f64).sum::<f64>();
+        }
+        let mut runs: Vec<(usize, usize)> = Vec::new();
+        for (i, c) in cols.iter().enumerate() {
+            match runs.last_mut() {
+                Some((f, n)) if cols[*f].0 + *n == c.0 && cols[*f].1 + *n == c.1 => *n += 1,
+                _ => runs.push((i, 1)),
+            }
+        }
+        Shape { cols, k, pos, sum, sum_sq, runs }
+    }
+
+    /// The row columns it writes.
+    pub fn columns(&self) -> impl Iterator<Item = usize> + '_ {
+        self.cols.iter().map(|c| c.0)
+    }
+
+    fn window(&self, range: Range<usize>) -> Shape {
+        Shape::new(self.cols.clone(), self.k, self.pos[range.start * self.k..range.end * self.k].to_vec())
+    }
+
+    /// The shape of rows `range` as a clip of their own, as mocap-parse
+    /// makes it: each position about its mean over the rows, times
+    /// `shape_scale` of their RMS amplitude, times the column's scale —
+    /// `value = a·p − b` per shape column, `(a, b)` into `coef`.
+    pub fn affine(&self, range: Range<usize>, coef: &mut Vec<(f32, f32)>) {
+        let (k, len) = (self.k, range.len() as f64);
+        let (lo, hi) = (range.start * k, range.end * k);
+        let mean = |j: usize| (self.sum[hi + j] - self.sum[lo + j]) / len;
+        let centred =
+            self.sum_sq[range.end] - self.sum_sq[range.start] - len * (0..k).map(|j| mean(j).powi(2)).sum::<f64>();
+        let c = mocap_parse::features::position::shape_scale((centred.max(0.0) / (len * k as f64)).sqrt());
+        coef.clear();
+        coef.extend(self.cols.iter().map(|&(_, j, scale)| ((scale * c) as f32, (scale * c * mean(j)) as f32)));
+    }
+
+    /// Writes the shape columns of rows `rows` into `out` (those rows,
+    /// `dim` values each) by the `coef` of [`Shape::affine`].
+    #[inline]
+    pub fn write(&self, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &[(f32, f32)]) {
+        for (t, o) in rows.zip(out.chunks_exact_mut(dim)) {
+            let p = &self.pos[t * self.k..(t + 1) * self.k];
+            // Runs of adjacent columns from adjacent positions, a slice each.
+            for &(i, n) in &self.runs {
+                let (col, j, _) = self.cols[i];
+                for ((o, &p), &(a, b)) in o[col..col + n].iter_mut().zip(&p[j..j + n]).zip(&coef[i..i + n]) {
+                    *o = a * p - b;
+                }
+            }
+        }
+    }
+
+    /// [`Shape::affine`] of `range`, written into its rows in `out`.
+    pub fn standardise(&self, out: &mut [f32], dim: usize, range: Range<usize>) {
+        let mut coef = Vec::new();
+        self.affine(range.clone(), &mut coef);
+        self.write(out, dim, range, &coef);
     }
 }
 

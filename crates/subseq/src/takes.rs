@@ -10,16 +10,20 @@
 //! root velocity ramps, the joint positions move over). The features are
 //! invariant to the heading and place of the body (`mocap-parse`), so a
 //! joined take reads as one capture whose actor turns and walks between
-//! takes only as the clips did. The one feature that is not, the
-//! `trajectory` family's path since the first frame, is made one path: each
-//! clip's path continues from where the last one ended (the blend rows
-//! stand still), turned by the take's heading there (the integral of its
-//! yaw rate, as [`crate::Series::window`] turns it back), so a window at a
-//! clip's first frame sees exactly the clip's own path.
+//! takes only as the clips did. The two families that describe a motion
+//! relative to all of it are made again for the take, as mocap-parse would
+//! for one capture: the `trajectory` family's path since the first frame
+//! is one path (each clip's continues from where the last one ended, the
+//! blend rows standing still, turned by the take's heading there — the
+//! integral of its yaw rate, as [`crate::Series::window`] turns it back),
+//! and the `shape` family is the take's positions about the take's mean.
+//! Nothing of a clip's own start or extent is left in them for a search to
+//! find.
 
 use motion_model::rng::SplitMix64;
 use motion_model::{Level, Motion};
 use std::collections::BTreeMap;
+use std::ops::Range;
 
 /// Where one clip lies in a take: frames `start_frame ..= end_frame`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -80,9 +84,11 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
     if let Some(c) = clips.iter().find(|c| c.feature_spec != first.feature_spec) {
         return Err(format!("clip '{}' holds other feature families than '{}'", c.id, first.id));
     }
-    if let Some(cols) = crate::columns::path_columns(&first.spec()) {
+    let spec = first.spec();
+    if let Some(cols) = crate::columns::path_columns(&spec) {
         join_paths(features.get_mut(&Level::L1).expect("every level"), &truth, cols, first.fps);
     }
+    remake_shape(&mut features, &spec);
     let take = Motion {
         format_version: first.format_version,
         feature_spec: first.feature_spec.clone(),
@@ -117,6 +123,36 @@ fn join_paths(rows: &mut [Vec<f64>], clips: &[TruthSegment], (x, yaw): (usize, u
         let last = &rows[c.end_frame];
         origin = (last[x], last[x + 1]);
         next = c.end_frame + 1;
+    }
+}
+
+/// The `shape` columns of L2–L5 made again from the `position` columns over
+/// all `features` rows (mocap-parse's shape family of one clip), when the
+/// spec holds both.
+fn remake_shape(features: &mut BTreeMap<Level, Vec<Vec<f64>>>, spec: &motion_model::FeatureSpec) {
+    let levels: Vec<(Level, Range<usize>, usize)> = Level::ALL[1..]
+        .iter()
+        .filter_map(|&l| Some((l, spec.range("position", l)?, spec.range("shape", l)?.start)))
+        .collect();
+    if levels.is_empty() {
+        return;
+    }
+    let (mut sum_sq, mut count) = (0.0, 0usize);
+    let mut means = Vec::new();
+    for (l, pos, _) in &levels {
+        let rows = &features[l];
+        let m: Vec<f64> = pos.clone().map(|c| rows.iter().map(|r| r[c]).sum::<f64>() / rows.len() as f64).collect();
+        sum_sq += rows.iter().flat_map(|r| pos.clone().zip(&m).map(move |(c, mu)| (r[c] - mu).powi(2))).sum::<f64>();
+        count += rows.len() * pos.len();
+        means.push(m);
+    }
+    let c = mocap_parse::features::position::shape_scale((sum_sq / count.max(1) as f64).sqrt());
+    for ((l, pos, shape), m) in levels.iter().zip(&means) {
+        for r in features.get_mut(l).expect("every level") {
+            for (w, (p, mu)) in pos.clone().zip(m).enumerate() {
+                r[shape + w] = c * (r[p] - mu);
+            }
+        }
     }
 }
 

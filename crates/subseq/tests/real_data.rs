@@ -28,8 +28,9 @@ fn takes_of(clips: &[Motion]) -> (Vec<Motion>, Vec<subseq::takes::TruthSegment>)
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn bounds_hold_and_the_cascade_is_exact_on_real_takes() {
-    let Some(data) = motion_model::testdata::mocap_data() else { return };
+    let data = motion_model::testdata::need_data();
     for (set, step) in [("hdm05-train", 16), ("bandai-namco-1", 15)] {
         let clips = clips(&data.join(set), step);
         let (takes, _) = takes_of(&clips);
@@ -66,8 +67,9 @@ fn bounds_hold_and_the_cascade_is_exact_on_real_takes() {
 }
 
 #[test]
+#[ignore = "needs MOCAP_DATA"]
 fn a_real_clip_is_found_at_its_frames_in_its_take() {
-    let Some(data) = motion_model::testdata::mocap_data() else { return };
+    let data = motion_model::testdata::need_data();
     let clips = clips(&data.join("bandai-namco-1"), 12);
     let (takes, truth) = takes_of(&clips);
     let w = subseq::find::DEFAULT_WEIGHTS;

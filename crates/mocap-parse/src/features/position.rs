@@ -104,6 +104,13 @@ const SHAPE_FLOOR: f64 = 0.05;
 /// docs/retrieval.md).
 const SHAPE_SCALE: f64 = 0.316_227_766_016_837_94;
 
+/// The factor of the `shape` family for centred positions of RMS
+/// amplitude `rms` (body sizes): what `retrieve find` applies to each
+/// window of a long take, which is a clip of its own.
+pub fn shape_scale(rms: f64) -> f64 {
+    SHAPE_SCALE / (rms + SHAPE_FLOOR)
+}
+
 pub(super) fn shape(b: &Body) -> LevelRows {
     let mut rows = position(b);
     let n = b.posed.n as f64;
@@ -121,7 +128,7 @@ pub(super) fn shape(b: &Body) -> LevelRows {
         }
         count += dim * level.len();
     }
-    let scale = SHAPE_SCALE / ((sum_sq / count.max(1) as f64).sqrt() + SHAPE_FLOOR);
+    let scale = shape_scale((sum_sq / count.max(1) as f64).sqrt());
     rows.iter_mut().skip(1).flatten().flatten().for_each(|v| *v *= scale);
     rows[0] = vec![Vec::new(); b.posed.n];
     rows
