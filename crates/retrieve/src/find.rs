@@ -94,38 +94,9 @@ pub fn run(req: &FindRequest) -> Result<()> {
     let features = mocap_parse::FeatureOptions::from_spec(&library[0].spec())
         .map_err(|e| RetrieveError::Input(format!("{}: {e}", req.motions.display())))?;
     let parse = mocap_parse::ParseOptions { features, ..req.parse.options()? };
-    let bad_layout = |e: String| RetrieveError::Input(format!("{}: {e}", req.motions.display()));
-    let o = &req.opts;
     let (segments, stats, query_row) = match &req.query {
-        FindQuery::Sketch(path) => {
-            let sketch = subseq::read_sketch(path, &parse)
-                .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
-            check_spec(&sketch.poses, &library, path)?;
-            let weights = sketch.weights.unwrap_or(o.weights);
-            let lib = Library::new(&library, &o.families, &weights, Purpose::Poses, o.rate).map_err(bad_layout)?;
-            let row = FigureRow {
-                title: format!("sketch: {}", sketch.name),
-                keyframes: (0..sketch.positions.len()).collect(),
-                frames: sketch.positions.clone(),
-            };
-            (subseq::find_sketch(&sketch, &lib, &takes, o), None, Some(row))
-        }
-        q => {
-            let (query, within, exclude) = resolve(q, &library, &parse)?;
-            let rate = o.rate.or(Some(query.fps));
-            let lib = Library::new(&library, &o.families, &o.weights, Purpose::Clip, rate).map_err(bad_layout)?;
-            let (s, st) = subseq::find(&query, within.clone(), &lib, &takes, rate, &o.search, exclude);
-            let row = match (&req.svg, q) {
-                (None, _) => None,
-                (Some(_), FindQuery::File(file)) => Some(crate::cli::positions(None, file, &parse)?),
-                (Some(_), _) => drawable(&query)?,
-            }
-            .map(|frames| {
-                let span = within.unwrap_or(0..query.frames);
-                FigureRow { title: format!("query: {}", query.id), keyframes: spread(span.start, span.end - 1), frames }
-            });
-            (s, Some(st), row)
-        }
+        FindQuery::Sketch(path) => search_sketch(req, path, &library, &takes, &parse)?,
+        q => search_clip(req, q, &library, &takes, &parse)?,
     };
     if let Some(p) = &req.svg {
         write_picture(p, query_row, &segments, &library)?;
@@ -138,6 +109,59 @@ pub fn run(req: &FindRequest) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Segments, the cascade's counts (clip queries only) and the query's row
+/// of the picture (when there is one to draw).
+type Searched = (Vec<Segment>, Option<Stats>, Option<FigureRow>);
+
+fn bad_layout(req: &FindRequest) -> impl Fn(String) -> RetrieveError + '_ {
+    |e| RetrieveError::Input(format!("{}: {e}", req.motions.display()))
+}
+
+fn search_sketch(
+    req: &FindRequest,
+    path: &Path,
+    library: &[Motion],
+    takes: &[usize],
+    parse: &mocap_parse::ParseOptions,
+) -> Result<Searched> {
+    let o = &req.opts;
+    let sketch = subseq::read_sketch(path, parse)
+        .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
+    check_spec(&sketch.poses, library, path)?;
+    let weights = sketch.weights.unwrap_or(o.weights);
+    let lib = Library::new(library, &o.families, &weights, Purpose::Poses, o.rate).map_err(bad_layout(req))?;
+    let row = FigureRow {
+        title: format!("sketch: {}", sketch.name),
+        keyframes: (0..sketch.positions.len()).collect(),
+        frames: sketch.positions.clone(),
+    };
+    Ok((subseq::find_sketch(&sketch, &lib, takes, o), None, Some(row)))
+}
+
+fn search_clip(
+    req: &FindRequest,
+    q: &FindQuery,
+    library: &[Motion],
+    takes: &[usize],
+    parse: &mocap_parse::ParseOptions,
+) -> Result<Searched> {
+    let o = &req.opts;
+    let (query, within, exclude) = resolve(q, library, parse)?;
+    let rate = o.rate.or(Some(query.fps));
+    let lib = Library::new(library, &o.families, &o.weights, Purpose::Clip, rate).map_err(bad_layout(req))?;
+    let (segs, stats) = subseq::find(&query, within.clone(), &lib, takes, rate, &o.search, exclude);
+    let frames = match (&req.svg, q) {
+        (None, _) => None,
+        (Some(_), FindQuery::File(file)) => Some(crate::cli::positions(None, file, parse)?),
+        (Some(_), _) => drawable(&query)?,
+    };
+    let row = frames.map(|frames| {
+        let span = within.unwrap_or(0..query.frames);
+        FigureRow { title: format!("query: {}", query.id), keyframes: spread(span.start, span.end - 1), frames }
+    });
+    Ok((segs, Some(stats), row))
 }
 
 type Resolved = (Motion, Option<Range<usize>>, Option<(usize, Range<usize>)>);
