@@ -127,6 +127,29 @@ fn the_example_sketches_find_their_class() {
 }
 
 #[test]
+fn the_picture_draws_the_sketch_and_every_segment_with_a_source() {
+    let t = takes();
+    let sketch = repo_root().join("sketches/front-kick.json");
+    // The clips themselves record their BVH files; joined takes do not.
+    for (motions, rows) in [(t.dir.join("motions.jsonl"), 1 + 3), (t.takes.clone(), 1)] {
+        let svg = t.dir.join("sketch.svg");
+        let out = run_ok(
+            Command::new(bin("retrieve"))
+                .args(["find", "--top", "3", "--per-take", "1", "--motions"])
+                .arg(&motions)
+                .arg("--sketch")
+                .arg(&sketch)
+                .arg("--svg")
+                .arg(&svg),
+        );
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert_eq!(text.matches("<g class=\"row\"").count(), rows, "{}", motions.display());
+        assert!(text.contains("sketch: standing, then a front kick"));
+        assert_eq!(csv_rows(&out.stdout).len(), 3);
+    }
+}
+
+#[test]
 fn a_sketch_with_a_bad_pose_exits_2_naming_file_and_line() {
     let dir = &takes().dir;
     let cases = [
