@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
-# `retrieve find` evaluated against ground truth: labelled clips joined into
-# takes (crates/subseq/examples/find_eval.rs; nothing is copied into the
-# repo, the takes live in memory), printed as Markdown tables.
+# `retrieve find` evaluated against ground truth, printed as the Markdown
+# tables of docs/find.md: labelled clips joined into takes
+# (crates/subseq/examples/find_eval.rs; the takes live in memory, nothing
+# is copied into the repository), one-hour takes for the speed, and the
+# example sketches on the synthetic library (P@10, and their pictures in
+# OUT_DIR/sketch-*.svg, which docs/ holds copies of).
 #
-# Usage: scripts/find-eval.sh [OUT_DIR]   (MOCAP_DATA=… adds the real sets)
-# Speed figures are one core (RAYON_NUM_THREADS=1); name the CPU beside them.
+# Usage: scripts/find-eval.sh [OUT_DIR]   (default out/find-eval; MOCAP_DATA=… adds the real sets)
+# Environment: QUERY_STEP (every n-th clip a query, default 1).
+# Speed figures are CPU seconds of one thread (RAYON_NUM_THREADS=1): name
+# the CPU beside them (printed first).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/find-eval}
 mkdir -p "$out"
 cargo build --release --bins
-cargo build --release -p subseq --example find_eval
+cargo build --release -p subseq --example find_eval --example sketch_scan
 bin=$PWD/target/release
 ev=$bin/examples/find_eval
 
@@ -18,25 +23,34 @@ ev=$bin/examples/find_eval
 "$bin/mocap-parse" --labels "$out/synth/labels.csv" -o "$out/synth.jsonl" "$out/synth"
 sets=(synth)
 if [ -n "${MOCAP_DATA:-}" ]; then
-  "$bin/mocap-parse" --labels "$MOCAP_DATA/hdm05-train/labels.csv" -o "$out/hdm05-train.jsonl" "$MOCAP_DATA/hdm05-train"
-  "$bin/mocap-parse" --labels "$MOCAP_DATA/bandai-namco-1/labels.csv" -o "$out/bandai-namco-1.jsonl" "$MOCAP_DATA/bandai-namco-1"
-  sets+=(hdm05-train bandai-namco-1)
+  for s in hdm05-train bandai-namco-1; do
+    "$bin/mocap-parse" --labels "$MOCAP_DATA/$s/labels.csv" -o "$out/$s.jsonl" "$MOCAP_DATA/$s"
+    sets+=("$s")
+  done
 fi
 
-echo "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), one core"
+echo "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), $(nproc) cores"
 echo
-echo "| library | clips | takes | queries | segment mAP | whole-clip DTW mAP | P@R | recall@3R | take-s / s | pruned Kim / Keogh-q / Keogh-w / abandoned / full DTW % |"
-echo "|---|--:|--:|--:|--:|--:|--:|--:|--:|---|"
+echo "| library | clips | takes | queries | segment mAP (IoU ≥ 0.5) | instance mAP | clip mAP by first segment | whole-clip elastic mAP | whole-clip DTW mAP | P@R | recall | reachable | s | pruned Kim / Keogh-q / Keogh-w / abandoned / full DTW % |"
+echo "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|"
 for s in "${sets[@]}"; do
-  printf '| %s ' "$s"
-  RAYON_NUM_THREADS=1 "$ev" quality "$out/$s.jsonl" 10 "${QUERY_STEP:-1}" | sed 's/^| //'
+  printf '| %s | ' "$s"
+  "$ev" quality "$out/$s.jsonl" "step=${QUERY_STEP:-1}" | sed 's/^| //'
 done
 echo
-echo "| take | rate | windows | seconds | pruned Kim / Keogh-q / Keogh-w / abandoned / full DTW % | best distance |"
-echo "|---|--:|--:|--:|---|--:|"
-RAYON_NUM_THREADS=1 "$ev" speed "$out/synth.jsonl" 3600 120
-echo
+echo "| take | query | rate | row values | windows | CPU s | wall s | take-s / CPU-s | pruned Kim / Keogh-q / Keogh-w / abandoned / full DTW % | best distance |"
+echo "|---|---|--:|--:|--:|--:|--:|--:|---|--:|"
 for s in "${sets[@]}"; do
-  echo "== sketches on $s (class, then the labels of the top 10) =="
-  [ "$s" = synth ] && "$bin/examples/sketch_scan" "$out/$s.jsonl" sketches/*.json 2>/dev/null | grep -v '^   '
+  RAYON_NUM_THREADS=1 "$ev" speed "$out/$s.jsonl" 3600 120
 done
+echo
+echo "| sketch | poses | class | P@10 | labels of the top 10 (one segment a clip) |"
+echo "|---|--:|---|--:|---|"
+"$bin/examples/sketch_scan" "$out/synth.jsonl" \
+  sketches/arm-raise-lower.json=wave sketches/crouch-jump.json=jump sketches/front-kick.json=kick
+for k in arm-raise-lower crouch-jump front-kick; do
+  "$bin/retrieve" find --motions "$out/synth.jsonl" --sketch "sketches/$k.json" --top 5 --per-take 1 \
+    --svg "$out/sketch-$k.svg" -o "$out/sketch-$k.csv"
+done
+echo
+echo "pictures: $out/sketch-*.svg"

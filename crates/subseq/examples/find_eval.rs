@@ -188,21 +188,24 @@ fn quality(clips: &[Motion], keys: &Keys) {
         if rel.is_empty() {
             continue;
         }
+        // Three lists' worth, so that the clip ranking reaches every clip;
+        // the segment lists are the first `top`.
         let top = keys.get("top", clips.len() - 1);
-        let sp = SearchParams { top, per_take: opts.search.per_take.min(top), ..opts.search.clone() };
+        let sp = SearchParams { top: 3 * top, per_take: opts.search.per_take.min(3 * top), ..opts.search.clone() };
         let ex = Some((take_idx[own.take.as_str()], own.start_frame..own.end_frame + 1));
-        let (segs, st) = find(q, None, &lib, &all_takes, opts.rate, &sp, ex);
+        let (long, st) = find(q, None, &lib, &all_takes, opts.rate, &sp, ex);
+        let segs = &long[..top.min(long.len())];
         stats.add(&st);
         let (flags, used) =
-            matches(&segs, &rel, |s, r| iou((s.start_frame, s.end_frame), (r.start_frame, r.end_frame)) >= 0.5);
-        let (inst, _) = matches(&segs, &rel, |s, r| {
+            matches(segs, &rel, |s, r| iou((s.start_frame, s.end_frame), (r.start_frame, r.end_frame)) >= 0.5);
+        let (inst, _) = matches(segs, &rel, |s, r| {
             let mid = (s.start_frame + s.end_frame) / 2;
             r.start_frame <= mid && mid <= r.end_frame
         });
         sums.ap_instance += ap(&inst, rel.len());
         // Clips in the order of their first segment (the clip under its middle).
         let mut seen = std::collections::HashSet::new();
-        let clip_flags: Vec<bool> = segs
+        let clip_flags: Vec<bool> = long
             .iter()
             .filter_map(|s| {
                 let mid = (s.start_frame + s.end_frame) / 2;
