@@ -14,7 +14,7 @@
 mod real;
 
 use indextree::{build, BuildOptions};
-use motion_model::Level;
+use motion_model::{Level, LevelSel};
 use nncluster::{nn_cluster, AlphaMax, MergeRule, NnOptions};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -42,13 +42,14 @@ fn main() {
             }
             let cb = nn_cluster(n, &lib.body.data, &nn);
             println!("  body {:>3} cl p={:.2}", cb.clusters.len(), real::purity(&lib.labels, &cb.clusters));
-            let opts = BuildOptions { s, k, min_leaf, nn, min_child };
+            let opts = BuildOptions { s, k, min_leaf, nn, min_child, ..BuildOptions::paper() };
             let tree = build(lib.ids.clone(), lib.labels.clone(), &lib.levels, Some(&lib.body), &opts).unwrap();
             let leaves = tree.leaves();
             let depth = tree.nodes.iter().map(|x| x.depth).max().unwrap_or(0);
             let (mut evals, mut hit) = (0usize, 0usize);
             for q in 0..n {
-                let got = tree.descend(k, 1, Some(q), &mut |l: Level, m: usize| lib.levels[l.index()].get(q, m));
+                let got =
+                    tree.descend(k, 1, Some(q), &mut |l: LevelSel, m: usize| lib.levels[level_index(l)].get(q, m));
                 let leaf = &tree.nodes[got.reached[0]].members;
                 evals += got.evals + leaf.iter().filter(|&&m| m != q).count();
                 if leaf.iter().any(|&m| m != q && lib.labels[m].is_some() && lib.labels[m] == lib.labels[q]) {
@@ -66,5 +67,13 @@ fn main() {
                 hit as f64 / n as f64
             );
         }
+    }
+}
+
+/// Position of a paper-tree level among the five matrices.
+fn level_index(l: LevelSel) -> usize {
+    match l {
+        LevelSel::Level(l) => l.index(),
+        LevelSel::Body => unreachable!("the paper tree splits on L1…L5 only"),
     }
 }

@@ -10,7 +10,7 @@
 //! the build and beam-1 descent with `min_child = 5` (not in the paper).
 use indextree::{build, BuildOptions};
 use motion_model::rng::SplitMix64;
-use motion_model::{DistMatrix, Level};
+use motion_model::{DistMatrix, Level, LevelSel};
 use nncluster::{nn_cluster, NnOptions};
 use std::time::Instant;
 
@@ -58,20 +58,20 @@ fn main() {
         let t_nn = t.elapsed().as_secs_f64();
         std::hint::black_box(&c);
         let t = Instant::now();
-        let tree = build(ids.clone(), vec![None; n], &mats, None, &BuildOptions::default()).unwrap();
+        let tree = build(ids.clone(), vec![None; n], &mats, None, &BuildOptions::paper()).unwrap();
         let t_build = t.elapsed().as_secs_f64();
         let depth = tree.nodes.iter().map(|x| x.depth).max().unwrap_or(0);
         let small =
-            build(ids.clone(), vec![None; n], &mats, None, &BuildOptions { min_child: 5, ..Default::default() })
+            build(ids.clone(), vec![None; n], &mats, None, &BuildOptions { min_child: 5, ..BuildOptions::paper() })
                 .unwrap();
         let mut evals = [0usize; 3];
         let queries = n.min(200);
         for q in 0..queries {
             for (slot, beam) in [1usize, 4].into_iter().enumerate() {
-                let got = tree.descend(3, beam, Some(q), &mut |l: Level, m: usize| mats[l.index()].get(q, m));
+                let got = tree.descend(3, beam, Some(q), &mut |l: LevelSel, m: usize| mats[level_index(l)].get(q, m));
                 evals[slot] += got.evals;
             }
-            evals[2] += small.descend(3, 1, Some(q), &mut |l: Level, m: usize| mats[l.index()].get(q, m)).evals;
+            evals[2] += small.descend(3, 1, Some(q), &mut |l: LevelSel, m: usize| mats[level_index(l)].get(q, m)).evals;
         }
         println!(
             "{n:>6} {t_nn:>12.3} {t_build:>10.3} {:>6} {depth:>7} {:>14.1} {:>14.1} {:>12} {:>16.1}",
@@ -81,5 +81,13 @@ fn main() {
             small.leaves().len(),
             evals[2] as f64 / queries as f64
         );
+    }
+}
+
+/// Position of a paper-tree level among the five matrices.
+fn level_index(l: LevelSel) -> usize {
+    match l {
+        LevelSel::Level(l) => l.index(),
+        LevelSel::Body => unreachable!("the paper tree splits on L1…L5 only"),
     }
 }

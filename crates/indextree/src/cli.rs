@@ -19,14 +19,16 @@
 //!     dist_dir: Some(PathBuf::from("out")),
 //!     levels: Default::default(),
 //!     body: None,
+//!     on_demand: Default::default(),
 //! };
 //! run_build(&files, &BuildOptions::default(), "out/index.json".as_ref()).unwrap();
 //! ```
 
-use crate::{build, relative_path, BuildOptions, IndexError, IndexTree};
+use crate::dist::{Matrices, OnDemand};
+use crate::{build, build_tree, relative_path, BuildOptions, IndexError, IndexTree};
 use motion_model::cli::progress;
 use motion_model::io::for_each_jsonl;
-use motion_model::{DistMatrix, KeyframeRecord, Level};
+use motion_model::{DistMatrix, KeyframeRecord, Level, LevelSel};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashSet};
 use std::io::Write;
@@ -37,26 +39,37 @@ use std::path::{Path, PathBuf};
 pub struct BuildFiles {
     pub motions: PathBuf,
     pub keyframes: PathBuf,
-    /// Folder holding `dist-L1.csv` … `dist-L5.csv` and, optionally,
-    /// `dist-body.csv`.
+    /// Folder holding `dist-L1` … `dist-L5` and `dist-body`, each `.npy`
+    /// (preferred when both exist) or `.csv`. Without it (and without
+    /// single files) the distances are computed on demand from the motions
+    /// and key-frames, with [`OnDemandParams`].
     pub dist_dir: Option<PathBuf>,
     /// Single level matrices (L1 … L5), overriding `dist_dir`.
     pub levels: [Option<PathBuf>; 5],
-    /// The full-body matrix, overriding `dist_dir/dist-body.csv`.
+    /// The full-body matrix, overriding `dist_dir/dist-body.*`.
     pub body: Option<PathBuf>,
+    /// Match parameters of the on-demand distances, by level (missing
+    /// levels: elastic's defaults).
+    pub on_demand: OnDemandParams,
 }
 
+/// Match parameters for distances computed on demand, by level.
+pub type OnDemandParams = BTreeMap<LevelSel, elastic::MatchParams>;
+
 /// A build's inputs, read and checked against each other.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Inputs {
     pub ids: Vec<String>,
     pub labels: Vec<Option<String>>,
     /// The `params` of the first key-frame record.
     pub keyframe_params: serde_json::Value,
-    pub levels: [DistMatrix; 5],
-    pub body: Option<DistMatrix>,
-    /// The `.params.json` sidecars found beside the matrices, by slot
-    /// (`L1` … `L5`, `body`).
+    /// The matrices the build reads, by level; empty when the distances
+    /// are computed on demand.
+    pub matrices: BTreeMap<LevelSel, DistMatrix>,
+    /// On-demand distances, when no matrices were given.
+    pub on_demand: Option<OnDemand>,
+    /// The `.params.json` sidecars found beside the matrices (or the
+    /// on-demand parameters), by slot (`L1` … `L5`, `body`).
     pub match_params: BTreeMap<String, serde_json::Value>,
 }
 
@@ -67,12 +80,75 @@ struct IdLabel {
     label: Option<String>,
 }
 
-/// Reads and cross-checks everything a build needs.
-pub fn load_inputs(files: &BuildFiles) -> Result<Inputs, IndexError> {
+/// Reads and cross-checks everything a build with `opts` needs: the
+/// matrices of the levels it reads (all of L1…L5 and, when present, the
+/// body for the paper tree), or, with no matrix given at all, the motions'
+/// sequences of those levels for on-demand distances.
+pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, IndexError> {
+    let (ids, labels) = read_ids(&files.motions)?;
+    let keyframe_params = check_keyframes(&files.keyframes, &ids)?;
+    let given = files.dist_dir.is_some() || files.body.is_some() || files.levels.iter().any(Option::is_some);
+    let mut matrices = BTreeMap::new();
+    let mut match_params = BTreeMap::new();
+    if !given {
+        let on_demand = load_on_demand(files, opts, &ids)?;
+        for (&level, (_, params)) in &on_demand.by_level {
+            // Recorded as a matrix's sidecar would be.
+            let sidecar = elastic::Sidecar { level, params: params.clone() };
+            match_params.insert(level.name().to_string(), serde_json::to_value(sidecar).expect("parameters serialise"));
+        }
+        return Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: Some(on_demand), match_params });
+    }
+    let mut wanted = opts.levels_needed();
+    if !wanted.contains(&LevelSel::Body) && body_path(files).is_some() {
+        // The body's match parameters rank the leaves: read it when present.
+        wanted.push(LevelSel::Body);
+    }
+    let pb = progress(wanted.len() as u64, "matrices");
+    for sel in wanted {
+        let p = match sel {
+            LevelSel::Level(l) => files.levels[l.index()]
+                .clone()
+                .or_else(|| files.dist_dir.as_ref().map(|d| matrix_in(d, sel.name())))
+                .ok_or_else(|| IndexError::Mismatch(format!("no {l} matrix: give --dist-dir or --{l}")))?,
+            LevelSel::Body => body_path(files).ok_or_else(|| {
+                IndexError::Mismatch("no body matrix: give --dist-dir with dist-body.npy or .csv, or --body".into())
+            })?,
+        };
+        if let Some(v) = sidecar(&p, sel.name())? {
+            match_params.insert(sel.name().to_string(), v);
+        }
+        matrices.insert(sel, read_matrix(&p, &ids)?);
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: None, match_params })
+}
+
+/// `dir/dist-NAME.npy` when it exists, else `dir/dist-NAME.csv`.
+fn matrix_in(dir: &Path, name: &str) -> PathBuf {
+    let npy = dir.join(format!("dist-{name}.npy"));
+    if npy.exists() {
+        npy
+    } else {
+        dir.join(format!("dist-{name}.csv"))
+    }
+}
+
+fn body_path(files: &BuildFiles) -> Option<PathBuf> {
+    match (&files.body, &files.dist_dir) {
+        (Some(p), _) => Some(p.clone()),
+        (None, Some(d)) => Some(matrix_in(d, "body")).filter(|p| p.exists()),
+        _ => None,
+    }
+}
+
+/// Ids (no id twice) and labels of motions.jsonl.
+fn read_ids(motions: &Path) -> Result<(Vec<String>, Vec<Option<String>>), IndexError> {
     let mut ids: Vec<String> = Vec::new();
     let mut labels = Vec::new();
     let mut seen = HashSet::new();
-    for_each_jsonl(&files.motions, |_, r: IdLabel| {
+    for_each_jsonl(motions, |_, r: IdLabel| {
         if !seen.insert(r.id.clone()) {
             return Err(format!("motion id '{}' appears twice", r.id));
         }
@@ -81,11 +157,16 @@ pub fn load_inputs(files: &BuildFiles) -> Result<Inputs, IndexError> {
         Ok(())
     })?;
     if ids.is_empty() {
-        return Err(IndexError::Mismatch(format!("{}: no motions", files.motions.display())));
+        return Err(IndexError::Mismatch(format!("{}: no motions", motions.display())));
     }
+    Ok((ids, labels))
+}
+
+/// keyframes.jsonl must hold `ids` in order; returns its first `params`.
+fn check_keyframes(path: &Path, ids: &[String]) -> Result<serde_json::Value, IndexError> {
     let mut keyframe_params = serde_json::Value::Null;
     let mut row = 0usize;
-    for_each_jsonl(&files.keyframes, |_, r: KeyframeRecord| {
+    for_each_jsonl(path, |_, r: KeyframeRecord| {
         match ids.get(row) {
             Some(id) if *id == r.id => {}
             Some(id) => {
@@ -100,52 +181,46 @@ pub fn load_inputs(files: &BuildFiles) -> Result<Inputs, IndexError> {
         Ok(())
     })?;
     if row != ids.len() {
-        return Err(IndexError::Mismatch(format!(
-            "{}: {row} records for {} motions",
-            files.keyframes.display(),
-            ids.len()
-        )));
+        return Err(IndexError::Mismatch(format!("{}: {row} records for {} motions", path.display(), ids.len())));
     }
+    Ok(keyframe_params)
+}
 
-    let pb = progress(6, "matrices");
-    let mut levels = Vec::with_capacity(5);
-    let mut match_params = BTreeMap::new();
-    for (l, given) in Level::ALL.iter().zip(&files.levels) {
-        let p = given
-            .clone()
-            .or_else(|| files.dist_dir.as_ref().map(|d| d.join(format!("dist-{}.csv", l.name()))))
-            .ok_or_else(|| IndexError::Mismatch(format!("no {l} matrix: give --dist-dir or --{l}")))?;
-        levels.push(read_matrix(&p, &ids)?);
-        if let Some(v) = sidecar(&p, l.name())? {
-            match_params.insert(l.name().to_string(), v);
-        }
-        pb.inc(1);
+/// The sequences of every level the build reads, prepared as `elastic`
+/// would for its matrices.
+fn load_on_demand(files: &BuildFiles, opts: &BuildOptions, ids: &[String]) -> Result<OnDemand, IndexError> {
+    let mut by_level = BTreeMap::new();
+    for sel in opts.levels_needed() {
+        let params = files.on_demand.get(&sel).cloned().unwrap_or_default();
+        params.validate().map_err(|e| IndexError::Mismatch(format!("{sel} match parameters: {e}")))?;
+        let lib = elastic::load::load_library(&files.motions, Some(&files.keyframes), sel, &params)
+            .map_err(|e| IndexError::Stage { code: e.exit_code(), msg: e.to_string() })?;
+        debug_assert_eq!(lib.ids, ids);
+        by_level.insert(sel, (lib.seqs, params));
     }
-    let body_path = match (&files.body, &files.dist_dir) {
-        (Some(p), _) => Some(p.clone()),
-        (None, Some(d)) if d.join("dist-body.csv").exists() => Some(d.join("dist-body.csv")),
-        _ => None,
-    };
-    let body = match &body_path {
-        Some(p) => {
-            if let Some(v) = sidecar(p, "body")? {
-                match_params.insert("body".into(), v);
-            }
-            Some(read_matrix(p, &ids)?)
-        }
-        None => None,
-    };
-    pb.finish_and_clear();
-    let levels: [DistMatrix; 5] = levels.try_into().expect("five levels");
-    Ok(Inputs { ids, labels, keyframe_params, levels, body, match_params })
+    Ok(OnDemand::new(by_level))
 }
 
 /// Builds the tree of `files` whose `index.json` will live in the folder
 /// `base`: the settings record the key-frame and match parameters and the
 /// paths of `motions.jsonl` and `keyframes.jsonl` relative to `base`.
 pub fn build_from_files(files: &BuildFiles, opts: &BuildOptions, base: &Path) -> Result<IndexTree, IndexError> {
-    let inputs = load_inputs(files)?;
-    let mut tree = build(inputs.ids, inputs.labels, &inputs.levels, inputs.body.as_ref(), opts)?;
+    let inputs = load_inputs(files, opts)?;
+    let mut tree = if opts.paper {
+        let m = &inputs.matrices;
+        let level = |l: Level| {
+            m.get(&LevelSel::Level(l)).cloned().ok_or_else(|| {
+                IndexError::Mismatch(format!("the paper tree needs the {l} matrix (--dist-dir or --{l})"))
+            })
+        };
+        let levels = [level(Level::L1)?, level(Level::L2)?, level(Level::L3)?, level(Level::L4)?, level(Level::L5)?];
+        build(inputs.ids, inputs.labels, &levels, m.get(&LevelSel::Body), opts)?
+    } else if let Some(od) = &inputs.on_demand {
+        build_tree(inputs.ids, inputs.labels, od, opts)?
+    } else {
+        let by_level = inputs.matrices.iter().map(|(&l, m)| (l, m)).collect();
+        build_tree(inputs.ids, inputs.labels, &Matrices { by_level }, opts)?
+    };
     tree.settings.motions = relative_path(base, &files.motions);
     tree.settings.keyframes = relative_path(base, &files.keyframes);
     tree.settings.keyframe_params = inputs.keyframe_params;
@@ -250,27 +325,33 @@ mod tests {
     fn inputs_are_read_and_cross_checked() {
         let dir = tempfile::tempdir().unwrap();
         let f = files(dir.path(), &["a", "b", "c"]);
-        let got = load_inputs(&f).unwrap();
+        let paper = BuildOptions::paper();
+        let got = load_inputs(&f, &paper).unwrap();
         assert_eq!(got.ids, ["a", "b", "c"]);
         assert_eq!(got.keyframe_params, serde_json::json!({"t": 1}));
-        assert!(got.body.is_none() && got.match_params.is_empty());
+        assert!(!got.matrices.contains_key(&LevelSel::Body) && got.match_params.is_empty());
+        assert_eq!(got.matrices.len(), 5);
 
         // Key-frames in another order: the line of the first misfit.
         let f = files(dir.path(), &["a", "c", "b"]);
-        let e = load_inputs(&f).unwrap_err();
+        let e = load_inputs(&f, &paper).unwrap_err();
         assert!(e.to_string().contains("keyframes.jsonl:2: key-frames of 'c' where motions.jsonl has 'b'"), "{e}");
         assert_eq!(e.exit_code(), 2);
 
         // A sidecar of another level given for L3.
         let f = files(dir.path(), &["a", "b", "c"]);
         std::fs::write(dir.path().join("dist-L3.csv.params.json"), "{\"level\":\"L2\"}").unwrap();
-        let e = load_inputs(&f).unwrap_err().to_string();
+        let e = load_inputs(&f, &paper).unwrap_err().to_string();
         assert!(e.ends_with("dist-L3.csv.params.json: computed on L2, given as the L3 matrix"), "{e}");
         std::fs::remove_file(dir.path().join("dist-L3.csv.params.json")).unwrap();
 
         // No folder and no single files: usage, exit 2.
-        let e = load_inputs(&BuildFiles { dist_dir: None, ..f }).unwrap_err();
-        assert_eq!(e.to_string(), "no L1 matrix: give --dist-dir or --L1");
+        let e = load_inputs(
+            &BuildFiles { dist_dir: None, levels: [Some(dir.path().join("dist-L1.csv")), None, None, None, None], ..f },
+            &paper,
+        )
+        .unwrap_err();
+        assert_eq!(e.to_string(), "no L2 matrix: give --dist-dir or --L2");
         assert_eq!(e.exit_code(), 2);
     }
 
@@ -280,7 +361,7 @@ mod tests {
         let f = files(dir.path(), &["a", "b", "c"]);
         let out = dir.path().join("idx").join("index.json");
         std::fs::create_dir(out.parent().unwrap()).unwrap();
-        let opts = BuildOptions { min_leaf: 2, ..Default::default() };
+        let opts = BuildOptions { min_leaf: 2, ..BuildOptions::paper() };
         run_build(&f, &opts, &out).unwrap();
         let tree = IndexTree::load(&out).unwrap();
         assert_eq!(tree.settings.motions, Path::new("..").join("motions.jsonl").to_string_lossy());

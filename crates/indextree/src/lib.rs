@@ -108,29 +108,35 @@
 //!
 //! ```
 //! use indextree::{build, BuildOptions};
-//! use motion_model::{DistMatrix, Level};
+//! use motion_model::{DistMatrix, LevelSel};
 //! // Four motions: {0,1} and {2,3} far apart on every level.
 //! let x = [0.0, 1.0, 10.0, 11.5_f64];
 //! let ids: Vec<String> = (0..4).map(|i| format!("m{i}")).collect();
 //! let d: Vec<f64> = x.iter().flat_map(|a| x.iter().map(move |b| (a - b).abs())).collect();
 //! let m = DistMatrix::square(ids.clone(), d.clone());
 //! let levels = [m.clone(), m.clone(), m.clone(), m.clone(), m];
-//! let opts = BuildOptions { min_leaf: 2, s: 1, k: 1, ..Default::default() };
+//! let opts = BuildOptions { min_leaf: 2, s: 1, k: 1, ..BuildOptions::paper() };
 //! let tree = build(ids, vec![None; 4], &levels, None, &opts).unwrap();
 //! assert_eq!(tree.nodes[0].children.len(), 2);
 //! // A query at 10.2 is nearest the sample of the second child.
-//! let got = tree.descend(1, 1, None, &mut |_level: Level, j: usize| (10.2 - x[j]).abs());
+//! let got = tree.descend(1, 1, None, &mut |_level: LevelSel, j: usize| (10.2 - x[j]).abs());
 //! assert_eq!(tree.nodes[got.reached[0]].members, vec![2, 3]);
 //! ```
 
-use motion_model::{DistMatrix, Level};
+use motion_model::{DistMatrix, Level, LevelSel};
 use nncluster::{nn_cluster, NnOptions};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+mod bounded;
 pub mod cli;
+pub mod dist;
+pub mod search;
 pub mod show;
+
+pub use dist::Distances;
+pub use search::{Found, SearchOptions};
 
 /// Default samples per child.
 pub const DEFAULT_S: usize = 3;
@@ -138,6 +144,16 @@ pub const DEFAULT_S: usize = 3;
 pub const DEFAULT_K: usize = 3;
 /// Default minimum size of a sub-set that is still split.
 pub const DEFAULT_MIN_LEAF: usize = 10;
+/// Default fan-out bound B of the bounded tree.
+pub const DEFAULT_FANOUT: usize = 16;
+/// Default length G of each motion's neighbour list.
+pub const DEFAULT_NEIGHBOURS: usize = 10;
+/// Default number of reverse links added to a neighbour list.
+pub const DEFAULT_REVERSE: usize = 5;
+/// Default sample size of the build that computes distances on demand.
+pub const DEFAULT_SAMPLE: usize = 2000;
+/// The `format_version` of `index.json` this crate writes (docs/formats.md).
+pub const FORMAT_VERSION: u32 = 2;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IndexError {
@@ -150,6 +166,10 @@ pub enum IndexError {
     /// An `index.json` that is not a valid tree.
     #[error("{path}: {msg}")]
     Invalid { path: PathBuf, msg: String },
+    /// An error of another stage (reading the motions for on-demand
+    /// distances), with its exit code.
+    #[error("{msg}")]
+    Stage { msg: String, code: u8 },
 }
 
 impl IndexError {
@@ -158,6 +178,7 @@ impl IndexError {
         match self {
             IndexError::Model(e) => e.exit_code(),
             IndexError::Mismatch(_) | IndexError::Invalid { .. } => 2,
+            IndexError::Stage { code, .. } => *code,
         }
     }
 }
@@ -170,11 +191,22 @@ impl From<IndexError> for motion_model::cli::CliError {
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct IndexTree {
+    /// [`FORMAT_VERSION`]; a file without it is version 1 (a paper tree).
+    #[serde(default = "version_1")]
+    pub format_version: u32,
     pub ids: Vec<String>,
     pub labels: Vec<Option<String>>,
     /// `nodes[0]` is the root; breadth-first.
     pub nodes: Vec<Node>,
     pub settings: Settings,
+    /// Bounded trees: each motion's nearest motions on the ranking level
+    /// (the body), nearest first ([`search`]); empty for a paper tree.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub neighbours: Vec<Vec<usize>>,
+}
+
+fn version_1() -> u32 {
+    1
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -182,7 +214,7 @@ pub struct Node {
     pub depth: usize,
     /// The level whose distances split this node and classify a query at it;
     /// `None` for a leaf.
-    pub level: Option<Level>,
+    pub level: Option<LevelSel>,
     /// Motion indices, sorted.
     pub members: Vec<usize>,
     /// Node indices.
@@ -190,6 +222,10 @@ pub struct Node {
     pub samples: Vec<Sample>,
     /// e.g. `"0.2.1"`: the root, its third child, that one's second child.
     pub path: String,
+    /// An intermediate node of a bounded tree: it groups clusters of its
+    /// parent's partition (no NN-rule split of its own).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub group: bool,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -208,10 +244,20 @@ pub struct Settings {
     pub keyframe_params: serde_json::Value,
     /// `"L1"`…`"L5"`, `"body"` → the matrix's sidecar parameters.
     pub match_params: BTreeMap<String, serde_json::Value>,
-    /// The options the tree was built with (s, k, min_leaf, nn, min_child),
-    /// stored as fields of `settings` in index.json.
+    /// The options the tree was built with (s, k, min_leaf, nn, min_child,
+    /// paper, fanout, levels, …), stored as fields of `settings` in
+    /// index.json.
     #[serde(flatten)]
     pub build: BuildOptions,
+    /// Why queries rank the whole library instead of searching the tree
+    /// (a library too small for the tree to win), or `None`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub brute_force: Option<String>,
+    /// How the distances of the build were obtained: `"matrices"`, or
+    /// `"on demand, exact"` / `"on demand, sampled (S of N)"`, with the
+    /// number of distance evaluations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distances: Option<String>,
 }
 
 /// What [`build`] needs besides the matrices.
@@ -229,11 +275,100 @@ pub struct BuildOptions {
     /// costing a sample set at its parent; see [`absorb_small`].
     #[serde(default)]
     pub min_child: usize,
+    /// The paper's flat tree ([`build`], §4 as written), not the bounded
+    /// one. An `index.json` without the field is a paper tree.
+    #[serde(default = "yes")]
+    pub paper: bool,
+    /// Bounded tree: at most this many children per node (B); more
+    /// clusters are grouped under intermediate nodes. 0: unbounded.
+    #[serde(default)]
+    pub fanout: usize,
+    /// Bounded tree: the levels that split successive depths (the paper's
+    /// L1…L5 order, or the body alone, the default).
+    #[serde(default = "paper_levels")]
+    pub levels: Vec<LevelSel>,
+    /// Bounded tree: the last level splits again any node still holding
+    /// `min_leaf` motions or more.
+    #[serde(default)]
+    pub repeat_last: bool,
+    /// Bounded tree: length G of each motion's neighbour list (0: none).
+    #[serde(default)]
+    pub neighbours: usize,
+    /// Bounded tree: reverse links added to each neighbour list, at most
+    /// this many ([`search::add_reverse_links`]).
+    #[serde(default)]
+    pub reverse: usize,
+    /// Distances on demand: libraries larger than this are built from a
+    /// sample of this size (see [`sampled`]); 0 always builds exactly.
+    #[serde(default)]
+    pub sample: usize,
+    /// Queries rank the whole library by brute force when it holds fewer
+    /// motions than this (the tree cannot win there; measured, see the
+    /// crate docs).
+    #[serde(default)]
+    pub brute_below: usize,
 }
 
+fn yes() -> bool {
+    true
+}
+
+fn paper_levels() -> Vec<LevelSel> {
+    Level::ALL.iter().map(|&l| LevelSel::Level(l)).collect()
+}
+
+/// Default of [`BuildOptions::brute_below`].
+pub const DEFAULT_BRUTE_BELOW: usize = 100;
+
 impl Default for BuildOptions {
+    /// The bounded tree on the full body.
     fn default() -> Self {
-        BuildOptions { s: DEFAULT_S, k: DEFAULT_K, min_leaf: DEFAULT_MIN_LEAF, nn: NnOptions::default(), min_child: 0 }
+        BuildOptions {
+            s: 1,
+            k: DEFAULT_K,
+            min_leaf: DEFAULT_MIN_LEAF,
+            nn: NnOptions::default(),
+            min_child: 0,
+            paper: false,
+            fanout: DEFAULT_FANOUT,
+            levels: vec![LevelSel::Body],
+            repeat_last: true,
+            neighbours: DEFAULT_NEIGHBOURS,
+            reverse: DEFAULT_REVERSE,
+            sample: DEFAULT_SAMPLE,
+            brute_below: DEFAULT_BRUTE_BELOW,
+        }
+    }
+}
+
+impl BuildOptions {
+    /// The paper's flat tree (§4) with its defaults: s = [`DEFAULT_S`],
+    /// levels L1…L5, no fan-out bound, no neighbour lists.
+    pub fn paper() -> Self {
+        BuildOptions {
+            s: DEFAULT_S,
+            paper: true,
+            fanout: 0,
+            levels: paper_levels(),
+            repeat_last: false,
+            neighbours: 0,
+            reverse: 0,
+            sample: 0,
+            brute_below: 0,
+            ..Default::default()
+        }
+    }
+
+    /// The levels whose distances a build with these options reads.
+    pub fn levels_needed(&self) -> Vec<LevelSel> {
+        if self.paper {
+            return paper_levels();
+        }
+        let mut v = self.levels.clone();
+        if self.neighbours > 0 && !v.contains(&LevelSel::Body) {
+            v.push(LevelSel::Body);
+        }
+        v
     }
 }
 
@@ -307,15 +442,7 @@ pub fn build(
     opts: &BuildOptions,
 ) -> Result<IndexTree, IndexError> {
     let n = ids.len();
-    if labels.len() != n {
-        return Err(IndexError::Mismatch(format!("{} labels for {n} motions", labels.len())));
-    }
-    if n == 0 {
-        return Err(IndexError::Mismatch("the library is empty".into()));
-    }
-    if opts.s == 0 || opts.k == 0 {
-        return Err(IndexError::Mismatch("s and k must be at least 1".into()));
-    }
+    check_build_inputs(n, labels.len(), opts)?;
     let named = levels.iter().zip(Level::ALL.iter().map(|l| l.name())).chain(body.map(|b| (b, "body")));
     for (m, name) in named {
         if !m.is_square() || m.cols != ids {
@@ -333,6 +460,7 @@ pub fn build(
         children: vec![],
         samples: vec![],
         path: "0".into(),
+        group: false,
     }];
     // (node, first level index to try), breadth-first.
     let mut queue = std::collections::VecDeque::from([(0usize, 0usize)]);
@@ -350,7 +478,7 @@ pub fn build(
             if clusters.len() < 2 {
                 continue;
             }
-            nodes[id].level = Some(Level::ALL[li]);
+            nodes[id].level = Some(LevelSel::Level(Level::ALL[li]));
             for (pos, cl) in clusters.iter().enumerate() {
                 let child_members: Vec<usize> = cl.iter().map(|&i| members[i]).collect();
                 let child = nodes.len();
@@ -365,20 +493,100 @@ pub fn build(
                     children: vec![],
                     samples: vec![],
                     path,
+                    group: false,
                 });
                 queue.push_back((child, li + 1));
             }
             break;
         }
     }
-    let settings = Settings {
-        motions: String::new(),
-        keyframes: String::new(),
-        keyframe_params: serde_json::Value::Null,
-        match_params: BTreeMap::new(),
-        build: opts.clone(),
+    let settings = Settings { build: BuildOptions { paper: true, ..opts.clone() }, ..Settings::empty() };
+    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours: vec![] })
+}
+
+impl Settings {
+    /// Settings with empty paths and null parameters (the binary fills
+    /// them in) and default build options.
+    fn empty() -> Settings {
+        Settings {
+            motions: String::new(),
+            keyframes: String::new(),
+            keyframe_params: serde_json::Value::Null,
+            match_params: BTreeMap::new(),
+            build: BuildOptions::default(),
+            brute_force: None,
+            distances: None,
+        }
+    }
+}
+
+/// Builds the tree `opts` asks for from distances `d` over the library
+/// `ids`: the paper's flat tree ([`build`]; `d` must then be
+/// [`dist::Matrices`] holding L1…L5) or the bounded tree with its
+/// neighbour lists, exactly from all pairs or, for an on-demand library
+/// larger than [`BuildOptions::sample`], from a sample ([`sampled`]).
+pub fn build_tree(
+    ids: Vec<String>,
+    labels: Vec<Option<String>>,
+    d: &dyn Distances,
+    opts: &BuildOptions,
+) -> Result<IndexTree, IndexError> {
+    let n = ids.len();
+    check_build_inputs(n, labels.len(), opts)?;
+    if d.len() != n {
+        return Err(IndexError::Mismatch(format!("distances for {} motions, the library has {n}", d.len())));
+    }
+    if opts.levels.is_empty() {
+        return Err(IndexError::Mismatch("the bounded tree needs at least one level".into()));
+    }
+    let sampled = opts.sample > 0 && n > opts.sample && d.on_demand();
+    let (nodes, neighbours) = if sampled { sampled::build(d, opts) } else { exact_bounded(d, n, opts) };
+    let brute_force = (n < opts.brute_below).then(|| {
+        format!("the library holds {n} motions, fewer than brute_below = {}: brute force is cheaper", opts.brute_below)
+    });
+    let distances = Some(if sampled {
+        format!("on demand, sampled ({} of {n}), {} evaluations", opts.sample, d.evaluations())
+    } else if d.on_demand() {
+        format!("on demand, exact, {} evaluations", d.evaluations())
+    } else {
+        "matrices".to_string()
+    });
+    let settings = Settings { build: opts.clone(), brute_force, distances, ..Settings::empty() };
+    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours })
+}
+
+/// The bounded tree over the whole library from all pairs, and the exact
+/// neighbour lists (on the body, from the same pairs when the tree is
+/// built on the body alone).
+pub(crate) fn exact_bounded_pub(d: &dyn Distances, n: usize, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {
+    exact_bounded(d, n, opts)
+}
+
+fn exact_bounded(d: &dyn Distances, n: usize, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {
+    let all: Vec<usize> = (0..n).collect();
+    let cached =
+        dist::Cached::new(d, LevelSel::Body, &all, opts.neighbours > 0 || opts.levels.contains(&LevelSel::Body));
+    let nodes = bounded::bounded_nodes(&cached, all, opts);
+    let mut neighbours = if opts.neighbours > 0 {
+        search::neighbour_lists(n, |i, j| cached.dist(LevelSel::Body, i, j), opts.neighbours)
+    } else {
+        vec![]
     };
-    Ok(IndexTree { ids, labels, nodes, settings })
+    search::add_reverse_links(&mut neighbours, opts.reverse, |i, j| cached.dist(LevelSel::Body, i, j));
+    (nodes, neighbours)
+}
+
+fn check_build_inputs(n: usize, labels: usize, opts: &BuildOptions) -> Result<(), IndexError> {
+    if labels != n {
+        return Err(IndexError::Mismatch(format!("{labels} labels for {n} motions")));
+    }
+    if n == 0 {
+        return Err(IndexError::Mismatch("the library is empty".into()));
+    }
+    if opts.s == 0 || opts.k == 0 {
+        return Err(IndexError::Mismatch("s and k must be at least 1".into()));
+    }
+    Ok(())
 }
 
 fn first_diff(a: &[String], b: &[String]) -> String {
@@ -501,7 +709,7 @@ impl IndexTree {
         node: usize,
         k: usize,
         exclude: Option<usize>,
-        measure: &mut dyn FnMut(Level, usize) -> f64,
+        measure: &mut dyn FnMut(LevelSel, usize) -> f64,
     ) -> Vec<ChildVote> {
         let nd = &self.nodes[node];
         let Some(level) = nd.level else { return vec![] };
@@ -545,14 +753,14 @@ impl IndexTree {
         k: usize,
         beam: usize,
         exclude: Option<usize>,
-        dist: &mut dyn FnMut(Level, usize) -> f64,
+        dist: &mut dyn FnMut(LevelSel, usize) -> f64,
     ) -> Descent {
         let beam = beam.max(1);
         let k = k.max(1);
-        let mut cache: BTreeMap<(Level, usize), f64> = BTreeMap::new();
+        let mut cache: BTreeMap<(LevelSel, usize), f64> = BTreeMap::new();
         // Every (level, motion) is measured once, so `evals` is the number of
         // dist() calls even if a motion were sampled at two nodes.
-        let mut measure = |l: Level, m: usize| *cache.entry((l, m)).or_insert_with(|| dist(l, m));
+        let mut measure = |l: LevelSel, m: usize| *cache.entry((l, m)).or_insert_with(|| dist(l, m));
         let mut voted: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
         // (score, node), in beam order.
         let mut frontier: Vec<(f64, usize)> = vec![(1.0, 0)];
@@ -619,6 +827,8 @@ pub fn relative_path(base: &Path, target: &Path) -> String {
     }
     rel.to_string_lossy().into_owned()
 }
+
+mod sampled;
 
 #[cfg(test)]
 mod tests;

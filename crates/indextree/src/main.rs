@@ -4,6 +4,7 @@ use clap::{Args, Parser, Subcommand};
 use indextree::cli::{run_build, run_show, BuildFiles};
 use indextree::BuildOptions;
 use motion_model::cli::{run, CliError};
+use motion_model::LevelSel;
 use nncluster::{AlphaMax, MergeRule, NnOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -73,9 +74,47 @@ struct BuildArgs {
     /// are stored for ranking leaves). Example: --body out/dist-body.csv
     #[arg(long)]
     body: Option<PathBuf>,
-    /// Samples per child: the s motions nearest the child's medoid. Example: --s 3
-    #[arg(long, default_value_t = indextree::DEFAULT_S)]
-    s: usize,
+    /// The paper's flat tree (§4 as written: L1 partitions the library, L2
+    /// each part, … L5; no fan-out bound, no neighbour lists), from the
+    /// matrices of --dist-dir. Example: --paper
+    #[arg(long)]
+    paper: bool,
+    /// Bounded tree: at most B children per node; the NN rule's clusters
+    /// beyond B are grouped under intermediate nodes. 0: unbounded. Example: --fanout 16
+    #[arg(long, default_value_t = indextree::DEFAULT_FANOUT)]
+    fanout: usize,
+    /// Bounded tree: the levels that split successive depths, the last one
+    /// splitting again while a node holds --min-leaf motions or more.
+    /// Example: --levels L1,L2,L3,L4,L5 (default: body)
+    #[arg(long, value_delimiter = ',', default_value = "body")]
+    levels: Vec<LevelSel>,
+    /// Bounded tree: each motion's G nearest on the body, stored for the
+    /// search's candidate pool. Example: --neighbours 10
+    #[arg(long, default_value_t = indextree::DEFAULT_NEIGHBOURS)]
+    neighbours: usize,
+    /// Bounded tree: up to R reverse links (motions whose lists hold this
+    /// one) added to each neighbour list. Example: --reverse 5
+    #[arg(long, default_value_t = indextree::DEFAULT_REVERSE)]
+    reverse: usize,
+    /// Without matrices (distances computed on demand from --motions and
+    /// --keyframes): libraries larger than S are built from a sample of S
+    /// motions, the rest assigned to it and refined; 0 always builds from all
+    /// pairs. Example: --sample 2000
+    #[arg(long, default_value_t = indextree::DEFAULT_SAMPLE)]
+    sample: usize,
+    /// Queries rank the whole library by brute force when it holds fewer
+    /// motions than N (recorded in index.json). Example: --brute-below 100
+    #[arg(long, default_value_t = indextree::DEFAULT_BRUTE_BELOW)]
+    brute_below: usize,
+    /// Match parameters of a level for on-demand distances, as a
+    /// .params.json written by `elastic matrix` (default: elastic's
+    /// defaults). Example: --params body=out/dist-body.csv.params.json
+    #[arg(long, value_name = "LEVEL=FILE")]
+    params: Vec<String>,
+    /// Samples per child: the s motions nearest the child's medoid (default:
+    /// 1, or 3 with --paper). Example: --s 3
+    #[arg(long)]
+    s: Option<usize>,
     /// k of the kNN vote, stored for the retrieval. Example: --k 3
     #[arg(long, default_value_t = indextree::DEFAULT_K)]
     k: usize,
@@ -109,6 +148,19 @@ struct ShowArgs {
     index: PathBuf,
 }
 
+/// `LEVEL=FILE` pairs read as elastic sidecars (which must be for LEVEL).
+fn on_demand_params(pairs: &[String]) -> Result<indextree::cli::OnDemandParams, CliError> {
+    let mut out = indextree::cli::OnDemandParams::new();
+    for pair in pairs {
+        let (level, file) =
+            pair.split_once('=').ok_or_else(|| CliError::input(format!("--params '{pair}': expected LEVEL=FILE")))?;
+        let level: LevelSel = level.parse().map_err(CliError::input)?;
+        let (_, params) = elastic::cli::resolve_params(level, &elastic::cli::ParamsSource::File(file.into()))?;
+        out.insert(level, params);
+    }
+    Ok(out)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     motion_model::cli::set_max_input_mib(cli.max_input_mib);
@@ -120,13 +172,22 @@ fn main() -> ExitCode {
                 dist_dir: a.dist_dir,
                 levels: [a.l1, a.l2, a.l3, a.l4, a.l5],
                 body: a.body,
+                on_demand: on_demand_params(&a.params)?,
             };
+            let base = if a.paper { BuildOptions::paper() } else { BuildOptions::default() };
             let opts = BuildOptions {
-                s: a.s,
+                s: a.s.unwrap_or(base.s),
                 k: a.k,
                 min_leaf: a.min_leaf,
                 nn: NnOptions { merge_rule: a.merge_rule, alpha_max: a.alpha_max },
                 min_child: a.min_child,
+                fanout: if a.paper { 0 } else { a.fanout },
+                levels: if a.paper { base.levels } else { a.levels },
+                neighbours: if a.paper { 0 } else { a.neighbours },
+                reverse: if a.paper { 0 } else { a.reverse },
+                sample: if a.paper { 0 } else { a.sample },
+                brute_below: if a.paper { 0 } else { a.brute_below },
+                ..base
             };
             run_build(&files, &opts, &a.output).map_err(CliError::from)
         }

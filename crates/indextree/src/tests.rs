@@ -1,6 +1,17 @@
 use super::*;
 use motion_model::rng::SplitMix64;
 
+/// 0-based position of a level of the paper tree (L1 → 0).
+fn li(l: LevelSel) -> usize {
+    match l {
+        LevelSel::Level(l) => l.index(),
+        LevelSel::Body => panic!("the paper tree has no body nodes"),
+    }
+}
+
+const L1: LevelSel = LevelSel::Level(Level::L1);
+const L2: LevelSel = LevelSel::Level(Level::L2);
+
 /// A library with a known hierarchy: `groups[l]` sub-groups per level,
 /// motions of the same branch close on that level (noise < 10), branches
 /// 100 apart. Returns ids, labels (the level-1 branch), matrices and the
@@ -40,7 +51,7 @@ fn synthetic(per_leaf: usize, branching: [usize; 5], seed: u64) -> Synthetic {
 }
 
 fn opts(min_leaf: usize) -> BuildOptions {
-    BuildOptions { min_leaf, ..Default::default() }
+    BuildOptions { min_leaf, ..BuildOptions::paper() }
 }
 
 #[test]
@@ -95,14 +106,14 @@ fn the_tree_follows_the_hierarchy_level_by_level() {
     let (ids, labels, mats, coords) = synthetic(5, [3, 2, 1, 2, 1], 1);
     let tree = build(ids, labels, &mats, None, &opts(4)).unwrap();
     let root = &tree.nodes[0];
-    assert_eq!(root.level, Some(Level::L1));
+    assert_eq!(root.level, Some(L1));
     assert!(root.children.len() >= 3);
     for node in &tree.nodes {
         let Some(level) = node.level else { continue };
         for &c in &node.children {
             let m = &tree.nodes[c].members;
             assert!(
-                m.iter().all(|&i| branch(&coords, i, level.index()) == branch(&coords, m[0], level.index())),
+                m.iter().all(|&i| branch(&coords, i, li(level)) == branch(&coords, m[0], li(level))),
                 "child {c} mixes {level}"
             );
             // Levels strictly increase down a path.
@@ -123,7 +134,7 @@ fn a_level_with_one_cluster_passes_through() {
     let split = DistMatrix::square(ids.clone(), x.iter().flat_map(|a| x.iter().map(move |b| (a - b).abs())).collect());
     let mats = [flat.clone(), split, flat.clone(), flat.clone(), flat];
     let tree = build(ids, vec![None; n], &mats, None, &opts(7)).unwrap();
-    assert_eq!(tree.nodes[0].level, Some(Level::L2));
+    assert_eq!(tree.nodes[0].level, Some(L2));
     assert_eq!(tree.nodes[0].depth, 0);
     // Evenly spaced points: 0–5 are one cluster; 6–11 split into 6,7 | 8–11.
     let kids: Vec<&Vec<usize>> = tree.nodes[0].children.iter().map(|&c| &tree.nodes[c].members).collect();
@@ -199,6 +210,7 @@ fn hand_tree() -> IndexTree {
         children: vec![],
         samples: vec![],
         path: path.into(),
+        group: false,
     };
     let samples = [(0, 1), (1, 1), (2, 1), (3, 2), (4, 2), (5, 2), (6, 3), (7, 3)]
         .iter()
@@ -206,13 +218,16 @@ fn hand_tree() -> IndexTree {
         .collect();
     let root = Node {
         depth: 0,
-        level: Some(Level::L1),
+        level: Some(L1),
         members: (0..9).collect(),
         children: vec![1, 2, 3],
         samples,
         path: "0".into(),
+        group: false,
     };
     IndexTree {
+        format_version: FORMAT_VERSION,
+        neighbours: vec![],
         ids: (0..9).map(|i| format!("m{i}")).collect(),
         labels: vec![None; 9],
         nodes: vec![root, leaf(vec![0, 1, 2], "0.0"), leaf(vec![3, 4, 5], "0.1"), leaf(vec![6, 7, 8], "0.2")],
@@ -221,7 +236,9 @@ fn hand_tree() -> IndexTree {
             keyframes: "keyframes.jsonl".into(),
             keyframe_params: serde_json::Value::Null,
             match_params: BTreeMap::new(),
-            build: BuildOptions { s: 3, k: 3, min_leaf: 2, nn: NnOptions::default(), min_child: 0 },
+            build: BuildOptions { s: 3, k: 3, min_leaf: 2, ..BuildOptions::paper() },
+            brute_force: None,
+            distances: None,
         },
     }
 }
@@ -234,7 +251,7 @@ fn descend_follows_the_knn_majority() {
     // are in B: the vote picks B, 1-NN would pick C.
     let d = [9.0, 9.0, 9.0, 2.0, 3.0, 9.0, 1.0, 9.0];
     let got = tree.descend(3, 1, None, &mut |l, m| {
-        assert_eq!(l, Level::L1);
+        assert_eq!(l, L1);
         d[m]
     });
     assert_eq!(got.reached, vec![2]);
@@ -284,7 +301,7 @@ fn beam_wide_enough_reaches_every_leaf_and_leaves_are_complete() {
     let mut rng = SplitMix64::new(8);
     for _ in 0..20 {
         let q: [f64; 5] = std::array::from_fn(|l| rng.range(0.0, 100.0 * 3.0) * if l < 2 { 1.0 } else { 0.5 });
-        let mut f = |l: Level, m: usize| (q[l.index()] - coords[m][l.index()]).abs();
+        let mut f = |l: LevelSel, m: usize| (q[li(l)] - coords[m][li(l)]).abs();
         for beam in [1, 2, 3, leaves.len(), leaves.len() + 5] {
             let got = tree.descend(3, beam, None, &mut f);
             let mut all = got.leaves.clone();
@@ -308,7 +325,7 @@ fn a_query_from_the_library_finds_its_leaf() {
     let (ids, labels, mats, coords) = synthetic(4, [3, 2, 1, 1, 1], 6);
     let tree = build(ids, labels, &mats, None, &opts(4)).unwrap();
     for (i, qi) in coords.iter().enumerate() {
-        let got = tree.descend(3, 1, Some(i), &mut |l, m| (qi[l.index()] - coords[m][l.index()]).abs());
+        let got = tree.descend(3, 1, Some(i), &mut |l, m| (qi[li(l)] - coords[m][li(l)]).abs());
         let leaf = &tree.nodes[got.reached[0]];
         assert_eq!(branch(&coords, leaf.members[0], 0), branch(&coords, i, 0), "motion {i}");
     }
@@ -325,13 +342,14 @@ fn backtracking_visits_the_nearest_siblings_first() {
         children,
         samples: samples.into_iter().map(|(motion, child)| Sample { motion, child }).collect(),
         path: path.into(),
+        group: false,
     };
     let mut tree = hand_tree();
     tree.ids.truncate(6);
     tree.labels.truncate(6);
     tree.nodes = vec![
-        mk(0, Some(Level::L1), (0..6).collect(), vec![1, 2], vec![(0, 1), (2, 1), (4, 2)], "0"),
-        mk(1, Some(Level::L2), (0..4).collect(), vec![3, 4], vec![(0, 3), (2, 4)], "0.0"),
+        mk(0, Some(L1), (0..6).collect(), vec![1, 2], vec![(0, 1), (2, 1), (4, 2)], "0"),
+        mk(1, Some(L2), (0..4).collect(), vec![3, 4], vec![(0, 3), (2, 4)], "0.0"),
         mk(1, None, vec![4, 5], vec![], vec![], "0.1"),
         mk(2, None, vec![0, 1], vec![], vec![], "0.0.0"),
         mk(2, None, vec![2, 3], vec![], vec![], "0.0.1"),
@@ -339,10 +357,10 @@ fn backtracking_visits_the_nearest_siblings_first() {
     tree.check().unwrap();
     // At the root X wins (0 and 2 near on L1); at X, child 4 wins on L2.
     let got = tree.descend(2, 1, None, &mut |l, m| match (l, m) {
-        (Level::L1, 4) => 5.0,
-        (Level::L1, _) => 1.0,
-        (Level::L2, 2) => 1.0,
-        (Level::L2, _) => 3.0,
+        (L1, 4) => 5.0,
+        (L1, _) => 1.0,
+        (L2, 2) => 1.0,
+        (L2, _) => 3.0,
         _ => unreachable!(),
     });
     assert_eq!(got.reached, vec![4]);
@@ -440,7 +458,7 @@ fn min_child_gives_children_of_at_least_that_size() {
         if let Some(level) = node.level {
             for &c in &node.children {
                 let m = &tree.nodes[c].members;
-                assert!(m.iter().all(|&i| branch(&coords, i, level.index()) == branch(&coords, m[0], level.index())));
+                assert!(m.iter().all(|&i| branch(&coords, i, li(level)) == branch(&coords, m[0], li(level))));
             }
         }
     }
@@ -455,7 +473,7 @@ fn reference_walk(
     tree: &IndexTree,
     k: usize,
     exclude: Option<usize>,
-    d: &dyn Fn(Level, usize) -> f64,
+    d: &dyn Fn(LevelSel, usize) -> f64,
 ) -> (usize, usize) {
     let mut node = 0;
     let mut evals = 0;
@@ -493,12 +511,13 @@ fn descend_matches_a_reference_walk() {
     for seed in 0..4 {
         let (ids, labels, mats, coords) = synthetic(4, [3, 2, 1, 2, 1], 40 + seed);
         let n = ids.len();
-        let tree = build(ids, labels, &mats, None, &BuildOptions { s: 2, min_leaf: 4, ..Default::default() }).unwrap();
+        let tree =
+            build(ids, labels, &mats, None, &BuildOptions { s: 2, min_leaf: 4, ..BuildOptions::paper() }).unwrap();
         for _ in 0..30 {
             // Queries near a random motion, so votes are close contests.
             let at = rng.below(n);
             let q: [f64; 5] = std::array::from_fn(|l| coords[at][l] + rng.range(-8.0, 8.0));
-            let d = |l: Level, m: usize| (q[l.index()] - coords[m][l.index()]).abs();
+            let d = |l: LevelSel, m: usize| (q[li(l)] - coords[m][li(l)]).abs();
             for k in [1, 2, 3, 5] {
                 let exclude = if k % 2 == 0 { Some(at) } else { None };
                 let got = tree.descend(k, 1, exclude, &mut |l, m| d(l, m));

@@ -64,6 +64,7 @@ fn build_then_show() {
     let idx = out_dir.join("index.json");
     let args = [
         "build",
+        "--paper",
         "--motions",
         s(&motions),
         "--keyframes",
@@ -110,6 +111,7 @@ fn build_then_show() {
     std::fs::copy(dist.join("dist-L2.csv"), &other).unwrap();
     let o = indextree(&[
         "build",
+        "--paper",
         "--motions",
         s(&motions),
         "--keyframes",
@@ -131,6 +133,7 @@ fn build_then_show() {
     // --min-child reaches the tree: no child below 5 members.
     let o = indextree(&[
         "build",
+        "--paper",
         "--motions",
         s(&motions),
         "--keyframes",
@@ -151,6 +154,7 @@ fn build_then_show() {
     // A matrix whose sidecar names another level is refused.
     let o = indextree(&[
         "build",
+        "--paper",
         "--motions",
         s(&motions),
         "--keyframes",
@@ -175,6 +179,7 @@ fn bad_inputs_exit_2_naming_the_file() {
     let run = |extra: &[&str]| {
         let mut args = vec![
             "build",
+            "--paper",
             "--motions",
             s(&motions),
             "--keyframes",

@@ -46,7 +46,7 @@ fn matrices(n: usize, seed: u64) -> (Vec<String>, [DistMatrix; 5]) {
 }
 
 fn cases() -> Vec<(usize, u64, BuildOptions)> {
-    let d = BuildOptions::default();
+    let d = BuildOptions::paper();
     vec![
         (60, 1, d.clone()),
         (90, 2, d.clone()),

@@ -4,7 +4,7 @@
 mod real;
 
 use indextree::{build, BuildOptions, IndexTree};
-use motion_model::Level;
+use motion_model::{Level, LevelSel};
 use std::io::Write;
 use std::process::Command;
 
@@ -17,10 +17,10 @@ fn bandai_namco_tree() {
     assert_eq!(n, 174);
 
     let tree =
-        build(lib.ids.clone(), lib.labels.clone(), &lib.levels, Some(&lib.body), &BuildOptions::default()).unwrap();
+        build(lib.ids.clone(), lib.labels.clone(), &lib.levels, Some(&lib.body), &BuildOptions::paper()).unwrap();
     tree.check().unwrap();
     let root = &tree.nodes[0];
-    assert_eq!(root.level, Some(Level::L1));
+    assert_eq!(root.level, Some(LevelSel::Level(Level::L1)));
     assert!(root.children.len() >= 2, "the root must partition the library: {} children", root.children.len());
     let purity = indextree::show::leaf_purity(&tree).unwrap();
     // Leaves hold clips of few contents: far above the 0.17 of one leaf
@@ -33,7 +33,7 @@ fn bandai_namco_tree() {
     for q in 0..n {
         let got = tree.descend(3, 1, Some(q), &mut |l, m| {
             assert_ne!(m, q);
-            lib.levels[l.index()].get(q, m)
+            lib.levels[level_index(l)].get(q, m)
         });
         assert_eq!(got.leaves.len(), tree.leaves().len());
         evals += got.evals + tree.nodes[got.reached[0]].members.len();
@@ -59,7 +59,7 @@ fn bandai_namco_tree() {
     let bin = env!("CARGO_BIN_EXE_indextree");
     let idx = d.join("index.json");
     let o = Command::new(bin)
-        .args(["build", "--motions"])
+        .args(["build", "--paper", "--motions"])
         .arg(d.join("motions.jsonl"))
         .arg("--keyframes")
         .arg(d.join("keyframes.jsonl"))
@@ -83,4 +83,12 @@ fn bandai_namco_tree() {
     let shown: f64 = line["leaf purity: ".len()..].trim().parse().unwrap();
     assert!((shown - purity).abs() < 1e-3, "{line} vs {purity}");
     assert!(text.contains(&format!("motions: {n}")));
+}
+
+/// Position of a paper-tree level among the five matrices.
+fn level_index(l: LevelSel) -> usize {
+    match l {
+        LevelSel::Level(l) => l.index(),
+        LevelSel::Body => unreachable!("the paper tree splits on L1…L5 only"),
+    }
 }

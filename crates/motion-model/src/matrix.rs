@@ -13,6 +13,18 @@
 //! [`Checksum`] is the FNV-1a hash of a matrix file's bytes that its
 //! `.params.json` sidecar carries, so a sidecar left beside another matrix
 //! (a run killed between the two writes) is noticed on reading.
+//!
+//! A path ending in `.npy` is the binary form instead (docs/formats.md):
+//! the values as a NumPy `.npy` array of little-endian f32 (`<f4`, C order,
+//! shape `(rows, cols)`; readable with `numpy.load`), its ids in the
+//! sidecar `<matrix>.npy.ids.json` (`{"format_version": 1, "cols": [...],
+//! "rows": [...]}`, `rows` left out when equal to `cols`), since an array
+//! holds no labels. At 10k motions a matrix is 400 MB instead of about
+//! 1.9 GB of text, and reads at disk speed. f32 keeps 24 bits of the
+//! elastic distances, whose frame distances are f32 to begin with. The
+//! reader also takes `<f8` and `.npy` versions 1–3, and refuses anything
+//! else (Fortran order, other types or shapes, NaN, negative values) with
+//! the file named.
 
 use crate::error::{Error, Result};
 use crate::io;
@@ -106,15 +118,42 @@ impl DistMatrix {
         wr.flush()
     }
 
-    /// Writes the matrix to `path` (or stdout), atomically.
+    /// Writes the matrix to `path` (or stdout), atomically: `.npy` (and its
+    /// ids sidecar, written first) when the path says so, CSV otherwise.
     pub fn write(&self, path: &Path) -> Result<()> {
+        if is_npy(path) {
+            let ids = NpyIds {
+                format_version: NPY_IDS_VERSION,
+                cols: self.cols.clone(),
+                rows: (self.rows != self.cols).then(|| self.rows.clone()),
+            };
+            io::write_json(&npy_ids_path(path), &ids)?;
+            return io::write_with(path, |out| self.write_npy(out));
+        }
         io::write_with(path, |out| self.write_csv(out))
+    }
+
+    /// Writes the values as a `.npy` array of little-endian f32.
+    pub fn write_npy<W: std::io::Write>(&self, mut w: W) -> std::io::Result<()> {
+        w.write_all(&npy_header(self.rows.len(), self.cols.len()))?;
+        let mut buf = Vec::with_capacity(4 * self.cols.len());
+        for row in self.data.chunks(self.cols.len().max(1)) {
+            buf.clear();
+            for &v in row {
+                buf.extend_from_slice(&(v as f32).to_le_bytes());
+            }
+            w.write_all(&buf)?;
+        }
+        Ok(())
     }
 
     /// Reads a matrix or a shard. Errors name the file and line: a header
     /// that does not start with `id`, a row of the wrong length, a value that
     /// is not a number, NaN, a negative distance, a row id not in the header.
     pub fn read(path: &Path) -> Result<DistMatrix> {
+        if is_npy(path) {
+            return read_npy(path);
+        }
         let input = io::open_input(path)?;
         let mut rd = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(input);
         let mut records = rd.records();
@@ -302,6 +341,140 @@ pub fn verify_checksum(matrix: &Path, want: &str, sidecar: &Path) -> Result<()> 
         ));
     }
     Ok(())
+
+/// The `format_version` of the `.npy.ids.json` sidecar.
+pub const NPY_IDS_VERSION: u32 = 1;
+
+/// The ids of a `.npy` matrix (`<matrix>.npy.ids.json`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NpyIds {
+    #[serde(default = "npy_ids_v1")]
+    pub format_version: u32,
+    pub cols: Vec<String>,
+    /// Row ids; `None` (left out) when they are the columns.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rows: Option<Vec<String>>,
+}
+
+fn npy_ids_v1() -> u32 {
+    1
+}
+
+/// Whether `path` names the binary form (`.npy`, any case).
+pub fn is_npy(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy"))
+}
+
+/// `dist.npy` → `dist.npy.ids.json`.
+pub fn npy_ids_path(path: &Path) -> std::path::PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".ids.json");
+    s.into()
+}
+
+/// The NPY 1.0 preamble of a C-order `<f4` array of `rows × cols`: magic,
+/// version, header length, and the header dictionary padded with spaces
+/// to a multiple of 64 bytes, ending in a newline (the NPY format spec).
+fn npy_header(rows: usize, cols: usize) -> Vec<u8> {
+    let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
+    let unpadded = 6 + 2 + 2 + dict.len() + 1;
+    let total = unpadded.div_ceil(64) * 64;
+    let mut h = Vec::with_capacity(total);
+    h.extend_from_slice(b"\x93NUMPY\x01\x00");
+    h.extend_from_slice(&((total - 10) as u16).to_le_bytes());
+    h.extend_from_slice(dict.as_bytes());
+    h.resize(total - 1, b' ');
+    h.push(b'\n');
+    h
+}
+
+/// Element type and shape from an NPY header dictionary.
+fn parse_npy_dict(dict: &str) -> std::result::Result<(usize, usize, usize), String> {
+    let field = |key: &str| -> std::result::Result<&str, String> {
+        let at = dict.find(&format!("'{key}'")).ok_or_else(|| format!("header has no '{key}'"))?;
+        let rest = dict[at + key.len() + 2..].trim_start();
+        rest.strip_prefix(':').map(str::trim_start).ok_or_else(|| format!("header: no ':' after '{key}'"))
+    };
+    let descr = field("descr")?;
+    let width = if descr.starts_with("'<f4'") {
+        4
+    } else if descr.starts_with("'<f8'") {
+        8
+    } else {
+        return Err(format!(
+            "element type {} is not little-endian f32 ('<f4') or f64 ('<f8')",
+            descr.split(',').next().unwrap_or(descr)
+        ));
+    };
+    if !field("fortran_order")?.starts_with("False") {
+        return Err("Fortran-order arrays are not read; save with numpy's default C order".into());
+    }
+    let shape = field("shape")?;
+    let inner = shape.strip_prefix('(').and_then(|s| s.split(')').next()).ok_or("header: shape is not a tuple")?;
+    let dims: Vec<usize> = inner
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| s.parse().map_err(|_| format!("header: shape ({inner}) is not a tuple of integers")))
+        .collect::<std::result::Result<_, _>>()?;
+    match dims[..] {
+        [r, c] => Ok((width, r, c)),
+        _ => Err(format!("shape ({inner}) is not 2-D (rows, cols)")),
+    }
+}
+
+/// Reads a `.npy` matrix and its ids sidecar.
+fn read_npy(path: &Path) -> Result<DistMatrix> {
+    let ids_path = npy_ids_path(path);
+    let ids: NpyIds = io::read_json(&ids_path)?;
+    if ids.format_version > NPY_IDS_VERSION {
+        return Err(Error::format(
+            &ids_path,
+            1,
+            format!("format_version {} is newer than this reader's {NPY_IDS_VERSION}", ids.format_version),
+        ));
+    }
+    let bytes = io::read_bytes(path)?;
+    let bad = |msg: String| Error::format(path, 0, msg);
+    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+        return Err(bad("not a .npy file (no \\x93NUMPY magic)".into()));
+    }
+    let (hlen, start) = match bytes[6] {
+        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+        2 | 3 if bytes.len() >= 12 => (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12),
+        v => return Err(bad(format!(".npy version {v} is not read (1, 2 or 3)"))),
+    };
+    let dict = bytes
+        .get(start..start + hlen)
+        .and_then(|h| std::str::from_utf8(h).ok())
+        .ok_or_else(|| bad("truncated or non-text .npy header".into()))?;
+    let (width, r, c) = parse_npy_dict(dict).map_err(bad)?;
+    let data_bytes = &bytes[start + hlen..];
+    if Some(data_bytes.len()) != r.checked_mul(c).and_then(|x| x.checked_mul(width)) {
+        return Err(bad(format!("{} data bytes for a {r}×{c} array of {width}-byte values", data_bytes.len())));
+    }
+    let rows = ids.rows.unwrap_or_else(|| ids.cols.clone());
+    if rows.len() != r || ids.cols.len() != c {
+        return Err(Error::format(
+            &ids_path,
+            1,
+            format!("{} row and {} column ids for a {r}×{c} array in {}", rows.len(), ids.cols.len(), path.display()),
+        ));
+    }
+    let data: Vec<f64> = if width == 4 {
+        data_bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64).collect()
+    } else {
+        data_bytes.chunks_exact(8).map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes"))).collect()
+    };
+    if let Some(k) = data.iter().position(|v| v.is_nan() || *v < 0.0) {
+        return Err(bad(format!(
+            "row {}, column {}: distance {} is not ≥ 0",
+            k / c.max(1) + 1,
+            k % c.max(1) + 1,
+            data[k]
+        )));
+    }
+    Ok(DistMatrix { cols: ids.cols, rows, data })
 }
 
 fn csv_io(e: csv::Error) -> std::io::Error {
@@ -334,6 +507,75 @@ mod tests {
         let back = DistMatrix::read_square(&p).unwrap();
         assert_eq!(back, m);
         assert_eq!(back.submatrix(&[2, 0]), vec![0.0, 1.0 / 3.0, 1.0 / 3.0, 0.0]);
+    }
+
+    /// Values that f32 holds exactly come back bit for bit; the header is
+    /// the NPY 1.0 one numpy writes for the same array (64-byte aligned).
+    #[test]
+    fn npy_round_trip_and_header() {
+        let dir = std::env::temp_dir().join(format!("mm-npy-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let ids: Vec<String> = ["a.bvh", "b,c.bvh", "d"].iter().map(|s| s.to_string()).collect();
+        let data = vec![0.0, 0.5, 0.25, 0.5, 0.0, f64::INFINITY, 0.25, 1.0 / 1024.0, 0.0];
+        let m = DistMatrix::square(ids.clone(), data);
+        let p = dir.join("m.npy");
+        m.write(&p).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        assert_eq!(bytes.len(), 128 + 9 * 4);
+        let header = std::str::from_utf8(&bytes[10..128]).unwrap();
+        assert!(header.starts_with("{'descr': '<f4', 'fortran_order': False, 'shape': (3, 3), }"), "{header}");
+        assert!(header.ends_with(" \n"));
+        assert_eq!(DistMatrix::read_square(&p).unwrap(), m);
+        let side: serde_json::Value = serde_json::from_slice(&std::fs::read(npy_ids_path(&p)).unwrap()).unwrap();
+        assert_eq!(side, serde_json::json!({"format_version": 1, "cols": ids}));
+        // A shard: its rows are listed.
+        let shard = DistMatrix { rows: vec!["d".into()], cols: ids.clone(), data: vec![0.25, 0.125, 0.0] };
+        shard.write(&p).unwrap();
+        assert_eq!(DistMatrix::read(&p).unwrap(), shard);
+        // f64 values are rounded to f32.
+        let m = DistMatrix::square(vec!["x".into()], vec![0.1]);
+        m.write(&p).unwrap();
+        assert_eq!(DistMatrix::read(&p).unwrap().data, vec![0.1f32 as f64]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bad_npy_files_are_named() {
+        let dir = std::env::temp_dir().join(format!("mm-npy-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("m.npy");
+        let m = DistMatrix::square(vec!["a".into(), "b".into()], vec![0.0, 1.0, 1.0, 0.0]);
+        m.write(&p).unwrap();
+        let good = std::fs::read(&p).unwrap();
+        let header_with = |from: &str, to: &str| {
+            let mut b = good.clone();
+            let h = String::from_utf8(b[10..128].to_vec()).unwrap().replace(from, to);
+            b.splice(10..128, h.into_bytes());
+            b
+        };
+        let mut negative = good.clone();
+        let at = negative.len() - 4;
+        negative[at..].copy_from_slice(&(-1.0f32).to_le_bytes());
+        for (bytes, want) in [
+            (b"not numpy".to_vec(), "magic"),
+            (good[..good.len() - 1].to_vec(), "data bytes"),
+            (header_with("<f4", ">f4"), "element type"),
+            (header_with("False", "True "), "Fortran"),
+            (header_with("(2, 2)", "(4,)  "), "2-D"),
+            (negative, "row 2, column 2"),
+        ] {
+            std::fs::write(&p, &bytes).unwrap();
+            let e = DistMatrix::read(&p).expect_err(want);
+            assert_eq!(e.exit_code(), 2, "{e}");
+            assert!(e.to_string().contains(want) && e.to_string().contains("m.npy"), "{want}: {e}");
+        }
+        std::fs::write(&p, &good).unwrap();
+        std::fs::write(npy_ids_path(&p), r#"{"format_version": 1, "cols": ["a", "b", "c"]}"#).unwrap();
+        let e = DistMatrix::read(&p).unwrap_err().to_string();
+        assert!(e.contains("m.npy.ids.json:1: 3 row and 3 column ids for a 2×2 array"), "{e}");
+        std::fs::write(npy_ids_path(&p), r#"{"format_version": 9, "cols": ["a", "b"]}"#).unwrap();
+        assert!(DistMatrix::read(&p).unwrap_err().to_string().contains("format_version 9 is newer"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

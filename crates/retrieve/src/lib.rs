@@ -140,7 +140,7 @@ pub mod plot;
 pub mod query;
 pub mod render;
 
-pub use query::{Hit, QueryOptions, QueryResult, DEFAULT_POOL};
+pub use query::{Hit, QueryOptions, QueryResult, DEFAULT_EF, DEFAULT_POOL};
 
 use elastic::{MatchParams, Seq};
 use indextree::IndexTree;
@@ -476,6 +476,62 @@ impl eval::Searcher for Library {
     }
 }
 
+/// The search of a bounded tree (`indextree::search`): best-first descent
+/// until max(K, pool) motions are measured, neighbour lists expanded to
+/// `ef`, then the best K of everything measured. Distances that cannot
+/// enter the best max(K, ef) abandon early.
+///
+/// `rank_all` lists the whole library as a user paging on would see it:
+/// the answer for K, then what the search for 2K adds, then 4K, … (each
+/// page's new motions by distance), until K covers the library. The
+/// figures (`evals`, `candidates`) are the first search's.
+fn search_bounded(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
+    let top = opts.top.max(1);
+    let mut cache: HashMap<(usize, usize), f64> = HashMap::new();
+    let mut first: Option<(usize, usize, usize, Vec<String>)> = None;
+    let mut order: Vec<(usize, f64)> = Vec::new();
+    let mut listed: std::collections::HashSet<usize> = opts.exclude.into_iter().collect();
+    let mut k = top;
+    loop {
+        let sopts = indextree::SearchOptions {
+            pool: opts.pool.max(k),
+            ef: if first.is_none() { opts.ef } else { opts.ef.max(k) },
+            width: k,
+            exclude: opts.exclude,
+            all_leaves: false,
+        };
+        let paging = opts.rank_all;
+        let found = lib.tree.search(&sopts, LevelSel::Body, &mut |level, m, bound| {
+            let s = sel_index(level);
+            if paging {
+                let d = *cache
+                    .entry((s, m))
+                    .or_insert_with(|| elastic::distance(&q.seqs[s], &lib.seqs[m].seqs[s], &lib.params[s]));
+                return Some(d);
+            }
+            elastic::distance_bounded(&q.seqs[s], &lib.seqs[m].seqs[s], &lib.params[s], bound)
+        });
+        let r = query::rank_measured(&found.measured, k, &lib.ids);
+        if first.is_none() {
+            let reached = found.leaves.iter().map(|&l| lib.tree.nodes[l].path.clone()).collect();
+            first = Some((found.evals, found.descent_evals, found.measured.len(), reached));
+        }
+        order.extend(r.order.into_iter().filter(|&(m, _)| listed.insert(m)));
+        if !opts.rank_all || k >= lib.len() {
+            break;
+        }
+        k = (2 * k).min(lib.len());
+    }
+    let (evals, descent_evals, candidates, reached) = first.expect("one search ran");
+    QueryResult {
+        hits: query::hits(&order, &lib.ids, &lib.labels, &lib.leaf_of),
+        evals,
+        descent_evals,
+        reached,
+        candidates,
+    }
+}
+
 /// The retrieval of §5: classification down the tree by the kNN vote, then
 /// the reached leaves (topped up to max(K, pool)) ranked by full-body elastic distance
 /// with exact early abandoning; or, with `opts.brute`, the whole library.
@@ -484,7 +540,7 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let mut dist = |m: usize, bound: f64| {
         elastic::distance_bounded(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body], bound)
     };
-    if opts.brute {
+    if opts.brute || lib.tree.settings.brute_force.is_some() {
         let all: Vec<usize> = (0..lib.len()).collect();
         let leaf = [query::LeafRef { path: "", members: &all }];
         let r = query::rank_leaves(&leaf, 1, opts, &lib.ids, &mut dist);
@@ -496,10 +552,13 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
             candidates: r.candidates,
         };
     }
+    if !lib.tree.settings.build.paper {
+        return search_bounded(lib, q, opts);
+    }
     let k = opts.k.unwrap_or_else(|| lib.default_k()).max(1);
     let beam = opts.beam.max(1);
-    let descent = lib.tree.descend(k, beam, opts.exclude, &mut |level: Level, j: usize| {
-        let s = level.index();
+    let descent = lib.tree.descend(k, beam, opts.exclude, &mut |level: LevelSel, j: usize| {
+        let s = sel_index(level);
         elastic::distance(&q.seqs[s], &lib.seqs[j].seqs[s], &lib.params[s])
     });
     let paths: Vec<&str> = descent.leaves.iter().map(|&l| lib.tree.nodes[l].path.as_str()).collect();

@@ -6,7 +6,7 @@ use motion_model::cli::{run, CliError};
 use retrieve::cli::{self, EvalFiles, ParseSpec, QuerySpec};
 use retrieve::eval::EvalRequest;
 use retrieve::query::Format;
-use retrieve::{QueryOptions, DEFAULT_POOL};
+use retrieve::{QueryOptions, DEFAULT_EF, DEFAULT_POOL};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -64,6 +64,9 @@ struct SearchArgs {
     /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
     #[arg(long, default_value_t = DEFAULT_POOL)]
     pool: usize,
+    /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
+    #[arg(long, default_value_t = DEFAULT_EF)]
+    ef: usize,
     /// Rank the whole library instead of walking the tree.
     #[arg(long)]
     brute: bool,
@@ -141,6 +144,9 @@ struct EvalArgs {
     /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
     #[arg(long, default_value_t = DEFAULT_POOL)]
     pool: usize,
+    /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
+    #[arg(long, default_value_t = DEFAULT_EF)]
+    ef: usize,
     /// Another metric's full-body distance matrix, evaluated leave-one-out from the matrix alone; repeatable. Example: --compare nc=out/dist-body-nc.csv
     #[arg(long, value_name = "NAME=dist.csv", value_parser = parse_compare)]
     compare: Vec<(String, PathBuf)>,
@@ -193,6 +199,9 @@ struct RenderArgs {
     /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
     #[arg(long, default_value_t = DEFAULT_POOL)]
     pool: usize,
+    /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
+    #[arg(long, default_value_t = DEFAULT_EF)]
+    ef: usize,
     /// Rank the whole library instead of walking the tree.
     #[arg(long)]
     brute: bool,
@@ -231,6 +240,7 @@ fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
         k: a.search.k,
         beam: a.search.beam,
         pool: a.search.pool,
+        ef: a.search.ef,
         brute: a.search.brute,
         exclude: None,
         rank_all: false,
@@ -246,7 +256,7 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
     let files =
         EvalFiles { index: a.index, build_time: a.build_time, pr_csv: a.pr_csv, pr_svg: a.pr_svg, output: a.output };
     let req = EvalRequest {
-        query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, pool: a.pool, ..Default::default() },
+        query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, pool: a.pool, ef: a.ef, ..Default::default() },
         compare: a.compare,
         ace_keyframes: a.ace_keyframes,
         ce_keyframes: a.ce_keyframes,
@@ -269,6 +279,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
         k: a.k,
         beam: a.beam,
         pool: a.pool,
+        ef: a.ef,
         brute: a.brute,
         exclude: None,
         rank_all: false,

@@ -21,12 +21,17 @@ pub struct QueryOptions {
     pub k: Option<usize>,
     /// Children followed at each level (B = 1 is the paper).
     pub beam: usize,
-    /// Candidate pool P (our addition, not the paper's): the reached leaves
-    /// are topped up with whole further leaves, in the descent's order of
-    /// preference, until at least max(K, P) motions are ranked by full-body
-    /// distance. `pool ≤ top` is the paper's leaf with the top-up to K;
-    /// `pool ≥ N` ranks the whole library (brute force).
+    /// Candidate pool P (our addition, not the paper's). Paper tree: the
+    /// reached leaves are topped up with whole further leaves, in the
+    /// descent's order of preference, until at least max(K, P) motions are
+    /// ranked by full-body distance; `pool ≤ top` is the paper's leaf with
+    /// the top-up to K; `pool ≥ N` ranks the whole library (brute force).
+    /// Bounded tree: the best-first descent stops once max(K, P) motions
+    /// are measured ([`indextree::SearchOptions::pool`]).
     pub pool: usize,
+    /// Bounded tree: neighbour lists are expanded until the best `ef`
+    /// candidates are ([`indextree::SearchOptions::ef`]); 0 expands none.
+    pub ef: usize,
     /// Rank the whole library instead of walking the tree.
     pub brute: bool,
     /// A library motion that must not take part: not in the results, not in
@@ -46,9 +51,23 @@ pub struct QueryOptions {
 /// the paper's descent.
 pub const DEFAULT_POOL: usize = 30;
 
+/// The `ef` of `retrieve query`, `eval` and `render` when `--ef` is not
+/// given (measured in the crate docs). [`QueryOptions::default`] keeps it
+/// too: it changes nothing for a paper tree.
+pub const DEFAULT_EF: usize = 15;
+
 impl Default for QueryOptions {
     fn default() -> Self {
-        QueryOptions { top: 10, k: None, beam: 1, pool: 0, brute: false, exclude: None, rank_all: false }
+        QueryOptions {
+            top: 10,
+            k: None,
+            beam: 1,
+            pool: 0,
+            ef: DEFAULT_EF,
+            brute: false,
+            exclude: None,
+            rank_all: false,
+        }
     }
 }
 
@@ -228,6 +247,16 @@ pub fn rank_leaves(
         out.evals += r.evals;
         out.order.extend(r.order);
     }
+    out
+}
+
+/// The best `keep` of a bounded tree's measured motions (exact
+/// distances), by (distance, id): the public order of [`rank`].
+pub fn rank_measured(measured: &[(usize, f64)], keep: usize, ids: &[String]) -> Ranked {
+    let cands: Vec<usize> = measured.iter().map(|&(m, _)| m).collect();
+    let known: std::collections::HashMap<usize, f64> = measured.iter().copied().collect();
+    let mut out = rank(&cands, keep, ids, &mut |m, _| known.get(&m).copied());
+    out.evals = 0;
     out
 }
 
