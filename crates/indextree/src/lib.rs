@@ -295,7 +295,7 @@ pub struct BuildOptions {
     #[serde(default)]
     pub neighbours: usize,
     /// Bounded tree: reverse links added to each neighbour list, at most
-    /// this many ([`search::add_reverse_links`]).
+    /// this many ([`search::with_reverse_links`]).
     #[serde(default)]
     pub reverse: usize,
     /// Distances on demand: libraries larger than this are built from a
@@ -539,7 +539,9 @@ pub fn build_tree(
     if opts.levels.is_empty() {
         return Err(IndexError::Mismatch("the bounded tree needs at least one level".into()));
     }
-    let sampled = opts.sample > 0 && n > opts.sample && d.on_demand();
+    // The sampled build assigns motions by the body search, so it needs a
+    // tree on the body alone; other level lists are built exactly.
+    let sampled = opts.sample > 0 && n > opts.sample && d.on_demand() && opts.levels == [LevelSel::Body];
     let (nodes, neighbours) = if sampled { sampled::build(d, opts) } else { exact_bounded(d, n, opts) };
     let brute_force = (n < opts.brute_below).then(|| {
         format!("the library holds {n} motions, fewer than brute_below = {}: brute force is cheaper", opts.brute_below)
@@ -558,21 +560,17 @@ pub fn build_tree(
 /// The bounded tree over the whole library from all pairs, and the exact
 /// neighbour lists (on the body, from the same pairs when the tree is
 /// built on the body alone).
-pub(crate) fn exact_bounded_pub(d: &dyn Distances, n: usize, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {
-    exact_bounded(d, n, opts)
-}
-
 fn exact_bounded(d: &dyn Distances, n: usize, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {
     let all: Vec<usize> = (0..n).collect();
     let cached =
         dist::Cached::new(d, LevelSel::Body, &all, opts.neighbours > 0 || opts.levels.contains(&LevelSel::Body));
     let nodes = bounded::bounded_nodes(&cached, all, opts);
-    let mut neighbours = if opts.neighbours > 0 {
-        search::neighbour_lists(n, |i, j| cached.dist(LevelSel::Body, i, j), opts.neighbours)
+    let neighbours = if opts.neighbours > 0 {
+        let lists = search::neighbour_lists(n, |i, j| cached.dist(LevelSel::Body, i, j), opts.neighbours);
+        search::with_reverse_links(&lists, opts.reverse)
     } else {
         vec![]
     };
-    search::add_reverse_links(&mut neighbours, opts.reverse, |i, j| cached.dist(LevelSel::Body, i, j));
     (nodes, neighbours)
 }
 

@@ -1,8 +1,192 @@
-//! The build that does not need all n² pairs (placeholder, filled in next).
+//! The build that does not need all n² pairs: for a library of n motions
+//! with distances computed on demand and more motions than
+//! [`BuildOptions::sample`] = S.
+//!
+//! 1. **Sample.** The motions at positions ⌊i·n/S⌋, i < S (spread over the
+//!    library's order, deterministic). Their S × S block is computed once
+//!    and the exact bounded build runs on it, with the sample's own
+//!    neighbour lists.
+//! 2. **Assign.** Every other motion is searched for in the sample's tree
+//!    (the query search: best-first descent, neighbour expansion) and joins
+//!    the leaf of its nearest sample motion, and every node above it.
+//! 3. **Refine.** A leaf that now holds `min_leaf` motions or more is split
+//!    as the exact build would split it, on its own block of distances.
+//! 4. **Neighbour lists** of all n motions by NN-descent (Dong, Charikar,
+//!    Li, WWW 2011): each list starts from the motion's nearest measured
+//!    during assignment and its final leaf's members, then, in rounds, from
+//!    its neighbours' neighbours and reverse neighbours, keeping the G
+//!    nearest, until a round changes fewer than 1 in 1000 entries (at most
+//!    [`MAX_ROUNDS`]). Rounds update every list from the previous round's
+//!    lists, so the result does not depend on the thread count.
+//!
+//! Cost in distance evaluations: S²/2 + (n − S) × (one search) + Σ leaf² +
+//! the NN-descent rounds (about n·G·(G + R) each), against n²/2 for the
+//! exact build. How its trees compare with the exact one's: the crate docs.
 
-use crate::dist::Distances;
-use crate::{BuildOptions, Node};
+use crate::dist::{Cached, Distances};
+use crate::search::{nearest, with_reverse_links};
+use crate::{bounded, BuildOptions, IndexTree, Node, SearchOptions, Settings};
+use motion_model::LevelSel;
+use rayon::prelude::*;
+use std::collections::{HashMap, HashSet};
+
+/// NN-descent rounds at most.
+pub const MAX_ROUNDS: usize = 8;
+
+/// Descent pool and expansion width of the assignment searches: the
+/// query defaults of `retrieve` (pool 30, ef 15).
+const ASSIGN: (usize, usize) = (30, 15);
 
 pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {
-    crate::exact_bounded_pub(d, d.len(), opts)
+    let n = d.len();
+    let s = opts.sample.clamp(2, n);
+    let level = opts.levels[0];
+    let sample: Vec<usize> = (0..s).map(|i| i * n / s).collect();
+    let cached = Cached::new(d, level, &sample, true);
+    let mut nodes = bounded::bounded_nodes(&cached, sample.clone(), opts);
+    let local = crate::search::neighbour_lists(s, |a, b| cached.dist(level, sample[a], sample[b]), opts.neighbours);
+    let mut sample_lists: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (a, l) in with_reverse_links(&local, opts.reverse).into_iter().enumerate() {
+        sample_lists[sample[a]] = l.into_iter().map(|b| sample[b]).collect();
+    }
+    let sample_tree = IndexTree {
+        format_version: crate::FORMAT_VERSION,
+        ids: vec![String::new(); n],
+        labels: vec![None; n],
+        nodes: nodes.clone(),
+        settings: Settings::empty(),
+        neighbours: sample_lists,
+    };
+
+    // 2. Assign the others to the leaf of their nearest sample motion.
+    let in_sample: HashSet<usize> = sample.iter().copied().collect();
+    let leaf_of = leaf_index(&nodes);
+    let others: Vec<usize> = (0..n).filter(|m| !in_sample.contains(m)).collect();
+    let found: Vec<(usize, Vec<(usize, f64)>)> = others
+        .par_iter()
+        .map(|&x| {
+            let so = SearchOptions { pool: ASSIGN.0, ef: ASSIGN.1, width: ASSIGN.1, exclude: None, all_leaves: false };
+            let f = sample_tree.search(&so, level, &mut |l, m, _| Some(d.dist(l, x, m)));
+            let mut measured = f.measured;
+            nearest(&mut measured, opts.neighbours.max(1));
+            (x, measured)
+        })
+        .collect();
+    let parent = parents(&nodes);
+    let mut known: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for (x, measured) in found {
+        let leaf = leaf_of[&measured[0].0];
+        let mut at = Some(leaf);
+        while let Some(nd) = at {
+            nodes[nd].members.push(x);
+            at = parent[nd];
+        }
+        known[x] = measured;
+    }
+    for nd in &mut nodes {
+        nd.members.sort_unstable();
+    }
+
+    // 3. Refine the leaves that grew.
+    let leaves: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i].children.is_empty()).collect();
+    for leaf in leaves {
+        if nodes[leaf].members.len() >= opts.min_leaf.max(2) {
+            bounded::split_leaf(d, &mut nodes, leaf, 0, opts);
+        }
+    }
+
+    // 4. Neighbour lists of everyone.
+    let lists = if opts.neighbours > 0 { nn_descent(d, level, &nodes, known, opts.neighbours) } else { vec![] };
+    let neighbours = if lists.is_empty() { vec![] } else { with_reverse_links(&lists, opts.reverse) };
+    (nodes, neighbours)
+}
+
+/// Sample motion → its leaf.
+fn leaf_index(nodes: &[Node]) -> HashMap<usize, usize> {
+    let mut out = HashMap::new();
+    for (i, nd) in nodes.iter().enumerate() {
+        if nd.children.is_empty() {
+            for &m in &nd.members {
+                out.insert(m, i);
+            }
+        }
+    }
+    out
+}
+
+fn parents(nodes: &[Node]) -> Vec<Option<usize>> {
+    let mut p = vec![None; nodes.len()];
+    for (i, nd) in nodes.iter().enumerate() {
+        for &c in &nd.children {
+            p[c] = Some(i);
+        }
+    }
+    p
+}
+
+/// NN-descent from the known distances plus each motion's leaf-mates
+/// (see the module docs).
+fn nn_descent(
+    d: &dyn Distances,
+    level: LevelSel,
+    nodes: &[Node],
+    mut known: Vec<Vec<(usize, f64)>>,
+    g: usize,
+) -> Vec<Vec<(usize, f64)>> {
+    let n = d.len();
+    for nd in nodes.iter().filter(|nd| nd.children.is_empty()) {
+        let block = d.submatrix(level, &nd.members);
+        let k = nd.members.len();
+        for (a, &x) in nd.members.iter().enumerate() {
+            for (b, &y) in nd.members.iter().enumerate() {
+                if a != b && !known[x].iter().any(|&(z, _)| z == y) {
+                    known[x].push((y, block[a * k + b]));
+                }
+            }
+        }
+    }
+    let mut lists: Vec<Vec<(usize, f64)>> = known
+        .into_par_iter()
+        .map(|mut row| {
+            nearest(&mut row, g);
+            row
+        })
+        .collect();
+    let mut evaluated: Vec<HashSet<usize>> = lists.iter().map(|l| l.iter().map(|&(j, _)| j).collect()).collect();
+    for _ in 0..MAX_ROUNDS {
+        let mut reverse: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (i, l) in lists.iter().enumerate() {
+            for &(j, _) in l {
+                reverse[j].push(i);
+            }
+        }
+        let next: Vec<(Vec<(usize, f64)>, Vec<usize>)> = (0..n)
+            .into_par_iter()
+            .map(|x| {
+                let mut cands: Vec<usize> = Vec::new();
+                let near = lists[x].iter().map(|&(y, _)| y).chain(reverse[x].iter().copied());
+                for y in near {
+                    cands.extend(lists[y].iter().map(|&(z, _)| z));
+                    cands.extend(reverse[y].iter().copied());
+                }
+                cands.sort_unstable();
+                cands.dedup();
+                cands.retain(|&z| z != x && !evaluated[x].contains(&z));
+                let mut row = lists[x].clone();
+                row.extend(cands.iter().map(|&z| (z, d.dist(level, x, z))));
+                nearest(&mut row, g);
+                (row, cands)
+            })
+            .collect();
+        let mut changed = 0usize;
+        for (x, (row, cands)) in next.into_iter().enumerate() {
+            changed += row.iter().filter(|e| !lists[x].contains(e)).count();
+            evaluated[x].extend(cands);
+            lists[x] = row;
+        }
+        if changed * 1000 < n * g {
+            break;
+        }
+    }
+    lists
 }

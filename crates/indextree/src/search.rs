@@ -278,45 +278,57 @@ impl IndexTree {
     }
 }
 
-/// Each motion's `g` nearest others on a `n × n` row-major matrix (ties to
-/// the smaller index), nearest first.
-pub fn neighbour_lists(n: usize, d: impl Fn(usize, usize) -> f64 + Sync, g: usize) -> Vec<Vec<usize>> {
+/// Each motion's `g` nearest others by `d` (ties to the smaller index),
+/// nearest first, with their distances.
+pub fn neighbour_lists(n: usize, d: impl Fn(usize, usize) -> f64 + Sync, g: usize) -> Vec<Vec<(usize, f64)>> {
     use rayon::prelude::*;
     (0..n)
         .into_par_iter()
         .map(|i| {
-            let mut row: Vec<(f64, usize)> = (0..n).filter(|&j| j != i).map(|j| (d(i, j), j)).collect();
-            let g = g.min(row.len());
-            if g == 0 {
-                return vec![];
-            }
-            let cmp = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-            row.select_nth_unstable_by(g - 1, cmp);
-            row.truncate(g);
-            row.sort_by(cmp);
-            row.into_iter().map(|(_, j)| j).collect()
+            let mut row: Vec<(usize, f64)> = (0..n).filter(|&j| j != i).map(|j| (j, d(i, j))).collect();
+            nearest(&mut row, g);
+            row
         })
         .collect()
 }
 
-/// Adds to each list up to `r` reverse links: the motions that list it,
-/// nearest first (ties to the smaller index), that it does not list
-/// already. A directed G-nearest graph of a clustered library falls apart
-/// into pieces a search cannot leave; the reverse links join them
-/// (measured in the crate docs).
-pub fn add_reverse_links(lists: &mut [Vec<usize>], r: usize, d: impl Fn(usize, usize) -> f64) {
-    if r == 0 {
+/// Keeps the `g` nearest of `row` (ties to the smaller index), sorted.
+pub(crate) fn nearest(row: &mut Vec<(usize, f64)>, g: usize) {
+    let cmp = |a: &(usize, f64), b: &(usize, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
+    let g = g.min(row.len());
+    if g == 0 {
+        row.clear();
         return;
     }
-    let mut rev: Vec<Vec<usize>> = vec![Vec::new(); lists.len()];
-    for (i, l) in lists.iter().enumerate() {
-        for &j in l {
-            rev[j].push(i);
+    if g < row.len() {
+        row.select_nth_unstable_by(g - 1, cmp);
+        row.truncate(g);
+    }
+    row.sort_by(cmp);
+}
+
+/// The neighbour lists of an index: each list's motions, then up to `r`
+/// reverse links, the motions that list it and it does not list, nearest
+/// first (ties to the smaller index). A directed G-nearest graph of a
+/// clustered library falls apart into pieces a search cannot leave; the
+/// reverse links join them (measured in the crate docs). Distances are
+/// symmetric, so a reverse link's distance is the forward one's.
+pub fn with_reverse_links(lists: &[Vec<(usize, f64)>], r: usize) -> Vec<Vec<usize>> {
+    let mut rev: Vec<Vec<(usize, f64)>> = vec![Vec::new(); lists.len()];
+    if r > 0 {
+        for (i, l) in lists.iter().enumerate() {
+            for &(j, d) in l {
+                rev[j].push((i, d));
+            }
         }
     }
-    for (j, mut from) in rev.into_iter().enumerate() {
-        from.retain(|i| !lists[j].contains(i));
-        from.sort_by(|&a, &b| d(j, a).total_cmp(&d(j, b)).then(a.cmp(&b)));
-        lists[j].extend(from.into_iter().take(r));
-    }
+    lists
+        .iter()
+        .zip(rev)
+        .map(|(fwd, mut back)| {
+            back.retain(|(i, _)| !fwd.iter().any(|(j, _)| j == i));
+            nearest(&mut back, r);
+            fwd.iter().chain(&back).map(|&(j, _)| j).collect()
+        })
+        .collect()
 }

@@ -228,6 +228,8 @@ pub struct MethodMetrics {
     pub p_at_10: f64,
     pub nn1_accuracy: f64,
     pub ms_per_query: f64,
+    /// The median of the same times.
+    pub ms_per_query_median: f64,
     pub distance_evals_per_query: f64,
     /// Motions ranked per query (reached leaves plus top-up; N − 1 for
     /// brute force).
@@ -294,8 +296,24 @@ struct OneQuery {
 /// collected in query order, so the figures (apart from times) are the same
 /// for any thread count.
 pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) -> LooResult {
+    leave_one_out_of(lib, opts, progress, None)
+}
+
+/// [`leave_one_out`] over at most `max_queries` of the queries: every
+/// ⌈Q / max⌉-th in library order (a fixed sample, the same for tree and
+/// brute force), for libraries where all Q would take too long.
+pub fn leave_one_out_of(
+    lib: &dyn Searcher,
+    opts: &QueryOptions,
+    progress: bool,
+    max_queries: Option<usize>,
+) -> LooResult {
     let labels = lib.labels();
-    let qs = queries(labels);
+    let mut qs = queries(labels);
+    if let Some(m) = max_queries {
+        let step = qs.len().div_ceil(m.max(1)).max(1);
+        qs = qs.into_iter().step_by(step).collect();
+    }
     let pb = progress.then(|| motion_model::cli::progress(qs.len() as u64, "queries"));
     let top = opts.top.max(1);
     let per: Vec<OneQuery> = qs
@@ -349,8 +367,17 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
         pb.finish_and_clear();
     }
     let n = per.len().max(1) as f64;
-    let method = |s: Vec<Score>, ap_returned: f64, ms: f64, evals: usize, cands: usize| {
+    let median = |mut t: Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        match t.len() {
+            0 => 0.0,
+            k if k % 2 == 1 => t[k / 2],
+            k => 0.5 * (t[k / 2 - 1] + t[k / 2]),
+        }
+    };
+    let method = |s: Vec<Score>, ap_returned: f64, times: Vec<f64>, evals: usize, cands: usize| {
         let sum = summarize(&s);
+        let ms: f64 = times.iter().sum();
         MethodMetrics {
             motions: lib.ids().len(),
             queries: per.len(),
@@ -359,6 +386,7 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
             p_at_10: sum.p_at_10,
             nn1_accuracy: sum.nn1_accuracy,
             ms_per_query: ms / n,
+            ms_per_query_median: median(times),
             distance_evals_per_query: evals as f64 / n,
             candidates_per_query: cands as f64 / n,
             pr11: sum.pr11,
@@ -368,14 +396,14 @@ pub fn leave_one_out(lib: &dyn Searcher, opts: &QueryOptions, progress: bool) ->
         tree: method(
             per.iter().map(|p| p.tree.clone()).collect(),
             per.iter().map(|p| p.tree_ap_returned).sum(),
-            per.iter().map(|p| p.tree_ms).sum(),
+            per.iter().map(|p| p.tree_ms).collect(),
             per.iter().map(|p| p.tree_evals).sum(),
             per.iter().map(|p| p.tree_cands).sum(),
         ),
         brute: method(
             per.iter().map(|p| p.brute.clone()).collect(),
             per.iter().map(|p| p.brute_ap_returned).sum(),
-            per.iter().map(|p| p.brute_ms).sum(),
+            per.iter().map(|p| p.brute_ms).collect(),
             per.iter().map(|p| p.brute_evals).sum(),
             per.iter().map(|p| p.brute_cands).sum(),
         ),
@@ -462,6 +490,9 @@ pub struct EvalRequest {
     pub build_s: Option<f64>,
     /// Draw a progress bar.
     pub progress: bool,
+    /// Evaluate at most this many queries (a fixed sample, see
+    /// [`leave_one_out_of`]); all when `None`.
+    pub max_queries: Option<usize>,
 }
 
 /// Metrics and the PR curves behind them (`tree`, `brute`, then each
@@ -470,6 +501,16 @@ pub struct EvalRequest {
 pub struct Evaluation {
     pub metrics: Metrics,
     pub curves: Vec<(String, Vec<f64>)>,
+}
+
+/// What the tree queries of a library do: `"paper tree"`, `"bounded tree"`,
+/// or `"brute force: <why>"` for a library too small for the tree.
+pub fn search_kind(tree: &indextree::IndexTree) -> String {
+    match (&tree.settings.brute_force, tree.settings.build.paper) {
+        (Some(why), _) => format!("brute force: {why}"),
+        (None, true) => "paper tree".into(),
+        (None, false) => "bounded tree".into(),
+    }
 }
 
 /// Runs everything of `metrics.json` on a library.
@@ -497,7 +538,7 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
         })
     };
     let (ace, ce) = (read(&req.ace_keyframes)?, read(&req.ce_keyframes)?);
-    let loo = leave_one_out(lib, &req.query, req.progress);
+    let loo = leave_one_out_of(lib, &req.query, req.progress, req.max_queries);
     let frames: Vec<usize> = lib.motions.iter().map(|m| m.frames).collect();
     let ace = ace.as_deref().unwrap_or(&lib.keyframes);
     let keyframes = keyframe_comparison(lib.ids(), lib.labels(), &frames, ace, ce.as_deref());
@@ -506,6 +547,11 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
     settings.insert("k".to_string(), serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())));
     settings.insert("beam".to_string(), serde_json::json!(req.query.beam.max(1)));
     settings.insert("pool".to_string(), serde_json::json!(req.query.pool));
+    settings.insert("ef".to_string(), serde_json::json!(req.query.ef));
+    settings.insert("search".to_string(), serde_json::json!(search_kind(&lib.tree)));
+    if let Some(m) = req.max_queries {
+        settings.insert("max_queries".to_string(), serde_json::json!(m));
+    }
     // Brute force *is* the leave-one-out evaluation of the elastic body
     // matrix (tested equal), so `compare.elastic` is filled from it unless
     // a matrix was given under that name.

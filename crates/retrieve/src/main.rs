@@ -147,6 +147,9 @@ struct EvalArgs {
     /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
     #[arg(long, default_value_t = DEFAULT_EF)]
     ef: usize,
+    /// Evaluate only N queries, every ⌈Q/N⌉-th in library order (the same sample for tree and brute force), where all Q would take too long; recorded as settings.max_queries. Example: --max-queries 500
+    #[arg(long, value_name = "N")]
+    max_queries: Option<usize>,
     /// Another metric's full-body distance matrix, evaluated leave-one-out from the matrix alone; repeatable. Example: --compare nc=out/dist-body-nc.csv
     #[arg(long, value_name = "NAME=dist.csv", value_parser = parse_compare)]
     compare: Vec<(String, PathBuf)>,
@@ -262,6 +265,7 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
         ce_keyframes: a.ce_keyframes,
         build_s: a.build_s,
         progress: true,
+        max_queries: a.max_queries,
     };
     Ok(cli::run_eval(&files, &req)?)
 }
