@@ -679,6 +679,18 @@ impl IndexTree {
         if let Some(m) = in_leaf.iter().position(|&c| c != 1) {
             return Err(format!("motion {m} is in {} leaves", in_leaf[m]));
         }
+        let b = self.settings.build.fanout;
+        if let Some(i) =
+            (0..self.nodes.len()).find(|&i| b > 0 && !self.settings.build.paper && self.nodes[i].children.len() > b)
+        {
+            return Err(format!("node {i} has {} children, more than the fan-out {b}", self.nodes[i].children.len()));
+        }
+        if !self.neighbours.is_empty() && self.neighbours.len() != n {
+            return Err(format!("{} neighbour lists for {n} motions", self.neighbours.len()));
+        }
+        if let Some(i) = self.neighbours.iter().position(|l| l.iter().any(|&j| j >= n)) {
+            return Err(format!("the neighbour list of motion {i} has a motion out of range"));
+        }
         Ok(())
     }
 

@@ -284,3 +284,42 @@ fn help_explains_every_option() {
         assert!(text.contains(opt), "{opt} missing: {text}");
     }
 }
+
+/// The same distances as CSV and as `.npy` (values f32 holds exactly, as
+/// the `.npy` stores them) give the same tree, paper and bounded, nodes
+/// and neighbour lists alike.
+#[test]
+fn npy_and_csv_give_the_same_tree() {
+    use motion_model::DistMatrix;
+    let dir = tempfile::tempdir().unwrap();
+    let (motions, keyframes, _) = library(dir.path());
+    // 12 motions are few; the bounded tree still splits them (brute force
+    // is only a query-time setting).
+    let ids: Vec<String> = (0..12).map(|i| format!("clip_{i:02}.bvh")).collect();
+    let (csv, npy) = (dir.path().join("csv"), dir.path().join("npy"));
+    std::fs::create_dir_all(&csv).unwrap();
+    std::fs::create_dir_all(&npy).unwrap();
+    let mut rng = motion_model::rng::SplitMix64::new(3);
+    for name in ["L1", "L2", "L3", "L4", "L5", "body"] {
+        let x: Vec<f64> = (0..12).map(|i| (i / 4) as f64 * 20.0 + rng.range(0.0, 5.0)).collect();
+        let d: Vec<f64> = x.iter().flat_map(|a| x.iter().map(move |b| ((a - b).abs() as f32) as f64)).collect();
+        let m = DistMatrix::square(ids.clone(), d);
+        m.write(&csv.join(format!("dist-{name}.csv"))).unwrap();
+        m.write(&npy.join(format!("dist-{name}.npy"))).unwrap();
+    }
+    let build = |dist: &Path, extra: &[&str]| {
+        let out = dist.join("index.json");
+        let mut args = vec!["build", "--motions", s(&motions), "--keyframes", s(&keyframes), "--dist-dir", s(dist)];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--min-leaf", "3", "-o", s(&out)]);
+        let o = indextree(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        (v["nodes"].clone(), v["neighbours"].clone())
+    };
+    for extra in [&[][..], &["--paper"][..], &["--fanout", "2"][..]] {
+        let (a, b) = (build(&csv, extra), build(&npy, extra));
+        assert!(a.0.as_array().unwrap().len() > 2, "{extra:?}: the tree should split");
+        assert_eq!(a, b, "{extra:?}");
+    }
+}

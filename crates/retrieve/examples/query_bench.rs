@@ -53,7 +53,9 @@ fn main() {
     };
     let parse_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let built = common::build(tmp.path(), motions, &indextree::BuildOptions::default());
+    // The paper tree: this bench measures its beam (the bounded tree's
+    // curve is scripts/scale.sh).
+    let built = common::build(tmp.path(), motions, &indextree::BuildOptions::paper());
     let build_s = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
     let lib = Library::load(&built.index).expect("library");

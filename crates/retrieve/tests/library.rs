@@ -140,6 +140,8 @@ fn evaluation_is_the_same_for_any_thread_count() {
         let mut r = pool.install(|| eval::leave_one_out(&lib, &opts, false));
         r.tree.ms_per_query = 0.0;
         r.brute.ms_per_query = 0.0;
+        r.tree.ms_per_query_median = 0.0;
+        r.brute.ms_per_query_median = 0.0;
         r
     };
     let one = run(1);
@@ -173,4 +175,47 @@ fn query_by_motion_is_key_framed_as_the_library() {
     assert_eq!(err.exit_code(), 2);
     assert!(err.to_string().contains("q.jsonl:1") && err.to_string().contains("L3"), "{err}");
     assert_eq!(Searcher::ids(&lib).len(), lib.len());
+}
+
+/// The default index (bounded tree, neighbour lists) and the default
+/// query (pool, ef) on a generated library of 200 clips, where brute force
+/// is the sorted body matrix: the top 10 equal brute force's on at least
+/// 95% of the leave-one-out queries, at far fewer distance evaluations.
+#[test]
+fn default_tree_finds_brute_forces_top_10() {
+    let dir = tempfile::tempdir().unwrap();
+    let (built, _) = common::build_bvh_with(dir.path(), 25, &indextree::BuildOptions::default());
+    let lib = Library::load(&built.index).unwrap();
+    let n = lib.len();
+    assert!(lib.tree.settings.brute_force.is_none() && !lib.tree.settings.build.paper);
+    let opts = QueryOptions { top: 10, pool: retrieve::DEFAULT_POOL, ef: retrieve::DEFAULT_EF, ..Default::default() };
+    let (mut equal, mut evals) = (0, 0);
+    for q in 0..n {
+        let tree = lib.query_id(q, &opts);
+        let want: Vec<usize> = eval::matrix_ranking(&built.body, q).into_iter().take(10).collect();
+        let got: Vec<usize> = tree.hits.iter().map(|h| h.index).collect();
+        equal += (got == want) as usize;
+        evals += tree.evals;
+    }
+    let share = equal as f64 / n as f64;
+    let per = evals as f64 / n as f64;
+    eprintln!("top 10 equal to brute force on {share:.3} of {n} queries, {per:.1} evaluations per query");
+    assert!(share >= 0.95, "top 10 equal to brute force on {share:.3} of the queries");
+    assert!(per < 0.7 * (n - 1) as f64, "{per:.1} evaluations per query, brute force {}", n - 1);
+}
+
+/// A library smaller than `brute_below` is ranked by brute force, and says so.
+#[test]
+fn small_libraries_are_ranked_by_brute_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = indextree::BuildOptions { brute_below: 100, ..Default::default() };
+    let built = common::build(dir.path(), common::synth_library(3, 6, 7), &opts);
+    let lib = Library::load(&built.index).unwrap();
+    assert!(lib.tree.settings.brute_force.as_deref().unwrap().contains("18 motions"));
+    assert!(eval::search_kind(&lib.tree).starts_with("brute force"));
+    for q in 0..lib.len() {
+        let tree = lib.query_id(q, &QueryOptions::default());
+        let brute = lib.query_id(q, &QueryOptions { brute: true, ..Default::default() });
+        assert_eq!(tree, brute, "query {q}");
+    }
 }

@@ -99,7 +99,8 @@ fn bandai_tree_against_brute_force() {
     let tmp = tempfile::tempdir().unwrap();
     let built = common::build(tmp.path(), motions, &indextree::BuildOptions::default());
     let lib = retrieve::Library::load(&built.index).unwrap();
-    let loo = eval::leave_one_out(&lib, &retrieve::QueryOptions::default(), false);
+    let opts = retrieve::QueryOptions { pool: retrieve::DEFAULT_POOL, ..Default::default() };
+    let loo = eval::leave_one_out(&lib, &opts, false);
     eprintln!(
         "bandai tree ({} leaves): mAP {:.4} (returned only {:.4}) P@10 {:.4} 1-NN {:.4}, {:.1} evals/query; brute: mAP {:.4} P@10 {:.4} 1-NN {:.4}, {:.1} evals/query; top-10 overlap {:.4}",
         lib.tree.leaves().len(),
@@ -173,7 +174,7 @@ fn hdm05_cross_actor_retrieval() {
     // as the library was: it finds itself at distance 0.
     let tmp = tempfile::tempdir().unwrap();
     let sample: Vec<Motion> = motions.iter().step_by(12).cloned().collect();
-    let built = common::build(tmp.path(), sample, &indextree::BuildOptions::default());
+    let built = common::build(tmp.path(), sample, &indextree::BuildOptions::paper());
     let lib = retrieve::Library::load(&built.index).unwrap();
     for m in built.motions.iter().take(4) {
         let path = PathBuf::from(m.source.as_deref().unwrap());

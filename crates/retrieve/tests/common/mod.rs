@@ -81,15 +81,24 @@ pub struct Built {
     pub keyframes: Vec<KeyframeRecord>,
 }
 
+/// The paper tree (`opts.paper`, built by `indextree::build` from all five
+/// level matrices) or the bounded tree (`indextree::build_tree` from the
+/// body matrix), written with its motions and key-frames.
 pub fn build(dir: &Path, motions: Vec<Motion>, opts: &BuildOptions) -> Built {
     let kp = KeyframeParams::default();
     let kfs = keyframes(&motions, &kp);
     let mp = MatchParams::default();
-    let levels: [DistMatrix; 5] = std::array::from_fn(|i| matrix(&motions, &kfs, LevelSel::Level(Level::ALL[i]), &mp));
     let body = matrix(&motions, &kfs, LevelSel::Body, &mp);
     let ids: Vec<String> = motions.iter().map(|m| m.id.clone()).collect();
     let labels = motions.iter().map(|m| m.label.clone()).collect();
-    let mut tree = indextree::build(ids, labels, &levels, Some(&body), opts).expect("tree");
+    let mut tree = if opts.paper {
+        let levels: [DistMatrix; 5] =
+            std::array::from_fn(|i| matrix(&motions, &kfs, LevelSel::Level(Level::ALL[i]), &mp));
+        indextree::build(ids, labels, &levels, Some(&body), opts).expect("tree")
+    } else {
+        let by_level = BTreeMap::from([(LevelSel::Body, &body)]);
+        indextree::build_tree(ids, labels, &indextree::dist::Matrices { by_level }, opts).expect("tree")
+    };
     tree.settings.motions = "motions.jsonl".into();
     tree.settings.keyframes = "keyframes.jsonl".into();
     // As the indextree binary records them: the params of the first
@@ -106,15 +115,21 @@ pub fn build(dir: &Path, motions: Vec<Motion>, opts: &BuildOptions) -> Built {
     Built { index, body, motions, keyframes: kfs }
 }
 
-/// Small leaves, so the tree has several and top-up is exercised.
+/// A paper tree with small leaves, so it has several and top-up is
+/// exercised.
 pub fn small_tree() -> BuildOptions {
-    BuildOptions { min_leaf: 4, s: 2, k: 3, ..Default::default() }
+    BuildOptions { min_leaf: 4, s: 2, k: 3, ..BuildOptions::paper() }
 }
 
 /// The synthetic BVH library of mocap-parse (`per_class` clips of each of
 /// its 8 classes, short clips), parsed and built into `dir`. Returns the
 /// built library and the folder of BVH files.
 pub fn build_bvh(dir: &Path, per_class: usize) -> (Built, PathBuf) {
+    build_bvh_with(dir, per_class, &small_tree())
+}
+
+/// [`build_bvh`] with the given tree options.
+pub fn build_bvh_with(dir: &Path, per_class: usize, tree: &BuildOptions) -> (Built, PathBuf) {
     let data = dir.join("library");
     let opts = mocap_synth::SynthOptions { per_class, min_seconds: 1.5, max_seconds: 3.0, ..Default::default() };
     let clips = mocap_synth::generate(&data, &opts).expect("synthetic library");
@@ -126,5 +141,5 @@ pub fn build_bvh(dir: &Path, per_class: usize) -> (Built, PathBuf) {
             m
         })
         .collect();
-    (build(dir, motions, &small_tree()), data)
+    (build(dir, motions, tree), data)
 }
