@@ -1,8 +1,49 @@
 //! The motion index tree of Liu, Zhuang, Wu, Pan, "3D motion retrieval with
 //! motion index tree" (CVIU 2003): building it (§4, steps 1–4) and
-//! classifying a query down it by the k-Nearest-Neighbour vote (§5).
+//! classifying a query down it by the k-Nearest-Neighbour vote (§5) — the
+//! **paper tree**, [`build`], `indextree build --paper` — and the
+//! **bounded tree**, the default, which keeps the paper's NN-rule
+//! partitions but bounds what a node costs and searches so that a query
+//! finds what brute force finds at a few percent of its distances.
 //!
-//! ## Building (§4)
+//! ## The bounded tree (the default; [`build_tree`])
+//!
+//! * **Fan-out ≤ B** ([`BuildOptions::fanout`], default
+//!   [`DEFAULT_FANOUT`] = 16). A node is partitioned by the NN rule of §4.1
+//!   on its level's distances as in the paper; when that yields more than
+//!   B clusters they are grouped under intermediate nodes by the NN rule on
+//!   the clusters' medoids (same level), recursively, so no node compares a
+//!   query with more than B·s samples and the depth grows like log_B
+//!   (module `bounded`). By default the level is the full body alone
+//!   (`levels: [body]`, split again while a node holds `min_leaf` motions):
+//!   every sample a query meets is then also a candidate answer.
+//! * **Search** ([`IndexTree::search`], module [`search`]): best-first over
+//!   the nodes by the distance to their nearest sample (backtracking into
+//!   the next-best branch), until `pool` motions are measured; then the
+//!   stored **neighbour lists** (each motion's G = [`DEFAULT_NEIGHBOURS`]
+//!   nearest plus up to R = [`DEFAULT_REVERSE`] reverse links) are expanded
+//!   from the best candidates until the best `ef` are all expanded.
+//! * **Brute force for small libraries**: below
+//!   [`BuildOptions::brute_below`] motions ([`DEFAULT_BRUTE_BELOW`]) the
+//!   tree is still built, but `settings.brute_force` says why queries rank
+//!   the whole library instead.
+//! * **Distances** come through the [`Distances`] trait: stored matrices
+//!   ([`dist::Matrices`], CSV or `.npy`) or computed on demand from the
+//!   motions and key-frames ([`dist::OnDemand`]); with the latter a library
+//!   larger than [`BuildOptions::sample`] is built from a sample without
+//!   all n² pairs (module `sampled`).
+//!
+//! Measured (docs/index-tree.md, `examples/search_curve.rs`,
+//! `scripts/scale.sh`): on a 3 000-clip synthetic library the defaults
+//! measure 93 distances per query instead of 2 999 (32×) at 0.956 top-10
+//! overlap with brute force and 0.007 mAP below it, 0.13 ms median per
+//! query on one core (Intel Xeon, 2 shared cores). The same page holds the
+//! curve of evaluations against overlap the defaults were chosen from, and
+//! the sampled build against the exact one.
+//!
+//! ## The paper tree (`--paper`)
+//!
+//! ### Building (§4)
 //!
 //! [`build`] takes one distance matrix per level of the joint hierarchy
 //! (L1 = root … L5 = hands; `elastic` writes them) and partitions the
@@ -41,7 +82,7 @@
 //! * **Node order**: breadth-first, `nodes[0]` is the root; children are
 //!   ordered by their smallest member; `path` is `0.i.j…`, child positions.
 //!
-//! ## Classifying a query (§5)
+//! ### Classifying a query (§5)
 //!
 //! [`IndexTree::descend`] starts at the root; at a node split on level `l`
 //! it measures the query against every sample (`dist(l, motion)`), takes the
@@ -62,10 +103,11 @@
 //! order), so the siblings of the reached leaf come first, then its parent's
 //! siblings, and so on, using only votes already computed.
 //!
-//! ## `index.json`
+//! ## `index.json` (docs/formats.md, `format_version` [`FORMAT_VERSION`])
 //!
 //! [`IndexTree`] serialised: ids, labels (from `motions.jsonl`), the nodes,
-//! and [`Settings`]: `s`, `k`, `min_leaf`, the [`nncluster::NnOptions`], the
+//! the neighbour lists of a bounded tree, and [`Settings`]: the build
+//! options, `s`, `k`, `min_leaf`, the [`nncluster::NnOptions`], the
 //! key-frame parameters (the `params` of the first `keyframes.jsonl`
 //! record), the match parameters per level (the JSON of each
 //! `dist-*.csv.params.json` sidecar that `elastic` writes, verbatim; the
@@ -74,7 +116,7 @@
 //! holding `index.json`** (absolute when no relative path exists), resolved
 //! with [`IndexTree::resolve`]. The library's motions are not embedded.
 //!
-//! ## On real data
+//! ### On real data (paper tree)
 //!
 //! bandai-namco-1 (174 clips), matrices from the stages' library defaults
 //! (elastic match **with per-length normalisation**, elastic's default since
@@ -637,6 +679,15 @@ impl IndexTree {
     /// Reads and checks an `index.json`.
     pub fn load(path: &Path) -> Result<IndexTree, IndexError> {
         let tree: IndexTree = motion_model::io::read_json(path)?;
+        if tree.format_version > FORMAT_VERSION {
+            return Err(IndexError::Invalid {
+                path: path.to_path_buf(),
+                msg: format!(
+                    "format_version {} is newer than this reader's {FORMAT_VERSION}: rebuild the index or update",
+                    tree.format_version
+                ),
+            });
+        }
         tree.check().map_err(|msg| IndexError::Invalid { path: path.to_path_buf(), msg })?;
         Ok(tree)
     }
