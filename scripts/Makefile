@@ -49,6 +49,9 @@ QUERY ?= $(firstword $(MOTION_FILES))
 TOP ?= 5
 # Distance metrics compared with elastic match on the full body (Fig. 7).
 BASELINES ?= nc nn dtw
+# Matrix files: csv (the text contract) or npy (binary f32 with an
+# .ids.json sidecar, docs/formats.md; for large libraries).
+MATRIX_EXT ?= csv
 # The configuration (docs/retrieval.md measures each choice):
 #   PAPER=1      the paper's: §3 rotation features, ACE key-frames, Eq. 7
 #                default level weights (the other variables are ignored);
@@ -93,9 +96,9 @@ endif
 LEVELS := L1 L2 L3 L4 L5 body
 MOTION_FILES := $(sort $(shell find '$(DATA_DIR)' -type f \( -iname '*.bvh' -o -iname '*.amc' \) 2>/dev/null))
 SKELETON_FILES := $(sort $(shell find '$(DATA_DIR)' -type f -iname '*.asf' 2>/dev/null))
-MATRICES := $(LEVELS:%=$(OUT)/dist-%.csv)
-BASELINE_MATRICES := $(BASELINES:%=$(OUT)/dist-body-%.csv)
-PEER_MATRIX := $(PEER:%=$(OUT)/dist-body-%.csv)
+MATRICES := $(LEVELS:%=$(OUT)/dist-%.$(MATRIX_EXT))
+BASELINE_MATRICES := $(BASELINES:%=$(OUT)/dist-body-%.$(MATRIX_EXT))
+PEER_MATRIX := $(PEER:%=$(OUT)/dist-body-%.$(MATRIX_EXT))
 LABELS_OPT := $(if $(LABELS),--labels '$(LABELS)',)
 TIMES := $(OUT)/times
 
@@ -166,25 +169,25 @@ $(OUT)/peer/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/mo
 $(OUT)/peer/keyframes.jsonl: $(OUT)/peer/motions.jsonl $(BIN)/keyframe
 	'$(BIN)/keyframe' --method uniform --rate 10 -o '$@' '$<'
 
-$(OUT)/dist-body-posdtw.csv: $(OUT)/peer/motions.jsonl $(OUT)/peer/keyframes.jsonl $(BIN)/elastic
+$(OUT)/dist-body-posdtw.$(MATRIX_EXT): $(OUT)/peer/motions.jsonl $(OUT)/peer/keyframes.jsonl $(BIN)/elastic
 	'$(BIN)/elastic' matrix --level body --metric dtw --weights 1,1,1,1,1 \
 	  --motions '$(OUT)/peer/motions.jsonl' --keyframes '$(OUT)/peer/keyframes.jsonl' -o '$@'
 
-$(OUT)/dist-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic \
+$(OUT)/dist-%.$(MATRIX_EXT): $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic \
   $(call stamp,elastic,PARAMS DEFAULT_ELASTIC ELASTIC_OPTS)
 	$(call timed,elastic-$*,'$(BIN)/elastic' matrix --level $* --metric elastic $(DEFAULT_ELASTIC) $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@')
 
 # GNU make prefers the pattern with the shorter stem, so dist-body-nc.csv
 # comes here and not from dist-%.csv.
-$(OUT)/dist-body-%.csv: $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic \
+$(OUT)/dist-body-%.$(MATRIX_EXT): $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(PARAMS) $(BIN)/elastic \
   $(call stamp,elastic,PARAMS DEFAULT_ELASTIC ELASTIC_OPTS)
 	'$(BIN)/elastic' matrix --level body --metric $* $(DEFAULT_ELASTIC) $(ELASTIC_OPTS) \
 	  --motions '$(OUT)/motions.jsonl' --keyframes '$(OUT)/keyframes.jsonl' -o '$@'
 
 # indextree runs the same clustering level by level; this is the flat
 # full-body partition, for a look at what the NN rule makes of the library.
-$(OUT)/clusters.json: $(OUT)/dist-body.csv $(BIN)/nncluster $(call stamp,cluster,CLUSTER_OPTS)
+$(OUT)/clusters.json: $(OUT)/dist-body.$(MATRIX_EXT) $(BIN)/nncluster $(call stamp,cluster,CLUSTER_OPTS)
 	'$(BIN)/nncluster' $(CLUSTER_OPTS) -o '$@' '$<'
 
 $(OUT)/index.json: $(MATRICES) $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/indextree \
@@ -210,7 +213,7 @@ $(OUT)/build_s.txt: $(OUT)/index.json
 $(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $(PEER_MATRIX) $(OUT)/keyframes-ace.jsonl $(OUT)/keyframes-ce.jsonl $(BIN)/retrieve \
   $(call stamp,eval,BASELINES PEER EVAL_OPTS)
 	'$(BIN)/retrieve' eval --index '$(OUT)/index.json' \
-	  $(foreach b,$(BASELINES) $(PEER),--compare $(b)='$(OUT)/dist-body-$(b).csv') \
+	  $(foreach b,$(BASELINES) $(PEER),--compare $(b)='$(OUT)/dist-body-$(b).$(MATRIX_EXT)') \
 	  --ace-keyframes '$(OUT)/keyframes-ace.jsonl' --ce-keyframes '$(OUT)/keyframes-ce.jsonl' \
 	  --pr-csv '$(OUT)/pr.csv' --pr-svg '$(OUT)/pr.svg' \
 	  --build-s "$$(cat '$(OUT)/build_s.txt')" $(EVAL_OPTS) -o '$@'
@@ -226,6 +229,7 @@ $(OUT)/strip.svg: $(QUERY) $(OUT)/index.json $(BIN)/retrieve $(call stamp,strip,
 clean:
 	rm -f $(addprefix '$(OUT)'/,motions.jsonl keyframes.jsonl keyframes-ace.jsonl keyframes-ce.jsonl index.json \
 	  build_s.txt clusters.json metrics.json pr.csv pr.svg result.svg strip.svg) $(MATRICES) $(BASELINE_MATRICES) \
-	  $(PEER_MATRIX) $(addsuffix .params.json,$(MATRICES) $(BASELINE_MATRICES) $(PEER_MATRIX)) '$(OUT)'/.*.tmp
+	  $(PEER_MATRIX) $(addsuffix .params.json,$(MATRICES) $(BASELINE_MATRICES) $(PEER_MATRIX)) '$(OUT)'/.*.tmp \
+	  $(addsuffix .ids.json,$(filter %.npy,$(MATRICES) $(BASELINE_MATRICES) $(PEER_MATRIX)))
 	rm -rf '$(OUT)/paper' '$(OUT)/peer'
 	rm -rf '$(TIMES)' '$(STAMPS)'

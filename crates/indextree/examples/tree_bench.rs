@@ -10,7 +10,7 @@
 //! the build and beam-1 descent with `min_child = 5` (not in the paper).
 use indextree::{build, BuildOptions};
 use motion_model::rng::SplitMix64;
-use motion_model::{DistMatrix, Level, LevelSel};
+use motion_model::{DistMatrix, LevelSel};
 use nncluster::{nn_cluster, NnOptions};
 use std::time::Instant;
 

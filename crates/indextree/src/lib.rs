@@ -14,7 +14,7 @@
 //!   B clusters they are grouped under intermediate nodes by the NN rule on
 //!   the clusters' medoids (same level), recursively, so no node compares a
 //!   query with more than B·s samples and the depth grows like log_B
-//!   (module `bounded`). By default the level is the full body alone
+//!   ([`bounded`]). By default the level is the full body alone
 //!   (`levels: [body]`, split again while a node holds `min_leaf` motions):
 //!   every sample a query meets is then also a candidate answer.
 //! * **Search** ([`IndexTree::search`], module [`search`]): best-first over
@@ -31,7 +31,7 @@
 //!   ([`dist::Matrices`], CSV or `.npy`) or computed on demand from the
 //!   motions and key-frames ([`dist::OnDemand`]); with the latter a library
 //!   larger than [`BuildOptions::sample`] is built from a sample without
-//!   all n² pairs (module `sampled`).
+//!   all n² pairs ([`sampled`]).
 //!
 //! Measured (docs/index-tree.md, `examples/search_curve.rs`,
 //! `scripts/scale.sh`): on a 3 000-clip synthetic library the defaults
@@ -77,7 +77,7 @@
 //!   nearest the medoid (the medoid first; ties by index), or all of them
 //!   when it has fewer than `s` ([`BuildOptions::s`], default
 //!   [`DEFAULT_S`] = 3).
-//! * **k** of the kNN vote ([`Settings::k`], default [`DEFAULT_K`] = 3) is
+//! * **k** of the kNN vote ([`BuildOptions::k`], default [`DEFAULT_K`] = 3) is
 //!   stored in `index.json` for the retrieval.
 //! * **Node order**: breadth-first, `nodes[0]` is the root; children are
 //!   ordered by their smallest member; `path` is `0.i.j…`, child positions.
@@ -171,7 +171,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-mod bounded;
+pub mod bounded;
 pub mod cli;
 pub mod dist;
 pub mod search;
@@ -889,7 +889,7 @@ pub fn relative_path(base: &Path, target: &Path) -> String {
     rel.to_string_lossy().into_owned()
 }
 
-mod sampled;
+pub mod sampled;
 
 #[cfg(test)]
 mod tests;

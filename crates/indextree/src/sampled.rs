@@ -17,11 +17,16 @@
 //!    its neighbours' neighbours and reverse neighbours, keeping the G
 //!    nearest, until a round changes fewer than 1 in 1000 entries (at most
 //!    [`MAX_ROUNDS`]). Rounds update every list from the previous round's
-//!    lists, so the result does not depend on the thread count.
+//!    lists, so the result does not depend on the thread count. Then
+//!    [`SEARCH_PASSES`] passes search every motion in the finished tree
+//!    and merge what each search measured into its list: NN-descent alone
+//!    left lists holding 0.934 of the true ten nearest on 3 000 synthetic
+//!    clips (sample 1 000), one pass 0.946, two 0.971.
 //!
 //! Cost in distance evaluations: S²/2 + (n − S) × (one search) + Σ leaf² +
-//! the NN-descent rounds (about n·G·(G + R) each), against n²/2 for the
-//! exact build. How its trees compare with the exact one's: the crate docs.
+//! the NN-descent rounds (up to n·(G + R)² each, fewer as pairs repeat) +
+//! n searches per pass, against n²/2 for the exact build (3 000 clips,
+//! S = 1 000: 1.5 M against 4.5 M). How its trees compare with the exact one's: the crate docs.
 
 use crate::dist::{Cached, Distances};
 use crate::search::{nearest, with_reverse_links};
@@ -29,6 +34,9 @@ use crate::{bounded, BuildOptions, IndexTree, Node, SearchOptions, Settings};
 use motion_model::LevelSel;
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
+
+/// A neighbour list with the distances.
+type Neighbours = Vec<(usize, f64)>;
 
 /// NN-descent rounds at most.
 pub const MAX_ROUNDS: usize = 8;
@@ -96,9 +104,54 @@ pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<V
     }
 
     // 4. Neighbour lists of everyone.
-    let lists = if opts.neighbours > 0 { nn_descent(d, level, &nodes, known, opts.neighbours) } else { vec![] };
-    let neighbours = if lists.is_empty() { vec![] } else { with_reverse_links(&lists, opts.reverse) };
+    if opts.neighbours == 0 {
+        return (nodes, vec![]);
+    }
+    let mut lists = nn_descent(d, level, &nodes, known, opts.neighbours);
+    for _ in 0..SEARCH_PASSES {
+        lists = search_pass(d, level, &nodes, lists, opts);
+    }
+    let neighbours = with_reverse_links(&lists, opts.reverse);
     (nodes, neighbours)
+}
+
+/// Passes after NN-descent in which every motion is searched for in the
+/// finished tree and what the search measures joins its list.
+pub const SEARCH_PASSES: usize = 2;
+
+/// Each motion searched for in the finished tree with the current lists
+/// (the query search, leaving itself out); what it measures joins its
+/// list, the G nearest kept. NN-descent alone leaves lists that hold about
+/// 0.93 of the true ten nearest (3 000 synthetic clips); the search finds
+/// most of the rest (docs/index-tree.md).
+fn search_pass(
+    d: &dyn Distances,
+    level: LevelSel,
+    nodes: &[Node],
+    lists: Vec<Vec<(usize, f64)>>,
+    opts: &BuildOptions,
+) -> Vec<Vec<(usize, f64)>> {
+    let n = d.len();
+    let tree = IndexTree {
+        format_version: crate::FORMAT_VERSION,
+        ids: vec![String::new(); n],
+        labels: vec![None; n],
+        nodes: nodes.to_vec(),
+        settings: Settings::empty(),
+        neighbours: with_reverse_links(&lists, opts.reverse),
+    };
+    (0..n)
+        .into_par_iter()
+        .map(|x| {
+            let so =
+                SearchOptions { pool: ASSIGN.0, ef: ASSIGN.1, width: ASSIGN.1, exclude: Some(x), all_leaves: false };
+            let f = tree.search(&so, level, &mut |l, m, _| Some(d.dist(l, x, m)));
+            let mut row = lists[x].clone();
+            row.extend(f.measured.into_iter().filter(|(m, _)| !lists[x].iter().any(|(y, _)| y == m)));
+            nearest(&mut row, opts.neighbours);
+            row
+        })
+        .collect()
 }
 
 /// Sample motion → its leaf.
@@ -160,7 +213,8 @@ fn nn_descent(
                 reverse[j].push(i);
             }
         }
-        let next: Vec<(Vec<(usize, f64)>, Vec<usize>)> = (0..n)
+        // Per motion: its new list and the motions measured for it.
+        let next: Vec<(Neighbours, Vec<usize>)> = (0..n)
             .into_par_iter()
             .map(|x| {
                 let mut cands: Vec<usize> = Vec::new();

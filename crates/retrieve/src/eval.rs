@@ -13,7 +13,8 @@
 //! * **Average precision** is `(1/R) Σ_k rel_k · P@k` over a ranking of
 //!   the whole library (minus the query), R the number of relevant motions.
 //!   Brute force ranks the library by distance. The tree's ranking is what a
-//!   user paging on through its answer would see
+//!   user paging on through its answer would see (for a bounded tree: the
+//!   answers for K, 2K, 4K, …, see the crate docs; for a paper tree:)
 //!   ([`QueryOptions::rank_all`]): its candidates (reached leaves plus the
 //!   top-up to max(K, pool), see [`QueryOptions::pool`]) ranked by
 //!   distance, then every other leaf in the
@@ -47,6 +48,11 @@
 //!   the diagonal left out). `compare.elastic` is brute force's figures
 //!   unless a matrix is given under that name: brute force ranks by the same
 //!   elastic full-body distance (tested equal to evaluating `dist-body.csv`).
+//! * **Query sample** (`--max-queries N`, [`leave_one_out_of`]): on a
+//!   library where every query would take too long, every ⌈Q/N⌉-th query in
+//!   library order is evaluated, for the tree and for brute force alike;
+//!   `settings.max_queries` records it. `ms_per_query_median` is the median
+//!   of the timed queries (run with `RAYON_NUM_THREADS=1` for one core).
 //! * **build_s** is not measured here: the scripts time parse → index and
 //!   pass it in (`--build-s` or `--build-time FILE`); it is `null` otherwise.
 //! * **Periodic clips (§6.1)**: a clip is periodic when its label, lower

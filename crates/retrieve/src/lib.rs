@@ -44,8 +44,29 @@
 //! 4. **Order**: by distance, then by id, so results are deterministic.
 //!
 //! Steps 1–4 with `beam: 1, pool: 0` (any pool ≤ K) are the paper's
-//! descent; that is [`QueryOptions::default`], and `retrieve … --beam 1
-//! --pool 0` on the command line.
+//! descent on a paper tree (`indextree build --paper`); that is
+//! [`QueryOptions::default`], and `retrieve … --beam 1 --pool 0` on the
+//! command line.
+//!
+//! # The bounded tree (indextree's default)
+//!
+//! An index built without `--paper` is searched by
+//! [`indextree::IndexTree::search`] instead: best-first over the nodes by
+//! the full-body distance to their samples until max(K, `pool`) motions
+//! are measured, then the stored neighbour lists expanded until the best
+//! `ef` candidates ([`DEFAULT_EF`], `--ef`) are; the answer is the best K
+//! of everything measured, by (distance, id). Distances that cannot enter
+//! the best max(K, ef) abandon early (exact: the answer is unchanged).
+//! `beam` and `k` do not apply. An index that records
+//! `settings.brute_force` (a library smaller than indextree's
+//! `brute_below`) is ranked by brute force, and `metrics.json` says so
+//! (`settings.search`). The curve behind the defaults and the scaling study
+//! are in docs/index-tree.md: on 3 000 synthetic clips, 93 distances per
+//! query instead of 2 999 at 0.956 top-10 overlap with brute force.
+//!
+//! Paging on through a bounded tree's answer (`rank_all`, what `eval`
+//! scores) lists the answer for K, then what the search for 2K adds, then
+//! 4K, …, each page's new motions by distance, until K covers the library.
 //!
 //! # Candidate pool (our addition, `--pool P`)
 //!
