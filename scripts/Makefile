@@ -54,7 +54,8 @@ BASELINES ?= nc nn dtw
 MATRIX_EXT ?= csv
 # The configuration (docs/retrieval.md measures each choice):
 #   PAPER=1      the paper's: §3 rotation features, ACE key-frames, Eq. 7
-#                default level weights (the other variables are ignored);
+#                default level weights, the flat index tree of §4
+#                (indextree --paper) (the other variables are ignored);
 #   FEATURES     mocap-parse families (empty: its default, position,
 #                trajectory and shape), e.g. FEATURES=position,velocity;
 #   FRAMES       uniform (RATE frames a second), ace or ce;
@@ -79,8 +80,10 @@ CLUSTER_OPTS ?=
 EVAL_OPTS ?=
 RENDER_OPTS ?=
 
+DEFAULT_INDEX :=
 ifeq ($(PAPER),1)
 DEFAULT_PARSE := --paper
+DEFAULT_INDEX := --paper
 DEFAULT_KEYFRAME := --method ace
 DEFAULT_ELASTIC :=
 else ifneq ($(PARAMS),)
@@ -191,8 +194,8 @@ $(OUT)/clusters.json: $(OUT)/dist-body.$(MATRIX_EXT) $(BIN)/nncluster $(call sta
 	'$(BIN)/nncluster' $(CLUSTER_OPTS) -o '$@' '$<'
 
 $(OUT)/index.json: $(MATRICES) $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/indextree \
-  $(call stamp,index,INDEX_OPTS)
-	$(call timed,indextree,'$(BIN)/indextree' build $(INDEX_OPTS) --motions '$(OUT)/motions.jsonl' \
+  $(call stamp,index,PAPER INDEX_OPTS)
+	$(call timed,indextree,'$(BIN)/indextree' build $(DEFAULT_INDEX) $(INDEX_OPTS) --motions '$(OUT)/motions.jsonl' \
 	  --keyframes '$(OUT)/keyframes.jsonl' --dist-dir '$(OUT)' -o '$@')
 
 # Wall seconds from parse to index. Stages of one phase (the six matrices)

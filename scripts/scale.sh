@@ -15,7 +15,10 @@
 #                included (default 300)
 #   REAL         real data folder with bandai-namco-1, hdm05-train,
 #                cmu-asf-amc (default $MOCAP_DATA; empty: skip them)
-#   INDEX_OPTS   extra options for `indextree build`
+#   KEYFRAME_OPTS  key-framing, as scripts/Makefile's default configuration
+#                (default "--method uniform --rate 10")
+#   INDEX_OPTS   options for `indextree build` (default "--weights 1,1,1,1,1",
+#                the Makefile's WEIGHTS)
 #   EVAL_OPTS    extra options for `retrieve eval`
 #
 # Build time is parse → index.json wall seconds (mocap-synth excluded) and
@@ -29,6 +32,8 @@ out=${1:-out/scale}
 sizes=${SIZES:-1000 3000 10000 30000}
 queries=${QUERIES:-300}
 real=${REAL-${MOCAP_DATA:-}}
+kf_opts=${KEYFRAME_OPTS---method uniform --rate 10}
+index_opts=${INDEX_OPTS---weights 1,1,1,1,1}
 mkdir -p "$out"
 cargo build --release --bins
 bin=$PWD/target/release
@@ -46,9 +51,11 @@ run_set() {
   local data=$1 labels=$2 dir=$3 name=$4
   mkdir -p "$dir"
   [ -s "$dir/motions.jsonl" ] || timed "$dir/parse.time" "$bin/mocap-parse" --labels "$labels" -o "$dir/motions.jsonl" "$data"
-  [ -s "$dir/keyframes.jsonl" ] || timed "$dir/keyframe.time" "$bin/keyframe" --method ace -o "$dir/keyframes.jsonl" "$dir/motions.jsonl"
   # shellcheck disable=SC2086
-  [ -s "$dir/index.json" ] || timed "$dir/index.time" "$bin/indextree" build ${INDEX_OPTS:-} \
+  [ -s "$dir/keyframes.jsonl" ] || timed "$dir/keyframe.time" "$bin/keyframe" $kf_opts \
+    -o "$dir/keyframes.jsonl" "$dir/motions.jsonl"
+  # shellcheck disable=SC2086
+  [ -s "$dir/index.json" ] || timed "$dir/index.time" "$bin/indextree" build $index_opts \
     --motions "$dir/motions.jsonl" --keyframes "$dir/keyframes.jsonl" -o "$dir/index.json"
   # shellcheck disable=SC2086
   [ -s "$dir/metrics.json" ] || RAYON_NUM_THREADS=1 timed "$dir/eval.time" "$bin/retrieve" eval ${EVAL_OPTS:-} \

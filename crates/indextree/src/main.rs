@@ -111,6 +111,10 @@ struct BuildArgs {
     /// defaults). Example: --params body=out/dist-body.csv.params.json
     #[arg(long, value_name = "LEVEL=FILE")]
     params: Vec<String>,
+    /// Level weights w1,…,w5 of the on-demand full-body distance (Eq. 7), as
+    /// `elastic matrix --weights` (default: elastic's). Example: --weights 1,1,1,1,1
+    #[arg(long, value_name = "W1,…,W5", value_parser = motion_model::LevelWeights::parse)]
+    weights: Option<motion_model::LevelWeights>,
     /// Samples per child: the s motions nearest the child's medoid (default:
     /// 1, or 3 with --paper). Example: --s 3
     #[arg(long)]
@@ -148,14 +152,21 @@ struct ShowArgs {
     index: PathBuf,
 }
 
-/// `LEVEL=FILE` pairs read as elastic sidecars (which must be for LEVEL).
-fn on_demand_params(pairs: &[String]) -> Result<indextree::cli::OnDemandParams, CliError> {
+/// `LEVEL=FILE` pairs read as elastic sidecars (which must be for LEVEL)
+/// or `tune` params files, after the body weights of `--weights`.
+fn on_demand_params(
+    pairs: &[String],
+    weights: Option<motion_model::LevelWeights>,
+) -> Result<indextree::cli::OnDemandParams, CliError> {
     let mut out = indextree::cli::OnDemandParams::new();
+    if let Some(weights) = weights {
+        out.insert(LevelSel::Body, elastic::MatchParams { weights, ..Default::default() });
+    }
     for pair in pairs {
         let (level, file) =
             pair.split_once('=').ok_or_else(|| CliError::input(format!("--params '{pair}': expected LEVEL=FILE")))?;
         let level: LevelSel = level.parse().map_err(CliError::input)?;
-        let (_, params) = elastic::cli::resolve_params(level, &elastic::cli::ParamsSource::File(file.into()))?;
+        let (_, params) = elastic::cli::resolve_params(level, &elastic::cli::ParamsSource::File(file.into(), None))?;
         out.insert(level, params);
     }
     Ok(out)
@@ -172,7 +183,7 @@ fn main() -> ExitCode {
                 dist_dir: a.dist_dir,
                 levels: [a.l1, a.l2, a.l3, a.l4, a.l5],
                 body: a.body,
-                on_demand: on_demand_params(&a.params)?,
+                on_demand: on_demand_params(&a.params, a.weights)?,
             };
             let base = if a.paper { BuildOptions::paper() } else { BuildOptions::default() };
             let opts = BuildOptions {

@@ -105,26 +105,26 @@ fn sequences(n: usize, classes: usize, rng: &mut SplitMix64) -> Vec<elastic::Seq
         .collect()
 }
 
-/// The sampled build (a third of the library as sample, the rest assigned
+/// The sampled build (a quarter of the library as sample, the rest assigned
 /// and refined, lists by NN-descent) against the exact build from all
 /// pairs: for every motion as a leave-one-out query, the first leaf each
 /// search reaches, and the top 10 of each against brute force.
 #[test]
 fn sampled_build_agrees_with_the_exact_one() {
     let mut rng = SplitMix64::new(5);
-    let n = 360;
+    let n = 600;
     let seqs = sequences(n, 9, &mut rng);
     let params = elastic::MatchParams::default();
     let full = elastic::matrix(&seqs, 0..n, &params, None);
     let m = DistMatrix::square((0..n).map(|i| format!("m{i:04}")).collect(), full);
-    let opts = BuildOptions { sample: 120, ..Default::default() };
+    let opts = BuildOptions { sample: 150, ..Default::default() };
     let exact = bounded(&m, &opts);
     let od = OnDemand::new(BTreeMap::from([(LevelSel::Body, (seqs, params))]));
     let sampled = build_tree(m.cols.clone(), vec![None; n], &od, &opts).unwrap();
     sampled.check().unwrap();
     let spent = od.evals.load(std::sync::atomic::Ordering::Relaxed);
     assert!(spent < (n * (n - 1) / 2) as u64, "the sampled build measured {spent} pairs, all pairs are fewer");
-    assert!(sampled.settings.distances.as_deref().unwrap().starts_with("on demand, sampled (120 of 360)"));
+    assert!(sampled.settings.distances.as_deref().unwrap().starts_with("on demand, sampled (150 of 600)"));
 
     let (mut same_leaf, mut overlap_exact, mut overlap_sampled) = (0, 0.0, 0.0);
     for q in 0..n {
@@ -151,11 +151,11 @@ fn sampled_build_agrees_with_the_exact_one() {
     let share = same_leaf as f64 / n as f64;
     let (oe, os) = (overlap_exact / n as f64, overlap_sampled / n as f64);
     eprintln!("reached leaves share a motion: {share:.3}; top-10 overlap exact {oe:.3}, sampled {os:.3}");
-    // Measured 2026-12-14: 0.89 of the queries reach a leaf sharing a
-    // motion with the exact tree's; top-10 overlap .956 exact, .972 sampled.
+    // Measured 2026-12-14: 0.88 of the queries reach a leaf sharing a
+    // motion with the exact tree's; top-10 overlap .965 exact, .985 sampled.
     assert!(
         share >= 0.8,
-        "the sampled tree reaches a leaf sharing a motion with the exact one's for {share:.3} of the queries (measured 0.89)"
+        "the sampled tree reaches a leaf sharing a motion with the exact one's for {share:.3} of the queries (measured 0.88)"
     );
     assert!(os >= oe - 0.05, "sampled top-10 overlap {os:.3} against exact {oe:.3}");
 }
