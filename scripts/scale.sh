@@ -21,10 +21,12 @@
 #                the Makefile's WEIGHTS)
 #   EVAL_OPTS    extra options for `retrieve eval`
 #
-# Build time is parse → index.json wall seconds (mocap-synth excluded) and
-# peak memory the largest of the three stages, both from /usr/bin/time -v.
-# ms per query is the median of the timed top-10 queries with one thread
-# (RAYON_NUM_THREADS=1): the "one core" of the targets. Incremental: a
+# Build time is parse → index.json wall seconds (mocap-synth excluded), with
+# the CPU seconds beside it, and peak memory the largest of the three
+# stages, all from /usr/bin/time -v. ms per query is the median of the
+# timed top-10 queries with one thread (RAYON_NUM_THREADS=1): the "one
+# core" of the targets; the eval's CPU share (CPU seconds / wall seconds)
+# says how much of that core it got on a shared machine. Incremental: a
 # stage whose output exists is not run again (delete OUT/<set> to redo).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -84,7 +86,7 @@ import json, math, os, re, sys
 out = sys.argv[1]
 
 def gnu_time(path):
-    """(wall seconds, peak kB) from a /usr/bin/time -v report, or None."""
+    """(wall seconds, peak kB, CPU seconds) from a /usr/bin/time -v report, or None."""
     if not os.path.exists(path):
         return None
     text = open(path).read()
@@ -92,7 +94,8 @@ def gnu_time(path):
     parts = [float(p) for p in wall.split(":")]
     secs = sum(p * 60 ** i for i, p in enumerate(reversed(parts)))
     peak = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", text).group(1))
-    return secs, peak
+    cpu = sum(float(re.search(rf"{k} time \(seconds\): (\S+)", text).group(1)) for k in ("User", "System"))
+    return secs, peak, cpu
 
 rows = []
 for line in open(os.path.join(out, "sets.txt")):
@@ -102,25 +105,30 @@ for line in open(os.path.join(out, "sets.txt")):
     stages = [gnu_time(os.path.join(d, f"{s}.time")) for s in ("parse", "keyframe", "index")]
     known = [s for s in stages if s]
     build = sum(s[0] for s in known) if len(known) == 3 else None
+    build_cpu = sum(s[2] for s in known) if len(known) == 3 else None
     peak = max(s[1] for s in known) if known else None
+    ev = gnu_time(os.path.join(d, "eval.time"))
+    share = ev[2] / ev[0] if ev and ev[0] > 0 else None
     t, b = m["tree"], m["brute"]
     rows.append(dict(name=name, n=t["motions"], q=t["queries"], search=m["settings"].get("search", "?"),
                      dist=idx["settings"].get("distances", "matrices"), t=t, b=b, ov=m["top10_overlap"],
-                     build=build, peak=peak))
+                     build=build, build_cpu=build_cpu, peak=peak, share=share))
 
 head = ("| library | motions | queries | tree search | distances of the build | evals / query, tree / brute | ratio "
-        "| top-10 overlap | mAP tree / brute | ms / query (median, 1 thread) tree / brute | build s | peak GB |")
-lines = [head, "|---|--:|--:|---|---|--:|--:|--:|--:|--:|--:|--:|"]
+        "| top-10 overlap | mAP tree / brute | ms / query (median, 1 thread) tree / brute | CPU share of the eval "
+        "| build s (CPU s) | peak GB |")
+lines = [head, "|---|--:|--:|---|---|--:|--:|--:|--:|--:|--:|--:|--:|"]
 for r in rows:
     t, b = r["t"], r["b"]
     ratio = b["distance_evals_per_query"] / max(t["distance_evals_per_query"], 1e-9)
-    build = f"{r['build']:.1f}" if r["build"] is not None else "–"
+    build = f"{r['build']:.1f} ({r['build_cpu']:.1f})" if r["build"] is not None else "–"
+    share = f"{r['share']:.2f}" if r["share"] is not None else "–"
     peak = f"{r['peak'] / 1e6:.2f}" if r["peak"] is not None else "–"
     search = "brute force" if r["search"].startswith("brute") else r["search"]
     lines.append(f"| {r['name']} | {r['n']} | {r['q']} | {search} | {r['dist']} | "
                  f"{t['distance_evals_per_query']:.1f} / {b['distance_evals_per_query']:.0f} | {ratio:.1f}× | "
                  f"{r['ov']:.3f} | {t['map']:.3f} / {b['map']:.3f} | "
-                 f"{t['ms_per_query_median']:.3f} / {b['ms_per_query_median']:.3f} | {build} | {peak} |")
+                 f"{t['ms_per_query_median']:.3f} / {b['ms_per_query_median']:.3f} | {share} | {build} | {peak} |")
 table = "\n".join(lines) + "\n"
 open(os.path.join(out, "scale.md"), "w").write(table)
 print(table)

@@ -359,8 +359,12 @@ fn paper_levels() -> Vec<LevelSel> {
     Level::ALL.iter().map(|&l| LevelSel::Level(l)).collect()
 }
 
-/// Default of [`BuildOptions::brute_below`].
-pub const DEFAULT_BRUTE_BELOW: usize = 100;
+/// Default of [`BuildOptions::brute_below`]: a search measures its pool
+/// (30) and the neighbour expansions (about 15 more) whatever the library,
+/// so below about 50 motions it measures nearly all of them; at 80 it
+/// already wins (45.5 of 79 evaluations, top-10 overlap 1.0, 80-clip
+/// synthetic library, docs/index-tree.md).
+pub const DEFAULT_BRUTE_BELOW: usize = 50;
 
 impl Default for BuildOptions {
     /// The bounded tree on the full body.
