@@ -103,7 +103,13 @@ pub fn write_matrix_then(
 ) -> Result<(), ElasticError> {
     let mut out = Output::create(path)?;
     let mut summed = Summed { inner: &mut out, sum: Checksum::default() };
-    m.write_csv(&mut summed).map_err(|e| motion_model::Error::io(path, e))?;
+    // `.npy`: the binary form (docs/formats.md), its ids sidecar first.
+    let npy = motion_model::matrix::is_npy(path) && !motion_model::io::is_stdio(path);
+    if npy {
+        m.write_npy_ids(path)?;
+    }
+    let written = if npy { m.write_npy(&mut summed) } else { m.write_csv(&mut summed) };
+    written.map_err(|e| motion_model::Error::io(path, e))?;
     let sum = summed.sum;
     if let Some(mut s) = sidecar {
         s.format_version = crate::SIDECAR_VERSION;

@@ -94,7 +94,12 @@ pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, In
         let on_demand = load_on_demand(files, opts, &ids)?;
         for (&level, (_, params)) in &on_demand.by_level {
             // Recorded as a matrix's sidecar would be.
-            let sidecar = elastic::Sidecar { level, params: params.clone() };
+            let sidecar = elastic::Sidecar {
+                format_version: elastic::SIDECAR_VERSION,
+                level,
+                params: params.clone(),
+                matrix_fnv1a64: None,
+            };
             match_params.insert(level.name().to_string(), serde_json::to_value(sidecar).expect("parameters serialise"));
         }
         return Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: Some(on_demand), match_params });

@@ -122,15 +122,22 @@ impl DistMatrix {
     /// ids sidecar, written first) when the path says so, CSV otherwise.
     pub fn write(&self, path: &Path) -> Result<()> {
         if is_npy(path) {
-            let ids = NpyIds {
-                format_version: NPY_IDS_VERSION,
-                cols: self.cols.clone(),
-                rows: (self.rows != self.cols).then(|| self.rows.clone()),
-            };
-            io::write_json(&npy_ids_path(path), &ids)?;
+            self.write_npy_ids(path)?;
             return io::write_with(path, |out| self.write_npy(out));
         }
         io::write_with(path, |out| self.write_csv(out))
+    }
+
+    /// Writes the ids sidecar of the `.npy` matrix `path`
+    /// (`<path>.ids.json`), atomically: before the array, so an array never
+    /// exists without its ids.
+    pub fn write_npy_ids(&self, path: &Path) -> Result<()> {
+        let ids = NpyIds {
+            format_version: NPY_IDS_VERSION,
+            cols: self.cols.clone(),
+            rows: (self.rows != self.cols).then(|| self.rows.clone()),
+        };
+        io::write_json(&npy_ids_path(path), &ids)
     }
 
     /// Writes the values as a `.npy` array of little-endian f32.
@@ -341,6 +348,7 @@ pub fn verify_checksum(matrix: &Path, want: &str, sidecar: &Path) -> Result<()> 
         ));
     }
     Ok(())
+}
 
 /// The `format_version` of the `.npy.ids.json` sidecar.
 pub const NPY_IDS_VERSION: u32 = 1;
