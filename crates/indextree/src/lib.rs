@@ -34,12 +34,13 @@
 //!   all n² pairs ([`sampled`]).
 //!
 //! Measured (docs/index-tree.md, `examples/search_curve.rs`,
-//! `scripts/scale.sh`): on a 3 000-clip synthetic library the defaults
-//! measure 93 distances per query instead of 2 999 (32×) at 0.956 top-10
-//! overlap with brute force and 0.007 mAP below it, 0.13 ms median per
-//! query on one core (Intel Xeon, 2 shared cores). The same page holds the
-//! curve of evaluations against overlap the defaults were chosen from, and
-//! the sampled build against the exact one.
+//! `scripts/scale.sh`; Intel Xeon, 2 shared cores): on a 3 000-clip
+//! synthetic library the defaults measure 82 distances per query instead
+//! of 2 999 (37×) at 0.976 top-10 overlap with brute force and mAP within
+//! 0.001; 98 of 9 999 at 10 000 clips (0.938 overlap), built from a sample
+//! of 2 000 in 68 s of CPU and 0.9 GB. The same page holds the curve of
+//! evaluations against overlap the defaults were chosen from, and the
+//! sampled build against the exact one.
 //!
 //! ## The paper tree (`--paper`)
 //!

@@ -61,8 +61,8 @@
 //! `settings.brute_force` (a library smaller than indextree's
 //! `brute_below`) is ranked by brute force, and `metrics.json` says so
 //! (`settings.search`). The curve behind the defaults and the scaling study
-//! are in docs/index-tree.md: on 3 000 synthetic clips, 93 distances per
-//! query instead of 2 999 at 0.956 top-10 overlap with brute force.
+//! are in docs/index-tree.md: on 3 000 synthetic clips, 82 distances per
+//! query instead of 2 999 at 0.976 top-10 overlap with brute force.
 //!
 //! Paging on through a bounded tree's answer (`rank_all`, what `eval`
 //! scores) lists the answer for K, then what the search for 2K adds, then
