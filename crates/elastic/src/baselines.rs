@@ -3,7 +3,7 @@
 //! finds elastic match better.
 
 use crate::elastic::d64;
-use crate::kernel::{sq_dists, TILE};
+use crate::kernel::{self, Job, Kern, Path, TILE};
 use crate::Seq;
 
 /// Mean of the rows, in f64.
@@ -27,15 +27,37 @@ pub(crate) fn nc(a: &Seq, b: &Seq) -> f64 {
 /// NN: each key-frame's distance to the most similar key-frame of the other
 /// motion, summed, symmetrised as ½(a→b + b→a) like Eq. 6 (with
 /// `normalise`, each sum divided by its number of key-frames).
-pub(crate) fn nn(a: &Seq, b: &Seq, normalise: bool) -> f64 {
+pub(crate) fn nn_on(path: Path, a: &Seq, b: &Seq, normalise: bool) -> f64 {
+    struct J<'a>(&'a Seq, &'a Seq, bool, &'a mut (Vec<f32>, Vec<f32>));
+    impl Job for J<'_> {
+        type Out = f64;
+        #[inline(always)]
+        fn run<K: Kern>(self) -> f64 {
+            nn_with::<K>(self.0, self.1, self.2, self.3)
+        }
+    }
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<(Vec<f32>, Vec<f32>)> = Default::default();
+    }
+    SCRATCH.with(|s| kernel::run(path, J(a, b, normalise, &mut s.borrow_mut())))
+}
+
+#[inline(always)]
+fn nn_with<K: Kern>(a: &Seq, b: &Seq, normalise: bool, s: &mut (Vec<f32>, Vec<f32>)) -> f64 {
     let (n, m, lp) = (a.len, b.len, b.len_pad);
-    let mut tile = vec![0.0f32; TILE * lp];
-    let mut col_min = vec![f32::INFINITY; m];
+    let (tile, col_min) = s;
+    if tile.len() < TILE * lp {
+        tile.resize(TILE * lp, 0.0);
+    }
+    col_min.clear();
+    col_min.resize(m, f32::INFINITY);
     let mut sum_a = 0.0f64;
     let mut i0 = 0;
     while i0 < n {
         let rows = TILE.min(n - i0);
-        sq_dists(a, i0, rows, b, &mut tile);
+        // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
+        // and the tile holds TILE × lp cells.
+        unsafe { K::tile::<false>(a, i0, rows, b, tile) };
         for r in 0..rows {
             let d = &tile[r * lp..r * lp + m];
             let mut row_min = f32::INFINITY;
@@ -73,12 +95,12 @@ mod tests {
         assert!((nc(&a, &b) - 10f64.sqrt()).abs() < 1e-12);
         // a→b: 3 + 3; b→a: 3 + 3 + √(4+9).
         let want = 0.5 * (6.0 + 6.0 + 13f64.sqrt());
-        assert!((nn(&a, &b, false) - want).abs() < 1e-6);
+        assert!((nn_on(Path::best(), &a, &b, false) - want).abs() < 1e-6);
         assert!((nn_reference(&a, &b, false) - want).abs() < 1e-12);
         let want_n = 0.5 * (6.0 / 2.0 + (6.0 + 13f64.sqrt()) / 3.0);
-        assert!((nn(&a, &b, true) - want_n).abs() < 1e-6);
-        assert_eq!(nn(&a, &b, false).to_bits(), nn(&b, &a, false).to_bits());
+        assert!((nn_on(Path::best(), &a, &b, true) - want_n).abs() < 1e-6);
+        assert_eq!(nn_on(Path::best(), &a, &b, false).to_bits(), nn_on(Path::best(), &b, &a, false).to_bits());
         assert_eq!(nc(&a, &a), 0.0);
-        assert_eq!(nn(&b, &b, true), 0.0);
+        assert_eq!(nn_on(Path::best(), &b, &b, true), 0.0);
     }
 }

@@ -4,83 +4,133 @@
 //! penalty, no pruning.
 
 use crate::elastic::d64;
-use crate::kernel::{sq_dists, TILE};
+use crate::kernel::{self, mn, Job, Kern, Path, TILE};
 use crate::Seq;
 
+/// Buffers reused across the matches of one thread: a tile of squared
+/// frame distances and two rows of the programme, each with one leading
+/// cell for column −1.
+#[derive(Default)]
+struct Scratch {
+    tile: Vec<f32>,
+    prev: Vec<f64>,
+    next: Vec<f64>,
+}
+
 thread_local! {
-    static SCRATCH: std::cell::RefCell<(Vec<f32>, Vec<f64>, Vec<f64>)> = Default::default();
+    static SCRATCH: std::cell::RefCell<Scratch> = Default::default();
 }
 
-/// Smaller of two costs (never NaN).
-#[inline(always)]
-fn mn(a: f64, b: f64) -> f64 {
-    if b < a {
-        b
-    } else {
-        a
-    }
-}
-
-/// Fast DTW with exact early abandoning: every path crosses every row, so a
-/// row minimum whose root exceeds `bound` ends the match.
+/// Fast DTW with exact early abandoning on the best kernel path: every path
+/// crosses every row, so a row minimum whose root exceeds `bound` ends the
+/// match.
+#[cfg(test)]
 pub(crate) fn dtw_fast(a: &Seq, b: &Seq, bound: f64) -> Option<f64> {
-    SCRATCH.with(|s| {
-        let (tile, prev, cur) = &mut *s.borrow_mut();
-        let (n, m) = (a.len, b.len);
-        let lp = b.len_pad;
-        tile.resize(TILE * lp, 0.0);
-        prev.clear();
-        prev.resize(m, f64::INFINITY);
-        cur.clear();
-        cur.resize(m, 0.0);
-        let mut i0 = 0;
-        while i0 < n {
-            let rows = TILE.min(n - i0);
-            sq_dists(a, i0, rows, b, tile);
-            for r in 0..rows {
-                let d = &tile[r * lp..r * lp + m];
-                if i0 + r == 0 {
-                    let mut acc = 0.0f64;
-                    for (c, &x) in cur.iter_mut().zip(d) {
-                        acc += x as f64;
-                        *c = acc;
-                    }
-                } else {
-                    // One scalar pass: every load of `prev` reads back exactly
-                    // one earlier scalar store, which the CPU forwards, so the
-                    // next row can start while this one finishes. (Splitting
-                    // off steps (1,0) and (1,1) into a vectorised loop made
-                    // its wide loads straddle those stores and stall.)
-                    // Only the scan of step (0,1) is serial.
-                    // Slices of length m let the compiler drop the bounds checks.
-                    let (p, c) = (&prev[..m], &mut cur[..m]);
-                    let mut left = d[0] as f64 + p[0];
-                    c[0] = left;
-                    let mut diag = p[0];
-                    let mut lo = left;
-                    for j in 1..m {
-                        let up = p[j];
-                        left = d[j] as f64 + mn(mn(up, diag), left);
-                        c[j] = left;
-                        diag = up;
-                        lo = mn(lo, left);
-                    }
-                    std::mem::swap(prev, cur);
-                    if lo.sqrt() > bound {
-                        return None;
-                    }
-                    continue;
-                }
-                std::mem::swap(prev, cur);
-                let lo = prev.iter().copied().fold(f64::INFINITY, f64::min);
-                if lo.sqrt() > bound {
-                    return None;
-                }
-            }
-            i0 += rows;
+    dtw_on(Path::best(), a, b, bound)
+}
+
+/// [`dtw_fast`] on a given kernel path (every path gives the same bits).
+pub(crate) fn dtw_on(path: Path, a: &Seq, b: &Seq, bound: f64) -> Option<f64> {
+    struct J<'a>(&'a Seq, &'a Seq, f64, &'a mut Scratch);
+    impl Job for J<'_> {
+        type Out = Option<f64>;
+        #[inline(always)]
+        fn run<K: Kern>(self) -> Option<f64> {
+            dtw_with::<K>(self.0, self.1, self.2, self.3)
         }
-        Some(prev[m - 1].sqrt())
-    })
+    }
+    SCRATCH.with(|s| kernel::run(path, J(a, b, bound, &mut s.borrow_mut())))
+}
+
+#[inline(always)]
+fn dtw_with<K: Kern>(a: &Seq, b: &Seq, bound: f64, s: &mut Scratch) -> Option<f64> {
+    let (n, m, lp) = (a.len, b.len, b.len_pad);
+    if s.tile.len() < TILE * lp {
+        s.tile.resize(TILE * lp, 0.0);
+    }
+    for v in [&mut s.prev, &mut s.next] {
+        v.clear();
+        v.resize(m + 1, f64::INFINITY);
+    }
+    // Column −1 of row −1: the start of every path, D(0,0) = d(0,0).
+    s.prev[0] = 0.0;
+    let mut i0 = 0;
+    while i0 < n {
+        let rows = TILE.min(n - i0);
+        // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
+        // and the tile holds TILE × lp cells.
+        unsafe { K::tile::<false>(a, i0, rows, b, &mut s.tile) };
+        let (d, p, q) = (&s.tile[..], &s.prev[..], &mut s.next[..]);
+        let lo = match rows {
+            8 => dtw_rows::<8>(d, lp, m, p, q),
+            7 => dtw_rows::<7>(d, lp, m, p, q),
+            6 => dtw_rows::<6>(d, lp, m, p, q),
+            5 => dtw_rows::<5>(d, lp, m, p, q),
+            4 => dtw_rows::<4>(d, lp, m, p, q),
+            3 => dtw_rows::<3>(d, lp, m, p, q),
+            2 => dtw_rows::<2>(d, lp, m, p, q),
+            _ => dtw_rows::<1>(d, lp, m, p, q),
+        };
+        std::mem::swap(&mut s.prev, &mut s.next);
+        s.prev[0] = f64::INFINITY;
+        if lo.sqrt() > bound {
+            return None;
+        }
+        i0 += rows;
+    }
+    Some(s.prev[m].sqrt())
+}
+
+/// R rows of the programme at once, skewed: at step t row r computes column
+/// t − r, so the R rows' serial chains (each cell waits for its left
+/// neighbour) run side by side instead of one after the other. `prev` is the
+/// row above (`prev[1 + j]`, `prev[0]` column −1), `next` receives the last
+/// row. The arithmetic per cell is the plain row's, `d + min(min(up, diag),
+/// left)` in f64, so the order of the rows changes no bit. Returns the
+/// largest of the R row minima (each a lower bound of the distance²).
+#[inline(always)]
+fn dtw_rows<const R: usize>(d: &[f32], lp: usize, m: usize, prev: &[f64], next: &mut [f64]) -> f64 {
+    assert!(d.len() >= R * lp && lp >= m && prev.len() > m && next.len() > m);
+    let inf = f64::INFINITY;
+    // Each row's cells at its last two columns, and its minimum.
+    let (mut cur, mut old, mut lo) = ([inf; R], [inf; R], [inf; R]);
+    let mut step = |t: usize, check: bool| {
+        for r in (0..R).rev() {
+            if check && !(r <= t && t - r < m) {
+                continue;
+            }
+            let j = t - r;
+            // SAFETY: j < m ≤ lp and r < R (the range above, or the main
+            // loop's t ∈ [R−1, m)); the lengths are asserted on entry.
+            let (up, diag, x) = unsafe {
+                let (up, diag) = if r == 0 {
+                    (*prev.get_unchecked(j + 1), *prev.get_unchecked(j))
+                } else {
+                    (cur[r - 1], old[r - 1])
+                };
+                (up, diag, *d.get_unchecked(r * lp + j))
+            };
+            let v = x as f64 + mn(mn(up, diag), cur[r]);
+            old[r] = cur[r];
+            cur[r] = v;
+            lo[r] = mn(lo[r], v);
+            if r == R - 1 {
+                // SAFETY: j < m < next.len().
+                unsafe { *next.get_unchecked_mut(j + 1) = v };
+            }
+        }
+    };
+    let head = (R - 1).min(m + R - 1);
+    for t in 0..head {
+        step(t, true);
+    }
+    for t in R - 1..m {
+        step(t, false);
+    }
+    for t in m.max(R - 1)..m + R - 1 {
+        step(t, true);
+    }
+    lo.into_iter().fold(0.0, f64::max)
 }
 
 /// DTW written plainly in f64 over the full table: the reference for tests.

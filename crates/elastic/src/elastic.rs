@@ -1,6 +1,6 @@
 //! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
 
-use crate::kernel::{dists, TILE};
+use crate::kernel::{self, dp_len, Job, Kern, Path, DP_SLACK, TILE};
 use crate::{Seq, Threshold};
 
 /// Eq. 7 on prepared rows, in f64: the reference frame distance.
@@ -61,233 +61,149 @@ pub(crate) fn end_cost(last: &[f64], last_d: impl Fn(usize) -> f64, tn: f64) -> 
     }
 }
 
-/// Row by row D_L of Eq. 8. Two leading infinite cells stand for the
-/// columns before the first, so the three predecessors need no bounds check
-/// and the row loop has no dependency between its cells.
+/// Buffers reused across the matches of one thread.
 #[derive(Default)]
-struct Dp {
+struct Scratch {
+    /// The table of frame distances, `n × lp` (plus slack).
+    dm: Vec<f32>,
+    /// Its transpose, `m × dp_len(n)` (plus slack), for D_R.
+    dmt: Vec<f32>,
+    /// Two rows of the dynamic programme.
     prev: Vec<f64>,
     cur: Vec<f64>,
 }
 
-impl Dp {
-    fn reset(&mut self, m: usize) {
-        self.prev.clear();
-        self.prev.resize(m + 2, f64::INFINITY);
-        self.cur.clear();
-        self.cur.resize(m + 2, f64::INFINITY);
+/// Grows `v` to at least `len` (never shrinks: no allocation per pair once
+/// a thread has seen its longest sequences).
+fn at_least<T: Copy + Default>(v: &mut Vec<T>, len: usize) {
+    if v.len() < len {
+        v.resize(len, T::default());
     }
-
-    /// Adds row `i` of frame distances `d[..m]`; returns the row's minimum,
-    /// a lower bound of the side's final cost (every path holds one cell per
-    /// row and costs are ≥ 0). Without `track` the minimum is not needed (no
-    /// bound) and is returned as 0.
-    #[inline(always)]
-    fn step(&mut self, i: usize, d: &[f32], b: usize, track: bool) -> f64 {
-        let m = self.cur.len() - 2;
-        if i == 0 {
-            self.cur.fill(f64::INFINITY);
-            self.cur[b + 2] = d[b] as f64;
-            std::mem::swap(&mut self.prev, &mut self.cur);
-            return d[b] as f64;
-        }
-        let d = &d[..m];
-        let lo = if track {
-            dp_row::<true>(&self.prev, &mut self.cur[2..], d)
-        } else {
-            dp_row::<false>(&self.prev, &mut self.cur[2..], d)
-        };
-        std::mem::swap(&mut self.prev, &mut self.cur);
-        lo
-    }
-
-    fn last_row(&self) -> &[f64] {
-        &self.prev[2..]
-    }
-}
-
-/// Smaller of two costs; costs are never NaN, so a compare-and-select does
-/// (it vectorises where `f64::min`'s NaN rule does not).
-#[inline(always)]
-fn mn(a: f64, b: f64) -> f64 {
-    if b < a {
-        b
-    } else {
-        a
-    }
-}
-
-/// One row of Eq. 8 (`p` has two leading infinite cells): the SSE2 form on
-/// x86_64 (part of the base instruction set), the plain form elsewhere.
-/// Both give the same bits: min, the f32 → f64 conversion and one addition
-/// per cell are exact or rounded the same way, and costs are never NaN or
-/// −0, so the order of the minima is free.
-#[inline(always)]
-fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        dp_row_sse2::<TRACK>(p, c, d)
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        dp_row_plain::<TRACK>(p, c, d)
-    }
-}
-
-/// `c[j] = d[j] + min(p[j+2], p[j+1], p[j])`, returning the row's minimum.
-/// Four running minima let the loop vectorise; min is exact, so their order
-/// is free. The reference of [`dp_row_sse2`].
-#[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
-#[inline(always)]
-fn dp_row_plain<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
-    let m = d.len();
-    if !TRACK {
-        for j in 0..m {
-            c[j] = d[j] as f64 + mn(mn(p[j + 2], p[j + 1]), p[j]);
-        }
-        return 0.0;
-    }
-    let mut lo = [f64::INFINITY; 4];
-    let mut j = 0;
-    while j + 4 <= m {
-        for k in 0..4 {
-            let v = d[j + k] as f64 + mn(mn(p[j + k + 2], p[j + k + 1]), p[j + k]);
-            c[j + k] = v;
-            lo[k] = mn(lo[k], v);
-        }
-        j += 4;
-    }
-    while j < m {
-        let v = d[j] as f64 + mn(mn(p[j + 2], p[j + 1]), p[j]);
-        c[j] = v;
-        lo[0] = mn(lo[0], v);
-        j += 1;
-    }
-    mn(mn(lo[0], lo[1]), mn(lo[2], lo[3]))
-}
-
-/// The row in pairs of cells. Each pair of the previous row is loaded
-/// exactly as it was stored (same address, same width) and the shifted
-/// predecessors are made with one shuffle, so every load is forwarded from
-/// the store before it. The compiler's version of the plain loop loads
-/// `p[j+1..j+5]` and `p[j..j+4]` across the previous row's stores, which the
-/// CPU cannot forward: each row then waits for the last one to reach the
-/// cache (callgrind cannot see this; the bench can).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn dp_row_sse2<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32]) -> f64 {
-    use std::arch::x86_64::*;
-    let m = d.len();
-    assert!(p.len() >= m + 2 && c.len() >= m);
-    let m2 = m & !1;
-    // SAFETY: SSE2 is part of x86_64; every access is below m + 2 cells of
-    // `p` and m of `c` and `d` (checked above).
-    unsafe {
-        let (pp, cp, dp) = (p.as_ptr(), c.as_mut_ptr(), d.as_ptr());
-        let mut lo = _mm_set1_pd(f64::INFINITY);
-        let mut back = _mm_loadu_pd(pp); // cells j−2, j−1
-        let mut j = 0;
-        while j < m2 {
-            let here = _mm_loadu_pd(pp.add(j + 2)); // cells j, j+1
-            let one = _mm_shuffle_pd::<0b01>(back, here); // cells j−1, j
-            let best = _mm_min_pd(_mm_min_pd(here, one), back);
-            let dd = _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(dp.add(j) as *const __m128i)));
-            let v = _mm_add_pd(dd, best);
-            _mm_storeu_pd(cp.add(j), v);
-            if TRACK {
-                lo = _mm_min_pd(lo, v);
-            }
-            back = here;
-            j += 2;
-        }
-        let mut low = if TRACK { mn(_mm_cvtsd_f64(lo), _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo))) } else { 0.0 };
-        if m2 < m {
-            let v = *dp.add(m2) as f64 + mn(mn(*pp.add(m2 + 2), *pp.add(m2 + 1)), *pp.add(m2));
-            *cp.add(m2) = v;
-            if TRACK {
-                low = mn(low, v);
-            }
-        }
-        low
-    }
-}
-
-/// Buffers reused across the matches of one thread.
-#[derive(Default)]
-struct Scratch {
-    dm: Vec<f32>,
-    dmt: Vec<f32>,
-    left: Dp,
-    right: Dp,
 }
 
 thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
 }
 
-/// The fast elastic distance with exact early abandoning: `None` only when
-/// the distance is above `bound` (pass infinity for the plain distance).
-/// Both halves of Eq. 6 share one table of frame distances; D_R reads its
-/// transpose, written once.
+/// The fast elastic distance with exact early abandoning on the best
+/// kernel path: `None` only when the distance is above `bound` (pass
+/// infinity for the plain distance).
+#[cfg(test)]
 pub(crate) fn elastic_fast(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64) -> Option<f64> {
-    SCRATCH.with(|s| {
-        let s = &mut *s.borrow_mut();
-        elastic_with(a, b, t, normalise, bound, s)
-    })
+    elastic_on(Path::best(), a, b, t, normalise, bound)
 }
 
-fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: &mut Scratch) -> Option<f64> {
+/// [`elastic_fast`] on a given kernel path (every path gives the same bits).
+pub(crate) fn elastic_on(path: Path, a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64) -> Option<f64> {
+    struct J<'a> {
+        a: &'a Seq,
+        b: &'a Seq,
+        t: Threshold,
+        normalise: bool,
+        bound: f64,
+        s: &'a mut Scratch,
+    }
+    impl Job for J<'_> {
+        type Out = Option<f64>;
+        #[inline(always)]
+        fn run<K: Kern>(self) -> Option<f64> {
+            elastic_with::<K>(self.a, self.b, self.t, self.normalise, self.bound, self.s)
+        }
+    }
+    SCRATCH.with(|s| kernel::run(path, J { a, b, t, normalise, bound, s: &mut s.borrow_mut() }))
+}
+
+/// D_L from cell (0, `start`) over the rows `row(i)` (`i < rows`, each of
+/// `m` frame distances): the last row of the programme, in `prev[..m]`.
+/// Returns `None` as soon as `abandon` holds for a row minimum (a lower
+/// bound of the side's cost: every path holds one cell per row, costs are
+/// ≥ 0); without `track` no minimum is taken.
+#[inline(always)]
+fn side<'d, K: Kern>(
+    s: (&mut Vec<f64>, &mut Vec<f64>),
+    m: usize,
+    start: (usize, f32),
+    mut row: impl FnMut(usize) -> Option<&'d [f32]>,
+    track: bool,
+    abandon: impl Fn(f64) -> bool,
+) -> Option<()> {
+    let (prev, cur) = s;
+    let mp = dp_len(m);
+    prev[..mp].fill(f64::INFINITY);
+    prev[start.0] = start.1 as f64;
+    if track && abandon(start.1 as f64) {
+        return None;
+    }
+    let mut i = 1;
+    while let Some(d) = row(i) {
+        // SAFETY: the buffers hold dp_len(m) cells (the callers size them).
+        let lo = unsafe {
+            if track {
+                K::dp_row::<true>(prev, cur, d, m)
+            } else {
+                K::dp_row::<false>(prev, cur, d, m)
+            }
+        };
+        std::mem::swap(prev, cur);
+        if track && abandon(lo) {
+            return None;
+        }
+        i += 1;
+    }
+    Some(())
+}
+
+/// The elastic match on kernel `K`: both halves of Eq. 6 share one table of
+/// frame distances; D_R reads its transpose, written as the tiles come.
+#[inline(always)]
+fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: &mut Scratch) -> Option<f64> {
     let (n, m) = (a.len, b.len);
     let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
-    let lp = b.len_pad;
+    let (lp, np) = (b.len_pad, dp_len(n));
     let track = bound.is_finite();
-    if s.dm.len() < n * lp {
-        s.dm.resize(n * lp, 0.0);
-    }
-    if s.dmt.len() < n * m {
-        s.dmt.resize(n * m, 0.0);
-    }
-    let dm = &mut s.dm[..n * lp];
-    let dmt = &mut s.dmt[..n * m];
-    s.left.reset(m);
-    let mut bl = 0;
+    at_least(&mut s.dm, n * lp + DP_SLACK);
+    at_least(&mut s.dmt, m * np + DP_SLACK);
+    at_least(&mut s.prev, dp_len(n.max(m)));
+    at_least(&mut s.cur, dp_len(n.max(m)));
     let mut i0 = 0;
     while i0 < n {
         let rows = TILE.min(n - i0);
-        let tile = &mut dm[i0 * lp..(i0 + rows) * lp];
-        dists(a, i0, rows, b, tile);
-        for (r, row) in tile.chunks_exact(lp).enumerate() {
-            for (j, &v) in row[..m].iter().enumerate() {
-                dmt[j * n + i0 + r] = v;
-            }
-        }
-        if i0 == 0 {
-            bl = boundaries(m, |j| dm[j] as f64, |_| 0.0, t).0;
-        }
-        for i in i0..i0 + rows {
-            let lo = s.left.step(i, &dm[i * lp..i * lp + m], bl, track);
-            if track && 0.5 * (lo / sl) > bound {
-                return None;
+        // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
+        // and the table holds n × lp cells.
+        unsafe { K::tile::<true>(a, i0, rows, b, &mut s.dm[i0 * lp..]) };
+        for r in 0..rows {
+            let row = &s.dm[(i0 + r) * lp..(i0 + r) * lp + m];
+            for (j, &v) in row.iter().enumerate() {
+                s.dmt[j * np + i0 + r] = v;
             }
         }
         i0 += rows;
     }
-    let dm = &s.dm[..n * lp];
+    let (dm, dmt) = (&s.dm[..], &s.dmt[..]);
+    let (bl, _) = boundaries(m, |j| dm[j] as f64, |_| 0.0, t);
+    side::<K>(
+        (&mut s.prev, &mut s.cur),
+        m,
+        (bl, dm[bl]),
+        |i| (i < n).then(|| &dm[i * lp..]),
+        track,
+        |lo| 0.5 * (lo / sl) > bound,
+    )?;
     let last = (n - 1) * lp;
     let tn = effective_threshold(t, m, |j| dm[last + j] as f64);
-    let dl = end_cost(s.left.last_row(), |j| dm[last + j] as f64, tn);
+    let dl = end_cost(&s.prev[..m], |j| dm[last + j] as f64, tn);
 
-    let dmt = &s.dmt[..n * m];
-    let lastc = (m - 1) * n;
+    let lastc = (m - 1) * np;
     let (br, tm) = boundaries(n, |i| dmt[i] as f64, |i| dmt[lastc + i] as f64, t);
-    s.right.reset(n);
-    for (j, col) in dmt.chunks_exact(n).enumerate() {
-        let lo = s.right.step(j, col, br, track);
-        if track && 0.5 * (dl / sl + lo / sr) > bound {
-            return None;
-        }
-    }
-    let dr = end_cost(s.right.last_row(), |i| dmt[lastc + i] as f64, tm);
+    side::<K>(
+        (&mut s.prev, &mut s.cur),
+        n,
+        (br, dmt[br]),
+        |j| (j < m).then(|| &dmt[j * np..]),
+        track,
+        |lo| 0.5 * (dl / sl + lo / sr) > bound,
+    )?;
+    let dr = end_cost(&s.prev[..n], |i| dmt[lastc + i] as f64, tm);
     Some(0.5 * (dl / sl + dr / sr))
 }
 
@@ -295,7 +211,7 @@ fn elastic_with(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: 
 /// kernel computes them (f32), for placing the boundaries.
 fn kernel_row(a: &Seq, i: usize, b: &Seq) -> Vec<f64> {
     let mut out = vec![0.0f32; b.len_pad];
-    crate::kernel::scalar_dists(a, i, 1, b, &mut out);
+    kernel::tile_on(Path::Scalar, true, a, i, 1, b, &mut out);
     out[..b.len].iter().map(|&v| v as f64).collect()
 }
 
@@ -417,29 +333,6 @@ mod tests {
             let want = 0.5 * (side_brute(&d, &a1, &an, t) + side_brute(&dt, &b1, &bm, t));
             let got = both(&a, &b, t, false);
             assert!((got - want).abs() <= 1e-12 * want.max(1.0), "case {case}: dp {got} vs paths {want}");
-        }
-    }
-
-    #[test]
-    fn vector_dp_row_equals_the_plain_row_bit_for_bit() {
-        let mut rng = SplitMix64::new(13);
-        for case in 0..500 {
-            let m = 1 + rng.below(21);
-            // Infinite cells (unreachable) and ties (zero distances) included.
-            let mut p: Vec<f64> =
-                (0..m + 2).map(|_| if rng.below(4) == 0 { f64::INFINITY } else { rng.range(0.0, 3.0) }).collect();
-            p[0] = f64::INFINITY;
-            p[1] = f64::INFINITY;
-            let d: Vec<f32> =
-                (0..m).map(|_| if rng.below(5) == 0 { 0.0 } else { rng.range(0.0, 2.0) as f32 }).collect();
-            let (mut c1, mut c2) = (vec![-1.0; m], vec![-2.0; m]);
-            let lo1 = dp_row::<true>(&p, &mut c1, &d);
-            let lo2 = dp_row_plain::<true>(&p, &mut c2, &d);
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&c1), bits(&c2), "case {case}");
-            assert_eq!(lo1.to_bits(), lo2.to_bits(), "case {case}");
-            dp_row::<false>(&p, &mut c1, &d);
-            assert_eq!(bits(&c1), bits(&c2), "case {case}");
         }
     }
 

@@ -1,150 +1,484 @@
-//! The inner loop: squared frame distances of a few rows of one sequence
-//! against every frame of another.
+//! The inner loop — frame distances of a few rows of one sequence against
+//! every frame of another — and the CPU paths that run it.
 //!
 //! The columns of the other sequence are read from its transposed copy
 //! (`dim × len_pad`, zero-padded to a multiple of [`PAD`]), so one row of
 //! distances is a set of independent lanes and the sum over the feature
 //! dimensions runs down each lane in the same order, `acc = fma(x−y, x−y,
 //! acc)` for k = 0, 1, …. Vectorising across frames therefore never reorders
-//! a sum: the AVX2+FMA path and the scalar fallback (`f32::mul_add`, a
-//! correctly rounded fused multiply-add) give the same bits, on every machine
-//! and for every thread count.
+//! a sum: every [`Path`] — AVX-512, AVX2+FMA, NEON and the scalar loop
+//! (`f32::mul_add`, a correctly rounded fused multiply-add) — gives the same
+//! bits, on every machine and for every thread count (tested path against
+//! path). The square roots (`dists`) are correctly rounded on every path too.
+//!
+//! A match is compiled once per path: [`run`] calls a [`Job`] inside a
+//! function compiled with that path's target features, and the job's code
+//! (the tiles and the dynamic programmes, all `#[inline(always)]`) is inlined
+//! into it, so the path is chosen once per pair, not once per row.
 
 use crate::Seq;
+use std::sync::atomic::{AtomicU8, Ordering};
 
-/// Column padding of the transposed copy: one AVX register of f32 (the
-/// kernel takes two registers at a time and one for an odd tail).
-pub const LANES: usize = 8;
-
-/// Column padding of the transposed copy: half an AVX register. Key-frame
-/// sequences are short (16 frames on average on bandai-namco-1), so padding
-/// to 8 computed up to 7 wasted columns per row (17 frames → 24 columns);
-/// the kernel finishes a multiple of 4 with one 128-bit register, which
-/// costs half a 256-bit one on Zen 1.
+/// Column padding of the transposed copy. Key-frame sequences are short (16
+/// frames on average on bandai-namco-1), so padding to a whole register
+/// would compute up to 15 wasted columns per row; the paths finish a
+/// multiple of 4 with a narrower or masked register instead.
 pub const PAD: usize = 4;
 
-/// Rows computed together; they share each load of the other sequence.
-pub const TILE: usize = 4;
+/// Rows computed together (at most); they share each load of the other
+/// sequence.
+pub const TILE: usize = 8;
 
-/// `out[r * b.len_pad + j] = Σ_k (a[i0 + r][k] − b[j][k])²` for
-/// `r < rows ≤ TILE` and every padded column j (padding columns hold
-/// garbage the callers ignore).
-pub fn sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-    tile_dispatch::<false>(a, i0, rows, b, out)
+/// An implementation of the kernel (and of the elastic dynamic programme's
+/// rows, which are vectorised with the same instruction set).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Path {
+    /// x86_64 with AVX-512F: 16 f32 lanes, masked tails.
+    Avx512,
+    /// x86_64 with AVX2 and FMA: 8 f32 lanes.
+    Avx2,
+    /// aarch64 Advanced SIMD: 4 f32 lanes.
+    Neon,
+    /// Plain Rust, one lane at a time: every CPU.
+    Scalar,
 }
 
-/// [`sq_dists`] followed by a square root of every value, fused into the
-/// tile (`_mm256_sqrt_ps` before the store): the frame distances of Eq. 7.
-/// Both square roots are correctly rounded (IEEE 754), so the vector and
-/// scalar paths still agree bit for bit.
-pub fn dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-    tile_dispatch::<true>(a, i0, rows, b, out)
+impl Path {
+    /// Every path, fastest first.
+    pub const ALL: [Path; 4] = [Path::Avx512, Path::Avx2, Path::Neon, Path::Scalar];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Path::Avx512 => "avx512",
+            Path::Avx2 => "avx2+fma",
+            Path::Neon => "neon",
+            Path::Scalar => "scalar",
+        }
+    }
+
+    /// `None` when the path runs here, otherwise why not (for reports of
+    /// what was not tested or measured).
+    pub fn missing(self) -> Option<&'static str> {
+        match self {
+            Path::Scalar => None,
+            #[cfg(target_arch = "x86_64")]
+            Path::Avx512 => (!(x86::has_avx2_fma() && std::arch::is_x86_feature_detected!("avx512f")))
+                .then_some("CPU lacks avx512f"),
+            #[cfg(target_arch = "x86_64")]
+            Path::Avx2 => (!x86::has_avx2_fma()).then_some("CPU lacks avx2+fma"),
+            #[cfg(target_arch = "aarch64")]
+            Path::Neon => None,
+            #[allow(unreachable_patterns)]
+            Path::Avx512 | Path::Avx2 => Some("not an x86_64 build"),
+            #[allow(unreachable_patterns)]
+            Path::Neon => Some("not an aarch64 build"),
+        }
+    }
+
+    pub fn available(self) -> bool {
+        self.missing().is_none()
+    }
+
+    /// The fastest path this CPU runs (detected once).
+    pub fn best() -> Path {
+        static BEST: AtomicU8 = AtomicU8::new(u8::MAX);
+        let i = BEST.load(Ordering::Relaxed);
+        if let Some(&p) = Path::ALL.get(i as usize) {
+            return p;
+        }
+        let i = Path::ALL.iter().position(|p| p.available()).expect("scalar always runs");
+        BEST.store(i as u8, Ordering::Relaxed);
+        Path::ALL[i]
+    }
 }
 
-#[inline(always)]
-fn tile_dispatch<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-    // Real checks, not debug ones: the vector path writes through raw
-    // pointers, and these few compares per tile cost nothing measurable.
+impl std::fmt::Display for Path {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What one path provides. The safety contract of every method: the CPU
+/// has the path's features (checked by [`run`]), and the buffers are as
+/// each method says.
+pub(crate) trait Kern {
+    /// `out[r * b.len_pad + j] = Σ_k (a[i0 + r][k] − b[j][k])²` (its root
+    /// with `SQRT`) for `r < rows ≤ TILE` and every padded column j
+    /// (padding columns hold garbage the callers ignore).
+    ///
+    /// # Safety
+    /// `i0 + rows ≤ a.len`, `a.dim == b.dim`, `out.len() ≥ rows * b.len_pad`.
+    unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]);
+
+    /// One row of Eq. 8: `c[j] = d[j] + min(p[j], p[j−1], p[j−2])` for
+    /// `j < m` (cells before the first are infinite), returning the row's
+    /// minimum when `TRACK` (else 0). The cells from `m` to the end of the
+    /// last vector are written with garbage that never reaches a cell
+    /// below `m`.
+    ///
+    /// # Safety
+    /// `p`, `c` and `d` hold at least `m` rounded up to [`DP_SLACK`] cells.
+    unsafe fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32], m: usize) -> f64;
+}
+
+/// The dynamic programme rows are computed a whole vector at a time: the
+/// buffers they read and write are this many cells longer than a row (the
+/// widest vector, 8 f64).
+pub(crate) const DP_SLACK: usize = 8;
+
+/// Rounds a row length up to whole vectors of the dynamic programme.
+pub(crate) fn dp_len(m: usize) -> usize {
+    m.div_ceil(DP_SLACK) * DP_SLACK
+}
+
+/// A computation to run on one path, its code compiled with the path's
+/// target features. Implementations mark `run` `#[inline(always)]`.
+pub(crate) trait Job {
+    type Out;
+    fn run<K: Kern>(self) -> Self::Out;
+}
+
+/// Runs `job` on `path`.
+///
+/// # Panics
+/// If the CPU cannot run `path`.
+#[inline]
+pub(crate) fn run<J: Job>(path: Path, job: J) -> J::Out {
+    if path == Path::Scalar {
+        return job.run::<Scalar>();
+    }
+    assert!(path == Path::best() || path.available(), "kernel path {path} does not run here");
+    match path {
+        // SAFETY: the CPU has the path's features (checked above).
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => unsafe { x86::run_avx512(job) },
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2 => unsafe { x86::run_avx2(job) },
+        #[cfg(target_arch = "aarch64")]
+        Path::Neon => neon::run(job),
+        _ => unreachable!("checked above"),
+    }
+}
+
+/// [`Kern::tile`] on `path`, checked (tests, benchmarks).
+pub fn tile_on(path: Path, sqrt: bool, a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
     assert!((1..=TILE).contains(&rows) && i0 + rows <= a.len);
     assert_eq!(a.dim, b.dim);
     assert!(out.len() >= rows * b.len_pad);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if has_avx2_fma() {
-            // SAFETY: the CPU supports the features the function is compiled for.
-            unsafe { avx2::sq_dists::<SQRT>(a, i0, rows, b, out) };
-            return;
-        }
+    struct T<'a> {
+        sqrt: bool,
+        a: &'a Seq,
+        i0: usize,
+        rows: usize,
+        b: &'a Seq,
+        out: &'a mut [f32],
     }
-    scalar_tile::<SQRT>(a, i0, rows, b, out);
-}
-
-/// Whether the vector path runs here (reported by the benchmark).
-pub fn simd_name() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if has_avx2_fma() {
-            return "avx2+fma";
-        }
-    }
-    "scalar"
-}
-
-#[cfg(target_arch = "x86_64")]
-fn has_avx2_fma() -> bool {
-    use std::sync::OnceLock;
-    static HAS: OnceLock<bool> = OnceLock::new();
-    *HAS.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
-}
-
-/// The reference order of operations; the vector path must equal it bit for
-/// bit (tested).
-pub fn scalar_sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-    scalar_tile::<false>(a, i0, rows, b, out)
-}
-
-/// The reference of [`dists`].
-pub fn scalar_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-    scalar_tile::<true>(a, i0, rows, b, out)
-}
-
-fn scalar_tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-    let lp = b.len_pad;
-    for r in 0..rows {
-        let x = a.row(i0 + r);
-        let o = &mut out[r * lp..(r + 1) * lp];
-        o.fill(0.0);
-        for (k, &xk) in x.iter().enumerate() {
-            let col = &b.cols[k * lp..(k + 1) * lp];
-            for (acc, &y) in o.iter_mut().zip(col) {
-                let d = xk - y;
-                *acc = d.mul_add(d, *acc);
+    impl Job for T<'_> {
+        type Out = ();
+        #[inline(always)]
+        fn run<K: Kern>(self) {
+            // SAFETY: checked by tile_on.
+            unsafe {
+                if self.sqrt {
+                    K::tile::<true>(self.a, self.i0, self.rows, self.b, self.out)
+                } else {
+                    K::tile::<false>(self.a, self.i0, self.rows, self.b, self.out)
+                }
             }
         }
-        if SQRT {
-            o.iter_mut().for_each(|v| *v = v.sqrt());
+    }
+    run(path, T { sqrt, a, i0, rows, b, out })
+}
+
+/// Squared frame distances of rows `i0..i0 + rows` of `a` against every
+/// padded column of `b` on the best path (see [`Kern::tile`]).
+pub fn sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+    tile_on(Path::best(), false, a, i0, rows, b, out)
+}
+
+/// [`sq_dists`] with the square root taken in the tile: the frame
+/// distances of Eq. 7.
+pub fn dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+    tile_on(Path::best(), true, a, i0, rows, b, out)
+}
+
+/// Smaller of two costs; costs are never NaN, so a compare-and-select does
+/// (it vectorises where `f64::min`'s NaN rule does not), and every path's
+/// vector minimum gives the same bits.
+#[inline(always)]
+pub(crate) fn mn(a: f64, b: f64) -> f64 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// The reference order of operations, one lane at a time.
+pub(crate) struct Scalar;
+
+impl Kern for Scalar {
+    #[inline(always)]
+    unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+        let lp = b.len_pad;
+        for r in 0..rows {
+            let x = a.row(i0 + r);
+            let o = &mut out[r * lp..(r + 1) * lp];
+            o.fill(0.0);
+            for (k, &xk) in x.iter().enumerate() {
+                let col = &b.cols[k * lp..(k + 1) * lp];
+                for (acc, &y) in o.iter_mut().zip(col) {
+                    let d = xk - y;
+                    *acc = d.mul_add(d, *acc);
+                }
+            }
+            if SQRT {
+                o.iter_mut().for_each(|v| *v = v.sqrt());
+            }
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32], m: usize) -> f64 {
+        let (p, c, d) = (&p[..m], &mut c[..m], &d[..m]);
+        let inf = f64::INFINITY;
+        let mut lo = inf;
+        let (mut p2, mut p1) = (inf, inf);
+        for j in 0..m {
+            let v = d[j] as f64 + mn(mn(p[j], p1), p2);
+            c[j] = v;
+            if TRACK {
+                lo = mn(lo, v);
+            }
+            (p2, p1) = (p1, p[j]);
+        }
+        if TRACK {
+            lo
+        } else {
+            0.0
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::{Seq, LANES, TILE};
+mod x86 {
+    use super::{mn, Job, Kern, Seq, PAD};
     use std::arch::x86_64::*;
 
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn sq_dists<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
-        match rows {
-            4 => tile::<4, SQRT>(a, i0, b, out),
-            3 => tile::<3, SQRT>(a, i0, b, out),
-            2 => tile::<2, SQRT>(a, i0, b, out),
-            _ => tile::<1, SQRT>(a, i0, b, out),
-        }
+    pub(super) fn has_avx2_fma() -> bool {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
     }
 
-    /// The square root of the fused variant, written inline at each store
-    /// so that it is compiled with the tile's target features.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub(super) unsafe fn run_avx512<J: Job>(job: J) -> J::Out {
+        job.run::<Avx512>()
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn run_avx2<J: Job>(job: J) -> J::Out {
+        job.run::<Avx2>()
+    }
+
+    pub(crate) struct Avx512;
+    pub(crate) struct Avx2;
+
+    /// The square root of the fused variant, written inline at each store.
     macro_rules! fin {
-        ($sqrt:expr, $v:expr) => {
+        ($sqrt:expr, $f:ident, $v:expr) => {
             if $sqrt {
-                _mm256_sqrt_ps($v)
+                $f($v)
             } else {
                 $v
             }
         };
     }
 
-    /// R rows × 16 columns of accumulators (up to 8 registers) hide the FMA
-    /// latency; each column load is shared by the R rows.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    unsafe fn tile<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
-        const _: () = assert!(LANES == 8);
-        debug_assert!(R <= TILE);
+    impl Kern for Avx512 {
+        #[inline(always)]
+        unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+            match rows {
+                8 => tile512::<8, SQRT>(a, i0, b, out),
+                7 => tile512::<7, SQRT>(a, i0, b, out),
+                6 => tile512::<6, SQRT>(a, i0, b, out),
+                5 => tile512::<5, SQRT>(a, i0, b, out),
+                4 => tile512::<4, SQRT>(a, i0, b, out),
+                3 => tile512::<3, SQRT>(a, i0, b, out),
+                2 => tile512::<2, SQRT>(a, i0, b, out),
+                _ => tile512::<1, SQRT>(a, i0, b, out),
+            }
+        }
+
+        /// Eight cells at a time. Each vector of the previous row is loaded
+        /// exactly as it was stored (same address, same width), so the CPU
+        /// forwards it from the store; the predecessors j−1 and j−2 are
+        /// made by shifting in the end of the vector before (`valignq`).
+        /// Loads across the previous row's stores would make each row wait
+        /// until the last reached the cache.
+        #[inline(always)]
+        unsafe fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32], m: usize) -> f64 {
+            let (pp, cp, dp) = (p.as_ptr(), c.as_mut_ptr(), d.as_ptr());
+            let mut lo = _mm512_set1_pd(f64::INFINITY);
+            let mut back = lo;
+            let mut j = 0;
+            while j < m {
+                let here = _mm512_loadu_pd(pp.add(j));
+                let one = _mm512_castsi512_pd(_mm512_alignr_epi64::<7>(
+                    _mm512_castpd_si512(here),
+                    _mm512_castpd_si512(back),
+                ));
+                let two = _mm512_castsi512_pd(_mm512_alignr_epi64::<6>(
+                    _mm512_castpd_si512(here),
+                    _mm512_castpd_si512(back),
+                ));
+                let best = _mm512_min_pd(_mm512_min_pd(here, one), two);
+                let v = _mm512_add_pd(_mm512_cvtps_pd(_mm256_loadu_ps(dp.add(j))), best);
+                _mm512_storeu_pd(cp.add(j), v);
+                if TRACK {
+                    // Only the cells below m count.
+                    let k: __mmask8 = if m - j >= 8 { 0xff } else { (1u8 << (m - j)) - 1 };
+                    lo = _mm512_mask_min_pd(lo, k, lo, v);
+                }
+                back = here;
+                j += 8;
+            }
+            if TRACK {
+                _mm512_reduce_min_pd(lo)
+            } else {
+                0.0
+            }
+        }
+    }
+
+    /// R rows × 32, then 16, columns of accumulators (up to 16 registers)
+    /// hide the FMA latency; each column load is shared by the R rows. The
+    /// last 4, 8 or 12 columns use one masked register.
+    #[inline(always)]
+    unsafe fn tile512<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
         let lp = b.len_pad;
         let dim = a.dim;
         let cols = b.cols.as_ptr();
         let arow: [*const f32; R] = std::array::from_fn(|r| a.rows.as_ptr().add((i0 + r) * dim));
+        let o = out.as_mut_ptr();
+        let mut j = 0;
+        while j + 32 <= lp {
+            let mut lo = [_mm512_setzero_ps(); R];
+            let mut hi = [_mm512_setzero_ps(); R];
+            for k in 0..dim {
+                let c = cols.add(k * lp + j);
+                let y0 = _mm512_loadu_ps(c);
+                let y1 = _mm512_loadu_ps(c.add(16));
+                for r in 0..R {
+                    let x = _mm512_set1_ps(*arow[r].add(k));
+                    let d0 = _mm512_sub_ps(x, y0);
+                    let d1 = _mm512_sub_ps(x, y1);
+                    lo[r] = _mm512_fmadd_ps(d0, d0, lo[r]);
+                    hi[r] = _mm512_fmadd_ps(d1, d1, hi[r]);
+                }
+            }
+            for r in 0..R {
+                _mm512_storeu_ps(o.add(r * lp + j), fin!(SQRT, _mm512_sqrt_ps, lo[r]));
+                _mm512_storeu_ps(o.add(r * lp + j + 16), fin!(SQRT, _mm512_sqrt_ps, hi[r]));
+            }
+            j += 32;
+        }
+        while j < lp {
+            // 16 columns, or the last 4, 8 or 12 (lp is a multiple of PAD).
+            const _: () = assert!(PAD == 4);
+            let k: __mmask16 = if lp - j >= 16 { 0xffff } else { (1u16 << (lp - j)) - 1 };
+            let mut acc = [_mm512_setzero_ps(); R];
+            for kk in 0..dim {
+                let y = _mm512_maskz_loadu_ps(k, cols.add(kk * lp + j));
+                for r in 0..R {
+                    let x = _mm512_set1_ps(*arow[r].add(kk));
+                    let d = _mm512_sub_ps(x, y);
+                    acc[r] = _mm512_fmadd_ps(d, d, acc[r]);
+                }
+            }
+            for (r, &v) in acc.iter().enumerate() {
+                _mm512_mask_storeu_ps(o.add(r * lp + j), k, fin!(SQRT, _mm512_sqrt_ps, v));
+            }
+            j += 16;
+        }
+    }
+
+    impl Kern for Avx2 {
+        #[inline(always)]
+        unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+            // Two tiles of 4 rows: 8 accumulators each already fill the
+            // two FMA pipes.
+            let mut r0 = 0;
+            while r0 < rows {
+                let o = &mut out[r0 * b.len_pad..];
+                match rows - r0 {
+                    1 => tile256::<1, SQRT>(a, i0 + r0, b, o),
+                    2 => tile256::<2, SQRT>(a, i0 + r0, b, o),
+                    3 => tile256::<3, SQRT>(a, i0 + r0, b, o),
+                    _ => tile256::<4, SQRT>(a, i0 + r0, b, o),
+                }
+                r0 += 4;
+            }
+        }
+
+        /// Four cells at a time, the previous row loaded as it was stored
+        /// (see the AVX-512 row).
+        #[inline(always)]
+        unsafe fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32], m: usize) -> f64 {
+            let (pp, cp, dp) = (p.as_ptr(), c.as_mut_ptr(), d.as_ptr());
+            let mut lo = _mm256_set1_pd(f64::INFINITY);
+            let mut back = lo;
+            let mut j = 0;
+            while j + 4 <= m {
+                let v = row4(pp.add(j), &mut back, dp.add(j));
+                _mm256_storeu_pd(cp.add(j), v);
+                if TRACK {
+                    lo = _mm256_min_pd(lo, v);
+                }
+                j += 4;
+            }
+            let mut low = f64::INFINITY;
+            if TRACK {
+                let l = _mm_min_pd(_mm256_castpd256_pd128(lo), _mm256_extractf128_pd::<1>(lo));
+                low = mn(_mm_cvtsd_f64(l), _mm_cvtsd_f64(_mm_unpackhi_pd(l, l)));
+            }
+            if j < m {
+                // The last 1–3 cells, from a whole vector (the buffers have
+                // slack), counted one by one.
+                let v = row4(pp.add(j), &mut back, dp.add(j));
+                _mm256_storeu_pd(cp.add(j), v);
+                if TRACK {
+                    let mut t = [0.0f64; 4];
+                    _mm256_storeu_pd(t.as_mut_ptr(), v);
+                    t[..m - j].iter().for_each(|&x| low = mn(low, x));
+                }
+            }
+            if TRACK {
+                low
+            } else {
+                0.0
+            }
+        }
+    }
+
+    /// Four cells of an elastic row: `[j−2, j−1]` shifted in from `back`.
+    #[inline(always)]
+    unsafe fn row4(p: *const f64, back: &mut __m256d, d: *const f32) -> __m256d {
+        let here = _mm256_loadu_pd(p);
+        let two = _mm256_permute2f128_pd::<0x21>(*back, here); // j−2, j−1, j, j+1
+        let one = _mm256_shuffle_pd::<0b0101>(two, here); // j−1, j, j+1, j+2
+        *back = here;
+        let best = _mm256_min_pd(_mm256_min_pd(here, one), two);
+        _mm256_add_pd(_mm256_cvtps_pd(_mm_loadu_ps(d)), best)
+    }
+
+    /// R rows × 16 columns of accumulators (up to 8 registers); the odd last
+    /// 8 and 4 columns with one 256-bit and one 128-bit register.
+    #[inline(always)]
+    unsafe fn tile256<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
+        let lp = b.len_pad;
+        let dim = a.dim;
+        let cols = b.cols.as_ptr();
+        let arow: [*const f32; R] = std::array::from_fn(|r| a.rows.as_ptr().add((i0 + r) * dim));
+        let o = out.as_mut_ptr();
         let mut j = 0;
         while j + 16 <= lp {
             let mut lo = [_mm256_setzero_ps(); R];
@@ -162,14 +496,12 @@ mod avx2 {
                 }
             }
             for r in 0..R {
-                let o = out.as_mut_ptr().add(r * lp + j);
-                _mm256_storeu_ps(o, fin!(SQRT, lo[r]));
-                _mm256_storeu_ps(o.add(8), fin!(SQRT, hi[r]));
+                _mm256_storeu_ps(o.add(r * lp + j), fin!(SQRT, _mm256_sqrt_ps, lo[r]));
+                _mm256_storeu_ps(o.add(r * lp + j + 8), fin!(SQRT, _mm256_sqrt_ps, hi[r]));
             }
             j += 16;
         }
         if j + 8 <= lp {
-            // The odd last 8 columns.
             let mut acc = [_mm256_setzero_ps(); R];
             for k in 0..dim {
                 let y = _mm256_loadu_ps(cols.add(k * lp + j));
@@ -180,14 +512,12 @@ mod avx2 {
                 }
             }
             for (r, &v) in acc.iter().enumerate() {
-                _mm256_storeu_ps(out.as_mut_ptr().add(r * lp + j), fin!(SQRT, v));
+                _mm256_storeu_ps(o.add(r * lp + j), fin!(SQRT, _mm256_sqrt_ps, v));
             }
             j += 8;
         }
         if j < lp {
-            // The last 4 columns (lp is a multiple of PAD = 4), same order of
-            // operations per lane.
-            const _: () = assert!(super::PAD == 4);
+            const _: () = assert!(PAD == 4);
             let mut acc = [_mm_setzero_ps(); R];
             for k in 0..dim {
                 let y = _mm_loadu_ps(cols.add(k * lp + j));
@@ -198,9 +528,114 @@ mod avx2 {
                 }
             }
             for (r, &v) in acc.iter().enumerate() {
-                let v = if SQRT { _mm_sqrt_ps(v) } else { v };
-                _mm_storeu_ps(out.as_mut_ptr().add(r * lp + j), v);
+                _mm_storeu_ps(o.add(r * lp + j), fin!(SQRT, _mm_sqrt_ps, v));
             }
+        }
+    }
+}
+
+#[cfg(target_arch = "aarch64")]
+mod neon {
+    use super::{mn, Job, Kern, Seq, PAD};
+    use std::arch::aarch64::*;
+
+    /// NEON is part of every aarch64 target, so its code needs no wrapper
+    /// with extra target features.
+    #[inline(always)]
+    pub(super) fn run<J: Job>(job: J) -> J::Out {
+        job.run::<Neon>()
+    }
+
+    pub(crate) struct Neon;
+
+    impl Kern for Neon {
+        #[inline(always)]
+        unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+            let mut r0 = 0;
+            while r0 < rows {
+                let o = &mut out[r0 * b.len_pad..];
+                match rows - r0 {
+                    1 => tile128::<1, SQRT>(a, i0 + r0, b, o),
+                    2 => tile128::<2, SQRT>(a, i0 + r0, b, o),
+                    3 => tile128::<3, SQRT>(a, i0 + r0, b, o),
+                    _ => tile128::<4, SQRT>(a, i0 + r0, b, o),
+                }
+                r0 += 4;
+            }
+        }
+
+        /// Two cells at a time, the previous row loaded as it was stored.
+        #[inline(always)]
+        unsafe fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32], m: usize) -> f64 {
+            let (pp, cp, dp) = (p.as_ptr(), c.as_mut_ptr(), d.as_ptr());
+            let mut lo = vdupq_n_f64(f64::INFINITY);
+            let mut back = lo;
+            let mut j = 0;
+            while j < m {
+                let here = vld1q_f64(pp.add(j));
+                let one = vextq_f64::<1>(back, here); // j−1, j
+                let best = vminq_f64(vminq_f64(here, one), back);
+                let v = vaddq_f64(vcvt_f64_f32(vld1_f32(dp.add(j))), best);
+                vst1q_f64(cp.add(j), v);
+                if TRACK {
+                    lo = if m - j >= 2 { vminq_f64(lo, v) } else { vminq_f64(lo, vdupq_laneq_f64::<0>(v)) };
+                }
+                back = here;
+                j += 2;
+            }
+            if TRACK {
+                mn(vgetq_lane_f64::<0>(lo), vgetq_lane_f64::<1>(lo))
+            } else {
+                0.0
+            }
+        }
+    }
+
+    /// R rows × 16 columns of accumulators (up to 16 registers), then 4
+    /// columns at a time.
+    #[inline(always)]
+    unsafe fn tile128<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
+        const _: () = assert!(PAD == 4);
+        let lp = b.len_pad;
+        let dim = a.dim;
+        let cols = b.cols.as_ptr();
+        let arow: [*const f32; R] = std::array::from_fn(|r| a.rows.as_ptr().add((i0 + r) * dim));
+        let o = out.as_mut_ptr();
+        let fin = |v: float32x4_t| if SQRT { vsqrtq_f32(v) } else { v };
+        let mut j = 0;
+        while j + 16 <= lp {
+            let mut acc = [[vdupq_n_f32(0.0); 4]; R];
+            for k in 0..dim {
+                let c = cols.add(k * lp + j);
+                let y = [vld1q_f32(c), vld1q_f32(c.add(4)), vld1q_f32(c.add(8)), vld1q_f32(c.add(12))];
+                for r in 0..R {
+                    let x = vdupq_n_f32(*arow[r].add(k));
+                    for q in 0..4 {
+                        let d = vsubq_f32(x, y[q]);
+                        acc[r][q] = vfmaq_f32(acc[r][q], d, d);
+                    }
+                }
+            }
+            for r in 0..R {
+                for q in 0..4 {
+                    vst1q_f32(o.add(r * lp + j + 4 * q), fin(acc[r][q]));
+                }
+            }
+            j += 16;
+        }
+        while j < lp {
+            let mut acc = [vdupq_n_f32(0.0); R];
+            for k in 0..dim {
+                let y = vld1q_f32(cols.add(k * lp + j));
+                for r in 0..R {
+                    let d = vsubq_f32(vdupq_n_f32(*arow[r].add(k)), y);
+                    acc[r] = vfmaq_f32(acc[r], d, d);
+                }
+            }
+            for (r, &v) in acc.iter().enumerate() {
+                vst1q_f32(o.add(r * lp + j), fin(v));
+            }
+            j += 4;
         }
     }
 }

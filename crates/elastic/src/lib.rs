@@ -349,15 +349,26 @@ pub fn distance(a: &Seq, b: &Seq, params: &MatchParams) -> f64 {
 /// [`distance`] with exact early abandoning: `None` only when the distance
 /// is above `bound`; otherwise `Some` of exactly [`distance`]'s value.
 pub fn distance_bounded(a: &Seq, b: &Seq, params: &MatchParams, bound: f64) -> Option<f64> {
+    distance_bounded_on(kernel::Path::best(), a, b, params, bound)
+}
+
+/// [`distance_bounded`] on a given kernel path, for tests and benchmarks:
+/// every path gives the same bits.
+///
+/// # Panics
+/// If the CPU cannot run `path`, or the sequences differ in dimension.
+pub fn distance_bounded_on(path: kernel::Path, a: &Seq, b: &Seq, params: &MatchParams, bound: f64) -> Option<f64> {
     assert_eq!(a.dim(), b.dim(), "sequences of different feature dimensions");
     let within = |d: f64| (d <= bound).then_some(d);
     // The abandoning tests inside the matches are lower bounds; the final
     // comparison makes `None` exactly "above the bound".
     match params.metric {
-        Metric::Elastic => elastic::elastic_fast(a, b, params.threshold, params.normalise, bound).and_then(within),
-        Metric::Dtw => dtw::dtw_fast(a, b, bound).and_then(within),
+        Metric::Elastic => {
+            elastic::elastic_on(path, a, b, params.threshold, params.normalise, bound).and_then(within)
+        }
+        Metric::Dtw => dtw::dtw_on(path, a, b, bound).and_then(within),
         Metric::Nc => within(baselines::nc(a, b)),
-        Metric::Nn => within(baselines::nn(a, b, params.normalise)),
+        Metric::Nn => within(baselines::nn_on(path, a, b, params.normalise)),
     }
 }
 
@@ -677,29 +688,6 @@ mod tests {
             for k in [1, 3, n] {
                 let want: Vec<_> = all.iter().copied().take(k).collect();
                 assert_eq!(rank(&seqs[q], &seqs, &p, k, Some(q)), want);
-            }
-        }
-    }
-
-    #[test]
-    fn vector_kernel_equals_scalar_bit_for_bit() {
-        let seqs = random_seqs(1, 6, 45);
-        for a in &seqs {
-            for b in &seqs {
-                for rows in 1..=kernel::TILE.min(a.len()) {
-                    let mut x = vec![0.0f32; rows * b.len_pad];
-                    let mut y = vec![1.0f32; rows * b.len_pad];
-                    kernel::sq_dists(a, 0, rows, b, &mut x);
-                    kernel::scalar_sq_dists(a, 0, rows, b, &mut y);
-                    assert_eq!(x, y);
-                    // The fused square root: same bits as the scalar path,
-                    // and as the square root of the squared tile.
-                    let mut r = vec![2.0f32; rows * b.len_pad];
-                    kernel::dists(a, 0, rows, b, &mut x);
-                    kernel::scalar_dists(a, 0, rows, b, &mut r);
-                    assert_eq!(x, r);
-                    assert!(y.iter().zip(&r).all(|(q, s)| q.sqrt().to_bits() == s.to_bits()));
-                }
             }
         }
     }
