@@ -1,24 +1,26 @@
-//! Cells per second of the elastic match and of DTW on real key-frame
-//! features, one thread and all threads, and — when Python's dtaidistance
-//! is importable — the same DTW pairs timed with its C implementation
-//! (`dtw_ndim.distance_matrix`, serial and parallel), printed as a ratio.
+//! Matching speed on real features: the CPU and the kernel path chosen, the
+//! distance bound of this CPU, and for each feature shape the cells per
+//! second of the elastic match and of DTW (1 thread, all threads, per
+//! CPU-second) beside dtaidistance 2.5.1's C DTW (`dtw_ndim.distance_matrix`,
+//! one thread) timed in the same run, then the per-pair overhead.
 //!
 //! A cell is one frame pair (i, j) of a compared pair of sequences: N·M
 //! cells per distance (the elastic match's D_L and D_R share one table of
 //! frame distances). Every pair i < j of the library is compared, as a
-//! distance matrix does: on key-frames (full body and level 3) and, to show
-//! the kernel on long sequences, on all frames of 16 clips. Wall times are
-//! the fastest of several runs; on a shared machine the CPU-seconds of a
-//! serial pass (Linux /proc) are the steadier per-core figure.
+//! distance matrix does. Rust and Python are timed in turn, twice (A B A B),
+//! and each figure is the best of its runs: the machine may be shared, and
+//! the ratio is only meaningful within one run. The CPU-seconds of a serial
+//! pass (Linux /proc) are the steadier per-core figure.
 //!
 //! ```text
-//! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1
+//! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1 [quick]
 //! ```
 
 mod common;
 
-use elastic::{distance, prepare, Frames, MatchParams, Metric, Seq};
-use motion_model::{Level, LevelSel};
+use elastic::kernel::Path;
+use elastic::{distance_bounded_on, prepare, Frames, MatchParams, Metric, Seq};
+use motion_model::{KeyframeRecord, Level, LevelSel, Motion};
 use rayon::prelude::*;
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -26,97 +28,271 @@ use std::time::Instant;
 
 fn main() {
     let dir = common::data_dir();
+    let quick = std::env::args().nth(2).is_some_and(|a| a == "quick");
     let files = common::bvh_files(&dir);
     let t = Instant::now();
     let lib: Vec<_> = files.par_iter().map(|f| common::motion_and_keyframes(f)).collect();
     let threads = rayon::current_num_threads();
+    let best = Path::best();
+    println!("CPU: {}; {threads} threads", cpu_name());
+    let paths: Vec<String> = Path::ALL
+        .iter()
+        .map(|p| match p.missing() {
+            None => p.name().to_string(),
+            Some(why) => format!("{} (not run: {why})", p.name()),
+        })
+        .collect();
+    println!("kernel paths: {}; chosen: {best}", paths.join(", "));
+    println!("{} motions from {} parsed and key-framed in {:.2} s", lib.len(), dir.display(), t.elapsed().as_secs_f64());
+    let dim = prepare(&lib[0].0, &lib[0].1, LevelSel::Body, &MatchParams::default()).dim();
+    let bound = bound_cells_per_s(best, dim);
     println!(
-        "{} motions from {} parsed and key-framed in {:.2} s; kernel {}; {threads} threads",
-        lib.len(),
-        dir.display(),
-        t.elapsed().as_secs_f64(),
-        elastic::kernel::simd_name()
+        "distance bound of this CPU on {best} ({dim} dims): {:.3e} cells/s per core \
+         (measured peak of one subtraction and one fused multiply-add per dimension, no loads)",
+        bound
     );
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let python = python_dtai();
 
-    let cases = [
-        (LevelSel::Body, Frames::Keyframes, lib.len()),
-        (LevelSel::Level(Level::L3), Frames::Keyframes, lib.len()),
-        (LevelSel::Body, Frames::All, 16),
+    let tenth: Vec<(Motion, KeyframeRecord)> = lib.iter().map(|(m, _)| (m.clone(), every_tenth_second(m))).collect();
+    let cases: [(&str, LevelSel, Frames, &[(Motion, KeyframeRecord)]); 4] = [
+        ("body, key-frames", LevelSel::Body, Frames::Keyframes, &lib),
+        ("body, all frames at 10 fps", LevelSel::Body, Frames::Keyframes, &tenth),
+        ("body, all frames", LevelSel::Body, Frames::All, &lib[..16]),
+        ("L3, key-frames", LevelSel::Level(Level::L3), Frames::Keyframes, &lib),
     ];
-    for (sel, frames, count) in cases {
+    for (name, sel, frames, lib) in cases {
         let base = MatchParams { frames, ..MatchParams::default() };
-        let lib = &lib[..count];
         let seqs: Vec<Seq> = lib.iter().map(|(m, k)| prepare(m, k, sel, &base)).collect();
         let n = seqs.len();
         let pairs: Vec<(usize, usize)> = (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))).collect();
         let cells: f64 = pairs.iter().map(|&(i, j)| (seqs[i].len() * seqs[j].len()) as f64).sum();
         let mean_len = seqs.iter().map(Seq::len).sum::<usize>() as f64 / n as f64;
         println!(
-            "\n{sel}, {}: {} features, {n} sequences of {mean_len:.1} frames on average, {} pairs, {:.3e} cells",
-            if frames == Frames::All { "all frames" } else { "key-frames" },
+            "\n{name}: {} features, {n} sequences of {mean_len:.1} frames on average, {} pairs, {cells:.3e} cells",
             seqs[0].dim(),
             pairs.len(),
-            cells
         );
-        let mut dtw_times = (0.0, 0.0, 0.0);
-        for metric in [Metric::Elastic, Metric::Dtw] {
-            let p = MatchParams { metric, ..base.clone() };
-            let run = || -> (f64, f64) {
-                best_of(|| pairs.par_iter().map(|&(i, j)| distance(&seqs[i], &seqs[j], &p)).sum::<f64>())
-            };
-            let (t1, _) = one.install(run);
-            let (tn, _) = run();
-            let cpu = cpu_time_per_pass(|| pairs.iter().map(|&(i, j)| distance(&seqs[i], &seqs[j], &p)).sum::<f64>());
-            println!(
-                "  {metric:>7}: 1 thread {:.3e} cells/s ({:.3} s){}   {threads} threads {:.3e} cells/s ({:.3} s, ×{:.2})",
-                cells / t1,
-                t1,
-                cpu.map_or(String::new(), |c| format!(", {:.3e} cells per CPU-second", cells / c)),
-                cells / tn,
-                tn,
-                t1 / tn
-            );
-            if metric == Metric::Dtw {
-                dtw_times = (t1, tn, cpu.unwrap_or(f64::NAN));
+        let metrics = [Metric::Elastic, Metric::Dtw];
+        let mut rust = [[f64::INFINITY; 3]; 2];
+        let mut dtai = [f64::INFINITY; 2];
+        for _round in 0..if quick { 1 } else { 2 } {
+            for (mi, &metric) in metrics.iter().enumerate() {
+                let p = MatchParams { metric, ..base.clone() };
+                let pass = |par: bool| {
+                    let d = |&(i, j): &(usize, usize)| distance_bounded_on(best, &seqs[i], &seqs[j], &p, f64::INFINITY);
+                    if par {
+                        pairs.par_iter().map(d).map(Option::unwrap).sum::<f64>()
+                    } else {
+                        pairs.iter().map(d).map(Option::unwrap).sum::<f64>()
+                    }
+                };
+                let r = &mut rust[mi];
+                r[0] = r[0].min(one.install(|| best_of(|| pass(false))));
+                r[1] = r[1].min(best_of(|| pass(true)));
+                r[2] = r[2].min(cpu_time_per_pass(|| pass(false)).unwrap_or(f64::NAN));
+            }
+            if python {
+                if let Some((wall, cpu)) = time_dtai(&seqs) {
+                    dtai = [dtai[0].min(wall), dtai[1].min(cpu)];
+                }
             }
         }
-        if python {
-            match time_dtai(&seqs) {
-                Some((s1, sn, sc)) => println!(
-                    "  dtaidistance 2.5.1 C: 1 thread {:.3e} cells/s ({s1:.3} s), {:.3e} cells per CPU-second   parallel {:.3e} cells/s ({sn:.3} s)\n  \
-                     → elastic's DTW is ×{:.1} dtaidistance (1 thread, wall), ×{:.1} (per CPU-second), ×{:.1} (all threads)",
-                    cells / s1,
-                    cells / sc,
-                    cells / sn,
-                    s1 / dtw_times.0,
-                    sc / dtw_times.2,
-                    sn / dtw_times.1
-                ),
-                None => println!("  dtaidistance: timing failed"),
+        for (mi, metric) in metrics.iter().enumerate() {
+            let [t1, tn, cpu] = rust[mi];
+            print!(
+                "  {metric:>7}: {:.3e} cells/s 1 thread, {:.3e} {threads} threads (×{:.2}), {:.3e} per CPU-second",
+                cells / t1,
+                cells / tn,
+                t1 / tn,
+                cells / cpu
+            );
+            if dtai[0].is_finite() {
+                print!("; ×{:.1} dtaidistance (1 thread), ×{:.1} per CPU-second", dtai[0] / t1, dtai[1] / cpu);
             }
+            if sel == LevelSel::Body {
+                print!("; {:.0}% of the bound", 100.0 * cells / cpu / bound);
+            }
+            println!();
+        }
+        if dtai[0].is_finite() {
+            println!(
+                "  dtaidistance 2.5.1 C DTW: {:.3e} cells/s 1 thread, {:.3e} per CPU-second",
+                cells / dtai[0],
+                cells / dtai[1]
+            );
         }
     }
     if !python {
         println!("\n(dtaidistance not importable by python3: no comparison; pip install dtaidistance==2.5.1)");
     }
+    println!("\nper-pair cost on {best}, random {dim}-dim sequences, 1 thread, best of several runs:");
+    overhead(best, dim);
+    println!("\nevery path on body, all frames at 10 fps (cells per CPU-second; each path gives the same bits):");
+    let seqs: Vec<Seq> =
+        tenth.iter().take(60).map(|(m, k)| prepare(m, k, LevelSel::Body, &MatchParams::default())).collect();
+    for path in Path::ALL.into_iter().filter(|p| p.available()) {
+        print!("  {:>8}:", path.name());
+        for metric in [Metric::Elastic, Metric::Dtw] {
+            let p = MatchParams { metric, ..MatchParams::default() };
+            let mut cells = 0.0;
+            let cpu = cpu_time_per_pass(|| {
+                let mut s = 0.0;
+                cells = 0.0;
+                for (i, a) in seqs.iter().enumerate() {
+                    for b in &seqs[i + 1..] {
+                        s += distance_bounded_on(path, a, b, &p, f64::INFINITY).unwrap();
+                        cells += (a.len() * b.len()) as f64;
+                    }
+                }
+                s
+            });
+            print!("  {metric} {:.3e}", cells / cpu.unwrap_or(f64::NAN));
+        }
+        println!();
+    }
+}
+
+/// The motion's frames at about 10 per second, as key-frames: the shape of
+/// the all-frames features at a fixed rate.
+fn every_tenth_second(m: &Motion) -> KeyframeRecord {
+    let step = (m.fps / 10.0).round().max(1.0) as usize;
+    let frames: Vec<usize> = (0..m.frames).step_by(step).collect();
+    let keyframes = LevelSel::ALL.into_iter().map(|s| (s, frames.clone())).collect();
+    KeyframeRecord {
+        id: m.id.clone(),
+        method: "every 0.1 s".into(),
+        keyframes,
+        params: serde_json::Value::Null,
+        meta: Default::default(),
+    }
+}
+
+/// ns per pair at N × N frames for N = 1, 16 and 144: the cost a pair
+/// carries besides its cells is the 1 × 1 time, and at 16 × 16 whatever
+/// exceeds 256 cells at the 144 × 144 rate.
+fn overhead(path: Path, dim: usize) {
+    let mut rng = motion_model::rng::SplitMix64::new(1);
+    let mut mk = |len: usize| {
+        let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
+        Seq::from_rows(&rows)
+    };
+    for metric in [Metric::Elastic, Metric::Dtw] {
+        let p = MatchParams { metric, ..MatchParams::default() };
+        let mut ns = Vec::new();
+        for len in [1usize, 16, 144] {
+            let count = (20_000 / (len * len)).clamp(4, 200);
+            let seqs: Vec<Seq> = (0..count).map(|_| mk(len)).collect();
+            let pairs = (count * count) as f64;
+            let t = best_of(|| {
+                let mut s = 0.0;
+                for a in &seqs {
+                    for b in &seqs {
+                        s += distance_bounded_on(path, a, b, &p, f64::INFINITY).unwrap();
+                    }
+                }
+                s
+            });
+            ns.push((len, t / pairs * 1e9));
+        }
+        let per_cell = ns[2].1 / (144.0 * 144.0);
+        println!(
+            "  {metric:>7}: {:.0} ns per 1×1 pair; {:.0} ns per 16×16 pair, {:.0} ns of it beyond 256 cells at the 144×144 rate ({:.2} ns per cell)",
+            ns[0].1,
+            ns[1].1,
+            ns[1].1 - 256.0 * per_cell,
+            per_cell
+        );
+    }
+}
+
+/// The distance bound of this CPU on `path`, in cells per second of one
+/// core: each cell needs one subtraction and one fused multiply-add per
+/// dimension, so the bound is the measured rate of that pair of vector
+/// operations (16 independent chains, no loads) times the lanes, over `dim`.
+fn bound_cells_per_s(path: Path, dim: usize) -> f64 {
+    let iters = 2_000_000u64;
+    let (t, lanes) = match path {
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => (best_of(|| unsafe { peak::avx512(iters) }), 16.0),
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2 => (best_of(|| unsafe { peak::avx2(iters) }), 8.0),
+        _ => (best_of(|| peak::scalar(iters)), 1.0),
+    };
+    // 16 chains × (1 sub + 1 fma) per iteration, `lanes` cells-dimensions each.
+    let lane_dims = iters as f64 * 16.0 * lanes;
+    lane_dims / t / dim as f64
+}
+
+mod peak {
+    use std::hint::black_box;
+
+    macro_rules! chains {
+        ($zero:expr, $sub:ident, $fma:ident, $n:expr, $c:expr) => {{
+            let c = $c;
+            let mut acc = [$zero; 16];
+            for _ in 0..$n {
+                for a in acc.iter_mut() {
+                    let d = $sub(*a, c);
+                    *a = $fma(d, d, *a);
+                }
+            }
+            acc
+        }};
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn avx512(n: u64) -> f64 {
+        use std::arch::x86_64::*;
+        let acc = chains!(_mm512_setzero_ps(), _mm512_sub_ps, _mm512_fmadd_ps, n, _mm512_set1_ps(black_box(0.0)));
+        let mut s = [0.0f32; 16];
+        _mm512_storeu_ps(s.as_mut_ptr(), acc.iter().fold(_mm512_setzero_ps(), |x, &y| _mm512_add_ps(x, y)));
+        s[0] as f64
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn avx2(n: u64) -> f64 {
+        use std::arch::x86_64::*;
+        let acc = chains!(_mm256_setzero_ps(), _mm256_sub_ps, _mm256_fmadd_ps, n, _mm256_set1_ps(black_box(0.0)));
+        let mut s = [0.0f32; 8];
+        _mm256_storeu_ps(s.as_mut_ptr(), acc.iter().fold(_mm256_setzero_ps(), |x, &y| _mm256_add_ps(x, y)));
+        s[0] as f64
+    }
+
+    pub fn scalar(n: u64) -> f64 {
+        let sub = |a: f32, b: f32| a - b;
+        let fma = |a: f32, b: f32, c: f32| a.mul_add(b, c);
+        chains!(0.0f32, sub, fma, n, black_box(0.0f32)).iter().sum::<f32>() as f64
+    }
+}
+
+fn cpu_name() -> String {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |k: &str| {
+        info.lines().find(|l| l.starts_with(k)).and_then(|l| l.split(':').nth(1)).map(|v| v.trim().to_string())
+    };
+    let name = field("model name").unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    match (field("cpu family"), field("model\t")) {
+        (Some(f), Some(m)) => format!("{name} (family {f}, model {m})"),
+        _ => name,
+    }
 }
 
 /// The fastest of several runs (at least 3, about 1 s in all): the machine
 /// is shared, and the minimum is the least disturbed measurement.
-fn best_of(mut f: impl FnMut() -> f64) -> (f64, f64) {
+fn best_of(mut f: impl FnMut() -> f64) -> f64 {
     let start = Instant::now();
     let mut best = f64::INFINITY;
-    let mut sum = 0.0;
     let mut reps = 0;
     while reps < 3 || (start.elapsed().as_secs_f64() < 1.0 && reps < 50) {
         let t = Instant::now();
-        sum = f();
+        std::hint::black_box(f());
         best = best.min(t.elapsed().as_secs_f64());
         reps += 1;
     }
-    (best, sum)
+    best
 }
 
 /// CPU seconds of this thread (Linux: /proc/thread-self/stat, 100 ticks
@@ -152,31 +328,28 @@ fn python_dtai() -> bool {
 }
 
 /// Times dtaidistance's C DTW on the same sequences (the f32 values the
-/// Rust side uses, widened to f64) over the same pairs i < j.
-fn time_dtai(seqs: &[Seq]) -> Option<(f64, f64, f64)> {
+/// Rust side uses, widened to f64) over the same pairs i < j, one thread:
+/// the fastest wall time and the CPU-seconds per pass.
+fn time_dtai(seqs: &[Seq]) -> Option<(f64, f64)> {
     let data: Vec<Vec<Vec<f32>>> = seqs.iter().map(|s| (0..s.len()).map(|i| s.row(i).to_vec()).collect()).collect();
     let script = r#"
 import json, sys, time
 import numpy as np
 from dtaidistance import dtw_ndim
 series = [np.asarray(s, dtype=np.double) for s in json.load(sys.stdin)]
-def timed(parallel):
-    # Fastest of several runs, as on the Rust side.
-    reps, best, t0 = 0, float("inf"), time.perf_counter()
-    while reps < 3 or (time.perf_counter() - t0 < 1.0 and reps < 50):
-        t = time.perf_counter()
-        dtw_ndim.distance_matrix(series, use_c=True, parallel=parallel, compact=True)
-        best = min(best, time.perf_counter() - t)
-        reps += 1
-    return best
-def cpu(reps=0):
-    # CPU-seconds of this thread per serial pass, as on the Rust side.
-    c0 = time.thread_time()
-    while reps < 3 or time.thread_time() - c0 < 2.0:
-        dtw_ndim.distance_matrix(series, use_c=True, parallel=False, compact=True)
-        reps += 1
-    return (time.thread_time() - c0) / reps
-print(timed(False), timed(True), cpu())
+def run():
+    dtw_ndim.distance_matrix(series, use_c=True, parallel=False, compact=True)
+reps, best, t0 = 0, float("inf"), time.perf_counter()
+while reps < 3 or (time.perf_counter() - t0 < 1.0 and reps < 50):
+    t = time.perf_counter()
+    run()
+    best = min(best, time.perf_counter() - t)
+    reps += 1
+reps, c0 = 0, time.thread_time()
+while reps < 3 or time.thread_time() - c0 < 2.0:
+    run()
+    reps += 1
+print(best, (time.thread_time() - c0) / reps)
 "#;
     let mut child = Command::new("python3")
         .args(["-c", script])
@@ -189,5 +362,5 @@ print(timed(False), timed(True), cpu())
     let out = child.wait_with_output().ok()?;
     let text = String::from_utf8(out.stdout).ok()?;
     let mut it = text.split_whitespace().filter_map(|x| x.parse::<f64>().ok());
-    Some((it.next()?, it.next()?, it.next()?))
+    Some((it.next()?, it.next()?))
 }

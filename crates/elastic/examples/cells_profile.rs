@@ -56,8 +56,10 @@ fn kernel_only(seqs: &[Seq], sqrt: bool) -> f32 {
 fn main() {
     let dir = common::data_dir();
     let mut files = common::bvh_files(&dir);
-    files.truncate(60);
-    let base = MatchParams::default();
+    let all = std::env::args().nth(3).is_some_and(|a| a == "all");
+    files.truncate(if all { 16 } else { 60 });
+    let frames = if all { elastic::Frames::All } else { elastic::Frames::Keyframes };
+    let base = MatchParams { frames, ..MatchParams::default() };
     let seqs: Vec<Seq> = files
         .iter()
         .map(|f| {
@@ -83,6 +85,10 @@ fn main() {
         return;
     }
     let metric: Metric = which.parse().expect("metric");
-    let s = workload(&seqs, &MatchParams { metric, ..base });
+    let reps: usize = std::env::var("REPS").ok().and_then(|r| r.parse().ok()).unwrap_or(1);
+    let mut s = 0.0;
+    for _ in 0..reps {
+        s = workload(&seqs, &MatchParams { metric, ..base.clone() });
+    }
     println!("{metric}: {n} sequences, {cells} cells, checksum {s:.9}");
 }

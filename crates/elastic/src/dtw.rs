@@ -92,45 +92,59 @@ fn dtw_with<K: Kern>(a: &Seq, b: &Seq, bound: f64, s: &mut Scratch) -> Option<f6
 fn dtw_rows<const R: usize>(d: &[f32], lp: usize, m: usize, prev: &[f64], next: &mut [f64]) -> f64 {
     assert!(d.len() >= R * lp && lp >= m && prev.len() > m && next.len() > m);
     let inf = f64::INFINITY;
-    // Each row's cells at its last two columns, and its minimum.
-    let (mut cur, mut old, mut lo) = ([inf; R], [inf; R], [inf; R]);
-    let mut step = |t: usize, check: bool| {
+    let mut rows = Rows { cur: [inf; R], old: [inf; R], lo: [inf; R] };
+    let head = (R - 1).min(m + R - 1);
+    for t in 0..head {
+        rows.step::<true>(t, d, lp, m, prev, next);
+    }
+    for t in R - 1..m {
+        rows.step::<false>(t, d, lp, m, prev, next);
+    }
+    for t in m.max(R - 1)..m + R - 1 {
+        rows.step::<true>(t, d, lp, m, prev, next);
+    }
+    rows.lo.into_iter().fold(0.0, f64::max)
+}
+
+/// The state of [`dtw_rows`]: each row's cells at its last two columns, and
+/// its minimum (registers, once inlined).
+struct Rows<const R: usize> {
+    cur: [f64; R],
+    old: [f64; R],
+    lo: [f64; R],
+}
+
+impl<const R: usize> Rows<R> {
+    /// Step t: row r computes column t − r (only rows in range with `CHECK`;
+    /// without, every row is, t ∈ [R−1, m)). Rows go last to first, so that
+    /// each reads the row above as it was after step t − 1.
+    #[inline(always)]
+    fn step<const CHECK: bool>(&mut self, t: usize, d: &[f32], lp: usize, m: usize, prev: &[f64], next: &mut [f64]) {
         for r in (0..R).rev() {
-            if check && !(r <= t && t - r < m) {
+            if CHECK && !(r <= t && t - r < m) {
                 continue;
             }
             let j = t - r;
-            // SAFETY: j < m ≤ lp and r < R (the range above, or the main
-            // loop's t ∈ [R−1, m)); the lengths are asserted on entry.
+            // SAFETY: j < m ≤ lp and r < R; the lengths are asserted by
+            // dtw_rows.
             let (up, diag, x) = unsafe {
                 let (up, diag) = if r == 0 {
                     (*prev.get_unchecked(j + 1), *prev.get_unchecked(j))
                 } else {
-                    (cur[r - 1], old[r - 1])
+                    (self.cur[r - 1], self.old[r - 1])
                 };
                 (up, diag, *d.get_unchecked(r * lp + j))
             };
-            let v = x as f64 + mn(mn(up, diag), cur[r]);
-            old[r] = cur[r];
-            cur[r] = v;
-            lo[r] = mn(lo[r], v);
+            let v = x as f64 + mn(mn(up, diag), self.cur[r]);
+            self.old[r] = self.cur[r];
+            self.cur[r] = v;
+            self.lo[r] = mn(self.lo[r], v);
             if r == R - 1 {
                 // SAFETY: j < m < next.len().
                 unsafe { *next.get_unchecked_mut(j + 1) = v };
             }
         }
-    };
-    let head = (R - 1).min(m + R - 1);
-    for t in 0..head {
-        step(t, true);
     }
-    for t in R - 1..m {
-        step(t, false);
-    }
-    for t in m.max(R - 1)..m + R - 1 {
-        step(t, true);
-    }
-    lo.into_iter().fold(0.0, f64::max)
 }
 
 /// DTW written plainly in f64 over the full table: the reference for tests.

@@ -161,22 +161,22 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
     let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
     let (lp, np) = (b.len_pad, dp_len(n));
     let track = bound.is_finite();
-    at_least(&mut s.dm, n * lp + DP_SLACK);
-    at_least(&mut s.dmt, m * np + DP_SLACK);
+    // Whole blocks of 8 rows and columns for the transpose, and slack for
+    // the rows of the programme.
+    at_least(&mut s.dm, np * lp + DP_SLACK);
+    at_least(&mut s.dmt, dp_len(m) * np + DP_SLACK);
     at_least(&mut s.prev, dp_len(n.max(m)));
     at_least(&mut s.cur, dp_len(n.max(m)));
+    const _: () = assert!(TILE == 8, "the transpose takes the tiles' 8 rows");
     let mut i0 = 0;
     while i0 < n {
         let rows = TILE.min(n - i0);
         // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
         // and the table holds n × lp cells.
         unsafe { K::tile::<true>(a, i0, rows, b, &mut s.dm[i0 * lp..]) };
-        for r in 0..rows {
-            let row = &s.dm[(i0 + r) * lp..(i0 + r) * lp + m];
-            for (j, &v) in row.iter().enumerate() {
-                s.dmt[j * np + i0 + r] = v;
-            }
-        }
+        // SAFETY: dm holds 8 rows from i0 (np ≥ i0 + 8), and dmt
+        // dp_len(m) rows of np ≥ i0 + 8 columns.
+        unsafe { K::transpose8(&s.dm[i0 * lp..], lp, &mut s.dmt[i0..], np, m) };
         i0 += rows;
     }
     let (dm, dmt) = (&s.dm[..], &s.dmt[..]);

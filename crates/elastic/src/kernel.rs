@@ -119,6 +119,22 @@ pub(crate) trait Kern {
     /// # Safety
     /// `p`, `c` and `d` hold at least `m` rounded up to [`DP_SLACK`] cells.
     unsafe fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32], m: usize) -> f64;
+
+    /// The transpose of 8 rows: `dst[j * ds + r] = src[r * ss + j]` for
+    /// `r < 8` and `j < cols`; the vector paths write whole blocks of 8
+    /// columns.
+    ///
+    /// # Safety
+    /// `src` holds 8 rows of stride `ss` ≥ `cols`, and `dst` holds
+    /// `dp_len(cols)` rows of stride `ds` ≥ 8.
+    #[inline(always)]
+    unsafe fn transpose8(src: &[f32], ss: usize, dst: &mut [f32], ds: usize, cols: usize) {
+        for r in 0..8 {
+            for (j, &v) in src[r * ss..r * ss + cols].iter().enumerate() {
+                dst[j * ds + r] = v;
+            }
+        }
+    }
 }
 
 /// The dynamic programme rows are computed a whole vector at a time: the
@@ -347,6 +363,51 @@ mod x86 {
                 0.0
             }
         }
+
+        #[inline(always)]
+        unsafe fn transpose8(src: &[f32], ss: usize, dst: &mut [f32], ds: usize, cols: usize) {
+            transpose8x8(src, ss, dst, ds, cols)
+        }
+    }
+
+    /// 8 × 8 blocks transposed in registers (unpack, shuffle, lane swap).
+    #[inline(always)]
+    unsafe fn transpose8x8(src: &[f32], ss: usize, dst: &mut [f32], ds: usize, cols: usize) {
+        let (s, d) = (src.as_ptr(), dst.as_mut_ptr());
+        let mut j = 0;
+        while j < cols {
+            let r: [__m256; 8] = std::array::from_fn(|k| _mm256_loadu_ps(s.add(k * ss + j)));
+            let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+            let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+            let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+            let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+            let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+            let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+            let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+            let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+            let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+            let u1 = _mm256_shuffle_ps::<0xee>(t0, t2);
+            let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+            let u3 = _mm256_shuffle_ps::<0xee>(t1, t3);
+            let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+            let u5 = _mm256_shuffle_ps::<0xee>(t4, t6);
+            let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+            let u7 = _mm256_shuffle_ps::<0xee>(t5, t7);
+            let out = [
+                _mm256_permute2f128_ps::<0x20>(u0, u4),
+                _mm256_permute2f128_ps::<0x20>(u1, u5),
+                _mm256_permute2f128_ps::<0x20>(u2, u6),
+                _mm256_permute2f128_ps::<0x20>(u3, u7),
+                _mm256_permute2f128_ps::<0x31>(u0, u4),
+                _mm256_permute2f128_ps::<0x31>(u1, u5),
+                _mm256_permute2f128_ps::<0x31>(u2, u6),
+                _mm256_permute2f128_ps::<0x31>(u3, u7),
+            ];
+            for (k, &v) in out.iter().enumerate() {
+                _mm256_storeu_ps(d.add((j + k) * ds), v);
+            }
+            j += 8;
+        }
     }
 
     /// R rows × 32, then 16, columns of accumulators (up to 16 registers)
@@ -456,6 +517,11 @@ mod x86 {
             } else {
                 0.0
             }
+        }
+
+        #[inline(always)]
+        unsafe fn transpose8(src: &[f32], ss: usize, dst: &mut [f32], ds: usize, cols: usize) {
+            transpose8x8(src, ss, dst, ds, cols)
         }
     }
 
