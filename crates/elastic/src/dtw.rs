@@ -8,14 +8,18 @@ use crate::kernel::{self, mn, Job, Kern, Path, TILE};
 use crate::Seq;
 
 /// Buffers reused across the matches of one thread: a tile of squared
-/// frame distances and two rows of the programme, each with one leading
-/// cell for column −1.
+/// frame distances and two rows of the programme, each with a margin of
+/// [`MARGIN`] infinite cells before column 0 (see [`dtw_rows`]).
 #[derive(Default)]
 struct Scratch {
     tile: Vec<f32>,
     prev: Vec<f64>,
     next: Vec<f64>,
 }
+
+/// Columns of infinity before (and after) each row: the skewed steps of
+/// [`dtw_rows`] reach up to `TILE − 1` columns beyond either end.
+const MARGIN: usize = TILE;
 
 thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = Default::default();
@@ -45,106 +49,89 @@ pub(crate) fn dtw_on(path: Path, a: &Seq, b: &Seq, bound: f64) -> Option<f64> {
 #[inline(always)]
 fn dtw_with<K: Kern>(a: &Seq, b: &Seq, bound: f64, s: &mut Scratch) -> Option<f64> {
     let (n, m, lp) = (a.len, b.len, b.len_pad);
-    if s.tile.len() < TILE * lp {
-        s.tile.resize(TILE * lp, 0.0);
+    // Each tile row: MARGIN cells, the lp computed ones, MARGIN more.
+    let stride = lp + 2 * MARGIN;
+    let inf = f64::INFINITY;
+    if s.tile.len() < TILE * stride {
+        s.tile.resize(TILE * stride, 0.0);
     }
     for v in [&mut s.prev, &mut s.next] {
         v.clear();
-        v.resize(m + 1, f64::INFINITY);
+        v.resize(m + 2 * MARGIN, inf);
     }
     // Column −1 of row −1: the start of every path, D(0,0) = d(0,0).
-    s.prev[0] = 0.0;
+    s.prev[MARGIN - 1] = 0.0;
     let mut i0 = 0;
     while i0 < n {
         let rows = TILE.min(n - i0);
-        // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
-        // and the tile holds TILE × lp cells.
-        unsafe { K::tile::<false>(a, i0, rows, b, &mut s.tile) };
+        // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller);
+        // rows of `stride` ≥ lp cells from MARGIN on.
+        unsafe { K::tile_strided::<false>(a, i0, rows, b, &mut s.tile[MARGIN..], stride) };
+        for r in 0..rows {
+            let row = &mut s.tile[r * stride..(r + 1) * stride];
+            row[..MARGIN].fill(f32::INFINITY);
+            row[MARGIN + m..].fill(f32::INFINITY);
+        }
         let (d, p, q) = (&s.tile[..], &s.prev[..], &mut s.next[..]);
         let lo = match rows {
-            8 => dtw_rows::<8>(d, lp, m, p, q),
-            7 => dtw_rows::<7>(d, lp, m, p, q),
-            6 => dtw_rows::<6>(d, lp, m, p, q),
-            5 => dtw_rows::<5>(d, lp, m, p, q),
-            4 => dtw_rows::<4>(d, lp, m, p, q),
-            3 => dtw_rows::<3>(d, lp, m, p, q),
-            2 => dtw_rows::<2>(d, lp, m, p, q),
-            _ => dtw_rows::<1>(d, lp, m, p, q),
+            8 => dtw_rows::<8>(d, stride, m, p, q),
+            7 => dtw_rows::<7>(d, stride, m, p, q),
+            6 => dtw_rows::<6>(d, stride, m, p, q),
+            5 => dtw_rows::<5>(d, stride, m, p, q),
+            4 => dtw_rows::<4>(d, stride, m, p, q),
+            3 => dtw_rows::<3>(d, stride, m, p, q),
+            2 => dtw_rows::<2>(d, stride, m, p, q),
+            _ => dtw_rows::<1>(d, stride, m, p, q),
         };
         std::mem::swap(&mut s.prev, &mut s.next);
-        s.prev[0] = f64::INFINITY;
+        s.prev[MARGIN - 1] = inf;
         if lo.sqrt() > bound {
             return None;
         }
         i0 += rows;
     }
-    Some(s.prev[m].sqrt())
+    Some(s.prev[MARGIN + m - 1].sqrt())
 }
 
 /// R rows of the programme at once, skewed: at step t row r computes column
 /// t − r, so the R rows' serial chains (each cell waits for its left
-/// neighbour) run side by side instead of one after the other. `prev` is the
-/// row above (`prev[1 + j]`, `prev[0]` column −1), `next` receives the last
-/// row. The arithmetic per cell is the plain row's, `d + min(min(up, diag),
-/// left)` in f64, so the order of the rows changes no bit. Returns the
-/// largest of the R row minima (each a lower bound of the distance²).
+/// neighbour) run side by side instead of one after the other. Row r of
+/// the tile `d` is `d[r * stride + MARGIN + j]`, `prev` the row above
+/// (`prev[MARGIN + j]`, `prev[MARGIN − 1]` column −1), `next` receives the
+/// last row. Cells outside `0..m` are infinite in `d`, so the steps before
+/// a row starts and after it ends compute infinity and need no test. The
+/// arithmetic per cell is the plain row's, `d + min(min(up, diag), left)`
+/// in f64, so the order of the rows changes no bit. Returns the largest of
+/// the R row minima (each a lower bound of the distance²).
 #[inline(always)]
-fn dtw_rows<const R: usize>(d: &[f32], lp: usize, m: usize, prev: &[f64], next: &mut [f64]) -> f64 {
-    assert!(d.len() >= R * lp && lp >= m && prev.len() > m && next.len() > m);
+fn dtw_rows<const R: usize>(d: &[f32], stride: usize, m: usize, prev: &[f64], next: &mut [f64]) -> f64 {
+    assert!(R <= MARGIN && d.len() >= R * stride && stride >= m + 2 * MARGIN);
+    assert!(prev.len() >= m + 2 * MARGIN && next.len() >= m + 2 * MARGIN);
     let inf = f64::INFINITY;
-    let mut rows = Rows { cur: [inf; R], old: [inf; R], lo: [inf; R] };
-    let head = (R - 1).min(m + R - 1);
-    for t in 0..head {
-        rows.step::<true>(t, d, lp, m, prev, next);
-    }
-    for t in R - 1..m {
-        rows.step::<false>(t, d, lp, m, prev, next);
-    }
-    for t in m.max(R - 1)..m + R - 1 {
-        rows.step::<true>(t, d, lp, m, prev, next);
-    }
-    rows.lo.into_iter().fold(0.0, f64::max)
-}
-
-/// The state of [`dtw_rows`]: each row's cells at its last two columns, and
-/// its minimum (registers, once inlined).
-struct Rows<const R: usize> {
-    cur: [f64; R],
-    old: [f64; R],
-    lo: [f64; R],
-}
-
-impl<const R: usize> Rows<R> {
-    /// Step t: row r computes column t − r (only rows in range with `CHECK`;
-    /// without, every row is, t ∈ [R−1, m)). Rows go last to first, so that
-    /// each reads the row above as it was after step t − 1.
-    #[inline(always)]
-    fn step<const CHECK: bool>(&mut self, t: usize, d: &[f32], lp: usize, m: usize, prev: &[f64], next: &mut [f64]) {
+    // Each row's cells at its last two columns, and its minimum.
+    let (mut cur, mut old, mut lo) = ([inf; R], [inf; R], [inf; R]);
+    for t in 0..m + R - 1 {
+        // Column t − r of row r is index c − r of its row, c ≥ r: every
+        // index below lies in the margins or the row (asserted above).
+        let c = MARGIN + t;
         for r in (0..R).rev() {
-            if CHECK && !(r <= t && t - r < m) {
-                continue;
-            }
-            let j = t - r;
-            // SAFETY: j < m ≤ lp and r < R; the lengths are asserted by
-            // dtw_rows.
+            // SAFETY: c − r ≥ MARGIN − R + 1 ≥ 1 and c − r < m + MARGIN.
             let (up, diag, x) = unsafe {
-                let (up, diag) = if r == 0 {
-                    (*prev.get_unchecked(j + 1), *prev.get_unchecked(j))
-                } else {
-                    (self.cur[r - 1], self.old[r - 1])
-                };
-                (up, diag, *d.get_unchecked(r * lp + j))
+                let (up, diag) =
+                    if r == 0 { (*prev.get_unchecked(c), *prev.get_unchecked(c - 1)) } else { (cur[r - 1], old[r - 1]) };
+                (up, diag, *d.get_unchecked(r * stride + c - r))
             };
-            let v = x as f64 + mn(mn(up, diag), self.cur[r]);
-            self.old[r] = self.cur[r];
-            self.cur[r] = v;
-            self.lo[r] = mn(self.lo[r], v);
+            let v = x as f64 + mn(mn(up, diag), cur[r]);
+            old[r] = cur[r];
+            cur[r] = v;
+            lo[r] = mn(lo[r], v);
             if r == R - 1 {
-                // SAFETY: j < m < next.len().
-                unsafe { *next.get_unchecked_mut(j + 1) = v };
+                // SAFETY: as above.
+                unsafe { *next.get_unchecked_mut(c - r) = v };
             }
         }
     }
+    lo.into_iter().fold(0.0, f64::max)
 }
 
 /// DTW written plainly in f64 over the full table: the reference for tests.

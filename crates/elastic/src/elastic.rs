@@ -17,6 +17,7 @@ pub(crate) fn d64(x: &[f32], y: &[f32]) -> f64 {
 /// the absolute value, or `min + ρ·(mean − min)` of the row for the relative
 /// form; never below the row's minimum, so that when no frame lies within
 /// the threshold the boundary falls on the nearest frame.
+#[inline]
 pub(crate) fn effective_threshold(t: Threshold, len: usize, row: impl Fn(usize) -> f64) -> f64 {
     // One pass for the minimum and the sum (the sum in index order, as the
     // reference takes it).
@@ -38,15 +39,21 @@ pub(crate) fn effective_threshold(t: Threshold, len: usize, row: impl Fn(usize) 
 /// Both implementations place b and e by the vector kernel's f32 frame
 /// distances, so that they always agree on the boundaries; a comparison
 /// with the threshold never hinges on a last-bit difference between them.
+#[inline]
 pub(crate) fn boundaries(
     len: usize,
     first: impl Fn(usize) -> f64,
     last: impl Fn(usize) -> f64,
     t: Threshold,
 ) -> (usize, f64) {
+    (first_frame(t, len, first), effective_threshold(t, len, last))
+}
+
+/// b: the first frame within the threshold of the first row.
+#[inline]
+pub(crate) fn first_frame(t: Threshold, len: usize, first: impl Fn(usize) -> f64) -> usize {
     let t1 = effective_threshold(t, len, &first);
-    let b = (0..len).position(|j| first(j) <= t1).expect("the minimum is within its own threshold");
-    (b, effective_threshold(t, len, last))
+    (0..len).position(|j| first(j) <= t1).expect("the minimum is within its own threshold")
 }
 
 /// The path's cost at its end: the last candidate end (`last_d(j) ≤ tn`)
@@ -54,6 +61,7 @@ pub(crate) fn boundaries(
 /// (e before b, or beyond the 2(N−1) frames that N rows can advance), the
 /// cheapest reachable cell of the last row — an open end, so that such pairs
 /// still get a finite, comparable distance.
+#[inline]
 pub(crate) fn end_cost(last: &[f64], last_d: impl Fn(usize) -> f64, tn: f64) -> f64 {
     match (0..last.len()).rev().find(|&j| last[j].is_finite() && last_d(j) <= tn) {
         Some(e) => last[e],
@@ -68,9 +76,8 @@ struct Scratch {
     dm: Vec<f32>,
     /// Its transpose, `m × dp_len(n)` (plus slack), for D_R.
     dmt: Vec<f32>,
-    /// Two rows of the dynamic programme.
-    prev: Vec<f64>,
-    cur: Vec<f64>,
+    left: Side,
+    right: Side,
 }
 
 /// Grows `v` to at least `len` (never shrinks: no allocation per pair once
@@ -113,48 +120,50 @@ pub(crate) fn elastic_on(path: Path, a: &Seq, b: &Seq, t: Threshold, normalise: 
     SCRATCH.with(|s| kernel::run(path, J { a, b, t, normalise, bound, s: &mut s.borrow_mut() }))
 }
 
-/// D_L from cell (0, `start`) over the rows `row(i)` (`i < rows`, each of
-/// `m` frame distances): the last row of the programme, in `prev[..m]`.
-/// Returns `None` as soon as `abandon` holds for a row minimum (a lower
-/// bound of the side's cost: every path holds one cell per row, costs are
-/// ≥ 0); without `track` no minimum is taken.
-#[inline(always)]
-fn side<'d, K: Kern>(
-    s: (&mut Vec<f64>, &mut Vec<f64>),
-    m: usize,
-    start: (usize, f32),
-    mut row: impl FnMut(usize) -> Option<&'d [f32]>,
-    track: bool,
-    abandon: impl Fn(f64) -> bool,
-) -> Option<()> {
-    let (prev, cur) = s;
-    let mp = dp_len(m);
-    prev[..mp].fill(f64::INFINITY);
-    prev[start.0] = start.1 as f64;
-    if track && abandon(start.1 as f64) {
-        return None;
+/// One half of Eq. 6 in progress: two rows of Eq. 8's programme.
+#[derive(Default)]
+struct Side {
+    prev: Vec<f64>,
+    cur: Vec<f64>,
+}
+
+impl Side {
+    /// Row 0 of a side with rows of `m` cells: only cell (0, b) is on a
+    /// path. Returns its cost, the row's minimum.
+    #[inline(always)]
+    fn start(&mut self, m: usize, b: usize, d: f32) -> f64 {
+        let mp = dp_len(m);
+        at_least(&mut self.prev, mp);
+        at_least(&mut self.cur, mp);
+        self.prev[..mp].fill(f64::INFINITY);
+        self.prev[b] = d as f64;
+        d as f64
     }
-    let mut i = 1;
-    while let Some(d) = row(i) {
-        // SAFETY: the buffers hold dp_len(m) cells (the callers size them).
-        let lo = unsafe {
-            if track {
-                K::dp_row::<true>(prev, cur, d, m)
-            } else {
-                K::dp_row::<false>(prev, cur, d, m)
-            }
-        };
-        std::mem::swap(prev, cur);
-        if track && abandon(lo) {
-            return None;
-        }
-        i += 1;
+
+    /// The next row from its `m` frame distances; returns the row's minimum
+    /// (with `TRACK`, else 0), a lower bound of the side's cost: every path
+    /// holds one cell per row and costs are ≥ 0.
+    ///
+    /// # Safety
+    /// After `start(m, …)`; `d` holds `dp_len(m)` values.
+    #[inline(always)]
+    unsafe fn step<K: Kern, const TRACK: bool>(&mut self, d: &[f32], m: usize) -> f64 {
+        let lo = K::dp_row::<TRACK>(&self.prev, &mut self.cur, d, m);
+        std::mem::swap(&mut self.prev, &mut self.cur);
+        lo
     }
-    Some(())
+
+    fn last(&self, m: usize) -> &[f64] {
+        &self.prev[..m]
+    }
 }
 
 /// The elastic match on kernel `K`: both halves of Eq. 6 share one table of
 /// frame distances; D_R reads its transpose, written as the tiles come.
+/// With a finite bound, D_L follows the tiles row by row, so that an
+/// abandoned pair skips the rest of its table; without one, D_L and D_R run
+/// side by side once the table is complete, two independent chains where
+/// one row of a short programme would otherwise wait for the last.
 #[inline(always)]
 fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: &mut Scratch) -> Option<f64> {
     let (n, m) = (a.len, b.len);
@@ -165,45 +174,73 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
     // the rows of the programme.
     at_least(&mut s.dm, np * lp + DP_SLACK);
     at_least(&mut s.dmt, dp_len(m) * np + DP_SLACK);
-    at_least(&mut s.prev, dp_len(n.max(m)));
-    at_least(&mut s.cur, dp_len(n.max(m)));
     const _: () = assert!(TILE == 8, "the transpose takes the tiles' 8 rows");
     let mut i0 = 0;
     while i0 < n {
         let rows = TILE.min(n - i0);
         // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
-        // and the table holds n × lp cells.
-        unsafe { K::tile::<true>(a, i0, rows, b, &mut s.dm[i0 * lp..]) };
-        // SAFETY: dm holds 8 rows from i0 (np ≥ i0 + 8), and dmt
-        // dp_len(m) rows of np ≥ i0 + 8 columns.
-        unsafe { K::transpose8(&s.dm[i0 * lp..], lp, &mut s.dmt[i0..], np, m) };
+        // and the table holds np ≥ i0 + 8 rows of lp cells (plus slack, for
+        // the rows of the programme).
+        unsafe {
+            K::tile::<true>(a, i0, rows, b, &mut s.dm[i0 * lp..]);
+            K::transpose8(&s.dm[i0 * lp..], lp, &mut s.dmt[i0..], np, m);
+        }
+        if track {
+            let dm = &s.dm[..];
+            let from = if i0 == 0 {
+                let bl = first_frame(t, m, |j| dm[j] as f64);
+                if 0.5 * (s.left.start(m, bl, dm[bl]) / sl) > bound {
+                    return None;
+                }
+                1
+            } else {
+                i0
+            };
+            for i in from..i0 + rows {
+                // SAFETY: started; the row has lp cells and slack after.
+                let lo = unsafe { s.left.step::<K, true>(&dm[i * lp..], m) };
+                if 0.5 * (lo / sl) > bound {
+                    return None;
+                }
+            }
+        }
         i0 += rows;
     }
     let (dm, dmt) = (&s.dm[..], &s.dmt[..]);
-    let (bl, _) = boundaries(m, |j| dm[j] as f64, |_| 0.0, t);
-    side::<K>(
-        (&mut s.prev, &mut s.cur),
-        m,
-        (bl, dm[bl]),
-        |i| (i < n).then(|| &dm[i * lp..]),
-        track,
-        |lo| 0.5 * (lo / sl) > bound,
-    )?;
-    let last = (n - 1) * lp;
-    let tn = effective_threshold(t, m, |j| dm[last + j] as f64);
-    let dl = end_cost(&s.prev[..m], |j| dm[last + j] as f64, tn);
-
     let lastc = (m - 1) * np;
     let (br, tm) = boundaries(n, |i| dmt[i] as f64, |i| dmt[lastc + i] as f64, t);
-    side::<K>(
-        (&mut s.prev, &mut s.cur),
-        n,
-        (br, dmt[br]),
-        |j| (j < m).then(|| &dmt[j * np..]),
-        track,
-        |lo| 0.5 * (dl / sl + lo / sr) > bound,
-    )?;
-    let dr = end_cost(&s.prev[..n], |i| dmt[lastc + i] as f64, tm);
+    let d0 = s.right.start(n, br, dmt[br]);
+    if !track {
+        let bl = first_frame(t, m, |j| dm[j] as f64);
+        s.left.start(m, bl, dm[bl]);
+        for k in 1..n.max(m) {
+            // SAFETY: both started; rows of lp and np cells with slack after.
+            unsafe {
+                if k < n {
+                    s.left.step::<K, false>(&dm[k * lp..], m);
+                }
+                if k < m {
+                    s.right.step::<K, false>(&dmt[k * np..], n);
+                }
+            }
+        }
+    }
+    let last = (n - 1) * lp;
+    let tn = effective_threshold(t, m, |j| dm[last + j] as f64);
+    let dl = end_cost(s.left.last(m), |j| dm[last + j] as f64, tn);
+    if track {
+        if 0.5 * (dl / sl + d0 / sr) > bound {
+            return None;
+        }
+        for j in 1..m {
+            // SAFETY: started; the row has np cells and slack after.
+            let lo = unsafe { s.right.step::<K, true>(&dmt[j * np..], n) };
+            if 0.5 * (dl / sl + lo / sr) > bound {
+                return None;
+            }
+        }
+    }
+    let dr = end_cost(s.right.last(n), |i| dmt[lastc + i] as f64, tm);
     Some(0.5 * (dl / sl + dr / sr))
 }
 

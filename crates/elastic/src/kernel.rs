@@ -108,7 +108,16 @@ pub(crate) trait Kern {
     ///
     /// # Safety
     /// `i0 + rows ≤ a.len`, `a.dim == b.dim`, `out.len() ≥ rows * b.len_pad`.
-    unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]);
+    #[inline(always)]
+    unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+        Self::tile_strided::<SQRT>(a, i0, rows, b, out, b.len_pad)
+    }
+
+    /// [`Kern::tile`] with rows `stride` ≥ `b.len_pad` apart in `out`.
+    ///
+    /// # Safety
+    /// As `tile`, with `out.len() ≥ (rows − 1) * stride + b.len_pad`.
+    unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize);
 
     /// One row of Eq. 8: `c[j] = d[j] + min(p[j], p[j−1], p[j−2])` for
     /// `j < m` (cells before the first are infinite), returning the row's
@@ -235,11 +244,11 @@ pub(crate) struct Scalar;
 
 impl Kern for Scalar {
     #[inline(always)]
-    unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+    unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
         let lp = b.len_pad;
         for r in 0..rows {
             let x = a.row(i0 + r);
-            let o = &mut out[r * lp..(r + 1) * lp];
+            let o = &mut out[r * stride..r * stride + lp];
             o.fill(0.0);
             for (k, &xk) in x.iter().enumerate() {
                 let col = &b.cols[k * lp..(k + 1) * lp];
@@ -311,16 +320,16 @@ mod x86 {
 
     impl Kern for Avx512 {
         #[inline(always)]
-        unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+        unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
             match rows {
-                8 => tile512::<8, SQRT>(a, i0, b, out),
-                7 => tile512::<7, SQRT>(a, i0, b, out),
-                6 => tile512::<6, SQRT>(a, i0, b, out),
-                5 => tile512::<5, SQRT>(a, i0, b, out),
-                4 => tile512::<4, SQRT>(a, i0, b, out),
-                3 => tile512::<3, SQRT>(a, i0, b, out),
-                2 => tile512::<2, SQRT>(a, i0, b, out),
-                _ => tile512::<1, SQRT>(a, i0, b, out),
+                8 => tile512::<8, SQRT>(a, i0, b, out, stride),
+                7 => tile512::<7, SQRT>(a, i0, b, out, stride),
+                6 => tile512::<6, SQRT>(a, i0, b, out, stride),
+                5 => tile512::<5, SQRT>(a, i0, b, out, stride),
+                4 => tile512::<4, SQRT>(a, i0, b, out, stride),
+                3 => tile512::<3, SQRT>(a, i0, b, out, stride),
+                2 => tile512::<2, SQRT>(a, i0, b, out, stride),
+                _ => tile512::<1, SQRT>(a, i0, b, out, stride),
             }
         }
 
@@ -414,7 +423,7 @@ mod x86 {
     /// hide the FMA latency; each column load is shared by the R rows. The
     /// last 4, 8 or 12 columns use one masked register.
     #[inline(always)]
-    unsafe fn tile512<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
+    unsafe fn tile512<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32], stride: usize) {
         let lp = b.len_pad;
         let dim = a.dim;
         let cols = b.cols.as_ptr();
@@ -437,8 +446,8 @@ mod x86 {
                 }
             }
             for r in 0..R {
-                _mm512_storeu_ps(o.add(r * lp + j), fin!(SQRT, _mm512_sqrt_ps, lo[r]));
-                _mm512_storeu_ps(o.add(r * lp + j + 16), fin!(SQRT, _mm512_sqrt_ps, hi[r]));
+                _mm512_storeu_ps(o.add(r * stride + j), fin!(SQRT, _mm512_sqrt_ps, lo[r]));
+                _mm512_storeu_ps(o.add(r * stride + j + 16), fin!(SQRT, _mm512_sqrt_ps, hi[r]));
             }
             j += 32;
         }
@@ -456,7 +465,7 @@ mod x86 {
                 }
             }
             for (r, &v) in acc.iter().enumerate() {
-                _mm512_mask_storeu_ps(o.add(r * lp + j), k, fin!(SQRT, _mm512_sqrt_ps, v));
+                _mm512_mask_storeu_ps(o.add(r * stride + j), k, fin!(SQRT, _mm512_sqrt_ps, v));
             }
             j += 16;
         }
@@ -464,17 +473,17 @@ mod x86 {
 
     impl Kern for Avx2 {
         #[inline(always)]
-        unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+        unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
             // Two tiles of 4 rows: 8 accumulators each already fill the
             // two FMA pipes.
             let mut r0 = 0;
             while r0 < rows {
-                let o = &mut out[r0 * b.len_pad..];
+                let o = &mut out[r0 * stride..];
                 match rows - r0 {
-                    1 => tile256::<1, SQRT>(a, i0 + r0, b, o),
-                    2 => tile256::<2, SQRT>(a, i0 + r0, b, o),
-                    3 => tile256::<3, SQRT>(a, i0 + r0, b, o),
-                    _ => tile256::<4, SQRT>(a, i0 + r0, b, o),
+                    1 => tile256::<1, SQRT>(a, i0 + r0, b, o, stride),
+                    2 => tile256::<2, SQRT>(a, i0 + r0, b, o, stride),
+                    3 => tile256::<3, SQRT>(a, i0 + r0, b, o, stride),
+                    _ => tile256::<4, SQRT>(a, i0 + r0, b, o, stride),
                 }
                 r0 += 4;
             }
@@ -539,7 +548,7 @@ mod x86 {
     /// R rows × 16 columns of accumulators (up to 8 registers); the odd last
     /// 8 and 4 columns with one 256-bit and one 128-bit register.
     #[inline(always)]
-    unsafe fn tile256<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
+    unsafe fn tile256<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32], stride: usize) {
         let lp = b.len_pad;
         let dim = a.dim;
         let cols = b.cols.as_ptr();
@@ -562,8 +571,8 @@ mod x86 {
                 }
             }
             for r in 0..R {
-                _mm256_storeu_ps(o.add(r * lp + j), fin!(SQRT, _mm256_sqrt_ps, lo[r]));
-                _mm256_storeu_ps(o.add(r * lp + j + 8), fin!(SQRT, _mm256_sqrt_ps, hi[r]));
+                _mm256_storeu_ps(o.add(r * stride + j), fin!(SQRT, _mm256_sqrt_ps, lo[r]));
+                _mm256_storeu_ps(o.add(r * stride + j + 8), fin!(SQRT, _mm256_sqrt_ps, hi[r]));
             }
             j += 16;
         }
@@ -578,7 +587,7 @@ mod x86 {
                 }
             }
             for (r, &v) in acc.iter().enumerate() {
-                _mm256_storeu_ps(o.add(r * lp + j), fin!(SQRT, _mm256_sqrt_ps, v));
+                _mm256_storeu_ps(o.add(r * stride + j), fin!(SQRT, _mm256_sqrt_ps, v));
             }
             j += 8;
         }
@@ -594,7 +603,7 @@ mod x86 {
                 }
             }
             for (r, &v) in acc.iter().enumerate() {
-                _mm_storeu_ps(o.add(r * lp + j), fin!(SQRT, _mm_sqrt_ps, v));
+                _mm_storeu_ps(o.add(r * stride + j), fin!(SQRT, _mm_sqrt_ps, v));
             }
         }
     }
@@ -616,15 +625,15 @@ mod neon {
 
     impl Kern for Neon {
         #[inline(always)]
-        unsafe fn tile<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
+        unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
             let mut r0 = 0;
             while r0 < rows {
-                let o = &mut out[r0 * b.len_pad..];
+                let o = &mut out[r0 * stride..];
                 match rows - r0 {
-                    1 => tile128::<1, SQRT>(a, i0 + r0, b, o),
-                    2 => tile128::<2, SQRT>(a, i0 + r0, b, o),
-                    3 => tile128::<3, SQRT>(a, i0 + r0, b, o),
-                    _ => tile128::<4, SQRT>(a, i0 + r0, b, o),
+                    1 => tile128::<1, SQRT>(a, i0 + r0, b, o, stride),
+                    2 => tile128::<2, SQRT>(a, i0 + r0, b, o, stride),
+                    3 => tile128::<3, SQRT>(a, i0 + r0, b, o, stride),
+                    _ => tile128::<4, SQRT>(a, i0 + r0, b, o, stride),
                 }
                 r0 += 4;
             }
@@ -660,7 +669,7 @@ mod neon {
     /// R rows × 16 columns of accumulators (up to 16 registers), then 4
     /// columns at a time.
     #[inline(always)]
-    unsafe fn tile128<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32]) {
+    unsafe fn tile128<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32], stride: usize) {
         const _: () = assert!(PAD == 4);
         let lp = b.len_pad;
         let dim = a.dim;
@@ -684,7 +693,7 @@ mod neon {
             }
             for r in 0..R {
                 for q in 0..4 {
-                    vst1q_f32(o.add(r * lp + j + 4 * q), fin(acc[r][q]));
+                    vst1q_f32(o.add(r * stride + j + 4 * q), fin(acc[r][q]));
                 }
             }
             j += 16;
@@ -699,7 +708,7 @@ mod neon {
                 }
             }
             for (r, &v) in acc.iter().enumerate() {
-                vst1q_f32(o.add(r * lp + j), fin(v));
+                vst1q_f32(o.add(r * stride + j), fin(v));
             }
             j += 4;
         }

@@ -1,0 +1,30 @@
+//! Profiling aid: many N × N pairs of random sequences (`pair_profile N
+//! METRIC REPS`), to look at the per-pair cost with perf.
+use elastic::{distance, MatchParams, Seq};
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let len: usize = a[1].parse().unwrap();
+    let metric = a[2].parse().unwrap();
+    let reps: usize = a[3].parse().unwrap();
+    let mut rng = motion_model::rng::SplitMix64::new(1);
+    let seqs: Vec<Seq> = (0..64)
+        .map(|_| Seq::from_rows(&(0..len).map(|_| (0..51).map(|_| rng.normal()).collect::<Vec<f64>>()).collect::<Vec<_>>()))
+        .collect();
+    let p = MatchParams { metric, ..MatchParams::default() };
+    let cpu = || -> f64 {
+        let s = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap();
+        s.split_whitespace().next().unwrap().parse::<f64>().unwrap() * 1e-9
+    };
+    let t = std::time::Instant::now();
+    let c0 = cpu();
+    let mut s = 0.0;
+    for _ in 0..reps {
+        for x in &seqs {
+            for y in &seqs {
+                s += distance(x, y, &p);
+            }
+        }
+    }
+    let pairs = (reps * 64 * 64) as f64;
+    println!("{:.1} ns per pair wall, {:.1} CPU ({s})", t.elapsed().as_secs_f64() * 1e9 / pairs, (cpu() - c0) * 1e9 / pairs);
+}
