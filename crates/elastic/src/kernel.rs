@@ -714,3 +714,189 @@ mod neon {
         }
     }
 }
+
+/// One test per path, named after it; a path this CPU lacks shows as
+/// ignored with the reason (flags from `build.rs`), never as passed.
+#[cfg(test)]
+macro_rules! per_path {
+    ($check:ident) => {
+        mod $check {
+            use $crate::kernel::Path;
+            #[test]
+            #[cfg_attr(cpu_lacks_avx512, ignore = "CPU lacks avx512f")]
+            fn avx512() {
+                super::$check(Path::Avx512)
+            }
+            #[test]
+            #[cfg_attr(cpu_lacks_avx2, ignore = "CPU lacks avx2+fma")]
+            fn avx2() {
+                super::$check(Path::Avx2)
+            }
+            #[test]
+            #[cfg_attr(cpu_lacks_neon, ignore = "not an aarch64 CPU")]
+            fn neon() {
+                super::$check(Path::Neon)
+            }
+            #[test]
+            fn scalar() {
+                super::$check(Path::Scalar)
+            }
+        }
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use motion_model::rng::SplitMix64;
+
+    fn random_seq(rng: &mut SplitMix64, len: usize, dim: usize) -> Seq {
+        let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
+        Seq::from_rows(&rows)
+    }
+
+    fn bits32(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    fn ready(path: Path) {
+        assert!(path.available(), "{path}: built on a CPU that runs it, tested on one that does not: rebuild");
+        eprintln!("kernel path {path}: run");
+    }
+
+    /// Every tile shape (1–8 rows; 4 to 44 padded columns, so every
+    /// register width and mask), plain and with the root, in rows of the
+    /// padded width and strided, equals the scalar path bit for bit.
+    fn tile_equals_scalar(path: Path) {
+        ready(path);
+        let mut rng = SplitMix64::new(17);
+        for dim in [1, 3, 9, 15, 45, 51, 60] {
+            let a = random_seq(&mut rng, 11, dim);
+            for len in 1..=44 {
+                let b = random_seq(&mut rng, len, dim);
+                for rows in 1..=TILE {
+                    for (sqrt, stride) in [(false, b.len_pad), (true, b.len_pad), (true, b.len_pad + 3)] {
+                        let size = (rows - 1) * stride + b.len_pad;
+                        let (mut x, mut y) = (vec![-1.0f32; size], vec![-2.0f32; size]);
+                        let t = |p: Path, out: &mut [f32]| {
+                            struct T<'a>(&'a Seq, usize, &'a Seq, &'a mut [f32], usize, bool);
+                            impl Job for T<'_> {
+                                type Out = ();
+                                #[inline(always)]
+                                fn run<K: Kern>(self) {
+                                    // SAFETY: sizes as the contract asks.
+                                    unsafe {
+                                        if self.5 {
+                                            K::tile_strided::<true>(self.0, 2, self.1, self.2, self.3, self.4)
+                                        } else {
+                                            K::tile_strided::<false>(self.0, 2, self.1, self.2, self.3, self.4)
+                                        }
+                                    }
+                                }
+                            }
+                            run(p, T(&a, rows, &b, out, stride, sqrt))
+                        };
+                        t(path, &mut x);
+                        t(Path::Scalar, &mut y);
+                        for r in 0..rows {
+                            let row = r * stride..r * stride + b.len_pad;
+                            assert_eq!(bits32(&x[row.clone()]), bits32(&y[row]), "{path} dim {dim} len {len} rows {rows}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+    per_path!(tile_equals_scalar);
+
+    /// Eq. 8's row as the crate wrote it before the paths: two leading
+    /// infinite cells, `c[j] = d[j] + mn(mn(p[j+2], p[j+1]), p[j])`.
+    fn plain_row(p: &[f64], d: &[f32]) -> (Vec<f64>, f64) {
+        let mut q = vec![f64::INFINITY; 2];
+        q.extend_from_slice(p);
+        let c: Vec<f64> = (0..d.len()).map(|j| d[j] as f64 + mn(mn(q[j + 2], q[j + 1]), q[j])).collect();
+        let lo = c.iter().copied().fold(f64::INFINITY, mn);
+        (c, lo)
+    }
+
+    fn dp_row_equals_the_plain_row(path: Path) {
+        ready(path);
+        let mut rng = SplitMix64::new(13);
+        for case in 0..2000 {
+            let m = 1 + rng.below(40);
+            let len = dp_len(m);
+            // Infinite cells (unreachable) and ties (zero distances)
+            // included; the slack holds garbage that must not matter.
+            let mut p: Vec<f64> =
+                (0..len).map(|_| if rng.below(4) == 0 { f64::INFINITY } else { rng.range(0.0, 3.0) }).collect();
+            let mut d: Vec<f32> =
+                (0..len).map(|_| if rng.below(5) == 0 { 0.0 } else { rng.range(0.0, 2.0) as f32 }).collect();
+            for j in m..len {
+                p[j] = -1.0;
+                d[j] = -7.0;
+            }
+            let (want, want_lo) = plain_row(&p[..m], &d[..m]);
+            for track in [true, false] {
+                struct R<'a>(&'a [f64], &'a mut [f64], &'a [f32], usize, bool);
+                impl Job for R<'_> {
+                    type Out = f64;
+                    #[inline(always)]
+                    fn run<K: Kern>(self) -> f64 {
+                        // SAFETY: the buffers hold dp_len(m) cells.
+                        unsafe {
+                            if self.4 {
+                                K::dp_row::<true>(self.0, self.1, self.2, self.3)
+                            } else {
+                                K::dp_row::<false>(self.0, self.1, self.2, self.3)
+                            }
+                        }
+                    }
+                }
+                let mut c = vec![5.0; len];
+                let lo = run(path, R(&p, &mut c, &d, m, track));
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&c[..m]), bits(&want), "{path} case {case} m {m}");
+                if track {
+                    assert_eq!(lo.to_bits(), want_lo.to_bits(), "{path} case {case} m {m}");
+                }
+            }
+        }
+    }
+    per_path!(dp_row_equals_the_plain_row);
+
+    fn transpose_equals_the_plain_one(path: Path) {
+        ready(path);
+        let mut rng = SplitMix64::new(5);
+        for cols in 1..=40usize {
+            let ss = cols.div_ceil(4) * 4 + rng.below(3);
+            let src: Vec<f32> = (0..8 * ss + 8).map(|_| rng.normal() as f32).collect();
+            let ds = 8 + 8 * rng.below(3);
+            let mut dst = vec![0.0f32; dp_len(cols) * ds];
+            struct T<'a>(&'a [f32], usize, &'a mut [f32], usize, usize);
+            impl Job for T<'_> {
+                type Out = ();
+                #[inline(always)]
+                fn run<K: Kern>(self) {
+                    // SAFETY: 8 rows of ss ≥ cols, dp_len(cols) rows of ds ≥ 8.
+                    unsafe { K::transpose8(self.0, self.1, self.2, self.3, self.4) }
+                }
+            }
+            run(path, T(&src, ss, &mut dst, ds, cols));
+            for r in 0..8 {
+                for j in 0..cols {
+                    assert_eq!(dst[j * ds + r].to_bits(), src[r * ss + j].to_bits(), "{path} cols {cols}");
+                }
+            }
+        }
+    }
+    per_path!(transpose_equals_the_plain_one);
+
+    #[test]
+    fn the_best_path_runs_and_is_the_first_available() {
+        let best = Path::best();
+        assert!(best.available());
+        assert_eq!(Some(best), Path::ALL.into_iter().find(|p| p.available()));
+        assert!(Path::Scalar.available());
+        eprintln!("best kernel path here: {best}");
+    }
+}

@@ -1,0 +1,133 @@
+//! Every kernel path this CPU runs gives the scalar path's distances bit
+//! for bit, and the plain f64 references' (`elastic_match`, `dtw_reference`,
+//! `nn_reference`) to 1e-5 relative, on random and real sequences; early
+//! abandoning is exact on every path. A path the CPU lacks shows as
+//! ignored with the reason (flags from `build.rs`).
+
+use elastic::kernel::Path;
+use elastic::{distance_bounded_on, dtw_reference, elastic_match, nn_reference, prepare, Frames, MatchParams, Metric, Seq};
+use elastic::{Threshold, DEFAULT_RHO};
+use motion_model::rng::SplitMix64;
+use motion_model::LevelSel;
+
+macro_rules! per_path {
+    ($check:ident) => {
+        mod $check {
+            use elastic::kernel::Path;
+            #[test]
+            #[cfg_attr(cpu_lacks_avx512, ignore = "CPU lacks avx512f")]
+            fn avx512() {
+                super::$check(Path::Avx512)
+            }
+            #[test]
+            #[cfg_attr(cpu_lacks_avx2, ignore = "CPU lacks avx2+fma")]
+            fn avx2() {
+                super::$check(Path::Avx2)
+            }
+            #[test]
+            #[cfg_attr(cpu_lacks_neon, ignore = "not an aarch64 CPU")]
+            fn neon() {
+                super::$check(Path::Neon)
+            }
+            #[test]
+            fn scalar() {
+                super::$check(Path::Scalar)
+            }
+        }
+    };
+}
+
+fn reference(a: &Seq, b: &Seq, p: &MatchParams, fast: f64) -> f64 {
+    match p.metric {
+        Metric::Elastic => elastic_match(a, b, p.threshold, p.normalise),
+        Metric::Dtw => dtw_reference(a, b),
+        Metric::Nn => nn_reference(a, b, p.normalise),
+        // NC has no kernel: the same code on every path.
+        Metric::Nc => fast,
+    }
+}
+
+/// Compares `path` with the scalar path and the references over every pair
+/// of `seqs`, every metric and both normalisations; returns the pairs checked.
+fn compare(path: Path, seqs: &[Seq], what: &str) -> usize {
+    assert!(path.available(), "{path}: built on a CPU that runs it, tested on one that does not: rebuild");
+    let mut checked = 0;
+    let mut worst = 0.0f64;
+    for metric in Metric::ALL {
+        for (normalise, threshold) in [(true, Threshold::Relative(DEFAULT_RHO)), (false, Threshold::Absolute(1.5))] {
+            let p = MatchParams { metric, normalise, threshold, ..MatchParams::default() };
+            for a in seqs {
+                for b in seqs {
+                    let d = distance_bounded_on(path, a, b, &p, f64::INFINITY).unwrap();
+                    let s = distance_bounded_on(Path::Scalar, a, b, &p, f64::INFINITY).unwrap();
+                    assert_eq!(d.to_bits(), s.to_bits(), "{what}, {metric}: {path} {d} vs scalar {s}");
+                    let r = reference(a, b, &p, d);
+                    let rel = (d - r).abs() / r.max(1e-12);
+                    worst = worst.max(rel);
+                    assert!(rel <= 1e-5 || (r == 0.0 && d == 0.0), "{what}, {metric}: {path} {d} vs reference {r}");
+                    // Abandoning is exact on every path.
+                    assert_eq!(distance_bounded_on(path, a, b, &p, d), Some(d));
+                    if d > 0.0 {
+                        assert_eq!(distance_bounded_on(path, a, b, &p, d * (1.0 - 1e-12)), None, "{what}, {metric}");
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    eprintln!("kernel path {path}, {what}: {checked} distances, worst relative difference to the f64 references {worst:e}");
+    checked
+}
+
+fn random_seqs(rng: &mut SplitMix64, count: usize, dim: usize, max_len: usize) -> Vec<Seq> {
+    (0..count)
+        .map(|_| {
+            let len = 1 + rng.below(max_len);
+            let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
+            Seq::from_rows(&rows)
+        })
+        .collect()
+}
+
+fn random_sequences(path: Path) {
+    let mut rng = SplitMix64::new(2026);
+    for (dim, count, max_len) in [(1, 8, 12), (9, 8, 40), (51, 7, 70), (60, 5, 150)] {
+        let seqs = random_seqs(&mut rng, count, dim, max_len);
+        assert!(compare(path, &seqs, &format!("random, {dim} dims")) > 0);
+    }
+}
+per_path!(random_sequences);
+
+fn real_sequences(path: Path) {
+    let Some(dir) = motion_model::testdata::mocap_data() else {
+        eprintln!("kernel path {path}, real sequences: not run (MOCAP_DATA unset)");
+        return;
+    };
+    let dir = dir.join("bandai-namco-1");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("MOCAP_DATA is set but {}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "bvh"))
+        .collect();
+    files.sort();
+    let lib: Vec<_> = files
+        .iter()
+        .step_by(29)
+        .map(|f| {
+            let m = mocap_parse::parse_motion(f, &mocap_parse::ParseOptions::default()).unwrap();
+            let k = keyframe::extract(&m, &keyframe::KeyframeParams::default()).unwrap();
+            (m, k)
+        })
+        .collect();
+    assert!(lib.len() >= 6);
+    for (sel, frames, count) in [
+        (LevelSel::Body, Frames::Keyframes, lib.len()),
+        (LevelSel::Level(motion_model::Level::L3), Frames::Keyframes, lib.len()),
+        (LevelSel::Body, Frames::All, 3),
+    ] {
+        let p = MatchParams { frames, ..MatchParams::default() };
+        let seqs: Vec<Seq> = lib.iter().take(count).map(|(m, k)| prepare(m, k, sel, &p)).collect();
+        compare(path, &seqs, &format!("real {sel} {frames:?}"));
+    }
+}
+per_path!(real_sequences);

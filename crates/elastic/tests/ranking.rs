@@ -1,0 +1,48 @@
+//! Early abandoning never changes a ranking: `rank` (bounded by the k-th
+//! best so far) against sorting every full distance, over random
+//! libraries with repeated members (ties), every metric, both
+//! normalisations, several k, with and without a left-out member.
+
+use elastic::{distance, rank, MatchParams, Metric, Seq};
+use motion_model::rng::SplitMix64;
+
+#[test]
+fn rank_equals_brute_force_over_random_libraries() {
+    let mut rng = SplitMix64::new(77);
+    let mut queries = 0;
+    for lib_case in 0..12 {
+        let dim = 1 + rng.below(12);
+        let size = 2 + rng.below(28);
+        let mut lib: Vec<Seq> = (0..size)
+            .map(|_| {
+                let len = 1 + rng.below(25);
+                let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
+                Seq::from_rows(&rows)
+            })
+            .collect();
+        // Exact repeats make equal distances, which rank must order by index.
+        for _ in 0..size / 4 {
+            let (i, j) = (rng.below(size), rng.below(size));
+            lib[j] = lib[i].clone();
+        }
+        for metric in Metric::ALL {
+            for normalise in [false, true] {
+                let p = MatchParams { metric, normalise, ..MatchParams::default() };
+                for q in 0..size {
+                    let query = &lib[q];
+                    for skip in [None, Some(q)] {
+                        let mut all: Vec<(usize, f64)> =
+                            (0..size).filter(|&j| Some(j) != skip).map(|j| (j, distance(query, &lib[j], &p))).collect();
+                        all.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+                        for k in [1, 2, 5, size] {
+                            let want: Vec<_> = all.iter().copied().take(k).collect();
+                            assert_eq!(rank(query, &lib, &p, k, skip), want, "library {lib_case} {metric} query {q} k {k}");
+                        }
+                        queries += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(queries > 500);
+}
