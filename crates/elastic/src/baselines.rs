@@ -3,7 +3,7 @@
 //! finds elastic match better.
 
 use crate::elastic::d64;
-use crate::kernel::{self, Job, Kern, Path, TILE};
+use crate::kernel::{self, tile_rows, Job, Kern, Path, TILE};
 use crate::Seq;
 
 /// Mean of the rows, in f64.
@@ -52,9 +52,10 @@ fn nn_with<K: Kern>(a: &Seq, b: &Seq, normalise: bool, s: &mut (Vec<f32>, Vec<f3
     col_min.clear();
     col_min.resize(m, f32::INFINITY);
     let mut sum_a = 0.0f64;
+    let step = tile_rows(n);
     let mut i0 = 0;
     while i0 < n {
-        let rows = TILE.min(n - i0);
+        let rows = step.min(n - i0);
         // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
         // and the tile holds TILE × lp cells.
         unsafe { K::tile::<false>(a, i0, rows, b, tile) };

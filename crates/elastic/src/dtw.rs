@@ -61,6 +61,8 @@ fn dtw_with<K: Kern>(a: &Seq, b: &Seq, bound: f64, s: &mut Scratch) -> Option<f6
     }
     // Column −1 of row −1: the start of every path, D(0,0) = d(0,0).
     s.prev[MARGIN - 1] = 0.0;
+    // Whole tiles of 8 rows: the skewed rows below gain more from 8 chains
+    // side by side than the tiles lose on the last few rows (measured).
     let mut i0 = 0;
     while i0 < n {
         let rows = TILE.min(n - i0);

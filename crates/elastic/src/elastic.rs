@@ -1,6 +1,6 @@
 //! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
 
-use crate::kernel::{self, dp_len, Job, Kern, Path, DP_SLACK, TILE};
+use crate::kernel::{self, dp_len, tile_rows, Job, Kern, Path, DP_SLACK, TILE};
 use crate::{Seq, Threshold};
 
 /// Eq. 7 on prepared rows, in f64: the reference frame distance.
@@ -168,16 +168,18 @@ impl Side {
 fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: &mut Scratch) -> Option<f64> {
     let (n, m) = (a.len, b.len);
     let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
-    let (lp, np) = (b.len_pad, dp_len(n));
+    // The transpose takes 8 rows from each tile's first: up to 7 beyond n
+    // in both tables (garbage that the next tile overwrites, or that lies
+    // past the last frame).
+    let (lp, np) = (b.len_pad, dp_len(n) + TILE);
     let track = bound.is_finite();
-    // Whole blocks of 8 rows and columns for the transpose, and slack for
-    // the rows of the programme.
     at_least(&mut s.dm, np * lp + DP_SLACK);
     at_least(&mut s.dmt, dp_len(m) * np + DP_SLACK);
-    const _: () = assert!(TILE == 8, "the transpose takes the tiles' 8 rows");
+    const _: () = assert!(TILE == 8, "the transpose takes 8 rows");
+    let step = tile_rows(n);
     let mut i0 = 0;
     while i0 < n {
-        let rows = TILE.min(n - i0);
+        let rows = step.min(n - i0);
         // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
         // and the table holds np ≥ i0 + 8 rows of lp cells (plus slack, for
         // the rows of the programme).

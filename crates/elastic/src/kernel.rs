@@ -146,6 +146,13 @@ pub(crate) trait Kern {
     }
 }
 
+/// Rows per tile for a sequence of `n` rows: as even as [`TILE`] allows
+/// (17 → 6, 6, 5 rather than 8, 8, 1), because a tile of few rows waits on
+/// the latency of its multiply-adds instead of filling the pipes.
+pub(crate) fn tile_rows(n: usize) -> usize {
+    n.div_ceil(n.div_ceil(TILE).max(1))
+}
+
 /// The dynamic programme rows are computed a whole vector at a time: the
 /// buffers they read and write are this many cells longer than a row (the
 /// widest vector, 8 f64).
