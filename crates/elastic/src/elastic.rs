@@ -158,36 +158,49 @@ impl Side {
     }
 }
 
+/// The cost of a table with `x`'s frames as tile rows and `y`'s as lanes:
+/// rows × registers per row (the last register of a row may be mostly
+/// padding: 17 frames take two 16-lane registers, 16 take one).
+fn tile_cost<K: Kern>(x: &Seq, y: &Seq) -> usize {
+    x.len * y.len_pad.div_ceil(K::LANES)
+}
+
 /// The elastic match on kernel `K`: both halves of Eq. 6 share one table of
 /// frame distances; D_R reads its transpose, written as the tiles come.
 /// With a finite bound, D_L follows the tiles row by row, so that an
-/// abandoned pair skips the rest of its table; without one, D_L and D_R run
-/// side by side once the table is complete, two independent chains where
-/// one row of a short programme would otherwise wait for the last.
+/// abandoned pair skips the rest of its table; without one, the tiles take
+/// the rows of whichever sequence wastes fewer lanes (the distances are the
+/// same bits either way), and D_L and D_R run side by side once the table
+/// is complete: two independent chains where one row of a short programme
+/// would otherwise wait for the last.
 #[inline(always)]
 fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: &mut Scratch) -> Option<f64> {
     let (n, m) = (a.len, b.len);
     let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
-    // The transpose takes 8 rows from each tile's first: up to 7 beyond n
-    // in both tables (garbage that the next tile overwrites, or that lies
-    // past the last frame).
-    let (lp, np) = (b.len_pad, dp_len(n) + TILE);
     let track = bound.is_finite();
-    at_least(&mut s.dm, np * lp + DP_SLACK);
-    at_least(&mut s.dmt, dp_len(m) * np + DP_SLACK);
+    let swap = !track && tile_cost::<K>(b, a) < tile_cost::<K>(a, b);
+    let (x, y) = if swap { (b, a) } else { (a, b) };
+    // Strides of the table (x's rows) and of its transpose (y's rows). The
+    // transpose takes 8 rows from each tile's first: up to 7 beyond x's
+    // last in both (garbage that the next tile overwrites, or that lies past
+    // the last frame).
+    let (xs, ts) = (y.len_pad, dp_len(x.len) + TILE);
+    at_least(&mut s.dm, ts * xs + DP_SLACK);
+    at_least(&mut s.dmt, dp_len(y.len) * ts + DP_SLACK);
     const _: () = assert!(TILE == 8, "the transpose takes 8 rows");
-    let step = tile_rows(n);
+    let step = tile_rows(x.len);
     let mut i0 = 0;
-    while i0 < n {
-        let rows = step.min(n - i0);
-        // SAFETY: i0 + rows ≤ n, equal dimensions (checked by the caller),
-        // and the table holds np ≥ i0 + 8 rows of lp cells (plus slack, for
-        // the rows of the programme).
+    while i0 < x.len {
+        let rows = step.min(x.len - i0);
+        // SAFETY: i0 + rows ≤ x.len, equal dimensions (checked by the
+        // caller), and the table holds ts ≥ i0 + 8 rows of xs cells (plus
+        // slack, for the rows of the programme).
         unsafe {
-            K::tile::<true>(a, i0, rows, b, &mut s.dm[i0 * lp..]);
-            K::transpose8(&s.dm[i0 * lp..], lp, &mut s.dmt[i0..], np, m);
+            K::tile::<true>(x, i0, rows, y, &mut s.dm[i0 * xs..]);
+            K::transpose8(&s.dm[i0 * xs..], xs, &mut s.dmt[i0..], ts, y.len);
         }
         if track {
+            // Not swapped: the table's rows are a's.
             let dm = &s.dm[..];
             let from = if i0 == 0 {
                 let bl = first_frame(t, m, |j| dm[j] as f64);
@@ -199,8 +212,8 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
                 i0
             };
             for i in from..i0 + rows {
-                // SAFETY: started; the row has lp cells and slack after.
-                let lo = unsafe { s.left.step::<K, true>(&dm[i * lp..], m) };
+                // SAFETY: started; the row has xs cells and slack after.
+                let lo = unsafe { s.left.step::<K, true>(&dm[i * xs..], m) };
                 if 0.5 * (lo / sl) > bound {
                     return None;
                 }
@@ -208,41 +221,43 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
         }
         i0 += rows;
     }
-    let (dm, dmt) = (&s.dm[..], &s.dmt[..]);
-    let lastc = (m - 1) * np;
-    let (br, tm) = boundaries(n, |i| dmt[i] as f64, |i| dmt[lastc + i] as f64, t);
-    let d0 = s.right.start(n, br, dmt[br]);
+    // a's rows (m frame distances each, stride sa) and b's (n, stride sb).
+    let (ra, sa, rb, sb) = if swap { (&s.dmt[..], ts, &s.dm[..], xs) } else { (&s.dm[..], xs, &s.dmt[..], ts) };
+    let lastc = (m - 1) * sb;
+    let (br, tm) = boundaries(n, |i| rb[i] as f64, |i| rb[lastc + i] as f64, t);
+    let d0 = s.right.start(n, br, rb[br]);
     if !track {
-        let bl = first_frame(t, m, |j| dm[j] as f64);
-        s.left.start(m, bl, dm[bl]);
+        let bl = first_frame(t, m, |j| ra[j] as f64);
+        s.left.start(m, bl, ra[bl]);
         for k in 1..n.max(m) {
-            // SAFETY: both started; rows of lp and np cells with slack after.
+            // SAFETY: both started; rows with dp_len cells readable after
+            // their start (strides or slack).
             unsafe {
                 if k < n {
-                    s.left.step::<K, false>(&dm[k * lp..], m);
+                    s.left.step::<K, false>(&ra[k * sa..], m);
                 }
                 if k < m {
-                    s.right.step::<K, false>(&dmt[k * np..], n);
+                    s.right.step::<K, false>(&rb[k * sb..], n);
                 }
             }
         }
     }
-    let last = (n - 1) * lp;
-    let tn = effective_threshold(t, m, |j| dm[last + j] as f64);
-    let dl = end_cost(s.left.last(m), |j| dm[last + j] as f64, tn);
+    let last = (n - 1) * sa;
+    let tn = effective_threshold(t, m, |j| ra[last + j] as f64);
+    let dl = end_cost(s.left.last(m), |j| ra[last + j] as f64, tn);
     if track {
         if 0.5 * (dl / sl + d0 / sr) > bound {
             return None;
         }
         for j in 1..m {
-            // SAFETY: started; the row has np cells and slack after.
-            let lo = unsafe { s.right.step::<K, true>(&dmt[j * np..], n) };
+            // SAFETY: started; the row has ts cells and slack after.
+            let lo = unsafe { s.right.step::<K, true>(&rb[j * sb..], n) };
             if 0.5 * (dl / sl + lo / sr) > bound {
                 return None;
             }
         }
     }
-    let dr = end_cost(s.right.last(n), |i| dmt[lastc + i] as f64, tm);
+    let dr = end_cost(s.right.last(n), |i| rb[lastc + i] as f64, tm);
     Some(0.5 * (dl / sl + dr / sr))
 }
 

@@ -102,6 +102,9 @@ impl std::fmt::Display for Path {
 /// has the path's features (checked by [`run`]), and the buffers are as
 /// each method says.
 pub(crate) trait Kern {
+    /// f32 lanes of the widest register the tiles use.
+    const LANES: usize;
+
     /// `out[r * b.len_pad + j] = Σ_k (a[i0 + r][k] − b[j][k])²` (its root
     /// with `SQRT`) for `r < rows ≤ TILE` and every padded column j
     /// (padding columns hold garbage the callers ignore).
@@ -250,6 +253,7 @@ pub(crate) fn mn(a: f64, b: f64) -> f64 {
 pub(crate) struct Scalar;
 
 impl Kern for Scalar {
+    const LANES: usize = 1;
     #[inline(always)]
     unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
         let lp = b.len_pad;
@@ -326,6 +330,7 @@ mod x86 {
     }
 
     impl Kern for Avx512 {
+        const LANES: usize = 16;
         #[inline(always)]
         unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
             match rows {
@@ -479,6 +484,7 @@ mod x86 {
     }
 
     impl Kern for Avx2 {
+        const LANES: usize = 8;
         #[inline(always)]
         unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
             // Two tiles of 4 rows: 8 accumulators each already fill the
@@ -631,6 +637,7 @@ mod neon {
     pub(crate) struct Neon;
 
     impl Kern for Neon {
+        const LANES: usize = 4;
         #[inline(always)]
         unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
             let mut r0 = 0;
