@@ -45,12 +45,18 @@ fn main() {
     println!("kernel paths: {}; chosen: {best}", paths.join(", "));
     println!("{} motions from {} parsed and key-framed in {:.2} s", lib.len(), dir.display(), t.elapsed().as_secs_f64());
     let dim = prepare(&lib[0].0, &lib[0].1, LevelSel::Body, &MatchParams::default()).dim();
-    let bound = bound_cells_per_s(best, dim);
     println!(
-        "distance bound of this CPU on {best} ({dim} dims): {:.3e} cells/s per core \
-         (measured peak of one subtraction and one fused multiply-add per dimension, no loads)",
-        bound
+        "distance bound of this CPU at {dim} dims, per core (the measured peak rate of one subtraction and \
+         one fused multiply-add per dimension, in registers):"
     );
+    let mut bound = 0.0;
+    for path in Path::ALL.into_iter().filter(|p| p.available() && *p != Path::Scalar) {
+        let b = bound_cells_per_s(path, dim);
+        println!("  {path}: {b:.3e} cells/s");
+        if path == best {
+            bound = b;
+        }
+    }
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let python = python_dtai();
 
@@ -110,8 +116,8 @@ fn main() {
             if dtai[0].is_finite() {
                 print!("; ×{:.1} dtaidistance (1 thread), ×{:.1} per CPU-second", dtai[0] / t1, dtai[1] / cpu);
             }
-            if sel == LevelSel::Body {
-                print!("; {:.0}% of the bound", 100.0 * cells / cpu / bound);
+            if sel == LevelSel::Body && bound > 0.0 {
+                print!("; {:.0}% of the {best} bound", 100.0 * cells / cpu / bound);
             }
             println!();
         }
@@ -209,19 +215,33 @@ fn overhead(path: Path, dim: usize) {
 /// The distance bound of this CPU on `path`, in cells per second of one
 /// core: each cell needs one subtraction and one fused multiply-add per
 /// dimension, so the bound is the measured rate of that pair of vector
-/// operations (16 independent chains, no loads) times the lanes, over `dim`.
+/// operations (16 independent chains, no loads) times the lanes, over
+/// `dim`. The fastest of many short runs: on a shared machine the least
+/// disturbed one is the CPU's own rate.
 fn bound_cells_per_s(path: Path, dim: usize) -> f64 {
-    let iters = 2_000_000u64;
+    let iters = 20_000u64;
     let (t, lanes) = match path {
         #[cfg(target_arch = "x86_64")]
-        Path::Avx512 => (best_of(|| unsafe { peak::avx512(iters) }), 16.0),
+        Path::Avx512 => (fastest(|| unsafe { peak::avx512(iters) }), 16.0),
         #[cfg(target_arch = "x86_64")]
-        Path::Avx2 => (best_of(|| unsafe { peak::avx2(iters) }), 8.0),
-        _ => (best_of(|| peak::scalar(iters)), 1.0),
+        Path::Avx2 => (fastest(|| unsafe { peak::avx2(iters) }), 8.0),
+        _ => (fastest(|| peak::scalar(iters)), 1.0),
     };
     // 16 chains × (1 sub + 1 fma) per iteration, `lanes` cells-dimensions each.
     let lane_dims = iters as f64 * 16.0 * lanes;
     lane_dims / t / dim as f64
+}
+
+/// The fastest of the runs of `f` in one second.
+fn fastest(mut f: impl FnMut() -> f64) -> f64 {
+    let start = Instant::now();
+    let mut best = f64::INFINITY;
+    while start.elapsed().as_secs_f64() < 1.0 {
+        let t = Instant::now();
+        std::hint::black_box(f());
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    best
 }
 
 mod peak {
@@ -295,27 +315,26 @@ fn best_of(mut f: impl FnMut() -> f64) -> f64 {
     best
 }
 
-/// CPU seconds of this thread (Linux: /proc/thread-self/stat, 100 ticks
-/// per second), which a loaded machine does not inflate as it does wall time.
+/// CPU seconds of this thread (Linux: /proc/thread-self/schedstat, in ns),
+/// which a loaded machine does not inflate as it does wall time.
 fn thread_cpu() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    Some(stat.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
 }
 
-/// CPU time of one serial pass on this thread, over ≥ 2 CPU-seconds.
+/// CPU time of one serial pass on this thread: the fastest of the passes
+/// run in about one CPU-second (at least 3).
 fn cpu_time_per_pass(mut f: impl FnMut() -> f64) -> Option<f64> {
-    let c0 = thread_cpu()?;
+    let start = thread_cpu()?;
+    let mut best = f64::INFINITY;
     let mut reps = 0;
-    let mut sink = 0.0;
-    while reps < 3 || thread_cpu()? - c0 < 2.0 {
-        sink += f();
+    while reps < 3 || thread_cpu()? - start < 1.0 {
+        let c0 = thread_cpu()?;
+        std::hint::black_box(f());
+        best = best.min(thread_cpu()? - c0);
         reps += 1;
     }
-    std::hint::black_box(sink);
-    Some((thread_cpu()? - c0) / reps as f64)
+    Some(best)
 }
 
 fn python_dtai() -> bool {

@@ -23,15 +23,19 @@
 //!
 //! [`elastic_match`] is that definition written plainly in f64;
 //! [`distance`] is the fast version every stage uses, tested equal to it
-//! (1e-5 relative), and [`distance_bounded`] adds exact early abandoning.
-//! [`Metric`] also offers the baselines of §6.2 — NC (distance of the
-//! key-frame centroids) and NN (each key-frame's distance to the nearest
-//! key-frame of the other motion, summed, symmetrised ½(a→b + b→a)) — and
-//! plain DTW exactly as dtaidistance 2.5.1's `dtw_ndim.distance` (square
-//! root of the least sum of squared frame differences, steps (1,0), (0,1),
-//! (1,1); tested against vectors it produced, `testdata/`).
+//! (1e-5 relative; the largest difference seen on real data is 7e-8), and
+//! [`distance_bounded`] adds exact early abandoning. [`Metric`] also offers
+//! the baselines of §6.2 — NC (distance of the key-frame centroids) and NN
+//! (each key-frame's distance to the nearest key-frame of the other motion,
+//! summed, symmetrised ½(a→b + b→a)) — and plain DTW exactly as
+//! dtaidistance 2.5.1's `dtw_ndim.distance` (square root of the least sum of
+//! squared frame differences, steps (1,0), (0,1), (1,1); tested against
+//! vectors it produced, `testdata/`). [`matrix`], [`query_row`] and [`rank`]
+//! apply a metric to a library, in parallel or with early abandoning.
 //!
 //! ## Choices where the paper is silent
+//!
+//! Measurements behind each choice: `docs/elastic.md`.
 //!
 //! * **Threshold.** [`Threshold::Relative`]`(ρ)` (the default, ρ =
 //!   [`DEFAULT_RHO`]) applies to each boundary row `r = d(1,·)` (or
@@ -39,24 +43,9 @@
 //!   absolute threshold depends on the units and the number of dimensions
 //!   of the features, a row-relative one does not, and it is still a
 //!   function of the two motions only. [`Threshold::Absolute`] is the
-//!   paper's literal form. See the `elastic` binary's `--threshold-*`.
-//!   ρ = 1 (threshold = the row's mean: "frames nearer than average") was
-//!   measured with `examples/threshold_scan.rs` — leave-one-out mAP,
-//!   relevant = same label, mocap-parse and keyframe defaults:
-//!
-//!   | data, level, normalise | ρ=0 | 0.1 | 0.25 | 0.5 | **1** | 2 | abs ∞ |
-//!   |---|---|---|---|---|---|---|---|
-//!   | bandai-namco-1 (174), body, off | .334 | .338 | .344 | .350 | **.350** | .345 | .343 |
-//!   | bandai-namco-1, body, on | .420 | .428 | .431 | .442 | **.452** | .447 | .443 |
-//!   | bandai-namco-1, L1, on | .408 | .414 | .427 | .449 | **.462** | .452 | .444 |
-//!   | hdm05-train (189), body, off | .514 | .529 | .554 | .581 | **.602** | .616 | .616 |
-//!   | hdm05-train, body, on | .597 | .624 | .669 | .716 | **.751** | .756 | .750 |
-//!   | hdm05-train, L1, on | .566 | .584 | .607 | .638 | **.664** | .680 | .681 |
-//!
-//!   Tight thresholds (ρ → 0: b and e the nearest frames) hurt everywhere;
-//!   ρ = 1 is best or within .02 of best on both data sets, while very loose
-//!   ones (ρ = 2, or an infinite absolute threshold, i.e. b = 1 and e the
-//!   last reachable frame) lose on bandai-namco.
+//!   paper's literal form (the binary's `--threshold-*`). ρ = 1 ("frames
+//!   nearer than average") is best or within .02 mAP of best on
+//!   bandai-namco-1 and hdm05-train (`examples/threshold_scan.rs`).
 //! * **No frame within the threshold**: the threshold is raised to the
 //!   row's minimum, so b is the first nearest frame and the candidate ends
 //!   are the nearest frames. (With the relative form this never arises.)
@@ -72,99 +61,26 @@
 //!   divided by the number of frames it sums, `½(D_L/N + D_R/M)`; the same
 //!   flag divides each half of NN by its key-frame count. The paper's raw
 //!   sum grows with the number of key-frames, so it favours short
-//!   key-frame sequences whatever they show. Measured with the real
-//!   pipeline, `scripts/Makefile` run as `scripts/eval.sh` does (mocap-parse,
-//!   keyframe ACE and indextree defaults, every level's matrix with the
-//!   same setting), `retrieve eval` leave-one-out, relevant = same label,
-//!   ρ = 1, full body; `paper` = `--paper-sum`, `norm` = the default:
-//!
-//!   | data set (clips) | mAP brute paper → norm | tree | P@10 brute | 1-NN brute |
-//!   |---|---|---|---|---|
-//!   | bandai-namco-1 (174) | .345 → **.452** | .369 → .469 | .384 → .484 | .520 → .649 |
-//!   | hdm05-train (189) | .600 → **.741** | .668 → .694 | .667 → .824 | .889 → .995 |
-//!   | mocap-synth defaults (80) | .756 → **.831** | .747 → .772 | .626 → .704 | .988 → .975 |
-//!
-//!   Brute-force mAP rises by .075–.141 and tree mAP by .025–.100 (the
-//!   one loss is a single synthetic query's 1-NN). The baselines of Fig. 7
-//!   in the same runs (`retrieve eval --compare`, brute force, mAP; NN
-//!   follows the same flag): bandai-namco-1 — NC
-//!   .511, NN .372 (normalised .467), DTW .450; hdm05-train — NC .693, NN
-//!   .605 (.723), DTW .793; synthetic — NC .823, NN .839 (.843), DTW .840.
-//!   Normalised, elastic passes NC and NN on hdm05-train and ties DTW on
-//!   bandai-namco-1, but the paper's claim (elastic ahead of NC and NN)
-//!   still fails on bandai-namco-1 (NC by .059, normalised NN by .015) and
-//!   on the synthetic library (NN by .012); with the paper's sum it fails
-//!   everywhere. The threshold barely moves this: elastic mAP at ρ = 0.5 /
-//!   1 / 2, normalised, is .439 / .452 / .449 (bandai-namco-1), .700 / .741
-//!   / .745 (hdm05-train), .821 / .831 / .835 (synthetic); with the paper's
-//!   sum .344 / .345 / .340, .573 / .600 / .609, .733 / .756 / .761. The
-//!   only change of rank is hdm05-train at ρ = 0.5, where normalised
-//!   elastic drops behind normalised NN (.700 vs .723), still ahead of NC.
+//!   key-frame sequences whatever they show; dividing raises brute-force
+//!   mAP by .075–.141 on the three data sets measured.
 //! * **Which frames**: the key-frames of the level (default, as the paper),
 //!   or all frames ([`Frames::All`]).
 //!
 //! ## Speed
 //!
-//! The sequences are contiguous f32 with a transposed copy zero-padded to a
-//! multiple of 4 frames. A tile of up to 4 rows × 16 frames of squared
-//! distances is computed at once, the last 8 and 4 frames with one 256-bit
-//! and one 128-bit register (AVX2+FMA when the CPU has it, a scalar loop
-//! with `f32::mul_add` otherwise; both sum the dimensions in the same order,
-//! so they give the same bits). The elastic match takes the square root in
-//! the tile (`_mm256_sqrt_ps` / `f32::sqrt`, both correctly rounded: same
-//! bits). The dynamic programmes run in f64, so that sums over hundreds of
-//! key-frames lose nothing: the elastic rows in pairs of cells loaded
-//! exactly as they were stored (SSE2, tested bit-equal to the plain row),
-//! DTW's row in one scalar pass — in both, every load of the previous row
-//! is forwarded from its store, where the compiler's wide loads across
-//! those stores made each row wait for the last. Each row of an elastic
-//! path holds exactly one cell and costs are ≥ 0, so a row minimum above
-//! the best distance so far ends a match without changing any ranking
-//! ([`distance_bounded`], [`rank`]); DTW crosses every row too and abandons
-//! the same way. D_L and D_R share one table of frame distances (D_R reads
-//! its transpose, written once). Both implementations place b and e by the
-//! kernel's f32 frame distances, so the fast path always takes the
-//! reference's boundaries (real data: largest difference fast vs f64
-//! reference 1e-7 relative).
-//!
-//! Measured with `cargo run --release -p elastic --example cells_bench --
-//! $MOCAP_DATA/bandai-namco-1` (cell = one frame pair; 174 clips, all
-//! 15 051 pairs; a 2-core AMD EPYC family 23 model 1 (Zen 1) at 2 GHz shared
-//! with other builds, so per CPU-second; best of 5 runs of 13 Dec 2026,
-//! the spread in brackets; "before" is the previous version of this
-//! table, re-run beside it):
-//!
-//! | features | elastic (before) | DTW (before) | dtaidistance 2.5.1 C DTW |
-//! |---|---|---|---|
-//! | body (51 dims), 16.4 key-frames | 1.05e8 (8.7e7–1.05e8; 9.3e7) | 1.31e8 (1.1e8–1.3e8; 8.0e7) | 2.1e7–2.6e7 (ours ×5) |
-//! | L3 (15 dims), 18.7 key-frames | 1.82e8 (1.5e8–1.8e8; 1.39e8) | 2.75e8 (2.3e8–2.75e8; 1.47e8) | 6.7e7–7.1e7 (×3.5–3.8) |
-//! | body, all frames (144) | 1.45e8 (1.23e8–1.45e8; 1.46e8) | 1.37e8 (1.36e8–1.37e8; 9.7e7) | 2.2e7–2.6e7 (×5–6) |
-//!
-//! Fixed-workload instruction counts (`examples/cells_profile`, callgrind,
-//! 60 clips, 1 770 pairs, 689 945 body key-frame cells; identical
-//! checksums before and after): elastic 67 → 62 instructions per cell,
-//! DTW 79 → 47; the distance tiles are 30 of them.
-//!
-//! **What bounds it.** The issue's target, 5e8 cells/s per core on the
-//! full body, is out of reach on this CPU. Each cell needs one subtraction
-//! and one multiply-add per dimension (51); Zen 1 splits each 256-bit FMA
-//! into two 128-bit halves on its two FMA pipes, so at most 8 f32
-//! multiplies per cycle: 51 / 8 = 6.4 cycles per cell, 3.1e8 cells/s at
-//! 2 GHz for the distances alone, before any dynamic programme. Forming
-//! `|x|² + |y|² − 2x·y` instead saves the subtraction (not the multiply;
-//! the subtractions run on the other two pipes anyway) and loses
-//! d(a,a) = 0 in f32. Measured, the tiles alone (`cells_profile …
-//! kernel`, 60 clips) run at 1.53e8 cells/s with the square root, 1.59e8
-//! squared (1.40e8 / 1.46e8 with the old padding to 8) — 13 cycles per
-//! cell, about twice the multiply bound on this shared machine; the elastic
-//! match adds two f64 dynamic programmes, the transpose and four boundary
-//! rows (6–9 cycles per cell at 16 × 16 by the spread above), DTW one
-//! serial scan (3–5). 5e8
-//! needs 4 cycles per cell in all, below this core's 6.4 for the
-//! multiplies: it takes a core with two full-width 256-bit FMA pipes (Zen
-//! 2 and later, Intel since Haswell: 3.2 cycles per cell at 51 dims, so
-//! 5e8 only at ≥ 1.6 GHz with nothing else). (dtaidistance itself runs at
-//! a third of the 6e7 quoted for it on this machine.)
+//! The frame distances are computed in tiles of up to 8 frames of one
+//! motion against every frame of the other, on the best [`kernel::Path`]
+//! the CPU has — AVX-512, AVX2+FMA, NEON or scalar, chosen once at run time
+//! — and every path gives the same bits (each lane sums the dimensions in
+//! the same order with fused multiply-adds; tested path against path).
+//! The dynamic programmes run in f64 (elastic rows vectorised, DTW's rows
+//! eight at a time, skewed), nothing is allocated per pair, and early
+//! abandoning is exact. On a 2-core Intel Xeon with AVX-512 (a shared
+//! machine, per CPU-second) the elastic match reaches 4.4e8 frame pairs per
+//! second on full-body all-frames features and DTW is 8–11× dtaidistance's C
+//! implementation; the figures for every feature shape, the bound each CPU
+//! family puts on them and how they were measured are in `docs/elastic.md`
+//! (`scripts/bench.sh` prints them anew).
 //!
 //! ```
 //! use elastic::{distance, MatchParams, Metric, Seq};
