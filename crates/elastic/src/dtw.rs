@@ -4,7 +4,7 @@
 //! penalty, no pruning.
 
 use crate::elastic::d64;
-use crate::kernel::{self, mn, Job, Kern, Path, TILE};
+use crate::kernel::{self, mn, tile_cost, Job, Kern, Path, TILE};
 use crate::Seq;
 
 /// Buffers reused across the matches of one thread: a tile of squared
@@ -48,6 +48,10 @@ pub(crate) fn dtw_on(path: Path, a: &Seq, b: &Seq, bound: f64) -> Option<f64> {
 
 #[inline(always)]
 fn dtw_with<K: Kern>(a: &Seq, b: &Seq, bound: f64, s: &mut Scratch) -> Option<f64> {
+    // DTW is symmetric bit for bit (min is exact and commutative), so the
+    // tiles take the rows of whichever sequence wastes fewer vector lanes;
+    // every path still crosses every row, so abandoning stays exact.
+    let (a, b) = if tile_cost::<K>(b, a) < tile_cost::<K>(a, b) { (b, a) } else { (a, b) };
     let (n, m, lp) = (a.len, b.len, b.len_pad);
     // Each tile row: MARGIN cells, the lp computed ones, MARGIN more.
     let stride = lp + 2 * MARGIN;

@@ -1,6 +1,6 @@
 //! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
 
-use crate::kernel::{self, dp_len, tile_rows, Job, Kern, Path, DP_SLACK, TILE};
+use crate::kernel::{self, dp_len, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, TILE};
 use crate::{Seq, Threshold};
 
 /// Eq. 7 on prepared rows, in f64: the reference frame distance.
@@ -156,13 +156,6 @@ impl Side {
     fn last(&self, m: usize) -> &[f64] {
         &self.prev[..m]
     }
-}
-
-/// The cost of a table with `x`'s frames as tile rows and `y`'s as lanes:
-/// rows × registers per row (the last register of a row may be mostly
-/// padding: 17 frames take two 16-lane registers, 16 take one).
-fn tile_cost<K: Kern>(x: &Seq, y: &Seq) -> usize {
-    x.len * y.len_pad.div_ceil(K::LANES)
 }
 
 /// The elastic match on kernel `K`: both halves of Eq. 6 share one table of

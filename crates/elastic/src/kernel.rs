@@ -156,6 +156,13 @@ pub(crate) fn tile_rows(n: usize) -> usize {
     n.div_ceil(n.div_ceil(TILE).max(1))
 }
 
+/// The cost of a table with `x`'s frames as tile rows and `y`'s as lanes:
+/// rows × registers per row (the last register of a row may be mostly
+/// padding: 17 frames take two 16-lane registers, 16 take one).
+pub(crate) fn tile_cost<K: Kern>(x: &Seq, y: &Seq) -> usize {
+    x.len * y.len_pad.div_ceil(K::LANES)
+}
+
 /// The dynamic programme rows are computed a whole vector at a time: the
 /// buffers they read and write are this many cells longer than a row (the
 /// widest vector, 8 f64).
