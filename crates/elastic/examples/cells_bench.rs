@@ -322,19 +322,17 @@ fn thread_cpu() -> Option<f64> {
     Some(stat.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
 }
 
-/// CPU time of one serial pass on this thread: the fastest of the passes
-/// run in about one CPU-second (at least 3).
+/// CPU time of one serial pass on this thread, over at least one
+/// CPU-second of passes (the kernel updates a running thread's time only at
+/// its ticks, so single short passes cannot be timed this way).
 fn cpu_time_per_pass(mut f: impl FnMut() -> f64) -> Option<f64> {
-    let start = thread_cpu()?;
-    let mut best = f64::INFINITY;
+    let c0 = thread_cpu()?;
     let mut reps = 0;
-    while reps < 3 || thread_cpu()? - start < 1.0 {
-        let c0 = thread_cpu()?;
+    while reps < 3 || thread_cpu()? - c0 < 1.0 {
         std::hint::black_box(f());
-        best = best.min(thread_cpu()? - c0);
         reps += 1;
     }
-    Some(best)
+    Some((thread_cpu()? - c0) / reps as f64)
 }
 
 fn python_dtai() -> bool {
@@ -365,7 +363,7 @@ while reps < 3 or (time.perf_counter() - t0 < 1.0 and reps < 50):
     best = min(best, time.perf_counter() - t)
     reps += 1
 reps, c0 = 0, time.thread_time()
-while reps < 3 or time.thread_time() - c0 < 2.0:
+while reps < 3 or time.thread_time() - c0 < 1.0:
     run()
     reps += 1
 print(best, (time.thread_time() - c0) / reps)
