@@ -34,7 +34,9 @@ fn main() {
     let lib: Vec<_> = files.par_iter().map(|f| common::motion_and_keyframes(f)).collect();
     let threads = rayon::current_num_threads();
     let best = Path::best();
-    println!("CPU: {}; {threads} threads", cpu_name());
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let load = load.split_whitespace().next().unwrap_or("?");
+    println!("CPU: {}; {threads} threads; load average {load} (other work shares the cores)", cpu_name());
     let paths: Vec<String> = Path::ALL
         .iter()
         .map(|p| match p.missing() {
@@ -43,7 +45,12 @@ fn main() {
         })
         .collect();
     println!("kernel paths: {}; chosen: {best}", paths.join(", "));
-    println!("{} motions from {} parsed and key-framed in {:.2} s", lib.len(), dir.display(), t.elapsed().as_secs_f64());
+    println!(
+        "{} motions from {} parsed and key-framed in {:.2} s",
+        lib.len(),
+        dir.display(),
+        t.elapsed().as_secs_f64()
+    );
     let dim = prepare(&lib[0].0, &lib[0].1, LevelSel::Body, &MatchParams::default()).dim();
     println!(
         "distance bound of this CPU at {dim} dims, per core (the measured peak rate of one subtraction and \
@@ -61,7 +68,8 @@ fn main() {
     let python = python_dtai();
 
     let tenth: Vec<(Motion, KeyframeRecord)> = lib.iter().map(|(m, _)| (m.clone(), every_tenth_second(m))).collect();
-    let cases: [(&str, LevelSel, Frames, &[(Motion, KeyframeRecord)]); 4] = [
+    type Case<'a> = (&'a str, LevelSel, Frames, &'a [(Motion, KeyframeRecord)]);
+    let cases: [Case; 4] = [
         ("body, key-frames", LevelSel::Body, Frames::Keyframes, &lib),
         ("body, all frames at 10 fps", LevelSel::Body, Frames::Keyframes, &tenth),
         ("body, all frames", LevelSel::Body, Frames::All, &lib[..16]),
@@ -221,7 +229,7 @@ fn overhead(path: Path, dim: usize) {
 fn bound_cells_per_s(path: Path, dim: usize) -> f64 {
     let iters = 20_000u64;
     let (t, lanes) = match path {
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(target_arch = "x86_64", avx512_intrinsics))]
         Path::Avx512 => (fastest(|| unsafe { peak::avx512(iters) }), 16.0),
         #[cfg(target_arch = "x86_64")]
         Path::Avx2 => (fastest(|| unsafe { peak::avx2(iters) }), 8.0),
@@ -261,7 +269,8 @@ mod peak {
         }};
     }
 
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(target_arch = "x86_64", avx512_intrinsics))]
+    #[allow(clippy::incompatible_msrv)] // only built by Rust ≥ 1.89 (build.rs)
     #[target_feature(enable = "avx512f")]
     pub unsafe fn avx512(n: u64) -> f64 {
         use std::arch::x86_64::*;

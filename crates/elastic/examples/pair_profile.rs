@@ -8,7 +8,9 @@ fn main() {
     let reps: usize = a[3].parse().unwrap();
     let mut rng = motion_model::rng::SplitMix64::new(1);
     let seqs: Vec<Seq> = (0..64)
-        .map(|_| Seq::from_rows(&(0..len).map(|_| (0..51).map(|_| rng.normal()).collect::<Vec<f64>>()).collect::<Vec<_>>()))
+        .map(|_| {
+            Seq::from_rows(&(0..len).map(|_| (0..51).map(|_| rng.normal()).collect::<Vec<f64>>()).collect::<Vec<_>>())
+        })
         .collect();
     let p = MatchParams { metric, ..MatchParams::default() };
     let cpu = || -> f64 {
@@ -26,5 +28,9 @@ fn main() {
         }
     }
     let pairs = (reps * 64 * 64) as f64;
-    println!("{:.1} ns per pair wall, {:.1} CPU ({s})", t.elapsed().as_secs_f64() * 1e9 / pairs, (cpu() - c0) * 1e9 / pairs);
+    println!(
+        "{:.1} ns per pair wall, {:.1} CPU ({s})",
+        t.elapsed().as_secs_f64() * 1e9 / pairs,
+        (cpu() - c0) * 1e9 / pairs
+    );
 }

@@ -123,8 +123,11 @@ fn dtw_rows<const R: usize>(d: &[f32], stride: usize, m: usize, prev: &[f64], ne
         for r in (0..R).rev() {
             // SAFETY: c − r ≥ MARGIN − R + 1 ≥ 1 and c − r < m + MARGIN.
             let (up, diag, x) = unsafe {
-                let (up, diag) =
-                    if r == 0 { (*prev.get_unchecked(c), *prev.get_unchecked(c - 1)) } else { (cur[r - 1], old[r - 1]) };
+                let (up, diag) = if r == 0 {
+                    (*prev.get_unchecked(c), *prev.get_unchecked(c - 1))
+                } else {
+                    (cur[r - 1], old[r - 1])
+                };
                 (up, diag, *d.get_unchecked(r * stride + c - r))
             };
             let v = x as f64 + mn(mn(up, diag), cur[r]);

@@ -61,9 +61,11 @@ impl Path {
     pub fn missing(self) -> Option<&'static str> {
         match self {
             Path::Scalar => None,
-            #[cfg(target_arch = "x86_64")]
+            #[cfg(all(target_arch = "x86_64", avx512_intrinsics))]
             Path::Avx512 => (!(x86::has_avx2_fma() && std::arch::is_x86_feature_detected!("avx512f")))
                 .then_some("CPU lacks avx512f"),
+            #[cfg(all(target_arch = "x86_64", not(avx512_intrinsics)))]
+            Path::Avx512 => Some("built by a Rust older than 1.89 (no AVX-512 intrinsics)"),
             #[cfg(target_arch = "x86_64")]
             Path::Avx2 => (!x86::has_avx2_fma()).then_some("CPU lacks avx2+fma"),
             #[cfg(target_arch = "aarch64")]
@@ -192,7 +194,7 @@ pub(crate) fn run<J: Job>(path: Path, job: J) -> J::Out {
     assert!(path == Path::best() || path.available(), "kernel path {path} does not run here");
     match path {
         // SAFETY: the CPU has the path's features (checked above).
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(target_arch = "x86_64", avx512_intrinsics))]
         Path::Avx512 => unsafe { x86::run_avx512(job) },
         #[cfg(target_arch = "x86_64")]
         Path::Avx2 => unsafe { x86::run_avx2(job) },
@@ -312,6 +314,8 @@ mod x86 {
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
     }
 
+    #[cfg(avx512_intrinsics)]
+    #[allow(clippy::incompatible_msrv)] // only built by Rust ≥ 1.89 (build.rs)
     #[target_feature(enable = "avx512f,avx2,fma")]
     pub(super) unsafe fn run_avx512<J: Job>(job: J) -> J::Out {
         job.run::<Avx512>()
@@ -322,6 +326,7 @@ mod x86 {
         job.run::<Avx2>()
     }
 
+    #[cfg(avx512_intrinsics)]
     pub(crate) struct Avx512;
     pub(crate) struct Avx2;
 
@@ -336,10 +341,19 @@ mod x86 {
         };
     }
 
+    #[cfg(avx512_intrinsics)]
+    #[allow(clippy::incompatible_msrv)] // only built by Rust ≥ 1.89 (build.rs)
     impl Kern for Avx512 {
         const LANES: usize = 16;
         #[inline(always)]
-        unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
+        unsafe fn tile_strided<const SQRT: bool>(
+            a: &Seq,
+            i0: usize,
+            rows: usize,
+            b: &Seq,
+            out: &mut [f32],
+            stride: usize,
+        ) {
             match rows {
                 8 => tile512::<8, SQRT>(a, i0, b, out, stride),
                 7 => tile512::<7, SQRT>(a, i0, b, out, stride),
@@ -366,14 +380,10 @@ mod x86 {
             let mut j = 0;
             while j < m {
                 let here = _mm512_loadu_pd(pp.add(j));
-                let one = _mm512_castsi512_pd(_mm512_alignr_epi64::<7>(
-                    _mm512_castpd_si512(here),
-                    _mm512_castpd_si512(back),
-                ));
-                let two = _mm512_castsi512_pd(_mm512_alignr_epi64::<6>(
-                    _mm512_castpd_si512(here),
-                    _mm512_castpd_si512(back),
-                ));
+                let one =
+                    _mm512_castsi512_pd(_mm512_alignr_epi64::<7>(_mm512_castpd_si512(here), _mm512_castpd_si512(back)));
+                let two =
+                    _mm512_castsi512_pd(_mm512_alignr_epi64::<6>(_mm512_castpd_si512(here), _mm512_castpd_si512(back)));
                 let best = _mm512_min_pd(_mm512_min_pd(here, one), two);
                 let v = _mm512_add_pd(_mm512_cvtps_pd(_mm256_loadu_ps(dp.add(j))), best);
                 _mm512_storeu_pd(cp.add(j), v);
@@ -441,6 +451,8 @@ mod x86 {
     /// R rows × 32, then 16, columns of accumulators (up to 16 registers)
     /// hide the FMA latency; each column load is shared by the R rows. The
     /// last 4, 8 or 12 columns use one masked register.
+    #[cfg(avx512_intrinsics)]
+    #[allow(clippy::incompatible_msrv)] // only built by Rust ≥ 1.89 (build.rs)
     #[inline(always)]
     unsafe fn tile512<const R: usize, const SQRT: bool>(a: &Seq, i0: usize, b: &Seq, out: &mut [f32], stride: usize) {
         let lp = b.len_pad;
@@ -493,7 +505,14 @@ mod x86 {
     impl Kern for Avx2 {
         const LANES: usize = 8;
         #[inline(always)]
-        unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
+        unsafe fn tile_strided<const SQRT: bool>(
+            a: &Seq,
+            i0: usize,
+            rows: usize,
+            b: &Seq,
+            out: &mut [f32],
+            stride: usize,
+        ) {
             // Two tiles of 4 rows: 8 accumulators each already fill the
             // two FMA pipes.
             let mut r0 = 0;
@@ -646,7 +665,14 @@ mod neon {
     impl Kern for Neon {
         const LANES: usize = 4;
         #[inline(always)]
-        unsafe fn tile_strided<const SQRT: bool>(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32], stride: usize) {
+        unsafe fn tile_strided<const SQRT: bool>(
+            a: &Seq,
+            i0: usize,
+            rows: usize,
+            b: &Seq,
+            out: &mut [f32],
+            stride: usize,
+        ) {
             let mut r0 = 0;
             while r0 < rows {
                 let o = &mut out[r0 * stride..];
@@ -821,7 +847,11 @@ mod tests {
                         t(Path::Scalar, &mut y);
                         for r in 0..rows {
                             let row = r * stride..r * stride + b.len_pad;
-                            assert_eq!(bits32(&x[row.clone()]), bits32(&y[row]), "{path} dim {dim} len {len} rows {rows}");
+                            assert_eq!(
+                                bits32(&x[row.clone()]),
+                                bits32(&y[row]),
+                                "{path} dim {dim} len {len} rows {rows}"
+                            );
                         }
                     }
                 }

@@ -279,9 +279,7 @@ pub fn distance_bounded_on(path: kernel::Path, a: &Seq, b: &Seq, params: &MatchP
     // The abandoning tests inside the matches are lower bounds; the final
     // comparison makes `None` exactly "above the bound".
     match params.metric {
-        Metric::Elastic => {
-            elastic::elastic_on(path, a, b, params.threshold, params.normalise, bound).and_then(within)
-        }
+        Metric::Elastic => elastic::elastic_on(path, a, b, params.threshold, params.normalise, bound).and_then(within),
         Metric::Dtw => dtw::dtw_on(path, a, b, bound).and_then(within),
         Metric::Nc => within(baselines::nc(a, b)),
         Metric::Nn => within(baselines::nn_on(path, a, b, params.normalise)),

@@ -5,7 +5,9 @@
 //! ignored with the reason (flags from `build.rs`).
 
 use elastic::kernel::Path;
-use elastic::{distance_bounded_on, dtw_reference, elastic_match, nn_reference, prepare, Frames, MatchParams, Metric, Seq};
+use elastic::{
+    distance_bounded_on, dtw_reference, elastic_match, nn_reference, prepare, Frames, MatchParams, Metric, Seq,
+};
 use elastic::{Threshold, DEFAULT_RHO};
 use motion_model::rng::SplitMix64;
 use motion_model::LevelSel;
@@ -75,7 +77,9 @@ fn compare(path: Path, seqs: &[Seq], what: &str) -> usize {
             }
         }
     }
-    eprintln!("kernel path {path}, {what}: {checked} distances, worst relative difference to the f64 references {worst:e}");
+    eprintln!(
+        "kernel path {path}, {what}: {checked} distances, worst relative difference to the f64 references {worst:e}"
+    );
     checked
 }
 

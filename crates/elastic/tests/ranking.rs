@@ -36,7 +36,11 @@ fn rank_equals_brute_force_over_random_libraries() {
                         all.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
                         for k in [1, 2, 5, size] {
                             let want: Vec<_> = all.iter().copied().take(k).collect();
-                            assert_eq!(rank(query, &lib, &p, k, skip), want, "library {lib_case} {metric} query {q} k {k}");
+                            assert_eq!(
+                                rank(query, &lib, &p, k, skip),
+                                want,
+                                "library {lib_case} {metric} query {q} k {k}"
+                            );
                         }
                         queries += 1;
                     }
