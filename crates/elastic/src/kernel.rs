@@ -11,7 +11,7 @@
 //! bits, on every machine and for every thread count (tested path against
 //! path). The square roots (`dists`) are correctly rounded on every path too.
 //!
-//! A match is compiled once per path: [`run`] calls a [`Job`] inside a
+//! A match is compiled once per path: `run` calls a `Job` inside a
 //! function compiled with that path's target features, and the job's code
 //! (the tiles and the dynamic programmes, all `#[inline(always)]`) is inlined
 //! into it, so the path is chosen once per pair, not once per row.
@@ -204,7 +204,10 @@ pub(crate) fn run<J: Job>(path: Path, job: J) -> J::Out {
     }
 }
 
-/// [`Kern::tile`] on `path`, checked (tests, benchmarks).
+/// Frame distances (squared, or their roots with `sqrt`) of rows `i0..i0 +
+/// rows` of `a` against every padded column of `b` on `path`, into
+/// `out[r * b.len_pad + j]`, checked (tests, benchmarks; padding columns
+/// hold garbage).
 pub fn tile_on(path: Path, sqrt: bool, a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
     assert!((1..=TILE).contains(&rows) && i0 + rows <= a.len);
     assert_eq!(a.dim, b.dim);
@@ -235,7 +238,7 @@ pub fn tile_on(path: Path, sqrt: bool, a: &Seq, i0: usize, rows: usize, b: &Seq,
 }
 
 /// Squared frame distances of rows `i0..i0 + rows` of `a` against every
-/// padded column of `b` on the best path (see [`Kern::tile`]).
+/// padded column of `b` on the best path (see [`tile_on`]).
 pub fn sq_dists(a: &Seq, i0: usize, rows: usize, b: &Seq, out: &mut [f32]) {
     tile_on(Path::best(), false, a, i0, rows, b, out)
 }

@@ -76,11 +76,11 @@
 //! The dynamic programmes run in f64 (elastic rows vectorised, DTW's rows
 //! eight at a time, skewed), nothing is allocated per pair, and early
 //! abandoning is exact. On a 2-core Intel Xeon with AVX-512 (a shared
-//! machine, per CPU-second) the elastic match reaches 4.4e8 frame pairs per
-//! second on full-body all-frames features and DTW is 8–11× dtaidistance's C
-//! implementation; the figures for every feature shape, the bound each CPU
-//! family puts on them and how they were measured are in `docs/elastic.md`
-//! (`scripts/bench.sh` prints them anew).
+//! machine, per CPU-second) the elastic match runs at 3.4e8–4.6e8 frame
+//! pairs per second on full-body features, 7–11× dtaidistance's C DTW, and
+//! DTW at 4.0e8–4.2e8, 8.6–9.7×; the figures for every feature shape, the
+//! bound each CPU family puts on them and how they were measured are in
+//! `docs/elastic.md` (`scripts/bench.sh` prints them anew).
 //!
 //! ```
 //! use elastic::{distance, MatchParams, Metric, Seq};
