@@ -12,31 +12,58 @@ use elastic::{Threshold, DEFAULT_RHO};
 use motion_model::rng::SplitMix64;
 use motion_model::LevelSel;
 
+/// One test per path, named after it: a path this CPU lacks shows as
+/// ignored with the reason (flags from `build.rs`); `data` tests are all
+/// ignored unless the real data is there (`scripts/test.sh` runs them with
+/// `--include-ignored`, and then a path the CPU lacks prints "not run").
 macro_rules! per_path {
     ($check:ident) => {
+        per_path!($check, cpu_lacks_avx512 "CPU lacks avx512f", cpu_lacks_avx2 "CPU lacks avx2+fma",
+            cpu_lacks_neon "not an aarch64 CPU", any() "");
+    };
+    ($check:ident, data) => {
+        per_path!($check, all() "needs MOCAP_DATA", all() "needs MOCAP_DATA", all() "needs MOCAP_DATA",
+            all() "needs MOCAP_DATA");
+    };
+    ($check:ident, $f512:meta $w512:literal, $f256:meta $w256:literal, $fneon:meta $wneon:literal,
+     $fscalar:meta $wscalar:literal) => {
         mod $check {
             use elastic::kernel::Path;
             #[test]
-            #[cfg_attr(cpu_lacks_avx512, ignore = "CPU lacks avx512f")]
+            #[cfg_attr($f512, ignore = $w512)]
             fn avx512() {
                 super::$check(Path::Avx512)
             }
             #[test]
-            #[cfg_attr(cpu_lacks_avx2, ignore = "CPU lacks avx2+fma")]
+            #[cfg_attr($f256, ignore = $w256)]
             fn avx2() {
                 super::$check(Path::Avx2)
             }
             #[test]
-            #[cfg_attr(cpu_lacks_neon, ignore = "not an aarch64 CPU")]
+            #[cfg_attr($fneon, ignore = $wneon)]
             fn neon() {
                 super::$check(Path::Neon)
             }
             #[test]
+            #[cfg_attr($fscalar, ignore = $wscalar)]
             fn scalar() {
                 super::$check(Path::Scalar)
             }
         }
     };
+}
+
+/// Whether `path` runs here; if not (a test of it run with
+/// `--include-ignored`), says so.
+fn runs(path: Path, what: &str) -> bool {
+    match path.missing() {
+        None => true,
+        Some(why) => {
+            println!("kernel path {path}, {what}: not run ({why})");
+            eprintln!("kernel path {path}, {what}: not run ({why})");
+            false
+        }
+    }
 }
 
 fn reference(a: &Seq, b: &Seq, p: &MatchParams, fast: f64) -> f64 {
@@ -52,7 +79,6 @@ fn reference(a: &Seq, b: &Seq, p: &MatchParams, fast: f64) -> f64 {
 /// Compares `path` with the scalar path and the references over every pair
 /// of `seqs`, every metric and both normalisations; returns the pairs checked.
 fn compare(path: Path, seqs: &[Seq], what: &str) -> usize {
-    assert!(path.available(), "{path}: built on a CPU that runs it, tested on one that does not: rebuild");
     let mut checked = 0;
     let mut worst = 0.0f64;
     for metric in Metric::ALL {
@@ -94,6 +120,9 @@ fn random_seqs(rng: &mut SplitMix64, count: usize, dim: usize, max_len: usize) -
 }
 
 fn random_sequences(path: Path) {
+    if !runs(path, "random sequences") {
+        return;
+    }
     let mut rng = SplitMix64::new(2026);
     for (dim, count, max_len) in [(1, 8, 12), (9, 8, 40), (51, 7, 70), (60, 5, 150)] {
         let seqs = random_seqs(&mut rng, count, dim, max_len);
@@ -103,13 +132,12 @@ fn random_sequences(path: Path) {
 per_path!(random_sequences);
 
 fn real_sequences(path: Path) {
-    let Some(dir) = motion_model::testdata::mocap_data() else {
-        eprintln!("kernel path {path}, real sequences: not run (MOCAP_DATA unset)");
+    let dir = motion_model::testdata::need_data_set("bandai-namco-1");
+    if !runs(path, "real sequences") {
         return;
-    };
-    let dir = dir.join("bandai-namco-1");
+    }
     let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("MOCAP_DATA is set but {}: {e}", dir.display()))
+        .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|x| x == "bvh"))
         .collect();
@@ -134,4 +162,4 @@ fn real_sequences(path: Path) {
         compare(path, &seqs, &format!("real {sel} {frames:?}"));
     }
 }
-per_path!(real_sequences);
+per_path!(real_sequences, data);
