@@ -81,6 +81,7 @@ EVAL_OPTS ?=
 RENDER_OPTS ?=
 
 DEFAULT_INDEX :=
+PARAMS_OPT :=
 ifeq ($(PAPER),1)
 DEFAULT_PARSE := --paper
 DEFAULT_INDEX := --paper
@@ -90,6 +91,8 @@ else ifneq ($(PARAMS),)
 DEFAULT_PARSE := $(if $(FEATURES),--features $(FEATURES))
 DEFAULT_KEYFRAME := --params '$(PARAMS)'
 DEFAULT_ELASTIC := --params '$(PARAMS)'
+# indextree and retrieve check the matrices and the index against it.
+PARAMS_OPT := --params '$(PARAMS)'
 else
 DEFAULT_PARSE := $(if $(FEATURES),--features $(FEATURES))
 DEFAULT_KEYFRAME := --method $(FRAMES) $(if $(filter uniform,$(FRAMES)),--rate $(RATE))
@@ -194,8 +197,8 @@ $(OUT)/clusters.json: $(OUT)/dist-body.$(MATRIX_EXT) $(BIN)/nncluster $(call sta
 	'$(BIN)/nncluster' $(CLUSTER_OPTS) -o '$@' '$<'
 
 $(OUT)/index.json: $(MATRICES) $(OUT)/motions.jsonl $(OUT)/keyframes.jsonl $(BIN)/indextree \
-  $(call stamp,index,PAPER INDEX_OPTS)
-	$(call timed,indextree,'$(BIN)/indextree' build $(DEFAULT_INDEX) $(INDEX_OPTS) --motions '$(OUT)/motions.jsonl' \
+  $(call stamp,index,PAPER PARAMS INDEX_OPTS)
+	$(call timed,indextree,'$(BIN)/indextree' build $(DEFAULT_INDEX) $(PARAMS_OPT) $(INDEX_OPTS) --motions '$(OUT)/motions.jsonl' \
 	  --keyframes '$(OUT)/keyframes.jsonl' --dist-dir '$(OUT)' -o '$@')
 
 # Wall seconds from parse to index. Stages of one phase (the six matrices)
@@ -214,8 +217,8 @@ $(OUT)/build_s.txt: $(OUT)/index.json
 
 # metrics.json is the target; pr.csv and pr.svg are written by the same run.
 $(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $(PEER_MATRIX) $(OUT)/keyframes-ace.jsonl $(OUT)/keyframes-ce.jsonl $(BIN)/retrieve \
-  $(call stamp,eval,BASELINES PEER EVAL_OPTS)
-	'$(BIN)/retrieve' eval --index '$(OUT)/index.json' \
+  $(call stamp,eval,BASELINES PEER PARAMS EVAL_OPTS)
+	'$(BIN)/retrieve' $(PARAMS_OPT) eval --index '$(OUT)/index.json' \
 	  $(foreach b,$(BASELINES) $(PEER),--compare $(b)='$(OUT)/dist-body-$(b).$(MATRIX_EXT)') \
 	  --ace-keyframes '$(OUT)/keyframes-ace.jsonl' --ce-keyframes '$(OUT)/keyframes-ce.jsonl' \
 	  --pr-csv '$(OUT)/pr.csv' --pr-svg '$(OUT)/pr.svg' \

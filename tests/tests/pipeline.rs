@@ -362,3 +362,65 @@ fn a_broken_library_file_stops_make_and_leaves_no_half_output() {
     let bookkeeping = |n: &std::ffi::OsString| n == "times" || n == ".options";
     assert!(left.iter().all(bookkeeping), "a failed parse left files behind: {left:?}");
 }
+
+/// A `tune` params file holding exactly what the pipeline was run with, and
+/// one whose level weights differ.
+fn params_files(p: &Pipeline, dir: &Path) -> (PathBuf, PathBuf) {
+    let settings = &read_json(&p.out.join("index.json"))["settings"];
+    let params = |weights: Option<[f64; 5]>| {
+        let mut m = settings["match_params"]["body"].clone();
+        if let Some(w) = weights {
+            m["weights"] = serde_json::json!(w);
+        }
+        serde_json::json!({"format_version": 1, "kind": "motion-index/params",
+                           "keyframe": settings["keyframe_params"], "match": m})
+    };
+    let (good, bad) = (dir.join("good.json"), dir.join("bad.json"));
+    std::fs::write(&good, params(None).to_string()).unwrap();
+    std::fs::write(&bad, params(Some([5.0, 1.0, 1.0, 1.0, 1.0])).to_string()).unwrap();
+    (good, bad)
+}
+
+#[test]
+fn indextree_and_retrieve_refuse_a_params_file_the_library_was_not_built_with() {
+    let p = pipeline();
+    let dir = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join("e2e-params"));
+    let (good, bad) = params_files(p, &dir);
+    let index = p.out.join("index.json");
+    let build = |params: &Path, out: &Path| {
+        run(Command::new(bin("indextree"))
+            .arg("build")
+            .arg("--params")
+            .arg(params)
+            .arg("--motions")
+            .arg(p.out.join("motions.jsonl"))
+            .arg("--keyframes")
+            .arg(p.out.join("keyframes.jsonl"))
+            .arg("--dist-dir")
+            .arg(&p.out)
+            .arg("-o")
+            .arg(out))
+    };
+    let rebuilt = dir.join("index.json");
+    assert!(build(&good, &rebuilt).status.success());
+    let out = build(&bad, &dir.join("refused.json"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("dist-body") && err.contains("weights"), "names the matrix and what differs: {err}");
+    assert!(!dir.join("refused.json").exists(), "no output on refusal");
+
+    let id = ids_of(&read_jsonl(&p.out.join("motions.jsonl")))[0].clone();
+    let query = |params: &Path| {
+        run(Command::new(bin("retrieve"))
+            .arg("--params")
+            .arg(params)
+            .args(["query", "--id", id.as_str()])
+            .arg("--index")
+            .arg(&index))
+    };
+    assert!(query(&good).status.success());
+    let out = query(&bad);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("index.json") && err.contains("bad.json"), "names both files: {err}");
+}

@@ -121,6 +121,7 @@ pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, In
             })?,
         };
         if let Some(v) = sidecar(&p, sel.name())? {
+            check_given_params(&p, sel, &v, files.on_demand.get(&sel))?;
             match_params.insert(sel.name().to_string(), v);
         }
         matrices.insert(sel, read_matrix(&p, &ids)?);
@@ -128,6 +129,34 @@ pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, In
     }
     pb.finish_and_clear();
     Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: None, match_params })
+}
+
+/// With matrices, match parameters given on the command line (a `tune`
+/// params file, say) only say what the matrices must have been computed
+/// with: a sidecar that disagrees is refused, naming both.
+fn check_given_params(
+    matrix: &Path,
+    sel: LevelSel,
+    sidecar: &serde_json::Value,
+    given: Option<&elastic::MatchParams>,
+) -> Result<(), IndexError> {
+    let Some(given) = given else { return Ok(()) };
+    let found: elastic::Sidecar = serde_json::from_value(sidecar.clone())
+        .map_err(|e| IndexError::Mismatch(format!("{}: sidecar: {e}", matrix.display())))?;
+    // One level's matrix does not depend on the level weights.
+    let same = |a: &elastic::MatchParams, b: &elastic::MatchParams| match sel {
+        LevelSel::Body => a == b,
+        LevelSel::Level(_) => elastic::MatchParams { weights: b.weights, ..a.clone() } == *b,
+    };
+    if !same(&found.params, given) {
+        return Err(IndexError::Mismatch(format!(
+            "{} was computed with {}, but the parameters given say {}",
+            matrix.display(),
+            serde_json::to_string(&found.params).unwrap_or_default(),
+            serde_json::to_string(given).unwrap_or_default()
+        )));
+    }
+    Ok(())
 }
 
 /// `dir/dist-NAME.npy` when it exists, else `dir/dist-NAME.csv`.

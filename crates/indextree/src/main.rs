@@ -108,7 +108,9 @@ struct BuildArgs {
     brute_below: usize,
     /// Match parameters of a level for on-demand distances, as a
     /// .params.json written by `elastic matrix` (default: elastic's
-    /// defaults). Example: --params body=out/dist-body.csv.params.json
+    /// defaults), or a `tune` params file for every level (no LEVEL=). With
+    /// matrices, the matrices' sidecars must agree with them. Example:
+    /// --params body=out/dist-body.csv.params.json; --params params.json
     #[arg(long, value_name = "LEVEL=FILE")]
     params: Vec<String>,
     /// Level weights w1,…,w5 of the on-demand full-body distance (Eq. 7), as
@@ -163,11 +165,16 @@ fn on_demand_params(
         out.insert(LevelSel::Body, elastic::MatchParams { weights, ..Default::default() });
     }
     for pair in pairs {
-        let (level, file) =
-            pair.split_once('=').ok_or_else(|| CliError::input(format!("--params '{pair}': expected LEVEL=FILE")))?;
-        let level: LevelSel = level.parse().map_err(CliError::input)?;
-        let (_, params) = elastic::cli::resolve_params(level, &elastic::cli::ParamsSource::File(file.into(), None))?;
-        out.insert(level, params);
+        let (levels, file) = match pair.split_once('=') {
+            Some((level, file)) => (vec![level.parse().map_err(CliError::input)?], file),
+            // A tune params file: the same match on every level.
+            None => (LevelSel::ALL.to_vec(), pair.as_str()),
+        };
+        for level in levels {
+            let source = elastic::cli::ParamsSource::File(file.into(), None);
+            let (_, params) = elastic::cli::resolve_params(level, &source)?;
+            out.insert(level, params);
+        }
     }
     Ok(out)
 }

@@ -31,6 +31,7 @@ use crate::eval::{self, EvalRequest};
 use crate::query::{self, Format};
 use crate::render::{self, FigureRow, Pose, RenderOptions};
 use crate::{Library, QueryOptions, QuerySeqs, Result, RetrieveError};
+use keyframe::KeyframeParams;
 use motion_model::{KeyframeRecord, LevelSel, Motion};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -162,6 +163,42 @@ pub fn resolve_query(
         spec.file.as_deref().ok_or_else(|| RetrieveError::Input("give a query FILE, --id or --motion".into()))?;
     let (m, kf, seqs) = lib.prepare_file(path, &parse.query_options(lib)?)?;
     Ok((seqs, None, QueryMotion::Other(Box::new(m), kf)))
+}
+
+/// Checks that the index at `index` was built with the params file
+/// `params` (written by `tune`): the same full-body match and the same
+/// key-framing request. A difference is bad input naming both files.
+pub fn check_params(index: &Path, params: &Path) -> Result<()> {
+    let file = motion_model::params::ParamsFile::read(params)?
+        .ok_or_else(|| RetrieveError::Input(format!("{}: not a params file", params.display())))?;
+    let tree = indextree::IndexTree::load(index)
+        .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
+    let bad = |what: &str, built: &serde_json::Value, wanted: &serde_json::Value| {
+        RetrieveError::Input(format!(
+            "{} was built with {what} {built}, but {} says {wanted}",
+            index.display(),
+            params.display()
+        ))
+    };
+    let built = tree.settings.match_params.get("body").cloned().unwrap_or_default();
+    let built: elastic::MatchParams =
+        serde_json::from_value(built.clone()).map_err(|_| bad("body match", &built, &file.match_params))?;
+    let wanted: elastic::MatchParams = serde_json::from_value(file.match_params.clone())
+        .map_err(|e| RetrieveError::Input(format!("{}: match: {e}", params.display())))?;
+    if built != wanted {
+        let json = |p: &elastic::MatchParams| serde_json::to_value(p).unwrap_or_default();
+        return Err(bad("body match", &json(&built), &json(&wanted)));
+    }
+    let kf = |v: &serde_json::Value| -> Option<KeyframeParams> {
+        // The request, not the thresholds it resolved to on the library.
+        let mut p: KeyframeParams = serde_json::from_value(v.clone()).ok()?;
+        p.distances.clear();
+        Some(p)
+    };
+    if kf(&tree.settings.keyframe_params) != kf(&file.keyframe) {
+        return Err(bad("key-frames", &tree.settings.keyframe_params, &file.keyframe));
+    }
+    Ok(())
 }
 
 /// `retrieve query`: the ranked hits of the query in `format` to `output`

@@ -30,6 +30,12 @@ struct Cli {
     #[arg(long, value_name = "MIB", global = true)]
     max_input_mib: Option<u64>,
 
+    /// A params file from `tune`: the index must have been built with it
+    /// (its key-framing and full-body match), else exit 2 naming both.
+    /// Example: --params params.json
+    #[arg(long, value_name = "params.json", global = true)]
+    params: Option<PathBuf>,
+
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -215,6 +221,17 @@ struct RenderArgs {
     output: PathBuf,
 }
 
+impl Cmd {
+    /// The index a subcommand reads, if any.
+    fn index(&self) -> Option<&std::path::Path> {
+        match self {
+            Cmd::Query(a) => Some(&a.search.index),
+            Cmd::Eval(a) => Some(&a.index),
+            Cmd::Render(a) => a.index.as_deref(),
+        }
+    }
+}
+
 fn parse_compare(s: &str) -> Result<(String, PathBuf), String> {
     match s.split_once('=') {
         Some((name, path)) if !name.is_empty() && !path.is_empty() => Ok((name.to_string(), PathBuf::from(path))),
@@ -225,10 +242,15 @@ fn parse_compare(s: &str) -> Result<(String, PathBuf), String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     motion_model::cli::set_max_input_mib(cli.max_input_mib);
-    run("retrieve", || match cli.cmd {
-        Cmd::Query(a) => cmd_query(a),
-        Cmd::Eval(a) => cmd_eval(a),
-        Cmd::Render(a) => cmd_render(a),
+    run("retrieve", || {
+        if let (Some(params), Some(index)) = (&cli.params, cli.cmd.index()) {
+            cli::check_params(index, params)?;
+        }
+        match cli.cmd {
+            Cmd::Query(a) => cmd_query(a),
+            Cmd::Eval(a) => cmd_eval(a),
+            Cmd::Render(a) => cmd_render(a),
+        }
     })
 }
 
