@@ -1022,221 +1022,265 @@ fn place_roots(c: &SynthClip, gain: f64) -> Vec<(DVec3, [DQuat; NJ])> {
 /// The per-frame poses and paths of a clip, before noise and feet; `gain`
 /// scales the gait's stride amplitude.
 fn plan_frames(c: &SynthClip, gain: f64) -> Vec<Frame> {
+    match c.class {
+        SynthClass::Walk | SynthClass::Run | SynthClass::WalkBack | SynthClass::Turn => gait_frames(c, gain),
+        SynthClass::Jump => jump_frames(c),
+        SynthClass::Squat => squat_frames(c),
+        SynthClass::Wave => wave_frames(c),
+        SynthClass::Kick => kick_frames(c),
+    }
+}
+
+/// A slow drift of the heading, degrees at `t` seconds: nobody walks a
+/// ruler-straight line.
+fn heading_drift(c: &SynthClip, t: f64) -> f64 {
+    let amp = 3.0 * ((c.seed >> 7) % 1000) as f64 / 1000.0;
+    let phase = ((c.seed >> 20) % 6283) as f64 / 1000.0;
+    amp * (TAU * 0.2 * t + phase).sin()
+}
+
+/// The frames of the gaits (walk, run, walk-back, turn): the cycle played
+/// along a path advanced at mid-step, the pelvis surging, a run airborne
+/// around the swaps of support.
+fn gait_frames(c: &SynthClip, gain: f64) -> Vec<Frame> {
     let n = c.frames;
     let dt = 1.0 / c.fps;
-    // A slow drift of the heading: nobody walks a ruler-straight line.
-    let drift_amp = 3.0 * ((c.seed >> 7) % 1000) as f64 / 1000.0;
-    let drift_phase = ((c.seed >> 20) % 6283) as f64 / 1000.0;
-    let drift = |t: f64| drift_amp * (TAU * 0.2 * t + drift_phase).sin();
     let start = c.start_cm;
+    let drift = |t: f64| heading_drift(c, t);
     let mut out = Vec::with_capacity(n);
-    match c.class {
-        SynthClass::Walk | SynthClass::Run | SynthClass::WalkBack | SynthClass::Turn => {
-            let mut g = gait_params(c);
-            g.hip_amp = (g.hip_amp * gain).min(50.0);
-            let back = c.class == SynthClass::WalkBack;
-            let mut xz = start;
-            for f in 0..n {
-                let t = f as f64 * dt;
-                let heading = c.heading_deg + c.turn_rate_deg * t + drift(t);
-                // Walking backwards plays the walking cycle in reverse.
-                let cyc = TAU * c.cadence_hz * t;
-                let p = c.phase + if back { -cyc } else { cyc };
-                let mut body = gait_body(c, &g, p);
-                // Lean into a turn (centripetal), up to a few degrees.
-                let centripetal = c.speed * c.turn_rate_deg.to_radians() / 9.81;
-                body.pelvis[2] += (-centripetal.atan().to_degrees()).clamp(-8.0, 8.0);
-                let lift = if c.class == SynthClass::Run {
-                    // Airborne around the swaps of support (p ≈ π/2, 3π/2),
-                    // on the ground at mid-stance (p = 0, π).
-                    c.height_cm * (2.0 * p - PI - 0.4).cos().max(0.0).powi(2)
-                } else {
-                    0.0
-                };
-                out.push(Frame { body, heading, root_xz: xz, pin: Pin::Free, lift });
-                // Advance along the heading at mid-step (exact for the drift-free line).
-                let hm = c.heading_deg + c.turn_rate_deg * (t + 0.5 * dt) + drift(t + 0.5 * dt);
-                let d = heading_dir(hm);
-                // The pelvis is slowest at mid-stance (p = 0, π), where it
-                // vaults over the supporting leg, and fastest between:
-                // ±8 % walking, ±5 % running, as measured in real gait.
-                let surge = if c.class == SynthClass::Run { 0.05 } else { 0.08 };
-                let cyc_mid = TAU * c.cadence_hz * (t + 0.5 * dt);
-                let p_mid = c.phase + if back { -cyc_mid } else { cyc_mid };
-                let v = c.speed * (1.0 - surge * (2.0 * p_mid).cos());
-                let step = v * 100.0 * dt * if back { -1.0 } else { 1.0 };
-                xz = [xz[0] + step * d[0], xz[1] + step * d[1]];
-            }
-        }
-        SynthClass::Jump => {
-            let (prep, land, _rest) = jump_timing(c);
-            let flight = flight_seconds(c.height_cm);
-            let cycle = 1.0 / c.cadence_hz;
-            let dir = heading_dir(c.heading_deg);
-            let a = c.amplitude;
-            for f in 0..n {
-                let t = f as f64 * dt;
-                let k = (t / cycle).floor();
-                let u = t - k * cycle;
-                let mut b = stand(c);
-                // Crouch, then extend fast into the take-off; after landing
-                // absorb with a shallower crouch.
-                let crouch = if u < prep {
-                    smooth(u, 0.0, 0.75 * prep) * (1.0 - smooth(u, 0.75 * prep, prep))
-                } else if u > prep + flight {
-                    let x = (u - prep - flight) / land;
-                    0.6 * (PI * x.min(1.0)).sin().max(0.0) * (1.0 - smooth(x, 0.5, 1.0)).max(0.0).sqrt()
-                } else {
-                    0.0
-                };
-                let airborne = u >= prep && u <= prep + flight;
-                let tuck = if airborne { (PI * (u - prep) / flight).sin() } else { 0.0 };
-                for l in &mut b.legs {
-                    l.flex = 80.0 * a * crouch + 25.0 * tuck;
-                    l.knee = 4.0 + 110.0 * a * crouch + 45.0 * tuck;
-                    // Toes point through the push-off and the flight.
-                    l.ankle = if airborne {
-                        30.0 * (1.0 - tuck)
-                    } else if u < prep {
-                        25.0 * smooth(u, 0.85 * prep, prep)
-                    } else {
-                        0.0
-                    };
-                }
-                b.trunk[0] = c.lean_deg + 40.0 * a * crouch;
-                // Arms swing back in the crouch, forward and up into the
-                // flight (about 200° in a third of a second, as people do),
-                // and down again on landing.
-                let top = 150.0 * c.arm_swing.min(1.1);
-                let swing_up = smooth(u, 0.6 * prep, prep + 0.4 * flight);
-                let swing_down = smooth(u, prep + flight - 0.05, prep + flight + 0.8 * land);
-                let flex = (-45.0 * smooth(u, 0.0, 0.6 * prep)) * (1.0 - swing_up) + top * swing_up;
-                for arm in &mut b.arms {
-                    arm.flex = flex * (1.0 - swing_down) + 3.0 * swing_down;
-                    arm.elbow = 15.0 + 20.0 * crouch;
-                }
-                // Forward jumps cover their distance in the air only.
-                let done = k + smooth(u, prep, prep + flight);
-                let at = [start[0] + dir[0] * c.distance_cm * done, start[1] + dir[1] * c.distance_cm * done];
-                let lift = if airborne {
-                    let x = (u - prep) / flight;
-                    4.0 * c.height_cm * x * (1.0 - x)
-                } else {
-                    0.0
-                };
-                out.push(Frame {
-                    body: b,
-                    heading: c.heading_deg + drift(t),
-                    root_xz: start,
-                    pin: Pin::Feet(at),
-                    lift,
-                });
-            }
-        }
-        SynthClass::Squat => {
-            let depth = 0.6 + 0.4 * (c.amplitude - 0.7).clamp(0.0, 0.6) / 0.6;
-            for f in 0..n {
-                let t = f as f64 * dt;
-                let d = depth * 0.5 * (1.0 - (TAU * c.cadence_hz * t + c.phase).cos());
-                let mut b = stand(c);
-                for l in &mut b.legs {
-                    l.flex = 2.0 + 95.0 * d;
-                    l.knee = 4.0 + 120.0 * d;
-                }
-                b.trunk[0] = c.lean_deg + 40.0 * d;
-                for a in &mut b.arms {
-                    if c.arm_swing > 0.5 {
-                        a.flex = 3.0 + 85.0 * d;
-                    } else {
-                        a.flex = 3.0 + 25.0 * d;
-                        a.elbow = 12.0 + 60.0 * d;
-                    }
-                }
-                out.push(Frame {
-                    body: b,
-                    heading: c.heading_deg + drift(t),
-                    root_xz: start,
-                    pin: Pin::Feet(start),
-                    lift: 0.0,
-                });
-            }
-        }
-        SynthClass::Wave => {
-            let total = n as f64 * dt;
-            let t_up = 0.1 + 0.3 * ((c.seed >> 33) % 1000) as f64 / 1000.0;
-            let abd = 100.0 + 45.0 * (c.amplitude - 0.72).clamp(0.0, 0.6) / 0.6;
-            let swing = 25.0 * c.amplitude;
-            for f in 0..n {
-                let t = f as f64 * dt;
-                let raise = smooth(t, t_up, t_up + 0.6) * (1.0 - smooth(t, total - 0.7, total - 0.1));
-                let w = (TAU * c.cadence_hz * t + c.phase).sin();
-                let mut b = stand(c);
-                let sides: &[usize] = match c.side {
-                    Side::Left => &[0],
-                    Side::Right => &[1],
-                    Side::Both => &[0, 1],
-                };
-                for &k in sides {
-                    let a = &mut b.arms[k];
-                    a.abd = 7.0 + (abd - 7.0) * raise;
-                    a.flex = 3.0 + 20.0 * raise;
-                    a.elbow_side = raise * (45.0 + swing * w);
-                    a.elbow = 12.0 + 10.0 * raise;
-                    a.wrist_side = raise * 12.0 * (TAU * c.cadence_hz * t + c.phase + 0.6).sin();
-                }
-                // Weight on one leg, trunk leaning away from the raised arm.
-                let away = match c.side {
-                    Side::Left => -1.0,
-                    Side::Right => 1.0,
-                    Side::Both => 0.0,
-                };
-                let sway = (TAU * 0.3 * t + c.phase).sin();
-                b.trunk[1] = 3.0 * away * raise + 1.5 * sway;
-                b.pelvis[2] = 1.5 * sway;
-                b.head[2] = -8.0 * away * raise;
-                out.push(Frame {
-                    body: b,
-                    heading: c.heading_deg + drift(t),
-                    root_xz: start,
-                    pin: Pin::Feet(start),
-                    lift: 0.0,
-                });
-            }
-        }
-        SynthClass::Kick => {
-            let (kick, support, support_joint) = match c.side {
-                Side::Right => (1, 0, LTOE),
-                _ => (0, 1, RTOE),
+    let mut g = gait_params(c);
+    g.hip_amp = (g.hip_amp * gain).min(50.0);
+    let back = c.class == SynthClass::WalkBack;
+    let mut xz = start;
+    for f in 0..n {
+        let t = f as f64 * dt;
+        let heading = c.heading_deg + c.turn_rate_deg * t + drift(t);
+        // Walking backwards plays the walking cycle in reverse.
+        let cyc = TAU * c.cadence_hz * t;
+        let p = c.phase + if back { -cyc } else { cyc };
+        let mut body = gait_body(c, &g, p);
+        // Lean into a turn (centripetal), up to a few degrees.
+        let centripetal = c.speed * c.turn_rate_deg.to_radians() / 9.81;
+        body.pelvis[2] += (-centripetal.atan().to_degrees()).clamp(-8.0, 8.0);
+        let lift = if c.class == SynthClass::Run {
+            // Airborne around the swaps of support (p ≈ π/2, 3π/2),
+            // on the ground at mid-stance (p = 0, π).
+            c.height_cm * (2.0 * p - PI - 0.4).cos().max(0.0).powi(2)
+        } else {
+            0.0
+        };
+        out.push(Frame { body, heading, root_xz: xz, pin: Pin::Free, lift });
+        // Advance along the heading at mid-step (exact for the drift-free line).
+        let hm = c.heading_deg + c.turn_rate_deg * (t + 0.5 * dt) + drift(t + 0.5 * dt);
+        let d = heading_dir(hm);
+        // The pelvis is slowest at mid-stance (p = 0, π), where it
+        // vaults over the supporting leg, and fastest between:
+        // ±8 % walking, ±5 % running, as measured in real gait.
+        let surge = if c.class == SynthClass::Run { 0.05 } else { 0.08 };
+        let cyc_mid = TAU * c.cadence_hz * (t + 0.5 * dt);
+        let p_mid = c.phase + if back { -cyc_mid } else { cyc_mid };
+        let v = c.speed * (1.0 - surge * (2.0 * p_mid).cos());
+        let step = v * 100.0 * dt * if back { -1.0 } else { 1.0 };
+        xz = [xz[0] + step * d[0], xz[1] + step * d[1]];
+    }
+    out
+}
+
+/// The frames of jumps: crouch, take-off, flight and landing per cycle, the
+/// feet pinned where the jump has carried them.
+fn jump_frames(c: &SynthClip) -> Vec<Frame> {
+    let n = c.frames;
+    let dt = 1.0 / c.fps;
+    let start = c.start_cm;
+    let drift = |t: f64| heading_drift(c, t);
+    let mut out = Vec::with_capacity(n);
+    let (prep, land, _rest) = jump_timing(c);
+    let flight = flight_seconds(c.height_cm);
+    let cycle = 1.0 / c.cadence_hz;
+    let dir = heading_dir(c.heading_deg);
+    let a = c.amplitude;
+    for f in 0..n {
+        let t = f as f64 * dt;
+        let k = (t / cycle).floor();
+        let u = t - k * cycle;
+        let mut b = stand(c);
+        // Crouch, then extend fast into the take-off; after landing
+        // absorb with a shallower crouch.
+        let crouch = if u < prep {
+            smooth(u, 0.0, 0.75 * prep) * (1.0 - smooth(u, 0.75 * prep, prep))
+        } else if u > prep + flight {
+            let x = (u - prep - flight) / land;
+            0.6 * (PI * x.min(1.0)).sin().max(0.0) * (1.0 - smooth(x, 0.5, 1.0)).max(0.0).sqrt()
+        } else {
+            0.0
+        };
+        let airborne = u >= prep && u <= prep + flight;
+        let tuck = if airborne { (PI * (u - prep) / flight).sin() } else { 0.0 };
+        for l in &mut b.legs {
+            l.flex = 80.0 * a * crouch + 25.0 * tuck;
+            l.knee = 4.0 + 110.0 * a * crouch + 45.0 * tuck;
+            // Toes point through the push-off and the flight.
+            l.ankle = if airborne {
+                30.0 * (1.0 - tuck)
+            } else if u < prep {
+                25.0 * smooth(u, 0.85 * prep, prep)
+            } else {
+                0.0
             };
-            let a = c.amplitude;
-            for f in 0..n {
-                let t = f as f64 * dt;
-                let u = (c.cadence_hz * t + c.phase / TAU).fract();
-                let lift = smooth(u, 0.05, 0.3) * (1.0 - smooth(u, 0.6, 0.85));
-                let ext = smooth(u, 0.3, 0.42) * (1.0 - smooth(u, 0.5, 0.62));
-                let mut b = stand(c);
-                {
-                    let l = &mut b.legs[kick];
-                    l.flex = 60.0 * a * lift + 25.0 * a * ext;
-                    l.knee = 5.0 + 95.0 * lift * (1.0 - ext);
-                    l.ankle = 20.0 * ext;
-                }
-                b.legs[support].knee = 8.0 + 8.0 * lift;
-                b.trunk[0] = c.lean_deg - 15.0 * a * lift;
-                for (k, arm) in b.arms.iter_mut().enumerate() {
-                    arm.abd = 7.0 + 35.0 * lift;
-                    arm.flex = if k == kick { -20.0 * lift } else { 25.0 * lift };
-                    arm.elbow = 12.0 + 40.0 * lift;
-                }
-                out.push(Frame {
-                    body: b,
-                    heading: c.heading_deg + drift(t),
-                    root_xz: start,
-                    pin: Pin::Foot(support_joint, start),
-                    lift: 0.0,
-                });
+        }
+        b.trunk[0] = c.lean_deg + 40.0 * a * crouch;
+        // Arms swing back in the crouch, forward and up into the
+        // flight (about 200° in a third of a second, as people do),
+        // and down again on landing.
+        let top = 150.0 * c.arm_swing.min(1.1);
+        let swing_up = smooth(u, 0.6 * prep, prep + 0.4 * flight);
+        let swing_down = smooth(u, prep + flight - 0.05, prep + flight + 0.8 * land);
+        let flex = (-45.0 * smooth(u, 0.0, 0.6 * prep)) * (1.0 - swing_up) + top * swing_up;
+        for arm in &mut b.arms {
+            arm.flex = flex * (1.0 - swing_down) + 3.0 * swing_down;
+            arm.elbow = 15.0 + 20.0 * crouch;
+        }
+        // Forward jumps cover their distance in the air only.
+        let done = k + smooth(u, prep, prep + flight);
+        let at = [start[0] + dir[0] * c.distance_cm * done, start[1] + dir[1] * c.distance_cm * done];
+        let lift = if airborne {
+            let x = (u - prep) / flight;
+            4.0 * c.height_cm * x * (1.0 - x)
+        } else {
+            0.0
+        };
+        out.push(Frame { body: b, heading: c.heading_deg + drift(t), root_xz: start, pin: Pin::Feet(at), lift });
+    }
+    out
+}
+
+/// The frames of squats: knees, hips and trunk flexed together on the
+/// cadence, feet pinned.
+fn squat_frames(c: &SynthClip) -> Vec<Frame> {
+    let n = c.frames;
+    let dt = 1.0 / c.fps;
+    let start = c.start_cm;
+    let drift = |t: f64| heading_drift(c, t);
+    let mut out = Vec::with_capacity(n);
+    let depth = 0.6 + 0.4 * (c.amplitude - 0.7).clamp(0.0, 0.6) / 0.6;
+    for f in 0..n {
+        let t = f as f64 * dt;
+        let d = depth * 0.5 * (1.0 - (TAU * c.cadence_hz * t + c.phase).cos());
+        let mut b = stand(c);
+        for l in &mut b.legs {
+            l.flex = 2.0 + 95.0 * d;
+            l.knee = 4.0 + 120.0 * d;
+        }
+        b.trunk[0] = c.lean_deg + 40.0 * d;
+        for a in &mut b.arms {
+            if c.arm_swing > 0.5 {
+                a.flex = 3.0 + 85.0 * d;
+            } else {
+                a.flex = 3.0 + 25.0 * d;
+                a.elbow = 12.0 + 60.0 * d;
             }
         }
+        out.push(Frame {
+            body: b,
+            heading: c.heading_deg + drift(t),
+            root_xz: start,
+            pin: Pin::Feet(start),
+            lift: 0.0,
+        });
+    }
+    out
+}
+
+/// The frames of waves: the arm(s) raised, waved at the elbow and lowered,
+/// weight on one leg.
+fn wave_frames(c: &SynthClip) -> Vec<Frame> {
+    let n = c.frames;
+    let dt = 1.0 / c.fps;
+    let start = c.start_cm;
+    let drift = |t: f64| heading_drift(c, t);
+    let mut out = Vec::with_capacity(n);
+    let total = n as f64 * dt;
+    let t_up = 0.1 + 0.3 * ((c.seed >> 33) % 1000) as f64 / 1000.0;
+    let abd = 100.0 + 45.0 * (c.amplitude - 0.72).clamp(0.0, 0.6) / 0.6;
+    let swing = 25.0 * c.amplitude;
+    for f in 0..n {
+        let t = f as f64 * dt;
+        let raise = smooth(t, t_up, t_up + 0.6) * (1.0 - smooth(t, total - 0.7, total - 0.1));
+        let w = (TAU * c.cadence_hz * t + c.phase).sin();
+        let mut b = stand(c);
+        let sides: &[usize] = match c.side {
+            Side::Left => &[0],
+            Side::Right => &[1],
+            Side::Both => &[0, 1],
+        };
+        for &k in sides {
+            let a = &mut b.arms[k];
+            a.abd = 7.0 + (abd - 7.0) * raise;
+            a.flex = 3.0 + 20.0 * raise;
+            a.elbow_side = raise * (45.0 + swing * w);
+            a.elbow = 12.0 + 10.0 * raise;
+            a.wrist_side = raise * 12.0 * (TAU * c.cadence_hz * t + c.phase + 0.6).sin();
+        }
+        // Weight on one leg, trunk leaning away from the raised arm.
+        let away = match c.side {
+            Side::Left => -1.0,
+            Side::Right => 1.0,
+            Side::Both => 0.0,
+        };
+        let sway = (TAU * 0.3 * t + c.phase).sin();
+        b.trunk[1] = 3.0 * away * raise + 1.5 * sway;
+        b.pelvis[2] = 1.5 * sway;
+        b.head[2] = -8.0 * away * raise;
+        out.push(Frame {
+            body: b,
+            heading: c.heading_deg + drift(t),
+            root_xz: start,
+            pin: Pin::Feet(start),
+            lift: 0.0,
+        });
+    }
+    out
+}
+
+/// The frames of kicks: the kicking leg lifted and extended once a cycle,
+/// the support foot pinned.
+fn kick_frames(c: &SynthClip) -> Vec<Frame> {
+    let n = c.frames;
+    let dt = 1.0 / c.fps;
+    let start = c.start_cm;
+    let drift = |t: f64| heading_drift(c, t);
+    let mut out = Vec::with_capacity(n);
+    let (kick, support, support_joint) = match c.side {
+        Side::Right => (1, 0, LTOE),
+        _ => (0, 1, RTOE),
+    };
+    let a = c.amplitude;
+    for f in 0..n {
+        let t = f as f64 * dt;
+        let u = (c.cadence_hz * t + c.phase / TAU).fract();
+        let lift = smooth(u, 0.05, 0.3) * (1.0 - smooth(u, 0.6, 0.85));
+        let ext = smooth(u, 0.3, 0.42) * (1.0 - smooth(u, 0.5, 0.62));
+        let mut b = stand(c);
+        {
+            let l = &mut b.legs[kick];
+            l.flex = 60.0 * a * lift + 25.0 * a * ext;
+            l.knee = 5.0 + 95.0 * lift * (1.0 - ext);
+            l.ankle = 20.0 * ext;
+        }
+        b.legs[support].knee = 8.0 + 8.0 * lift;
+        b.trunk[0] = c.lean_deg - 15.0 * a * lift;
+        for (k, arm) in b.arms.iter_mut().enumerate() {
+            arm.abd = 7.0 + 35.0 * lift;
+            arm.flex = if k == kick { -20.0 * lift } else { 25.0 * lift };
+            arm.elbow = 12.0 + 40.0 * lift;
+        }
+        out.push(Frame {
+            body: b,
+            heading: c.heading_deg + drift(t),
+            root_xz: start,
+            pin: Pin::Foot(support_joint, start),
+            lift: 0.0,
+        });
     }
     out
 }
