@@ -56,10 +56,11 @@
 //! ([`AMC_DEFAULT_FPS`] = 120 in the binary). Upper-case `.AMC` is the same
 //! format.
 
-use crate::bvh::{mul_axis_rad, scan_number};
+use crate::bvh::{is_blank, mul_axis_rad, scan_number};
 use crate::error::{quoted, ParseError};
 use crate::skeleton::{Clip, Joint, Skeleton};
 use glam::{DQuat, DVec3};
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -250,179 +251,315 @@ struct RawBone {
     line: usize,
 }
 
+/// A `:hierarchy` line: its number, the parent and the children named.
+type HierLine = (usize, Vec<u8>, Vec<Vec<u8>>);
+
+/// What the line-by-line pass over an ASF collects, section by section,
+/// before the bones are checked and linked.
+struct AsfText<'a> {
+    path: &'a Path,
+    section: Section,
+    name: Option<String>,
+    length_unit: f64,
+    degrees: Option<bool>,
+    root_line: Option<usize>,
+    root_order: Vec<Dof>,
+    root_axis_order: [usize; 3],
+    root_position: DVec3,
+    root_orientation: DVec3,
+    raw: Vec<RawBone>,
+    in_bone: bool,
+    hier: Vec<HierLine>,
+    hier_line: Option<usize>,
+    in_hier: bool,
+    last_line: usize,
+}
+
 /// Parses ASF text; `path` names the file in errors.
 pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
-    let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
-    let mut section = Section::None;
-    let mut name = None;
-    let mut length_unit = 1.0;
-    let mut degrees: Option<bool> = None;
-    let mut root_line: Option<usize> = None;
-    let mut root_order: Vec<Dof> = Vec::new();
-    let mut root_axis_order = [0, 1, 2];
-    let mut root_position = DVec3::ZERO;
-    let mut root_orientation = DVec3::ZERO;
-    let mut raw: Vec<RawBone> = Vec::new();
-    let mut in_bone = false;
-    let mut hier: Vec<(usize, Vec<u8>, Vec<Vec<u8>>)> = Vec::new();
-    let mut hier_line: Option<usize> = None;
-    let mut in_hier = false;
-    let mut last_line = 0;
+    let mut t = AsfText::new(path);
     for (ln, line) in lines(text) {
-        last_line = ln;
+        t.line(ln, line)?;
+    }
+    t.finish()
+}
+
+impl<'a> AsfText<'a> {
+    fn new(path: &'a Path) -> Self {
+        AsfText {
+            path,
+            section: Section::None,
+            name: None,
+            length_unit: 1.0,
+            degrees: None,
+            root_line: None,
+            root_order: Vec::new(),
+            root_axis_order: [0, 1, 2],
+            root_position: DVec3::ZERO,
+            root_orientation: DVec3::ZERO,
+            raw: Vec::new(),
+            in_bone: false,
+            hier: Vec::new(),
+            hier_line: None,
+            in_hier: false,
+            last_line: 0,
+        }
+    }
+
+    fn err(&self, line: usize, msg: String) -> ParseError {
+        ParseError::syntax(self.path, line, msg)
+    }
+
+    /// One line, given to the section it belongs to.
+    fn line(&mut self, ln: usize, line: &[u8]) -> Result<(), ParseError> {
+        self.last_line = ln;
         let trimmed = line.trim_ascii();
         if trimmed.is_empty() || trimmed.starts_with(b"#") {
-            continue;
+            return Ok(());
         }
         let mut toks = tokens(trimmed);
         let first = toks.next().expect("non-empty line");
         if first.starts_with(b":") {
-            if in_bone {
-                return Err(err(ln, "section keyword inside a bone's begin … end".into()));
-            }
-            let kw = first.to_ascii_lowercase();
-            section = match kw.as_slice() {
-                b":units" => Section::Units,
-                b":root" => {
-                    root_line = Some(ln);
-                    Section::Root
-                }
-                b":bonedata" => Section::Bones,
-                b":hierarchy" => {
-                    hier_line = Some(ln);
-                    Section::Hierarchy
-                }
-                b":name" => {
-                    name = toks.next().map(s);
-                    Section::Skip
-                }
-                _ => Section::Skip,
-            };
-            continue;
+            return self.keyword(ln, first, toks);
         }
         let key = first.to_ascii_lowercase();
-        match section {
+        match self.section {
             Section::None => {
-                return Err(err(ln, format!("'{}' before any ASF section (not an ASF file?)", quoted(first))))
+                Err(self.err(ln, format!("'{}' before any ASF section (not an ASF file?)", quoted(first))))
             }
-            Section::Skip => {}
-            Section::Units => match key.as_slice() {
-                b"mass" => {}
-                b"length" => {
-                    let v = number(path, ln, toks.next(), "the length unit")?;
-                    if v <= 0.0 {
-                        return Err(err(ln, format!("bad units: length must be positive, found {v}")));
-                    }
-                    length_unit = v;
-                }
-                b"angle" => {
-                    let u = toks.next().unwrap_or(b"").to_ascii_lowercase();
-                    degrees = Some(match u.as_slice() {
-                        b"deg" | b"degree" | b"degrees" => true,
-                        b"rad" | b"radian" | b"radians" => false,
-                        _ => {
-                            return Err(err(ln, format!("bad units: angle must be deg or rad, found '{}'", quoted(&u))))
-                        }
-                    });
-                }
-                _ => return Err(err(ln, format!("bad units: unknown unit '{}'", quoted(first)))),
-            },
-            Section::Root => match key.as_slice() {
-                b"order" => {
-                    root_order.clear();
-                    for t in toks {
-                        let d = Dof::parse(t)
-                            .ok_or_else(|| err(ln, format!("unknown root order channel '{}'", quoted(t))))?;
-                        if root_order.contains(&d) {
-                            return Err(err(ln, format!("root order lists '{}' twice", quoted(t))));
-                        }
-                        root_order.push(d);
-                    }
-                }
-                b"axis" => root_axis_order = euler_order(path, ln, toks.next())?,
-                b"position" => root_position = vec3(path, ln, &mut toks, "a root position number")?,
-                b"orientation" => root_orientation = vec3(path, ln, &mut toks, "a root orientation number")?,
-                _ => return Err(err(ln, format!("unknown :root field '{}'", quoted(first)))),
-            },
-            Section::Bones => {
-                if !in_bone {
-                    if key == b"begin" {
-                        in_bone = true;
-                        raw.push(RawBone {
-                            name: None,
-                            direction: None,
-                            length: None,
-                            axis: None,
-                            dof: Vec::new(),
-                            line: ln,
-                        });
-                        continue;
-                    }
-                    return Err(err(ln, format!("expected 'begin' in :bonedata, found '{}'", quoted(first))));
-                }
-                let b = raw.last_mut().expect("in a bone");
-                match key.as_slice() {
-                    b"end" => in_bone = false,
-                    b"name" => b.name = Some(s(toks.next().ok_or_else(|| err(ln, "bone without a name".into()))?)),
-                    b"direction" => b.direction = Some(vec3(path, ln, &mut toks, "a direction number")?),
-                    b"length" => {
-                        let v = number(path, ln, toks.next(), "the bone length")?;
-                        if v < 0.0 {
-                            return Err(err(ln, format!("negative bone length {v}")));
-                        }
-                        b.length = Some(v);
-                    }
-                    b"axis" => {
-                        let a = vec3(path, ln, &mut toks, "an axis angle")?;
-                        let o = euler_order(path, ln, toks.next())?;
-                        b.axis = Some((a, o));
-                    }
-                    b"dof" => {
-                        for t in toks {
-                            match Dof::parse(t) {
-                                Some(d) if d.is_rotation() && !b.dof.contains(&d) => b.dof.push(d),
-                                Some(d) if d.is_rotation() => {
-                                    return Err(err(ln, format!("dof '{}' listed twice", quoted(t))))
-                                }
-                                _ => {
-                                    return Err(err(
-                                        ln,
-                                        format!(
-                                            "unsupported dof '{}': only rx, ry, rz are supported on bones",
-                                            quoted(t)
-                                        ),
-                                    ))
-                                }
-                            }
-                        }
-                    }
-                    _ => {} // id, limits and their continuation lines, bodymass, cofmass, …
-                }
-            }
-            Section::Hierarchy => {
-                if !in_hier {
-                    if key == b"begin" {
-                        in_hier = true;
-                        continue;
-                    }
-                    return Err(err(ln, format!("expected 'begin' in :hierarchy, found '{}'", quoted(first))));
-                }
-                if key == b"end" {
-                    in_hier = false;
-                    continue;
-                }
-                hier.push((ln, first.to_vec(), toks.map(<[u8]>::to_vec).collect()));
-            }
+            Section::Skip => Ok(()),
+            Section::Units => self.units_field(ln, first, &key, toks),
+            Section::Root => self.root_field(ln, first, &key, toks),
+            Section::Bones => self.bone_field(ln, first, &key, toks),
+            Section::Hierarchy => self.hierarchy_line(ln, first, &key, toks),
         }
     }
-    if in_bone {
-        return Err(err(last_line, "file ends inside a bone's begin … end".into()));
+
+    /// A `:section` keyword line.
+    fn keyword<'t>(
+        &mut self,
+        ln: usize,
+        first: &[u8],
+        mut toks: impl Iterator<Item = &'t [u8]>,
+    ) -> Result<(), ParseError> {
+        if self.in_bone {
+            return Err(self.err(ln, "section keyword inside a bone's begin … end".into()));
+        }
+        let kw = first.to_ascii_lowercase();
+        self.section = match kw.as_slice() {
+            b":units" => Section::Units,
+            b":root" => {
+                self.root_line = Some(ln);
+                Section::Root
+            }
+            b":bonedata" => Section::Bones,
+            b":hierarchy" => {
+                self.hier_line = Some(ln);
+                Section::Hierarchy
+            }
+            b":name" => {
+                self.name = toks.next().map(s);
+                Section::Skip
+            }
+            _ => Section::Skip,
+        };
+        Ok(())
     }
-    let Some(_) = root_line else {
-        return Err(err(last_line.max(1), "ASF without a :root section".into()));
-    };
-    let degrees = degrees.unwrap_or(true);
-    let to_rad = |v: DVec3| if degrees { v * (std::f64::consts::PI / 180.0) } else { v };
+
+    /// A `:units` line: `mass`, `length`, `angle`.
+    fn units_field<'t>(
+        &mut self,
+        ln: usize,
+        first: &[u8],
+        key: &[u8],
+        mut toks: impl Iterator<Item = &'t [u8]>,
+    ) -> Result<(), ParseError> {
+        match key {
+            b"mass" => {}
+            b"length" => {
+                let v = number(self.path, ln, toks.next(), "the length unit")?;
+                if v <= 0.0 {
+                    return Err(self.err(ln, format!("bad units: length must be positive, found {v}")));
+                }
+                self.length_unit = v;
+            }
+            b"angle" => {
+                let u = toks.next().unwrap_or(b"").to_ascii_lowercase();
+                self.degrees = Some(match u.as_slice() {
+                    b"deg" | b"degree" | b"degrees" => true,
+                    b"rad" | b"radian" | b"radians" => false,
+                    _ => {
+                        return Err(self.err(ln, format!("bad units: angle must be deg or rad, found '{}'", quoted(&u))))
+                    }
+                });
+            }
+            _ => return Err(self.err(ln, format!("bad units: unknown unit '{}'", quoted(first)))),
+        }
+        Ok(())
+    }
+
+    /// A `:root` line: `order`, `axis`, `position`, `orientation`.
+    fn root_field<'t>(
+        &mut self,
+        ln: usize,
+        first: &[u8],
+        key: &[u8],
+        mut toks: impl Iterator<Item = &'t [u8]>,
+    ) -> Result<(), ParseError> {
+        let path = self.path;
+        match key {
+            b"order" => {
+                self.root_order.clear();
+                for t in toks {
+                    let d = Dof::parse(t)
+                        .ok_or_else(|| self.err(ln, format!("unknown root order channel '{}'", quoted(t))))?;
+                    if self.root_order.contains(&d) {
+                        return Err(self.err(ln, format!("root order lists '{}' twice", quoted(t))));
+                    }
+                    self.root_order.push(d);
+                }
+            }
+            b"axis" => self.root_axis_order = euler_order(path, ln, toks.next())?,
+            b"position" => self.root_position = vec3(path, ln, &mut toks, "a root position number")?,
+            b"orientation" => self.root_orientation = vec3(path, ln, &mut toks, "a root orientation number")?,
+            _ => return Err(self.err(ln, format!("unknown :root field '{}'", quoted(first)))),
+        }
+        Ok(())
+    }
+
+    /// A `:bonedata` line: `begin`, a bone's field, or its `end`.
+    fn bone_field<'t>(
+        &mut self,
+        ln: usize,
+        first: &[u8],
+        key: &[u8],
+        mut toks: impl Iterator<Item = &'t [u8]>,
+    ) -> Result<(), ParseError> {
+        if !self.in_bone {
+            if key == b"begin" {
+                self.in_bone = true;
+                self.raw.push(RawBone {
+                    name: None,
+                    direction: None,
+                    length: None,
+                    axis: None,
+                    dof: Vec::new(),
+                    line: ln,
+                });
+                return Ok(());
+            }
+            return Err(self.err(ln, format!("expected 'begin' in :bonedata, found '{}'", quoted(first))));
+        }
+        let path = self.path;
+        let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
+        let b = self.raw.last_mut().expect("in a bone");
+        match key {
+            b"end" => self.in_bone = false,
+            b"name" => b.name = Some(s(toks.next().ok_or_else(|| err(ln, "bone without a name".into()))?)),
+            b"direction" => b.direction = Some(vec3(path, ln, &mut toks, "a direction number")?),
+            b"length" => {
+                let v = number(path, ln, toks.next(), "the bone length")?;
+                if v < 0.0 {
+                    return Err(err(ln, format!("negative bone length {v}")));
+                }
+                b.length = Some(v);
+            }
+            b"axis" => {
+                let a = vec3(path, ln, &mut toks, "an axis angle")?;
+                let o = euler_order(path, ln, toks.next())?;
+                b.axis = Some((a, o));
+            }
+            b"dof" => {
+                for t in toks {
+                    match Dof::parse(t) {
+                        Some(d) if d.is_rotation() && !b.dof.contains(&d) => b.dof.push(d),
+                        Some(d) if d.is_rotation() => return Err(err(ln, format!("dof '{}' listed twice", quoted(t)))),
+                        _ => {
+                            return Err(err(
+                                ln,
+                                format!("unsupported dof '{}': only rx, ry, rz are supported on bones", quoted(t)),
+                            ))
+                        }
+                    }
+                }
+            }
+            _ => {} // id, limits and their continuation lines, bodymass, cofmass, …
+        }
+        Ok(())
+    }
+
+    /// A `:hierarchy` line: `begin`, `parent child…`, or `end`.
+    fn hierarchy_line<'t>(
+        &mut self,
+        ln: usize,
+        first: &[u8],
+        key: &[u8],
+        toks: impl Iterator<Item = &'t [u8]>,
+    ) -> Result<(), ParseError> {
+        if !self.in_hier {
+            if key == b"begin" {
+                self.in_hier = true;
+                return Ok(());
+            }
+            return Err(self.err(ln, format!("expected 'begin' in :hierarchy, found '{}'", quoted(first))));
+        }
+        if key == b"end" {
+            self.in_hier = false;
+            return Ok(());
+        }
+        self.hier.push((ln, first.to_vec(), toks.map(<[u8]>::to_vec).collect()));
+        Ok(())
+    }
+
+    /// The skeleton, once every line is read: bones checked, linked and
+    /// connected to the root.
+    fn finish(self) -> Result<Asf, ParseError> {
+        let last_line = self.last_line;
+        if self.in_bone {
+            return Err(self.err(last_line, "file ends inside a bone's begin … end".into()));
+        }
+        if self.root_line.is_none() {
+            return Err(self.err(last_line.max(1), "ASF without a :root section".into()));
+        }
+        let degrees = self.degrees.unwrap_or(true);
+        let to_rad = |v: DVec3| if degrees { v * (std::f64::consts::PI / 180.0) } else { v };
+        let path = self.path;
+        let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
+        let (mut bones, index) = resolve_bones(self.raw, to_rad, path)?;
+        let Some(hl) = self.hier_line else {
+            return Err(err(last_line.max(1), "ASF without a :hierarchy section".into()));
+        };
+        if self.in_hier {
+            return Err(err(last_line, "file ends inside :hierarchy begin … end".into()));
+        }
+        let root_children = link_hierarchy(&self.hier, &index, &mut bones, hl, path)?;
+        check_connected(&bones, &root_children, path)?;
+        let mut root_order = self.root_order;
+        if root_order.is_empty() {
+            root_order = vec![Dof::Tx, Dof::Ty, Dof::Tz, Dof::Rx, Dof::Ry, Dof::Rz];
+        }
+        Ok(Asf {
+            path: path.to_path_buf(),
+            name: self.name,
+            length_unit: self.length_unit,
+            degrees,
+            root_order,
+            root_position: self.root_position,
+            root_axis: euler_first_innermost(to_rad(self.root_orientation), self.root_axis_order),
+            bones,
+            root_children,
+        })
+    }
+}
+
+/// The bones as read, checked (a name, a direction, a length, unique
+/// names), their axis frames built; and each name's index.
+fn resolve_bones(
+    raw: Vec<RawBone>,
+    to_rad: impl Fn(DVec3) -> DVec3,
+    path: &Path,
+) -> Result<(Vec<AsfBone>, HashMap<String, usize>), ParseError> {
+    let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
     let mut bones = Vec::with_capacity(raw.len());
     let mut index: HashMap<String, usize> = HashMap::new();
     for r in raw {
@@ -449,16 +586,23 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
             line,
         });
     }
-    let Some(hl) = hier_line else {
-        return Err(err(last_line.max(1), "ASF without a :hierarchy section".into()));
-    };
-    if in_hier {
-        return Err(err(last_line, "file ends inside :hierarchy begin … end".into()));
-    }
+    Ok((bones, index))
+}
+
+/// Sets every bone's parent and children from the `:hierarchy` lines
+/// (`hl` is the section's line); returns the bones attached to the root.
+fn link_hierarchy(
+    hier: &[HierLine],
+    index: &HashMap<String, usize>,
+    bones: &mut [AsfBone],
+    hl: usize,
+    path: &Path,
+) -> Result<Vec<usize>, ParseError> {
+    let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
     let mut root_children = Vec::new();
     let mut has_parent = vec![false; bones.len()];
     let mut root_seen = false;
-    for (ln, parent, children) in &hier {
+    for (ln, parent, children) in hier {
         let p = if parent.as_slice() == b"root" {
             root_seen = true;
             None
@@ -486,32 +630,27 @@ pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
     if !root_seen {
         return Err(err(hl, "ASF without the root: :hierarchy attaches no bone to 'root'".into()));
     }
-    // Every bone must hang off the root (no orphans, no cycles).
+    Ok(root_children)
+}
+
+/// Every bone must hang off the root (no orphans, no cycles).
+fn check_connected(bones: &[AsfBone], root_children: &[usize], path: &Path) -> Result<(), ParseError> {
     let mut reached = vec![false; bones.len()];
-    let mut stack = root_children.clone();
+    let mut stack = root_children.to_vec();
     while let Some(b) = stack.pop() {
         if !reached[b] {
             reached[b] = true;
             stack.extend(bones[b].children.iter().copied());
         }
     }
-    if let Some(b) = reached.iter().position(|r| !r) {
-        return Err(err(bones[b].line, format!("bone '{}' is not connected to the root in :hierarchy", bones[b].name)));
+    match reached.iter().position(|r| !r) {
+        Some(b) => Err(ParseError::syntax(
+            path,
+            bones[b].line,
+            format!("bone '{}' is not connected to the root in :hierarchy", bones[b].name),
+        )),
+        None => Ok(()),
     }
-    if root_order.is_empty() {
-        root_order = vec![Dof::Tx, Dof::Ty, Dof::Tz, Dof::Rx, Dof::Ry, Dof::Rz];
-    }
-    Ok(Asf {
-        path: path.to_path_buf(),
-        name,
-        length_unit,
-        degrees,
-        root_order,
-        root_position,
-        root_axis: euler_first_innermost(to_rad(root_orientation), root_axis_order),
-        bones,
-        root_children,
-    })
 }
 
 /// Finds the ASF of an AMC file by the usual naming conventions, in the
@@ -595,69 +734,12 @@ pub fn read_amc(path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
 /// assert!((tip - glam::DVec3::new(0.0, 10.0, -4.0)).length() < 1e-12);
 /// ```
 pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, ParseError> {
-    let err = |line: usize, msg: String| ParseError::syntax(path, line, msg);
     if !motion_model::FPS_RANGE.contains(&fps) {
         let (lo, hi) = (motion_model::FPS_RANGE.start(), motion_model::FPS_RANGE.end());
         return Err(ParseError::invalid(path, format!("frame rate must lie in {lo} … {hi}, got {fps}")));
     }
     let lay = layout(asf);
-    let nj = lay.joints.len();
-    // Slots: 0 is the root, 1 + b is bone b. Slot `sl` has `start[sl + 1] -
-    // start[sl]` dof values; for bones, `dof_axes[start[sl]..]` are the
-    // world axes C·e they turn about.
-    let nslots = asf.bones.len() + 1;
-    let mut start = Vec::with_capacity(nslots + 1);
-    start.push(0usize);
-    start.push(asf.root_order.len());
-    for b in &asf.bones {
-        start.push(start.last().unwrap() + b.dof.len());
-    }
-    let mut names: HashMap<&[u8], usize> = HashMap::with_capacity(nslots);
-    names.insert(b"root", 0);
-    for (i, b) in asf.bones.iter().enumerate() {
-        names.insert(b.name.as_bytes(), i + 1);
-    }
-    let slot_name = |slot: usize| if slot == 0 { "root" } else { asf.bones[slot - 1].name.as_str() };
-    let mut dof_axes = vec![DVec3::ZERO; asf.root_order.len()];
-    for bone in &asf.bones {
-        dof_axes.extend(bone.dof.iter().map(|d| bone.axis * [DVec3::X, DVec3::Y, DVec3::Z][d.axis()]));
-    }
-    let slot_bytes: Vec<&[u8]> = (0..nslots).map(|sl| slot_name(sl).as_bytes()).collect();
-    let slot_joint: Vec<usize> = (0..nslots).map(|sl| if sl == 0 { 0 } else { lay.bone_joint[sl - 1] }).collect();
-    let dof_slots = (0..nslots).filter(|&sl| start[sl + 1] > start[sl]).count();
-    // What a frame holds before its lines are read: identity for bones
-    // without dof, rest offsets as translations.
-    let rest_rot = vec![DQuat::IDENTITY; nj];
-    let rest_trans: Vec<DVec3> = lay.joints.iter().map(|j| j.offset).collect();
-    let root_axis_inv = asf.root_axis.inverse();
-    let mut degrees = asf.degrees;
-    let mut k = 1.0;
-    // `seen[sl] == frames + 1` marks slot `sl` as read in the current frame
-    // (a stamp instead of clearing a flag array per frame); `nseen` counts
-    // the slots with dof read so far, so a complete frame is one compare.
-    let mut seen = vec![0usize; nslots];
-    let mut nseen = 0usize;
-    // Bone order of the previous frame: files repeat it, so the next name is
-    // usually predicted without hashing.
-    let mut prev_order: Vec<usize> = Vec::new();
-    let mut cur_order: Vec<usize> = Vec::new();
-    let mut frame_no: Option<(u64, usize)> = None;
-    let mut local_rot: Vec<DQuat> = Vec::new();
-    let mut local_trans: Vec<DVec3> = Vec::new();
-    // Frames whose number line has been read; the current one is `frames - 1`.
-    let mut frames = 0usize;
-    let mut last_line = 0usize;
-    let mut first_frame_at = 0usize;
-
-    let check_frame = |no: u64, line: usize, seen: &[usize], nseen: usize, stamp: usize| -> Result<(), ParseError> {
-        if nseen == dof_slots {
-            return Ok(());
-        }
-        let missing: Vec<&str> =
-            (0..nslots).filter(|&sl| seen[sl] != stamp && start[sl + 1] > start[sl]).map(slot_name).collect();
-        Err(err(line, format!("frame {no} lacks bone(s): {}", missing.join(", "))))
-    };
-
+    let mut r = AmcReader::new(path, asf, &lay);
     // One pass over the bytes, each visited about once, each bone's
     // rotation built as soon as its line is read: this loop is the AMC
     // reader's hot path (HDM05 is tens of MB of short lines).
@@ -665,7 +747,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
     let n = b.len();
     let mut i = 0usize;
     let mut ln = 0usize;
-    use crate::bvh::is_blank;
+    let mut last_line = 0usize;
     let line_end = |from: usize| b[from..].iter().position(|&c| c == b'\n').map_or(n, |k| from + k);
     while i < n {
         ln += 1;
@@ -691,86 +773,282 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                 }
                 b':' => {
                     let e = line_end(i);
-                    let t = b[i..e].trim_ascii();
+                    r.header(ln, b[i..e].trim_ascii())?;
                     i = e + 1;
-                    if frame_no.is_some() {
-                        return Err(err(ln, format!("'{}' after the first frame", quoted(t))));
-                    }
-                    match t.to_ascii_lowercase().as_slice() {
-                        b":degrees" => degrees = true,
-                        b":radians" => degrees = false,
-                        _ => {} // :FULLY-SPECIFIED and friends
-                    }
                     continue;
                 }
                 _ => {}
             }
-            // A frame number: only digits on the line.
-            if b[i].is_ascii_digit() {
-                let mut e = i;
-                let mut no = Some(0u64);
-                while e < n && b[e].is_ascii_digit() {
-                    no = no.and_then(|v| v.checked_mul(10)).and_then(|v| v.checked_add((b[e] - b'0') as u64));
-                    e += 1;
-                }
-                let digits = &b[i..e];
-                while e < n && is_blank(b[e]) {
-                    e += 1;
-                }
-                if e >= n || b[e] == b'\n' {
-                    let no = no.ok_or_else(|| err(ln, format!("bad frame number '{}'", quoted(digits))))?;
-                    if let Some((prev, pl)) = frame_no {
-                        check_frame(prev, pl, &seen, nseen, frames)?;
-                        if frames == 1 {
-                            // Frames are about equally long: reserve for the
-                            // rest from the first one's size, with a quarter
-                            // to spare (later frames may write longer
-                            // numbers), instead of regrowing. One regrowth
-                            // copies the whole clip: it was 5% of the AMC
-                            // reader's instructions on HDM05 and CMU.
-                            let frame_len = (line_start - first_frame_at).max(1);
-                            let guess = ((n - line_start) / frame_len * 5 / 4 + 2) * nj;
-                            local_rot.reserve(guess);
-                            local_trans.reserve(guess);
-                        }
-                        if no != prev + 1 {
-                            return Err(err(
-                                ln,
-                                format!("missing frame numbers: frame {prev} is followed by frame {no}"),
-                            ));
-                        }
-                        std::mem::swap(&mut prev_order, &mut cur_order);
-                        cur_order.clear();
-                    } else {
-                        k = if degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
-                        first_frame_at = line_start;
-                    }
-                    frame_no = Some((no, ln));
-                    frames += 1;
-                    nseen = 0;
-                    local_rot.extend_from_slice(&rest_rot);
-                    local_trans.extend_from_slice(&rest_trans);
-                    i = e + 1;
-                    continue;
-                }
+            if let Some((no, e)) = frame_number_line(b, i) {
+                let no = no.ok_or_else(|| r.err(ln, format!("bad frame number '{}'", quoted(&b[i..e]))))?;
+                r.next_frame(no, ln, line_start, n)?;
+                i = line_end(e) + 1;
+                continue;
             }
         }
-        let name_start = i;
-        let Some((no, _)) = frame_no else {
-            let e = line_end(name_start);
-            let t = b[name_start..e].trim_ascii();
-            return Err(err(ln, format!("'{}' before the first frame number", s(&t[..t.len().min(40)]))));
+        let Some((no, _)) = r.frame_no else {
+            let t = b[i..line_end(i)].trim_ascii();
+            return Err(r.err(ln, format!("'{}' before the first frame number", s(&t[..t.len().min(40)]))));
         };
+        let slot;
+        (slot, i) = r.bone_slot(b, i, ln, no)?;
+        // Root 6 dof at most, bones 3.
+        let mut v = [0.0f64; 6];
+        let v = &mut v[..r.slots.dofs(slot)];
+        i = dof_values(b, i, v, |msg| r.err(ln, format!("bone '{}'{msg}", quoted(r.slots.bytes[slot]))))?;
+        i += 1; // the newline
+        if !v.is_empty() {
+            r.set_pose(slot, v);
+        }
+    }
+    let Some((no, fl)) = r.frame_no else {
+        return Err(r.err(last_line.max(1), "zero frames: no frame number found".into()));
+    };
+    r.check_frame(no, fl)?;
+    Ok(Clip {
+        skeleton: Skeleton { joints: lay.joints },
+        fps,
+        frames: r.frames,
+        local_rot: r.local_rot,
+        local_trans: r.local_trans,
+    })
+}
+
+/// A frame-number line at `i` (digits, then blanks to the end of the line):
+/// the number (`None` when it overflows) and where the digits end.
+#[inline]
+fn frame_number_line(b: &[u8], i: usize) -> Option<(Option<u64>, usize)> {
+    let n = b.len();
+    let mut e = i;
+    let mut no = Some(0u64);
+    while e < n && b[e].is_ascii_digit() {
+        no = no.and_then(|v| v.checked_mul(10)).and_then(|v| v.checked_add((b[e] - b'0') as u64));
+        e += 1;
+    }
+    if e == i {
+        return None;
+    }
+    let digits_end = e;
+    while e < n && is_blank(b[e]) {
+        e += 1;
+    }
+    (e >= n || b[e] == b'\n').then_some((no, digits_end))
+}
+
+/// The dof values of a bone line from `i` to the end of the line into `v`,
+/// exactly `v.len()` numbers; returns where the line ends. `err` makes the
+/// error from what follows the bone's name in its message (`": …"`,
+/// `" has …"`).
+#[inline]
+fn dof_values(b: &[u8], mut i: usize, v: &mut [f64], err: impl Fn(String) -> ParseError) -> Result<usize, ParseError> {
+    let n = b.len();
+    let want = v.len();
+    let mut got = 0usize;
+    loop {
+        while i < n && is_blank(b[i]) {
+            i += 1;
+        }
+        if i >= n || b[i] == b'\n' {
+            break;
+        }
+        let (x, end) = match crate::bvh::scan_f64(b, i) {
+            Some((x, end)) if end == n || b[end].is_ascii_whitespace() => (x, end),
+            _ => {
+                let f = scan_number(b, i).err().unwrap_or_default();
+                return Err(err(format!(": expected a number, found {f}")));
+            }
+        };
+        if got == want {
+            return Err(err(format!(" has more than its {want} dof values")));
+        }
+        v[got] = x;
+        got += 1;
+        i = end;
+    }
+    if got < want {
+        return Err(err(format!(" has {got} values, its dof needs {want}")));
+    }
+    Ok(i)
+}
+
+/// The AMC lines a skeleton expects: slot 0 is the root, 1 + b is bone b.
+struct Slots<'a> {
+    /// Slot `sl` has `start[sl + 1] - start[sl]` dof values.
+    start: Vec<usize>,
+    /// For bones, `dof_axes[start[sl]..]` are the world axes C·e they turn
+    /// about.
+    dof_axes: Vec<DVec3>,
+    names: HashMap<&'a [u8], usize>,
+    bytes: Vec<&'a [u8]>,
+    joint: Vec<usize>,
+    /// Slots with dof: the lines a complete frame holds.
+    with_dof: usize,
+}
+
+impl<'a> Slots<'a> {
+    fn new(asf: &'a Asf, lay: &Layout) -> Self {
+        let nslots = asf.bones.len() + 1;
+        let mut start = Vec::with_capacity(nslots + 1);
+        start.push(0usize);
+        start.push(asf.root_order.len());
+        for b in &asf.bones {
+            start.push(start.last().unwrap() + b.dof.len());
+        }
+        let mut names: HashMap<&[u8], usize> = HashMap::with_capacity(nslots);
+        names.insert(b"root", 0);
+        for (i, b) in asf.bones.iter().enumerate() {
+            names.insert(b.name.as_bytes(), i + 1);
+        }
+        let mut dof_axes = vec![DVec3::ZERO; asf.root_order.len()];
+        for bone in &asf.bones {
+            dof_axes.extend(bone.dof.iter().map(|d| bone.axis * [DVec3::X, DVec3::Y, DVec3::Z][d.axis()]));
+        }
+        let bytes =
+            (0..nslots).map(|sl| if sl == 0 { &b"root"[..] } else { asf.bones[sl - 1].name.as_bytes() }).collect();
+        let joint = (0..nslots).map(|sl| if sl == 0 { 0 } else { lay.bone_joint[sl - 1] }).collect();
+        let with_dof = (0..nslots).filter(|&sl| start[sl + 1] > start[sl]).count();
+        Slots { start, dof_axes, names, bytes, joint, with_dof }
+    }
+
+    fn len(&self) -> usize {
+        self.bytes.len()
+    }
+
+    fn dofs(&self, slot: usize) -> usize {
+        self.start[slot + 1] - self.start[slot]
+    }
+
+    fn name(&self, slot: usize) -> Cow<'_, str> {
+        String::from_utf8_lossy(self.bytes[slot])
+    }
+}
+
+/// The frames of an AMC as its lines are read.
+struct AmcReader<'a> {
+    path: &'a Path,
+    asf: &'a Asf,
+    slots: Slots<'a>,
+    /// Joints per frame.
+    nj: usize,
+    /// What a frame holds before its lines are read: identity for bones
+    /// without dof, rest offsets as translations.
+    rest_rot: Vec<DQuat>,
+    rest_trans: Vec<DVec3>,
+    root_axis_inv: DQuat,
+    degrees: bool,
+    /// Radians per file unit of angle, fixed at the first frame.
+    k: f64,
+    /// `seen[sl] == frames` marks slot `sl` as read in the current frame
+    /// (a stamp instead of clearing a flag array per frame); `nseen` counts
+    /// the slots with dof read so far, so a complete frame is one compare.
+    seen: Vec<usize>,
+    nseen: usize,
+    /// Bone order of the previous frame: files repeat it, so the next name
+    /// is usually predicted without hashing.
+    prev_order: Vec<usize>,
+    cur_order: Vec<usize>,
+    /// The current frame's number and line.
+    frame_no: Option<(u64, usize)>,
+    local_rot: Vec<DQuat>,
+    local_trans: Vec<DVec3>,
+    /// Frames whose number line has been read; the current one is
+    /// `frames - 1`.
+    frames: usize,
+    first_frame_at: usize,
+}
+
+impl<'a> AmcReader<'a> {
+    fn new(path: &'a Path, asf: &'a Asf, lay: &Layout) -> Self {
+        let slots = Slots::new(asf, lay);
+        AmcReader {
+            path,
+            asf,
+            nj: lay.joints.len(),
+            rest_rot: vec![DQuat::IDENTITY; lay.joints.len()],
+            rest_trans: lay.joints.iter().map(|j| j.offset).collect(),
+            root_axis_inv: asf.root_axis.inverse(),
+            degrees: asf.degrees,
+            k: 1.0,
+            seen: vec![0; slots.len()],
+            nseen: 0,
+            prev_order: Vec::new(),
+            cur_order: Vec::new(),
+            frame_no: None,
+            local_rot: Vec::new(),
+            local_trans: Vec::new(),
+            frames: 0,
+            first_frame_at: 0,
+            slots,
+        }
+    }
+
+    fn err(&self, line: usize, msg: String) -> ParseError {
+        ParseError::syntax(self.path, line, msg)
+    }
+
+    /// A `:KEYWORD` line, allowed only before the first frame.
+    fn header(&mut self, ln: usize, t: &[u8]) -> Result<(), ParseError> {
+        if self.frame_no.is_some() {
+            return Err(self.err(ln, format!("'{}' after the first frame", quoted(t))));
+        }
+        match t.to_ascii_lowercase().as_slice() {
+            b":degrees" => self.degrees = true,
+            b":radians" => self.degrees = false,
+            _ => {} // :FULLY-SPECIFIED and friends
+        }
+        Ok(())
+    }
+
+    /// Frame `no` begins at line `ln` (byte `line_start` of `n`): the
+    /// previous one must be complete and numbered one less.
+    #[inline]
+    fn next_frame(&mut self, no: u64, ln: usize, line_start: usize, n: usize) -> Result<(), ParseError> {
+        if let Some((prev, pl)) = self.frame_no {
+            self.check_frame(prev, pl)?;
+            if self.frames == 1 {
+                // Frames are about equally long: reserve for the rest from
+                // the first one's size, with a quarter to spare (later
+                // frames may write longer numbers), instead of regrowing.
+                // One regrowth copies the whole clip: it was 5% of the AMC
+                // reader's instructions on HDM05 and CMU.
+                let frame_len = (line_start - self.first_frame_at).max(1);
+                let guess = ((n - line_start) / frame_len * 5 / 4 + 2) * self.nj;
+                self.local_rot.reserve(guess);
+                self.local_trans.reserve(guess);
+            }
+            if no != prev + 1 {
+                return Err(self.err(ln, format!("missing frame numbers: frame {prev} is followed by frame {no}")));
+            }
+            std::mem::swap(&mut self.prev_order, &mut self.cur_order);
+            self.cur_order.clear();
+        } else {
+            self.k = if self.degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
+            self.first_frame_at = line_start;
+        }
+        self.frame_no = Some((no, ln));
+        self.frames += 1;
+        self.nseen = 0;
+        self.local_rot.extend_from_slice(&self.rest_rot);
+        self.local_trans.extend_from_slice(&self.rest_trans);
+        Ok(())
+    }
+
+    /// The slot of the bone named at `i`, and where its name ends; each
+    /// bone once per frame.
+    #[inline]
+    fn bone_slot(&mut self, b: &[u8], mut i: usize, ln: usize, no: u64) -> Result<(usize, usize), ParseError> {
+        let n = b.len();
+        let name_start = i;
         // Files repeat the bone order of the previous frame: try that name
         // first, in place, without scanning for the end of the name.
-        let predicted = prev_order.get(cur_order.len()).copied().filter(|&sl| {
-            let nm = slot_bytes[sl];
+        let predicted = self.prev_order.get(self.cur_order.len()).copied().filter(|&sl| {
+            let nm = self.slots.bytes[sl];
             let e = name_start + nm.len();
             e <= n && nm.iter().zip(&b[name_start..e]).all(|(x, y)| x == y) && (e == n || b[e].is_ascii_whitespace())
         });
         let slot = match predicted {
             Some(sl) => {
-                i += slot_bytes[sl].len();
+                i += self.slots.bytes[sl].len();
                 sl
             }
             None => {
@@ -778,64 +1056,41 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
                     i += 1;
                 }
                 let name = &b[name_start..i];
-                *names.get(name).ok_or_else(|| err(ln, format!("unknown bone '{}' in frame {no}", quoted(name))))?
+                *self
+                    .slots
+                    .names
+                    .get(name)
+                    .ok_or_else(|| self.err(ln, format!("unknown bone '{}' in frame {no}", quoted(name))))?
             }
         };
-        let name = slot_bytes[slot];
-        if seen[slot] == frames {
-            return Err(err(ln, format!("bone '{}' appears twice in frame {no}", quoted(name))));
+        if self.seen[slot] == self.frames {
+            return Err(self.err(ln, format!("bone '{}' appears twice in frame {no}", quoted(self.slots.bytes[slot]))));
         }
-        seen[slot] = frames;
-        cur_order.push(slot);
-        let (lo, hi) = (start[slot], start[slot + 1]);
-        let want = hi - lo;
-        // Root 6 dof at most, bones 3.
-        let mut v = [0.0f64; 6];
-        let mut got = 0usize;
-        loop {
-            while i < n && is_blank(b[i]) {
-                i += 1;
-            }
-            if i >= n || b[i] == b'\n' {
-                break;
-            }
-            let (x, end) = match crate::bvh::scan_f64(b, i) {
-                Some((x, end)) if end == n || b[end].is_ascii_whitespace() => (x, end),
-                _ => {
-                    let f = scan_number(b, i).err().unwrap_or_default();
-                    return Err(err(ln, format!("bone '{}': expected a number, found {f}", quoted(name))));
-                }
-            };
-            if got == want {
-                return Err(err(ln, format!("bone '{}' has more than its {want} dof values", quoted(name))));
-            }
-            v[got] = x;
-            got += 1;
-            i = end;
-        }
-        if got < want {
-            return Err(err(ln, format!("bone '{}' has {got} values, its dof needs {want}", quoted(name))));
-        }
-        i += 1; // the newline
-        if want == 0 {
-            continue;
-        }
-        nseen += 1;
-        let base = (frames - 1) * nj;
+        self.seen[slot] = self.frames;
+        self.cur_order.push(slot);
+        Ok((slot, i))
+    }
+
+    /// Sets the current frame's pose of `slot` from its dof values `v`.
+    #[inline]
+    fn set_pose(&mut self, slot: usize, v: &[f64]) {
+        self.nseen += 1;
+        let base = (self.frames - 1) * self.nj;
+        let k = self.k;
         if slot == 0 {
-            let mut t = asf.root_position;
+            let mut t = self.asf.root_position;
             let mut m = DQuat::IDENTITY;
             // First listed innermost: M = R_last ⋯ R_first, built from the
             // left by walking the list backwards.
-            for (d, x) in asf.root_order.iter().zip(&v[..want]).rev() {
+            for (d, x) in self.asf.root_order.iter().zip(v).rev() {
                 if d.is_rotation() {
                     m = mul_axis_rad(m, d.axis() as u8, x * k);
                 } else {
                     t[d.axis()] = *x;
                 }
             }
-            local_rot[base] = asf.root_axis * m * root_axis_inv;
-            local_trans[base] = t;
+            self.local_rot[base] = self.asf.root_axis * m * self.root_axis_inv;
+            self.local_trans[base] = t;
         } else {
             // C·(R_n ⋯ R_1)·C⁻¹ = (C R_n C⁻¹) ⋯ (C R_1 C⁻¹): each factor is a
             // turn about the world axis C·e, so L is built from those axes
@@ -844,24 +1099,31 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             // products in the same order as a loop from the identity, but
             // without a loop of 1 to 3 trips per line (its iterator and
             // exit branch were 5% of the reader's instructions).
-            let axes = &dof_axes[lo..hi];
+            let axes = &self.slots.dof_axes[self.slots.start[slot]..self.slots.start[slot + 1]];
             let turn = |j: usize| {
                 let (s, c) = (v[j] * k * 0.5).sin_cos();
                 DQuat::from_xyzw(axes[j].x * s, axes[j].y * s, axes[j].z * s, c)
             };
             let id = DQuat::IDENTITY;
-            local_rot[base + slot_joint[slot]] = match want {
+            self.local_rot[base + self.slots.joint[slot]] = match v.len() {
                 1 => id * turn(0),
                 2 => id * turn(1) * turn(0),
                 _ => id * turn(2) * turn(1) * turn(0),
             };
         }
     }
-    let Some((no, fl)) = frame_no else {
-        return Err(err(last_line.max(1), "zero frames: no frame number found".into()));
-    };
-    check_frame(no, fl, &seen, nseen, frames)?;
-    Ok(Clip { skeleton: Skeleton { joints: lay.joints }, fps, frames, local_rot, local_trans })
+
+    /// Frame `no` (its number on line `line`) holds every bone with dof.
+    fn check_frame(&self, no: u64, line: usize) -> Result<(), ParseError> {
+        if self.nseen == self.slots.with_dof {
+            return Ok(());
+        }
+        let missing: Vec<Cow<'_, str>> = (0..self.slots.len())
+            .filter(|&sl| self.seen[sl] != self.frames && self.slots.dofs(sl) > 0)
+            .map(|sl| self.slots.name(sl))
+            .collect();
+        Err(self.err(line, format!("frame {no} lacks bone(s): {}", missing.join(", "))))
+    }
 }
 
 #[cfg(test)]
