@@ -1,4 +1,4 @@
-# The motion-index pipeline as file targets (DESIGN.md "Stages"):
+# The motion-index pipeline as file targets (docs/formats.md has their files):
 #
 #   mocap files ─ mocap-parse ─▶ motions.jsonl ─ keyframe ─▶ keyframes.jsonl (ACE)
 #                                                          ▶ keyframes-ce.jsonl (CE, for the §6.1 counts)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs the whole pipeline on every mocap file in DATA_DIR and leaves
 # motions.jsonl, keyframes.jsonl, dist-*.csv, index.json and metrics.json
-# (plus pr.csv, pr.svg, result.svg, strip.svg) in OUT_DIR (DESIGN.md).
+# (plus pr.csv, pr.svg, result.svg, strip.svg) in OUT_DIR (docs/formats.md).
 #
 # Usage: scripts/eval.sh DATA_DIR LABELS_CSV OUT_DIR
 #   e.g. scripts/eval.sh ../shared/data/bandai-namco-1 \

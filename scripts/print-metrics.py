@@ -6,6 +6,9 @@ Usage: scripts/print-metrics.py OUT/metrics.json
 """
 import json, sys
 m = json.load(open(sys.argv[1]))
+if m.get("format_version", 1) > 1:
+    print(f"{sys.argv[1]}: format_version {m['format_version']} is newer than this script reads (1)", file=sys.stderr)
+    sys.exit(2)
 fmt = lambda v: f"{v:.4g}" if isinstance(v, float) else str(v)
 keys = ["motions", "queries", "map", "p_at_10", "nn1_accuracy", "ms_per_query", "distance_evals_per_query"]
 modes = [k for k in ("tree", "brute") if isinstance(m.get(k), dict)]

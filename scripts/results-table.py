@@ -18,6 +18,8 @@ print("| library | motions | brute mAP | tree mAP | peer mAP | brute P@10 | 1-NN
 print("|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
 for d in evals:
     m = json.load(open(os.path.join(d, "metrics.json")))
+    if m.get("format_version", 1) > 1:
+        sys.exit(f"{d}/metrics.json: format_version {m['format_version']} is newer than this script reads (1)")
     t, b, c, k = m["tree"], m["brute"], m.get("compare", {}), m.get("keyframes") or {}
     cmp = " / ".join(f(c[n]["map"]) if n in c else "–" for n in ("nc", "nn", "dtw"))
     peer = f(c["posdtw"]["map"]) if "posdtw" in c else "–"

@@ -1,7 +1,7 @@
 //! Helpers for the end-to-end tests in `tests/tests/`: they drive the stage
 //! binaries as a user would (built by `cargo build --workspace --bins`,
 //! which `scripts/test.sh` runs before `cargo test --workspace`), through
-//! `scripts/Makefile`, and check the files of DESIGN.md's contracts.
+//! `scripts/Makefile`, and check the files against docs/formats.md.
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -100,7 +100,7 @@ pub fn read_json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-/// A distance matrix CSV in the DESIGN.md shape: header `id,<ids…>`, one
+/// A distance matrix CSV in the docs/formats.md shape: header `id,<ids…>`, one
 /// row per id in the header's order. Returns (ids, row-major values).
 pub fn read_matrix(path: &Path) -> (Vec<String>, Vec<f64>) {
     let m = motion_model::DistMatrix::read_square(path).unwrap_or_else(|e| panic!("{e}"));

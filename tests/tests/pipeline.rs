@@ -1,6 +1,6 @@
 //! End to end on the synthetic library: mocap-synth generates it into a
 //! clean folder, scripts/Makefile runs every stage with the debug binaries,
-//! and each stage's file is checked against DESIGN.md's shapes. The run is
+//! and each stage's file is checked against docs/formats.md. The run is
 //! shared by the tests of this file (one pipeline per test binary).
 
 use motion_index_tests::*;
@@ -100,6 +100,7 @@ fn keyframes_jsonl_have_the_design_shape_for_ace_and_ce() {
         for (k, m) in kfs.iter().zip(&motions) {
             let frames = m["frames"].as_u64().unwrap();
             assert_eq!(k["method"].as_str(), Some(method), "{file}");
+            assert_eq!(k["format_version"], 2, "{file}");
             for sel in ["L1", "L2", "L3", "L4", "L5", "body"] {
                 let idx: Vec<u64> = k["keyframes"][sel]
                     .as_array()
@@ -144,6 +145,7 @@ fn clusters_json_partitions_the_library() {
     let p = pipeline();
     let ids: BTreeSet<String> = ids_of(&read_jsonl(&p.out.join("motions.jsonl"))).into_iter().collect();
     let c = read_json(&p.out.join("clusters.json"));
+    assert_eq!(c["format_version"], 1);
     assert!(num(&c, "j_nn").is_finite());
     let mut seen = BTreeSet::new();
     for cluster in c["clusters"].as_array().expect("clusters is an array") {
@@ -162,6 +164,7 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
     let index = read_json(&p.out.join("index.json"));
     assert!(index.is_object(), "index.json is a JSON object");
     let m = read_json(&p.out.join("metrics.json"));
+    assert_eq!(m["format_version"], 1);
     let n = read_jsonl(&p.out.join("motions.jsonl")).len() as f64;
     for mode in ["tree", "brute"] {
         assert_eq!(num(&m, &format!("{mode}.motions")), n);

@@ -174,6 +174,7 @@ fn every_tenth_second(m: &Motion) -> KeyframeRecord {
     let frames: Vec<usize> = (0..m.frames).step_by(step).collect();
     let keyframes = LevelSel::ALL.into_iter().map(|s| (s, frames.clone())).collect();
     KeyframeRecord {
+        format_version: motion_model::KEYFRAME_FORMAT_VERSION,
         id: m.id.clone(),
         method: "every 0.1 s".into(),
         keyframes,

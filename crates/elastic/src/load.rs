@@ -130,6 +130,7 @@ pub fn load_query(
 
 fn empty_record(id: &str) -> KeyframeRecord {
     KeyframeRecord {
+        format_version: motion_model::KEYFRAME_FORMAT_VERSION,
         id: id.to_string(),
         method: String::new(),
         keyframes: BTreeMap::new(),

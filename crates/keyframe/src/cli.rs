@@ -37,7 +37,7 @@ pub enum RunError {
 }
 
 impl RunError {
-    /// DESIGN.md exit code: 2 for bad input, 1 for runtime failures.
+    /// The exit code of docs/formats.md: 2 for bad input, 1 for runtime failures.
     pub fn exit_code(&self) -> u8 {
         match self {
             RunError::File(e) => e.exit_code(),

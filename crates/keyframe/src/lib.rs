@@ -279,6 +279,7 @@ fn extract_inner(
     meta.insert("coverage_rms".to_string(), Value::Object(cov));
     let params_value = serde_json::to_value(&resolved).map_err(|e| KeyframeError::Params(e.to_string()))?;
     let record = KeyframeRecord {
+        format_version: motion_model::KEYFRAME_FORMAT_VERSION,
         id: motion.id.clone(),
         method: resolved.method.name().into(),
         keyframes,
@@ -307,6 +308,7 @@ fn uniform_record(motion: &Motion, params: &KeyframeParams) -> Result<KeyframeRe
     meta.insert("coverage_rms".to_string(), Value::Object(cov));
     let params_value = serde_json::to_value(params).map_err(|e| KeyframeError::Params(e.to_string()))?;
     Ok(KeyframeRecord {
+        format_version: motion_model::KEYFRAME_FORMAT_VERSION,
         id: motion.id.clone(),
         method: Method::Uniform.name().into(),
         keyframes: LevelSel::ALL.into_iter().map(|sel| (sel, frames.clone())).collect(),

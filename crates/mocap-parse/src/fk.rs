@@ -1,5 +1,5 @@
 //! Forward kinematics over the common clip model, dispatch on the file
-//! extension, and the FK positions CSV of DESIGN.md.
+//! extension, and the FK positions CSV of docs/formats.md.
 //!
 //! A clip is already the paper's motion description (Liu et al. 2003, §3,
 //! Eq. 1): root translation, root orientation and each joint's rotation
@@ -124,7 +124,7 @@ pub fn is_mocap_file(path: &Path) -> bool {
     matches!(extension(path).as_str(), "bvh" | "amc")
 }
 
-/// Writes the FK positions CSV of DESIGN.md: header `frame,joint,x,y,z`,
+/// Writes the FK positions CSV of docs/formats.md: header `frame,joint,x,y,z`,
 /// then one row per frame and joint in skeleton order, 0-based frame, the
 /// source joint name, world coordinates in the file's units. Numbers use
 /// `motion_model::matrix::fmt_f64` (shortest round-trip, so exact and

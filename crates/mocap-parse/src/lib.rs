@@ -15,7 +15,7 @@
 //!    and orientation of every joint per frame; [`fk::write_positions_csv`]
 //!    writes the positions (`mocap-parse --positions`).
 //! 3. **Mapping** ([`mapping`]): the source skeleton onto the 16 canonical
-//!    joints of DESIGN.md (`motion_model::CANON_JOINTS`), by built-in name
+//!    joints of docs/formats.md (`motion_model::CANON_JOINTS`), by built-in name
 //!    tables chosen by which names exist, or a JSON mapping file.
 //! 4. **Features** ([`features`]): an anatomical frame per canonical body
 //!    part, independent of the exporter's joint axes and rest pose; up-axis

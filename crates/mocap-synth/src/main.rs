@@ -47,7 +47,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    // clap exits 2 on a usage error and 0 for --help, as DESIGN.md wants.
+    // clap exits 2 on a usage error and 0 for --help, as docs/formats.md says.
     let args = Args::parse();
     cli::run("mocap-synth", || {
         if motion_model::io::is_stdio(&args.output) {

@@ -1,5 +1,5 @@
 //! The paper's canonical 16-joint hierarchy in five levels (§3, Fig. 1;
-//! DESIGN.md table). Every source skeleton is mapped onto it by
+//! docs/formats.md, "The canonical skeleton"). Every source skeleton is mapped onto it by
 //! `mocap-parse`.
 
 use serde::{Deserialize, Serialize};
@@ -129,7 +129,7 @@ const fn cj(name: &'static str, parent: Option<&'static str>, level: Level) -> C
     CanonJoint { name, parent, level }
 }
 
-/// The 16 canonical joints, level by level (DESIGN.md table). The rotation
+/// The 16 canonical joints, level by level (docs/formats.md). The rotation
 /// of a joint is that of its body part relative to its parent's body part.
 pub const CANON_JOINTS: [CanonJoint; 16] = [
     cj("Root", None, Level::L1),

@@ -7,7 +7,7 @@
 //! description, so it lives here, once:
 //!
 //! * [`canon`]: the 16 canonical joints, their parents and their levels
-//!   (DESIGN.md, "The motion model").
+//!   (docs/formats.md, "The canonical skeleton").
 //! * [`Motion`]: one line of `motions.jsonl` — per-level, per-frame feature
 //!   vectors produced by `mocap-parse`.
 //! * [`KeyframeRecord`]: one line of `keyframes.jsonl`.
@@ -51,5 +51,5 @@ pub use canon::{CanonJoint, Level, LevelSel, CANON_JOINTS};
 pub use error::{Error, Result};
 pub use family::{FamilySel, FeatureSpec};
 pub use matrix::DistMatrix;
-pub use motion::{KeyframeRecord, Motion, FEATURE_LIMIT, FPS_RANGE, MOTION_FORMAT_VERSION};
+pub use motion::{KeyframeRecord, Motion, FEATURE_LIMIT, FPS_RANGE, KEYFRAME_FORMAT_VERSION, MOTION_FORMAT_VERSION};
 pub use weights::{body_rows, LevelWeights};

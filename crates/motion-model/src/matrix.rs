@@ -1,4 +1,4 @@
-//! Distance matrices as CSV (DESIGN.md): header `id,<id_1>,…,<id_N>`, then
+//! Distance matrices as CSV (docs/formats.md): header `id,<id_1>,…,<id_N>`, then
 //! one row `<id_i>,<d_i1>,…,<d_iN>` per motion. A shard holds a block of the
 //! rows under the full header.
 //!

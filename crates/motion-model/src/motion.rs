@@ -1,5 +1,4 @@
-//! The records of `motions.jsonl` and `keyframes.jsonl` (DESIGN.md, "File
-//! shapes"). Extra fields in the files are always allowed: unknown keys are
+//! The records of `motions.jsonl` and `keyframes.jsonl` (docs/formats.md). Extra fields in the files are always allowed: unknown keys are
 //! ignored on reading, and each record has a free-form `meta` map for
 //! stage-specific facts.
 
@@ -13,8 +12,23 @@ use std::collections::BTreeMap;
 /// and `feature_spec` (docs/formats.md).
 pub const MOTION_FORMAT_VERSION: u32 = 2;
 
+/// The `keyframes.jsonl` format this crate writes: 2 added
+/// `format_version` (docs/formats.md).
+pub const KEYFRAME_FORMAT_VERSION: u32 = 2;
+
 fn version_1() -> u32 {
     1
+}
+
+/// Reads a record's `format_version`, refusing one newer than `MAX`: the
+/// JSON Lines readers of [`crate::io`] turn the refusal into an error
+/// naming the file and the line.
+fn version_at_most<'de, const MAX: u32, D: serde::Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    let v = u32::deserialize(d)?;
+    if v > MAX {
+        return Err(serde::de::Error::custom(format!("format_version {v} is newer than this build reads ({MAX})")));
+    }
+    Ok(v)
 }
 
 /// The frame rates a motion may have, in frames per second: from one frame
@@ -163,6 +177,10 @@ impl Motion {
 /// full body, 0-based and strictly increasing.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KeyframeRecord {
+    /// 1 for records written before the field existed; a newer version
+    /// than [`KEYFRAME_FORMAT_VERSION`] is refused on reading.
+    #[serde(default = "version_1", deserialize_with = "version_at_most::<KEYFRAME_FORMAT_VERSION, _>")]
+    pub format_version: u32,
     pub id: String,
     /// `ace` or `ce`.
     pub method: String,
@@ -268,6 +286,7 @@ mod tests {
             keyframes.insert(sel, vec![0, 4, 7]);
         }
         let r = KeyframeRecord {
+            format_version: KEYFRAME_FORMAT_VERSION,
             id: "m".into(),
             method: "ace".into(),
             keyframes,
@@ -284,5 +303,24 @@ mod tests {
         let mut bad = r.clone();
         bad.keyframes.insert(LevelSel::Body, vec![0, 3, 3]);
         assert!(bad.validate(8).is_err());
+        assert!(s.starts_with(r#"{"format_version":2,"#), "{s}");
+    }
+
+    #[test]
+    fn keyframe_records_of_a_newer_format_are_refused_naming_file_and_line() {
+        let v1 = r#"{"id":"a","method":"ace","keyframes":{}}"#;
+        let newer = r#"{"format_version":3,"id":"b","method":"ace","keyframes":{}}"#;
+        let text = format!("{v1}\n{newer}\n");
+        let mut read = Vec::new();
+        let e =
+            crate::io::for_each_jsonl_in(text.as_bytes(), std::path::Path::new("k.jsonl"), |_, r: KeyframeRecord| {
+                read.push(r.format_version);
+                Ok(())
+            })
+            .unwrap_err();
+        assert_eq!(read, [1], "a record without the field is version 1");
+        let msg = e.to_string();
+        assert!(msg.starts_with("k.jsonl:2: format_version 3 is newer than this build reads (2)"), "{msg}");
+        assert_eq!(e.exit_code(), 2);
     }
 }

@@ -1,5 +1,5 @@
-//! Where the real mocap data for tests and benchmarks is (DESIGN.md,
-//! "Data"): the folder named by `MOCAP_DATA`, read in place because its
+//! Where the real mocap data for tests and benchmarks is (the data
+//! folder's README): the folder named by `MOCAP_DATA`, read in place because its
 //! licence forbids copying it into the project.
 //!
 //! A test that needs the data is marked `#[ignore = "needs MOCAP_DATA"]`,

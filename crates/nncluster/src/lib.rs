@@ -574,8 +574,11 @@ mod tests;
 
 pub mod cli;
 
-/// The `clusters.json` document (DESIGN.md shape `{"clusters": [[id, …], …],
-/// "j_nn": x}` plus details): `clusters` as id lists, then per cluster its
+/// The `clusters.json` format [`report`] writes (docs/formats.md).
+pub const CLUSTERS_FORMAT_VERSION: u32 = 1;
+
+/// The `clusters.json` document (docs/formats.md: `{"format_version": 1,
+/// "clusters": [[id, …], …], "j_nn": x}` plus details): `clusters` as id lists, then per cluster its
 /// members, α_max, γ, β and nearest cluster, the options, L_IA, L_IR, the
 /// number of initial clusters and the merge log with ids. Keys are ordered,
 /// so equal inputs give equal bytes.
@@ -611,6 +614,7 @@ pub fn report(ids: &[String], c: &Clustering, opts: &NnOptions) -> serde_json::V
         })
         .collect();
     json!({
+        "format_version": CLUSTERS_FORMAT_VERSION,
         "clusters": clusters,
         "j_nn": c.j_nn,
         "l_ia": c.l_ia,

@@ -1,4 +1,4 @@
-//! The `nncluster` binary: DESIGN.md shape, exit codes, deterministic bytes.
+//! The `nncluster` binary: the docs/formats.md shape, exit codes, deterministic bytes.
 use std::path::Path;
 use std::process::Command;
 

@@ -223,7 +223,7 @@ pub trait Searcher: Sync {
     fn query_member(&self, q: usize, opts: &QueryOptions) -> QueryResult;
 }
 
-/// Figures of one retrieval method (tree or brute force), DESIGN.md shape.
+/// Figures of one retrieval method (tree or brute force), docs/formats.md.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MethodMetrics {
     pub motions: usize,
@@ -262,9 +262,13 @@ pub struct KeyframeComparison {
     pub ce: Option<KeyframeCounts>,
 }
 
-/// `metrics.json` (DESIGN.md).
+/// The `metrics.json` format [`Metrics`] is written in (docs/formats.md).
+pub const METRICS_FORMAT_VERSION: u32 = 1;
+
+/// `metrics.json` (docs/formats.md).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Metrics {
+    pub format_version: u32,
     pub tree: MethodMetrics,
     pub brute: MethodMetrics,
     pub top10_overlap: f64,
@@ -579,6 +583,7 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
     curves.extend(compare_curves);
     Ok(Evaluation {
         metrics: Metrics {
+            format_version: METRICS_FORMAT_VERSION,
             tree: loo.tree,
             brute: loo.brute,
             top10_overlap: loo.top10_overlap,
@@ -779,6 +784,7 @@ mod tests {
         let rec = |id: &str, n: usize| {
             let keyframes = LevelSel::ALL.iter().map(|&s| (s, (0..n).collect())).collect();
             KeyframeRecord {
+                format_version: motion_model::KEYFRAME_FORMAT_VERSION,
                 id: id.into(),
                 method: "x".into(),
                 keyframes,

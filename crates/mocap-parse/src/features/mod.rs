@@ -2,7 +2,7 @@
 //! root position by velocity) as per-frame feature vectors per level, in
 //! one or more *feature families*.
 //!
-//! Every family gives each of the five levels (DESIGN table: L1 the root,
+//! Every family gives each of the five levels (docs/formats.md: L1 the root,
 //! L2 hips and chest, … L5 the hands) its vector per frame; a record holds
 //! the families asked for side by side, described by its `feature_spec`
 //! (`motion_model::family`). The families:
