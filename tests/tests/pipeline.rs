@@ -173,7 +173,9 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
             let v = num(&m, &format!("{mode}.{k}"));
             assert!((0.0..=1.0).contains(&v), "{mode}.{k} = {v}");
         }
-        assert!(num(&m, &format!("{mode}.ms_per_query")) >= 0.0);
+        // A wall-clock figure: its value is not asserted (scripts/golden.sh
+        // blanks it), only that it is a number.
+        assert!(num(&m, &format!("{mode}.ms_per_query")).is_finite());
         assert!(num(&m, &format!("{mode}.distance_evals_per_query")) > 0.0);
     }
     // Leave-one-out: brute force ranks n−1 motions per query, never itself.
@@ -183,12 +185,11 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
     let build_s = num(&m, "build_s");
     let recorded: f64 = std::fs::read_to_string(p.out.join("build_s.txt")).unwrap().trim().parse().unwrap();
     assert!(build_s > 0.0 && (build_s - recorded).abs() < 1e-3, "build_s {build_s} vs build_s.txt {recorded}");
-    // The synthetic classes are distinct by construction: both must find
-    // them far better than chance (a random ranking scores about the share
-    // of relevant motions, 9/79 ≈ 0.11 here).
+    // Floors 0.05 under what the defaults measure on this library (chance,
+    // a random ranking, scores about 9/79 ≈ 0.11).
     let (tree, brute) = (num(&m, "tree.map"), num(&m, "brute.map"));
-    assert!(brute > 0.5, "brute mAP {brute}");
-    assert!(tree > 0.4, "tree mAP {tree}");
+    assert!(brute >= 0.81, "brute mAP {brute}, measured 0.861 (seed 2003, 80 clips)");
+    assert!(tree >= 0.81, "tree mAP {tree}, measured 0.862 (seed 2003, 80 clips)");
     let pr = std::fs::read_to_string(p.out.join("pr.csv")).unwrap();
     assert!(pr.lines().count() > 1, "pr.csv has rows");
     let svg = read_svg(&p.out.join("pr.svg"));

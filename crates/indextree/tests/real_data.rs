@@ -24,8 +24,9 @@ fn bandai_namco_tree() {
     assert!(root.children.len() >= 2, "the root must partition the library: {} children", root.children.len());
     let purity = indextree::show::leaf_purity(&tree).unwrap();
     // Leaves hold clips of few contents: far above the 0.17 of one leaf
-    // (walk, the largest class, is 30 of 174).
-    assert!(purity > 0.4, "leaf purity {purity}");
+    // (walk, the largest class, is 30 of 174); the floor is 0.05 under the
+    // measured figure.
+    assert!(purity >= 0.72, "leaf purity {purity}, measured 0.776");
 
     // Leave-one-out descent: every leaf once, fewer distance evaluations
     // than brute force.

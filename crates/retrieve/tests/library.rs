@@ -150,8 +150,9 @@ fn evaluation_is_the_same_for_any_thread_count() {
         "synthetic: tree mAP {:.3}, brute mAP {:.3}, overlap {:.3}",
         one.tree.map, one.brute.map, one.top10_overlap
     );
-    // Chance is about 0.3 for three classes of five.
-    assert!(one.brute.map > 0.5, "brute mAP {}", one.brute.map);
+    // Chance is about 0.3 for three classes of five; the floor is 0.05
+    // under the measured figure.
+    assert!(one.brute.map >= 0.91, "brute mAP {}, measured 0.967", one.brute.map);
 }
 
 #[test]

@@ -66,19 +66,20 @@ fn bandai_elastic_against_nc_and_nn() {
         motions.len(),
         t0.elapsed().as_secs_f64()
     );
+    // Each metric with the mAP it measures (floors 0.05 below).
     let runs = [
-        ("elastic", MatchParams::default()),
-        ("nc", MatchParams { metric: Metric::Nc, ..Default::default() }),
-        ("nn", MatchParams { metric: Metric::Nn, ..Default::default() }),
-        ("dtw", MatchParams { metric: Metric::Dtw, ..Default::default() }),
-        ("elastic-paper-sum", MatchParams { normalise: false, ..Default::default() }),
+        ("elastic", MatchParams::default(), 0.7215),
+        ("nc", MatchParams { metric: Metric::Nc, ..Default::default() }, 0.7059),
+        ("nn", MatchParams { metric: Metric::Nn, ..Default::default() }, 0.7336),
+        ("dtw", MatchParams { metric: Metric::Dtw, ..Default::default() }, 0.7152),
+        ("elastic-paper-sum", MatchParams { normalise: false, ..Default::default() }, 0.6206),
     ];
     let mut maps = std::collections::BTreeMap::new();
-    for (name, p) in runs {
+    for (name, p, measured) in runs {
         let m = common::matrix(&motions, &kfs, LevelSel::Body, &p);
         let s = eval::evaluate_matrix(&m, &labels);
         eprintln!("bandai {name:>18}: mAP {:.4}  P@10 {:.4}  1-NN {:.4}", s.map, s.p_at_10, s.nn1_accuracy);
-        assert!(s.map > 2.0 * chance, "{name}: mAP {} vs chance {chance}", s.map);
+        assert!(s.map >= measured - 0.05, "{name}: mAP {}, measured {measured} (chance {chance:.4})", s.map);
         maps.insert(name, s.map);
     }
     let verdict = if maps["elastic"] > maps["nc"] && maps["elastic"] > maps["nn"] { "holds" } else { "does not hold" };
@@ -117,7 +118,12 @@ fn bandai_tree_against_brute_force() {
     );
     assert_eq!(loo.brute.queries, lib.len() - 3, "the singletons dance-short, kick and respond are distractors only");
     // The point of the tree: far fewer distance evaluations per query.
-    assert!(loo.tree.distance_evals_per_query < 0.8 * loo.brute.distance_evals_per_query);
+    assert!(
+        loo.tree.distance_evals_per_query <= 0.40 * loo.brute.distance_evals_per_query,
+        "tree {} vs brute {} evaluations per query, measured 59.0 vs 173",
+        loo.tree.distance_evals_per_query,
+        loo.brute.distance_evals_per_query
+    );
     // Brute force is the elastic body matrix evaluated leave-one-out.
     let from_matrix = eval::evaluate_matrix(&built.body, lib.labels());
     assert_eq!(loo.brute.map, from_matrix.map);
@@ -158,7 +164,7 @@ fn hdm05_cross_actor_retrieval() {
         "hdm05 cross-actor 1-NN accuracy {acc:.4} over {n} queries (chance {chance:.4}; {:.1}s)",
         t0.elapsed().as_secs_f64()
     );
-    assert!(acc > 4.0 * chance, "cross-actor 1-NN accuracy {acc} (chance {chance})");
+    assert!(acc >= 0.95, "cross-actor 1-NN accuracy {acc}, measured 1.0 (chance {chance:.4})");
     // And the full leave-one-out ranking finds the class far above chance.
     let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
     let s = eval::evaluate_matrix(&m, &labels);
@@ -169,7 +175,7 @@ fn hdm05_cross_actor_retrieval() {
         s.nn1_accuracy,
         chance_map(&labels)
     );
-    assert!(s.map > 2.0 * chance_map(&labels));
+    assert!(s.map >= 0.865, "hdm05 elastic mAP {}, measured 0.9151", s.map);
     // A library file given as a query file is parsed and key-framed exactly
     // as the library was: it finds itself at distance 0.
     let tmp = tempfile::tempdir().unwrap();
