@@ -64,17 +64,8 @@ pub fn make(vars: &[String], extra: &[&str]) -> Command {
 }
 
 /// The real-data folder for a test that needs it, marked `#[ignore =
-/// "needs MOCAP_DATA"]` (see `motion_model::testdata`); a relative
-/// MOCAP_DATA is taken from the repository root. Panics when it is unset or
-/// not a folder.
-pub fn need_data() -> PathBuf {
-    let dir = motion_model::testdata::need_data();
-    if dir.is_relative() {
-        repo_root().join(dir)
-    } else {
-        dir
-    }
-}
+/// "needs MOCAP_DATA"]`: the one helper of every crate's tests.
+pub use motion_model::testdata::need_data;
 
 /// A fresh, empty folder under the target dir (CI lays ../shared read-only;
 /// the target dir is always writable).

@@ -9,8 +9,11 @@
 //! was asked for and cannot run. Set but missing is a broken set-up, so it
 //! fails loudly too. [`mocap_data`] is for tests that use the data when it
 //! is there and run on synthetic data without it.
+//!
+//! A relative `MOCAP_DATA` is taken from the workspace root, wherever the
+//! test runs (cargo runs each package's tests in its own folder).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The variable that points at the data folder.
 pub const VAR: &str = "MOCAP_DATA";
@@ -22,9 +25,18 @@ pub fn mocap_data() -> Option<PathBuf> {
         eprintln!("{VAR} unset: skipping");
         return None;
     };
-    let dir = PathBuf::from(dir);
+    let dir = from_root(dir.into());
     assert!(dir.is_dir(), "{VAR}={} is set but is not a folder", dir.display());
     Some(dir)
+}
+
+/// `dir`, a relative one taken from the workspace root.
+fn from_root(dir: PathBuf) -> PathBuf {
+    if dir.is_absolute() {
+        return dir;
+    }
+    // This crate lives in `<root>/crates/motion-model`.
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(dir)
 }
 
 /// The data folder for a test that needs it (marked `#[ignore = "needs
@@ -34,7 +46,7 @@ pub fn need_data() -> PathBuf {
     let Some(dir) = std::env::var_os(VAR) else {
         panic!("this test needs the real data: set {VAR} (scripts/test.sh runs it when {VAR} is set)");
     };
-    let dir = PathBuf::from(dir);
+    let dir = from_root(dir.into());
     assert!(dir.is_dir(), "{VAR}={} is set but is not a folder", dir.display());
     dir
 }
