@@ -98,97 +98,15 @@ pub fn read_matrix(path: &Path) -> (Vec<String>, Vec<f64>) {
     (m.cols, m.data)
 }
 
-/// Checks that `s` is well-formed XML as far as SVG output needs: one root
-/// element, balanced tags, quoted attributes, no raw `<` or unknown
-/// entities in text. Returns the element names in document order.
+/// Checks that `s` is well-formed XML (roxmltree parses it: one root
+/// element, balanced tags, quoted attributes, known entities) whose root is
+/// `<svg>`. Returns the element names in document order.
 pub fn check_xml(s: &str) -> Result<Vec<String>, String> {
-    let mut i = 0;
-    let mut stack: Vec<String> = Vec::new();
-    let mut names = Vec::new();
-    let check_text = |t: &str| -> Result<(), String> {
-        let mut rest = t;
-        while let Some(p) = rest.find('&') {
-            let tail = &rest[p..];
-            let known = ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;"].iter().any(|e| tail.starts_with(e));
-            let numeric = tail.starts_with("&#") && tail.find(';').is_some_and(|k| k > 2);
-            if !known && !numeric {
-                return Err(format!("bad entity near {:?}", &tail[..tail.len().min(10)]));
-            }
-            rest = &tail[1..];
-        }
-        Ok(())
-    };
-    // An XML declaration or comments may precede the root.
-    let mut s = s.trim_start();
-    if s.starts_with("<?xml") {
-        s = &s[s.find("?>").ok_or("unterminated XML declaration")? + 2..];
-    }
-    let b = s.as_bytes();
-    while i < b.len() {
-        if b[i] != b'<' {
-            let end = s[i..].find('<').map_or(s.len(), |p| i + p);
-            check_text(&s[i..end])?;
-            if stack.is_empty() && !s[i..end].trim().is_empty() {
-                return Err("text outside the root element".into());
-            }
-            i = end;
-            continue;
-        }
-        if s[i..].starts_with("<!--") {
-            i += s[i..].find("-->").ok_or("unterminated comment")? + 3;
-            continue;
-        }
-        let end = s[i..].find('>').map(|p| i + p).ok_or("unterminated tag")?;
-        let tag = &s[i + 1..end];
-        if let Some(name) = tag.strip_prefix('/') {
-            let open = stack.pop().ok_or_else(|| format!("</{name}> closes nothing"))?;
-            if open != name.trim() {
-                return Err(format!("</{name}> closes <{open}>"));
-            }
-        } else {
-            let self_closing = tag.ends_with('/');
-            let body = tag.trim_end_matches('/');
-            let name: String = body.chars().take_while(|c| !c.is_whitespace()).collect();
-            if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == ':' || c == '_') {
-                return Err(format!("bad tag name in <{tag}>"));
-            }
-            if stack.is_empty() && !names.is_empty() {
-                return Err("second root element".into());
-            }
-            let mut rest = body[name.len()..].trim_start();
-            while !rest.is_empty() {
-                let eq = rest.find('=').ok_or_else(|| format!("attribute without value in <{tag}>"))?;
-                let aname = rest[..eq].trim();
-                if aname.is_empty() || aname.contains(char::is_whitespace) {
-                    return Err(format!("bad attribute in <{tag}>"));
-                }
-                let after = rest[eq + 1..].trim_start();
-                let q = after.chars().next().ok_or("attribute value missing")?;
-                if q != '"' && q != '\'' {
-                    return Err(format!("unquoted attribute in <{tag}>"));
-                }
-                let close = after[1..].find(q).ok_or("unterminated attribute")?;
-                let val = &after[1..1 + close];
-                if val.contains('<') {
-                    return Err("< in attribute".into());
-                }
-                check_text(val)?;
-                rest = after[close + 2..].trim_start();
-            }
-            names.push(name.clone());
-            if !self_closing {
-                stack.push(name);
-            }
-        }
-        i = end + 1;
-    }
-    if let Some(open) = stack.pop() {
-        return Err(format!("<{open}> never closed"));
-    }
-    if names.first().map(String::as_str) != Some("svg") {
+    let doc = roxmltree::Document::parse(s).map_err(|e| e.to_string())?;
+    if doc.root_element().tag_name().name() != "svg" {
         return Err("root element is not <svg>".into());
     }
-    Ok(names)
+    Ok(doc.descendants().filter(|n| n.is_element()).map(|n| n.tag_name().name().to_string()).collect())
 }
 
 /// Reads an SVG file and checks it; returns its text.

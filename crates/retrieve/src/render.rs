@@ -437,90 +437,14 @@ pub fn strip_svg(row: &FigureRow, opts: &RenderOptions) -> String {
     finish(svg)
 }
 
-/// A small XML well-formedness checker for the tests of this crate: tags
-/// balance, attributes are quoted, text holds no raw `<` and only known
-/// entities. Returns the element names in document order.
+/// The XML check of this crate's tests: the document must parse as XML
+/// (roxmltree: balanced tags, quoted attributes, known entities, one root).
+/// Returns the element names in document order.
 #[cfg(test)]
 pub(crate) mod xmlcheck {
     pub fn elements(s: &str) -> Result<Vec<String>, String> {
-        let b = s.as_bytes();
-        let mut i = 0;
-        let mut stack: Vec<String> = Vec::new();
-        let mut names = Vec::new();
-        let check_text = |t: &str| -> Result<(), String> {
-            let mut rest = t;
-            while let Some(p) = rest.find('&') {
-                let tail = &rest[p..];
-                let ok = ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;"].iter().any(|e| tail.starts_with(e));
-                if !ok {
-                    return Err(format!("bad entity near {:?}", &tail[..tail.len().min(10)]));
-                }
-                rest = &tail[1..];
-            }
-            Ok(())
-        };
-        while i < b.len() {
-            if b[i] != b'<' {
-                let end = s[i..].find('<').map_or(s.len(), |p| i + p);
-                check_text(&s[i..end])?;
-                if stack.is_empty() && !s[i..end].trim().is_empty() {
-                    return Err("text outside the root element".into());
-                }
-                i = end;
-                continue;
-            }
-            let end = s[i..].find('>').map(|p| i + p).ok_or("unterminated tag")?;
-            let tag = &s[i + 1..end];
-            if let Some(name) = tag.strip_prefix('/') {
-                let open = stack.pop().ok_or_else(|| format!("</{name}> closes nothing"))?;
-                if open != name.trim() {
-                    return Err(format!("</{name}> closes <{open}>"));
-                }
-            } else {
-                let self_closing = tag.ends_with('/');
-                let body = tag.trim_end_matches('/');
-                let name: String = body.chars().take_while(|c| !c.is_whitespace()).collect();
-                if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == ':') {
-                    return Err(format!("bad tag name in <{tag}>"));
-                }
-                if stack.is_empty() && !names.is_empty() {
-                    return Err("second root element".into());
-                }
-                // Attributes: name="value" pairs, values without < or ".
-                let mut rest = body[name.len()..].trim_start();
-                while !rest.is_empty() {
-                    let eq = rest.find('=').ok_or_else(|| format!("attribute without value in <{tag}>"))?;
-                    let aname = rest[..eq].trim();
-                    if aname.is_empty() || aname.contains(char::is_whitespace) {
-                        return Err(format!("bad attribute in <{tag}>"));
-                    }
-                    let after = &rest[eq + 1..];
-                    let q = after.chars().next().ok_or("attribute value missing")?;
-                    if q != '"' && q != '\'' {
-                        return Err(format!("unquoted attribute in <{tag}>"));
-                    }
-                    let close = after[1..].find(q).ok_or("unterminated attribute")?;
-                    let val = &after[1..1 + close];
-                    if val.contains('<') {
-                        return Err("< in attribute".into());
-                    }
-                    check_text(val)?;
-                    rest = after[close + 2..].trim_start();
-                }
-                names.push(name.clone());
-                if !self_closing {
-                    stack.push(name);
-                }
-            }
-            i = end + 1;
-        }
-        if let Some(open) = stack.pop() {
-            return Err(format!("<{open}> never closed"));
-        }
-        if names.is_empty() {
-            return Err("no root element".into());
-        }
-        Ok(names)
+        let doc = roxmltree::Document::parse(s).map_err(|e| e.to_string())?;
+        Ok(doc.descendants().filter(|n| n.is_element()).map(|n| n.tag_name().name().to_string()).collect())
     }
 
     #[test]
