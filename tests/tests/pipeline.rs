@@ -1,6 +1,6 @@
 //! End to end on the synthetic library: mocap-synth generates it into a
 //! clean folder, scripts/Makefile runs every stage with the debug binaries,
-//! and each stage's file is checked against DESIGN.md's shapes. The run is
+//! and each stage's file is checked against docs/formats.md. The run is
 //! shared by the tests of this file (one pipeline per test binary).
 
 use motion_index_tests::*;
@@ -100,6 +100,7 @@ fn keyframes_jsonl_have_the_design_shape_for_ace_and_ce() {
         for (k, m) in kfs.iter().zip(&motions) {
             let frames = m["frames"].as_u64().unwrap();
             assert_eq!(k["method"].as_str(), Some(method), "{file}");
+            assert_eq!(k["format_version"], 2, "{file}");
             for sel in ["L1", "L2", "L3", "L4", "L5", "body"] {
                 let idx: Vec<u64> = k["keyframes"][sel]
                     .as_array()
@@ -144,6 +145,7 @@ fn clusters_json_partitions_the_library() {
     let p = pipeline();
     let ids: BTreeSet<String> = ids_of(&read_jsonl(&p.out.join("motions.jsonl"))).into_iter().collect();
     let c = read_json(&p.out.join("clusters.json"));
+    assert_eq!(c["format_version"], 1);
     assert!(num(&c, "j_nn").is_finite());
     let mut seen = BTreeSet::new();
     for cluster in c["clusters"].as_array().expect("clusters is an array") {
@@ -162,6 +164,7 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
     let index = read_json(&p.out.join("index.json"));
     assert!(index.is_object(), "index.json is a JSON object");
     let m = read_json(&p.out.join("metrics.json"));
+    assert_eq!(m["format_version"], 1);
     let n = read_jsonl(&p.out.join("motions.jsonl")).len() as f64;
     for mode in ["tree", "brute"] {
         assert_eq!(num(&m, &format!("{mode}.motions")), n);
@@ -170,7 +173,9 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
             let v = num(&m, &format!("{mode}.{k}"));
             assert!((0.0..=1.0).contains(&v), "{mode}.{k} = {v}");
         }
-        assert!(num(&m, &format!("{mode}.ms_per_query")) >= 0.0);
+        // A wall-clock figure: its value is not asserted (scripts/golden.sh
+        // blanks it), only that it is a number.
+        assert!(num(&m, &format!("{mode}.ms_per_query")).is_finite());
         assert!(num(&m, &format!("{mode}.distance_evals_per_query")) > 0.0);
     }
     // Leave-one-out: brute force ranks n−1 motions per query, never itself.
@@ -180,12 +185,11 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
     let build_s = num(&m, "build_s");
     let recorded: f64 = std::fs::read_to_string(p.out.join("build_s.txt")).unwrap().trim().parse().unwrap();
     assert!(build_s > 0.0 && (build_s - recorded).abs() < 1e-3, "build_s {build_s} vs build_s.txt {recorded}");
-    // The synthetic classes are distinct by construction: both must find
-    // them far better than chance (a random ranking scores about the share
-    // of relevant motions, 9/79 ≈ 0.11 here).
+    // Floors 0.05 under what the defaults measure on this library (chance,
+    // a random ranking, scores about 9/79 ≈ 0.11).
     let (tree, brute) = (num(&m, "tree.map"), num(&m, "brute.map"));
-    assert!(brute > 0.5, "brute mAP {brute}");
-    assert!(tree > 0.4, "tree mAP {tree}");
+    assert!(brute >= 0.81, "brute mAP {brute}, measured 0.861 (seed 2003, 80 clips)");
+    assert!(tree >= 0.81, "tree mAP {tree}, measured 0.862 (seed 2003, 80 clips)");
     let pr = std::fs::read_to_string(p.out.join("pr.csv")).unwrap();
     assert!(pr.lines().count() > 1, "pr.csv has rows");
     let svg = read_svg(&p.out.join("pr.svg"));
@@ -361,4 +365,66 @@ fn a_broken_library_file_stops_make_and_leaves_no_half_output() {
     // The run's times and option stamps are make's bookkeeping, not outputs.
     let bookkeeping = |n: &std::ffi::OsString| n == "times" || n == ".options";
     assert!(left.iter().all(bookkeeping), "a failed parse left files behind: {left:?}");
+}
+
+/// A `tune` params file holding exactly what the pipeline was run with, and
+/// one whose level weights differ.
+fn params_files(p: &Pipeline, dir: &Path) -> (PathBuf, PathBuf) {
+    let settings = &read_json(&p.out.join("index.json"))["settings"];
+    let params = |weights: Option<[f64; 5]>| {
+        let mut m = settings["match_params"]["body"].clone();
+        if let Some(w) = weights {
+            m["weights"] = serde_json::json!(w);
+        }
+        serde_json::json!({"format_version": 1, "kind": "motion-index/params",
+                           "keyframe": settings["keyframe_params"], "match": m})
+    };
+    let (good, bad) = (dir.join("good.json"), dir.join("bad.json"));
+    std::fs::write(&good, params(None).to_string()).unwrap();
+    std::fs::write(&bad, params(Some([5.0, 1.0, 1.0, 1.0, 1.0])).to_string()).unwrap();
+    (good, bad)
+}
+
+#[test]
+fn indextree_and_retrieve_refuse_a_params_file_the_library_was_not_built_with() {
+    let p = pipeline();
+    let dir = clean_dir(&Path::new(env!("CARGO_TARGET_TMPDIR")).join("e2e-params"));
+    let (good, bad) = params_files(p, &dir);
+    let index = p.out.join("index.json");
+    let build = |params: &Path, out: &Path| {
+        run(Command::new(bin("indextree"))
+            .arg("build")
+            .arg("--params")
+            .arg(params)
+            .arg("--motions")
+            .arg(p.out.join("motions.jsonl"))
+            .arg("--keyframes")
+            .arg(p.out.join("keyframes.jsonl"))
+            .arg("--dist-dir")
+            .arg(&p.out)
+            .arg("-o")
+            .arg(out))
+    };
+    let rebuilt = dir.join("index.json");
+    assert!(build(&good, &rebuilt).status.success());
+    let out = build(&bad, &dir.join("refused.json"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("dist-body") && err.contains("weights"), "names the matrix and what differs: {err}");
+    assert!(!dir.join("refused.json").exists(), "no output on refusal");
+
+    let id = ids_of(&read_jsonl(&p.out.join("motions.jsonl")))[0].clone();
+    let query = |params: &Path| {
+        run(Command::new(bin("retrieve"))
+            .arg("--params")
+            .arg(params)
+            .args(["query", "--id", id.as_str()])
+            .arg("--index")
+            .arg(&index))
+    };
+    assert!(query(&good).status.success());
+    let out = query(&bad);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("index.json") && err.contains("bad.json"), "names both files: {err}");
 }

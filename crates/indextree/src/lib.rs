@@ -1,8 +1,50 @@
 //! The motion index tree of Liu, Zhuang, Wu, Pan, "3D motion retrieval with
 //! motion index tree" (CVIU 2003): building it (§4, steps 1–4) and
-//! classifying a query down it by the k-Nearest-Neighbour vote (§5).
+//! classifying a query down it by the k-Nearest-Neighbour vote (§5) — the
+//! **paper tree**, [`build`], `indextree build --paper` — and the
+//! **bounded tree**, the default, which keeps the paper's NN-rule
+//! partitions but bounds what a node costs and searches so that a query
+//! finds what brute force finds at a few percent of its distances.
 //!
-//! ## Building (§4)
+//! ## The bounded tree (the default; [`build_tree`])
+//!
+//! * **Fan-out ≤ B** ([`BuildOptions::fanout`], default
+//!   [`DEFAULT_FANOUT`] = 16). A node is partitioned by the NN rule of §4.1
+//!   on its level's distances as in the paper; when that yields more than
+//!   B clusters they are grouped under intermediate nodes by the NN rule on
+//!   the clusters' medoids (same level), recursively, so no node compares a
+//!   query with more than B·s samples and the depth grows like log_B
+//!   ([`bounded`]). By default the level is the full body alone
+//!   (`levels: [body]`, split again while a node holds `min_leaf` motions):
+//!   every sample a query meets is then also a candidate answer.
+//! * **Search** ([`IndexTree::search`], module [`search`]): best-first over
+//!   the nodes by the distance to their nearest sample (backtracking into
+//!   the next-best branch), until `pool` motions are measured; then the
+//!   stored **neighbour lists** (each motion's G = [`DEFAULT_NEIGHBOURS`]
+//!   nearest plus up to R = [`DEFAULT_REVERSE`] reverse links) are expanded
+//!   from the best candidates until the best `ef` are all expanded.
+//! * **Brute force for small libraries**: below
+//!   [`BuildOptions::brute_below`] motions ([`DEFAULT_BRUTE_BELOW`]) the
+//!   tree is still built, but `settings.brute_force` says why queries rank
+//!   the whole library instead.
+//! * **Distances** come through the [`Distances`] trait: stored matrices
+//!   ([`dist::Matrices`], CSV or `.npy`) or computed on demand from the
+//!   motions and key-frames ([`dist::OnDemand`]); with the latter a library
+//!   larger than [`BuildOptions::sample`] is built from a sample without
+//!   all n² pairs ([`sampled`]).
+//!
+//! Measured (docs/index-tree.md, `examples/search_curve.rs`,
+//! `scripts/scale.sh`; Intel Xeon, 2 shared cores): on a 3 000-clip
+//! synthetic library the defaults measure 82 distances per query instead
+//! of 2 999 (37×) at 0.976 top-10 overlap with brute force and mAP within
+//! 0.001; 98 of 9 999 at 10 000 clips (0.938 overlap), built from a sample
+//! of 2 000 in 68 s of CPU and 0.9 GB. The same page holds the curve of
+//! evaluations against overlap the defaults were chosen from, and the
+//! sampled build against the exact one.
+//!
+//! ## The paper tree (`--paper`)
+//!
+//! ### Building (§4)
 //!
 //! [`build`] takes one distance matrix per level of the joint hierarchy
 //! (L1 = root … L5 = hands; `elastic` writes them) and partitions the
@@ -36,12 +78,12 @@
 //!   nearest the medoid (the medoid first; ties by index), or all of them
 //!   when it has fewer than `s` ([`BuildOptions::s`], default
 //!   [`DEFAULT_S`] = 3).
-//! * **k** of the kNN vote ([`Settings::k`], default [`DEFAULT_K`] = 3) is
+//! * **k** of the kNN vote ([`BuildOptions::k`], default [`DEFAULT_K`] = 3) is
 //!   stored in `index.json` for the retrieval.
 //! * **Node order**: breadth-first, `nodes[0]` is the root; children are
 //!   ordered by their smallest member; `path` is `0.i.j…`, child positions.
 //!
-//! ## Classifying a query (§5)
+//! ### Classifying a query (§5)
 //!
 //! [`IndexTree::descend`] starts at the root; at a node split on level `l`
 //! it measures the query against every sample (`dist(l, motion)`), takes the
@@ -62,10 +104,11 @@
 //! order), so the siblings of the reached leaf come first, then its parent's
 //! siblings, and so on, using only votes already computed.
 //!
-//! ## `index.json`
+//! ## `index.json` (docs/formats.md, `format_version` [`FORMAT_VERSION`])
 //!
 //! [`IndexTree`] serialised: ids, labels (from `motions.jsonl`), the nodes,
-//! and [`Settings`]: `s`, `k`, `min_leaf`, the [`nncluster::NnOptions`], the
+//! the neighbour lists of a bounded tree, and [`Settings`]: the build
+//! options, `s`, `k`, `min_leaf`, the [`nncluster::NnOptions`], the
 //! key-frame parameters (the `params` of the first `keyframes.jsonl`
 //! record), the match parameters per level (the JSON of each
 //! `dist-*.csv.params.json` sidecar that `elastic` writes, verbatim; the
@@ -74,7 +117,7 @@
 //! holding `index.json`** (absolute when no relative path exists), resolved
 //! with [`IndexTree::resolve`]. The library's motions are not embedded.
 //!
-//! ## On real data
+//! ### On real data (paper tree)
 //!
 //! bandai-namco-1 (174 clips), matrices from the stages' library defaults
 //! (elastic match **with per-length normalisation**, elastic's default since
@@ -108,29 +151,35 @@
 //!
 //! ```
 //! use indextree::{build, BuildOptions};
-//! use motion_model::{DistMatrix, Level};
+//! use motion_model::{DistMatrix, LevelSel};
 //! // Four motions: {0,1} and {2,3} far apart on every level.
 //! let x = [0.0, 1.0, 10.0, 11.5_f64];
 //! let ids: Vec<String> = (0..4).map(|i| format!("m{i}")).collect();
 //! let d: Vec<f64> = x.iter().flat_map(|a| x.iter().map(move |b| (a - b).abs())).collect();
 //! let m = DistMatrix::square(ids.clone(), d.clone());
 //! let levels = [m.clone(), m.clone(), m.clone(), m.clone(), m];
-//! let opts = BuildOptions { min_leaf: 2, s: 1, k: 1, ..Default::default() };
+//! let opts = BuildOptions { min_leaf: 2, s: 1, k: 1, ..BuildOptions::paper() };
 //! let tree = build(ids, vec![None; 4], &levels, None, &opts).unwrap();
 //! assert_eq!(tree.nodes[0].children.len(), 2);
 //! // A query at 10.2 is nearest the sample of the second child.
-//! let got = tree.descend(1, 1, None, &mut |_level: Level, j: usize| (10.2 - x[j]).abs());
+//! let got = tree.descend(1, 1, None, &mut |_level: LevelSel, j: usize| (10.2 - x[j]).abs());
 //! assert_eq!(tree.nodes[got.reached[0]].members, vec![2, 3]);
 //! ```
 
-use motion_model::{DistMatrix, Level};
+use motion_model::{DistMatrix, Level, LevelSel};
 use nncluster::{nn_cluster, NnOptions};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+pub mod bounded;
 pub mod cli;
+pub mod dist;
+pub mod search;
 pub mod show;
+
+pub use dist::Distances;
+pub use search::{Found, SearchOptions};
 
 /// Default samples per child.
 pub const DEFAULT_S: usize = 3;
@@ -138,6 +187,16 @@ pub const DEFAULT_S: usize = 3;
 pub const DEFAULT_K: usize = 3;
 /// Default minimum size of a sub-set that is still split.
 pub const DEFAULT_MIN_LEAF: usize = 10;
+/// Default fan-out bound B of the bounded tree.
+pub const DEFAULT_FANOUT: usize = 16;
+/// Default length G of each motion's neighbour list.
+pub const DEFAULT_NEIGHBOURS: usize = 10;
+/// Default number of reverse links added to a neighbour list.
+pub const DEFAULT_REVERSE: usize = 5;
+/// Default sample size of the build that computes distances on demand.
+pub const DEFAULT_SAMPLE: usize = 2000;
+/// The `format_version` of `index.json` this crate writes (docs/formats.md).
+pub const FORMAT_VERSION: u32 = 2;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IndexError {
@@ -150,6 +209,10 @@ pub enum IndexError {
     /// An `index.json` that is not a valid tree.
     #[error("{path}: {msg}")]
     Invalid { path: PathBuf, msg: String },
+    /// An error of another stage (reading the motions for on-demand
+    /// distances), with its exit code.
+    #[error("{msg}")]
+    Stage { msg: String, code: u8 },
 }
 
 impl IndexError {
@@ -158,6 +221,7 @@ impl IndexError {
         match self {
             IndexError::Model(e) => e.exit_code(),
             IndexError::Mismatch(_) | IndexError::Invalid { .. } => 2,
+            IndexError::Stage { code, .. } => *code,
         }
     }
 }
@@ -170,11 +234,22 @@ impl From<IndexError> for motion_model::cli::CliError {
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct IndexTree {
+    /// [`FORMAT_VERSION`]; a file without it is version 1 (a paper tree).
+    #[serde(default = "version_1")]
+    pub format_version: u32,
     pub ids: Vec<String>,
     pub labels: Vec<Option<String>>,
     /// `nodes[0]` is the root; breadth-first.
     pub nodes: Vec<Node>,
     pub settings: Settings,
+    /// Bounded trees: each motion's nearest motions on the ranking level
+    /// (the body), nearest first ([`search`]); empty for a paper tree.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub neighbours: Vec<Vec<usize>>,
+}
+
+fn version_1() -> u32 {
+    1
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -182,7 +257,7 @@ pub struct Node {
     pub depth: usize,
     /// The level whose distances split this node and classify a query at it;
     /// `None` for a leaf.
-    pub level: Option<Level>,
+    pub level: Option<LevelSel>,
     /// Motion indices, sorted.
     pub members: Vec<usize>,
     /// Node indices.
@@ -190,6 +265,10 @@ pub struct Node {
     pub samples: Vec<Sample>,
     /// e.g. `"0.2.1"`: the root, its third child, that one's second child.
     pub path: String,
+    /// An intermediate node of a bounded tree: it groups clusters of its
+    /// parent's partition (no NN-rule split of its own).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub group: bool,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -208,10 +287,20 @@ pub struct Settings {
     pub keyframe_params: serde_json::Value,
     /// `"L1"`…`"L5"`, `"body"` → the matrix's sidecar parameters.
     pub match_params: BTreeMap<String, serde_json::Value>,
-    /// The options the tree was built with (s, k, min_leaf, nn, min_child),
-    /// stored as fields of `settings` in index.json.
+    /// The options the tree was built with (s, k, min_leaf, nn, min_child,
+    /// paper, fanout, levels, …), stored as fields of `settings` in
+    /// index.json.
     #[serde(flatten)]
     pub build: BuildOptions,
+    /// Why queries rank the whole library instead of searching the tree
+    /// (a library too small for the tree to win), or `None`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub brute_force: Option<String>,
+    /// How the distances of the build were obtained: `"matrices"`, or
+    /// `"on demand, exact"` / `"on demand, sampled (S of N)"`, with the
+    /// number of distance evaluations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distances: Option<String>,
 }
 
 /// What [`build`] needs besides the matrices.
@@ -229,11 +318,104 @@ pub struct BuildOptions {
     /// costing a sample set at its parent; see [`absorb_small`].
     #[serde(default)]
     pub min_child: usize,
+    /// The paper's flat tree ([`build`], §4 as written), not the bounded
+    /// one. An `index.json` without the field is a paper tree.
+    #[serde(default = "yes")]
+    pub paper: bool,
+    /// Bounded tree: at most this many children per node (B); more
+    /// clusters are grouped under intermediate nodes. 0: unbounded.
+    #[serde(default)]
+    pub fanout: usize,
+    /// Bounded tree: the levels that split successive depths (the paper's
+    /// L1…L5 order, or the body alone, the default).
+    #[serde(default = "paper_levels")]
+    pub levels: Vec<LevelSel>,
+    /// Bounded tree: the last level splits again any node still holding
+    /// `min_leaf` motions or more.
+    #[serde(default)]
+    pub repeat_last: bool,
+    /// Bounded tree: length G of each motion's neighbour list (0: none).
+    #[serde(default)]
+    pub neighbours: usize,
+    /// Bounded tree: reverse links added to each neighbour list, at most
+    /// this many ([`search::with_reverse_links`]).
+    #[serde(default)]
+    pub reverse: usize,
+    /// Distances on demand: libraries larger than this are built from a
+    /// sample of this size (see [`sampled`]); 0 always builds exactly.
+    #[serde(default)]
+    pub sample: usize,
+    /// Queries rank the whole library by brute force when it holds fewer
+    /// motions than this (the tree cannot win there; measured, see the
+    /// crate docs).
+    #[serde(default)]
+    pub brute_below: usize,
 }
 
+fn yes() -> bool {
+    true
+}
+
+fn paper_levels() -> Vec<LevelSel> {
+    Level::ALL.iter().map(|&l| LevelSel::Level(l)).collect()
+}
+
+/// Default of [`BuildOptions::brute_below`]: a search measures its pool
+/// (30) and the neighbour expansions (about 15 more) whatever the library,
+/// so below about 50 motions it measures nearly all of them; at 80 it
+/// already wins (45.5 of 79 evaluations, top-10 overlap 1.0, 80-clip
+/// synthetic library, docs/index-tree.md).
+pub const DEFAULT_BRUTE_BELOW: usize = 50;
+
 impl Default for BuildOptions {
+    /// The bounded tree on the full body.
     fn default() -> Self {
-        BuildOptions { s: DEFAULT_S, k: DEFAULT_K, min_leaf: DEFAULT_MIN_LEAF, nn: NnOptions::default(), min_child: 0 }
+        BuildOptions {
+            s: 1,
+            k: DEFAULT_K,
+            min_leaf: DEFAULT_MIN_LEAF,
+            nn: NnOptions::default(),
+            min_child: 0,
+            paper: false,
+            fanout: DEFAULT_FANOUT,
+            levels: vec![LevelSel::Body],
+            repeat_last: true,
+            neighbours: DEFAULT_NEIGHBOURS,
+            reverse: DEFAULT_REVERSE,
+            sample: DEFAULT_SAMPLE,
+            brute_below: DEFAULT_BRUTE_BELOW,
+        }
+    }
+}
+
+impl BuildOptions {
+    /// The paper's flat tree (§4) with its defaults: s = [`DEFAULT_S`],
+    /// levels L1…L5, no fan-out bound, no neighbour lists.
+    pub fn paper() -> Self {
+        BuildOptions {
+            s: DEFAULT_S,
+            paper: true,
+            fanout: 0,
+            levels: paper_levels(),
+            repeat_last: false,
+            neighbours: 0,
+            reverse: 0,
+            sample: 0,
+            brute_below: 0,
+            ..Default::default()
+        }
+    }
+
+    /// The levels whose distances a build with these options reads.
+    pub fn levels_needed(&self) -> Vec<LevelSel> {
+        if self.paper {
+            return paper_levels();
+        }
+        let mut v = self.levels.clone();
+        if self.neighbours > 0 && !v.contains(&LevelSel::Body) {
+            v.push(LevelSel::Body);
+        }
+        v
     }
 }
 
@@ -307,15 +489,7 @@ pub fn build(
     opts: &BuildOptions,
 ) -> Result<IndexTree, IndexError> {
     let n = ids.len();
-    if labels.len() != n {
-        return Err(IndexError::Mismatch(format!("{} labels for {n} motions", labels.len())));
-    }
-    if n == 0 {
-        return Err(IndexError::Mismatch("the library is empty".into()));
-    }
-    if opts.s == 0 || opts.k == 0 {
-        return Err(IndexError::Mismatch("s and k must be at least 1".into()));
-    }
+    check_build_inputs(n, labels.len(), opts)?;
     let named = levels.iter().zip(Level::ALL.iter().map(|l| l.name())).chain(body.map(|b| (b, "body")));
     for (m, name) in named {
         if !m.is_square() || m.cols != ids {
@@ -333,6 +507,7 @@ pub fn build(
         children: vec![],
         samples: vec![],
         path: "0".into(),
+        group: false,
     }];
     // (node, first level index to try), breadth-first.
     let mut queue = std::collections::VecDeque::from([(0usize, 0usize)]);
@@ -350,7 +525,7 @@ pub fn build(
             if clusters.len() < 2 {
                 continue;
             }
-            nodes[id].level = Some(Level::ALL[li]);
+            nodes[id].level = Some(LevelSel::Level(Level::ALL[li]));
             for (pos, cl) in clusters.iter().enumerate() {
                 let child_members: Vec<usize> = cl.iter().map(|&i| members[i]).collect();
                 let child = nodes.len();
@@ -365,20 +540,98 @@ pub fn build(
                     children: vec![],
                     samples: vec![],
                     path,
+                    group: false,
                 });
                 queue.push_back((child, li + 1));
             }
             break;
         }
     }
-    let settings = Settings {
-        motions: String::new(),
-        keyframes: String::new(),
-        keyframe_params: serde_json::Value::Null,
-        match_params: BTreeMap::new(),
-        build: opts.clone(),
+    let settings = Settings { build: BuildOptions { paper: true, ..opts.clone() }, ..Settings::empty() };
+    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours: vec![] })
+}
+
+impl Settings {
+    /// Settings with empty paths and null parameters (the binary fills
+    /// them in) and default build options.
+    fn empty() -> Settings {
+        Settings {
+            motions: String::new(),
+            keyframes: String::new(),
+            keyframe_params: serde_json::Value::Null,
+            match_params: BTreeMap::new(),
+            build: BuildOptions::default(),
+            brute_force: None,
+            distances: None,
+        }
+    }
+}
+
+/// Builds the tree `opts` asks for from distances `d` over the library
+/// `ids`: the paper's flat tree ([`build`]; `d` must then be
+/// [`dist::Matrices`] holding L1…L5) or the bounded tree with its
+/// neighbour lists, exactly from all pairs or, for an on-demand library
+/// larger than [`BuildOptions::sample`], from a sample ([`sampled`]).
+pub fn build_tree(
+    ids: Vec<String>,
+    labels: Vec<Option<String>>,
+    d: &dyn Distances,
+    opts: &BuildOptions,
+) -> Result<IndexTree, IndexError> {
+    let n = ids.len();
+    check_build_inputs(n, labels.len(), opts)?;
+    if d.len() != n {
+        return Err(IndexError::Mismatch(format!("distances for {} motions, the library has {n}", d.len())));
+    }
+    if opts.levels.is_empty() {
+        return Err(IndexError::Mismatch("the bounded tree needs at least one level".into()));
+    }
+    // The sampled build assigns motions by the body search, so it needs a
+    // tree on the body alone; other level lists are built exactly.
+    let sampled = opts.sample > 0 && n > opts.sample && d.on_demand() && opts.levels == [LevelSel::Body];
+    let (nodes, neighbours) = if sampled { sampled::build(d, opts) } else { exact_bounded(d, n, opts) };
+    let brute_force = (n < opts.brute_below).then(|| {
+        format!("the library holds {n} motions, fewer than brute_below = {}: brute force is cheaper", opts.brute_below)
+    });
+    let distances = Some(if sampled {
+        format!("on demand, sampled ({} of {n}), {} evaluations", opts.sample, d.evaluations())
+    } else if d.on_demand() {
+        format!("on demand, exact, {} evaluations", d.evaluations())
+    } else {
+        "matrices".to_string()
+    });
+    let settings = Settings { build: opts.clone(), brute_force, distances, ..Settings::empty() };
+    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours })
+}
+
+/// The bounded tree over the whole library from all pairs, and the exact
+/// neighbour lists (on the body, from the same pairs when the tree is
+/// built on the body alone).
+fn exact_bounded(d: &dyn Distances, n: usize, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {
+    let all: Vec<usize> = (0..n).collect();
+    let cached =
+        dist::Cached::new(d, LevelSel::Body, &all, opts.neighbours > 0 || opts.levels.contains(&LevelSel::Body));
+    let nodes = bounded::bounded_nodes(&cached, all, opts);
+    let neighbours = if opts.neighbours > 0 {
+        let lists = search::neighbour_lists(n, |i, j| cached.dist(LevelSel::Body, i, j), opts.neighbours);
+        search::with_reverse_links(&lists, opts.reverse)
+    } else {
+        vec![]
     };
-    Ok(IndexTree { ids, labels, nodes, settings })
+    (nodes, neighbours)
+}
+
+fn check_build_inputs(n: usize, labels: usize, opts: &BuildOptions) -> Result<(), IndexError> {
+    if labels != n {
+        return Err(IndexError::Mismatch(format!("{labels} labels for {n} motions")));
+    }
+    if n == 0 {
+        return Err(IndexError::Mismatch("the library is empty".into()));
+    }
+    if opts.s == 0 || opts.k == 0 {
+        return Err(IndexError::Mismatch("s and k must be at least 1".into()));
+    }
+    Ok(())
 }
 
 fn first_diff(a: &[String], b: &[String]) -> String {
@@ -431,6 +684,15 @@ impl IndexTree {
     /// Reads and checks an `index.json`.
     pub fn load(path: &Path) -> Result<IndexTree, IndexError> {
         let tree: IndexTree = motion_model::io::read_json(path)?;
+        if tree.format_version > FORMAT_VERSION {
+            return Err(IndexError::Invalid {
+                path: path.to_path_buf(),
+                msg: format!(
+                    "format_version {} is newer than this reader's {FORMAT_VERSION}: rebuild the index or update",
+                    tree.format_version
+                ),
+            });
+        }
         tree.check().map_err(|msg| IndexError::Invalid { path: path.to_path_buf(), msg })?;
         Ok(tree)
     }
@@ -473,6 +735,18 @@ impl IndexTree {
         if let Some(m) = in_leaf.iter().position(|&c| c != 1) {
             return Err(format!("motion {m} is in {} leaves", in_leaf[m]));
         }
+        let b = self.settings.build.fanout;
+        if let Some(i) =
+            (0..self.nodes.len()).find(|&i| b > 0 && !self.settings.build.paper && self.nodes[i].children.len() > b)
+        {
+            return Err(format!("node {i} has {} children, more than the fan-out {b}", self.nodes[i].children.len()));
+        }
+        if !self.neighbours.is_empty() && self.neighbours.len() != n {
+            return Err(format!("{} neighbour lists for {n} motions", self.neighbours.len()));
+        }
+        if let Some(i) = self.neighbours.iter().position(|l| l.iter().any(|&j| j >= n)) {
+            return Err(format!("the neighbour list of motion {i} has a motion out of range"));
+        }
         Ok(())
     }
 
@@ -501,7 +775,7 @@ impl IndexTree {
         node: usize,
         k: usize,
         exclude: Option<usize>,
-        measure: &mut dyn FnMut(Level, usize) -> f64,
+        measure: &mut dyn FnMut(LevelSel, usize) -> f64,
     ) -> Vec<ChildVote> {
         let nd = &self.nodes[node];
         let Some(level) = nd.level else { return vec![] };
@@ -545,14 +819,14 @@ impl IndexTree {
         k: usize,
         beam: usize,
         exclude: Option<usize>,
-        dist: &mut dyn FnMut(Level, usize) -> f64,
+        dist: &mut dyn FnMut(LevelSel, usize) -> f64,
     ) -> Descent {
         let beam = beam.max(1);
         let k = k.max(1);
-        let mut cache: BTreeMap<(Level, usize), f64> = BTreeMap::new();
+        let mut cache: BTreeMap<(LevelSel, usize), f64> = BTreeMap::new();
         // Every (level, motion) is measured once, so `evals` is the number of
         // dist() calls even if a motion were sampled at two nodes.
-        let mut measure = |l: Level, m: usize| *cache.entry((l, m)).or_insert_with(|| dist(l, m));
+        let mut measure = |l: LevelSel, m: usize| *cache.entry((l, m)).or_insert_with(|| dist(l, m));
         let mut voted: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
         // (score, node), in beam order.
         let mut frontier: Vec<(f64, usize)> = vec![(1.0, 0)];
@@ -619,6 +893,8 @@ pub fn relative_path(base: &Path, target: &Path) -> String {
     }
     rel.to_string_lossy().into_owned()
 }
+
+pub mod sampled;
 
 #[cfg(test)]
 mod tests;

@@ -6,7 +6,7 @@ use motion_model::cli::{run, CliError};
 use retrieve::cli::{self, EvalFiles, ParseSpec, QuerySpec};
 use retrieve::eval::EvalRequest;
 use retrieve::query::Format;
-use retrieve::{QueryOptions, DEFAULT_POOL};
+use retrieve::{QueryOptions, DEFAULT_EF, DEFAULT_POOL};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -31,6 +31,12 @@ struct Cli {
     /// line, in MiB (default 1024). Example: --max-input-mib 4096
     #[arg(long, value_name = "MIB", global = true)]
     max_input_mib: Option<u64>,
+
+    /// A params file from `tune`: the index must have been built with it
+    /// (its key-framing and full-body match), else exit 2 naming both.
+    /// Example: --params params.json
+    #[arg(long, value_name = "params.json", global = true)]
+    params: Option<PathBuf>,
 
     #[command(subcommand)]
     cmd: Cmd,
@@ -74,6 +80,9 @@ struct SearchArgs {
     /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
     #[arg(long, default_value_t = DEFAULT_POOL)]
     pool: usize,
+    /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
+    #[arg(long, default_value_t = DEFAULT_EF)]
+    ef: usize,
     /// Rank the whole library instead of walking the tree.
     #[arg(long)]
     brute: bool,
@@ -151,6 +160,12 @@ struct EvalArgs {
     /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
     #[arg(long, default_value_t = DEFAULT_POOL)]
     pool: usize,
+    /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
+    #[arg(long, default_value_t = DEFAULT_EF)]
+    ef: usize,
+    /// Evaluate only N queries, every ⌈Q/N⌉-th in library order (the same sample for tree and brute force), where all Q would take too long; recorded as settings.max_queries. Example: --max-queries 500
+    #[arg(long, value_name = "N")]
+    max_queries: Option<usize>,
     /// Another metric's full-body distance matrix, evaluated leave-one-out from the matrix alone; repeatable. Example: --compare nc=out/dist-body-nc.csv
     #[arg(long, value_name = "NAME=dist.csv", value_parser = parse_compare)]
     compare: Vec<(String, PathBuf)>,
@@ -203,6 +218,9 @@ struct RenderArgs {
     /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
     #[arg(long, default_value_t = DEFAULT_POOL)]
     pool: usize,
+    /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
+    #[arg(long, default_value_t = DEFAULT_EF)]
+    ef: usize,
     /// Rank the whole library instead of walking the tree.
     #[arg(long)]
     brute: bool,
@@ -211,6 +229,18 @@ struct RenderArgs {
     /// The SVG file, `-` for stdout. Example: -o out/result.svg
     #[arg(short, long, default_value = "-", value_name = "FILE")]
     output: PathBuf,
+}
+
+impl Cmd {
+    /// The index a subcommand reads, if any.
+    fn index(&self) -> Option<&std::path::Path> {
+        match self {
+            Cmd::Query(a) => Some(&a.search.index),
+            Cmd::Eval(a) => Some(&a.index),
+            Cmd::Render(a) => a.index.as_deref(),
+            Cmd::Find(_) | Cmd::FindMerge(_) => None,
+        }
+    }
 }
 
 fn parse_compare(s: &str) -> Result<(String, PathBuf), String> {
@@ -223,12 +253,17 @@ fn parse_compare(s: &str) -> Result<(String, PathBuf), String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     motion_model::cli::set_max_input_mib(cli.max_input_mib);
-    run("retrieve", || match cli.cmd {
-        Cmd::Query(a) => cmd_query(a),
-        Cmd::Eval(a) => cmd_eval(a),
-        Cmd::Render(a) => cmd_render(a),
-        Cmd::Find(a) => find_args::cmd_find(a),
-        Cmd::FindMerge(a) => find_args::cmd_find_merge(a),
+    run("retrieve", || {
+        if let (Some(params), Some(index)) = (&cli.params, cli.cmd.index()) {
+            cli::check_params(index, params)?;
+        }
+        match cli.cmd {
+            Cmd::Query(a) => cmd_query(a),
+            Cmd::Eval(a) => cmd_eval(a),
+            Cmd::Render(a) => cmd_render(a),
+            Cmd::Find(a) => find_args::cmd_find(a),
+            Cmd::FindMerge(a) => find_args::cmd_find_merge(a),
+        }
     })
 }
 
@@ -243,6 +278,7 @@ fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
         k: a.search.k,
         beam: a.search.beam,
         pool: a.search.pool,
+        ef: a.search.ef,
         brute: a.search.brute,
         exclude: None,
         rank_all: false,
@@ -258,12 +294,13 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
     let files =
         EvalFiles { index: a.index, build_time: a.build_time, pr_csv: a.pr_csv, pr_svg: a.pr_svg, output: a.output };
     let req = EvalRequest {
-        query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, pool: a.pool, ..Default::default() },
+        query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, pool: a.pool, ef: a.ef, ..Default::default() },
         compare: a.compare,
         ace_keyframes: a.ace_keyframes,
         ce_keyframes: a.ce_keyframes,
         build_s: a.build_s,
         progress: true,
+        max_queries: a.max_queries,
     };
     Ok(cli::run_eval(&files, &req)?)
 }
@@ -281,6 +318,7 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
         k: a.k,
         beam: a.beam,
         pool: a.pool,
+        ef: a.ef,
         brute: a.brute,
         exclude: None,
         rank_all: false,
