@@ -229,8 +229,8 @@ fn write_picture(path: &Path, query: Option<FigureRow>, segs: &[Segment], librar
     let mut rows: Vec<FigureRow> = query.into_iter().collect();
     let mut cache: std::collections::HashMap<usize, Option<Vec<Pose>>> = Default::default();
     for s in segs {
-        if !cache.contains_key(&s.take) {
-            cache.insert(s.take, drawable(&library[s.take])?);
+        if let std::collections::hash_map::Entry::Vacant(e) = cache.entry(s.take) {
+            e.insert(drawable(&library[s.take])?);
         }
         let Some(frames) = &cache[&s.take] else { continue };
         let keyframes = if s.keyframes.is_empty() { spread(s.start_frame, s.end_frame) } else { s.keyframes.clone() };
