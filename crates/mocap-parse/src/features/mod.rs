@@ -15,12 +15,14 @@
 //! | `direction` | pelvis up axis (3) | unit bone direction from the parent (3) | [`position`] |
 //! | `trajectory` | displacement since the first frame, x and z (2) | — | [`position`] |
 //! | `shape` | — | `position` about the clip's mean, over its RMS amplitude (3) | [`position`] |
+//! | `support` | the lower foot's speed, log scale: planted or in flight (1) | — | [`support`] |
 //! | `world` | pelvis relative to the file's root joint (3) | position relative to the file's root joint, world axes, file units (3) | [`position`] |
 //!
-//! All but `world` are expressed in the body's heading frame and divided by
-//! the body size, so the same motion performed in any direction, at any
-//! place, by any body size gives the same values (tested). Which families
-//! retrieve best, and why, is measured in `docs/retrieval.md`.
+//! All but `world` are expressed in the body's heading frame (`support`, a
+//! speed, needs no frame) and divided by the body size, so the same motion
+//! performed in any direction, at any place, by any body size gives the
+//! same values (tested). Which families retrieve best, and why, is measured
+//! in `docs/retrieval.md`.
 //!
 //! The anatomical frames that make rotations comparable across skeletons
 //! are built in [`frames`].
@@ -52,6 +54,7 @@ pub mod frames;
 pub mod position;
 pub mod rotation;
 pub mod signal;
+pub mod support;
 #[cfg(test)]
 mod tests;
 
@@ -108,17 +111,19 @@ pub enum Family {
     Direction,
     Trajectory,
     Shape,
+    Support,
     World,
 }
 
 impl Family {
-    pub const ALL: [Family; 7] = [
+    pub const ALL: [Family; 8] = [
         Family::Rotation,
         Family::Position,
         Family::Velocity,
         Family::Direction,
         Family::Trajectory,
         Family::Shape,
+        Family::Support,
         Family::World,
     ];
 
@@ -130,6 +135,7 @@ impl Family {
             Family::Direction => "direction",
             Family::Trajectory => "trajectory",
             Family::Shape => "shape",
+            Family::Support => "support",
             Family::World => "world",
         }
     }
@@ -142,11 +148,12 @@ impl Family {
             Family::Direction | Family::World => position::joint_dims(3),
             Family::Trajectory => [2, 0, 0, 0, 0],
             Family::Shape => position::joint_dims(0),
+            Family::Support => [1, 0, 0, 0, 0],
         }
     }
 
-    /// Whether the family is computed in the smoothed heading frame (and so
-    /// depends on the smoothing settings).
+    /// Whether the family depends on the smoothing settings (the heading
+    /// frame's, or `support`'s stride average of the velocity span).
     fn smoothed(self) -> bool {
         !matches!(self, Family::Rotation | Family::World)
     }
@@ -159,6 +166,7 @@ impl Family {
             Family::Direction => position::direction(b),
             Family::Trajectory => position::trajectory(b),
             Family::Shape => position::shape(b),
+            Family::Support => support::support(b),
             Family::World => position::world(b),
         }
     }
@@ -186,7 +194,8 @@ pub struct FeatureOptions {
     pub families: Vec<Family>,
     /// σ of the Gaussian that smooths the heading, seconds.
     pub heading_smoothing_s: f64,
-    /// σ of the Gaussian that smooths the root velocity, seconds.
+    /// σ of the Gaussian that smooths the root velocity (and averages
+    /// `support` over a stride), seconds.
     pub velocity_smoothing_s: f64,
 }
 
@@ -228,8 +237,8 @@ impl FeatureOptions {
         if let Some(f) = self.families.iter().enumerate().find(|(i, f)| self.families[..*i].contains(f)) {
             return Err(format!("feature family '{}' is asked for twice", f.1));
         }
-        if self.families.iter().all(|f| *f == Family::Trajectory) {
-            return Err("the trajectory family alone gives levels L2–L5 no features; add another".into());
+        if self.families.iter().all(|f| matches!(f, Family::Trajectory | Family::Support)) {
+            return Err("the trajectory and support families give levels L2–L5 no features; add another".into());
         }
         if self.families.iter().all(|f| *f == Family::Shape) {
             return Err("the shape family alone gives level L1 no features; add another".into());

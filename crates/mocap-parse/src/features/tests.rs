@@ -345,8 +345,10 @@ fn euler_channels_crossing_180_give_a_continuous_track() {
 
 // ---- the position-based families ---------------------------------------
 
-const HEADING_FAMILIES: [Family; 5] =
-    [Family::Position, Family::Velocity, Family::Direction, Family::Trajectory, Family::Shape];
+/// Every family that must not see where, which way and how big the body
+/// is (all but `rotation`, tested elsewhere, and `world`).
+const HEADING_FAMILIES: [Family; 6] =
+    [Family::Position, Family::Velocity, Family::Direction, Family::Trajectory, Family::Shape, Family::Support];
 
 fn run_with(clip: &Clip, families: &[Family]) -> Analysis {
     let map = resolve(&clip.skeleton, None, Path::new("t.bvh")).unwrap();
@@ -454,4 +456,51 @@ fn shape_is_the_movement_about_its_mean_at_one_scale() {
     let rms = (sum_sq / count as f64).sqrt();
     assert!(rms > 0.0 && rms < 0.1f64.sqrt(), "rms {rms}");
     assert!(a.spec.range("shape", Level::L1).unwrap().is_empty());
+}
+
+/// The body of [`body`] standing straight and gliding along +Z at `speed`
+/// units/s, with the left leg (hip down) `planted`: held where it stood.
+fn glide(unit: f64, frames: usize, speed: f64, planted: bool) -> Clip {
+    let skeleton = body(unit);
+    let nj = skeleton.joints.len();
+    let fps = 30.0;
+    let lhip = skeleton.joints.iter().position(|j| j.name == "LeftUpLeg").unwrap();
+    let mut local_trans = Vec::new();
+    for f in 0..frames {
+        let d = DVec3::Z * speed * f as f64 / fps;
+        for (j, joint) in skeleton.joints.iter().enumerate() {
+            local_trans.push(match j {
+                0 => DVec3::Y * 0.92 * unit + d,
+                _ if j == lhip && planted => joint.offset - d,
+                _ => joint.offset,
+            });
+        }
+    }
+    Clip { skeleton, fps, frames, local_rot: vec![DQuat::IDENTITY; frames * nj], local_trans }
+}
+
+#[test]
+fn support_is_zero_on_a_planted_foot_and_the_feet_speed_in_flight() {
+    let support = |c: &Clip| -> Vec<f64> {
+        let a = run_with(c, &[Family::Position, Family::Support]);
+        let col = a.spec.range("support", Level::L1).unwrap();
+        assert_eq!(col.len(), 1);
+        assert!(a.spec.range("support", Level::L2).unwrap().is_empty());
+        a.features[&Level::L1].iter().map(|r| r[col.start]).collect()
+    };
+    // Both feet moving with the body at 1.3 leg lengths (0.87 units) a
+    // second: 3 ln(1 + 1.3 / 0.5) in every frame, the same at twice the size.
+    let want = 3.0 * (1.0f64 + 1.3 / 0.5).ln();
+    for unit in [1.0, 2.0] {
+        let flight = support(&glide(unit, 40, 1.3 * 0.87 * unit, false));
+        assert!(flight.iter().all(|v| (v - want).abs() < 1e-9), "unit {unit}: {flight:?} vs {want}");
+    }
+    // The same glide on a planted foot, or no motion at all: zero.
+    for clip in [glide(1.0, 40, 1.3 * 0.87, true), glide(1.0, 40, 0.0, false)] {
+        let s = support(&clip);
+        assert!(s.iter().all(|v| v.abs() < 1e-9), "{s:?}");
+    }
+    // A walk-like clip with every joint swinging is neither.
+    let w = support(&walk(1.0, 40, 1.3));
+    assert!(w.iter().all(|v| *v > 0.01) && w.iter().any(|v| (v - w[0]).abs() > 1e-3), "{w:?}");
 }
