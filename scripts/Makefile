@@ -57,7 +57,7 @@ MATRIX_EXT ?= csv
 #                default level weights, the flat index tree of §4
 #                (indextree --paper) (the other variables are ignored);
 #   FEATURES     mocap-parse families (empty: its default, position,
-#                trajectory and shape), e.g. FEATURES=position,velocity;
+#                trajectory, shape and support), e.g. FEATURES=position,velocity;
 #   FRAMES       uniform (RATE frames a second), ace or ce;
 #   WEIGHTS      level weights of the full-body match;
 #   PARAMS       a params file from `tune` (key-framing and matching then

@@ -26,14 +26,15 @@ configs=(
   "rotation, every frame at 10/s|FEATURES=rotation"
   "position, 10/s|FEATURES=position"
   "position+trajectory, 10/s|FEATURES=position,trajectory"
-  "position+trajectory+shape, ACE key-frames|FRAMES=ace"
-  "position+trajectory+shape, denser ACE (relative 1)|FRAMES=ace KEYFRAME_OPTS=--relative=1"
-  "position+trajectory+shape, 5/s|RATE=5"
-  "position+trajectory+shape, 10/s (default)|"
-  "position+trajectory+shape, 20/s|RATE=20"
-  "position+trajectory+shape, 10/s, Eq. 7 default weights|WEIGHTS=1,0.8,0.6,0.4,0.2"
+  "position+trajectory+shape, ACE key-frames|FRAMES=ace FEATURES=position,trajectory,shape"
+  "position+trajectory+shape, denser ACE (relative 1)|FRAMES=ace KEYFRAME_OPTS=--relative=1 FEATURES=position,trajectory,shape"
+  "position+trajectory+shape, 5/s|RATE=5 FEATURES=position,trajectory,shape"
+  "position+trajectory+shape, 10/s|FEATURES=position,trajectory,shape"
+  "position+trajectory+shape, 20/s|RATE=20 FEATURES=position,trajectory,shape"
+  "position+trajectory+shape, 10/s, Eq. 7 default weights|WEIGHTS=1,0.8,0.6,0.4,0.2 FEATURES=position,trajectory,shape"
   "position+trajectory+shape+velocity, 10/s|FEATURES=position,trajectory,shape,velocity"
   "direction+trajectory+shape, 10/s|FEATURES=direction,trajectory,shape"
+  "position+trajectory+shape+support, 10/s (default)|"
 )
 names=()
 for c in "${configs[@]}"; do
@@ -46,7 +47,7 @@ for c in "${configs[@]}"; do
   scripts/eval.sh "$data" "$labels" "$dir" $vars $extra >"$dir.log" 2>&1 || { cat "$dir.log" >&2; exit 1; }
   names+=("$name|$dir")
 done
-default=$root/position-trajectory-shape-10-s-default-
+default=$root/position-trajectory-shape-support-10-s-default-
 "$bin/tune" --labels "$labels" -o "$root/params.json" "$default/motions.jsonl" 2> "$root/tune.txt"
 scripts/eval.sh "$data" "$labels" "$root/tuned" PARAMS="$root/params.json" PEER= BASELINES= >"$root/tuned.log" 2>&1 || { cat "$root/tuned.log" >&2; exit 1; }
 names+=("tuned (tune, in-sample)|$root/tuned")

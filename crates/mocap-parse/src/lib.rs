@@ -50,11 +50,11 @@
 //! m.validate().unwrap();
 //! assert_eq!(m.id, clip.file);
 //! assert_eq!(m.meta["skeleton"], "cmu-bvh");
-//! // The default families: L1 holds 4 root values (velocity, yaw rate)
-//! // and the 2 of the trajectory; L2 LHip, RHip, Chest, 3 each for the
-//! // positions and 3 each for the shape.
-//! assert_eq!(m.spec().names(), ["position", "trajectory", "shape"]);
-//! assert_eq!((m.dims(Level::L1), m.dims(Level::L2)), (6, 18));
+//! // The default families: L1 holds 4 root values (velocity, yaw rate),
+//! // the 2 of the trajectory and the 1 of the support; L2 LHip, RHip,
+//! // Chest, 3 each for the positions and 3 each for the shape.
+//! assert_eq!(m.spec().names(), ["position", "trajectory", "shape", "support"]);
+//! assert_eq!((m.dims(Level::L1), m.dims(Level::L2)), (7, 18));
 //! // Walking forwards: positive forward velocity, in leg lengths per second.
 //! let fwd: f64 = m.level(Level::L1).iter().map(|r| r[2]).sum::<f64>() / m.frames as f64;
 //! assert!(fwd > 0.5 && fwd < 2.5, "{fwd}");

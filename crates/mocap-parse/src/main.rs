@@ -14,8 +14,9 @@ use std::process::ExitCode;
 /// Each input file is mapped onto the 16 canonical joints of Liu et al.
 /// (2003) and written as one line of motions.jsonl: per-frame features for
 /// levels L1 (the root) to L5 (the hands), in the feature families asked
-/// for (default: joint positions, the root's trajectory and the shape of
-/// the movement; --paper: the paper's rotation vectors).
+/// for (default: joint positions, the root's trajectory, the shape of the
+/// movement and whether a foot is planted; --paper: the paper's rotation
+/// vectors).
 ///
 /// Examples:
 ///
@@ -78,8 +79,9 @@ struct Args {
 
     /// Feature families to compute, side by side, e.g. `--features
     /// position,velocity` (rotation, position, velocity, direction,
-    /// trajectory, shape, world; see the mocap-parse crate docs). Default:
-    /// position,trajectory,shape (measured best, docs/retrieval.md).
+    /// trajectory, shape, support, world; see the mocap-parse crate docs).
+    /// Default: position,trajectory,shape,support (measured best,
+    /// docs/retrieval.md).
     #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "paper")]
     features: Vec<Family>,
 
@@ -93,7 +95,8 @@ struct Args {
     #[arg(long, value_name = "S", default_value_t = DEFAULT_HEADING_SMOOTHING_S)]
     heading_smoothing: f64,
 
-    /// σ of the Gaussian smoothing the root velocity, seconds (default 0.5).
+    /// σ of the Gaussian smoothing the root velocity and averaging the
+    /// support family over a stride, seconds (default 0.5).
     #[arg(long, value_name = "S", default_value_t = DEFAULT_VELOCITY_SMOOTHING_S)]
     velocity_smoothing: f64,
 

@@ -52,8 +52,8 @@ fn every_file_maps_all_16_joints_with_finite_features() {
             m.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             let dims: Vec<usize> = Level::ALL.iter().map(|&l| m.dims(l)).collect();
             // The default families: position (4 + 3 a joint), trajectory (2),
-            // shape (3 a joint, none on L1).
-            assert_eq!(dims, vec![6, 18, 30, 30, 12], "{}", path.display());
+            // shape (3 a joint, none on L1), support (1, L1 only).
+            assert_eq!(dims, vec![7, 18, 30, 30, 12], "{}", path.display());
             let mapping = m.meta["mapping"].as_object().unwrap();
             assert_eq!(mapping.len(), 16, "{}", path.display());
             let table = m.meta["skeleton"].as_str().unwrap();

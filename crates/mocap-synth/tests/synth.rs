@@ -606,8 +606,8 @@ fn every_clip_parses_and_maps_with_features_that_fit_the_class() {
         for level in motion_model::Level::ALL {
             assert_eq!(
                 m.level(level)[0].len(),
-                // position + trajectory + shape (the default families).
-                if level == motion_model::Level::L1 { 6 } else { 6 * level.joints().count() }
+                // position + trajectory + shape + support (the default families).
+                if level == motion_model::Level::L1 { 7 } else { 6 * level.joints().count() }
             );
         }
         let l1 = m.level(motion_model::Level::L1);

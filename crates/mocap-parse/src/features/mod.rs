@@ -208,9 +208,9 @@ pub const DEFAULT_VELOCITY_SMOOTHING_S: f64 = 0.5;
 
 impl Default for FeatureOptions {
     /// The project's default families, chosen on validation folds
-    /// (docs/retrieval.md): `position`, `trajectory` and `shape`.
+    /// (docs/retrieval.md): `position`, `trajectory`, `shape` and `support`.
     fn default() -> Self {
-        FeatureOptions::with(vec![Family::Position, Family::Trajectory, Family::Shape])
+        FeatureOptions::with(vec![Family::Position, Family::Trajectory, Family::Shape, Family::Support])
     }
 }
 
