@@ -13,6 +13,7 @@
 //! | `velocity` | motion | motion |
 //! | `trajectory` | path (root displacement) | — |
 //! | `shape` | — | shape (positions about the clip's mean, over its amplitude) |
+//! | `support` | motion (the lower foot's speed over a stride; a local average, so a window needs nothing made again) | — |
 //! | any other | motion | motion |
 //!
 //! * A **clip query** compares every selected column, as the whole-clip
