@@ -198,7 +198,7 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
 
 /// The floor on the synthetic library: the index tree loses at
 /// most 0.05 mAP against brute force (leave-one-out, `retrieve eval`'s
-/// defaults: beam 1, candidate pool 30). History: the paper's descent
+/// defaults: beam 1, candidate pool 40). History: the paper's descent
 /// alone missed it (20:50 UTC: tree 0.760, brute 0.826); with the pool,
 /// 0.831 vs 0.826 (21:00 UTC).
 #[test]
@@ -210,7 +210,7 @@ fn tree_map_is_within_0_05_of_brute_force() {
 }
 
 /// The same floor on other seeds of the same generator, with `retrieve
-/// eval`'s defaults (beam 1, candidate pool 30; `--pool 0` is the paper's
+/// eval`'s defaults (beam 1, candidate pool 40; `--pool 0` is the paper's
 /// descent). Measured at 20:50 UTC: tree vs brute mAP 0.780/0.825 (seed
 /// 1, the closest, gap 0.045), 0.844/0.833 (2), 0.845/0.830 (3),
 /// 0.813/0.816 (4), 0.793/0.797 (5); 0.831/0.826 on the default seed 2003.

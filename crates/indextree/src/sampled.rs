@@ -41,8 +41,9 @@ type Neighbours = Vec<(usize, f64)>;
 /// NN-descent rounds at most.
 pub const MAX_ROUNDS: usize = 8;
 
-/// Descent pool and expansion width of the assignment searches: the
-/// query defaults of `retrieve` (pool 30, ef 15).
+/// Descent pool and expansion width of the assignment searches (what
+/// `retrieve` queried with when the sampled build was measured; a larger
+/// pool only slows the build).
 const ASSIGN: (usize, usize) = (30, 15);
 
 pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {

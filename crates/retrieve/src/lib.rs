@@ -78,8 +78,10 @@
 //! step 3, to at least max(K, P) candidates and ranks them all by body
 //! distance (still keeping the best K with early abandoning). `P ≤ K` is
 //! the paper's behaviour, `P ≥ N` is brute force (both unit-tested).
-//! `retrieve query`, `eval` and `render` default to [`DEFAULT_POOL`] = 30
-//! (3 × the default K); `metrics.json` records it as `settings.pool`.
+//! `retrieve query`, `eval` and `render` default to [`DEFAULT_POOL`] = 40
+//! (30, 3 × the default K, chosen by the table below on the paper tree,
+//! until the bounded tree needed more; see its docs); `metrics.json`
+//! records it as `settings.pool`.
 //!
 //! Measured at 20:45 UTC 2026-12-13, leave-one-out, k 3, K 10, release
 //! binaries on the Makefile's outputs (elastic normalised per length).

@@ -46,10 +46,15 @@ pub struct QueryOptions {
 }
 
 /// The candidate pool of `retrieve query`, `eval` and `render` when
-/// `--pool` is not given (3 × the default K of 10; the measurements behind
-/// it are in the crate docs). [`QueryOptions::default`] keeps `pool: 0`,
-/// the paper's descent.
-pub const DEFAULT_POOL: usize = 30;
+/// `--pool` is not given (4 × the default K of 10). [`QueryOptions::default`]
+/// keeps `pool: 0`, the paper's descent. 30 (measured on the paper tree, in
+/// the crate docs) until the `support` family joined the default features:
+/// then the bounded tree's top 10 equalled brute force's on 0.940 of the
+/// 200 queries of `tests/library.rs` at pool 30 (ef 15 to 30 changed
+/// nothing), 0.955 at pool 40 and 0.965 at pool 50, for 39.0, 46.6 and
+/// 57.2 distance evaluations; on 3 000 clips pool 50 cost 5 % more than
+/// pool 30 (docs/index-tree.md).
+pub const DEFAULT_POOL: usize = 40;
 
 /// The `ef` of `retrieve query`, `eval` and `render` when `--ef` is not
 /// given (measured in the crate docs). [`QueryOptions::default`] keeps it

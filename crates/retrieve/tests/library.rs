@@ -181,12 +181,10 @@ fn query_by_motion_is_key_framed_as_the_library() {
 /// The default index (bounded tree, neighbour lists) and the default
 /// query (pool, ef) on a generated library of 200 clips, where brute force
 /// is the sorted body matrix: the top 10 equal brute force's on at least
-/// 89% of the leave-one-out queries, at far fewer distance evaluations.
-/// Measured 0.940 (12 of 200 differ; 11 of them are queries routed into
-/// another class's subtree, their whole top 10 from there); 0.965 (7
-/// differ) before the `support` family joined the default families, which
-/// raised tree mAP on every labelled set (docs/retrieval.md). The floor is
-/// 0.05 under the measured figure.
+/// 95% of the leave-one-out queries (the index issue's test), at far fewer
+/// distance evaluations. Measured 0.955 with the default pool of 40 (0.940
+/// at the former 30, its misses queries routed into another class's
+/// subtree: `retrieve::DEFAULT_POOL`).
 #[test]
 fn default_tree_finds_brute_forces_top_10() {
     let dir = tempfile::tempdir().unwrap();
@@ -206,7 +204,7 @@ fn default_tree_finds_brute_forces_top_10() {
     let share = equal as f64 / n as f64;
     let per = evals as f64 / n as f64;
     eprintln!("top 10 equal to brute force on {share:.3} of {n} queries, {per:.1} evaluations per query");
-    assert!(share >= 0.89, "top 10 equal to brute force on {share:.3} of the queries, measured 0.940");
+    assert!(share >= 0.95, "top 10 equal to brute force on {share:.3} of the queries, measured 0.955");
     assert!(per < 0.7 * (n - 1) as f64, "{per:.1} evaluations per query, brute force {}", n - 1);
 }
 
