@@ -1154,13 +1154,18 @@ fn jump_frames(c: &SynthClip) -> Vec<Frame> {
     out
 }
 
+/// A frame of a motion done on the spot (squat, wave, kick): the body
+/// pinned at the clip's start, its heading drifting as the clip's does.
+fn in_place(c: &SynthClip, body: Body, t: f64, pin: Pin) -> Frame {
+    Frame { body, heading: c.heading_deg + heading_drift(c, t), root_xz: c.start_cm, pin, lift: 0.0 }
+}
+
 /// The frames of squats: knees, hips and trunk flexed together on the
 /// cadence, feet pinned.
 fn squat_frames(c: &SynthClip) -> Vec<Frame> {
     let n = c.frames;
     let dt = 1.0 / c.fps;
     let start = c.start_cm;
-    let drift = |t: f64| heading_drift(c, t);
     let mut out = Vec::with_capacity(n);
     let depth = 0.6 + 0.4 * (c.amplitude - 0.7).clamp(0.0, 0.6) / 0.6;
     for f in 0..n {
@@ -1180,13 +1185,7 @@ fn squat_frames(c: &SynthClip) -> Vec<Frame> {
                 a.elbow = 12.0 + 60.0 * d;
             }
         }
-        out.push(Frame {
-            body: b,
-            heading: c.heading_deg + drift(t),
-            root_xz: start,
-            pin: Pin::Feet(start),
-            lift: 0.0,
-        });
+        out.push(in_place(c, b, t, Pin::Feet(start)));
     }
     out
 }
@@ -1197,7 +1196,6 @@ fn wave_frames(c: &SynthClip) -> Vec<Frame> {
     let n = c.frames;
     let dt = 1.0 / c.fps;
     let start = c.start_cm;
-    let drift = |t: f64| heading_drift(c, t);
     let mut out = Vec::with_capacity(n);
     let total = n as f64 * dt;
     let t_up = 0.1 + 0.3 * ((c.seed >> 33) % 1000) as f64 / 1000.0;
@@ -1231,13 +1229,7 @@ fn wave_frames(c: &SynthClip) -> Vec<Frame> {
         b.trunk[1] = 3.0 * away * raise + 1.5 * sway;
         b.pelvis[2] = 1.5 * sway;
         b.head[2] = -8.0 * away * raise;
-        out.push(Frame {
-            body: b,
-            heading: c.heading_deg + drift(t),
-            root_xz: start,
-            pin: Pin::Feet(start),
-            lift: 0.0,
-        });
+        out.push(in_place(c, b, t, Pin::Feet(start)));
     }
     out
 }
@@ -1248,7 +1240,6 @@ fn kick_frames(c: &SynthClip) -> Vec<Frame> {
     let n = c.frames;
     let dt = 1.0 / c.fps;
     let start = c.start_cm;
-    let drift = |t: f64| heading_drift(c, t);
     let mut out = Vec::with_capacity(n);
     let (kick, support, support_joint) = match c.side {
         Side::Right => (1, 0, LTOE),
@@ -1274,13 +1265,7 @@ fn kick_frames(c: &SynthClip) -> Vec<Frame> {
             arm.flex = if k == kick { -20.0 * lift } else { 25.0 * lift };
             arm.elbow = 12.0 + 40.0 * lift;
         }
-        out.push(Frame {
-            body: b,
-            heading: c.heading_deg + drift(t),
-            root_xz: start,
-            pin: Pin::Foot(support_joint, start),
-            lift: 0.0,
-        });
+        out.push(in_place(c, b, t, Pin::Foot(support_joint, start)));
     }
     out
 }
