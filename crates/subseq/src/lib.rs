@@ -64,7 +64,7 @@
 //! The inner loops (cell cost, box distance) sum 8 lanes of f32 in chunks
 //! the compiler vectorises without reordering a sum; the take's envelope is
 //! built by halving its radius, once per task and band radius. A 3-second
-//! query through an hour of 120 fps capture takes 0.41–0.57 CPU-seconds at
+//! query through an hour of 120 fps capture takes 0.39–0.62 CPU-seconds at
 //! 10 fps on one core of an Intel Xeon (docs/find.md, with the prune rates
 //! of every stage).
 //!
