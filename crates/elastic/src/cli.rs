@@ -133,7 +133,7 @@ pub fn run_matrix(
     let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, &params)?;
     let n = l.ids.len();
     let rows = shard.map_or(0..n, |s| s.rows(n));
-    let pb = motion_model::cli::progress(rows.len() as u64, &format!("{level} {}", params.metric));
+    let pb = motion_model::progress::bar(rows.len() as u64, &format!("{level} {}", params.metric));
     let data = matrix(&l.seqs, rows.clone(), &params, Some(&pb));
     pb.finish_and_clear();
     let m = DistMatrix { rows: l.ids[rows].to_vec(), cols: l.ids, data };

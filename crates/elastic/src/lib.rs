@@ -97,6 +97,14 @@
 //! let dtw = MatchParams { metric: Metric::Dtw, ..MatchParams::default() };
 //! assert!((distance(&walk, &slow, &dtw) - 0.5f64.sqrt()).abs() < 1e-6);
 //! ```
+//!
+//! ## Cargo features
+//!
+//! `cli` (default) builds the `elastic` binary: its argument parsing (clap) and
+//! its progress bars (indicatif, through motion-model's `cli`). A library
+//! user leaves it out, `elastic = { …, default-features = false }`, and
+//! compiles neither: `cargo tree -p elastic --no-default-features -e normal`
+//! lists no clap and no indicatif.
 
 mod baselines;
 pub mod cli;
@@ -112,6 +120,7 @@ pub use dtw::dtw_reference;
 pub use elastic::elastic_match;
 pub use seq::{prepare, Seq};
 
+use motion_model::progress::Progress;
 use motion_model::{FamilySel, LevelSel, LevelWeights};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -291,12 +300,12 @@ pub fn distance_bounded_on(path: kernel::Path, a: &Seq, b: &Seq, params: &MatchP
 /// `rows` are computed once and mirrored; every distance is symmetric bit
 /// for bit, so a block of rows equals the same rows of the full matrix and
 /// the result is the same for any thread count. `progress` advances by one
-/// per row.
+/// per row (a [`motion_model::progress::Bar`], or the caller's own counter).
 pub fn matrix(
     seqs: &[Seq],
     rows: std::ops::Range<usize>,
     params: &MatchParams,
-    progress: Option<&indicatif::ProgressBar>,
+    progress: Option<&dyn Progress>,
 ) -> Vec<f64> {
     let n = seqs.len();
     assert!(rows.end <= n, "rows beyond the library");

@@ -26,8 +26,8 @@
 
 use crate::dist::{Matrices, OnDemand};
 use crate::{build, build_tree, relative_path, BuildOptions, IndexError, IndexTree};
-use motion_model::cli::progress;
 use motion_model::io::for_each_jsonl;
+use motion_model::progress::bar;
 use motion_model::{DistMatrix, KeyframeRecord, Level, LevelSel};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashSet};
@@ -109,7 +109,7 @@ pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, In
         // The body's match parameters rank the leaves: read it when present.
         wanted.push(LevelSel::Body);
     }
-    let pb = progress(wanted.len() as u64, "matrices");
+    let pb = bar(wanted.len() as u64, "matrices");
     for sel in wanted {
         let p = match sel {
             LevelSel::Level(l) => files.levels[l.index()]

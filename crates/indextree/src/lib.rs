@@ -165,6 +165,14 @@
 //! let got = tree.descend(1, 1, None, &mut |_level: LevelSel, j: usize| (10.2 - x[j]).abs());
 //! assert_eq!(tree.nodes[got.reached[0]].members, vec![2, 3]);
 //! ```
+//!
+//! ## Cargo features
+//!
+//! `cli` (default) builds the `indextree` binary: its argument parsing (clap) and
+//! its progress bars (indicatif, through motion-model's `cli`). A library
+//! user leaves it out, `indextree = { …, default-features = false }`, and
+//! compiles neither: `cargo tree -p indextree --no-default-features -e normal`
+//! lists no clap and no indicatif.
 
 use motion_model::{DistMatrix, Level, LevelSel};
 use nncluster::{nn_cluster, NnOptions};

@@ -117,7 +117,7 @@ pub fn run(
         params = resolve(&params, &motions)?;
     }
 
-    let pb = motion_model::cli::progress(motions.len() as u64, "key-frames");
+    let pb = motion_model::progress::bar(motions.len() as u64, "key-frames");
     let want_trace = job.trace.is_some();
     let results: Vec<(KeyframeRecord, Vec<TraceRow>)> = motions
         .par_iter()

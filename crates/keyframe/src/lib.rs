@@ -132,6 +132,15 @@
 //! assert_eq!(ce(&rows, 1.0 / 1.2), vec![0, 2, 6, 8]);
 //! assert!(reconstruction_error(&rows, &a.keyframes) > 0.0);
 //! ```
+//!
+//! # Cargo features
+//!
+//! `cli` (default) builds the `keyframe` binary: its argument parsing (clap,
+//! which also derives `ValueEnum` on [`Method`] and [`Scope`] for its
+//! options) and its progress bars (indicatif, through motion-model's
+//! `cli`). A library user leaves it out, `keyframe = { …,
+//! default-features = false }`, and compiles neither: `cargo tree -p
+//! keyframe --no-default-features -e normal` lists no clap and no indicatif.
 
 pub mod algo;
 pub mod cli;

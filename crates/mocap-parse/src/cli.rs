@@ -310,7 +310,7 @@ pub fn run_motions(job: &MotionsJob) -> Result<Report, ParseError> {
         .build()
         .map_err(|e| ParseError::invalid(Path::new("-j"), e.to_string()))?;
     let record = options_record(&job.opts);
-    let pb = motion_model::cli::progress(files.len() as u64, "parsing");
+    let pb = motion_model::progress::bar(files.len() as u64, "parsing");
     let results: Vec<Result<Motion, ParseError>> = pool.install(|| {
         files
             .par_iter()

@@ -63,6 +63,14 @@
 //! assert_eq!(pos.frames.len(), m.frames);
 //! std::fs::remove_dir_all(&dir).unwrap();
 //! ```
+//!
+//! # Cargo features
+//!
+//! `cli` (default) builds the `mocap-parse` binary: its argument parsing (clap) and
+//! its progress bars (indicatif, through motion-model's `cli`). A library
+//! user leaves it out, `mocap-parse = { …, default-features = false }`, and
+//! compiles neither: `cargo tree -p mocap-parse --no-default-features -e normal`
+//! lists no clap and no indicatif.
 pub mod asf;
 pub mod bvh;
 pub mod cli;

@@ -120,6 +120,14 @@
 //! assert!(text.starts_with("HIERARCHY\nROOT Hips\n"));
 //! assert_eq!(text, clip_bvh_text(&clips[0])); // deterministic
 //! ```
+//!
+//! # Cargo features
+//!
+//! `cli` (default) builds the `mocap-synth` binary: its argument parsing (clap) and
+//! its progress bars (indicatif, through motion-model's `cli`). A library
+//! user leaves it out, `mocap-synth = { …, default-features = false }`, and
+//! compiles neither: `cargo tree -p mocap-synth --no-default-features -e normal`
+//! lists no clap and no indicatif.
 
 use glam::{DMat3, DQuat, DVec3};
 use motion_model::rng::SplitMix64;

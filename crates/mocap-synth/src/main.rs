@@ -78,7 +78,7 @@ fn main() -> ExitCode {
             classes,
         };
         let total = opts.per_class * opts.classes.len();
-        let pb = cli::progress(total as u64, "synthesise");
+        let pb = motion_model::progress::bar(total as u64, "synthesise");
         let started = std::time::Instant::now();
         let clips = synth::generate_with(&args.output, &opts, |_| pb.inc(1)).map_err(|e| match e.kind() {
             std::io::ErrorKind::InvalidInput => CliError::input(e),

@@ -1,12 +1,10 @@
 //! What every binary does the same way: report an error once, at the top,
 //! with the exit codes of docs/formats.md (0 ok, 1 runtime failure, 2 bad
 //! input or usage), end quietly with 0 when the reader of its stdout went
-//! away (`… | head -1`), escape control characters that messages echo from
-//! input files, and draw progress on stderr only when it is a terminal.
+//! away (`… | head -1`) and escape control characters that messages echo
+//! from input files. Their progress bars are [`crate::progress`].
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::borrow::Cow;
-use std::io::IsTerminal;
 use std::process::ExitCode;
 
 /// An error as a binary reports it: a message and an exit code.
@@ -73,21 +71,6 @@ pub fn set_max_input_mib(mib: Option<u64>) {
     if let Some(m) = mib {
         crate::io::set_max_input(m.saturating_mul(1 << 20));
     }
-}
-
-/// A progress bar on stderr, hidden when stderr is not a terminal (pipes,
-/// CI, make logs stay clean).
-pub fn progress(len: u64, msg: &str) -> ProgressBar {
-    let target =
-        if std::io::stderr().is_terminal() { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() };
-    let pb = ProgressBar::with_draw_target(Some(len), target);
-    pb.set_style(
-        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")
-            .expect("static template")
-            .progress_chars("=> "),
-    );
-    pb.set_message(msg.to_string());
-    pb
 }
 
 #[cfg(test)]

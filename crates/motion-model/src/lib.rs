@@ -21,8 +21,12 @@
 //! * [`weights`]: the level weights of Eq. 3 and Eq. 7 and the full-body
 //!   feature row.
 //! * [`testdata`]: where tests find the real data (`MOCAP_DATA`).
-//! * [`cli`]: the exit-code convention (0 ok, 1 runtime, 2 bad input) and the
-//!   progress bar every binary draws on stderr.
+//! * [`cli`]: the exit-code convention (0 ok, 1 runtime, 2 bad input) every
+//!   binary reports its errors with.
+//! * [`progress`]: the progress of long work, drawn on stderr by the
+//!   binaries (the `cli` feature; without it this crate pulls in no
+//!   terminal code: `cargo tree -p motion-model -e normal` lists no
+//!   indicatif).
 //!
 //! ```
 //! use motion_model::{Level, LevelSel, Motion};
@@ -43,6 +47,7 @@ pub mod io;
 pub mod matrix;
 pub mod motion;
 pub mod params;
+pub mod progress;
 pub mod rng;
 pub mod testdata;
 pub mod weights;

@@ -16,7 +16,7 @@ use std::path::Path;
 /// distances (zero diagonal, symmetric: [`DistMatrix::read_distances`]), is
 /// refused, naming the file.
 pub fn run(input: &Path, output: &Path, opts: &NnOptions) -> Result<(), Error> {
-    let pb = motion_model::cli::progress(2, "nncluster");
+    let pb = motion_model::progress::bar(2, "nncluster");
     let m = DistMatrix::read_distances(input)?;
     pb.inc(1);
     let c = nn_cluster(m.n_cols(), &m.data, opts);

@@ -99,6 +99,14 @@
 //! assert_eq!(c.clusters, vec![vec![0, 1], vec![2, 3]]);
 //! assert_eq!(c.alpha_max, vec![0.0, 0.0]);
 //! ```
+//!
+//! ## Cargo features
+//!
+//! `cli` (default) builds the `nncluster` binary: its argument parsing (clap) and
+//! its progress bars (indicatif, through motion-model's `cli`). A library
+//! user leaves it out, `nncluster = { …, default-features = false }`, and
+//! compiles neither: `cargo tree -p nncluster --no-default-features -e normal`
+//! lists no clap and no indicatif.
 
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;

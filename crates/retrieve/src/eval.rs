@@ -324,7 +324,7 @@ pub fn leave_one_out_of(
         let step = qs.len().div_ceil(m.max(1)).max(1);
         qs = qs.into_iter().step_by(step).collect();
     }
-    let pb = progress.then(|| motion_model::cli::progress(qs.len() as u64, "queries"));
+    let pb = progress.then(|| motion_model::progress::bar(qs.len() as u64, "queries"));
     let top = opts.top.max(1);
     let per: Vec<OneQuery> = qs
         .par_iter()

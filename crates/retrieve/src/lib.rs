@@ -156,6 +156,14 @@
 //! let r = rank_leaves(&leaves, 1, &opts, &ids, &mut |m, _bound| Some(dist[m]));
 //! assert_eq!(r.order, vec![(2, 0.2), (1, 0.5)]);
 //! ```
+//!
+//! # Cargo features
+//!
+//! `cli` (default) builds the `retrieve` binary: its argument parsing (clap) and
+//! its progress bars (indicatif, through motion-model's `cli`). A library
+//! user leaves it out, `retrieve = { …, default-features = false }`, and
+//! compiles neither: `cargo tree -p retrieve --no-default-features -e normal`
+//! lists no clap and no indicatif.
 
 pub mod cli;
 pub mod eval;
@@ -347,7 +355,7 @@ impl Library {
         let spec = motion_model::family::check_uniform(&motions)
             .map_err(|e| RetrieveError::Input(format!("{}: {e}", mpath.display())))?;
         // A big library takes a while: show it (hidden off-terminal).
-        let pb = (motions.len() > 2000).then(|| motion_model::cli::progress(motions.len() as u64, "sequences"));
+        let pb = (motions.len() > 2000).then(|| motion_model::progress::bar(motions.len() as u64, "sequences"));
         let seqs: Vec<QuerySeqs> = motions
             .par_iter()
             .zip(kfs.par_iter())

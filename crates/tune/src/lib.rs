@@ -32,6 +32,14 @@
 //! ```
 //!
 //! Measurements: docs/retrieval.md.
+//!
+//! # Cargo features
+//!
+//! `cli` (default) builds the `tune` binary: its argument parsing (clap) and
+//! its progress bars (indicatif, through motion-model's `cli`). A library
+//! user leaves it out, `tune = { …, default-features = false }`, and
+//! compiles neither: `cargo tree -p tune --no-default-features -e normal`
+//! lists no clap and no indicatif.
 
 pub mod cli;
 pub mod groups;

@@ -5,6 +5,7 @@ use crate::search::{Component, Components};
 use crate::TuneError;
 use elastic::{MatchParams, Metric, Seq, Threshold};
 use keyframe::{KeyframeParams, Method, Scope};
+use motion_model::progress::Progress;
 use motion_model::{FamilySel, KeyframeRecord, Level, LevelSel, Motion};
 use rayon::prelude::*;
 
@@ -66,7 +67,7 @@ pub fn components(
         .flat_map(|f| Level::ALL.into_iter().map(move |l| (l, f)))
         .filter(|(l, f)| spec.range(f, *l).is_some_and(|r| !r.is_empty()))
         .collect();
-    let pb = progress.then(|| motion_model::cli::progress((work.len() * n) as u64, "matrices"));
+    let pb = progress.then(|| motion_model::progress::bar((work.len() * n) as u64, "matrices"));
     let mut comps = Vec::with_capacity(work.len());
     for (level, family) in work {
         let params = setting.match_params(FamilySel::default(), [1.0; 5]);
@@ -81,7 +82,7 @@ pub fn components(
                 Seq::from_rows(&picked)
             })
             .collect();
-        let d = elastic::matrix(&seqs, 0..n, &params, pb.as_ref());
+        let d = elastic::matrix(&seqs, 0..n, &params, pb.as_ref().map(|p| p as &dyn Progress));
         comps.push(Component { level, family: family.clone(), sq: d.iter().map(|v| (v * v) as f32).collect() });
     }
     if let Some(pb) = pb {
