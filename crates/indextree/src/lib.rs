@@ -224,7 +224,7 @@ pub enum IndexError {
 }
 
 impl IndexError {
-    /// DESIGN.md exit code: 2 for bad input, 1 for runtime failures.
+    /// The exit code of docs/formats.md: 2 for bad input, 1 for runtime failures.
     pub fn exit_code(&self) -> u8 {
         match self {
             IndexError::Model(e) => e.exit_code(),

@@ -198,7 +198,7 @@ pub enum RetrieveError {
 }
 
 impl RetrieveError {
-    /// DESIGN.md exit codes: 2 bad input, 1 runtime failure.
+    /// The exit codes of docs/formats.md: 2 bad input, 1 runtime failure.
     pub fn exit_code(&self) -> u8 {
         match self {
             RetrieveError::File(e) => e.exit_code(),
