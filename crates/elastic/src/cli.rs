@@ -187,6 +187,7 @@ pub fn run_query(
 mod tests {
     use super::*;
     use crate::Metric;
+    use motion_model::ExitCode;
 
     fn names_in(dir: &Path) -> Vec<String> {
         let mut v: Vec<String> =

@@ -121,7 +121,7 @@ pub use elastic::elastic_match;
 pub use seq::{prepare, Seq};
 
 use motion_model::progress::Progress;
-use motion_model::{FamilySel, LevelSel, LevelWeights};
+use motion_model::{ExitCode, FamilySel, LevelSel, LevelWeights, EXIT_BAD_INPUT};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -376,18 +376,11 @@ pub enum ElasticError {
     Input(String),
 }
 
-impl From<ElasticError> for motion_model::cli::CliError {
-    fn from(e: ElasticError) -> Self {
-        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
-    }
-}
-
-impl ElasticError {
-    /// 2 for bad input or usage, 1 for a failing read or write.
-    pub fn exit_code(&self) -> u8 {
+impl ExitCode for ElasticError {
+    fn exit_code(&self) -> u8 {
         match self {
             ElasticError::File(e) => e.exit_code(),
-            ElasticError::Input(_) => 2,
+            ElasticError::Input(_) => EXIT_BAD_INPUT,
         }
     }
 }

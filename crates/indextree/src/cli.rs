@@ -28,7 +28,7 @@ use crate::dist::{Matrices, OnDemand};
 use crate::{build, build_tree, relative_path, BuildOptions, IndexError, IndexTree};
 use motion_model::io::for_each_jsonl;
 use motion_model::progress::bar;
-use motion_model::{DistMatrix, KeyframeRecord, Level, LevelSel};
+use motion_model::{DistMatrix, ExitCode, KeyframeRecord, Level, LevelSel};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashSet};
 use std::io::Write;

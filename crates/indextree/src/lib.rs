@@ -174,7 +174,7 @@
 //! compiles neither: `cargo tree -p indextree --no-default-features -e normal`
 //! lists no clap and no indicatif.
 
-use motion_model::{DistMatrix, Level, LevelSel};
+use motion_model::{DistMatrix, ExitCode, Level, LevelSel, EXIT_BAD_INPUT};
 use nncluster::{nn_cluster, NnOptions};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -223,20 +223,13 @@ pub enum IndexError {
     Stage { msg: String, code: u8 },
 }
 
-impl IndexError {
-    /// The exit code of docs/formats.md: 2 for bad input, 1 for runtime failures.
-    pub fn exit_code(&self) -> u8 {
+impl ExitCode for IndexError {
+    fn exit_code(&self) -> u8 {
         match self {
             IndexError::Model(e) => e.exit_code(),
-            IndexError::Mismatch(_) | IndexError::Invalid { .. } => 2,
+            IndexError::Mismatch(_) | IndexError::Invalid { .. } => EXIT_BAD_INPUT,
             IndexError::Stage { code, .. } => *code,
         }
-    }
-}
-
-impl From<IndexError> for motion_model::cli::CliError {
-    fn from(e: IndexError) -> Self {
-        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
     }
 }
 

@@ -19,7 +19,7 @@
 
 use crate::{extract_traced, resolve, KeyframeError, KeyframeParams, Scope, Threshold, TraceRow};
 use motion_model::io::{self, Output};
-use motion_model::{Error, KeyframeRecord, LevelSel, Motion};
+use motion_model::{Error, ExitCode, KeyframeRecord, LevelSel, Motion, EXIT_BAD_INPUT};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::io::Write;
@@ -36,19 +36,12 @@ pub enum RunError {
     Keyframe(#[from] KeyframeError),
 }
 
-impl RunError {
-    /// The exit code of docs/formats.md: 2 for bad input, 1 for runtime failures.
-    pub fn exit_code(&self) -> u8 {
+impl ExitCode for RunError {
+    fn exit_code(&self) -> u8 {
         match self {
             RunError::File(e) => e.exit_code(),
-            RunError::Keyframe(_) => 2,
+            RunError::Keyframe(_) => EXIT_BAD_INPUT,
         }
-    }
-}
-
-impl From<RunError> for motion_model::cli::CliError {
-    fn from(e: RunError) -> Self {
-        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
     }
 }
 

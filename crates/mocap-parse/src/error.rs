@@ -2,6 +2,7 @@
 //! formats also the 1-based line, so a binary prints the message as is and
 //! the user can jump straight to the offending spot.
 
+use motion_model::{ExitCode, EXIT_BAD_INPUT, EXIT_RUNTIME};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
@@ -48,17 +49,6 @@ impl ParseError {
         }
     }
 
-    /// Exit code of the convention of docs/formats.md: bad input (malformed
-    /// content, a missing input file) is the user's to fix, 2; any other
-    /// failing read or write is a runtime failure, 1.
-    pub fn exit_code(&self) -> u8 {
-        use std::io::ErrorKind::{InvalidData, NotFound};
-        match self {
-            ParseError::Io { source, .. } if !matches!(source.kind(), NotFound | InvalidData) => 1,
-            _ => 2,
-        }
-    }
-
     /// True when the file itself is fine but its skeleton does not map (a
     /// folder of mixed skeletons skips such files by default).
     pub fn is_mapping(&self) -> bool {
@@ -97,9 +87,15 @@ pub fn quoted(tok: &[u8]) -> String {
     s
 }
 
-impl From<ParseError> for motion_model::cli::CliError {
-    fn from(e: ParseError) -> Self {
-        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
+impl ExitCode for ParseError {
+    /// Bad input (malformed content, a missing input file) is the user's to
+    /// fix; any other failing read or write is a runtime failure.
+    fn exit_code(&self) -> u8 {
+        use std::io::ErrorKind::{InvalidData, NotFound};
+        match self {
+            ParseError::Io { source, .. } if !matches!(source.kind(), NotFound | InvalidData) => EXIT_RUNTIME,
+            _ => EXIT_BAD_INPUT,
+        }
     }
 }
 

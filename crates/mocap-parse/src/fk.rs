@@ -146,6 +146,7 @@ pub fn write_positions_csv(clip: &Clip, fk: &Fk, out: impl Write) -> std::io::Re
 mod tests {
     use super::*;
     use crate::skeleton::{Joint, Skeleton};
+    use motion_model::ExitCode;
 
     fn chain() -> Clip {
         let j = |name: &str, parent, offset| Joint { name: name.into(), parent, offset, end_site: false };

@@ -554,6 +554,7 @@ pub(crate) mod tests {
     use super::*;
     use crate::skeleton::Joint;
     use glam::DVec3;
+    use motion_model::ExitCode;
 
     /// A skeleton from (name, parent name) pairs; offsets do not matter here.
     pub(crate) fn skel(pairs: &[(&str, Option<&str>)]) -> Skeleton {

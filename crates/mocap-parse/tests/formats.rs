@@ -4,6 +4,7 @@
 //! fails with errors naming file and line.
 
 use mocap_parse::{forward_kinematics, read_clip, Clip, Fk};
+use motion_model::ExitCode;
 use std::path::{Path, PathBuf};
 
 const FOLDERS: [&str; 4] = ["bandai-namco-1", "bvh-zoo", "cmu-asf-amc", "hdm05-train"];

@@ -4,6 +4,7 @@
 //! away (`… | head -1`) and escape control characters that messages echo
 //! from input files. Their progress bars are [`crate::progress`].
 
+use crate::{EXIT_BAD_INPUT, EXIT_RUNTIME};
 use std::borrow::Cow;
 use std::process::ExitCode;
 
@@ -15,18 +16,19 @@ pub struct CliError {
 }
 
 impl CliError {
-    /// Bad input or usage (exit 2).
+    /// Bad input or usage.
     pub fn input(msg: impl std::fmt::Display) -> Self {
-        CliError { code: 2, msg: msg.to_string() }
+        CliError { code: EXIT_BAD_INPUT, msg: msg.to_string() }
     }
-    /// Runtime failure (exit 1).
+    /// Runtime failure.
     pub fn runtime(msg: impl std::fmt::Display) -> Self {
-        CliError { code: 1, msg: msg.to_string() }
+        CliError { code: EXIT_RUNTIME, msg: msg.to_string() }
     }
 }
 
-impl From<crate::Error> for CliError {
-    fn from(e: crate::Error) -> Self {
+/// Every stage's error, reported with its own exit code.
+impl<E: crate::ExitCode> From<E> for CliError {
+    fn from(e: E) -> Self {
         CliError { code: e.exit_code(), msg: e.to_string() }
     }
 }

@@ -394,6 +394,7 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ExitCode;
 
     fn names_in(dir: &Path) -> Vec<String> {
         let mut v: Vec<String> =

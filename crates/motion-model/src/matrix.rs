@@ -500,6 +500,7 @@ fn csv_err(path: &Path, e: csv::Error) -> Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ExitCode;
 
     #[test]
     fn csv_round_trip_is_exact() {

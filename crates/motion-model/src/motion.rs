@@ -225,6 +225,7 @@ impl KeyframeRecord {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ExitCode;
 
     fn motion(frames: usize) -> Motion {
         let mut features = BTreeMap::new();

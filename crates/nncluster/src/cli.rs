@@ -27,6 +27,7 @@ pub fn run(input: &Path, output: &Path, opts: &NnOptions) -> Result<(), Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use motion_model::ExitCode;
 
     #[test]
     fn clusters_a_file_and_refuses_a_non_square_one() {

@@ -32,7 +32,7 @@ use crate::query::{self, Format};
 use crate::render::{self, FigureRow, Pose, RenderOptions};
 use crate::{Library, QueryOptions, QuerySeqs, Result, RetrieveError};
 use keyframe::KeyframeParams;
-use motion_model::{KeyframeRecord, LevelSel, Motion};
+use motion_model::{ExitCode, KeyframeRecord, LevelSel, Motion};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

@@ -12,7 +12,7 @@ use crate::query::Format;
 use crate::render::{self, FigureRow, Pose, RenderOptions};
 use crate::{Result, RetrieveError};
 use elastic::shard::Shard;
-use motion_model::Motion;
+use motion_model::{ExitCode, Motion};
 use std::io::Write;
 use std::ops::Range;
 use std::path::{Path, PathBuf};

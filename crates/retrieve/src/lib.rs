@@ -177,7 +177,7 @@ pub use query::{Hit, QueryOptions, QueryResult, DEFAULT_EF, DEFAULT_POOL};
 use elastic::{MatchParams, Seq};
 use indextree::IndexTree;
 use keyframe::KeyframeParams;
-use motion_model::{FeatureSpec, KeyframeRecord, Level, LevelSel, Motion};
+use motion_model::{ExitCode, FeatureSpec, KeyframeRecord, Level, LevelSel, Motion, EXIT_BAD_INPUT};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -197,20 +197,13 @@ pub enum RetrieveError {
     Input(String),
 }
 
-impl RetrieveError {
-    /// The exit codes of docs/formats.md: 2 bad input, 1 runtime failure.
-    pub fn exit_code(&self) -> u8 {
+impl ExitCode for RetrieveError {
+    fn exit_code(&self) -> u8 {
         match self {
             RetrieveError::File(e) => e.exit_code(),
             RetrieveError::Stage { code, .. } => *code,
-            RetrieveError::Input(_) => 2,
+            RetrieveError::Input(_) => EXIT_BAD_INPUT,
         }
-    }
-}
-
-impl From<RetrieveError> for motion_model::cli::CliError {
-    fn from(e: RetrieveError) -> Self {
-        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
     }
 }
 

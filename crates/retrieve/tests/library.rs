@@ -4,6 +4,7 @@
 
 mod common;
 
+use motion_model::ExitCode;
 use retrieve::eval::{self, Searcher};
 use retrieve::{Library, QueryOptions};
 

@@ -28,7 +28,7 @@
 
 use glam::{DMat3, DQuat, DVec3};
 use mocap_parse::skeleton::{Clip, Joint, Skeleton};
-use motion_model::{LevelWeights, Motion, CANON_JOINTS};
+use motion_model::{ExitCode, LevelWeights, Motion, CANON_JOINTS};
 use serde::{Deserialize, Deserializer};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
@@ -115,8 +115,8 @@ pub enum SketchError {
     Parse(#[from] mocap_parse::ParseError),
 }
 
-impl SketchError {
-    pub fn exit_code(&self) -> u8 {
+impl ExitCode for SketchError {
+    fn exit_code(&self) -> u8 {
         match self {
             SketchError::File(e) => e.exit_code(),
             SketchError::Parse(e) => e.exit_code(),

@@ -50,7 +50,7 @@ use elastic::Metric;
 use groups::Split;
 use matrices::Setting;
 use motion_model::params::ParamsFile;
-use motion_model::{FamilySel, Motion};
+use motion_model::{ExitCode, FamilySel, Motion, EXIT_BAD_INPUT};
 use search::{fit, map_of, Components, Weights};
 use serde::Serialize;
 
@@ -62,19 +62,12 @@ pub enum TuneError {
     Input(String),
 }
 
-impl TuneError {
-    /// 2 for bad input, 1 for a failing read or write.
-    pub fn exit_code(&self) -> u8 {
+impl ExitCode for TuneError {
+    fn exit_code(&self) -> u8 {
         match self {
             TuneError::File(e) => e.exit_code(),
-            TuneError::Input(_) => 2,
+            TuneError::Input(_) => EXIT_BAD_INPUT,
         }
-    }
-}
-
-impl From<TuneError> for motion_model::cli::CliError {
-    fn from(e: TuneError) -> Self {
-        motion_model::cli::CliError { code: e.exit_code(), msg: e.to_string() }
     }
 }
 
