@@ -32,6 +32,9 @@
 //! mantissa below 2⁵³ and a power of ten up to 10²² give a correctly rounded
 //! result from one multiplication or division) with the standard library as
 //! the fallback for everything else, so results equal `str::parse::<f64>`.
+//! It is hand-written because it measured 1.3–1.5× fast-float2 and
+//! lexical-core and 3× `str::parse` on the real files, with the same bits
+//! (docs/mocap-parse.md, `examples/float_bench.rs`).
 
 use crate::error::{quoted, ParseError};
 use crate::skeleton::{Clip, Joint, Skeleton};
