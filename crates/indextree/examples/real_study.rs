@@ -1,5 +1,5 @@
 //! The effect of the two open choices of §4.1 (merge rule, α_max) on real
-//! data, for the crate docs and the report (nothing asserted):
+//! data, for docs/nncluster.md and docs/index-tree.md (nothing asserted):
 //!
 //!     cargo run --release -p indextree --example real_study -- /work/shared/data/bandai-namco-1 [s k min_leaf min_child]
 //!

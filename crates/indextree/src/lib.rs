@@ -119,35 +119,11 @@
 //!
 //! ### On real data (paper tree)
 //!
-//! bandai-namco-1 (174 clips), matrices from the stages' library defaults
-//! (elastic match **with per-length normalisation**, elastic's default since
-//! commit 66fbebf; re-measured 13 Dec 2026 — the figures move whenever the
-//! feature, key-frame or match stages change), leave-one-out descent with
-//! beam 1 (`examples/real_study.rs`). "evals" counts the query's distances
-//! to the samples on its path plus to the members of the reached leaf
-//! (brute force: 173); "hit" is the share of queries whose leaf holds
-//! another clip of the same label:
-//!
-//! | options | root children | leaves | depth | leaf purity | evals | hit |
-//! |---|---|---|---|---|---|---|
-//! | both + spanning (default) | 19 | 45 | 4 | 0.68 | 66.3 | 0.66 |
-//! | both + all-pairs | 13 | 49 | 4 | 0.68 | 51.8 | 0.60 |
-//! | any + spanning | 2 (split on L4) | 2 | 1 | 0.18 | 176.0 | 0.98 |
-//! | any + all-pairs | 0 (one leaf) | 1 | 0 | 0.17 | 173.0 | 0.98 |
-//! | default + `min_child` 3 | 13 | 36 | 3 | 0.64 | 58.6 | 0.70 |
-//! | default + `min_child` 5 | 10 | 25 | 4 | 0.57 | 48.0 | 0.80 |
-//! | default + `min_child` 10 | 5 | 11 | 3 | 0.47 | 40.1 | 0.93 |
-//!
-//! With the default options, s and k change the evaluations much more than
-//! the hits: s = 1, k = 1: 26.4 evals, 0.63 hit; s = 2, k = 3: 49.0, 0.62;
-//! s = 3, k = 3 (default): 66.3, 0.66; s = 3, k = 5: 69.8, 0.64; s = 5,
-//! k = 5: 90.4, 0.63. `min_leaf` 4 gives 65 leaves (depth 5, leaf purity
-//! 0.75, hit 0.55), 10 gives 45, 20 gives 39 (depth 3, 0.66, hit 0.67): the
-//! smaller the leaves, the purer they are and the more often the query's
-//! label misses its leaf. On uniform-noise synthetic classes
-//! (`examples/tree_bench.rs`, no elastic stage involved) the faithful build
-//! fragments badly — 77 leaves for 250 motions, 197.5 of the 250 measured
-//! per query (beam 1) — while `min_child` 5 cuts that to 83.4 (38 leaves).
+//! On bandai-namco-1 the paper tree with the default options measures about
+//! 66 of 173 distances per query (beam 1) and reaches a leaf holding another
+//! clip of the query's label for two queries in three; the figures for every
+//! option pair, `min_child`, `s`, `k` and `min_leaf`, and on synthetic
+//! classes: docs/index-tree.md, "The paper tree on real data".
 //!
 //! ```
 //! use indextree::{build, BuildOptions};
@@ -347,8 +323,8 @@ pub struct BuildOptions {
     #[serde(default)]
     pub sample: usize,
     /// Queries rank the whole library by brute force when it holds fewer
-    /// motions than this (the tree cannot win there; measured, see the
-    /// crate docs).
+    /// motions than this (the tree cannot win there; measured in
+    /// docs/index-tree.md).
     #[serde(default)]
     pub brute_below: usize,
 }

@@ -26,7 +26,7 @@
 //! Cost in distance evaluations: S²/2 + (n − S) × (one search) + Σ leaf² +
 //! the NN-descent rounds (up to n·(G + R)² each, fewer as pairs repeat) +
 //! n searches per pass, against n²/2 for the exact build (3 000 clips,
-//! S = 1 000: 1.5 M against 4.5 M). How its trees compare with the exact one's: the crate docs.
+//! S = 1 000: 1.5 M against 4.5 M). How its trees compare with the exact one's: docs/index-tree.md.
 
 use crate::dist::{Cached, Distances};
 use crate::search::{nearest, with_reverse_links};

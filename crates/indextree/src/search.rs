@@ -311,7 +311,7 @@ pub(crate) fn nearest(row: &mut Vec<(usize, f64)>, g: usize) {
 /// reverse links, the motions that list it and it does not list, nearest
 /// first (ties to the smaller index). A directed G-nearest graph of a
 /// clustered library falls apart into pieces a search cannot leave; the
-/// reverse links join them (measured in the crate docs). Distances are
+/// reverse links join them (measured in docs/index-tree.md). Distances are
 /// symmetric, so a reverse link's distance is the forward one's.
 pub fn with_reverse_links(lists: &[Vec<(usize, f64)>], r: usize) -> Vec<Vec<usize>> {
     let mut rev: Vec<Vec<(usize, f64)>> = vec![Vec::new(); lists.len()];

@@ -1,6 +1,6 @@
 //! Threshold sweep on real clips: key-frame counts and reconstruction RMS of
 //! ACE and CE at equal threshold, and CE at ACE's key-frame count. The
-//! numbers behind the default threshold (crate docs, "Choosing the
+//! numbers behind the default threshold (docs/keyframe.md, "Choosing the
 //! default"), and a speed figure.
 //!
 //! cargo run --release -p keyframe --example sweep -- [--synth] FILE…

@@ -66,46 +66,14 @@
 //! # Choosing the default
 //!
 //! The relative form is the default because it needs no knowledge of the
-//! feature units and adapts to each motion; its step is the median distance
-//! covered in 1/30 s ([`Threshold::Relative`]), so a 120 fps take and a
-//! 30 fps take of one motion get the same threshold. The factor was chosen
-//! by `examples/sweep.rs` (full-body rows, per factor, means over clips):
-//!
-//! | factor | CE kf/s | ACE kf per clip | clips with 1 ACE kf | coverage RMS ACE / CE at ACE's count |
-//! |---|---|---|---|---|
-//! | Bandai-Namco `walk` + `run`, all styles (45 clips, 30 fps) | | | | |
-//! | 2 | 11.1 | 19.3 | 0 % | 0.654 / 0.885 |
-//! | **3** | **6.9** | **7.2** | **4 %** | **1.060 / 1.225** |
-//! | 4 | 4.4 | 3.6 | 36 % | 1.409 / 1.506 |
-//! | 5 | 2.5 | 2.0 | 53 % | 1.595 / 1.674 |
-//! | synthetic library, first 3 walks + 3 runs (30 fps) | | | | |
-//! | 2 | 11.4 | 8.0 | 0 % | 0.495 / 1.034 |
-//! | **3** | **8.0** | **4.7** | **0 %** | **0.803 / 1.243** |
-//! | 4 | 5.7 | 2.2 | 33 % | 1.430 / 1.597 |
-//! | CMU subjects 02 + 09, walks, runs, jumps (8 clips, 120 fps) | | | | |
-//! | 2 | 15.2 | 19.3 | 0 % | 0.989 / 0.963 |
-//! | **3** | **7.8** | **6.9** | **0 %** | **1.382 / 1.400** |
-//! | 4 | 4.2 | 4.3 | 12 % | 1.503 / 1.593 |
-//!
-//! Factor 3 reproduces the paper's density on periodic motion (§6.1, Fig.
-//! 6: power-walk, 120 frames, CE 29 key-frames = one in 4.1 frames, ACE 5):
-//! CE keeps 7–8 key-frames per second (one in ~4 frames at 30 fps), ACE 5–7
-//! per clip — 4 on the Bandai-Namco normal walk, all within its first 0.83 s
-//! of 6.5 s (`tests/real_data.rs`). It is also the largest factor at which
-//! single-key-frame sets (useless to elastic matching) stay rare: 4 % of
-//! the Bandai-Namco clips against 36 % at factor 4.
-//!
-//! At ACE's key-frame count, ACE's poses cover the motion better than CE's
-//! (order-free coverage RMS, mean 1.09 vs 1.44 over the real-data test's
-//! clips) while CE replays it better in order (reconstruction RMS 1.78 vs
-//! 2.00): ACE is compact, CE is sequential, as §6.1 argues.
-//!
-//! ACE's compactness is not a theorem: running-mean centroids drift away
-//! from the frame that founded them, so the same pose a cycle later can lie
-//! farther than `D` from every centroid and found a new cluster. On a
-//! constructed motion of 4 bit-identical cycles ACE stays in cycle 1 at
-//! 1.5×, 2× and 5× but leaks one key-frame into cycle 2 on some levels at
-//! 3× and 4× (`src/tests.rs`, `ace_centroid_drift_can_leak_into_a_later_cycle`).
+//! feature units and adapts to each motion, and its step is a time (1/30 s),
+//! so takes at different frame rates get the same threshold. Factor 3
+//! reproduces the paper's density on periodic motion (§6.1, Fig. 6: CE 7–8
+//! key-frames a second, ACE 5–7 a clip) and is the largest at which
+//! single-key-frame sets stay rare. The sweep it was chosen from (Bandai-Namco,
+//! the synthetic library, CMU), ACE against CE at equal counts, and a case
+//! where running-mean centroids leak a key-frame into a later cycle:
+//! docs/keyframe.md.
 //!
 //! # Known limits
 //!

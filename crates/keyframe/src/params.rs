@@ -90,7 +90,7 @@ impl Threshold {
 }
 
 /// The default threshold: 3 × the motion's own median 1/30 s step. Chosen
-/// by measurement (crate docs, "Choosing the default"): on walks it gives
+/// by measurement (docs/keyframe.md, "Choosing the default"): on walks it gives
 /// the density of the paper's Fig. 6 power-walk (CE ≈ 7–8 key-frames per
 /// second, the paper's 29 in 120 frames; ACE 4–6 in all, the paper's 5).
 pub const DEFAULT_THRESHOLD: Threshold = Threshold::relative(3.0, Scope::Motion);

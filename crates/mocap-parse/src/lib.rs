@@ -31,7 +31,9 @@
 //!    the thread count.
 //!
 //! Every error names the file, and for text formats the line
-//! ([`ParseError`]); bad input is exit code 2.
+//! ([`ParseError`]); bad input is exit code 2. The measurements behind the
+//! hand-written parts (the BVH reader's number scanner) are in
+//! docs/mocap-parse.md.
 //!
 //! ```
 //! use mocap_synth::{clip_bvh_text, plan, SynthClass, SynthOptions};

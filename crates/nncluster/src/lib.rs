@@ -34,7 +34,7 @@
 //!   least one of them) is the reading often given to the textbook the
 //!   paper cites; it chains clusters together: on the Bandai-Namco library it
 //!   tends to merge everything into very few clusters, which leaves an index
-//!   tree nothing to prune (see the indextree crate docs for figures).
+//!   tree nothing to prune (figures in docs/nncluster.md and docs/index-tree.md).
 //! * **What α_max is** ([`AlphaMax`]). Default [`AlphaMax::Spanning`]: the
 //!   largest NN value over the connections that built the cluster — the
 //!   step-4 connections of its members plus the γ connection of every merge
@@ -57,38 +57,11 @@
 //!
 //! ## Effect of the choices on real data
 //!
-//! bandai-namco-1 (174 clips, 10 main contents), matrices from the
-//! project's stages with their library defaults (ACE key-frames, elastic
-//! match **with per-length normalisation**, elastic's default since commit
-//! 66fbebf; re-measured 13 Dec 2026 — the figures move whenever the feature,
-//! key-frame or match stages change); clusters of the whole library and
-//! their label purity (share of each cluster's majority label; one cluster
-//! = 0.17). `tests/real_data.rs` prints the per-level figures, indextree's
-//! `examples/real_study.rs` the body row too:
-//!
-//! | level | both + spanning | both + all-pairs | any + spanning | any + all-pairs |
-//! |---|---|---|---|---|
-//! | L1 | 19 clusters, purity 0.48 | 13, 0.40 | 1, 0.17 | 1, 0.17 |
-//! | L2 | 39, 0.53 | 27, 0.44 | 1, 0.17 | 1, 0.17 |
-//! | L3 | 26, 0.49 | 20, 0.45 | 1, 0.17 | 1, 0.17 |
-//! | L4 | 31, 0.48 | 19, 0.39 | 2, 0.18 | 1, 0.17 |
-//! | L5 | 39, 0.44 | 31, 0.39 | 1, 0.17 | 1, 0.17 |
-//! | body | 30, 0.63 | 22, 0.53 | 1, 0.17 | 1, 0.17 |
-//!
-//! The "any" reading merges the whole library into one cluster on every
-//! level but one (L4 with spanning α_max: two clusters), so the defaults
-//! are "both" and "spanning" (the purest partition on every level, and the
-//! one that prunes: see the indextree docs). "All pairs" makes α_max grow
-//! with the cluster, so clusters keep absorbing neighbours: fewer, less
-//! pure clusters. Step 4 alone gives 35, 46, 42, 38 and 45 clusters on
-//! L1–L5 (41 on the body). On the paper's Eq. 6 sum (`elastic matrix
-//! --paper-sum`, same day) "both" + spanning gives 8, 22, 19, 11 and 12
-//! clusters on L1–L5 (body 10) with purity 0.35, 0.36, 0.34, 0.28, 0.25
-//! (body 0.26), from 28, 41, 38, 27 and 32 after step 4. The synchronous
-//! iteration is not what makes "any" collapse: a sequential one (one merge
-//! per pass, the least γ first; a throw-away script that reproduces the
-//! synchronous figures above exactly) ends with the same cluster counts and
-//! purities for all four option pairs, on both sets of matrices.
+//! On bandai-namco-1 the "any" reading merges the whole library into one
+//! cluster on almost every level, leaving an index tree nothing to prune;
+//! "both" with the spanning α_max gives the purest partition on every level,
+//! hence the defaults. The figures, per level and option pair, and on the
+//! paper's Eq. 6 sum: docs/nncluster.md.
 //!
 //! ```
 //! use nncluster::{nn_cluster, NnOptions};

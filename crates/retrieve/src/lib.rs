@@ -79,52 +79,16 @@
 //! distance (still keeping the best K with early abandoning). `P ≤ K` is
 //! the paper's behaviour, `P ≥ N` is brute force (both unit-tested).
 //! `retrieve query`, `eval` and `render` default to [`DEFAULT_POOL`] = 40
-//! (30, 3 × the default K, chosen by the table below on the paper tree,
-//! until the bounded tree needed more; see its docs); `metrics.json`
-//! records it as `settings.pool`.
+//! (30, 3 × the default K, chosen on the paper tree, until the bounded
+//! tree needed more; see its docs); `metrics.json` records it as
+//! `settings.pool`.
 //!
-//! Measured at 20:45 UTC 2026-12-13, leave-one-out, k 3, K 10, release
-//! binaries on the Makefile's outputs (elastic normalised per length).
-//! Tree mAP / P@10 / distance evaluations per query (descent votes plus
-//! body ranking, an abandoned one counting as one) against brute force:
-//!
-//! | data set (N)            | setting          | tree mAP | P@10 | evals/query | brute mAP | brute evals |
-//! |-------------------------|------------------|---------:|-----:|------------:|----------:|------------:|
-//! | synthetic, seed 2003 (80) | paper (pool 0) | .772 | .631 |  71.8 | .831 |  79 |
-//! |                         | pool 20          | .816 | .677 |  80.3 | .831 |  79 |
-//! |                         | **pool 30**      | .835 | .697 |  91.2 | .831 |  79 |
-//! |                         | pool 40          | .825 | .697 | 100.1 | .831 |  79 |
-//! |                         | beam 2, pool 20  | .816 | .677 |  80.3 | .831 |  79 |
-//! | synthetic, seed 1       | paper / pool 20 / **30** / 40 | .684 / .721 / .780 / .816 | .534 / .579 / .640 / .680 | 60 / 70 / 79 / 89 | .825 | 79 |
-//! | synthetic, seed 2       | paper / pool 20 / **30** | .764 / .826 / .844 | .610 / .697 / .720 | 77 / 87 / 97 | .833 | 79 |
-//! | synthetic, seed 3       | paper / pool 20 / **30** | .792 / .822 / .845 | .633 / .684 / .707 | 76 / 86 / 96 | .830 | 79 |
-//! | synthetic, seed 4       | paper / pool 20 / **30** | .753 / .797 / .813 | .602 / .662 / .685 | 74 / 83 / 93 | .816 | 79 |
-//! | synthetic, seed 5       | paper / pool 20 / **30** / 40 | .730 / .767 / .793 / .801 | .587 / .634 / .655 / .667 | 72 / 82 / 91 / 102 | .797 | 79 |
-//! | bandai-namco-1 (174)    | paper (pool 0)   | .469 | .429 |  86.7 | .452 | 173 |
-//! |                         | pool 20          | .475 | .467 |  97.0 | .452 | 173 |
-//! |                         | **pool 30**      | .478 | .486 | 106.5 | .452 | 173 |
-//! |                         | pool 40          | .482 | .497 | 117.0 | .452 | 173 |
-//! |                         | beam 2, pool 20  | .473 | .470 | 103.1 | .452 | 173 |
-//! | hdm05-train (189)       | paper (pool 0)   | .694 | .721 | 134.1 | .741 | 188 |
-//! |                         | pool 20          | .714 | .752 | 144.1 | .741 | 188 |
-//! |                         | **pool 30**      | .717 | .771 | 154.2 | .741 | 188 |
-//! |                         | pool 40          | .720 | .781 | 164.3 | .741 | 188 |
-//! |                         | beam 2, pool 20  | .714 | .752 | 145.1 | .741 | 188 |
-//!
-//! Pool 30 is the smallest tried that keeps the tree within 0.05 mAP of
-//! brute force on the default synthetic seed and on seeds 1–5 (worst gap
-//! seed 1, −.045; pool 20 misses it there by −.104, pool 25 by −.077), and
-//! it raises P@10 on both real sets. What it costs: on the synthetic
-//! library the descent already measures most motions (at some level), so
-//! the tree there evaluates *more* distances than brute force (91 vs 79);
-//! on the real sets it still prunes (bandai 107 vs 173, hdm05 154 vs 188
-//! evaluations per query; most of that is the descent's votes, which are
-//! per-level distances on fewer dimensions than the body's). Beam 2 barely
-//! changes anything (beam 1/2/3 tree mAP .772/.772/.779 on seed 2003
-//! without pool). Also tried and rejected: ordering the leaves after the
-//! reached ones by the best per-level rank of their members among the
-//! descent's measured samples (free in evaluations) — synthetic unchanged,
-//! bandai .469 → .399, hdm05 .694 → .703 without pool, worse with it.
+//! Pool 30 was the smallest tried that kept the paper tree within 0.05 mAP
+//! of brute force on the default synthetic library and on five other seeds,
+//! and it raised P@10 on both real sets at 107 (bandai-namco-1) and 154
+//! (hdm05-train) distances per query against brute force's 173 and 188; a
+//! wider beam barely changed anything. The table, per data set and setting,
+//! and the leaf order tried and rejected: docs/retrieve.md.
 //!
 //! `brute` ranks the whole library with the same code (steps 2 and 4).
 //! `exclude` removes one library motion from both the votes and the

@@ -48,7 +48,7 @@ pub struct QueryOptions {
 /// The candidate pool of `retrieve query`, `eval` and `render` when
 /// `--pool` is not given (4 × the default K of 10). [`QueryOptions::default`]
 /// keeps `pool: 0`, the paper's descent. 30 (measured on the paper tree, in
-/// the crate docs) until the `support` family joined the default features:
+/// docs/retrieve.md) until the `support` family joined the default features:
 /// then the bounded tree's top 10 equalled brute force's on 0.940 of the
 /// 200 queries of `tests/library.rs` at pool 30 (ef 15 to 30 changed
 /// nothing), 0.955 at pool 40 and 0.965 at pool 50, for 39.0, 46.6 and
