@@ -5,7 +5,8 @@ use indextree::cli::{run_build, run_show, BuildFiles};
 use indextree::BuildOptions;
 use motion_model::cli::{run, CliError};
 use motion_model::LevelSel;
-use nncluster::{AlphaMax, MergeRule, NnOptions};
+use nncluster::cli::NnArgs;
+use nncluster::NnOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -132,14 +133,8 @@ struct BuildArgs {
     /// node does not carry a sample set for every pair. Example: --min-child 5
     #[arg(long, default_value_t = 0)]
     min_child: usize,
-    /// Step 5 of §4.1: merge when γ is below `both` α_max (default) or `any`.
-    /// Example: --merge-rule any
-    #[arg(long, default_value = "both", value_parser = |s: &str| s.parse::<MergeRule>())]
-    merge_rule: MergeRule,
-    /// α_max over the cluster's `spanning` connections (default) or `all-pairs`.
-    /// Example: --alpha-max all-pairs
-    #[arg(long, default_value = "spanning", value_parser = |s: &str| s.parse::<AlphaMax>())]
-    alpha_max: AlphaMax,
+    #[command(flatten)]
+    nn: NnArgs,
     /// Output index.json (`-` for stdout), written atomically. Example: -o index.json
     #[arg(short, long)]
     output: PathBuf,
@@ -197,7 +192,7 @@ fn main() -> ExitCode {
                 s: a.s.unwrap_or(base.s),
                 k: a.k,
                 min_leaf: a.min_leaf,
-                nn: NnOptions { merge_rule: a.merge_rule, alpha_max: a.alpha_max },
+                nn: NnOptions::from(&a.nn),
                 min_child: a.min_child,
                 fanout: if a.paper { 0 } else { a.fanout },
                 levels: if a.paper { base.levels } else { a.levels },

@@ -7,8 +7,36 @@
 //! ```
 
 use crate::{nn_cluster, report, NnOptions};
+#[cfg(feature = "cli")]
+use crate::{AlphaMax, MergeRule};
 use motion_model::{DistMatrix, Error};
 use std::path::Path;
+
+/// The two readings of §4.1 the paper leaves open, as command-line options:
+/// declared once for the `nncluster` binary and `indextree build`, which
+/// flatten them (`#[command(flatten)]`), so both spell and explain them
+/// alike.
+#[cfg(feature = "cli")]
+#[derive(clap::Args, Clone, Debug)]
+pub struct NnArgs {
+    /// How to read step 5's "γ_i smaller than either of α_i,max and α_k,max":
+    /// `both` (γ below each, the English reading; default) or `any` (γ below
+    /// at least one). Example: --merge-rule any
+    #[arg(long, default_value = "both", value_parser = |s: &str| s.parse::<MergeRule>())]
+    pub merge_rule: MergeRule,
+    /// What α_max is taken over: `spanning` (the connections that built the
+    /// cluster; default) or `all-pairs` (every pair of members).
+    /// Example: --alpha-max all-pairs
+    #[arg(long, default_value = "spanning", value_parser = |s: &str| s.parse::<AlphaMax>())]
+    pub alpha_max: AlphaMax,
+}
+
+#[cfg(feature = "cli")]
+impl From<&NnArgs> for NnOptions {
+    fn from(a: &NnArgs) -> Self {
+        NnOptions { merge_rule: a.merge_rule, alpha_max: a.alpha_max }
+    }
+}
 
 /// Clusters the motions of the square distance CSV `input` (`-` = stdin)
 /// and writes the report to `output` (atomically; `-` = stdout). A matrix

@@ -2,7 +2,8 @@
 //! Argument parsing only; the work is in the library ([`nncluster::cli`]).
 use clap::Parser;
 use motion_model::cli::{run, CliError};
-use nncluster::{AlphaMax, MergeRule, NnOptions};
+use nncluster::cli::NnArgs;
+use nncluster::NnOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -18,16 +19,8 @@ struct Args {
     #[arg(long, value_name = "MIB")]
     max_input_mib: Option<u64>,
 
-    /// How to read step 5's "γ_i smaller than either of α_i,max and α_k,max":
-    /// `both` (γ below each, the English reading; default) or `any` (γ below
-    /// at least one). Example: --merge-rule any
-    #[arg(long, default_value = "both", value_parser = |s: &str| s.parse::<MergeRule>())]
-    merge_rule: MergeRule,
-    /// What α_max is taken over: `spanning` (the connections that built the
-    /// cluster; default) or `all-pairs` (every pair of members).
-    /// Example: --alpha-max all-pairs
-    #[arg(long, default_value = "spanning", value_parser = |s: &str| s.parse::<AlphaMax>())]
-    alpha_max: AlphaMax,
+    #[command(flatten)]
+    nn: NnArgs,
     /// Output JSON (`-` for stdout), written atomically. Example: -o clusters.json
     #[arg(short, long)]
     output: PathBuf,
@@ -39,7 +32,7 @@ fn main() -> ExitCode {
     let args = Args::parse();
     run("nncluster", || {
         motion_model::cli::set_max_input_mib(args.max_input_mib);
-        let opts = NnOptions { merge_rule: args.merge_rule, alpha_max: args.alpha_max };
+        let opts = NnOptions::from(&args.nn);
         nncluster::cli::run(&args.input, &args.output, &opts).map_err(CliError::from)
     })
 }
