@@ -71,6 +71,16 @@ struct SearchArgs {
     /// The index tree written by `indextree` (its motions.jsonl and keyframes.jsonl are read from the paths it records).
     #[arg(long, value_name = "index.json")]
     index: PathBuf,
+    #[command(flatten)]
+    tree: TreeArgs,
+    /// Rank the whole library instead of walking the tree.
+    #[arg(long)]
+    brute: bool,
+}
+
+/// How the tree is searched: declared once for query, eval and render.
+#[derive(Args, Clone)]
+struct TreeArgs {
     /// k of the kNN vote at each inner node (default: the index's settings.k). Example: --k 3
     #[arg(long)]
     k: Option<usize>,
@@ -83,9 +93,14 @@ struct SearchArgs {
     /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
     #[arg(long, default_value_t = DEFAULT_EF)]
     ef: usize,
-    /// Rank the whole library instead of walking the tree.
-    #[arg(long)]
-    brute: bool,
+}
+
+impl TreeArgs {
+    /// The query options of these settings, for `top` results.
+    fn options(&self, top: usize, brute: bool) -> QueryOptions {
+        let (k, beam, pool, ef) = (self.k, self.beam, self.pool, self.ef);
+        QueryOptions { top: top.max(1), k, beam, pool, ef, brute, exclude: None, rank_all: false }
+    }
 }
 
 #[derive(Args, Clone)]
@@ -151,18 +166,8 @@ struct EvalArgs {
     /// Results per tree query (the tree's returned list is topped up to this). Example: --top 10
     #[arg(long, default_value_t = 10)]
     top: usize,
-    /// k of the kNN vote (default: the index's settings.k). Example: --k 3
-    #[arg(long)]
-    k: Option<usize>,
-    /// Children followed at each level (1 is the paper). Example: --beam 2
-    #[arg(long, default_value_t = 1)]
-    beam: usize,
-    /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
-    #[arg(long, default_value_t = DEFAULT_POOL)]
-    pool: usize,
-    /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
-    #[arg(long, default_value_t = DEFAULT_EF)]
-    ef: usize,
+    #[command(flatten)]
+    tree: TreeArgs,
     /// Evaluate only N queries, every ⌈Q/N⌉-th in library order (the same sample for tree and brute force), where all Q would take too long; recorded as settings.max_queries. Example: --max-queries 500
     #[arg(long, value_name = "N")]
     max_queries: Option<usize>,
@@ -209,18 +214,8 @@ struct RenderArgs {
     /// Results drawn below the query. Example: --top 5
     #[arg(long, default_value_t = 5)]
     top: usize,
-    /// k of the kNN vote (default: the index's settings.k).
-    #[arg(long)]
-    k: Option<usize>,
-    /// Children followed at each level.
-    #[arg(long, default_value_t = 1)]
-    beam: usize,
-    /// Candidate pool P: rank at least P motions by full-body distance, the reached leaf topped up with the next-best leaves in the descent's order (our addition; 0 or any P ≤ --top with --beam 1 is the paper's descent, P ≥ the library size is brute force). Example: --pool 10
-    #[arg(long, default_value_t = DEFAULT_POOL)]
-    pool: usize,
-    /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
-    #[arg(long, default_value_t = DEFAULT_EF)]
-    ef: usize,
+    #[command(flatten)]
+    tree: TreeArgs,
     /// Rank the whole library instead of walking the tree.
     #[arg(long)]
     brute: bool,
@@ -273,16 +268,7 @@ fn parse_spec(p: ParseArgs) -> ParseSpec {
 
 fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
     let spec = QuerySpec { file: a.source.file, id: a.source.id, motion: a.source.motion };
-    let opts = QueryOptions {
-        top: a.top.max(1),
-        k: a.search.k,
-        beam: a.search.beam,
-        pool: a.search.pool,
-        ef: a.search.ef,
-        brute: a.search.brute,
-        exclude: None,
-        rank_all: false,
-    };
+    let opts = a.search.tree.options(a.top, a.search.brute);
     let format = match a.format {
         FormatArg::Csv => Format::Csv,
         FormatArg::Jsonl => Format::Jsonl,
@@ -294,7 +280,7 @@ fn cmd_eval(a: EvalArgs) -> Result<(), CliError> {
     let files =
         EvalFiles { index: a.index, build_time: a.build_time, pr_csv: a.pr_csv, pr_svg: a.pr_svg, output: a.output };
     let req = EvalRequest {
-        query: QueryOptions { top: a.top.max(1), k: a.k, beam: a.beam, pool: a.pool, ef: a.ef, ..Default::default() },
+        query: a.tree.options(a.top, false),
         compare: a.compare,
         ace_keyframes: a.ace_keyframes,
         ce_keyframes: a.ce_keyframes,
@@ -313,15 +299,6 @@ fn cmd_render(a: RenderArgs) -> Result<(), CliError> {
     let index =
         a.index.as_ref().ok_or_else(|| CliError::input("a results picture needs --index (or use --strip FILE)"))?;
     let spec = QuerySpec { file: a.file, id: a.id, motion: None };
-    let opts = QueryOptions {
-        top: a.top.max(1),
-        k: a.k,
-        beam: a.beam,
-        pool: a.pool,
-        ef: a.ef,
-        brute: a.brute,
-        exclude: None,
-        rank_all: false,
-    };
+    let opts = a.tree.options(a.top, a.brute);
     Ok(cli::run_render(index, &spec, &parse, &opts, &a.output)?)
 }
