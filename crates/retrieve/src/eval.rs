@@ -462,26 +462,16 @@ pub fn keyframe_comparison(
 
 /// The PR curves as CSV rows `curve,recall,precision`.
 pub fn pr_csv(curves: &[(String, Vec<f64>)]) -> String {
-    let mut s = String::from("curve,recall,precision\n");
+    use motion_model::matrix::fmt_f64;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let in_memory = "a CSV in memory cannot fail to write";
+    w.write_record(["curve", "recall", "precision"]).expect(in_memory);
     for (name, pr) in curves {
         for (i, p) in pr.iter().enumerate() {
-            s.push_str(&format!(
-                "{},{},{}\n",
-                csv_field(name),
-                motion_model::matrix::fmt_f64(i as f64 / 10.0),
-                motion_model::matrix::fmt_f64(*p)
-            ));
+            w.write_record([name.as_str(), &fmt_f64(i as f64 / 10.0), &fmt_f64(*p)]).expect(in_memory);
         }
     }
-    s
-}
-
-pub(crate) fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
+    String::from_utf8(w.into_inner().expect(in_memory)).expect("the fields are UTF-8")
 }
 
 /// What `retrieve eval` runs.

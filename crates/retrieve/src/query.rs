@@ -294,19 +294,13 @@ pub enum Format {
 /// project's float format, `inf` for no admissible match, empty label when
 /// unlabelled).
 pub fn write_csv(hits: &[Hit], w: &mut dyn std::io::Write) -> std::io::Result<()> {
-    writeln!(w, "rank,id,label,distance,leaf")?;
+    let mut out = csv::Writer::from_writer(w);
+    out.write_record(["rank", "id", "label", "distance", "leaf"])?;
     for h in hits {
-        writeln!(
-            w,
-            "{},{},{},{},{}",
-            h.rank,
-            crate::eval::csv_field(&h.id),
-            crate::eval::csv_field(h.label.as_deref().unwrap_or("")),
-            motion_model::matrix::fmt_f64(h.distance),
-            crate::eval::csv_field(&h.leaf_path)
-        )?;
+        let (rank, distance) = (h.rank.to_string(), motion_model::matrix::fmt_f64(h.distance));
+        out.write_record([&rank, &h.id, h.label.as_deref().unwrap_or(""), &distance, &h.leaf_path])?;
     }
-    Ok(())
+    out.flush()
 }
 
 /// Writes hits as JSON Lines with the keys of the CSV (`distance` is
@@ -466,12 +460,13 @@ mod tests {
                 index: 3,
             },
             Hit { rank: 2, id: "b.bvh".into(), label: None, distance: f64::INFINITY, leaf_path: "1".into(), index: 0 },
+            Hit { rank: 3, id: "c\"d\r.bvh".into(), label: None, distance: 1.0, leaf_path: "2".into(), index: 1 },
         ];
         let mut buf = Vec::new();
         write_hits(&h, Format::Csv, &mut buf).unwrap();
         assert_eq!(
             String::from_utf8(buf).unwrap(),
-            "rank,id,label,distance,leaf\n1,\"a,1.bvh\",walk,0.25,0/1\n2,b.bvh,,inf,1\n"
+            "rank,id,label,distance,leaf\n1,\"a,1.bvh\",walk,0.25,0/1\n2,b.bvh,,inf,1\n3,\"c\"\"d\r.bvh\",,1,2\n"
         );
         let mut buf = Vec::new();
         write_hits(&h, Format::Jsonl, &mut buf).unwrap();
@@ -482,6 +477,7 @@ mod tests {
             serde_json::json!({"rank": 1, "id": "a,1.bvh", "label": "walk", "distance": 0.25, "leaf": "0/1"})
         );
         assert!(text.lines().nth(1).unwrap().contains("\"distance\":null"));
+        assert_eq!(text.lines().count(), 3);
     }
 
     /// Random leaves, reached count, exclusion and distances (few distinct
