@@ -318,64 +318,73 @@ pub fn leave_one_out_of(
     progress: bool,
     max_queries: Option<usize>,
 ) -> LooResult {
-    let labels = lib.labels();
-    let mut qs = queries(labels);
+    let mut qs = queries(lib.labels());
     if let Some(m) = max_queries {
         let step = qs.len().div_ceil(m.max(1)).max(1);
         qs = qs.into_iter().step_by(step).collect();
     }
     let pb = progress.then(|| motion_model::progress::bar(qs.len() as u64, "queries"));
-    let top = opts.top.max(1);
     let per: Vec<OneQuery> = qs
         .par_iter()
         .map(|&(q, r)| {
-            // Each method twice: the user's top-K query (timed, with early
-            // abandoning) and the whole candidate list (scored). The first K
-            // of the second are the first, as exact abandoning promises.
-            let run = |brute: bool| {
-                let user = QueryOptions { exclude: Some(q), brute, rank_all: false, ..opts.clone() };
-                let t0 = std::time::Instant::now();
-                let top_k = lib.query_member(q, &user);
-                let ms = t0.elapsed().as_secs_f64() * 1e3;
-                let all = lib.query_member(q, &QueryOptions { rank_all: true, ..user });
-                debug_assert_eq!(top_k.hits[..], all.hits[..top_k.hits.len()]);
-                (all, ms, top_k.evals)
-            };
-            let (tree, tree_ms, tree_evals) = run(false);
-            let (brute, brute_ms, brute_evals) = run(true);
-            let tree_rank: Vec<usize> = tree.hits.iter().map(|h| h.index).collect();
-            let brute_rank: Vec<usize> = brute.hits.iter().map(|h| h.index).collect();
-            let b10 = &brute_rank[..brute_rank.len().min(10)];
-            // What `retrieve query --top K` would return.
-            let t10 = &tree_rank[..tree_rank.len().min(top)];
-            let overlap = if b10.is_empty() {
-                1.0
-            } else {
-                b10.iter().filter(|m| t10.contains(m)).count() as f64 / b10.len() as f64
-            };
+            let one = one_query(lib, opts, q, r);
             if let Some(pb) = &pb {
                 pb.inc(1);
             }
-            let tree_rel = relevance(q, &tree_rank, labels);
-            let brute_rel = relevance(q, &brute_rank, labels);
-            OneQuery {
-                tree_ap_returned: average_precision(&tree_rel[..tree.candidates.min(tree_rel.len())], r),
-                brute_ap_returned: average_precision(&brute_rel[..brute.candidates.min(brute_rel.len())], r),
-                tree: score(&tree_rel, r),
-                brute: score(&brute_rel, r),
-                overlap,
-                tree_ms,
-                brute_ms,
-                tree_evals,
-                brute_evals,
-                tree_cands: tree.candidates,
-                brute_cands: brute.candidates,
-            }
+            one
         })
         .collect();
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
+    loo_result(lib, &per)
+}
+
+/// Library member `q` (with `r` other members of its label) as a query of
+/// the tree and of brute force.
+fn one_query(lib: &dyn Searcher, opts: &QueryOptions, q: usize, r: usize) -> OneQuery {
+    let labels = lib.labels();
+    // Each method twice: the user's top-K query (timed, with early
+    // abandoning) and the whole candidate list (scored). The first K of the
+    // second are the first, as exact abandoning promises.
+    let run = |brute: bool| {
+        let user = QueryOptions { exclude: Some(q), brute, rank_all: false, ..opts.clone() };
+        let t0 = std::time::Instant::now();
+        let top_k = lib.query_member(q, &user);
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        let all = lib.query_member(q, &QueryOptions { rank_all: true, ..user });
+        debug_assert_eq!(top_k.hits[..], all.hits[..top_k.hits.len()]);
+        (all, ms, top_k.evals)
+    };
+    let (tree, tree_ms, tree_evals) = run(false);
+    let (brute, brute_ms, brute_evals) = run(true);
+    let tree_rank: Vec<usize> = tree.hits.iter().map(|h| h.index).collect();
+    let brute_rank: Vec<usize> = brute.hits.iter().map(|h| h.index).collect();
+    let b10 = &brute_rank[..brute_rank.len().min(10)];
+    // What `retrieve query --top K` would return.
+    let t10 = &tree_rank[..tree_rank.len().min(opts.top.max(1))];
+    let overlap =
+        if b10.is_empty() { 1.0 } else { b10.iter().filter(|m| t10.contains(m)).count() as f64 / b10.len() as f64 };
+    let tree_rel = relevance(q, &tree_rank, labels);
+    let brute_rel = relevance(q, &brute_rank, labels);
+    OneQuery {
+        tree_ap_returned: average_precision(&tree_rel[..tree.candidates.min(tree_rel.len())], r),
+        brute_ap_returned: average_precision(&brute_rel[..brute.candidates.min(brute_rel.len())], r),
+        tree: score(&tree_rel, r),
+        brute: score(&brute_rel, r),
+        overlap,
+        tree_ms,
+        brute_ms,
+        tree_evals,
+        brute_evals,
+        tree_cands: tree.candidates,
+        brute_cands: brute.candidates,
+    }
+}
+
+/// The queries' figures summed up per method: means over the queries, and
+/// the median time.
+fn loo_result(lib: &dyn Searcher, per: &[OneQuery]) -> LooResult {
     let n = per.len().max(1) as f64;
     let median = |mut t: Vec<f64>| {
         t.sort_by(f64::total_cmp);
