@@ -364,12 +364,7 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
         Some(t) => return Err(c.err(format!("expected HIERARCHY, found '{}'", quoted(t)))),
         None => return Err(c.err("empty file: expected HIERARCHY")),
     }
-    let mut joints: Vec<Joint> = Vec::new();
-    let mut channels: Vec<Vec<Channel>> = Vec::new();
-    // Joints whose `{` is open; the top is the one OFFSET/CHANNELS refer to.
-    let mut open: Vec<usize> = Vec::new();
-    // A joint declared but whose `{` has not been seen yet.
-    let mut pending: Option<usize> = None;
+    let mut h = Hierarchy::default();
     loop {
         c.skip_space();
         let line = c.line;
@@ -377,152 +372,176 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
             return Err(ParseError::syntax(
                 c.path,
                 c.line,
-                if joints.is_empty() {
+                if h.joints.is_empty() {
                     "file ends inside HIERARCHY: no ROOT"
                 } else {
                     "file ends inside HIERARCHY: missing MOTION"
                 },
             ));
         };
-        let at = |msg: String| ParseError::syntax(c.path, line, msg);
-        if pending.is_some() && tok != b"{" {
+        let path = c.path;
+        let at = |msg: String| ParseError::syntax(path, line, msg);
+        if h.pending.is_some() && tok != b"{" {
             return Err(at(format!("expected '{{' after the joint name, found '{}'", quoted(tok))));
         }
         match tok {
             b"{" => {
-                let j = pending.take().ok_or_else(|| at("'{' without a joint".into()))?;
-                open.push(j);
+                let j = h.pending.take().ok_or_else(|| at("'{' without a joint".into()))?;
+                h.open.push(j);
             }
             b"}" => {
-                open.pop().ok_or_else(|| at("'}' without a matching '{'".into()))?;
+                h.open.pop().ok_or_else(|| at("'}' without a matching '{'".into()))?;
             }
             t if t.eq_ignore_ascii_case(b"ROOT") || t.eq_ignore_ascii_case(b"JOINT") => {
-                let is_root = t.eq_ignore_ascii_case(b"ROOT");
-                if is_root && !open.is_empty() {
-                    return Err(at("ROOT inside another joint".into()));
-                }
-                if is_root && !joints.is_empty() {
-                    return Err(at("a second ROOT: only one skeleton per file is supported".into()));
-                }
-                if !is_root && open.is_empty() {
-                    return Err(at(if joints.is_empty() {
-                        "JOINT before ROOT".into()
-                    } else {
-                        "JOINT outside any joint".into()
-                    }));
-                }
-                if let Some(&p) = open.last() {
-                    if joints[p].end_site {
-                        return Err(at("JOINT inside an End Site".into()));
-                    }
-                }
-                let mut name = c.rest_of_line();
-                let brace = name.ends_with(b"{");
-                if brace {
-                    name = name[..name.len() - 1].trim_ascii();
-                }
-                if name.is_empty() {
-                    return Err(at("joint without a name".into()));
-                }
-                joints.push(Joint {
-                    name: name_of(name),
-                    parent: open.last().copied(),
-                    offset: DVec3::ZERO,
-                    end_site: false,
-                });
-                channels.push(Vec::new());
-                if brace {
-                    open.push(joints.len() - 1);
-                } else {
-                    pending = Some(joints.len() - 1);
-                }
+                h.joint(c, t.eq_ignore_ascii_case(b"ROOT")).map_err(at)?;
             }
-            t if t.eq_ignore_ascii_case(b"End") => {
-                let rest = c.rest_of_line();
-                let (site, brace) = match rest.strip_suffix(b"{") {
-                    Some(r) => (r.trim_ascii(), true),
-                    None => (rest, false),
-                };
-                if !site.eq_ignore_ascii_case(b"Site") {
-                    return Err(at(format!("expected 'End Site', found 'End {}'", quoted(rest))));
-                }
-                let &p = open.last().ok_or_else(|| at("End Site outside any joint".into()))?;
-                if joints[p].end_site {
-                    return Err(at("End Site inside an End Site".into()));
-                }
-                let base = format!("{}_End", joints[p].name);
-                let k = joints.iter().filter(|j| j.parent == Some(p) && j.end_site).count();
-                let name = if k == 0 { base } else { format!("{base}{}", k + 1) };
-                joints.push(Joint { name, parent: Some(p), offset: DVec3::ZERO, end_site: true });
-                channels.push(Vec::new());
-                if brace {
-                    open.push(joints.len() - 1);
-                } else {
-                    pending = Some(joints.len() - 1);
-                }
-            }
+            t if t.eq_ignore_ascii_case(b"End") => h.end_site(c).map_err(at)?,
             t if t.eq_ignore_ascii_case(b"OFFSET") => {
-                let &j = open.last().ok_or_else(|| at("OFFSET outside any joint".into()))?;
+                let &j = h.open.last().ok_or_else(|| at("OFFSET outside any joint".into()))?;
                 let x = c.number("an OFFSET number")?;
                 let y = c.number("an OFFSET number")?;
                 let z = c.number("an OFFSET number")?;
-                joints[j].offset = DVec3::new(x, y, z);
+                h.joints[j].offset = DVec3::new(x, y, z);
             }
-            t if t.eq_ignore_ascii_case(b"CHANNELS") => {
-                let &j = open.last().ok_or_else(|| at("CHANNELS outside any joint".into()))?;
-                if joints[j].end_site {
-                    return Err(at("CHANNELS in an End Site".into()));
-                }
-                if !channels[j].is_empty() {
-                    return Err(at(format!("second CHANNELS line for joint '{}'", joints[j].name)));
-                }
-                let n = c.number("the channel count")?;
-                if n.fract() != 0.0 || !(0.0..=64.0).contains(&n) {
-                    return Err(at(format!("bad channel count {n}")));
-                }
-                for k in 0..n as usize {
-                    let cl = c.line;
-                    let tok = c.token();
-                    let ch = tok.and_then(Channel::parse);
-                    match ch {
-                        Some(ch) if cl == line => channels[j].push(ch),
-                        _ => {
-                            return Err(at(format!(
-                                "CHANNELS {} for joint '{}' lists only {k} channel names{}",
-                                n as usize,
-                                joints[j].name,
-                                match tok {
-                                    Some(t) if cl == line => format!(" (then '{}')", quoted(t)),
-                                    _ => String::new(),
-                                }
-                            )))
-                        }
-                    }
-                }
-                // More names on the same line than the count says.
-                let save = (c.pos, c.line);
-                let extra = c.rest_of_line();
-                if !extra.is_empty() {
-                    if extra.split(|b| b.is_ascii_whitespace()).next().and_then(Channel::parse).is_some() {
-                        return Err(at(format!(
-                            "CHANNELS {} for joint '{}' is followed by more channel names",
-                            n as usize, joints[j].name
-                        )));
-                    }
-                    (c.pos, c.line) = save;
-                }
-            }
+            t if t.eq_ignore_ascii_case(b"CHANNELS") => h.channel_line(c, line)?,
             t if t.eq_ignore_ascii_case(b"MOTION") => {
-                if let Some(&j) = open.last() {
-                    return Err(at(format!("MOTION before the '}}' closing joint '{}'", joints[j].name)));
+                if let Some(&j) = h.open.last() {
+                    return Err(at(format!("MOTION before the '}}' closing joint '{}'", h.joints[j].name)));
                 }
-                if joints.is_empty() {
+                if h.joints.is_empty() {
                     return Err(at("MOTION before any ROOT".into()));
                 }
-                return Ok(Header { joints, channels });
+                return Ok(Header { joints: h.joints, channels: h.channels });
             }
             other => return Err(at(format!("unexpected '{}' in HIERARCHY", quoted(other)))),
         }
+    }
+}
+
+/// The skeleton of a HIERARCHY as far as it has been read.
+#[derive(Default)]
+struct Hierarchy {
+    joints: Vec<Joint>,
+    channels: Vec<Vec<Channel>>,
+    /// Joints whose `{` is open; the top is the one OFFSET/CHANNELS refer to.
+    open: Vec<usize>,
+    /// A joint declared but whose `{` has not been seen yet.
+    pending: Option<usize>,
+}
+
+impl Hierarchy {
+    /// The rest of a `ROOT name` or `JOINT name` line: a joint under the
+    /// innermost open one.
+    fn joint(&mut self, c: &mut Cursor, is_root: bool) -> Result<(), String> {
+        if is_root && !self.open.is_empty() {
+            return Err("ROOT inside another joint".into());
+        }
+        if is_root && !self.joints.is_empty() {
+            return Err("a second ROOT: only one skeleton per file is supported".into());
+        }
+        if !is_root && self.open.is_empty() {
+            return Err(if self.joints.is_empty() { "JOINT before ROOT" } else { "JOINT outside any joint" }.into());
+        }
+        if let Some(&p) = self.open.last() {
+            if self.joints[p].end_site {
+                return Err("JOINT inside an End Site".into());
+            }
+        }
+        let (name, brace) = strip_brace(c.rest_of_line());
+        if name.is_empty() {
+            return Err("joint without a name".into());
+        }
+        let parent = self.open.last().copied();
+        self.push(Joint { name: name_of(name), parent, offset: DVec3::ZERO, end_site: false }, brace);
+        Ok(())
+    }
+
+    /// The rest of an `End Site` line: an end-site joint `<parent>_End`
+    /// (`<parent>_End2`, … for further ones of the same parent).
+    fn end_site(&mut self, c: &mut Cursor) -> Result<(), String> {
+        let rest = c.rest_of_line();
+        let (site, brace) = strip_brace(rest);
+        if !site.eq_ignore_ascii_case(b"Site") {
+            return Err(format!("expected 'End Site', found 'End {}'", quoted(rest)));
+        }
+        let &p = self.open.last().ok_or("End Site outside any joint")?;
+        if self.joints[p].end_site {
+            return Err("End Site inside an End Site".into());
+        }
+        let base = format!("{}_End", self.joints[p].name);
+        let k = self.joints.iter().filter(|j| j.parent == Some(p) && j.end_site).count();
+        let name = if k == 0 { base } else { format!("{base}{}", k + 1) };
+        self.push(Joint { name, parent: Some(p), offset: DVec3::ZERO, end_site: true }, brace);
+        Ok(())
+    }
+
+    /// A new joint, whose `{` ended its line (`brace`) or must come next.
+    fn push(&mut self, joint: Joint, brace: bool) {
+        self.joints.push(joint);
+        self.channels.push(Vec::new());
+        let j = self.joints.len() - 1;
+        if brace {
+            self.open.push(j);
+        } else {
+            self.pending = Some(j);
+        }
+    }
+
+    /// The rest of a `CHANNELS n name…` line (line `line`) of the innermost
+    /// open joint: exactly n channel names, all on that line.
+    fn channel_line(&mut self, c: &mut Cursor, line: usize) -> Result<(), ParseError> {
+        let path = c.path;
+        let at = |msg: String| ParseError::syntax(path, line, msg);
+        let &j = self.open.last().ok_or_else(|| at("CHANNELS outside any joint".into()))?;
+        if self.joints[j].end_site {
+            return Err(at("CHANNELS in an End Site".into()));
+        }
+        if !self.channels[j].is_empty() {
+            return Err(at(format!("second CHANNELS line for joint '{}'", self.joints[j].name)));
+        }
+        let n = c.number("the channel count")?;
+        if n.fract() != 0.0 || !(0.0..=64.0).contains(&n) {
+            return Err(at(format!("bad channel count {n}")));
+        }
+        for k in 0..n as usize {
+            let cl = c.line;
+            let tok = c.token();
+            match tok.and_then(Channel::parse) {
+                Some(ch) if cl == line => self.channels[j].push(ch),
+                _ => {
+                    return Err(at(format!(
+                        "CHANNELS {} for joint '{}' lists only {k} channel names{}",
+                        n as usize,
+                        self.joints[j].name,
+                        match tok {
+                            Some(t) if cl == line => format!(" (then '{}')", quoted(t)),
+                            _ => String::new(),
+                        }
+                    )))
+                }
+            }
+        }
+        // More names on the same line than the count says.
+        let save = (c.pos, c.line);
+        let extra = c.rest_of_line();
+        if !extra.is_empty() {
+            if extra.split(|b| b.is_ascii_whitespace()).next().and_then(Channel::parse).is_some() {
+                return Err(at(format!(
+                    "CHANNELS {} for joint '{}' is followed by more channel names",
+                    n as usize, self.joints[j].name
+                )));
+            }
+            (c.pos, c.line) = save;
+        }
+        Ok(())
+    }
+}
+
+/// A declaration's name and whether the line ended with its `{`.
+fn strip_brace(rest: &[u8]) -> (&[u8], bool) {
+    match rest.strip_suffix(b"{") {
+        Some(r) => (r.trim_ascii(), true),
+        None => (rest, false),
     }
 }
 
