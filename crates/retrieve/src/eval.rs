@@ -38,7 +38,12 @@
 //!   query --top K`: kNN descent, then ranking with early abandoning against
 //!   the K-th best), measured on its own thread while queries run in
 //!   parallel over rayon (so it includes the contention of a busy machine),
-//!   averaged. The scores come from a second, untimed run that ranks every
+//!   averaged. The timed queries of a method run back to back, the tree's
+//!   before brute force's, as a user's session of queries would: timed
+//!   between the scoring runs, each query followed a whole-library ranking
+//!   that left the caches cold, which made a tree query at 30 000 clips
+//!   look 25× slower (20.9 against 0.81 ms median, docs/index-tree.md).
+//!   The scores come from a second, untimed run that ranks every
 //!   candidate; its first K hits are the timed run's (checked in debug
 //!   builds). `distance_evals_per_query` counts every elastic distance
 //!   evaluated by the timed run, descent votes plus ranking (an abandoned
@@ -323,11 +328,14 @@ pub fn leave_one_out_of(
         let step = qs.len().div_ceil(m.max(1)).max(1);
         qs = qs.into_iter().step_by(step).collect();
     }
+    let timed = |brute: bool| -> Vec<Timed> { qs.par_iter().map(|&(q, _)| timed_query(lib, opts, q, brute)).collect() };
+    let (tree_timed, brute_timed) = (timed(false), timed(true));
     let pb = progress.then(|| motion_model::progress::bar(qs.len() as u64, "queries"));
     let per: Vec<OneQuery> = qs
         .par_iter()
-        .map(|&(q, r)| {
-            let one = one_query(lib, opts, q, r);
+        .zip(tree_timed.par_iter().zip(&brute_timed))
+        .map(|(&(q, r), timed)| {
+            let one = one_query(lib, opts, q, r, timed);
             if let Some(pb) = &pb {
                 pb.inc(1);
             }
@@ -340,24 +348,34 @@ pub fn leave_one_out_of(
     loo_result(lib, &per)
 }
 
+/// The user's top-K query of one method (with early abandoning), timed.
+struct Timed {
+    ms: f64,
+    evals: usize,
+    hits: Vec<crate::Hit>,
+}
+
+fn timed_query(lib: &dyn Searcher, opts: &QueryOptions, q: usize, brute: bool) -> Timed {
+    let user = QueryOptions { exclude: Some(q), brute, rank_all: false, ..opts.clone() };
+    let t0 = std::time::Instant::now();
+    let top_k = lib.query_member(q, &user);
+    Timed { ms: t0.elapsed().as_secs_f64() * 1e3, evals: top_k.evals, hits: top_k.hits }
+}
+
 /// Library member `q` (with `r` other members of its label) as a query of
-/// the tree and of brute force.
-fn one_query(lib: &dyn Searcher, opts: &QueryOptions, q: usize, r: usize) -> OneQuery {
+/// the tree and of brute force, scored on the whole candidate list; the
+/// timed top-K queries are `timed` (tree, brute force), whose hits are the
+/// first K of the lists, as exact abandoning promises.
+fn one_query(lib: &dyn Searcher, opts: &QueryOptions, q: usize, r: usize, timed: (&Timed, &Timed)) -> OneQuery {
     let labels = lib.labels();
-    // Each method twice: the user's top-K query (timed, with early
-    // abandoning) and the whole candidate list (scored). The first K of the
-    // second are the first, as exact abandoning promises.
-    let run = |brute: bool| {
-        let user = QueryOptions { exclude: Some(q), brute, rank_all: false, ..opts.clone() };
-        let t0 = std::time::Instant::now();
-        let top_k = lib.query_member(q, &user);
-        let ms = t0.elapsed().as_secs_f64() * 1e3;
-        let all = lib.query_member(q, &QueryOptions { rank_all: true, ..user });
-        debug_assert_eq!(top_k.hits[..], all.hits[..top_k.hits.len()]);
-        (all, ms, top_k.evals)
+    let run = |brute: bool, t: &Timed| {
+        let user = QueryOptions { exclude: Some(q), brute, rank_all: true, ..opts.clone() };
+        let all = lib.query_member(q, &user);
+        debug_assert_eq!(t.hits[..], all.hits[..t.hits.len()]);
+        (all, t.ms, t.evals)
     };
-    let (tree, tree_ms, tree_evals) = run(false);
-    let (brute, brute_ms, brute_evals) = run(true);
+    let (tree, tree_ms, tree_evals) = run(false, timed.0);
+    let (brute, brute_ms, brute_evals) = run(true, timed.1);
     let tree_rank: Vec<usize> = tree.hits.iter().map(|h| h.index).collect();
     let brute_rank: Vec<usize> = brute.hits.iter().map(|h| h.index).collect();
     let b10 = &brute_rank[..brute_rank.len().min(10)];
