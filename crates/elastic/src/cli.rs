@@ -187,14 +187,8 @@ pub fn run_query(
 mod tests {
     use super::*;
     use crate::Metric;
+    use motion_model::testdata::file_names as names_in;
     use motion_model::ExitCode;
-
-    fn names_in(dir: &Path) -> Vec<String> {
-        let mut v: Vec<String> =
-            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-        v.sort();
-        v
-    }
 
     /// A failure between the two writes (where a kill -9 would strike)
     /// leaves the new sidecar beside the old matrix: reading the pair

@@ -15,6 +15,15 @@
 
 use std::path::{Path, PathBuf};
 
+/// The names of the entries of `dir`, sorted: what a test sees of the
+/// files a run left behind (temporaries included). Panics on an I/O error.
+pub fn file_names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    v.sort();
+    v
+}
+
 /// The variable that points at the data folder.
 pub const VAR: &str = "MOCAP_DATA";
 

@@ -13,12 +13,7 @@ use subseq::{find, window_bounds, Library, Purpose};
 
 /// Every `step`-th mocap file of a data set, parsed.
 fn clips(set: &Path, step: usize) -> Vec<Motion> {
-    let mut files: Vec<_> = std::fs::read_dir(set)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| mocap_parse::fk::is_mocap_file(p))
-        .collect();
-    files.sort();
+    let files = mocap_parse::cli::collect_inputs(&[set.to_path_buf()]).unwrap();
     assert!(files.len() > 100, "{} should hold the whole set", set.display());
     files.iter().step_by(step).map(|f| mocap_parse::parse_motion(f, &Default::default()).unwrap()).collect()
 }
