@@ -47,7 +47,10 @@ BIN ?= $(ROOT)/target/release
 QUERY ?= $(firstword $(MOTION_FILES))
 # Results shown in result.svg.
 TOP ?= 5
-# Distance metrics compared with elastic match on the full body (Fig. 7).
+# Distance metrics compared with elastic match on the full body (Fig. 7),
+# each from its matrix as it is (the elastic body matrix too, so the
+# comparison is on equal terms: brute force and the tree add the index's
+# density scaling, docs/retrieval.md).
 BASELINES ?= nc nn dtw
 # Matrix files: csv (the text contract) or npy (binary f32 with an
 # .ids.json sidecar, docs/formats.md; for large libraries).
@@ -220,6 +223,7 @@ $(OUT)/metrics.json: $(OUT)/index.json $(OUT)/build_s.txt $(BASELINE_MATRICES) $
   $(call stamp,eval,BASELINES PEER PARAMS EVAL_OPTS)
 	'$(BIN)/retrieve' $(PARAMS_OPT) eval --index '$(OUT)/index.json' \
 	  $(foreach b,$(BASELINES) $(PEER),--compare $(b)='$(OUT)/dist-body-$(b).$(MATRIX_EXT)') \
+	  $(if $(BASELINES),--compare elastic='$(OUT)/dist-body.$(MATRIX_EXT)') \
 	  --ace-keyframes '$(OUT)/keyframes-ace.jsonl' --ce-keyframes '$(OUT)/keyframes-ce.jsonl' \
 	  --pr-csv '$(OUT)/pr.csv' --pr-svg '$(OUT)/pr.svg' \
 	  --build-s "$$(cat '$(OUT)/build_s.txt')" $(EVAL_OPTS) -o '$@'

@@ -34,6 +34,7 @@ configs=(
   "position+trajectory+shape, 10/s, Eq. 7 default weights|WEIGHTS=1,0.8,0.6,0.4,0.2 FEATURES=position,trajectory,shape"
   "position+trajectory+shape+velocity, 10/s|FEATURES=position,trajectory,shape,velocity"
   "direction+trajectory+shape, 10/s|FEATURES=direction,trajectory,shape"
+  "position+trajectory+shape+support, 10/s, no density scaling|INDEX_OPTS=--density=0"
   "position+trajectory+shape+support, 10/s (default)|"
 )
 names=()

@@ -14,14 +14,14 @@ def name_of(d):
 
 
 print("| library | motions | brute mAP | tree mAP | peer mAP | brute P@10 | 1-NN tree / brute | top-10 overlap "
-      "| distance evals / query, tree / brute | ms / query, tree / brute | NC / NN / DTW mAP | ACE / CE key-frames | build s |")
+      "| distance evals / query, tree / brute | ms / query, tree / brute | elastic / NC / NN / DTW mAP (Fig. 7) | ACE / CE key-frames | build s |")
 print("|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
 for d in evals:
     m = json.load(open(os.path.join(d, "metrics.json")))
     if m.get("format_version", 1) > 1:
         sys.exit(f"{d}/metrics.json: format_version {m['format_version']} is newer than this script reads (1)")
     t, b, c, k = m["tree"], m["brute"], m.get("compare", {}), m.get("keyframes") or {}
-    cmp = " / ".join(f(c[n]["map"]) if n in c else "–" for n in ("nc", "nn", "dtw"))
+    cmp = " / ".join(f(c[n]["map"]) if n in c else "–" for n in ("elastic", "nc", "nn", "dtw"))
     peer = f(c["posdtw"]["map"]) if "posdtw" in c else "–"
     kf = f"{k['ace']['body']:.1f} / {k['ce']['body']:.1f}" if k.get("ace") and k.get("ce") else "–"
     print(f"| {name_of(d)} | {t['motions']} | **{f(b['map'])}** | {f(t['map'])} | {peer} | {f(b['p_at_10'])} | "

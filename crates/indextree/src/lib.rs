@@ -23,6 +23,13 @@
 //!   stored **neighbour lists** (each motion's G = [`DEFAULT_NEIGHBOURS`]
 //!   nearest plus up to R = [`DEFAULT_REVERSE`] reverse links) are expanded
 //!   from the best candidates until the best `ef` are all expanded.
+//! * **Density scaling** ([`BuildOptions::density`], module [`density`]):
+//!   the build stores each motion's radius, its distance to its k-th
+//!   nearest other motion (from the neighbour lists it computes anyway),
+//!   and queries rank by the distance over the radius to the power ¼, so
+//!   motions of dense neighbourhoods stop crowding every answer:
+//!   brute-force mAP +0.02 on bandai-namco-1, +0.015 on hdm05-train
+//!   (docs/retrieval.md). `--density 0` ranks by the distance itself.
 //! * **Brute force for small libraries**: below
 //!   [`BuildOptions::brute_below`] motions ([`DEFAULT_BRUTE_BELOW`]) the
 //!   tree is still built, but `settings.brute_force` says why queries rank
@@ -158,6 +165,7 @@ use std::path::{Path, PathBuf};
 
 pub mod bounded;
 pub mod cli;
+pub mod density;
 pub mod dist;
 pub mod search;
 pub mod show;
@@ -180,7 +188,7 @@ pub const DEFAULT_REVERSE: usize = 5;
 /// Default sample size of the build that computes distances on demand.
 pub const DEFAULT_SAMPLE: usize = 2000;
 /// The `format_version` of `index.json` this crate writes (docs/formats.md).
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IndexError {
@@ -223,6 +231,10 @@ pub struct IndexTree {
     /// (the body), nearest first ([`search`]); empty for a paper tree.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub neighbours: Vec<Vec<usize>>,
+    /// Bounded trees built with [`BuildOptions::density`]: the radii that
+    /// scale the ranking distance ([`density`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<density::Density>,
 }
 
 fn version_1() -> u32 {
@@ -327,6 +339,12 @@ pub struct BuildOptions {
     /// docs/index-tree.md).
     #[serde(default)]
     pub brute_below: usize,
+    /// Bounded tree: rank by the distance over each motion's radius, the
+    /// distance to its k-th nearest other motion, to the power ¼
+    /// ([`density`]); this is k (0: rank by the distance itself, as the
+    /// paper does; an index without the field has 0).
+    #[serde(default)]
+    pub density: usize,
 }
 
 fn yes() -> bool {
@@ -361,6 +379,7 @@ impl Default for BuildOptions {
             reverse: DEFAULT_REVERSE,
             sample: DEFAULT_SAMPLE,
             brute_below: DEFAULT_BRUTE_BELOW,
+            density: density::DEFAULT_DENSITY_K,
         }
     }
 }
@@ -379,6 +398,7 @@ impl BuildOptions {
             reverse: 0,
             sample: 0,
             brute_below: 0,
+            density: 0,
             ..Default::default()
         }
     }
@@ -525,7 +545,7 @@ pub fn build(
         }
     }
     let settings = Settings { build: BuildOptions { paper: true, ..opts.clone() }, ..Settings::empty() };
-    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours: vec![] })
+    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours: vec![], density: None })
 }
 
 impl Settings {
@@ -566,7 +586,9 @@ pub fn build_tree(
     // The sampled build assigns motions by the body search, so it needs a
     // tree on the body alone; other level lists are built exactly.
     let sampled = opts.sample > 0 && n > opts.sample && d.on_demand() && opts.levels == [LevelSel::Body];
-    let (nodes, neighbours) = if sampled { sampled::build(d, opts) } else { exact_bounded(d, n, opts) };
+    let (nodes, lists) = if sampled { sampled::build(d, opts) } else { exact_bounded(d, n, opts) };
+    let density = density::Density::from_lists(&lists, opts.density);
+    let neighbours = search::with_reverse_links(&lists, opts.reverse);
     let brute_force = (n < opts.brute_below).then(|| {
         format!("the library holds {n} motions, fewer than brute_below = {}: brute force is cheaper", opts.brute_below)
     });
@@ -578,24 +600,23 @@ pub fn build_tree(
         "matrices".to_string()
     });
     let settings = Settings { build: opts.clone(), brute_force, distances, ..Settings::empty() };
-    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours })
+    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours, density })
 }
 
 /// The bounded tree over the whole library from all pairs, and the exact
-/// neighbour lists (on the body, from the same pairs when the tree is
-/// built on the body alone).
-fn exact_bounded(d: &dyn Distances, n: usize, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {
+/// neighbour lists with their distances, before reverse links (on the
+/// body, from the same pairs when the tree is built on the body alone).
+fn exact_bounded(d: &dyn Distances, n: usize, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<(usize, f64)>>) {
     let all: Vec<usize> = (0..n).collect();
     let cached =
         dist::Cached::new(d, LevelSel::Body, &all, opts.neighbours > 0 || opts.levels.contains(&LevelSel::Body));
     let nodes = bounded::bounded_nodes(&cached, all, opts);
-    let neighbours = if opts.neighbours > 0 {
-        let lists = search::neighbour_lists(n, |i, j| cached.dist(LevelSel::Body, i, j), opts.neighbours);
-        search::with_reverse_links(&lists, opts.reverse)
+    let lists = if opts.neighbours > 0 {
+        search::neighbour_lists(n, |i, j| cached.dist(LevelSel::Body, i, j), opts.neighbours)
     } else {
         vec![]
     };
-    (nodes, neighbours)
+    (nodes, lists)
 }
 
 fn check_build_inputs(n: usize, labels: usize, opts: &BuildOptions) -> Result<(), IndexError> {
@@ -724,7 +745,23 @@ impl IndexTree {
         if let Some(i) = self.neighbours.iter().position(|l| l.iter().any(|&j| j >= n)) {
             return Err(format!("the neighbour list of motion {i} has a motion out of range"));
         }
+        if let Some(d) = &self.density {
+            // The leave-one-out radius reads the neighbour lists.
+            if self.neighbours.is_empty() {
+                return Err("density radii without neighbour lists".into());
+            }
+            d.check(n)?;
+        }
         Ok(())
+    }
+
+    /// The divisor of the ranking distance to motion `m` for a query that
+    /// leaves out `exclude` ([`density`]; 1 for an index without radii).
+    pub fn divisor(&self, m: usize, exclude: Option<usize>) -> f64 {
+        match &self.density {
+            Some(d) => d.divisor(m, &self.neighbours[m], exclude),
+            None => 1.0,
+        }
     }
 
     /// A path from `Settings` (`motions`, `keyframes`), which is relative to

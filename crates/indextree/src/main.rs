@@ -97,6 +97,13 @@ struct BuildArgs {
     /// one) added to each neighbour list. Example: --reverse 5
     #[arg(long, default_value_t = indextree::DEFAULT_REVERSE)]
     reverse: usize,
+    /// Bounded tree: rank by the distance over each motion's radius (its
+    /// distance to its K-th nearest other motion) to the power 1/4, which
+    /// keeps motions of dense neighbourhoods from crowding every answer
+    /// (docs/retrieval.md); 0 ranks by the distance itself, as the paper
+    /// does. K is at most --neighbours − 1. Example: --density 0
+    #[arg(long, value_name = "K", default_value_t = indextree::density::DEFAULT_DENSITY_K)]
+    density: usize,
     /// Without matrices (distances computed on demand from --motions and
     /// --keyframes): libraries larger than S are built from a sample of S
     /// motions, the rest assigned to it and refined; 0 always builds from all
@@ -200,6 +207,7 @@ fn main() -> ExitCode {
                 reverse: if a.paper { 0 } else { a.reverse },
                 sample: if a.paper { 0 } else { a.sample },
                 brute_below: if a.paper { 0 } else { a.brute_below },
+                density: if a.paper { 0 } else { a.density },
                 ..base
             };
             run_build(&files, &opts, &a.output).map_err(CliError::from)

@@ -46,7 +46,7 @@ pub const MAX_ROUNDS: usize = 8;
 /// pool only slows the build).
 const ASSIGN: (usize, usize) = (30, 15);
 
-pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<Vec<usize>>) {
+pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<Neighbours>) {
     let n = d.len();
     let s = opts.sample.clamp(2, n);
     let level = opts.levels[0];
@@ -65,6 +65,7 @@ pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<V
         nodes: nodes.clone(),
         settings: Settings::empty(),
         neighbours: sample_lists,
+        density: None,
     };
 
     // 2. Assign the others to the leaf of their nearest sample motion.
@@ -112,8 +113,7 @@ pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<V
     for _ in 0..SEARCH_PASSES {
         lists = search_pass(d, level, &nodes, lists, opts);
     }
-    let neighbours = with_reverse_links(&lists, opts.reverse);
-    (nodes, neighbours)
+    (nodes, lists)
 }
 
 /// Passes after NN-descent in which every motion is searched for in the
@@ -140,6 +140,7 @@ fn search_pass(
         nodes: nodes.to_vec(),
         settings: Settings::empty(),
         neighbours: with_reverse_links(&lists, opts.reverse),
+        density: None,
     };
     (0..n)
         .into_par_iter()

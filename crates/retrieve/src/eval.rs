@@ -52,7 +52,10 @@
 //!   leave-one-out from the matrix alone (rows ranked by distance, then id,
 //!   the diagonal left out). `compare.elastic` is brute force's figures
 //!   unless a matrix is given under that name: brute force ranks by the same
-//!   elastic full-body distance (tested equal to evaluating `dist-body.csv`).
+//!   elastic full-body distance (tested equal to evaluating `dist-body.csv`)
+//!   — divided by the density divisors when the index holds radii, so the
+//!   Makefile passes `dist-body.csv` as `elastic` for a Fig. 7 comparison
+//!   on equal terms.
 //! * **Query sample** (`--max-queries N`, [`leave_one_out_of`]): on a
 //!   library where every query would take too long, every ⌈Q/N⌉-th query in
 //!   library order is evaluated, for the tree and for brute force alike;
@@ -580,8 +583,9 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
         settings.insert("max_queries".to_string(), serde_json::json!(m));
     }
     // Brute force *is* the leave-one-out evaluation of the elastic body
-    // matrix (tested equal), so `compare.elastic` is filled from it unless
-    // a matrix was given under that name.
+    // matrix (tested equal; density-scaled when the index has radii), so
+    // `compare.elastic` is filled from it unless a matrix was given under
+    // that name.
     if !compare.contains_key("elastic") {
         compare.insert(
             "elastic".to_string(),

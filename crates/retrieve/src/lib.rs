@@ -68,6 +68,15 @@
 //! scores) lists the answer for K, then what the search for 2K adds, then
 //! 4K, …, each page's new motions by distance, until K covers the library.
 //!
+//! # Density scaling (our addition; `indextree build --density`)
+//!
+//! An index with density radii (`IndexTree::density`, the default for a
+//! bounded tree) is ranked by each motion's body distance divided by its
+//! divisor ([`indextree::IndexTree::divisor`]: its radius to the power ¼,
+//! the query left out of it), by brute force and by the tree alike; the
+//! bound handed to an abandoning match is scaled back, so abandoning stays
+//! exact. Hits' `distance` is that quotient. A paper tree has no radii.
+//!
 //! # Candidate pool (our addition, `--pool P`)
 //!
 //! The paper ranks only the reached leaf. Its leaves are small (2–8 motions
@@ -465,6 +474,13 @@ impl eval::Searcher for Library {
     }
 }
 
+/// The bound on a distance whose quotient by `div` is bounded by `bound`,
+/// rounded up by a few ulps: abandoning at a looser bound is always exact,
+/// while `bound · div` rounded down could abandon a tie.
+fn unscaled_bound(bound: f64, div: f64) -> f64 {
+    bound * div * (1.0 + 4.0 * f64::EPSILON)
+}
+
 /// The search of a bounded tree (`indextree::search`): best-first descent
 /// until max(K, pool) motions are measured, neighbour lists expanded to
 /// `ef`, then the best K of everything measured. Distances that cannot
@@ -492,13 +508,18 @@ fn search_bounded(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryRes
         let paging = opts.rank_all;
         let found = lib.tree.search(&sopts, LevelSel::Body, &mut |level, m, bound| {
             let s = sel_index(level);
+            // The search ranks and bounds by the body distance over the
+            // motion's density divisor (1 without radii), so the bound is
+            // scaled back for the abandoning match.
+            let div = if level == LevelSel::Body { lib.tree.divisor(m, opts.exclude) } else { 1.0 };
             if paging {
                 let d = *cache
                     .entry((s, m))
-                    .or_insert_with(|| elastic::distance(&q.seqs[s], &lib.seqs[m].seqs[s], &lib.params[s]));
+                    .or_insert_with(|| elastic::distance(&q.seqs[s], &lib.seqs[m].seqs[s], &lib.params[s]) / div);
                 return Some(d);
             }
-            elastic::distance_bounded(&q.seqs[s], &lib.seqs[m].seqs[s], &lib.params[s], bound)
+            elastic::distance_bounded(&q.seqs[s], &lib.seqs[m].seqs[s], &lib.params[s], unscaled_bound(bound, div))
+                .map(|d| d / div)
         });
         let r = query::rank_measured(&found.measured, k, &lib.ids);
         if first.is_none() {
@@ -527,7 +548,9 @@ fn search_bounded(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryRes
 pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let body = sel_index(LevelSel::Body);
     let mut dist = |m: usize, bound: f64| {
-        elastic::distance_bounded(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body], bound)
+        let s = lib.tree.divisor(m, opts.exclude);
+        elastic::distance_bounded(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body], unscaled_bound(bound, s))
+            .map(|d| d / s)
     };
     if opts.brute || lib.tree.settings.brute_force.is_some() {
         let all: Vec<usize> = (0..lib.len()).collect();

@@ -179,13 +179,14 @@ fn query_by_motion_is_key_framed_as_the_library() {
     assert_eq!(Searcher::ids(&lib).len(), lib.len());
 }
 
-/// The default index (bounded tree, neighbour lists) and the default
-/// query (pool, ef) on a generated library of 200 clips, where brute force
-/// is the sorted body matrix: the top 10 equal brute force's on at least
+/// The default index (bounded tree, neighbour lists, density radii) and
+/// the default query (pool, ef) on a generated library of 200 clips, where
+/// brute force is the density-scaled body matrix: brute force equals that
+/// ranking exactly, and the tree's top 10 equal brute force's on at least
 /// 95% of the leave-one-out queries (the index issue's test), at far fewer
-/// distance evaluations. Measured 0.955 with the default pool of 40 (0.940
-/// at the former 30, its misses queries routed into another class's
-/// subtree: `retrieve::DEFAULT_POOL`).
+/// distance evaluations. Measured 0.955 with the default pool of 40 before
+/// the density scaling (0.940 at the former 30, its misses queries routed
+/// into another class's subtree: `retrieve::DEFAULT_POOL`).
 #[test]
 fn default_tree_finds_brute_forces_top_10() {
     let dir = tempfile::tempdir().unwrap();
@@ -193,11 +194,16 @@ fn default_tree_finds_brute_forces_top_10() {
     let lib = Library::load(&built.index).unwrap();
     let n = lib.len();
     assert!(lib.tree.settings.brute_force.is_none() && !lib.tree.settings.build.paper);
+    let density = lib.tree.density.clone().expect("the default index has density radii");
+    assert_eq!((density.k, density.exponent), (indextree::density::DEFAULT_DENSITY_K, 0.25));
     let opts = QueryOptions { top: 10, pool: retrieve::DEFAULT_POOL, ef: retrieve::DEFAULT_EF, ..Default::default() };
     let (mut equal, mut evals) = (0, 0);
     for q in 0..n {
+        let want = common::scaled_ranking(&built.body, q, density.k, density.exponent);
+        let brute = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, ..opts.clone() });
+        assert_eq!(brute.hits.iter().map(|h| h.index).collect::<Vec<_>>(), want, "brute force, query {q}");
+        let want: Vec<usize> = want.into_iter().take(10).collect();
         let tree = lib.query_id(q, &opts);
-        let want: Vec<usize> = eval::matrix_ranking(&built.body, q).into_iter().take(10).collect();
         let got: Vec<usize> = tree.hits.iter().map(|h| h.index).collect();
         equal += (got == want) as usize;
         evals += tree.evals;
@@ -205,7 +211,7 @@ fn default_tree_finds_brute_forces_top_10() {
     let share = equal as f64 / n as f64;
     let per = evals as f64 / n as f64;
     eprintln!("top 10 equal to brute force on {share:.3} of {n} queries, {per:.1} evaluations per query");
-    assert!(share >= 0.95, "top 10 equal to brute force on {share:.3} of the queries, measured 0.955");
+    assert!(share >= 0.95, "top 10 equal to brute force on {share:.3} of the queries");
     assert!(per < 0.7 * (n - 1) as f64, "{per:.1} evaluations per query, brute force {}", n - 1);
 }
 

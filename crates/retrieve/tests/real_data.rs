@@ -124,9 +124,20 @@ fn bandai_tree_against_brute_force() {
         loo.tree.distance_evals_per_query,
         loo.brute.distance_evals_per_query
     );
-    // Brute force is the elastic body matrix evaluated leave-one-out.
-    let from_matrix = eval::evaluate_matrix(&built.body, lib.labels());
-    assert_eq!(loo.brute.map, from_matrix.map);
+    // Brute force is the elastic body matrix evaluated leave-one-out, each
+    // distance over the motion's density divisor (recomputed here from the
+    // matrix alone).
+    let d = lib.tree.density.clone().expect("the default index has density radii");
+    let scores: Vec<eval::Score> = eval::queries(lib.labels())
+        .into_iter()
+        .map(|(q, r)| {
+            let ranking = common::scaled_ranking(&built.body, q, d.k, d.exponent);
+            eval::score(&eval::relevance(q, &ranking, lib.labels()), r)
+        })
+        .collect();
+    assert_eq!(loo.brute.map, eval::summarize(&scores).map);
+    let unscaled = eval::evaluate_matrix(&built.body, lib.labels()).map;
+    eprintln!("bandai brute force mAP {:.4}, unscaled {unscaled:.4}", loo.brute.map);
 }
 
 /// HDM05: a query by one actor must find the same class performed by the

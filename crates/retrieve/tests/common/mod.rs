@@ -143,3 +143,20 @@ pub fn build_bvh_with(dir: &Path, per_class: usize, tree: &BuildOptions) -> (Bui
         .collect();
     (build(dir, motions, tree), data)
 }
+
+/// Brute force's leave-one-out ranking from the body matrix alone, the
+/// density scaling recomputed from it: each motion's distance over its
+/// radius (its distance to its k-th nearest other motion, the query left
+/// out) to the power `exponent`, ties by id.
+pub fn scaled_ranking(body: &DistMatrix, q: usize, k: usize, exponent: f64) -> Vec<usize> {
+    let n = body.n_cols();
+    let divisor = |m: usize| {
+        let mut r: Vec<f64> = (0..n).filter(|&j| j != m && j != q).map(|j| body.get(m, j)).collect();
+        r.sort_by(f64::total_cmp);
+        r[k - 1].max(1e-12).powf(exponent)
+    };
+    let score: Vec<f64> = (0..n).map(|m| body.get(q, m) / divisor(m)).collect();
+    let mut order: Vec<usize> = (0..n).filter(|&j| j != q).collect();
+    order.sort_by(|&a, &b| score[a].total_cmp(&score[b]).then_with(|| body.cols[a].cmp(&body.cols[b])));
+    order
+}
