@@ -11,6 +11,9 @@
 //!    feature family alone ([`matrices`]). The full-body distance for any
 //!    weights is then stood in for by `√(Σ w_level u_family D²)`
 //!    ([`search`]), so a weight change costs a weighted sum, not a match.
+//!    Rankings are scored with the index's density scaling
+//!    (`indextree::density`, [`TuneRequest::density`]), the radii measured
+//!    among the motions being ranked, as `retrieve` ranks.
 //! 2. **Folds that keep groups apart** ([`groups`]): clips are split by
 //!    actor, subject, style or take (the first such column of the labels
 //!    CSV that has two or more values), never splitting a group. For each
@@ -85,6 +88,9 @@ pub struct TuneRequest {
     /// Check the chosen weights with the true full-body match (one more
     /// matrix).
     pub verify: bool,
+    /// Rank with the index's density scaling of this k (0: by the distance
+    /// itself), as `retrieve` does ([`search::map_of`]).
+    pub density: usize,
 }
 
 impl Default for TuneRequest {
@@ -96,6 +102,7 @@ impl Default for TuneRequest {
             metric: Metric::Elastic,
             progress: false,
             verify: true,
+            density: indextree::density::DEFAULT_DENSITY_K,
         }
     }
 }
@@ -132,6 +139,8 @@ pub struct Report {
     /// The final parameters' true full-body match, leave-one-out (in-sample).
     pub body_map: Option<f64>,
     pub evaluations: usize,
+    /// The density scaling's k every mAP here was scored with (0: none).
+    pub density: usize,
 }
 
 pub struct TuneOutput {
@@ -162,10 +171,10 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     let mut folds = Vec::with_capacity(split.folds);
     for f in 0..split.folds {
         let (val, train): (Vec<usize>, Vec<usize>) = all.iter().partition(|&&i| split.fold[i] == f);
-        let (si, fitted) = best_fit(&comps, &labels, &train, &equal);
+        let (si, fitted) = best_fit(&comps, &labels, &train, &equal, req.density);
         evaluations += fitted.evaluations;
-        let validation = map_of(&comps[si], &fitted.weights, &labels, &val, &all).unwrap_or(0.0);
-        let equal_val = map_of(&comps[0], &equal, &labels, &val, &all).unwrap_or(0.0);
+        let validation = map_of(&comps[si], &fitted.weights, &labels, &val, &all, req.density).unwrap_or(0.0);
+        let equal_val = map_of(&comps[0], &equal, &labels, &val, &all, req.density).unwrap_or(0.0);
         let mut groups: Vec<String> = val.iter().map(|&i| split.group[i].clone()).collect();
         groups.sort();
         groups.dedup();
@@ -181,7 +190,7 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
             equal_weights_validation_map: equal_val,
         });
     }
-    let (si, fitted) = best_fit(&comps, &labels, &all, &equal);
+    let (si, fitted) = best_fit(&comps, &labels, &all, &equal, req.density);
     evaluations += fitted.evaluations;
     let setting = settings[si];
     let sel = FamilySel(fitted.weights.families.clone());
@@ -193,7 +202,7 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
             n: motions.len(),
             comps: vec![search::Component { level: motion_model::Level::L1, family: "body".into(), sq }],
         };
-        map_of(&body, &Weights::equal(&["body".into()]), &labels, &all, &all)
+        map_of(&body, &Weights::equal(&["body".into()]), &labels, &all, &all, req.density)
     } else {
         None
     };
@@ -208,14 +217,21 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
         map: fitted.map,
         body_map,
         evaluations,
+        density: req.density,
     };
     let params = ParamsFile::new(json(&setting.keyframe_params())?, json(&match_params)?, json(&report)?);
     Ok(TuneOutput { params, report })
 }
 
 /// The setting (index) and weights with the best training mAP.
-fn best_fit(comps: &[Components], labels: &[Option<String>], train: &[usize], start: &Weights) -> (usize, search::Fit) {
-    let fits: Vec<search::Fit> = comps.iter().map(|c| fit(c, labels, train, start)).collect();
+fn best_fit(
+    comps: &[Components],
+    labels: &[Option<String>],
+    train: &[usize],
+    start: &Weights,
+    density: usize,
+) -> (usize, search::Fit) {
+    let fits: Vec<search::Fit> = comps.iter().map(|c| fit(c, labels, train, start, density)).collect();
     let evaluations = fits.iter().map(|f| f.evaluations).sum();
     // Earliest setting wins ties, so the grid's order is the preference.
     let (si, best) = fits

@@ -56,6 +56,11 @@ struct Args {
     /// Distance: elastic (§4.3) or dtw, e.g. `--metric dtw`.
     #[arg(long, default_value = "elastic")]
     metric: Metric,
+    /// Score rankings with the index's density scaling of this k (0: by
+    /// the distance itself), as `indextree build --density` ranks; give
+    /// both the same value. Example: --density 0
+    #[arg(long, value_name = "K", default_value_t = indextree::density::DEFAULT_DENSITY_K)]
+    density: usize,
     /// Skip the final check with the true full-body match (one matrix).
     #[arg(long)]
     no_verify: bool,
@@ -89,6 +94,7 @@ fn main() -> ExitCode {
             metric: a.metric,
             progress: true,
             verify: !a.no_verify,
+            density: a.density,
         };
         let job = TuneJob {
             motions: a.motions,

@@ -81,29 +81,34 @@ impl Weights {
 
 /// Mean average precision of every query in `queries` ranked against the
 /// motions of `library` (itself left out), relevant = same label, by the
-/// weighted distance. Queries with nothing relevant in `library` do not
-/// count; `None` when none counts. Reads only the `queries × library`
-/// entries of the matrices.
+/// weighted distance, divided by each library motion's density divisor
+/// when `density` (k) > 0 — its radius among `library`, the query left out,
+/// as `retrieve` ranks with an index built with `--density k`
+/// (`indextree::density`). Queries with nothing relevant in `library` do
+/// not count; `None` when none counts. Reads only the `queries × library`
+/// and `library × library` entries of the matrices.
 pub fn map_of(
     c: &Components,
     w: &Weights,
     labels: &[Option<String>],
     queries: &[usize],
     library: &[usize],
+    density: usize,
 ) -> Option<f64> {
     let coefs: Vec<(f64, &[f32])> =
         c.comps.iter().map(|k| (w.coef(k), k.sq.as_slice())).filter(|(a, _)| *a > 0.0).collect();
+    let dist =
+        |i: usize, j: usize| -> f64 { coefs.iter().map(|(a, sq)| a * f64::from(sq[i * c.n + j])).sum::<f64>().sqrt() };
+    let radii = Radii::new(library, &dist, density);
     let aps: Vec<Option<f64>> = queries
         .par_iter()
         .map(|&q| {
             let label = labels[q].as_ref()?;
             let mut row: Vec<(f64, usize, bool)> = library
                 .iter()
-                .filter(|&&j| j != q)
-                .map(|&j| {
-                    let d: f64 = coefs.iter().map(|(a, sq)| a * f64::from(sq[q * c.n + j])).sum();
-                    (d, j, labels[j].as_ref() == Some(label))
-                })
+                .enumerate()
+                .filter(|&(_, &j)| j != q)
+                .map(|(p, &j)| (dist(q, j) / radii.divisor(p, q), j, labels[j].as_ref() == Some(label)))
                 .collect();
             let relevant = row.iter().filter(|r| r.2).count();
             if relevant == 0 {
@@ -116,6 +121,45 @@ pub fn map_of(
         .collect();
     let counted: Vec<f64> = aps.into_iter().flatten().collect();
     (!counted.is_empty()).then(|| counted.iter().sum::<f64>() / counted.len() as f64)
+}
+
+/// The density radii of a library's motions by the weighted distance
+/// (indextree's, computed on the library alone) with each one's k nearest,
+/// so a left-out query's own distance never counts in a radius.
+struct Radii {
+    density: Option<indextree::density::Density>,
+    /// Per library position, its k + 1 nearest other motions (motion ids).
+    near: Vec<Vec<usize>>,
+}
+
+impl Radii {
+    fn new(library: &[usize], dist: &(dyn Fn(usize, usize) -> f64 + Sync), k: usize) -> Radii {
+        if k == 0 {
+            return Radii { density: None, near: Vec::new() };
+        }
+        let lists: Vec<Vec<(usize, f64)>> = library
+            .par_iter()
+            .map(|&j| {
+                let mut row: Vec<(usize, f64)> =
+                    library.iter().filter(|&&i| i != j).map(|&i| (i, dist(j, i))).collect();
+                let cmp = |a: &(usize, f64), b: &(usize, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
+                if row.len() > k + 1 {
+                    row.select_nth_unstable_by(k, cmp);
+                    row.truncate(k + 1);
+                }
+                row.sort_by(cmp);
+                row
+            })
+            .collect();
+        let near = lists.iter().map(|l| l.iter().map(|p| p.0).collect()).collect();
+        Radii { density: indextree::density::Density::from_lists(&lists, k), near }
+    }
+
+    /// The divisor of the distance to the motion at library position `p`
+    /// for query `q` (1 without density).
+    fn divisor(&self, p: usize, q: usize) -> f64 {
+        self.density.as_ref().map_or(1.0, |d| d.divisor(p, &self.near[p], Some(q)))
+    }
 }
 
 /// The multiplicative steps tried on each weight, largest first.
@@ -141,8 +185,8 @@ pub struct Fit {
 /// `train` motions among themselves, until a round changes nothing. Only
 /// `train × train` entries are read, so motions outside `train` (a
 /// validation fold) cannot influence the result. Deterministic.
-pub fn fit(c: &Components, labels: &[Option<String>], train: &[usize], start: &Weights) -> Fit {
-    let score = |w: &Weights| map_of(c, w, labels, train, train).unwrap_or(0.0);
+pub fn fit(c: &Components, labels: &[Option<String>], train: &[usize], start: &Weights, density: usize) -> Fit {
+    let score = |w: &Weights| map_of(c, w, labels, train, train, density).unwrap_or(0.0);
     let mut w = start.clone();
     let mut best = score(&w);
     let mut evaluations = 1;
@@ -198,7 +242,7 @@ mod tests {
         let sq = (0..n * n).map(|k| (x[k / n] - x[k % n]).powi(2) as f32).collect();
         let c = Components { n, comps: vec![Component { level: Level::L1, family: "f".into(), sq }] };
         let all: Vec<usize> = (0..n).collect();
-        assert_eq!(map_of(&c, &Weights::equal(&["f".into()]), &labels, &all, &all), Some(1.0));
+        assert_eq!(map_of(&c, &Weights::equal(&["f".into()]), &labels, &all, &all, 0), Some(1.0));
         // Average precision by hand: hits at ranks 1 and 3 of 2 relevant.
         assert!((average_precision(&[true, false, true], 2) - (1.0 + 2.0 / 3.0) / 2.0).abs() < 1e-12);
     }
@@ -208,11 +252,11 @@ mod tests {
         let (c, labels) = toy(60, 1);
         let train: Vec<usize> = (0..60).collect();
         let start = Weights::equal(&["good".into()]);
-        let before = map_of(&c, &start, &labels, &train, &train).unwrap();
-        let f = fit(&c, &labels, &train, &start);
+        let before = map_of(&c, &start, &labels, &train, &train, 0).unwrap();
+        let f = fit(&c, &labels, &train, &start, 0);
         assert!(f.map > before + 0.05, "{before} -> {}", f.map);
         assert!(f.weights.levels[1] < 0.1 * f.weights.levels[0], "{:?}", f.weights);
-        assert_eq!(fit(&c, &labels, &train, &start), f, "deterministic");
+        assert_eq!(fit(&c, &labels, &train, &start, 0), f, "deterministic");
     }
 
     #[test]
@@ -220,7 +264,7 @@ mod tests {
         let (c, labels) = toy(60, 2);
         let train: Vec<usize> = (0..40).collect();
         let start = Weights::equal(&["good".into()]);
-        let f = fit(&c, &labels, &train, &start);
+        let f = fit(&c, &labels, &train, &start, 0);
         // Garbage in every entry that touches a non-training motion, and
         // other labels for those motions: the same fit.
         let mut g = c.clone();
@@ -233,6 +277,40 @@ mod tests {
         }
         let mut other = labels.clone();
         other[40..].iter_mut().for_each(|l| *l = Some("c0".into()));
-        assert_eq!(fit(&g, &other, &train, &start), f);
+        assert_eq!(fit(&g, &other, &train, &start, 0), f);
+        // The density radii are measured among the training motions alone.
+        assert_eq!(fit(&g, &other, &train, &start, 9), fit(&c, &labels, &train, &start, 9));
+    }
+
+    /// With density, each library motion's distance is divided by its
+    /// distance to its k-th nearest other library motion, the query left
+    /// out, to the power ¼: recomputed here by sorting.
+    #[test]
+    fn density_scaling_matches_a_by_hand_ranking() {
+        let (c, labels) = toy(30, 3);
+        let w = Weights::equal(&["good".into()]);
+        let (queries, library): (Vec<usize>, Vec<usize>) = ((0..30).step_by(3).collect(), (0..30).collect());
+        let d =
+            |i: usize, j: usize| (f64::from(c.comps[0].sq[i * 30 + j]) + f64::from(c.comps[1].sq[i * 30 + j])).sqrt();
+        let k = 4;
+        let aps: Vec<f64> = queries
+            .iter()
+            .map(|&q| {
+                let div = |j: usize| {
+                    let mut r: Vec<f64> = library.iter().filter(|&&i| i != j && i != q).map(|&i| d(j, i)).collect();
+                    r.sort_by(f64::total_cmp);
+                    r[k - 1].powf(0.25)
+                };
+                let mut row: Vec<(f64, usize)> =
+                    library.iter().filter(|&&j| j != q).map(|&j| (d(q, j) / div(j), j)).collect();
+                row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                let rel: Vec<bool> = row.iter().map(|&(_, j)| labels[j] == labels[q]).collect();
+                average_precision(&rel, rel.iter().filter(|&&r| r).count())
+            })
+            .collect();
+        let want = aps.iter().sum::<f64>() / aps.len() as f64;
+        let got = map_of(&c, &w, &labels, &queries, &library, k).unwrap();
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        assert_ne!(got, map_of(&c, &w, &labels, &queries, &library, 0).unwrap());
     }
 }
