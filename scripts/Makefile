@@ -88,8 +88,10 @@ PARAMS_OPT :=
 ifeq ($(PAPER),1)
 DEFAULT_PARSE := --paper
 DEFAULT_INDEX := --paper
-DEFAULT_KEYFRAME := --method ace
-DEFAULT_ELASTIC :=
+DEFAULT_KEYFRAME := --paper
+# Eq. 7's weights with the measured normalisation of Eq. 6 (docs/elastic.md;
+# `elastic --paper` would also sum as written).
+DEFAULT_ELASTIC := --weights 1,0.8,0.6,0.4,0.2
 else ifneq ($(PARAMS),)
 DEFAULT_PARSE := $(if $(FEATURES),--features $(FEATURES))
 DEFAULT_KEYFRAME := --params '$(PARAMS)'
@@ -163,10 +165,10 @@ $(OUT)/paper/motions.jsonl: $(MOTION_FILES) $(SKELETON_FILES) $(LABELS) $(BIN)/m
 	'$(BIN)/mocap-parse' $(LABELS_OPT) --paper $(PARSE_OPTS) -o '$@' '$(DATA_DIR)'
 
 $(OUT)/keyframes-ace.jsonl: $(OUT)/paper/motions.jsonl $(BIN)/keyframe
-	'$(BIN)/keyframe' --method ace -o '$@' '$<'
+	'$(BIN)/keyframe' --paper --method ace -o '$@' '$<'
 
 $(OUT)/keyframes-ce.jsonl: $(OUT)/paper/motions.jsonl $(BIN)/keyframe
-	'$(BIN)/keyframe' --method ce -o '$@' '$<'
+	'$(BIN)/keyframe' --paper --method ce -o '$@' '$<'
 
 # The peer: plain DTW (dtaidistance's dtw_ndim) over every canonical joint
 # relative to the file's root joint, world axes and units, 10 frames a second.

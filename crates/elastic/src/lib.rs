@@ -4,7 +4,10 @@
 //! sequences with an **elastic match** (§4.3):
 //!
 //! * Eq. 7, the frame distance `d(i,j) = √(Σ_k w_k (F1_ik − F2_jk)²)`, with
-//!   the level weights of key-framing (`motion_model::LevelWeights`). A
+//!   the level weights of key-framing (`motion_model::LevelWeights`; the
+//!   library's default is Eq. 7's 1, 0.8, 0.6, 0.4, 0.2, the binary's
+//!   `--paper`, while the binary without options weighs every level 1,
+//!   which retrieves better: docs/retrieval.md). A
 //!   [`Seq`] folds √w into the features once, so `d` is a plain Euclidean
 //!   distance. On a single level the features are used unscaled (one level,
 //!   one weight: a constant factor that changes no ranking).

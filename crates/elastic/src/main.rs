@@ -135,9 +135,15 @@ struct LibArgs {
     #[arg(long, visible_alias = "no-normalise", conflicts_with = "normalise")]
     paper_sum: bool,
     /// Level weights w1,…,w5 of the full-body distance (Eq. 7).
-    /// Default 1,0.8,0.6,0.4,0.2. Example: --weights 1,1,1,1,1.
+    /// Default 1,1,1,1,1 (measured: docs/retrieval.md); with --paper, Eq.
+    /// 7's 1,0.8,0.6,0.4,0.2. Example: --weights 1,0.8,0.6,0.4,0.2.
     #[arg(long, value_name = "W1,…,W5", value_parser = LevelWeights::parse)]
     weights: Option<LevelWeights>,
+    /// The paper's Eq. 6–7 as written: Eq. 7's level weights
+    /// 1,0.8,0.6,0.4,0.2 and the sum without division by the lengths
+    /// (--paper-sum), unless --weights says otherwise. Example: --paper.
+    #[arg(long, conflicts_with = "normalise")]
+    paper: bool,
     /// Match every frame instead of the key-frames.
     #[arg(long)]
     all_frames: bool,
@@ -150,7 +156,7 @@ struct LibArgs {
     /// matrix` (instead of the options above), so a query is matched exactly
     /// as the library was, or from a params file written by `tune`.
     /// Example: --params dist-body.csv.params.json.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["threshold_rel", "threshold_abs", "normalise", "paper_sum", "weights", "all_frames", "families"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["threshold_rel", "threshold_abs", "normalise", "paper_sum", "paper", "weights", "all_frames", "families"])]
     params: Option<PathBuf>,
 }
 
@@ -162,15 +168,16 @@ impl LibArgs {
             return ParamsSource::File(p.clone(), self.metric);
         }
         let d = MatchParams::default();
+        let weights = if self.paper { d.weights } else { LevelWeights([1.0; 5]) };
         ParamsSource::Given(MatchParams {
             metric: self.metric.unwrap_or(d.metric),
-            weights: self.weights.unwrap_or(d.weights),
+            weights: self.weights.unwrap_or(weights),
             threshold: match (self.threshold_abs, self.threshold_rel) {
                 (Some(t), _) => Threshold::Absolute(t),
                 (None, Some(r)) => Threshold::Relative(r),
                 (None, None) => d.threshold,
             },
-            normalise: if self.paper_sum { false } else { self.normalise || d.normalise },
+            normalise: if self.paper_sum || self.paper { false } else { self.normalise || d.normalise },
             frames: if self.all_frames { Frames::All } else { Frames::Keyframes },
             families: self.families.clone().unwrap_or_default(),
         })

@@ -433,6 +433,16 @@ fn normalised_by_default_paper_sum_on_request() {
     ]);
     assert_eq!(o.status.code(), Some(2), "--normalise and --paper-sum contradict each other");
     assert!(!out.exists());
+    // The default weights are the measured equal ones; --paper is Eq. 6–7
+    // as written: Eq. 7's weights and the sum, each overridable.
+    assert_eq!(default["weights"], serde_json::json!([1.0, 1.0, 1.0, 1.0, 1.0]));
+    let (whole, w_bytes) = side("whole-paper.csv", &["--paper"]);
+    assert_eq!(whole["weights"], serde_json::json!([1.0, 0.8, 0.6, 0.4, 0.2]));
+    assert_eq!(whole["normalise"], false);
+    let (eq7, eq7_bytes) = side("eq7.csv", &["--paper-sum", "--weights", "1,0.8,0.6,0.4,0.2"]);
+    assert_eq!((whole.clone(), w_bytes), (eq7, eq7_bytes));
+    let (paper_eq, _) = side("paper-equal.csv", &["--paper", "--weights", "1,1,1,1,1"]);
+    assert_eq!(paper_eq["weights"], default["weights"]);
 }
 
 #[test]

@@ -220,12 +220,24 @@ fn check_keyframes(path: &Path, ids: &[String]) -> Result<serde_json::Value, Ind
     Ok(keyframe_params)
 }
 
+/// The match parameters of on-demand distances when none are given:
+/// `elastic matrix`'s defaults, equal level weights (Eq. 7's with
+/// `--paper`).
+fn default_on_demand(opts: &BuildOptions) -> elastic::MatchParams {
+    let d = elastic::MatchParams::default();
+    if opts.paper {
+        d
+    } else {
+        elastic::MatchParams { weights: motion_model::LevelWeights([1.0; 5]), ..d }
+    }
+}
+
 /// The sequences of every level the build reads, prepared as `elastic`
 /// would for its matrices.
 fn load_on_demand(files: &BuildFiles, opts: &BuildOptions, ids: &[String]) -> Result<OnDemand, IndexError> {
     let mut by_level = BTreeMap::new();
     for sel in opts.levels_needed() {
-        let params = files.on_demand.get(&sel).cloned().unwrap_or_default();
+        let params = files.on_demand.get(&sel).cloned().unwrap_or_else(|| default_on_demand(opts));
         params.validate().map_err(|e| IndexError::Mismatch(format!("{sel} match parameters: {e}")))?;
         let lib = elastic::load::load_library(&files.motions, Some(&files.keyframes), sel, &params)
             .map_err(|e| IndexError::Stage { code: e.exit_code(), msg: e.to_string() })?;

@@ -122,7 +122,8 @@ struct BuildArgs {
     #[arg(long, value_name = "LEVEL=FILE")]
     params: Vec<String>,
     /// Level weights w1,…,w5 of the on-demand full-body distance (Eq. 7), as
-    /// `elastic matrix --weights` (default: elastic's). Example: --weights 1,1,1,1,1
+    /// `elastic matrix --weights` (default, as elastic's: 1,1,1,1,1; with
+    /// --paper, Eq. 7's 1,0.8,0.6,0.4,0.2). Example: --weights 1,0.8,0.6,0.4,0.2
     #[arg(long, value_name = "W1,…,W5", value_parser = motion_model::LevelWeights::parse)]
     weights: Option<motion_model::LevelWeights>,
     /// Samples per child: the s motions nearest the child's medoid (default:

@@ -49,6 +49,10 @@
 //!   request and the resolved values.
 //! * **Default**: 3 × the motion's own median 1/30 s step
 //!   ([`DEFAULT_THRESHOLD`]); see "Choosing the default" for the numbers.
+//!   This is the library's default ([`KeyframeParams::default`], the
+//!   paper's ACE with Eq. 7's weights, the binary's `--paper`); the binary
+//!   without options keeps every frame at 10 a second with equal weights
+//!   ([`Method::Uniform`]), what retrieves best (docs/retrieval.md).
 //! * **Library scope**: the median is pooled over all the library's lagged
 //!   steps; a rate over the library aims at `rate × total seconds`
 //!   key-frames in all. Motion scope resolves inside [`extract`], so a query

@@ -14,15 +14,23 @@ use std::process::ExitCode;
 /// sequential comparison (CE, §6.1) — or keep frames evenly spaced in time
 /// (`--method uniform --rate 10`: ten frames a second on every level).
 ///
+/// Default: every frame at 10 a second, equal level weights (`--method
+/// uniform --rate 10 --weights 1,1,1,1,1`: what retrieves best,
+/// docs/retrieval.md). `--paper`: the paper's ACE at --relative 3 with
+/// Eq. 7's weights 1,0.8,0.6,0.4,0.2; a threshold option (--sim,
+/// --distance, --relative) without --method also selects ACE.
+///
 /// The threshold is a distance D in feature units per level: a frame whose
 /// similarity f_d(d) to every cluster centroid (ACE) or to the last
 /// key-frame (CE) is below f_d(D) becomes a key-frame. State it one way:
 /// --sim (the paper's units), --distance (raw), --relative (a multiple of
 /// the median frame-to-frame distance) or --rate (key-frames per second).
-/// Default: --relative 3 --scope motion (3 × the median distance covered
-/// in 1/30 s, per level; see the crate docs for the measurements).
+/// ACE's default: --relative 3 --scope motion (3 × the median distance
+/// covered in 1/30 s, per level; see the crate docs for the measurements).
 ///
 /// Examples:
+///   keyframe -o keyframes.jsonl motions.jsonl
+///   keyframe --paper -o keyframes.jsonl motions.jsonl
 ///   keyframe --method ace -o keyframes.jsonl motions.jsonl
 ///   keyframe --method ce --relative 3 --scope library -o kf.jsonl motions.jsonl
 ///   keyframe --rate 2.5 --trace trace.csv -o kf.jsonl motions.jsonl
@@ -39,9 +47,16 @@ struct Args {
 
     /// Extractor: `ace` (clusters; a later cycle of a periodic motion adds
     /// no key-frames), `ce` (compare with the last key-frame) or `uniform`
-    /// (exactly --rate frames a second, evenly spaced). Example: --method ce
-    #[arg(long, value_enum, default_value = "ace", conflicts_with = "params_from")]
-    method: Method,
+    /// (exactly --rate frames a second, evenly spaced; the default, at 10
+    /// a second). Example: --method ce
+    #[arg(long, value_enum, conflicts_with = "params_from")]
+    method: Option<Method>,
+
+    /// The paper's key-framing (§4.2): ACE at --relative 3 with Eq. 7's
+    /// level weights 1,0.8,0.6,0.4,0.2, unless other options say otherwise.
+    /// Example: --paper
+    #[arg(long, conflicts_with_all = ["params_from", "params"])]
+    paper: bool,
 
     /// Similarity threshold in the paper's units (Fig. 5 uses 0.033 and
     /// 0.025); same on every level. Example: --sim 0.033
@@ -84,8 +99,9 @@ struct Args {
     #[arg(long, value_enum, default_value = "reciprocal", conflicts_with = "params_from")]
     similarity: SimArg,
 
-    /// Level weights of the full-body distance, five numbers for L1…L5.
-    /// Example: --weights 1,0.8,0.6,0.4,0.2 (the default)
+    /// Level weights of the full-body distance, five numbers for L1…L5
+    /// (default 1,1,1,1,1; with --paper, Eq. 7's 1,0.8,0.6,0.4,0.2).
+    /// Example: --weights 1,0.8,0.6,0.4,0.2
     #[arg(long, value_name = "W1,..,W5", value_parser = LevelWeights::parse, conflicts_with = "params_from")]
     weights: Option<LevelWeights>,
 
@@ -122,6 +138,10 @@ struct Args {
     input: PathBuf,
 }
 
+/// Frames a second of the default, uniform key-framing (docs/retrieval.md:
+/// 5 is as good on the real sets, 10 keeps fast actions from aliasing).
+const DEFAULT_RATE: f64 = 10.0;
+
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum SimArg {
     Reciprocal,
@@ -149,6 +169,13 @@ fn request(args: &Args) -> Result<KeyframeParams, CliError> {
     if let Some(path) = &args.params {
         return Ok(keyframe::cli::params_file(path)?);
     }
+    let method = args.method.unwrap_or(
+        if args.paper || args.sim.is_some() || args.distance.is_some() || args.relative.is_some() {
+            Method::Ace
+        } else {
+            Method::Uniform
+        },
+    );
     let threshold = if let Some(value) = args.sim {
         Threshold::Sim { value }
     } else if let Some(value) = args.distance {
@@ -157,21 +184,24 @@ fn request(args: &Args) -> Result<KeyframeParams, CliError> {
         Threshold::Relative { factor, scope: args.scope, step_s: args.step.unwrap_or(keyframe::DEFAULT_STEP_S) }
     } else if let Some(per_second) = args.rate {
         Threshold::Rate { per_second, scope: args.scope }
+    } else if method == Method::Uniform {
+        Threshold::Rate { per_second: DEFAULT_RATE, scope: args.scope }
     } else {
         match keyframe::DEFAULT_THRESHOLD {
             Threshold::Relative { factor, step_s, .. } => Threshold::Relative { factor, scope: args.scope, step_s },
             t => t,
         }
     };
+    let paper_or_equal = if args.paper { LevelWeights::default() } else { LevelWeights([1.0; 5]) };
     Ok(KeyframeParams {
-        method: args.method,
+        method,
         similarity: match args.similarity {
             SimArg::Reciprocal => Similarity::Reciprocal,
             SimArg::NegExp => Similarity::NegExp,
         },
         threshold,
         distances: Default::default(),
-        weights: args.weights.unwrap_or_default(),
+        weights: args.weights.unwrap_or(paper_or_equal),
         families: args.families.clone().unwrap_or_default(),
     })
 }

@@ -279,3 +279,35 @@ fn empty_input_and_repeated_ids_are_bad_input() {
         assert_clean_failure(dir.path(), &o, "motions.jsonl: no motions");
     }
 }
+
+/// Without options the binary key-frames as the pipeline measured best:
+/// every frame at 10 a second with equal level weights; `--paper` is §4.2's
+/// ACE at --relative 3 with Eq. 7's weights, and a threshold option alone
+/// selects ACE too.
+#[test]
+fn defaults_are_the_measured_ones_and_paper_is_one_flag_away() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = library(dir.path());
+    let params = |name: &str, extra: &[&str]| -> serde_json::Value {
+        let out = dir.path().join(name);
+        let mut args = extra.to_vec();
+        args.extend(["-o", s(&out), s(&input)]);
+        let o = run(&args, &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let first = std::fs::read_to_string(&out).unwrap();
+        let v: serde_json::Value = serde_json::from_str(first.lines().next().unwrap()).unwrap();
+        v["params"].clone()
+    };
+    let d = params("default.jsonl", &[]);
+    assert_eq!((d["method"].as_str(), d["threshold"]["kind"].as_str()), (Some("uniform"), Some("rate")));
+    assert_eq!(d["threshold"]["per_second"], 10.0);
+    assert_eq!(d["weights"], serde_json::json!([1.0, 1.0, 1.0, 1.0, 1.0]));
+    let p = params("paper.jsonl", &["--paper"]);
+    assert_eq!((p["method"].as_str(), p["threshold"]["kind"].as_str()), (Some("ace"), Some("relative")));
+    assert_eq!(p["threshold"]["factor"], 3.0);
+    assert_eq!(p["weights"], serde_json::json!([1.0, 0.8, 0.6, 0.4, 0.2]));
+    assert_eq!(params("ce.jsonl", &["--paper", "--method", "ce"])["method"], "ce");
+    let r = params("relative.jsonl", &["--relative", "2"]);
+    assert_eq!((r["method"].as_str(), r["weights"][4].as_f64()), (Some("ace"), Some(1.0)));
+    assert_eq!(params("rate.jsonl", &["--rate", "5"])["method"], "uniform");
+}
