@@ -95,6 +95,22 @@ fn the_cascade_returns_the_exhaustive_scans_segments_and_shards_merge_to_them() 
 }
 
 #[test]
+fn grown_and_reranked_segments_are_the_same_for_the_cascade_and_the_exhaustive_scan() {
+    let t = takes();
+    let q = t.lib.join(&t.truth[2].clip);
+    let args = ["--top", "8", "--per-take", "2", "--rate", "15", "--grow", "0.25", "--rerank", "--refine-pool", "2"];
+    let fast = run_ok(find(&args).arg(&q));
+    let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
+    assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
+    let rows = csv_rows(&fast.stdout);
+    assert_eq!(rows.len(), 8);
+    // Ranked by the elastic distance (column 7); the window distance (column 8) is on every row.
+    let d: Vec<f64> = rows.iter().map(|r| r[7].parse().unwrap()).collect();
+    assert!(d.windows(2).all(|w| w[0] <= w[1]), "{d:?}");
+    assert!(rows.iter().all(|r| r[8].parse::<f64>().is_ok()), "a window distance on every row");
+}
+
+#[test]
 fn a_library_id_leaves_its_own_frames_out() {
     let t = takes();
     let seg = &t.truth[1];

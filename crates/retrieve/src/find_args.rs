@@ -10,19 +10,11 @@ use std::path::PathBuf;
 use subseq::{FindOptions, SearchParams};
 
 #[derive(Args, Clone)]
-#[group(required = true, multiple = false)]
 pub struct FindSource {
-    /// The query clip: a BVH or AMC file, parsed as mocap-parse does. Example: kick.bvh
-    #[arg(value_name = "FILE")]
-    file: Option<PathBuf>,
-    /// A library motion by id as the query (its own frames are left out of the results). Example: --id take-003
-    #[arg(long)]
-    id: Option<String>,
-    /// A motions.jsonl file whose first motion is the query. Example: --motion q.jsonl
-    #[arg(long, value_name = "line.jsonl")]
-    motion: Option<PathBuf>,
+    #[command(flatten)]
+    query: crate::QuerySource,
     /// A key-pose sketch: JSON of canonical joint positions (docs/formats.md, "Sketches") or a BVH/AMC of a few frames, one pose each. Example: --sketch sketches/crouch-jump.json
-    #[arg(long, value_name = "sketch.json")]
+    #[arg(long, value_name = "sketch.json", group = "query_source")]
     sketch: Option<PathBuf>,
 }
 
@@ -60,12 +52,21 @@ pub struct FindArgs {
     /// Compute every window's full DTW, without lower bounds (the reference; slow).
     #[arg(long)]
     exhaustive: bool,
+    /// Grow each segment while a neighbouring window of its length matches within (1 + T) times its first window's distance (docs/find.md; off by default). Example: --grow 0.25
+    #[arg(long, value_name = "T")]
+    grow: Option<f64>,
+    /// Rank segments by the elastic match of their frames to the query (the default pipeline's whole-clip distance), not by their window's distance (docs/find.md).
+    #[arg(long)]
+    rerank: bool,
+    /// Windows searched per segment returned: the candidates --grow and --rerank choose among. Example: --refine-pool 2
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    refine_pool: usize,
     /// Search only shard I of N of the takes (0-based, contiguous blocks); join the shards with find-merge. Example: --shard 0/4
     #[arg(long, value_name = "I/N")]
     shard: Option<elastic::shard::Shard>,
     #[command(flatten)]
     parse: crate::ParseArgs,
-    /// csv (header rank,id,label,start_frame,end_frame,start_s,end_s,distance,speed,take,format_version) or jsonl.
+    /// csv (header rank,id,label,start_frame,end_frame,start_s,end_s,distance,window_distance,speed,take,format_version) or jsonl.
     #[arg(long, value_enum, default_value = "csv")]
     format: crate::FormatArg,
     /// The cascade's counts (windows, pruned per stage) as JSON. Example: --stats out/find-stats.json
@@ -117,8 +118,8 @@ fn parse_frames(s: &str) -> Result<(usize, usize), String> {
 }
 
 pub fn cmd_find(a: FindArgs) -> Result<(), CliError> {
-    let s = a.source;
-    let query = match (s.file, s.id, s.motion, s.sketch) {
+    let (q, sketch) = (a.source.query, a.source.sketch);
+    let query = match (q.file, q.id, q.motion, sketch) {
         (Some(f), ..) => FindQuery::File(f),
         (_, Some(id), ..) => FindQuery::Id { id, frames: a.frames },
         (_, _, Some(m), _) => FindQuery::Motion(m),
@@ -138,6 +139,7 @@ pub fn cmd_find(a: FindArgs) -> Result<(), CliError> {
             speed: a.speed,
             band: a.band,
             exhaustive: a.exhaustive,
+            refine: subseq::Refine { grow: a.grow, rerank: a.rerank, pool: a.refine_pool },
         },
     };
     let req = FindRequest {

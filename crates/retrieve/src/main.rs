@@ -103,16 +103,17 @@ impl TreeArgs {
     }
 }
 
+/// The query of `query` and `find` (`find` adds `--sketch` to the group).
 #[derive(Args, Clone)]
-#[group(required = true, multiple = false)]
+#[group(id = "query_source", required = true, multiple = false)]
 struct QuerySource {
     /// The query clip: a BVH or AMC file, parsed as mocap-parse does (an AMC's ASF is found by its naming convention unless --asf is given). Example: walk.bvh
     #[arg(value_name = "FILE")]
     file: Option<PathBuf>,
-    /// A motion of the library by id; it is left out of votes and results (leave-one-out). Example: --id walk_001.bvh
+    /// A motion of the library by id; it is left out of votes and results (leave-one-out; `find` leaves out its frames). Example: --id walk_001.bvh
     #[arg(long)]
     id: Option<String>,
-    /// A motions.jsonl file whose first motion is the query (as mocap-parse wrote it); key-framed with the index's settings and not left out even if its id is in the library (use --id for that). Example: --motion q.jsonl
+    /// A motions.jsonl file whose first motion is the query (as mocap-parse wrote it); compared at the library's settings (the index's key-frames, find's --rate) and not left out even if its id is in the library (use --id for that). Example: --motion q.jsonl
     #[arg(long, value_name = "line.jsonl")]
     motion: Option<PathBuf>,
 }

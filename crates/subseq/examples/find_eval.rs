@@ -15,7 +15,11 @@
 //! clips (a window length of the speed range whose best IoU with the clip
 //! is ≥ 0.5: an upper bound on recall), seconds, and where the cascade
 //! stopped the windows. Keys: `speed`, `band`, `rate`, `top`, `step`,
-//! `families`, `per_take`, `verbose` (per query on stderr).
+//! `families`, `per_take`, `verbose` (per query on stderr); the refinement
+//! (`subseq::refine`, off by default): `grow` (a tolerance; negative: off),
+//! `rerank` (1: on), `pool`; `cropped=1` also prints (stderr) whole-clip
+//! elastic mAP with every other clip cut to its middle rows of the
+//! query's length — the ranking without the clips' extents.
 //!
 //! `find_eval takes MOTIONS.jsonl OUT_DIR` — the same takes written as files
 //! (`takes.jsonl`, `truth.csv`).
@@ -67,6 +71,11 @@ impl Keys {
                 speed: self.get("speed", d.speed),
                 band: self.get("band", d.band),
                 per_take: self.get("per_take", d.per_take),
+                refine: subseq::Refine {
+                    grow: Some(self.get("grow", -1.0)).filter(|&g| g >= 0.0),
+                    rerank: self.get("rerank", 0) == 1,
+                    pool: self.get("pool", d.refine.pool),
+                },
                 ..d
             },
             ..FindOptions::default()
@@ -118,6 +127,7 @@ struct Sums {
     ap_dtw: f64,
     ap_instance: f64,
     ap_clips: f64,
+    ap_cropped: f64,
 }
 
 /// Per segment of `segs`, whether it is a hit: `hit` with a relevant clip
@@ -154,6 +164,26 @@ fn whole_clip_aps(clips: &[Motion], qi: usize, label: &str, relevant: usize, seq
     (out[0], out[1])
 }
 
+/// Whole-clip elastic retrieval with every other clip cut to its middle
+/// rows of the query's length (when longer): the ranking without the
+/// clips' extents, which a take does not give.
+fn cropped_ap(clips: &[Motion], qi: usize, label: &str, relevant: usize, lib: &Library) -> f64 {
+    let q = &lib.series[qi];
+    let qs = subseq::refine::to_seq(&q.window(0..q.len()));
+    let mut d: Vec<(f64, usize)> = (0..clips.len())
+        .filter(|&j| j != qi)
+        .map(|j| {
+            let s = &lib.series[j];
+            let n = q.len().min(s.len());
+            let a = (s.len() - n) / 2;
+            (subseq::refine::whole_clip_distance(&qs, &s.window(a..a + n)), j)
+        })
+        .collect();
+    d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let flags: Vec<bool> = d.iter().map(|&(_, j)| clips[j].label.as_deref() == Some(label)).collect();
+    ap(&flags, relevant)
+}
+
 /// Whether some window length of `lengths` can overlap a clip of `c` rows
 /// with IoU ≥ 0.5 (at best one inside the other: min / max).
 fn reachable(lengths: &[usize], c: usize) -> bool {
@@ -177,6 +207,8 @@ fn quality(clips: &[Motion], keys: &Keys) {
         })
         .collect();
     let all_takes: Vec<usize> = (0..takes.len()).collect();
+    let cropped = (keys.get("cropped", 0) == 1)
+        .then(|| Library::new(clips, &opts.families, &opts.weights, Purpose::Clip, opts.rate).expect("layout"));
     let mut sums = Sums::default();
     let mut stats = subseq::Stats::default();
     let t0 = Instant::now();
@@ -223,6 +255,9 @@ fn quality(clips: &[Motion], keys: &Keys) {
         sums.p_at_r += flags[..r].iter().filter(|&&f| f).count() as f64 / rel.len() as f64;
         sums.recall += used.iter().filter(|&&u| u).count() as f64 / rel.len() as f64;
         let (e, d) = whole_clip_aps(clips, qi, label, rel.len(), &seqs);
+        if let Some(c) = &cropped {
+            sums.ap_cropped += cropped_ap(clips, qi, label, rel.len(), c);
+        }
         if keys.get("verbose", 0) > 0 {
             eprintln!("{label} {} seg {:.3} elastic {e:.3} dtw {d:.3}", q.id, ap(&flags, rel.len()));
         }
@@ -232,6 +267,9 @@ fn quality(clips: &[Motion], keys: &Keys) {
     }
     let secs = t0.elapsed().as_secs_f64();
     let n = sums.n.max(1) as f64;
+    if cropped.is_some() {
+        eprintln!("whole-clip elastic mAP, clips cut to the query's length: {:.3}", sums.ap_cropped / n);
+    }
     println!(
         "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} | {} |",
         clips.len(),

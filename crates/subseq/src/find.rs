@@ -3,17 +3,18 @@
 //! numbering.
 
 use crate::columns::{Layout, Purpose};
+use crate::refine::{self, Refined};
 use crate::search::{search, suppress_overlaps, Exclude, Hit, Query, SearchParams, Stats};
 use crate::series::Series;
 use crate::sketch::{gaps, match_take, Sketch};
 use motion_model::{FamilySel, LevelWeights, Motion};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 
 /// The version of the segment records (`docs/formats.md`, "Segments").
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Default frame rate of the comparison, frames per second: the default
 /// pipeline's key-frames (`keyframe --method uniform --rate 10`).
@@ -89,9 +90,15 @@ pub struct Segment {
     /// `start_frame / fps` and `end_frame / fps`.
     pub start_s: f64,
     pub end_s: f64,
+    /// Clip queries: the elastic match of the query and the segment's
+    /// frames ([`crate::refine`]); sketches: the key-pose match.
     pub distance: f64,
-    /// Query duration over segment duration: above 1 the take performs the
-    /// motion faster than the query.
+    /// Clip queries: the distance of the window the segment grew from (the
+    /// search's banded DTW).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_distance: Option<f64>,
+    /// Query duration over the duration of the window the segment grew
+    /// from: above 1 the take performs the motion faster than the query.
     pub speed: f64,
     /// Index of the take in the library file (line order), for merging shards.
     pub take: usize,
@@ -126,15 +133,59 @@ pub fn find(
         let f = &lib.series[take].frames;
         Exclude { take, rows: f.partition_point(|&x| x < frames.start)..f.partition_point(|&x| x < frames.end) }
     });
-    let found = search(&prepared, &lib.series, takes, search_params, ex.as_ref());
+    let r = &search_params.refine;
+    let pool = SearchParams {
+        top: search_params.top.saturating_mul(r.pool),
+        per_take: search_params.per_take.saturating_mul(r.pool),
+        ..search_params.clone()
+    };
+    let found = search(&prepared, &lib.series, takes, &pool, ex.as_ref());
+    let refined = refine_hits(&prepared, &q, lib, &found.hits, search_params, ex.as_ref());
     let qdur = q.len() as f64;
-    let segs = found
-        .hits
+    let segs = refined
         .iter()
         .enumerate()
-        .map(|(i, h)| segment(i + 1, h, &lib.motions[h.take], &lib.series[h.take], qdur / h.len as f64, Vec::new()))
+        .map(|(i, r)| {
+            let (m, s) = (&lib.motions[r.hit.take], &lib.series[r.hit.take]);
+            let mut seg = segment(i + 1, &r.hit, m, s, qdur / r.window.len as f64, Vec::new());
+            seg.window_distance = Some(r.window.distance);
+            seg
+        })
         .collect();
     (segs, found.stats)
+}
+
+/// The windows `hits` (result order) made segments take by take
+/// ([`crate::refine`]), the best `per_take` of a take and `top` in all, in
+/// the result order of their scores.
+fn refine_hits(
+    q: &Query,
+    rows: &Series,
+    lib: &Library,
+    hits: &[Hit],
+    p: &SearchParams,
+    exclude: Option<&Exclude>,
+) -> Vec<Refined> {
+    let mut by_take: BTreeMap<usize, Vec<Hit>> = BTreeMap::new();
+    for h in hits {
+        by_take.entry(h.take).or_default().push(*h);
+    }
+    let seq = p.refine.rerank.then(|| refine::to_seq(&rows.window(0..rows.len())));
+    let per_take = p.per_take.min(p.top).max(1);
+    let groups: Vec<(usize, Vec<Hit>)> = by_take.into_iter().collect();
+    let mut out: Vec<Refined> = groups
+        .par_iter()
+        .flat_map_iter(|(t, hits)| {
+            let ex = exclude.filter(|e| e.take == *t).map(|e| e.rows.clone());
+            let mut segs = refine::refine_take(q, seq.as_ref(), &lib.series[*t], hits, &p.refine, ex);
+            segs.sort_by(|a, b| a.hit.order(&b.hit));
+            segs.truncate(per_take);
+            segs
+        })
+        .collect();
+    out.sort_by(|a, b| a.hit.order(&b.hit));
+    out.truncate(p.top);
+    out
 }
 
 /// Searches `takes` of `lib` (built for [`Purpose::Poses`]) for the poses
@@ -206,13 +257,21 @@ pub fn segment(rank: usize, h: &Hit, m: &Motion, s: &Series, speed: f64, keyfram
         label: m.label.clone(),
         start_frame: a,
         end_frame: b,
-        start_s: a as f64 / m.fps,
-        end_s: b as f64 / m.fps,
+        start_s: seconds(a, m.fps),
+        end_s: seconds(b, m.fps),
         distance: h.distance,
+        window_distance: None,
         speed,
         take: h.take,
         keyframes,
     }
+}
+
+/// Frame `f` in seconds at `fps`, rounded to the microsecond: `f / fps`
+/// printed in full shows 0.3999999996 for frame 12 at 1/0.0333333333 fps,
+/// and no capture rate resolves time finer than a microsecond.
+pub fn seconds(f: usize, fps: f64) -> f64 {
+    (f as f64 / fps * 1e6).round() / 1e6
 }
 
 /// Joins the segment lists of shards over disjoint takes: the best `top`
@@ -231,4 +290,19 @@ pub fn merge(mut parts: Vec<Segment>, top: usize) -> Vec<Segment> {
         s.rank = i + 1;
     }
     parts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seconds_are_rounded_to_the_microsecond() {
+        let fps = 1.0 / 0.0333333333;
+        assert_ne!(12.0 / fps, 0.4);
+        assert_eq!(seconds(12, fps), 0.4);
+        assert_eq!(seconds(12, fps).to_string(), "0.4");
+        assert_eq!(seconds(1, 120.0), 0.008333);
+        assert_eq!(seconds(0, 30.0), 0.0);
+    }
 }

@@ -6,6 +6,7 @@
 use crate::bounds::{envelope, lb_kim};
 use crate::cascade::{cascade, exact_cost, Buffers, Stop, TakeEnvelope};
 use crate::dtw::Scratch;
+use crate::refine::Refine;
 use crate::series::Series;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -41,11 +42,22 @@ pub struct SearchParams {
     /// Compute every window's full DTW (no bounds, no abandoning): the
     /// reference the cascade is tested against.
     pub exhaustive: bool,
+    /// How [`crate::find()`] turns the windows into segments
+    /// ([`crate::refine`]); [`search`] itself returns windows.
+    #[serde(default)]
+    pub refine: Refine,
 }
 
 impl Default for SearchParams {
     fn default() -> Self {
-        SearchParams { top: 10, per_take: usize::MAX, speed: DEFAULT_SPEED, band: DEFAULT_BAND, exhaustive: false }
+        SearchParams {
+            top: 10,
+            per_take: usize::MAX,
+            speed: DEFAULT_SPEED,
+            band: DEFAULT_BAND,
+            exhaustive: false,
+            refine: Refine::default(),
+        }
     }
 }
 
@@ -61,7 +73,7 @@ impl SearchParams {
         if !(self.band.is_finite() && (0.0..=1.0).contains(&self.band)) {
             return Err(format!("--band must be a share between 0 and 1, got {}", self.band));
         }
-        Ok(())
+        self.refine.validate()
     }
 }
 
@@ -587,7 +599,7 @@ mod tests {
             q.rows.iter_mut().for_each(|v| *v += 0.1 * rng.normal() as f32);
             let top = [1, 3, 10, 40][case % 4];
             let per_take = [usize::MAX, 1, 2, 5][(case / 4) % 4];
-            let base = SearchParams { top, per_take, speed: 1.2, band: 0.1, exhaustive: false };
+            let base = SearchParams { top, per_take, speed: 1.2, band: 0.1, ..SearchParams::default() };
             let query = Query::new(&q, base.speed, base.band);
             let takes: Vec<usize> = (0..lib.len()).collect();
             let ex = (case % 3 == 0).then_some(Exclude { take: 0, rows: 100..400 });
