@@ -31,8 +31,8 @@ fi
 
 echo "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), $(nproc) cores"
 echo
-echo "| library | clips | takes | queries | segment mAP (IoU ≥ 0.5) | instance mAP | clip mAP by first segment | whole-clip elastic mAP | whole-clip DTW mAP | P@R | recall | reachable | s | pruned Kim / Keogh-q / Keogh-w / abandoned / full DTW % |"
-echo "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|"
+echo "| library | clips | takes | queries | segment mAP (IoU ≥ 0.5) | instance mAP | clip mAP by first segment | whole-clip elastic mAP | whole-clip DTW mAP | whole-clip elastic, clips cut to the query's length | P@R | recall | reachable | s | pruned Kim / Keogh-q / Keogh-w / abandoned / full DTW % |"
+echo "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|"
 for s in "${sets[@]}"; do
   printf '| %s | ' "$s"
   "$ev" quality "$out/$s.jsonl" "step=${QUERY_STEP:-1}" | sed 's/^| //'

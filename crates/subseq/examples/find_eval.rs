@@ -10,16 +10,16 @@
 //! whole-clip list does. Printed: segment mAP, instance mAP, the
 //! whole-clip baselines over the same clips — the default pipeline's
 //! brute-force elastic match (uniform key-frames at 10 fps, weights
-//! 1,1,1,1,1, elastic defaults: `retrieve eval`'s brute mAP) and plain DTW
-//! on the same frames — P@R, recall, the *reachable* share of relevant
+//! 1,1,1,1,1, elastic defaults: `retrieve eval`'s brute mAP), plain DTW
+//! on the same frames, and the elastic match with every other clip cut to
+//! its middle rows of the query's length (the ranking without the clips'
+//! extents, which a take does not give) — P@R, recall, the *reachable* share of relevant
 //! clips (a window length of the speed range whose best IoU with the clip
 //! is ≥ 0.5: an upper bound on recall), seconds, and where the cascade
 //! stopped the windows. Keys: `speed`, `band`, `rate`, `top`, `step`,
 //! `families`, `per_take`, `verbose` (per query on stderr); the refinement
 //! (`subseq::refine`, off by default): `grow` (a tolerance; negative: off),
-//! `rerank` (1: on), `pool`; `cropped=1` also prints (stderr) whole-clip
-//! elastic mAP with every other clip cut to its middle rows of the
-//! query's length — the ranking without the clips' extents.
+//! `rerank` (1: on), `pool`.
 //!
 //! `find_eval takes MOTIONS.jsonl OUT_DIR` — the same takes written as files
 //! (`takes.jsonl`, `truth.csv`).
@@ -207,8 +207,7 @@ fn quality(clips: &[Motion], keys: &Keys) {
         })
         .collect();
     let all_takes: Vec<usize> = (0..takes.len()).collect();
-    let cropped = (keys.get("cropped", 0) == 1)
-        .then(|| Library::new(clips, &opts.families, &opts.weights, Purpose::Clip, opts.rate).expect("layout"));
+    let cropped = Library::new(clips, &opts.families, &opts.weights, Purpose::Clip, opts.rate).expect("layout");
     let mut sums = Sums::default();
     let mut stats = subseq::Stats::default();
     let t0 = Instant::now();
@@ -255,9 +254,7 @@ fn quality(clips: &[Motion], keys: &Keys) {
         sums.p_at_r += flags[..r].iter().filter(|&&f| f).count() as f64 / rel.len() as f64;
         sums.recall += used.iter().filter(|&&u| u).count() as f64 / rel.len() as f64;
         let (e, d) = whole_clip_aps(clips, qi, label, rel.len(), &seqs);
-        if let Some(c) = &cropped {
-            sums.ap_cropped += cropped_ap(clips, qi, label, rel.len(), c);
-        }
+        sums.ap_cropped += cropped_ap(clips, qi, label, rel.len(), &cropped);
         if keys.get("verbose", 0) > 0 {
             eprintln!("{label} {} seg {:.3} elastic {e:.3} dtw {d:.3}", q.id, ap(&flags, rel.len()));
         }
@@ -267,11 +264,8 @@ fn quality(clips: &[Motion], keys: &Keys) {
     }
     let secs = t0.elapsed().as_secs_f64();
     let n = sums.n.max(1) as f64;
-    if cropped.is_some() {
-        eprintln!("whole-clip elastic mAP, clips cut to the query's length: {:.3}", sums.ap_cropped / n);
-    }
     println!(
-        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} | {} |",
+        "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} | {} |",
         clips.len(),
         takes.len(),
         sums.n,
@@ -280,6 +274,7 @@ fn quality(clips: &[Motion], keys: &Keys) {
         sums.ap_clips / n,
         sums.ap_elastic / n,
         sums.ap_dtw / n,
+        sums.ap_cropped / n,
         sums.p_at_r / n,
         sums.recall / n,
         sums.reachable / n,

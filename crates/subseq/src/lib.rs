@@ -33,6 +33,9 @@
 //!   length), each kept unless it **shares a frame** with one kept before
 //!   (greedy suppression, [`search::suppress_overlaps`]), up to `per_take`;
 //!   then the best `top` over all takes. Ties break by take, start, length.
+//!   Optionally ([`refine`], off by default: measured, not an improvement
+//!   on every library) segments grow over neighbouring windows that match
+//!   as well, and are ranked by elastic's whole-clip match on their frames.
 //!
 //! ## Speed: the cascade
 //!
