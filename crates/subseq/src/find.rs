@@ -87,10 +87,12 @@ pub struct Segment {
     /// take's own frames.
     pub start_frame: usize,
     pub end_frame: usize,
-    /// `start_frame / fps` and `end_frame / fps`.
+    /// `start_frame / fps` and `end_frame / fps`, rounded to the
+    /// microsecond ([`seconds`]).
     pub start_s: f64,
     pub end_s: f64,
-    /// Clip queries: the elastic match of the query and the segment's
+    /// Clip queries: the window's distance (`Hit::distance`), or with
+    /// `refine.rerank` the elastic match of the query and the segment's
     /// frames ([`crate::refine`]); sketches: the key-pose match.
     pub distance: f64,
     /// Clip queries: the distance of the window the segment grew from (the
