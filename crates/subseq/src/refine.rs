@@ -5,17 +5,19 @@
 //! The search ranks windows of the query's length (± the speed range). A
 //! user asking where the walking is wants the whole stretch, not each
 //! cycle; and the whole-clip distance, which sees how a motion starts and
-//! ends, ranks better than the best window of a clip does
+//! ends, ranks cut clips better than their best windows do
 //! (`docs/find.md`). So, per take, windows in result order:
 //!
 //! 1. a window that shares a frame with a segment kept before is dropped
 //!    (greedy suppression, as the search's);
-//! 2. the others **grow**: a window of the same length next to the
-//!    segment's end (overlapping it by 0, ¼, ½ or ¾ of its length) whose
-//!    distance to the query is at most `(1 + grow)` times the first
-//!    window's joins it, the farthest-reaching of the nearest ones first;
-//!    then the same at its start; never into a segment kept before or the
-//!    excluded rows. A window at distance 0 (the query itself) never grows;
+//! 2. the others **grow**: of the windows of the same length next to the
+//!    segment's end (overlapping it by 0, ¼ or ½ of its length), the
+//!    nearest to the query (the farthest-reaching on a tie) joins it if its
+//!    distance is at most `(1 + grow)` times the first window's; again
+//!    until none does, then the same at its start; never into a segment
+//!    kept before or the excluded rows, never past [`MAX_GROWTH`] times
+//!    the window's length. A window at distance 0 (the query itself) never
+//!    grows;
 //! 3. every segment is scored by the **elastic match** of `elastic` (§4.3,
 //!    Eqs. 6–8, with its defaults, as `retrieve eval`'s brute force and the
 //!    default pipeline compare clips) between the query and the segment's
