@@ -80,7 +80,7 @@ impl Refine {
             return Err(format!("--grow must be a tolerance of at least 0, got {}", self.grow.unwrap_or(0.0)));
         }
         if self.pool == 0 {
-            return Err("--pool must be at least 1".into());
+            return Err("--refine-pool must be at least 1".into());
         }
         Ok(())
     }
