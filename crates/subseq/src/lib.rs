@@ -33,6 +33,9 @@
 //!   length), each kept unless it **shares a frame** with one kept before
 //!   (greedy suppression, [`search::suppress_overlaps`]), up to `per_take`;
 //!   then the best `top` over all takes. Ties break by take, start, length.
+//!   Optionally ([`refine`], off by default: measured, not an improvement
+//!   on every library) segments grow over neighbouring windows that match
+//!   as well, and are ranked by elastic's whole-clip match on their frames.
 //!
 //! ## Speed: the cascade
 //!
@@ -100,6 +103,7 @@ pub mod cascade;
 pub mod columns;
 pub mod dtw;
 pub mod find;
+pub mod refine;
 pub mod search;
 pub mod series;
 pub mod sketch;
@@ -108,6 +112,7 @@ pub mod takes;
 pub use cascade::{window_bounds, WindowBounds};
 pub use columns::{Layout, Purpose};
 pub use find::{find, find_sketch, merge, FindOptions, Library, Segment};
+pub use refine::Refine;
 pub use search::{search, window_lengths, Exclude, Found, Hit, Query, SearchParams, Stats};
 pub use series::Series;
 pub use sketch::{read_sketch, Sketch};
