@@ -19,7 +19,7 @@
 mod common;
 
 use elastic::kernel::Path;
-use elastic::{distance_bounded_on, prepare, Frames, MatchParams, Metric, Seq};
+use elastic::{distance_bounded_on, prepare, Batch, Frames, MatchParams, Metric, Seq};
 use motion_model::{KeyframeRecord, Level, LevelSel, Motion};
 use rayon::prelude::*;
 use std::io::Write;
@@ -87,13 +87,16 @@ fn main() {
             seqs[0].dim(),
             pairs.len(),
         );
-        let metrics = [Metric::Elastic, Metric::Dtw];
-        let mut rust = [[f64::INFINITY; 3]; 2];
+        let mut rust = [[f64::INFINITY; 3]; 3];
         let mut dtai = [f64::INFINITY; 2];
         for _round in 0..if quick { 1 } else { 2 } {
-            for (mi, &metric) in metrics.iter().enumerate() {
+            for (mi, &(_, metric, rows)) in MODES.iter().enumerate() {
                 let p = MatchParams { metric, ..base.clone() };
+                let batch = Batch::new(&seqs, &p);
                 let pass = |par: bool| {
+                    if rows {
+                        return batched_pass(&batch, &seqs, best, par);
+                    }
                     let d = |&(i, j): &(usize, usize)| distance_bounded_on(best, &seqs[i], &seqs[j], &p, f64::INFINITY);
                     if par {
                         pairs.par_iter().map(d).map(Option::unwrap).sum::<f64>()
@@ -112,10 +115,10 @@ fn main() {
                 }
             }
         }
-        for (mi, metric) in metrics.iter().enumerate() {
+        for (mi, (metric, ..)) in MODES.iter().enumerate() {
             let [t1, tn, cpu] = rust[mi];
             print!(
-                "  {metric:>7}: {:.3e} cells/s 1 thread, {:.3e} {threads} threads (×{:.2}), {:.3e} per CPU-second",
+                "  {metric:>12}: {:.3e} cells/s 1 thread, {:.3e} {threads} threads (×{:.2}), {:.3e} per CPU-second",
                 cells / t1,
                 cells / tn,
                 t1 / tn,
@@ -167,6 +170,26 @@ fn main() {
     }
 }
 
+/// What is timed on each shape: the elastic match pair by pair, the same
+/// as rows of the matrix (one query against the library's later members,
+/// packed: `Batch`, as `elastic matrix` computes it), and DTW pair by pair.
+const MODES: [(&str, Metric, bool); 3] =
+    [("elastic", Metric::Elastic, false), ("elastic rows", Metric::Elastic, true), ("dtw", Metric::Dtw, false)];
+
+/// Every pair i < j as rows: member i against members i + 1 … in one batch.
+fn batched_pass(batch: &Batch, seqs: &[Seq], path: Path, par: bool) -> f64 {
+    let row = |i: usize| {
+        let mut out = vec![0.0; seqs.len()];
+        batch.row_on(path, &seqs[i], 0..i + 1, &mut out);
+        out[i + 1..].iter().sum::<f64>()
+    };
+    if par {
+        (0..seqs.len()).into_par_iter().map(row).sum()
+    } else {
+        (0..seqs.len()).map(row).sum()
+    }
+}
+
 /// The motion's frames at about 10 per second, as key-frames: the shape of
 /// the all-frames features at a fixed rate.
 fn every_tenth_second(m: &Motion) -> KeyframeRecord {
@@ -192,16 +215,23 @@ fn overhead(path: Path, dim: usize) {
         let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
         Seq::from_rows(&rows)
     };
-    for metric in [Metric::Elastic, Metric::Dtw] {
-        let p = MatchParams { metric, ..MatchParams::default() };
+    for (metric, m, rows) in MODES {
+        let p = MatchParams { metric: m, ..MatchParams::default() };
         let mut ns = Vec::new();
         for len in [1usize, 16, 144] {
             let count = (20_000 / (len * len)).clamp(4, 200);
             let seqs: Vec<Seq> = (0..count).map(|_| mk(len)).collect();
             let pairs = (count * count) as f64;
+            let batch = Batch::new(&seqs, &p);
+            let mut out = vec![0.0; count];
             let t = best_of(|| {
                 let mut s = 0.0;
                 for a in &seqs {
+                    if rows {
+                        batch.row_on(path, a, 0..0, &mut out);
+                        s += out.iter().sum::<f64>();
+                        continue;
+                    }
                     for b in &seqs {
                         s += distance_bounded_on(path, a, b, &p, f64::INFINITY).unwrap();
                     }
@@ -212,7 +242,7 @@ fn overhead(path: Path, dim: usize) {
         }
         let per_cell = ns[2].1 / (144.0 * 144.0);
         println!(
-            "  {metric:>7}: {:.0} ns per 1×1 pair; {:.0} ns per 16×16 pair, {:.0} ns of it beyond 256 cells at the 144×144 rate ({:.2} ns per cell)",
+            "  {metric:>12}: {:.0} ns per 1×1 pair; {:.0} ns per 16×16 pair, {:.0} ns of it beyond 256 cells at the 144×144 rate ({:.2} ns per cell)",
             ns[0].1,
             ns[1].1,
             ns[1].1 - 256.0 * per_cell,

@@ -1,6 +1,7 @@
 //! Profiling aid: many N × N pairs of random sequences (`pair_profile N
-//! METRIC REPS`), to look at the per-pair cost with perf.
-use elastic::{distance, MatchParams, Seq};
+//! METRIC REPS [batch]`), to look at the per-pair cost with perf; `batch`
+//! matches each query against the 64 members as one row (`Batch`).
+use elastic::{distance, Batch, MatchParams, Seq};
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let len: usize = a[1].parse().unwrap();
@@ -19,9 +20,17 @@ fn main() {
     };
     let t = std::time::Instant::now();
     let c0 = cpu();
+    let batched = a.get(4).is_some_and(|b| b == "batch");
+    let batch = Batch::new(&seqs, &p);
+    let mut row = vec![0.0; seqs.len()];
     let mut s = 0.0;
     for _ in 0..reps {
         for x in &seqs {
+            if batched {
+                batch.row(x, 0..0, &mut row);
+                s += row.iter().sum::<f64>();
+                continue;
+            }
             for y in &seqs {
                 s += distance(x, y, &p);
             }

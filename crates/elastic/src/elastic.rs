@@ -1,6 +1,6 @@
 //! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
 
-use crate::kernel::{self, dp_len, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, TILE};
+use crate::kernel::{self, dp_len, mn, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, TILE};
 use crate::{Seq, Threshold};
 
 /// Eq. 7 on prepared rows, in f64: the reference frame distance.
@@ -22,6 +22,12 @@ pub(crate) fn effective_threshold(t: Threshold, len: usize, row: impl Fn(usize) 
     // One pass for the minimum and the sum (the sum in index order, as the
     // reference takes it).
     let (min, sum) = (0..len).map(&row).fold((f64::INFINITY, 0.0), |(m, s), x| (m.min(x), s + x));
+    threshold_from(t, len, min, sum)
+}
+
+/// [`effective_threshold`] from a row's minimum and index-order sum.
+#[inline(always)]
+fn threshold_from(t: Threshold, len: usize, min: f64, sum: f64) -> f64 {
     let t = match t {
         Threshold::Absolute(v) => v,
         Threshold::Relative(r) => {
@@ -30,6 +36,34 @@ pub(crate) fn effective_threshold(t: Threshold, len: usize, row: impl Fn(usize) 
         }
     };
     t.max(min)
+}
+
+/// The minimum and the index-order sum of `R` rows of `len` frame
+/// distances, the rows side by side: each sum is a chain of dependent
+/// additions, and a 16-frame row alone would wait on every one of them
+/// (`effective_threshold`'s bits: the minimum is exact, each sum keeps its
+/// order).
+#[inline(always)]
+fn row_stats<const R: usize>(rows: [&[f32]; R], len: usize) -> [(f64, f64); R] {
+    let rows = rows.map(|r| &r[..len]);
+    let mut st = [(f64::INFINITY, 0.0f64); R];
+    for j in 0..len {
+        for (s, r) in st.iter_mut().zip(&rows) {
+            let x = r[j] as f64;
+            *s = (mn(s.0, x), s.1 + x);
+        }
+    }
+    st
+}
+
+/// The thresholds of a side's first and last rows (`len` cells each) and b,
+/// the first frame of the first row within its threshold.
+#[inline(always)]
+fn side_bounds(t: Threshold, first: &[f32], last: &[f32], len: usize) -> (usize, f64) {
+    let [(m0, s0), (m1, s1)] = row_stats([first, last], len);
+    let t0 = threshold_from(t, len, m0, s0);
+    let b = first[..len].iter().position(|&x| x as f64 <= t0).expect("the minimum is within its own threshold");
+    (b, threshold_from(t, len, m1, s1))
 }
 
 /// The boundary conditions of one side: b (first frame within the threshold
@@ -216,42 +250,216 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
     }
     // a's rows (m frame distances each, stride sa) and b's (n, stride sb).
     let (ra, sa, rb, sb) = if swap { (&s.dmt[..], ts, &s.dm[..], xs) } else { (&s.dm[..], xs, &s.dmt[..], ts) };
-    let lastc = (m - 1) * sb;
-    let (br, tm) = boundaries(n, |i| rb[i] as f64, |i| rb[lastc + i] as f64, t);
-    let d0 = s.right.start(n, br, rb[br]);
+    let table = Table { ra, sa, rb, sb, n, m };
     if !track {
-        let bl = first_frame(t, m, |j| ra[j] as f64);
-        s.left.start(m, bl, ra[bl]);
-        for k in 1..n.max(m) {
-            // SAFETY: both started; rows with dp_len cells readable after
-            // their start (strides or slack).
-            unsafe {
-                if k < n {
-                    s.left.step::<K, false>(&ra[k * sa..], m);
-                }
-                if k < m {
-                    s.right.step::<K, false>(&rb[k * sb..], n);
-                }
-            }
-        }
+        // SAFETY: rows with dp_len cells readable after their start
+        // (strides or slack).
+        return Some(unsafe { table.both_sides::<K>(t, (sl, sr), &mut s.left, &mut s.right) });
     }
+    let lastc = (m - 1) * sb;
+    let (br, tm) = side_bounds(t, rb, &rb[lastc..], n);
+    let d0 = s.right.start(n, br, rb[br]);
     let last = (n - 1) * sa;
     let tn = effective_threshold(t, m, |j| ra[last + j] as f64);
     let dl = end_cost(s.left.last(m), |j| ra[last + j] as f64, tn);
-    if track {
-        if 0.5 * (dl / sl + d0 / sr) > bound {
+    if 0.5 * (dl / sl + d0 / sr) > bound {
+        return None;
+    }
+    for j in 1..m {
+        // SAFETY: started; the row has ts cells and slack after.
+        let lo = unsafe { s.right.step::<K, true>(&rb[j * sb..], n) };
+        if 0.5 * (dl / sl + lo / sr) > bound {
             return None;
-        }
-        for j in 1..m {
-            // SAFETY: started; the row has ts cells and slack after.
-            let lo = unsafe { s.right.step::<K, true>(&rb[j * sb..], n) };
-            if 0.5 * (dl / sl + lo / sr) > bound {
-                return None;
-            }
         }
     }
     let dr = end_cost(s.right.last(n), |i| rb[lastc + i] as f64, tm);
     Some(0.5 * (dl / sl + dr / sr))
+}
+
+/// A complete table of frame distances of a (n frames) and b (m frames):
+/// a's rows, `m` distances each, `sa` apart in `ra`, and b's, `n` each,
+/// `sb` apart in `rb`.
+#[derive(Clone, Copy)]
+struct Table<'a> {
+    ra: &'a [f32],
+    sa: usize,
+    rb: &'a [f32],
+    sb: usize,
+    n: usize,
+    m: usize,
+}
+
+impl Table<'_> {
+    /// Eq. 6 unbounded: D_L and D_R side by side, two independent chains
+    /// where one row of a short programme would otherwise wait for the last;
+    /// `sl`, `sr` the divisors of the halves.
+    ///
+    /// # Safety
+    /// Every row is readable for `dp_len` cells from its start.
+    #[inline(always)]
+    unsafe fn both_sides<K: Kern>(&self, t: Threshold, (sl, sr): (f64, f64), left: &mut Side, right: &mut Side) -> f64 {
+        let Table { ra, sa, rb, sb, n, m } = *self;
+        let (last, lastc) = ((n - 1) * sa, (m - 1) * sb);
+        let (bl, tn) = side_bounds(t, ra, &ra[last..], m);
+        let (br, tm) = side_bounds(t, rb, &rb[lastc..], n);
+        left.start(m, bl, ra[bl]);
+        right.start(n, br, rb[br]);
+        for k in 1..n.max(m) {
+            if k < n {
+                left.step::<K, false>(&ra[k * sa..], m);
+            }
+            if k < m {
+                right.step::<K, false>(&rb[k * sb..], n);
+            }
+        }
+        let dl = end_cost(left.last(m), |j| ra[last + j] as f64, tn);
+        let dr = end_cost(right.last(n), |i| rb[lastc + i] as f64, tm);
+        0.5 * (dl / sl + dr / sr)
+    }
+}
+
+/// Columns of one group's stream at most: its two tables (a query's
+/// frames against the stream, and the transpose) stay in this CPU's L2
+/// for queries of up to about 250 frames.
+pub(crate) const GROUP_COLS: usize = 256;
+
+/// Consecutive members of a library whose frames are packed side by side
+/// into one stream of tile columns, so that a query's tiles run across
+/// them all at once: a short member stops wasting the lanes of its last
+/// register on padding (each keeps only its own padding to [`PAD`]
+/// frames), and the query's rows are broadcast once per 32 columns of
+/// the stream rather than once per member.
+///
+/// [`PAD`]: crate::kernel::PAD
+pub(crate) struct Group {
+    /// The index of the first member in the library.
+    pub(crate) first: usize,
+    /// The stream (`len == len_pad`, no rows); `None` for a member alone,
+    /// which is matched pair by pair.
+    lanes: Option<Seq>,
+    /// Each member's first column in the stream and its frames.
+    members: Vec<(usize, usize)>,
+}
+
+impl Group {
+    /// The members' indices in the library.
+    pub(crate) fn range(&self) -> std::ops::Range<usize> {
+        self.first..self.first + self.members.len()
+    }
+
+    /// Whether the group is matched as one stream.
+    pub(crate) fn packed(&self) -> bool {
+        self.lanes.is_some()
+    }
+
+    fn pack(first: usize, seqs: &[Seq]) -> Group {
+        let mut members = Vec::with_capacity(seqs.len());
+        let mut total = 0;
+        for s in seqs {
+            members.push((total, s.len));
+            total += s.len_pad;
+        }
+        let lanes = (seqs.len() > 1).then(|| {
+            let dim = seqs[0].dim;
+            let mut cols = vec![0.0f32; dim * total];
+            for (s, &(off, _)) in seqs.iter().zip(&members) {
+                for k in 0..dim {
+                    cols[k * total + off..][..s.len_pad].copy_from_slice(&s.cols[k * s.len_pad..][..s.len_pad]);
+                }
+            }
+            Seq { len: total, dim, len_pad: total, rows: Vec::new(), cols }
+        });
+        Group { first, lanes, members }
+    }
+}
+
+/// The library in groups of consecutive members of one dimension, each
+/// up to [`GROUP_COLS`] columns (or one longer member alone).
+pub(crate) fn groups(seqs: &[Seq]) -> Vec<Group> {
+    let mut out = Vec::new();
+    let mut first = 0;
+    while first < seqs.len() {
+        let (mut end, mut cols) = (first + 1, seqs[first].len_pad);
+        while end < seqs.len() && seqs[end].dim == seqs[first].dim && cols + seqs[end].len_pad <= GROUP_COLS {
+            cols += seqs[end].len_pad;
+            end += 1;
+        }
+        out.push(Group::pack(first, &seqs[first..end]));
+        first = end;
+    }
+    out
+}
+
+/// The unbounded elastic distances of `q` to every member of a packed
+/// group, on `path`, into `out` (one per member): the same bits as
+/// [`elastic_on`] pair by pair (the table holds the same frame distances,
+/// and its programmes are the same code).
+///
+/// # Panics
+/// If the group is not packed, `out` is not one per member, or the
+/// dimensions differ.
+pub(crate) fn group_on(path: Path, q: &Seq, g: &Group, t: Threshold, normalise: bool, out: &mut [f64]) {
+    let lanes = g.lanes.as_ref().expect("a packed group");
+    assert_eq!(q.dim, lanes.dim, "sequences of different feature dimensions");
+    assert_eq!(out.len(), g.members.len());
+    struct J<'a> {
+        q: &'a Seq,
+        lanes: &'a Seq,
+        members: &'a [(usize, usize)],
+        t: Threshold,
+        normalise: bool,
+        s: &'a mut Scratch,
+        out: &'a mut [f64],
+    }
+    impl Job for J<'_> {
+        type Out = ();
+        #[inline(always)]
+        fn run<K: Kern>(self) {
+            group_with::<K>(self.q, self.lanes, self.members, (self.t, self.normalise), self.s, self.out)
+        }
+    }
+    let members = &g.members[..];
+    SCRATCH.with(|s| kernel::run(path, J { q, lanes, members, t, normalise, s: &mut s.borrow_mut(), out }))
+}
+
+/// [`group_on`] on kernel `K`: the query's frames are the tile rows over
+/// the whole stream, then each member's programmes read its columns of the
+/// table and its rows of the transpose.
+#[inline(always)]
+fn group_with<K: Kern>(
+    q: &Seq,
+    lanes: &Seq,
+    members: &[(usize, usize)],
+    (t, normalise): (Threshold, bool),
+    s: &mut Scratch,
+    out: &mut [f64],
+) {
+    let n = q.len;
+    // As in elastic_with: the transpose takes 8 rows from each tile's first.
+    let (xs, ts) = (lanes.len_pad, dp_len(n) + TILE);
+    at_least(&mut s.dm, ts * xs + DP_SLACK);
+    at_least(&mut s.dmt, dp_len(xs) * ts + DP_SLACK);
+    let step = tile_rows(n);
+    let mut i0 = 0;
+    while i0 < n {
+        let rows = step.min(n - i0);
+        // SAFETY: i0 + rows ≤ n, equal dimensions (checked by group_on); the
+        // table holds ts ≥ i0 + 8 rows of xs cells, the transpose dp_len(xs)
+        // rows of ts ≥ i0 + 8 (plus slack).
+        unsafe {
+            K::tile::<true>(q, i0, rows, lanes, &mut s.dm[i0 * xs..]);
+            K::transpose8(&s.dm[i0 * xs..], xs, &mut s.dmt[i0..], ts, xs);
+        }
+        i0 += rows;
+    }
+    for (o, &(off, m)) in out.iter_mut().zip(members) {
+        let div = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
+        let table = Table { ra: &s.dm[off..], sa: xs, rb: &s.dmt[off * ts..], sb: ts, n, m };
+        // SAFETY: a member's row of the table runs on into the next
+        // member's columns or the next row (or the slack after the last);
+        // its rows of the transpose have ts ≥ dp_len(n) cells.
+        *o = unsafe { table.both_sides::<K>(t, div, &mut s.left, &mut s.right) };
+    }
 }
 
 /// Frame distances of frame `i` of `a` to every frame of `b` as the fast

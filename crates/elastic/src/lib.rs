@@ -295,6 +295,65 @@ pub fn distance_bounded_on(path: kernel::Path, a: &Seq, b: &Seq, params: &MatchP
     }
 }
 
+/// A library prepared for matching one query against many members at
+/// once (a row of the matrix): for the elastic match, consecutive short
+/// members are packed into one stream of tile columns (up to 256 frames),
+/// so the query's tiles run across them together and no member wastes the
+/// lanes of its last register on padding. Every distance has the same bits
+/// as [`distance`]; other metrics, and members too long to share a stream,
+/// are matched pair by pair. Built once per library (it copies the packed
+/// members' frames), never per pair.
+pub struct Batch<'a> {
+    seqs: &'a [Seq],
+    params: MatchParams,
+    groups: Vec<elastic::Group>,
+}
+
+impl<'a> Batch<'a> {
+    /// `seqs` prepared for matching under `params`.
+    pub fn new(seqs: &'a [Seq], params: &MatchParams) -> Batch<'a> {
+        let groups = if params.metric == Metric::Elastic { elastic::groups(seqs) } else { Vec::new() };
+        Batch { seqs, params: params.clone(), groups }
+    }
+
+    /// `out[j]` = [`distance`] of `query` and member j for every j outside
+    /// `skip` (those are left as they are), on the best kernel path.
+    ///
+    /// # Panics
+    /// If `out` is not one per member, or the dimensions differ.
+    pub fn row(&self, query: &Seq, skip: std::ops::Range<usize>, out: &mut [f64]) {
+        self.row_on(kernel::Path::best(), query, skip, out)
+    }
+
+    /// [`Batch::row`] on a given kernel path (every path gives the same bits).
+    ///
+    /// # Panics
+    /// As [`Batch::row`], and if the CPU cannot run `path`.
+    pub fn row_on(&self, path: kernel::Path, query: &Seq, skip: std::ops::Range<usize>, out: &mut [f64]) {
+        assert_eq!(out.len(), self.seqs.len(), "one distance per member");
+        let p = &self.params;
+        let pairwise = |js: std::ops::Range<usize>, out: &mut [f64]| {
+            for j in js.filter(|j| !skip.contains(j)) {
+                out[j] = distance_bounded_on(path, query, &self.seqs[j], p, f64::INFINITY)
+                    .expect("an unbounded distance is never abandoned");
+            }
+        };
+        if self.groups.is_empty() {
+            return pairwise(0..self.seqs.len(), out);
+        }
+        for g in &self.groups {
+            let r = g.range();
+            // A group the skipped members cut is matched pair by pair: the
+            // stream is computed whole or not at all.
+            if g.packed() && (r.end <= skip.start || r.start >= skip.end) {
+                elastic::group_on(path, query, g, p.threshold, p.normalise, &mut out[r]);
+            } else {
+                pairwise(r, out);
+            }
+        }
+    }
+}
+
 /// Rows `rows` of the distance matrix of `seqs`, row-major
 /// (`rows.len() × seqs.len()`), in parallel. Pairs with both ends inside
 /// `rows` are computed once and mirrored; every distance is symmetric bit
@@ -314,14 +373,11 @@ pub fn matrix(
     if n == 0 {
         return out;
     }
+    let batch = Batch::new(seqs, params);
     out.par_chunks_mut(n).enumerate().for_each(|(bi, row)| {
         let i = r0 + bi;
-        for (j, v) in row.iter_mut().enumerate() {
-            // The lower triangle of the block is mirrored below.
-            if !(rows.contains(&j) && j < i) {
-                *v = distance(&seqs[i], &seqs[j], params);
-            }
-        }
+        // The lower triangle of the block is mirrored below.
+        batch.row(&seqs[i], r0..i, row);
         if let Some(p) = progress {
             p.inc(1);
         }

@@ -6,7 +6,7 @@
 
 use elastic::kernel::Path;
 use elastic::{
-    distance_bounded_on, dtw_reference, elastic_match, nn_reference, prepare, Frames, MatchParams, Metric, Seq,
+    distance_bounded_on, dtw_reference, elastic_match, nn_reference, prepare, Batch, Frames, MatchParams, Metric, Seq,
 };
 use elastic::{Threshold, DEFAULT_RHO};
 use motion_model::rng::SplitMix64;
@@ -163,3 +163,78 @@ fn real_sequences(path: Path) {
     }
 }
 per_path!(real_sequences, data);
+
+/// One query against the whole library at once (`Batch`, members packed
+/// into one stream of tile columns) gives the per-pair distances bit for
+/// bit and the f64 reference's to 1e-5, every member outside the skipped
+/// range computed and every one inside it left untouched; returns the
+/// distances checked.
+fn compare_batch(path: Path, seqs: &[Seq], what: &str) -> usize {
+    let mut checked = 0;
+    let n = seqs.len();
+    for metric in [Metric::Elastic, Metric::Dtw] {
+        for (normalise, threshold) in [(true, Threshold::Relative(DEFAULT_RHO)), (false, Threshold::Absolute(1.5))] {
+            let p = MatchParams { metric, normalise, threshold, ..MatchParams::default() };
+            let batch = Batch::new(seqs, &p);
+            for (i, q) in seqs.iter().enumerate() {
+                // No skip, the lower triangle (as `matrix` asks), a cut inside.
+                for skip in [0..0, 0..i, i / 3..i + 1] {
+                    let mut row = vec![-1.0; n];
+                    batch.row_on(path, q, skip.clone(), &mut row);
+                    for (j, &d) in row.iter().enumerate() {
+                        if skip.contains(&j) {
+                            assert_eq!(d, -1.0, "{what}: {path} wrote skipped member {j}");
+                            continue;
+                        }
+                        let s = distance_bounded_on(Path::Scalar, q, &seqs[j], &p, f64::INFINITY).unwrap();
+                        assert_eq!(d.to_bits(), s.to_bits(), "{what}, {metric}, {i}→{j}: batched {path} {d} vs {s}");
+                        let r = reference(q, &seqs[j], &p, d);
+                        assert!((d - r).abs() <= 1e-5 * r.max(1e-12), "{what}, {metric}: batched {d} vs reference {r}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("kernel path {path}, batched rows, {what}: {checked} distances equal the per-pair ones");
+    checked
+}
+
+fn batched_rows_on_random_sequences(path: Path) {
+    if !runs(path, "batched rows, random sequences") {
+        return;
+    }
+    let mut rng = SplitMix64::new(2027);
+    // Short members (many to a stream, every padding), long ones (alone or
+    // two to a stream) and a mixture.
+    for (dim, count, max_len) in [(1, 12, 12), (9, 20, 40), (51, 14, 70), (15, 6, 200)] {
+        let seqs = random_seqs(&mut rng, count, dim, max_len);
+        assert!(compare_batch(path, &seqs, &format!("random, {dim} dims")) > 0);
+    }
+}
+per_path!(batched_rows_on_random_sequences);
+
+fn batched_rows_on_real_sequences(path: Path) {
+    let dir = motion_model::testdata::need_data_set("bandai-namco-1");
+    if !runs(path, "batched rows, real sequences") {
+        return;
+    }
+    let files = motion_model::testdata::file_names(&dir);
+    let lib: Vec<_> = files
+        .iter()
+        .filter(|f| f.ends_with(".bvh"))
+        .step_by(11)
+        .map(|f| {
+            let m = mocap_parse::parse_motion(&dir.join(f), &mocap_parse::ParseOptions::default()).unwrap();
+            let k = keyframe::extract(&m, &keyframe::KeyframeParams::default()).unwrap();
+            (m, k)
+        })
+        .collect();
+    assert!(lib.len() >= 12);
+    for sel in [LevelSel::Body, LevelSel::Level(motion_model::Level::L3)] {
+        let p = MatchParams::default();
+        let seqs: Vec<Seq> = lib.iter().map(|(m, k)| prepare(m, k, sel, &p)).collect();
+        compare_batch(path, &seqs, &format!("real {sel} key-frames"));
+    }
+}
+per_path!(batched_rows_on_real_sequences, data);
