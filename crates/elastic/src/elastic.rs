@@ -110,8 +110,8 @@ struct Scratch {
     dm: Vec<f32>,
     /// Its transpose, `m × dp_len(n)` (plus slack), for D_R.
     dmt: Vec<f32>,
-    left: Side,
-    right: Side,
+    /// The two halves of Eq. 6 in progress, for two pairs at once.
+    sides: [(Side, Side); 2],
 }
 
 /// Grows `v` to at least `len` (never shrinks: no allocation per pair once
@@ -231,7 +231,7 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
             let dm = &s.dm[..];
             let from = if i0 == 0 {
                 let bl = first_frame(t, m, |j| dm[j] as f64);
-                if 0.5 * (s.left.start(m, bl, dm[bl]) / sl) > bound {
+                if 0.5 * (s.sides[0].0.start(m, bl, dm[bl]) / sl) > bound {
                     return None;
                 }
                 1
@@ -240,7 +240,7 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
             };
             for i in from..i0 + rows {
                 // SAFETY: started; the row has xs cells and slack after.
-                let lo = unsafe { s.left.step::<K, true>(&dm[i * xs..], m) };
+                let lo = unsafe { s.sides[0].0.step::<K, true>(&dm[i * xs..], m) };
                 if 0.5 * (lo / sl) > bound {
                     return None;
                 }
@@ -254,25 +254,25 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
     if !track {
         // SAFETY: rows with dp_len cells readable after their start
         // (strides or slack).
-        return Some(unsafe { table.both_sides::<K>(t, (sl, sr), &mut s.left, &mut s.right) });
+        return Some(unsafe { table.both_sides::<K>(t, (sl, sr), &mut s.sides[0]) });
     }
     let lastc = (m - 1) * sb;
     let (br, tm) = side_bounds(t, rb, &rb[lastc..], n);
-    let d0 = s.right.start(n, br, rb[br]);
+    let d0 = s.sides[0].1.start(n, br, rb[br]);
     let last = (n - 1) * sa;
     let tn = effective_threshold(t, m, |j| ra[last + j] as f64);
-    let dl = end_cost(s.left.last(m), |j| ra[last + j] as f64, tn);
+    let dl = end_cost(s.sides[0].0.last(m), |j| ra[last + j] as f64, tn);
     if 0.5 * (dl / sl + d0 / sr) > bound {
         return None;
     }
     for j in 1..m {
         // SAFETY: started; the row has ts cells and slack after.
-        let lo = unsafe { s.right.step::<K, true>(&rb[j * sb..], n) };
+        let lo = unsafe { s.sides[0].1.step::<K, true>(&rb[j * sb..], n) };
         if 0.5 * (dl / sl + lo / sr) > bound {
             return None;
         }
     }
-    let dr = end_cost(s.right.last(n), |i| rb[lastc + i] as f64, tm);
+    let dr = end_cost(s.sides[0].1.last(n), |i| rb[lastc + i] as f64, tm);
     Some(0.5 * (dl / sl + dr / sr))
 }
 
@@ -297,25 +297,52 @@ impl Table<'_> {
     /// # Safety
     /// Every row is readable for `dp_len` cells from its start.
     #[inline(always)]
-    unsafe fn both_sides<K: Kern>(&self, t: Threshold, (sl, sr): (f64, f64), left: &mut Side, right: &mut Side) -> f64 {
-        let Table { ra, sa, rb, sb, n, m } = *self;
-        let (last, lastc) = ((n - 1) * sa, (m - 1) * sb);
-        let (bl, tn) = side_bounds(t, ra, &ra[last..], m);
-        let (br, tm) = side_bounds(t, rb, &rb[lastc..], n);
-        left.start(m, bl, ra[bl]);
-        right.start(n, br, rb[br]);
-        for k in 1..n.max(m) {
-            if k < n {
-                left.step::<K, false>(&ra[k * sa..], m);
+    unsafe fn both_sides<K: Kern>(&self, t: Threshold, div: (f64, f64), sides: &mut (Side, Side)) -> f64 {
+        let [d] = together::<K, 1>([*self], t, [div], std::slice::from_mut(sides));
+        d
+    }
+}
+
+/// Eq. 6 unbounded on `P` tables at once, their 2P programmes side by side
+/// (`sides` holds at least P pairs; `divs` the divisors of each table's
+/// halves).
+///
+/// # Safety
+/// Every row of every table is readable for `dp_len` cells from its start.
+#[inline(always)]
+unsafe fn together<K: Kern, const P: usize>(
+    tables: [Table; P],
+    t: Threshold,
+    divs: [(f64, f64); P],
+    sides: &mut [(Side, Side)],
+) -> [f64; P] {
+    let mut ends = [(0.0, 0.0); P];
+    for (x, ((l, r), e)) in tables.iter().zip(sides.iter_mut().zip(&mut ends)) {
+        let Table { ra, sa, rb, sb, n, m } = *x;
+        let (bl, tn) = side_bounds(t, ra, &ra[(n - 1) * sa..], m);
+        let (br, tm) = side_bounds(t, rb, &rb[(m - 1) * sb..], n);
+        l.start(m, bl, ra[bl]);
+        r.start(n, br, rb[br]);
+        *e = (tn, tm);
+    }
+    let steps = tables.iter().map(|x| x.n.max(x.m)).max().unwrap_or(0);
+    for k in 1..steps {
+        for (x, (l, r)) in tables.iter().zip(sides.iter_mut()) {
+            if k < x.n {
+                l.step::<K, false>(&x.ra[k * x.sa..], x.m);
             }
-            if k < m {
-                right.step::<K, false>(&rb[k * sb..], n);
+            if k < x.m {
+                r.step::<K, false>(&x.rb[k * x.sb..], x.n);
             }
         }
-        let dl = end_cost(left.last(m), |j| ra[last + j] as f64, tn);
-        let dr = end_cost(right.last(n), |i| rb[lastc + i] as f64, tm);
-        0.5 * (dl / sl + dr / sr)
     }
+    std::array::from_fn(|p| {
+        let (Table { ra, sa, rb, sb, n, m }, (l, r), (tn, tm)) = (tables[p], &sides[p], ends[p]);
+        let (last, lastc) = ((n - 1) * sa, (m - 1) * sb);
+        let dl = end_cost(l.last(m), |j| ra[last + j] as f64, tn);
+        let dr = end_cost(r.last(n), |i| rb[lastc + i] as f64, tm);
+        0.5 * (dl / divs[p].0 + dr / divs[p].1)
+    })
 }
 
 /// Columns of one group's stream at most: its two tables (a query's
@@ -452,13 +479,19 @@ fn group_with<K: Kern>(
         }
         i0 += rows;
     }
-    for (o, &(off, m)) in out.iter_mut().zip(members) {
-        let div = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
-        let table = Table { ra: &s.dm[off..], sa: xs, rb: &s.dmt[off * ts..], sb: ts, n, m };
-        // SAFETY: a member's row of the table runs on into the next
-        // member's columns or the next row (or the slack after the last);
-        // its rows of the transpose have ts ≥ dp_len(n) cells.
-        *o = unsafe { table.both_sides::<K>(t, div, &mut s.left, &mut s.right) };
+    let table = |&(off, m): &(usize, usize)| Table { ra: &s.dm[off..], sa: xs, rb: &s.dmt[off * ts..], sb: ts, n, m };
+    let div = |&(_, m): &(usize, usize)| if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
+    // SAFETY (both calls): a member's row of the table runs on into the
+    // next member's columns or the next row (or the slack after the last);
+    // its rows of the transpose have ts ≥ dp_len(n) cells.
+    let mut outs = out.chunks_exact_mut(2);
+    let mut pairs = members.chunks_exact(2);
+    for (o, p) in (&mut outs).zip(&mut pairs) {
+        let ([x, y], [dx, dy]) = ([table(&p[0]), table(&p[1])], [div(&p[0]), div(&p[1])]);
+        o.copy_from_slice(&unsafe { together::<K, 2>([x, y], t, [dx, dy], &mut s.sides) });
+    }
+    if let (Some(o), Some(p)) = (outs.into_remainder().first_mut(), pairs.remainder().first()) {
+        *o = unsafe { table(p).both_sides::<K>(t, div(p), &mut s.sides[0]) };
     }
 }
 
