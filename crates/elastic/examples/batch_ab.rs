@@ -1,6 +1,6 @@
 //! A/B of the elastic match on real body key-frames, every pair i < j,
 //! pair by pair against rows of the matrix (`Batch`), alternated, CPU time
-//! of this thread (`batch_ab DIR [kf|all|l3] [rounds] [pairs|rows]`; with the last
+//! of this thread (`batch_ab DIR [kf|tenth|all|l3] [rounds] [pairs|rows]`; with the last
 //! argument, only that side, `rounds` passes).
 
 mod common;
@@ -26,7 +26,13 @@ fn main() {
         .iter()
         .take(take)
         .map(|f| {
-            let (m, k) = common::motion_and_keyframes(f);
+            let (m, mut k) = common::motion_and_keyframes(f);
+            if arg == "tenth" {
+                // Every frame at about 10 per second, as key-frames.
+                let step = (m.fps / 10.0).round().max(1.0) as usize;
+                let frames: Vec<usize> = (0..m.frames).step_by(step).collect();
+                k.keyframes = LevelSel::ALL.into_iter().map(|s| (s, frames.clone())).collect();
+            }
             prepare(&m, &k, sel, &p)
         })
         .collect();

@@ -2,7 +2,10 @@
 //! distance bound of this CPU, and for each feature shape the cells per
 //! second of the elastic match and of DTW (1 thread, all threads, per
 //! CPU-second) beside dtaidistance 2.5.1's C DTW (`dtw_ndim.distance_matrix`,
-//! one thread) timed in the same run, then the per-pair overhead.
+//! one thread) timed in the same run, then the per-pair overhead. The
+//! elastic match is timed pair by pair and as rows of the matrix (each
+//! member against the later ones in one `Batch`, as `elastic matrix`
+//! computes it).
 //!
 //! A cell is one frame pair (i, j) of a compared pair of sequences: N·M
 //! cells per distance (the elastic match's D_L and D_R share one table of

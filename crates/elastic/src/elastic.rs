@@ -1,6 +1,6 @@
 //! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
 
-use crate::kernel::{self, dp_len, mn, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, TILE};
+use crate::kernel::{self, dp_len, mn, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, PAD, TILE};
 use crate::{Seq, Threshold};
 
 /// Eq. 7 on prepared rows, in f64: the reference frame distance.
@@ -345,10 +345,13 @@ unsafe fn together<K: Kern, const P: usize>(
     })
 }
 
-/// Columns of one group's stream at most: its two tables (a query's
-/// frames against the stream, and the transpose) stay in this CPU's L2
-/// for queries of up to about 250 frames.
-pub(crate) const GROUP_COLS: usize = 256;
+/// Columns of one group's stream at most: enough for 8 members of 16
+/// key-frames to share the query's tiles, few enough that its two tables (a
+/// query's frames against the stream, and the transpose) fit a 48 KiB L1
+/// for queries of about 32 frames, as one pair's do (256 measured the
+/// same at 16 × 16 and no faster on real key-frames, within the noise of a
+/// shared machine).
+pub(crate) const GROUP_COLS: usize = 128;
 
 /// Consecutive members of a library whose frames are packed side by side
 /// into one stream of tile columns, so that a query's tiles run across
@@ -357,7 +360,6 @@ pub(crate) const GROUP_COLS: usize = 256;
 /// frames), and the query's rows are broadcast once per 32 columns of
 /// the stream rather than once per member.
 ///
-/// [`PAD`]: crate::kernel::PAD
 pub(crate) struct Group {
     /// The index of the first member in the library.
     pub(crate) first: usize,
@@ -386,6 +388,10 @@ impl Group {
             members.push((total, s.len));
             total += s.len_pad;
         }
+        // A stream a multiple of 16 frames wide would put the dimensions of
+        // each column on a few sets of the L1 cache (a stride of 1 KiB at 256
+        // frames: 4 of 64 sets), which evict each other within one tile.
+        let total = if total % 16 == 0 { total + PAD } else { total };
         let lanes = (seqs.len() > 1).then(|| {
             let dim = seqs[0].dim;
             let mut cols = vec![0.0f32; dim * total];

@@ -31,7 +31,9 @@
 //! dtaidistance 2.5.1's `dtw_ndim.distance` (square root of the least sum of
 //! squared frame differences, steps (1,0), (0,1), (1,1); tested against
 //! vectors it produced, `testdata/`). [`matrix`], [`query_row`] and [`rank`]
-//! apply a metric to a library, in parallel or with early abandoning.
+//! apply a metric to a library, in parallel or with early abandoning;
+//! [`Batch`] matches one query against many members at once (the rows of
+//! [`matrix`]), the same bits as pair by pair.
 //!
 //! ## Choices where the paper is silent
 //!
@@ -297,7 +299,7 @@ pub fn distance_bounded_on(path: kernel::Path, a: &Seq, b: &Seq, params: &MatchP
 
 /// A library prepared for matching one query against many members at
 /// once (a row of the matrix): for the elastic match, consecutive short
-/// members are packed into one stream of tile columns (up to 256 frames),
+/// members are packed into one stream of tile columns (up to 128 frames),
 /// so the query's tiles run across them together and no member wastes the
 /// lanes of its last register on padding. Every distance has the same bits
 /// as [`distance`]; other metrics, and members too long to share a stream,
