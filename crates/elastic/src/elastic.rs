@@ -389,8 +389,9 @@ impl Group {
             total += s.len_pad;
         }
         // A stream a multiple of 16 frames wide would put the dimensions of
-        // each column on a few sets of the L1 cache (a stride of 1 KiB at 256
-        // frames: 4 of 64 sets), which evict each other within one tile.
+        // each column on a few sets of the L1 cache (a stride of 512 B at 128
+        // frames: 8 of 64 sets, for 97 dimensions), which evict each other
+        // within one tile.
         let total = if total % 16 == 0 { total + PAD } else { total };
         let lanes = (seqs.len() > 1).then(|| {
             let dim = seqs[0].dim;
