@@ -376,9 +376,14 @@ impl Group {
         self.first..self.first + self.members.len()
     }
 
-    /// Whether the group is matched as one stream.
-    pub(crate) fn packed(&self) -> bool {
-        self.lanes.is_some()
+    /// Whether the group is matched as one stream against a query of `n`
+    /// frames: packed, and its two tables within a 48 KiB L1, as one pair's
+    /// are. Beyond that the stream measured slower than pair by pair (at
+    /// 10 fps, 61 frames a clip: 0.85–0.89× the cells per CPU-second in
+    /// two runs), its tables read back from L2.
+    pub(crate) fn packed_for(&self, n: usize) -> bool {
+        const L1_CELLS: usize = 48 * 1024 / 4 / 2;
+        self.lanes.as_ref().is_some_and(|l| l.len_pad * (dp_len(n) + TILE) <= L1_CELLS)
     }
 
     fn pack(first: usize, seqs: &[Seq]) -> Group {

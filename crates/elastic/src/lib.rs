@@ -302,8 +302,9 @@ pub fn distance_bounded_on(path: kernel::Path, a: &Seq, b: &Seq, params: &MatchP
 /// members are packed into one stream of tile columns (up to 128 frames),
 /// so the query's tiles run across them together and no member wastes the
 /// lanes of its last register on padding. Every distance has the same bits
-/// as [`distance`]; other metrics, and members too long to share a stream,
-/// are matched pair by pair. Built once per library (it copies the packed
+/// as [`distance`]; other metrics, members too long to share a stream,
+/// and queries whose tables against a stream would not fit the L1 cache
+/// (more than about 32 frames) are matched pair by pair. Built once per library (it copies the packed
 /// members' frames), never per pair.
 pub struct Batch<'a> {
     seqs: &'a [Seq],
@@ -347,7 +348,7 @@ impl<'a> Batch<'a> {
             let r = g.range();
             // A group the skipped members cut is matched pair by pair: the
             // stream is computed whole or not at all.
-            if g.packed() && (r.end <= skip.start || r.start >= skip.end) {
+            if g.packed_for(query.len()) && (r.end <= skip.start || r.start >= skip.end) {
                 elastic::group_on(path, query, g, p.threshold, p.normalise, &mut out[r]);
             } else {
                 pairwise(r, out);
