@@ -304,8 +304,8 @@ pub fn distance_bounded_on(path: kernel::Path, a: &Seq, b: &Seq, params: &MatchP
 /// lanes of its last register on padding. Every distance has the same bits
 /// as [`distance`]; other metrics, members too long to share a stream,
 /// and queries whose tables against a stream would not fit the L1 cache
-/// (more than about 32 frames) are matched pair by pair. Built once per library (it copies the packed
-/// members' frames), never per pair.
+/// (more than about 32 frames) are matched pair by pair. Built once per
+/// library (it copies the packed members' frames), never per pair.
 pub struct Batch<'a> {
     seqs: &'a [Seq],
     params: MatchParams,
