@@ -58,7 +58,22 @@ impl Density {
         if k == 0 {
             return None;
         }
-        let radius = lists.iter().map(|l| [l[k - 1].1, l[k].1]).collect();
+        let mut radius: Vec<[f64; 2]> = lists.iter().map(|l| [l[k - 1].1, l[k].1]).collect();
+        // A motion with no admissible match to its k-th neighbour (an
+        // infinite distance) is neither boosted nor buried: it gets the
+        // largest finite radius (JSON has no infinity either).
+        let widest = radius
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|r| r.is_finite())
+            .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r))));
+        for r in radius.iter_mut().flatten().filter(|r| !r.is_finite()) {
+            *r = widest.unwrap_or(1.0);
+        }
+        for pair in &mut radius {
+            pair[1] = pair[1].max(pair[0]);
+        }
         Some(Density { k, exponent: DENSITY_EXPONENT, radius })
     }
 
@@ -130,6 +145,22 @@ mod tests {
         assert_eq!(d.divisor(0, &near(0), Some(2)), 1.0);
         let zero = Density { k: 1, exponent: 0.25, radius: vec![[0.0, 0.0]] };
         assert!(zero.divisor(0, &[], None) > 0.0);
+    }
+
+    #[test]
+    fn infinite_distances_get_the_widest_finite_radius() {
+        // Motion 3's second nearest unreachable: the widest finite radius
+        // (4, its own first) stands in, and the pair stays in order.
+        let mut l = lists();
+        l[3][1].1 = f64::INFINITY;
+        let d = Density::from_lists(&l, 1).unwrap();
+        assert_eq!(d.radius[3], [4.0, 4.0]);
+        d.check(4).unwrap();
+        // Both unreachable: the widest finite radius of the others (3).
+        l[3][0].1 = f64::INFINITY;
+        let d = Density::from_lists(&l, 1).unwrap();
+        assert_eq!(d.radius[3], [3.0, 3.0]);
+        d.check(4).unwrap();
     }
 
     #[test]
