@@ -62,14 +62,9 @@ impl Density {
         // A motion with no admissible match to its k-th neighbour (an
         // infinite distance) is neither boosted nor buried: it gets the
         // largest finite radius (JSON has no infinity either).
-        let widest = radius
-            .iter()
-            .flatten()
-            .copied()
-            .filter(|r| r.is_finite())
-            .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r))));
+        let widest = radius.iter().flatten().copied().filter(|r| r.is_finite()).reduce(f64::max).unwrap_or(1.0);
         for r in radius.iter_mut().flatten().filter(|r| !r.is_finite()) {
-            *r = widest.unwrap_or(1.0);
+            *r = widest;
         }
         for pair in &mut radius {
             pair[1] = pair[1].max(pair[0]);
