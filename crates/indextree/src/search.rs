@@ -293,7 +293,7 @@ pub fn neighbour_lists(n: usize, d: impl Fn(usize, usize) -> f64 + Sync, g: usiz
 }
 
 /// Keeps the `g` nearest of `row` (ties to the smaller index), sorted.
-pub(crate) fn nearest(row: &mut Vec<(usize, f64)>, g: usize) {
+pub fn nearest(row: &mut Vec<(usize, f64)>, g: usize) {
     let cmp = |a: &(usize, f64), b: &(usize, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
     let g = g.min(row.len());
     if g == 0 {

@@ -142,12 +142,7 @@ impl Radii {
             .map(|&j| {
                 let mut row: Vec<(usize, f64)> =
                     library.iter().filter(|&&i| i != j).map(|&i| (i, dist(j, i))).collect();
-                let cmp = |a: &(usize, f64), b: &(usize, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
-                if row.len() > k + 1 {
-                    row.select_nth_unstable_by(k, cmp);
-                    row.truncate(k + 1);
-                }
-                row.sort_by(cmp);
+                indextree::search::nearest(&mut row, k + 1);
                 row
             })
             .collect();
