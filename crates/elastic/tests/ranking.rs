@@ -7,25 +7,32 @@
 use elastic::{distance, matrix, rank, Batch, MatchParams, Metric, Seq};
 use motion_model::rng::SplitMix64;
 
+/// `size` random sequences of 1 to `max_len` frames in 1 to 12 dimensions,
+/// a quarter of them exact repeats of others: equal distances, which a
+/// ranking must order by index.
+fn random_library(rng: &mut SplitMix64, size: usize, max_len: usize) -> Vec<Seq> {
+    let dim = 1 + rng.below(12);
+    let mut lib: Vec<Seq> = (0..size)
+        .map(|_| {
+            let len = 1 + rng.below(max_len);
+            let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
+            Seq::from_rows(&rows)
+        })
+        .collect();
+    for _ in 0..size / 4 {
+        let (i, j) = (rng.below(size), rng.below(size));
+        lib[j] = lib[i].clone();
+    }
+    lib
+}
+
 #[test]
 fn rank_equals_brute_force_over_random_libraries() {
     let mut rng = SplitMix64::new(77);
     let mut queries = 0;
     for lib_case in 0..12 {
-        let dim = 1 + rng.below(12);
         let size = 2 + rng.below(28);
-        let mut lib: Vec<Seq> = (0..size)
-            .map(|_| {
-                let len = 1 + rng.below(25);
-                let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
-                Seq::from_rows(&rows)
-            })
-            .collect();
-        // Exact repeats make equal distances, which rank must order by index.
-        for _ in 0..size / 4 {
-            let (i, j) = (rng.below(size), rng.below(size));
-            lib[j] = lib[i].clone();
-        }
+        let lib = random_library(&mut rng, size, 25);
         for metric in Metric::ALL {
             for normalise in [false, true] {
                 let p = MatchParams { metric, normalise, ..MatchParams::default() };
@@ -59,20 +66,8 @@ fn rank_equals_brute_force_over_random_libraries() {
 fn batched_rows_rank_as_early_abandoning_does() {
     let mut rng = SplitMix64::new(78);
     for lib_case in 0..8 {
-        let dim = 1 + rng.below(12);
         let size = 2 + rng.below(40);
-        let max_len = if lib_case % 2 == 0 { 25 } else { 120 };
-        let mut lib: Vec<Seq> = (0..size)
-            .map(|_| {
-                let len = 1 + rng.below(max_len);
-                let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
-                Seq::from_rows(&rows)
-            })
-            .collect();
-        for _ in 0..size / 4 {
-            let (i, j) = (rng.below(size), rng.below(size));
-            lib[j] = lib[i].clone();
-        }
+        let lib = random_library(&mut rng, size, if lib_case % 2 == 0 { 25 } else { 120 });
         for normalise in [false, true] {
             let p = MatchParams { metric: Metric::Elastic, normalise, ..MatchParams::default() };
             let batch = Batch::new(&lib, &p);
