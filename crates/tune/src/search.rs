@@ -176,7 +176,7 @@ pub struct Fit {
 }
 
 /// Coordinate descent from `start`: each weight in turn is multiplied by
-/// the first of [`STEPS`] that raises the leave-one-out mAP of the
+/// the first of `STEPS` that raises the leave-one-out mAP of the
 /// `train` motions among themselves, until a round changes nothing. Only
 /// `train × train` entries are read, so motions outside `train` (a
 /// validation fold) cannot influence the result. Deterministic.
