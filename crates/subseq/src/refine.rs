@@ -37,7 +37,8 @@
 //! −0.035 to +0.02 depending on the library (`docs/find.md`), and a default
 //! must be an improvement.
 
-use crate::dtw::{dtw_banded, Scratch};
+use crate::cascade::{exact_cost, Buffers};
+use crate::dtw::Scratch;
 use crate::search::{Hit, Query, Scale};
 use crate::series::Series;
 use serde::{Deserialize, Serialize};
@@ -156,7 +157,8 @@ pub const MAX_GROWTH: usize = 2;
 fn grow(sc: &Scale, take: &Series, mut seg: Hit, thr: f64, free: Range<usize>, scratch: &mut Scratch) -> Hit {
     let len = sc.len;
     let cap = MAX_GROWTH * len;
-    let mut dist = |s: usize| window_distance(sc, &take.window(s..s + len), scratch);
+    let mut buf = Buffers::new(len);
+    let mut dist = |s: usize| window_distance(sc, &take.window(s..s + len), &mut buf, scratch);
     loop {
         let ends = OVERLAPS.map(|k| seg.end() + len - k * len / 4).into_iter();
         let fits = |e: &usize| *e > seg.end() && *e <= free.end && *e - seg.start <= cap;
@@ -185,11 +187,8 @@ fn nearest(c: impl Iterator<Item = (f64, usize)>) -> Option<(f64, usize)> {
 }
 
 /// The search's distance of window `w` (a clip of its own) against `sc`.
-fn window_distance(sc: &Scale, w: &Series, scratch: &mut Scratch) -> f64 {
-    let zero = vec![0.0; sc.len + 1];
-    let cost = dtw_banded(&sc.rows.rows, &w.rows, w.dim, sc.len, sc.radius, &zero, f64::INFINITY, scratch)
-        .expect("an unbounded DTW is never abandoned");
-    (cost / sc.len as f64).sqrt()
+fn window_distance(sc: &Scale, w: &Series, buf: &mut Buffers, scratch: &mut Scratch) -> f64 {
+    (exact_cost(sc, &w.rows, w.dim, buf, scratch) / sc.len as f64).sqrt()
 }
 
 /// The series as elastic's sequence (its rows already weighted as
