@@ -35,6 +35,7 @@ configs=(
   "position+trajectory+shape+velocity, 10/s|FEATURES=position,trajectory,shape,velocity"
   "direction+trajectory+shape, 10/s|FEATURES=direction,trajectory,shape"
   "position+trajectory+shape+support, 10/s, no density scaling|INDEX_OPTS=--density=0"
+  "position+trajectory+shape+support, 10/s, no diffusion|INDEX_OPTS=--diffusion=0"
   "position+trajectory+shape+support, 10/s (default)|"
 )
 names=()

@@ -30,6 +30,12 @@
 //!   motions of dense neighbourhoods stop crowding every answer:
 //!   brute-force mAP +0.02 on bandai-namco-1, +0.015 on hdm05-train
 //!   (docs/retrieval.md). `--density 0` ranks by the distance itself.
+//! * **Diffusion re-ranking** ([`BuildOptions::diffusion`], module
+//!   [`diffusion`]): the build stores each motion's k + 1 nearest with
+//!   their distances, and a query's first 100 motions are re-ranked by
+//!   diffusion over the graph they induce (relevance spreads along chains
+//!   of near neighbours): brute-force mAP +0.036 on bandai-namco-1, +0.013
+//!   on hdm05-train. `--diffusion 0` keeps the answer's order.
 //! * **Brute force for small libraries**: below
 //!   [`BuildOptions::brute_below`] motions ([`DEFAULT_BRUTE_BELOW`]) the
 //!   tree is still built, but `settings.brute_force` says why queries rank
@@ -166,6 +172,7 @@ use std::path::{Path, PathBuf};
 pub mod bounded;
 pub mod cli;
 pub mod density;
+pub mod diffusion;
 pub mod dist;
 pub mod search;
 pub mod show;
@@ -188,7 +195,7 @@ pub const DEFAULT_REVERSE: usize = 5;
 /// Default sample size of the build that computes distances on demand.
 pub const DEFAULT_SAMPLE: usize = 2000;
 /// The `format_version` of `index.json` this crate writes (docs/formats.md).
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IndexError {
@@ -235,6 +242,10 @@ pub struct IndexTree {
     /// scale the ranking distance ([`density`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<density::Density>,
+    /// Bounded trees built with [`BuildOptions::diffusion`]: the graph that
+    /// re-ranks an answer's head ([`diffusion`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diffusion: Option<diffusion::Diffusion>,
 }
 
 fn version_1() -> u32 {
@@ -345,6 +356,12 @@ pub struct BuildOptions {
     /// paper does; an index without the field has 0).
     #[serde(default)]
     pub density: usize,
+    /// Bounded tree: re-rank the head of every answer by diffusion over the
+    /// graph joining each motion to its k nearest ([`diffusion`]); this is
+    /// k (0: the answer's order stands, as in the paper; an index without
+    /// the field has 0).
+    #[serde(default)]
+    pub diffusion: usize,
 }
 
 fn yes() -> bool {
@@ -380,6 +397,7 @@ impl Default for BuildOptions {
             sample: DEFAULT_SAMPLE,
             brute_below: DEFAULT_BRUTE_BELOW,
             density: density::DEFAULT_DENSITY_K,
+            diffusion: diffusion::DEFAULT_DIFFUSION_K,
         }
     }
 }
@@ -399,6 +417,7 @@ impl BuildOptions {
             sample: 0,
             brute_below: 0,
             density: 0,
+            diffusion: 0,
             ..Default::default()
         }
     }
@@ -545,7 +564,16 @@ pub fn build(
         }
     }
     let settings = Settings { build: BuildOptions { paper: true, ..opts.clone() }, ..Settings::empty() };
-    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours: vec![], density: None })
+    Ok(IndexTree {
+        format_version: FORMAT_VERSION,
+        ids,
+        labels,
+        nodes,
+        settings,
+        neighbours: vec![],
+        density: None,
+        diffusion: None,
+    })
 }
 
 impl Settings {
@@ -588,6 +616,12 @@ pub fn build_tree(
     let sampled = opts.sample > 0 && n > opts.sample && d.on_demand() && opts.levels == [LevelSel::Body];
     let (nodes, lists) = if sampled { sampled::build(d, opts) } else { exact_bounded(d, n, opts) };
     let density = density::Density::from_lists(&lists, opts.density);
+    let diffusion = diffusion::Diffusion::from_lists(
+        &lists,
+        opts.diffusion,
+        diffusion::DEFAULT_ALPHA,
+        diffusion::DEFAULT_SHORTLIST,
+    );
     let neighbours = search::with_reverse_links(&lists, opts.reverse);
     let brute_force = (n < opts.brute_below).then(|| {
         format!("the library holds {n} motions, fewer than brute_below = {}: brute force is cheaper", opts.brute_below)
@@ -600,7 +634,7 @@ pub fn build_tree(
         "matrices".to_string()
     });
     let settings = Settings { build: opts.clone(), brute_force, distances, ..Settings::empty() };
-    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours, density })
+    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours, density, diffusion })
 }
 
 /// The bounded tree over the whole library from all pairs, and the exact
@@ -750,6 +784,9 @@ impl IndexTree {
             if self.neighbours.is_empty() {
                 return Err("density radii without neighbour lists".into());
             }
+            d.check(n)?;
+        }
+        if let Some(d) = &self.diffusion {
             d.check(n)?;
         }
         Ok(())

@@ -104,6 +104,13 @@ struct BuildArgs {
     /// does. K is at most --neighbours − 1. Example: --density 0
     #[arg(long, value_name = "K", default_value_t = indextree::density::DEFAULT_DENSITY_K)]
     density: usize,
+    /// Bounded tree: re-rank the first 100 motions of every answer by
+    /// diffusion over the graph joining each motion to its K nearest
+    /// (manifold ranking: relevance spreads along chains of near
+    /// neighbours; docs/retrieval.md); 0 keeps the answer's order, as the
+    /// paper does. K is at most --neighbours − 1. Example: --diffusion 0
+    #[arg(long, value_name = "K", default_value_t = indextree::diffusion::DEFAULT_DIFFUSION_K)]
+    diffusion: usize,
     /// Without matrices (distances computed on demand from --motions and
     /// --keyframes): libraries larger than S are built from a sample of S
     /// motions, the rest assigned to it and refined; 0 always builds from all
@@ -209,6 +216,7 @@ fn main() -> ExitCode {
                 sample: if a.paper { 0 } else { a.sample },
                 brute_below: if a.paper { 0 } else { a.brute_below },
                 density: if a.paper { 0 } else { a.density },
+                diffusion: if a.paper { 0 } else { a.diffusion },
                 ..base
             };
             run_build(&files, &opts, &a.output).map_err(CliError::from)

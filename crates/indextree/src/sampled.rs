@@ -66,6 +66,7 @@ pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<N
         settings: Settings::empty(),
         neighbours: sample_lists,
         density: None,
+        diffusion: None,
     };
 
     // 2. Assign the others to the leaf of their nearest sample motion.
@@ -141,6 +142,7 @@ fn search_pass(
         settings: Settings::empty(),
         neighbours: with_reverse_links(&lists, opts.reverse),
         density: None,
+        diffusion: None,
     };
     (0..n)
         .into_par_iter()

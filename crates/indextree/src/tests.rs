@@ -229,6 +229,7 @@ fn hand_tree() -> IndexTree {
         format_version: FORMAT_VERSION,
         neighbours: vec![],
         density: None,
+        diffusion: None,
         ids: (0..9).map(|i| format!("m{i}")).collect(),
         labels: vec![None; 9],
         nodes: vec![root, leaf(vec![0, 1, 2], "0.0"), leaf(vec![3, 4, 5], "0.1"), leaf(vec![6, 7, 8], "0.2")],

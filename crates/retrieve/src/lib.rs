@@ -77,6 +77,18 @@
 //! bound handed to an abandoning match is scaled back, so abandoning stays
 //! exact. Hits' `distance` is that quotient. A paper tree has no radii.
 //!
+//! # Diffusion re-ranking (our addition; `indextree build --diffusion`)
+//!
+//! An index with a diffusion graph (`IndexTree::diffusion`, the default for
+//! a bounded tree) answers every query for at least its shortlist (100
+//! motions; the bounded tree's neighbour expansion widened to as many, so
+//! that the tree's head is brute force's: tested) and re-orders that head
+//! by diffusion over the library's nearest-neighbour graph
+//! ([`indextree::diffusion`]), the query left out of the graph; then the
+//! best K are kept. Brute force and the tree alike; hits keep their
+//! distance, which is then no longer monotone down the list. Measured in
+//! docs/retrieval.md (bandai-namco-1 mAP 0.783 → 0.819).
+//!
 //! # Candidate pool (our addition, `--pool P`)
 //!
 //! The paper ranks only the reached leaf. Its leaves are small (2–8 motions
@@ -454,6 +466,12 @@ impl Library {
         query(self, q, opts)
     }
 
+    /// How many of an answer's first motions `opts` re-ranks by diffusion
+    /// (0 for an index without a diffusion graph).
+    pub fn shortlist(&self, opts: &QueryOptions) -> usize {
+        self.tree.diffusion.as_ref().map_or(0, |d| opts.shortlist.unwrap_or(d.shortlist).min(self.len()))
+    }
+
     /// Leave-one-out query by library motion `i` (excluded from votes and
     /// results whatever `opts.exclude` says).
     pub fn query_id(&self, i: usize, opts: &QueryOptions) -> QueryResult {
@@ -545,7 +563,30 @@ fn search_bounded(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryRes
 /// The retrieval of §5: classification down the tree by the kNN vote, then
 /// the reached leaves (topped up to max(K, pool)) ranked by full-body elastic distance
 /// with exact early abandoning; or, with `opts.brute`, the whole library.
+/// An index with a diffusion graph answers for at least its shortlist (or
+/// `opts.shortlist`) and re-ranks that head ([`indextree::diffusion`])
+/// before keeping the best K.
 pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
+    let head = lib.shortlist(opts);
+    let Some(diffusion) = lib.tree.diffusion.as_ref().filter(|_| head > 0) else { return ranked(lib, q, opts) };
+    let mut r = ranked(lib, q, &QueryOptions { top: opts.top.max(head), ef: opts.ef.max(head), ..opts.clone() });
+    let n = head.min(r.hits.len());
+    let measured: Vec<(usize, f64)> =
+        r.hits[..n].iter().map(|h| (h.index, h.distance * lib.tree.divisor(h.index, opts.exclude))).collect();
+    let reordered: Vec<query::Hit> =
+        diffusion.rerank(&measured, opts.exclude).into_iter().map(|i| r.hits[i].clone()).collect();
+    r.hits.splice(..n, reordered);
+    if !opts.rank_all {
+        r.hits.truncate(opts.top.max(1));
+    }
+    for (i, h) in r.hits.iter_mut().enumerate() {
+        h.rank = i + 1;
+    }
+    r
+}
+
+/// [`query`] without the diffusion re-ranking: the answer by distance.
+fn ranked(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let body = sel_index(LevelSel::Body);
     let mut dist = |m: usize, bound: f64| {
         let s = lib.tree.divisor(m, opts.exclude);

@@ -93,13 +93,16 @@ struct TreeArgs {
     /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
     #[arg(long, default_value_t = DEFAULT_EF)]
     ef: usize,
+    /// An index with a diffusion graph (indextree's default) re-ranks the first R motions of every answer by diffusion (docs/retrieval.md); default: the index's own (100); 0 keeps the answer by distance, at fewer distance evaluations. Example: --shortlist 0
+    #[arg(long, value_name = "R")]
+    shortlist: Option<usize>,
 }
 
 impl TreeArgs {
     /// The query options of these settings, for `top` results.
     fn options(&self, top: usize, brute: bool) -> QueryOptions {
-        let (k, beam, pool, ef) = (self.k, self.beam, self.pool, self.ef);
-        QueryOptions { top: top.max(1), k, beam, pool, ef, brute, exclude: None, rank_all: false }
+        let (k, beam, pool, ef, shortlist) = (self.k, self.beam, self.pool, self.ef, self.shortlist);
+        QueryOptions { top: top.max(1), k, beam, pool, ef, shortlist, brute, exclude: None, rank_all: false }
     }
 }
 

@@ -32,6 +32,10 @@ pub struct QueryOptions {
     /// Bounded tree: neighbour lists are expanded until the best `ef`
     /// candidates are ([`indextree::SearchOptions::ef`]); 0 expands none.
     pub ef: usize,
+    /// An index with a diffusion graph re-ranks this many of the answer's
+    /// first motions ([`indextree::diffusion`]); `None`: the index's own
+    /// shortlist; 0: none (the answer by distance, fewer evaluations).
+    pub shortlist: Option<usize>,
     /// Rank the whole library instead of walking the tree.
     pub brute: bool,
     /// A library motion that must not take part: not in the results, not in
@@ -69,6 +73,7 @@ impl Default for QueryOptions {
             beam: 1,
             pool: 0,
             ef: DEFAULT_EF,
+            shortlist: None,
             brute: false,
             exclude: None,
             rank_all: false,

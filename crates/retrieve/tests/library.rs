@@ -181,7 +181,8 @@ fn query_by_motion_is_key_framed_as_the_library() {
 
 /// The default index (bounded tree, neighbour lists, density radii) and
 /// the default query (pool, ef) on a generated library of 200 clips, where
-/// brute force is the density-scaled body matrix: brute force equals that
+/// brute force is the density-scaled body matrix with its head re-ranked by
+/// diffusion (recomputed from the matrix alone): brute force equals that
 /// ranking exactly, and the tree's top 10 equal brute force's on at least
 /// 95% of the leave-one-out queries (the index issue's test), at far fewer
 /// distance evaluations. Measured 0.955 with the default pool of 40 before
@@ -196,10 +197,19 @@ fn default_tree_finds_brute_forces_top_10() {
     assert!(lib.tree.settings.brute_force.is_none() && !lib.tree.settings.build.paper);
     let density = lib.tree.density.clone().expect("the default index has density radii");
     assert_eq!((density.k, density.exponent), (indextree::density::DEFAULT_DENSITY_K, 0.25));
+    let diffusion = lib.tree.diffusion.clone().expect("the default index has a diffusion graph");
+    assert_eq!(diffusion.k, indextree::diffusion::DEFAULT_DIFFUSION_K);
     let opts = QueryOptions { top: 10, pool: retrieve::DEFAULT_POOL, ef: retrieve::DEFAULT_EF, ..Default::default() };
     let (mut equal, mut evals) = (0, 0);
     for q in 0..n {
-        let want = common::scaled_ranking(&built.body, q, density.k, density.exponent);
+        let want = common::diffused_ranking(
+            &built.body,
+            q,
+            (density.k, density.exponent),
+            diffusion.k,
+            diffusion.alpha,
+            diffusion.shortlist,
+        );
         let brute = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, ..opts.clone() });
         assert_eq!(brute.hits.iter().map(|h| h.index).collect::<Vec<_>>(), want, "brute force, query {q}");
         let want: Vec<usize> = want.into_iter().take(10).collect();

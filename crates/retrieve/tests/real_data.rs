@@ -117,21 +117,30 @@ fn bandai_tree_against_brute_force() {
         loo.top10_overlap
     );
     assert_eq!(loo.brute.queries, lib.len() - 3, "the singletons dance-short, kick and respond are distractors only");
-    // The point of the tree: far fewer distance evaluations per query.
-    assert!(
-        loo.tree.distance_evals_per_query <= 0.40 * loo.brute.distance_evals_per_query,
-        "tree {} vs brute {} evaluations per query, measured 59.0 vs 173",
-        loo.tree.distance_evals_per_query,
-        loo.brute.distance_evals_per_query
+    // The point of the tree: far fewer distance evaluations per query. The
+    // diffusion re-ranking needs the best 100 of 174 measured, so the
+    // search itself is measured without it.
+    let search = eval::leave_one_out(&lib, &retrieve::QueryOptions { shortlist: Some(0), ..opts.clone() }, false);
+    eprintln!(
+        "without the re-ranking: {:.1} evals/query, mAP {:.4}",
+        search.tree.distance_evals_per_query, search.tree.map
     );
+    assert!(
+        search.tree.distance_evals_per_query <= 0.40 * search.brute.distance_evals_per_query,
+        "tree {} vs brute {} evaluations per query, measured 58.3 vs 173",
+        search.tree.distance_evals_per_query,
+        search.brute.distance_evals_per_query
+    );
+    assert!(loo.brute.map - loo.tree.map <= 0.02, "tree mAP {} vs brute {}", loo.tree.map, loo.brute.map);
     // Brute force is the elastic body matrix evaluated leave-one-out, each
-    // distance over the motion's density divisor (recomputed here from the
-    // matrix alone).
+    // distance over the motion's density divisor, the head re-ranked by
+    // diffusion (both recomputed here from the matrix alone).
     let d = lib.tree.density.clone().expect("the default index has density radii");
+    let g = lib.tree.diffusion.clone().expect("the default index has a diffusion graph");
     let scores: Vec<eval::Score> = eval::queries(lib.labels())
         .into_iter()
         .map(|(q, r)| {
-            let ranking = common::scaled_ranking(&built.body, q, d.k, d.exponent);
+            let ranking = common::diffused_ranking(&built.body, q, (d.k, d.exponent), g.k, g.alpha, g.shortlist);
             eval::score(&eval::relevance(q, &ranking, lib.labels()), r)
         })
         .collect();

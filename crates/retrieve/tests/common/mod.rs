@@ -160,3 +160,88 @@ pub fn scaled_ranking(body: &DistMatrix, q: usize, k: usize, exponent: f64) -> V
     order.sort_by(|&a, &b| score[a].total_cmp(&score[b]).then_with(|| body.cols[a].cmp(&body.cols[b])));
     order
 }
+
+/// [`scaled_ranking`] with its first `shortlist` motions re-ranked by
+/// diffusion, recomputed from the body matrix alone and solved densely
+/// (indextree iterates): the graph joins each of them to its `k` nearest
+/// other motions of the library without `q` (ties by index), and the query
+/// to its `k` nearest of them; affinities `exp(−d² / (σ_a σ_b))`, `σ` the
+/// distance to the k-th nearest; scores `(I − αS)⁻¹ y`, highest first,
+/// ties and unreached motions in the scaled order.
+pub fn diffused_ranking(
+    body: &DistMatrix,
+    q: usize,
+    density: (usize, f64),
+    k: usize,
+    alpha: f64,
+    shortlist: usize,
+) -> Vec<usize> {
+    let n = body.n_cols();
+    let mut order = scaled_ranking(body, q, density.0, density.1);
+    let head: Vec<usize> = order[..shortlist.min(order.len())].to_vec();
+    let nearest = |m: usize| {
+        let mut r: Vec<usize> = (0..n).filter(|&j| j != m && j != q).collect();
+        r.sort_by(|&a, &b| body.get(m, a).total_cmp(&body.get(m, b)).then(a.cmp(&b)));
+        r.truncate(k);
+        r
+    };
+    let h = head.len();
+    let lists: Vec<Vec<usize>> = head.iter().map(|&m| nearest(m)).collect();
+    let sigma: Vec<f64> = head.iter().zip(&lists).map(|(&m, l)| body.get(m, *l.last().unwrap()).max(1e-12)).collect();
+    let mut w = vec![vec![0.0; h + 1]; h + 1];
+    for a in 0..h {
+        for b in 0..h {
+            if a != b && (lists[a].contains(&head[b]) || lists[b].contains(&head[a])) {
+                let d = body.get(head[a], head[b]);
+                w[a][b] = (-d * d / (sigma[a] * sigma[b])).exp();
+            }
+        }
+    }
+    let mut by_distance: Vec<usize> = (0..h).collect();
+    by_distance.sort_by(|&a, &b| body.get(q, head[a]).total_cmp(&body.get(q, head[b])).then(a.cmp(&b)));
+    by_distance.truncate(k);
+    let sq = body.get(q, head[*by_distance.last().unwrap()]).max(1e-12);
+    for &a in &by_distance {
+        let d = body.get(q, head[a]);
+        w[a][h] = (-d * d / (sq * sigma[a])).exp();
+        w[h][a] = w[a][h];
+    }
+    let f = solve_scores(&w, alpha);
+    let mut pos: Vec<usize> = (0..h).collect();
+    pos.sort_by(|&a, &b| f[b].total_cmp(&f[a]));
+    for (i, p) in pos.into_iter().enumerate() {
+        order[i] = head[p];
+    }
+    order
+}
+
+/// `(I − αS) f = y` by Gaussian elimination with partial pivoting, `S` the
+/// symmetric normalisation of `w`, `y` the last node's indicator; the
+/// scores of the other nodes.
+fn solve_scores(w: &[Vec<f64>], alpha: f64) -> Vec<f64> {
+    let n = w.len();
+    let deg: Vec<f64> = w.iter().map(|r| r.iter().sum::<f64>()).collect();
+    let mut a: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let mut row: Vec<f64> = (0..n)
+                .map(|j| {
+                    let s = if deg[i] > 0.0 && deg[j] > 0.0 { w[i][j] / (deg[i] * deg[j]).sqrt() } else { 0.0 };
+                    (i == j) as u8 as f64 - alpha * s
+                })
+                .collect();
+            row.push((i == n - 1) as u8 as f64);
+            row
+        })
+        .collect();
+    for c in 0..n {
+        let p = (c..n).max_by(|&r, &s| a[r][c].abs().total_cmp(&a[s][c].abs())).unwrap();
+        a.swap(c, p);
+        for r in (0..n).filter(|&r| r != c) {
+            let k = a[r][c] / a[c][c];
+            for j in c..=n {
+                a[r][j] -= k * a[c][j];
+            }
+        }
+    }
+    (0..n - 1).map(|i| a[i][n] / a[i][i]).collect()
+}

@@ -1,0 +1,330 @@
+//! Diffusion re-ranking of an answer's head (our addition; the paper ranks
+//! by the elastic distance itself, `--paper` or `--diffusion 0` keeps that).
+//!
+//! A library's motions of one content form chains of near neighbours: a
+//! styled walk is far from the query walk but near a plain walk that is
+//! near the query. Ranking by the distance alone sees only the first link.
+//! Diffusion (manifold ranking: Zhou et al., NIPS 2003; for retrieval,
+//! Iscen et al., CVPR 2017) spreads the query's relevance along the library's
+//! k-nearest-neighbour graph and ranks by what arrives: the scores
+//! `f = (I − αS)⁻¹ y`, `y` the query's indicator, `S = D^-½ W D^-½` the
+//! normalised affinities `w_ij = exp(−d_ij² / (σ_i σ_j))` of the graph
+//! (edges between a motion and its k nearest, either way; `σ` its distance
+//! to its k-th nearest, as local scaling has it).
+//!
+//! The graph is the one the build measured anyway (the neighbour lists with
+//! their body distances, stored in `index.json`), so a query adds no
+//! distance evaluation beyond the answer's first [`Diffusion::shortlist`]
+//! motions: only these are re-ranked, on the graph they induce, the query
+//! joined to its k nearest among them. The rest of the answer keeps its
+//! order. It needs no labels.
+//!
+//! Measured leave-one-out (docs/retrieval.md), brute force with density
+//! scaling: bandai-namco-1 mAP 0.783 → 0.819, hdm05-train 0.986 → 0.999,
+//! the synthetic library 0.890 → 0.898; every k from 7 to 12 and α from
+//! 0.8 to 0.95 gains on all three, which is why neither was tuned further.
+//!
+//! A leave-one-out query is not part of the graph: when the excluded motion
+//! is among a motion's k nearest, that motion's edges are its other k
+//! nearest (each list stores k + 1).
+//!
+//! ```
+//! use indextree::diffusion::Diffusion;
+//! // Motions on a line at 0, 1, 2, 3 and 6; each one's others, nearest first.
+//! let x = [0.0f64, 1.0, 2.0, 3.0, 6.0];
+//! let lists: Vec<Vec<(usize, f64)>> = (0..5)
+//!     .map(|i| {
+//!         let mut l: Vec<_> = (0..5).filter(|&j| j != i).map(|j| (j, (x[i] - x[j]).abs())).collect();
+//!         l.sort_by(|a, b| a.1.total_cmp(&b.1));
+//!         l
+//!     })
+//!     .collect();
+//! let d = Diffusion::from_lists(&lists, 1, 0.9, 10).unwrap();
+//! // A query at 4.4, answered by distance: 3 (1.4), 4 (1.6), 2, 1, 0.
+//! let head: Vec<(usize, f64)> = [3, 4, 2, 1, 0].iter().map(|&m| (m, (4.4 - x[m]).abs())).collect();
+//! // Motion 2 is 3's nearest neighbour, motion 4 is far from everything:
+//! // diffusion puts the chain 3, 2 first.
+//! let order = d.rerank(&head, None);
+//! assert_eq!((head[order[0]].0, head[order[1]].0), (3, 2));
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+/// Default k of the graph: each motion joined to its 9 nearest (the
+/// default neighbour lists, G = 10, hold one more for leave-one-out).
+pub const DEFAULT_DIFFUSION_K: usize = 9;
+
+/// Default α: how far relevance spreads (0: not at all; towards 1: along
+/// ever longer chains). 0.8–0.95 measured alike (docs/retrieval.md).
+pub const DEFAULT_ALPHA: f64 = 0.9;
+
+/// Default number of the answer's first motions that are re-ranked. Fewer
+/// than a class's members leave part of it out of the graph (measured: 30
+/// gains half as much as 100, 1000 no more than 100).
+pub const DEFAULT_SHORTLIST: usize = 100;
+
+/// The graph of an index's motions (`index.json`'s `diffusion`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Diffusion {
+    /// Each motion is joined to its k nearest other motions.
+    pub k: usize,
+    /// The spreading factor α of `(I − αS)⁻¹ y`, in [0, 1).
+    pub alpha: f64,
+    /// How many of an answer's first motions are re-ranked.
+    pub shortlist: usize,
+    /// Per motion, its k + 1 nearest other motions with their body
+    /// distances, nearest first (finite distances only).
+    pub near: Vec<Vec<(usize, f64)>>,
+}
+
+/// Iterations stop when no score moves by more than this share of the
+/// largest (`α^t` shrinks the remainder: about 260 iterations at α = 0.9).
+const TOLERANCE: f64 = 1e-12;
+
+/// Distances below this count as this in `σ` (the body distances are of
+/// order 0.1–10), so k exact copies do not divide by zero.
+const SIGMA_FLOOR: f64 = 1e-12;
+
+impl Diffusion {
+    /// The graph from neighbour lists with distances, nearest first (each
+    /// motion's own, before reverse links). `None` when `k` is 0 or no list
+    /// holds a finite distance.
+    pub fn from_lists(lists: &[Vec<(usize, f64)>], k: usize, alpha: f64, shortlist: usize) -> Option<Diffusion> {
+        let near: Vec<Vec<(usize, f64)>> =
+            lists.iter().map(|l| l.iter().copied().filter(|p| p.1.is_finite()).take(k + 1).collect()).collect();
+        (k > 0 && near.iter().any(|l| !l.is_empty())).then_some(Diffusion { k, alpha, shortlist, near })
+    }
+
+    /// Motion `m`'s edges: its k nearest without `exclude`.
+    fn edges(&self, m: usize, exclude: Option<usize>) -> impl Iterator<Item = &(usize, f64)> {
+        self.near[m].iter().filter(move |p| Some(p.0) != exclude).take(self.k)
+    }
+
+    /// Motion `m`'s `σ`: its distance to the last of its edges.
+    fn sigma(&self, m: usize, exclude: Option<usize>) -> f64 {
+        self.edges(m, exclude).last().map_or(1.0, |p| p.1).max(SIGMA_FLOOR)
+    }
+
+    /// The re-ranked order of an answer's head: `head` holds its motions
+    /// with their body distances to the query (the distance itself, not a
+    /// scaled one), in the answer's order; the result is a permutation of
+    /// `0..head.len()`, by diffusion score, highest first. Motions the
+    /// query's relevance does not reach (no path in the head's graph) and
+    /// ties keep the answer's order, after the reached ones.
+    pub fn rerank(&self, head: &[(usize, f64)], exclude: Option<usize>) -> Vec<usize> {
+        let w = self.affinities(head, exclude);
+        let f = spread(&w, self.alpha);
+        let mut order: Vec<usize> = (0..head.len()).collect();
+        // A stable sort: equal scores (and the unreached, all 0) keep the
+        // answer's order.
+        order.sort_by(|&a, &b| f[b].total_cmp(&f[a]));
+        order
+    }
+
+    /// The affinity lists of the head's graph plus the query (the last
+    /// node): library edges between head motions, and the query joined to
+    /// its k nearest in the head.
+    fn affinities(&self, head: &[(usize, f64)], exclude: Option<usize>) -> Vec<Vec<(usize, f64)>> {
+        let n = head.len();
+        let mut pos: Vec<(usize, usize)> = head.iter().enumerate().map(|(i, p)| (p.0, i)).collect();
+        pos.sort_unstable();
+        let at = |m: usize| pos.binary_search_by_key(&m, |p| p.0).ok().map(|i| pos[i].1);
+        let sigma: Vec<f64> = head.iter().map(|p| self.sigma(p.0, exclude)).collect();
+        let mut w = vec![Vec::new(); n + 1];
+        let mut join = |i: usize, j: usize, a: f64| {
+            // An edge listed both ways is one edge (the same distance).
+            if !w[i].iter().any(|e: &(usize, f64)| e.0 == j) {
+                w[i].push((j, a));
+                w[j].push((i, a));
+            }
+        };
+        for (i, &(m, _)) in head.iter().enumerate() {
+            for &(other, d) in self.edges(m, exclude) {
+                if let Some(j) = at(other).filter(|&j| j != i) {
+                    join(i, j, (-d * d / (sigma[i] * sigma[j])).exp());
+                }
+            }
+        }
+        let mut by_distance: Vec<usize> = (0..n).filter(|&i| head[i].1.is_finite()).collect();
+        by_distance.sort_by(|&a, &b| head[a].1.total_cmp(&head[b].1).then(a.cmp(&b)));
+        by_distance.truncate(self.k);
+        let sq = by_distance.last().map_or(1.0, |&i| head[i].1).max(SIGMA_FLOOR);
+        for &i in &by_distance {
+            join(n, i, (-head[i].1 * head[i].1 / (sq * sigma[i])).exp());
+        }
+        w
+    }
+
+    /// Invariants a query relies on: one list per motion of `n`, motions in
+    /// range and not the motion itself, distances finite, non-negative and
+    /// nearest first, `α` in [0, 1).
+    pub fn check(&self, n: usize) -> Result<(), String> {
+        if self.near.len() != n {
+            return Err(format!("diffusion: {} neighbour lists for {n} motions", self.near.len()));
+        }
+        if self.k == 0 || !(0.0..1.0).contains(&self.alpha) {
+            return Err(format!("diffusion: k {} and alpha {} (k ≥ 1, 0 ≤ alpha < 1)", self.k, self.alpha));
+        }
+        let bad = |m: usize, l: &[(usize, f64)]| {
+            l.iter().any(|&(j, d)| j >= n || j == m || !(d.is_finite() && d >= 0.0))
+                || l.windows(2).any(|p| p[1].1 < p[0].1)
+        };
+        match self.near.iter().enumerate().position(|(m, l)| bad(m, l)) {
+            Some(m) => Err(format!("diffusion: the neighbour list of motion {m} is out of range or out of order")),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The scores `f = (I − αS)⁻¹ y` of the affinity lists `w` (symmetric),
+/// `y` the last node's indicator, by the iteration `f ← αSf + y`: every
+/// term is non-negative, so a node the last one has no path to scores
+/// exactly 0.
+fn spread(w: &[Vec<(usize, f64)>], alpha: f64) -> Vec<f64> {
+    let n = w.len();
+    let scale: Vec<f64> = w
+        .iter()
+        .map(|l| {
+            let deg: f64 = l.iter().map(|e| e.1).sum();
+            if deg > 0.0 {
+                1.0 / deg.sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut f = vec![0.0; n];
+    f[n - 1] = 1.0;
+    for _ in 0..10_000 {
+        let next: Vec<f64> = (0..n)
+            .map(|i| {
+                let s: f64 = w[i].iter().map(|&(j, a)| a * scale[j] * f[j]).sum();
+                alpha * scale[i] * s + if i == n - 1 { 1.0 } else { 0.0 }
+            })
+            .collect();
+        let top = next.iter().copied().fold(0.0, f64::max);
+        let moved = next.iter().zip(&f).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        f = next;
+        if moved <= TOLERANCE * top {
+            break;
+        }
+    }
+    f.truncate(n - 1);
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Motions on a line at `x`: each one's others, nearest first.
+    fn lists(x: &[f64]) -> Vec<Vec<(usize, f64)>> {
+        (0..x.len())
+            .map(|i| {
+                let mut l: Vec<(usize, f64)> =
+                    (0..x.len()).filter(|&j| j != i).map(|j| (j, (x[i] - x[j]).abs())).collect();
+                l.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                l
+            })
+            .collect()
+    }
+
+    fn head(x: &[f64], q: f64, order: &[usize]) -> Vec<(usize, f64)> {
+        order.iter().map(|&m| (m, (q - x[m]).abs())).collect()
+    }
+
+    /// The scores by a dense solve of `(I − αS) f = y` (Gaussian
+    /// elimination): an independent check of the iteration.
+    fn solved(w: &[Vec<(usize, f64)>], alpha: f64) -> Vec<f64> {
+        let n = w.len();
+        let deg: Vec<f64> = w.iter().map(|l| l.iter().map(|e| e.1).sum()).collect();
+        let mut a = vec![vec![0.0; n + 1]; n];
+        for i in 0..n {
+            a[i][i] = 1.0;
+            for &(j, v) in &w[i] {
+                a[i][j] -= alpha * v / (deg[i] * deg[j]).sqrt();
+            }
+        }
+        a[n - 1][n] = 1.0;
+        for c in 0..n {
+            let p = (c..n).max_by(|&r, &s| a[r][c].abs().total_cmp(&a[s][c].abs())).unwrap();
+            a.swap(c, p);
+            for r in 0..n {
+                if r != c {
+                    let k = a[r][c] / a[c][c];
+                    for j in c..=n {
+                        a[r][j] -= k * a[c][j];
+                    }
+                }
+            }
+        }
+        (0..n - 1).map(|i| a[i][n] / a[i][i]).collect()
+    }
+
+    #[test]
+    fn the_iteration_equals_a_dense_solve() {
+        let x = [0.0, 0.4, 1.1, 1.5, 2.6, 3.0, 7.0, 7.2, 8.1];
+        let d = Diffusion::from_lists(&lists(&x), 3, 0.9, 100).unwrap();
+        let h = head(&x, 1.3, &[3, 2, 1, 0, 4, 5, 6, 7, 8]);
+        let w = d.affinities(&h, None);
+        let (f, g) = (spread(&w, 0.9), solved(&w, 0.9));
+        for (a, b) in f.iter().zip(&g) {
+            assert!((a - b).abs() <= 1e-9 * g[0].abs(), "{f:?} vs {g:?}");
+        }
+    }
+
+    #[test]
+    fn unreached_motions_keep_their_order_after_the_reached() {
+        // Two groups, 0–3 and 4–7; the head holds 4 and 5 but not 6 and 7,
+        // so 4 and 5 join only each other, and the query at 2.6 joins its
+        // k = 3 nearest: 3, 2, 1. 4 and 5 are unreached.
+        let x = [0.0, 1.0, 2.0, 3.0, 50.0, 51.0, 52.0, 53.0];
+        let d = Diffusion::from_lists(&lists(&x), 3, 0.9, 100).unwrap();
+        let h = head(&x, 2.6, &[3, 2, 1, 0, 4, 5]);
+        let motions: Vec<usize> = d.rerank(&h, None).iter().map(|&i| h[i].0).collect();
+        assert_eq!(&motions[4..], &[4, 5]);
+        assert_eq!(spread(&d.affinities(&h, None), 0.9)[4..], [0.0, 0.0]);
+        // α = 0 spreads nothing: every motion scores 0, the answer's order
+        // stands.
+        let still = Diffusion { alpha: 0.0, ..d.clone() };
+        assert_eq!(still.rerank(&h, None), (0..6).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn an_excluded_motion_is_not_in_the_graph() {
+        let x = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let d = Diffusion::from_lists(&lists(&x), 2, 0.9, 100).unwrap();
+        // Leaving out motion 2 gives the graph of the library without it.
+        let without: Vec<f64> = vec![0.0, 1.0, 3.0, 4.0];
+        let d2 = Diffusion::from_lists(&lists(&without), 2, 0.9, 100).unwrap();
+        let h = head(&x, 0.2, &[0, 1, 3, 4]);
+        let h2 = head(&without, 0.2, &[0, 1, 2, 3]);
+        let (w, w2) = (d.affinities(&h, Some(2)), d2.affinities(&h2, None));
+        let sorted = |w: Vec<Vec<(usize, f64)>>| {
+            w.into_iter()
+                .map(|mut l| {
+                    l.sort_by_key(|e| e.0);
+                    l
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(sorted(w), sorted(w2));
+    }
+
+    #[test]
+    fn check_names_what_is_wrong() {
+        let x = [0.0, 1.0, 3.0];
+        let d = Diffusion::from_lists(&lists(&x), 1, 0.9, 10).unwrap();
+        d.check(3).unwrap();
+        assert!(d.check(4).unwrap_err().contains("3 neighbour lists for 4"));
+        let mut bad = d.clone();
+        bad.near[1] = vec![(1, 0.5)];
+        assert!(bad.check(3).unwrap_err().contains("motion 1"));
+        assert!(Diffusion { alpha: 1.0, ..d.clone() }.check(3).is_err());
+        assert_eq!(Diffusion::from_lists(&lists(&x), 0, 0.9, 10), None);
+        // Infinite distances are left out of the lists.
+        let mut l = lists(&x);
+        l[2][1].1 = f64::INFINITY;
+        assert_eq!(Diffusion::from_lists(&l, 1, 0.9, 10).unwrap().near[2], vec![(1, 2.0)]);
+    }
+}
