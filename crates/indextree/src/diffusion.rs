@@ -10,7 +10,8 @@
 //! `f = (I − αS)⁻¹ y`, `y` the query's indicator, `S = D^-½ W D^-½` the
 //! normalised affinities `w_ij = exp(−d_ij² / (σ_i σ_j))` of the graph
 //! (edges between a motion and its k nearest, either way; `σ` its distance
-//! to its k-th nearest, as local scaling has it).
+//! to its 2nd nearest, a sharp kernel, so that a class of few members is
+//! not drowned by the edges its members must have into other classes).
 //!
 //! The graph is the one the build measured anyway (the neighbour lists with
 //! their body distances, stored in `index.json`), so a query adds no
@@ -20,9 +21,11 @@
 //! order. It needs no labels.
 //!
 //! Measured leave-one-out (docs/retrieval.md), brute force with density
-//! scaling: bandai-namco-1 mAP 0.783 → 0.819, hdm05-train 0.986 → 0.999,
-//! the synthetic library 0.890 → 0.898; every k from 7 to 12 and α from
-//! 0.8 to 0.95 gains on all three, which is why neither was tuned further.
+//! scaling: bandai-namco-1 mAP 0.783 → 0.815, hdm05-train 0.986 → 0.999,
+//! the synthetic library 0.890 → 0.937, cmu-asf-amc 1.000 → 1.000; on
+//! libraries cut down to 2, 3 or 8 clips a class it gains or loses at most
+//! 0.003. A wider kernel (`σ` at the k-th nearest) or a larger α gains as
+//! much on the whole libraries and loses up to 0.16 on the small classes.
 //!
 //! A leave-one-out query is not part of the graph: when the excluded motion
 //! is among a motion's k nearest, that motion's edges are its other k
@@ -39,7 +42,7 @@
 //!         l
 //!     })
 //!     .collect();
-//! let d = Diffusion::from_lists(&lists, 1, 0.9, 10).unwrap();
+//! let d = Diffusion::from_lists(&lists, 1).unwrap();
 //! // A query at 4.4, answered by distance: 3 (1.4), 4 (1.6), 2, 1, 0.
 //! let head: Vec<(usize, f64)> = [3, 4, 2, 1, 0].iter().map(|&m| (m, (4.4 - x[m]).abs())).collect();
 //! // Motion 2 is 3's nearest neighbour, motion 4 is far from everything:
@@ -55,8 +58,14 @@ use serde::{Deserialize, Serialize};
 pub const DEFAULT_DIFFUSION_K: usize = 9;
 
 /// Default α: how far relevance spreads (0: not at all; towards 1: along
-/// ever longer chains). 0.8–0.95 measured alike (docs/retrieval.md).
-pub const DEFAULT_ALPHA: f64 = 0.9;
+/// ever longer chains). The largest that lost nowhere measured, libraries
+/// of 2 clips a class included (docs/retrieval.md).
+pub const DEFAULT_ALPHA: f64 = 0.7;
+
+/// Default scale neighbour: `σ` is the distance to the 2nd nearest, so an
+/// edge much longer than a motion's nearest links weighs little (a class
+/// of a few members is not drowned by its k-nearest edges into others).
+pub const DEFAULT_SCALE: usize = 2;
 
 /// Default number of the answer's first motions that are re-ranked. Fewer
 /// than a class's members leave part of it out of the graph (measured: 30
@@ -70,6 +79,9 @@ pub struct Diffusion {
     pub k: usize,
     /// The spreading factor α of `(I − αS)⁻¹ y`, in [0, 1).
     pub alpha: f64,
+    /// `σ` of a motion (and of the query) is its distance to its
+    /// scale-th nearest (1 ≤ scale ≤ k).
+    pub scale: usize,
     /// How many of an answer's first motions are re-ranked.
     pub shortlist: usize,
     /// Per motion, its k + 1 nearest other motions with their body
@@ -78,7 +90,7 @@ pub struct Diffusion {
 }
 
 /// Iterations stop when no score moves by more than this share of the
-/// largest (`α^t` shrinks the remainder: about 260 iterations at α = 0.9).
+/// largest (`α^t` shrinks the remainder: about 80 iterations at α = 0.7).
 const TOLERANCE: f64 = 1e-12;
 
 /// Distances below this count as this in `σ` (the body distances are of
@@ -89,10 +101,12 @@ impl Diffusion {
     /// The graph from neighbour lists with distances, nearest first (each
     /// motion's own, before reverse links). `None` when `k` is 0 or no list
     /// holds a finite distance.
-    pub fn from_lists(lists: &[Vec<(usize, f64)>], k: usize, alpha: f64, shortlist: usize) -> Option<Diffusion> {
+    /// The default α, scale and shortlist.
+    pub fn from_lists(lists: &[Vec<(usize, f64)>], k: usize) -> Option<Diffusion> {
         let near: Vec<Vec<(usize, f64)>> =
             lists.iter().map(|l| l.iter().copied().filter(|p| p.1.is_finite()).take(k + 1).collect()).collect();
-        (k > 0 && near.iter().any(|l| !l.is_empty())).then_some(Diffusion { k, alpha, shortlist, near })
+        let (alpha, scale, shortlist) = (DEFAULT_ALPHA, DEFAULT_SCALE.min(k), DEFAULT_SHORTLIST);
+        (k > 0 && near.iter().any(|l| !l.is_empty())).then_some(Diffusion { k, alpha, scale, shortlist, near })
     }
 
     /// Motion `m`'s edges: its k nearest without `exclude`.
@@ -100,9 +114,10 @@ impl Diffusion {
         self.near[m].iter().filter(move |p| Some(p.0) != exclude).take(self.k)
     }
 
-    /// Motion `m`'s `σ`: its distance to the last of its edges.
+    /// Motion `m`'s `σ`: its distance to its scale-th nearest (the last
+    /// of its edges when it has fewer).
     fn sigma(&self, m: usize, exclude: Option<usize>) -> f64 {
-        self.edges(m, exclude).last().map_or(1.0, |p| p.1).max(SIGMA_FLOOR)
+        self.edges(m, exclude).take(self.scale).last().map_or(1.0, |p| p.1).max(SIGMA_FLOOR)
     }
 
     /// The re-ranked order of an answer's head: `head` holds its motions
@@ -148,7 +163,7 @@ impl Diffusion {
         let mut by_distance: Vec<usize> = (0..n).filter(|&i| head[i].1.is_finite()).collect();
         by_distance.sort_by(|&a, &b| head[a].1.total_cmp(&head[b].1).then(a.cmp(&b)));
         by_distance.truncate(self.k);
-        let sq = by_distance.last().map_or(1.0, |&i| head[i].1).max(SIGMA_FLOOR);
+        let sq = by_distance.iter().take(self.scale).last().map_or(1.0, |&i| head[i].1).max(SIGMA_FLOOR);
         for &i in &by_distance {
             join(n, i, (-head[i].1 * head[i].1 / (sq * sigma[i])).exp());
         }
@@ -162,8 +177,11 @@ impl Diffusion {
         if self.near.len() != n {
             return Err(format!("diffusion: {} neighbour lists for {n} motions", self.near.len()));
         }
-        if self.k == 0 || !(0.0..1.0).contains(&self.alpha) {
-            return Err(format!("diffusion: k {} and alpha {} (k ≥ 1, 0 ≤ alpha < 1)", self.k, self.alpha));
+        if self.k == 0 || !(1..=self.k).contains(&self.scale) || !(0.0..1.0).contains(&self.alpha) {
+            return Err(format!(
+                "diffusion: k {}, scale {} and alpha {} (1 ≤ scale ≤ k, 0 ≤ alpha < 1)",
+                self.k, self.scale, self.alpha
+            ));
         }
         let bad = |m: usize, l: &[(usize, f64)]| {
             l.iter().any(|&(j, d)| j >= n || j == m || !(d.is_finite() && d >= 0.0))
@@ -264,7 +282,7 @@ mod tests {
     #[test]
     fn the_iteration_equals_a_dense_solve() {
         let x = [0.0, 0.4, 1.1, 1.5, 2.6, 3.0, 7.0, 7.2, 8.1];
-        let d = Diffusion::from_lists(&lists(&x), 3, 0.9, 100).unwrap();
+        let d = Diffusion::from_lists(&lists(&x), 3).unwrap();
         let h = head(&x, 1.3, &[3, 2, 1, 0, 4, 5, 6, 7, 8]);
         let w = d.affinities(&h, None);
         let (f, g) = (spread(&w, 0.9), solved(&w, 0.9));
@@ -279,7 +297,7 @@ mod tests {
         // so 4 and 5 join only each other, and the query at 2.6 joins its
         // k = 3 nearest: 3, 2, 1. 4 and 5 are unreached.
         let x = [0.0, 1.0, 2.0, 3.0, 50.0, 51.0, 52.0, 53.0];
-        let d = Diffusion::from_lists(&lists(&x), 3, 0.9, 100).unwrap();
+        let d = Diffusion::from_lists(&lists(&x), 3).unwrap();
         let h = head(&x, 2.6, &[3, 2, 1, 0, 4, 5]);
         let motions: Vec<usize> = d.rerank(&h, None).iter().map(|&i| h[i].0).collect();
         assert_eq!(&motions[4..], &[4, 5]);
@@ -293,10 +311,10 @@ mod tests {
     #[test]
     fn an_excluded_motion_is_not_in_the_graph() {
         let x = [0.0, 1.0, 2.0, 3.0, 4.0];
-        let d = Diffusion::from_lists(&lists(&x), 2, 0.9, 100).unwrap();
+        let d = Diffusion::from_lists(&lists(&x), 2).unwrap();
         // Leaving out motion 2 gives the graph of the library without it.
         let without: Vec<f64> = vec![0.0, 1.0, 3.0, 4.0];
-        let d2 = Diffusion::from_lists(&lists(&without), 2, 0.9, 100).unwrap();
+        let d2 = Diffusion::from_lists(&lists(&without), 2).unwrap();
         let h = head(&x, 0.2, &[0, 1, 3, 4]);
         let h2 = head(&without, 0.2, &[0, 1, 2, 3]);
         let (w, w2) = (d.affinities(&h, Some(2)), d2.affinities(&h2, None));
@@ -314,17 +332,17 @@ mod tests {
     #[test]
     fn check_names_what_is_wrong() {
         let x = [0.0, 1.0, 3.0];
-        let d = Diffusion::from_lists(&lists(&x), 1, 0.9, 10).unwrap();
+        let d = Diffusion::from_lists(&lists(&x), 1).unwrap();
         d.check(3).unwrap();
         assert!(d.check(4).unwrap_err().contains("3 neighbour lists for 4"));
         let mut bad = d.clone();
         bad.near[1] = vec![(1, 0.5)];
         assert!(bad.check(3).unwrap_err().contains("motion 1"));
         assert!(Diffusion { alpha: 1.0, ..d.clone() }.check(3).is_err());
-        assert_eq!(Diffusion::from_lists(&lists(&x), 0, 0.9, 10), None);
+        assert_eq!(Diffusion::from_lists(&lists(&x), 0), None);
         // Infinite distances are left out of the lists.
         let mut l = lists(&x);
         l[2][1].1 = f64::INFINITY;
-        assert_eq!(Diffusion::from_lists(&l, 1, 0.9, 10).unwrap().near[2], vec![(1, 2.0)]);
+        assert_eq!(Diffusion::from_lists(&l, 1).unwrap().near[2], vec![(1, 2.0)]);
     }
 }

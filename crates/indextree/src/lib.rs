@@ -616,12 +616,7 @@ pub fn build_tree(
     let sampled = opts.sample > 0 && n > opts.sample && d.on_demand() && opts.levels == [LevelSel::Body];
     let (nodes, lists) = if sampled { sampled::build(d, opts) } else { exact_bounded(d, n, opts) };
     let density = density::Density::from_lists(&lists, opts.density);
-    let diffusion = diffusion::Diffusion::from_lists(
-        &lists,
-        opts.diffusion,
-        diffusion::DEFAULT_ALPHA,
-        diffusion::DEFAULT_SHORTLIST,
-    );
+    let diffusion = diffusion::Diffusion::from_lists(&lists, opts.diffusion);
     let neighbours = search::with_reverse_links(&lists, opts.reverse);
     let brute_force = (n < opts.brute_below).then(|| {
         format!("the library holds {n} motions, fewer than brute_below = {}: brute force is cheaper", opts.brute_below)

@@ -202,14 +202,7 @@ fn default_tree_finds_brute_forces_top_10() {
     let opts = QueryOptions { top: 10, pool: retrieve::DEFAULT_POOL, ef: retrieve::DEFAULT_EF, ..Default::default() };
     let (mut equal, mut evals) = (0, 0);
     for q in 0..n {
-        let want = common::diffused_ranking(
-            &built.body,
-            q,
-            (density.k, density.exponent),
-            diffusion.k,
-            diffusion.alpha,
-            diffusion.shortlist,
-        );
+        let want = common::diffused_ranking(&built.body, q, (density.k, density.exponent), &diffusion);
         let brute = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, ..opts.clone() });
         assert_eq!(brute.hits.iter().map(|h| h.index).collect::<Vec<_>>(), want, "brute force, query {q}");
         let want: Vec<usize> = want.into_iter().take(10).collect();

@@ -140,7 +140,7 @@ fn bandai_tree_against_brute_force() {
     let scores: Vec<eval::Score> = eval::queries(lib.labels())
         .into_iter()
         .map(|(q, r)| {
-            let ranking = common::diffused_ranking(&built.body, q, (d.k, d.exponent), g.k, g.alpha, g.shortlist);
+            let ranking = common::diffused_ranking(&built.body, q, (d.k, d.exponent), &g);
             eval::score(&eval::relevance(q, &ranking, lib.labels()), r)
         })
         .collect();

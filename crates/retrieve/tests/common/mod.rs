@@ -166,16 +166,15 @@ pub fn scaled_ranking(body: &DistMatrix, q: usize, k: usize, exponent: f64) -> V
 /// (indextree iterates): the graph joins each of them to its `k` nearest
 /// other motions of the library without `q` (ties by index), and the query
 /// to its `k` nearest of them; affinities `exp(−d² / (σ_a σ_b))`, `σ` the
-/// distance to the k-th nearest; scores `(I − αS)⁻¹ y`, highest first,
-/// ties and unreached motions in the scaled order.
+/// distance to the `scale`-th nearest; scores `(I − αS)⁻¹ y`, highest
+/// first, ties and unreached motions in the scaled order.
 pub fn diffused_ranking(
     body: &DistMatrix,
     q: usize,
     density: (usize, f64),
-    k: usize,
-    alpha: f64,
-    shortlist: usize,
+    g: &indextree::diffusion::Diffusion,
 ) -> Vec<usize> {
+    let (k, scale, alpha, shortlist) = (g.k, g.scale, g.alpha, g.shortlist);
     let n = body.n_cols();
     let mut order = scaled_ranking(body, q, density.0, density.1);
     let head: Vec<usize> = order[..shortlist.min(order.len())].to_vec();
@@ -187,7 +186,7 @@ pub fn diffused_ranking(
     };
     let h = head.len();
     let lists: Vec<Vec<usize>> = head.iter().map(|&m| nearest(m)).collect();
-    let sigma: Vec<f64> = head.iter().zip(&lists).map(|(&m, l)| body.get(m, *l.last().unwrap()).max(1e-12)).collect();
+    let sigma: Vec<f64> = head.iter().zip(&lists).map(|(&m, l)| body.get(m, l[scale - 1]).max(1e-12)).collect();
     let mut w = vec![vec![0.0; h + 1]; h + 1];
     for a in 0..h {
         for b in 0..h {
@@ -200,7 +199,7 @@ pub fn diffused_ranking(
     let mut by_distance: Vec<usize> = (0..h).collect();
     by_distance.sort_by(|&a, &b| body.get(q, head[a]).total_cmp(&body.get(q, head[b])).then(a.cmp(&b)));
     by_distance.truncate(k);
-    let sq = body.get(q, head[*by_distance.last().unwrap()]).max(1e-12);
+    let sq = body.get(q, head[by_distance[scale - 1]]).max(1e-12);
     for &a in &by_distance {
         let d = body.get(q, head[a]);
         w[a][h] = (-d * d / (sq * sigma[a])).exp();
