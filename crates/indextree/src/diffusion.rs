@@ -16,13 +16,15 @@
 //! The graph is the one the build measured anyway (the neighbour lists with
 //! their body distances, stored in `index.json`), so a query adds no
 //! distance evaluation beyond the answer's first [`Diffusion::shortlist`]
-//! motions: only these are re-ranked, on the graph they induce, the query
+//! motions (by default the candidates the search measures anyway): only
+//! these are re-ranked, on the graph they induce, the query
 //! joined to its k nearest among them. The rest of the answer keeps its
 //! order. It needs no labels.
 //!
 //! Measured leave-one-out (docs/retrieval.md), brute force with density
-//! scaling: bandai-namco-1 mAP 0.783 → 0.815, hdm05-train 0.986 → 0.999,
-//! the synthetic library 0.890 → 0.937, cmu-asf-amc 1.000 → 1.000; on
+//! scaling, head of 40: bandai-namco-1 mAP 0.783 → 0.807, hdm05-train
+//! 0.986 → 0.994, the synthetic library 0.890 → 0.934, cmu-asf-amc 1.000
+//! → 1.000 (a head of 100: 0.815, 0.999, 0.937); on
 //! libraries cut down to 2, 3 or 8 clips a class it gains or loses at most
 //! 0.003. A wider kernel (`σ` at the k-th nearest) or a larger α gains as
 //! much on the whole libraries and loses up to 0.16 on the small classes.
@@ -67,10 +69,13 @@ pub const DEFAULT_ALPHA: f64 = 0.7;
 /// of a few members is not drowned by its k-nearest edges into others).
 pub const DEFAULT_SCALE: usize = 2;
 
-/// Default number of the answer's first motions that are re-ranked. Fewer
-/// than a class's members leave part of it out of the graph (measured: 30
-/// gains half as much as 100, 1000 no more than 100).
-pub const DEFAULT_SHORTLIST: usize = 100;
+/// Default number of the answer's first motions that are re-ranked: the
+/// candidate pool `retrieve` measures anyway (its `DEFAULT_POOL`), so the
+/// re-ranking costs no distance evaluation. A longer head gains a little
+/// more (bandai-namco-1 brute force 0.807 at 40, 0.815 at 100) for 2.4×
+/// the evaluations on 3 000 clips (docs/retrieval.md); a head shorter than
+/// a class leaves part of it out of the graph (0.800 at 30).
+pub const DEFAULT_SHORTLIST: usize = 40;
 
 /// The graph of an index's motions (`index.json`'s `diffusion`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -101,8 +106,11 @@ impl Diffusion {
     /// The graph from neighbour lists with distances, nearest first (each
     /// motion's own, before reverse links). `None` when `k` is 0 or no list
     /// holds a finite distance.
-    /// The default α, scale and shortlist.
+    /// `k` is lowered so that every list holds k + 1 entries (one spare for
+    /// leave-one-out; a library of 8 motions gets k = 6), as the density
+    /// radii do. The default α, scale and shortlist.
     pub fn from_lists(lists: &[Vec<(usize, f64)>], k: usize) -> Option<Diffusion> {
+        let k = k.min(lists.iter().map(Vec::len).min()?.saturating_sub(1));
         let near: Vec<Vec<(usize, f64)>> =
             lists.iter().map(|l| l.iter().copied().filter(|p| p.1.is_finite()).take(k + 1).collect()).collect();
         let (alpha, scale, shortlist) = (DEFAULT_ALPHA, DEFAULT_SCALE.min(k), DEFAULT_SHORTLIST);
@@ -340,6 +348,8 @@ mod tests {
         assert!(bad.check(3).unwrap_err().contains("motion 1"));
         assert!(Diffusion { alpha: 1.0, ..d.clone() }.check(3).is_err());
         assert_eq!(Diffusion::from_lists(&lists(&x), 0), None);
+        // k is lowered to keep a spare: 3 motions, lists of 2, k = 1.
+        assert_eq!(Diffusion::from_lists(&lists(&x), 9).unwrap().k, 1);
         // Infinite distances are left out of the lists.
         let mut l = lists(&x);
         l[2][1].1 = f64::INFINITY;

@@ -32,10 +32,11 @@
 //!   (docs/retrieval.md). `--density 0` ranks by the distance itself.
 //! * **Diffusion re-ranking** ([`BuildOptions::diffusion`], module
 //!   [`diffusion`]): the build stores each motion's k + 1 nearest with
-//!   their distances, and a query's first 100 motions are re-ranked by
+//!   their distances, and a query's first 40 motions are re-ranked by
 //!   diffusion over the graph they induce (relevance spreads along chains
-//!   of near neighbours): brute-force mAP +0.036 on bandai-namco-1, +0.013
-//!   on hdm05-train. `--diffusion 0` keeps the answer's order.
+//!   of near neighbours): brute-force mAP +0.024 on bandai-namco-1, +0.008
+//!   on hdm05-train, +0.044 on the synthetic library, at no extra distance
+//!   evaluation. `--diffusion 0` keeps the answer's order.
 //! * **Brute force for small libraries**: below
 //!   [`BuildOptions::brute_below`] motions ([`DEFAULT_BRUTE_BELOW`]) the
 //!   tree is still built, but `settings.brute_force` says why queries rank

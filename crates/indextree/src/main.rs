@@ -104,7 +104,7 @@ struct BuildArgs {
     /// does. K is at most --neighbours − 1. Example: --density 0
     #[arg(long, value_name = "K", default_value_t = indextree::density::DEFAULT_DENSITY_K)]
     density: usize,
-    /// Bounded tree: re-rank the first 100 motions of every answer by
+    /// Bounded tree: re-rank the first 40 motions of every answer by
     /// diffusion over the graph joining each motion to its K nearest
     /// (manifold ranking: relevance spreads along chains of near
     /// neighbours; docs/retrieval.md); 0 keeps the answer's order, as the

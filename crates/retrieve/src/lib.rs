@@ -80,14 +80,14 @@
 //! # Diffusion re-ranking (our addition; `indextree build --diffusion`)
 //!
 //! An index with a diffusion graph (`IndexTree::diffusion`, the default for
-//! a bounded tree) answers every query for at least its shortlist (100
-//! motions; the bounded tree's neighbour expansion widened to as many, so
-//! that the tree's head is brute force's: tested) and re-orders that head
-//! by diffusion over the library's nearest-neighbour graph
-//! ([`indextree::diffusion`]), the query left out of the graph; then the
-//! best K are kept. Brute force and the tree alike; hits keep their
-//! distance, which is then no longer monotone down the list. Measured in
-//! docs/retrieval.md (bandai-namco-1 mAP 0.783 → 0.819).
+//! a bounded tree) answers every query for at least its shortlist (40
+//! motions, the candidate pool a search measures anyway; `--shortlist R`)
+//! and re-orders that head by diffusion over the library's
+//! nearest-neighbour graph ([`indextree::diffusion`]), the query left out
+//! of the graph; then the best K are kept. Brute force and the tree alike;
+//! hits keep their distance, which is then no longer monotone down the
+//! list. Measured in docs/retrieval.md (bandai-namco-1 brute-force mAP
+//! 0.783 → 0.807, tree 0.775 → 0.799).
 //!
 //! # Candidate pool (our addition, `--pool P`)
 //!
@@ -569,7 +569,7 @@ fn search_bounded(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryRes
 pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let head = lib.shortlist(opts);
     let Some(diffusion) = lib.tree.diffusion.as_ref().filter(|_| head > 0) else { return ranked(lib, q, opts) };
-    let mut r = ranked(lib, q, &QueryOptions { top: opts.top.max(head), ef: opts.ef.max(head), ..opts.clone() });
+    let mut r = ranked(lib, q, &QueryOptions { top: opts.top.max(head), ..opts.clone() });
     let n = head.min(r.hits.len());
     let measured: Vec<(usize, f64)> =
         r.hits[..n].iter().map(|h| (h.index, h.distance * lib.tree.divisor(h.index, opts.exclude))).collect();

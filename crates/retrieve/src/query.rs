@@ -34,7 +34,7 @@ pub struct QueryOptions {
     pub ef: usize,
     /// An index with a diffusion graph re-ranks this many of the answer's
     /// first motions ([`indextree::diffusion`]); `None`: the index's own
-    /// shortlist; 0: none (the answer by distance, fewer evaluations).
+    /// shortlist; 0: none (the answer by distance).
     pub shortlist: Option<usize>,
     /// Rank the whole library instead of walking the tree.
     pub brute: bool,

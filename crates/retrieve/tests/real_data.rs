@@ -117,19 +117,13 @@ fn bandai_tree_against_brute_force() {
         loo.top10_overlap
     );
     assert_eq!(loo.brute.queries, lib.len() - 3, "the singletons dance-short, kick and respond are distractors only");
-    // The point of the tree: far fewer distance evaluations per query. The
-    // diffusion re-ranking needs the best 100 of 174 measured, so the
-    // search itself is measured without it.
-    let search = eval::leave_one_out(&lib, &retrieve::QueryOptions { shortlist: Some(0), ..opts.clone() }, false);
-    eprintln!(
-        "without the re-ranking: {:.1} evals/query, mAP {:.4}",
-        search.tree.distance_evals_per_query, search.tree.map
-    );
+    // The point of the tree: far fewer distance evaluations per query (the
+    // diffusion re-ranking's head is the pool the search measures anyway).
     assert!(
-        search.tree.distance_evals_per_query <= 0.40 * search.brute.distance_evals_per_query,
+        loo.tree.distance_evals_per_query <= 0.40 * loo.brute.distance_evals_per_query,
         "tree {} vs brute {} evaluations per query, measured 58.3 vs 173",
-        search.tree.distance_evals_per_query,
-        search.brute.distance_evals_per_query
+        loo.tree.distance_evals_per_query,
+        loo.brute.distance_evals_per_query
     );
     assert!(loo.brute.map - loo.tree.map <= 0.02, "tree mAP {} vs brute {}", loo.tree.map, loo.brute.map);
     // Brute force is the elastic body matrix evaluated leave-one-out, each
