@@ -171,7 +171,7 @@ impl Diffusion {
         let mut by_distance: Vec<usize> = (0..n).filter(|&i| head[i].1.is_finite()).collect();
         by_distance.sort_by(|&a, &b| head[a].1.total_cmp(&head[b].1).then(a.cmp(&b)));
         by_distance.truncate(self.k);
-        let sq = by_distance.iter().take(self.scale).last().map_or(1.0, |&i| head[i].1).max(SIGMA_FLOOR);
+        let sq = by_distance[..self.scale.min(by_distance.len())].last().map_or(1.0, |&i| head[i].1).max(SIGMA_FLOOR);
         for &i in &by_distance {
             join(n, i, (-head[i].1 * head[i].1 / (sq * sigma[i])).exp());
         }
