@@ -205,6 +205,11 @@ fn default_tree_finds_brute_forces_top_10() {
         let want = common::diffused_ranking(&built.body, q, (density.k, density.exponent), &diffusion);
         let brute = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, ..opts.clone() });
         assert_eq!(brute.hits.iter().map(|h| h.index).collect::<Vec<_>>(), want, "brute force, query {q}");
+        // --shortlist 0: the density-scaled ranking alone, by distance.
+        let plain = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, shortlist: Some(0), ..opts.clone() });
+        let scaled = common::scaled_ranking(&built.body, q, density.k, density.exponent);
+        assert_eq!(plain.hits.iter().map(|h| h.index).collect::<Vec<_>>(), scaled, "--shortlist 0, query {q}");
+        assert!(plain.hits.windows(2).all(|w| w[0].distance <= w[1].distance));
         let want: Vec<usize> = want.into_iter().take(10).collect();
         let tree = lib.query_id(q, &opts);
         let got: Vec<usize> = tree.hits.iter().map(|h| h.index).collect();
