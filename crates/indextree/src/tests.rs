@@ -529,3 +529,22 @@ fn descend_matches_a_reference_walk() {
         }
     }
 }
+
+/// An index of the previous version (no `diffusion`) still loads, as one
+/// whose answers keep their order; a newer version is refused by name.
+#[test]
+fn an_older_index_loads_and_a_newer_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("index.json");
+    let mut doc = serde_json::to_value(hand_tree()).unwrap();
+    doc["format_version"] = serde_json::json!(3);
+    doc["settings"].as_object_mut().unwrap().remove("diffusion");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    let old = IndexTree::load(&path).unwrap();
+    assert_eq!((old.format_version, old.settings.build.diffusion), (3, 0));
+    assert!(old.diffusion.is_none());
+    doc["format_version"] = serde_json::json!(FORMAT_VERSION + 1);
+    std::fs::write(&path, doc.to_string()).unwrap();
+    let err = IndexTree::load(&path).unwrap_err().to_string();
+    assert!(err.contains("is newer than this reader's 4"), "{err}");
+}
