@@ -16,7 +16,7 @@
 //! pass (Linux /proc) are the steadier per-core figure.
 //!
 //! ```text
-//! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1 [quick]
+//! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1 [quick|overhead]
 //! ```
 
 mod common;
@@ -31,15 +31,26 @@ use std::time::Instant;
 
 fn main() {
     let dir = common::data_dir();
-    let quick = std::env::args().nth(2).is_some_and(|a| a == "quick");
+    let mode = std::env::args().nth(2).unwrap_or_default();
+    let quick = mode == "quick";
     let files = common::bvh_files(&dir);
+    if mode == "overhead" {
+        // Only the per-pair cost, at the dimension of the real body features.
+        let (m, k) = common::motion_and_keyframes(&files[0]);
+        let dim = prepare(&m, &k, LevelSel::Body, &MatchParams::default()).dim();
+        println!("CPU: {}; load average {}", cpu_name(), load_average());
+        println!("per-pair cost on {}, random {dim}-dim sequences, 1 thread, CPU time of the thread:", Path::best());
+        return overhead(Path::best(), dim);
+    }
     let t = Instant::now();
     let lib: Vec<_> = files.par_iter().map(|f| common::motion_and_keyframes(f)).collect();
     let threads = rayon::current_num_threads();
     let best = Path::best();
-    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    let load = load.split_whitespace().next().unwrap_or("?");
-    println!("CPU: {}; {threads} threads; load average {load} (other work shares the cores)", cpu_name());
+    println!(
+        "CPU: {}; {threads} threads; load average {} (other work shares the cores)",
+        cpu_name(),
+        load_average()
+    );
     let paths: Vec<String> = Path::ALL
         .iter()
         .map(|p| match p.missing() {
@@ -110,7 +121,7 @@ fn main() {
                 let r = &mut rust[mi];
                 r[0] = r[0].min(one.install(|| best_of(|| pass(false))));
                 r[1] = r[1].min(best_of(|| pass(true)));
-                r[2] = r[2].min(cpu_time_per_pass(|| pass(false)).unwrap_or(f64::NAN));
+                r[2] = r[2].min(cpu_time_per_pass(|| pass(false)));
             }
             if python {
                 if let Some((wall, cpu)) = time_dtai(&seqs) {
@@ -146,7 +157,7 @@ fn main() {
     if !python {
         println!("\n(dtaidistance not importable by python3: no comparison; pip install dtaidistance==2.5.1)");
     }
-    println!("\nper-pair cost on {best}, random {dim}-dim sequences, 1 thread, best of several runs:");
+    println!("\nper-pair cost on {best}, random {dim}-dim sequences, 1 thread, CPU time of the thread:");
     overhead(best, dim);
     println!("\nevery path on body, all frames at 10 fps (cells per CPU-second; each path gives the same bits):");
     let seqs: Vec<Seq> =
@@ -167,7 +178,7 @@ fn main() {
                 }
                 s
             });
-            print!("  {metric} {:.3e}", cells / cpu.unwrap_or(f64::NAN));
+            print!("  {metric} {:.3e}", cells / cpu);
         }
         println!();
     }
@@ -211,47 +222,85 @@ fn every_tenth_second(m: &Motion) -> KeyframeRecord {
 
 /// ns per pair at N × N frames for N = 1, 16 and 144: the cost a pair
 /// carries besides its cells is the 1 × 1 time, and at 16 × 16 whatever
-/// exceeds 256 cells at the 144 × 144 rate.
+/// exceeds 256 cells at the 144 × 144 rate. Each figure is CPU time of this
+/// thread (`CLOCK_THREAD_CPUTIME_ID`, which a loaded machine inflates far
+/// less than wall time) over many passes of a few milliseconds, every mode
+/// and size interleaved pass by pass so that a slow spell of the machine
+/// falls on all of them: the minimum and the median of the passes.
 fn overhead(path: Path, dim: usize) {
     let mut rng = motion_model::rng::SplitMix64::new(1);
     let mut mk = |len: usize| {
         let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
         Seq::from_rows(&rows)
     };
-    for (metric, m, rows) in MODES {
-        let p = MatchParams { metric: m, ..MatchParams::default() };
-        let mut ns = Vec::new();
-        for len in [1usize, 16, 144] {
-            let count = (20_000 / (len * len)).clamp(4, 200);
-            let seqs: Vec<Seq> = (0..count).map(|_| mk(len)).collect();
-            let pairs = (count * count) as f64;
-            let batch = Batch::new(&seqs, &p);
-            let mut out = vec![0.0; count];
-            let t = best_of(|| {
-                let mut s = 0.0;
-                for a in &seqs {
-                    if rows {
-                        batch.row_on(path, a, 0..0, &mut out);
-                        s += out.iter().sum::<f64>();
-                        continue;
-                    }
-                    for b in &seqs {
-                        s += distance_bounded_on(path, a, b, &p, f64::INFINITY).unwrap();
-                    }
-                }
-                s
-            });
-            ns.push((len, t / pairs * 1e9));
+    const LENS: [usize; 3] = [1, 16, 144];
+    let sets: Vec<Vec<Seq>> =
+        LENS.iter().map(|&len| (0..(20_000 / (len * len)).clamp(4, 200)).map(|_| mk(len)).collect()).collect();
+    let params = MODES.map(|(_, metric, _)| MatchParams { metric, ..MatchParams::default() });
+    let batches: Vec<Vec<Batch>> = params.iter().map(|p| sets.iter().map(|s| Batch::new(s, p)).collect()).collect();
+    let pass = |mi: usize, k: usize| {
+        let (seqs, batch, p) = (&sets[k], &batches[mi][k], &params[mi]);
+        let mut out = vec![0.0; seqs.len()];
+        let mut s = 0.0;
+        for a in seqs {
+            if MODES[mi].2 {
+                batch.row_on(path, a, 0..0, &mut out);
+                s += out.iter().sum::<f64>();
+                continue;
+            }
+            for b in seqs {
+                s += distance_bounded_on(path, a, b, p, f64::INFINITY).unwrap();
+            }
         }
-        let per_cell = ns[2].1 / (144.0 * 144.0);
+        s
+    };
+    // ns per pair of each pass, by mode and size.
+    let mut ns = vec![[const { Vec::new() }; 3]; MODES.len()];
+    let start = thread_cpu_ns();
+    while ns[0][0].len() < 21 || (thread_cpu_ns() - start < 4e9 && ns[0][0].len() < 400) {
+        for (mi, by_size) in ns.iter_mut().enumerate() {
+            for (k, v) in by_size.iter_mut().enumerate() {
+                let t = thread_cpu_ns();
+                std::hint::black_box(pass(mi, k));
+                v.push((thread_cpu_ns() - t) / (sets[k].len() * sets[k].len()) as f64);
+            }
+        }
+    }
+    println!("  min / median of {} passes of each:", ns[0][0].len());
+    for ((name, ..), by_size) in MODES.iter().zip(&ns) {
+        let [min, med] = [0.0, 0.5].map(|q| by_size.each_ref().map(|v| quantile(v, q)));
+        let beyond = |t: [f64; 3]| t[1] - 256.0 * t[2] / (144.0 * 144.0);
         println!(
-            "  {metric:>12}: {:.0} ns per 1×1 pair; {:.0} ns per 16×16 pair, {:.0} ns of it beyond 256 cells at the 144×144 rate ({:.2} ns per cell)",
-            ns[0].1,
-            ns[1].1,
-            ns[1].1 - 256.0 * per_cell,
-            per_cell
+            "  {name:>12}: {:.0} / {:.0} ns per 1×1 pair; {:.0} / {:.0} ns per 16×16 pair, {:.0} / {:.0} ns of it \
+             beyond 256 cells at the 144×144 rate ({:.2} / {:.2} ns per cell)",
+            min[0],
+            med[0],
+            min[1],
+            med[1],
+            beyond(min),
+            beyond(med),
+            min[2] / (144.0 * 144.0),
+            med[2] / (144.0 * 144.0),
         );
     }
+}
+
+/// The `q` quantile of `v` (0 the minimum, 0.5 the median).
+fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// CPU time of this thread in ns, exact to the nanosecond (the kernel
+/// brings a running thread's time up to date when asked through this
+/// clock, unlike /proc's figures).
+fn thread_cpu_ns() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid clock id and a pointer to a timespec.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    ts.tv_sec as f64 * 1e9 + ts.tv_nsec as f64
 }
 
 /// The distance bound of this CPU on `path`, in cells per second of one
@@ -331,6 +380,11 @@ mod peak {
     }
 }
 
+fn load_average() -> String {
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    load.split_whitespace().next().unwrap_or("?").to_string()
+}
+
 fn cpu_name() -> String {
     let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let field = |k: &str| {
@@ -358,24 +412,16 @@ fn best_of(mut f: impl FnMut() -> f64) -> f64 {
     best
 }
 
-/// CPU seconds of this thread (Linux: /proc/thread-self/schedstat, in ns),
-/// which a loaded machine does not inflate as it does wall time.
-fn thread_cpu() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    Some(stat.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
-}
-
 /// CPU time of one serial pass on this thread, over at least one
-/// CPU-second of passes (the kernel updates a running thread's time only at
-/// its ticks, so single short passes cannot be timed this way).
-fn cpu_time_per_pass(mut f: impl FnMut() -> f64) -> Option<f64> {
-    let c0 = thread_cpu()?;
+/// CPU-second of passes.
+fn cpu_time_per_pass(mut f: impl FnMut() -> f64) -> f64 {
+    let c0 = thread_cpu_ns();
     let mut reps = 0;
-    while reps < 3 || thread_cpu()? - c0 < 1.0 {
+    while reps < 3 || thread_cpu_ns() - c0 < 1e9 {
         std::hint::black_box(f());
         reps += 1;
     }
-    Some((thread_cpu()? - c0) / reps as f64)
+    (thread_cpu_ns() - c0) * 1e-9 / reps as f64
 }
 
 fn python_dtai() -> bool {

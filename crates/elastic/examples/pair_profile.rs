@@ -1,16 +1,19 @@
 //! Profiling aid: many N × N pairs of random sequences (`pair_profile N
-//! METRIC REPS [batch]`), to look at the per-pair cost with perf; `batch`
-//! matches each query against the 64 members as one row (`Batch`).
+//! METRIC REPS [pairs|batch] [DIM]`, 97 dimensions unless DIM, the real body
+//! features'), to look at the per-pair cost with perf; `batch` matches each
+//! query against the 64 members as one row (`Batch`).
 use elastic::{distance, Batch, MatchParams, Seq};
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let len: usize = a[1].parse().unwrap();
     let metric = a[2].parse().unwrap();
     let reps: usize = a[3].parse().unwrap();
+    let dim: usize = a.get(5).map_or(97, |d| d.parse().unwrap());
     let mut rng = motion_model::rng::SplitMix64::new(1);
-    let seqs: Vec<Seq> = (0..64)
+    let nseq = 64;
+    let seqs: Vec<Seq> = (0..nseq)
         .map(|_| {
-            Seq::from_rows(&(0..len).map(|_| (0..51).map(|_| rng.normal()).collect::<Vec<f64>>()).collect::<Vec<_>>())
+            Seq::from_rows(&(0..len).map(|_| (0..dim).map(|_| rng.normal()).collect::<Vec<f64>>()).collect::<Vec<_>>())
         })
         .collect();
     let p = MatchParams { metric, ..MatchParams::default() };
@@ -36,7 +39,7 @@ fn main() {
             }
         }
     }
-    let pairs = (reps * 64 * 64) as f64;
+    let pairs = (reps * nseq * nseq) as f64;
     println!(
         "{:.1} ns per pair wall, {:.1} CPU ({s})",
         t.elapsed().as_secs_f64() * 1e9 / pairs,
