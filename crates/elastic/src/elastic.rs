@@ -1,6 +1,6 @@
 //! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
 
-use crate::kernel::{self, dp_len, mn, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, PAD, TILE};
+use crate::kernel::{self, dp_len, mn, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, TILE};
 use crate::{Seq, Threshold};
 
 /// Eq. 7 on prepared rows, in f64: the reference frame distance.
@@ -393,11 +393,10 @@ impl Group {
             members.push((total, s.len));
             total += s.len_pad;
         }
-        // A stream a multiple of 16 frames wide would put the dimensions of
-        // each column on a few sets of the L1 cache (a stride of 512 B at 128
-        // frames: 8 of 64 sets, for 97 dimensions), which evict each other
-        // within one tile.
-        let total = if total % 16 == 0 { total + PAD } else { total };
+        // Not widened off multiples of 16 frames (for the L1's sets): at
+        // 16 × 16 the 4 extra columns cost a whole masked register per row
+        // of every tile; without them 0.92× the CPU time there, 0.89× on the
+        // real key-frames (docs/elastic.md).
         let lanes = (seqs.len() > 1).then(|| {
             let dim = seqs[0].dim;
             let mut cols = vec![0.0f32; dim * total];
