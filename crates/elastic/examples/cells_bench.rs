@@ -11,9 +11,12 @@
 //! cells per distance (the elastic match's D_L and D_R share one table of
 //! frame distances). Every pair i < j of the library is compared, as a
 //! distance matrix does. Rust and Python are timed in turn, twice (A B A B),
-//! and each figure is the best of its runs: the machine may be shared, and
-//! the ratio is only meaningful within one run. The CPU-seconds of a serial
-//! pass (Linux /proc) are the steadier per-core figure.
+//! the wall-time figures are the best of their runs: the machine may be
+//! shared, and the ratio is only meaningful within one run. The steadier
+//! per-core figure is the CPU time of this thread (`clock_gettime`) per
+//! serial pass, printed as the fastest and the median pass, and the share
+//! of the bound compares like with like (fastest pass against the bound's
+//! fastest run, median against median).
 //!
 //! ```text
 //! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1 [quick|overhead]
@@ -70,10 +73,10 @@ fn main() {
         "distance bound of this CPU at {dim} dims, per core (the measured peak rate of one subtraction and \
          one fused multiply-add per dimension, in registers):"
     );
-    let mut bound = 0.0;
+    let mut bound = [0.0; 2];
     for path in Path::ALL.into_iter().filter(|p| p.available() && *p != Path::Scalar) {
         let b = bound_cells_per_s(path, dim);
-        println!("  {path}: {b:.3e} cells/s");
+        println!("  {path}: {:.3e} cells/s (fastest run), {:.3e} (median run)", b[0], b[1]);
         if path == best {
             bound = b;
         }
@@ -101,8 +104,11 @@ fn main() {
             seqs[0].dim(),
             pairs.len(),
         );
-        let mut rust = [[f64::INFINITY; 3]; 3];
-        let mut dtai = [f64::INFINITY; 2];
+        // Per mode: the fastest wall time of 1 thread and of all, and the
+        // thread CPU time of every serial pass; dtaidistance's fastest wall
+        // time and CPU time of every pass.
+        let mut rust = [const { (f64::INFINITY, f64::INFINITY, Vec::new()) }; 3];
+        let mut dtai = (f64::INFINITY, Vec::new());
         for _round in 0..if quick { 1 } else { 2 } {
             for (mi, &(_, metric, rows)) in MODES.iter().enumerate() {
                 let p = MatchParams { metric, ..base.clone() };
@@ -119,38 +125,53 @@ fn main() {
                     }
                 };
                 let r = &mut rust[mi];
-                r[0] = r[0].min(one.install(|| best_of(|| pass(false))));
-                r[1] = r[1].min(best_of(|| pass(true)));
-                r[2] = r[2].min(cpu_time_per_pass(|| pass(false)));
+                r.0 = r.0.min(one.install(|| best_of(|| pass(false))));
+                r.1 = r.1.min(best_of(|| pass(true)));
+                r.2.extend(cpu_passes(|| pass(false)));
             }
             if python {
                 if let Some((wall, cpu)) = time_dtai(&seqs) {
-                    dtai = [dtai[0].min(wall), dtai[1].min(cpu)];
+                    dtai.0 = dtai.0.min(wall);
+                    dtai.1.extend(cpu);
                 }
             }
         }
+        println!("  (per CPU-second: the fastest / the median serial pass, CPU time of the thread)");
+        let dcpu = [quantile(&dtai.1, 0.0), quantile(&dtai.1, 0.5)];
         for (mi, (metric, ..)) in MODES.iter().enumerate() {
-            let [t1, tn, cpu] = rust[mi];
+            let (t1, tn, ref passes) = rust[mi];
+            let cpu = [quantile(passes, 0.0), quantile(passes, 0.5)];
             print!(
-                "  {metric:>12}: {:.3e} cells/s 1 thread, {:.3e} {threads} threads (×{:.2}), {:.3e} per CPU-second",
+                "  {metric:>12}: {:.3e} cells/s 1 thread, {:.3e} {threads} threads (×{:.2}), {:.3e} / {:.3e} per CPU-second",
                 cells / t1,
                 cells / tn,
                 t1 / tn,
-                cells / cpu
+                cells / cpu[0],
+                cells / cpu[1]
             );
-            if dtai[0].is_finite() {
-                print!("; ×{:.1} dtaidistance (1 thread), ×{:.1} per CPU-second", dtai[0] / t1, dtai[1] / cpu);
+            if dtai.0.is_finite() {
+                print!(
+                    "; ×{:.1} dtaidistance (1 thread), ×{:.1} / ×{:.1} per CPU-second",
+                    dtai.0 / t1,
+                    dcpu[0] / cpu[0],
+                    dcpu[1] / cpu[1]
+                );
             }
-            if sel == LevelSel::Body && bound > 0.0 {
-                print!("; {:.0}% of the {best} bound", 100.0 * cells / cpu / bound);
+            if sel == LevelSel::Body && bound[0] > 0.0 {
+                print!(
+                    "; {:.0}% / {:.0}% of the {best} bound (its fastest / median run)",
+                    100.0 * cells / cpu[0] / bound[0],
+                    100.0 * cells / cpu[1] / bound[1]
+                );
             }
             println!();
         }
-        if dtai[0].is_finite() {
+        if dtai.0.is_finite() {
             println!(
-                "  dtaidistance 2.5.1 C DTW: {:.3e} cells/s 1 thread, {:.3e} per CPU-second",
-                cells / dtai[0],
-                cells / dtai[1]
+                "  dtaidistance 2.5.1 C DTW: {:.3e} cells/s 1 thread, {:.3e} / {:.3e} per CPU-second",
+                cells / dtai.0,
+                cells / dcpu[0],
+                cells / dcpu[1]
             );
         }
     }
@@ -159,7 +180,9 @@ fn main() {
     }
     println!("\nper-pair cost on {best}, random {dim}-dim sequences, 1 thread, CPU time of the thread:");
     overhead(best, dim);
-    println!("\nevery path on body, all frames at 10 fps (cells per CPU-second; each path gives the same bits):");
+    println!(
+        "\nevery path on body, all frames at 10 fps (cells per CPU-second, median pass; each path gives the same bits):"
+    );
     let seqs: Vec<Seq> =
         tenth.iter().take(60).map(|(m, k)| prepare(m, k, LevelSel::Body, &MatchParams::default())).collect();
     for path in Path::ALL.into_iter().filter(|p| p.available()) {
@@ -167,7 +190,8 @@ fn main() {
         for metric in [Metric::Elastic, Metric::Dtw] {
             let p = MatchParams { metric, ..MatchParams::default() };
             let mut cells = 0.0;
-            let cpu = cpu_time_per_pass(|| {
+            let cpu = quantile(
+                &cpu_passes(|| {
                 let mut s = 0.0;
                 cells = 0.0;
                 for (i, a) in seqs.iter().enumerate() {
@@ -177,7 +201,9 @@ fn main() {
                     }
                 }
                 s
-            });
+                }),
+                0.5,
+            );
             print!("  {metric} {:.3e}", cells / cpu);
         }
         println!();
@@ -285,8 +311,12 @@ fn overhead(path: Path, dim: usize) {
     }
 }
 
-/// The `q` quantile of `v` (0 the minimum, 0.5 the median).
+/// The `q` quantile of `v` (0 the minimum, 0.5 the median); NaN for none
+/// (dtaidistance not installed).
 fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
     let mut v = v.to_vec();
     v.sort_by(f64::total_cmp);
     v[((v.len() - 1) as f64 * q).round() as usize]
@@ -307,32 +337,33 @@ fn thread_cpu_ns() -> f64 {
 /// core: each cell needs one subtraction and one fused multiply-add per
 /// dimension, so the bound is the measured rate of that pair of vector
 /// operations (16 independent chains, no loads) times the lanes, over
-/// `dim`. The fastest of many short runs: on a shared machine the least
-/// disturbed one is the CPU's own rate.
-fn bound_cells_per_s(path: Path, dim: usize) -> f64 {
+/// `dim`. From the fastest and the median of many short runs (thread CPU
+/// time): on a shared machine the least disturbed one is the CPU's own
+/// rate, and the median is measured as the matches' medians are.
+fn bound_cells_per_s(path: Path, dim: usize) -> [f64; 2] {
     let iters = 20_000u64;
     let (t, lanes) = match path {
         #[cfg(all(target_arch = "x86_64", avx512_intrinsics))]
-        Path::Avx512 => (fastest(|| unsafe { peak::avx512(iters) }), 16.0),
+        Path::Avx512 => (runs(|| unsafe { peak::avx512(iters) }), 16.0),
         #[cfg(target_arch = "x86_64")]
-        Path::Avx2 => (fastest(|| unsafe { peak::avx2(iters) }), 8.0),
-        _ => (fastest(|| peak::scalar(iters)), 1.0),
+        Path::Avx2 => (runs(|| unsafe { peak::avx2(iters) }), 8.0),
+        _ => (runs(|| peak::scalar(iters)), 1.0),
     };
     // 16 chains × (1 sub + 1 fma) per iteration, `lanes` cells-dimensions each.
     let lane_dims = iters as f64 * 16.0 * lanes;
-    lane_dims / t / dim as f64
+    [0.0, 0.5].map(|q| lane_dims / quantile(&t, q) / dim as f64)
 }
 
-/// The fastest of the runs of `f` in one second.
-fn fastest(mut f: impl FnMut() -> f64) -> f64 {
-    let start = Instant::now();
-    let mut best = f64::INFINITY;
-    while start.elapsed().as_secs_f64() < 1.0 {
-        let t = Instant::now();
+/// The thread CPU time of each run of `f` in one CPU-second.
+fn runs(mut f: impl FnMut() -> f64) -> Vec<f64> {
+    let start = thread_cpu_ns();
+    let mut t = Vec::new();
+    while thread_cpu_ns() - start < 1e9 {
+        let t0 = thread_cpu_ns();
         std::hint::black_box(f());
-        best = best.min(t.elapsed().as_secs_f64());
+        t.push((thread_cpu_ns() - t0) * 1e-9);
     }
-    best
+    t
 }
 
 mod peak {
@@ -412,16 +443,17 @@ fn best_of(mut f: impl FnMut() -> f64) -> f64 {
     best
 }
 
-/// CPU time of one serial pass on this thread, over at least one
-/// CPU-second of passes.
-fn cpu_time_per_pass(mut f: impl FnMut() -> f64) -> f64 {
-    let c0 = thread_cpu_ns();
-    let mut reps = 0;
-    while reps < 3 || thread_cpu_ns() - c0 < 1e9 {
+/// Thread CPU time of each serial pass, at least 5 passes and 1.5
+/// CPU-seconds in all.
+fn cpu_passes(mut f: impl FnMut() -> f64) -> Vec<f64> {
+    let start = thread_cpu_ns();
+    let mut t = Vec::new();
+    while t.len() < 5 || (thread_cpu_ns() - start < 1.5e9 && t.len() < 200) {
+        let t0 = thread_cpu_ns();
         std::hint::black_box(f());
-        reps += 1;
+        t.push((thread_cpu_ns() - t0) * 1e-9);
     }
-    (thread_cpu_ns() - c0) * 1e-9 / reps as f64
+    t
 }
 
 fn python_dtai() -> bool {
@@ -435,8 +467,8 @@ fn python_dtai() -> bool {
 
 /// Times dtaidistance's C DTW on the same sequences (the f32 values the
 /// Rust side uses, widened to f64) over the same pairs i < j, one thread:
-/// the fastest wall time and the CPU-seconds per pass.
-fn time_dtai(seqs: &[Seq]) -> Option<(f64, f64)> {
+/// the fastest wall time and the thread CPU time of each of several passes.
+fn time_dtai(seqs: &[Seq]) -> Option<(f64, Vec<f64>)> {
     let data: Vec<Vec<Vec<f32>>> = seqs.iter().map(|s| (0..s.len()).map(|i| s.row(i).to_vec()).collect()).collect();
     let script = r#"
 import json, sys, time
@@ -451,11 +483,12 @@ while reps < 3 or (time.perf_counter() - t0 < 1.0 and reps < 50):
     run()
     best = min(best, time.perf_counter() - t)
     reps += 1
-reps, c0 = 0, time.thread_time()
-while reps < 3 or time.thread_time() - c0 < 1.0:
+cpu, c0 = [], time.thread_time()
+while len(cpu) < 5 or (time.thread_time() - c0 < 1.5 and len(cpu) < 200):
+    t = time.thread_time()
     run()
-    reps += 1
-print(best, (time.thread_time() - c0) / reps)
+    cpu.append(time.thread_time() - t)
+print(best, *cpu)
 "#;
     let mut child = Command::new("python3")
         .args(["-c", script])
@@ -468,5 +501,7 @@ print(best, (time.thread_time() - c0) / reps)
     let out = child.wait_with_output().ok()?;
     let text = String::from_utf8(out.stdout).ok()?;
     let mut it = text.split_whitespace().filter_map(|x| x.parse::<f64>().ok());
-    Some((it.next()?, it.next()?))
+    let wall = it.next()?;
+    let cpu: Vec<f64> = it.collect();
+    (!cpu.is_empty()).then_some((wall, cpu))
 }
