@@ -49,11 +49,7 @@ fn main() {
     let lib: Vec<_> = files.par_iter().map(|f| common::motion_and_keyframes(f)).collect();
     let threads = rayon::current_num_threads();
     let best = Path::best();
-    println!(
-        "CPU: {}; {threads} threads; load average {} (other work shares the cores)",
-        cpu_name(),
-        load_average()
-    );
+    println!("CPU: {}; {threads} threads; load average {} (other work shares the cores)", cpu_name(), load_average());
     let paths: Vec<String> = Path::ALL
         .iter()
         .map(|p| match p.missing() {
@@ -190,8 +186,7 @@ fn main() {
         for metric in [Metric::Elastic, Metric::Dtw] {
             let p = MatchParams { metric, ..MatchParams::default() };
             let mut cells = 0.0;
-            let cpu = quantile(
-                &cpu_passes(|| {
+            let passes = cpu_passes(|| {
                 let mut s = 0.0;
                 cells = 0.0;
                 for (i, a) in seqs.iter().enumerate() {
@@ -201,10 +196,8 @@ fn main() {
                     }
                 }
                 s
-                }),
-                0.5,
-            );
-            print!("  {metric} {:.3e}", cells / cpu);
+            });
+            print!("  {metric} {:.3e}", cells / quantile(&passes, 0.5));
         }
         println!();
     }
