@@ -81,9 +81,10 @@
 //! The dynamic programmes run in f64 (elastic rows vectorised, DTW's rows
 //! eight at a time, skewed), nothing is allocated per pair, and early
 //! abandoning is exact. On a 2-core Intel Xeon with AVX-512 (a shared
-//! machine, per CPU-second) the elastic match runs at 3.4e8–4.6e8 frame
-//! pairs per second on full-body features, 7–11× dtaidistance's C DTW, and
-//! DTW at 4.0e8–4.2e8, 8.6–9.7×; the figures for every feature shape, the
+//! machine, per CPU-second, median pass) the elastic match runs at
+//! 2.4e8–3.3e8 frame pairs per second on the 97-dimension full-body
+//! features, 10.6–13.2× dtaidistance's C DTW, and DTW at 2.8e8–3.5e8,
+//! 12.2–14.5×; the figures for every feature shape, the
 //! bound each CPU family puts on them and how they were measured are in
 //! `docs/elastic.md` (`scripts/bench.sh` prints them anew).
 //!
