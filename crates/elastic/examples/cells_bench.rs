@@ -11,12 +11,15 @@
 //! cells per distance (the elastic match's D_L and D_R share one table of
 //! frame distances). Every pair i < j of the library is compared, as a
 //! distance matrix does. Rust and Python are timed in turn, twice (A B A B),
-//! and each figure is the best of its runs: the machine may be shared, and
-//! the ratio is only meaningful within one run. The CPU-seconds of a serial
-//! pass (Linux /proc) are the steadier per-core figure.
+//! the wall-time figures are the best of their runs: the machine may be
+//! shared, and the ratio is only meaningful within one run. The steadier
+//! per-core figure is the CPU time of this thread (`clock_gettime`) per
+//! serial pass, printed as the fastest and the median pass, and the share
+//! of the bound compares like with like (fastest pass against the bound's
+//! fastest run, median against median).
 //!
 //! ```text
-//! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1 [quick]
+//! cargo run --release -p elastic --example cells_bench -- $MOCAP_DATA/bandai-namco-1 [quick|overhead]
 //! ```
 
 mod common;
@@ -31,15 +34,22 @@ use std::time::Instant;
 
 fn main() {
     let dir = common::data_dir();
-    let quick = std::env::args().nth(2).is_some_and(|a| a == "quick");
+    let mode = std::env::args().nth(2).unwrap_or_default();
+    let quick = mode == "quick";
     let files = common::bvh_files(&dir);
+    if mode == "overhead" {
+        // Only the per-pair cost, at the dimension of the real body features.
+        let (m, k) = common::motion_and_keyframes(&files[0]);
+        let dim = prepare(&m, &k, LevelSel::Body, &MatchParams::default()).dim();
+        println!("CPU: {}; load average {}", cpu_name(), load_average());
+        println!("per-pair cost on {}, random {dim}-dim sequences, 1 thread, CPU time of the thread:", Path::best());
+        return overhead(Path::best(), dim);
+    }
     let t = Instant::now();
     let lib: Vec<_> = files.par_iter().map(|f| common::motion_and_keyframes(f)).collect();
     let threads = rayon::current_num_threads();
     let best = Path::best();
-    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    let load = load.split_whitespace().next().unwrap_or("?");
-    println!("CPU: {}; {threads} threads; load average {load} (other work shares the cores)", cpu_name());
+    println!("CPU: {}; {threads} threads; load average {} (other work shares the cores)", cpu_name(), load_average());
     let paths: Vec<String> = Path::ALL
         .iter()
         .map(|p| match p.missing() {
@@ -59,10 +69,10 @@ fn main() {
         "distance bound of this CPU at {dim} dims, per core (the measured peak rate of one subtraction and \
          one fused multiply-add per dimension, in registers):"
     );
-    let mut bound = 0.0;
+    let mut bound = [0.0; 2];
     for path in Path::ALL.into_iter().filter(|p| p.available() && *p != Path::Scalar) {
         let b = bound_cells_per_s(path, dim);
-        println!("  {path}: {b:.3e} cells/s");
+        println!("  {path}: {:.3e} cells/s (fastest run), {:.3e} (median run)", b[0], b[1]);
         if path == best {
             bound = b;
         }
@@ -90,8 +100,11 @@ fn main() {
             seqs[0].dim(),
             pairs.len(),
         );
-        let mut rust = [[f64::INFINITY; 3]; 3];
-        let mut dtai = [f64::INFINITY; 2];
+        // Per mode: the fastest wall time of 1 thread and of all, and the
+        // thread CPU time of every serial pass; dtaidistance's fastest wall
+        // time and CPU time of every pass.
+        let mut rust = [const { (f64::INFINITY, f64::INFINITY, Vec::new()) }; 3];
+        let mut dtai = (f64::INFINITY, Vec::new());
         for _round in 0..if quick { 1 } else { 2 } {
             for (mi, &(_, metric, rows)) in MODES.iter().enumerate() {
                 let p = MatchParams { metric, ..base.clone() };
@@ -108,47 +121,64 @@ fn main() {
                     }
                 };
                 let r = &mut rust[mi];
-                r[0] = r[0].min(one.install(|| best_of(|| pass(false))));
-                r[1] = r[1].min(best_of(|| pass(true)));
-                r[2] = r[2].min(cpu_time_per_pass(|| pass(false)).unwrap_or(f64::NAN));
+                r.0 = r.0.min(one.install(|| best_of(|| pass(false))));
+                r.1 = r.1.min(best_of(|| pass(true)));
+                r.2.extend(cpu_passes(|| pass(false)));
             }
             if python {
                 if let Some((wall, cpu)) = time_dtai(&seqs) {
-                    dtai = [dtai[0].min(wall), dtai[1].min(cpu)];
+                    dtai.0 = dtai.0.min(wall);
+                    dtai.1.extend(cpu);
                 }
             }
         }
+        println!("  (per CPU-second: the fastest / the median serial pass, CPU time of the thread)");
+        let dcpu = [quantile(&dtai.1, 0.0), quantile(&dtai.1, 0.5)];
         for (mi, (metric, ..)) in MODES.iter().enumerate() {
-            let [t1, tn, cpu] = rust[mi];
+            let (t1, tn, ref passes) = rust[mi];
+            let cpu = [quantile(passes, 0.0), quantile(passes, 0.5)];
             print!(
-                "  {metric:>12}: {:.3e} cells/s 1 thread, {:.3e} {threads} threads (×{:.2}), {:.3e} per CPU-second",
+                "  {metric:>12}: {:.3e} cells/s 1 thread, {:.3e} {threads} threads (×{:.2}), {:.3e} / {:.3e} per CPU-second",
                 cells / t1,
                 cells / tn,
                 t1 / tn,
-                cells / cpu
+                cells / cpu[0],
+                cells / cpu[1]
             );
-            if dtai[0].is_finite() {
-                print!("; ×{:.1} dtaidistance (1 thread), ×{:.1} per CPU-second", dtai[0] / t1, dtai[1] / cpu);
+            if dtai.0.is_finite() {
+                print!(
+                    "; ×{:.1} dtaidistance (1 thread), ×{:.1} / ×{:.1} per CPU-second",
+                    dtai.0 / t1,
+                    dcpu[0] / cpu[0],
+                    dcpu[1] / cpu[1]
+                );
             }
-            if sel == LevelSel::Body && bound > 0.0 {
-                print!("; {:.0}% of the {best} bound", 100.0 * cells / cpu / bound);
+            if sel == LevelSel::Body && bound[0] > 0.0 {
+                print!(
+                    "; {:.0}% / {:.0}% of the {best} bound (its fastest / median run)",
+                    100.0 * cells / cpu[0] / bound[0],
+                    100.0 * cells / cpu[1] / bound[1]
+                );
             }
             println!();
         }
-        if dtai[0].is_finite() {
+        if dtai.0.is_finite() {
             println!(
-                "  dtaidistance 2.5.1 C DTW: {:.3e} cells/s 1 thread, {:.3e} per CPU-second",
-                cells / dtai[0],
-                cells / dtai[1]
+                "  dtaidistance 2.5.1 C DTW: {:.3e} cells/s 1 thread, {:.3e} / {:.3e} per CPU-second",
+                cells / dtai.0,
+                cells / dcpu[0],
+                cells / dcpu[1]
             );
         }
     }
     if !python {
         println!("\n(dtaidistance not importable by python3: no comparison; pip install dtaidistance==2.5.1)");
     }
-    println!("\nper-pair cost on {best}, random {dim}-dim sequences, 1 thread, best of several runs:");
+    println!("\nper-pair cost on {best}, random {dim}-dim sequences, 1 thread, CPU time of the thread:");
     overhead(best, dim);
-    println!("\nevery path on body, all frames at 10 fps (cells per CPU-second; each path gives the same bits):");
+    println!(
+        "\nevery path on body, all frames at 10 fps (cells per CPU-second, median pass; each path gives the same bits):"
+    );
     let seqs: Vec<Seq> =
         tenth.iter().take(60).map(|(m, k)| prepare(m, k, LevelSel::Body, &MatchParams::default())).collect();
     for path in Path::ALL.into_iter().filter(|p| p.available()) {
@@ -156,7 +186,7 @@ fn main() {
         for metric in [Metric::Elastic, Metric::Dtw] {
             let p = MatchParams { metric, ..MatchParams::default() };
             let mut cells = 0.0;
-            let cpu = cpu_time_per_pass(|| {
+            let passes = cpu_passes(|| {
                 let mut s = 0.0;
                 cells = 0.0;
                 for (i, a) in seqs.iter().enumerate() {
@@ -167,7 +197,7 @@ fn main() {
                 }
                 s
             });
-            print!("  {metric} {:.3e}", cells / cpu.unwrap_or(f64::NAN));
+            print!("  {metric} {:.3e}", cells / quantile(&passes, 0.5));
         }
         println!();
     }
@@ -211,79 +241,122 @@ fn every_tenth_second(m: &Motion) -> KeyframeRecord {
 
 /// ns per pair at N × N frames for N = 1, 16 and 144: the cost a pair
 /// carries besides its cells is the 1 × 1 time, and at 16 × 16 whatever
-/// exceeds 256 cells at the 144 × 144 rate.
+/// exceeds 256 cells at the 144 × 144 rate. Each figure is CPU time of this
+/// thread (`CLOCK_THREAD_CPUTIME_ID`, which a loaded machine inflates far
+/// less than wall time) over many passes of a few milliseconds, every mode
+/// and size interleaved pass by pass so that a slow spell of the machine
+/// falls on all of them: the minimum and the median of the passes.
 fn overhead(path: Path, dim: usize) {
     let mut rng = motion_model::rng::SplitMix64::new(1);
     let mut mk = |len: usize| {
         let rows: Vec<Vec<f64>> = (0..len).map(|_| (0..dim).map(|_| rng.normal()).collect()).collect();
         Seq::from_rows(&rows)
     };
-    for (metric, m, rows) in MODES {
-        let p = MatchParams { metric: m, ..MatchParams::default() };
-        let mut ns = Vec::new();
-        for len in [1usize, 16, 144] {
-            let count = (20_000 / (len * len)).clamp(4, 200);
-            let seqs: Vec<Seq> = (0..count).map(|_| mk(len)).collect();
-            let pairs = (count * count) as f64;
-            let batch = Batch::new(&seqs, &p);
-            let mut out = vec![0.0; count];
-            let t = best_of(|| {
-                let mut s = 0.0;
-                for a in &seqs {
-                    if rows {
-                        batch.row_on(path, a, 0..0, &mut out);
-                        s += out.iter().sum::<f64>();
-                        continue;
-                    }
-                    for b in &seqs {
-                        s += distance_bounded_on(path, a, b, &p, f64::INFINITY).unwrap();
-                    }
-                }
-                s
-            });
-            ns.push((len, t / pairs * 1e9));
+    const LENS: [usize; 3] = [1, 16, 144];
+    let sets: Vec<Vec<Seq>> =
+        LENS.iter().map(|&len| (0..(20_000 / (len * len)).clamp(4, 200)).map(|_| mk(len)).collect()).collect();
+    let params = MODES.map(|(_, metric, _)| MatchParams { metric, ..MatchParams::default() });
+    let batches: Vec<Vec<Batch>> = params.iter().map(|p| sets.iter().map(|s| Batch::new(s, p)).collect()).collect();
+    let pass = |mi: usize, k: usize| {
+        let (seqs, batch, p) = (&sets[k], &batches[mi][k], &params[mi]);
+        let mut out = vec![0.0; seqs.len()];
+        let mut s = 0.0;
+        for a in seqs {
+            if MODES[mi].2 {
+                batch.row_on(path, a, 0..0, &mut out);
+                s += out.iter().sum::<f64>();
+                continue;
+            }
+            for b in seqs {
+                s += distance_bounded_on(path, a, b, p, f64::INFINITY).unwrap();
+            }
         }
-        let per_cell = ns[2].1 / (144.0 * 144.0);
+        s
+    };
+    // ns per pair of each pass, by mode and size.
+    let mut ns = vec![[const { Vec::new() }; 3]; MODES.len()];
+    let start = thread_cpu_ns();
+    while ns[0][0].len() < 21 || (thread_cpu_ns() - start < 4e9 && ns[0][0].len() < 400) {
+        for (mi, by_size) in ns.iter_mut().enumerate() {
+            for (k, v) in by_size.iter_mut().enumerate() {
+                let t = thread_cpu_ns();
+                std::hint::black_box(pass(mi, k));
+                v.push((thread_cpu_ns() - t) / (sets[k].len() * sets[k].len()) as f64);
+            }
+        }
+    }
+    println!("  min / median of {} passes of each:", ns[0][0].len());
+    for ((name, ..), by_size) in MODES.iter().zip(&ns) {
+        let [min, med] = [0.0, 0.5].map(|q| by_size.each_ref().map(|v| quantile(v, q)));
+        let beyond = |t: [f64; 3]| t[1] - 256.0 * t[2] / (144.0 * 144.0);
         println!(
-            "  {metric:>12}: {:.0} ns per 1×1 pair; {:.0} ns per 16×16 pair, {:.0} ns of it beyond 256 cells at the 144×144 rate ({:.2} ns per cell)",
-            ns[0].1,
-            ns[1].1,
-            ns[1].1 - 256.0 * per_cell,
-            per_cell
+            "  {name:>12}: {:.0} / {:.0} ns per 1×1 pair; {:.0} / {:.0} ns per 16×16 pair, {:.0} / {:.0} ns of it \
+             beyond 256 cells at the 144×144 rate ({:.2} / {:.2} ns per cell)",
+            min[0],
+            med[0],
+            min[1],
+            med[1],
+            beyond(min),
+            beyond(med),
+            min[2] / (144.0 * 144.0),
+            med[2] / (144.0 * 144.0),
         );
     }
+}
+
+/// The `q` quantile of `v` (0 the minimum, 0.5 the median); NaN for none
+/// (dtaidistance not installed).
+fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// CPU time of this thread in ns, exact to the nanosecond (the kernel
+/// brings a running thread's time up to date when asked through this
+/// clock, unlike /proc's figures).
+fn thread_cpu_ns() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid clock id and a pointer to a timespec.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    ts.tv_sec as f64 * 1e9 + ts.tv_nsec as f64
 }
 
 /// The distance bound of this CPU on `path`, in cells per second of one
 /// core: each cell needs one subtraction and one fused multiply-add per
 /// dimension, so the bound is the measured rate of that pair of vector
 /// operations (16 independent chains, no loads) times the lanes, over
-/// `dim`. The fastest of many short runs: on a shared machine the least
-/// disturbed one is the CPU's own rate.
-fn bound_cells_per_s(path: Path, dim: usize) -> f64 {
+/// `dim`. From the fastest and the median of many short runs (thread CPU
+/// time): on a shared machine the least disturbed one is the CPU's own
+/// rate, and the median is measured as the matches' medians are.
+fn bound_cells_per_s(path: Path, dim: usize) -> [f64; 2] {
     let iters = 20_000u64;
     let (t, lanes) = match path {
         #[cfg(all(target_arch = "x86_64", avx512_intrinsics))]
-        Path::Avx512 => (fastest(|| unsafe { peak::avx512(iters) }), 16.0),
+        Path::Avx512 => (runs(|| unsafe { peak::avx512(iters) }), 16.0),
         #[cfg(target_arch = "x86_64")]
-        Path::Avx2 => (fastest(|| unsafe { peak::avx2(iters) }), 8.0),
-        _ => (fastest(|| peak::scalar(iters)), 1.0),
+        Path::Avx2 => (runs(|| unsafe { peak::avx2(iters) }), 8.0),
+        _ => (runs(|| peak::scalar(iters)), 1.0),
     };
     // 16 chains × (1 sub + 1 fma) per iteration, `lanes` cells-dimensions each.
     let lane_dims = iters as f64 * 16.0 * lanes;
-    lane_dims / t / dim as f64
+    [0.0, 0.5].map(|q| lane_dims / quantile(&t, q) / dim as f64)
 }
 
-/// The fastest of the runs of `f` in one second.
-fn fastest(mut f: impl FnMut() -> f64) -> f64 {
-    let start = Instant::now();
-    let mut best = f64::INFINITY;
-    while start.elapsed().as_secs_f64() < 1.0 {
-        let t = Instant::now();
+/// The thread CPU time of each run of `f` in one CPU-second.
+fn runs(mut f: impl FnMut() -> f64) -> Vec<f64> {
+    let start = thread_cpu_ns();
+    let mut t = Vec::new();
+    while thread_cpu_ns() - start < 1e9 {
+        let t0 = thread_cpu_ns();
         std::hint::black_box(f());
-        best = best.min(t.elapsed().as_secs_f64());
+        t.push((thread_cpu_ns() - t0) * 1e-9);
     }
-    best
+    t
 }
 
 mod peak {
@@ -331,6 +404,11 @@ mod peak {
     }
 }
 
+fn load_average() -> String {
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    load.split_whitespace().next().unwrap_or("?").to_string()
+}
+
 fn cpu_name() -> String {
     let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let field = |k: &str| {
@@ -358,24 +436,17 @@ fn best_of(mut f: impl FnMut() -> f64) -> f64 {
     best
 }
 
-/// CPU seconds of this thread (Linux: /proc/thread-self/schedstat, in ns),
-/// which a loaded machine does not inflate as it does wall time.
-fn thread_cpu() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    Some(stat.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
-}
-
-/// CPU time of one serial pass on this thread, over at least one
-/// CPU-second of passes (the kernel updates a running thread's time only at
-/// its ticks, so single short passes cannot be timed this way).
-fn cpu_time_per_pass(mut f: impl FnMut() -> f64) -> Option<f64> {
-    let c0 = thread_cpu()?;
-    let mut reps = 0;
-    while reps < 3 || thread_cpu()? - c0 < 1.0 {
+/// Thread CPU time of each serial pass, at least 5 passes and 1.5
+/// CPU-seconds in all.
+fn cpu_passes(mut f: impl FnMut() -> f64) -> Vec<f64> {
+    let start = thread_cpu_ns();
+    let mut t = Vec::new();
+    while t.len() < 5 || (thread_cpu_ns() - start < 1.5e9 && t.len() < 200) {
+        let t0 = thread_cpu_ns();
         std::hint::black_box(f());
-        reps += 1;
+        t.push((thread_cpu_ns() - t0) * 1e-9);
     }
-    Some((thread_cpu()? - c0) / reps as f64)
+    t
 }
 
 fn python_dtai() -> bool {
@@ -389,8 +460,8 @@ fn python_dtai() -> bool {
 
 /// Times dtaidistance's C DTW on the same sequences (the f32 values the
 /// Rust side uses, widened to f64) over the same pairs i < j, one thread:
-/// the fastest wall time and the CPU-seconds per pass.
-fn time_dtai(seqs: &[Seq]) -> Option<(f64, f64)> {
+/// the fastest wall time and the thread CPU time of each of several passes.
+fn time_dtai(seqs: &[Seq]) -> Option<(f64, Vec<f64>)> {
     let data: Vec<Vec<Vec<f32>>> = seqs.iter().map(|s| (0..s.len()).map(|i| s.row(i).to_vec()).collect()).collect();
     let script = r#"
 import json, sys, time
@@ -405,11 +476,12 @@ while reps < 3 or (time.perf_counter() - t0 < 1.0 and reps < 50):
     run()
     best = min(best, time.perf_counter() - t)
     reps += 1
-reps, c0 = 0, time.thread_time()
-while reps < 3 or time.thread_time() - c0 < 1.0:
+cpu, c0 = [], time.thread_time()
+while len(cpu) < 5 or (time.thread_time() - c0 < 1.5 and len(cpu) < 200):
+    t = time.thread_time()
     run()
-    reps += 1
-print(best, (time.thread_time() - c0) / reps)
+    cpu.append(time.thread_time() - t)
+print(best, *cpu)
 "#;
     let mut child = Command::new("python3")
         .args(["-c", script])
@@ -422,5 +494,7 @@ print(best, (time.thread_time() - c0) / reps)
     let out = child.wait_with_output().ok()?;
     let text = String::from_utf8(out.stdout).ok()?;
     let mut it = text.split_whitespace().filter_map(|x| x.parse::<f64>().ok());
-    Some((it.next()?, it.next()?))
+    let wall = it.next()?;
+    let cpu: Vec<f64> = it.collect();
+    (!cpu.is_empty()).then_some((wall, cpu))
 }
