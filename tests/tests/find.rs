@@ -95,6 +95,28 @@ fn the_cascade_returns_the_exhaustive_scans_segments_and_shards_merge_to_them() 
 }
 
 #[test]
+fn diffused_segments_are_the_same_for_the_cascade_and_the_exhaustive_scan_and_come_from_the_head() {
+    let t = takes();
+    let q = t.lib.join(&t.truth[2].clip);
+    let args = ["--top", "15", "--per-take", "3", "--rate", "15", "--diffuse", "100"];
+    let fast = run_ok(find(&args).arg(&q));
+    let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
+    assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
+    // The re-ranking chooses among the search's best 100 segments, and
+    // changes their order.
+    let head = csv_rows(&run_ok(find(&["--top", "100", "--per-take", "3", "--rate", "15"]).arg(&q)).stdout);
+    let rows = csv_rows(&fast.stdout);
+    let span = |r: &Vec<String>| (r[1].clone(), r[3].clone(), r[4].clone());
+    for r in &rows {
+        assert!(head.iter().any(|h| span(h) == span(r)), "{r:?} is not among the search's best 100");
+    }
+    assert_ne!(rows.iter().map(span).collect::<Vec<_>>(), head[..rows.len()].iter().map(span).collect::<Vec<_>>());
+    let refused = find(&args).arg(&q).args(["--shard", "0/3"]).output().unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--shard"));
+}
+
+#[test]
 fn grown_and_reranked_segments_are_the_same_for_the_cascade_and_the_exhaustive_scan() {
     let t = takes();
     let q = t.lib.join(&t.truth[2].clip);

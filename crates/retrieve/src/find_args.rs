@@ -61,6 +61,9 @@ pub struct FindArgs {
     /// Windows searched per segment returned: the candidates --grow and --rerank choose among. Example: --refine-pool 2
     #[arg(long, value_name = "N", default_value_t = 1)]
     refine_pool: usize,
+    /// Re-rank the best R segments by diffusion on a graph of their elastic matches to each other (docs/find.md; clip queries; off by default: the search must keep R windows, so it prunes less). It needs every take's segments at once, so it cannot be sharded. Example: --diffuse 100
+    #[arg(long, value_name = "R", default_value_t = 0)]
+    diffuse: usize,
     /// Search only shard I of N of the takes (0-based, contiguous blocks); join the shards with find-merge. Example: --shard 0/4
     #[arg(long, value_name = "I/N")]
     shard: Option<elastic::shard::Shard>,
@@ -126,6 +129,10 @@ pub fn cmd_find(a: FindArgs) -> Result<(), CliError> {
         (.., Some(k)) => FindQuery::Sketch(k),
         _ => return Err(CliError::input("give a query: FILE, --id, --motion or --sketch")),
     };
+    let diffuse = a.diffuse;
+    if diffuse > 0 && a.shard.is_some() {
+        return Err(CliError::input("--diffuse re-ranks the whole library's best segments: a --shard cannot"));
+    }
     let opts = FindOptions {
         rate: match a.rate {
             RateArg::Native => None,
@@ -139,7 +146,7 @@ pub fn cmd_find(a: FindArgs) -> Result<(), CliError> {
             speed: a.speed,
             band: a.band,
             exhaustive: a.exhaustive,
-            refine: subseq::Refine { grow: a.grow, rerank: a.rerank, pool: a.refine_pool },
+            refine: subseq::Refine { grow: a.grow, rerank: a.rerank, pool: a.refine_pool, diffuse },
         },
     };
     let req = FindRequest {

@@ -19,7 +19,8 @@
 //! stopped the windows. Keys: `speed`, `band`, `rate`, `top`, `step`,
 //! `families`, `per_take`, `verbose` (per query on stderr); the refinement
 //! (`subseq::refine`, off by default): `grow` (a tolerance; negative: off),
-//! `rerank` (1: on), `pool`.
+//! `rerank` (1: on), `pool`; `diffuse` (the segments re-ranked by
+//! diffusion, default `subseq::refine::DIFFUSE`; 0: off).
 //!
 //! `find_eval takes MOTIONS.jsonl OUT_DIR` — the same takes written as files
 //! (`takes.jsonl`, `truth.csv`).
@@ -75,6 +76,7 @@ impl Keys {
                     grow: Some(self.get("grow", -1.0)).filter(|&g| g >= 0.0),
                     rerank: self.get("rerank", 0) == 1,
                     pool: self.get("pool", d.refine.pool),
+                    diffuse: self.get("diffuse", d.refine.diffuse),
                 },
                 ..d
             },

@@ -136,13 +136,18 @@ pub fn find(
         Exclude { take, rows: f.partition_point(|&x| x < frames.start)..f.partition_point(|&x| x < frames.end) }
     });
     let r = &search_params.refine;
+    // The diffusion re-ranks a head of at least `r.diffuse`, then the best
+    // `top` of it are kept.
+    let wide = SearchParams { top: search_params.top.max(r.diffuse), ..search_params.clone() };
     let pool = SearchParams {
-        top: search_params.top.saturating_mul(r.pool),
+        top: wide.top.saturating_mul(r.pool),
         per_take: search_params.per_take.saturating_mul(r.pool),
         ..search_params.clone()
     };
     let found = search(&prepared, &lib.series, takes, &pool, ex.as_ref());
-    let refined = refine_hits(&prepared, &q, lib, &found.hits, search_params, ex.as_ref());
+    let mut refined = refine_hits(&prepared, &q, lib, &found.hits, &wide, ex.as_ref());
+    refine::diffuse(&q, &lib.series, &mut refined, r.diffuse);
+    refined.truncate(search_params.top);
     let qdur = q.len() as f64;
     let segs = refined
         .iter()

@@ -36,6 +36,21 @@
 //! measured on takes joined from labelled clips they moved segment mAP by
 //! −0.035 to +0.02 depending on the library (`docs/find.md`), and a default
 //! must be an improvement.
+//!
+//! Then, **off by default** ([`diffuse`], `retrieve find --diffuse R`):
+//! the best R segments over the library are re-ranked by diffusion
+//! (`indextree::diffusion`, as whole-clip retrieval re-ranks its head) on a
+//! graph measured among them: each joined to its [`DIFFUSE_K`] nearest by
+//! the elastic match of their frames, the query to its nearest by the same
+//! match. Takes have no stored neighbours, so the graph costs R(R − 1)/2
+//! matches of query-length windows a query (about 20 ms at R = 100), not
+//! growing with the library. Measured at R = [`DIFFUSE`]: segment mAP
+//! bandai-namco-1 0.602 → 0.620, hdm05-train 0.945 → 0.967, synthetic
+//! 0.715 → 0.740 (`docs/find.md`). It is not the default because the
+//! search must then keep its best R windows, not `top`, so the lower
+//! bounds prune less: an hour of 120 fps took 1.5 CPU-s instead of 0.41
+//! for a 3-second query (0.73 at R = 20), over the 1 s a search should
+//! take.
 
 use crate::cascade::{exact_cost, Buffers};
 use crate::dtw::Scratch;
@@ -49,6 +64,15 @@ use std::ops::Range;
 /// window's. Off by default: it helped on one library and hurt on another.
 pub const GROW: f64 = 0.25;
 
+/// The number of best segments `--diffuse` was measured with (not the
+/// default: [`Refine::diffuse`] is 0 unless asked).
+pub const DIFFUSE: usize = 100;
+
+/// Each segment of the head is joined to this many nearest of the others
+/// (the head-only graph's k measured in docs/find.md's proxy: 3 lost, 9 no
+/// better).
+pub const DIFFUSE_K: usize = 5;
+
 /// How windows become segments. The default is the search alone: growth
 /// and re-ranking did not improve segment mAP on every library measured
 /// (`docs/find.md`), so they are options.
@@ -61,6 +85,9 @@ pub struct Refine {
     /// The search returns `pool × top` windows (at most `pool × per_take` a
     /// take) for growth and re-ranking to choose among.
     pub pool: usize,
+    /// The best this many segments are re-ranked by [`diffuse`] (0: none).
+    #[serde(default)]
+    pub diffuse: usize,
 }
 
 impl Default for Refine {
@@ -71,9 +98,9 @@ impl Default for Refine {
 
 impl Refine {
     /// Windows are segments, ranked by their own distance: the search alone.
-    pub const NONE: Refine = Refine { grow: None, rerank: false, pool: 1 };
-    /// Both stages, as measured in `docs/find.md`.
-    pub const BOTH: Refine = Refine { grow: Some(GROW), rerank: true, pool: 2 };
+    pub const NONE: Refine = Refine { grow: None, rerank: false, pool: 1, diffuse: 0 };
+    /// Growth and re-ranking, as measured in `docs/find.md`.
+    pub const BOTH: Refine = Refine { grow: Some(GROW), rerank: true, pool: 2, diffuse: 0 };
 
     /// Checks the numbers a user can get wrong.
     pub fn validate(&self) -> Result<(), String> {
@@ -200,8 +227,45 @@ pub fn to_seq(s: &Series) -> elastic::Seq {
 
 /// The default pipeline's whole-clip distance: elastic's defaults on every row.
 pub fn whole_clip_distance(query: &elastic::Seq, segment: &Series) -> f64 {
-    let p = elastic::MatchParams { frames: elastic::Frames::All, ..Default::default() };
-    elastic::distance(query, &to_seq(segment), &p)
+    elastic::distance(query, &to_seq(segment), &whole_clip())
+}
+
+/// Elastic's defaults on every row (the default pipeline's frames are the
+/// rows already).
+fn whole_clip() -> elastic::MatchParams {
+    elastic::MatchParams { frames: elastic::Frames::All, ..Default::default() }
+}
+
+/// Re-orders the first `r` of `segs` (best first, each with its take's
+/// rows in `takes`) by diffusion from `query` (module docs): the graph
+/// joins each to its [`DIFFUSE_K`] nearest of the others and the query to
+/// its nearest, by the elastic match of their rows made clips of their
+/// own. The rest keep their places.
+pub fn diffuse(query: &Series, takes: &[Series], segs: &mut [Refined], r: usize) {
+    use rayon::prelude::*;
+    let n = r.min(segs.len());
+    if n < 2 {
+        return;
+    }
+    let seqs: Vec<elastic::Seq> =
+        segs[..n].iter().map(|s| to_seq(&takes[s.hit.take].window(s.hit.start..s.hit.end()))).collect();
+    let q = to_seq(&query.window(0..query.len()));
+    let p = whole_clip();
+    let head: Vec<(usize, f64)> = seqs.par_iter().map(|s| elastic::distance(&q, s, &p)).enumerate().collect();
+    let between: Vec<Vec<f64>> =
+        (0..n).into_par_iter().map(|i| (0..i).map(|j| elastic::distance(&seqs[i], &seqs[j], &p)).collect()).collect();
+    let d = |i: usize, j: usize| if i > j { between[i][j] } else { between[j][i] };
+    let lists: Vec<Vec<(usize, f64)>> = (0..n)
+        .map(|i| {
+            let mut l: Vec<(usize, f64)> = (0..n).filter(|&j| j != i).map(|j| (j, d(i, j))).collect();
+            indextree::search::nearest(&mut l, DIFFUSE_K + 1);
+            l
+        })
+        .collect();
+    let Some(graph) = indextree::diffusion::Diffusion::from_lists(&lists, DIFFUSE_K) else { return };
+    let order = graph.rerank(&head, None);
+    let reordered: Vec<Refined> = order.iter().map(|&i| segs[i]).collect();
+    segs[..n].copy_from_slice(&reordered);
 }
 
 #[cfg(test)]
@@ -339,5 +403,38 @@ mod tests {
         assert_eq!(got, brute);
         // And the windows' own order is not that one (else the test shows nothing).
         assert_ne!(hits.iter().map(|h| h.take).collect::<Vec<_>>(), brute.iter().map(|b| b.1).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn diffusion_reorders_the_head_only() {
+        let mut rng = SplitMix64::new(5);
+        let q = Series::from_rows(&noisy(&cycle(), &mut rng, 0.3));
+        let lib: Vec<Series> = (0..12)
+            .map(|i| {
+                let base = if i % 2 == 0 { cycle() } else { walk(&mut rng, 20) };
+                Series::from_rows(&noisy(&base, &mut rng, 0.2 + 0.1 * i as f64))
+            })
+            .collect();
+        let p = SearchParams { top: 12, speed: 1.0, ..SearchParams::default() };
+        let query = Query::new(&q, p.speed, p.band);
+        let takes: Vec<usize> = (0..lib.len()).collect();
+        let found: Vec<Refined> =
+            search(&query, &lib, &takes, &p, None).hits.iter().map(|&h| Refined { hit: h, window: h }).collect();
+        let spans = |s: &[Refined]| s.iter().map(|r| (r.hit.take, r.hit.start)).collect::<Vec<_>>();
+        for r in [0, 1] {
+            let mut same = found.clone();
+            diffuse(&q, &lib, &mut same, r);
+            assert_eq!(same, found, "a head of {r} is left alone");
+        }
+        let mut head = found.clone();
+        diffuse(&q, &lib, &mut head, 8);
+        assert_eq!(head[8..], found[8..], "the rest keep their places");
+        let (mut a, mut b) = (spans(&head[..8]), spans(&found[..8]));
+        a.sort();
+        b.sort();
+        assert_eq!(a, b, "the head is a permutation of itself");
+        let mut again = found.clone();
+        diffuse(&q, &lib, &mut again, 8);
+        assert_eq!(again, head);
     }
 }
