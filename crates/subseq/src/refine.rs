@@ -369,11 +369,11 @@ mod tests {
         assert_eq!((grown[0].hit.start, grown[0].hit.len, grown[0].window.distance), (60, 20, 0.0));
     }
 
-    #[test]
-    fn reranked_segments_that_are_whole_takes_are_ranked_as_whole_clip_retrieval_ranks_them() {
-        // Takes as long as the query: the one window of each is the whole take,
-        // so the ranking must be the brute-force elastic ranking of the takes.
-        let mut rng = SplitMix64::new(3);
+    /// A noisy cycle as the query and 12 takes as long as it, cycles and
+    /// random walks in turn, ever noisier; the search's one window of each
+    /// (the whole take), with the query as `Query`.
+    fn whole_takes(seed: u64) -> (Series, Query, Vec<Series>, Vec<Hit>) {
+        let mut rng = SplitMix64::new(seed);
         let q = Series::from_rows(&noisy(&cycle(), &mut rng, 0.3));
         let lib: Vec<Series> = (0..12)
             .map(|i| {
@@ -386,6 +386,14 @@ mod tests {
         let takes: Vec<usize> = (0..lib.len()).collect();
         let hits = search(&query, &lib, &takes, &p, None).hits;
         assert_eq!(hits.len(), 12);
+        (q, query, lib, hits)
+    }
+
+    #[test]
+    fn reranked_segments_that_are_whole_takes_are_ranked_as_whole_clip_retrieval_ranks_them() {
+        // Takes as long as the query: the one window of each is the whole take,
+        // so the ranking must be the brute-force elastic ranking of the takes.
+        let (q, query, lib, hits) = whole_takes(3);
         let mut found: Vec<Refined> = hits
             .iter()
             .flat_map(|h| refine_take(&query, Some(&to_seq(&q)), &lib[h.take], &[*h], &Refine::BOTH, None))
@@ -407,19 +415,8 @@ mod tests {
 
     #[test]
     fn diffusion_reorders_the_head_only() {
-        let mut rng = SplitMix64::new(5);
-        let q = Series::from_rows(&noisy(&cycle(), &mut rng, 0.3));
-        let lib: Vec<Series> = (0..12)
-            .map(|i| {
-                let base = if i % 2 == 0 { cycle() } else { walk(&mut rng, 20) };
-                Series::from_rows(&noisy(&base, &mut rng, 0.2 + 0.1 * i as f64))
-            })
-            .collect();
-        let p = SearchParams { top: 12, speed: 1.0, ..SearchParams::default() };
-        let query = Query::new(&q, p.speed, p.band);
-        let takes: Vec<usize> = (0..lib.len()).collect();
-        let found: Vec<Refined> =
-            search(&query, &lib, &takes, &p, None).hits.iter().map(|&h| Refined { hit: h, window: h }).collect();
+        let (q, _, lib, hits) = whole_takes(5);
+        let found: Vec<Refined> = hits.iter().map(|&h| Refined { hit: h, window: h }).collect();
         let spans = |s: &[Refined]| s.iter().map(|r| (r.hit.take, r.hit.start)).collect::<Vec<_>>();
         for r in [0, 1] {
             let mut same = found.clone();
