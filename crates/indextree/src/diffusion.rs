@@ -24,10 +24,11 @@
 //! Measured leave-one-out (docs/retrieval.md), brute force with density
 //! scaling, head of 40: bandai-namco-1 mAP 0.783 → 0.807, hdm05-train
 //! 0.986 → 0.994, the synthetic library 0.890 → 0.934, cmu-asf-amc 1.000
-//! → 1.000 (a head of 100: 0.815, 0.999, 0.937); on
-//! libraries cut down to 2, 3 or 8 clips a class it gains or loses at most
-//! 0.003. A wider kernel (`σ` at the k-th nearest) or a larger α gains as
-//! much on the whole libraries and loses up to 0.16 on the small classes.
+//! → 1.000 (a head of 100: 0.815, 0.999, 0.937). On libraries cut down to
+//! 2, 3 or 8 clips a class (a head of 100) it loses at most 0.003 and gains
+//! up to 0.05; a wider kernel (`σ` at the k-th nearest) or a larger α
+//! gains as much on the whole libraries and loses up to 0.16 on the small
+//! classes.
 //!
 //! A leave-one-out query is not part of the graph: when the excluded motion
 //! is among a motion's k nearest, that motion's edges are its other k
