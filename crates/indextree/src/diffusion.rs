@@ -220,18 +220,22 @@ fn spread(w: &[Vec<(usize, f64)>], alpha: f64) -> Vec<f64> {
             }
         })
         .collect();
-    let mut f = vec![0.0; n];
+    // αS once, as lists: the iteration is then one multiply-add an edge.
+    let s: Vec<Vec<(usize, f64)>> = w
+        .iter()
+        .enumerate()
+        .map(|(i, l)| l.iter().map(|&(j, a)| (j, alpha * scale[i] * a * scale[j])).collect())
+        .collect();
+    let (mut f, mut next) = (vec![0.0; n], vec![0.0; n]);
     f[n - 1] = 1.0;
     for _ in 0..10_000 {
-        let next: Vec<f64> = (0..n)
-            .map(|i| {
-                let s: f64 = w[i].iter().map(|&(j, a)| a * scale[j] * f[j]).sum();
-                alpha * scale[i] * s + if i == n - 1 { 1.0 } else { 0.0 }
-            })
-            .collect();
-        let top = next.iter().copied().fold(0.0, f64::max);
-        let moved = next.iter().zip(&f).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        f = next;
+        let (mut top, mut moved) = (0.0f64, 0.0f64);
+        for (i, (x, row)) in next.iter_mut().zip(&s).enumerate() {
+            *x = row.iter().map(|&(j, a)| a * f[j]).sum::<f64>() + if i == n - 1 { 1.0 } else { 0.0 };
+            top = top.max(*x);
+            moved = moved.max((*x - f[i]).abs());
+        }
+        std::mem::swap(&mut f, &mut next);
         if moved <= TOLERANCE * top {
             break;
         }
