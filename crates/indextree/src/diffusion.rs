@@ -106,10 +106,11 @@ const SIGMA_FLOOR: f64 = 1e-12;
 impl Diffusion {
     /// The graph from neighbour lists with distances, nearest first (each
     /// motion's own, before reverse links). `None` when `k` is 0 or no list
-    /// holds a finite distance.
+    /// holds a finite distance, with the default α, scale and shortlist.
+    ///
     /// `k` is lowered so that every list holds k + 1 entries (one spare for
     /// leave-one-out; a library of 8 motions gets k = 6), as the density
-    /// radii do. The default α, scale and shortlist.
+    /// radii do.
     pub fn from_lists(lists: &[Vec<(usize, f64)>], k: usize) -> Option<Diffusion> {
         let k = k.min(lists.iter().map(Vec::len).min()?.saturating_sub(1));
         let near: Vec<Vec<(usize, f64)>> =
