@@ -14,17 +14,19 @@
 //! not drowned by the edges its members must have into other classes).
 //!
 //! The graph is the one the build measured anyway (the neighbour lists with
-//! their body distances, stored in `index.json`), so a query adds no
-//! distance evaluation beyond the answer's first [`Diffusion::shortlist`]
-//! motions (by default the candidates the search measures anyway): only
-//! these are re-ranked, on the graph they induce, the query
-//! joined to its k nearest among them. The rest of the answer keeps its
-//! order. It needs no labels.
+//! their body distances, stored in `index.json`). A query's head is its
+//! answer's first [`Diffusion::seeds`] motions grown along that graph to
+//! [`Diffusion::shortlist`] ([`Diffusion::head`]); only the head is
+//! re-ranked, on the graph it induces, the query joined to its k nearest
+//! seeds, so the search needs no more motions measured exactly than
+//! without the re-ranking. The rest of the answer keeps its order. It
+//! needs no labels.
 //!
 //! Measured leave-one-out (docs/retrieval.md), brute force with density
-//! scaling, head of 40: bandai-namco-1 mAP 0.783 → 0.807, hdm05-train
-//! 0.986 → 0.994, the synthetic library 0.890 → 0.934, cmu-asf-amc 1.000
-//! → 1.000 (a head of 100: 0.815, 0.999, 0.937). On libraries cut down to
+//! scaling, a head of 40 from 10 seeds: bandai-namco-1 mAP 0.783 → 0.806,
+//! hdm05-train 0.986 → 0.998, the synthetic library 0.890 → 0.935 (the
+//! 40 nearest as the head: 0.807, 0.994, 0.934; the 100 nearest: 0.815,
+//! 0.999, 0.937). On libraries cut down to
 //! 2, 3 or 8 clips a class (a head of 100) it loses at most 0.003 and gains
 //! up to 0.05; a wider kernel (`σ` at the k-th nearest) or a larger α
 //! gains as much on the whole libraries and loses up to 0.16 on the small
@@ -78,6 +80,16 @@ pub const DEFAULT_SCALE: usize = 2;
 /// a class leaves part of it out of the graph (0.800 at 30).
 pub const DEFAULT_SHORTLIST: usize = 40;
 
+/// Default number of the head's motions taken from the answer by distance
+/// (the seeds); the rest of the head are their neighbours in the stored
+/// graph, breadth first ([`Diffusion::head`]). Only the seeds' distances
+/// to the query enter the re-ranking, so a search keeps its K = 10 exact,
+/// as without the re-ranking, instead of the whole head. Against a head of
+/// the 40 nearest (docs/retrieval.md), brute force: bandai-namco-1 0.807 →
+/// 0.806, hdm05-train 0.994 → 0.998, synthetic 0.934 → 0.935; within
+/// 0.003 or better on the libraries cut to 3 and 8 clips a class.
+pub const DEFAULT_SEEDS: usize = 10;
+
 /// The graph of an index's motions (`index.json`'s `diffusion`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Diffusion {
@@ -88,8 +100,13 @@ pub struct Diffusion {
     /// `σ` of a motion (and of the query) is its distance to its
     /// scale-th nearest (1 ≤ scale ≤ k).
     pub scale: usize,
-    /// How many of an answer's first motions are re-ranked.
+    /// How many motions the re-ranked head holds.
     pub shortlist: usize,
+    /// How many of the head are the answer's first motions by distance;
+    /// the rest are their neighbours ([`Diffusion::head`]). 0 (an index of
+    /// format version 4): the head is the answer's first `shortlist`.
+    #[serde(default)]
+    pub seeds: usize,
     /// Per motion, its k + 1 nearest other motions with their body
     /// distances, nearest first (finite distances only).
     pub near: Vec<Vec<(usize, f64)>>,
@@ -115,8 +132,30 @@ impl Diffusion {
         let k = k.min(lists.iter().map(Vec::len).min()?.saturating_sub(1));
         let near: Vec<Vec<(usize, f64)>> =
             lists.iter().map(|l| l.iter().copied().filter(|p| p.1.is_finite()).take(k + 1).collect()).collect();
-        let (alpha, scale, shortlist) = (DEFAULT_ALPHA, DEFAULT_SCALE.min(k), DEFAULT_SHORTLIST);
-        (k > 0 && near.iter().any(|l| !l.is_empty())).then_some(Diffusion { k, alpha, scale, shortlist, near })
+        let (alpha, scale, shortlist, seeds) = (DEFAULT_ALPHA, DEFAULT_SCALE.min(k), DEFAULT_SHORTLIST, DEFAULT_SEEDS);
+        (k > 0 && near.iter().any(|l| !l.is_empty())).then_some(Diffusion { k, alpha, scale, shortlist, seeds, near })
+    }
+
+    /// The head to re-rank for an answer whose first motions by distance
+    /// are `seeds`: the seeds in their order, then their neighbours in the
+    /// graph (each motion's k nearest without `exclude`), breadth first in
+    /// list order, until `len` motions or no more are reached. A motion
+    /// comes once; `exclude` never.
+    pub fn head(&self, seeds: &[usize], len: usize, exclude: Option<usize>) -> Vec<usize> {
+        let mut head: Vec<usize> = Vec::with_capacity(len);
+        let mut seen = std::collections::HashSet::with_capacity(2 * len);
+        seen.extend(exclude);
+        head.extend(seeds.iter().copied().filter(|&m| seen.insert(m)).take(len));
+        let mut next = 0;
+        while head.len() < len && next < head.len() {
+            for &(m, _) in self.edges(head[next], exclude) {
+                if head.len() < len && seen.insert(m) {
+                    head.push(m);
+                }
+            }
+            next += 1;
+        }
+        head
     }
 
     /// Motion `m`'s edges: its k nearest without `exclude`.
@@ -135,7 +174,9 @@ impl Diffusion {
     /// scaled one), in the answer's order; the result is a permutation of
     /// `0..head.len()`, by diffusion score, highest first. Motions the
     /// query's relevance does not reach (no path in the head's graph) and
-    /// ties keep the answer's order, after the reached ones.
+    /// ties keep the answer's order, after the reached ones. A motion whose
+    /// distance is not known (infinite: a neighbour [`Diffusion::head`]
+    /// added) is not joined to the query; the graph reaches it or not.
     pub fn rerank(&self, head: &[(usize, f64)], exclude: Option<usize>) -> Vec<usize> {
         let w = self.affinities(head, exclude);
         let f = spread(&w, self.alpha);
@@ -291,6 +332,35 @@ mod tests {
             }
         }
         (0..n - 1).map(|i| a[i][n] / a[i][i]).collect()
+    }
+
+    #[test]
+    fn the_head_is_the_seeds_then_their_neighbours_breadth_first() {
+        // A line at 0 … 7; k = 2: 0–1, 0–2; 3 joins 2 and 4; …
+        let x: Vec<f64> = (0..8).map(f64::from).collect();
+        let d = Diffusion::from_lists(&lists(&x), 2).unwrap();
+        // Seeds 4 then 0: 4's nearest (3, 5), then 0's (1, 2), then 3's new one (none: 2 is in).
+        assert_eq!(d.head(&[4, 0], 6, None), vec![4, 0, 3, 5, 1, 2]);
+        assert_eq!(d.head(&[4, 0], 3, None), vec![4, 0, 3]);
+        // Without 3 (left out), 4's nearest are 5 and the spare, 2 (tied
+        // with 6, lower index first); 0's add 1; then 5's add 6.
+        assert_eq!(d.head(&[4, 0], 6, Some(3)), vec![4, 0, 5, 2, 1, 6]);
+        // A seed that repeats, or is the excluded motion, comes once or not at all.
+        assert_eq!(d.head(&[4, 4, 3], 2, Some(3)), vec![4, 5]);
+        // Everything reached before the head is full: the head is shorter.
+        assert_eq!(d.head(&[0], 20, None).len(), 8);
+        // seeds == len: the seeds alone.
+        assert_eq!(d.head(&[7, 6, 5], 3, None), vec![7, 6, 5]);
+    }
+
+    #[test]
+    fn a_version_4_graph_has_no_seeds() {
+        let d = Diffusion::from_lists(&lists(&[0.0, 1.0, 3.0]), 1).unwrap();
+        let mut doc = serde_json::to_value(&d).unwrap();
+        assert_eq!(doc["seeds"], serde_json::json!(DEFAULT_SEEDS));
+        doc.as_object_mut().unwrap().remove("seeds");
+        let old: Diffusion = serde_json::from_value(doc).unwrap();
+        assert_eq!(old, Diffusion { seeds: 0, ..d });
     }
 
     #[test]

@@ -32,11 +32,12 @@
 //!   (docs/retrieval.md). `--density 0` ranks by the distance itself.
 //! * **Diffusion re-ranking** ([`BuildOptions::diffusion`], module
 //!   [`diffusion`]): the build stores each motion's k + 1 nearest with
-//!   their distances, and a query's first 40 motions are re-ranked by
-//!   diffusion over the graph they induce (relevance spreads along chains
-//!   of near neighbours): brute-force mAP +0.024 on bandai-namco-1, +0.008
-//!   on hdm05-train, +0.044 on the synthetic library, at no extra distance
-//!   evaluation. `--diffusion 0` keeps the answer's order.
+//!   their distances, and a query's first 10 motions, grown along these
+//!   lists into a head of 40, are re-ranked by diffusion over the graph the
+//!   head induces (relevance spreads along chains of near neighbours):
+//!   brute-force mAP +0.023 on bandai-namco-1, +0.012 on hdm05-train,
+//!   +0.045 on the synthetic library, at under one extra distance
+//!   evaluation a query. `--diffusion 0` keeps the answer's order.
 //! * **Brute force for small libraries**: below
 //!   [`BuildOptions::brute_below`] motions ([`DEFAULT_BRUTE_BELOW`]) the
 //!   tree is still built, but `settings.brute_force` says why queries rank
@@ -196,7 +197,7 @@ pub const DEFAULT_REVERSE: usize = 5;
 /// Default sample size of the build that computes distances on demand.
 pub const DEFAULT_SAMPLE: usize = 2000;
 /// The `format_version` of `index.json` this crate writes (docs/formats.md).
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IndexError {

@@ -546,5 +546,5 @@ fn an_older_index_loads_and_a_newer_one_is_refused() {
     doc["format_version"] = serde_json::json!(FORMAT_VERSION + 1);
     std::fs::write(&path, doc.to_string()).unwrap();
     let err = IndexTree::load(&path).unwrap_err().to_string();
-    assert!(err.contains("is newer than this reader's 4"), "{err}");
+    assert!(err.contains(&format!("is newer than this reader's {FORMAT_VERSION}")), "{err}");
 }

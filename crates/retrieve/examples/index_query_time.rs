@@ -1,34 +1,64 @@
-//! Median top-10 query time of a built index, tree against brute force,
-//! one thread, leave-one-out (figures only, never asserted):
+//! Median top-10 query time of a built index, one thread, leave-one-out
+//! (figures only, never asserted):
 //!
-//!   cargo run --release -p retrieve --example index_query_time -- index.json [QUERIES]
+//!   cargo run --release -p retrieve --example index_query_time -- index.json [QUERIES] [brute]
 //!
 //! For profiling the tree's query cost on large libraries (docs/index-tree.md):
-//! the library is loaded once, then every ⌈n/QUERIES⌉-th motion is a query.
+//! the library is loaded once, then every ⌈n/QUERIES⌉-th motion is a query,
+//! answered by each way of ranking in turn, each first in turn (so a slow
+//! spell of a shared machine, or cold caches, fall on all of them): the default, `--shortlist 0` (no
+//! diffusion re-ranking) and the head of format 4 (the answer's first 40
+//! instead of 10 seeds grown along the graph); with `brute`, brute force
+//! too. Time is the thread's CPU time, which a loaded machine inflates far
+//! less than wall time.
 
 use retrieve::{Library, QueryOptions, DEFAULT_EF, DEFAULT_POOL};
-use std::time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let lib = Library::load(args[0].as_ref()).unwrap_or_else(|e| panic!("{e}"));
+    let mut lib = Library::load(args[0].as_ref()).unwrap_or_else(|e| panic!("{e}"));
     let queries: usize = args.get(1).map_or(100, |s| s.parse().expect("QUERIES"));
     let step = lib.len().div_ceil(queries).max(1);
-    for brute in [false, true] {
-        let opts = QueryOptions { top: 10, pool: DEFAULT_POOL, ef: DEFAULT_EF, brute, ..Default::default() };
-        let (mut ms, mut evals) = (Vec::new(), 0);
-        for q in (0..lib.len()).step_by(step) {
-            let t = Instant::now();
-            evals += lib.query_id(q, &opts).evals;
-            ms.push(t.elapsed().as_secs_f64() * 1e3);
+    let base = QueryOptions { top: 10, pool: DEFAULT_POOL, ef: DEFAULT_EF, ..Default::default() };
+    let mut ways = vec![
+        ("default", base.clone(), None),
+        ("--shortlist 0", QueryOptions { shortlist: Some(0), ..base.clone() }, None),
+        ("format-4 head", base.clone(), Some(0)),
+    ];
+    if args.get(2).is_some_and(|a| a == "brute") {
+        ways.push(("brute", QueryOptions { brute: true, ..base.clone() }, None));
+    }
+    let default_seeds = lib.tree.diffusion.as_ref().map(|d| d.seeds);
+    let mut ms = vec![Vec::new(); ways.len()];
+    let mut evals = vec![0; ways.len()];
+    for (i, q) in (0..lib.len()).step_by(step).enumerate() {
+        // Each way first in turn: the first to run a query meets its
+        // motions outside the caches.
+        for w in (0..ways.len()).map(|w| (w + i) % ways.len()) {
+            let (_, opts, seeds) = &ways[w];
+            if let Some(d) = lib.tree.diffusion.as_mut() {
+                d.seeds = seeds.or(default_seeds).unwrap_or(0);
+            }
+            let t = thread_cpu_ms();
+            evals[w] += lib.query_id(q, opts).evals;
+            ms[w].push(thread_cpu_ms() - t);
         }
-        let n = ms.len();
-        ms.sort_by(f64::total_cmp);
+    }
+    for (w, (name, _, _)) in ways.iter().enumerate() {
+        let n = ms[w].len();
+        ms[w].sort_by(f64::total_cmp);
         println!(
-            "{}: {n} queries, median {:.3} ms, {:.1} evaluations a query",
-            if brute { "brute" } else { "tree" },
-            ms[n / 2],
-            evals as f64 / n as f64
+            "{name}: {n} queries, median {:.3} ms, {:.1} evaluations a query",
+            ms[w][n / 2],
+            evals[w] as f64 / n as f64
         );
     }
+}
+
+fn thread_cpu_ms() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid clock id and a pointer to a timespec.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
 }

@@ -80,14 +80,15 @@
 //! # Diffusion re-ranking (our addition; `indextree build --diffusion`)
 //!
 //! An index with a diffusion graph (`IndexTree::diffusion`, the default for
-//! a bounded tree) answers every query for at least its shortlist (40
-//! motions, the candidate pool a search measures anyway; `--shortlist R`)
-//! and re-orders that head by diffusion over the library's
-//! nearest-neighbour graph ([`indextree::diffusion`]), the query left out
-//! of the graph; then the best K are kept. Brute force and the tree alike;
-//! hits keep their distance, which is then no longer monotone down the
-//! list. Measured in docs/retrieval.md (bandai-namco-1 brute-force mAP
-//! 0.783 → 0.807, tree 0.775 → 0.799).
+//! a bounded tree) grows the answer's first 10 motions (its seeds) along
+//! the library's nearest-neighbour graph into a head of 40 (`--shortlist
+//! R`) and re-orders that head by diffusion over the graph
+//! ([`indextree::diffusion`]), the query left out of it; then the best K
+//! are kept, a head motion the search did not measure measured if kept.
+//! Brute force and the tree alike; hits keep their distance, which is then
+//! no longer monotone down the list. Measured in docs/retrieval.md
+//! (bandai-namco-1 brute-force mAP 0.783 → 0.806, tree 0.775 → 0.797;
+//! hdm05-train 0.986 → 0.998).
 //!
 //! # Candidate pool (our addition, `--pool P`)
 //!
@@ -563,26 +564,50 @@ fn search_bounded(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryRes
 /// The retrieval of §5: classification down the tree by the kNN vote, then
 /// the reached leaves (topped up to max(K, pool)) ranked by full-body elastic distance
 /// with exact early abandoning; or, with `opts.brute`, the whole library.
-/// An index with a diffusion graph answers for at least its shortlist (or
-/// `opts.shortlist`) and re-ranks that head ([`indextree::diffusion`])
-/// before keeping the best K.
+/// An index with a diffusion graph answers for at least its seeds, grows
+/// them into the head along the graph and re-ranks that head
+/// ([`indextree::diffusion`]) before keeping the best K; a head motion the
+/// answer did not measure is measured if it is kept.
 pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
-    let head = lib.shortlist(opts);
-    let Some(diffusion) = lib.tree.diffusion.as_ref().filter(|_| head > 0) else { return ranked(lib, q, opts) };
-    let mut r = ranked(lib, q, &QueryOptions { top: opts.top.max(head), ..opts.clone() });
-    let n = head.min(r.hits.len());
-    let measured: Vec<(usize, f64)> =
-        r.hits[..n].iter().map(|h| (h.index, h.distance * lib.tree.divisor(h.index, opts.exclude))).collect();
-    let reordered: Vec<query::Hit> =
-        diffusion.rerank(&measured, opts.exclude).into_iter().map(|i| r.hits[i].clone()).collect();
-    r.hits.splice(..n, reordered);
-    if !opts.rank_all {
-        r.hits.truncate(opts.top.max(1));
+    let len = lib.shortlist(opts);
+    let Some(diffusion) = lib.tree.diffusion.as_ref().filter(|_| len > 0) else { return ranked(lib, q, opts) };
+    let seeds = if diffusion.seeds == 0 { len } else { diffusion.seeds.min(len) };
+    let mut r = ranked(lib, q, &QueryOptions { top: opts.top.max(seeds), ..opts.clone() });
+    let seeds = seeds.min(r.hits.len());
+    let seed_ids: Vec<usize> = r.hits[..seeds].iter().map(|h| h.index).collect();
+    let head = diffusion.head(&seed_ids, len, opts.exclude);
+    let measured: Vec<(usize, f64)> = head
+        .iter()
+        .enumerate()
+        .map(|(i, &m)| {
+            (m, if i < seeds { r.hits[i].distance * lib.tree.divisor(m, opts.exclude) } else { f64::INFINITY })
+        })
+        .collect();
+    let order = diffusion.rerank(&measured, opts.exclude);
+    let in_head: std::collections::HashSet<usize> = head.iter().copied().collect();
+    let rest: Vec<usize> = r.hits.iter().map(|h| h.index).filter(|m| !in_head.contains(m)).collect();
+    let mut answered: HashMap<usize, query::Hit> = r.hits.drain(..).map(|h| (h.index, h)).collect();
+    let keep = if opts.rank_all { usize::MAX } else { opts.top.max(1) };
+    let mut hits = Vec::new();
+    for m in order.into_iter().map(|i| head[i]).chain(rest).take(keep) {
+        hits.push(answered.remove(&m).unwrap_or_else(|| {
+            r.evals += 1;
+            measure(lib, q, m, opts.exclude)
+        }));
     }
+    r.hits = hits;
     for (i, h) in r.hits.iter_mut().enumerate() {
         h.rank = i + 1;
     }
     r
+}
+
+/// The hit of motion `m` by its full-body distance (over its density
+/// divisor), measured without a bound.
+fn measure(lib: &Library, q: &QuerySeqs, m: usize, exclude: Option<usize>) -> query::Hit {
+    let body = sel_index(LevelSel::Body);
+    let d = elastic::distance(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body]) / lib.tree.divisor(m, exclude);
+    query::hits(&[(m, d)], &lib.ids, &lib.labels, &lib.leaf_of).remove(0)
 }
 
 /// [`query`] without the diffusion re-ranking: the answer by distance.

@@ -93,7 +93,7 @@ struct TreeArgs {
     /// Bounded tree (indextree's default): expand the stored neighbour lists until the best EF candidates are expanded; 0 expands none (ignored by a paper tree). Example: --ef 15
     #[arg(long, default_value_t = DEFAULT_EF)]
     ef: usize,
-    /// An index with a diffusion graph (indextree's default) re-ranks the first R motions of every answer by diffusion (docs/retrieval.md); default: the index's own (40, the candidates a search measures anyway); more re-ranks a longer head (with --ef R, the tree's head is brute force's), 0 keeps the answer by distance. Example: --shortlist 100
+    /// An index with a diffusion graph (indextree's default) re-ranks a head of R motions of every answer by diffusion: its first 10 by distance grown along the library's neighbour graph (docs/retrieval.md); default: the index's own (40); 0 keeps the answer by distance. Example: --shortlist 100
     #[arg(long, value_name = "R")]
     shortlist: Option<usize>,
 }

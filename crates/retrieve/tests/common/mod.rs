@@ -161,13 +161,16 @@ pub fn scaled_ranking(body: &DistMatrix, q: usize, k: usize, exponent: f64) -> V
     order
 }
 
-/// [`scaled_ranking`] with its first `shortlist` motions re-ranked by
-/// diffusion, recomputed from the body matrix alone and solved densely
-/// (indextree iterates): the graph joins each of them to its `k` nearest
-/// other motions of the library without `q` (ties by index), and the query
-/// to its `k` nearest of them; affinities `exp(−d² / (σ_a σ_b))`, `σ` the
-/// distance to the `scale`-th nearest; scores `(I − αS)⁻¹ y`, highest
-/// first, ties and unreached motions in the scaled order.
+/// [`scaled_ranking`] with its head re-ranked by diffusion, recomputed
+/// from the body matrix alone and solved densely (indextree iterates). The
+/// head: the first `seeds` of the scaled ranking (all `shortlist` when
+/// `seeds` is 0), then, hop by hop, the motions these are joined to, until
+/// it holds `shortlist`; the rest follow in the scaled order. The graph
+/// joins each head motion to its `k` nearest other motions of the library
+/// without `q` (ties by index), and the query to its `k` nearest seeds;
+/// affinities `exp(−d² / (σ_a σ_b))`, `σ` the distance to the `scale`-th
+/// nearest; scores `(I − αS)⁻¹ y`, highest first, ties and unreached
+/// motions in the head's order.
 pub fn diffused_ranking(
     body: &DistMatrix,
     q: usize,
@@ -176,14 +179,29 @@ pub fn diffused_ranking(
 ) -> Vec<usize> {
     let (k, scale, alpha, shortlist) = (g.k, g.scale, g.alpha, g.shortlist);
     let n = body.n_cols();
-    let mut order = scaled_ranking(body, q, density.0, density.1);
-    let head: Vec<usize> = order[..shortlist.min(order.len())].to_vec();
+    let scaled = scaled_ranking(body, q, density.0, density.1);
     let nearest = |m: usize| {
         let mut r: Vec<usize> = (0..n).filter(|&j| j != m && j != q).collect();
         r.sort_by(|&a, &b| body.get(m, a).total_cmp(&body.get(m, b)).then(a.cmp(&b)));
         r.truncate(k);
         r
     };
+    let len = shortlist.min(scaled.len());
+    let seeds = if g.seeds == 0 { len } else { g.seeds.min(len) };
+    let mut head: Vec<usize> = scaled[..seeds].to_vec();
+    let mut hop = head.clone();
+    while head.len() < len && !hop.is_empty() {
+        let reached: Vec<usize> = hop.iter().flat_map(|&m| nearest(m)).collect();
+        hop.clear();
+        for m in reached {
+            if head.len() < len && !head.contains(&m) {
+                head.push(m);
+                hop.push(m);
+            }
+        }
+    }
+    let mut order = head.clone();
+    order.extend(scaled.iter().filter(|m| !head.contains(m)));
     let h = head.len();
     let lists: Vec<Vec<usize>> = head.iter().map(|&m| nearest(m)).collect();
     let sigma: Vec<f64> = head.iter().zip(&lists).map(|(&m, l)| body.get(m, l[scale - 1]).max(1e-12)).collect();
@@ -196,7 +214,7 @@ pub fn diffused_ranking(
             }
         }
     }
-    let mut by_distance: Vec<usize> = (0..h).collect();
+    let mut by_distance: Vec<usize> = (0..seeds).collect();
     by_distance.sort_by(|&a, &b| body.get(q, head[a]).total_cmp(&body.get(q, head[b])).then(a.cmp(&b)));
     by_distance.truncate(k);
     let sq = body.get(q, head[by_distance[scale - 1]]).max(1e-12);
