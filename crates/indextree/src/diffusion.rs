@@ -112,8 +112,8 @@ pub struct Diffusion {
     pub near: Vec<Vec<(usize, f64)>>,
 }
 
-/// Iterations stop when no score moves by more than this share of the
-/// largest (`α^t` shrinks the remainder: about 80 iterations at α = 0.7).
+/// Sweeps stop when no score moves by more than this share of the largest
+/// (about 40 sweeps at α = 0.7).
 const TOLERANCE: f64 = 1e-12;
 
 /// Distances below this count as this in `σ` (the body distances are of
@@ -196,7 +196,7 @@ impl Diffusion {
         pos.sort_unstable();
         let at = |m: usize| pos.binary_search_by_key(&m, |p| p.0).ok().map(|i| pos[i].1);
         let sigma: Vec<f64> = head.iter().map(|p| self.sigma(p.0, exclude)).collect();
-        let mut w = vec![Vec::new(); n + 1];
+        let mut w: Vec<Vec<(usize, f64)>> = (0..=n).map(|_| Vec::with_capacity(2 * self.k)).collect();
         let mut join = |i: usize, j: usize, a: f64| {
             // An edge listed both ways is one edge (the same distance).
             if !w[i].iter().any(|e: &(usize, f64)| e.0 == j) {
@@ -246,9 +246,11 @@ impl Diffusion {
 }
 
 /// The scores `f = (I − αS)⁻¹ y` of the affinity lists `w` (symmetric),
-/// `y` the last node's indicator, by the iteration `f ← αSf + y`: every
-/// term is non-negative, so a node the last one has no path to scores
-/// exactly 0.
+/// `y` the last node's indicator, by Gauss–Seidel sweeps `f_i ← Σ_j αS_ij
+/// f_j + y_i`, each using the scores already updated in it (`I − αS` is
+/// symmetric positive definite, so they converge; in about half the sweeps
+/// of the plain iteration `f ← αSf + y`): every term is non-negative, so a
+/// node the last one has no path to scores exactly 0.
 fn spread(w: &[Vec<(usize, f64)>], alpha: f64) -> Vec<f64> {
     let n = w.len();
     let scale: Vec<f64> = w
@@ -262,22 +264,25 @@ fn spread(w: &[Vec<(usize, f64)>], alpha: f64) -> Vec<f64> {
             }
         })
         .collect();
-    // αS once, as lists: the iteration is then one multiply-add an edge.
-    let s: Vec<Vec<(usize, f64)>> = w
-        .iter()
-        .enumerate()
-        .map(|(i, l)| l.iter().map(|&(j, a)| (j, alpha * scale[i] * a * scale[j])).collect())
-        .collect();
-    let (mut f, mut next) = (vec![0.0; n], vec![0.0; n]);
-    f[n - 1] = 1.0;
+    // αS once, row after row in one buffer: a sweep is then one
+    // multiply-add an edge.
+    let mut start = Vec::with_capacity(n + 1);
+    let mut s: Vec<(usize, f64)> = Vec::with_capacity(w.iter().map(Vec::len).sum());
+    for (i, l) in w.iter().enumerate() {
+        start.push(s.len());
+        s.extend(l.iter().map(|&(j, a)| (j, alpha * scale[i] * a * scale[j])));
+    }
+    start.push(s.len());
+    let mut f = vec![0.0; n];
     for _ in 0..10_000 {
         let (mut top, mut moved) = (0.0f64, 0.0f64);
-        for (i, (x, row)) in next.iter_mut().zip(&s).enumerate() {
-            *x = row.iter().map(|&(j, a)| a * f[j]).sum::<f64>() + if i == n - 1 { 1.0 } else { 0.0 };
-            top = top.max(*x);
-            moved = moved.max((*x - f[i]).abs());
+        for i in 0..n {
+            let y = if i == n - 1 { 1.0 } else { 0.0 };
+            let x = s[start[i]..start[i + 1]].iter().map(|&(j, a)| a * f[j]).sum::<f64>() + y;
+            top = top.max(x);
+            moved = moved.max((x - f[i]).abs());
+            f[i] = x;
         }
-        std::mem::swap(&mut f, &mut next);
         if moved <= TOLERANCE * top {
             break;
         }
