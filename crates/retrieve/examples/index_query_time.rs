@@ -16,35 +16,31 @@ use retrieve::{Library, QueryOptions, DEFAULT_EF, DEFAULT_POOL};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut lib = Library::load(args[0].as_ref()).unwrap_or_else(|e| panic!("{e}"));
+    let lib = Library::load(args[0].as_ref()).unwrap_or_else(|e| panic!("{e}"));
     let queries: usize = args.get(1).map_or(100, |s| s.parse().expect("QUERIES"));
     let step = lib.len().div_ceil(queries).max(1);
     let base = QueryOptions { top: 10, pool: DEFAULT_POOL, ef: DEFAULT_EF, ..Default::default() };
     let mut ways = vec![
-        ("default", base.clone(), None),
-        ("--shortlist 0", QueryOptions { shortlist: Some(0), ..base.clone() }, None),
-        ("format-4 head", base.clone(), Some(0)),
+        ("default", base.clone()),
+        ("--shortlist 0", QueryOptions { shortlist: Some(0), ..base.clone() }),
+        ("--seeds 0 (format-4 head)", QueryOptions { seeds: Some(0), ..base.clone() }),
     ];
     if args.get(2).is_some_and(|a| a == "brute") {
-        ways.push(("brute", QueryOptions { brute: true, ..base.clone() }, None));
+        ways.push(("brute", QueryOptions { brute: true, ..base.clone() }));
     }
-    let default_seeds = lib.tree.diffusion.as_ref().map(|d| d.seeds);
     let mut ms = vec![Vec::new(); ways.len()];
     let mut evals = vec![0; ways.len()];
     for (i, q) in (0..lib.len()).step_by(step).enumerate() {
         // Each way first in turn: the first to run a query meets its
         // motions outside the caches.
         for w in (0..ways.len()).map(|w| (w + i) % ways.len()) {
-            let (_, opts, seeds) = &ways[w];
-            if let Some(d) = lib.tree.diffusion.as_mut() {
-                d.seeds = seeds.or(default_seeds).unwrap_or(0);
-            }
+            let opts = &ways[w].1;
             let t = thread_cpu_ms();
             evals[w] += lib.query_id(q, opts).evals;
             ms[w].push(thread_cpu_ms() - t);
         }
     }
-    for (w, (name, _, _)) in ways.iter().enumerate() {
+    for (w, (name, _)) in ways.iter().enumerate() {
         let n = ms[w].len();
         ms[w].sort_by(f64::total_cmp);
         println!(

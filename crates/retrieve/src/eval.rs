@@ -579,6 +579,7 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
     settings.insert("pool".to_string(), serde_json::json!(req.query.pool));
     settings.insert("ef".to_string(), serde_json::json!(req.query.ef));
     settings.insert("shortlist".to_string(), serde_json::json!(lib.shortlist(&req.query)));
+    settings.insert("seeds".to_string(), serde_json::json!(lib.seeds(&req.query)));
     settings.insert("search".to_string(), serde_json::json!(search_kind(&lib.tree)));
     if let Some(m) = req.max_queries {
         settings.insert("max_queries".to_string(), serde_json::json!(m));

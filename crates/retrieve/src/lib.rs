@@ -473,6 +473,18 @@ impl Library {
         self.tree.diffusion.as_ref().map_or(0, |d| opts.shortlist.unwrap_or(d.shortlist).min(self.len()))
     }
 
+    /// How many of the head `opts` takes from the answer by distance (the
+    /// rest grown along the graph): at most the shortlist; a format-4
+    /// index's head is all seeds.
+    pub fn seeds(&self, opts: &QueryOptions) -> usize {
+        let own = self.tree.diffusion.as_ref().map_or(0, |d| d.seeds);
+        let len = self.shortlist(opts);
+        match opts.seeds.unwrap_or(own) {
+            0 => len,
+            s => s.min(len),
+        }
+    }
+
     /// Leave-one-out query by library motion `i` (excluded from votes and
     /// results whatever `opts.exclude` says).
     pub fn query_id(&self, i: usize, opts: &QueryOptions) -> QueryResult {
@@ -571,7 +583,7 @@ fn search_bounded(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryRes
 pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let len = lib.shortlist(opts);
     let Some(diffusion) = lib.tree.diffusion.as_ref().filter(|_| len > 0) else { return ranked(lib, q, opts) };
-    let seeds = if diffusion.seeds == 0 { len } else { diffusion.seeds.min(len) };
+    let seeds = lib.seeds(opts);
     let mut r = ranked(lib, q, &QueryOptions { top: opts.top.max(seeds), ..opts.clone() });
     let seeds = seeds.min(r.hits.len());
     let seed_ids: Vec<usize> = r.hits[..seeds].iter().map(|h| h.index).collect();

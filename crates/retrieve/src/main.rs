@@ -96,13 +96,16 @@ struct TreeArgs {
     /// An index with a diffusion graph (indextree's default) re-ranks a head of R motions of every answer by diffusion: its first 10 by distance grown along the library's neighbour graph (docs/retrieval.md); default: the index's own (40); 0 keeps the answer by distance. Example: --shortlist 100
     #[arg(long, value_name = "R")]
     shortlist: Option<usize>,
+    /// How many of that head are the answer's first motions by distance, the rest their neighbours in the graph; default: the index's own (10); R (or 0) re-ranks the R nearest (a format-4 index's head), which needs them all measured exactly. Example: --shortlist 100 --seeds 100
+    #[arg(long, value_name = "S")]
+    seeds: Option<usize>,
 }
 
 impl TreeArgs {
     /// The query options of these settings, for `top` results.
     fn options(&self, top: usize, brute: bool) -> QueryOptions {
-        let (k, beam, pool, ef, shortlist) = (self.k, self.beam, self.pool, self.ef, self.shortlist);
-        QueryOptions { top: top.max(1), k, beam, pool, ef, shortlist, brute, exclude: None, rank_all: false }
+        let (k, beam, pool, ef, shortlist, seeds) = (self.k, self.beam, self.pool, self.ef, self.shortlist, self.seeds);
+        QueryOptions { top: top.max(1), k, beam, pool, ef, shortlist, seeds, brute, exclude: None, rank_all: false }
     }
 }
 

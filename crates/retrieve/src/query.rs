@@ -32,10 +32,14 @@ pub struct QueryOptions {
     /// Bounded tree: neighbour lists are expanded until the best `ef`
     /// candidates are ([`indextree::SearchOptions::ef`]); 0 expands none.
     pub ef: usize,
-    /// An index with a diffusion graph re-ranks this many of the answer's
-    /// first motions ([`indextree::diffusion`]); `None`: the index's own
+    /// An index with a diffusion graph re-ranks a head of this many
+    /// motions ([`indextree::diffusion`]); `None`: the index's own
     /// shortlist; 0: none (the answer by distance).
     pub shortlist: Option<usize>,
+    /// How many of the head are the answer's first motions by distance,
+    /// the rest grown from them along the graph; `None`: the index's own
+    /// (all of the head for a format-4 index).
+    pub seeds: Option<usize>,
     /// Rank the whole library instead of walking the tree.
     pub brute: bool,
     /// A library motion that must not take part: not in the results, not in
@@ -74,6 +78,7 @@ impl Default for QueryOptions {
             pool: 0,
             ef: DEFAULT_EF,
             shortlist: None,
+            seeds: None,
             brute: false,
             exclude: None,
             rank_all: false,

@@ -181,13 +181,15 @@ fn query_by_motion_is_key_framed_as_the_library() {
 
 /// The default index (bounded tree, neighbour lists, density radii) and
 /// the default query (pool, ef) on a generated library of 200 clips, where
-/// brute force is the density-scaled body matrix with its head re-ranked by
+/// brute force is the density-scaled body matrix with its head (the first
+/// 10 grown along the graph, or with `--seeds 0` the first 40) re-ranked by
 /// diffusion (recomputed from the matrix alone): brute force equals that
 /// ranking exactly, and the tree's top 10 equal brute force's on at least
 /// 95% of the leave-one-out queries (the index issue's test), at far fewer
-/// distance evaluations. Measured 0.955 with the default pool of 40 before
-/// the density scaling (0.940 at the former 30, its misses queries routed
-/// into another class's subtree: `retrieve::DEFAULT_POOL`).
+/// distance evaluations. Measured 0.970 (0.950 with a head of the first 40,
+/// 0.955 before the density scaling, 0.940 at the former pool of 30, its
+/// misses queries routed into another class's subtree:
+/// `retrieve::DEFAULT_POOL`).
 #[test]
 fn default_tree_finds_brute_forces_top_10() {
     let dir = tempfile::tempdir().unwrap();
@@ -209,6 +211,11 @@ fn default_tree_finds_brute_forces_top_10() {
         let plain = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, shortlist: Some(0), ..opts.clone() });
         let scaled = common::scaled_ranking(&built.body, q, density.k, density.exponent);
         assert_eq!(plain.hits.iter().map(|h| h.index).collect::<Vec<_>>(), scaled, "--shortlist 0, query {q}");
+        // --seeds 0: the head is the answer's first 40 (a format-4 index's).
+        let nearest = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, seeds: Some(0), ..opts.clone() });
+        let four = indextree::diffusion::Diffusion { seeds: 0, ..diffusion.clone() };
+        let want_four = common::diffused_ranking(&built.body, q, (density.k, density.exponent), &four);
+        assert_eq!(nearest.hits.iter().map(|h| h.index).collect::<Vec<_>>(), want_four, "--seeds 0, query {q}");
         assert!(plain.hits.windows(2).all(|w| w[0].distance <= w[1].distance));
         let want: Vec<usize> = want.into_iter().take(10).collect();
         let tree = lib.query_id(q, &opts);
