@@ -340,6 +340,42 @@ fn a_library_member_queried_by_id_is_left_out_of_its_results() {
     }
 }
 
+/// The diffusion re-ranking's options reorder the head only: every other
+/// motion is still listed once, by distance after the head of 40 (and
+/// everywhere with `--shortlist 0`); `--seeds 0` is the head of the first
+/// 40, as `--seeds 40` is.
+#[test]
+fn the_re_ranking_options_reorder_the_head_only() {
+    let p = pipeline();
+    let ids = ids_of(&read_jsonl(&p.out.join("motions.jsonl")));
+    let index = p.out.join("index.json");
+    let query = |opts: &[&str]| -> Vec<(String, f64)> {
+        let out = run_ok(
+            Command::new(bin("retrieve"))
+                .args(["query", "--brute", "--top", "1000", "--id", ids[3].as_str()])
+                .args(opts)
+                .arg("--index")
+                .arg(&index),
+        );
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .map(|c| (c[1].into(), c[3].parse().unwrap()))
+            .collect()
+    };
+    let increasing = |h: &[(String, f64)]| h.windows(2).all(|w| w[0].1 <= w[1].1);
+    let runs: Vec<Vec<(String, f64)>> =
+        [&[][..], &["--seeds", "0"], &["--seeds", "40"], &["--seeds", "3"], &["--shortlist", "0"]].map(query).into();
+    for (i, h) in runs.iter().enumerate() {
+        let set: BTreeSet<&String> = h.iter().map(|r| &r.0).collect();
+        assert_eq!((h.len(), set.len()), (ids.len() - 1, ids.len() - 1), "run {i}: every other motion once");
+        assert!(increasing(&h[40.min(h.len())..]), "run {i}: by distance after the head");
+    }
+    assert_eq!(runs[1], runs[2], "--seeds 0 is the head of the first 40");
+    assert!(increasing(&runs[4]), "--shortlist 0 is the answer by distance");
+}
+
 #[test]
 fn a_broken_library_file_stops_make_and_leaves_no_half_output() {
     let p = pipeline();
