@@ -178,8 +178,12 @@ fn index_and_metrics_have_the_design_shape_and_leave_the_query_out() {
         assert!(num(&m, &format!("{mode}.ms_per_query")).is_finite());
         assert!(num(&m, &format!("{mode}.distance_evals_per_query")) > 0.0);
     }
-    // Leave-one-out: brute force ranks n−1 motions per query, never itself.
-    assert!(num(&m, "brute.distance_evals_per_query") <= n - 1.0 + 1e-9, "brute force compares a query with itself");
+    // Leave-one-out: brute force ranks n−1 motions per query, never itself;
+    // the diffusion's head may add a motion the scan abandoned that is then
+    // returned (measured again), at most the top 10 of them.
+    let brute_evals = num(&m, "brute.distance_evals_per_query");
+    assert!(brute_evals <= n - 1.0 + 10.0, "brute force compares a query with itself: {brute_evals}");
+    assert!(brute_evals >= n - 1.0, "brute force ranks every other motion: {brute_evals}");
     let overlap = num(&m, "top10_overlap");
     assert!((0.0..=1.0).contains(&overlap));
     let build_s = num(&m, "build_s");
