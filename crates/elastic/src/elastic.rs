@@ -154,11 +154,12 @@ pub(crate) fn elastic_on(path: Path, a: &Seq, b: &Seq, t: Threshold, normalise: 
     SCRATCH.with(|s| kernel::run(path, J { a, b, t, normalise, bound, s: &mut s.borrow_mut() }))
 }
 
-/// One half of Eq. 6 in progress: two rows of Eq. 8's programme.
+/// One half of Eq. 6 in progress: two rows of Eq. 8's programme, row i
+/// in `rows[i % 2]`. The rows are picked by parity rather than swapped:
+/// swapped in memory, each row's loads waited on the swap's stores.
 #[derive(Default)]
 struct Side {
-    prev: Vec<f64>,
-    cur: Vec<f64>,
+    rows: [Vec<f64>; 2],
 }
 
 impl Side {
@@ -167,28 +168,29 @@ impl Side {
     #[inline(always)]
     fn start(&mut self, m: usize, b: usize, d: f32) -> f64 {
         let mp = dp_len(m);
-        at_least(&mut self.prev, mp);
-        at_least(&mut self.cur, mp);
-        self.prev[..mp].fill(f64::INFINITY);
-        self.prev[b] = d as f64;
+        at_least(&mut self.rows[0], mp);
+        at_least(&mut self.rows[1], mp);
+        self.rows[0][..mp].fill(f64::INFINITY);
+        self.rows[0][b] = d as f64;
         d as f64
     }
 
-    /// The next row from its `m` frame distances; returns the row's minimum
-    /// (with `TRACK`, else 0), a lower bound of the side's cost: every path
-    /// holds one cell per row and costs are ≥ 0.
+    /// Row `i` ≥ 1 from its `m` frame distances (after row i − 1); returns
+    /// the row's minimum (with `TRACK`, else 0), a lower bound of the
+    /// side's cost: every path holds one cell per row and costs are ≥ 0.
     ///
     /// # Safety
     /// After `start(m, …)`; `d` holds `dp_len(m)` values.
     #[inline(always)]
-    unsafe fn step<K: Kern, const TRACK: bool>(&mut self, d: &[f32], m: usize) -> f64 {
-        let lo = K::dp_row::<TRACK>(&self.prev, &mut self.cur, d, m);
-        std::mem::swap(&mut self.prev, &mut self.cur);
-        lo
+    unsafe fn step<K: Kern, const TRACK: bool>(&mut self, i: usize, d: &[f32], m: usize) -> f64 {
+        let [even, odd] = &mut self.rows;
+        let (p, c) = if i % 2 == 1 { (&*even, odd) } else { (&*odd, even) };
+        K::dp_row::<TRACK>(p, c, d, m)
     }
 
-    fn last(&self, m: usize) -> &[f64] {
-        &self.prev[..m]
+    /// Row `i` (the last computed).
+    fn row(&self, i: usize, m: usize) -> &[f64] {
+        &self.rows[i % 2][..m]
     }
 }
 
@@ -240,7 +242,7 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
             };
             for i in from..i0 + rows {
                 // SAFETY: started; the row has xs cells and slack after.
-                let lo = unsafe { s.sides[0].0.step::<K, true>(&dm[i * xs..], m) };
+                let lo = unsafe { s.sides[0].0.step::<K, true>(i, &dm[i * xs..], m) };
                 if 0.5 * (lo / sl) > bound {
                     return None;
                 }
@@ -261,18 +263,18 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
     let d0 = s.sides[0].1.start(n, br, rb[br]);
     let last = (n - 1) * sa;
     let tn = effective_threshold(t, m, |j| ra[last + j] as f64);
-    let dl = end_cost(s.sides[0].0.last(m), |j| ra[last + j] as f64, tn);
+    let dl = end_cost(s.sides[0].0.row(n - 1, m), |j| ra[last + j] as f64, tn);
     if 0.5 * (dl / sl + d0 / sr) > bound {
         return None;
     }
     for j in 1..m {
         // SAFETY: started; the row has ts cells and slack after.
-        let lo = unsafe { s.sides[0].1.step::<K, true>(&rb[j * sb..], n) };
+        let lo = unsafe { s.sides[0].1.step::<K, true>(j, &rb[j * sb..], n) };
         if 0.5 * (dl / sl + lo / sr) > bound {
             return None;
         }
     }
-    let dr = end_cost(s.sides[0].1.last(n), |i| rb[lastc + i] as f64, tm);
+    let dr = end_cost(s.sides[0].1.row(m - 1, n), |i| rb[lastc + i] as f64, tm);
     Some(0.5 * (dl / sl + dr / sr))
 }
 
@@ -329,18 +331,18 @@ unsafe fn together<K: Kern, const P: usize>(
     for k in 1..steps {
         for (x, (l, r)) in tables.iter().zip(sides.iter_mut()) {
             if k < x.n {
-                l.step::<K, false>(&x.ra[k * x.sa..], x.m);
+                l.step::<K, false>(k, &x.ra[k * x.sa..], x.m);
             }
             if k < x.m {
-                r.step::<K, false>(&x.rb[k * x.sb..], x.n);
+                r.step::<K, false>(k, &x.rb[k * x.sb..], x.n);
             }
         }
     }
     std::array::from_fn(|p| {
         let (Table { ra, sa, rb, sb, n, m }, (l, r), (tn, tm)) = (tables[p], &sides[p], ends[p]);
         let (last, lastc) = ((n - 1) * sa, (m - 1) * sb);
-        let dl = end_cost(l.last(m), |j| ra[last + j] as f64, tn);
-        let dr = end_cost(r.last(n), |i| rb[lastc + i] as f64, tm);
+        let dl = end_cost(l.row(n - 1, m), |j| ra[last + j] as f64, tn);
+        let dr = end_cost(r.row(m - 1, n), |i| rb[lastc + i] as f64, tm);
         0.5 * (dl / divs[p].0 + dr / divs[p].1)
     })
 }
