@@ -239,6 +239,17 @@ fn every_tenth_second(m: &Motion) -> KeyframeRecord {
     }
 }
 
+/// What the per-pair cost is measured on: [`MODES`], and the elastic match
+/// pair by pair under a finite bound that it never reaches (the bounded
+/// match of `rank` and `retrieve` when nothing is abandoned: D_L follows
+/// the tiles and D_R runs after them).
+const OVERHEAD_MODES: [(&str, Metric, bool, f64); 4] = [
+    ("elastic", Metric::Elastic, false, f64::INFINITY),
+    ("bounded", Metric::Elastic, false, f64::MAX),
+    ("elastic rows", Metric::Elastic, true, f64::INFINITY),
+    ("dtw", Metric::Dtw, false, f64::INFINITY),
+];
+
 /// ns per pair at N × N frames for N = 1, 16 and 144: the cost a pair
 /// carries besides its cells is the 1 × 1 time, and at 16 × 16 whatever
 /// exceeds 256 cells at the 144 × 144 rate. Each figure is CPU time of this
@@ -255,26 +266,27 @@ fn overhead(path: Path, dim: usize) {
     const LENS: [usize; 3] = [1, 16, 144];
     let sets: Vec<Vec<Seq>> =
         LENS.iter().map(|&len| (0..(20_000 / (len * len)).clamp(4, 200)).map(|_| mk(len)).collect()).collect();
-    let params = MODES.map(|(_, metric, _)| MatchParams { metric, ..MatchParams::default() });
+    let params = OVERHEAD_MODES.map(|(_, metric, ..)| MatchParams { metric, ..MatchParams::default() });
     let batches: Vec<Vec<Batch>> = params.iter().map(|p| sets.iter().map(|s| Batch::new(s, p)).collect()).collect();
     let pass = |mi: usize, k: usize| {
         let (seqs, batch, p) = (&sets[k], &batches[mi][k], &params[mi]);
         let mut out = vec![0.0; seqs.len()];
         let mut s = 0.0;
         for a in seqs {
-            if MODES[mi].2 {
+            let (_, _, rows, bound) = OVERHEAD_MODES[mi];
+            if rows {
                 batch.row_on(path, a, 0..0, &mut out);
                 s += out.iter().sum::<f64>();
                 continue;
             }
             for b in seqs {
-                s += distance_bounded_on(path, a, b, p, f64::INFINITY).unwrap();
+                s += distance_bounded_on(path, a, b, p, bound).unwrap();
             }
         }
         s
     };
     // ns per pair of each pass, by mode and size.
-    let mut ns = vec![[const { Vec::new() }; 3]; MODES.len()];
+    let mut ns = vec![[const { Vec::new() }; 3]; OVERHEAD_MODES.len()];
     let start = thread_cpu_ns();
     while ns[0][0].len() < 21 || (thread_cpu_ns() - start < 4e9 && ns[0][0].len() < 400) {
         for (mi, by_size) in ns.iter_mut().enumerate() {
@@ -286,7 +298,7 @@ fn overhead(path: Path, dim: usize) {
         }
     }
     println!("  min / median of {} passes of each:", ns[0][0].len());
-    for ((name, ..), by_size) in MODES.iter().zip(&ns) {
+    for ((name, ..), by_size) in OVERHEAD_MODES.iter().zip(&ns) {
         let [min, med] = [0.0, 0.5].map(|q| by_size.each_ref().map(|v| quantile(v, q)));
         let beyond = |t: [f64; 3]| t[1] - 256.0 * t[2] / (144.0 * 144.0);
         println!(

@@ -1,8 +1,9 @@
 //! Profiling aid: many N × N pairs of random sequences (`pair_profile N
-//! METRIC REPS [pairs|batch] [DIM]`, 97 dimensions unless DIM, the real body
-//! features'), to look at the per-pair cost with perf; `batch` matches each
-//! query against the 64 members as one row (`Batch`).
-use elastic::{distance, Batch, MatchParams, Seq};
+//! METRIC REPS [pairs|bounded|batch] [DIM]`, 97 dimensions unless DIM, the real body
+//! features'), to look at the per-pair cost with perf; `bounded` matches
+//! pair by pair under a finite bound never reached, `batch` each query
+//! against the 64 members as one row (`Batch`).
+use elastic::{distance_bounded, Batch, MatchParams, Seq};
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let len: usize = a[1].parse().unwrap();
@@ -24,6 +25,7 @@ fn main() {
     let t = std::time::Instant::now();
     let c0 = cpu();
     let batched = a.get(4).is_some_and(|b| b == "batch");
+    let bound = if a.get(4).is_some_and(|b| b == "bounded") { f64::MAX } else { f64::INFINITY };
     let batch = Batch::new(&seqs, &p);
     let mut row = vec![0.0; seqs.len()];
     let mut s = 0.0;
@@ -35,7 +37,7 @@ fn main() {
                 continue;
             }
             for y in &seqs {
-                s += distance(x, y, &p);
+                s += distance_bounded(x, y, &p, bound).unwrap();
             }
         }
     }

@@ -188,11 +188,31 @@ impl Side {
         K::dp_row::<TRACK>(p, c, d, m)
     }
 
+    /// [`Side::step`], tracked only when `track` (`None` otherwise).
+    ///
+    /// # Safety
+    /// As [`Side::step`].
+    #[inline(always)]
+    unsafe fn step_if<K: Kern>(&mut self, track: bool, i: usize, d: &[f32], m: usize) -> Option<f64> {
+        if track {
+            Some(self.step::<K, true>(i, d, m))
+        } else {
+            self.step::<K, false>(i, d, m);
+            None
+        }
+    }
+
     /// Row `i` (the last computed).
     fn row(&self, i: usize, m: usize) -> &[f64] {
         &self.rows[i % 2][..m]
     }
 }
+
+/// A bounded programme tracks and tests every CHECK-th row only, where
+/// its two sides run side by side after the table: a row's minimum costs a
+/// reduction, and a side's row minima never decrease, so the test is as
+/// exact a few rows later.
+const CHECK: usize = 4;
 
 /// The elastic match on kernel `K`: both halves of Eq. 6 share one table of
 /// frame distances; D_R reads its transpose, written as the tiles come.
@@ -218,6 +238,8 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
     at_least(&mut s.dmt, dp_len(y.len) * ts + DP_SLACK);
     const _: () = assert!(TILE == 8, "the transpose takes 8 rows");
     let step = tile_rows(x.len);
+    // Bounded: the next row of D_L and the minimum of its last row.
+    let (mut next_l, mut lo_l) = (1, 0.0);
     let mut i0 = 0;
     while i0 < x.len {
         let rows = step.min(x.len - i0);
@@ -231,21 +253,27 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
         if track {
             // Not swapped: the table's rows are a's.
             let dm = &s.dm[..];
-            let from = if i0 == 0 {
+            if i0 == 0 {
                 let bl = first_frame(t, m, |j| dm[j] as f64);
-                if 0.5 * (s.sides[0].0.start(m, bl, dm[bl]) / sl) > bound {
+                lo_l = s.sides[0].0.start(m, bl, dm[bl]);
+            }
+            // The last tile's rows wait for D_R, to run beside it. The
+            // minima of a side's rows never decrease (costs are ≥ 0), so
+            // only a tile's last row is tracked: the others' reductions
+            // cost more than the rows they could save, and filled the
+            // window that the next tile's work should overlap them in.
+            let end = i0 + rows;
+            if end < x.len {
+                if 0.5 * (lo_l / sl) > bound {
                     return None;
                 }
-                1
-            } else {
-                i0
-            };
-            for i in from..i0 + rows {
-                // SAFETY: started; the row has xs cells and slack after.
-                let lo = unsafe { s.sides[0].0.step::<K, true>(i, &dm[i * xs..], m) };
-                if 0.5 * (lo / sl) > bound {
-                    return None;
+                let l = &mut s.sides[0].0;
+                // SAFETY: started; the rows have xs cells and slack after.
+                for i in next_l..end - 1 {
+                    unsafe { l.step::<K, false>(i, &dm[i * xs..], m) };
                 }
+                lo_l = unsafe { l.step::<K, true>(end - 1, &dm[(end - 1) * xs..], m) };
+                next_l = end;
             }
         }
         i0 += rows;
@@ -258,24 +286,38 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
         // (strides or slack).
         return Some(unsafe { table.both_sides::<K>(t, (sl, sr), &mut s.sides[0]) });
     }
-    let lastc = (m - 1) * sb;
+    // The rest of D_L and all of D_R side by side: two chains, where one
+    // after the other a short pair waited on both. Each row's minimum is a
+    // lower bound of its side's cost, the end cost once a side is done.
+    let (last, lastc) = ((n - 1) * sa, (m - 1) * sb);
     let (br, tm) = side_bounds(t, rb, &rb[lastc..], n);
-    let d0 = s.sides[0].1.start(n, br, rb[br]);
-    let last = (n - 1) * sa;
     let tn = effective_threshold(t, m, |j| ra[last + j] as f64);
-    let dl = end_cost(s.sides[0].0.row(n - 1, m), |j| ra[last + j] as f64, tn);
-    if 0.5 * (dl / sl + d0 / sr) > bound {
-        return None;
+    let (l, r) = &mut s.sides[0];
+    let mut lo_r = r.start(n, br, rb[br]);
+    let (rem_l, rem_r) = (n - next_l, m - 1);
+    if rem_l == 0 {
+        lo_l = end_cost(l.row(n - 1, m), |j| ra[last + j] as f64, tn);
     }
-    for j in 1..m {
-        // SAFETY: started; the row has ts cells and slack after.
-        let lo = unsafe { s.sides[0].1.step::<K, true>(j, &rb[j * sb..], n) };
-        if 0.5 * (dl / sl + lo / sr) > bound {
+    for k in 0..rem_l.max(rem_r) {
+        // Every CHECK-th row is tracked and tested (minima never decrease).
+        let check = k % CHECK == CHECK - 1;
+        // SAFETY (both): started; the rows have sa, sb cells and slack after.
+        if k < rem_l {
+            let i = next_l + k;
+            lo_l = unsafe { l.step_if::<K>(check, i, &ra[i * sa..], m) }.unwrap_or(lo_l);
+            if k + 1 == rem_l {
+                lo_l = end_cost(l.row(n - 1, m), |j| ra[last + j] as f64, tn);
+            }
+        }
+        if k < rem_r {
+            lo_r = unsafe { r.step_if::<K>(check, k + 1, &rb[(k + 1) * sb..], n) }.unwrap_or(lo_r);
+        }
+        if check && 0.5 * (lo_l / sl + lo_r / sr) > bound {
             return None;
         }
     }
-    let dr = end_cost(s.sides[0].1.row(m - 1, n), |i| rb[lastc + i] as f64, tm);
-    Some(0.5 * (dl / sl + dr / sr))
+    let dr = end_cost(r.row(m - 1, n), |i| rb[lastc + i] as f64, tm);
+    Some(0.5 * (lo_l / sl + dr / sr))
 }
 
 /// A complete table of frame distances of a (n frames) and b (m frames):

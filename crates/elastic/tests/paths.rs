@@ -93,10 +93,18 @@ fn compare(path: Path, seqs: &[Seq], what: &str) -> usize {
                     let rel = (d - r).abs() / r.max(1e-12);
                     worst = worst.max(rel);
                     assert!(rel <= 1e-5 || (r == 0.0 && d == 0.0), "{what}, {metric}: {path} {d} vs reference {r}");
-                    // Abandoning is exact on every path.
-                    assert_eq!(distance_bounded_on(path, a, b, &p, d), Some(d));
+                    // Abandoning is exact on every path: a bound at or
+                    // above the distance gives its bits (the bounded
+                    // programme is other code than the unbounded one), any
+                    // bound below abandons, wherever the rows cross it.
+                    for above in [d, d * 2.0, f64::MAX] {
+                        let got = distance_bounded_on(path, a, b, &p, above).map(f64::to_bits);
+                        assert_eq!(got, Some(d.to_bits()), "{what}, {metric}: bound {above}");
+                    }
                     if d > 0.0 {
-                        assert_eq!(distance_bounded_on(path, a, b, &p, d * (1.0 - 1e-12)), None, "{what}, {metric}");
+                        for below in [d * (1.0 - 1e-12), d * 0.9, d * 0.5, d * 0.1] {
+                            assert_eq!(distance_bounded_on(path, a, b, &p, below), None, "{what}, {metric}");
+                        }
                     }
                     checked += 1;
                 }
