@@ -297,6 +297,20 @@ fn overhead(path: Path, dim: usize) {
             }
         }
     }
+    // What one query would pay to match as rows: packing the library.
+    let elastic = MatchParams::default();
+    let packs: Vec<f64> = (0..21)
+        .map(|_| {
+            let t = thread_cpu_ns();
+            std::hint::black_box(Batch::new(&sets[1], &elastic));
+            (thread_cpu_ns() - t) / sets[1].len() as f64
+        })
+        .collect();
+    println!(
+        "  packing a library of 16-frame members for rows (Batch::new): {:.0} / {:.0} ns per member",
+        quantile(&packs, 0.0),
+        quantile(&packs, 0.5)
+    );
     println!("  min / median of {} passes of each:", ns[0][0].len());
     for ((name, ..), by_size) in OVERHEAD_MODES.iter().zip(&ns) {
         let [min, med] = [0.0, 0.5].map(|q| by_size.each_ref().map(|v| quantile(v, q)));
