@@ -1,6 +1,6 @@
 //! The elastic match of §4.3 (Eqs. 6–8), fast and reference.
 
-use crate::kernel::{self, dp_len, mn, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, TILE};
+use crate::kernel::{self, dp_len, mn, tile_cost, tile_rows, Job, Kern, Path, DP_SLACK, SHORT, TILE};
 use crate::{Seq, Threshold};
 
 /// Eq. 7 on prepared rows, in f64: the reference frame distance.
@@ -154,26 +154,11 @@ pub(crate) fn elastic_on(path: Path, a: &Seq, b: &Seq, t: Threshold, normalise: 
     SCRATCH.with(|s| kernel::run(path, J { a, b, t, normalise, bound, s: &mut s.borrow_mut() }))
 }
 
-/// One half of Eq. 6 in progress: two rows of Eq. 8's programme, row i
-/// in `rows[i % 2]`. The rows are picked by parity rather than swapped:
-/// swapped in memory, each row's loads waited on the swap's stores.
-#[derive(Default)]
-struct Side {
-    rows: [Vec<f64>; 2],
-}
-
-impl Side {
+/// One half of Eq. 6 in progress, a row of Eq. 8's programme at a time.
+trait Prog {
     /// Row 0 of a side with rows of `m` cells: only cell (0, b) is on a
     /// path. Returns its cost, the row's minimum.
-    #[inline(always)]
-    fn start(&mut self, m: usize, b: usize, d: f32) -> f64 {
-        let mp = dp_len(m);
-        at_least(&mut self.rows[0], mp);
-        at_least(&mut self.rows[1], mp);
-        self.rows[0][..mp].fill(f64::INFINITY);
-        self.rows[0][b] = d as f64;
-        d as f64
-    }
+    fn start(&mut self, m: usize, b: usize, d: f32) -> f64;
 
     /// Row `i` ≥ 1 from its `m` frame distances (after row i − 1); returns
     /// the row's minimum (with `TRACK`, else 0), a lower bound of the
@@ -181,17 +166,12 @@ impl Side {
     ///
     /// # Safety
     /// After `start(m, …)`; `d` holds `dp_len(m)` values.
-    #[inline(always)]
-    unsafe fn step<K: Kern, const TRACK: bool>(&mut self, i: usize, d: &[f32], m: usize) -> f64 {
-        let [even, odd] = &mut self.rows;
-        let (p, c) = if i % 2 == 1 { (&*even, odd) } else { (&*odd, even) };
-        K::dp_row::<TRACK>(p, c, d, m)
-    }
+    unsafe fn step<K: Kern, const TRACK: bool>(&mut self, i: usize, d: &[f32], m: usize) -> f64;
 
-    /// [`Side::step`], tracked only when `track` (`None` otherwise).
+    /// [`Prog::step`], tracked only when `track` (`None` otherwise).
     ///
     /// # Safety
-    /// As [`Side::step`].
+    /// As [`Prog::step`].
     #[inline(always)]
     unsafe fn step_if<K: Kern>(&mut self, track: bool, i: usize, d: &[f32], m: usize) -> Option<f64> {
         if track {
@@ -203,8 +183,72 @@ impl Side {
     }
 
     /// Row `i` (the last computed).
+    fn row(&self, i: usize, m: usize) -> &[f64];
+}
+
+/// A side's two rows in buffers, row i in `rows[i % 2]`: picked by parity
+/// rather than swapped, because swapped in memory each row's loads waited
+/// on the swap's stores.
+#[derive(Default)]
+struct Side {
+    rows: [Vec<f64>; 2],
+}
+
+impl Prog for Side {
+    #[inline(always)]
+    fn start(&mut self, m: usize, b: usize, d: f32) -> f64 {
+        // At least SHORT cells, so that a row can be copied to a `Short`.
+        let mp = dp_len(m).max(SHORT);
+        at_least(&mut self.rows[0], mp);
+        at_least(&mut self.rows[1], mp);
+        self.rows[0][..mp].fill(f64::INFINITY);
+        self.rows[0][b] = d as f64;
+        d as f64
+    }
+
+    #[inline(always)]
+    unsafe fn step<K: Kern, const TRACK: bool>(&mut self, i: usize, d: &[f32], m: usize) -> f64 {
+        let [even, odd] = &mut self.rows;
+        let (p, c) = if i % 2 == 1 { (&*even, odd) } else { (&*odd, even) };
+        K::dp_row::<TRACK>(p, c, d, m)
+    }
+
     fn row(&self, i: usize, m: usize) -> &[f64] {
         &self.rows[i % 2][..m]
+    }
+}
+
+/// A side whose rows have at most [`SHORT`] cells, its row held by value
+/// ([`Kern::dp_short`]): in registers, each row's chain skips the store
+/// and the load of a row in memory.
+#[derive(Clone, Copy)]
+struct Short([f64; SHORT]);
+
+impl Short {
+    const EMPTY: Short = Short([f64::INFINITY; SHORT]);
+
+    /// A side's programme carried on from row `i` of `side`.
+    fn from(side: &Side, i: usize) -> Short {
+        Short(side.rows[i % 2][..SHORT].try_into().expect("rows of at least SHORT cells"))
+    }
+}
+
+impl Prog for Short {
+    #[inline(always)]
+    fn start(&mut self, _m: usize, b: usize, d: f32) -> f64 {
+        self.0 = std::array::from_fn(|j| if j == b { d as f64 } else { f64::INFINITY });
+        d as f64
+    }
+
+    #[inline(always)]
+    unsafe fn step<K: Kern, const TRACK: bool>(&mut self, _i: usize, d: &[f32], m: usize) -> f64 {
+        let (row, lo) = K::dp_short::<TRACK>(self.0, d, m);
+        self.0 = row;
+        lo
+    }
+
+    fn row(&self, _i: usize, m: usize) -> &[f64] {
+        &self.0[..m]
     }
 }
 
@@ -286,38 +330,20 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
         // (strides or slack).
         return Some(unsafe { table.both_sides::<K>(t, (sl, sr), &mut s.sides[0]) });
     }
-    // The rest of D_L and all of D_R side by side: two chains, where one
-    // after the other a short pair waited on both. Each row's minimum is a
-    // lower bound of its side's cost, the end cost once a side is done.
-    let (last, lastc) = ((n - 1) * sa, (m - 1) * sb);
-    let (br, tm) = side_bounds(t, rb, &rb[lastc..], n);
-    let tn = effective_threshold(t, m, |j| ra[last + j] as f64);
+    let (br, tm) = side_bounds(t, rb, &rb[(m - 1) * sb..], n);
+    let tn = effective_threshold(t, m, |j| ra[(n - 1) * sa + j] as f64);
     let (l, r) = &mut s.sides[0];
-    let mut lo_r = r.start(n, br, rb[br]);
-    let (rem_l, rem_r) = (n - next_l, m - 1);
-    if rem_l == 0 {
-        lo_l = end_cost(l.row(n - 1, m), |j| ra[last + j] as f64, tn);
+    let ends = (tn, tm);
+    // SAFETY (both): rows with dp_len cells readable after their start.
+    if n <= SHORT && m <= SHORT {
+        let (mut l, mut r) = (Short::from(l, next_l - 1), Short::EMPTY);
+        let lo_r = r.start(n, br, rb[br]);
+        return unsafe {
+            table.rest_bounded::<K, Short>((&mut l, &mut r), (next_l, lo_l, lo_r), ends, (sl, sr), bound)
+        };
     }
-    for k in 0..rem_l.max(rem_r) {
-        // Every CHECK-th row is tracked and tested (minima never decrease).
-        let check = k % CHECK == CHECK - 1;
-        // SAFETY (both): started; the rows have sa, sb cells and slack after.
-        if k < rem_l {
-            let i = next_l + k;
-            lo_l = unsafe { l.step_if::<K>(check, i, &ra[i * sa..], m) }.unwrap_or(lo_l);
-            if k + 1 == rem_l {
-                lo_l = end_cost(l.row(n - 1, m), |j| ra[last + j] as f64, tn);
-            }
-        }
-        if k < rem_r {
-            lo_r = unsafe { r.step_if::<K>(check, k + 1, &rb[(k + 1) * sb..], n) }.unwrap_or(lo_r);
-        }
-        if check && 0.5 * (lo_l / sl + lo_r / sr) > bound {
-            return None;
-        }
-    }
-    let dr = end_cost(r.row(m - 1, n), |i| rb[lastc + i] as f64, tm);
-    Some(0.5 * (lo_l / sl + dr / sr))
+    let lo_r = r.start(n, br, rb[br]);
+    unsafe { table.rest_bounded::<K, Side>((l, r), (next_l, lo_l, lo_r), ends, (sl, sr), bound) }
 }
 
 /// A complete table of frame distances of a (n frames) and b (m frames):
@@ -345,11 +371,55 @@ impl Table<'_> {
         let [d] = together::<K, 1>([*self], t, [div], std::slice::from_mut(sides));
         d
     }
+
+    /// Eq. 6 under `bound`: the rest of D_L, from row `next` (`lo_l` the
+    /// minimum of its last row), and all of D_R (started, `lo_r` its first
+    /// row) side by side: two chains, where one after the other a short
+    /// pair waited on both. Each row's minimum is a lower bound of its
+    /// side's cost, the end cost once a side is done.
+    ///
+    /// # Safety
+    /// As [`Table::both_sides`].
+    #[inline(always)]
+    unsafe fn rest_bounded<K: Kern, L: Prog>(
+        &self,
+        (l, r): (&mut L, &mut L),
+        (next, mut lo_l, mut lo_r): (usize, f64, f64),
+        (tn, tm): (f64, f64),
+        (sl, sr): (f64, f64),
+        bound: f64,
+    ) -> Option<f64> {
+        let Table { ra, sa, rb, sb, n, m } = *self;
+        let (last, lastc) = ((n - 1) * sa, (m - 1) * sb);
+        let (rem_l, rem_r) = (n - next, m - 1);
+        if rem_l == 0 {
+            lo_l = end_cost(l.row(n - 1, m), |j| ra[last + j] as f64, tn);
+        }
+        for k in 0..rem_l.max(rem_r) {
+            // Every CHECK-th row is tracked and tested (minima never decrease).
+            let check = k % CHECK == CHECK - 1;
+            if k < rem_l {
+                let i = next + k;
+                lo_l = l.step_if::<K>(check, i, &ra[i * sa..], m).unwrap_or(lo_l);
+                if k + 1 == rem_l {
+                    lo_l = end_cost(l.row(n - 1, m), |j| ra[last + j] as f64, tn);
+                }
+            }
+            if k < rem_r {
+                lo_r = r.step_if::<K>(check, k + 1, &rb[(k + 1) * sb..], n).unwrap_or(lo_r);
+            }
+            if check && 0.5 * (lo_l / sl + lo_r / sr) > bound {
+                return None;
+            }
+        }
+        let dr = end_cost(r.row(m - 1, n), |i| rb[lastc + i] as f64, tm);
+        Some(0.5 * (lo_l / sl + dr / sr))
+    }
 }
 
 /// Eq. 6 unbounded on `P` tables at once, their 2P programmes side by side
 /// (`sides` holds at least P pairs; `divs` the divisors of each table's
-/// halves).
+/// halves); rows of at most [`SHORT`] cells in registers.
 ///
 /// # Safety
 /// Every row of every table is readable for `dp_len` cells from its start.
@@ -360,8 +430,26 @@ unsafe fn together<K: Kern, const P: usize>(
     divs: [(f64, f64); P],
     sides: &mut [(Side, Side)],
 ) -> [f64; P] {
+    if tables.iter().all(|x| x.n <= SHORT && x.m <= SHORT) {
+        let mut short = [(Short::EMPTY, Short::EMPTY); P];
+        return programmes::<K, P, Short>(tables, t, divs, &mut short);
+    }
+    programmes::<K, P, Side>(tables, t, divs, sides)
+}
+
+/// [`together`] on programmes of kind `L`.
+///
+/// # Safety
+/// As [`together`].
+#[inline(always)]
+unsafe fn programmes<K: Kern, const P: usize, L: Prog>(
+    tables: [Table; P],
+    t: Threshold,
+    divs: [(f64, f64); P],
+    progs: &mut [(L, L)],
+) -> [f64; P] {
     let mut ends = [(0.0, 0.0); P];
-    for (x, ((l, r), e)) in tables.iter().zip(sides.iter_mut().zip(&mut ends)) {
+    for (x, ((l, r), e)) in tables.iter().zip(progs.iter_mut().zip(&mut ends)) {
         let Table { ra, sa, rb, sb, n, m } = *x;
         let (bl, tn) = side_bounds(t, ra, &ra[(n - 1) * sa..], m);
         let (br, tm) = side_bounds(t, rb, &rb[(m - 1) * sb..], n);
@@ -371,7 +459,7 @@ unsafe fn together<K: Kern, const P: usize>(
     }
     let steps = tables.iter().map(|x| x.n.max(x.m)).max().unwrap_or(0);
     for k in 1..steps {
-        for (x, (l, r)) in tables.iter().zip(sides.iter_mut()) {
+        for (x, (l, r)) in tables.iter().zip(progs.iter_mut()) {
             if k < x.n {
                 l.step::<K, false>(k, &x.ra[k * x.sa..], x.m);
             }
@@ -381,7 +469,7 @@ unsafe fn together<K: Kern, const P: usize>(
         }
     }
     std::array::from_fn(|p| {
-        let (Table { ra, sa, rb, sb, n, m }, (l, r), (tn, tm)) = (tables[p], &sides[p], ends[p]);
+        let (Table { ra, sa, rb, sb, n, m }, (l, r), (tn, tm)) = (tables[p], &progs[p], ends[p]);
         let (last, lastc) = ((n - 1) * sa, (m - 1) * sb);
         let dl = end_cost(l.row(n - 1, m), |j| ra[last + j] as f64, tn);
         let dr = end_cost(r.row(m - 1, n), |i| rb[lastc + i] as f64, tm);

@@ -134,6 +134,20 @@ pub(crate) trait Kern {
     /// `p`, `c` and `d` hold at least `m` rounded up to [`DP_SLACK`] cells.
     unsafe fn dp_row<const TRACK: bool>(p: &[f64], c: &mut [f64], d: &[f32], m: usize) -> f64;
 
+    /// [`Kern::dp_row`] on a row of at most [`SHORT`] cells held by value,
+    /// for the compiler to keep in registers: a row stored and loaded back
+    /// puts a store-to-load forwarding on every row's chain. Cells from `m`
+    /// on are garbage that never reaches a cell below `m`.
+    ///
+    /// # Safety
+    /// `m ≤ SHORT`; `d` holds `dp_len(m)` values.
+    #[inline(always)]
+    unsafe fn dp_short<const TRACK: bool>(p: [f64; SHORT], d: &[f32], m: usize) -> ([f64; SHORT], f64) {
+        let mut c = [0.0; SHORT];
+        let lo = Self::dp_row::<TRACK>(&p, &mut c, d, m);
+        (c, lo)
+    }
+
     /// The transpose of 8 rows: `dst[j * ds + r] = src[r * ss + j]` for
     /// `r < 8` and `j < cols`; the vector paths write whole blocks of 8
     /// columns.
@@ -150,6 +164,10 @@ pub(crate) trait Kern {
         }
     }
 }
+
+/// The longest row [`Kern::dp_short`] holds: two AVX-512 vectors of f64,
+/// 16 key-frames (the mean on bandai-namco-1's levels).
+pub(crate) const SHORT: usize = 16;
 
 /// Rows per tile for a sequence of `n` rows: as even as [`TILE`] allows
 /// (17 → 6, 6, 5 rather than 8, 8, 1), because a tile of few rows waits on
@@ -310,7 +328,7 @@ impl Kern for Scalar {
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{mn, Job, Kern, Seq, PAD};
+    use super::{mn, Job, Kern, Seq, PAD, SHORT};
     use std::arch::x86_64::*;
 
     pub(super) fn has_avx2_fma() -> bool {
@@ -383,17 +401,11 @@ mod x86 {
             let mut j = 0;
             while j < m {
                 let here = _mm512_loadu_pd(pp.add(j));
-                let one =
-                    _mm512_castsi512_pd(_mm512_alignr_epi64::<7>(_mm512_castpd_si512(here), _mm512_castpd_si512(back)));
-                let two =
-                    _mm512_castsi512_pd(_mm512_alignr_epi64::<6>(_mm512_castpd_si512(here), _mm512_castpd_si512(back)));
-                let best = _mm512_min_pd(_mm512_min_pd(here, one), two);
-                let v = _mm512_add_pd(_mm512_cvtps_pd(_mm256_loadu_ps(dp.add(j))), best);
+                let v = cell512(here, back, dp.add(j));
                 _mm512_storeu_pd(cp.add(j), v);
                 if TRACK {
                     // Only the cells below m count.
-                    let k: __mmask8 = if m - j >= 8 { 0xff } else { (1u8 << (m - j)) - 1 };
-                    lo = _mm512_mask_min_pd(lo, k, lo, v);
+                    lo = _mm512_mask_min_pd(lo, mask8(m - j), lo, v);
                 }
                 back = here;
                 j += 8;
@@ -405,9 +417,55 @@ mod x86 {
             }
         }
 
+        /// The row in one or two registers, each cell as `dp_row` computes
+        /// it (the same shifts, minima and addition).
+        #[inline(always)]
+        unsafe fn dp_short<const TRACK: bool>(p: [f64; SHORT], d: &[f32], m: usize) -> ([f64; SHORT], f64) {
+            let inf = _mm512_set1_pd(f64::INFINITY);
+            let (pp, dp) = (p.as_ptr(), d.as_ptr());
+            let p0 = _mm512_loadu_pd(pp);
+            let c0 = cell512(p0, inf, dp);
+            let mut c = [0.0; SHORT];
+            _mm512_storeu_pd(c.as_mut_ptr(), c0);
+            let mut lo = if TRACK { _mm512_mask_min_pd(inf, mask8(m), inf, c0) } else { inf };
+            if m > 8 {
+                let c1 = cell512(_mm512_loadu_pd(pp.add(8)), p0, dp.add(8));
+                _mm512_storeu_pd(c.as_mut_ptr().add(8), c1);
+                if TRACK {
+                    lo = _mm512_mask_min_pd(lo, mask8(m - 8), lo, c1);
+                }
+            }
+            (c, if TRACK { _mm512_reduce_min_pd(lo) } else { 0.0 })
+        }
+
         #[inline(always)]
         unsafe fn transpose8(src: &[f32], ss: usize, dst: &mut [f32], ds: usize, cols: usize) {
             transpose8x8(src, ss, dst, ds, cols)
+        }
+    }
+
+    /// Eight cells of an elastic row, `d + min(p[j], p[j−1], p[j−2])`,
+    /// `[j−2, j−1]` shifted in from the vector before (`back`).
+    #[cfg(avx512_intrinsics)]
+    #[allow(clippy::incompatible_msrv)] // only built by Rust ≥ 1.89 (build.rs)
+    #[inline(always)]
+    unsafe fn cell512(here: __m512d, back: __m512d, d: *const f32) -> __m512d {
+        let (h, b) = (_mm512_castpd_si512(here), _mm512_castpd_si512(back));
+        let one = _mm512_castsi512_pd(_mm512_alignr_epi64::<7>(h, b));
+        let two = _mm512_castsi512_pd(_mm512_alignr_epi64::<6>(h, b));
+        let best = _mm512_min_pd(_mm512_min_pd(here, one), two);
+        _mm512_add_pd(_mm512_cvtps_pd(_mm256_loadu_ps(d)), best)
+    }
+
+    /// The first `k` of 8 lanes (all from 8 on).
+    #[cfg(avx512_intrinsics)]
+    #[allow(clippy::incompatible_msrv)] // only built by Rust ≥ 1.89 (build.rs)
+    #[inline(always)]
+    fn mask8(k: usize) -> __mmask8 {
+        if k >= 8 {
+            0xff
+        } else {
+            (1u8 << k) - 1
         }
     }
 
@@ -924,6 +982,32 @@ mod tests {
                 assert_eq!(bits(&c[..m]), bits(&want), "{path} case {case} m {m}");
                 if track {
                     assert_eq!(lo.to_bits(), want_lo.to_bits(), "{path} case {case} m {m}");
+                }
+                if m > SHORT {
+                    continue;
+                }
+                // The row held by value: the same cells, garbage after m.
+                struct S([f64; SHORT], Vec<f32>, usize, bool);
+                impl Job for S {
+                    type Out = ([f64; SHORT], f64);
+                    #[inline(always)]
+                    fn run<K: Kern>(self) -> ([f64; SHORT], f64) {
+                        // SAFETY: m ≤ SHORT, d holds dp_len(m) values.
+                        unsafe {
+                            if self.3 {
+                                K::dp_short::<true>(self.0, &self.1, self.2)
+                            } else {
+                                K::dp_short::<false>(self.0, &self.1, self.2)
+                            }
+                        }
+                    }
+                }
+                let mut short = [-3.0; SHORT];
+                short[..len.min(SHORT)].copy_from_slice(&p[..len.min(SHORT)]);
+                let (c, lo) = run(path, S(short, d.clone(), m, track));
+                assert_eq!(bits(&c[..m]), bits(&want), "{path} short, case {case} m {m}");
+                if track {
+                    assert_eq!(lo.to_bits(), want_lo.to_bits(), "{path} short, case {case} m {m}");
                 }
             }
         }
