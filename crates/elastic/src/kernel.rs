@@ -166,7 +166,8 @@ pub(crate) trait Kern {
 }
 
 /// The longest row [`Kern::dp_short`] holds: two AVX-512 vectors of f64,
-/// 16 key-frames (the mean on bandai-namco-1's levels).
+/// 16 frames (rows of up to 32 were tried and not resolved from the noise:
+/// docs/elastic.md, "Per-pair cost").
 pub(crate) const SHORT: usize = 16;
 
 /// Rows per tile for a sequence of `n` rows: as even as [`TILE`] allows
