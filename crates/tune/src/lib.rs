@@ -12,8 +12,10 @@
 //!    weights is then stood in for by `√(Σ w_level u_family D²)`
 //!    ([`search`]), so a weight change costs a weighted sum, not a match.
 //!    Rankings are scored with the index's density scaling
-//!    (`indextree::density`, [`TuneRequest::density`]), the radii measured
-//!    among the motions being ranked, as `retrieve` ranks.
+//!    (`indextree::density`, [`TuneRequest::density`]) and diffusion
+//!    re-ranking (`indextree::diffusion`, [`TuneRequest::diffusion`]), the
+//!    radii and the graph measured among the motions being ranked, as
+//!    `retrieve` ranks.
 //! 2. **Folds that keep groups apart** ([`groups`]): clips are split by
 //!    actor, subject, style or take (the first such column of the labels
 //!    CSV that has two or more values), never splitting a group. For each
@@ -54,7 +56,7 @@ use groups::Split;
 use matrices::Setting;
 use motion_model::params::ParamsFile;
 use motion_model::{ExitCode, FamilySel, Motion, EXIT_BAD_INPUT};
-use search::{fit, map_of, Components, Weights};
+use search::{fit, map_of, Components, Ranking, Weights};
 use serde::Serialize;
 
 #[derive(Debug, thiserror::Error)]
@@ -91,6 +93,9 @@ pub struct TuneRequest {
     /// Rank with the index's density scaling of this k (0: by the distance
     /// itself), as `retrieve` does ([`search::map_of`]).
     pub density: usize,
+    /// Re-rank the head by the index's diffusion over a graph of this k (0:
+    /// none), as `retrieve` does.
+    pub diffusion: usize,
 }
 
 impl Default for TuneRequest {
@@ -102,7 +107,8 @@ impl Default for TuneRequest {
             metric: Metric::Elastic,
             progress: false,
             verify: true,
-            density: indextree::density::DEFAULT_DENSITY_K,
+            density: search::Ranking::DEFAULT.density,
+            diffusion: search::Ranking::DEFAULT.diffusion,
         }
     }
 }
@@ -141,6 +147,8 @@ pub struct Report {
     pub evaluations: usize,
     /// The density scaling's k every mAP here was scored with (0: none).
     pub density: usize,
+    /// The diffusion graph's k every mAP here was re-ranked with (0: none).
+    pub diffusion: usize,
 }
 
 pub struct TuneOutput {
@@ -167,14 +175,15 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
         settings.iter().map(|s| matrices::components(motions, &families, s, req.progress)).collect::<Result<_, _>>()?;
     let all: Vec<usize> = (0..motions.len()).collect();
     let equal = Weights::equal(&families);
+    let ranking = Ranking { density: req.density, diffusion: req.diffusion };
     let mut evaluations = 0;
     let mut folds = Vec::with_capacity(split.folds);
     for f in 0..split.folds {
         let (val, train): (Vec<usize>, Vec<usize>) = all.iter().partition(|&&i| split.fold[i] == f);
-        let (si, fitted) = best_fit(&comps, &labels, &train, &equal, req.density);
+        let (si, fitted) = best_fit(&comps, &labels, &train, &equal, ranking);
         evaluations += fitted.evaluations;
-        let validation = map_of(&comps[si], &fitted.weights, &labels, &val, &all, req.density).unwrap_or(0.0);
-        let equal_val = map_of(&comps[0], &equal, &labels, &val, &all, req.density).unwrap_or(0.0);
+        let validation = map_of(&comps[si], &fitted.weights, &labels, &val, &all, ranking).unwrap_or(0.0);
+        let equal_val = map_of(&comps[0], &equal, &labels, &val, &all, ranking).unwrap_or(0.0);
         let mut groups: Vec<String> = val.iter().map(|&i| split.group[i].clone()).collect();
         groups.sort();
         groups.dedup();
@@ -190,7 +199,7 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
             equal_weights_validation_map: equal_val,
         });
     }
-    let (si, fitted) = best_fit(&comps, &labels, &all, &equal, req.density);
+    let (si, fitted) = best_fit(&comps, &labels, &all, &equal, ranking);
     evaluations += fitted.evaluations;
     let setting = settings[si];
     let sel = FamilySel(fitted.weights.families.clone());
@@ -202,7 +211,7 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
             n: motions.len(),
             comps: vec![search::Component { level: motion_model::Level::L1, family: "body".into(), sq }],
         };
-        map_of(&body, &Weights::equal(&["body".into()]), &labels, &all, &all, req.density)
+        map_of(&body, &Weights::equal(&["body".into()]), &labels, &all, &all, ranking)
     } else {
         None
     };
@@ -218,6 +227,7 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
         body_map,
         evaluations,
         density: req.density,
+        diffusion: req.diffusion,
     };
     let params = ParamsFile::new(json(&setting.keyframe_params())?, json(&match_params)?, json(&report)?);
     Ok(TuneOutput { params, report })
@@ -229,9 +239,9 @@ fn best_fit(
     labels: &[Option<String>],
     train: &[usize],
     start: &Weights,
-    density: usize,
+    ranking: Ranking,
 ) -> (usize, search::Fit) {
-    let fits: Vec<search::Fit> = comps.iter().map(|c| fit(c, labels, train, start, density)).collect();
+    let fits: Vec<search::Fit> = comps.iter().map(|c| fit(c, labels, train, start, ranking)).collect();
     let evaluations = fits.iter().map(|f| f.evaluations).sum();
     // Earliest setting wins ties, so the grid's order is the preference.
     let (si, best) = fits

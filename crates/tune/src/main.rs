@@ -61,6 +61,11 @@ struct Args {
     /// both the same value. Example: --density 0
     #[arg(long, value_name = "K", default_value_t = indextree::density::DEFAULT_DENSITY_K)]
     density: usize,
+    /// Re-rank each ranking's head by the index's diffusion over a graph
+    /// of this k (0: none), as `indextree build --diffusion` and `retrieve`
+    /// do; give both the same value. Example: --diffusion 0
+    #[arg(long, value_name = "K", default_value_t = indextree::diffusion::DEFAULT_DIFFUSION_K)]
+    diffusion: usize,
     /// Skip the final check with the true full-body match (one matrix).
     #[arg(long)]
     no_verify: bool,
@@ -95,6 +100,7 @@ fn main() -> ExitCode {
             progress: true,
             verify: !a.no_verify,
             density: a.density,
+            diffusion: a.diffusion,
         };
         let job = TuneJob {
             motions: a.motions,

@@ -79,81 +79,130 @@ impl Weights {
     }
 }
 
+/// How rankings are scored: as `retrieve` ranks with an index built with
+/// `indextree build --density D --diffusion K` (0: off).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Ranking {
+    pub density: usize,
+    pub diffusion: usize,
+}
+
+impl Ranking {
+    /// By the distance itself.
+    pub const PLAIN: Ranking = Ranking { density: 0, diffusion: 0 };
+    /// The index's defaults.
+    pub const DEFAULT: Ranking = Ranking {
+        density: indextree::density::DEFAULT_DENSITY_K,
+        diffusion: indextree::diffusion::DEFAULT_DIFFUSION_K,
+    };
+}
+
 /// Mean average precision of every query in `queries` ranked against the
 /// motions of `library` (itself left out), relevant = same label, by the
-/// weighted distance, divided by each library motion's density divisor
-/// when `density` (k) > 0 — its radius among `library`, the query left out,
-/// as `retrieve` ranks with an index built with `--density k`
-/// (`indextree::density`). Queries with nothing relevant in `library` do
-/// not count; `None` when none counts. Reads only the `queries × library`
-/// and `library × library` entries of the matrices.
+/// weighted distance, as `retrieve` ranks by `ranking`: each library
+/// motion's distance divided by its density divisor (`indextree::density`)
+/// and the head re-ranked by diffusion (`indextree::diffusion`), both
+/// from the neighbour lists among `library`, the query left out. Queries
+/// with nothing relevant in `library` do not count; `None` when none
+/// counts. Reads only the `queries × library` and `library × library`
+/// entries of the matrices.
 pub fn map_of(
     c: &Components,
     w: &Weights,
     labels: &[Option<String>],
     queries: &[usize],
     library: &[usize],
-    density: usize,
+    ranking: Ranking,
 ) -> Option<f64> {
     let coefs: Vec<(f64, &[f32])> =
         c.comps.iter().map(|k| (w.coef(k), k.sq.as_slice())).filter(|(a, _)| *a > 0.0).collect();
     let dist =
         |i: usize, j: usize| -> f64 { coefs.iter().map(|(a, sq)| a * f64::from(sq[i * c.n + j])).sum::<f64>().sqrt() };
-    let radii = Radii::new(library, &dist, density);
+    let graph = Graph::new(library, &dist, ranking);
     let aps: Vec<Option<f64>> = queries
         .par_iter()
         .map(|&q| {
             let label = labels[q].as_ref()?;
-            let mut row: Vec<(f64, usize, bool)> = library
-                .iter()
-                .enumerate()
-                .filter(|&(_, &j)| j != q)
-                .map(|(p, &j)| (dist(q, j) / radii.divisor(p, q), j, labels[j].as_ref() == Some(label)))
+            let mut row: Vec<(f64, usize)> = (0..library.len())
+                .filter(|&p| library[p] != q)
+                .map(|p| (dist(q, library[p]) / graph.divisor(p, q), p))
                 .collect();
-            let relevant = row.iter().filter(|r| r.2).count();
-            if relevant == 0 {
-                return None;
-            }
-            row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            let rel: Vec<bool> = row.iter().map(|r| r.2).collect();
-            Some(average_precision(&rel, relevant))
+            row.sort_by(|a, b| a.0.total_cmp(&b.0).then(library[a.1].cmp(&library[b.1])));
+            let order = graph.rerank(row.into_iter().map(|r| r.1).collect(), |p| dist(q, library[p]), q);
+            let rel: Vec<bool> = order.iter().map(|&p| labels[library[p]].as_ref() == Some(label)).collect();
+            let relevant = rel.iter().filter(|&&r| r).count();
+            (relevant > 0).then(|| average_precision(&rel, relevant))
         })
         .collect();
     let counted: Vec<f64> = aps.into_iter().flatten().collect();
     (!counted.is_empty()).then(|| counted.iter().sum::<f64>() / counted.len() as f64)
 }
 
-/// The density radii of a library's motions by the weighted distance
-/// (indextree's, computed on the library alone) with each one's k nearest,
-/// so a left-out query's own distance never counts in a radius.
-struct Radii {
+/// The density radii and the diffusion graph of a library's motions by
+/// the weighted distance (indextree's, computed on the library alone, by
+/// library position), each motion with its nearest, so a left-out query's
+/// own distance never counts.
+struct Graph {
     density: Option<indextree::density::Density>,
-    /// Per library position, its k + 1 nearest other motions (motion ids).
+    diffusion: Option<indextree::diffusion::Diffusion>,
+    /// Per library position, its nearest other positions.
     near: Vec<Vec<usize>>,
+    /// The library position of each motion id (`usize::MAX`: not in it).
+    position: Vec<usize>,
 }
 
-impl Radii {
-    fn new(library: &[usize], dist: &(dyn Fn(usize, usize) -> f64 + Sync), k: usize) -> Radii {
-        if k == 0 {
-            return Radii { density: None, near: Vec::new() };
+impl Graph {
+    fn new(library: &[usize], dist: &(dyn Fn(usize, usize) -> f64 + Sync), ranking: Ranking) -> Graph {
+        let k = ranking.density.max(ranking.diffusion);
+        let mut position = vec![usize::MAX; library.iter().max().map_or(0, |&m| m + 1)];
+        for (p, &j) in library.iter().enumerate() {
+            position[j] = p;
         }
-        let lists: Vec<Vec<(usize, f64)>> = library
-            .par_iter()
-            .map(|&j| {
+        if k == 0 {
+            return Graph { density: None, diffusion: None, near: Vec::new(), position };
+        }
+        let lists: Vec<Vec<(usize, f64)>> = (0..library.len())
+            .into_par_iter()
+            .map(|p| {
                 let mut row: Vec<(usize, f64)> =
-                    library.iter().filter(|&&i| i != j).map(|&i| (i, dist(j, i))).collect();
+                    (0..library.len()).filter(|&i| i != p).map(|i| (i, dist(library[p], library[i]))).collect();
                 indextree::search::nearest(&mut row, k + 1);
                 row
             })
             .collect();
         let near = lists.iter().map(|l| l.iter().map(|p| p.0).collect()).collect();
-        Radii { density: indextree::density::Density::from_lists(&lists, k), near }
+        let density = (ranking.density > 0).then(|| indextree::density::Density::from_lists(&lists, ranking.density));
+        let diffusion =
+            (ranking.diffusion > 0).then(|| indextree::diffusion::Diffusion::from_lists(&lists, ranking.diffusion));
+        Graph { density: density.flatten(), diffusion: diffusion.flatten(), near, position }
+    }
+
+    fn left_out(&self, q: usize) -> Option<usize> {
+        self.position.get(q).copied().filter(|&p| p != usize::MAX)
     }
 
     /// The divisor of the distance to the motion at library position `p`
     /// for query `q` (1 without density).
     fn divisor(&self, p: usize, q: usize) -> f64 {
-        self.density.as_ref().map_or(1.0, |d| d.divisor(p, &self.near[p], Some(q)))
+        self.density.as_ref().map_or(1.0, |d| d.divisor(p, &self.near[p], self.left_out(q)))
+    }
+
+    /// `order` (library positions by scaled distance) with its head
+    /// re-ranked by diffusion as `retrieve` re-ranks it: the first seeds
+    /// grown along the graph, only the seeds joined to the query by their
+    /// distance `raw`; unchanged without a graph.
+    fn rerank(&self, order: Vec<usize>, raw: impl Fn(usize) -> f64, q: usize) -> Vec<usize> {
+        let Some(d) = &self.diffusion else { return order };
+        let exclude = self.left_out(q);
+        let seeds = if d.seeds == 0 { d.shortlist } else { d.seeds }.min(d.shortlist).min(order.len());
+        let head = d.head(&order[..seeds], d.shortlist, exclude);
+        let measured: Vec<(usize, f64)> =
+            head.iter().enumerate().map(|(i, &p)| (p, if i < seeds { raw(p) } else { f64::INFINITY })).collect();
+        let mut in_head = vec![false; self.near.len()];
+        head.iter().for_each(|&p| in_head[p] = true);
+        let mut out: Vec<usize> = d.rerank(&measured, exclude).into_iter().map(|i| head[i]).collect();
+        out.extend(order.into_iter().filter(|&p| !in_head[p]));
+        out
     }
 }
 
@@ -180,8 +229,8 @@ pub struct Fit {
 /// `train` motions among themselves, until a round changes nothing. Only
 /// `train × train` entries are read, so motions outside `train` (a
 /// validation fold) cannot influence the result. Deterministic.
-pub fn fit(c: &Components, labels: &[Option<String>], train: &[usize], start: &Weights, density: usize) -> Fit {
-    let score = |w: &Weights| map_of(c, w, labels, train, train, density).unwrap_or(0.0);
+pub fn fit(c: &Components, labels: &[Option<String>], train: &[usize], start: &Weights, ranking: Ranking) -> Fit {
+    let score = |w: &Weights| map_of(c, w, labels, train, train, ranking).unwrap_or(0.0);
     let mut w = start.clone();
     let mut best = score(&w);
     let mut evaluations = 1;
@@ -237,7 +286,7 @@ mod tests {
         let sq = (0..n * n).map(|k| (x[k / n] - x[k % n]).powi(2) as f32).collect();
         let c = Components { n, comps: vec![Component { level: Level::L1, family: "f".into(), sq }] };
         let all: Vec<usize> = (0..n).collect();
-        assert_eq!(map_of(&c, &Weights::equal(&["f".into()]), &labels, &all, &all, 0), Some(1.0));
+        assert_eq!(map_of(&c, &Weights::equal(&["f".into()]), &labels, &all, &all, Ranking::PLAIN), Some(1.0));
         // Average precision by hand: hits at ranks 1 and 3 of 2 relevant.
         assert!((average_precision(&[true, false, true], 2) - (1.0 + 2.0 / 3.0) / 2.0).abs() < 1e-12);
     }
@@ -247,11 +296,11 @@ mod tests {
         let (c, labels) = toy(60, 1);
         let train: Vec<usize> = (0..60).collect();
         let start = Weights::equal(&["good".into()]);
-        let before = map_of(&c, &start, &labels, &train, &train, 0).unwrap();
-        let f = fit(&c, &labels, &train, &start, 0);
+        let before = map_of(&c, &start, &labels, &train, &train, Ranking::PLAIN).unwrap();
+        let f = fit(&c, &labels, &train, &start, Ranking::PLAIN);
         assert!(f.map > before + 0.05, "{before} -> {}", f.map);
         assert!(f.weights.levels[1] < 0.1 * f.weights.levels[0], "{:?}", f.weights);
-        assert_eq!(fit(&c, &labels, &train, &start, 0), f, "deterministic");
+        assert_eq!(fit(&c, &labels, &train, &start, Ranking::PLAIN), f, "deterministic");
     }
 
     #[test]
@@ -259,7 +308,7 @@ mod tests {
         let (c, labels) = toy(60, 2);
         let train: Vec<usize> = (0..40).collect();
         let start = Weights::equal(&["good".into()]);
-        let f = fit(&c, &labels, &train, &start, 0);
+        let f = fit(&c, &labels, &train, &start, Ranking::PLAIN);
         // Garbage in every entry that touches a non-training motion, and
         // other labels for those motions: the same fit.
         let mut g = c.clone();
@@ -272,9 +321,64 @@ mod tests {
         }
         let mut other = labels.clone();
         other[40..].iter_mut().for_each(|l| *l = Some("c0".into()));
-        assert_eq!(fit(&g, &other, &train, &start, 0), f);
-        // The density radii are measured among the training motions alone.
-        assert_eq!(fit(&g, &other, &train, &start, 9), fit(&c, &labels, &train, &start, 9));
+        assert_eq!(fit(&g, &other, &train, &start, Ranking::PLAIN), f);
+        // The density radii and the diffusion graph are measured among the
+        // training motions alone.
+        let d = Ranking::DEFAULT;
+        assert_eq!(fit(&g, &other, &train, &start, d), fit(&c, &labels, &train, &start, d));
+    }
+
+    /// With diffusion, the head is re-ranked as `retrieve` re-ranks it:
+    /// recomputed here with `indextree::diffusion` on lists built by
+    /// sorting, by motion id in a library that is not every motion (so a
+    /// position taken for an id would show), queries in and out of it.
+    #[test]
+    fn diffusion_re_ranks_the_head_as_retrieve_does() {
+        let n = 40;
+        let (c, labels) = toy(n, 4);
+        let w = Weights::equal(&["good".into()]);
+        let library: Vec<usize> = (0..n).filter(|i| i % 4 != 1).collect();
+        let queries: Vec<usize> = (0..n).collect();
+        let d = |i: usize, j: usize| (f64::from(c.comps[0].sq[i * n + j]) + f64::from(c.comps[1].sq[i * n + j])).sqrt();
+        let (k, kd) = (3, 4);
+        let lists: Vec<Vec<(usize, f64)>> = library
+            .iter()
+            .map(|&j| {
+                let mut r: Vec<(usize, f64)> =
+                    (0..library.len()).filter(|&p| library[p] != j).map(|p| (p, d(j, library[p]))).collect();
+                r.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                r.truncate(kd.max(k) + 1);
+                r
+            })
+            .collect();
+        let g = indextree::diffusion::Diffusion::from_lists(&lists, k).unwrap();
+        let dens = indextree::density::Density::from_lists(&lists, kd).unwrap();
+        let aps: Vec<f64> = queries
+            .iter()
+            .map(|&q| {
+                let out = library.iter().position(|&j| j == q);
+                let near = |p: usize| lists[p].iter().map(|e| e.0).collect::<Vec<_>>();
+                let mut row: Vec<(f64, usize)> = (0..library.len())
+                    .filter(|&p| Some(p) != out)
+                    .map(|p| (d(q, library[p]) / dens.divisor(p, &near(p), out), p))
+                    .collect();
+                row.sort_by(|a, b| a.0.total_cmp(&b.0).then(library[a.1].cmp(&library[b.1])));
+                let seeds: Vec<usize> = row.iter().take(g.seeds).map(|r| r.1).collect();
+                let head = g.head(&seeds, g.shortlist, out);
+                let measured: Vec<(usize, f64)> = head
+                    .iter()
+                    .map(|&p| (p, if seeds.contains(&p) { d(q, library[p]) } else { f64::INFINITY }))
+                    .collect();
+                let mut order: Vec<usize> = g.rerank(&measured, out).into_iter().map(|i| head[i]).collect();
+                order.extend(row.iter().map(|r| r.1).filter(|p| !head.contains(p)));
+                let rel: Vec<bool> = order.iter().map(|&p| labels[library[p]] == labels[q]).collect();
+                average_precision(&rel, rel.iter().filter(|&&r| r).count())
+            })
+            .collect();
+        let want = aps.iter().sum::<f64>() / aps.len() as f64;
+        let got = map_of(&c, &w, &labels, &queries, &library, Ranking { density: kd, diffusion: k }).unwrap();
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        assert_ne!(got, map_of(&c, &w, &labels, &queries, &library, Ranking { density: kd, diffusion: 0 }).unwrap());
     }
 
     /// With density, each library motion's distance is divided by its
@@ -304,8 +408,9 @@ mod tests {
             })
             .collect();
         let want = aps.iter().sum::<f64>() / aps.len() as f64;
-        let got = map_of(&c, &w, &labels, &queries, &library, k).unwrap();
+        let ranking = Ranking { density: k, diffusion: 0 };
+        let got = map_of(&c, &w, &labels, &queries, &library, ranking).unwrap();
         assert!((got - want).abs() < 1e-12, "{got} vs {want}");
-        assert_ne!(got, map_of(&c, &w, &labels, &queries, &library, 0).unwrap());
+        assert_ne!(got, map_of(&c, &w, &labels, &queries, &library, Ranking::PLAIN).unwrap());
     }
 }
