@@ -72,12 +72,14 @@ pub const DEFAULT_ALPHA: f64 = 0.7;
 /// of a few members is not drowned by its k-nearest edges into others).
 pub const DEFAULT_SCALE: usize = 2;
 
-/// Default number of the answer's first motions that are re-ranked: the
-/// candidate pool `retrieve` measures anyway (its `DEFAULT_POOL`), so the
-/// re-ranking costs no distance evaluation. A longer head gains a little
-/// more (bandai-namco-1 brute force 0.807 at 40, 0.815 at 100) for 2.4×
-/// the evaluations on 3 000 clips (docs/retrieval.md); a head shorter than
-/// a class leaves part of it out of the graph (0.800 at 30).
+/// Default number of motions in the re-ranked head: the candidate pool
+/// `retrieve` measures anyway (its `DEFAULT_POOL`). A head of the 100
+/// nearest gains a little more (bandai-namco-1 brute force 0.807 for the
+/// 40 nearest, 0.815 for the 100 nearest) for 2.4× the evaluations on
+/// 3 000 clips; grown from 10 seeds, a longer head gains nothing (0.805,
+/// 0.803, 0.802 at 40, 60, 100 in the prototype; docs/retrieval.md); a
+/// head shorter than a class leaves part of it out of the graph (0.800 at
+/// 30).
 pub const DEFAULT_SHORTLIST: usize = 40;
 
 /// Default number of the head's motions taken from the answer by distance
