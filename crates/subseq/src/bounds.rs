@@ -19,34 +19,51 @@
 
 /// Lanes of the f32 sums: the dimension k goes to lane k mod 8, the lanes
 /// are folded in one fixed order. Both the cell cost and the bounds use it.
-pub const LANES: usize = 8;
-
-#[inline(always)]
-fn fold(a: [f32; LANES]) -> f32 {
-    ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]))
-}
+pub use crate::lanes::LANES;
+use crate::lanes::{Lane, Term, F8};
 
 /// `Σ_k term(a_k, b_k, c_k)` over the dimensions of `a` in f32: term k added
 /// to lane k mod [`LANES`] in increasing k, the lanes folded in a fixed
-/// order. Rounding is monotone, so termwise smaller terms give a sum that
-/// is no larger. Whole chunks of 8 values at a time, which the compiler
-/// turns into vector instructions (one 256-bit register, or two 128-bit
-/// ones) without changing the order of any sum.
+/// order ([`F8::fold`]). Rounding is monotone, so termwise smaller terms
+/// give a sum that is no larger.
 #[inline(always)]
-pub fn lanes_sum(a: &[f32], b: &[f32], c: &[f32], term: impl Fn(f32, f32, f32) -> f32) -> f32 {
-    let (b, c) = (&b[..a.len()], &c[..a.len()]);
-    let mut acc = [0.0f32; LANES];
-    let (ca, cb, cc) = (a.chunks_exact(LANES), b.chunks_exact(LANES), c.chunks_exact(LANES));
-    let (ra, rb, rc) = (ca.remainder(), cb.remainder(), cc.remainder());
-    for ((x, y), z) in ca.zip(cb).zip(cc) {
-        for l in 0..LANES {
-            acc[l] += term(x[l], y[l], z[l]);
+pub fn lanes_sum<T: Term>(a: &[f32], b: &[f32], c: &[f32]) -> f32 {
+    lanes_sums::<1, T>([a], [b], [c])[0]
+}
+
+/// `R` sums of [`lanes_sum`] at once, each in its own order: the same bits
+/// as `R` calls. One sum is a chain of dependent additions (one a chunk);
+/// `R` independent chains let the CPU overlap them, which one call at a
+/// time does not (the DTW's cells and the bounds' frames were bound by that
+/// latency).
+#[inline(always)]
+pub fn lanes_sums<const R: usize, T: Term>(a: [&[f32]; R], b: [&[f32]; R], c: [&[f32]; R]) -> [f32; R] {
+    let n = a[0].len();
+    for r in 0..R {
+        assert!(a[r].len() == n && b[r].len() >= n && c[r].len() >= n, "rows of one length");
+    }
+    let whole = n - n % LANES;
+    let mut acc = [F8::zero(); R];
+    let mut k = 0;
+    while k < whole {
+        for r in 0..R {
+            // SAFETY: k + 8 ≤ whole ≤ n ≤ every row's length (asserted).
+            let (x, y, z) = unsafe { (F8::load_at(a[r], k), F8::load_at(b[r], k), F8::load_at(c[r], k)) };
+            acc[r] = acc[r] + T::at(x, y, z);
         }
+        k += LANES;
     }
-    for (l, ((&x, &y), &z)) in ra.iter().zip(rb).zip(rc).enumerate() {
-        acc[l] += term(x, y, z);
+    let mut out = [0.0; R];
+    for r in 0..R {
+        // The last values one lane at a time (loading them padded costs more).
+        let mut lanes = acc[r].lanes();
+        for l in 0..n - whole {
+            let k = whole + l;
+            lanes[l] += T::at(a[r][k], b[r][k], c[r][k]);
+        }
+        out[r] = crate::lanes::fold(lanes);
     }
-    fold(acc)
+    out
 }
 
 /// Squared distance of `x` to the box `[lo, up]`, dimension by dimension
@@ -54,12 +71,17 @@ pub fn lanes_sum(a: &[f32], b: &[f32], c: &[f32], term: impl Fn(f32, f32, f32) -
 /// comparisons rather than `f32::max`, whose NaN rule keeps it scalar).
 #[inline(always)]
 pub fn sq_dist_to_box(x: &[f32], lo: &[f32], up: &[f32]) -> f32 {
-    lanes_sum(x, lo, up, |x, lo, up| {
-        let (above, below) = (x - up, lo - x);
-        let d = if above > below { above } else { below };
-        let d = if d > 0.0 { d } else { 0.0 };
+    lanes_sum::<BoxTerm>(x, lo, up)
+}
+
+/// Lane by lane, the squared distance to the box's side (0 inside).
+struct BoxTerm;
+impl Term for BoxTerm {
+    #[inline(always)]
+    fn at<T: Lane>(x: T, lo: T, up: T) -> T {
+        let d = (x - up).max(lo - x).max(T::zero());
         d * d
-    })
+    }
 }
 
 /// The envelope of `rows` (`n × dim`, row-major) with radius `r`:
@@ -111,10 +133,30 @@ pub fn lb_kim(q: &[f32], w: &[f32], dim: usize, len: usize) -> f64 {
 /// and returns `None` as soon as the sum exceeds `bound`.
 #[inline(always)]
 pub fn lb_keogh(x: &[f32], lo: &[f32], up: &[f32], dim: usize, bound: f64, terms: &mut [f64]) -> Option<f64> {
+    /// Frames whose terms are summed together (independent chains).
+    const GROUP: usize = 4;
+    let n = terms.len();
+    fn row(v: &[f32], j: usize, dim: usize) -> &[f32] {
+        &v[j * dim..(j + 1) * dim]
+    }
     let mut sum = 0.0f64;
-    for j in 0..terms.len() {
-        let a = j * dim;
-        let t = sq_dist_to_box(&x[a..a + dim], &lo[a..a + dim], &up[a..a + dim]) as f64;
+    let mut j = 0;
+    while j + GROUP <= n {
+        let rows = |v| [row(v, j, dim), row(v, j + 1, dim), row(v, j + 2, dim), row(v, j + 3, dim)];
+        let t = lanes_sums::<GROUP, BoxTerm>(rows(x), rows(lo), rows(up));
+        // Terms are ≥ 0: a sum past `bound` after a group was past it after
+        // one of its frames, so checking per group returns the same.
+        for (g, &t) in t.iter().enumerate() {
+            terms[j + g] = t as f64;
+            sum += t as f64;
+        }
+        if sum > bound {
+            return None;
+        }
+        j += GROUP;
+    }
+    for j in j..n {
+        let t = sq_dist_to_box(row(x, j, dim), row(lo, j, dim), row(up, j, dim)) as f64;
         terms[j] = t;
         sum += t;
         if sum > bound {
@@ -145,6 +187,52 @@ mod tests {
                     assert_eq!((lo[j * dim + k], up[j * dim + k]), (mn, mx), "case {case}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn grouped_sums_and_bounds_equal_one_at_a_time() {
+        let mut rng = SplitMix64::new(11);
+        for case in 0..200 {
+            let dim = 1 + rng.below(40);
+            let n = 1 + rng.below(13);
+            let v = |rng: &mut SplitMix64| -> Vec<f32> { (0..n * dim).map(|_| rng.normal() as f32).collect() };
+            let (x, a, b) = (v(&mut rng), v(&mut rng), v(&mut rng));
+            let (lo, up): (Vec<f32>, Vec<f32>) = a.iter().zip(&b).map(|(&p, &q)| (p.min(q), p.max(q))).unzip();
+            let row = |v: &[f32], j: usize| v[j * dim..(j + 1) * dim].to_vec();
+            // Each frame's term, and the sum in frame order, by the one-row functions.
+            let want: Vec<f64> =
+                (0..n).map(|j| sq_dist_to_box(&row(&x, j), &row(&lo, j), &row(&up, j)) as f64).collect();
+            let total = want.iter().fold(0.0, |s, t| s + t);
+            let mut terms = vec![0.0; n];
+            assert_eq!(lb_keogh(&x, &lo, &up, dim, f64::INFINITY, &mut terms).map(f64::to_bits), Some(total.to_bits()));
+            assert_eq!(terms, want, "case {case}");
+            assert_eq!(lb_keogh(&x, &lo, &up, dim, total * (1.0 - 1e-6), &mut terms), None, "case {case}");
+            // Four squared distances at once are the four one at a time.
+            let rows = [row(&x, 0), row(&a, 0), row(&b, 0), row(&lo, 0)];
+            let four = crate::series::sq_dists::<4>([&rows[0], &rows[1], &rows[2], &rows[3]], &row(&up, 0));
+            for (r, got) in rows.iter().zip(four) {
+                assert_eq!(got.to_bits(), crate::series::sq_dist(r, &row(&up, 0)).to_bits(), "case {case}");
+            }
+        }
+    }
+
+    /// Lane k mod 8 in increasing k, folded as documented: the order the
+    /// bounds rely on, written out plainly.
+    #[test]
+    fn a_lane_sum_is_the_documented_order() {
+        let mut rng = SplitMix64::new(12);
+        for _ in 0..100 {
+            let dim = 1 + rng.below(30);
+            let a: Vec<f32> = (0..dim).map(|_| rng.normal() as f32).collect();
+            let b: Vec<f32> = (0..dim).map(|_| rng.normal() as f32).collect();
+            let mut lanes = [0.0f32; LANES];
+            for k in 0..dim {
+                lanes[k % LANES] += (a[k] - b[k]) * (a[k] - b[k]);
+            }
+            let l = lanes;
+            let want = ((l[0] + l[4]) + (l[1] + l[5])) + ((l[2] + l[6]) + (l[3] + l[7]));
+            assert_eq!(crate::series::sq_dist(&a, &b).to_bits(), want.to_bits());
         }
     }
 

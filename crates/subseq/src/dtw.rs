@@ -3,13 +3,46 @@
 //! last with steps (1,0), (0,1), (1,1) and `|i − j| ≤ r` — elastic's DTW
 //! (dtaidistance's `dtw_ndim`) before its square root, inside a band.
 
-use crate::series::sq_dist;
+use crate::series::{sq_dist, sq_dists};
 
-/// Reusable rows of the dynamic programme.
+/// Reusable rows of the dynamic programme, and one row's cell costs.
 #[derive(Default)]
 pub struct Scratch {
     prev: Vec<f64>,
     cur: Vec<f64>,
+    cost: Vec<f64>,
+}
+
+/// Query frames whose cell costs against one window frame are summed
+/// together ([`sq_dists`]: independent chains, the same bits).
+const GROUP: usize = 4;
+
+/// The least of two costs, which are never NaN (`f64::min`'s NaN rule
+/// costs instructions in the innermost loop; the result is the same).
+#[inline(always)]
+fn min(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `out[i − lo] = sq_dist(q_i, wj)` for `i` in `lo..=hi`.
+#[inline(always)]
+fn row_costs(q: &[f32], wj: &[f32], dim: usize, lo: usize, hi: usize, out: &mut [f64]) {
+    let row = |i: usize| &q[i * dim..(i + 1) * dim];
+    let mut i = lo;
+    while i + GROUP <= hi + 1 {
+        let c = sq_dists::<GROUP>([row(i), row(i + 1), row(i + 2), row(i + 3)], wj);
+        for (o, c) in out[i - lo..i - lo + GROUP].iter_mut().zip(c) {
+            *o = c as f64;
+        }
+        i += GROUP;
+    }
+    for i in i..=hi {
+        out[i - lo] = sq_dist(row(i), wj) as f64;
+    }
 }
 
 /// Banded DTW cost of `q` and `w` (`len` rows of `dim` each) with exact
@@ -36,32 +69,27 @@ pub fn dtw_banded(
     s.prev.resize(len, inf);
     s.cur.clear();
     s.cur.resize(len, inf);
+    s.cost.resize(len.min(2 * r + 1), 0.0);
     for j in 0..len {
         let lo = j.saturating_sub(r);
         let hi = (j + r).min(len - 1);
-        let wj = &w[j * dim..(j + 1) * dim];
-        let (prev, cur) = (&s.prev, &mut s.cur);
+        row_costs(q, &w[j * dim..(j + 1) * dim], dim, lo, hi, &mut s.cost);
+        let (prev, cur, cost) = (&s.prev, &mut s.cur, &s.cost);
         // The buffer held row j − 2: its cell left of the band is stale.
+        let mut i = lo;
+        let mut left = inf;
         if lo > 0 {
             cur[lo - 1] = inf;
+        } else {
+            left = cost[0] + if j == 0 { 0.0 } else { prev[0] };
+            cur[0] = left;
+            i = 1;
         }
-        let mut row_min = inf;
-        let mut left = if lo > 0 { inf } else { f64::NAN };
-        for i in lo..=hi {
-            let c = sq_dist(&q[i * dim..(i + 1) * dim], wj) as f64;
-            let best = if i == 0 {
-                if j == 0 {
-                    0.0
-                } else {
-                    prev[0]
-                }
-            } else {
-                let l = if i == lo { inf } else { left };
-                prev[i].min(prev[i - 1]).min(l)
-            };
-            left = c + best;
+        let mut row_min = left;
+        for i in i..=hi {
+            left = cost[i - lo] + min(min(prev[i], prev[i - 1]), left);
             cur[i] = left;
-            row_min = row_min.min(left);
+            row_min = min(row_min, left);
         }
         if row_min + tail[j + 1] > bound {
             return None;

@@ -64,8 +64,10 @@
 //! of threads. `retrieve find --shard I/N` searches a contiguous block of
 //! takes; `retrieve find-merge` joins the shards' lists.
 //!
-//! The inner loops (cell cost, box distance) sum 8 lanes of f32 in chunks
-//! the compiler vectorises without reordering a sum; the take's envelope is
+//! The inner loops (cell cost, box distance) sum 8 lanes of f32
+//! ([`lanes`]: SSE registers on x86_64, the same bits as plain Rust), four
+//! cells or frames at a time so that their chains of additions overlap
+//! ([`bounds::lanes_sums`]); the take's envelope is
 //! built by halving its radius, once per task and band radius. A 3-second
 //! query through an hour of 120 fps capture takes 0.39–0.62 CPU-seconds at
 //! 10 fps on one core of an Intel Xeon (docs/find.md, with the prune rates
@@ -103,6 +105,7 @@ pub mod cascade;
 pub mod columns;
 pub mod dtw;
 pub mod find;
+pub mod lanes;
 pub mod refine;
 pub mod search;
 pub mod series;

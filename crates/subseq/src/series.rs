@@ -242,10 +242,24 @@ pub fn pick_frames(frames: usize, fps: f64, rate: Option<f64>) -> Vec<usize> {
 /// alike.
 #[inline(always)]
 pub fn sq_dist(a: &[f32], b: &[f32]) -> f32 {
-    crate::bounds::lanes_sum(a, b, b, |x, y, _| {
+    sq_dists([a], b)[0]
+}
+
+/// [`sq_dist`] of each of `a` to `b`, the same bits, computed together
+/// ([`crate::bounds::lanes_sums`]).
+#[inline(always)]
+pub fn sq_dists<const R: usize>(a: [&[f32]; R], b: &[f32]) -> [f32; R] {
+    crate::bounds::lanes_sums::<R, SqTerm>(a, [b; R], [b; R])
+}
+
+/// `(x − y)²`, lane by lane.
+struct SqTerm;
+impl crate::lanes::Term for SqTerm {
+    #[inline(always)]
+    fn at<T: crate::lanes::Lane>(x: T, y: T, _: T) -> T {
         let d = x - y;
         d * d
-    })
+    }
 }
 
 #[cfg(test)]
