@@ -31,14 +31,14 @@ fi
 
 echo "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), $(nproc) cores"
 echo
-echo "| library | clips | takes | queries | segment mAP (IoU ≥ 0.5) | instance mAP | clip mAP by first segment | whole-clip elastic mAP | whole-clip DTW mAP | whole-clip elastic, clips cut to the query's length | P@R | recall | reachable | s | pruned Kim / Keogh-q / Keogh-w / abandoned / full DTW % |"
+echo "| library | clips | takes | queries | segment mAP (IoU ≥ 0.5) | instance mAP | clip mAP by first segment | whole-clip elastic mAP | whole-clip DTW mAP | whole-clip elastic, clips cut to the query's length | P@R | recall | reachable | s | pruned Kim / Keogh / abandoned / full DTW % |"
 echo "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|"
 for s in "${sets[@]}"; do
   printf '| %s | ' "$s"
   "$ev" quality "$out/$s.jsonl" "step=${QUERY_STEP:-1}" | sed 's/^| //'
 done
 echo
-echo "| take | query | rate | row values | windows | CPU s | wall s | take-s / CPU-s | pruned Kim / Keogh-q / Keogh-w / abandoned / full DTW % | best distance |"
+echo "| take | query | rate | row values | windows | CPU s | wall s | take-s / CPU-s | pruned Kim / Keogh / abandoned / full DTW % | best distance |"
 echo "|---|---|--:|--:|--:|--:|--:|--:|---|--:|"
 for s in "${sets[@]}"; do
   RAYON_NUM_THREADS=1 "$ev" speed "$out/$s.jsonl" 3600 120

@@ -285,10 +285,10 @@ fn quality(clips: &[Motion], keys: &Keys) {
     );
 }
 
-/// `Kim / Keogh-q / Keogh-w / abandoned / full` as percentages of the windows.
+/// `Kim / Keogh / abandoned / full` as percentages of the windows.
 fn prune_cells(st: &subseq::Stats) -> String {
     let w = st.windows.max(1) as f64;
-    let parts = [st.kim, st.keogh_query, st.keogh_window, st.dtw_abandoned, st.dtw_full];
+    let parts = [st.kim, st.keogh_query, st.dtw_abandoned, st.dtw_full];
     parts.map(|x| format!("{:.1}", 100.0 * x as f64 / w)).join(" / ")
 }
 

@@ -9,8 +9,8 @@
 //!   sequence is only matched to frames within ±r of j of the other; the
 //!   per-dimension envelope `[min, max]` of those frames ([`envelope`]) gives
 //!   each dimension's least possible squared difference, and every frame j
-//!   is on the path at least once. Used both ways (window against the
-//!   query's envelope, and query against the window's).
+//!   is on the path at least once. The cascade bounds the window against
+//!   the query's envelope.
 //!
 //! Each term is computed in f32 with the same lane structure and order as
 //! the DTW's cell cost ([`crate::series::sq_dist`]), so a term is never

@@ -40,11 +40,12 @@
 //! ## Speed: the cascade
 //!
 //! Each window meets, in order, LB_Kim (first and last frames), LB_Keogh of
-//! the window against the query's envelope, LB_Keogh of the query against
-//! the window's envelope ([`bounds`]), and a DTW that abandons a row as soon
-//! as the row's least cost plus a lower bound of the rows left (from both
-//! LB_Keogh's per-frame terms) passes the threshold ([`dtw`]). [`Stats`]
-//! counts where each window stopped.
+//! the window against the query's envelope ([`bounds`]), and a DTW that
+//! abandons a row as soon as the row's least cost plus a lower bound of the
+//! rows left (LB_Keogh's per-frame terms) passes the threshold ([`dtw`]).
+//! [`Stats`] counts where each window stopped. (LB_Keogh the other way, the
+//! query against the window's envelope, was measured and dropped:
+//! [`cascade`].)
 //!
 //! **Why this returns exactly the exhaustive scan's segments.** The
 //! threshold τ is the K-th smallest exact distance of a set of *witness*

@@ -4,7 +4,7 @@
 //! definitions, and why the cascade returns what the exhaustive scan does).
 
 use crate::bounds::{envelope, lb_kim};
-use crate::cascade::{cascade, exact_cost, Buffers, Stop, TakeEnvelope};
+use crate::cascade::{cascade, exact_cost, Buffers, Stop};
 use crate::dtw::Scratch;
 use crate::refine::Refine;
 use crate::series::Series;
@@ -172,8 +172,6 @@ pub struct Stats {
     pub kim: u64,
     /// Pruned by LB_Keogh of the window against the query's envelope.
     pub keogh_query: u64,
-    /// Pruned by LB_Keogh of the query against the window's envelope.
-    pub keogh_window: u64,
     /// DTW started and abandoned early.
     pub dtw_abandoned: u64,
     /// DTW computed to the end.
@@ -186,7 +184,6 @@ impl Stats {
         *match stop {
             Some(Stop::Kim) => &mut self.kim,
             Some(Stop::KeoghQuery) => &mut self.keogh_query,
-            Some(Stop::KeoghWindow) => &mut self.keogh_window,
             Some(Stop::Abandoned) => &mut self.dtw_abandoned,
             None => &mut self.dtw_full,
         } += 1;
@@ -196,7 +193,6 @@ impl Stats {
         self.windows += o.windows;
         self.kim += o.kim;
         self.keogh_query += o.keogh_query;
-        self.keogh_window += o.keogh_window;
         self.dtw_abandoned += o.dtw_abandoned;
         self.dtw_full += o.dtw_full;
     }
@@ -372,9 +368,6 @@ fn run_task(
     let mut tau = if p.exhaustive { f64::INFINITY } else { bound.tau(&[]) };
     let mut wit: Vec<(usize, usize, f64)> = Vec::new();
     let mut out = TaskOut { cands: Vec::new(), witnesses: Vec::new(), stats: Stats::default() };
-    // The take's envelope per band radius (scales of one radius share it),
-    // made when a window of that radius first reaches the third stage.
-    let mut envs: Vec<(usize, TakeEnvelope)> = Vec::new();
     let mut buf = Buffers::new(lmax);
     // With a path or a shape, the task's rows are copied once; each start
     // rewrites the path columns of the rows after it, each window its shape
@@ -420,17 +413,7 @@ fn run_task(
                 Ok(exact_cost(sc, w, dim, &mut buf, scratch))
             } else {
                 let thr = tau * tau * len as f64 * (1.0 + SLACK);
-                let at = match envs.iter().position(|e| e.0 == sc.radius) {
-                    Some(i) => i,
-                    None => {
-                        // Every window of the task, and the band around them.
-                        let r = sc.radius;
-                        let span = task.starts.start.saturating_sub(r)..(task.starts.end + lmax + r).min(n);
-                        envs.push((r, TakeEnvelope::new(take, span, r)));
-                        envs.len() - 1
-                    }
-                };
-                cascade(sc, w, dim, thr, &envs[at].1, s, &mut buf, scratch)
+                cascade(sc, w, dim, thr, &mut buf, scratch)
             };
             let cost = match cost {
                 Ok(c) => {
@@ -568,12 +551,9 @@ mod tests {
             let query = Query::new(&q, 1.3, band);
             for (si, sc) in query.scales.iter().enumerate() {
                 let s = rng.below(200 - sc.len + 1);
-                // The take's envelope over a span around the window.
-                let span = s.saturating_sub(sc.radius + rng.below(5))..(s + sc.len + sc.radius + rng.below(5)).min(200);
-                let b = window_bounds(&query, &take, si, s, span);
+                let b = window_bounds(&query, &take, si, s);
                 assert!(b.kim <= b.cost, "case {case}: {b:?}");
                 assert!(b.keogh_query <= b.cost, "case {case}: {b:?}");
-                assert!(b.keogh_window <= b.cost, "case {case}: {b:?}");
             }
         }
     }
@@ -610,12 +590,12 @@ mod tests {
             for h in &fast.hits {
                 let si = query.scales.iter().position(|sc| sc.len == h.len).unwrap();
                 let t = &lib[h.take];
-                let b = window_bounds(&query, t, si, h.start, h.start..h.end());
+                let b = window_bounds(&query, t, si, h.start);
                 assert!((b.cost / h.len as f64).sqrt() == h.distance, "case {case}: {h:?} vs {b:?}");
             }
             assert_eq!(fast.stats.windows, slow.stats.windows);
             assert!(fast.hits.len() == top.min(slow.hits.len()));
-            let pruned = fast.stats.kim + fast.stats.keogh_query + fast.stats.keogh_window + fast.stats.dtw_abandoned;
+            let pruned = fast.stats.kim + fast.stats.keogh_query + fast.stats.dtw_abandoned;
             eprintln!(
                 "case {case}: top {top}, per take {per_take}: pruned {pruned} of {} ({:?})",
                 fast.stats.windows, fast.stats

@@ -46,9 +46,8 @@ fn bounds_hold_and_the_cascade_is_exact_on_real_takes() {
                     continue;
                 }
                 let s = rng.below(t.len() - len + 1);
-                let r = query.scales[si].radius;
-                let b = window_bounds(&query, t, si, s, s.saturating_sub(r)..(s + len + r).min(t.len()));
-                assert!(b.kim <= b.cost && b.keogh_query <= b.cost && b.keogh_window <= b.cost, "{set} {qi}: {b:?}");
+                let b = window_bounds(&query, t, si, s);
+                assert!(b.kim <= b.cost && b.keogh_query <= b.cost, "{set} {qi}: {b:?}");
             }
             if qi % 3 == 0 {
                 let takes_all: Vec<usize> = (0..lib.series.len()).collect();
