@@ -71,7 +71,7 @@ fn a_clip_of_a_take_is_found_at_its_exact_frames_at_distance_zero() {
 fn the_cascade_returns_the_exhaustive_scans_segments_and_shards_merge_to_them() {
     let t = takes();
     let q = t.lib.join(&t.truth[2].clip);
-    let args = ["--top", "15", "--per-take", "3", "--rate", "15"];
+    let args = ["--top", "15", "--per-take", "3", "--rate", "15", "--diffuse", "0"];
     let fast = run_ok(find(&args).arg(&q));
     let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
     assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
@@ -102,25 +102,49 @@ fn diffused_segments_are_the_same_for_the_cascade_and_the_exhaustive_scan_and_co
     let fast = run_ok(find(&args).arg(&q));
     let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
     assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
+    // It is the default.
+    let default = run_ok(find(&args[..6]).arg(&q));
+    assert_eq!(String::from_utf8_lossy(&default.stdout), String::from_utf8_lossy(&fast.stdout));
     // The re-ranking chooses among the search's best 100 segments, and
     // changes their order.
-    let head = csv_rows(&run_ok(find(&["--top", "100", "--per-take", "3", "--rate", "15"]).arg(&q)).stdout);
+    let alone = ["--top", "100", "--per-take", "3", "--rate", "15", "--diffuse", "0"];
+    let head = csv_rows(&run_ok(find(&alone).arg(&q)).stdout);
     let rows = csv_rows(&fast.stdout);
     let span = |r: &Vec<String>| (r[1].clone(), r[3].clone(), r[4].clone());
     for r in &rows {
         assert!(head.iter().any(|h| span(h) == span(r)), "{r:?} is not among the search's best 100");
     }
     assert_ne!(rows.iter().map(span).collect::<Vec<_>>(), head[..rows.len()].iter().map(span).collect::<Vec<_>>());
-    let refused = find(&args).arg(&q).args(["--shard", "0/3"]).output().unwrap();
-    assert_eq!(refused.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&refused.stderr).contains("--shard"));
+    // A shard cannot diffuse, by default or when asked: it is told to turn it off.
+    for a in [&args[..], &args[..6]] {
+        let refused = find(a).arg(&q).args(["--shard", "0/3"]).output().unwrap();
+        assert_eq!(refused.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&refused.stderr).contains("--diffuse 0"));
+    }
+    // Sketches are not diffused, so their shards need no flag.
+    let sketch = repo_root().join("sketches/front-kick.json");
+    run_ok(find(&["--top", "2", "--shard", "0/3", "--sketch"]).arg(&sketch));
 }
 
 #[test]
 fn grown_and_reranked_segments_are_the_same_for_the_cascade_and_the_exhaustive_scan() {
     let t = takes();
     let q = t.lib.join(&t.truth[2].clip);
-    let args = ["--top", "8", "--per-take", "2", "--rate", "15", "--grow", "0.25", "--rerank", "--refine-pool", "2"];
+    let args = [
+        "--top",
+        "8",
+        "--per-take",
+        "2",
+        "--rate",
+        "15",
+        "--grow",
+        "0.25",
+        "--rerank",
+        "--refine-pool",
+        "2",
+        "--diffuse",
+        "0",
+    ];
     let fast = run_ok(find(&args).arg(&q));
     let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
     assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));

@@ -61,8 +61,8 @@ pub struct FindArgs {
     /// Windows searched per segment returned: the candidates --grow and --rerank choose among. Example: --refine-pool 2
     #[arg(long, value_name = "N", default_value_t = 1)]
     refine_pool: usize,
-    /// Re-rank the best R segments by diffusion on a graph of their elastic matches to each other (docs/find.md; clip queries; off by default: the search must keep R windows, so it prunes less). It needs every take's segments at once, so it cannot be sharded. Example: --diffuse 100
-    #[arg(long, value_name = "R", default_value_t = 0)]
+    /// Re-rank the best R segments by diffusion on a graph of their elastic matches to each other (docs/find.md; clip queries). It needs every take's segments at once, so a --shard must turn it off; 0: the search's own order. Example: --diffuse 0
+    #[arg(long, value_name = "R", default_value_t = subseq::refine::DIFFUSE)]
     diffuse: usize,
     /// Search only shard I of N of the takes (0-based, contiguous blocks); join the shards with find-merge. Example: --shard 0/4
     #[arg(long, value_name = "I/N")]
@@ -130,8 +130,11 @@ pub fn cmd_find(a: FindArgs) -> Result<(), CliError> {
         _ => return Err(CliError::input("give a query: FILE, --id, --motion or --sketch")),
     };
     let diffuse = a.diffuse;
-    if diffuse > 0 && a.shard.is_some() {
-        return Err(CliError::input("--diffuse re-ranks the whole library's best segments: a --shard cannot"));
+    if diffuse > 0 && a.shard.is_some() && !matches!(query, FindQuery::Sketch(_)) {
+        return Err(CliError::input(format!(
+            "--shard: the diffusion (--diffuse {diffuse}, the default) re-ranks the whole library's best segments, \
+             which a shard does not see; give --diffuse 0 to every shard (merged, they equal one search with --diffuse 0)"
+        )));
     }
     let opts = FindOptions {
         rate: match a.rate {

@@ -64,8 +64,8 @@ use std::ops::Range;
 /// window's. Off by default: it helped on one library and hurt on another.
 pub const GROW: f64 = 0.25;
 
-/// The number of best segments `--diffuse` was measured with (not the
-/// default: [`Refine::diffuse`] is 0 unless asked).
+/// The number of best segments re-ranked by default ([`diffuse`],
+/// `--diffuse`; 0 turns it off).
 pub const DIFFUSE: usize = 100;
 
 /// Each segment of the head is joined to this many nearest of the others
@@ -73,9 +73,10 @@ pub const DIFFUSE: usize = 100;
 /// better).
 pub const DIFFUSE_K: usize = 5;
 
-/// How windows become segments. The default is the search alone: growth
-/// and re-ranking did not improve segment mAP on every library measured
-/// (`docs/find.md`), so they are options.
+/// How windows become segments. The default is the search, then the
+/// diffusion of its best [`DIFFUSE`] segments (it lifted segment mAP on
+/// every library measured); growth and re-ranking did not improve segment
+/// mAP on every library (`docs/find.md`), so they are options.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Refine {
     /// Growth tolerance (module docs, step 2); `None`: segments are the windows.
@@ -92,12 +93,13 @@ pub struct Refine {
 
 impl Default for Refine {
     fn default() -> Self {
-        Refine::NONE
+        Refine { diffuse: DIFFUSE, ..Refine::NONE }
     }
 }
 
 impl Refine {
-    /// Windows are segments, ranked by their own distance: the search alone.
+    /// Windows are segments, ranked by their own distance: the search alone
+    /// (the default before the diffusion, `--diffuse 0`).
     pub const NONE: Refine = Refine { grow: None, rerank: false, pool: 1, diffuse: 0 };
     /// Growth and re-ranking, as measured in `docs/find.md`.
     pub const BOTH: Refine = Refine { grow: Some(GROW), rerank: true, pool: 2, diffuse: 0 };
