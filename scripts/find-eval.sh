@@ -35,13 +35,38 @@ echo "| library | clips | takes | queries | segment mAP (IoU ≥ 0.5) | instance
 echo "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|---|"
 for s in "${sets[@]}"; do
   printf '| %s | ' "$s"
-  "$ev" quality "$out/$s.jsonl" "step=${QUERY_STEP:-1}" | sed 's/^| //'
+  "$ev" quality "$out/$s.jsonl" "step=${QUERY_STEP:-1}" | sed 's/^| //' | tee "$out/quality-$s.row"
+done
+speed_header() {
+  echo "| take | query | rate | row values | windows | CPU s | wall s | take-s / CPU-s | pruned Kim / Keogh / abandoned / full DTW % | best distance |"
+  echo "|---|---|--:|--:|--:|--:|--:|--:|---|--:|"
+}
+echo
+speed_header
+for s in "${sets[@]}"; do
+  RAYON_NUM_THREADS=1 "$ev" speed "$out/$s.jsonl" 3600 120 | tee "$out/speed-$s.row"
 done
 echo
-echo "| take | query | rate | row values | windows | CPU s | wall s | take-s / CPU-s | pruned Kim / Keogh / abandoned / full DTW % | best distance |"
-echo "|---|---|--:|--:|--:|--:|--:|--:|---|--:|"
+echo "The search alone (--diffuse 0):"
+echo
+speed_header
 for s in "${sets[@]}"; do
-  RAYON_NUM_THREADS=1 "$ev" speed "$out/$s.jsonl" 3600 120
+  RAYON_NUM_THREADS=1 "$ev" speed "$out/$s.jsonl" 3600 120 diffuse=0
+done
+# The README's finder table, from the rows above: segment mAP, whole-clip
+# elastic mAP, the hour's CPU seconds and the share of windows pruned
+# before the full DTW (100 − the last prune figure).
+echo
+echo "README:"
+echo
+echo "| library | segment mAP (IoU ≥ 0.5) | whole-clip mAP, same clips | one hour of 120 fps, CPU s (one core) | windows pruned before the full DTW |"
+echo "|---|--:|--:|--:|--:|"
+for s in "${sets[@]}"; do
+  [ "$s" = synth ] && name=synthetic || name=$s
+  awk -F'|' -v name="$name" -v v="$(cat "$out/speed-$s.row")" '{
+    split(v, f, "|"); n = split(f[10], p, "/")
+    printf "| %s | %.3f | %.3f | %.2f | %.1f %% |\n", name, $4, $7, f[7], 100 - p[n]
+  }' "$out/quality-$s.row"
 done
 echo
 echo "| sketch | poses | class | P@10 | labels of the top 10 (one segment a clip) |"

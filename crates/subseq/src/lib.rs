@@ -33,6 +33,12 @@
 //!   length), each kept unless it **shares a frame** with one kept before
 //!   (greedy suppression, [`search::suppress_overlaps`]), up to `per_take`;
 //!   then the best `top` over all takes. Ties break by take, start, length.
+//! * **Diffusion** (the default for clip queries, [`refine::diffuse`]):
+//!   the best [`refine::DIFFUSE`] segments over the library are re-ranked
+//!   by diffusion on a graph of their elastic matches to each other, as
+//!   whole-clip retrieval re-ranks its head; then the best `top` of them
+//!   are returned. It lifted segment mAP on every library measured
+//!   (`docs/find.md`); `Refine::NONE` (`--diffuse 0`) is the search alone.
 //!   Optionally ([`refine`], off by default: measured, not an improvement
 //!   on every library) segments grow over neighbouring windows that match
 //!   as well, and are ranked by elastic's whole-clip match on their frames.
@@ -63,16 +69,17 @@
 //! parallel in batches of 1, 1, 2, 4, … 32; witnesses are shared between
 //! batches only, so every count and every result is the same for any number
 //! of threads. `retrieve find --shard I/N` searches a contiguous block of
-//! takes; `retrieve find-merge` joins the shards' lists.
+//! takes; `retrieve find-merge` joins the shards' lists (each shard
+//! searched with the diffusion off: it re-ranks the whole library's head).
 //!
 //! The inner loops (cell cost, box distance) sum 8 lanes of f32
 //! ([`lanes`]: SSE registers on x86_64, the same bits as plain Rust), four
 //! cells or frames at a time so that their chains of additions overlap
-//! ([`bounds::lanes_sums`]); the take's envelope is
-//! built by halving its radius, once per task and band radius. A 3-second
-//! query through an hour of 120 fps capture takes 0.39–0.62 CPU-seconds at
-//! 10 fps on one core of an Intel Xeon (docs/find.md, with the prune rates
-//! of every stage).
+//! ([`bounds::lanes_sums`]); the query's envelopes are built by halving
+//! their radius. A 3-second query through an hour of 120 fps capture takes
+//! under a CPU-second at 10 fps with the diffusion's 100 segments (about
+//! half that without) on one core of an Intel Xeon (docs/find.md, with the
+//! prune rates of every stage).
 //!
 //! ## Key poses
 //!

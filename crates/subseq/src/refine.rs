@@ -37,20 +37,21 @@
 //! −0.035 to +0.02 depending on the library (`docs/find.md`), and a default
 //! must be an improvement.
 //!
-//! Then, **off by default** ([`diffuse`], `retrieve find --diffuse R`):
-//! the best R segments over the library are re-ranked by diffusion
-//! (`indextree::diffusion`, as whole-clip retrieval re-ranks its head) on a
-//! graph measured among them: each joined to its [`DIFFUSE_K`] nearest by
-//! the elastic match of their frames, the query to its nearest by the same
-//! match. Takes have no stored neighbours, so the graph costs R(R − 1)/2
-//! matches of query-length windows a query (about 20 ms at R = 100), not
-//! growing with the library. Measured at R = [`DIFFUSE`]: segment mAP
-//! bandai-namco-1 0.602 → 0.620, hdm05-train 0.945 → 0.967, synthetic
-//! 0.715 → 0.740 (`docs/find.md`). It is not the default because the
-//! search must then keep its best R windows, not `top`, so the lower
-//! bounds prune less: an hour of 120 fps took 1.5 CPU-s instead of 0.41
-//! for a 3-second query (0.73 at R = 20), over the 1 s a search should
-//! take.
+//! Then, **by default** ([`diffuse`], `retrieve find --diffuse R`, R =
+//! [`DIFFUSE`]; `--diffuse 0` turns it off): the best R segments over the
+//! library are re-ranked by diffusion (`indextree::diffusion`, as
+//! whole-clip retrieval re-ranks its head) on a graph measured among them:
+//! each joined to its [`DIFFUSE_K`] nearest by the elastic match of their
+//! frames, the query to its nearest by the same match. Takes have no
+//! stored neighbours, so the graph costs R(R − 1)/2 matches of
+//! query-length windows a query (about 20 ms at R = 100), not growing with
+//! the library. Measured at R = 100: segment mAP bandai-namco-1 0.602 →
+//! 0.620, hdm05-train 0.945 → 0.967, synthetic 0.715 → 0.740
+//! (`docs/find.md`). The search must then keep its best R windows, not
+//! `top`, so the lower bounds prune less: an hour of 120 fps takes about
+//! 0.9 CPU-s instead of 0.45 for a 3-second query, inside the 1 s a search
+//! should take since the cascade's kernels were made faster (it was 1.5,
+//! and the stage was an option).
 
 use crate::cascade::{exact_cost, Buffers};
 use crate::dtw::Scratch;
