@@ -75,12 +75,13 @@ pub fn dtw_banded(
         let hi = (j + r).min(len - 1);
         row_costs(q, &w[j * dim..(j + 1) * dim], dim, lo, hi, &mut s.cost);
         let (prev, cur, cost) = (&s.prev, &mut s.cur, &s.cost);
-        // The buffer held row j − 2: its cell left of the band is stale.
         let mut i = lo;
         let mut left = inf;
         if lo > 0 {
+            // The buffer held row j − 2: its cell left of the band is stale.
             cur[lo - 1] = inf;
         } else {
+            // Cell 0 has no left neighbour and one above (none on row 0).
             left = cost[0] + if j == 0 { 0.0 } else { prev[0] };
             cur[0] = left;
             i = 1;
