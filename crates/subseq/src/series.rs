@@ -177,11 +177,6 @@ impl Shape {
         Shape { cols, k, pos, sum, sum_sq, runs }
     }
 
-    /// The row columns it writes.
-    pub fn columns(&self) -> impl Iterator<Item = usize> + '_ {
-        self.cols.iter().map(|c| c.0)
-    }
-
     fn window(&self, range: Range<usize>) -> Shape {
         Shape::new(self.cols.clone(), self.k, self.pos[range.start * self.k..range.end * self.k].to_vec())
     }
