@@ -241,13 +241,16 @@ fn every_tenth_second(m: &Motion) -> KeyframeRecord {
 
 /// What the per-pair cost is measured on: [`MODES`], and the elastic match
 /// pair by pair under a finite bound that it never reaches (the bounded
-/// match of `rank` and `retrieve` when nothing is abandoned: D_L follows
-/// the tiles and D_R runs after them).
-const OVERHEAD_MODES: [(&str, Metric, bool, f64); 4] = [
-    ("elastic", Metric::Elastic, false, f64::INFINITY),
-    ("bounded", Metric::Elastic, false, f64::MAX),
-    ("elastic rows", Metric::Elastic, true, f64::INFINITY),
-    ("dtw", Metric::Dtw, false, f64::INFINITY),
+/// match of `rank` and `retrieve` when nothing is abandoned) and under
+/// half the nearest distinct pair's distance (`None`), which every pair
+/// but a sequence against itself exceeds: abandoned where a search would
+/// abandon it.
+const OVERHEAD_MODES: [(&str, Metric, bool, Option<f64>); 5] = [
+    ("elastic", Metric::Elastic, false, Some(f64::INFINITY)),
+    ("bounded", Metric::Elastic, false, Some(f64::MAX)),
+    ("abandoned", Metric::Elastic, false, None),
+    ("elastic rows", Metric::Elastic, true, Some(f64::INFINITY)),
+    ("dtw", Metric::Dtw, false, Some(f64::INFINITY)),
 ];
 
 /// ns per pair at N × N frames for N = 1, 16 and 144: the cost a pair
@@ -268,19 +271,24 @@ fn overhead(path: Path, dim: usize) {
         LENS.iter().map(|&len| (0..(20_000 / (len * len)).clamp(4, 200)).map(|_| mk(len)).collect()).collect();
     let params = OVERHEAD_MODES.map(|(_, metric, ..)| MatchParams { metric, ..MatchParams::default() });
     let batches: Vec<Vec<Batch>> = params.iter().map(|p| sets.iter().map(|s| Batch::new(s, p)).collect()).collect();
+    let bounds: Vec<Vec<f64>> = OVERHEAD_MODES
+        .iter()
+        .zip(&params)
+        .map(|(&(.., bound), p)| sets.iter().map(|s| bound.unwrap_or_else(|| 0.5 * nearest(s, p))).collect())
+        .collect();
     let pass = |mi: usize, k: usize| {
-        let (seqs, batch, p) = (&sets[k], &batches[mi][k], &params[mi]);
+        let (seqs, batch, p, bound) = (&sets[k], &batches[mi][k], &params[mi], bounds[mi][k]);
         let mut out = vec![0.0; seqs.len()];
         let mut s = 0.0;
         for a in seqs {
-            let (_, _, rows, bound) = OVERHEAD_MODES[mi];
+            let (_, _, rows, _) = OVERHEAD_MODES[mi];
             if rows {
                 batch.row_on(path, a, 0..0, &mut out);
                 s += out.iter().sum::<f64>();
                 continue;
             }
             for b in seqs {
-                s += distance_bounded_on(path, a, b, p, bound).unwrap();
+                s += distance_bounded_on(path, a, b, p, bound).unwrap_or(0.0);
             }
         }
         s
@@ -328,6 +336,12 @@ fn overhead(path: Path, dim: usize) {
             med[2] / (144.0 * 144.0),
         );
     }
+}
+
+/// The smallest distance of two different members of `seqs`.
+fn nearest(seqs: &[Seq], p: &MatchParams) -> f64 {
+    let pairs = seqs.iter().enumerate().flat_map(|(i, a)| seqs[i + 1..].iter().map(move |b| (a, b)));
+    pairs.map(|(a, b)| elastic::distance(a, b, p)).fold(f64::INFINITY, f64::min)
 }
 
 /// The `q` quantile of `v` (0 the minimum, 0.5 the median); NaN for none
