@@ -197,8 +197,7 @@ struct Side {
 impl Prog for Side {
     #[inline(always)]
     fn start(&mut self, m: usize, b: usize, d: f32) -> f64 {
-        // At least SHORT cells, so that a row can be copied to a `Short`.
-        let mp = dp_len(m).max(SHORT);
+        let mp = dp_len(m);
         at_least(&mut self.rows[0], mp);
         at_least(&mut self.rows[1], mp);
         self.rows[0][..mp].fill(f64::INFINITY);
@@ -226,11 +225,6 @@ struct Short([f64; SHORT]);
 
 impl Short {
     const EMPTY: Short = Short([f64::INFINITY; SHORT]);
-
-    /// A side's programme carried on from row `i` of `side`.
-    fn from(side: &Side, i: usize) -> Short {
-        Short(side.rows[i % 2][..SHORT].try_into().expect("rows of at least SHORT cells"))
-    }
 }
 
 impl Prog for Short {
@@ -260,17 +254,25 @@ const CHECK: usize = 4;
 
 /// The elastic match on kernel `K`: both halves of Eq. 6 share one table of
 /// frame distances; D_R reads its transpose, written as the tiles come.
-/// With a finite bound, D_L follows the tiles row by row, so that an
-/// abandoned pair skips the rest of its table; without one, the tiles take
-/// the rows of whichever sequence wastes fewer lanes (the distances are the
-/// same bits either way), and D_L and D_R run side by side once the table
-/// is complete: two independent chains where one row of a short programme
-/// would otherwise wait for the last.
+/// With a finite bound and a side of more than [`SHORT`] frames, D_L
+/// follows the tiles row by row, so that an abandoned pair skips the rest
+/// of its table; otherwise the tiles take the rows of whichever sequence
+/// wastes fewer lanes (the distances are the same bits either way), and
+/// D_L and D_R run side by side once the table is complete: two
+/// independent chains where one row of a short programme would otherwise
+/// wait for the last.
 #[inline(always)]
 fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound: f64, s: &mut Scratch) -> Option<f64> {
     let (n, m) = (a.len, b.len);
     let (sl, sr) = if normalise { (n as f64, m as f64) } else { (1.0, 1.0) };
-    let track = bound.is_finite();
+    // A pair of short sides runs as if unbounded, the bound left to the
+    // caller's test of the exact distance: tracked, it could be abandoned
+    // before its last tile only on D_L's first cell, and its tracking cost
+    // more than abandoning in its programmes saved (16 × 16 pairs:
+    // 0.88–0.95× the time under a bound never reached, 0.93–1.00× under
+    // half the nearest pair's distance; only a bound below one cell's
+    // share, as 0, lost).
+    let track = bound.is_finite() && !(n <= SHORT && m <= SHORT);
     let swap = !track && tile_cost::<K>(b, a) < tile_cost::<K>(a, b);
     let (x, y) = if swap { (b, a) } else { (a, b) };
     // Strides of the table (x's rows) and of its transpose (y's rows). The
@@ -334,16 +336,9 @@ fn elastic_with<K: Kern>(a: &Seq, b: &Seq, t: Threshold, normalise: bool, bound:
     let tn = effective_threshold(t, m, |j| ra[(n - 1) * sa + j] as f64);
     let (l, r) = &mut s.sides[0];
     let ends = (tn, tm);
-    // SAFETY (both): rows with dp_len cells readable after their start.
-    if n <= SHORT && m <= SHORT {
-        let (mut l, mut r) = (Short::from(l, next_l - 1), Short::EMPTY);
-        let lo_r = r.start(n, br, rb[br]);
-        return unsafe {
-            table.rest_bounded::<K, Short>((&mut l, &mut r), (next_l, lo_l, lo_r), ends, (sl, sr), bound)
-        };
-    }
     let lo_r = r.start(n, br, rb[br]);
-    unsafe { table.rest_bounded::<K, Side>((l, r), (next_l, lo_l, lo_r), ends, (sl, sr), bound) }
+    // SAFETY: rows with dp_len cells readable after their start.
+    unsafe { table.rest_bounded::<K>((l, r), (next_l, lo_l, lo_r), ends, (sl, sr), bound) }
 }
 
 /// A complete table of frame distances of a (n frames) and b (m frames):
@@ -381,9 +376,9 @@ impl Table<'_> {
     /// # Safety
     /// As [`Table::both_sides`].
     #[inline(always)]
-    unsafe fn rest_bounded<K: Kern, L: Prog>(
+    unsafe fn rest_bounded<K: Kern>(
         &self,
-        (l, r): (&mut L, &mut L),
+        (l, r): (&mut Side, &mut Side),
         (next, mut lo_l, mut lo_r): (usize, f64, f64),
         (tn, tm): (f64, f64),
         (sl, sr): (f64, f64),

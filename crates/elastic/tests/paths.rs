@@ -95,8 +95,10 @@ fn compare(path: Path, seqs: &[Seq], what: &str) -> usize {
                     assert!(rel <= 1e-5 || (r == 0.0 && d == 0.0), "{what}, {metric}: {path} {d} vs reference {r}");
                     // Abandoning is exact on every path: a bound at or
                     // above the distance gives its bits (the bounded
-                    // programme is other code than the unbounded one), any
-                    // bound below abandons, wherever the rows cross it.
+                    // programme of a pair with a side over SHORT frames is
+                    // other code than the unbounded one; shorter pairs,
+                    // as in the 12-frame set, run unbounded and compare),
+                    // any bound below abandons, wherever the rows cross it.
                     for above in [d, d * 2.0, f64::MAX] {
                         let got = distance_bounded_on(path, a, b, &p, above).map(f64::to_bits);
                         assert_eq!(got, Some(d.to_bits()), "{what}, {metric}: bound {above}");
