@@ -57,6 +57,7 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
 
 /// Default k of the graph: each motion joined to its 9 nearest (the
 /// default neighbour lists, G = 10, hold one more for leave-one-out).
@@ -138,6 +139,41 @@ impl Diffusion {
         (k > 0 && near.iter().any(|l| !l.is_empty())).then_some(Diffusion { k, alpha, scale, shortlist, seeds, near })
     }
 
+    /// How many of a head of `len` are seeds when `asked` (or, for `None`,
+    /// the graph's own [`Diffusion::seeds`]): 0 means all of it (a format-4
+    /// index's head), more than `len` means `len`.
+    pub fn seeds_of(&self, len: usize, asked: Option<usize>) -> usize {
+        match asked.unwrap_or(self.seeds) {
+            0 => len,
+            s => s.min(len),
+        }
+    }
+
+    /// An answer (`answer`: motions by distance, nearest first) with its
+    /// head re-ranked: its first `seeds` grown along the graph into a head
+    /// of `len` ([`Diffusion::head`]), that head in the order of
+    /// [`Diffusion::rerank`], the seeds joined to the query by
+    /// `distance(i)`, the body distance of `answer[i]` (asked for `i <
+    /// seeds` only); then the rest of `answer` in its order. Head motions
+    /// that are not in `answer` come back too, for the caller to measure.
+    pub fn rerank_answer(
+        &self,
+        answer: &[usize],
+        distance: impl Fn(usize) -> f64,
+        seeds: usize,
+        len: usize,
+        exclude: Option<usize>,
+    ) -> Vec<usize> {
+        let seeds = seeds.min(answer.len());
+        let head = self.head(&answer[..seeds], len, exclude);
+        let measured: Vec<(usize, f64)> =
+            head.iter().enumerate().map(|(i, &m)| (m, if i < seeds { distance(i) } else { f64::INFINITY })).collect();
+        let in_head: HashSet<usize> = head.iter().copied().collect();
+        let mut order: Vec<usize> = self.rerank(&measured, exclude).into_iter().map(|i| head[i]).collect();
+        order.extend(answer.iter().copied().filter(|m| !in_head.contains(m)));
+        order
+    }
+
     /// The head to re-rank for an answer whose first motions by distance
     /// are `seeds`: the seeds in their order, then their neighbours in the
     /// graph (each motion's k nearest without `exclude`), breadth first in
@@ -145,7 +181,7 @@ impl Diffusion {
     /// comes once; `exclude` never.
     pub fn head(&self, seeds: &[usize], len: usize, exclude: Option<usize>) -> Vec<usize> {
         let mut head: Vec<usize> = Vec::with_capacity(len);
-        let mut seen = std::collections::HashSet::with_capacity(2 * len);
+        let mut seen = HashSet::with_capacity(2 * len);
         seen.extend(exclude);
         head.extend(seeds.iter().copied().filter(|&m| seen.insert(m)).take(len));
         let mut next = 0;
@@ -358,6 +394,8 @@ mod tests {
         assert_eq!(d.head(&[0], 20, None).len(), 8);
         // seeds == len: the seeds alone.
         assert_eq!(d.head(&[7, 6, 5], 3, None), vec![7, 6, 5]);
+        // The seeds asked for (0: the whole head), within the head.
+        assert_eq!((d.seeds_of(40, None), d.seeds_of(40, Some(0)), d.seeds_of(5, Some(8))), (DEFAULT_SEEDS, 40, 5));
     }
 
     #[test]

@@ -477,12 +477,7 @@ impl Library {
     /// rest grown along the graph): at most the shortlist; a format-4
     /// index's head is all seeds.
     pub fn seeds(&self, opts: &QueryOptions) -> usize {
-        let own = self.tree.diffusion.as_ref().map_or(0, |d| d.seeds);
-        let len = self.shortlist(opts);
-        match opts.seeds.unwrap_or(own) {
-            0 => len,
-            s => s.min(len),
-        }
+        self.tree.diffusion.as_ref().map_or(0, |d| d.seeds_of(self.shortlist(opts), opts.seeds))
     }
 
     /// Leave-one-out query by library motion `i` (excluded from votes and
@@ -585,23 +580,13 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let Some(diffusion) = lib.tree.diffusion.as_ref().filter(|_| len > 0) else { return ranked(lib, q, opts) };
     let seeds = lib.seeds(opts);
     let mut r = ranked(lib, q, &QueryOptions { top: opts.top.max(seeds), ..opts.clone() });
-    let seeds = seeds.min(r.hits.len());
-    let seed_ids: Vec<usize> = r.hits[..seeds].iter().map(|h| h.index).collect();
-    let head = diffusion.head(&seed_ids, len, opts.exclude);
-    let measured: Vec<(usize, f64)> = head
-        .iter()
-        .enumerate()
-        .map(|(i, &m)| {
-            (m, if i < seeds { r.hits[i].distance * lib.tree.divisor(m, opts.exclude) } else { f64::INFINITY })
-        })
-        .collect();
-    let order = diffusion.rerank(&measured, opts.exclude);
-    let in_head: std::collections::HashSet<usize> = head.iter().copied().collect();
-    let rest: Vec<usize> = r.hits.iter().map(|h| h.index).filter(|m| !in_head.contains(m)).collect();
+    let answer: Vec<usize> = r.hits.iter().map(|h| h.index).collect();
+    let raw = |i: usize| r.hits[i].distance * lib.tree.divisor(answer[i], opts.exclude);
+    let order = diffusion.rerank_answer(&answer, raw, seeds, len, opts.exclude);
     let mut answered: HashMap<usize, query::Hit> = r.hits.drain(..).map(|h| (h.index, h)).collect();
     let keep = if opts.rank_all { usize::MAX } else { opts.top.max(1) };
     let mut hits = Vec::new();
-    for m in order.into_iter().map(|i| head[i]).chain(rest).take(keep) {
+    for m in order.into_iter().take(keep) {
         hits.push(answered.remove(&m).unwrap_or_else(|| {
             r.evals += 1;
             measure(lib, q, m, opts.exclude)

@@ -193,16 +193,8 @@ impl Graph {
     /// distance `raw`; unchanged without a graph.
     fn rerank(&self, order: Vec<usize>, raw: impl Fn(usize) -> f64, q: usize) -> Vec<usize> {
         let Some(d) = &self.diffusion else { return order };
-        let exclude = self.left_out(q);
-        let seeds = if d.seeds == 0 { d.shortlist } else { d.seeds }.min(d.shortlist).min(order.len());
-        let head = d.head(&order[..seeds], d.shortlist, exclude);
-        let measured: Vec<(usize, f64)> =
-            head.iter().enumerate().map(|(i, &p)| (p, if i < seeds { raw(p) } else { f64::INFINITY })).collect();
-        let mut in_head = vec![false; self.near.len()];
-        head.iter().for_each(|&p| in_head[p] = true);
-        let mut out: Vec<usize> = d.rerank(&measured, exclude).into_iter().map(|i| head[i]).collect();
-        out.extend(order.into_iter().filter(|&p| !in_head[p]));
-        out
+        let seeds = d.seeds_of(d.shortlist, None);
+        d.rerank_answer(&order, |i| raw(order[i]), seeds, d.shortlist, self.left_out(q))
     }
 }
 
