@@ -44,6 +44,15 @@ fn find(args: &[&str]) -> Command {
     c
 }
 
+/// `find` with `args` for query `q`: the cascade's output, asserted
+/// byte-identical to the exhaustive scan's.
+fn cascade_as_exhaustive(args: &[&str], q: &Path) -> std::process::Output {
+    let fast = run_ok(find(args).arg(q));
+    let slow = run_ok(find(args).arg("--exhaustive").arg(q));
+    assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
+    fast
+}
+
 fn csv_rows(out: &[u8]) -> Vec<Vec<String>> {
     String::from_utf8_lossy(out).lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect()
 }
@@ -72,9 +81,7 @@ fn the_cascade_returns_the_exhaustive_scans_segments_and_shards_merge_to_them() 
     let t = takes();
     let q = t.lib.join(&t.truth[2].clip);
     let args = ["--top", "15", "--per-take", "3", "--rate", "15", "--diffuse", "0"];
-    let fast = run_ok(find(&args).arg(&q));
-    let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
-    assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
+    let fast = cascade_as_exhaustive(&args, &q);
     // Every segment of one take is disjoint from the others of that take.
     let rows = csv_rows(&fast.stdout);
     for (i, a) in rows.iter().enumerate() {
@@ -99,9 +106,7 @@ fn diffused_segments_are_the_same_for_the_cascade_and_the_exhaustive_scan_and_co
     let t = takes();
     let q = t.lib.join(&t.truth[2].clip);
     let args = ["--top", "15", "--per-take", "3", "--rate", "15", "--diffuse", "100"];
-    let fast = run_ok(find(&args).arg(&q));
-    let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
-    assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
+    let fast = cascade_as_exhaustive(&args, &q);
     // It is the default.
     let default = run_ok(find(&args[..6]).arg(&q));
     assert_eq!(String::from_utf8_lossy(&default.stdout), String::from_utf8_lossy(&fast.stdout));
@@ -145,9 +150,7 @@ fn grown_and_reranked_segments_are_the_same_for_the_cascade_and_the_exhaustive_s
         "--diffuse",
         "0",
     ];
-    let fast = run_ok(find(&args).arg(&q));
-    let slow = run_ok(find(&args).arg("--exhaustive").arg(&q));
-    assert_eq!(String::from_utf8_lossy(&fast.stdout), String::from_utf8_lossy(&slow.stdout));
+    let fast = cascade_as_exhaustive(&args, &q);
     let rows = csv_rows(&fast.stdout);
     assert_eq!(rows.len(), 8);
     // Ranked by the elastic distance (column 7); the window distance (column 8) is on every row.
