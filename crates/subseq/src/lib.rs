@@ -65,6 +65,14 @@
 //! the bounds below the DTW on random and real windows, the cascade equal to
 //! `exhaustive` (and to merged shards) bit for bit.
 //!
+//! Before the scan, a second witness set of its own seeds τ (the lesser
+//! of the two is a bound): the take's windows of the query's length every
+//! 4th start, the best of them far enough apart kept best first, the best
+//! 2K of those moved to their best start and length nearby. Else the first
+//! tasks ran unbounded until K witnesses were known, and τ closed only as
+//! the scan went (with the diffusion's K = 100 most windows then ran the
+//! full DTW: `docs/find.md`).
+//!
 //! Work is split into tasks of ≥ 1024 window starts per take, run in
 //! parallel in batches of 1, 1, 2, 4, … 32; witnesses are shared between
 //! batches only, so every count and every result is the same for any number

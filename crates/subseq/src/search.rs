@@ -25,6 +25,8 @@ pub(crate) const SLACK: f64 = 1e-9;
 /// threshold each task sees (and so every prune count) does not depend on
 /// the number of threads, and the first tasks seed a threshold for the rest.
 const BATCH: usize = 32;
+/// Seed witnesses ([`seed_tau`]) are windows starting this many rows apart.
+const SEED_STRIDE: usize = 4;
 
 /// How to search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -236,7 +238,8 @@ pub fn search(
             a = b;
         }
     }
-    let mut store = Witnesses { per_take: BTreeMap::new(), best: Vec::new(), k: p.top, m: per_take };
+    let seed = if p.exhaustive { f64::INFINITY } else { seed_tau(query, library, takes, p, exclude) };
+    let mut store = Witnesses { per_take: BTreeMap::new(), best: Vec::new(), k: p.top, m: per_take, seed };
     let mut cands: BTreeMap<usize, Vec<Hit>> = BTreeMap::new();
     let mut stats = Stats::default();
     let mut next = 0;
@@ -310,6 +313,8 @@ struct Witnesses {
     best: Vec<(f64, usize)>,
     k: usize,
     m: usize,
+    /// The threshold of the seed witnesses, a set of their own ([`seed_tau`]).
+    seed: f64,
 }
 
 /// What one task sees of the other tasks' witnesses.
@@ -318,13 +323,14 @@ struct Bound {
     own: Vec<f64>,
     k: usize,
     m: usize,
+    seed: f64,
 }
 
 impl Witnesses {
     fn bound_for(&self, take: usize) -> Bound {
         let others = self.best.iter().filter(|(_, t)| *t != take).map(|(d, _)| *d).take(self.k).collect();
         let own = self.per_take.get(&take).cloned().unwrap_or_default();
-        Bound { others, own, k: self.k, m: self.m }
+        Bound { others, own, k: self.k, m: self.m, seed: self.seed }
     }
     fn add(&mut self, take: usize, found: Vec<f64>) {
         if found.is_empty() {
@@ -350,8 +356,84 @@ impl Bound {
         own.truncate(self.m);
         let mut all: Vec<f64> = self.others.iter().copied().chain(own).collect();
         all.sort_by(f64::total_cmp);
-        all.get(self.k - 1).copied().unwrap_or(f64::INFINITY)
+        all.get(self.k - 1).map_or(self.seed, |&d| d.min(self.seed))
     }
+}
+
+/// The K-th smallest distance of seed witnesses, found before the scan so
+/// that its first tasks are pruned too (else they run unbounded until K
+/// witnesses are known, and loosely bounded after). Per take, the windows
+/// of the query's own length starting every [`SEED_STRIDE`] rows; best
+/// first, each kept if it is far enough from every one kept before (at
+/// most M a take); then the best 2K over the library are moved to the
+/// best start within R = [`SEED_STRIDE`]/2 rows at any length. Kept that
+/// far apart they stay a longest window apart: a witness set of its own
+/// (crate docs), so the threshold is the lesser of its and the scan's.
+/// Chosen best first, the seeds are the take's best separated windows,
+/// which the scan's witnesses (one in each stretch as it goes) are not.
+/// Their distances are computed as the scan computes them: the same bits.
+fn seed_tau(query: &Query, library: &[Series], takes: &[usize], p: &SearchParams, exclude: Option<&Exclude>) -> f64 {
+    let (lmax, r) = (query.max_len(), SEED_STRIDE / 2);
+    let Some(sc) = query.scales.iter().find(|s| s.len == query.len).or(query.scales.first()) else {
+        return f64::INFINITY;
+    };
+    let per_take = p.per_take.min(p.top).max(1);
+    let fits = |t: usize, s: usize, len: usize| {
+        s + len <= library[t].len() && !exclude.is_some_and(|e| e.take == t && e.rows.start < s + len && s < e.rows.end)
+    };
+    let mut seeds: Vec<(f64, usize, usize)> = takes
+        .par_iter()
+        .flat_map_iter(|&t| {
+            let starts = (0..library[t].len()).step_by(SEED_STRIDE).filter(|&s| fits(t, s, sc.len));
+            let mut scratch = (Buffers::new(lmax), Scratch::default());
+            let mut cands: Vec<(f64, usize)> =
+                starts.map(|s| (window_distance(sc, &library[t], s, &mut scratch), s)).collect();
+            cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            // Each may move by R rows and take any length.
+            let gap = 2 * lmax - sc.len + 2 * r;
+            separated(&cands, sc.len, gap, per_take).into_iter().map(move |(d, s)| (d, t, s))
+        })
+        .collect();
+    seeds.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
+    let best = seeds.len().min(2 * p.top);
+    let moved: Vec<f64> = seeds[..best]
+        .par_iter()
+        .map_init(
+            || (Buffers::new(lmax), Scratch::default()),
+            |scratch, &(d, t, s)| {
+                let near = query.scales.iter().flat_map(|sc| (s.saturating_sub(r)..s + r + 1).map(move |s| (s, sc)));
+                near.filter(|&(s, sc)| fits(t, s, sc.len))
+                    .map(|(s, sc)| window_distance(sc, &library[t], s, scratch))
+                    .fold(d, f64::min)
+            },
+        )
+        .collect();
+    let mut all: Vec<f64> = moved.into_iter().chain(seeds[best..].iter().map(|x| x.0)).collect();
+    all.sort_by(f64::total_cmp);
+    all.get(p.top - 1).copied().unwrap_or(f64::INFINITY)
+}
+
+/// The distance of the window of `take` at `start` of `sc`'s length, made
+/// and matched as the scan makes and matches it.
+fn window_distance(sc: &Scale, take: &Series, start: usize, (buf, scratch): &mut (Buffers, Scratch)) -> f64 {
+    let w = take.window(start..start + sc.len);
+    (exact_cost(sc, &w.rows, w.dim, buf, scratch) / sc.len as f64).sqrt()
+}
+
+/// Of windows `(distance, start)` of length `len`, best first, those kept
+/// greedily at least `gap` rows from every window kept before, up to `max`.
+fn separated(cands: &[(f64, usize)], len: usize, gap: usize, max: usize) -> Vec<(f64, usize)> {
+    let mut kept: BTreeMap<usize, f64> = BTreeMap::new();
+    for &(d, s) in cands {
+        if kept.len() >= max {
+            break;
+        }
+        // Starts closer than `len + gap` on either side share a gap.
+        if kept.range(s.saturating_sub(len + gap - 1)..s + len + gap).next().is_none() {
+            kept.insert(s, d);
+        }
+    }
+    kept.into_iter().map(|(s, d)| (d, s)).collect()
 }
 
 fn run_task(
@@ -373,7 +455,7 @@ fn run_task(
     // rewrites the path columns of the rows after it, each window its shape
     // columns.
     let from = task.starts.start;
-    let mut coef = Vec::new();
+    let mut coef = crate::series::Coef::default();
     let mut local = (take.path.is_some() || take.shape.is_some())
         .then(|| take.rows[from * dim..(task.starts.end + lmax).min(n) * dim].to_vec());
     for s in task.starts.clone() {
@@ -556,6 +638,51 @@ mod tests {
                 assert!(b.keogh_query <= b.cost, "case {case}: {b:?}");
             }
         }
+    }
+
+    #[test]
+    fn separated_windows_are_kept_best_first_a_gap_apart() {
+        // Windows of 10 rows, gap 5: a start within 15 of a kept one is dropped.
+        let cands = [(0.1, 50), (0.2, 60), (0.3, 35), (0.4, 34), (0.5, 66), (0.6, 0), (0.7, 100)];
+        // 60 and 34 are too near 50 and 35; [35, 45) and [50, 60) are 5 apart.
+        assert_eq!(separated(&cands, 10, 5, 3), vec![(0.3, 35), (0.1, 50), (0.5, 66)]);
+        assert_eq!(separated(&cands, 10, 5, 9), vec![(0.6, 0), (0.3, 35), (0.1, 50), (0.5, 66), (0.7, 100)]);
+    }
+
+    #[test]
+    fn the_seed_threshold_bounds_the_kth_segment_and_prunes() {
+        let mut rng = SplitMix64::new(8);
+        let mut bounded = 0;
+        for case in 0..24 {
+            let dim = 1 + rng.below(6);
+            let lens = [1500, 200, 30 + rng.below(60)];
+            let mut lib: Vec<Series> = lens.iter().map(|&n| walk(&mut rng, n, dim)).collect();
+            if case % 2 == 1 {
+                lib = lib.into_iter().map(|t| with_path(t, &mut rng)).collect();
+            }
+            if case % 3 != 0 {
+                lib = lib.into_iter().map(|t| with_shape(t, &mut rng)).collect();
+            }
+            let qlen = 8 + rng.below(30);
+            let qs = rng.below(lib[0].len() - qlen);
+            let mut q = lib[0].window(qs..qs + qlen);
+            q.rows.iter_mut().for_each(|v| *v += 0.1 * rng.normal() as f32);
+            let top = [1, 4, 12, 30][case % 4];
+            let per_take = [usize::MAX, 1, 3][case % 3];
+            let p = SearchParams { top, per_take, exhaustive: true, ..SearchParams::default() };
+            let query = Query::new(&q, p.speed, p.band);
+            let takes: Vec<usize> = (0..lib.len()).collect();
+            let ex = (case % 4 == 1).then_some(Exclude { take: 0, rows: qs..qs + qlen });
+            let seed = seed_tau(&query, &lib, &takes, &p, ex.as_ref());
+            let all = search(&query, &lib, &takes, &p, ex.as_ref()).hits;
+            // The K-th best segment of the exhaustive scan is at or below the seeds' K-th.
+            if let Some(kth) = all.get(top - 1) {
+                assert!(kth.distance <= seed, "case {case}: K-th segment {kth:?} above the seed {seed}");
+            }
+            bounded += usize::from(seed.is_finite());
+        }
+        // The seeds bound most searches (else the test above shows nothing).
+        assert!(bounded >= 12, "only {bounded} of 24 seeded");
     }
 
     #[test]

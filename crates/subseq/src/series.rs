@@ -135,6 +135,14 @@ impl Path {
     }
 }
 
+/// A window's shape columns as `a·p − b` of its positions, per column
+/// ([`Shape::affine`]).
+#[derive(Clone, Debug, Default)]
+pub struct Coef {
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
 /// The unweighted joint positions a series' shape columns are made from,
 /// with their running sums, so that a window's mean and amplitude cost
 /// O(positions) whatever its length.
@@ -184,29 +192,51 @@ impl Shape {
     /// The shape of rows `range` as a clip of their own, as mocap-parse
     /// makes it: each position about its mean over the rows, times
     /// `shape_scale` of their RMS amplitude, times the column's scale —
-    /// `value = a·p − b` per shape column, `(a, b)` into `coef`.
-    pub fn affine(&self, range: Range<usize>, coef: &mut Vec<(f32, f32)>) {
+    /// `value = a·p − b` per shape column, into `coef`.
+    pub fn affine(&self, range: Range<usize>, coef: &mut Coef) {
         let (k, len) = (self.k, range.len() as f64);
         let (lo, hi) = (range.start * k, range.end * k);
         let mean = |j: usize| (self.sum[hi + j] - self.sum[lo + j]) / len;
         let centred =
             self.sum_sq[range.end] - self.sum_sq[range.start] - len * (0..k).map(|j| mean(j).powi(2)).sum::<f64>();
         let c = mocap_parse::features::position::shape_scale((centred.max(0.0) / (len * k as f64)).sqrt());
-        coef.clear();
-        coef.extend(self.cols.iter().map(|&(_, j, scale)| ((scale * c) as f32, (scale * c * mean(j)) as f32)));
+        // By position: each position makes one shape column (`cols` is
+        // a one-to-one map, `Shape::new`).
+        coef.a.clear();
+        coef.a.resize(k, 0.0);
+        coef.b.clear();
+        coef.b.resize(k, 0.0);
+        for &(_, j, scale) in &self.cols {
+            coef.a[j] = (scale * c) as f32;
+            coef.b[j] = (scale * c * mean(j)) as f32;
+        }
     }
 
     /// Writes the shape columns of rows `rows` into `out` (those rows,
     /// `dim` values each) by the `coef` of [`Shape::affine`].
     #[inline]
-    pub fn write(&self, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &[(f32, f32)]) {
+    pub fn write(&self, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &Coef) {
+        let mut v = [0f32; 64];
         for (t, o) in rows.zip(out.chunks_exact_mut(dim)) {
             let p = &self.pos[t * self.k..(t + 1) * self.k];
-            // Runs of adjacent columns from adjacent positions, a slice each.
-            for &(i, n) in &self.runs {
-                let (col, j, _) = self.cols[i];
-                for ((o, &p), &(a, b)) in o[col..col + n].iter_mut().zip(&p[j..j + n]).zip(&coef[i..i + n]) {
-                    *o = a * p - b;
+            if self.k <= v.len() {
+                // Every position at once (a loop that vectorises), then the
+                // runs copied: a window's shape columns are rewritten for
+                // every window, and run by run (6 to 15 values, the rest
+                // of each one at a time) it took a fifth of a search.
+                for (v, (p, (a, b))) in v.iter_mut().zip(p.iter().zip(coef.a.iter().zip(&coef.b))) {
+                    *v = a * p - b;
+                }
+                for &(i, n) in &self.runs {
+                    let (col, j, _) = self.cols[i];
+                    o[col..col + n].copy_from_slice(&v[j..j + n]);
+                }
+            } else {
+                for &(i, n) in &self.runs {
+                    let (col, j, _) = self.cols[i];
+                    for m in j..j + n {
+                        o[col + m - j] = coef.a[m] * p[m] - coef.b[m];
+                    }
                 }
             }
         }
@@ -214,7 +244,7 @@ impl Shape {
 
     /// [`Shape::affine`] of `range`, written into its rows in `out`.
     pub fn standardise(&self, out: &mut [f32], dim: usize, range: Range<usize>) {
-        let mut coef = Vec::new();
+        let mut coef = Coef::default();
         self.affine(range.clone(), &mut coef);
         self.write(out, dim, range, &coef);
     }
