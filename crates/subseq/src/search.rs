@@ -416,8 +416,8 @@ fn seed_tau(query: &Query, library: &[Series], takes: &[usize], p: &SearchParams
 /// The distance of the window of `take` at `start` of `sc`'s length, made
 /// and matched as the scan makes and matches it.
 fn window_distance(sc: &Scale, take: &Series, start: usize, (buf, scratch): &mut (Buffers, Scratch)) -> f64 {
-    let w = take.window(start..start + sc.len);
-    (exact_cost(sc, &w.rows, w.dim, buf, scratch) / sc.len as f64).sqrt()
+    let w = take.window_rows(start..start + sc.len);
+    (exact_cost(sc, &w, take.dim, buf, scratch) / sc.len as f64).sqrt()
 }
 
 /// Of windows `(distance, start)` of length `len`, best first, those kept

@@ -79,16 +79,25 @@ impl Series {
     /// ended there: the path columns (if any) re-expressed from the first of
     /// them, the shape columns (if any) made from them alone.
     pub fn window(&self, range: Range<usize>) -> Series {
-        let mut rows = self.rows[range.start * self.dim..range.end * self.dim].to_vec();
-        let path = self.path.as_ref().map(|p| {
-            p.restart(&mut rows, self.dim, &self.rows[range.start * self.dim..], p.heading[range.start]);
-            Path { col: p.col, heading: p.heading[range.clone()].iter().map(|h| h - p.heading[range.start]).collect() }
+        let rows = self.window_rows(range.clone());
+        let path = self.path.as_ref().map(|p| Path {
+            col: p.col,
+            heading: p.heading[range.clone()].iter().map(|h| h - p.heading[range.start]).collect(),
         });
-        let shape = self.shape.as_ref().map(|sh| {
-            sh.standardise(&mut rows, self.dim, range.clone());
-            sh.window(range.clone())
-        });
+        let shape = self.shape.as_ref().map(|sh| sh.window(range.clone()));
         Series { dim: self.dim, rows, frames: self.frames[range].to_vec(), path, shape }
+    }
+
+    /// The rows of [`Series::window`] alone: what a window is matched on.
+    pub(crate) fn window_rows(&self, range: Range<usize>) -> Vec<f32> {
+        let mut rows = self.rows[range.start * self.dim..range.end * self.dim].to_vec();
+        if let Some(p) = &self.path {
+            p.restart(&mut rows, self.dim, &self.rows[range.start * self.dim..], p.heading[range.start]);
+        }
+        if let Some(sh) = &self.shape {
+            sh.standardise(&mut rows, self.dim, range);
+        }
+        rows
     }
 
     /// `len` rows resampled evenly from this series by linear interpolation
