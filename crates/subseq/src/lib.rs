@@ -85,9 +85,9 @@
 //! cells or frames at a time so that their chains of additions overlap
 //! ([`bounds::lanes_sums`]); the query's envelopes are built by halving
 //! their radius. A 3-second query through an hour of 120 fps capture takes
-//! under a CPU-second at 10 fps with the diffusion's 100 segments (about
-//! half that without) on one core of an Intel Xeon (docs/find.md, with the
-//! prune rates of every stage).
+//! 0.8–1.1 CPU-seconds at 10 fps with the diffusion's 100 segments (0.15–0.4
+//! without) on one core of an AMD EPYC, less on an Intel Xeon
+//! (docs/find.md, with the prune rates of every stage).
 //!
 //! ## Key poses
 //!
