@@ -640,6 +640,19 @@ mod tests {
         }
     }
 
+    /// Random-walk takes of `lens` rows, with a path on odd cases and shape
+    /// columns on cases not divisible by 3.
+    fn takes_of(rng: &mut SplitMix64, lens: &[usize], dim: usize, case: usize) -> Vec<Series> {
+        let mut lib: Vec<Series> = lens.iter().map(|&n| walk(rng, n, dim)).collect();
+        if case % 2 == 1 {
+            lib = lib.into_iter().map(|t| with_path(t, rng)).collect();
+        }
+        if case % 3 != 0 {
+            lib = lib.into_iter().map(|t| with_shape(t, rng)).collect();
+        }
+        lib
+    }
+
     #[test]
     fn separated_windows_are_kept_best_first_a_gap_apart() {
         // Windows of 10 rows, gap 5: a start within 15 of a kept one is dropped.
@@ -655,14 +668,8 @@ mod tests {
         let mut bounded = 0;
         for case in 0..24 {
             let dim = 1 + rng.below(6);
-            let lens = [1500, 200, 30 + rng.below(60)];
-            let mut lib: Vec<Series> = lens.iter().map(|&n| walk(&mut rng, n, dim)).collect();
-            if case % 2 == 1 {
-                lib = lib.into_iter().map(|t| with_path(t, &mut rng)).collect();
-            }
-            if case % 3 != 0 {
-                lib = lib.into_iter().map(|t| with_shape(t, &mut rng)).collect();
-            }
+            let short = 30 + rng.below(60);
+            let lib = takes_of(&mut rng, &[1500, 200, short], dim, case);
             let qlen = 8 + rng.below(30);
             let qs = rng.below(lib[0].len() - qlen);
             let mut q = lib[0].window(qs..qs + qlen);
@@ -691,14 +698,7 @@ mod tests {
         for case in 0..12 {
             let dim = 1 + rng.below(6);
             // Several takes, one longer than a task, so chunk borders are crossed.
-            let lens = [2600, 300, 40, 900];
-            let mut lib: Vec<Series> = lens.iter().map(|&n| walk(&mut rng, n, dim)).collect();
-            if case % 2 == 1 {
-                lib = lib.into_iter().map(|t| with_path(t, &mut rng)).collect();
-            }
-            if case % 3 != 0 {
-                lib = lib.into_iter().map(|t| with_shape(t, &mut rng)).collect();
-            }
+            let lib = takes_of(&mut rng, &[2600, 300, 40, 900], dim, case);
             let qlen = 10 + rng.below(30);
             let src = &lib[rng.below(2)];
             let qs = rng.below(src.len() - qlen);
