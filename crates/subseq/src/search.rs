@@ -378,6 +378,12 @@ fn seed_tau(query: &Query, library: &[Series], takes: &[usize], p: &SearchParams
         return f64::INFINITY;
     };
     let per_take = p.per_take.min(p.top).max(1);
+    // Windows `len + gap` apart: fewer than K seeds in all bound nothing.
+    let gap = 2 * lmax - sc.len + 2 * r;
+    let most: usize = takes.iter().map(|&t| library[t].len().div_ceil(sc.len + gap).min(per_take)).sum();
+    if most < p.top {
+        return f64::INFINITY;
+    }
     let fits = |t: usize, s: usize, len: usize| {
         s + len <= library[t].len() && !exclude.is_some_and(|e| e.take == t && e.rows.start < s + len && s < e.rows.end)
     };
@@ -390,7 +396,6 @@ fn seed_tau(query: &Query, library: &[Series], takes: &[usize], p: &SearchParams
                 starts.map(|s| (window_distance(sc, &library[t], s, &mut scratch), s)).collect();
             cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             // Each may move by R rows and take any length.
-            let gap = 2 * lmax - sc.len + 2 * r;
             separated(&cands, sc.len, gap, per_take).into_iter().map(move |(d, s)| (d, t, s))
         })
         .collect();
