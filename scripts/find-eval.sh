@@ -38,8 +38,8 @@ for s in "${sets[@]}"; do
   "$ev" quality "$out/$s.jsonl" "step=${QUERY_STEP:-1}" | sed 's/^| //' | tee "$out/quality-$s.row"
 done
 speed_header() {
-  echo "| take | query | rate | row values | windows | CPU s | wall s | take-s / CPU-s | pruned Kim / Keogh / abandoned / full DTW % | best distance |"
-  echo "|---|---|--:|--:|--:|--:|--:|--:|---|--:|"
+  echo "| take | query | rate | row values | windows | seed windows | CPU s | wall s | take-s / CPU-s | pruned Kim / Keogh / abandoned / full DTW % | best distance |"
+  echo "|---|---|--:|--:|--:|--:|--:|--:|--:|---|--:|"
 }
 echo
 speed_header
@@ -59,13 +59,14 @@ done
 echo
 echo "README:"
 echo
-echo "| library | segment mAP (IoU ≥ 0.5) | whole-clip mAP, same clips | one hour of 120 fps, CPU s (one core) | windows pruned before the full DTW |"
+cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+echo "| library | segment mAP (IoU ≥ 0.5) | whole-clip mAP, same clips | one hour of 120 fps, CPU s (one core of an $cpu) | windows pruned before the full DTW |"
 echo "|---|--:|--:|--:|--:|"
 for s in "${sets[@]}"; do
   [ "$s" = synth ] && name=synthetic || name=$s
   awk -F'|' -v name="$name" -v v="$(cat "$out/speed-$s.row")" '{
-    split(v, f, "|"); n = split(f[10], p, "/")
-    printf "| %s | %.3f | %.3f | %.2f | %.1f %% |\n", name, $4, $7, f[7], 100 - p[n]
+    split(v, f, "|"); n = split(f[11], p, "/")
+    printf "| %s | %.3f | %.3f | %.2f | %.1f %% |\n", name, $4, $7, f[8], 100 - p[n]
   }' "$out/quality-$s.row"
 done
 echo

@@ -254,12 +254,14 @@ fn write_picture(path: &Path, query: Option<FigureRow>, segs: &[Segment], librar
 pub fn stats_line(s: &Stats) -> String {
     let pct = |x: u64| if s.windows == 0 { 0.0 } else { 100.0 * x as f64 / s.windows as f64 };
     format!(
-        "find: {} windows; pruned by LB_Kim {:.1}%, LB_Keogh {:.1}%, abandoned DTW {:.1}%; full DTW {:.1}%",
+        "find: {} windows; pruned by LB_Kim {:.1}%, LB_Keogh {:.1}%, abandoned DTW {:.1}%; full DTW {:.1}%; \
+         {} more matched first to seed the threshold",
         s.windows,
         pct(s.kim),
         pct(s.keogh_query),
         pct(s.dtw_abandoned),
-        pct(s.dtw_full)
+        pct(s.dtw_full),
+        s.seeds
     )
 }
 

@@ -351,12 +351,13 @@ fn speed(clips: &[Motion], seconds: f64, fps: f64, keys: &Keys) {
     }
     let (segs, st) = result.expect("three runs");
     println!(
-        "| {:.0} s at {fps} fps | {} | {} | {} | {} | {:.3} | {:.3} | {:.0} | {} | {:.3} |",
+        "| {:.0} s at {fps} fps | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.0} | {} | {:.3} |",
         takes[0].frames as f64 / fps,
         query.id,
         opts.rate.map_or("native".to_string(), |r| format!("{r}")),
         lib.layout.dim(),
         st.windows,
+        st.seeds,
         best_cpu,
         best,
         takes[0].frames as f64 / fps / best_cpu,

@@ -178,6 +178,10 @@ pub struct Stats {
     pub dtw_abandoned: u64,
     /// DTW computed to the end.
     pub dtw_full: u64,
+    /// Windows matched in full before the scan to seed its threshold
+    /// ([`seed_tau`]), not among `windows`.
+    #[serde(default)]
+    pub seeds: u64,
 }
 
 impl Stats {
@@ -197,6 +201,7 @@ impl Stats {
         self.keogh_query += o.keogh_query;
         self.dtw_abandoned += o.dtw_abandoned;
         self.dtw_full += o.dtw_full;
+        self.seeds += o.seeds;
     }
 }
 
@@ -238,10 +243,10 @@ pub fn search(
             a = b;
         }
     }
-    let seed = if p.exhaustive { f64::INFINITY } else { seed_tau(query, library, takes, p, exclude) };
+    let (seed, seeds) = if p.exhaustive { (f64::INFINITY, 0) } else { seed_tau(query, library, takes, p, exclude) };
     let mut store = Witnesses { per_take: BTreeMap::new(), best: Vec::new(), k: p.top, m: per_take, seed };
     let mut cands: BTreeMap<usize, Vec<Hit>> = BTreeMap::new();
-    let mut stats = Stats::default();
+    let mut stats = Stats { seeds, ..Stats::default() };
     let mut next = 0;
     let mut size = 1;
     while next < tasks.len() {
@@ -360,6 +365,10 @@ impl Bound {
     }
 }
 
+/// A take's separated seeds `(distance, take, start)`, and how many
+/// windows were matched to find them.
+type TakeSeeds = (Vec<(f64, usize, usize)>, u64);
+
 /// The K-th smallest distance of seed witnesses, found before the scan so
 /// that its first tasks are pruned too (else they run unbounded until K
 /// witnesses are known, and loosely bounded after). Per take, the windows
@@ -372,50 +381,63 @@ impl Bound {
 /// Chosen best first, the seeds are the take's best separated windows,
 /// which the scan's witnesses (one in each stretch as it goes) are not.
 /// Their distances are computed as the scan computes them: the same bits.
-fn seed_tau(query: &Query, library: &[Series], takes: &[usize], p: &SearchParams, exclude: Option<&Exclude>) -> f64 {
+/// Returns the threshold and the number of windows matched.
+fn seed_tau(
+    query: &Query,
+    library: &[Series],
+    takes: &[usize],
+    p: &SearchParams,
+    exclude: Option<&Exclude>,
+) -> (f64, u64) {
     let (lmax, r) = (query.max_len(), SEED_STRIDE / 2);
     let Some(sc) = query.scales.iter().find(|s| s.len == query.len).or(query.scales.first()) else {
-        return f64::INFINITY;
+        return (f64::INFINITY, 0);
     };
     let per_take = p.per_take.min(p.top).max(1);
     // Windows `len + gap` apart: fewer than K seeds in all bound nothing.
     let gap = 2 * lmax - sc.len + 2 * r;
     let most: usize = takes.iter().map(|&t| library[t].len().div_ceil(sc.len + gap).min(per_take)).sum();
     if most < p.top {
-        return f64::INFINITY;
+        return (f64::INFINITY, 0);
     }
     let fits = |t: usize, s: usize, len: usize| {
         s + len <= library[t].len() && !exclude.is_some_and(|e| e.take == t && e.rows.start < s + len && s < e.rows.end)
     };
-    let mut seeds: Vec<(f64, usize, usize)> = takes
+    let per: Vec<TakeSeeds> = takes
         .par_iter()
-        .flat_map_iter(|&t| {
+        .map(|&t| {
             let starts = (0..library[t].len()).step_by(SEED_STRIDE).filter(|&s| fits(t, s, sc.len));
             let mut scratch = (Buffers::new(lmax), Scratch::default());
             let mut cands: Vec<(f64, usize)> =
                 starts.map(|s| (window_distance(sc, &library[t], s, &mut scratch), s)).collect();
             cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             // Each may move by R rows and take any length.
-            separated(&cands, sc.len, gap, per_take).into_iter().map(move |(d, s)| (d, t, s))
+            let kept = separated(&cands, sc.len, gap, per_take).into_iter().map(|(d, s)| (d, t, s)).collect();
+            (kept, cands.len() as u64)
         })
         .collect();
+    let mut matched: u64 = per.iter().map(|p| p.1).sum();
+    let mut seeds: Vec<(f64, usize, usize)> = per.into_iter().flat_map(|p| p.0).collect();
     seeds.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
     let best = seeds.len().min(2 * p.top);
-    let moved: Vec<f64> = seeds[..best]
+    let moved: Vec<(f64, u64)> = seeds[..best]
         .par_iter()
         .map_init(
             || (Buffers::new(lmax), Scratch::default()),
             |scratch, &(d, t, s)| {
                 let near = query.scales.iter().flat_map(|sc| (s.saturating_sub(r)..s + r + 1).map(move |s| (s, sc)));
-                near.filter(|&(s, sc)| fits(t, s, sc.len))
+                let ds: Vec<f64> = near
+                    .filter(|&(s, sc)| fits(t, s, sc.len))
                     .map(|(s, sc)| window_distance(sc, &library[t], s, scratch))
-                    .fold(d, f64::min)
+                    .collect();
+                (ds.iter().fold(d, |a, &b| a.min(b)), ds.len() as u64)
             },
         )
         .collect();
-    let mut all: Vec<f64> = moved.into_iter().chain(seeds[best..].iter().map(|x| x.0)).collect();
+    matched += moved.iter().map(|m| m.1).sum::<u64>();
+    let mut all: Vec<f64> = moved.into_iter().map(|m| m.0).chain(seeds[best..].iter().map(|x| x.0)).collect();
     all.sort_by(f64::total_cmp);
-    all.get(p.top - 1).copied().unwrap_or(f64::INFINITY)
+    (all.get(p.top - 1).copied().unwrap_or(f64::INFINITY), matched)
 }
 
 /// The distance of the window of `take` at `start` of `sc`'s length, made
@@ -685,7 +707,8 @@ mod tests {
             let query = Query::new(&q, p.speed, p.band);
             let takes: Vec<usize> = (0..lib.len()).collect();
             let ex = (case % 4 == 1).then_some(Exclude { take: 0, rows: qs..qs + qlen });
-            let seed = seed_tau(&query, &lib, &takes, &p, ex.as_ref());
+            let (seed, matched) = seed_tau(&query, &lib, &takes, &p, ex.as_ref());
+            assert_eq!(seed.is_finite(), matched > 0, "case {case}");
             let all = search(&query, &lib, &takes, &p, ex.as_ref()).hits;
             // The K-th best segment of the exhaustive scan is at or below the seeds' K-th.
             if let Some(kth) = all.get(top - 1) {
