@@ -170,10 +170,20 @@ pub struct Shape {
     /// `cols` as runs (first index, length) of adjacent row columns made
     /// from adjacent positions.
     runs: Vec<(usize, usize)>,
+    /// Each position makes at most one column (as every layout's do), and
+    /// there are at most [`ROW_BUFFER`]: coefficients by position, and a
+    /// row's columns made in one loop ([`Shape::write`]); else by column.
+    by_position: bool,
 }
+
+/// Positions a row of which [`Shape::write`] makes at once.
+const ROW_BUFFER: usize = 64;
 
 impl Shape {
     pub(crate) fn new(cols: Vec<(usize, usize, f64)>, k: usize, pos: Vec<f32>) -> Shape {
+        let mut used = vec![0u8; k];
+        cols.iter().for_each(|&(_, j, _)| used[j] = used[j].saturating_add(1));
+        let by_position = k <= ROW_BUFFER && used.iter().all(|&u| u <= 1);
         let n = pos.len().checked_div(k).unwrap_or(0);
         let mut sum = vec![0.0; (n + 1) * k];
         let mut sum_sq = vec![0.0; n + 1];
@@ -191,7 +201,7 @@ impl Shape {
                 _ => runs.push((i, 1)),
             }
         }
-        Shape { cols, k, pos, sum, sum_sq, runs }
+        Shape { cols, k, pos, sum, sum_sq, runs, by_position }
     }
 
     fn window(&self, range: Range<usize>) -> Shape {
@@ -209,15 +219,15 @@ impl Shape {
         let centred =
             self.sum_sq[range.end] - self.sum_sq[range.start] - len * (0..k).map(|j| mean(j).powi(2)).sum::<f64>();
         let c = mocap_parse::features::position::shape_scale((centred.max(0.0) / (len * k as f64)).sqrt());
-        // By position: each position makes one shape column (`cols` is
-        // a one-to-one map, `Shape::new`).
+        let n = if self.by_position { k } else { self.cols.len() };
         coef.a.clear();
-        coef.a.resize(k, 0.0);
+        coef.a.resize(n, 0.0);
         coef.b.clear();
-        coef.b.resize(k, 0.0);
-        for &(_, j, scale) in &self.cols {
-            coef.a[j] = (scale * c) as f32;
-            coef.b[j] = (scale * c * mean(j)) as f32;
+        coef.b.resize(n, 0.0);
+        for (i, &(_, j, scale)) in self.cols.iter().enumerate() {
+            let at = if self.by_position { j } else { i };
+            coef.a[at] = (scale * c) as f32;
+            coef.b[at] = (scale * c * mean(j)) as f32;
         }
     }
 
@@ -225,10 +235,10 @@ impl Shape {
     /// `dim` values each) by the `coef` of [`Shape::affine`].
     #[inline]
     pub fn write(&self, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &Coef) {
-        let mut v = [0f32; 64];
+        let mut v = [0f32; ROW_BUFFER];
         for (t, o) in rows.zip(out.chunks_exact_mut(dim)) {
             let p = &self.pos[t * self.k..(t + 1) * self.k];
-            if self.k <= v.len() {
+            if self.by_position {
                 // Every position at once (a loop that vectorises), then the
                 // runs copied: a window's shape columns are rewritten for
                 // every window, and run by run (6 to 15 values, the rest
@@ -243,8 +253,8 @@ impl Shape {
             } else {
                 for &(i, n) in &self.runs {
                     let (col, j, _) = self.cols[i];
-                    for m in j..j + n {
-                        o[col + m - j] = coef.a[m] * p[m] - coef.b[m];
+                    for m in 0..n {
+                        o[col + m] = coef.a[i + m] * p[j + m] - coef.b[i + m];
                     }
                 }
             }
@@ -299,6 +309,43 @@ impl crate::lanes::Term for SqTerm {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Shape columns written by either path are `(scale·c)·p − scale·c·mean`
+    /// in f32, as the per-column formula gives them.
+    #[test]
+    fn shape_columns_by_position_and_by_column_are_the_formula() {
+        let mut rng = motion_model::rng::SplitMix64::new(4);
+        let (k, rows, dim) = (7, 9, 12);
+        let pos: Vec<f32> = (0..k * rows).map(|_| rng.normal() as f32).collect();
+        // One to one (runs 2..5 from 0..3, 8..11 from 3..6), and a position used twice.
+        let one: Vec<(usize, usize, f64)> =
+            (0..3).map(|i| (2 + i, i, 0.5 + i as f64)).chain((3..6).map(|i| (5 + i, i, 2.0))).collect();
+        let twice: Vec<(usize, usize, f64)> = one.iter().copied().chain([(11, 0, 3.0)]).collect();
+        for cols in [one, twice] {
+            let sh = Shape::new(cols.clone(), k, pos.clone());
+            let range = 2..8;
+            let mut out = vec![0f32; range.len() * dim];
+            sh.standardise(&mut out, dim, range.clone());
+            let n = range.len() as f64;
+            let mean = |j: usize| range.clone().map(|t| pos[t * k + j] as f64).sum::<f64>() / n;
+            let centred: f64 = range
+                .clone()
+                .flat_map(|t| (0..k).map(move |j| (t, j)))
+                .map(|(t, j)| (pos[t * k + j] as f64 - mean(j)).powi(2))
+                .sum();
+            let c = mocap_parse::features::position::shape_scale((centred / (n * k as f64)).sqrt());
+            for (r, t) in range.clone().enumerate() {
+                for &(col, j, scale) in &cols {
+                    let want = (scale * c) as f32 * pos[t * k + j] - (scale * c * mean(j)) as f32;
+                    assert!(
+                        (out[r * dim + col] - want).abs() <= 1e-5 * want.abs().max(1.0),
+                        "{cols:?} row {t} col {col}"
+                    );
+                }
+            }
+            assert_eq!(sh.by_position, cols.len() == 6);
+        }
+    }
 
     #[test]
     fn frames_are_picked_at_the_rate_and_never_invented() {
