@@ -61,6 +61,20 @@ pub(crate) fn cascade(
     dtw_banded(q, w, dim, len, sc.radius, tail, thr, scratch).ok_or(Stop::Abandoned)
 }
 
+/// The search's distance of the window of `take` at `start`, made a clip
+/// of its own ([`Series::window_rows`]), against `sc`: as the scan makes and
+/// matches it, the same bits.
+pub(crate) fn window_distance(
+    sc: &Scale,
+    take: &Series,
+    start: usize,
+    buf: &mut Buffers,
+    scratch: &mut Scratch,
+) -> f64 {
+    let w = take.window_rows(start..start + sc.len);
+    (exact_cost(sc, &w, take.dim, buf, scratch) / sc.len as f64).sqrt()
+}
+
 /// The full banded DTW cost of window `w` against `sc`, no bounds.
 pub(crate) fn exact_cost(sc: &Scale, w: &[f32], dim: usize, buf: &mut Buffers, scratch: &mut Scratch) -> f64 {
     let tail = &mut buf.tail[..=sc.len];

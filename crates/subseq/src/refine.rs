@@ -53,7 +53,7 @@
 //! should take since the cascade's kernels were made faster (it was 1.5,
 //! and the stage was an option).
 
-use crate::cascade::{exact_cost, Buffers};
+use crate::cascade::{window_distance, Buffers};
 use crate::dtw::Scratch;
 use crate::search::{Hit, Query, Scale};
 use crate::series::Series;
@@ -188,7 +188,7 @@ fn grow(sc: &Scale, take: &Series, mut seg: Hit, thr: f64, free: Range<usize>, s
     let len = sc.len;
     let cap = MAX_GROWTH * len;
     let mut buf = Buffers::new(len);
-    let mut dist = |s: usize| window_distance(sc, &take.window(s..s + len), &mut buf, scratch);
+    let mut dist = |s: usize| window_distance(sc, take, s, &mut buf, scratch);
     loop {
         let ends = OVERLAPS.map(|k| seg.end() + len - k * len / 4).into_iter();
         let fits = |e: &usize| *e > seg.end() && *e <= free.end && *e - seg.start <= cap;
@@ -214,11 +214,6 @@ fn nearest(c: impl Iterator<Item = (f64, usize)>) -> Option<(f64, usize)> {
         Some(b) if b.0 <= x.0 => Some(b),
         _ => Some(x),
     })
-}
-
-/// The search's distance of window `w` (a clip of its own) against `sc`.
-fn window_distance(sc: &Scale, w: &Series, buf: &mut Buffers, scratch: &mut Scratch) -> f64 {
-    (exact_cost(sc, &w.rows, w.dim, buf, scratch) / sc.len as f64).sqrt()
 }
 
 /// The series as elastic's sequence (its rows already weighted as

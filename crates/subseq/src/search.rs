@@ -4,7 +4,7 @@
 //! definitions, and why the cascade returns what the exhaustive scan does).
 
 use crate::bounds::{envelope, lb_kim};
-use crate::cascade::{cascade, exact_cost, Buffers, Stop};
+use crate::cascade::{cascade, exact_cost, window_distance, Buffers, Stop};
 use crate::dtw::Scratch;
 use crate::refine::Refine;
 use crate::series::Series;
@@ -407,9 +407,9 @@ fn seed_tau(
         .par_iter()
         .map(|&t| {
             let starts = (0..library[t].len()).step_by(SEED_STRIDE).filter(|&s| fits(t, s, sc.len));
-            let mut scratch = (Buffers::new(lmax), Scratch::default());
+            let (mut buf, mut scratch) = (Buffers::new(lmax), Scratch::default());
             let mut cands: Vec<(f64, usize)> =
-                starts.map(|s| (window_distance(sc, &library[t], s, &mut scratch), s)).collect();
+                starts.map(|s| (window_distance(sc, &library[t], s, &mut buf, &mut scratch), s)).collect();
             cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             // Each may move by R rows and take any length.
             let kept = separated(&cands, sc.len, gap, per_take).into_iter().map(|(d, s)| (d, t, s)).collect();
@@ -424,13 +424,11 @@ fn seed_tau(
         .par_iter()
         .map_init(
             || (Buffers::new(lmax), Scratch::default()),
-            |scratch, &(d, t, s)| {
+            |(buf, scratch), &(d, t, s)| {
                 let near = query.scales.iter().flat_map(|sc| (s.saturating_sub(r)..s + r + 1).map(move |s| (s, sc)));
-                let ds: Vec<f64> = near
-                    .filter(|&(s, sc)| fits(t, s, sc.len))
-                    .map(|(s, sc)| window_distance(sc, &library[t], s, scratch))
-                    .collect();
-                (ds.iter().fold(d, |a, &b| a.min(b)), ds.len() as u64)
+                near.filter(|&(s, sc)| fits(t, s, sc.len))
+                    .map(|(s, sc)| window_distance(sc, &library[t], s, buf, scratch))
+                    .fold((d, 0), |(best, n), x| (best.min(x), n + 1))
             },
         )
         .collect();
@@ -438,13 +436,6 @@ fn seed_tau(
     let mut all: Vec<f64> = moved.into_iter().map(|m| m.0).chain(seeds[best..].iter().map(|x| x.0)).collect();
     all.sort_by(f64::total_cmp);
     (all.get(p.top - 1).copied().unwrap_or(f64::INFINITY), matched)
-}
-
-/// The distance of the window of `take` at `start` of `sc`'s length, made
-/// and matched as the scan makes and matches it.
-fn window_distance(sc: &Scale, take: &Series, start: usize, (buf, scratch): &mut (Buffers, Scratch)) -> f64 {
-    let w = take.window_rows(start..start + sc.len);
-    (exact_cost(sc, &w, take.dim, buf, scratch) / sc.len as f64).sqrt()
 }
 
 /// Of windows `(distance, start)` of length `len`, best first, those kept
