@@ -20,7 +20,7 @@
 /// Lanes of the f32 sums: the dimension k goes to lane k mod 8, the lanes
 /// are folded in one fixed order. Both the cell cost and the bounds use it.
 pub use crate::lanes::LANES;
-use crate::lanes::{Lane, Term, F8};
+use crate::lanes::{Lane, Simd, Term, F8};
 
 /// `Σ_k term(a_k, b_k, c_k)` over the dimensions of `a` in f32: term k added
 /// to lane k mod [`LANES`] in increasing k, the lanes folded in a fixed
@@ -28,27 +28,27 @@ use crate::lanes::{Lane, Term, F8};
 /// give a sum that is no larger.
 #[inline(always)]
 pub fn lanes_sum<T: Term>(a: &[f32], b: &[f32], c: &[f32]) -> f32 {
-    lanes_sums::<1, T>([a], [b], [c])[0]
+    lanes_sums::<F8, 1, T>([a], [b], [c])[0]
 }
 
 /// `R` sums of [`lanes_sum`] at once, each in its own order: the same bits
 /// as `R` calls. One sum is a chain of dependent additions (one a chunk);
 /// `R` independent chains let the CPU overlap them, which one call at a
 /// time does not (the DTW's cells and the bounds' frames were bound by that
-/// latency).
+/// latency). Any [`Simd`] gives the same bits.
 #[inline(always)]
-pub fn lanes_sums<const R: usize, T: Term>(a: [&[f32]; R], b: [&[f32]; R], c: [&[f32]; R]) -> [f32; R] {
+pub fn lanes_sums<V: Simd, const R: usize, T: Term>(a: [&[f32]; R], b: [&[f32]; R], c: [&[f32]; R]) -> [f32; R] {
     let n = a[0].len();
     for r in 0..R {
         assert!(a[r].len() == n && b[r].len() >= n && c[r].len() >= n, "rows of one length");
     }
     let whole = n - n % LANES;
-    let mut acc = [F8::zero(); R];
+    let mut acc = [V::zero(); R];
     let mut k = 0;
     while k < whole {
         for r in 0..R {
             // SAFETY: k + 8 ≤ whole ≤ n ≤ every row's length (asserted).
-            let (x, y, z) = unsafe { (F8::load_at(a[r], k), F8::load_at(b[r], k), F8::load_at(c[r], k)) };
+            let (x, y, z) = unsafe { (V::load_at(a[r], k), V::load_at(b[r], k), V::load_at(c[r], k)) };
             acc[r] = acc[r] + T::at(x, y, z);
         }
         k += LANES;
@@ -118,13 +118,13 @@ pub fn envelope(rows: &[f32], dim: usize, r: usize) -> (Vec<f32>, Vec<f32>) {
 /// LB_Kim: the first and the last cell, which every path holds (one cell
 /// when the sequences have one frame). `q` and `w` have `len` rows.
 #[inline(always)]
-pub fn lb_kim(q: &[f32], w: &[f32], dim: usize, len: usize) -> f64 {
-    let first = crate::series::sq_dist(&q[..dim], &w[..dim]) as f64;
+pub fn lb_kim<V: Simd>(q: &[f32], w: &[f32], dim: usize, len: usize) -> f64 {
+    let first = crate::series::sq_dists::<V, 1>([&q[..dim]], &w[..dim])[0] as f64;
     if len < 2 {
         return first;
     }
     let a = (len - 1) * dim;
-    first + crate::series::sq_dist(&q[a..a + dim], &w[a..a + dim]) as f64
+    first + crate::series::sq_dists::<V, 1>([&q[a..a + dim]], &w[a..a + dim])[0] as f64
 }
 
 /// LB_Keogh of `x` (`len` rows) against the envelope `(lo, up)` (rows
@@ -132,7 +132,7 @@ pub fn lb_kim(q: &[f32], w: &[f32], dim: usize, len: usize) -> f64 {
 /// `terms` (for the cumulative bound of the DTW's early abandoning). Stops
 /// and returns `None` as soon as the sum exceeds `bound`.
 #[inline(always)]
-pub fn lb_keogh(x: &[f32], lo: &[f32], up: &[f32], dim: usize, bound: f64, terms: &mut [f64]) -> Option<f64> {
+pub fn lb_keogh<V: Simd>(x: &[f32], lo: &[f32], up: &[f32], dim: usize, bound: f64, terms: &mut [f64]) -> Option<f64> {
     /// Frames whose terms are summed together (independent chains).
     const GROUP: usize = 4;
     let n = terms.len();
@@ -143,7 +143,7 @@ pub fn lb_keogh(x: &[f32], lo: &[f32], up: &[f32], dim: usize, bound: f64, terms
     let mut j = 0;
     while j + GROUP <= n {
         let rows = |v| [row(v, j, dim), row(v, j + 1, dim), row(v, j + 2, dim), row(v, j + 3, dim)];
-        let t = lanes_sums::<GROUP, BoxTerm>(rows(x), rows(lo), rows(up));
+        let t = lanes_sums::<V, GROUP, BoxTerm>(rows(x), rows(lo), rows(up));
         // Terms are ≥ 0: a sum past `bound` after a group was past it after
         // one of its frames, so checking per group returns the same.
         for (g, &t) in t.iter().enumerate() {
@@ -156,7 +156,7 @@ pub fn lb_keogh(x: &[f32], lo: &[f32], up: &[f32], dim: usize, bound: f64, terms
         j += GROUP;
     }
     for j in j..n {
-        let t = sq_dist_to_box(row(x, j, dim), row(lo, j, dim), row(up, j, dim)) as f64;
+        let t = lanes_sums::<V, 1, BoxTerm>([row(x, j, dim)], [row(lo, j, dim)], [row(up, j, dim)])[0] as f64;
         terms[j] = t;
         sum += t;
         if sum > bound {
@@ -205,12 +205,15 @@ mod tests {
                 (0..n).map(|j| sq_dist_to_box(&row(&x, j), &row(&lo, j), &row(&up, j)) as f64).collect();
             let total = want.iter().fold(0.0, |s, t| s + t);
             let mut terms = vec![0.0; n];
-            assert_eq!(lb_keogh(&x, &lo, &up, dim, f64::INFINITY, &mut terms).map(f64::to_bits), Some(total.to_bits()));
+            assert_eq!(
+                lb_keogh::<F8>(&x, &lo, &up, dim, f64::INFINITY, &mut terms).map(f64::to_bits),
+                Some(total.to_bits())
+            );
             assert_eq!(terms, want, "case {case}");
-            assert_eq!(lb_keogh(&x, &lo, &up, dim, total * (1.0 - 1e-6), &mut terms), None, "case {case}");
+            assert_eq!(lb_keogh::<F8>(&x, &lo, &up, dim, total * (1.0 - 1e-6), &mut terms), None, "case {case}");
             // Four squared distances at once are the four one at a time.
             let rows = [row(&x, 0), row(&a, 0), row(&b, 0), row(&lo, 0)];
-            let four = crate::series::sq_dists::<4>([&rows[0], &rows[1], &rows[2], &rows[3]], &row(&up, 0));
+            let four = crate::series::sq_dists::<F8, 4>([&rows[0], &rows[1], &rows[2], &rows[3]], &row(&up, 0));
             for (r, got) in rows.iter().zip(four) {
                 assert_eq!(got.to_bits(), crate::series::sq_dist(r, &row(&up, 0)).to_bits(), "case {case}");
             }
@@ -245,8 +248,8 @@ mod tests {
         let mut terms = [0.0; 2];
         let x = [2.0, 0.0, 0.0, 0.0, 0.0, 3.0];
         let (lo2, up2) = ([lo, lo].concat(), [up, up].concat());
-        assert_eq!(lb_keogh(&x, &lo2, &up2, 3, f64::INFINITY, &mut terms), Some(5.0));
+        assert_eq!(lb_keogh::<F8>(&x, &lo2, &up2, 3, f64::INFINITY, &mut terms), Some(5.0));
         assert_eq!(terms, [1.0, 4.0]);
-        assert_eq!(lb_keogh(&x, &lo2, &up2, 3, 2.0, &mut terms), None);
+        assert_eq!(lb_keogh::<F8>(&x, &lo2, &up2, 3, 2.0, &mut terms), None);
     }
 }

@@ -4,6 +4,7 @@
 
 use crate::bounds::{lb_keogh, lb_kim};
 use crate::dtw::{dtw_banded, dtw_reference, Scratch};
+use crate::lanes::{Simd, F8};
 use crate::search::{Query, Scale};
 use crate::series::Series;
 
@@ -36,7 +37,7 @@ impl Buffers {
 /// it pruned 0.0–0.1 % of the windows and its terms made the DTW abandon
 /// no earlier, for 7 % (top 10) to 13 % (top 100) of the search's time.
 #[inline(always)]
-pub(crate) fn cascade(
+pub(crate) fn cascade<V: Simd>(
     sc: &Scale,
     w: &[f32],
     dim: usize,
@@ -46,11 +47,11 @@ pub(crate) fn cascade(
 ) -> Result<f64, Stop> {
     let len = sc.len;
     let q = &sc.rows.rows;
-    if lb_kim(q, w, dim, len) > thr {
+    if lb_kim::<V>(q, w, dim, len) > thr {
         return Err(Stop::Kim);
     }
     let eq = &mut buf.query_env[..len];
-    lb_keogh(w, &sc.lower, &sc.upper, dim, thr, eq).ok_or(Stop::KeoghQuery)?;
+    lb_keogh::<V>(w, &sc.lower, &sc.upper, dim, thr, eq).ok_or(Stop::KeoghQuery)?;
     // Rows ≥ j cost at least the window frames ≥ j against the query's
     // envelope.
     let tail = &mut buf.tail[..=len];
@@ -58,13 +59,14 @@ pub(crate) fn cascade(
     for j in (0..len).rev() {
         tail[j] = tail[j + 1] + eq[j];
     }
-    dtw_banded(q, w, dim, len, sc.radius, tail, thr, scratch).ok_or(Stop::Abandoned)
+    dtw_banded::<V>(q, w, dim, len, sc.radius, tail, thr, scratch).ok_or(Stop::Abandoned)
 }
 
 /// The search's distance of the window of `take` at `start`, made a clip
 /// of its own ([`Series::window_rows`]), against `sc`: as the scan makes and
 /// matches it, the same bits.
-pub(crate) fn window_distance(
+#[inline(always)]
+pub(crate) fn window_distance<V: Simd>(
     sc: &Scale,
     take: &Series,
     start: usize,
@@ -72,14 +74,15 @@ pub(crate) fn window_distance(
     scratch: &mut Scratch,
 ) -> f64 {
     let w = take.window_rows(start..start + sc.len);
-    (exact_cost(sc, &w, take.dim, buf, scratch) / sc.len as f64).sqrt()
+    (exact_cost::<V>(sc, &w, take.dim, buf, scratch) / sc.len as f64).sqrt()
 }
 
 /// The full banded DTW cost of window `w` against `sc`, no bounds.
-pub(crate) fn exact_cost(sc: &Scale, w: &[f32], dim: usize, buf: &mut Buffers, scratch: &mut Scratch) -> f64 {
+#[inline(always)]
+pub(crate) fn exact_cost<V: Simd>(sc: &Scale, w: &[f32], dim: usize, buf: &mut Buffers, scratch: &mut Scratch) -> f64 {
     let tail = &mut buf.tail[..=sc.len];
     tail.fill(0.0);
-    dtw_banded(&sc.rows.rows, w, dim, sc.len, sc.radius, tail, f64::INFINITY, scratch)
+    dtw_banded::<V>(&sc.rows.rows, w, dim, sc.len, sc.radius, tail, f64::INFINITY, scratch)
         .expect("an unbounded DTW is never abandoned")
 }
 
@@ -104,9 +107,9 @@ pub fn window_bounds(query: &Query, take: &Series, scale: usize, start: usize) -
     let w = take.window(start..start + len);
     let q = &sc.rows.rows;
     let mut terms = vec![0.0; len];
-    let keogh_query = lb_keogh(&w.rows, &sc.lower, &sc.upper, dim, f64::INFINITY, &mut terms).expect("unbounded");
+    let keogh_query = lb_keogh::<F8>(&w.rows, &sc.lower, &sc.upper, dim, f64::INFINITY, &mut terms).expect("unbounded");
     WindowBounds {
-        kim: lb_kim(q, &w.rows, dim, len),
+        kim: lb_kim::<F8>(q, &w.rows, dim, len),
         keogh_query,
         cost: dtw_reference(q, &w.rows, dim, len, sc.radius),
     }

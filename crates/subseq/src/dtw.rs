@@ -3,6 +3,7 @@
 //! last with steps (1,0), (0,1), (1,1) and `|i − j| ≤ r` — elastic's DTW
 //! (dtaidistance's `dtw_ndim`) before its square root, inside a band.
 
+use crate::lanes::Simd;
 use crate::series::{sq_dist, sq_dists};
 
 /// Reusable rows of the dynamic programme, and one row's cell costs.
@@ -30,18 +31,18 @@ fn min(a: f64, b: f64) -> f64 {
 
 /// `out[i − lo] = sq_dist(q_i, wj)` for `i` in `lo..=hi`.
 #[inline(always)]
-fn row_costs(q: &[f32], wj: &[f32], dim: usize, lo: usize, hi: usize, out: &mut [f64]) {
+fn row_costs<V: Simd>(q: &[f32], wj: &[f32], dim: usize, lo: usize, hi: usize, out: &mut [f64]) {
     let row = |i: usize| &q[i * dim..(i + 1) * dim];
     let mut i = lo;
     while i + GROUP <= hi + 1 {
-        let c = sq_dists::<GROUP>([row(i), row(i + 1), row(i + 2), row(i + 3)], wj);
+        let c = sq_dists::<V, GROUP>([row(i), row(i + 1), row(i + 2), row(i + 3)], wj);
         for (o, c) in out[i - lo..i - lo + GROUP].iter_mut().zip(c) {
             *o = c as f64;
         }
         i += GROUP;
     }
     for i in i..=hi {
-        out[i - lo] = sq_dist(row(i), wj) as f64;
+        out[i - lo] = sq_dists::<V, 1>([row(i)], wj)[0] as f64;
     }
 }
 
@@ -51,9 +52,11 @@ fn row_costs(q: &[f32], wj: &[f32], dim: usize, lo: usize, hi: usize, out: &mut 
 /// rows after it; `tail.len() == len + 1`) exceeds `bound`, `None`; so is
 /// a cost above `bound` at the end. With
 /// `bound = ∞` the result is the full cost, and whenever a bounded call
-/// returns `Some` it is that same value, bit for bit.
+/// returns `Some` it is that same value, bit for bit, in any lanes `V`.
+/// (Inlined so that the scan's AVX copy of it is compiled with AVX.)
 #[allow(clippy::too_many_arguments)]
-pub fn dtw_banded(
+#[inline(always)]
+pub fn dtw_banded<V: Simd>(
     q: &[f32],
     w: &[f32],
     dim: usize,
@@ -73,7 +76,7 @@ pub fn dtw_banded(
     for j in 0..len {
         let lo = j.saturating_sub(r);
         let hi = (j + r).min(len - 1);
-        row_costs(q, &w[j * dim..(j + 1) * dim], dim, lo, hi, &mut s.cost);
+        row_costs::<V>(q, &w[j * dim..(j + 1) * dim], dim, lo, hi, &mut s.cost);
         let (prev, cur, cost) = (&s.prev, &mut s.cur, &s.cost);
         let mut i = lo;
         let mut left = inf;
@@ -122,6 +125,7 @@ pub fn dtw_reference(q: &[f32], w: &[f32], dim: usize, len: usize, r: usize) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lanes::F8;
     use motion_model::rng::SplitMix64;
 
     fn random(rng: &mut SplitMix64, n: usize) -> Vec<f32> {
@@ -139,11 +143,11 @@ mod tests {
             let (q, w) = (random(&mut rng, len * dim), random(&mut rng, len * dim));
             let zero = vec![0.0; len + 1];
             let want = dtw_reference(&q, &w, dim, len, r);
-            let got = dtw_banded(&q, &w, dim, len, r, &zero, f64::INFINITY, &mut s).unwrap();
+            let got = dtw_banded::<F8>(&q, &w, dim, len, r, &zero, f64::INFINITY, &mut s).unwrap();
             assert_eq!(got.to_bits(), want.to_bits(), "case {case}");
-            assert_eq!(dtw_banded(&q, &w, dim, len, r, &zero, want, &mut s), Some(want));
+            assert_eq!(dtw_banded::<F8>(&q, &w, dim, len, r, &zero, want, &mut s), Some(want));
             if want > 0.0 {
-                assert_eq!(dtw_banded(&q, &w, dim, len, r, &zero, want * (1.0 - 1e-9), &mut s), None);
+                assert_eq!(dtw_banded::<F8>(&q, &w, dim, len, r, &zero, want * (1.0 - 1e-9), &mut s), None);
             }
         }
     }
@@ -155,14 +159,14 @@ mod tests {
         let w = [0.0, 0.0, 2.0];
         let zero = [0.0; 4];
         let mut s = Scratch::default();
-        assert_eq!(dtw_banded(&q, &w, 1, 3, 1, &zero, f64::INFINITY, &mut s), Some(1.0));
+        assert_eq!(dtw_banded::<F8>(&q, &w, 1, 3, 1, &zero, f64::INFINITY, &mut s), Some(1.0));
         // Without warping (r = 0) the cost is the Euclidean one: 0 + 1 + 0.
-        assert_eq!(dtw_banded(&q, &w, 1, 3, 0, &zero, f64::INFINITY, &mut s), Some(1.0));
+        assert_eq!(dtw_banded::<F8>(&q, &w, 1, 3, 0, &zero, f64::INFINITY, &mut s), Some(1.0));
         // q = 0,1,2,2 ; w = 0,2,1,2: lockstep (r = 0) pays 0 + 1 + 1 + 0; with
         // r = 1 the path (q0,w0) (q1,w1) (q1,w2) (q2,w3) (q3,w3) pays 0 + 1 + 0 + 0 + 0.
         let (q3, w3) = ([0.0, 1.0, 2.0, 2.0], [0.0, 2.0, 1.0, 2.0]);
-        assert_eq!(dtw_banded(&q3, &w3, 1, 4, 0, &[0.0; 5], f64::INFINITY, &mut s), Some(2.0));
+        assert_eq!(dtw_banded::<F8>(&q3, &w3, 1, 4, 0, &[0.0; 5], f64::INFINITY, &mut s), Some(2.0));
         assert_eq!(dtw_reference(&q3, &w3, 1, 4, 1), 1.0);
-        assert_eq!(dtw_banded(&q3, &w3, 1, 4, 1, &[0.0; 5], f64::INFINITY, &mut s), Some(1.0));
+        assert_eq!(dtw_banded::<F8>(&q3, &w3, 1, 4, 1, &[0.0; 5], f64::INFINITY, &mut s), Some(1.0));
     }
 }

@@ -1,9 +1,11 @@
 //! Eight f32 lanes, the unit of every sum of the cell costs and the bounds
-//! ([`crate::bounds::lanes_sums`]): two SSE registers on x86_64 (whose
-//! baseline has SSE2), a plain array elsewhere. Each operation is the IEEE
-//! operation lane by lane (no fused multiply-add), so both give the same
-//! bits. Written out because the compiler, left to vectorise an array of 8
-//! lanes by itself, shuffled lanes between registers and spilled them.
+//! ([`crate::bounds::lanes_sums`]): [`F8`], two SSE registers on x86_64
+//! (whose baseline has SSE2) and a plain array elsewhere, and `Avx8`, one
+//! AVX register, which the search's scan uses when the CPU has AVX
+//! (`search::run_task`). Each operation is the IEEE operation lane by lane
+//! (no fused multiply-add), so all give the same bits. Written out because
+//! the compiler, left to vectorise an array of 8 lanes by itself, shuffled
+//! lanes between registers and spilled them.
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
@@ -139,6 +141,109 @@ impl Lane for f32 {
     }
 }
 
+/// Eight lanes loaded from and stored to memory: [`F8`] or `Avx8`.
+pub trait Simd: Lane {
+    /// Values `k .. k + 8` of `v`.
+    ///
+    /// # Safety
+    /// `k + 8 ≤ v.len()`.
+    unsafe fn load_at(v: &[f32], k: usize) -> Self;
+    fn lanes(self) -> [f32; LANES];
+}
+
+impl Simd for F8 {
+    #[inline(always)]
+    unsafe fn load_at(v: &[f32], k: usize) -> F8 {
+        F8::load_at(v, k)
+    }
+    #[inline(always)]
+    fn lanes(self) -> [f32; LANES] {
+        F8::lanes(self)
+    }
+}
+
+/// Eight lanes in one AVX register, for the search's scan (`Shape::write`
+/// and the DTW's cells and LB_Keogh's terms then take half the
+/// instructions; docs/find.md has the measurement).
+///
+/// Only made on a CPU with AVX: the type is the crate's own, and only
+/// `search::run_task_avx` (entered after `is_x86_feature_detected!("avx")`,
+/// and compiled with AVX so that these calls inline) instantiates code with
+/// it. That is the safety argument of every `unsafe` below.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct Avx8(__m256);
+
+#[cfg(target_arch = "x86_64")]
+impl Lane for Avx8 {
+    #[inline(always)]
+    fn zero() -> Avx8 {
+        // SAFETY: an Avx8 is only made on a CPU with AVX (above).
+        unsafe { Avx8(_mm256_setzero_ps()) }
+    }
+    #[inline(always)]
+    fn max(self, o: Avx8) -> Avx8 {
+        // SAFETY: as above. `vmaxps a, b` is `a > b ? a : b`, as `maxps`.
+        unsafe { Avx8(_mm256_max_ps(self.0, o.0)) }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Simd for Avx8 {
+    #[inline(always)]
+    unsafe fn load_at(v: &[f32], k: usize) -> Avx8 {
+        debug_assert!(k + LANES <= v.len());
+        Avx8(_mm256_loadu_ps(v.as_ptr().add(k)))
+    }
+    #[inline(always)]
+    fn lanes(self) -> [f32; LANES] {
+        let mut out = [0.0; LANES];
+        // SAFETY: as above; `out` holds 8 values.
+        unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
+        out
+    }
+}
+
+/// A computation to run in the lanes the CPU does best, its code compiled
+/// with their target features. Implementations mark `run`
+/// `#[inline(always)]`, and so must everything it calls with `V` (else
+/// that part is compiled without AVX, and each lane operation is a call).
+pub(crate) trait Job {
+    type Out;
+    fn run<V: Simd>(self) -> Self::Out;
+}
+
+/// Whether this CPU has AVX (the search then runs in `Avx8`).
+pub(crate) fn has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx");
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
+}
+
+/// Runs `job` in `Avx8` (`avx`) or in [`F8`]: the same bits either way.
+///
+/// # Panics
+/// When `avx` is asked for on a CPU without it.
+#[inline]
+pub(crate) fn run_with<J: Job>(avx: bool, job: J) -> J::Out {
+    if !avx {
+        return job.run::<F8>();
+    }
+    assert!(has_avx(), "AVX asked for on a CPU without it");
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: the CPU has AVX (asserted).
+    return unsafe { run_avx(job) };
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("has_avx is false here")
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn run_avx<J: Job>(job: J) -> J::Out {
+    job.run::<Avx8>()
+}
+
 /// The term of a lane sum, for eight lanes at once or for one.
 pub trait Term {
     fn at<T: Lane>(x: T, y: T, z: T) -> T;
@@ -162,6 +267,26 @@ macro_rules! lanewise {
 lanewise!(Add, add, +, _mm_add_ps);
 lanewise!(Sub, sub, -, _mm_sub_ps);
 lanewise!(Mul, mul, *, _mm_mul_ps);
+
+#[cfg(target_arch = "x86_64")]
+macro_rules! avx_lanewise {
+    ($tr:ident, $f:ident, $avx:ident) => {
+        impl std::ops::$tr for Avx8 {
+            type Output = Avx8;
+            #[inline(always)]
+            fn $f(self, o: Avx8) -> Avx8 {
+                // SAFETY: an Avx8 is only made on a CPU with AVX ([`Avx8`]).
+                unsafe { Avx8($avx(self.0, o.0)) }
+            }
+        }
+    };
+}
+#[cfg(target_arch = "x86_64")]
+avx_lanewise!(Add, add, _mm256_add_ps);
+#[cfg(target_arch = "x86_64")]
+avx_lanewise!(Sub, sub, _mm256_sub_ps);
+#[cfg(target_arch = "x86_64")]
+avx_lanewise!(Mul, mul, _mm256_mul_ps);
 
 #[cfg(test)]
 mod tests {

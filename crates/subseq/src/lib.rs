@@ -81,13 +81,14 @@
 //! searched with the diffusion off: it re-ranks the whole library's head).
 //!
 //! The inner loops (cell cost, box distance) sum 8 lanes of f32
-//! ([`lanes`]: SSE registers on x86_64, the same bits as plain Rust), four
+//! ([`lanes`]: one AVX register when the CPU has AVX, checked at run time,
+//! else two SSE registers on x86_64; the same bits as plain Rust), four
 //! cells or frames at a time so that their chains of additions overlap
 //! ([`bounds::lanes_sums`]); the query's envelopes are built by halving
 //! their radius. A 3-second query through an hour of 120 fps capture takes
-//! 0.8–1.1 CPU-seconds at 10 fps with the diffusion's 100 segments (0.15–0.4
-//! without) on one core of an AMD EPYC, less on an Intel Xeon
-//! (docs/find.md, with the prune rates of every stage).
+//! 0.6–0.85 CPU-seconds at 10 fps with the diffusion's 100 segments
+//! (0.14–0.35 without) on one core of an AMD EPYC (docs/find.md, with the
+//! prune rates of every stage).
 //!
 //! ## Key poses
 //!

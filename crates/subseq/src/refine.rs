@@ -188,7 +188,7 @@ fn grow(sc: &Scale, take: &Series, mut seg: Hit, thr: f64, free: Range<usize>, s
     let len = sc.len;
     let cap = MAX_GROWTH * len;
     let mut buf = Buffers::new(len);
-    let mut dist = |s: usize| window_distance(sc, take, s, &mut buf, scratch);
+    let mut dist = |s: usize| window_distance::<crate::lanes::F8>(sc, take, s, &mut buf, scratch);
     loop {
         let ends = OVERLAPS.map(|k| seg.end() + len - k * len / 4).into_iter();
         let fits = |e: &usize| *e > seg.end() && *e <= free.end && *e - seg.start <= cap;

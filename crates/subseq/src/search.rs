@@ -6,6 +6,7 @@
 use crate::bounds::{envelope, lb_kim};
 use crate::cascade::{cascade, exact_cost, window_distance, Buffers, Stop};
 use crate::dtw::Scratch;
+use crate::lanes::{self, Job, Simd};
 use crate::refine::Refine;
 use crate::series::Series;
 use rayon::prelude::*;
@@ -227,6 +228,18 @@ pub fn search(
     p: &SearchParams,
     exclude: Option<&Exclude>,
 ) -> Found {
+    search_in(query, library, takes, p, exclude, lanes::has_avx())
+}
+
+/// [`search`] in AVX lanes or not ([`lanes::run_with`]; the same bits).
+fn search_in(
+    query: &Query,
+    library: &[Series],
+    takes: &[usize],
+    p: &SearchParams,
+    exclude: Option<&Exclude>,
+    avx: bool,
+) -> Found {
     let per_take = p.per_take.min(p.top).max(1);
     let chunk = (4 * query.max_len()).max(1024);
     let mut tasks = Vec::new();
@@ -243,7 +256,8 @@ pub fn search(
             a = b;
         }
     }
-    let (seed, seeds) = if p.exhaustive { (f64::INFINITY, 0) } else { seed_tau(query, library, takes, p, exclude) };
+    let (seed, seeds) =
+        if p.exhaustive { (f64::INFINITY, 0) } else { seed_tau(query, library, takes, p, exclude, avx) };
     let mut store = Witnesses { per_take: BTreeMap::new(), best: Vec::new(), k: p.top, m: per_take, seed };
     let mut cands: BTreeMap<usize, Vec<Hit>> = BTreeMap::new();
     let mut stats = Stats { seeds, ..Stats::default() };
@@ -258,7 +272,10 @@ pub fn search(
             .map_init(Scratch::default, |scratch, task| {
                 let bound = store.bound_for(task.take);
                 let ex = exclude.filter(|e| e.take == task.take).map(|e| e.rows.clone());
-                run_task(query, &library[task.take], task, &bound, p, ex, scratch)
+                lanes::run_with(
+                    avx,
+                    Scan { q: query, take: &library[task.take], task, bound: &bound, p, exclude: ex, scratch },
+                )
             })
             .collect();
         for (task, out) in batch.iter().zip(outs) {
@@ -388,6 +405,7 @@ fn seed_tau(
     takes: &[usize],
     p: &SearchParams,
     exclude: Option<&Exclude>,
+    avx: bool,
 ) -> (f64, u64) {
     let (lmax, r) = (query.max_len(), SEED_STRIDE / 2);
     let Some(sc) = query.scales.iter().find(|s| s.len == query.len).or(query.scales.first()) else {
@@ -406,10 +424,13 @@ fn seed_tau(
     let per: Vec<TakeSeeds> = takes
         .par_iter()
         .map(|&t| {
-            let starts = (0..library[t].len()).step_by(SEED_STRIDE).filter(|&s| fits(t, s, sc.len));
+            let starts: Vec<usize> =
+                (0..library[t].len()).step_by(SEED_STRIDE).filter(|&s| fits(t, s, sc.len)).collect();
             let (mut buf, mut scratch) = (Buffers::new(lmax), Scratch::default());
-            let mut cands: Vec<(f64, usize)> =
-                starts.map(|s| (window_distance(sc, &library[t], s, &mut buf, &mut scratch), s)).collect();
+            let windows = starts.iter().map(|&s| (sc, s));
+            let d =
+                lanes::run_with(avx, Distances { take: &library[t], windows, buf: &mut buf, scratch: &mut scratch });
+            let mut cands: Vec<(f64, usize)> = d.into_iter().zip(starts).collect();
             cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             // Each may move by R rows and take any length.
             let kept = separated(&cands, sc.len, gap, per_take).into_iter().map(|(d, s)| (d, t, s)).collect();
@@ -424,11 +445,11 @@ fn seed_tau(
         .par_iter()
         .map_init(
             || (Buffers::new(lmax), Scratch::default()),
-            |(buf, scratch), &(d, t, s)| {
-                let near = query.scales.iter().flat_map(|sc| (s.saturating_sub(r)..s + r + 1).map(move |s| (s, sc)));
-                near.filter(|&(s, sc)| fits(t, s, sc.len))
-                    .map(|(s, sc)| window_distance(sc, &library[t], s, buf, scratch))
-                    .fold((d, 0), |(best, n), x| (best.min(x), n + 1))
+            |(buf, scratch), &(d_seed, t, s)| {
+                let near = query.scales.iter().flat_map(|sc| (s.saturating_sub(r)..s + r + 1).map(move |s| (sc, s)));
+                let windows = near.filter(|&(sc, s)| fits(t, s, sc.len));
+                let d = lanes::run_with(avx, Distances { take: &library[t], windows, buf, scratch });
+                (d.iter().fold(d_seed, |best, &x| best.min(x)), d.len() as u64)
             },
         )
         .collect();
@@ -454,7 +475,52 @@ fn separated(cands: &[(f64, usize)], len: usize, gap: usize, max: usize) -> Vec<
     kept.into_iter().map(|(s, d)| (d, s)).collect()
 }
 
-fn run_task(
+/// [`cascade::window_distance`] of each window `(scale, start)` of `take`,
+/// in order.
+struct Distances<'a, I> {
+    take: &'a Series,
+    windows: I,
+    buf: &'a mut Buffers,
+    scratch: &'a mut Scratch,
+}
+
+impl<'a, I: Iterator<Item = (&'a Scale, usize)>> Job for Distances<'a, I> {
+    type Out = Vec<f64>;
+    #[inline(always)]
+    fn run<V: Simd>(self) -> Vec<f64> {
+        let Distances { take, windows, buf, scratch } = self;
+        // A loop, not `map`: the closure of a `map` is not inlined here.
+        let mut out = Vec::new();
+        for (sc, s) in windows {
+            out.push(window_distance::<V>(sc, take, s, buf, scratch));
+        }
+        out
+    }
+}
+
+/// One task's windows through the cascade.
+struct Scan<'a> {
+    q: &'a Query,
+    take: &'a Series,
+    task: &'a Task,
+    bound: &'a Bound,
+    p: &'a SearchParams,
+    exclude: Option<Range<usize>>,
+    scratch: &'a mut Scratch,
+}
+
+impl Job for Scan<'_> {
+    type Out = TaskOut;
+    #[inline(always)]
+    fn run<V: Simd>(self) -> TaskOut {
+        let Scan { q, take, task, bound, p, exclude, scratch } = self;
+        run_task::<V>(q, take, task, bound, p, exclude, scratch)
+    }
+}
+
+/// Inlined into [`Scan::run`], so compiled with the lanes' target features.
+#[inline(always)]
+fn run_task<V: Simd>(
     q: &Query,
     take: &Series,
     task: &Task,
@@ -499,7 +565,7 @@ fn run_task(
                 shape.write(w, dim, s..s + 1, &coef);
                 shape.write(&mut w[(len - 1) * dim..], dim, s + len - 1..s + len, &coef);
                 let thr = tau * tau * len as f64 * (1.0 + SLACK);
-                if !p.exhaustive && lb_kim(&sc.rows.rows, w, dim, len) > thr {
+                if !p.exhaustive && lb_kim::<V>(&sc.rows.rows, w, dim, len) > thr {
                     out.stats.count(Some(Stop::Kim));
                     continue;
                 }
@@ -510,10 +576,10 @@ fn run_task(
                 None => &take.rows[s * dim..(s + len) * dim],
             };
             let cost = if p.exhaustive {
-                Ok(exact_cost(sc, w, dim, &mut buf, scratch))
+                Ok(exact_cost::<V>(sc, w, dim, &mut buf, scratch))
             } else {
                 let thr = tau * tau * len as f64 * (1.0 + SLACK);
-                cascade(sc, w, dim, thr, &mut buf, scratch)
+                cascade::<V>(sc, w, dim, thr, &mut buf, scratch)
             };
             let cost = match cost {
                 Ok(c) => {
@@ -698,7 +764,7 @@ mod tests {
             let query = Query::new(&q, p.speed, p.band);
             let takes: Vec<usize> = (0..lib.len()).collect();
             let ex = (case % 4 == 1).then_some(Exclude { take: 0, rows: qs..qs + qlen });
-            let (seed, matched) = seed_tau(&query, &lib, &takes, &p, ex.as_ref());
+            let (seed, matched) = seed_tau(&query, &lib, &takes, &p, ex.as_ref(), crate::lanes::has_avx());
             assert_eq!(seed.is_finite(), matched > 0, "case {case}");
             let all = search(&query, &lib, &takes, &p, ex.as_ref()).hits;
             // The K-th best segment of the exhaustive scan is at or below the seeds' K-th.
@@ -755,6 +821,29 @@ mod tests {
             merged.sort_by(Hit::order);
             merged.truncate(top);
             assert_eq!(merged, fast.hits, "case {case}: shards");
+        }
+    }
+
+    #[test]
+    #[cfg_attr(cpu_lacks_avx, ignore = "CPU lacks avx")]
+    fn avx_lanes_give_the_same_bits_as_sse() {
+        let mut rng = SplitMix64::new(12);
+        for case in 0..8 {
+            // Dimensions around the lanes' 8, so every tail length is met.
+            let dim = [1, 5, 8, 9, 13, 17, 24, 31][case];
+            let lib = takes_of(&mut rng, &[1500, 200, 700], dim, case);
+            let qlen = 10 + rng.below(30);
+            let qs = rng.below(lib[0].len() - qlen);
+            let mut q = lib[0].window(qs..qs + qlen);
+            q.rows.iter_mut().for_each(|v| *v += 0.1 * rng.normal() as f32);
+            let p = SearchParams { top: [1, 5, 20, 60][case % 4], per_take: usize::MAX, ..SearchParams::default() };
+            let query = Query::new(&q, p.speed, p.band);
+            let takes: Vec<usize> = (0..lib.len()).collect();
+            let sse = search_in(&query, &lib, &takes, &p, None, false);
+            let avx = search_in(&query, &lib, &takes, &p, None, true);
+            assert_eq!(sse, avx, "case {case}");
+            // The seeds ran too (for 60 they may not fit).
+            assert!(sse.stats.seeds > 0 || p.top == 60, "case {case}");
         }
     }
 

@@ -170,20 +170,10 @@ pub struct Shape {
     /// `cols` as runs (first index, length) of adjacent row columns made
     /// from adjacent positions.
     runs: Vec<(usize, usize)>,
-    /// Each position makes at most one column (as every layout's do), and
-    /// there are at most [`ROW_BUFFER`]: coefficients by position, and a
-    /// row's columns made in one loop ([`Shape::write`]); else by column.
-    by_position: bool,
 }
-
-/// Positions a row of which [`Shape::write`] makes at once.
-const ROW_BUFFER: usize = 64;
 
 impl Shape {
     pub(crate) fn new(cols: Vec<(usize, usize, f64)>, k: usize, pos: Vec<f32>) -> Shape {
-        let mut used = vec![0u8; k];
-        cols.iter().for_each(|&(_, j, _)| used[j] = used[j].saturating_add(1));
-        let by_position = k <= ROW_BUFFER && used.iter().all(|&u| u <= 1);
         let n = pos.len().checked_div(k).unwrap_or(0);
         let mut sum = vec![0.0; (n + 1) * k];
         let mut sum_sq = vec![0.0; n + 1];
@@ -201,7 +191,7 @@ impl Shape {
                 _ => runs.push((i, 1)),
             }
         }
-        Shape { cols, k, pos, sum, sum_sq, runs, by_position }
+        Shape { cols, k, pos, sum, sum_sq, runs }
     }
 
     fn window(&self, range: Range<usize>) -> Shape {
@@ -219,15 +209,14 @@ impl Shape {
         let centred =
             self.sum_sq[range.end] - self.sum_sq[range.start] - len * (0..k).map(|j| mean(j).powi(2)).sum::<f64>();
         let c = mocap_parse::features::position::shape_scale((centred.max(0.0) / (len * k as f64)).sqrt());
-        let n = if self.by_position { k } else { self.cols.len() };
+        let n = self.cols.len();
         coef.a.clear();
         coef.a.resize(n, 0.0);
         coef.b.clear();
         coef.b.resize(n, 0.0);
         for (i, &(_, j, scale)) in self.cols.iter().enumerate() {
-            let at = if self.by_position { j } else { i };
-            coef.a[at] = (scale * c) as f32;
-            coef.b[at] = (scale * c * mean(j)) as f32;
+            coef.a[i] = (scale * c) as f32;
+            coef.b[i] = (scale * c * mean(j)) as f32;
         }
     }
 
@@ -235,28 +224,11 @@ impl Shape {
     /// `dim` values each) by the `coef` of [`Shape::affine`].
     #[inline]
     pub fn write(&self, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &Coef) {
-        let mut v = [0f32; ROW_BUFFER];
         for (t, o) in rows.zip(out.chunks_exact_mut(dim)) {
             let p = &self.pos[t * self.k..(t + 1) * self.k];
-            if self.by_position {
-                // Every position at once (a loop that vectorises), then the
-                // runs copied: a window's shape columns are rewritten for
-                // every window, and run by run (6 to 15 values, the rest
-                // of each one at a time) it took a fifth of a search.
-                for (v, (p, (a, b))) in v.iter_mut().zip(p.iter().zip(coef.a.iter().zip(&coef.b))) {
-                    *v = a * p - b;
-                }
-                for &(i, n) in &self.runs {
-                    let (col, j, _) = self.cols[i];
-                    o[col..col + n].copy_from_slice(&v[j..j + n]);
-                }
-            } else {
-                for &(i, n) in &self.runs {
-                    let (col, j, _) = self.cols[i];
-                    for m in 0..n {
-                        o[col + m] = coef.a[i + m] * p[j + m] - coef.b[i + m];
-                    }
-                }
+            for &(i, n) in &self.runs {
+                let (col, j, _) = self.cols[i];
+                affine_run(&mut o[col..col + n], &p[j..j + n], &coef.a[i..i + n], &coef.b[i..i + n]);
             }
         }
     }
@@ -266,6 +238,44 @@ impl Shape {
         let mut coef = Coef::default();
         self.affine(range.clone(), &mut coef);
         self.write(out, dim, range, &coef);
+    }
+}
+
+/// `dst[m] = a[m]·p[m] − b[m]`, in blocks of 8 or 4 values, the last block
+/// overlapping the one before (its values are made again, the same bits).
+/// A run is 6 to 15 values; one at a time, or all positions into a buffer
+/// and the runs copied out of it, the shape columns took a fifth of a
+/// search (the copies are `memmove` calls of a length known at run time,
+/// and read back values just stored at other offsets).
+#[inline(always)]
+fn affine_run(dst: &mut [f32], p: &[f32], a: &[f32], b: &[f32]) {
+    #[inline(always)]
+    fn blocks<const B: usize>(dst: &mut [f32], p: &[f32], a: &[f32], b: &[f32]) {
+        let n = dst.len();
+        let mut k = 0;
+        loop {
+            let at = k.min(n - B);
+            let d: &mut [f32; B] = (&mut dst[at..at + B]).try_into().expect("a block");
+            let (p, a, b): (&[f32; B], &[f32; B], &[f32; B]) = (
+                p[at..at + B].try_into().expect("a block"),
+                a[at..at + B].try_into().expect("a block"),
+                b[at..at + B].try_into().expect("a block"),
+            );
+            for m in 0..B {
+                d[m] = a[m] * p[m] - b[m];
+            }
+            if at + B == n {
+                return;
+            }
+            k += B;
+        }
+    }
+    let n = dst.len();
+    assert!(p.len() == n && a.len() == n && b.len() == n, "a run and its coefficients");
+    match n {
+        8.. => blocks::<8>(dst, p, a, b),
+        4.. => blocks::<4>(dst, p, a, b),
+        _ => (0..n).for_each(|m| dst[m] = a[m] * p[m] - b[m]),
     }
 }
 
@@ -286,14 +296,14 @@ pub fn pick_frames(frames: usize, fps: f64, rate: Option<f64>) -> Vec<usize> {
 /// alike.
 #[inline(always)]
 pub fn sq_dist(a: &[f32], b: &[f32]) -> f32 {
-    sq_dists([a], b)[0]
+    sq_dists::<crate::lanes::F8, 1>([a], b)[0]
 }
 
 /// [`sq_dist`] of each of `a` to `b`, the same bits, computed together
-/// ([`crate::bounds::lanes_sums`]).
+/// ([`crate::bounds::lanes_sums`]) in lanes `V`.
 #[inline(always)]
-pub fn sq_dists<const R: usize>(a: [&[f32]; R], b: &[f32]) -> [f32; R] {
-    crate::bounds::lanes_sums::<R, SqTerm>(a, [b; R], [b; R])
+pub fn sq_dists<V: crate::lanes::Simd, const R: usize>(a: [&[f32]; R], b: &[f32]) -> [f32; R] {
+    crate::bounds::lanes_sums::<V, R, SqTerm>(a, [b; R], [b; R])
 }
 
 /// `(x − y)²`, lane by lane.
@@ -313,14 +323,21 @@ mod tests {
     /// Shape columns written by either path are `(scale·c)·p − scale·c·mean`
     /// in f32, as the per-column formula gives them.
     #[test]
-    fn shape_columns_by_position_and_by_column_are_the_formula() {
+    fn shape_columns_are_the_formula_for_runs_of_every_length() {
         let mut rng = motion_model::rng::SplitMix64::new(4);
-        let (k, rows, dim) = (7, 9, 12);
+        let (k, rows, dim) = (36, 9, 44);
         let pos: Vec<f32> = (0..k * rows).map(|_| rng.normal() as f32).collect();
-        // One to one (runs 2..5 from 0..3, 8..11 from 3..6), and a position used twice.
-        let one: Vec<(usize, usize, f64)> =
-            (0..3).map(|i| (2 + i, i, 0.5 + i as f64)).chain((3..6).map(|i| (5 + i, i, 2.0))).collect();
-        let twice: Vec<(usize, usize, f64)> = one.iter().copied().chain([(11, 0, 3.0)]).collect();
+        // One to one (runs of 3, 3, 1, 5, 9 and 15 positions, each a block
+        // of `copy_run` or not), and a position used twice.
+        let mut one: Vec<(usize, usize, f64)> = Vec::new();
+        let mut at = (0, 0);
+        for (gap, n) in [(2, 3), (0, 3), (1, 1), (1, 5), (2, 9), (1, 15)] {
+            at.0 += gap;
+            one.extend((0..n).map(|i| (at.0 + i, at.1 + i, 0.5 + (at.1 + i) as f64)));
+            at = (at.0 + n, at.1 + n);
+        }
+        assert!(at.0 <= dim && at.1 == k);
+        let twice: Vec<(usize, usize, f64)> = one.iter().copied().chain([(dim - 1, 0, 3.0)]).collect();
         for cols in [one, twice] {
             let sh = Shape::new(cols.clone(), k, pos.clone());
             let range = 2..8;
@@ -343,7 +360,18 @@ mod tests {
                     );
                 }
             }
-            assert_eq!(sh.by_position, cols.len() == 6);
+        }
+    }
+
+    #[test]
+    fn runs_are_made_whole_at_every_length() {
+        let v = |f: fn(usize) -> f32| (0..40).map(f).collect::<Vec<f32>>();
+        let (p, a, b) = (v(|i| i as f32 + 0.5), v(|i| 1.0 - i as f32 / 7.0), v(|i| (i * i) as f32 / 3.0));
+        for n in 0..=40 {
+            let mut dst = vec![f32::NAN; n];
+            affine_run(&mut dst, &p[..n], &a[..n], &b[..n]);
+            let want: Vec<f32> = (0..n).map(|m| a[m] * p[m] - b[m]).collect();
+            assert_eq!(dst, want, "{n}");
         }
     }
 
