@@ -149,6 +149,17 @@ pub trait Simd: Lane {
     /// `k + 8 ≤ v.len()`.
     unsafe fn load_at(v: &[f32], k: usize) -> Self;
     fn lanes(self) -> [f32; LANES];
+    /// [`crate::series::Shape::write`], compiled for these lanes' CPU.
+    #[inline(always)]
+    fn write_shape(
+        shape: &crate::series::Shape,
+        out: &mut [f32],
+        dim: usize,
+        rows: std::ops::Range<usize>,
+        coef: &crate::series::Coef,
+    ) {
+        shape.write(out, dim, rows, coef)
+    }
 }
 
 impl Simd for F8 {
@@ -201,6 +212,17 @@ impl Simd for Avx8 {
         // SAFETY: as above; `out` holds 8 values.
         unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
         out
+    }
+    #[inline(always)]
+    fn write_shape(
+        shape: &crate::series::Shape,
+        out: &mut [f32],
+        dim: usize,
+        rows: std::ops::Range<usize>,
+        coef: &crate::series::Coef,
+    ) {
+        // SAFETY: as above.
+        unsafe { shape.write_avx(out, dim, rows, coef) }
     }
 }
 

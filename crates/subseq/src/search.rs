@@ -562,14 +562,14 @@ fn run_task<V: Simd>(
                 // The first and last rows for LB_Kim, the others only if it passes.
                 let w = &mut buf[(s - from) * dim..(s + len - from) * dim];
                 shape.affine(s..s + len, &mut coef);
-                shape.write(w, dim, s..s + 1, &coef);
-                shape.write(&mut w[(len - 1) * dim..], dim, s + len - 1..s + len, &coef);
+                V::write_shape(shape, w, dim, s..s + 1, &coef);
+                V::write_shape(shape, &mut w[(len - 1) * dim..], dim, s + len - 1..s + len, &coef);
                 let thr = tau * tau * len as f64 * (1.0 + SLACK);
                 if !p.exhaustive && lb_kim::<V>(&sc.rows.rows, w, dim, len) > thr {
                     out.stats.count(Some(Stop::Kim));
                     continue;
                 }
-                shape.write(&mut w[dim..], dim, s + 1..s + len - 1, &coef);
+                V::write_shape(shape, &mut w[dim..], dim, s + 1..s + len - 1, &coef);
             }
             let w = match &local {
                 Some(buf) => &buf[(s - from) * dim..(s + len - from) * dim],

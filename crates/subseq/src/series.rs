@@ -224,6 +224,21 @@ impl Shape {
     /// `dim` values each) by the `coef` of [`Shape::affine`].
     #[inline]
     pub fn write(&self, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &Coef) {
+        self.write_rows(out, dim, rows, coef)
+    }
+
+    /// [`Shape::write`] compiled with AVX (its blocks of 8 one register).
+    ///
+    /// # Safety
+    /// The CPU has AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    pub(crate) unsafe fn write_avx(&self, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &Coef) {
+        self.write_rows(out, dim, rows, coef)
+    }
+
+    #[inline(always)]
+    fn write_rows(&self, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &Coef) {
         for (t, o) in rows.zip(out.chunks_exact_mut(dim)) {
             let p = &self.pos[t * self.k..(t + 1) * self.k];
             for &(i, n) in &self.runs {
