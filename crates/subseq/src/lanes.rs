@@ -7,8 +7,10 @@
 //! the compiler, left to vectorise an array of 8 lanes by itself, shuffled
 //! lanes between registers and spilled them.
 
+use crate::series::{Coef, Shape};
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
+use std::ops::Range;
 
 /// Lanes per value.
 pub const LANES: usize = 8;
@@ -149,15 +151,9 @@ pub trait Simd: Lane {
     /// `k + 8 ≤ v.len()`.
     unsafe fn load_at(v: &[f32], k: usize) -> Self;
     fn lanes(self) -> [f32; LANES];
-    /// [`crate::series::Shape::write`], compiled for these lanes' CPU.
+    /// [`Shape::write`], compiled for these lanes' CPU.
     #[inline(always)]
-    fn write_shape(
-        shape: &crate::series::Shape,
-        out: &mut [f32],
-        dim: usize,
-        rows: std::ops::Range<usize>,
-        coef: &crate::series::Coef,
-    ) {
+    fn write_shape(shape: &Shape, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &Coef) {
         shape.write(out, dim, rows, coef)
     }
 }
@@ -178,7 +174,7 @@ impl Simd for F8 {
 /// instructions; docs/find.md has the measurement).
 ///
 /// Only made on a CPU with AVX: the type is the crate's own, and only
-/// `search::run_task_avx` (entered after `is_x86_feature_detected!("avx")`,
+/// `run_avx` (entered from [`run_with`] after `is_x86_feature_detected!`,
 /// and compiled with AVX so that these calls inline) instantiates code with
 /// it. That is the safety argument of every `unsafe` below.
 #[cfg(target_arch = "x86_64")]
@@ -214,13 +210,7 @@ impl Simd for Avx8 {
         out
     }
     #[inline(always)]
-    fn write_shape(
-        shape: &crate::series::Shape,
-        out: &mut [f32],
-        dim: usize,
-        rows: std::ops::Range<usize>,
-        coef: &crate::series::Coef,
-    ) {
+    fn write_shape(shape: &Shape, out: &mut [f32], dim: usize, rows: Range<usize>, coef: &Coef) {
         // SAFETY: as above.
         unsafe { shape.write_avx(out, dim, rows, coef) }
     }

@@ -86,8 +86,8 @@
 //! cells or frames at a time so that their chains of additions overlap
 //! ([`bounds::lanes_sums`]); the query's envelopes are built by halving
 //! their radius. A 3-second query through an hour of 120 fps capture takes
-//! 0.6–0.85 CPU-seconds at 10 fps with the diffusion's 100 segments
-//! (0.14–0.35 without) on one core of an AMD EPYC (docs/find.md, with the
+//! 0.5–0.8 CPU-seconds at 10 fps with the diffusion's 100 segments
+//! (0.12–0.3 without) on one core of an AMD EPYC (docs/find.md, with the
 //! prune rates of every stage).
 //!
 //! ## Key poses
