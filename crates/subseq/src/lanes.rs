@@ -5,7 +5,8 @@
 //! (`search::run_task`). Each operation is the IEEE operation lane by lane
 //! (no fused multiply-add), so all give the same bits. Written out because
 //! the compiler, left to vectorise an array of 8 lanes by itself, shuffled
-//! lanes between registers and spilled them.
+//! lanes between registers and spilled them (compiled with AVX too: the
+//! hour took 1.08 CPU-s against `Avx8`'s 0.77, docs/find.md).
 
 use crate::series::{Coef, Shape};
 #[cfg(target_arch = "x86_64")]
