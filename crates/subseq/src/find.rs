@@ -178,7 +178,7 @@ fn refine_hits(
         by_take.entry(h.take).or_default().push(*h);
     }
     let seq = p.refine.rerank.then(|| refine::to_seq(&rows.window(0..rows.len())));
-    let per_take = p.per_take.min(p.top).max(1);
+    let per_take = p.kept_per_take();
     let groups: Vec<(usize, Vec<Hit>)> = by_take.into_iter().collect();
     let mut out: Vec<Refined> = groups
         .par_iter()
@@ -205,7 +205,7 @@ pub fn find_sketch(sketch: &Sketch, lib: &Library, takes: &[usize], opts: &FindO
         .map(|m| Series::from_motion(m, &lib.layout, None))
         .collect();
     let k = variants[0].len();
-    let per_take = opts.search.per_take.min(opts.search.top).max(1);
+    let per_take = opts.search.kept_per_take();
     let rate_of = |t: usize| opts.rate.map_or(lib.motions[t].fps, |r| r.min(lib.motions[t].fps));
     let mut found: Vec<(Hit, Vec<usize>)> = takes
         .par_iter()

@@ -65,6 +65,11 @@ impl Default for SearchParams {
 }
 
 impl SearchParams {
+    /// Segments kept from one take: `per_take`, at most `top`, at least 1.
+    pub fn kept_per_take(&self) -> usize {
+        self.per_take.min(self.top).max(1)
+    }
+
     /// Checks the numbers a user can get wrong.
     pub fn validate(&self) -> Result<(), String> {
         if self.top == 0 || self.per_take == 0 {
@@ -240,7 +245,7 @@ fn search_in(
     exclude: Option<&Exclude>,
     avx: bool,
 ) -> Found {
-    let per_take = p.per_take.min(p.top).max(1);
+    let per_take = p.kept_per_take();
     let chunk = (4 * query.max_len()).max(1024);
     let mut tasks = Vec::new();
     for &t in takes {
@@ -411,7 +416,7 @@ fn seed_tau(
     let Some(sc) = query.scales.iter().find(|s| s.len == query.len).or(query.scales.first()) else {
         return (f64::INFINITY, 0);
     };
-    let per_take = p.per_take.min(p.top).max(1);
+    let per_take = p.kept_per_take();
     // Windows `len + gap` apart: fewer than K seeds in all bound nothing.
     let gap = 2 * lmax - sc.len + 2 * r;
     let most: usize = takes.iter().map(|&t| library[t].len().div_ceil(sc.len + gap).min(per_take)).sum();
@@ -829,8 +834,8 @@ mod tests {
     fn avx_lanes_give_the_same_bits_as_sse() {
         let mut rng = SplitMix64::new(12);
         for case in 0..8 {
-            // Dimensions around the lanes' 8, so every tail length is met.
-            let dim = [1, 5, 8, 9, 13, 17, 24, 31][case];
+            // One whole chunk of the lanes' 8 and every tail length 1–7, 0.
+            let dim = 9 + case;
             let lib = takes_of(&mut rng, &[1500, 200, 700], dim, case);
             let qlen = 10 + rng.below(30);
             let qs = rng.below(lib[0].len() - qlen);

@@ -209,15 +209,10 @@ impl Shape {
         let centred =
             self.sum_sq[range.end] - self.sum_sq[range.start] - len * (0..k).map(|j| mean(j).powi(2)).sum::<f64>();
         let c = mocap_parse::features::position::shape_scale((centred.max(0.0) / (len * k as f64)).sqrt());
-        let n = self.cols.len();
         coef.a.clear();
-        coef.a.resize(n, 0.0);
+        coef.a.extend(self.cols.iter().map(|&(_, _, scale)| (scale * c) as f32));
         coef.b.clear();
-        coef.b.resize(n, 0.0);
-        for (i, &(_, j, scale)) in self.cols.iter().enumerate() {
-            coef.a[i] = (scale * c) as f32;
-            coef.b[i] = (scale * c * mean(j)) as f32;
-        }
+        coef.b.extend(self.cols.iter().map(|&(_, j, scale)| (scale * c * mean(j)) as f32));
     }
 
     /// Writes the shape columns of rows `rows` into `out` (those rows,
@@ -335,15 +330,15 @@ impl crate::lanes::Term for SqTerm {
 mod tests {
     use super::*;
 
-    /// Shape columns written by either path are `(scale·c)·p − scale·c·mean`
-    /// in f32, as the per-column formula gives them.
+    /// Shape columns are `(scale·c)·p − scale·c·mean` in f32, as the
+    /// per-column formula gives them.
     #[test]
     fn shape_columns_are_the_formula_for_runs_of_every_length() {
         let mut rng = motion_model::rng::SplitMix64::new(4);
         let (k, rows, dim) = (36, 9, 44);
         let pos: Vec<f32> = (0..k * rows).map(|_| rng.normal() as f32).collect();
-        // One to one (runs of 3, 3, 1, 5, 9 and 15 positions, each a block
-        // of `copy_run` or not), and a position used twice.
+        // One to one (runs of 6, 1, 5, 9 and 15 positions: `affine_run`'s
+        // blocks of 8 and 4 and its scalar loop), and a position used twice.
         let mut one: Vec<(usize, usize, f64)> = Vec::new();
         let mut at = (0, 0);
         for (gap, n) in [(2, 3), (0, 3), (1, 1), (1, 5), (2, 9), (1, 15)] {
