@@ -168,9 +168,12 @@ impl Diffusion {
         let head = self.head(&answer[..seeds], len, exclude);
         let measured: Vec<(usize, f64)> =
             head.iter().enumerate().map(|(i, &m)| (m, if i < seeds { distance(i) } else { f64::INFINITY })).collect();
-        let in_head: HashSet<usize> = head.iter().copied().collect();
+        // A sorted head rather than a hash set: the answer may be a whole
+        // library (`tune` ranks every motion), the head is short.
+        let mut in_head = head.clone();
+        in_head.sort_unstable();
         let mut order: Vec<usize> = self.rerank(&measured, exclude).into_iter().map(|i| head[i]).collect();
-        order.extend(answer.iter().copied().filter(|m| !in_head.contains(m)));
+        order.extend(answer.iter().copied().filter(|m| in_head.binary_search(m).is_err()));
         order
     }
 

@@ -114,28 +114,84 @@ pub fn map_of(
     library: &[usize],
     ranking: Ranking,
 ) -> Option<f64> {
-    let coefs: Vec<(f64, &[f32])> =
-        c.comps.iter().map(|k| (w.coef(k), k.sq.as_slice())).filter(|(a, _)| *a > 0.0).collect();
-    let dist =
-        |i: usize, j: usize| -> f64 { coefs.iter().map(|(a, sq)| a * f64::from(sq[i * c.n + j])).sum::<f64>().sqrt() };
-    let graph = Graph::new(library, &dist, ranking);
+    let table = Table::new(c, w, queries, library);
+    let class = classes(labels);
+    let graph = Graph::new(library, &table, ranking);
     let aps: Vec<Option<f64>> = queries
         .par_iter()
         .map(|&q| {
-            let label = labels[q].as_ref()?;
-            let mut row: Vec<(f64, usize)> = (0..library.len())
-                .filter(|&p| library[p] != q)
-                .map(|p| (dist(q, library[p]) / graph.divisor(p, q), p))
-                .collect();
-            row.sort_by(|a, b| a.0.total_cmp(&b.0).then(library[a.1].cmp(&library[b.1])));
-            let order = graph.rerank(row.into_iter().map(|r| r.1).collect(), |p| dist(q, library[p]), q);
-            let rel: Vec<bool> = order.iter().map(|&p| labels[library[p]].as_ref() == Some(label)).collect();
+            let label = class[q]?;
+            let dist = table.row(q);
+            let out = graph.left_out(q);
+            let mut row: Vec<(f64, usize)> =
+                (0..library.len()).filter(|&p| Some(p) != out).map(|p| (dist[p] / graph.divisor(p, out), p)).collect();
+            // Library ids are distinct, so the order is total and an
+            // unstable sort gives the stable sort's order.
+            row.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(library[a.1].cmp(&library[b.1])));
+            let order = graph.rerank(row.into_iter().map(|r| r.1).collect(), |p| dist[p], out);
+            let rel: Vec<bool> = order.iter().map(|&p| class[library[p]] == Some(label)).collect();
             let relevant = rel.iter().filter(|&&r| r).count();
             (relevant > 0).then(|| average_precision(&rel, relevant))
         })
         .collect();
     let counted: Vec<f64> = aps.into_iter().flatten().collect();
     (!counted.is_empty()).then(|| counted.iter().sum::<f64>() / counted.len() as f64)
+}
+
+/// Each motion's label as a small number (equal labels, equal numbers), so
+/// a ranking's relevance is an integer comparison.
+fn classes(labels: &[Option<String>]) -> Vec<Option<usize>> {
+    let mut seen: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    labels
+        .iter()
+        .map(|l| {
+            let next = seen.len();
+            l.as_deref().map(|l| *seen.entry(l).or_insert(next))
+        })
+        .collect()
+}
+
+/// The weighted distances `√(Σ coef · D²)` from every motion that is a
+/// query or a library member to every library member, summed once per
+/// weighting (the density radii, the diffusion graph and the rankings
+/// all read them) in component order, as one pair's sum would be.
+struct Table {
+    /// The table row of each motion id (`usize::MAX`: none).
+    row_of: Vec<usize>,
+    width: usize,
+    d: Vec<f64>,
+}
+
+impl Table {
+    fn new(c: &Components, w: &Weights, queries: &[usize], library: &[usize]) -> Table {
+        let coefs: Vec<(f64, &[f32])> =
+            c.comps.iter().map(|k| (w.coef(k), k.sq.as_slice())).filter(|(a, _)| *a > 0.0).collect();
+        let mut rows: Vec<usize> = queries.iter().chain(library).copied().collect();
+        rows.sort_unstable();
+        rows.dedup();
+        let mut row_of = vec![usize::MAX; c.n];
+        for (r, &i) in rows.iter().enumerate() {
+            row_of[i] = r;
+        }
+        let width = library.len();
+        let mut d = vec![0.0f64; rows.len() * width];
+        d.par_chunks_mut(width.max(1)).zip(&rows).for_each(|(out, &i)| {
+            for (a, sq) in &coefs {
+                let sq = &sq[i * c.n..(i + 1) * c.n];
+                for (o, &j) in out.iter_mut().zip(library) {
+                    *o += a * f64::from(sq[j]);
+                }
+            }
+            out.iter_mut().for_each(|o| *o = o.sqrt());
+        });
+        Table { row_of, width, d }
+    }
+
+    /// Motion `i`'s distances to the library members, by library position.
+    fn row(&self, i: usize) -> &[f64] {
+        let r = self.row_of[i];
+        &self.d[r * self.width..(r + 1) * self.width]
+    }
 }
 
 /// The density radii and the diffusion graph of a library's motions by
@@ -147,54 +203,65 @@ struct Graph {
     diffusion: Option<indextree::diffusion::Diffusion>,
     /// Per library position, its nearest other positions.
     near: Vec<Vec<usize>>,
+    /// Per library position, its divisor when no neighbour is left out.
+    divisor: Vec<f64>,
     /// The library position of each motion id (`usize::MAX`: not in it).
     position: Vec<usize>,
 }
 
 impl Graph {
-    fn new(library: &[usize], dist: &(dyn Fn(usize, usize) -> f64 + Sync), ranking: Ranking) -> Graph {
+    fn new(library: &[usize], table: &Table, ranking: Ranking) -> Graph {
         let k = ranking.density.max(ranking.diffusion);
         let mut position = vec![usize::MAX; library.iter().max().map_or(0, |&m| m + 1)];
         for (p, &j) in library.iter().enumerate() {
             position[j] = p;
         }
         if k == 0 {
-            return Graph { density: None, diffusion: None, near: Vec::new(), position };
+            let divisor = vec![1.0; library.len()];
+            return Graph { density: None, diffusion: None, near: Vec::new(), divisor, position };
         }
         let lists: Vec<Vec<(usize, f64)>> = (0..library.len())
             .into_par_iter()
             .map(|p| {
-                let mut row: Vec<(usize, f64)> =
-                    (0..library.len()).filter(|&i| i != p).map(|i| (i, dist(library[p], library[i]))).collect();
+                let d = table.row(library[p]);
+                let mut row: Vec<(usize, f64)> = (0..library.len()).filter(|&i| i != p).map(|i| (i, d[i])).collect();
                 indextree::search::nearest(&mut row, k + 1);
                 row
             })
             .collect();
-        let near = lists.iter().map(|l| l.iter().map(|p| p.0).collect()).collect();
+        let near: Vec<Vec<usize>> = lists.iter().map(|l| l.iter().map(|p| p.0).collect()).collect();
         let density = (ranking.density > 0).then(|| indextree::density::Density::from_lists(&lists, ranking.density));
         let diffusion =
             (ranking.diffusion > 0).then(|| indextree::diffusion::Diffusion::from_lists(&lists, ranking.diffusion));
-        Graph { density: density.flatten(), diffusion: diffusion.flatten(), near, position }
+        let density = density.flatten();
+        let divisor =
+            (0..library.len()).map(|p| density.as_ref().map_or(1.0, |d| d.divisor(p, &near[p], None))).collect();
+        Graph { density, diffusion: diffusion.flatten(), near, divisor, position }
     }
 
+    /// The library position of motion `q`, which its ranking leaves out.
     fn left_out(&self, q: usize) -> Option<usize> {
         self.position.get(q).copied().filter(|&p| p != usize::MAX)
     }
 
     /// The divisor of the distance to the motion at library position `p`
-    /// for query `q` (1 without density).
-    fn divisor(&self, p: usize, q: usize) -> f64 {
-        self.density.as_ref().map_or(1.0, |d| d.divisor(p, &self.near[p], self.left_out(q)))
+    /// when position `out` is left out (1 without density): the stored one
+    /// unless `out` is among `p`'s nearest.
+    fn divisor(&self, p: usize, out: Option<usize>) -> f64 {
+        match (&self.density, out) {
+            (Some(d), Some(o)) if self.near[p].contains(&o) => d.divisor(p, &self.near[p], out),
+            _ => self.divisor[p],
+        }
     }
 
     /// `order` (library positions by scaled distance) with its head
     /// re-ranked by diffusion as `retrieve` re-ranks it: the first seeds
     /// grown along the graph, only the seeds joined to the query by their
     /// distance `raw`; unchanged without a graph.
-    fn rerank(&self, order: Vec<usize>, raw: impl Fn(usize) -> f64, q: usize) -> Vec<usize> {
+    fn rerank(&self, order: Vec<usize>, raw: impl Fn(usize) -> f64, out: Option<usize>) -> Vec<usize> {
         let Some(d) = &self.diffusion else { return order };
         let seeds = d.seeds_of(d.shortlist, None);
-        d.rerank_answer(&order, |i| raw(order[i]), seeds, d.shortlist, self.left_out(q))
+        d.rerank_answer(&order, |i| raw(order[i]), seeds, d.shortlist, out)
     }
 }
 
