@@ -165,16 +165,32 @@ impl Diffusion {
         exclude: Option<usize>,
     ) -> Vec<usize> {
         let seeds = seeds.min(answer.len());
-        let head = self.head(&answer[..seeds], len, exclude);
-        let measured: Vec<(usize, f64)> =
-            head.iter().enumerate().map(|(i, &m)| (m, if i < seeds { distance(i) } else { f64::INFINITY })).collect();
+        let mut order = self.rerank_head(&answer[..seeds], distance, len, exclude);
         // A sorted head rather than a hash set: the answer may be a whole
         // library (`tune` ranks every motion), the head is short.
-        let mut in_head = head.clone();
+        let mut in_head = order.clone();
         in_head.sort_unstable();
-        let mut order: Vec<usize> = self.rerank(&measured, exclude).into_iter().map(|i| head[i]).collect();
         order.extend(answer.iter().copied().filter(|m| in_head.binary_search(m).is_err()));
         order
+    }
+
+    /// The head of [`Diffusion::rerank_answer`] alone: `seeds` grown into
+    /// a head of `len` and re-ranked, `distance(i)` the body distance of
+    /// `seeds[i]`.
+    pub fn rerank_head(
+        &self,
+        seeds: &[usize],
+        distance: impl Fn(usize) -> f64,
+        len: usize,
+        exclude: Option<usize>,
+    ) -> Vec<usize> {
+        let head = self.head(seeds, len, exclude);
+        let measured: Vec<(usize, f64)> = head
+            .iter()
+            .enumerate()
+            .map(|(i, &m)| (m, if i < seeds.len() { distance(i) } else { f64::INFINITY }))
+            .collect();
+        self.rerank(&measured, exclude).into_iter().map(|i| head[i]).collect()
     }
 
     /// The head to re-rank for an answer whose first motions by distance

@@ -13,7 +13,6 @@
 
 use motion_model::Level;
 use rayon::prelude::*;
-use retrieve::eval::average_precision;
 
 /// One level's matrix restricted to one family: squared distances, row
 /// major, `n × n`, in f32 (half the memory; the ranking sums them in f64).
@@ -117,25 +116,53 @@ pub fn map_of(
     let table = Table::new(c, w, queries, library);
     let class = classes(labels);
     let graph = Graph::new(library, &table, ranking);
-    let aps: Vec<Option<f64>> = queries
-        .par_iter()
-        .map(|&q| {
-            let label = class[q]?;
-            let dist = table.row(q);
-            let out = graph.left_out(q);
-            let mut row: Vec<(f64, usize)> =
-                (0..library.len()).filter(|&p| Some(p) != out).map(|p| (dist[p] / graph.divisor(p, out), p)).collect();
-            // Library ids are distinct, so the order is total and an
-            // unstable sort gives the stable sort's order.
-            row.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(library[a.1].cmp(&library[b.1])));
-            let order = graph.rerank(row.into_iter().map(|r| r.1).collect(), |p| dist[p], out);
-            let rel: Vec<bool> = order.iter().map(|&p| class[library[p]] == Some(label)).collect();
-            let relevant = rel.iter().filter(|&&r| r).count();
-            (relevant > 0).then(|| average_precision(&rel, relevant))
-        })
-        .collect();
+    let aps: Vec<Option<f64>> = queries.par_iter().map(|&q| query_ap(q, &table, &class, &graph, library)).collect();
     let counted: Vec<f64> = aps.into_iter().flatten().collect();
     (!counted.is_empty()).then(|| counted.iter().sum::<f64>() / counted.len() as f64)
+}
+
+/// A library position with its scaled distance to a query.
+type Ranked = (f64, usize);
+
+/// Query `q`'s average precision over `library` (itself left out), as
+/// `retrieve::eval::average_precision` of the whole ranking — the same
+/// terms summed in rank order, so the same bits — without sorting the
+/// whole ranking: only the diffusion's seeds are sorted, the head is
+/// re-ranked, and each relevant motion after it is placed by counting the
+/// others before it (a ranking of thousands is the objective's largest
+/// cost otherwise). `None` for an unlabelled query or nothing relevant.
+fn query_ap(q: usize, table: &Table, class: &[Option<usize>], graph: &Graph, library: &[usize]) -> Option<f64> {
+    let label = class[q]?;
+    let dist = table.row(q);
+    let out = graph.left_out(q);
+    let mut row: Vec<(f64, usize)> =
+        (0..library.len()).filter(|&p| Some(p) != out).map(|p| (dist[p] / graph.divisor(p, out), p)).collect();
+    // Library ids are distinct, so this order is total: the ranking.
+    let cmp = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(library[a.1].cmp(&library[b.1]));
+    let head = graph.head(&mut row, cmp, |p| dist[p], out);
+    let relevant = |p: usize| class[library[p]] == Some(label);
+    let mut in_head = vec![false; library.len()];
+    head.iter().for_each(|&p| in_head[p] = true);
+    let (mut rel, others): (Vec<Ranked>, Vec<Ranked>) =
+        row.into_iter().filter(|e| !in_head[e.1]).partition(|e| relevant(e.1));
+    rel.sort_unstable_by(cmp);
+    // before[j]: the others ranked between relevant j − 1 and j.
+    let mut before = vec![0usize; rel.len() + 1];
+    for o in &others {
+        before[rel.partition_point(|r| cmp(r, o).is_lt())] += 1;
+    }
+    let (mut hits, mut sum) = (0usize, 0.0);
+    let mut add = |rank: usize| {
+        hits += 1;
+        sum += hits as f64 / rank as f64;
+    };
+    head.iter().enumerate().filter(|(_, &p)| relevant(p)).for_each(|(i, _)| add(i + 1));
+    let mut rank = head.len();
+    for b in &before[..rel.len()] {
+        rank += b + 1;
+        add(rank);
+    }
+    (hits > 0).then(|| sum / hits as f64)
 }
 
 /// Each motion's label as a small number (equal labels, equal numbers), so
@@ -254,14 +281,29 @@ impl Graph {
         }
     }
 
-    /// `order` (library positions by scaled distance) with its head
-    /// re-ranked by diffusion as `retrieve` re-ranks it: the first seeds
-    /// grown along the graph, only the seeds joined to the query by their
-    /// distance `raw`; unchanged without a graph.
-    fn rerank(&self, order: Vec<usize>, raw: impl Fn(usize) -> f64, out: Option<usize>) -> Vec<usize> {
-        let Some(d) = &self.diffusion else { return order };
-        let seeds = d.seeds_of(d.shortlist, None);
-        d.rerank_answer(&order, |i| raw(order[i]), seeds, d.shortlist, out)
+    /// The head of a query's ranking `row` (library positions with their
+    /// scaled distances, in any order; `cmp` the ranking's order) as
+    /// `retrieve` re-ranks it: the first seeds grown along the graph, only
+    /// the seeds joined to the query by their distance `raw`; empty without
+    /// a graph. Reorders `row`.
+    fn head(
+        &self,
+        row: &mut [(f64, usize)],
+        cmp: impl Fn(&(f64, usize), &(f64, usize)) -> std::cmp::Ordering,
+        raw: impl Fn(usize) -> f64,
+        out: Option<usize>,
+    ) -> Vec<usize> {
+        let Some(d) = &self.diffusion else { return Vec::new() };
+        let seeds = d.seeds_of(d.shortlist, None).min(row.len());
+        if seeds == 0 {
+            return Vec::new();
+        }
+        if seeds < row.len() {
+            row.select_nth_unstable_by(seeds - 1, &cmp);
+        }
+        row[..seeds].sort_unstable_by(&cmp);
+        let seeds: Vec<usize> = row[..seeds].iter().map(|e| e.1).collect();
+        d.rerank_head(&seeds, |i| raw(seeds[i]), d.shortlist, out)
     }
 }
 
@@ -322,6 +364,7 @@ pub fn fit(c: &Components, labels: &[Option<String>], train: &[usize], start: &W
 mod tests {
     use super::*;
     use motion_model::rng::SplitMix64;
+    use retrieve::eval::average_precision;
 
     /// Two components: one that separates the labels, one of noise.
     fn toy(n: usize, seed: u64) -> (Components, Vec<Option<String>>) {
