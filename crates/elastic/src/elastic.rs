@@ -62,7 +62,9 @@ fn row_stats<const R: usize>(rows: [&[f32]; R], len: usize) -> [(f64, f64); R] {
 fn side_bounds(t: Threshold, first: &[f32], last: &[f32], len: usize) -> (usize, f64) {
     let [(m0, s0), (m1, s1)] = row_stats([first, last], len);
     let t0 = threshold_from(t, len, m0, s0);
-    let b = first[..len].iter().position(|&x| x as f64 <= t0).expect("the minimum is within its own threshold");
+    // Only NaN frame distances (from features or weights validation
+    // refuses) leave no frame within: the match is then NaN, not a panic.
+    let b = first[..len].iter().position(|&x| x as f64 <= t0).unwrap_or(0);
     (b, threshold_from(t, len, m1, s1))
 }
 
@@ -87,7 +89,8 @@ pub(crate) fn boundaries(
 #[inline]
 pub(crate) fn first_frame(t: Threshold, len: usize, first: impl Fn(usize) -> f64) -> usize {
     let t1 = effective_threshold(t, len, &first);
-    (0..len).position(|j| first(j) <= t1).expect("the minimum is within its own threshold")
+    // As in `side_bounds`: none within only for NaN frame distances.
+    (0..len).position(|j| first(j) <= t1).unwrap_or(0)
 }
 
 /// The path's cost at its end: the last candidate end (`last_d(j) ≤ tn`)

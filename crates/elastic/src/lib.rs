@@ -262,7 +262,7 @@ impl MatchParams {
         if self.weights.0.iter().any(bad) || self.weights.0.iter().all(|&w| w == 0.0) {
             return Err(format!("level weights must be 0 … 1e6 and not all zero, got {:?}", self.weights.0));
         }
-        Ok(())
+        self.families.check()
     }
 }
 
@@ -290,7 +290,9 @@ pub fn distance_bounded(a: &Seq, b: &Seq, params: &MatchParams, bound: f64) -> O
 /// If the CPU cannot run `path`, or the sequences differ in dimension.
 pub fn distance_bounded_on(path: kernel::Path, a: &Seq, b: &Seq, params: &MatchParams, bound: f64) -> Option<f64> {
     assert_eq!(a.dim(), b.dim(), "sequences of different feature dimensions");
-    let within = |d: f64| (d <= bound).then_some(d);
+    // A NaN distance (from input validation refuses) is not above any
+    // bound, so it comes back rather than as "abandoned".
+    let within = |d: f64| (d <= bound || d.is_nan()).then_some(d);
     // The abandoning tests inside the matches are lower bounds; the final
     // comparison makes `None` exactly "above the bound".
     match params.metric {
@@ -553,6 +555,21 @@ mod tests {
     }
 
     #[test]
+    fn nan_features_give_no_finite_distance_and_no_panic() {
+        let a = Seq::from_rows(&[vec![f64::NAN, 0.0], vec![f64::NAN, 1.0]]);
+        let b = Seq::from_rows(&[vec![0.0, 0.0], vec![1.0, 1.0], vec![2.0, 0.0]]);
+        for metric in Metric::ALL {
+            let p = MatchParams { metric, ..MatchParams::default() };
+            assert!(!distance(&a, &b, &p).is_finite(), "{metric}");
+            let members = [b.clone(), a.clone()];
+            let batch = Batch::new(&members, &p);
+            let mut out = [0.0; 2];
+            batch.row(&a, 0..0, &mut out);
+            assert!(out.iter().all(|d| !d.is_finite()), "{metric}: {out:?}");
+        }
+    }
+
+    #[test]
     fn params_serde_names_and_round_trip() {
         let p = MatchParams::default();
         let v = serde_json::to_value(&p).unwrap();
@@ -574,6 +591,12 @@ mod tests {
         assert!(MatchParams { threshold: Threshold::Relative(-1.0), ..MatchParams::default() }.validate().is_err());
         let huge = LevelWeights([1e30, 1.0, 1.0, 1.0, 1.0]);
         assert!(MatchParams { weights: huge, ..MatchParams::default() }.validate().is_err());
+        // Family weights scale the features as level weights do: bounded alike.
+        for w in [-1.0, 1e155] {
+            let families = motion_model::FamilySel(vec![("position".into(), w)]);
+            let e = MatchParams { families, ..MatchParams::default() }.validate().unwrap_err();
+            assert!(e.contains("'position'"), "{e}");
+        }
         // A version-1 sidecar (no format_version, no checksum) still reads.
         let v1: Sidecar = serde_json::from_str(r#"{"level":"L1","metric":"nc","weights":[1,1,1,1,1],"threshold":{"relative":1.0},"normalise":true,"frames":"keyframes"}"#).unwrap();
         assert_eq!((v1.format_version, v1.matrix_fnv1a64), (1, None));

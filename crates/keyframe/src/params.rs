@@ -182,7 +182,7 @@ impl KeyframeParams {
         if self.weights.0.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || self.weights.0.iter().all(|&w| w == 0.0) {
             return bad(format!("level weights must be ≥ 0 and not all zero, got {:?}", self.weights.0));
         }
-        Ok(())
+        self.families.check().map_err(KeyframeError::Params)
     }
 }
 

@@ -282,6 +282,10 @@ fn bad_params_and_motions_are_errors_not_panics() {
         ..Default::default()
     };
     assert!(extract(&m, &p).is_err());
+    // A params file's family weights are not parsed from `--families`.
+    let families = motion_model::FamilySel(vec![(motion_model::family::LEGACY_FAMILY.into(), -1.0)]);
+    let e = extract(&m, &KeyframeParams { families, ..Default::default() }).unwrap_err();
+    assert!(e.to_string().contains("family weight"), "{e}");
     let mut bad = m.clone();
     bad.features.get_mut(&Level::L2).unwrap().pop();
     let err = extract(&bad, &KeyframeParams::default()).unwrap_err();

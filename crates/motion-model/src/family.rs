@@ -111,15 +111,37 @@ impl fmt::Display for FeatureSpec {
 /// each by.
 pub type LevelColumns = [Vec<(Range<usize>, f64)>; 5];
 
-/// The families a stage compares, each with a weight ≥ 0: `position`,
+/// The families a stage compares, each with a weight 0 … [`MAX_FAMILY_WEIGHT`]: `position`,
 /// `position,velocity:0.5`. Empty means every family the records hold, with
 /// weight 1 (so files of version 1 work unchanged).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FamilySel(pub Vec<(String, f64)>);
 
+/// The largest family weight [`FamilySel::check`] accepts: with features of
+/// at most [`crate::FEATURE_LIMIT`] and level weights of at most 1e6, every
+/// weighted f32 sum of squares stays finite.
+pub const MAX_FAMILY_WEIGHT: f64 = 1e6;
+
 impl FamilySel {
     pub fn is_all(&self) -> bool {
         self.0.is_empty()
+    }
+
+    /// Weights 0 … [`MAX_FAMILY_WEIGHT`], not all zero, no name twice: what
+    /// parsing enforces, for selections read from files.
+    pub fn check(&self) -> Result<(), String> {
+        for (i, (name, w)) in self.0.iter().enumerate() {
+            if !(w.is_finite() && (0.0..=MAX_FAMILY_WEIGHT).contains(w)) {
+                return Err(format!("family weight of '{name}' must be a number 0 … {MAX_FAMILY_WEIGHT:e}, got {w:?}"));
+            }
+            if self.0[..i].iter().any(|(n, _)| n == name) {
+                return Err(format!("family '{name}' is named twice"));
+            }
+        }
+        if !self.is_all() && self.0.iter().all(|(_, w)| *w == 0.0) {
+            return Err("family weights are all zero".into());
+        }
+        Ok(())
     }
 
     /// Per level, the column ranges of `spec` to take and the factor
@@ -159,7 +181,7 @@ impl fmt::Display for FamilySel {
 
 impl FromStr for FamilySel {
     type Err = String;
-    /// `name[:weight],…`; weights ≥ 0, not all zero, no name twice.
+    /// `name[:weight],…`; as [`FamilySel::check`] requires.
     fn from_str(s: &str) -> Result<Self, String> {
         let mut out: Vec<(String, f64)> = Vec::new();
         for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
@@ -170,24 +192,17 @@ impl FromStr for FamilySel {
                 }
                 None => (part, 1.0),
             };
-            if !(w.is_finite() && w >= 0.0) {
-                return Err(format!("family weight of '{name}' must be a finite number ≥ 0, got {w}"));
-            }
             if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
                 return Err(format!("'{name}' is not a family name"));
-            }
-            if out.iter().any(|(n, _)| n == name) {
-                return Err(format!("family '{name}' is named twice"));
             }
             out.push((name.to_string(), w));
         }
         if out.is_empty() {
             return Err("no family named (e.g. position or position,velocity:0.5)".into());
         }
-        if out.iter().all(|(_, w)| *w == 0.0) {
-            return Err("family weights are all zero".into());
-        }
-        Ok(FamilySel(out))
+        let sel = FamilySel(out);
+        sel.check()?;
+        Ok(sel)
     }
 }
 
@@ -324,7 +339,22 @@ mod tests {
         assert!("a:-1".parse::<FamilySel>().is_err());
         assert!("a,a".parse::<FamilySel>().is_err());
         assert!("a:0".parse::<FamilySel>().is_err());
+        assert!("a:1e155".parse::<FamilySel>().is_err());
+        assert!("a:1e6".parse::<FamilySel>().is_ok());
         assert_eq!("a, b:0.5".parse::<FamilySel>().unwrap().to_string(), "a,b:0.5");
+    }
+
+    #[test]
+    fn check_bounds_selections_read_from_files() {
+        let sel = |v: Vec<(&str, f64)>| FamilySel(v.into_iter().map(|(n, w)| (n.to_string(), w)).collect());
+        assert!(sel(vec![]).check().is_ok());
+        assert!(sel(vec![("a", 1.0), ("b", 0.0)]).check().is_ok());
+        for w in [-1.0, 1e155, f64::NAN] {
+            let e = sel(vec![("a", w)]).check().unwrap_err();
+            assert!(e.contains("'a'"), "{e}");
+        }
+        assert!(sel(vec![("a", 0.0)]).check().is_err());
+        assert!(sel(vec![("a", 1.0), ("a", 2.0)]).check().is_err());
     }
 
     #[test]

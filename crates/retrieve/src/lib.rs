@@ -329,6 +329,7 @@ impl Library {
                     .map_err(|e| bad_settings("match_params", format!("{sel}: {e}")))?,
                 None => MatchParams::default(),
             };
+            p.validate().map_err(|e| bad_settings("match_params", format!("{sel}: {e}")))?;
             params.push(p);
         }
         let spec = motion_model::family::check_uniform(&motions)

@@ -239,6 +239,13 @@ fn broken_libraries_are_exit_2_naming_the_file() {
     tree["ids"][0] = Value::from("ghost.bvh");
     std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
     fails_with(&retrieve(&["query", "--index", s(&index), "--id", &f.built.motions[1].id]), 2, "ghost.bvh");
+    // Match parameters whose family weight validation would refuse.
+    let mut tree: Value = serde_json::from_slice(&std::fs::read(&f.built.index).unwrap()).unwrap();
+    let body = &mut tree["settings"]["match_params"]["body"];
+    assert!(body.is_object(), "the fixture records its body match");
+    body["families"] = serde_json::json!([["position", -1.0]]);
+    std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
+    fails_with(&retrieve(&["query", "--index", s(&index), "--id", id]), 2, "family weight");
     // A key-frame line that does not parse.
     std::fs::copy(&f.built.index, &index).unwrap();
     let mut kf = std::fs::read_to_string(dir.path().join("keyframes.jsonl")).unwrap();
