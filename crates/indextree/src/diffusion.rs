@@ -261,14 +261,15 @@ impl Diffusion {
 
     /// Invariants a query relies on: one list per motion of `n`, motions in
     /// range and not the motion itself, distances finite, non-negative and
-    /// nearest first, `α` in [0, 1).
+    /// nearest first, `α` in [0, 1), k at most `n` (a query reserves room
+    /// for k edges a node).
     pub fn check(&self, n: usize) -> Result<(), String> {
         if self.near.len() != n {
             return Err(format!("diffusion: {} neighbour lists for {n} motions", self.near.len()));
         }
-        if self.k == 0 || !(1..=self.k).contains(&self.scale) || !(0.0..1.0).contains(&self.alpha) {
+        if !(1..=n).contains(&self.k) || !(1..=self.k).contains(&self.scale) || !(0.0..1.0).contains(&self.alpha) {
             return Err(format!(
-                "diffusion: k {}, scale {} and alpha {} (1 ≤ scale ≤ k, 0 ≤ alpha < 1)",
+                "diffusion: k {}, scale {} and alpha {} (1 ≤ scale ≤ k ≤ {n} motions, 0 ≤ alpha < 1)",
                 self.k, self.scale, self.alpha
             ));
         }
@@ -468,6 +469,8 @@ mod tests {
         bad.near[1] = vec![(1, 0.5)];
         assert!(bad.check(3).unwrap_err().contains("motion 1"));
         assert!(Diffusion { alpha: 1.0, ..d.clone() }.check(3).is_err());
+        let e = Diffusion { k: 1_000_000_000_000, ..d.clone() }.check(3).unwrap_err();
+        assert!(e.contains("k 1000000000000") && e.contains("3 motions"), "{e}");
         assert_eq!(Diffusion::from_lists(&lists(&x), 0), None);
         // k is lowered to keep a spare: 3 motions, lists of 2, k = 1.
         assert_eq!(Diffusion::from_lists(&lists(&x), 9).unwrap().k, 1);
