@@ -82,7 +82,8 @@ struct Args {
 
     /// Aim at this many key-frames per second of motion, per level (see
     /// --scope); the threshold is found by bisection. With --method uniform,
-    /// exactly this many a second. Example: --rate 2.5
+    /// exactly this many a second (above a motion's frame rate: every
+    /// frame). At most 1e6. Example: --rate 2.5
     #[arg(long, value_name = "PER_S", allow_negative_numbers = true)]
     rate: Option<f64>,
 

@@ -100,6 +100,11 @@ pub fn step_lag(step_s: f64, fps: f64) -> usize {
     ((step_s * fps).round() as usize).max(1)
 }
 
+/// The largest key-frame rate, a second, [`KeyframeParams::check`] accepts:
+/// above every frame rate a motion can have ([`motion_model::FPS_RANGE`]),
+/// so it refuses only rates that cannot mean anything more than every frame.
+pub const MAX_RATE: f64 = 1e6;
+
 /// Everything needed to reproduce a key-frame record; recorded in every
 /// line of `keyframes.jsonl`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -169,8 +174,10 @@ impl KeyframeParams {
             Threshold::Relative { step_s, .. } if !(step_s.is_finite() && step_s > 0.0) => {
                 return bad(format!("relative threshold step must be a positive number of seconds, got {step_s}"))
             }
-            Threshold::Rate { per_second, .. } if !(per_second.is_finite() && per_second > 0.0) => {
-                return bad(format!("key-frame rate must be a positive number per second, got {per_second}"))
+            Threshold::Rate { per_second, .. } if !(per_second > 0.0 && per_second <= MAX_RATE) => {
+                return bad(format!(
+                    "key-frame rate must be a number per second above 0 and at most {MAX_RATE:e} (any rate above a motion's frame rate keeps every frame), got {per_second:?}"
+                ))
             }
             _ => {}
         }
@@ -220,7 +227,9 @@ pub fn level_set_rows(motion: &Motion, levels: &[Level], weights: &LevelWeights)
 /// Frames `round(k·fps/rate)`, k = 0, 1, …, within the motion: evenly
 /// spaced at `rate` a second, the first frame always kept.
 pub fn uniform_frames(frames: usize, fps: f64, rate: f64) -> Vec<usize> {
-    let step = fps / rate;
+    // A rate above the frame rate keeps every frame; a step under one frame
+    // would only revisit frames, ever longer as the rate grows.
+    let step = (fps / rate).max(1.0);
     let mut out: Vec<usize> = Vec::new();
     for k in 0.. {
         let f = (k as f64 * step).round() as usize;

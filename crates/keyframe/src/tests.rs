@@ -431,8 +431,14 @@ fn uniform_keeps_evenly_spaced_frames_on_every_level() {
     let back: KeyframeParams = serde_json::from_value(rec.params.clone()).unwrap();
     assert_eq!(extract(&wander(1, 31), &back).unwrap(), rec);
     assert_eq!(params::uniform_frames(40, 120.0, 10.0), vec![0, 12, 24, 36]);
-    // A rate above the frame rate keeps every frame once.
+    // A rate above the frame rate keeps every frame once, in as many steps
+    // as frames however high the rate; past params::MAX_RATE it is refused.
+    for per_second in [params::MAX_RATE * 2.0, 1e300, f64::NAN] {
+        let huge = KeyframeParams { threshold: Threshold::Rate { per_second, scope: Scope::Motion }, ..p.clone() };
+        assert!(extract(&wander(1, 31), &huge).unwrap_err().to_string().contains("rate"), "{per_second}");
+    }
     assert_eq!(params::uniform_frames(4, 30.0, 100.0), vec![0, 1, 2, 3]);
+    assert_eq!(params::uniform_frames(4, 30.0, 1e300), vec![0, 1, 2, 3]);
     let no_rate = KeyframeParams { method: Method::Uniform, ..Default::default() };
     assert!(extract(&wander(1, 31), &no_rate).unwrap_err().to_string().contains("rate"));
 }

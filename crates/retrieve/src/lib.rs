@@ -322,6 +322,8 @@ impl Library {
             serde_json::from_value(settings.keyframe_params.clone())
                 .map_err(|e| bad_settings("keyframe_params", e.to_string()))?
         };
+        // Refused here, naming the index, rather than at the first query.
+        keyframe_params.check().map_err(|e| bad_settings("keyframe_params", e.to_string()))?;
         let mut params = Vec::with_capacity(6);
         for sel in LevelSel::ALL {
             let p: MatchParams = match settings.match_params.get(sel.name()) {

@@ -246,6 +246,14 @@ fn broken_libraries_are_exit_2_naming_the_file() {
     body["families"] = serde_json::json!([["position", -1.0]]);
     std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
     fails_with(&retrieve(&["query", "--index", s(&index), "--id", id]), 2, "family weight");
+    // Key-frame parameters check refuses, even for a query that needs none.
+    let mut tree: Value = serde_json::from_slice(&std::fs::read(&f.built.index).unwrap()).unwrap();
+    let per_second = keyframe::Threshold::Rate { per_second: 1e300, scope: keyframe::Scope::Motion };
+    let kf =
+        keyframe::KeyframeParams { method: keyframe::Method::Uniform, threshold: per_second, ..Default::default() };
+    tree["settings"]["keyframe_params"] = serde_json::to_value(kf).unwrap();
+    std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
+    fails_with(&retrieve(&["query", "--index", s(&index), "--id", id]), 2, "settings.keyframe_params");
     // A key-frame line that does not parse.
     std::fs::copy(&f.built.index, &index).unwrap();
     let mut kf = std::fs::read_to_string(dir.path().join("keyframes.jsonl")).unwrap();
