@@ -155,8 +155,9 @@ fn read_bytes_within(path: &Path, limit: u64) -> Result<Vec<u8>> {
         Box::new(File::open(path).map_err(|e| Error::io(path, e))?)
     };
     // One byte past the bound tells a file at the bound from a longer one
-    // (a file may grow while it is read; stdin has no size).
-    reader.take(limit + 1).read_to_end(&mut buf).map_err(|e| Error::io(path, e))?;
+    // (a file may grow while it is read; stdin has no size). Saturating: a
+    // limit raised to u64::MAX must not wrap to reading nothing.
+    reader.take(limit.saturating_add(1)).read_to_end(&mut buf).map_err(|e| Error::io(path, e))?;
     if buf.len() as u64 > limit {
         return Err(too_big());
     }
@@ -504,6 +505,8 @@ mod tests {
         assert_eq!(whole.exit_code(), 2);
         assert!(whole.to_string().contains("file larger than the input limit of 10 bytes"), "{whole}");
         assert_eq!(read_bytes_within(&p, 20).unwrap().len(), 20, "a file at the bound is read");
+        // What a huge --max-input-mib saturates to.
+        assert_eq!(read_bytes_within(&p, u64::MAX).unwrap().len(), 20, "no bound reads the file whole");
         // Lines are checked as they stream in: a 100 kB line fails a bound
         // of 60 kB once it has grown past it.
         std::fs::write(&p, format!("{{\"a\":1}}\n{{\"a\":\"{}\"}}\n", "x".repeat(100_000))).unwrap();
