@@ -170,6 +170,9 @@ fn resolve(q: &FindQuery, library: &[Motion], parse: &mocap_parse::ParseOptions)
     match q {
         FindQuery::File(path) => {
             let m = mocap_parse::parse_motion(path, parse)?;
+            // As `query` and mocap-parse do: a motion parsed is not yet one
+            // every stage accepts (features bounded, fps in range).
+            m.validate().map_err(|e| RetrieveError::Input(format!("{}: {e}", path.display())))?;
             check_spec(&m, library, path)?;
             Ok((m, None, None))
         }

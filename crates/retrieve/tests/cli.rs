@@ -100,6 +100,17 @@ fn malformed_query_file_is_exit_2_with_file_and_line() {
     let out = retrieve(&["render", "--index", s(&f.built.index), s(&path), "-o", s(&dir.path().join("r.svg"))]);
     fails_with(&out, 2, "bad.bvh:");
     assert!(!dir.path().join("r.svg").exists());
+    // Two frames, the first 1e300 to the side: they parse, but give
+    // features no stage accepts, and `find` refuses them as `query` does.
+    let mut huge: Vec<String> = lines[..=motion_at + 4].iter().map(|s| s.to_string()).collect();
+    huge[motion_at + 1] = "Frames: 2".into();
+    let first = huge[motion_at + 3].split_whitespace().next().unwrap().to_string();
+    huge[motion_at + 3] = huge[motion_at + 3].replacen(&first, "1e300", 1);
+    let path = dir.path().join("huge.bvh");
+    std::fs::write(&path, huge.join("\n") + "\n").unwrap();
+    let motions = f.built.index.parent().unwrap().join("motions.jsonl");
+    fails_with(&retrieve(&["query", "--index", s(&f.built.index), s(&path)]), 2, "huge.bvh");
+    fails_with(&retrieve(&["find", "--motions", s(&motions), "--top", "3", s(&path)]), 2, "huge.bvh");
     // A malformed motions.jsonl line.
     let q = dir.path().join("q.jsonl");
     std::fs::write(&q, "{\"id\": \"x\", \"fps\": 30,\n").unwrap();
