@@ -427,6 +427,9 @@ struct Hierarchy {
     open: Vec<usize>,
     /// A joint declared but whose `{` has not been seen yet.
     pending: Option<usize>,
+    /// Per joint, the End Sites read under it so far: counted, not found
+    /// among the joints, so that many End Sites take linear time.
+    end_sites: Vec<usize>,
 }
 
 impl Hierarchy {
@@ -469,7 +472,8 @@ impl Hierarchy {
             return Err("End Site inside an End Site".into());
         }
         let base = format!("{}_End", self.joints[p].name);
-        let k = self.joints.iter().filter(|j| j.parent == Some(p) && j.end_site).count();
+        let k = self.end_sites[p];
+        self.end_sites[p] += 1;
         let name = if k == 0 { base } else { format!("{base}{}", k + 1) };
         self.push(Joint { name, parent: Some(p), offset: DVec3::ZERO, end_site: true }, brace);
         Ok(())
@@ -479,6 +483,7 @@ impl Hierarchy {
     fn push(&mut self, joint: Joint, brace: bool) {
         self.joints.push(joint);
         self.channels.push(Vec::new());
+        self.end_sites.push(0);
         let j = self.joints.len() - 1;
         if brace {
             self.open.push(j);
@@ -903,6 +908,22 @@ mod tests {
     }
 
     const MIXED: &str = "HIERARCHY\r\nROOT mixamorig:Hips\r\n{\r\n\tOFFSET 1 2 3\r\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\r\n\tJOINT Spine.001\r\n\t{\r\n\t\tOFFSET 0 10 0\r\n\t\tCHANNELS 3 Xrotation Yrotation Zrotation\r\n\t\tEnd Site\r\n\t\t{\r\n\t\t\tOFFSET 0 5 0\r\n\t\t}\r\n\t}\r\n\tJOINT Leg\r\n\t{\r\n\t\tOFFSET 2 0 0\r\n\t\tCHANNELS 6 Yrotation Xposition Yposition Zposition Xrotation Zrotation\r\n\t\tEnd Site\r\n\t\t{\r\n\t\t\tOFFSET 0 -5 0\r\n\t\t}\r\n\t}\r\n}\r\nMOTION\r\nFrames:\t2\r\nFrame Time:\t0.008333333\r\n1 2 3 0 0 0 0 0 0 0 0 0 0 0 0\r\n10 20 30 90 0 0 1e1 0 0 0 3.5 -7 45 0 0";
+
+    #[test]
+    fn end_sites_of_one_joint_are_numbered_in_linear_time() {
+        // 20 000 End Sites: instant counted, seconds when each searched
+        // every joint read before it.
+        let n = 20_000;
+        let site = "End Site\n{\nOFFSET 0 1 0\n}\n";
+        let text = format!(
+            "HIERARCHY\nROOT Hips\n{{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n{}}}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n",
+            site.repeat(n)
+        );
+        let clip = parse_bvh(text.as_bytes(), Path::new("e.bvh")).unwrap();
+        let names: Vec<_> = clip.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+        assert_eq!(names[..3], ["Hips", "Hips_End", "Hips_End2"]);
+        assert_eq!(names.last(), Some(&"Hips_End20000"));
+    }
 
     #[test]
     fn mixed_orders_six_channels_crlf_tabs_no_final_newline() {

@@ -47,8 +47,20 @@ impl Skeleton {
     pub fn index_of(&self, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| j.name == name)
     }
+    /// Joint `j`'s children, in index order, by a scan of every joint: for
+    /// the children of many joints, [`Skeleton::children_lists`].
     pub fn children(&self, j: usize) -> impl Iterator<Item = usize> + '_ {
         self.joints.iter().enumerate().filter(move |(_, c)| c.parent == Some(j)).map(|(i, _)| i)
+    }
+    /// Every joint's [`Skeleton::children`], in one scan.
+    pub fn children_lists(&self) -> Vec<Vec<usize>> {
+        let mut out = vec![Vec::new(); self.joints.len()];
+        for (i, j) in self.joints.iter().enumerate() {
+            if let Some(p) = j.parent {
+                out[p].push(i);
+            }
+        }
+        out
     }
 }
 

@@ -46,10 +46,13 @@ const ANKLES: [usize; 2] = [9, 10];
 /// The canonical ankle `c` and every source joint below it.
 fn foot_joints(b: &Body, c: usize) -> Vec<usize> {
     let p = &b.posed;
+    // Children listed once: a scan of every joint per joint is quadratic in
+    // a long chain under a foot.
+    let children = p.skel.children_lists();
     let mut joints = vec![p.map.source[c]];
     let mut i = 0;
     while i < joints.len() {
-        joints.extend(p.skel.children(joints[i]));
+        joints.extend(&children[joints[i]]);
         i += 1;
     }
     joints

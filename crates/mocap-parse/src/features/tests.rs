@@ -504,3 +504,34 @@ fn support_is_zero_on_a_planted_foot_and_the_feet_speed_in_flight() {
     let w = support(&walk(1.0, 40, 1.3));
     assert!(w.iter().all(|v| *v > 0.01) && w.iter().any(|v| (v - w[0]).abs() > 1e-3), "{w:?}");
 }
+
+#[test]
+fn a_long_chain_under_a_foot_is_walked_once() {
+    // 20 000 joints hung under the planted left foot, each where the foot
+    // is: the stillest point is still the foot (support 0). Children
+    // listed once, this is quick; scanned per joint, seconds.
+    let mut clip = glide(1.0, 10, 1.3 * 0.87, true);
+    let n = 20_000;
+    let foot = clip.skeleton.index_of("LeftFoot").unwrap();
+    let nj = clip.n_joints();
+    for k in 0..n {
+        let parent = if k == 0 { foot } else { nj + k - 1 };
+        clip.skeleton.joints.push(Joint {
+            name: format!("t{k}"),
+            parent: Some(parent),
+            offset: DVec3::ZERO,
+            end_site: false,
+        });
+    }
+    let (rot, trans) = (clip.local_rot.clone(), clip.local_trans.clone());
+    (clip.local_rot, clip.local_trans) = (Vec::new(), Vec::new());
+    for f in 0..clip.frames {
+        clip.local_rot.extend(&rot[f * nj..(f + 1) * nj]);
+        clip.local_rot.extend(std::iter::repeat_n(DQuat::IDENTITY, n));
+        clip.local_trans.extend(&trans[f * nj..(f + 1) * nj]);
+        clip.local_trans.extend(std::iter::repeat_n(DVec3::ZERO, n));
+    }
+    let a = run_with(&clip, &[Family::Position, Family::Support]);
+    let col = a.spec.range("support", Level::L1).unwrap().start;
+    assert!(a.features[&Level::L1].iter().all(|r| r[col].abs() < 1e-9));
+}
