@@ -955,6 +955,8 @@ struct AmcReader<'a> {
     /// `frames - 1`.
     frames: usize,
     first_frame_at: usize,
+    /// [`crate::skeleton::max_poses`], read once.
+    max_poses: usize,
 }
 
 impl<'a> AmcReader<'a> {
@@ -978,6 +980,7 @@ impl<'a> AmcReader<'a> {
             local_trans: Vec::new(),
             frames: 0,
             first_frame_at: 0,
+            max_poses: crate::skeleton::max_poses(),
             slots,
         }
     }
@@ -1012,7 +1015,7 @@ impl<'a> AmcReader<'a> {
                 // One regrowth copies the whole clip: it was 5% of the AMC
                 // reader's instructions on HDM05 and CMU.
                 let frame_len = (line_start - self.first_frame_at).max(1);
-                let guess = ((n - line_start) / frame_len * 5 / 4 + 2) * self.nj;
+                let guess = (((n - line_start) / frame_len * 5 / 4 + 2) * self.nj).min(self.max_poses);
                 self.local_rot.reserve(guess);
                 self.local_trans.reserve(guess);
             }
@@ -1025,6 +1028,9 @@ impl<'a> AmcReader<'a> {
             self.k = if self.degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
             self.first_frame_at = line_start;
         }
+        // Bone lines are short and bones without dof have none: poses, not
+        // bytes, bound the memory.
+        crate::skeleton::check_poses(self.frames + 1, self.nj, self.max_poses).map_err(|e| self.err(ln, e))?;
         self.frame_no = Some((no, ln));
         self.frames += 1;
         self.nseen = 0;

@@ -644,7 +644,11 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
     }
     // Cap the up-front reservation: a lying `Frames:` must not exhaust memory
     // before the missing rows are noticed.
-    let reserve = frames.min(text_rows_bound(c.b.len() - c.pos, ncol)) * nj;
+    let rows = frames.min(text_rows_bound(c.b.len() - c.pos, ncol));
+    // Before reserving: channel-less joints make many poses of few bytes.
+    crate::skeleton::check_poses(rows, nj, crate::skeleton::max_poses())
+        .map_err(|e| ParseError::syntax(c.path, header_line, e))?;
+    let reserve = rows * nj;
     let mut local_rot = Vec::with_capacity(reserve);
     let mut local_trans = Vec::with_capacity(reserve);
     let mut row = vec![0.0f64; ncol];

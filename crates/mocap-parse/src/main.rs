@@ -108,8 +108,9 @@ struct Args {
     #[arg(long, value_name = "WHAT", default_value = "skip-unmapped", value_parser = |s: &str| s.parse::<OnError>())]
     on_error: OnError,
 
-    /// Largest input file read whole, in MiB (default 1024). Example:
-    /// --max-input-mib 4096
+    /// Largest input file read whole, in MiB (default 1024); it also bounds
+    /// a clip's frames × joints to one per 16 bytes of it (2^26 by
+    /// default). Example: --max-input-mib 4096
     #[arg(long, value_name = "MIB")]
     max_input_mib: Option<u64>,
 

@@ -64,6 +64,31 @@ impl Skeleton {
     }
 }
 
+/// Bytes of the input limit a joint pose (one joint in one frame) takes:
+/// real files spend more text on each (three angles at least), but joints
+/// without channels spend none, and every pose costs about 112 bytes in
+/// memory (local and world rotation and translation).
+const BYTES_PER_POSE: u64 = 16;
+
+/// The most joint poses (frames × joints) a clip may hold: one per
+/// [`BYTES_PER_POSE`] bytes of the input limit
+/// ([`motion_model::io::max_input`]), so that a small file of many
+/// channel-less joints cannot ask for memory without bound.
+pub fn max_poses() -> usize {
+    usize::try_from(motion_model::io::max_input() / BYTES_PER_POSE).unwrap_or(usize::MAX)
+}
+
+/// Refuses a clip of `frames` × `joints` poses over `limit` (for
+/// [`max_poses`]), with a message saying how to raise it.
+pub fn check_poses(frames: usize, joints: usize, limit: usize) -> Result<(), String> {
+    if frames.saturating_mul(joints) <= limit {
+        return Ok(());
+    }
+    Err(format!(
+        "{frames} frames × {joints} joints is over the limit of {limit} joint poses (one per {BYTES_PER_POSE} bytes of the input limit; raise it with --max-input-mib)"
+    ))
+}
+
 /// A parsed clip in the common model. `local_rot` and `local_trans` are
 /// `frames × joints`, row-major by frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -111,5 +136,20 @@ impl Clip {
             }
         }
         c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn poses_are_bounded_without_overflow() {
+        assert!(check_poses(10, 10, 100).is_ok());
+        let e = check_poses(10, 11, 100).unwrap_err();
+        assert!(e.contains("10 frames × 11 joints") && e.contains("--max-input-mib"), "{e}");
+        assert!(check_poses(usize::MAX, 2, usize::MAX - 1).is_err());
+        // The default input limit of 1 GiB allows 2^26 poses.
+        assert_eq!(max_poses(), 1 << 26);
     }
 }

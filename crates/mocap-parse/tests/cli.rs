@@ -547,3 +547,59 @@ fn two_inputs_of_one_name_are_an_error_and_missing_output_folders_are_made() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(lines(&out).len(), 3);
 }
+
+#[test]
+fn many_channel_less_joints_are_bounded_by_the_input_limit() {
+    // 1 001 joints × 100 frames in a few kB, over the 65 536 joint poses
+    // one MiB of input limit allows: refused before memory is reserved.
+    let d = tempfile::tempdir().unwrap();
+    let n = 1000;
+    let mut bvh = String::from("HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 1 Zrotation\n");
+    for i in 0..n {
+        write!(bvh, "JOINT j{i}\n{{\nOFFSET 0 1 0\n").unwrap();
+    }
+    bvh.push_str(&"}\n".repeat(n + 1));
+    bvh.push_str("MOTION\nFrames: 100\nFrame Time: 0.03\n");
+    bvh.push_str(&"0\n".repeat(100));
+    let path = d.path().join("many.bvh");
+    std::fs::write(&path, bvh).unwrap();
+    let out = d.path().join("m.jsonl");
+    let o = run(&["--max-input-mib", "1", "-o", out.to_str().unwrap(), path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let line = 5 + 3 * n + (n + 1) + 2; // the `Frames:` line
+    let want = format!("many.bvh:{line}: 100 frames × 1001 joints is over the limit of 65536 joint poses");
+    assert!(stderr(&o).contains(&want) && stderr(&o).contains("--max-input-mib"), "{}", stderr(&o));
+    // The same in ASF/AMC: bones without dof, frames of the root alone.
+    let mut asf = String::from(
+        ":version 1.10\n:name x\n:units\n  mass 1.0\n  length 0.45\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n:bonedata\n",
+    );
+    for i in 0..n {
+        write!(
+            asf,
+            "  begin\n    id {}\n    name b{i}\n    direction 0 1 0\n    length 1\n    axis 0 0 0 XYZ\n  end\n",
+            i + 1
+        )
+        .unwrap();
+    }
+    let bones: Vec<String> = (0..n).map(|i| format!("b{i}")).collect();
+    write!(asf, ":hierarchy\n  begin\n    root {}\n  end\n", bones.join(" ")).unwrap();
+    let mut amc = String::from(":FULLY-SPECIFIED\n:DEGREES\n");
+    for f in 1..=100 {
+        write!(amc, "{f}\nroot 0 0 0 0 0 0\n").unwrap();
+    }
+    std::fs::write(d.path().join("many.asf"), asf).unwrap();
+    std::fs::write(d.path().join("many.amc"), amc).unwrap();
+    let (asf, amc) = (d.path().join("many.asf"), d.path().join("many.amc"));
+    let o = run(&[
+        "--max-input-mib",
+        "1",
+        "--asf",
+        asf.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        amc.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("many.amc:") && stderr(&o).contains("joint poses"), "{}", stderr(&o));
+    assert!(!out.exists());
+}
