@@ -100,6 +100,17 @@ fn malformed_query_file_is_exit_2_with_file_and_line() {
     let out = retrieve(&["render", "--index", s(&f.built.index), s(&path), "-o", s(&dir.path().join("r.svg"))]);
     fails_with(&out, 2, "bad.bvh:");
     assert!(!dir.path().join("r.svg").exists());
+    // Two frames, the first 1e300 to the side: they parse, but give
+    // features no stage accepts, and `find` refuses them as `query` does.
+    let mut huge: Vec<String> = lines[..=motion_at + 4].iter().map(|s| s.to_string()).collect();
+    huge[motion_at + 1] = "Frames: 2".into();
+    let first = huge[motion_at + 3].split_whitespace().next().unwrap().to_string();
+    huge[motion_at + 3] = huge[motion_at + 3].replacen(&first, "1e300", 1);
+    let path = dir.path().join("huge.bvh");
+    std::fs::write(&path, huge.join("\n") + "\n").unwrap();
+    let motions = f.built.index.parent().unwrap().join("motions.jsonl");
+    fails_with(&retrieve(&["query", "--index", s(&f.built.index), s(&path)]), 2, "huge.bvh");
+    fails_with(&retrieve(&["find", "--motions", s(&motions), "--top", "3", s(&path)]), 2, "huge.bvh");
     // A malformed motions.jsonl line.
     let q = dir.path().join("q.jsonl");
     std::fs::write(&q, "{\"id\": \"x\", \"fps\": 30,\n").unwrap();
@@ -239,6 +250,21 @@ fn broken_libraries_are_exit_2_naming_the_file() {
     tree["ids"][0] = Value::from("ghost.bvh");
     std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
     fails_with(&retrieve(&["query", "--index", s(&index), "--id", &f.built.motions[1].id]), 2, "ghost.bvh");
+    // Match parameters whose family weight validation would refuse.
+    let mut tree: Value = serde_json::from_slice(&std::fs::read(&f.built.index).unwrap()).unwrap();
+    let body = &mut tree["settings"]["match_params"]["body"];
+    assert!(body.is_object(), "the fixture records its body match");
+    body["families"] = serde_json::json!([["position", -1.0]]);
+    std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
+    fails_with(&retrieve(&["query", "--index", s(&index), "--id", id]), 2, "family weight");
+    // Key-frame parameters check refuses, even for a query that needs none.
+    let mut tree: Value = serde_json::from_slice(&std::fs::read(&f.built.index).unwrap()).unwrap();
+    let per_second = keyframe::Threshold::Rate { per_second: 1e300, scope: keyframe::Scope::Motion };
+    let kf =
+        keyframe::KeyframeParams { method: keyframe::Method::Uniform, threshold: per_second, ..Default::default() };
+    tree["settings"]["keyframe_params"] = serde_json::to_value(kf).unwrap();
+    std::fs::write(&index, serde_json::to_vec(&tree).unwrap()).unwrap();
+    fails_with(&retrieve(&["query", "--index", s(&index), "--id", id]), 2, "settings.keyframe_params");
     // A key-frame line that does not parse.
     std::fs::copy(&f.built.index, &index).unwrap();
     let mut kf = std::fs::read_to_string(dir.path().join("keyframes.jsonl")).unwrap();
