@@ -19,7 +19,11 @@
 //! Temporary names carry the writer's process id (`.NAME.PID.XXXXXX.tmp`),
 //! so the temporaries of a killed run (kill -9 runs no clean-up) are
 //! removed by the next run writing the same file, once that process is
-//! gone. Errors name the target, never the temporary.
+//! gone. Errors name the target, never the temporary. A target that
+//! exists and is not a regular file (`/dev/null`, `/dev/stdout`, a FIFO;
+//! through a symlink too) is written in place, as the shell's `>` would:
+//! renaming over it would replace the device or pipe with a file, and a
+//! stream has no half-written state to hide.
 //!
 //! **Broken pipes.** A write to stdout that fails because the reader went
 //! away (`… | head -1`) is remembered ([`broken_pipe`]); the binaries then
@@ -251,6 +255,8 @@ impl Write for Stdout {
 enum Sink {
     Stdout(BufWriter<Stdout>),
     File(BufWriter<tempfile::NamedTempFile>),
+    /// A device or FIFO, opened as it is (see the module docs).
+    Stream(BufWriter<File>),
 }
 
 /// An output file written atomically (temp + fsync + rename), or stdout for
@@ -300,6 +306,13 @@ impl Output {
             let out = BufWriter::new(Stdout(io::stdout()));
             return Ok(Output { target: path.into(), sink: Some(Sink::Stdout(out)) });
         }
+        if std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+            let file = std::fs::OpenOptions::new().write(true).open(path).map_err(|e| Error::io(path, e))?;
+            return Ok(Output {
+                target: path.into(),
+                sink: Some(Sink::Stream(BufWriter::with_capacity(1 << 16, file))),
+            });
+        }
         let name = path.file_name().ok_or_else(|| Error::format(path, 0, "output path has no file name"))?;
         let dir = folder_of(path);
         if let Err(e) = std::fs::create_dir_all(&dir) {
@@ -333,7 +346,9 @@ impl Output {
     pub fn commit(mut self) -> Result<()> {
         let fail = |e| Error::io(&self.target, e);
         match self.sink.take().expect("output used after commit") {
+            // A device or pipe has nothing to sync (fsync fails on some).
             Sink::Stdout(mut w) => w.flush().map_err(fail),
+            Sink::Stream(mut w) => w.flush().map_err(fail),
             Sink::File(w) => {
                 let tmp = w.into_inner().map_err(|e| fail(e.into_error()))?;
                 tmp.as_file().sync_all().map_err(fail)?;
@@ -352,6 +367,7 @@ impl Output {
         match self.sink.as_mut().expect("output used after commit") {
             Sink::Stdout(w) => w,
             Sink::File(w) => w,
+            Sink::Stream(w) => w,
         }
     }
 }
@@ -445,6 +461,62 @@ mod tests {
             let mode = std::fs::metadata(&p).unwrap().permissions().mode();
             assert_ne!(mode & 0o044, 0, "an ordinary file's permissions, not a private temporary's: {mode:o}");
         }
+    }
+
+    /// A FIFO at `path` made by mkfifo(1), or `None` (with the reason
+    /// printed) where there is none: the crate links no libc.
+    #[cfg(unix)]
+    fn mkfifo(path: &Path) -> Option<()> {
+        match std::process::Command::new("mkfifo").arg(path).status() {
+            Ok(s) if s.success() => Some(()),
+            r => {
+                eprintln!("skipped: mkfifo {} failed ({r:?})", path.display());
+                None
+            }
+        }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_output_is_written_through_not_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        use std::time::Duration;
+        let d = tempfile::tempdir().unwrap();
+        let fifo = d.path().join("pipe");
+        let Some(()) = mkfifo(&fifo) else { return };
+        let link = d.path().join("link");
+        std::os::unix::fs::symlink(&fifo, &link).unwrap();
+        // Writer and reader each on a thread, as a FIFO's open waits for the
+        // other end; a timeout rather than a hang when one never comes.
+        let (tx, rx) = std::sync::mpsc::channel();
+        let (w, l) = (tx.clone(), link.clone());
+        std::thread::spawn(move || w.send(write_with(&l, |o| o.write_all(b"through")).map(|_| String::new())));
+        let r = fifo.clone();
+        std::thread::spawn(move || tx.send(std::fs::read_to_string(&r).map_err(|e| Error::io(&r, e))));
+        let mut got: Vec<String> = (0..2)
+            .map(|_| rx.recv_timeout(Duration::from_secs(20)).expect("writer and reader finish").unwrap())
+            .collect();
+        got.sort();
+        assert_eq!(got, ["", "through"]);
+        assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo(), "still a FIFO");
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "still a symlink");
+        assert_eq!(names_in(d.path()), ["link", "pipe"], "no temporary beside it");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_device_output_is_written_to_and_stays_a_device() {
+        use std::os::unix::fs::FileTypeExt;
+        let d = tempfile::tempdir().unwrap();
+        let null = d.path().join("null");
+        // A copy of /dev/null's node (1, 3): only root may make one.
+        match std::process::Command::new("mknod").arg(&null).args(["c", "1", "3"]).status() {
+            Ok(s) if s.success() => {}
+            r => return eprintln!("skipped: mknod {} c 1 3 failed ({r:?}): not root?", null.display()),
+        }
+        write_json(&null, &serde_json::json!({"a": 1})).unwrap();
+        assert!(std::fs::metadata(&null).unwrap().file_type().is_char_device(), "still a device");
+        assert_eq!(names_in(d.path()), ["null"]);
     }
 
     #[test]
