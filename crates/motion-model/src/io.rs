@@ -383,9 +383,29 @@ impl Write for Output {
 
 /// Writes everything `f` produces to `path` atomically.
 pub fn write_with(path: &Path, f: impl FnOnce(&mut Output) -> io::Result<()>) -> Result<()> {
+    written(path, f)?.commit()
+}
+
+/// Everything `f` produces, flushed to `path`'s temporary but not yet put
+/// in place: a run with several outputs writes them all first and then
+/// commits them ([`commit_all`]), so a run that fails on one leaves none.
+pub fn written(path: &Path, f: impl FnOnce(&mut Output) -> io::Result<()>) -> Result<Output> {
     let mut out = Output::create(path)?;
-    f(&mut out).map_err(|e| Error::io(path, e))?;
-    out.commit()
+    f(&mut out).and_then(|()| out.flush()).map_err(|e| Error::io(path, e))?;
+    Ok(out)
+}
+
+/// [`written`] for one pretty-printed JSON document with a final newline.
+pub fn json_written<T: Serialize>(path: &Path, value: &T) -> Result<Output> {
+    written(path, |out| {
+        serde_json::to_writer_pretty(&mut *out, value)?;
+        out.write_all(b"\n")
+    })
+}
+
+/// Commits outputs made by [`written`], in order.
+pub fn commit_all(outputs: impl IntoIterator<Item = Output>) -> Result<()> {
+    outputs.into_iter().try_for_each(Output::commit)
 }
 
 /// Writes values as JSON Lines, atomically.
@@ -401,10 +421,7 @@ pub fn write_jsonl<'a, T: Serialize + 'a>(path: &Path, items: impl IntoIterator<
 
 /// Writes one pretty-printed JSON document with a final newline, atomically.
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
-    write_with(path, |out| {
-        serde_json::to_writer_pretty(&mut *out, value)?;
-        out.write_all(b"\n")
-    })
+    json_written(path, value)?.commit()
 }
 
 #[cfg(test)]

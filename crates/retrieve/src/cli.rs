@@ -253,8 +253,11 @@ pub fn run_eval(files: &EvalFiles, request: &EvalRequest) -> Result<()> {
     }
     let lib = Library::load(&files.index)?;
     let ev = eval::evaluate(&lib, &req)?;
+    // All three are written before any is put in place, so a failure on one
+    // leaves none: never a new pr.csv beside an older run's metrics.json.
+    let mut outputs = Vec::new();
     if let Some(p) = &files.pr_csv {
-        write_text(p, &eval::pr_csv(&ev.curves))?;
+        outputs.push(text_written(p, &eval::pr_csv(&ev.curves))?);
     }
     if let Some(p) = &files.pr_svg {
         let curves: Vec<(String, Vec<(f64, f64)>)> = ev
@@ -263,15 +266,18 @@ pub fn run_eval(files: &EvalFiles, request: &EvalRequest) -> Result<()> {
             .map(|(n, pr)| (n.clone(), pr.iter().enumerate().map(|(i, &p)| (i as f64 / 10.0, p)).collect()))
             .collect();
         let title = format!("11-point interpolated precision–recall, {} queries", ev.metrics.tree.queries);
-        write_text(p, &crate::plot::pr_svg(&curves, &title))?;
+        outputs.push(text_written(p, &crate::plot::pr_svg(&curves, &title))?);
     }
-    motion_model::io::write_json(&files.output, &ev.metrics)?;
-    Ok(())
+    outputs.push(motion_model::io::json_written(&files.output, &ev.metrics)?);
+    Ok(motion_model::io::commit_all(outputs)?)
 }
 
 fn write_text(path: &Path, text: &str) -> Result<()> {
-    motion_model::io::write_with(path, |w| w.write_all(text.as_bytes()))?;
-    Ok(())
+    Ok(text_written(path, text)?.commit()?)
+}
+
+fn text_written(path: &Path, text: &str) -> Result<motion_model::io::Output> {
+    Ok(motion_model::io::written(path, |w| w.write_all(text.as_bytes()))?)
 }
 
 /// Frames of a motion for drawing, parsed again from its source file (a

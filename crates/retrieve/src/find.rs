@@ -12,6 +12,7 @@ use crate::query::Format;
 use crate::render::{self, FigureRow, Pose, RenderOptions};
 use crate::{Result, RetrieveError};
 use elastic::shard::Shard;
+use motion_model::io::Output;
 use motion_model::{ExitCode, Motion};
 use std::io::Write;
 use std::ops::Range;
@@ -98,17 +99,20 @@ pub fn run(req: &FindRequest) -> Result<()> {
         FindQuery::Sketch(path) => search_sketch(req, path, &library, &takes, &parse)?,
         q => search_clip(req, q, &library, &takes, &parse)?,
     };
+    // Every output is written before any is put in place: a failure on
+    // one (a bad --stats path) leaves none of them.
+    let mut outputs = Vec::new();
     if let Some(p) = &req.svg {
-        write_picture(p, query_row, &segments, &library)?;
+        outputs.push(picture(p, query_row, &segments, &library)?);
     }
-    write_segments(&req.output, &segments, req.format)?;
+    outputs.push(segments_written(&req.output, &segments, req.format)?);
     if let Some(st) = stats {
         eprintln!("{}", stats_line(&st));
         if let Some(p) = &req.stats {
-            motion_model::io::write_json(p, &st)?;
+            outputs.push(motion_model::io::json_written(p, &st)?);
         }
     }
-    Ok(())
+    Ok(motion_model::io::commit_all(outputs)?)
 }
 
 /// Segments, the cascade's counts (clip queries only) and the query's row
@@ -224,8 +228,9 @@ fn drawable(m: &Motion) -> Result<Option<Vec<Pose>>> {
 }
 
 /// The query (or sketch) and every drawable segment as stick figures at
-/// the segment's key poses (or frames spread over it), one row each.
-fn write_picture(path: &Path, query: Option<FigureRow>, segs: &[Segment], library: &[Motion]) -> Result<()> {
+/// the segment's key poses (or frames spread over it), one row each,
+/// written but not committed.
+fn picture(path: &Path, query: Option<FigureRow>, segs: &[Segment], library: &[Motion]) -> Result<Output> {
     let mut rows: Vec<FigureRow> = query.into_iter().collect();
     let mut cache: std::collections::HashMap<usize, Option<Vec<Pose>>> = Default::default();
     for s in segs {
@@ -246,8 +251,7 @@ fn write_picture(path: &Path, query: Option<FigureRow>, segs: &[Segment], librar
         rows.push(FigureRow { title, frames: frames.clone(), keyframes });
     }
     let svg = render::results_svg(&rows, &RenderOptions::default());
-    motion_model::io::write_with(path, |w| w.write_all(svg.as_bytes()))?;
-    Ok(())
+    Ok(motion_model::io::written(path, |w| w.write_all(svg.as_bytes()))?)
 }
 
 /// One line for stderr: windows and the share each stage of the cascade stopped.
@@ -267,7 +271,12 @@ pub fn stats_line(s: &Stats) -> String {
 
 /// Writes segments as CSV (header below) or JSON Lines, atomically.
 pub fn write_segments(path: &Path, segs: &[Segment], format: Format) -> Result<()> {
-    motion_model::io::write_with(path, |out| match format {
+    Ok(segments_written(path, segs, format)?.commit()?)
+}
+
+/// [`write_segments`] without the commit.
+fn segments_written(path: &Path, segs: &[Segment], format: Format) -> Result<Output> {
+    let written = motion_model::io::written(path, |out| match format {
         Format::Jsonl => {
             for s in segs {
                 serde_json::to_writer(&mut *out, s)?;
@@ -310,7 +319,7 @@ pub fn write_segments(path: &Path, segs: &[Segment], format: Format) -> Result<(
             w.flush()
         }
     })?;
-    Ok(())
+    Ok(written)
 }
 
 /// `retrieve find-merge`: shard outputs (JSON Lines) into one list of the

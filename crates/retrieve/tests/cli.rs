@@ -298,3 +298,20 @@ fn eval_records_the_pool_and_the_paper_setting_stays_available() {
     let cands = paper["tree"]["candidates_per_query"].as_f64().unwrap();
     assert!(cands < (n - 1) as f64, "the paper's descent ranks {cands} of {}", n - 1);
 }
+
+#[test]
+fn a_run_that_fails_on_one_output_leaves_none_of_them() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let [plain, csv, svg, metrics, pr] = ["plain", "f.csv", "f.svg", "m.json", "pr.csv"].map(|n| dir.path().join(n));
+    // A path under a plain file cannot be created: the last output fails.
+    std::fs::write(&plain, "").unwrap();
+    let bad = plain.join("x");
+    let motions = f.built.index.with_file_name("motions.jsonl");
+    let id = &f.built.motions[0].id;
+    let find = ["find", "--motions", s(&motions), "--id", id, "--top", "2", "-o", s(&csv)];
+    fails_with(&retrieve(&[&find[..], &["--svg", s(&svg), "--stats", s(&bad)]].concat()), 2, "plain");
+    let eval = ["eval", "--index", s(&f.built.index), "-o", s(&metrics), "--pr-csv", s(&pr)];
+    fails_with(&retrieve(&[&eval[..], &["--pr-svg", s(&bad)]].concat()), 2, "plain");
+    assert_eq!(motion_model::testdata::file_names(dir.path()), ["plain"], "nothing written, no temporary left");
+}
