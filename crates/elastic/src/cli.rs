@@ -79,6 +79,12 @@ pub struct LibFiles {
     pub keyframes: Option<PathBuf>,
 }
 
+impl LibFiles {
+    fn paths(&self) -> impl Iterator<Item = &Path> {
+        [&self.motions].into_iter().chain(&self.keyframes).map(PathBuf::as_path)
+    }
+}
+
 /// The query of `elastic query`.
 pub enum Query {
     /// A motion of the library by id (its own distance is 0).
@@ -130,6 +136,7 @@ pub fn run_matrix(
     shard: Option<Shard>,
     output: &Path,
 ) -> Result<(), ElasticError> {
+    check_outputs(lib.paths(), output)?;
     let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, &params)?;
     let n = l.ids.len();
     let rows = shard.map_or(0..n, |s| s.rows(n));
@@ -140,8 +147,16 @@ pub fn run_matrix(
     write_matrix(output, &m, Some(Sidecar::new(level, params)))
 }
 
+/// Refuses an output, or its sidecar, that is one of `inputs`
+/// (`motion_model::io::check_outputs`).
+fn check_outputs<'a>(inputs: impl IntoIterator<Item = &'a Path>, output: &Path) -> Result<(), ElasticError> {
+    let sidecar = (!motion_model::io::is_stdio(output)).then(|| crate::sidecar_path(output));
+    Ok(motion_model::io::check_outputs(inputs, [output].into_iter().chain(sidecar.as_deref()))?)
+}
+
 /// `elastic merge`: the shards joined into the unsharded matrix's bytes.
 pub fn run_merge(shards: &[PathBuf], output: &Path) -> Result<(), ElasticError> {
+    check_outputs(shards.iter().map(PathBuf::as_path), output)?;
     let (m, sidecar) = merge(shards)?;
     write_matrix(output, &m, sidecar)
 }
@@ -156,6 +171,11 @@ pub fn run_query(
     query: Query,
     output: &Path,
 ) -> Result<(), ElasticError> {
+    let query_files = match &query {
+        Query::Id(_) => vec![],
+        Query::Motion { motions, keyframes } => [Some(motions), keyframes.as_ref()].into_iter().flatten().collect(),
+    };
+    check_outputs(lib.paths().chain(query_files.into_iter().map(PathBuf::as_path)), output)?;
     let l = load_library(&lib.motions, lib.keyframes.as_deref(), level, params)?;
     let (qid, q) = match query {
         Query::Id(id) => {

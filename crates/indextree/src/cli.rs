@@ -282,6 +282,9 @@ pub fn run_build(files: &BuildFiles, opts: &BuildOptions, output: &Path) -> Resu
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    let matrices = files.levels.iter().chain([&files.body]).flatten();
+    let read = [&files.motions, &files.keyframes].into_iter().chain(matrices);
+    motion_model::io::check_outputs(read.map(PathBuf::as_path), [output])?;
     let tree = build_from_files(files, opts, &base)?;
     motion_model::io::write_json(output, &tree)?;
     Ok(())

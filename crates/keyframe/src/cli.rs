@@ -87,6 +87,7 @@ pub fn run(
     params.check()?;
 
     let mut motions: Vec<Motion> = Vec::new();
+    io::check_outputs([job.input.as_path()], [&job.output].into_iter().chain(&job.trace).map(PathBuf::as_path))?;
     let mut first_line: HashMap<String, usize> = HashMap::new();
     io::for_each_jsonl(&job.input, |line, m: Motion| {
         m.validate()?;

@@ -311,3 +311,20 @@ fn defaults_are_the_measured_ones_and_paper_is_one_flag_away() {
     assert_eq!((r["method"].as_str(), r["weights"][4].as_f64()), (Some("ace"), Some(1.0)));
     assert_eq!(params("rate.jsonl", &["--rate", "5"])["method"], "uniform");
 }
+
+#[test]
+fn an_output_that_is_an_input_or_another_output_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = library(dir.path());
+    let before = std::fs::read(&input).unwrap();
+    let o = run(&["-o", s(&input), s(&input)], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&format!("{}: the output is also an input", input.display())), "{err}");
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+    let out = dir.path().join("kf.jsonl");
+    let o = run(&["--trace", s(&out), "-o", s(&out), s(&input)], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("named for two outputs"));
+    assert!(!out.exists());
+}

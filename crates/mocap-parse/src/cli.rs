@@ -304,6 +304,8 @@ fn unused_tables(motions: &[Motion], opts: &ParseOptions, warnings: &mut Vec<Str
 /// skipping what `job.on_error` says to skip; returns what to report.
 pub fn run_motions(job: &MotionsJob) -> Result<Report, ParseError> {
     let files = collect_inputs(&job.inputs)?;
+    let read = files.iter().chain(&job.labels).chain(&job.opts.asf);
+    motion_model::io::check_outputs(read.map(PathBuf::as_path), [job.output.as_path()])?;
     let labels = job.labels.as_deref().map(read_labels).transpose()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(job.jobs.unwrap_or(0))
@@ -342,6 +344,7 @@ pub fn run_motions(job: &MotionsJob) -> Result<Report, ParseError> {
 /// Writes the FK world positions of every source joint of `input` as CSV
 /// `frame,joint,x,y,z` to `output` (atomically; `-` = stdout).
 pub fn run_positions(input: &Path, opts: &ParseOptions, output: &Path) -> Result<(), ParseError> {
+    motion_model::io::check_outputs([input].into_iter().chain(opts.asf.as_deref()), [output])?;
     let clip = read_clip(input, opts.asf.as_deref(), opts.fps)?;
     let fk = forward_kinematics(&clip);
     Ok(motion_model::io::write_with(output, |w| write_positions_csv(&clip, &fk, w))?)

@@ -547,3 +547,20 @@ fn two_inputs_of_one_name_are_an_error_and_missing_output_folders_are_made() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(lines(&out).len(), 3);
 }
+
+#[test]
+fn an_output_that_is_an_input_is_refused_and_left_as_it_was() {
+    let (_d, lib) = library();
+    let clip = lib.join("a_walk.bvh");
+    let before = std::fs::read(&clip).unwrap();
+    let refused = |args: &[&str]| {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("{}: the output is also an input", clip.display())), "{}", stderr(&o));
+    };
+    refused(&["-o", clip.to_str().unwrap(), clip.to_str().unwrap()]);
+    // Found in a folder searched, or read for its positions.
+    refused(&["-o", clip.to_str().unwrap(), lib.to_str().unwrap()]);
+    refused(&["--positions", "-o", clip.to_str().unwrap(), clip.to_str().unwrap()]);
+    assert_eq!(std::fs::read(&clip).unwrap(), before);
+}

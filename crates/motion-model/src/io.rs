@@ -19,7 +19,9 @@
 //! Temporary names carry the writer's process id (`.NAME.PID.XXXXXX.tmp`),
 //! so the temporaries of a killed run (kill -9 runs no clean-up) are
 //! removed by the next run writing the same file, once that process is
-//! gone. Errors name the target, never the temporary. A target that
+//! gone. Errors name the target, never the temporary. A run refuses an
+//! output that is one of its inputs, or two outputs that are one file
+//! ([`check_outputs`]), before it writes anything. A target that
 //! exists and is not a regular file (`/dev/null`, `/dev/stdout`, a FIFO;
 //! through a symlink too) is written in place, as the shell's `>` would:
 //! renaming over it would replace the device or pipe with a file, and a
@@ -227,6 +229,65 @@ pub fn read_first_jsonl<T: DeserializeOwned>(
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
     let bytes = read_bytes(path)?;
     serde_json::from_slice(&bytes).map_err(|e| Error::format(path, e.line(), e.to_string()))
+}
+
+/// What identifies a file an output may clash with: its device and inode
+/// where it exists (so hard links, symlinks and `./a` against `a` match),
+/// else the path it would be created at.
+#[derive(PartialEq)]
+enum FileId {
+    Node(u64, u64),
+    Path(PathBuf),
+}
+
+/// The identity of `path` as a file a run reads or replaces; `None` for
+/// `-` and for what exists and is not a regular file (a device or FIFO is
+/// written in place, and many outputs may go to `/dev/null` alike).
+fn file_id(path: &Path) -> Option<FileId> {
+    if is_stdio(path) {
+        return None;
+    }
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() {
+            return None;
+        }
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            return Some(FileId::Node(meta.dev(), meta.ino()));
+        }
+        #[cfg(not(unix))]
+        return path.canonicalize().ok().map(FileId::Path);
+    }
+    let name = path.file_name()?;
+    let dir = folder_of(path);
+    let dir = dir.canonicalize().or_else(|_| std::path::absolute(&dir)).ok()?;
+    Some(FileId::Path(dir.join(name)))
+}
+
+/// Refuses a run that would replace one of its own inputs with an output,
+/// or write two of its outputs to one file (one would silently replace the
+/// other): bad usage (exit 2) naming the output, before anything is
+/// written. `-` is never a file.
+pub fn check_outputs<'a, 'b>(
+    inputs: impl IntoIterator<Item = &'a Path>,
+    outputs: impl IntoIterator<Item = &'b Path>,
+) -> Result<()> {
+    let inputs: Vec<(&Path, FileId)> = inputs.into_iter().filter_map(|p| Some((p, file_id(p)?))).collect();
+    let mut seen: Vec<(&Path, FileId)> = Vec::new();
+    for out in outputs {
+        let Some(id) = file_id(out) else { continue };
+        if let Some((input, _)) = inputs.iter().find(|(_, i)| *i == id) {
+            let aka = if *input == out { String::new() } else { format!(" ({})", input.display()) };
+            return Err(Error::format(out, 0, format!("the output is also an input{aka}: give another output file")));
+        }
+        if let Some((other, _)) = seen.iter().find(|(_, o)| *o == id) {
+            let aka = if *other == out { String::new() } else { format!(" ({})", other.display()) };
+            return Err(Error::format(out, 0, format!("named for two outputs{aka}: one would replace the other")));
+        }
+        seen.push((out, id));
+    }
+    Ok(())
 }
 
 /// Stdout that remembers a broken pipe (see the module docs).
@@ -534,6 +595,35 @@ mod tests {
         write_json(&null, &serde_json::json!({"a": 1})).unwrap();
         assert!(std::fs::metadata(&null).unwrap().file_type().is_char_device(), "still a device");
         assert_eq!(names_in(d.path()), ["null"]);
+    }
+
+    #[test]
+    fn an_output_that_is_an_input_or_another_output_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let a = d.path().join("a.csv");
+        std::fs::write(&a, "in").unwrap();
+        let linked = d.path().join("linked.csv");
+        std::fs::hard_link(&a, &linked).unwrap();
+        let new = d.path().join("new/b.csv");
+        check_outputs([a.as_path()], [new.as_path(), d.path().join("c.csv").as_path()]).unwrap();
+        // The same file however it is spelt.
+        for out in [a.clone(), d.path().join("./a.csv"), linked.clone()] {
+            let e = check_outputs([a.as_path()], [out.as_path()]).unwrap_err();
+            assert_eq!(e.exit_code(), 2);
+            let e = e.to_string();
+            assert!(e.starts_with(&format!("{}: the output is also an input", out.display())), "{e}");
+        }
+        // Two outputs at one path, neither there yet, or one file by two names.
+        for (x, y) in [(&new, &new), (&a, &linked)] {
+            let e = check_outputs([], [x.as_path(), y.as_path()]).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("{}: named for two outputs", y.display())), "{e}");
+        }
+        // `-` is no file; a device takes any number of outputs.
+        let dash = Path::new("-");
+        check_outputs([dash], [dash, dash]).unwrap();
+        if Path::new("/dev/null").exists() {
+            check_outputs([], [Path::new("/dev/null"), Path::new("/dev/null")]).unwrap();
+        }
     }
 
     #[test]

@@ -44,6 +44,7 @@ impl From<&NnArgs> for NnOptions {
 /// distances (zero diagonal, symmetric: [`DistMatrix::read_distances`]), is
 /// refused, naming the file.
 pub fn run(input: &Path, output: &Path, opts: &NnOptions) -> Result<(), Error> {
+    motion_model::io::check_outputs([input], [output])?;
     let pb = motion_model::progress::bar(2, "nncluster");
     let m = DistMatrix::read_distances(input)?;
     pb.inc(1);

@@ -80,6 +80,32 @@ impl ParseSpec {
     }
 }
 
+/// Refuses outputs that are files the run reads: those named here and the
+/// index with the motions and key-frames it names
+/// (`motion_model::io::check_outputs`).
+fn check_outputs<'a>(lib: &Library, inputs: impl IntoIterator<Item = &'a Path>, outputs: &[&Path]) -> Result<()> {
+    let s = &lib.tree.settings;
+    let named = [lib.tree.resolve(&lib.index_path, &s.motions), lib.tree.resolve(&lib.index_path, &s.keyframes)];
+    let mut read: Vec<&Path> = inputs.into_iter().collect();
+    read.push(&lib.index_path);
+    read.extend(named.iter().map(PathBuf::as_path));
+    Ok(motion_model::io::check_outputs(read, outputs.iter().copied())?)
+}
+
+impl QuerySpec {
+    /// The files this query reads.
+    fn paths(&self) -> impl Iterator<Item = &Path> {
+        self.file.iter().chain(&self.motion).map(PathBuf::as_path)
+    }
+}
+
+impl ParseSpec {
+    /// The files these options read.
+    fn paths(&self) -> impl Iterator<Item = &Path> {
+        self.asf.iter().chain(&self.mapping).map(PathBuf::as_path)
+    }
+}
+
 /// A path a library recorded (a motion's source, its ASF): as it is when it
 /// exists or is absolute, else beside the library's index.json when there.
 fn locate(lib: Option<&Library>, recorded: &Path) -> PathBuf {
@@ -212,6 +238,7 @@ pub fn run_query(
     output: &Path,
 ) -> Result<()> {
     let lib = Library::load(index)?;
+    check_outputs(&lib, spec.paths().chain(parse.paths()), &[output])?;
     let (seqs, exclude, _) = resolve_query(&lib, spec, parse)?;
     let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
     motion_model::io::write_with(output, |w| query::write_hits(&res.hits, format, w))?;
@@ -252,6 +279,11 @@ pub fn run_eval(files: &EvalFiles, request: &EvalRequest) -> Result<()> {
         }
     }
     let lib = Library::load(&files.index)?;
+    let compared = req.compare.iter().map(|(_, p)| p).chain(&req.ace_keyframes).chain(&req.ce_keyframes);
+    let read = compared.chain(&files.build_time).map(PathBuf::as_path);
+    let written: Vec<&Path> =
+        [&files.output].into_iter().chain(&files.pr_csv).chain(&files.pr_svg).map(PathBuf::as_path).collect();
+    check_outputs(&lib, read, &written)?;
     let ev = eval::evaluate(&lib, &req)?;
     // All three are written before any is put in place, so a failure on one
     // leaves none: never a new pr.csv beside an older run's metrics.json.
@@ -320,6 +352,10 @@ pub fn motion_positions(m: &Motion, lib: Option<&Library>) -> Result<Vec<Pose>> 
 /// the key-frame defaults.
 pub fn run_strip(index: Option<&Path>, strip: &Path, parse: &ParseSpec, output: &Path) -> Result<()> {
     let lib = index.map(Library::load).transpose()?;
+    match &lib {
+        Some(lib) => check_outputs(lib, [strip].into_iter().chain(parse.paths()), &[output])?,
+        None => motion_model::io::check_outputs([strip].into_iter().chain(parse.paths()), [output])?,
+    }
     let popts = match &lib {
         Some(lib) => parse.query_options(lib)?,
         None => parse.options()?,
@@ -347,6 +383,7 @@ pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &Quer
     }
     let body = LevelSel::Body;
     let lib = Library::load(index)?;
+    check_outputs(&lib, spec.paths().chain(parse.paths()), &[output])?;
     let (seqs, exclude, qm) = resolve_query(&lib, spec, parse)?;
     let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
     let mut rows = Vec::with_capacity(res.hits.len() + 1);

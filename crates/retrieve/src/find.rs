@@ -86,6 +86,14 @@ pub fn run(req: &FindRequest) -> Result<()> {
             )));
         }
     }
+    let query = match &req.query {
+        FindQuery::File(p) | FindQuery::Motion(p) | FindQuery::Sketch(p) => Some(p),
+        FindQuery::Id { .. } => None,
+    };
+    let parse = [&req.parse.asf, &req.parse.mapping].into_iter().flatten();
+    let read = [&req.motions].into_iter().chain(query).chain(parse).map(PathBuf::as_path);
+    let written = [&req.output].into_iter().chain(&req.stats).chain(&req.svg).map(PathBuf::as_path);
+    motion_model::io::check_outputs(read, written)?;
     let library = load_library(&req.motions)?;
     let takes: Vec<usize> = match req.shard {
         Some(s) => s.rows(library.len()).collect(),
@@ -325,6 +333,7 @@ fn segments_written(path: &Path, segs: &[Segment], format: Format) -> Result<Out
 /// `retrieve find-merge`: shard outputs (JSON Lines) into one list of the
 /// best `top`.
 pub fn run_merge(inputs: &[PathBuf], top: usize, format: Format, output: &Path) -> Result<()> {
+    motion_model::io::check_outputs(inputs.iter().map(PathBuf::as_path), [output])?;
     let mut all = Vec::new();
     for p in inputs {
         motion_model::io::for_each_jsonl(p, |_, s: Segment| {

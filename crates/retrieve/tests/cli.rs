@@ -315,3 +315,22 @@ fn a_run_that_fails_on_one_output_leaves_none_of_them() {
     fails_with(&retrieve(&[&eval[..], &["--pr-svg", s(&bad)]].concat()), 2, "plain");
     assert_eq!(motion_model::testdata::file_names(dir.path()), ["plain"], "nothing written, no temporary left");
 }
+
+#[test]
+fn an_output_that_is_an_input_is_refused_and_left_as_it_was() {
+    let f = fixture();
+    let index = s(&f.built.index);
+    let motions = f.built.index.with_file_name("motions.jsonl");
+    let before = [std::fs::read(&f.built.index).unwrap(), std::fs::read(&motions).unwrap()];
+    let id = &f.built.motions[0].id;
+    fails_with(&retrieve(&["eval", "--index", index, "-o", index]), 2, "the output is also an input");
+    // A file the index names is an input too.
+    fails_with(&retrieve(&["query", "--index", index, "--id", id, "-o", s(&motions)]), 2, "is also an input");
+    let find = ["find", "--motions", s(&motions), "--id", id, "--top", "2"];
+    fails_with(&retrieve(&[&find[..], &["-o", s(&motions)]].concat()), 2, "is also an input");
+    assert_eq!([std::fs::read(&f.built.index).unwrap(), std::fs::read(&motions).unwrap()], before);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.csv");
+    fails_with(&retrieve(&[&find[..], &["-o", s(&out), "--svg", s(&out)]].concat()), 2, "named for two outputs");
+    assert!(motion_model::testdata::file_names(dir.path()).is_empty());
+}

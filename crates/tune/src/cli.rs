@@ -44,6 +44,8 @@ pub fn read_labelled(path: &std::path::Path) -> Result<(Vec<Motion>, usize), Tun
 
 /// Runs `job` and returns the report and a warning line (if any).
 pub fn run(job: &TuneJob) -> Result<(Report, Option<String>), TuneError> {
+    let read = [job.motions.as_path()].into_iter().chain(job.labels.as_deref());
+    motion_model::io::check_outputs(read, [job.output.as_path()])?;
     let (mut motions, unlabelled) = read_labelled(&job.motions)?;
     let total = motions.len();
     if let Some(max) = job.max_clips.filter(|&m| m < total) {
