@@ -8,7 +8,8 @@
 //! and a file read line by line (JSON Lines, CSV) may hold lines of at most
 //! that many bytes ([`DEFAULT_MAX_INPUT`], 1 GiB, unless a binary's
 //! `--max-input-mib` raised it). Going past it is bad input (exit 2) naming
-//! the file and the limit.
+//! the file and the limit. Stdin read whole is kept, so every reader of `-`
+//! in one run sees the same bytes.
 //!
 //! **Outputs.** [`Output`] writes to a temporary file created with an
 //! unpredictable name beside the target (`tempfile`), flushes and fsyncs
@@ -38,6 +39,7 @@ use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Mutex;
 
 /// The default bound on one input read whole, and on one line of an input
 /// read line by line: 1 GiB, far above any real mocap file or motion record
@@ -47,6 +49,10 @@ pub const DEFAULT_MAX_INPUT: u64 = 1 << 30;
 
 static MAX_INPUT: AtomicU64 = AtomicU64::new(DEFAULT_MAX_INPUT);
 static BROKEN_PIPE: AtomicBool = AtomicBool::new(false);
+/// Standard input once [`read_bytes`] has read it whole, kept for the
+/// process: a run that reads `-` twice (a query parsed to be matched, then
+/// again to be drawn) gets the same bytes, where the stream would be empty.
+static STDIN: Mutex<Option<Vec<u8>>> = Mutex::new(None);
 
 /// The current input bound in bytes (see the module docs).
 pub fn max_input() -> u64 {
@@ -142,29 +148,35 @@ fn open_input_within(path: &Path, limit: u64) -> Result<Box<dyn BufRead>> {
 }
 
 /// Reads a whole file (or stdin) as bytes: a named input must be a regular
-/// file, and neither may hold more than the input bound.
+/// file, and neither may hold more than the input bound. Stdin is read
+/// once; a second call returns the same bytes.
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     read_bytes_within(path, max_input())
 }
 
 fn read_bytes_within(path: &Path, limit: u64) -> Result<Vec<u8>> {
-    let too_big = || Error::format(path, 0, over_limit("file", limit));
-    let mut buf = Vec::new();
-    let reader: Box<dyn Read> = if is_stdio(path) {
-        Box::new(io::stdin())
-    } else {
-        let len = check_regular(path)?;
-        if len > limit {
-            return Err(too_big());
+    if is_stdio(path) {
+        let mut kept = STDIN.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if kept.is_none() {
+            *kept = Some(read_within(io::stdin(), path, limit, Vec::new())?);
         }
-        buf.reserve_exact(len as usize);
-        Box::new(File::open(path).map_err(|e| Error::io(path, e))?)
-    };
+        return Ok(kept.clone().unwrap_or_default());
+    }
+    let len = check_regular(path)?;
+    if len > limit {
+        return Err(Error::format(path, 0, over_limit("file", limit)));
+    }
+    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    read_within(file, path, limit, Vec::with_capacity(len as usize))
+}
+
+/// Reads `reader` to its end into `buf`, failing past `limit` bytes.
+fn read_within(reader: impl Read, path: &Path, limit: u64, mut buf: Vec<u8>) -> Result<Vec<u8>> {
     // One byte past the bound tells a file at the bound from a longer one
     // (a file may grow while it is read; stdin has no size).
     reader.take(limit + 1).read_to_end(&mut buf).map_err(|e| Error::io(path, e))?;
     if buf.len() as u64 > limit {
-        return Err(too_big());
+        return Err(Error::format(path, 0, over_limit("file", limit)));
     }
     Ok(buf)
 }

@@ -376,11 +376,6 @@ pub fn run_strip(index: Option<&Path>, strip: &Path, parse: &ParseSpec, output: 
 /// `retrieve render`: the query and its results as stick figures at their
 /// key-frames (Fig. 8) as SVG. `opts.exclude` is set from the query.
 pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &QueryOptions, output: &Path) -> Result<()> {
-    if spec.file.as_deref().is_some_and(motion_model::io::is_stdio) {
-        return Err(RetrieveError::Input(
-            "render reads the query file twice (to match it and to draw it): give a file, not - (stdin)".into(),
-        ));
-    }
     let body = LevelSel::Body;
     let lib = Library::load(index)?;
     check_outputs(&lib, spec.paths().chain(parse.paths()), &[output])?;

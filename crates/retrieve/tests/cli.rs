@@ -334,3 +334,35 @@ fn an_output_that_is_an_input_is_refused_and_left_as_it_was() {
     fails_with(&retrieve(&[&find[..], &["-o", s(&out), "--svg", s(&out)]].concat()), 2, "named for two outputs");
     assert!(motion_model::testdata::file_names(dir.path()).is_empty());
 }
+
+/// `retrieve` with `stdin` on its standard input.
+fn retrieve_fed(args: &[&str], stdin: &Path) -> Output {
+    let file = std::fs::File::open(stdin).unwrap();
+    Command::new(env!("CARGO_BIN_EXE_retrieve")).args(args).stdin(file).output().expect("run retrieve")
+}
+
+#[test]
+fn stdin_read_twice_gives_the_same_bytes_and_a_json_sketch_is_told_by_its_brace() {
+    let f = fixture();
+    let index = s(&f.built.index);
+    let motions = f.built.index.with_file_name("motions.jsonl");
+    let clip = f.data.join(&f.built.motions[0].id);
+    let sketch = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sketches/front-kick.json");
+    let find = ["find", "--motions", s(&motions), "--top", "2"];
+    // A sketch (BVH, then JSON) is read to match and again to draw or
+    // analyse: from stdin as from the file.
+    for q in [&clip, &sketch] {
+        let fed = ok(&retrieve_fed(&[&find[..], &["--sketch", "-"]].concat(), q));
+        assert_eq!(fed, ok(&retrieve(&[&find[..], &["--sketch", s(q)]].concat())), "{}", q.display());
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("f.svg");
+    ok(&retrieve_fed(&[&find[..], &["--svg", s(&svg), "-"]].concat(), &clip));
+    assert_eq!(std::fs::read_to_string(&svg).unwrap().matches("<g class=\"row\"").count(), 3, "query + 2 segments");
+    let strip = dir.path().join("strip.svg");
+    ok(&retrieve_fed(&["render", "--strip", "-", "--index", index, "-o", s(&strip)], &clip));
+    assert!(std::fs::read_to_string(&strip).unwrap().contains("key-frames"));
+    let result = dir.path().join("result.svg");
+    ok(&retrieve_fed(&["render", "--index", index, "--top", "2", "-o", s(&result), "-"], &clip));
+    assert_eq!(std::fs::read_to_string(&result).unwrap().matches("<g class=\"row\"").count(), 3);
+}

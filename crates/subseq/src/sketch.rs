@@ -124,11 +124,17 @@ impl ExitCode for SketchError {
     }
 }
 
-/// Reads a sketch: JSON by its extension, else a mocap file (BVH, AMC)
-/// parsed with `opts`, one pose per frame. Either way its features are
-/// `opts.features` (give the library's, `FeatureOptions::from_spec`).
+/// Reads a sketch: JSON by its extension (stdin, `-`, by its first
+/// non-blank byte, `{`), else a mocap file (BVH, AMC) parsed with `opts`,
+/// one pose per frame. Either way its features are `opts.features` (give
+/// the library's, `FeatureOptions::from_spec`).
 pub fn read_sketch(path: &Path, opts: &mocap_parse::ParseOptions) -> Result<Sketch, SketchError> {
-    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let is_json = if motion_model::io::is_stdio(path) {
+        // Kept once read, so the parse below reads the same bytes.
+        motion_model::io::read_bytes(path)?.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{')
+    } else {
+        path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    };
     if !is_json {
         let poses = mocap_parse::parse_motion(path, opts)?;
         let pos = mocap_parse::canonical_positions(path, opts)?;
