@@ -603,3 +603,20 @@ fn many_channel_less_joints_are_bounded_by_the_input_limit() {
     assert!(stderr(&o).contains("many.amc:") && stderr(&o).contains("joint poses"), "{}", stderr(&o));
     assert!(!out.exists());
 }
+
+#[test]
+fn an_output_that_is_an_input_is_refused_and_left_as_it_was() {
+    let (_d, lib) = library();
+    let clip = lib.join("a_walk.bvh");
+    let before = std::fs::read(&clip).unwrap();
+    let refused = |args: &[&str]| {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("{}: the output is also an input", clip.display())), "{}", stderr(&o));
+    };
+    refused(&["-o", clip.to_str().unwrap(), clip.to_str().unwrap()]);
+    // Found in a folder searched, or read for its positions.
+    refused(&["-o", clip.to_str().unwrap(), lib.to_str().unwrap()]);
+    refused(&["--positions", "-o", clip.to_str().unwrap(), clip.to_str().unwrap()]);
+    assert_eq!(std::fs::read(&clip).unwrap(), before);
+}

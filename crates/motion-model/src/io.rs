@@ -8,7 +8,8 @@
 //! and a file read line by line (JSON Lines, CSV) may hold lines of at most
 //! that many bytes ([`DEFAULT_MAX_INPUT`], 1 GiB, unless a binary's
 //! `--max-input-mib` raised it). Going past it is bad input (exit 2) naming
-//! the file and the limit.
+//! the file and the limit. Stdin read whole is kept, so every reader of `-`
+//! in one run sees the same bytes.
 //!
 //! **Outputs.** [`Output`] writes to a temporary file created with an
 //! unpredictable name beside the target (`tempfile`), flushes and fsyncs
@@ -19,7 +20,13 @@
 //! Temporary names carry the writer's process id (`.NAME.PID.XXXXXX.tmp`),
 //! so the temporaries of a killed run (kill -9 runs no clean-up) are
 //! removed by the next run writing the same file, once that process is
-//! gone. Errors name the target, never the temporary.
+//! gone. Errors name the target, never the temporary. A run refuses an
+//! output that is one of its inputs, or two outputs that are one file
+//! ([`check_outputs`]), before it writes anything. A target that
+//! exists and is not a regular file (`/dev/null`, `/dev/stdout`, a FIFO;
+//! through a symlink too) is written in place, as the shell's `>` would:
+//! renaming over it would replace the device or pipe with a file, and a
+//! stream has no half-written state to hide.
 //!
 //! **Broken pipes.** A write to stdout that fails because the reader went
 //! away (`… | head -1`) is remembered ([`broken_pipe`]); the binaries then
@@ -32,6 +39,7 @@ use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Mutex;
 
 /// The default bound on one input read whole, and on one line of an input
 /// read line by line: 1 GiB, far above any real mocap file or motion record
@@ -41,6 +49,10 @@ pub const DEFAULT_MAX_INPUT: u64 = 1 << 30;
 
 static MAX_INPUT: AtomicU64 = AtomicU64::new(DEFAULT_MAX_INPUT);
 static BROKEN_PIPE: AtomicBool = AtomicBool::new(false);
+/// Standard input once [`read_bytes`] has read it whole, kept for the
+/// process: a run that reads `-` twice (a query parsed to be matched, then
+/// again to be drawn) gets the same bytes, where the stream would be empty.
+static STDIN: Mutex<Option<Vec<u8>>> = Mutex::new(None);
 
 /// The current input bound in bytes (see the module docs).
 pub fn max_input() -> u64 {
@@ -136,30 +148,36 @@ fn open_input_within(path: &Path, limit: u64) -> Result<Box<dyn BufRead>> {
 }
 
 /// Reads a whole file (or stdin) as bytes: a named input must be a regular
-/// file, and neither may hold more than the input bound.
+/// file, and neither may hold more than the input bound. Stdin is read
+/// once; a second call returns the same bytes.
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     read_bytes_within(path, max_input())
 }
 
 fn read_bytes_within(path: &Path, limit: u64) -> Result<Vec<u8>> {
-    let too_big = || Error::format(path, 0, over_limit("file", limit));
-    let mut buf = Vec::new();
-    let reader: Box<dyn Read> = if is_stdio(path) {
-        Box::new(io::stdin())
-    } else {
-        let len = check_regular(path)?;
-        if len > limit {
-            return Err(too_big());
+    if is_stdio(path) {
+        let mut kept = STDIN.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if kept.is_none() {
+            *kept = Some(read_within(io::stdin(), path, limit, Vec::new())?);
         }
-        buf.reserve_exact(len as usize);
-        Box::new(File::open(path).map_err(|e| Error::io(path, e))?)
-    };
+        return Ok(kept.clone().unwrap_or_default());
+    }
+    let len = check_regular(path)?;
+    if len > limit {
+        return Err(Error::format(path, 0, over_limit("file", limit)));
+    }
+    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    read_within(file, path, limit, Vec::with_capacity(len as usize))
+}
+
+/// Reads `reader` to its end into `buf`, failing past `limit` bytes.
+fn read_within(reader: impl Read, path: &Path, limit: u64, mut buf: Vec<u8>) -> Result<Vec<u8>> {
     // One byte past the bound tells a file at the bound from a longer one
     // (a file may grow while it is read; stdin has no size). Saturating: a
     // limit raised to u64::MAX must not wrap to reading nothing.
     reader.take(limit.saturating_add(1)).read_to_end(&mut buf).map_err(|e| Error::io(path, e))?;
     if buf.len() as u64 > limit {
-        return Err(too_big());
+        return Err(Error::format(path, 0, over_limit("file", limit)));
     }
     Ok(buf)
 }
@@ -226,6 +244,65 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
     serde_json::from_slice(&bytes).map_err(|e| Error::format(path, e.line(), e.to_string()))
 }
 
+/// What identifies a file an output may clash with: its device and inode
+/// where it exists (so hard links, symlinks and `./a` against `a` match),
+/// else the path it would be created at.
+#[derive(PartialEq)]
+enum FileId {
+    Node(u64, u64),
+    Path(PathBuf),
+}
+
+/// The identity of `path` as a file a run reads or replaces; `None` for
+/// `-` and for what exists and is not a regular file (a device or FIFO is
+/// written in place, and many outputs may go to `/dev/null` alike).
+fn file_id(path: &Path) -> Option<FileId> {
+    if is_stdio(path) {
+        return None;
+    }
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() {
+            return None;
+        }
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            return Some(FileId::Node(meta.dev(), meta.ino()));
+        }
+        #[cfg(not(unix))]
+        return path.canonicalize().ok().map(FileId::Path);
+    }
+    let name = path.file_name()?;
+    let dir = folder_of(path);
+    let dir = dir.canonicalize().or_else(|_| std::path::absolute(&dir)).ok()?;
+    Some(FileId::Path(dir.join(name)))
+}
+
+/// Refuses a run that would replace one of its own inputs with an output,
+/// or write two of its outputs to one file (one would silently replace the
+/// other): bad usage (exit 2) naming the output, before anything is
+/// written. `-` is never a file.
+pub fn check_outputs<'a, 'b>(
+    inputs: impl IntoIterator<Item = &'a Path>,
+    outputs: impl IntoIterator<Item = &'b Path>,
+) -> Result<()> {
+    let inputs: Vec<(&Path, FileId)> = inputs.into_iter().filter_map(|p| Some((p, file_id(p)?))).collect();
+    let mut seen: Vec<(&Path, FileId)> = Vec::new();
+    for out in outputs {
+        let Some(id) = file_id(out) else { continue };
+        if let Some((input, _)) = inputs.iter().find(|(_, i)| *i == id) {
+            let aka = if *input == out { String::new() } else { format!(" ({})", input.display()) };
+            return Err(Error::format(out, 0, format!("the output is also an input{aka}: give another output file")));
+        }
+        if let Some((other, _)) = seen.iter().find(|(_, o)| *o == id) {
+            let aka = if *other == out { String::new() } else { format!(" ({})", other.display()) };
+            return Err(Error::format(out, 0, format!("named for two outputs{aka}: one would replace the other")));
+        }
+        seen.push((out, id));
+    }
+    Ok(())
+}
+
 /// Stdout that remembers a broken pipe (see the module docs).
 struct Stdout(io::Stdout);
 
@@ -252,6 +329,8 @@ impl Write for Stdout {
 enum Sink {
     Stdout(BufWriter<Stdout>),
     File(BufWriter<tempfile::NamedTempFile>),
+    /// A device or FIFO, opened as it is (see the module docs).
+    Stream(BufWriter<File>),
 }
 
 /// An output file written atomically (temp + fsync + rename), or stdout for
@@ -301,6 +380,13 @@ impl Output {
             let out = BufWriter::new(Stdout(io::stdout()));
             return Ok(Output { target: path.into(), sink: Some(Sink::Stdout(out)) });
         }
+        if std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+            let file = std::fs::OpenOptions::new().write(true).open(path).map_err(|e| Error::io(path, e))?;
+            return Ok(Output {
+                target: path.into(),
+                sink: Some(Sink::Stream(BufWriter::with_capacity(1 << 16, file))),
+            });
+        }
         let name = path.file_name().ok_or_else(|| Error::format(path, 0, "output path has no file name"))?;
         let dir = folder_of(path);
         if let Err(e) = std::fs::create_dir_all(&dir) {
@@ -334,7 +420,9 @@ impl Output {
     pub fn commit(mut self) -> Result<()> {
         let fail = |e| Error::io(&self.target, e);
         match self.sink.take().expect("output used after commit") {
+            // A device or pipe has nothing to sync (fsync fails on some).
             Sink::Stdout(mut w) => w.flush().map_err(fail),
+            Sink::Stream(mut w) => w.flush().map_err(fail),
             Sink::File(w) => {
                 let tmp = w.into_inner().map_err(|e| fail(e.into_error()))?;
                 tmp.as_file().sync_all().map_err(fail)?;
@@ -353,6 +441,7 @@ impl Output {
         match self.sink.as_mut().expect("output used after commit") {
             Sink::Stdout(w) => w,
             Sink::File(w) => w,
+            Sink::Stream(w) => w,
         }
     }
 }
@@ -368,9 +457,29 @@ impl Write for Output {
 
 /// Writes everything `f` produces to `path` atomically.
 pub fn write_with(path: &Path, f: impl FnOnce(&mut Output) -> io::Result<()>) -> Result<()> {
+    written(path, f)?.commit()
+}
+
+/// Everything `f` produces, flushed to `path`'s temporary but not yet put
+/// in place: a run with several outputs writes them all first and then
+/// commits them ([`commit_all`]), so a run that fails on one leaves none.
+pub fn written(path: &Path, f: impl FnOnce(&mut Output) -> io::Result<()>) -> Result<Output> {
     let mut out = Output::create(path)?;
-    f(&mut out).map_err(|e| Error::io(path, e))?;
-    out.commit()
+    f(&mut out).and_then(|()| out.flush()).map_err(|e| Error::io(path, e))?;
+    Ok(out)
+}
+
+/// [`written`] for one pretty-printed JSON document with a final newline.
+pub fn json_written<T: Serialize>(path: &Path, value: &T) -> Result<Output> {
+    written(path, |out| {
+        serde_json::to_writer_pretty(&mut *out, value)?;
+        out.write_all(b"\n")
+    })
+}
+
+/// Commits outputs made by [`written`], in order.
+pub fn commit_all(outputs: impl IntoIterator<Item = Output>) -> Result<()> {
+    outputs.into_iter().try_for_each(Output::commit)
 }
 
 /// Writes values as JSON Lines, atomically.
@@ -386,10 +495,7 @@ pub fn write_jsonl<'a, T: Serialize + 'a>(path: &Path, items: impl IntoIterator<
 
 /// Writes one pretty-printed JSON document with a final newline, atomically.
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
-    write_with(path, |out| {
-        serde_json::to_writer_pretty(&mut *out, value)?;
-        out.write_all(b"\n")
-    })
+    json_written(path, value)?.commit()
 }
 
 #[cfg(test)]
@@ -445,6 +551,91 @@ mod tests {
             use std::os::unix::fs::PermissionsExt;
             let mode = std::fs::metadata(&p).unwrap().permissions().mode();
             assert_ne!(mode & 0o044, 0, "an ordinary file's permissions, not a private temporary's: {mode:o}");
+        }
+    }
+
+    /// A FIFO at `path` made by mkfifo(1), or `None` (with the reason
+    /// printed) where there is none: the crate links no libc.
+    #[cfg(unix)]
+    fn mkfifo(path: &Path) -> Option<()> {
+        match std::process::Command::new("mkfifo").arg(path).status() {
+            Ok(s) if s.success() => Some(()),
+            r => {
+                eprintln!("skipped: mkfifo {} failed ({r:?})", path.display());
+                None
+            }
+        }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_output_is_written_through_not_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        use std::time::Duration;
+        let d = tempfile::tempdir().unwrap();
+        let fifo = d.path().join("pipe");
+        let Some(()) = mkfifo(&fifo) else { return };
+        let link = d.path().join("link");
+        std::os::unix::fs::symlink(&fifo, &link).unwrap();
+        // Writer and reader each on a thread, as a FIFO's open waits for the
+        // other end; a timeout rather than a hang when one never comes.
+        let (tx, rx) = std::sync::mpsc::channel();
+        let (w, l) = (tx.clone(), link.clone());
+        std::thread::spawn(move || w.send(write_with(&l, |o| o.write_all(b"through")).map(|_| String::new())));
+        let r = fifo.clone();
+        std::thread::spawn(move || tx.send(std::fs::read_to_string(&r).map_err(|e| Error::io(&r, e))));
+        let mut got: Vec<String> = (0..2)
+            .map(|_| rx.recv_timeout(Duration::from_secs(20)).expect("writer and reader finish").unwrap())
+            .collect();
+        got.sort();
+        assert_eq!(got, ["", "through"]);
+        assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo(), "still a FIFO");
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "still a symlink");
+        assert_eq!(names_in(d.path()), ["link", "pipe"], "no temporary beside it");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_device_output_is_written_to_and_stays_a_device() {
+        use std::os::unix::fs::FileTypeExt;
+        let d = tempfile::tempdir().unwrap();
+        let null = d.path().join("null");
+        // A copy of /dev/null's node (1, 3): only root may make one.
+        match std::process::Command::new("mknod").arg(&null).args(["c", "1", "3"]).status() {
+            Ok(s) if s.success() => {}
+            r => return eprintln!("skipped: mknod {} c 1 3 failed ({r:?}): not root?", null.display()),
+        }
+        write_json(&null, &serde_json::json!({"a": 1})).unwrap();
+        assert!(std::fs::metadata(&null).unwrap().file_type().is_char_device(), "still a device");
+        assert_eq!(names_in(d.path()), ["null"]);
+    }
+
+    #[test]
+    fn an_output_that_is_an_input_or_another_output_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let a = d.path().join("a.csv");
+        std::fs::write(&a, "in").unwrap();
+        let linked = d.path().join("linked.csv");
+        std::fs::hard_link(&a, &linked).unwrap();
+        let new = d.path().join("new/b.csv");
+        check_outputs([a.as_path()], [new.as_path(), d.path().join("c.csv").as_path()]).unwrap();
+        // The same file however it is spelt.
+        for out in [a.clone(), d.path().join("./a.csv"), linked.clone()] {
+            let e = check_outputs([a.as_path()], [out.as_path()]).unwrap_err();
+            assert_eq!(e.exit_code(), 2);
+            let e = e.to_string();
+            assert!(e.starts_with(&format!("{}: the output is also an input", out.display())), "{e}");
+        }
+        // Two outputs at one path, neither there yet, or one file by two names.
+        for (x, y) in [(&new, &new), (&a, &linked)] {
+            let e = check_outputs([], [x.as_path(), y.as_path()]).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("{}: named for two outputs", y.display())), "{e}");
+        }
+        // `-` is no file; a device takes any number of outputs.
+        let dash = Path::new("-");
+        check_outputs([dash], [dash, dash]).unwrap();
+        if Path::new("/dev/null").exists() {
+            check_outputs([], [Path::new("/dev/null"), Path::new("/dev/null")]).unwrap();
         }
     }
 

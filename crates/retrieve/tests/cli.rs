@@ -324,3 +324,71 @@ fn eval_records_the_pool_and_the_paper_setting_stays_available() {
     let cands = paper["tree"]["candidates_per_query"].as_f64().unwrap();
     assert!(cands < (n - 1) as f64, "the paper's descent ranks {cands} of {}", n - 1);
 }
+
+#[test]
+fn a_run_that_fails_on_one_output_leaves_none_of_them() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let [plain, csv, svg, metrics, pr] = ["plain", "f.csv", "f.svg", "m.json", "pr.csv"].map(|n| dir.path().join(n));
+    // A path under a plain file cannot be created: the last output fails.
+    std::fs::write(&plain, "").unwrap();
+    let bad = plain.join("x");
+    let motions = f.built.index.with_file_name("motions.jsonl");
+    let id = &f.built.motions[0].id;
+    let find = ["find", "--motions", s(&motions), "--id", id, "--top", "2", "-o", s(&csv)];
+    fails_with(&retrieve(&[&find[..], &["--svg", s(&svg), "--stats", s(&bad)]].concat()), 2, "plain");
+    let eval = ["eval", "--index", s(&f.built.index), "-o", s(&metrics), "--pr-csv", s(&pr)];
+    fails_with(&retrieve(&[&eval[..], &["--pr-svg", s(&bad)]].concat()), 2, "plain");
+    assert_eq!(motion_model::testdata::file_names(dir.path()), ["plain"], "nothing written, no temporary left");
+}
+
+#[test]
+fn an_output_that_is_an_input_is_refused_and_left_as_it_was() {
+    let f = fixture();
+    let index = s(&f.built.index);
+    let motions = f.built.index.with_file_name("motions.jsonl");
+    let before = [std::fs::read(&f.built.index).unwrap(), std::fs::read(&motions).unwrap()];
+    let id = &f.built.motions[0].id;
+    fails_with(&retrieve(&["eval", "--index", index, "-o", index]), 2, "the output is also an input");
+    // A file the index names is an input too.
+    fails_with(&retrieve(&["query", "--index", index, "--id", id, "-o", s(&motions)]), 2, "is also an input");
+    let find = ["find", "--motions", s(&motions), "--id", id, "--top", "2"];
+    fails_with(&retrieve(&[&find[..], &["-o", s(&motions)]].concat()), 2, "is also an input");
+    assert_eq!([std::fs::read(&f.built.index).unwrap(), std::fs::read(&motions).unwrap()], before);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.csv");
+    fails_with(&retrieve(&[&find[..], &["-o", s(&out), "--svg", s(&out)]].concat()), 2, "named for two outputs");
+    assert!(motion_model::testdata::file_names(dir.path()).is_empty());
+}
+
+/// `retrieve` with `stdin` on its standard input.
+fn retrieve_fed(args: &[&str], stdin: &Path) -> Output {
+    let file = std::fs::File::open(stdin).unwrap();
+    Command::new(env!("CARGO_BIN_EXE_retrieve")).args(args).stdin(file).output().expect("run retrieve")
+}
+
+#[test]
+fn stdin_read_twice_gives_the_same_bytes_and_a_json_sketch_is_told_by_its_brace() {
+    let f = fixture();
+    let index = s(&f.built.index);
+    let motions = f.built.index.with_file_name("motions.jsonl");
+    let clip = f.data.join(&f.built.motions[0].id);
+    let sketch = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sketches/front-kick.json");
+    let find = ["find", "--motions", s(&motions), "--top", "2"];
+    // A sketch (BVH, then JSON) is read to match and again to draw or
+    // analyse: from stdin as from the file.
+    for q in [&clip, &sketch] {
+        let fed = ok(&retrieve_fed(&[&find[..], &["--sketch", "-"]].concat(), q));
+        assert_eq!(fed, ok(&retrieve(&[&find[..], &["--sketch", s(q)]].concat())), "{}", q.display());
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("f.svg");
+    ok(&retrieve_fed(&[&find[..], &["--svg", s(&svg), "-"]].concat(), &clip));
+    assert_eq!(std::fs::read_to_string(&svg).unwrap().matches("<g class=\"row\"").count(), 3, "query + 2 segments");
+    let strip = dir.path().join("strip.svg");
+    ok(&retrieve_fed(&["render", "--strip", "-", "--index", index, "-o", s(&strip)], &clip));
+    assert!(std::fs::read_to_string(&strip).unwrap().contains("key-frames"));
+    let result = dir.path().join("result.svg");
+    ok(&retrieve_fed(&["render", "--index", index, "--top", "2", "-o", s(&result), "-"], &clip));
+    assert_eq!(std::fs::read_to_string(&result).unwrap().matches("<g class=\"row\"").count(), 3);
+}
