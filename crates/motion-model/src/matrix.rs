@@ -175,10 +175,10 @@ impl DistMatrix {
         if cols.is_empty() {
             return Err(Error::format(path, 1, "header names no motions"));
         }
-        let index: HashMap<&str, usize> = cols.iter().enumerate().map(|(i, s)| (s.as_str(), i)).collect();
-        if index.len() != cols.len() {
-            return Err(Error::format(path, 1, "header repeats an id"));
+        if let Some(id) = repeated_id(&cols) {
+            return Err(Error::format(path, 1, format!("header repeats the id '{id}'")));
         }
+        let index: HashMap<&str, usize> = cols.iter().enumerate().map(|(i, s)| (s.as_str(), i)).collect();
         let mut rows = Vec::new();
         let mut data = Vec::new();
         for rec in records {
@@ -469,6 +469,13 @@ fn read_npy(path: &Path) -> Result<DistMatrix> {
             format!("{} row and {} column ids for a {r}×{c} array in {}", rows.len(), ids.cols.len(), path.display()),
         ));
     }
+    // An id twice would make two motions one (nncluster would list it twice
+    // in a cluster), as the CSV header refuses.
+    for (key, list) in [("cols", &ids.cols), ("rows", &rows)] {
+        if let Some(id) = repeated_id(list) {
+            return Err(Error::format(&ids_path, 1, format!("{key} repeats the id '{id}'")));
+        }
+    }
     let data: Vec<f64> = if width == 4 {
         data_bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64).collect()
     } else {
@@ -483,6 +490,12 @@ fn read_npy(path: &Path) -> Result<DistMatrix> {
         )));
     }
     Ok(DistMatrix { cols: ids.cols, rows, data })
+}
+
+/// The first id of `ids` that appeared before it.
+fn repeated_id(ids: &[String]) -> Option<&str> {
+    let mut seen = std::collections::HashSet::new();
+    ids.iter().find(|id| !seen.insert(id.as_str())).map(String::as_str)
 }
 
 fn csv_io(e: csv::Error) -> std::io::Error {
@@ -582,6 +595,12 @@ mod tests {
         std::fs::write(npy_ids_path(&p), r#"{"format_version": 1, "cols": ["a", "b", "c"]}"#).unwrap();
         let e = DistMatrix::read(&p).unwrap_err().to_string();
         assert!(e.contains("m.npy.ids.json:1: 3 row and 3 column ids for a 2×2 array"), "{e}");
+        std::fs::write(npy_ids_path(&p), r#"{"format_version": 1, "cols": ["a", "a"]}"#).unwrap();
+        let e = DistMatrix::read(&p).unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{e}");
+        assert!(e.to_string().contains("m.npy.ids.json:1: cols repeats the id 'a'"), "{e}");
+        std::fs::write(npy_ids_path(&p), r#"{"format_version": 1, "cols": ["a", "b"], "rows": ["b", "b"]}"#).unwrap();
+        assert!(DistMatrix::read(&p).unwrap_err().to_string().contains("rows repeats the id 'b'"));
         std::fs::write(npy_ids_path(&p), r#"{"format_version": 9, "cols": ["a", "b"]}"#).unwrap();
         assert!(DistMatrix::read(&p).unwrap_err().to_string().contains("format_version 9 is newer"));
         std::fs::remove_dir_all(&dir).unwrap();
