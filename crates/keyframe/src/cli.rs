@@ -5,7 +5,9 @@
 //!
 //! Motions are key-framed in parallel (rayon) and written in input order, so
 //! the bytes never depend on the thread count. A library-scope threshold is
-//! resolved once on all input motions before any is key-framed. The trace is
+//! resolved once on all input motions before any is key-framed. A library
+//! mixing feature options (`feature_spec`) is refused at the first motion
+//! that differs, as `elastic` and `retrieve` refuse it. The trace is
 //! written first and both files are committed only when both are complete,
 //! so a failure leaves neither half-written.
 //!
@@ -89,8 +91,13 @@ pub fn run(
     let mut motions: Vec<Motion> = Vec::new();
     io::check_outputs([job.input.as_path()], [&job.output].into_iter().chain(&job.trace).map(PathBuf::as_path))?;
     let mut first_line: HashMap<String, usize> = HashMap::new();
+    // Key-frames of motions computed with other feature options could not
+    // be matched against each other downstream (elastic refuses such a
+    // library), so the mix is refused here, at its first record.
+    let mut spec = motion_model::family::SpecGuard::default();
     io::for_each_jsonl(&job.input, |line, m: Motion| {
         m.validate()?;
+        spec.check(&m)?;
         if let Some(first) = first_line.insert(m.id.clone(), line) {
             return Err(format!("motion '{}' again (first on line {first}): ids must be unique", m.id));
         }

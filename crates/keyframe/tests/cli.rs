@@ -280,6 +280,20 @@ fn empty_input_and_repeated_ids_are_bad_input() {
     }
 }
 
+#[test]
+fn a_library_mixing_feature_options_is_refused_at_the_first_that_differs() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("motions.jsonl");
+    let mut ms: Vec<Motion> = (0..3).map(|i| wander(&format!("m{i}.bvh"), i, 40)).collect();
+    let mut spec = motion_model::family::FeatureSpec::legacy(&ms[1]);
+    spec.settings.insert("heading_smoothing_s".into(), serde_json::json!(3.0));
+    ms[1].feature_spec = Some(spec);
+    write_motions(&input, &ms);
+    let out = dir.path().join("kf.jsonl");
+    let o = run(&["-o", s(&out), s(&input)], &[]);
+    assert_clean_failure(dir.path(), &o, "motions.jsonl:2: motion 'm1.bvh' holds features");
+}
+
 /// Without options the binary key-frames as the pipeline measured best:
 /// every frame at 10 a second with equal level weights; `--paper` is §4.2's
 /// ACE at --relative 3 with Eq. 7's weights, and a threshold option alone
