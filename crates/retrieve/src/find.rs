@@ -347,6 +347,7 @@ pub fn run_merge(inputs: &[PathBuf], top: usize, format: Format, output: &Path) 
                     subseq::find::FORMAT_VERSION
                 ));
             }
+            s.check()?;
             all.push(s);
             Ok(())
         })?;

@@ -392,3 +392,23 @@ fn stdin_read_twice_gives_the_same_bytes_and_a_json_sketch_is_told_by_its_brace(
     ok(&retrieve_fed(&["render", "--index", index, "--top", "2", "-o", s(&result), "-"], &clip));
     assert_eq!(std::fs::read_to_string(&result).unwrap().matches("<g class=\"row\"").count(), 3);
 }
+
+#[test]
+fn find_merge_of_a_shard_given_twice_lists_each_segment_once_and_refuses_bad_segments() {
+    let dir = tempfile::tempdir().unwrap();
+    let seg = |take: usize, a: usize, b: usize, d: &str| {
+        format!(
+            r#"{{"format_version":2,"rank":1,"id":"t{take}","start_frame":{a},"end_frame":{b},"start_s":0,"end_s":0,"distance":{d},"speed":1,"take":{take}}}"#
+        )
+    };
+    let shard = dir.path().join("shard.jsonl");
+    std::fs::write(&shard, format!("{}\n{}\n", seg(0, 0, 9, "0.2"), seg(1, 5, 14, "0.3"))).unwrap();
+    let once = ok(&retrieve(&["find-merge", "--format", "jsonl", s(&shard)]));
+    assert_eq!(once.lines().count(), 2, "{once}");
+    assert_eq!(ok(&retrieve(&["find-merge", "--format", "jsonl", s(&shard), s(&shard)])), once);
+    let bad = dir.path().join("bad.jsonl");
+    for (line, want) in [(seg(0, 20, 29, "-1"), "distance -1"), (seg(0, 29, 20, "0.5"), "end_frame 20 is before")] {
+        std::fs::write(&bad, format!("{}\n{line}\n", seg(0, 0, 9, "0.2"))).unwrap();
+        fails_with(&retrieve(&["find-merge", s(&shard), s(&bad)]), 2, &format!("bad.jsonl:2: {want}"));
+    }
+}

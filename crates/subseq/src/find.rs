@@ -4,7 +4,7 @@
 
 use crate::columns::{Layout, Purpose};
 use crate::refine::{self, Refined};
-use crate::search::{search, suppress_overlaps, Exclude, Hit, Query, SearchParams, Stats};
+use crate::search::{search, suppress_overlaps, Exclude, Hit, Kept, Query, SearchParams, Stats};
 use crate::series::Series;
 use crate::sketch::{gaps, match_take, Sketch};
 use motion_model::{FamilySel, LevelWeights, Motion};
@@ -107,6 +107,20 @@ pub struct Segment {
     /// The take frames matched to a sketch's poses, in pose order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub keyframes: Vec<usize>,
+}
+
+impl Segment {
+    /// What a merge relies on: a finite distance ≥ 0 and `end_frame` not
+    /// before `start_frame` (a one-frame segment is a one-pose sketch's).
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.distance.is_finite() && self.distance >= 0.0) {
+            return Err(format!("distance {} is not a finite number ≥ 0", self.distance));
+        }
+        if self.end_frame < self.start_frame {
+            return Err(format!("end_frame {} is before start_frame {}", self.end_frame, self.start_frame));
+        }
+        Ok(())
+    }
 }
 
 /// Searches `takes` of `lib` for `query` (rows `within` of it, in its own
@@ -283,7 +297,8 @@ pub fn seconds(f: usize, fps: f64) -> f64 {
 
 /// Joins the segment lists of shards over disjoint takes: the best `top`
 /// in the result order (distance, take, start frame, end frame), ranked
-/// anew. Equal to one search over all the takes.
+/// anew. Equal to one search over all the takes. Segments of one take that
+/// share a frame are suppressed as the search suppresses them, best first.
 pub fn merge(mut parts: Vec<Segment>, top: usize) -> Vec<Segment> {
     parts.sort_by(|a, b| {
         a.distance
@@ -292,6 +307,11 @@ pub fn merge(mut parts: Vec<Segment>, top: usize) -> Vec<Segment> {
             .then(a.start_frame.cmp(&b.start_frame))
             .then(a.end_frame.cmp(&b.end_frame))
     });
+    // Disjoint shards never overlap; the same shard given twice, or shards
+    // of two different splits, would repeat segments (the extreme overlap)
+    // and break "segments of one take never share a frame".
+    let mut kept: HashMap<usize, Kept> = HashMap::new();
+    parts.retain(|s| kept.entry(s.take).or_default().keep(s.start_frame..s.end_frame + 1));
     parts.truncate(top);
     for (i, s) in parts.iter_mut().enumerate() {
         s.rank = i + 1;
@@ -302,6 +322,48 @@ pub fn merge(mut parts: Vec<Segment>, top: usize) -> Vec<Segment> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn seg(take: usize, start_frame: usize, end_frame: usize, distance: f64) -> Segment {
+        Segment {
+            format_version: FORMAT_VERSION,
+            rank: 0,
+            id: format!("t{take}"),
+            label: None,
+            start_frame,
+            end_frame,
+            start_s: 0.0,
+            end_s: 0.0,
+            distance,
+            window_distance: None,
+            speed: 1.0,
+            take,
+            keyframes: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn merge_suppresses_repeated_and_overlapping_segments() {
+        let shard = vec![seg(0, 0, 9, 0.2), seg(0, 20, 29, 0.5), seg(1, 5, 14, 0.3)];
+        let twice = merge([shard.clone(), shard.clone()].concat(), 10);
+        assert_eq!(twice, merge(shard, 10));
+        // Frame 9 is shared (inclusive ends): the worse one goes.
+        let m = merge(vec![seg(0, 9, 12, 0.4), seg(0, 0, 9, 0.2), seg(0, 10, 12, 0.6)], 10);
+        assert_eq!(m.iter().map(|s| (s.start_frame, s.rank)).collect::<Vec<_>>(), vec![(0, 1), (10, 2)]);
+    }
+
+    #[test]
+    fn segments_with_bad_distances_or_reversed_frames_are_refused() {
+        seg(0, 3, 3, 0.0).check().unwrap();
+        for (s, want) in [
+            (seg(0, 0, 9, -0.1), "distance -0.1"),
+            (seg(0, 0, 9, f64::NAN), "distance NaN"),
+            (seg(0, 0, 9, f64::INFINITY), "distance inf"),
+            (seg(0, 9, 3, 0.1), "end_frame 3 is before start_frame 9"),
+        ] {
+            let e = s.check().unwrap_err();
+            assert!(e.contains(want), "{e}");
+        }
+    }
 
     #[test]
     fn seconds_are_rounded_to_the_microsecond() {

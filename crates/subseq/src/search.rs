@@ -300,20 +300,37 @@ fn search_in(
 /// `max` are kept. The result is in result order.
 pub fn suppress_overlaps(mut cands: Vec<Hit>, max: usize) -> Vec<Hit> {
     cands.sort_by(Hit::order);
-    let mut kept: BTreeMap<usize, usize> = BTreeMap::new(); // start → end
+    let mut kept = Kept::default();
     let mut out = Vec::new();
     for h in cands {
         if out.len() >= max {
             break;
         }
-        let before = kept.range(..h.end()).next_back();
-        if before.is_some_and(|(_, &e)| e > h.start) {
-            continue;
+        if kept.keep(h.start..h.end()) {
+            out.push(h);
         }
-        kept.insert(h.start, h.end());
-        out.push(h);
     }
     out
+}
+
+/// The frames of the segments kept so far in one take, for the greedy
+/// suppression of [`suppress_overlaps`] (and of [`crate::merge`]).
+#[derive(Debug, Default)]
+pub struct Kept(BTreeMap<usize, usize>); // start → end
+
+impl Kept {
+    /// Keeps `span` unless it shares a frame with a span kept before;
+    /// returns whether it was kept.
+    pub fn keep(&mut self, span: Range<usize>) -> bool {
+        // Kept spans are disjoint, so only the last one starting before
+        // `span` ends can reach into it.
+        let before = self.0.range(..span.end).next_back();
+        if before.is_some_and(|(_, &e)| e > span.start) {
+            return false;
+        }
+        self.0.insert(span.start, span.end);
+        true
+    }
 }
 
 struct Task {
