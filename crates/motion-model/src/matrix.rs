@@ -506,6 +506,10 @@ fn csv_err(path: &Path, e: csv::Error) -> Error {
     let line = e.position().map_or(0, |p| p.line() as usize);
     match e.into_kind() {
         csv::ErrorKind::Io(ioe) => Error::io(path, ioe),
+        // Its Debug form is a dump of positions; the line is already named.
+        csv::ErrorKind::Utf8 { err, .. } => {
+            Error::format(path, line, format!("field {} is not UTF-8 text", err.field() + 1))
+        }
         kind => Error::format(path, line, format!("{kind:?}")),
     }
 }
@@ -670,5 +674,9 @@ mod tests {
             assert_eq!(err.exit_code(), 2);
             assert!(err.to_string().contains(want), "{text:?} → {err}");
         }
+        std::fs::write(&p, b"id,a,b\na,0,1\nb,1,\xff0\n").unwrap();
+        let err = DistMatrix::read(&p).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        assert!(err.to_string().ends_with(".csv:3: field 3 is not UTF-8 text"), "{err}");
     }
 }
