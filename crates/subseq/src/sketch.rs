@@ -37,6 +37,14 @@ use std::path::Path;
 pub const TIMING_TOLERANCE: f64 = 2.0;
 /// Without timing, poses may be up to this many seconds apart.
 pub const DEFAULT_MAX_GAP_S: f64 = 2.0;
+/// The largest level weight a JSON sketch may give: weights are relative,
+/// and far larger ones overflow the squared distances to infinity, so that
+/// nothing would match.
+pub const MAX_WEIGHT: f64 = 1e6;
+/// The largest pose time `t` (either sign), seconds: a day, longer than
+/// any take; far larger ones overflow the gaps in frames, so that nothing
+/// would match.
+pub const MAX_TIME_S: f64 = 86_400.0;
 /// The newest sketch file version this reader knows.
 pub const FORMAT_VERSION: u32 = 1;
 
@@ -78,7 +86,7 @@ impl<'de> Deserialize<'de> for JointName {
 #[derive(Clone, Debug, Deserialize)]
 struct PoseRecord {
     /// Seconds from the first pose (all poses or none).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "time")]
     t: Option<f64>,
     /// Canonical joint → `[left, up, forward]` in leg lengths, the floor
     /// under the standing pelvis at the origin. Joints left out keep the
@@ -94,7 +102,7 @@ pub struct SketchFile {
     #[serde(default)]
     name: Option<String>,
     /// Level weights L1…L5 of the match (default: the search's).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "weights")]
     weights: Option<[f64; 5]>,
     /// Match the poses mirrored left to right too.
     #[serde(default)]
@@ -104,6 +112,26 @@ pub struct SketchFile {
 
 fn one() -> u32 {
     1
+}
+
+// Bounded while parsing, so that the error names the line where the
+// number stands.
+fn time<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    let t = Option::<f64>::deserialize(d)?;
+    if let Some(t) = t.filter(|t| t.abs() > MAX_TIME_S) {
+        return Err(serde::de::Error::custom(format!("pose time {t:e} is beyond ±{MAX_TIME_S} s")));
+    }
+    Ok(t)
+}
+
+fn weights<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 5]>, D::Error> {
+    let w = Option::<[f64; 5]>::deserialize(d)?;
+    if let Some(x) = w.iter().flatten().find(|x| x.abs() > MAX_WEIGHT) {
+        return Err(serde::de::Error::custom(format!(
+            "level weight {x:e} is above {MAX_WEIGHT} (weights are relative)"
+        )));
+    }
+    Ok(w)
 }
 
 /// Why a sketch cannot be read: always names the file (and line).
@@ -436,4 +464,32 @@ pub fn match_take(
             Some((cur[t], chain))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn huge_weights_and_times_are_refused_with_the_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.json");
+        let opts = mocap_parse::ParseOptions::default();
+        let pose = |t: &str| format!("{{\"t\": {t}, \"joints\": {{}}}}");
+        let ok = |w: &str, t: &str| {
+            format!("{{\"weights\": [{w}, 1, 1, 1, 1],\n\"poses\": [{}, \n{}]}}", pose("0"), pose(t))
+        };
+        std::fs::write(&p, ok("1e6", "86400")).unwrap();
+        read_sketch(&p, &opts).unwrap();
+        for (text, want) in [
+            (ok("1e308", "1"), "s.json:1: level weight 1e308 is above 1000000"),
+            (ok("1", "1e300"), "s.json:3: pose time 1e300 is beyond ±86400 s"),
+            (ok("1", "-86400.5"), "s.json:3: pose time -8.64005e4"),
+        ] {
+            std::fs::write(&p, text).unwrap();
+            let e = read_sketch(&p, &opts).unwrap_err();
+            assert_eq!(e.exit_code(), 2, "{e}");
+            assert!(e.to_string().contains(want), "{want}: {e}");
+        }
+    }
 }
