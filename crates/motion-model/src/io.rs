@@ -16,7 +16,8 @@
 //! it, and renames it into place on [`Output::commit`]; dropping an
 //! uncommitted [`Output`] removes the temporary file. So a run that fails
 //! half-way leaves neither a half-written file nor a stray temporary, and
-//! `make`'s timestamps stay honest. A missing output folder is created.
+//! `make`'s timestamps stay honest. A missing output folder is created;
+//! an output that is a folder, or ends in a slash, is bad input.
 //! Temporary names carry the writer's process id (`.NAME.PID.XXXXXX.tmp`),
 //! so the temporaries of a killed run (kill -9 runs no clean-up) are
 //! removed by the next run writing the same file, once that process is
@@ -387,6 +388,12 @@ impl Output {
                 sink: Some(Sink::Stream(BufWriter::with_capacity(1 << 16, file))),
             });
         }
+        // Else the temporary would be written and only its rename fail, as
+        // an I/O error; a trailing slash means a folder even before one
+        // exists (the file name would be the folder's).
+        if path.is_dir() || path.as_os_str().to_string_lossy().ends_with(std::path::is_separator) {
+            return Err(Error::format(path, 0, "is a folder, not a file"));
+        }
         let name = path.file_name().ok_or_else(|| Error::format(path, 0, "output path has no file name"))?;
         let dir = folder_of(path);
         if let Err(e) = std::fs::create_dir_all(&dir) {
@@ -650,6 +657,20 @@ mod tests {
         std::fs::write(d.path().join("plain"), "").unwrap();
         let e = write_json(&d.path().join("plain/out.json"), &1).unwrap_err().to_string();
         assert!(e.contains("plain: is not a folder") && !e.contains(".out.json."), "{e}");
+    }
+
+    #[test]
+    fn a_folder_as_the_output_is_bad_input() {
+        let d = tempfile::tempdir().unwrap();
+        let there = d.path().join("there");
+        std::fs::create_dir(&there).unwrap();
+        let slash = format!("{}/", d.path().join("new").display());
+        for p in [there.clone(), PathBuf::from(&slash), PathBuf::from(format!("{}/", there.display()))] {
+            let e = write_json(&p, &1).unwrap_err();
+            assert_eq!(e.exit_code(), 2, "{e}");
+            assert!(e.to_string().ends_with("is a folder, not a file"), "{e}");
+        }
+        assert!(!d.path().join("new").exists(), "nothing is made of a path meant as a folder");
     }
 
     #[test]
