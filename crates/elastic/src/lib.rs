@@ -266,8 +266,8 @@ impl MatchParams {
     }
 }
 
-/// The largest level weight [`MatchParams::validate`] accepts.
-pub const MAX_WEIGHT: f64 = 1e6;
+/// The largest level (and family) weight [`MatchParams::validate`] accepts.
+pub use motion_model::MAX_WEIGHT;
 
 /// The distance of `a` and `b` under `params.metric`.
 ///

@@ -30,6 +30,7 @@
 
 use crate::canon::Level;
 use crate::motion::Motion;
+use crate::weights::MAX_WEIGHT;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -111,28 +112,23 @@ impl fmt::Display for FeatureSpec {
 /// each by.
 pub type LevelColumns = [Vec<(Range<usize>, f64)>; 5];
 
-/// The families a stage compares, each with a weight 0 … [`MAX_FAMILY_WEIGHT`]: `position`,
+/// The families a stage compares, each with a weight 0 … [`MAX_WEIGHT`]: `position`,
 /// `position,velocity:0.5`. Empty means every family the records hold, with
 /// weight 1 (so files of version 1 work unchanged).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FamilySel(pub Vec<(String, f64)>);
-
-/// The largest family weight [`FamilySel::check`] accepts: with features of
-/// at most [`crate::FEATURE_LIMIT`] and level weights of at most 1e6, every
-/// weighted f32 sum of squares stays finite.
-pub const MAX_FAMILY_WEIGHT: f64 = 1e6;
 
 impl FamilySel {
     pub fn is_all(&self) -> bool {
         self.0.is_empty()
     }
 
-    /// Weights 0 … [`MAX_FAMILY_WEIGHT`], not all zero, no name twice: what
+    /// Weights 0 … [`MAX_WEIGHT`], not all zero, no name twice: what
     /// parsing enforces, for selections read from files.
     pub fn check(&self) -> Result<(), String> {
         for (i, (name, w)) in self.0.iter().enumerate() {
-            if !(w.is_finite() && (0.0..=MAX_FAMILY_WEIGHT).contains(w)) {
-                return Err(format!("family weight of '{name}' must be a number 0 … {MAX_FAMILY_WEIGHT:e}, got {w:?}"));
+            if !(w.is_finite() && (0.0..=MAX_WEIGHT).contains(w)) {
+                return Err(format!("family weight of '{name}' must be a number 0 … {MAX_WEIGHT:e}, got {w:?}"));
             }
             if self.0[..i].iter().any(|(n, _)| n == name) {
                 return Err(format!("family '{name}' is named twice"));

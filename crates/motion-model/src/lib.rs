@@ -57,4 +57,4 @@ pub use error::{Error, ExitCode, Result, EXIT_BAD_INPUT, EXIT_RUNTIME};
 pub use family::{FamilySel, FeatureSpec};
 pub use matrix::DistMatrix;
 pub use motion::{KeyframeRecord, Motion, FEATURE_LIMIT, FPS_RANGE, KEYFRAME_FORMAT_VERSION, MOTION_FORMAT_VERSION};
-pub use weights::{body_rows, LevelWeights};
+pub use weights::{body_rows, LevelWeights, MAX_WEIGHT};

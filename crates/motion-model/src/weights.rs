@@ -16,6 +16,11 @@ use crate::canon::Level;
 use crate::motion::Motion;
 use serde::{Deserialize, Serialize};
 
+/// The largest level or family weight the stages accept: with features of
+/// at most [`crate::FEATURE_LIMIT`], every weighted f32 sum of squares stays
+/// finite.
+pub const MAX_WEIGHT: f64 = 1e6;
+
 /// Weight of each level's features in a full-body frame distance.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LevelWeights(pub [f64; 5]);

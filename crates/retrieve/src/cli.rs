@@ -47,6 +47,11 @@ pub struct ParseSpec {
 }
 
 impl ParseSpec {
+    /// The files these options read.
+    pub(crate) fn paths(&self) -> impl Iterator<Item = &Path> {
+        self.asf.iter().chain(&self.mapping).map(PathBuf::as_path)
+    }
+
     /// The parse options, reading the mapping file.
     pub fn options(&self) -> Result<mocap_parse::ParseOptions> {
         self.options_over(mocap_parse::ParseOptions::default())
@@ -96,13 +101,6 @@ impl QuerySpec {
     /// The files this query reads.
     fn paths(&self) -> impl Iterator<Item = &Path> {
         self.file.iter().chain(&self.motion).map(PathBuf::as_path)
-    }
-}
-
-impl ParseSpec {
-    /// The files these options read.
-    fn paths(&self) -> impl Iterator<Item = &Path> {
-        self.asf.iter().chain(&self.mapping).map(PathBuf::as_path)
     }
 }
 

@@ -90,8 +90,7 @@ pub fn run(req: &FindRequest) -> Result<()> {
         FindQuery::File(p) | FindQuery::Motion(p) | FindQuery::Sketch(p) => Some(p),
         FindQuery::Id { .. } => None,
     };
-    let parse = [&req.parse.asf, &req.parse.mapping].into_iter().flatten();
-    let read = [&req.motions].into_iter().chain(query).chain(parse).map(PathBuf::as_path);
+    let read = [&req.motions].into_iter().chain(query).map(PathBuf::as_path).chain(req.parse.paths());
     let written = [&req.output].into_iter().chain(&req.stats).chain(&req.svg).map(PathBuf::as_path);
     motion_model::io::check_outputs(read, written)?;
     let library = load_library(&req.motions)?;

@@ -37,10 +37,6 @@ use std::path::Path;
 pub const TIMING_TOLERANCE: f64 = 2.0;
 /// Without timing, poses may be up to this many seconds apart.
 pub const DEFAULT_MAX_GAP_S: f64 = 2.0;
-/// The largest level weight a JSON sketch may give: weights are relative,
-/// and far larger ones overflow the squared distances to infinity, so that
-/// nothing would match.
-pub const MAX_WEIGHT: f64 = 1e6;
 /// The largest pose time `t` (either sign), seconds: a day, longer than
 /// any take; far larger ones overflow the gaps in frames, so that nothing
 /// would match.
@@ -124,7 +120,11 @@ fn time<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     Ok(t)
 }
 
+/// Level weights up to the stages' [`motion_model::MAX_WEIGHT`]: weights are
+/// relative, and far larger ones overflow the squared distances to
+/// infinity, so that nothing would match.
 fn weights<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 5]>, D::Error> {
+    use motion_model::MAX_WEIGHT;
     let w = Option::<[f64; 5]>::deserialize(d)?;
     if let Some(x) = w.iter().flatten().find(|x| x.abs() > MAX_WEIGHT) {
         return Err(serde::de::Error::custom(format!(
