@@ -1,5 +1,5 @@
-//! CPU time of one `search::map_of` (the objective `tune` evaluates a few
-//! hundred times a setting) on synthetic components, every motion a query
+//! CPU time of one `search::Objective::map` (the objective `tune` evaluates
+//! a few hundred times a setting) on synthetic components, every motion a query
 //! against the others, as a fit's training fold ranks (figures only):
 //!
 //!   cargo run --release -p tune --example map_bench -- [N] [COMPONENTS] [REPEATS]
@@ -10,7 +10,7 @@
 
 use motion_model::rng::SplitMix64;
 use motion_model::Level;
-use tune::search::{map_of, Component, Components, Ranking, Weights};
+use tune::search::{Component, Components, Objective, Ranking, Weights};
 
 fn main() {
     let arg = |i: usize, d: usize| std::env::args().nth(i).map_or(d, |s| s.parse().expect("a count"));
@@ -31,10 +31,15 @@ fn main() {
     let c = Components { n, comps: components };
     let w = Weights::equal(&families);
     let all: Vec<usize> = (0..n).collect();
+    let mut objective = Objective::new(&c, &labels, &all, &all, Ranking::DEFAULT);
     for _ in 0..repeats {
         let t = cpu_seconds();
-        let m = map_of(&c, &w, &labels, &all, &all, Ranking::DEFAULT);
-        println!("n {n}, {comps} components: map_of {:.3} CPU-s, mAP {:.6}", cpu_seconds() - t, m.unwrap_or(0.0));
+        let m = objective.map(&w);
+        println!(
+            "n {n}, {comps} components: one objective {:.3} CPU-s, mAP {:.6}",
+            cpu_seconds() - t,
+            m.unwrap_or(0.0)
+        );
     }
 }
 

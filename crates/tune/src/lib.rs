@@ -15,7 +15,11 @@
 //!    (`indextree::density`, [`TuneRequest::density`]) and diffusion
 //!    re-ranking (`indextree::diffusion`, [`TuneRequest::diffusion`]), the
 //!    radii and the graph measured among the motions being ranked, as
-//!    `retrieve` ranks.
+//!    `retrieve` ranks. The weights are searched one at a time with
+//!    shrinking steps ([`search::fit`]); the grid's other settings start
+//!    from the first's fitted weights, and the final fit on every clip
+//!    from the best of the folds' (reusing what a fit found: the
+//!    evaluations, not the matrices, are most of a large library's time).
 //! 2. **Folds that keep groups apart** ([`groups`]): clips are split by
 //!    actor, subject, style or take (the first such column of the labels
 //!    CSV that has two or more values), never splitting a group. For each
@@ -56,7 +60,7 @@ use groups::Split;
 use matrices::Setting;
 use motion_model::params::ParamsFile;
 use motion_model::{ExitCode, FamilySel, Motion, EXIT_BAD_INPUT};
-use search::{fit, map_of, Components, Ranking, Weights};
+use search::{fit, map_of, Components, Ranking, Weights, FINEST, STEPS};
 use serde::Serialize;
 
 #[derive(Debug, thiserror::Error)]
@@ -178,32 +182,37 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     let ranking = Ranking { density: req.density, diffusion: req.diffusion };
     let mut evaluations = 0;
     let mut folds = Vec::with_capacity(split.folds);
+    let mut fold_fits = Vec::with_capacity(split.folds);
     for f in 0..split.folds {
         let (val, train): (Vec<usize>, Vec<usize>) = all.iter().partition(|&&i| split.fold[i] == f);
-        let (si, fitted) = best_fit(&comps, &labels, &train, &equal, ranking);
+        let (si, fitted) = best_fit(&comps, &labels, &train, (0, &equal), &STEPS, ranking);
         evaluations += fitted.evaluations;
         let validation = map_of(&comps[si], &fitted.weights, &labels, &val, &all, ranking).unwrap_or(0.0);
         let equal_val = map_of(&comps[0], &equal, &labels, &val, &all, ranking).unwrap_or(0.0);
         let mut groups: Vec<String> = val.iter().map(|&i| split.group[i].clone()).collect();
         groups.sort();
         groups.dedup();
+        let weights = fitted.weights.normalised();
         folds.push(FoldReport {
             groups,
             clips: val.len(),
             rate: settings[si].rate,
             rho: settings[si].rho,
-            level_weights: fitted.weights.levels,
-            family_weights: fitted.weights.families.clone(),
+            level_weights: weights.levels,
+            family_weights: weights.families,
             train_map: fitted.map,
             validation_map: validation,
             equal_weights_validation_map: equal_val,
         });
+        fold_fits.push((si, fitted.weights));
     }
-    let (si, fitted) = best_fit(&comps, &labels, &all, &equal, ranking);
-    evaluations += fitted.evaluations;
+    let (start, scored) = best_start(&comps, &labels, &all, &fold_fits, ranking);
+    let (si, fitted) = best_fit(&comps, &labels, &all, (start.0, &start.1), FINEST, ranking);
+    evaluations += scored + fitted.evaluations;
+    let weights = fitted.weights.normalised();
     let setting = settings[si];
-    let sel = FamilySel(fitted.weights.families.clone());
-    let match_params = setting.match_params(sel, fitted.weights.levels);
+    let sel = FamilySel(weights.families.clone());
+    let match_params = setting.match_params(sel, weights.levels);
     let body_map = if req.verify {
         let d = matrices::body_matrix(motions, &setting, &match_params)?;
         let sq = d.iter().map(|v| (v * v) as f32).collect();
@@ -233,15 +242,25 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     Ok(TuneOutput { params, report })
 }
 
-/// The setting (index) and weights with the best training mAP.
+/// The setting (index) and weights with the best training mAP: the
+/// setting `start.0` fitted from weights `start.1` with `steps`, then the
+/// others from its weights with the finest step alone — their matrices
+/// differ only by the match's threshold or rate, and the coarser steps
+/// found no more there (docs/retrieval.md).
 fn best_fit(
     comps: &[Components],
     labels: &[Option<String>],
     train: &[usize],
-    start: &Weights,
+    start: (usize, &Weights),
+    steps: &[f64],
     ranking: Ranking,
 ) -> (usize, search::Fit) {
-    let fits: Vec<search::Fit> = comps.iter().map(|c| fit(c, labels, train, start, ranking)).collect();
+    let first = fit(&comps[start.0], labels, train, start.1, ranking, steps);
+    let mut fits: Vec<Option<search::Fit>> = (0..comps.len())
+        .map(|i| (i != start.0).then(|| fit(&comps[i], labels, train, &first.weights, ranking, FINEST)))
+        .collect();
+    fits[start.0] = Some(first);
+    let fits: Vec<search::Fit> = fits.into_iter().flatten().collect();
     let evaluations = fits.iter().map(|f| f.evaluations).sum();
     // Earliest setting wins ties, so the grid's order is the preference.
     let (si, best) = fits
@@ -253,6 +272,24 @@ fn best_fit(
         })
         .expect("at least one setting");
     (si, search::Fit { evaluations, ..best })
+}
+
+/// Where the final fit on every motion starts: the fold fit (setting and
+/// weights) with the best mAP on every motion (the earliest fold on a
+/// tie), and the evaluations that took. The folds have found the region
+/// already; fitting every motion from equal weights again, the largest
+/// matrices' fit, was a third of `tune`'s time (docs/retrieval.md).
+fn best_start(
+    comps: &[Components],
+    labels: &[Option<String>],
+    all: &[usize],
+    fold_fits: &[(usize, Weights)],
+    ranking: Ranking,
+) -> ((usize, Weights), usize) {
+    let scored: Vec<f64> =
+        fold_fits.iter().map(|(si, w)| map_of(&comps[*si], w, labels, all, all, ranking).unwrap_or(0.0)).collect();
+    let best = (0..fold_fits.len()).fold(0, |b, i| if scored[i] > scored[b] { i } else { b });
+    (fold_fits[best].clone(), fold_fits.len())
 }
 
 /// The families to weigh: those asked for, which every motion must hold,

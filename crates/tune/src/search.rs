@@ -1,6 +1,6 @@
 //! The objective and the search: leave-one-out mAP of a weighted sum of
-//! per-level, per-family squared distances, maximised by coordinate
-//! descent on the weights.
+//! per-level, per-family squared distances, maximised by a compass search
+//! on the weights (one weight at a time, steps shrinking).
 //!
 //! The full-body elastic match sums frame distances `d = √(Σ w_l u_f
 //! d_lf²)` along one path. Its stand-in here, `D = √(Σ w_l u_f D_lf²)`
@@ -104,7 +104,7 @@ impl Ranking {
 /// from the neighbour lists among `library`, the query left out. Queries
 /// with nothing relevant in `library` do not count; `None` when none
 /// counts. Reads only the `queries × library` and `library × library`
-/// entries of the matrices.
+/// entries of the matrices. One weighting: [`Objective`] scores many.
 pub fn map_of(
     c: &Components,
     w: &Weights,
@@ -113,43 +113,92 @@ pub fn map_of(
     library: &[usize],
     ranking: Ranking,
 ) -> Option<f64> {
-    let table = Table::new(c, w, queries, library);
-    let class = classes(labels);
-    let graph = Graph::new(library, &table, ranking);
-    let aps: Vec<Option<f64>> = queries.par_iter().map(|&q| query_ap(q, &table, &class, &graph, library)).collect();
-    let counted: Vec<f64> = aps.into_iter().flatten().collect();
-    (!counted.is_empty()).then(|| counted.iter().sum::<f64>() / counted.len() as f64)
+    Objective::new(c, labels, queries, library, ranking).map(w)
 }
 
-/// A library position with its scaled distance to a query.
-type Ranked = (f64, usize);
+/// [`map_of`] of one set of queries and library for weighting after
+/// weighting, its distance table's memory kept between them (a fresh
+/// table of 2 000 × 2 000 motions is 32 MB of newly mapped pages each
+/// time: an eighth of `tune`'s time went to page faults).
+pub struct Objective<'a> {
+    c: &'a Components,
+    /// Each motion's label as a number.
+    class: Vec<Option<usize>>,
+    queries: &'a [usize],
+    /// Ascending motion ids, so that positions break ties as ids do.
+    library: Vec<usize>,
+    ranking: Ranking,
+    table: Table,
+}
 
-/// Query `q`'s average precision over `library` (itself left out), as
-/// `retrieve::eval::average_precision` of the whole ranking — the same
-/// terms summed in rank order, so the same bits — without sorting the
-/// whole ranking: only the diffusion's seeds are sorted, the head is
-/// re-ranked, and each relevant motion after it is placed by counting the
-/// others before it (a ranking of thousands is the objective's largest
-/// cost otherwise). `None` for an unlabelled query or nothing relevant.
-fn query_ap(q: usize, table: &Table, class: &[Option<usize>], graph: &Graph, library: &[usize]) -> Option<f64> {
-    let label = class[q]?;
+impl<'a> Objective<'a> {
+    pub fn new(
+        c: &'a Components,
+        labels: &[Option<String>],
+        queries: &'a [usize],
+        library: &[usize],
+        ranking: Ranking,
+    ) -> Self {
+        let mut library = library.to_vec();
+        library.sort_unstable();
+        let table = Table { row_of: Vec::new(), width: 0, d: Vec::new() };
+        Objective { c, class: classes(labels), queries, library, ranking, table }
+    }
+
+    /// The mAP of weighting `w` ([`map_of`]).
+    pub fn map(&mut self, w: &Weights) -> Option<f64> {
+        let (queries, library) = (self.queries, &self.library);
+        self.table.fill(self.c, w, queries, library);
+        let graph = Graph::new(library, &self.table, self.ranking);
+        let class: Vec<Option<usize>> = library.iter().map(|&j| self.class[j]).collect();
+        let aps: Vec<Option<f64>> = queries
+            .par_iter()
+            .map(|&q| self.class[q].and_then(|label| query_ap(q, label, &self.table, &class, &graph)))
+            .collect();
+        let counted: Vec<f64> = aps.into_iter().flatten().collect();
+        (!counted.is_empty()).then(|| counted.iter().sum::<f64>() / counted.len() as f64)
+    }
+}
+
+/// A library position with its scaled distance to a query, as one integer
+/// that orders as the ranking does: the distance's total order (that of
+/// `f64::total_cmp`) in the high half, the position (ascending ids) in the
+/// low half. Integer comparisons are most of a ranking's cost.
+type Ranked = u128;
+
+fn ranked(d: f64, p: usize) -> Ranked {
+    let b = d.to_bits() as i64;
+    let total = (b ^ (((b >> 63) as u64) >> 1) as i64) as u64 ^ (1 << 63);
+    (u128::from(total) << 64) | p as u128
+}
+
+fn position(r: Ranked) -> usize {
+    r as u64 as usize
+}
+
+/// Query `q`'s average precision over the library (itself left out), its
+/// relevant motions those of class `label` (`class`: by library
+/// position), as `retrieve::eval::average_precision` of the whole ranking
+/// — the same terms summed in rank order, so the same bits — without
+/// sorting the whole ranking: only the diffusion's seeds are sorted, the
+/// head is re-ranked, and each relevant motion after it is placed by
+/// counting the others before it (a ranking of thousands is the
+/// objective's largest cost otherwise). `None` if nothing is relevant.
+fn query_ap(q: usize, label: usize, table: &Table, class: &[Option<usize>], graph: &Graph) -> Option<f64> {
     let dist = table.row(q);
     let out = graph.left_out(q);
-    let mut row: Vec<(f64, usize)> =
-        (0..library.len()).filter(|&p| Some(p) != out).map(|p| (dist[p] / graph.divisor(p, out), p)).collect();
-    // Library ids are distinct, so this order is total: the ranking.
-    let cmp = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(library[a.1].cmp(&library[b.1]));
-    let head = graph.head(&mut row, cmp, |p| dist[p], out);
-    let relevant = |p: usize| class[library[p]] == Some(label);
-    let mut in_head = vec![false; library.len()];
+    let mut row = graph.scaled(dist, out);
+    let head = graph.head(&mut row, |p| dist[p], out);
+    let relevant = |p: usize| class[p] == Some(label);
+    let mut in_head = vec![false; class.len()];
     head.iter().for_each(|&p| in_head[p] = true);
-    let (mut rel, others): (Vec<Ranked>, Vec<Ranked>) =
-        row.into_iter().filter(|e| !in_head[e.1]).partition(|e| relevant(e.1));
-    rel.sort_unstable_by(cmp);
+    let after = |r: &&Ranked| !in_head[position(**r)];
+    let mut rel: Vec<Ranked> = row.iter().filter(after).filter(|r| relevant(position(**r))).copied().collect();
+    rel.sort_unstable();
     // before[j]: the others ranked between relevant j − 1 and j.
     let mut before = vec![0usize; rel.len() + 1];
-    for o in &others {
-        before[rel.partition_point(|r| cmp(r, o).is_lt())] += 1;
+    for o in row.iter().filter(after).filter(|r| !relevant(position(**r))) {
+        before[rel.partition_point(|r| r < o)] += 1;
     }
     let (mut hits, mut sum) = (0usize, 0.0);
     let mut add = |rank: usize| {
@@ -190,19 +239,22 @@ struct Table {
 }
 
 impl Table {
-    fn new(c: &Components, w: &Weights, queries: &[usize], library: &[usize]) -> Table {
+    /// Sums weighting `w`'s table into `self`, its memory reused.
+    fn fill(&mut self, c: &Components, w: &Weights, queries: &[usize], library: &[usize]) {
         let coefs: Vec<(f64, &[f32])> =
             c.comps.iter().map(|k| (w.coef(k), k.sq.as_slice())).filter(|(a, _)| *a > 0.0).collect();
         let mut rows: Vec<usize> = queries.iter().chain(library).copied().collect();
         rows.sort_unstable();
         rows.dedup();
-        let mut row_of = vec![usize::MAX; c.n];
+        self.row_of.clear();
+        self.row_of.resize(c.n, usize::MAX);
         for (r, &i) in rows.iter().enumerate() {
-            row_of[i] = r;
+            self.row_of[i] = r;
         }
-        let width = library.len();
-        let mut d = vec![0.0f64; rows.len() * width];
-        d.par_chunks_mut(width.max(1)).zip(&rows).for_each(|(out, &i)| {
+        self.width = library.len();
+        self.d.clear();
+        self.d.resize(rows.len() * self.width, 0.0);
+        self.d.par_chunks_mut(self.width.max(1)).zip(&rows).for_each(|(out, &i)| {
             for (a, sq) in &coefs {
                 let sq = &sq[i * c.n..(i + 1) * c.n];
                 for (o, &j) in out.iter_mut().zip(library) {
@@ -211,7 +263,6 @@ impl Table {
             }
             out.iter_mut().for_each(|o| *o = o.sqrt());
         });
-        Table { row_of, width, d }
     }
 
     /// Motion `i`'s distances to the library members, by library position.
@@ -230,6 +281,8 @@ struct Graph {
     diffusion: Option<indextree::diffusion::Diffusion>,
     /// Per library position, its nearest other positions.
     near: Vec<Vec<usize>>,
+    /// Per library position, the positions whose nearest hold it.
+    listed_by: Vec<Vec<usize>>,
     /// Per library position, its divisor when no neighbour is left out.
     divisor: Vec<f64>,
     /// The library position of each motion id (`usize::MAX`: not in it).
@@ -245,7 +298,14 @@ impl Graph {
         }
         if k == 0 {
             let divisor = vec![1.0; library.len()];
-            return Graph { density: None, diffusion: None, near: Vec::new(), divisor, position };
+            return Graph {
+                density: None,
+                diffusion: None,
+                near: Vec::new(),
+                listed_by: Vec::new(),
+                divisor,
+                position,
+            };
         }
         let lists: Vec<Vec<(usize, f64)>> = (0..library.len())
             .into_par_iter()
@@ -263,7 +323,11 @@ impl Graph {
         let density = density.flatten();
         let divisor =
             (0..library.len()).map(|p| density.as_ref().map_or(1.0, |d| d.divisor(p, &near[p], None))).collect();
-        Graph { density, diffusion: diffusion.flatten(), near, divisor, position }
+        let mut listed_by = vec![Vec::new(); library.len()];
+        for (p, l) in near.iter().enumerate() {
+            l.iter().for_each(|&o| listed_by[o].push(p));
+        }
+        Graph { density, diffusion: diffusion.flatten(), near, listed_by, divisor, position }
     }
 
     /// The library position of motion `q`, which its ranking leaves out.
@@ -271,93 +335,112 @@ impl Graph {
         self.position.get(q).copied().filter(|&p| p != usize::MAX)
     }
 
-    /// The divisor of the distance to the motion at library position `p`
-    /// when position `out` is left out (1 without density): the stored one
-    /// unless `out` is among `p`'s nearest.
-    fn divisor(&self, p: usize, out: Option<usize>) -> f64 {
-        match (&self.density, out) {
-            (Some(d), Some(o)) if self.near[p].contains(&o) => d.divisor(p, &self.near[p], out),
-            _ => self.divisor[p],
+    /// A query's ranking before its head is re-ranked: each library
+    /// position with its distance `dist[p]` over its divisor (1 without
+    /// density) when position `out` is left out — the stored one unless
+    /// `out` is among `p`'s nearest. In position order, `out` left out.
+    fn scaled(&self, dist: &[f64], out: Option<usize>) -> Vec<Ranked> {
+        let mut row: Vec<Ranked> =
+            (0..dist.len()).filter(|&p| Some(p) != out).map(|p| ranked(dist[p] / self.divisor[p], p)).collect();
+        if let (Some(d), Some(o)) = (&self.density, out) {
+            for &p in &self.listed_by[o] {
+                row[p - usize::from(p > o)] = ranked(dist[p] / d.divisor(p, &self.near[p], out), p);
+            }
         }
+        row
     }
 
     /// The head of a query's ranking `row` (library positions with their
-    /// scaled distances, in any order; `cmp` the ranking's order) as
-    /// `retrieve` re-ranks it: the first seeds grown along the graph, only
-    /// the seeds joined to the query by their distance `raw`; empty without
-    /// a graph. Reorders `row`.
-    fn head(
-        &self,
-        row: &mut [(f64, usize)],
-        cmp: impl Fn(&(f64, usize), &(f64, usize)) -> std::cmp::Ordering,
-        raw: impl Fn(usize) -> f64,
-        out: Option<usize>,
-    ) -> Vec<usize> {
+    /// scaled distances, in any order) as `retrieve` re-ranks it: the
+    /// first seeds grown along the graph, only the seeds joined to the
+    /// query by their distance `raw`; empty without a graph. Reorders
+    /// `row`.
+    fn head(&self, row: &mut [Ranked], raw: impl Fn(usize) -> f64, out: Option<usize>) -> Vec<usize> {
         let Some(d) = &self.diffusion else { return Vec::new() };
         let seeds = d.seeds_of(d.shortlist, None).min(row.len());
         if seeds == 0 {
             return Vec::new();
         }
         if seeds < row.len() {
-            row.select_nth_unstable_by(seeds - 1, &cmp);
+            row.select_nth_unstable(seeds - 1);
         }
-        row[..seeds].sort_unstable_by(&cmp);
-        let seeds: Vec<usize> = row[..seeds].iter().map(|e| e.1).collect();
+        row[..seeds].sort_unstable();
+        let seeds: Vec<usize> = row[..seeds].iter().map(|&r| position(r)).collect();
         d.rerank_head(&seeds, |i| raw(seeds[i]), d.shortlist, out)
     }
 }
 
-/// The multiplicative steps tried on each weight, largest first.
-const STEPS: [f64; 6] = [2.0, 0.5, std::f64::consts::SQRT_2, std::f64::consts::FRAC_1_SQRT_2, 1.19, 0.84];
+/// The step factors of the search, coarse to fine: each weight is
+/// multiplied or divided by one of them (2, √2, ⁴√2).
+pub const STEPS: [f64; 3] = [2.0, std::f64::consts::SQRT_2, 1.189_207_115_002_721];
+/// The finest of [`STEPS`] alone: a search that starts near an optimum.
+pub const FINEST: &[f64] = &[STEPS[STEPS.len() - 1]];
 /// Weights stay within this factor of 1 (either way).
 const RANGE: f64 = 64.0;
 /// A step must gain more than this much mAP to be taken.
 const MIN_GAIN: f64 = 1e-4;
-/// Rounds over all weights at most.
+/// Rounds over all weights at most, per step size.
 const ROUNDS: usize = 8;
 
 /// The result of [`fit`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fit {
+    /// As searched, within `RANGE` of 1 (a later search may start from
+    /// them); [`Weights::normalised`] for reports.
     pub weights: Weights,
     /// mAP of the fitted weights on the training motions.
     pub map: f64,
     pub evaluations: usize,
 }
 
-/// Coordinate descent from `start`: each weight in turn is multiplied by
-/// the first of `STEPS` that raises the leave-one-out mAP of the
-/// `train` motions among themselves, until a round changes nothing. Only
-/// `train × train` entries are read, so motions outside `train` (a
-/// validation fold) cannot influence the result. Deterministic.
-pub fn fit(c: &Components, labels: &[Option<String>], train: &[usize], start: &Weights, ranking: Ranking) -> Fit {
-    let score = |w: &Weights| map_of(c, w, labels, train, train, ranking).unwrap_or(0.0);
+/// Compass search from `start` (Kolda, Lewis and Torczon, SIAM Review
+/// 2003): for each of `steps` in turn, each weight is multiplied, then
+/// divided, by the step, and the first that raises the leave-one-out mAP
+/// of the `train` motions among themselves is kept, until a round over
+/// all weights changes nothing; then the next, finer step. Trying both
+/// directions of one step before a finer one costs two evaluations a
+/// weight where trying all six factors at once cost six, for the same
+/// validation mAP (docs/retrieval.md). Only `train × train` entries are
+/// read, so motions outside `train` (a validation fold) cannot influence
+/// the result. Deterministic.
+pub fn fit(
+    c: &Components,
+    labels: &[Option<String>],
+    train: &[usize],
+    start: &Weights,
+    ranking: Ranking,
+    steps: &[f64],
+) -> Fit {
+    let mut objective = Objective::new(c, labels, train, train, ranking);
+    let mut score = |w: &Weights| objective.map(w).unwrap_or(0.0);
     let mut w = start.clone();
     let mut best = score(&w);
     let mut evaluations = 1;
     let params = 5 + w.families.len();
-    for _ in 0..ROUNDS {
-        let mut improved = false;
-        for p in 0..params {
-            for s in STEPS {
-                let v = w.get(p) * s;
-                if !(1.0 / RANGE..=RANGE).contains(&v) {
-                    continue;
-                }
-                let cand = w.with(p, v);
-                let m = score(&cand);
-                evaluations += 1;
-                if m > best + MIN_GAIN {
-                    (w, best, improved) = (cand, m, true);
-                    break;
+    for &s in steps {
+        for _ in 0..ROUNDS {
+            let mut improved = false;
+            for p in 0..params {
+                for f in [s, 1.0 / s] {
+                    let v = w.get(p) * f;
+                    if !(1.0 / RANGE..=RANGE).contains(&v) {
+                        continue;
+                    }
+                    let cand = w.with(p, v);
+                    let m = score(&cand);
+                    evaluations += 1;
+                    if m > best + MIN_GAIN {
+                        (w, best, improved) = (cand, m, true);
+                        break;
+                    }
                 }
             }
-        }
-        if !improved {
-            break;
+            if !improved {
+                break;
+            }
         }
     }
-    Fit { weights: w.normalised(), map: best, evaluations }
+    Fit { weights: w, map: best, evaluations }
 }
 
 #[cfg(test)]
@@ -380,6 +463,22 @@ mod tests {
         (Components { n, comps }, labels)
     }
 
+    /// The packed key orders as the distance's total order, then the
+    /// position: on random pairs, signed zeros, infinities and NaN.
+    #[test]
+    fn ranked_keys_order_as_distance_then_position() {
+        let mut rng = SplitMix64::new(9);
+        let mut d: Vec<f64> = (0..200).map(|_| rng.normal() * 10f64.powi((rng.next_u64() % 9) as i32 - 4)).collect();
+        d.extend([0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, f64::MIN_POSITIVE, 1.0, 1.0]);
+        for (i, &a) in d.iter().enumerate() {
+            for (j, &b) in d.iter().enumerate() {
+                let want = a.total_cmp(&b).then(i.cmp(&j));
+                assert_eq!(ranked(a, i).cmp(&ranked(b, j)), want, "{a} at {i} vs {b} at {j}");
+            }
+        }
+        assert_eq!(position(ranked(2.5, 1234)), 1234);
+    }
+
     #[test]
     fn map_is_one_when_the_classes_are_apart() {
         let n = 6;
@@ -399,10 +498,10 @@ mod tests {
         let train: Vec<usize> = (0..60).collect();
         let start = Weights::equal(&["good".into()]);
         let before = map_of(&c, &start, &labels, &train, &train, Ranking::PLAIN).unwrap();
-        let f = fit(&c, &labels, &train, &start, Ranking::PLAIN);
+        let f = fit(&c, &labels, &train, &start, Ranking::PLAIN, &STEPS);
         assert!(f.map > before + 0.05, "{before} -> {}", f.map);
         assert!(f.weights.levels[1] < 0.1 * f.weights.levels[0], "{:?}", f.weights);
-        assert_eq!(fit(&c, &labels, &train, &start, Ranking::PLAIN), f, "deterministic");
+        assert_eq!(fit(&c, &labels, &train, &start, Ranking::PLAIN, &STEPS), f, "deterministic");
     }
 
     #[test]
@@ -410,7 +509,7 @@ mod tests {
         let (c, labels) = toy(60, 2);
         let train: Vec<usize> = (0..40).collect();
         let start = Weights::equal(&["good".into()]);
-        let f = fit(&c, &labels, &train, &start, Ranking::PLAIN);
+        let f = fit(&c, &labels, &train, &start, Ranking::PLAIN, &STEPS);
         // Garbage in every entry that touches a non-training motion, and
         // other labels for those motions: the same fit.
         let mut g = c.clone();
@@ -423,11 +522,11 @@ mod tests {
         }
         let mut other = labels.clone();
         other[40..].iter_mut().for_each(|l| *l = Some("c0".into()));
-        assert_eq!(fit(&g, &other, &train, &start, Ranking::PLAIN), f);
+        assert_eq!(fit(&g, &other, &train, &start, Ranking::PLAIN, &STEPS), f);
         // The density radii and the diffusion graph are measured among the
         // training motions alone.
         let d = Ranking::DEFAULT;
-        assert_eq!(fit(&g, &other, &train, &start, d), fit(&c, &labels, &train, &start, d));
+        assert_eq!(fit(&g, &other, &train, &start, d, &STEPS), fit(&c, &labels, &train, &start, d, &STEPS));
     }
 
     /// With diffusion, the head is re-ranked as `retrieve` re-ranks it:
