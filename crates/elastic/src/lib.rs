@@ -256,12 +256,7 @@ impl MatchParams {
             }
             _ => {}
         }
-        // Up to 1e6: with features of at most motion_model::FEATURE_LIMIT,
-        // every weighted f32 sum of squares stays finite.
-        let bad = |w: &f64| !(w.is_finite() && (0.0..=MAX_WEIGHT).contains(w));
-        if self.weights.0.iter().any(bad) || self.weights.0.iter().all(|&w| w == 0.0) {
-            return Err(format!("level weights must be 0 … 1e6 and not all zero, got {:?}", self.weights.0));
-        }
+        self.weights.check()?;
         self.families.check()
     }
 }

@@ -186,9 +186,7 @@ impl KeyframeParams {
                 return bad(format!("resolved distance threshold for {sel} must be finite and ≥ 0, got {d}"));
             }
         }
-        if self.weights.0.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || self.weights.0.iter().all(|&w| w == 0.0) {
-            return bad(format!("level weights must be ≥ 0 and not all zero, got {:?}", self.weights.0));
-        }
+        self.weights.check().map_err(KeyframeError::Params)?;
         self.families.check().map_err(KeyframeError::Params)
     }
 }
@@ -376,4 +374,21 @@ pub fn resolve(request: &KeyframeParams, motions: &[Motion]) -> Result<KeyframeP
         p.distances.insert(sel, d);
     }
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A params file's level weights get the stages' one bound, as the
+    /// command line's do (1.7e308 used to pass and overflow the
+    /// full-body distances to a reconstruction error of 0).
+    #[test]
+    fn level_weights_above_the_bound_are_refused() {
+        let ok = KeyframeParams::default();
+        assert!(ok.check().is_ok());
+        let huge = KeyframeParams { weights: LevelWeights([1.7e308, 1.0, 1.0, 1.0, 1.0]), ..ok };
+        let err = huge.check().unwrap_err().to_string();
+        assert!(err.contains("level weights must be 0 … 1e6"), "{err}");
+    }
 }

@@ -231,6 +231,7 @@ fn malformed_input_exits_2_naming_file_and_line_and_leaves_no_output() {
         (vec!["--sim", "-1"], "similarity"),
         (vec!["--sim", "1", "--distance", "2"], "cannot be used"),
         (vec!["--weights", "1,2"], "weights"),
+        (vec!["--weights", "1e7,1,1,1,1"], "level weights must be 0 … 1e6"),
         (vec!["--method", "pca"], "pca"),
     ] {
         let mut a = args.clone();

@@ -36,7 +36,8 @@ impl LevelWeights {
         self.0[level.index()]
     }
 
-    /// Parses `w1,w2,w3,w4,w5` (five non-negative numbers, not all zero).
+    /// Parses `w1,w2,w3,w4,w5` (five numbers 0 … [`MAX_WEIGHT`], not all
+    /// zero).
     pub fn parse(s: &str) -> Result<Self, String> {
         let parts: Vec<&str> = s.split(',').map(str::trim).collect();
         if parts.len() != 5 {
@@ -45,14 +46,20 @@ impl LevelWeights {
         let mut w = [0.0f64; 5];
         for (slot, p) in w.iter_mut().zip(&parts) {
             *slot = p.parse().map_err(|_| format!("level weight '{p}' is not a number"))?;
-            if !(slot.is_finite() && *slot >= 0.0) {
-                return Err(format!("level weight '{p}' must be ≥ 0"));
-            }
         }
-        if w.iter().all(|&x| x == 0.0) {
-            return Err("level weights are all zero".into());
+        let w = LevelWeights(w);
+        w.check()?;
+        Ok(w)
+    }
+
+    /// Weights 0 … [`MAX_WEIGHT`] and not all zero: what every stage
+    /// accepts, from the command line, a params file or a record.
+    pub fn check(&self) -> Result<(), String> {
+        let bad = |w: &f64| !(w.is_finite() && (0.0..=MAX_WEIGHT).contains(w));
+        if self.0.iter().any(bad) || self.0.iter().all(|&w| w == 0.0) {
+            return Err(format!("level weights must be 0 … {MAX_WEIGHT:e} and not all zero, got {:?}", self.0));
         }
-        Ok(LevelWeights(w))
+        Ok(())
     }
 }
 
@@ -86,6 +93,19 @@ pub fn body_rows(motion: &Motion, weights: &LevelWeights, frames: Option<&[usize
 mod tests {
     use super::*;
     use std::collections::BTreeMap;
+
+    /// One bound for the command line and for records: above
+    /// MAX_WEIGHT the weighted sums of squares can overflow.
+    #[test]
+    fn level_weights_are_bounded_both_ways() {
+        assert_eq!(LevelWeights::parse("1, 0.5,0,0,1e6").unwrap().0, [1.0, 0.5, 0.0, 0.0, 1e6]);
+        for bad in ["1e7,1,1,1,1", "-1,1,1,1,1", "nan,1,1,1,1", "inf,1,1,1,1", "0,0,0,0,0"] {
+            let err = LevelWeights::parse(bad).unwrap_err();
+            assert!(err.contains("level weights must be 0 … 1e6"), "{bad}: {err}");
+        }
+        assert!(LevelWeights([1.7e308, 1.0, 1.0, 1.0, 1.0]).check().is_err());
+        assert!(LevelWeights([0.0, 0.0, 0.0, 0.0, 2.0]).check().is_ok());
+    }
 
     #[test]
     fn body_distance_is_eq7_with_level_weights() {
