@@ -59,6 +59,7 @@ use elastic::Metric;
 use groups::Split;
 use matrices::Setting;
 use motion_model::params::ParamsFile;
+use motion_model::progress::Progress;
 use motion_model::{ExitCode, FamilySel, Motion, EXIT_BAD_INPUT};
 use search::{fit, map_of, Components, Ranking, Weights, FINEST, STEPS};
 use serde::Serialize;
@@ -180,12 +181,15 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     let all: Vec<usize> = (0..motions.len()).collect();
     let equal = Weights::equal(&families);
     let ranking = Ranking { density: req.density, diffusion: req.diffusion };
+    // The fits after the matrices take minutes on thousands of clips.
+    let pb = req.progress.then(|| motion_model::progress::bar(((split.folds + 1) * comps.len()) as u64, "fits"));
+    let progress = pb.as_ref().map(|p| p as &dyn Progress);
     let mut evaluations = 0;
     let mut folds = Vec::with_capacity(split.folds);
     let mut fold_fits = Vec::with_capacity(split.folds);
     for f in 0..split.folds {
         let (val, train): (Vec<usize>, Vec<usize>) = all.iter().partition(|&&i| split.fold[i] == f);
-        let (si, fitted) = best_fit(&comps, &labels, &train, (0, &equal), &STEPS, ranking);
+        let (si, fitted) = best_fit(&comps, &labels, &train, (0, &equal), &STEPS, ranking, progress);
         evaluations += fitted.evaluations;
         let validation = map_of(&comps[si], &fitted.weights, &labels, &val, &all, ranking).unwrap_or(0.0);
         let equal_val = map_of(&comps[0], &equal, &labels, &val, &all, ranking).unwrap_or(0.0);
@@ -207,8 +211,11 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
         fold_fits.push((si, fitted.weights));
     }
     let (start, scored) = best_start(&comps, &labels, &all, &fold_fits, ranking);
-    let (si, fitted) = best_fit(&comps, &labels, &all, (start.0, &start.1), FINEST, ranking);
+    let (si, fitted) = best_fit(&comps, &labels, &all, (start.0, &start.1), FINEST, ranking, progress);
     evaluations += scored + fitted.evaluations;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
     let weights = fitted.weights.normalised();
     let setting = settings[si];
     let sel = FamilySel(weights.families.clone());
@@ -254,10 +261,23 @@ fn best_fit(
     start: (usize, &Weights),
     steps: &[f64],
     ranking: Ranking,
+    progress: Option<&dyn Progress>,
 ) -> (usize, search::Fit) {
+    let tick = || {
+        if let Some(p) = progress {
+            p.inc(1)
+        }
+    };
     let first = fit(&comps[start.0], labels, train, start.1, ranking, steps);
+    tick();
     let mut fits: Vec<Option<search::Fit>> = (0..comps.len())
-        .map(|i| (i != start.0).then(|| fit(&comps[i], labels, train, &first.weights, ranking, FINEST)))
+        .map(|i| {
+            (i != start.0).then(|| {
+                let f = fit(&comps[i], labels, train, &first.weights, ranking, FINEST);
+                tick();
+                f
+            })
+        })
         .collect();
     fits[start.0] = Some(first);
     let fits: Vec<search::Fit> = fits.into_iter().flatten().collect();
