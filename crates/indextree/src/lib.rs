@@ -168,7 +168,7 @@
 use motion_model::{DistMatrix, ExitCode, Level, LevelSel, EXIT_BAD_INPUT};
 use nncluster::{nn_cluster, NnOptions};
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 pub mod bounded;
@@ -733,6 +733,14 @@ impl IndexTree {
         let n = self.ids.len();
         if self.labels.len() != n {
             return Err(format!("{} labels for {n} ids", self.labels.len()));
+        }
+        // Motions are looked up by id: a repeated one would otherwise be
+        // reported later as missing from motions.jsonl, which it is not.
+        let mut first = HashMap::with_capacity(n);
+        for (i, id) in self.ids.iter().enumerate() {
+            if let Some(j) = first.insert(id.as_str(), i) {
+                return Err(format!("ids[{i}] repeats the motion id '{id}' of ids[{j}]: every id must be unique"));
+            }
         }
         if self.nodes.is_empty() {
             return Err("the tree has no nodes".into());

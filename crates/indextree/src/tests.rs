@@ -395,6 +395,19 @@ fn load_checks_and_resolves() {
 }
 
 #[test]
+fn a_repeated_motion_id_is_named_with_both_places() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("index.json");
+    let mut bad = hand_tree();
+    bad.ids[5] = bad.ids[2].clone();
+    std::fs::write(&p, serde_json::to_vec(&bad).unwrap()).unwrap();
+    let err = IndexTree::load(&p).unwrap_err();
+    assert_eq!(err.exit_code(), 2);
+    let err = err.to_string();
+    assert!(err.ends_with("index.json: ids[5] repeats the motion id 'm2' of ids[2]: every id must be unique"), "{err}");
+}
+
+#[test]
 fn relative_paths_between_folders() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(dir.path().join("a/b")).unwrap();
