@@ -381,3 +381,34 @@ fn devices_fifos_and_absurd_inputs_are_refused_at_the_first_stage_that_sees_them
     refused(o, "cannot be - (stdout)");
     assert!(!dir.join("-").exists());
 }
+
+/// A path through a file (`motions.jsonl/x`: "not a directory") names an
+/// input no one could read, as a missing file does: the user's to fix
+/// (exit 2, naming the path), not a runtime failure, at every stage.
+#[test]
+fn an_input_path_that_cannot_be_opened_is_bad_input_at_every_stage() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("unopenable"));
+    let o = |f: &str| r.out.join(f).to_str().unwrap().to_string();
+    let (motions, keyframes, index) = (o("motions.jsonl"), o("keyframes.jsonl"), o("index.json"));
+    let through = format!("{motions}/x");
+    let out = dir.join("out").to_str().unwrap().to_string();
+    let cases: Vec<(&str, Vec<&str>)> = vec![
+        ("mocap-parse", vec!["-o", &out, &through]),
+        ("keyframe", vec!["-o", &out, &through]),
+        ("elastic", vec!["matrix", "--level", "body", "--motions", &through, "--keyframes", &keyframes, "-o", &out]),
+        ("nncluster", vec!["-o", &out, &through]),
+        ("indextree", vec!["build", "--motions", &motions, "--keyframes", &keyframes, "--body", &through, "-o", &out]),
+        ("indextree", vec!["show", &through]),
+        ("retrieve", vec!["query", "--index", &index, "--motion", &through]),
+        ("retrieve", vec!["eval", "--index", &index, "--build-time", &through, "-o", &out]),
+        ("tune", vec!["-o", &out, &through]),
+    ];
+    for (stage, args) in cases {
+        let got = run(Command::new(bin(stage)).args(&args));
+        let err = stderr_of(&got);
+        assert_eq!(got.status.code(), Some(2), "{stage} {args:?}: {err}");
+        assert!(err.contains(&format!("{through}: Not a directory")), "{stage} {args:?}: {err}");
+    }
+    assert!(std::fs::read_dir(&dir).unwrap().next().is_none(), "nothing written");
+}

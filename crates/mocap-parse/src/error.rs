@@ -2,7 +2,7 @@
 //! formats also the 1-based line, so a binary prints the message as is and
 //! the user can jump straight to the offending spot.
 
-use motion_model::{ExitCode, EXIT_BAD_INPUT, EXIT_RUNTIME};
+use motion_model::{ExitCode, EXIT_BAD_INPUT};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
@@ -88,12 +88,11 @@ pub fn quoted(tok: &[u8]) -> String {
 }
 
 impl ExitCode for ParseError {
-    /// Bad input (malformed content, a missing input file) is the user's to
-    /// fix; any other failing read or write is a runtime failure.
+    /// Bad input (malformed content) is the user's to fix; a failing read
+    /// or write is as `motion_model::io_exit_code` says.
     fn exit_code(&self) -> u8 {
-        use std::io::ErrorKind::{InvalidData, NotFound};
         match self {
-            ParseError::Io { source, .. } if !matches!(source.kind(), NotFound | InvalidData) => EXIT_RUNTIME,
+            ParseError::Io { source, .. } => motion_model::io_exit_code(source),
             _ => EXIT_BAD_INPUT,
         }
     }
@@ -113,7 +112,9 @@ mod tests {
         let nf = ParseError::io(p, std::io::Error::from(std::io::ErrorKind::NotFound));
         assert_eq!(nf.exit_code(), 2);
         let denied = ParseError::io(p, std::io::Error::from(std::io::ErrorKind::PermissionDenied));
-        assert_eq!(denied.exit_code(), 1);
+        assert_eq!(denied.exit_code(), 2);
+        let full = ParseError::io(p, std::io::Error::from(std::io::ErrorKind::StorageFull));
+        assert_eq!(full.exit_code(), 1);
         assert_eq!(ParseError::mapping(p, "no LHip").exit_code(), 2);
         assert!(ParseError::invalid(p, "x").to_string().starts_with("dir/a.bvh: "));
         assert_eq!(quoted(b"root:x:0:0"), "root:x:0:0");

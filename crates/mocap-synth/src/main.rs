@@ -80,10 +80,8 @@ fn main() -> ExitCode {
         let total = opts.per_class * opts.classes.len();
         let pb = motion_model::progress::bar(total as u64, "synthesise");
         let started = std::time::Instant::now();
-        let clips = synth::generate_with(&args.output, &opts, |_| pb.inc(1)).map_err(|e| match e.kind() {
-            std::io::ErrorKind::InvalidInput => CliError::input(e),
-            _ => CliError::runtime(e),
-        })?;
+        let clips = synth::generate_with(&args.output, &opts, |_| pb.inc(1))
+            .map_err(|e| CliError { code: motion_model::io_exit_code(&e), msg: e.to_string() })?;
         pb.finish_and_clear();
         // The summary doubles as the benchmark (clips and MB per second).
         let secs = started.elapsed().as_secs_f64();

@@ -94,14 +94,16 @@ fn bad_options_exit_2_and_write_nothing() {
     assert_eq!(synth(&[], None).status.code(), Some(2));
 }
 
+/// A file where the output folder's parent should be is the user's to fix,
+/// as it is for every stage's output file (motion_model::io_exit_code).
 #[test]
-fn an_unwritable_output_is_a_runtime_failure() {
+fn an_output_folder_under_a_file_is_bad_input() {
     let t = tmp();
     let file = t.path().join("a-file");
     std::fs::write(&file, "not a folder").unwrap();
     let out = synth(&["--per-class", "1"], Some(&file.join("sub")));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("a-file"), "names the path: {err}");
 }
 

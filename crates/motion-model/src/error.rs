@@ -51,19 +51,71 @@ impl Error {
     }
 }
 
+/// The exit code of a failing read or write of a file the user named.
+///
+/// [`EXIT_BAD_INPUT`] when the path cannot be used as it was given, which
+/// only the user can change: missing, not theirs to open, a folder where a
+/// file is wanted or a file where a folder is (`x.bvh/y`), a name the
+/// system refuses (too long, a NUL byte in a path recorded in a file); and
+/// input a reader refused (`InvalidData`: a line past the input limit).
+/// That holds for outputs too, as an output that is a folder is bad input.
+/// [`EXIT_RUNTIME`] for everything else: the system failing under a valid
+/// path (disk full, an I/O error, a read-only file system).
+pub fn io_exit_code(e: &std::io::Error) -> u8 {
+    use std::io::ErrorKind::{
+        InvalidData, InvalidFilename, InvalidInput, IsADirectory, NotADirectory, NotFound, PermissionDenied,
+    };
+    match e.kind() {
+        NotFound | PermissionDenied | NotADirectory | IsADirectory | InvalidFilename | InvalidInput | InvalidData => {
+            EXIT_BAD_INPUT
+        }
+        _ => EXIT_RUNTIME,
+    }
+}
+
 impl ExitCode for Error {
-    /// Malformed input is the user's to fix; a failing read or write is a
-    /// runtime failure, except a missing input file, which is bad usage,
-    /// and input a reader refused as invalid (`InvalidData`: a line past
-    /// the input limit), which is bad input.
+    /// Malformed input is the user's to fix; a failing read or write is
+    /// as [`io_exit_code`] says.
     fn exit_code(&self) -> u8 {
-        use std::io::ErrorKind::{InvalidData, NotFound};
         match self {
             Error::Format { .. } => EXIT_BAD_INPUT,
-            Error::Io { source, .. } if matches!(source.kind(), NotFound | InvalidData) => EXIT_BAD_INPUT,
-            Error::Io { .. } => EXIT_RUNTIME,
+            Error::Io { source, .. } => io_exit_code(source),
         }
     }
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::ErrorKind;
+
+    #[test]
+    fn a_path_that_cannot_be_used_is_bad_input_and_a_failing_system_a_runtime_failure() {
+        let code = |kind: ErrorKind| Error::io("x.jsonl", std::io::Error::from(kind)).exit_code();
+        for kind in [
+            ErrorKind::NotFound,
+            ErrorKind::PermissionDenied,
+            ErrorKind::NotADirectory,
+            ErrorKind::IsADirectory,
+            ErrorKind::InvalidFilename,
+            ErrorKind::InvalidInput,
+            ErrorKind::InvalidData,
+        ] {
+            assert_eq!(code(kind), EXIT_BAD_INPUT, "{kind:?}");
+        }
+        for kind in [ErrorKind::StorageFull, ErrorKind::ReadOnlyFilesystem, ErrorKind::Interrupted, ErrorKind::Other] {
+            assert_eq!(code(kind), EXIT_RUNTIME, "{kind:?}");
+        }
+        // As the system reports them.
+        let d = tempfile::tempdir().unwrap();
+        let file = d.path().join("a.bvh");
+        std::fs::write(&file, "").unwrap();
+        for (path, kind) in [(file.join("b"), ErrorKind::NotADirectory), ("a\0b".into(), ErrorKind::InvalidInput)] {
+            let e = std::fs::File::open(&path).unwrap_err();
+            assert_eq!(e.kind(), kind, "{}", path.display());
+            assert_eq!(io_exit_code(&e), EXIT_BAD_INPUT);
+        }
+    }
+}
