@@ -344,6 +344,15 @@ fn devices_fifos_and_absurd_inputs_are_refused_at_the_first_stage_that_sees_them
                 run_bounded(Command::new(bin("nncluster")).arg("-o").arg(dir.join("c.json")).arg(&fifo)),
                 "dist.csv: not a regular file",
             );
+            // A side input read whole, as every input is: it hung here.
+            let mut eval = Command::new(bin("retrieve"));
+            eval.args(["eval", "--index"])
+                .arg(r.out.join("index.json"))
+                .arg("--build-time")
+                .arg(&fifo)
+                .arg("-o")
+                .arg(dir.join("metrics.json"));
+            refused(run_bounded(&mut eval), "dist.csv: not a regular file");
         }
     }
     // A motion whose features overflow the matchers (a MOTION value of

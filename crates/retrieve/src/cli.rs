@@ -259,9 +259,11 @@ pub struct EvalFiles {
 }
 
 /// A build time in seconds from a file holding one number, as scripts
-/// write it.
+/// write it. Read as every input is (`motion_model::io::read_bytes`), so a
+/// FIFO or `/dev/zero` given here is refused rather than read forever.
 pub fn read_build_time(p: &Path) -> Result<f64> {
-    let text = std::fs::read_to_string(p).map_err(|e| motion_model::Error::io(p, e))?;
+    let bytes = motion_model::io::read_bytes(p)?;
+    let text = String::from_utf8_lossy(&bytes);
     text.trim().parse().map_err(|_| {
         RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{}'", p.display(), text.trim()))
     })
