@@ -421,3 +421,78 @@ fn an_input_path_that_cannot_be_opened_is_bad_input_at_every_stage() {
     }
     assert!(std::fs::read_dir(&dir).unwrap().next().is_none(), "nothing written");
 }
+
+/// Params files and the matrices of `--dist-dir` are inputs like any
+/// other: an output naming one is refused (exit 2) and the file is left
+/// as it was, at every stage that reads them.
+#[test]
+fn an_output_naming_a_params_file_or_a_matrix_is_refused() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("params-outputs"));
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let params = dir.join("params.json");
+    run_ok(
+        Command::new(bin("tune"))
+            .args(["--folds", "2", "--rho", "1", "--labels"])
+            .arg(r.lib.join("labels.csv"))
+            .arg("-o")
+            .arg(&params)
+            .arg(r.out.join("motions.jsonl")),
+    );
+    let keyframes = dir.join("keyframes.jsonl");
+    std::fs::copy(r.out.join("keyframes.jsonl"), &keyframes).unwrap();
+    let matrices = dir.join("matrices");
+    std::fs::create_dir(&matrices).unwrap();
+    for e in std::fs::read_dir(&r.out).unwrap() {
+        let p = e.unwrap().path();
+        if p.file_name().unwrap().to_str().unwrap().starts_with("dist-") {
+            std::fs::copy(&p, matrices.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let sidecar = dir.join("dist-body.csv.params.json");
+    std::fs::copy(r.out.join("dist-body.csv.params.json"), &sidecar).unwrap();
+    let (p, kf, sc, m) = (s(&params), s(&keyframes), s(&sidecar), s(&matrices));
+    let (motions, index) = (s(&r.out.join("motions.jsonl")), s(&r.out.join("index.json")));
+    // The one matrix the default (bounded) tree reads.
+    let body = s(&matrices.join("dist-body.csv"));
+    let matrix_beside_sidecar = s(&dir.join("dist-body.csv"));
+    let id = first_clip(&r.lib).file_name().unwrap().to_str().unwrap().to_string();
+    let lib = ["--motions", &motions, "--keyframes", &kf];
+    let body_params = format!("body={sc}");
+    let cases: Vec<(&str, Vec<&str>, &str)> = vec![
+        ("keyframe", vec!["--params", &p, "-o", &p, &motions], &p),
+        ("keyframe", vec!["--params-from", &kf, "-o", &kf, &motions], &kf),
+        ("elastic", [&["matrix", "--level", "body", "--params", &p][..], &lib, &["-o", &p]].concat(), &p),
+        // The sidecar written beside the matrix is the params file read.
+        (
+            "elastic",
+            [&["matrix", "--level", "body", "--params", &sc][..], &lib, &["-o", &matrix_beside_sidecar]].concat(),
+            &sc,
+        ),
+        (
+            "elastic",
+            [&["query", "--level", "body", "--params", &p, "--query-id", &id][..], &lib, &["-o", &p]].concat(),
+            &p,
+        ),
+        ("indextree", [&["build", "--dist-dir", &m][..], &lib, &["-o", &body]].concat(), &body),
+        ("indextree", [&["build", "--params", &p][..], &lib, &["-o", &p]].concat(), &p),
+        ("indextree", [&["build", "--params", &body_params][..], &lib, &["-o", &sc]].concat(), &sc),
+        ("retrieve", vec!["query", "--params", &p, "--index", &index, "--id", &id, "-o", &p], &p),
+        ("retrieve", vec!["eval", "--params", &p, "--index", &index, "--pr-csv", &p, "-o", "-"], &p),
+    ];
+    // Every case is run and the failures reported together.
+    let mut failed = Vec::new();
+    for (stage, args, input) in cases {
+        let before = std::fs::read(input).unwrap();
+        let got = run(Command::new(bin(stage)).args(&args));
+        let err = stderr_of(&got);
+        if got.status.code() != Some(2) || !err.contains("the output is also an input") {
+            failed.push(format!("{stage} {args:?}: {} {err}", got.status));
+        }
+        if std::fs::read(input).unwrap() != before {
+            failed.push(format!("{stage} {args:?} replaced {input}"));
+            std::fs::write(input, before).unwrap();
+        }
+    }
+    assert!(failed.is_empty(), "{}", failed.join("\n"));
+}

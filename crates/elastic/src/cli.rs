@@ -73,15 +73,19 @@ fn read_params_file(p: &Path, level: LevelSel) -> Result<(LevelSel, MatchParams)
 }
 
 /// A library's files: motions.jsonl and (unless every frame is matched)
-/// keyframes.jsonl.
+/// keyframes.jsonl, and the params file the match parameters were read
+/// from ([`ParamsSource::File`]), if any.
 pub struct LibFiles {
     pub motions: PathBuf,
     pub keyframes: Option<PathBuf>,
+    pub params: Option<PathBuf>,
 }
 
 impl LibFiles {
+    /// Every file of the run's library, the params file too: it was read,
+    /// so no output (a matrix's sidecar included) may replace it.
     fn paths(&self) -> impl Iterator<Item = &Path> {
-        [&self.motions].into_iter().chain(&self.keyframes).map(PathBuf::as_path)
+        [&self.motions].into_iter().chain(&self.keyframes).chain(&self.params).map(PathBuf::as_path)
     }
 }
 

@@ -184,7 +184,7 @@ impl LibArgs {
     }
 
     fn files(&self) -> LibFiles {
-        LibFiles { motions: self.motions.clone(), keyframes: self.keyframes.clone() }
+        LibFiles { motions: self.motions.clone(), keyframes: self.keyframes.clone(), params: self.params.clone() }
     }
 }
 

@@ -20,6 +20,7 @@
 //!     levels: Default::default(),
 //!     body: None,
 //!     on_demand: Default::default(),
+//!     params_files: vec![],
 //! };
 //! run_build(&files, &BuildOptions::default(), "out/index.json".as_ref()).unwrap();
 //! ```
@@ -51,6 +52,9 @@ pub struct BuildFiles {
     /// Match parameters of the on-demand distances, by level (missing
     /// levels: elastic's defaults).
     pub on_demand: OnDemandParams,
+    /// The files `on_demand` was read from (`--params`): inputs too, so
+    /// the index may not replace one.
+    pub params_files: Vec<PathBuf>,
 }
 
 /// Match parameters for distances computed on demand, by level.
@@ -104,22 +108,15 @@ pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, In
         }
         return Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: Some(on_demand), match_params });
     }
-    let mut wanted = opts.levels_needed();
-    if !wanted.contains(&LevelSel::Body) && body_path(files).is_some() {
-        // The body's match parameters rank the leaves: read it when present.
-        wanted.push(LevelSel::Body);
-    }
+    let wanted = matrix_files(files, opts);
     let pb = bar(wanted.len() as u64, "matrices");
-    for sel in wanted {
-        let p = match sel {
-            LevelSel::Level(l) => files.levels[l.index()]
-                .clone()
-                .or_else(|| files.dist_dir.as_ref().map(|d| matrix_in(d, sel.name())))
-                .ok_or_else(|| IndexError::Mismatch(format!("no {l} matrix: give --dist-dir or --{l}")))?,
-            LevelSel::Body => body_path(files).ok_or_else(|| {
+    for (sel, p) in wanted {
+        let p = p.ok_or_else(|| match sel {
+            LevelSel::Level(l) => IndexError::Mismatch(format!("no {l} matrix: give --dist-dir or --{l}")),
+            LevelSel::Body => {
                 IndexError::Mismatch("no body matrix: give --dist-dir with dist-body.npy or .csv, or --body".into())
-            })?,
-        };
+            }
+        })?;
         if let Some(v) = sidecar(&p, sel.name())? {
             check_given_params(&p, sel, &v, files.on_demand.get(&sel))?;
             match_params.insert(sel.name().to_string(), v);
@@ -129,6 +126,40 @@ pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, In
     }
     pb.finish_and_clear();
     Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: None, match_params })
+}
+
+/// The matrices a build with `opts` reads, by level, each one's file if
+/// it was given (alone or in `dist_dir`).
+fn matrix_files(files: &BuildFiles, opts: &BuildOptions) -> Vec<(LevelSel, Option<PathBuf>)> {
+    let mut wanted = opts.levels_needed();
+    if !wanted.contains(&LevelSel::Body) && body_path(files).is_some() {
+        // The body's match parameters rank the leaves: read it when present.
+        wanted.push(LevelSel::Body);
+    }
+    let file = |sel: LevelSel| match sel {
+        LevelSel::Level(l) => {
+            files.levels[l.index()].clone().or_else(|| files.dist_dir.as_ref().map(|d| matrix_in(d, sel.name())))
+        }
+        LevelSel::Body => body_path(files),
+    };
+    wanted.into_iter().map(|sel| (sel, file(sel))).collect()
+}
+
+/// Every file a build reads: motions, key-frames, the params files, and
+/// each matrix with the sidecars beside it (`.params.json`, an `.npy`'s
+/// `.ids.json`).
+fn files_read(files: &BuildFiles, opts: &BuildOptions) -> Vec<PathBuf> {
+    let mut read = vec![files.motions.clone(), files.keyframes.clone()];
+    read.extend(files.params_files.iter().cloned());
+    for (_, p) in matrix_files(files, opts) {
+        let Some(p) = p else { continue };
+        read.push(elastic::sidecar_path(&p));
+        if motion_model::matrix::is_npy(&p) {
+            read.push(motion_model::matrix::npy_ids_path(&p));
+        }
+        read.push(p);
+    }
+    read
 }
 
 /// With matrices, match parameters given on the command line (a `tune`
@@ -282,9 +313,8 @@ pub fn run_build(files: &BuildFiles, opts: &BuildOptions, output: &Path) -> Resu
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let matrices = files.levels.iter().chain([&files.body]).flatten();
-    let read = [&files.motions, &files.keyframes].into_iter().chain(matrices);
-    motion_model::io::check_outputs(read.map(PathBuf::as_path), [output])?;
+    let read = files_read(files, opts);
+    motion_model::io::check_outputs(read.iter().map(PathBuf::as_path), [output])?;
     let tree = build_from_files(files, opts, &base)?;
     motion_model::io::write_json(output, &tree)?;
     Ok(())
@@ -321,9 +351,7 @@ fn read_matrix(p: &Path, ids: &[String]) -> Result<DistMatrix, IndexError> {
 /// (`matrix_fnv1a64`, written by elastic) is not the matrix's: a run killed
 /// between writing the two left them apart.
 fn sidecar(p: &Path, slot: &str) -> Result<Option<serde_json::Value>, IndexError> {
-    let mut name = p.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(".params.json");
-    let sc = p.with_file_name(name);
+    let sc = elastic::sidecar_path(p);
     if !sc.exists() {
         return Ok(None);
     }

@@ -165,12 +165,14 @@ struct ShowArgs {
 }
 
 /// `LEVEL=FILE` pairs read as elastic sidecars (which must be for LEVEL)
-/// or `tune` params files, after the body weights of `--weights`.
+/// or `tune` params files, after the body weights of `--weights`; and the
+/// files read.
 fn on_demand_params(
     pairs: &[String],
     weights: Option<motion_model::LevelWeights>,
-) -> Result<indextree::cli::OnDemandParams, CliError> {
+) -> Result<(indextree::cli::OnDemandParams, Vec<PathBuf>), CliError> {
     let mut out = indextree::cli::OnDemandParams::new();
+    let mut files = Vec::new();
     if let Some(weights) = weights {
         out.insert(LevelSel::Body, elastic::MatchParams { weights, ..Default::default() });
     }
@@ -185,8 +187,9 @@ fn on_demand_params(
             let (_, params) = elastic::cli::resolve_params(level, &source)?;
             out.insert(level, params);
         }
+        files.push(PathBuf::from(file));
     }
-    Ok(out)
+    Ok((out, files))
 }
 
 fn main() -> ExitCode {
@@ -194,13 +197,15 @@ fn main() -> ExitCode {
     motion_model::cli::set_max_input_mib(cli.max_input_mib);
     run("indextree", || match cli.cmd {
         Cmd::Build(a) => {
+            let (on_demand, params_files) = on_demand_params(&a.params, a.weights)?;
             let files = BuildFiles {
                 motions: a.motions,
                 keyframes: a.keyframes,
                 dist_dir: a.dist_dir,
                 levels: [a.l1, a.l2, a.l3, a.l4, a.l5],
                 body: a.body,
-                on_demand: on_demand_params(&a.params, a.weights)?,
+                on_demand,
+                params_files,
             };
             let base = if a.paper { BuildOptions::paper() } else { BuildOptions::default() };
             let opts = BuildOptions {

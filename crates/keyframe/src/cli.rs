@@ -14,7 +14,7 @@
 //! ```no_run
 //! use keyframe::cli::{run, Job};
 //! use keyframe::KeyframeParams;
-//! let job = Job { input: "motions.jsonl".into(), output: "keyframes.jsonl".into(), trace: None };
+//! let job = Job { input: "motions.jsonl".into(), output: "keyframes.jsonl".into(), ..Default::default() };
 //! let (params, results) = run(KeyframeParams::default(), &job).unwrap();
 //! eprintln!("{}", keyframe::cli::summary(&params, &results));
 //! ```
@@ -56,6 +56,9 @@ pub struct Job {
     pub output: PathBuf,
     /// The per-frame trace CSV ([`crate::trace`]), when wanted.
     pub trace: Option<PathBuf>,
+    /// The file the parameters were read from ([`params_file`],
+    /// [`params_from`]), if any: an input too, so no output may replace it.
+    pub params: Option<PathBuf>,
 }
 
 /// The parameters recorded in the first record of a keyframes.jsonl, so a
@@ -89,7 +92,8 @@ pub fn run(
     params.check()?;
 
     let mut motions: Vec<Motion> = Vec::new();
-    io::check_outputs([job.input.as_path()], [&job.output].into_iter().chain(&job.trace).map(PathBuf::as_path))?;
+    let read = [&job.input].into_iter().chain(&job.params).map(PathBuf::as_path);
+    io::check_outputs(read, [&job.output].into_iter().chain(&job.trace).map(PathBuf::as_path))?;
     let mut first_line: HashMap<String, usize> = HashMap::new();
     // Key-frames of motions computed with other feature options could not
     // be matched against each other downstream (elastic refuses such a
@@ -185,7 +189,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let input = dir.path().join("m.jsonl");
         std::fs::write(&input, format!("{MOTION}\n")).unwrap();
-        let job = Job { input, output: dir.path().join("kf.jsonl"), trace: Some(dir.path().join("t.csv")) };
+        let job =
+            Job { input, output: dir.path().join("kf.jsonl"), trace: Some(dir.path().join("t.csv")), params: None };
         let (params, results) = run(KeyframeParams::default(), &job).unwrap();
         assert_eq!(results.len(), 1);
         // The written record's params reproduce it (what --params-from relies on).
@@ -210,8 +215,8 @@ mod tests {
             threshold: Threshold::Relative { factor: 3.0, scope: Scope::Library, step_s: crate::DEFAULT_STEP_S },
             ..KeyframeParams::default()
         };
-        let job =
-            Job { input: empty.clone(), output: dir.path().join("kf.jsonl"), trace: Some(dir.path().join("t.csv")) };
+        let (output, trace) = (dir.path().join("kf.jsonl"), Some(dir.path().join("t.csv")));
+        let job = Job { input: empty.clone(), output, trace, params: None };
         let e = run(lib_scope, &job).unwrap_err();
         assert_eq!(e.to_string(), format!("{}: no motions", empty.display()));
         assert_eq!(e.exit_code(), 2);

@@ -209,7 +209,9 @@ fn request(args: &Args) -> Result<KeyframeParams, CliError> {
 
 fn body(args: Args) -> Result<(), CliError> {
     let request = request(&args)?;
-    let job = Job { input: args.input, output: args.output, trace: args.trace };
+    // At most one of them: clap refuses both.
+    let params = args.params_from.or(args.params);
+    let job = Job { input: args.input, output: args.output, trace: args.trace, params };
     let (params, results) = keyframe::cli::run(request, &job)?;
     eprintln!("{}", keyframe::cli::summary(&params, &results));
     Ok(())

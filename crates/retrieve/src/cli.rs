@@ -191,8 +191,11 @@ pub fn resolve_query(
 
 /// Checks that the index at `index` was built with the params file
 /// `params` (written by `tune`): the same full-body match and the same
-/// key-framing request. A difference is bad input naming both files.
-pub fn check_params(index: &Path, params: &Path) -> Result<()> {
+/// key-framing request. A difference is bad input naming both files. The
+/// params file is an input of the run whose `outputs` are given: one of
+/// them naming it is refused, as for any input.
+pub fn check_params(index: &Path, params: &Path, outputs: &[&Path]) -> Result<()> {
+    motion_model::io::check_outputs([params], outputs.iter().copied())?;
     let file = motion_model::params::ParamsFile::read(params)?
         .ok_or_else(|| RetrieveError::Input(format!("{}: not a params file", params.display())))?;
     let tree = indextree::IndexTree::load(index)

@@ -243,6 +243,16 @@ impl Cmd {
             Cmd::Find(_) | Cmd::FindMerge(_) => None,
         }
     }
+
+    /// The files a subcommand with an index writes.
+    fn outputs(&self) -> Vec<&std::path::Path> {
+        match self {
+            Cmd::Query(a) => vec![&a.output],
+            Cmd::Eval(a) => [&a.output].into_iter().chain(&a.pr_csv).chain(&a.pr_svg).map(PathBuf::as_path).collect(),
+            Cmd::Render(a) => vec![&a.output],
+            Cmd::Find(_) | Cmd::FindMerge(_) => vec![],
+        }
+    }
 }
 
 fn parse_compare(s: &str) -> Result<(String, PathBuf), String> {
@@ -257,7 +267,7 @@ fn main() -> ExitCode {
     motion_model::cli::set_max_input_mib(cli.max_input_mib);
     run("retrieve", || {
         if let (Some(params), Some(index)) = (&cli.params, cli.cmd.index()) {
-            cli::check_params(index, params)?;
+            cli::check_params(index, params, &cli.cmd.outputs())?;
         }
         match cli.cmd {
             Cmd::Query(a) => cmd_query(a),
