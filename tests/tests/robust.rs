@@ -496,3 +496,66 @@ fn an_output_naming_a_params_file_or_a_matrix_is_refused() {
     }
     assert!(failed.is_empty(), "{}", failed.join("\n"));
 }
+
+/// A string from a file that a message quotes (a file name in labels.csv,
+/// a motion id) is clipped to its first 200 characters and its length: a
+/// 30 MB name does not become a 30 MB warning or error.
+#[test]
+fn long_strings_from_files_are_clipped_in_messages() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("clipped"));
+    let clipped = |o: &std::process::Output, len: usize| {
+        let err = stderr_of(o);
+        assert!(err.len() < 2000, "{} bytes of stderr: {}…", err.len(), &err[..300.min(err.len())]);
+        assert!(err.contains(&format!("{}… ({len} bytes)", "a".repeat(190))), "{err}");
+    };
+    let name = format!("{}.bvh", "a".repeat(30_000_000));
+    let labels = dir.join("labels.csv");
+    let mut text = std::fs::read_to_string(r.lib.join("labels.csv")).unwrap();
+    text.push_str(&format!("{name},walk,normal\n"));
+    std::fs::write(&labels, text).unwrap();
+    let parse = run_ok(
+        Command::new(bin("mocap-parse"))
+            .arg("--mapping")
+            .arg(&r.map)
+            .arg("--labels")
+            .arg(&labels)
+            .arg("-o")
+            .arg(dir.join("m.jsonl"))
+            .arg(first_clip(&r.lib)),
+    );
+    clipped(&parse, name.len());
+    assert!(stderr_of(&parse).contains("labelled file(s) not among the inputs"), "{}", stderr_of(&parse));
+
+    // A motion with a 1 MB id and no frames, refused by every stage that reads it.
+    let line = std::fs::read_to_string(r.out.join("motions.jsonl")).unwrap().lines().next().unwrap().to_string();
+    let mut m: serde_json::Value = serde_json::from_str(&line).unwrap();
+    let id = "a".repeat(1 << 20);
+    m["id"] = id.clone().into();
+    m["frames"] = 0.into();
+    let motions = dir.join("motions.jsonl");
+    std::fs::write(&motions, format!("{m}\n")).unwrap();
+    let out = dir.join("out");
+    let cases: Vec<(&str, Vec<&std::ffi::OsStr>)> = vec![
+        ("keyframe", vec!["-o".as_ref(), out.as_os_str(), motions.as_os_str()]),
+        (
+            "elastic",
+            vec![
+                "matrix".as_ref(),
+                "--level".as_ref(),
+                "body".as_ref(),
+                "--all-frames".as_ref(),
+                "--motions".as_ref(),
+                motions.as_os_str(),
+                "-o".as_ref(),
+                out.as_os_str(),
+            ],
+        ),
+        ("tune", vec!["-o".as_ref(), out.as_os_str(), motions.as_os_str()]),
+    ];
+    for (stage, args) in cases {
+        let o = run(Command::new(bin(stage)).args(&args));
+        assert_eq!(o.status.code(), Some(2), "{stage}: {}", &stderr_of(&o)[..300.min(stderr_of(&o).len())]);
+        clipped(&o, id.len());
+    }
+}

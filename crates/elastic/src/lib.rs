@@ -181,7 +181,7 @@ impl FromStr for Metric {
         Metric::ALL
             .into_iter()
             .find(|m| m.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| format!("unknown metric '{s}' (expected elastic, nc, nn or dtw)"))
+            .ok_or_else(|| format!("unknown metric '{}' (expected elastic, nc, nn or dtw)", motion_model::clipped(s)))
     }
 }
 

@@ -3,7 +3,7 @@
 
 use crate::{prepare, ElasticError, Frames, MatchParams, Seq};
 use motion_model::io::{for_each_jsonl, read_first_jsonl};
-use motion_model::{Error, KeyframeRecord, LevelSel, Motion};
+use motion_model::{clipped, Error, KeyframeRecord, LevelSel, Motion};
 use std::collections::{BTreeMap, HashSet};
 use std::path::Path;
 
@@ -19,7 +19,7 @@ pub fn read_keyframes(path: &Path) -> Result<BTreeMap<String, (usize, KeyframeRe
     let mut out = BTreeMap::new();
     for_each_jsonl(path, |line, r: KeyframeRecord| {
         if let Some((first, _)) = out.get(&r.id) {
-            return Err(format!("key-frames for '{}' again (first on line {first})", r.id));
+            return Err(format!("key-frames for '{}' again (first on line {first})", clipped(&r.id)));
         }
         out.insert(r.id.clone(), (line, r));
         Ok(())
@@ -55,12 +55,12 @@ pub fn load_library(
         spec.check(&m)?;
         let m = motion_model::family::select(&m, &params.families)?;
         if !seen.insert(m.id.clone()) {
-            return Err(format!("motion '{}' appears twice", m.id));
+            return Err(format!("motion '{}' appears twice", clipped(&m.id)));
         }
         let seq = match &kfs {
             Some((kp, map)) => {
                 let Some((kline, kf)) = map.get(&m.id) else {
-                    return Err(format!("motion '{}' has no key-frames in {}", m.id, kp.display()));
+                    return Err(format!("motion '{}' has no key-frames in {}", clipped(&m.id), kp.display()));
                 };
                 kf.validate(m.frames).map_err(|e| format!("{}:{kline}: {e}", kp.display()))?;
                 prepare(&m, kf, sel, params)
@@ -72,7 +72,7 @@ pub fn load_library(
             Some(d) if d != seq.dim() => {
                 return Err(format!(
                     "motion '{}' has {} {sel} features per frame, the first motion {d}",
-                    m.id,
+                    clipped(&m.id),
                     seq.dim()
                 ))
             }
@@ -87,7 +87,7 @@ pub fn load_library(
             return Err(Error::format(
                 *kp,
                 *line,
-                format!("key-frames for '{id}', which is not in {}", motions.display()),
+                format!("key-frames for '{}', which is not in {}", clipped(id), motions.display()),
             )
             .into());
         }
@@ -115,7 +115,7 @@ pub fn load_query(
             let map = read_keyframes(kp)?;
             let (line, kf) = map
                 .get(&m.id)
-                .ok_or_else(|| Error::format(kp, 0, format!("no key-frames for the query '{}'", m.id)))?;
+                .ok_or_else(|| Error::format(kp, 0, format!("no key-frames for the query '{}'", clipped(&m.id))))?;
             kf.validate(m.frames).map_err(|e| Error::format(kp, *line, e))?;
             kf.clone()
         }

@@ -7,7 +7,7 @@
 //! needs nothing but the files.
 
 use crate::{read_sidecar, ElasticError, Sidecar};
-use motion_model::DistMatrix;
+use motion_model::{clipped, DistMatrix};
 use std::fmt;
 use std::ops::Range;
 use std::path::PathBuf;
@@ -82,8 +82,9 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(DistMatrix, Option<Sidecar>), Elasti
         for (r, id) in m.rows.iter().enumerate() {
             if index[id] != first + r {
                 return Err(ElasticError::Input(format!(
-                    "{}: row '{id}' breaks the contiguous block of rows in header order that a shard holds",
-                    p.display()
+                    "{}: row '{}' breaks the contiguous block of rows in header order that a shard holds",
+                    p.display(),
+                    clipped(id)
                 )));
             }
         }
@@ -94,16 +95,17 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(DistMatrix, Option<Sidecar>), Elasti
     for &(first, len, k) in &blocks {
         if first != next {
             let msg = if first < next {
-                format!("{}: row '{}' is also in another shard", parts[k].0.display(), cols[first])
+                format!("{}: row '{}' is also in another shard", parts[k].0.display(), clipped(&cols[first]))
             } else {
-                format!("rows '{}'…'{}' are in no shard", cols[next], cols[first - 1])
+                format!("rows '{}'…'{}' are in no shard", clipped(&cols[next]), clipped(&cols[first - 1]))
             };
             return Err(ElasticError::Input(msg));
         }
         next = first + len;
     }
     if next != cols.len() {
-        return Err(ElasticError::Input(format!("rows '{}'…'{}' are in no shard", cols[next], cols[cols.len() - 1])));
+        let (a, b) = (clipped(&cols[next]), clipped(&cols[cols.len() - 1]));
+        return Err(ElasticError::Input(format!("rows '{a}'…'{b}' are in no shard")));
     }
     let same = |a: &Option<Sidecar>, b: &Option<Sidecar>| match (a, b) {
         (Some(a), Some(b)) => a.same_match(b),

@@ -29,7 +29,7 @@ use crate::dist::{Matrices, OnDemand};
 use crate::{build, build_tree, relative_path, BuildOptions, IndexError, IndexTree};
 use motion_model::io::for_each_jsonl;
 use motion_model::progress::bar;
-use motion_model::{DistMatrix, ExitCode, KeyframeRecord, Level, LevelSel};
+use motion_model::{clipped, DistMatrix, ExitCode, KeyframeRecord, Level, LevelSel};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashSet};
 use std::io::Write;
@@ -215,7 +215,7 @@ fn read_ids(motions: &Path) -> Result<(Vec<String>, Vec<Option<String>>), IndexE
     let mut seen = HashSet::new();
     for_each_jsonl(motions, |_, r: IdLabel| {
         if !seen.insert(r.id.clone()) {
-            return Err(format!("motion id '{}' appears twice", r.id));
+            return Err(format!("motion id '{}' appears twice", clipped(&r.id)));
         }
         ids.push(r.id);
         labels.push(r.label);
@@ -235,9 +235,10 @@ fn check_keyframes(path: &Path, ids: &[String]) -> Result<serde_json::Value, Ind
         match ids.get(row) {
             Some(id) if *id == r.id => {}
             Some(id) => {
-                return Err(format!("key-frames of '{}' where motions.jsonl has '{id}' (same ids, same order)", r.id))
+                let (got, id) = (clipped(&r.id), clipped(id));
+                return Err(format!("key-frames of '{got}' where motions.jsonl has '{id}' (same ids, same order)"));
             }
-            None => return Err(format!("key-frames of '{}' beyond the {} motions", r.id, ids.len())),
+            None => return Err(format!("key-frames of '{}' beyond the {} motions", clipped(&r.id), ids.len())),
         }
         if row == 0 {
             keyframe_params = r.params;
@@ -338,7 +339,7 @@ fn read_matrix(p: &Path, ids: &[String]) -> Result<DistMatrix, IndexError> {
             format!("{} ids, motions.jsonl has {}", m.cols.len(), ids.len())
         } else {
             let i = m.cols.iter().zip(ids).position(|(x, y)| x != y).unwrap_or(0);
-            format!("column {} is '{}', motions.jsonl has '{}'", i + 2, m.cols[i], ids[i])
+            format!("column {} is '{}', motions.jsonl has '{}'", i + 2, clipped(&m.cols[i]), clipped(&ids[i]))
         };
         return Err(IndexError::Mismatch(format!("{}:1: ids differ from motions.jsonl: {why}", p.display())));
     }

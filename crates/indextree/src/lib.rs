@@ -165,7 +165,7 @@
 //! compiles neither: `cargo tree -p indextree --no-default-features -e normal`
 //! lists no clap and no indicatif.
 
-use motion_model::{DistMatrix, ExitCode, Level, LevelSel, EXIT_BAD_INPUT};
+use motion_model::{clipped, DistMatrix, ExitCode, Level, LevelSel, EXIT_BAD_INPUT};
 use nncluster::{nn_cluster, NnOptions};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
@@ -668,7 +668,7 @@ fn first_diff(a: &[String], b: &[String]) -> String {
         return format!("{} ids vs {}", a.len(), b.len());
     }
     match a.iter().zip(b).position(|(x, y)| x != y) {
-        Some(i) => format!("position {}: '{}' vs '{}'", i + 1, a[i], b[i]),
+        Some(i) => format!("position {}: '{}' vs '{}'", i + 1, clipped(&a[i]), clipped(&b[i])),
         None => "rows are not in the header's order".into(),
     }
 }
@@ -739,6 +739,7 @@ impl IndexTree {
         let mut first = HashMap::with_capacity(n);
         for (i, id) in self.ids.iter().enumerate() {
             if let Some(j) = first.insert(id.as_str(), i) {
+                let id = clipped(id);
                 return Err(format!("ids[{i}] repeats the motion id '{id}' of ids[{j}]: every id must be unique"));
             }
         }

@@ -21,7 +21,7 @@
 
 use crate::{extract_traced, resolve, KeyframeError, KeyframeParams, Scope, Threshold, TraceRow};
 use motion_model::io::{self, Output};
-use motion_model::{Error, ExitCode, KeyframeRecord, LevelSel, Motion, EXIT_BAD_INPUT};
+use motion_model::{clipped, Error, ExitCode, KeyframeRecord, LevelSel, Motion, EXIT_BAD_INPUT};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::io::Write;
@@ -103,7 +103,7 @@ pub fn run(
         m.validate()?;
         spec.check(&m)?;
         if let Some(first) = first_line.insert(m.id.clone(), line) {
-            return Err(format!("motion '{}' again (first on line {first}): ids must be unique", m.id));
+            return Err(format!("motion '{}' again (first on line {first}): ids must be unique", clipped(&m.id)));
         }
         motions.push(m);
         Ok(())

@@ -60,6 +60,7 @@ use crate::bvh::{is_blank, mul_axis_rad, scan_number};
 use crate::error::{quoted, ParseError};
 use crate::skeleton::{Clip, Joint, Skeleton};
 use glam::{DQuat, DVec3};
+use motion_model::clipped;
 use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -568,12 +569,12 @@ fn resolve_bones(
         if name == "root" {
             return Err(err(line, "a bone may not be called 'root'".into()));
         }
-        let dir = r.direction.ok_or_else(|| err(line, format!("bone '{name}' has no direction")))?;
-        let length = r.length.ok_or_else(|| err(line, format!("bone '{name}' has no length")))?;
+        let dir = r.direction.ok_or_else(|| err(line, format!("bone '{}' has no direction", clipped(&name))))?;
+        let length = r.length.ok_or_else(|| err(line, format!("bone '{}' has no length", clipped(&name))))?;
         let (a, o) = r.axis.unwrap_or((DVec3::ZERO, [0, 1, 2]));
         let direction = if dir.length() > 0.0 { dir.normalize() } else { DVec3::ZERO };
         if index.insert(name.clone(), bones.len()).is_some() {
-            return Err(err(line, format!("a second bone named '{name}'")));
+            return Err(err(line, format!("a second bone named '{}'", clipped(&name))));
         }
         bones.push(AsfBone {
             name,
@@ -647,7 +648,7 @@ fn check_connected(bones: &[AsfBone], root_children: &[usize], path: &Path) -> R
         Some(b) => Err(ParseError::syntax(
             path,
             bones[b].line,
-            format!("bone '{}' is not connected to the root in :hierarchy", bones[b].name),
+            format!("bone '{}' is not connected to the root in :hierarchy", clipped(&bones[b].name)),
         )),
         None => Ok(()),
     }

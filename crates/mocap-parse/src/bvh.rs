@@ -39,6 +39,7 @@
 use crate::error::{quoted, ParseError};
 use crate::skeleton::{Clip, Joint, Skeleton};
 use glam::{DQuat, DVec3};
+use motion_model::clipped;
 use std::path::Path;
 
 /// One BVH channel.
@@ -406,7 +407,7 @@ fn parse_hierarchy(c: &mut Cursor) -> Result<Header, ParseError> {
             t if t.eq_ignore_ascii_case(b"CHANNELS") => h.channel_line(c, line)?,
             t if t.eq_ignore_ascii_case(b"MOTION") => {
                 if let Some(&j) = h.open.last() {
-                    return Err(at(format!("MOTION before the '}}' closing joint '{}'", h.joints[j].name)));
+                    return Err(at(format!("MOTION before the '}}' closing joint '{}'", clipped(&h.joints[j].name))));
                 }
                 if h.joints.is_empty() {
                     return Err(at("MOTION before any ROOT".into()));
@@ -502,7 +503,7 @@ impl Hierarchy {
             return Err(at("CHANNELS in an End Site".into()));
         }
         if !self.channels[j].is_empty() {
-            return Err(at(format!("second CHANNELS line for joint '{}'", self.joints[j].name)));
+            return Err(at(format!("second CHANNELS line for joint '{}'", clipped(&self.joints[j].name))));
         }
         let n = c.number("the channel count")?;
         if n.fract() != 0.0 || !(0.0..=64.0).contains(&n) {
@@ -517,7 +518,7 @@ impl Hierarchy {
                     return Err(at(format!(
                         "CHANNELS {} for joint '{}' lists only {k} channel names{}",
                         n as usize,
-                        self.joints[j].name,
+                        clipped(&self.joints[j].name),
                         match tok {
                             Some(t) if cl == line => format!(" (then '{}')", quoted(t)),
                             _ => String::new(),
@@ -533,7 +534,8 @@ impl Hierarchy {
             if extra.split(|b| b.is_ascii_whitespace()).next().and_then(Channel::parse).is_some() {
                 return Err(at(format!(
                     "CHANNELS {} for joint '{}' is followed by more channel names",
-                    n as usize, self.joints[j].name
+                    n as usize,
+                    clipped(&self.joints[j].name)
                 )));
             }
             (c.pos, c.line) = save;

@@ -37,7 +37,7 @@ use crate::features::{parse_motion, ParseOptions};
 use crate::fk::{forward_kinematics, is_mocap_file, read_clip, write_positions_csv};
 use crate::labels::read_labels;
 use motion_model::io::{is_stdio, Output};
-use motion_model::Motion;
+use motion_model::{clipped, Motion};
 use rayon::prelude::*;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet, HashSet};
@@ -230,7 +230,7 @@ fn keep_or_fail(
                 &files[i],
                 format!(
                     "same id '{}' as {}: every later stage needs the file names to differ",
-                    m.id,
+                    clipped(&m.id),
                     files[k].display()
                 ),
             )),
@@ -264,13 +264,13 @@ fn attach_labels(motions: &mut [Motion], labels: &BTreeMap<String, String>, lpat
     for m in motions.iter_mut() {
         match labels.get(&m.id) {
             Some(l) => m.label = Some(l.clone()),
-            None => warnings.push(format!("{}: no label for '{}'", lpath.display(), m.id)),
+            None => warnings.push(format!("{}: no label for '{}'", lpath.display(), clipped(&m.id))),
         }
     }
     let ids: BTreeSet<&str> = motions.iter().map(|m| m.id.as_str()).collect();
     let unused: Vec<&str> = labels.keys().map(String::as_str).filter(|f| !ids.contains(f)).collect();
     if !unused.is_empty() {
-        let shown: Vec<&str> = unused.iter().take(5).copied().collect();
+        let shown: Vec<_> = unused.iter().take(5).map(|f| clipped(f)).collect();
         warnings.push(format!(
             "{}: {} labelled file(s) not among the inputs ({}{})",
             lpath.display(),

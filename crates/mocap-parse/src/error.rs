@@ -2,28 +2,29 @@
 //! formats also the 1-based line, so a binary prints the message as is and
 //! the user can jump straight to the offending spot.
 
+use motion_model::error::shown_path;
 use motion_model::{ExitCode, EXIT_BAD_INPUT};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ParseError {
     /// Reading or writing failed (missing file, permissions, disk).
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {source}", shown_path(path))]
     Io {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
     /// Malformed content at a 1-based line of a text format.
-    #[error("{}:{line}: {msg}", path.display())]
+    #[error("{}:{line}: {msg}", shown_path(path))]
     Syntax { path: PathBuf, line: usize, msg: String },
     /// Bad input that belongs to the whole file rather than one line
     /// (no ASF found for an AMC, unknown extension, …).
-    #[error("{}: {msg}", path.display())]
+    #[error("{}: {msg}", shown_path(path))]
     Invalid { path: PathBuf, msg: String },
     /// The skeleton cannot be mapped onto the canonical joints; `msg` should
     /// list the source joints so the user can write a mapping file.
-    #[error("{}: {msg}", path.display())]
+    #[error("{}: {msg}", shown_path(path))]
     Mapping { path: PathBuf, msg: String },
 }
 

@@ -1,6 +1,7 @@
 //! The labels CSV (docs/formats.md): which content each mocap file shows.
 
 use crate::error::ParseError;
+use motion_model::clipped;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -23,7 +24,7 @@ pub fn parse_labels(bytes: &[u8], path: &Path) -> Result<BTreeMap<String, String
             1,
             format!(
                 "labels header must contain 'file' and 'label' columns, got '{}'",
-                header.iter().collect::<Vec<_>>().join(",")
+                clipped(&header.iter().collect::<Vec<_>>().join(","))
             ),
         ));
     };
@@ -37,7 +38,8 @@ pub fn parse_labels(bytes: &[u8], path: &Path) -> Result<BTreeMap<String, String
             return Err(ParseError::syntax(path, line, "empty 'file' or 'label'"));
         }
         if let Some(first) = first_line.insert(file.to_string(), line as u64) {
-            return Err(ParseError::syntax(path, line, format!("'{file}' is labelled twice (first at line {first})")));
+            let msg = format!("'{}' is labelled twice (first at line {first})", clipped(file));
+            return Err(ParseError::syntax(path, line, msg));
         }
         out.insert(file.to_string(), label.to_string());
     }

@@ -81,7 +81,7 @@
 
 use crate::error::ParseError;
 use crate::skeleton::Skeleton;
-use motion_model::CANON_JOINTS;
+use motion_model::{clipped, CANON_JOINTS};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -101,7 +101,7 @@ impl MappingTable {
     pub fn label(&self) -> String {
         match &self.name {
             None => "mapping-file".into(),
-            Some(n) => format!("mapping-file:{n}"),
+            Some(n) => format!("mapping-file:{}", clipped(n)),
         }
     }
 
@@ -114,7 +114,7 @@ impl MappingTable {
             let c = motion_model::canon::joint_index(canon).expect("checked when the file was read");
             match skel.index_of(src).or_else(|| find(skel, strip_namespace(src))) {
                 Some(i) => hits.push((c, i)),
-                None => lacking.push(format!("'{src}'")),
+                None => lacking.push(format!("'{}'", clipped(src))),
             }
         }
         if lacking.is_empty() {
@@ -164,7 +164,10 @@ impl Mapping {
         if let Some((k, _)) = obj.iter().find(|(_, v)| v.is_object()) {
             return Err((
                 line_of(text, k),
-                format!("'{k}' is a named table among plain entries: give either one table or only named tables"),
+                format!(
+                    "'{}' is a named table among plain entries: give either one table or only named tables",
+                    clipped(k)
+                ),
             ));
         }
         Ok(Mapping { tables: vec![MappingTable { name: None, joints: table_entries(text, obj)? }] })
@@ -206,10 +209,12 @@ fn table_entries(
             let names: Vec<&str> = CANON_JOINTS.iter().map(|j| j.name).collect();
             return Err((
                 line_of(text, k),
-                format!("unknown canonical joint '{k}' (expected one of {})", names.join(", ")),
+                format!("unknown canonical joint '{}' (expected one of {})", clipped(k), names.join(", ")),
             ));
         }
-        let s = v.as_str().ok_or((line_of(text, k), format!("'{k}' must map to a source joint name (a string)")))?;
+        let s = v.as_str().ok_or_else(|| {
+            (line_of(text, k), format!("'{}' must map to a source joint name (a string)", clipped(k)))
+        })?;
         map.insert(k.clone(), s.to_string());
     }
     Ok(map)
@@ -541,7 +546,7 @@ pub fn resolve(skel: &Skeleton, user: Option<&Mapping>, path: &Path) -> Result<R
 /// first 100 of a larger one.
 fn joint_list(skel: &Skeleton) -> String {
     const SHOWN: usize = 100;
-    let names: Vec<&str> = skel.joints.iter().filter(|j| !j.end_site).map(|j| j.name.as_str()).collect();
+    let names: Vec<_> = skel.joints.iter().filter(|j| !j.end_site).map(|j| clipped(&j.name)).collect();
     let mut s = names[..names.len().min(SHOWN)].join(", ");
     if names.len() > SHOWN {
         s.push_str(&format!(", … ({} in all)", names.len()));

@@ -55,7 +55,7 @@ impl FromStr for Level {
             "L3" | "l3" | "3" => Ok(Level::L3),
             "L4" | "l4" | "4" => Ok(Level::L4),
             "L5" | "l5" | "5" => Ok(Level::L5),
-            _ => Err(format!("unknown level '{s}' (expected L1, L2, L3, L4, L5)")),
+            _ => Err(format!("unknown level '{}' (expected L1, L2, L3, L4, L5)", crate::error::clipped(s))),
         }
     }
 }
@@ -99,7 +99,7 @@ impl FromStr for LevelSel {
         }
         s.parse::<Level>()
             .map(LevelSel::Level)
-            .map_err(|_| format!("unknown level '{s}' (expected L1, L2, L3, L4, L5 or body)"))
+            .map_err(|_| format!("unknown level '{}' (expected L1, L2, L3, L4, L5 or body)", crate::error::clipped(s)))
     }
 }
 

@@ -1,7 +1,8 @@
 //! The error type shared by the file formats of this crate, and the
 //! exit-code convention every stage's error follows.
 
-use std::path::PathBuf;
+use std::borrow::Cow;
+use std::path::{Path, PathBuf};
 
 /// Exit code of a run that failed on its input or usage: the user's to fix.
 pub const EXIT_BAD_INPUT: u8 = 2;
@@ -23,7 +24,7 @@ pub trait ExitCode: std::fmt::Display {
 /// as is.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}: {source}")]
+    #[error("{}: {source}", shown_path(path))]
     Io {
         path: PathBuf,
         #[source]
@@ -34,12 +35,41 @@ pub enum Error {
     Format { path: PathBuf, line: usize, msg: String },
 }
 
-fn fmt_at(path: &std::path::Path, line: usize, msg: &str) -> String {
+fn fmt_at(path: &Path, line: usize, msg: &str) -> String {
     if line == 0 {
-        format!("{}: {msg}", path.display())
+        format!("{}: {msg}", shown_path(path))
     } else {
-        format!("{}:{line}: {msg}", path.display())
+        format!("{}:{line}: {msg}", shown_path(path))
     }
+}
+
+/// The most characters of a string from the user's files (an id, a file
+/// name, a header) that a message quotes: any real one is shorter, and a
+/// 30 MB "file name" in a labels CSV must not become a 30 MB warning.
+pub const QUOTE_MAX: usize = 200;
+
+/// The most characters of a path a message shows: PATH_MAX on Linux, so
+/// every path the system could open is shown whole (a longer one, read
+/// from a file, is refused as a name too long).
+pub const PATH_QUOTE_MAX: usize = 4096;
+
+/// `s` as messages quote it: whole up to [`QUOTE_MAX`] characters, else
+/// its first ones, an ellipsis and its length (`abc… (30000000 bytes)`).
+pub fn clipped(s: &str) -> Cow<'_, str> {
+    clipped_to(s, QUOTE_MAX)
+}
+
+/// [`clipped`] to at most `max` characters.
+pub fn clipped_to(s: &str, max: usize) -> Cow<'_, str> {
+    match s.char_indices().nth(max) {
+        None => Cow::Borrowed(s),
+        Some((cut, _)) => Cow::Owned(format!("{}… ({} bytes)", &s[..cut], s.len())),
+    }
+}
+
+/// A path as messages show it: [`clipped_to`] [`PATH_QUOTE_MAX`].
+pub fn shown_path(path: &Path) -> String {
+    clipped_to(&path.to_string_lossy(), PATH_QUOTE_MAX).into_owned()
 }
 
 impl Error {
@@ -90,6 +120,19 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 mod tests {
     use super::*;
     use std::io::ErrorKind;
+
+    #[test]
+    fn long_strings_are_clipped_with_their_length_and_short_ones_kept() {
+        assert!(matches!(clipped("walk_001.bvh"), Cow::Borrowed("walk_001.bvh")));
+        let exact = "é".repeat(QUOTE_MAX);
+        assert!(matches!(clipped(&exact), Cow::Borrowed(_)));
+        let long = format!("{exact}x");
+        assert_eq!(clipped(&long), format!("{exact}… ({} bytes)", long.len()));
+        let huge = "a".repeat(30_000_000);
+        assert_eq!(clipped(&huge).len(), QUOTE_MAX + "… (30000000 bytes)".len());
+        let e = Error::format(huge.as_str(), 3, "bad").to_string();
+        assert!(e.ends_with("a… (30000000 bytes):3: bad") && e.len() < 5000, "{}", &e[..100]);
+    }
 
     #[test]
     fn a_path_that_cannot_be_used_is_bad_input_and_a_failing_system_a_runtime_failure() {

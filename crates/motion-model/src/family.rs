@@ -29,6 +29,7 @@
 //! ```
 
 use crate::canon::Level;
+use crate::error::clipped;
 use crate::motion::Motion;
 use crate::weights::MAX_WEIGHT;
 use serde::{Deserialize, Serialize};
@@ -128,10 +129,11 @@ impl FamilySel {
     pub fn check(&self) -> Result<(), String> {
         for (i, (name, w)) in self.0.iter().enumerate() {
             if !(w.is_finite() && (0.0..=MAX_WEIGHT).contains(w)) {
+                let name = clipped(name);
                 return Err(format!("family weight of '{name}' must be a number 0 … {MAX_WEIGHT:e}, got {w:?}"));
             }
             if self.0[..i].iter().any(|(n, _)| n == name) {
-                return Err(format!("family '{name}' is named twice"));
+                return Err(format!("family '{}' is named twice", clipped(name)));
             }
         }
         if !self.is_all() && self.0.iter().all(|(_, w)| *w == 0.0) {
@@ -148,7 +150,7 @@ impl FamilySel {
         let mut out: LevelColumns = Default::default();
         for (name, w) in &chosen {
             if spec.range(name, Level::L1).is_none() {
-                return Err(format!("the features hold the families {spec}, not '{name}'"));
+                return Err(format!("the features hold the families {spec}, not '{}'", clipped(name)));
             }
             for l in Level::ALL {
                 let r = spec.range(name, l).expect("checked above");
@@ -210,7 +212,7 @@ pub fn select(m: &Motion, sel: &FamilySel) -> Result<Motion, String> {
     if sel.is_all() {
         return Ok(m.clone());
     }
-    let cols = sel.columns(&spec).map_err(|e| format!("motion '{}': {e}", m.id))?;
+    let cols = sel.columns(&spec).map_err(|e| format!("motion '{}': {e}", clipped(&m.id)))?;
     let mut out = m.clone();
     for l in Level::ALL {
         let take = &cols[l.index()];
@@ -245,9 +247,10 @@ impl SpecGuard {
             None => self.first = Some((m.id.clone(), spec)),
             Some((id, s)) if *s != spec => {
                 return Err(format!(
-                    "motion '{}' holds features {spec}, but '{id}' holds {s}: a library must be parsed with one \
+                    "motion '{}' holds features {spec}, but '{}' holds {s}: a library must be parsed with one \
                      set of feature options",
-                    m.id
+                    clipped(&m.id),
+                    clipped(id)
                 ))
             }
             _ => {}

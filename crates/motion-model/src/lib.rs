@@ -53,7 +53,7 @@ pub mod testdata;
 pub mod weights;
 
 pub use canon::{CanonJoint, Level, LevelSel, CANON_JOINTS};
-pub use error::{io_exit_code, Error, ExitCode, Result, EXIT_BAD_INPUT, EXIT_RUNTIME};
+pub use error::{clipped, io_exit_code, Error, ExitCode, Result, EXIT_BAD_INPUT, EXIT_RUNTIME};
 pub use family::{FamilySel, FeatureSpec};
 pub use matrix::DistMatrix;
 pub use motion::{KeyframeRecord, Motion, FEATURE_LIMIT, FPS_RANGE, KEYFRAME_FORMAT_VERSION, MOTION_FORMAT_VERSION};

@@ -26,7 +26,7 @@
 //! else (Fortran order, other types or shapes, NaN, negative values) with
 //! the file named.
 
-use crate::error::{Error, Result};
+use crate::error::{clipped, Error, Result};
 use crate::io;
 use std::collections::HashMap;
 use std::path::Path;
@@ -176,7 +176,7 @@ impl DistMatrix {
             return Err(Error::format(path, 1, "header names no motions"));
         }
         if let Some(id) = repeated_id(&cols) {
-            return Err(Error::format(path, 1, format!("header repeats the id '{id}'")));
+            return Err(Error::format(path, 1, format!("header repeats the id '{}'", clipped(id))));
         }
         let index: HashMap<&str, usize> = cols.iter().enumerate().map(|(i, s)| (s.as_str(), i)).collect();
         let mut rows = Vec::new();
@@ -196,14 +196,20 @@ impl DistMatrix {
             }
             let id = rec.get(0).unwrap_or_default().to_string();
             if !index.contains_key(id.as_str()) {
-                return Err(Error::format(path, line, format!("row id '{id}' is not in the header")));
+                return Err(Error::format(path, line, format!("row id '{}' is not in the header", clipped(&id))));
             }
             for (k, field) in rec.iter().skip(1).enumerate() {
                 let v: f64 = field.trim().parse().map_err(|_| {
-                    Error::format(path, line, format!("column {} ('{}'): '{field}' is not a number", k + 2, cols[k]))
+                    let msg =
+                        format!("column {} ('{}'): '{}' is not a number", k + 2, clipped(&cols[k]), clipped(field));
+                    Error::format(path, line, msg)
                 })?;
                 if v.is_nan() || v < 0.0 {
-                    return Err(Error::format(path, line, format!("column {}: distance {field} is not ≥ 0", k + 2)));
+                    return Err(Error::format(
+                        path,
+                        line,
+                        format!("column {}: distance {} is not ≥ 0", k + 2, clipped(field)),
+                    ));
                 }
                 data.push(v);
             }
@@ -232,7 +238,7 @@ impl DistMatrix {
             if d > tol * scale {
                 let msg = format!(
                     "d('{0}', '{0}') = {1} on the diagonal: a distance matrix has zeros there",
-                    self.cols[i],
+                    clipped(&self.cols[i]),
                     fmt_f64(d)
                 );
                 return Err(Error::format(path, i + 2, msg));
@@ -242,8 +248,8 @@ impl DistMatrix {
                 if a != b && !(a.is_finite() && b.is_finite() && (a - b).abs() <= tol * a.max(b)) {
                     let msg = format!(
                         "d('{}', '{}') = {} but d('{1}', '{0}') = {}: a distance matrix is symmetric",
-                        self.cols[i],
-                        self.cols[j],
+                        clipped(&self.cols[i]),
+                        clipped(&self.cols[j]),
                         fmt_f64(a),
                         fmt_f64(b)
                     );
@@ -473,7 +479,7 @@ fn read_npy(path: &Path) -> Result<DistMatrix> {
     // in a cluster), as the CSV header refuses.
     for (key, list) in [("cols", &ids.cols), ("rows", &rows)] {
         if let Some(id) = repeated_id(list) {
-            return Err(Error::format(&ids_path, 1, format!("{key} repeats the id '{id}'")));
+            return Err(Error::format(&ids_path, 1, format!("{key} repeats the id '{}'", clipped(id))));
         }
     }
     let data: Vec<f64> = if width == 4 {

@@ -3,6 +3,7 @@
 //! stage-specific facts.
 
 use crate::canon::{Level, LevelSel};
+use crate::error::clipped;
 use crate::family::FeatureSpec;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -114,34 +115,29 @@ impl Motion {
     /// most [`FEATURE_LIMIT`], a frame rate in [`FPS_RANGE`]. Returns a
     /// message fit for a file:line error.
     pub fn validate(&self) -> Result<(), String> {
+        let id = clipped(&self.id);
         if self.format_version > MOTION_FORMAT_VERSION {
             return Err(format!(
                 "motion '{}' is of format version {}; this build reads up to {MOTION_FORMAT_VERSION}",
-                self.id, self.format_version
+                id, self.format_version
             ));
         }
         if !FPS_RANGE.contains(&self.fps) {
             return Err(format!(
                 "motion '{}': fps {:e} is outside {} … {}",
-                self.id,
+                id,
                 self.fps,
                 FPS_RANGE.start(),
                 FPS_RANGE.end()
             ));
         }
         if self.frames == 0 {
-            return Err(format!("motion '{}' has no frames", self.id));
+            return Err(format!("motion '{id}' has no frames"));
         }
         for level in Level::ALL {
-            let rows =
-                self.features.get(&level).ok_or_else(|| format!("motion '{}' has no {level} features", self.id))?;
+            let rows = self.features.get(&level).ok_or_else(|| format!("motion '{id}' has no {level} features"))?;
             if rows.len() != self.frames {
-                return Err(format!(
-                    "motion '{}': {level} has {} rows but frames = {}",
-                    self.id,
-                    rows.len(),
-                    self.frames
-                ));
+                return Err(format!("motion '{}': {level} has {} rows but frames = {}", id, rows.len(), self.frames));
             }
             let dim = rows[0].len();
             if let Some(spec) = &self.feature_spec {
@@ -149,7 +145,7 @@ impl Motion {
                 if dim != want {
                     return Err(format!(
                         "motion '{}': {level} rows have {dim} values, its feature_spec ({spec}) says {want}",
-                        self.id
+                        id
                     ));
                 }
             }
@@ -157,14 +153,14 @@ impl Motion {
                 if row.len() != dim {
                     return Err(format!(
                         "motion '{}': {level} frame {f} has {} values, frame 0 has {dim}",
-                        self.id,
+                        id,
                         row.len()
                     ));
                 }
                 if let Some(v) = row.iter().find(|v| v.is_nan() || v.abs() > FEATURE_LIMIT) {
                     return Err(format!(
                         "motion '{}': {level} frame {f} holds {v:e} (features must be finite, at most {FEATURE_LIMIT:e} in size)",
-                        self.id
+                        id
                     ));
                 }
             }
@@ -204,17 +200,18 @@ impl KeyframeRecord {
     /// Checks that every level and `body` is present with strictly increasing
     /// indices below `frames`.
     pub fn validate(&self, frames: usize) -> Result<(), String> {
+        let id = clipped(&self.id);
         for sel in LevelSel::ALL {
-            let kf = self.keyframes.get(&sel).ok_or_else(|| format!("key-frames of '{}' lack {sel}", self.id))?;
+            let kf = self.keyframes.get(&sel).ok_or_else(|| format!("key-frames of '{id}' lack {sel}"))?;
             if kf.is_empty() {
-                return Err(format!("key-frames of '{}' for {sel} are empty", self.id));
+                return Err(format!("key-frames of '{id}' for {sel} are empty"));
             }
             if kf.windows(2).any(|w| w[0] >= w[1]) {
-                return Err(format!("key-frames of '{}' for {sel} do not strictly increase", self.id));
+                return Err(format!("key-frames of '{id}' for {sel} do not strictly increase"));
             }
             if let Some(&last) = kf.last() {
                 if last >= frames {
-                    return Err(format!("key-frame {last} of '{}' for {sel} is past its {frames} frames", self.id));
+                    return Err(format!("key-frame {last} of '{id}' for {sel} is past its {frames} frames"));
                 }
             }
         }

@@ -125,7 +125,8 @@ fn recorded_options(lib: &Library) -> Result<mocap_parse::ParseOptions> {
         return Ok(mocap_parse::ParseOptions::default());
     };
     let bad = |what: &str, why: String| {
-        RetrieveError::Input(format!("{}: motion '{}': meta.parse.{what}: {why}", lib.index_path.display(), m.id))
+        let id = motion_model::clipped(&m.id);
+        RetrieveError::Input(format!("{}: motion '{id}': meta.parse.{what}: {why}", lib.index_path.display()))
     };
     let mapping = match rec.get("mapping") {
         Some(v) => Some(mocap_parse::Mapping::from_json(&v.to_string()).map_err(|(_, e)| bad("mapping", e))?),
@@ -268,7 +269,8 @@ pub fn read_build_time(p: &Path) -> Result<f64> {
     let bytes = motion_model::io::read_bytes(p)?;
     let text = String::from_utf8_lossy(&bytes);
     text.trim().parse().map_err(|_| {
-        RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{}'", p.display(), text.trim()))
+        let got = motion_model::clipped(text.trim());
+        RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{got}'", p.display()))
     })
 }
 
@@ -332,7 +334,8 @@ pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
 /// its library was parsed (`lib`, when there is one, to find relative paths).
 pub fn motion_positions(m: &Motion, lib: Option<&Library>) -> Result<Vec<Pose>> {
     let src = m.source.as_deref().ok_or_else(|| {
-        RetrieveError::Input(format!("motion '{}' records no source file, so it cannot be drawn", m.id))
+        let id = motion_model::clipped(&m.id);
+        RetrieveError::Input(format!("motion '{id}' records no source file, so it cannot be drawn"))
     })?;
     let text = |key: &str| m.meta.get(key).and_then(|v| v.as_str());
     let mapping = m

@@ -553,6 +553,7 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
         let mut labels = Vec::with_capacity(m.n_cols());
         for id in &m.cols {
             let i = lib.position(id).ok_or_else(|| {
+                let id = motion_model::clipped(id);
                 RetrieveError::Input(format!("{}:1: id '{id}' is not a motion of the index", path.display()))
             })?;
             labels.push(lib.labels()[i].clone());

@@ -231,7 +231,7 @@ fn spread(first: usize, last: usize) -> Vec<usize> {
 /// a note) for one that has none, such as a take joined from clips.
 fn drawable(m: &Motion) -> Result<Option<Vec<Pose>>> {
     if m.source.is_none() {
-        eprintln!("find: '{}' records no source file, so it is not drawn", m.id);
+        eprintln!("find: '{}' records no source file, so it is not drawn", motion_model::clipped(&m.id));
         return Ok(None);
     }
     crate::cli::motion_positions(m, None).map(Some)

@@ -297,12 +297,12 @@ impl Library {
         let mut motions = Vec::with_capacity(tree.ids.len());
         let mut kfs = Vec::with_capacity(tree.ids.len());
         for id in &tree.ids {
-            let m = m_by_id.remove(id).ok_or_else(|| {
-                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", mpath.display()))
-            })?;
-            let k = k_by_id.remove(id).ok_or_else(|| {
-                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", kpath.display()))
-            })?;
+            let missing = |path: &Path| {
+                let id = motion_model::clipped(id);
+                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", path.display()))
+            };
+            let m = m_by_id.remove(id).ok_or_else(|| missing(mpath))?;
+            let k = k_by_id.remove(id).ok_or_else(|| missing(kpath))?;
             k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
             motions.push(m);
             kfs.push(k);

@@ -73,6 +73,7 @@ impl<'de> Deserialize<'de> for JointName {
         let s = String::deserialize(d)?;
         motion_model::canon::joint_index(&s).map(JointName).ok_or_else(|| {
             let names: Vec<&str> = CANON_JOINTS.iter().map(|j| j.name).collect();
+            let s = motion_model::clipped(&s);
             serde::de::Error::custom(format!("unknown joint '{s}' (the canonical joints are {})", names.join(", ")))
         })
     }

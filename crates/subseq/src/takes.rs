@@ -45,16 +45,17 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
     let mut features: BTreeMap<Level, Vec<Vec<f64>>> = Level::ALL.iter().map(|&l| (l, Vec::new())).collect();
     let mut truth = Vec::new();
     let mut frames = 0;
+    let clipped = |c: &Motion| motion_model::clipped(&c.id).into_owned();
     for (i, c) in clips.iter().enumerate() {
         if c.fps != first.fps {
-            return Err(format!("clip '{}' runs at {} fps, '{}' at {}", c.id, c.fps, first.id, first.fps));
+            return Err(format!("clip '{}' runs at {} fps, '{}' at {}", clipped(c), c.fps, clipped(first), first.fps));
         }
         if let Some(l) = Level::ALL.into_iter().find(|&l| c.dims(l) != first.dims(l)) {
             return Err(format!(
                 "clip '{}' has {} {l} values per frame, '{}' {}",
-                c.id,
+                clipped(c),
                 c.dims(l),
-                first.id,
+                clipped(first),
                 first.dims(l)
             ));
         }
@@ -82,7 +83,7 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
         frames += c.frames;
     }
     if let Some(c) = clips.iter().find(|c| c.feature_spec != first.feature_spec) {
-        return Err(format!("clip '{}' holds other feature families than '{}'", c.id, first.id));
+        return Err(format!("clip '{}' holds other feature families than '{}'", clipped(c), clipped(first)));
     }
     let spec = first.spec();
     if let Some(cols) = crate::columns::path_columns(&spec) {

@@ -30,7 +30,7 @@ pub fn read_labelled(path: &std::path::Path) -> Result<(Vec<Motion>, usize), Tun
     motion_model::io::for_each_jsonl(path, |_, m: Motion| {
         m.validate()?;
         if !seen.insert(m.id.clone()) {
-            return Err(format!("motion '{}' appears twice", m.id));
+            return Err(format!("motion '{}' appears twice", motion_model::clipped(&m.id)));
         }
         if m.label.is_some() {
             motions.push(m);

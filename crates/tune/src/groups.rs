@@ -114,9 +114,11 @@ fn pick_column(csv: &Path, ids: &[String], column: Option<&str>) -> Result<Optio
         let groups: Vec<String> = ids
             .iter()
             .map(|id| {
-                map.get(id)
-                    .cloned()
-                    .ok_or_else(|| TuneError::Input(format!("{}: motion '{id}' has no '{name}' row", csv.display())))
+                let missing = || {
+                    let id = motion_model::clipped(id);
+                    TuneError::Input(format!("{}: motion '{id}' has no '{name}' row", csv.display()))
+                };
+                map.get(id).cloned().ok_or_else(missing)
             })
             .collect::<Result<_, _>>()?;
         let distinct = groups.iter().collect::<std::collections::BTreeSet<_>>().len();

@@ -47,7 +47,10 @@ pub fn keyframes(motions: &[Motion], setting: &Setting) -> Result<Vec<KeyframeRe
     let p = setting.keyframe_params();
     motions
         .par_iter()
-        .map(|m| keyframe::extract(m, &p).map_err(|e| TuneError::Input(format!("motion '{}': {e}", m.id))))
+        .map(|m| {
+            keyframe::extract(m, &p)
+                .map_err(|e| TuneError::Input(format!("motion '{}': {e}", motion_model::clipped(&m.id))))
+        })
         .collect()
 }
 
