@@ -344,6 +344,15 @@ fn devices_fifos_and_absurd_inputs_are_refused_at_the_first_stage_that_sees_them
                 run_bounded(Command::new(bin("nncluster")).arg("-o").arg(dir.join("c.json")).arg(&fifo)),
                 "dist.csv: not a regular file",
             );
+            // A side input read whole, as every input is: it hung here.
+            let mut eval = Command::new(bin("retrieve"));
+            eval.args(["eval", "--index"])
+                .arg(r.out.join("index.json"))
+                .arg("--build-time")
+                .arg(&fifo)
+                .arg("-o")
+                .arg(dir.join("metrics.json"));
+            refused(run_bounded(&mut eval), "dist.csv: not a regular file");
         }
     }
     // A motion whose features overflow the matchers (a MOTION value of
@@ -380,4 +389,173 @@ fn devices_fifos_and_absurd_inputs_are_refused_at_the_first_stage_that_sees_them
     let o = run(Command::new(bin("mocap-synth")).args(["-o", "-"]).current_dir(&dir));
     refused(o, "cannot be - (stdout)");
     assert!(!dir.join("-").exists());
+}
+
+/// A path through a file (`motions.jsonl/x`: "not a directory") names an
+/// input no one could read, as a missing file does: the user's to fix
+/// (exit 2, naming the path), not a runtime failure, at every stage.
+#[test]
+fn an_input_path_that_cannot_be_opened_is_bad_input_at_every_stage() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("unopenable"));
+    let o = |f: &str| r.out.join(f).to_str().unwrap().to_string();
+    let (motions, keyframes, index) = (o("motions.jsonl"), o("keyframes.jsonl"), o("index.json"));
+    let through = format!("{motions}/x");
+    let out = dir.join("out").to_str().unwrap().to_string();
+    let cases: Vec<(&str, Vec<&str>)> = vec![
+        ("mocap-parse", vec!["-o", &out, &through]),
+        ("keyframe", vec!["-o", &out, &through]),
+        ("elastic", vec!["matrix", "--level", "body", "--motions", &through, "--keyframes", &keyframes, "-o", &out]),
+        ("nncluster", vec!["-o", &out, &through]),
+        ("indextree", vec!["build", "--motions", &motions, "--keyframes", &keyframes, "--body", &through, "-o", &out]),
+        ("indextree", vec!["show", &through]),
+        ("retrieve", vec!["query", "--index", &index, "--motion", &through]),
+        ("retrieve", vec!["eval", "--index", &index, "--build-time", &through, "-o", &out]),
+        ("tune", vec!["-o", &out, &through]),
+    ];
+    for (stage, args) in cases {
+        let got = run(Command::new(bin(stage)).args(&args));
+        let err = stderr_of(&got);
+        assert_eq!(got.status.code(), Some(2), "{stage} {args:?}: {err}");
+        assert!(err.contains(&format!("{through}: Not a directory")), "{stage} {args:?}: {err}");
+    }
+    assert!(std::fs::read_dir(&dir).unwrap().next().is_none(), "nothing written");
+}
+
+/// Params files and the matrices of `--dist-dir` are inputs like any
+/// other: an output naming one is refused (exit 2) and the file is left
+/// as it was, at every stage that reads them.
+#[test]
+fn an_output_naming_a_params_file_or_a_matrix_is_refused() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("params-outputs"));
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let params = dir.join("params.json");
+    run_ok(
+        Command::new(bin("tune"))
+            .args(["--folds", "2", "--rho", "1", "--labels"])
+            .arg(r.lib.join("labels.csv"))
+            .arg("-o")
+            .arg(&params)
+            .arg(r.out.join("motions.jsonl")),
+    );
+    let keyframes = dir.join("keyframes.jsonl");
+    std::fs::copy(r.out.join("keyframes.jsonl"), &keyframes).unwrap();
+    let matrices = dir.join("matrices");
+    std::fs::create_dir(&matrices).unwrap();
+    for e in std::fs::read_dir(&r.out).unwrap() {
+        let p = e.unwrap().path();
+        if p.file_name().unwrap().to_str().unwrap().starts_with("dist-") {
+            std::fs::copy(&p, matrices.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let sidecar = dir.join("dist-body.csv.params.json");
+    std::fs::copy(r.out.join("dist-body.csv.params.json"), &sidecar).unwrap();
+    let (p, kf, sc, m) = (s(&params), s(&keyframes), s(&sidecar), s(&matrices));
+    let (motions, index) = (s(&r.out.join("motions.jsonl")), s(&r.out.join("index.json")));
+    // The one matrix the default (bounded) tree reads.
+    let body = s(&matrices.join("dist-body.csv"));
+    let matrix_beside_sidecar = s(&dir.join("dist-body.csv"));
+    let id = first_clip(&r.lib).file_name().unwrap().to_str().unwrap().to_string();
+    let lib = ["--motions", &motions, "--keyframes", &kf];
+    let body_params = format!("body={sc}");
+    let cases: Vec<(&str, Vec<&str>, &str)> = vec![
+        ("keyframe", vec!["--params", &p, "-o", &p, &motions], &p),
+        ("keyframe", vec!["--params-from", &kf, "-o", &kf, &motions], &kf),
+        ("elastic", [&["matrix", "--level", "body", "--params", &p][..], &lib, &["-o", &p]].concat(), &p),
+        // The sidecar written beside the matrix is the params file read.
+        (
+            "elastic",
+            [&["matrix", "--level", "body", "--params", &sc][..], &lib, &["-o", &matrix_beside_sidecar]].concat(),
+            &sc,
+        ),
+        (
+            "elastic",
+            [&["query", "--level", "body", "--params", &p, "--query-id", &id][..], &lib, &["-o", &p]].concat(),
+            &p,
+        ),
+        ("indextree", [&["build", "--dist-dir", &m][..], &lib, &["-o", &body]].concat(), &body),
+        ("indextree", [&["build", "--params", &p][..], &lib, &["-o", &p]].concat(), &p),
+        ("indextree", [&["build", "--params", &body_params][..], &lib, &["-o", &sc]].concat(), &sc),
+        ("retrieve", vec!["query", "--params", &p, "--index", &index, "--id", &id, "-o", &p], &p),
+        ("retrieve", vec!["eval", "--params", &p, "--index", &index, "--pr-csv", &p, "-o", "-"], &p),
+    ];
+    // Every case is run and the failures reported together.
+    let mut failed = Vec::new();
+    for (stage, args, input) in cases {
+        let before = std::fs::read(input).unwrap();
+        let got = run(Command::new(bin(stage)).args(&args));
+        let err = stderr_of(&got);
+        if got.status.code() != Some(2) || !err.contains("the output is also an input") {
+            failed.push(format!("{stage} {args:?}: {} {err}", got.status));
+        }
+        if std::fs::read(input).unwrap() != before {
+            failed.push(format!("{stage} {args:?} replaced {input}"));
+            std::fs::write(input, before).unwrap();
+        }
+    }
+    assert!(failed.is_empty(), "{}", failed.join("\n"));
+}
+
+/// A string from a file that a message quotes (a file name in labels.csv,
+/// a motion id) is clipped to its first 200 characters and its length: a
+/// 30 MB name does not become a 30 MB warning or error.
+#[test]
+fn long_strings_from_files_are_clipped_in_messages() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("clipped"));
+    let clipped = |o: &std::process::Output, len: usize| {
+        let err = stderr_of(o);
+        assert!(err.len() < 2000, "{} bytes of stderr: {}…", err.len(), &err[..300.min(err.len())]);
+        assert!(err.contains(&format!("{}… ({len} bytes)", "a".repeat(190))), "{err}");
+    };
+    let name = format!("{}.bvh", "a".repeat(30_000_000));
+    let labels = dir.join("labels.csv");
+    let mut text = std::fs::read_to_string(r.lib.join("labels.csv")).unwrap();
+    text.push_str(&format!("{name},walk,normal\n"));
+    std::fs::write(&labels, text).unwrap();
+    let parse = run_ok(
+        Command::new(bin("mocap-parse"))
+            .arg("--mapping")
+            .arg(&r.map)
+            .arg("--labels")
+            .arg(&labels)
+            .arg("-o")
+            .arg(dir.join("m.jsonl"))
+            .arg(first_clip(&r.lib)),
+    );
+    clipped(&parse, name.len());
+    assert!(stderr_of(&parse).contains("labelled file(s) not among the inputs"), "{}", stderr_of(&parse));
+
+    // A motion with a 1 MB id and no frames, refused by every stage that reads it.
+    let line = std::fs::read_to_string(r.out.join("motions.jsonl")).unwrap().lines().next().unwrap().to_string();
+    let mut m: serde_json::Value = serde_json::from_str(&line).unwrap();
+    let id = "a".repeat(1 << 20);
+    m["id"] = id.clone().into();
+    m["frames"] = 0.into();
+    let motions = dir.join("motions.jsonl");
+    std::fs::write(&motions, format!("{m}\n")).unwrap();
+    let out = dir.join("out");
+    let cases: Vec<(&str, Vec<&std::ffi::OsStr>)> = vec![
+        ("keyframe", vec!["-o".as_ref(), out.as_os_str(), motions.as_os_str()]),
+        (
+            "elastic",
+            vec![
+                "matrix".as_ref(),
+                "--level".as_ref(),
+                "body".as_ref(),
+                "--all-frames".as_ref(),
+                "--motions".as_ref(),
+                motions.as_os_str(),
+                "-o".as_ref(),
+                out.as_os_str(),
+            ],
+        ),
+        ("tune", vec!["-o".as_ref(), out.as_os_str(), motions.as_os_str()]),
+    ];
+    for (stage, args) in cases {
+        let o = run(Command::new(bin(stage)).args(&args));
+        assert_eq!(o.status.code(), Some(2), "{stage}: {}", &stderr_of(&o)[..300.min(stderr_of(&o).len())]);
+        clipped(&o, id.len());
+    }
 }

@@ -1,7 +1,8 @@
 //! The error type shared by the file formats of this crate, and the
 //! exit-code convention every stage's error follows.
 
-use std::path::PathBuf;
+use std::borrow::Cow;
+use std::path::{Path, PathBuf};
 
 /// Exit code of a run that failed on its input or usage: the user's to fix.
 pub const EXIT_BAD_INPUT: u8 = 2;
@@ -23,7 +24,7 @@ pub trait ExitCode: std::fmt::Display {
 /// as is.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}: {source}")]
+    #[error("{}: {source}", shown_path(path))]
     Io {
         path: PathBuf,
         #[source]
@@ -34,12 +35,41 @@ pub enum Error {
     Format { path: PathBuf, line: usize, msg: String },
 }
 
-fn fmt_at(path: &std::path::Path, line: usize, msg: &str) -> String {
+fn fmt_at(path: &Path, line: usize, msg: &str) -> String {
     if line == 0 {
-        format!("{}: {msg}", path.display())
+        format!("{}: {msg}", shown_path(path))
     } else {
-        format!("{}:{line}: {msg}", path.display())
+        format!("{}:{line}: {msg}", shown_path(path))
     }
+}
+
+/// The most characters of a string from the user's files (an id, a file
+/// name, a header) that a message quotes: any real one is shorter, and a
+/// 30 MB "file name" in a labels CSV must not become a 30 MB warning.
+pub const QUOTE_MAX: usize = 200;
+
+/// The most characters of a path a message shows: PATH_MAX on Linux, so
+/// every path the system could open is shown whole (a longer one, read
+/// from a file, is refused as a name too long).
+pub const PATH_QUOTE_MAX: usize = 4096;
+
+/// `s` as messages quote it: whole up to [`QUOTE_MAX`] characters, else
+/// its first ones, an ellipsis and its length (`abc… (30000000 bytes)`).
+pub fn clipped(s: &str) -> Cow<'_, str> {
+    clipped_to(s, QUOTE_MAX)
+}
+
+/// [`clipped`] to at most `max` characters.
+pub fn clipped_to(s: &str, max: usize) -> Cow<'_, str> {
+    match s.char_indices().nth(max) {
+        None => Cow::Borrowed(s),
+        Some((cut, _)) => Cow::Owned(format!("{}… ({} bytes)", &s[..cut], s.len())),
+    }
+}
+
+/// A path as messages show it: [`clipped_to`] [`PATH_QUOTE_MAX`].
+pub fn shown_path(path: &Path) -> String {
+    clipped_to(&path.to_string_lossy(), PATH_QUOTE_MAX).into_owned()
 }
 
 impl Error {
@@ -51,19 +81,84 @@ impl Error {
     }
 }
 
+/// The exit code of a failing read or write of a file the user named.
+///
+/// [`EXIT_BAD_INPUT`] when the path cannot be used as it was given, which
+/// only the user can change: missing, not theirs to open, a folder where a
+/// file is wanted or a file where a folder is (`x.bvh/y`), a name the
+/// system refuses (too long, a NUL byte in a path recorded in a file); and
+/// input a reader refused (`InvalidData`: a line past the input limit).
+/// That holds for outputs too, as an output that is a folder is bad input.
+/// [`EXIT_RUNTIME`] for everything else: the system failing under a valid
+/// path (disk full, an I/O error, a read-only file system).
+pub fn io_exit_code(e: &std::io::Error) -> u8 {
+    use std::io::ErrorKind::{
+        InvalidData, InvalidFilename, InvalidInput, IsADirectory, NotADirectory, NotFound, PermissionDenied,
+    };
+    match e.kind() {
+        NotFound | PermissionDenied | NotADirectory | IsADirectory | InvalidFilename | InvalidInput | InvalidData => {
+            EXIT_BAD_INPUT
+        }
+        _ => EXIT_RUNTIME,
+    }
+}
+
 impl ExitCode for Error {
-    /// Malformed input is the user's to fix; a failing read or write is a
-    /// runtime failure, except a missing input file, which is bad usage,
-    /// and input a reader refused as invalid (`InvalidData`: a line past
-    /// the input limit), which is bad input.
+    /// Malformed input is the user's to fix; a failing read or write is
+    /// as [`io_exit_code`] says.
     fn exit_code(&self) -> u8 {
-        use std::io::ErrorKind::{InvalidData, NotFound};
         match self {
             Error::Format { .. } => EXIT_BAD_INPUT,
-            Error::Io { source, .. } if matches!(source.kind(), NotFound | InvalidData) => EXIT_BAD_INPUT,
-            Error::Io { .. } => EXIT_RUNTIME,
+            Error::Io { source, .. } => io_exit_code(source),
         }
     }
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::ErrorKind;
+
+    #[test]
+    fn long_strings_are_clipped_with_their_length_and_short_ones_kept() {
+        assert!(matches!(clipped("walk_001.bvh"), Cow::Borrowed("walk_001.bvh")));
+        let exact = "é".repeat(QUOTE_MAX);
+        assert!(matches!(clipped(&exact), Cow::Borrowed(_)));
+        let long = format!("{exact}x");
+        assert_eq!(clipped(&long), format!("{exact}… ({} bytes)", long.len()));
+        let huge = "a".repeat(30_000_000);
+        assert_eq!(clipped(&huge).len(), QUOTE_MAX + "… (30000000 bytes)".len());
+        let e = Error::format(huge.as_str(), 3, "bad").to_string();
+        assert!(e.ends_with("a… (30000000 bytes):3: bad") && e.len() < 5000, "{}", &e[..100]);
+    }
+
+    #[test]
+    fn a_path_that_cannot_be_used_is_bad_input_and_a_failing_system_a_runtime_failure() {
+        let code = |kind: ErrorKind| Error::io("x.jsonl", std::io::Error::from(kind)).exit_code();
+        for kind in [
+            ErrorKind::NotFound,
+            ErrorKind::PermissionDenied,
+            ErrorKind::NotADirectory,
+            ErrorKind::IsADirectory,
+            ErrorKind::InvalidFilename,
+            ErrorKind::InvalidInput,
+            ErrorKind::InvalidData,
+        ] {
+            assert_eq!(code(kind), EXIT_BAD_INPUT, "{kind:?}");
+        }
+        for kind in [ErrorKind::StorageFull, ErrorKind::ReadOnlyFilesystem, ErrorKind::Interrupted, ErrorKind::Other] {
+            assert_eq!(code(kind), EXIT_RUNTIME, "{kind:?}");
+        }
+        // As the system reports them.
+        let d = tempfile::tempdir().unwrap();
+        let file = d.path().join("a.bvh");
+        std::fs::write(&file, "").unwrap();
+        for (path, kind) in [(file.join("b"), ErrorKind::NotADirectory), ("a\0b".into(), ErrorKind::InvalidInput)] {
+            let e = std::fs::File::open(&path).unwrap_err();
+            assert_eq!(e.kind(), kind, "{}", path.display());
+            assert_eq!(io_exit_code(&e), EXIT_BAD_INPUT);
+        }
+    }
+}

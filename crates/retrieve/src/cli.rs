@@ -125,7 +125,8 @@ fn recorded_options(lib: &Library) -> Result<mocap_parse::ParseOptions> {
         return Ok(mocap_parse::ParseOptions::default());
     };
     let bad = |what: &str, why: String| {
-        RetrieveError::Input(format!("{}: motion '{}': meta.parse.{what}: {why}", lib.index_path.display(), m.id))
+        let id = motion_model::clipped(&m.id);
+        RetrieveError::Input(format!("{}: motion '{id}': meta.parse.{what}: {why}", lib.index_path.display()))
     };
     let mapping = match rec.get("mapping") {
         Some(v) => Some(mocap_parse::Mapping::from_json(&v.to_string()).map_err(|(_, e)| bad("mapping", e))?),
@@ -191,8 +192,11 @@ pub fn resolve_query(
 
 /// Checks that the index at `index` was built with the params file
 /// `params` (written by `tune`): the same full-body match and the same
-/// key-framing request. A difference is bad input naming both files.
-pub fn check_params(index: &Path, params: &Path) -> Result<()> {
+/// key-framing request. A difference is bad input naming both files. The
+/// params file is an input of the run whose `outputs` are given: one of
+/// them naming it is refused, as for any input.
+pub fn check_params(index: &Path, params: &Path, outputs: &[&Path]) -> Result<()> {
+    motion_model::io::check_outputs([params], outputs.iter().copied())?;
     let file = motion_model::params::ParamsFile::read(params)?
         .ok_or_else(|| RetrieveError::Input(format!("{}: not a params file", params.display())))?;
     let tree = indextree::IndexTree::load(index)
@@ -259,11 +263,14 @@ pub struct EvalFiles {
 }
 
 /// A build time in seconds from a file holding one number, as scripts
-/// write it.
+/// write it. Read as every input is (`motion_model::io::read_bytes`), so a
+/// FIFO or `/dev/zero` given here is refused rather than read forever.
 pub fn read_build_time(p: &Path) -> Result<f64> {
-    let text = std::fs::read_to_string(p).map_err(|e| motion_model::Error::io(p, e))?;
+    let bytes = motion_model::io::read_bytes(p)?;
+    let text = String::from_utf8_lossy(&bytes);
     text.trim().parse().map_err(|_| {
-        RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{}'", p.display(), text.trim()))
+        let got = motion_model::clipped(text.trim());
+        RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{got}'", p.display()))
     })
 }
 
@@ -327,7 +334,8 @@ pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
 /// its library was parsed (`lib`, when there is one, to find relative paths).
 pub fn motion_positions(m: &Motion, lib: Option<&Library>) -> Result<Vec<Pose>> {
     let src = m.source.as_deref().ok_or_else(|| {
-        RetrieveError::Input(format!("motion '{}' records no source file, so it cannot be drawn", m.id))
+        let id = motion_model::clipped(&m.id);
+        RetrieveError::Input(format!("motion '{id}' records no source file, so it cannot be drawn"))
     })?;
     let text = |key: &str| m.meta.get(key).and_then(|v| v.as_str());
     let mapping = m
