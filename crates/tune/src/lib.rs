@@ -251,9 +251,9 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
 
 /// The setting (index) and weights with the best training mAP: the
 /// setting `start.0` fitted from weights `start.1` with `steps`, then the
-/// others from its weights with the finest step alone — their matrices
-/// differ only by the match's threshold or rate, and the coarser steps
-/// found no more there (docs/retrieval.md).
+/// others from its weights with the finest step alone (their matrices
+/// differ only by the match's threshold or rate; from equal weights each
+/// cost a whole fit). Measured in docs/retrieval.md.
 fn best_fit(
     comps: &[Components],
     labels: &[Option<String>],
@@ -270,17 +270,16 @@ fn best_fit(
     };
     let first = fit(&comps[start.0], labels, train, start.1, ranking, steps);
     tick();
-    let mut fits: Vec<Option<search::Fit>> = (0..comps.len())
+    let fits: Vec<search::Fit> = (0..comps.len())
         .map(|i| {
-            (i != start.0).then(|| {
-                let f = fit(&comps[i], labels, train, &first.weights, ranking, FINEST);
-                tick();
-                f
-            })
+            if i == start.0 {
+                return first.clone();
+            }
+            let f = fit(&comps[i], labels, train, &first.weights, ranking, FINEST);
+            tick();
+            f
         })
         .collect();
-    fits[start.0] = Some(first);
-    let fits: Vec<search::Fit> = fits.into_iter().flatten().collect();
     let evaluations = fits.iter().map(|f| f.evaluations).sum();
     // Earliest setting wins ties, so the grid's order is the preference.
     let (si, best) = fits
@@ -297,8 +296,7 @@ fn best_fit(
 /// Where the final fit on every motion starts: the fold fit (setting and
 /// weights) with the best mAP on every motion (the earliest fold on a
 /// tie), and the evaluations that took. The folds have found the region
-/// already; fitting every motion from equal weights again, the largest
-/// matrices' fit, was a third of `tune`'s time (docs/retrieval.md).
+/// already, and a fit on every motion has the costliest evaluations.
 fn best_start(
     comps: &[Components],
     labels: &[Option<String>],
