@@ -237,3 +237,22 @@ fn a_sketch_with_a_bad_pose_exits_2_naming_file_and_line() {
         assert!(out.stdout.is_empty(), "{name}: no half output");
     }
 }
+
+/// `--params` is global, but `find` and `find-merge` read no index to check
+/// it against and have their own weights: refused, not ignored.
+#[test]
+fn a_params_file_given_to_find_is_refused_not_ignored() {
+    let t = takes();
+    let params = t.dir.join("params.json");
+    std::fs::write(&params, "{}").unwrap();
+    let query = t.lib.join(&t.truth[0].clip);
+    for out in [
+        run(find(&["--params"]).arg(&params).arg(&query)),
+        run(Command::new(bin("retrieve")).args(["find-merge", "--params"]).arg(&params).arg(&query)),
+    ] {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains("params.json: --params checks an index") && err.contains("--weights"), "{err}");
+        assert!(out.stdout.is_empty());
+    }
+}

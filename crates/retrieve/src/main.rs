@@ -34,6 +34,8 @@ struct Cli {
 
     /// A params file from `tune`: the index must have been built with it
     /// (its key-framing and full-body match), else exit 2 naming both.
+    /// For the subcommands that read an index; `find` and `find-merge`
+    /// refuse it (their weights are --weights and --families).
     /// Example: --params params.json
     #[arg(long, value_name = "params.json", global = true)]
     params: Option<PathBuf>,
@@ -266,8 +268,17 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     motion_model::cli::set_max_input_mib(cli.max_input_mib);
     run("retrieve", || {
-        if let (Some(params), Some(index)) = (&cli.params, cli.cmd.index()) {
-            cli::check_params(index, params, &cli.cmd.outputs())?;
+        match (&cli.params, cli.cmd.index()) {
+            (Some(params), Some(index)) => cli::check_params(index, params, &cli.cmd.outputs())?,
+            // Ignoring it would search with other weights than the user
+            // asked for, without a word.
+            (Some(params), None) => {
+                return Err(CliError::input(format!(
+                    "{}: --params checks an index against a params file (query, eval, render --index); this                      subcommand reads no index: give its weights with --weights and --families",
+                    params.display()
+                )))
+            }
+            (None, _) => {}
         }
         match cli.cmd {
             Cmd::Query(a) => cmd_query(a),
