@@ -559,3 +559,48 @@ fn long_strings_from_files_are_clipped_in_messages() {
         clipped(&o, id.len());
     }
 }
+
+/// A motions.jsonl naming one motion twice: refused by every stage that
+/// reads it, naming the line and the line of the first, where `retrieve`
+/// (an index over it) and `retrieve find` (a library of takes) used to
+/// keep the last copy without a word.
+#[test]
+fn a_repeated_motion_id_is_refused_naming_both_lines() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("repeated"));
+    for f in ["index.json", "keyframes.jsonl"] {
+        std::fs::copy(r.out.join(f), dir.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(r.out.join("motions.jsonl")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let motions = dir.join("motions.jsonl");
+    std::fs::write(&motions, format!("{text}{}\n", lines[0])).unwrap();
+    let want = format!("motions.jsonl:{}: motion '", lines.len() + 1);
+    let id = serde_json::from_str::<serde_json::Value>(lines[1]).unwrap()["id"].as_str().unwrap().to_string();
+    let (index, keyframes) = (dir.join("index.json"), dir.join("keyframes.jsonl"));
+    let out = dir.join("out");
+    let cases: Vec<(&str, Vec<&std::ffi::OsStr>)> = vec![
+        ("retrieve", vec!["query".as_ref(), "--index".as_ref(), index.as_os_str(), "--id".as_ref(), id.as_ref()]),
+        ("retrieve", vec!["find".as_ref(), "--motions".as_ref(), motions.as_os_str(), "--id".as_ref(), id.as_ref()]),
+        (
+            "indextree",
+            vec![
+                "build".as_ref(),
+                "--motions".as_ref(),
+                motions.as_os_str(),
+                "--keyframes".as_ref(),
+                keyframes.as_os_str(),
+                "-o".as_ref(),
+                out.as_os_str(),
+            ],
+        ),
+        ("tune", vec!["-o".as_ref(), out.as_os_str(), motions.as_os_str()]),
+    ];
+    for (stage, args) in cases {
+        let o = run(Command::new(bin(stage)).args(&args));
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{stage} {:?}: {err}", args.first());
+        assert!(err.contains(&want) && err.contains("appears twice (first on line 1)"), "{stage}: {err}");
+        assert!(o.stdout.is_empty() && !out.exists(), "{stage}: no output");
+    }
+}

@@ -4,7 +4,7 @@
 use crate::{prepare, ElasticError, Frames, MatchParams, Seq};
 use motion_model::io::{for_each_jsonl, read_first_jsonl};
 use motion_model::{clipped, Error, KeyframeRecord, LevelSel, Motion};
-use std::collections::{BTreeMap, HashSet};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Prepared sequences of a library at one level.
@@ -47,16 +47,14 @@ pub fn load_library(
     };
     let mut ids = Vec::new();
     let mut seqs = Vec::new();
-    let mut seen = HashSet::new();
+    let mut seen = motion_model::UniqueIds::default();
     let mut dim = None;
     let mut spec = motion_model::family::SpecGuard::default();
-    for_each_jsonl(motions, |_, m: Motion| {
+    for_each_jsonl(motions, |line, m: Motion| {
         m.validate()?;
         spec.check(&m)?;
+        seen.check(&m.id, line)?;
         let m = motion_model::family::select(&m, &params.families)?;
-        if !seen.insert(m.id.clone()) {
-            return Err(format!("motion '{}' appears twice", clipped(&m.id)));
-        }
         let seq = match &kfs {
             Some((kp, map)) => {
                 let Some((kline, kf)) = map.get(&m.id) else {
@@ -83,7 +81,7 @@ pub fn load_library(
         Ok(())
     })?;
     if let Some((kp, map)) = &kfs {
-        if let Some((id, (line, _))) = map.iter().filter(|(id, _)| !seen.contains(*id)).min_by_key(|(_, (l, _))| *l) {
+        if let Some((id, (line, _))) = map.iter().filter(|(id, _)| !seen.contains(id)).min_by_key(|(_, (l, _))| *l) {
             return Err(Error::format(
                 *kp,
                 *line,

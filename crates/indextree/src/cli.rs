@@ -31,7 +31,7 @@ use motion_model::io::for_each_jsonl;
 use motion_model::progress::bar;
 use motion_model::{clipped, DistMatrix, ExitCode, KeyframeRecord, Level, LevelSel};
 use serde::Deserialize;
-use std::collections::{BTreeMap, HashSet};
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -212,11 +212,9 @@ fn body_path(files: &BuildFiles) -> Option<PathBuf> {
 fn read_ids(motions: &Path) -> Result<(Vec<String>, Vec<Option<String>>), IndexError> {
     let mut ids: Vec<String> = Vec::new();
     let mut labels = Vec::new();
-    let mut seen = HashSet::new();
-    for_each_jsonl(motions, |_, r: IdLabel| {
-        if !seen.insert(r.id.clone()) {
-            return Err(format!("motion id '{}' appears twice", clipped(&r.id)));
-        }
+    let mut seen = motion_model::UniqueIds::default();
+    for_each_jsonl(motions, |line, r: IdLabel| {
+        seen.check(&r.id, line)?;
         ids.push(r.id);
         labels.push(r.label);
         Ok(())

@@ -56,5 +56,7 @@ pub use canon::{CanonJoint, Level, LevelSel, CANON_JOINTS};
 pub use error::{clipped, io_exit_code, Error, ExitCode, Result, EXIT_BAD_INPUT, EXIT_RUNTIME};
 pub use family::{FamilySel, FeatureSpec};
 pub use matrix::DistMatrix;
-pub use motion::{KeyframeRecord, Motion, FEATURE_LIMIT, FPS_RANGE, KEYFRAME_FORMAT_VERSION, MOTION_FORMAT_VERSION};
+pub use motion::{
+    KeyframeRecord, Motion, UniqueIds, FEATURE_LIMIT, FPS_RANGE, KEYFRAME_FORMAT_VERSION, MOTION_FORMAT_VERSION,
+};
 pub use weights::{body_rows, LevelWeights, MAX_WEIGHT};

@@ -219,8 +219,44 @@ impl KeyframeRecord {
     }
 }
 
+/// Checks, motion by motion, that a library names each motion once:
+/// every stage finds motions by id, so a repeated one would hide a motion
+/// (or count it twice) without a word.
+#[derive(Debug, Default)]
+pub struct UniqueIds {
+    lines: std::collections::HashMap<String, usize>,
+}
+
+impl UniqueIds {
+    /// Motion `id`, read on line `line`: an error naming the line it was
+    /// first read on if it was read before.
+    pub fn check(&mut self, id: &str, line: usize) -> Result<(), String> {
+        match self.lines.entry(id.to_string()) {
+            std::collections::hash_map::Entry::Occupied(first) => {
+                Err(format!("motion '{}' appears twice (first on line {})", clipped(id), first.get()))
+            }
+            std::collections::hash_map::Entry::Vacant(slot) => {
+                slot.insert(line);
+                Ok(())
+            }
+        }
+    }
+
+    /// Whether motion `id` was read.
+    pub fn contains(&self, id: &str) -> bool {
+        self.lines.contains_key(id)
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_repeated_id_names_the_line_it_was_first_read_on() {
+        let mut ids = UniqueIds::default();
+        assert!(ids.check("a", 1).is_ok() && ids.check("b", 2).is_ok());
+        assert_eq!(ids.check("a", 5).unwrap_err(), "motion 'a' appears twice (first on line 1)");
+    }
+
     use super::*;
     use crate::ExitCode;
 

@@ -52,9 +52,11 @@ pub struct FindRequest {
 pub fn load_library(path: &Path) -> Result<Vec<Motion>> {
     let mut out: Vec<Motion> = Vec::new();
     let mut spec = motion_model::family::SpecGuard::default();
-    motion_model::io::for_each_jsonl(path, |_, m: Motion| {
+    let mut ids = motion_model::UniqueIds::default();
+    motion_model::io::for_each_jsonl(path, |line, m: Motion| {
         m.validate()?;
         spec.check(&m)?;
+        ids.check(&m.id, line)?;
         out.push(m);
         Ok(())
     })?;

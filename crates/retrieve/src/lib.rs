@@ -273,8 +273,10 @@ impl Library {
         let mpath = tree.resolve(index_path, &tree.settings.motions);
         let kpath = tree.resolve(index_path, &tree.settings.keyframes);
         let mut motions = Vec::new();
-        motion_model::io::for_each_jsonl(&mpath, |_, m: Motion| {
+        let mut ids = motion_model::UniqueIds::default();
+        motion_model::io::for_each_jsonl(&mpath, |line, m: Motion| {
             m.validate()?;
+            ids.check(&m.id, line)?;
             motions.push(m);
             Ok(())
         })?;

@@ -3,7 +3,6 @@
 
 use crate::{groups, tune, Report, TuneError, TuneRequest};
 use motion_model::Motion;
-use std::collections::HashSet;
 use std::path::PathBuf;
 
 /// One run of the binary.
@@ -25,13 +24,11 @@ pub struct TuneJob {
 /// score and are left out; the count is returned).
 pub fn read_labelled(path: &std::path::Path) -> Result<(Vec<Motion>, usize), TuneError> {
     let mut motions = Vec::new();
-    let mut seen = HashSet::new();
+    let mut seen = motion_model::UniqueIds::default();
     let mut unlabelled = 0;
-    motion_model::io::for_each_jsonl(path, |_, m: Motion| {
+    motion_model::io::for_each_jsonl(path, |line, m: Motion| {
         m.validate()?;
-        if !seen.insert(m.id.clone()) {
-            return Err(format!("motion '{}' appears twice", motion_model::clipped(&m.id)));
-        }
+        seen.check(&m.id, line)?;
         if m.label.is_some() {
             motions.push(m);
         } else {
