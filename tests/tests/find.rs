@@ -253,6 +253,7 @@ fn a_params_file_given_to_find_is_refused_not_ignored() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{err}");
         assert!(err.contains("params.json: --params checks an index") && err.contains("--weights"), "{err}");
+        assert!(err.contains("; this subcommand reads no index:"), "one space at the line break: {err}");
         assert!(out.stdout.is_empty());
     }
 }

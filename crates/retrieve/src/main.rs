@@ -274,7 +274,8 @@ fn main() -> ExitCode {
             // asked for, without a word.
             (Some(params), None) => {
                 return Err(CliError::input(format!(
-                    "{}: --params checks an index against a params file (query, eval, render --index); this                      subcommand reads no index: give its weights with --weights and --families",
+                    "{}: --params checks an index against a params file (query, eval, render --index); this \
+                     subcommand reads no index: give its weights with --weights and --families",
                     params.display()
                 )))
             }
