@@ -181,10 +181,10 @@ pub fn read_sketch(path: &Path, opts: &mocap_parse::ParseOptions) -> Result<Sket
         )
         .into());
     }
-    let weights = match file.weights {
-        Some(w) => Some(LevelWeights::parse(&w.map(|x| x.to_string()).join(",")).map_err(|m| at(0, m))?),
-        None => None,
-    };
+    let weights = file.weights.map(LevelWeights);
+    if let Some(w) = &weights {
+        w.check().map_err(|m| at(0, m))?;
+    }
     let times = pose_times(&file.poses).map_err(|m| at(0, m))?;
     let positions: Vec<Pose> = file.poses.iter().map(pose_of).collect();
     let name = file.name.unwrap_or_else(|| path.display().to_string());
