@@ -389,90 +389,138 @@ pub fn nn_cluster(n: usize, dist: &[f64], opts: &NnOptions) -> Clustering {
     }
     let coeff = nn_coefficients(n, dist);
     let l = nn_value(n, &coeff);
+    let mut forest = initial_forest(n, &l, dist);
+    let initial_clusters = forest.partition().clusters.len();
 
-    // Step 4: each element to its least-NN-value partner.
-    let mut dsu = Dsu((0..n).collect());
-    let mut edges: Vec<(usize, usize)> = Vec::with_capacity(n);
+    // Steps 5–6: synchronous passes until nothing merges.
+    let mut merges = Vec::new();
+    let mut pass = 0;
+    loop {
+        let part = forest.partition();
+        if part.clusters.len() < 2 {
+            break;
+        }
+        pass += 1;
+        let new_edges = merge_pass(pass, &part, &l, dist, &forest.edges, opts, &mut merges);
+        if new_edges.is_empty() {
+            break;
+        }
+        for (a, b) in new_edges {
+            // Both ω_i→ω_k and ω_k→ω_i may be logged; the second adds no edge.
+            forest.join(a, b);
+        }
+    }
+    final_clustering(forest, &l, dist, opts.alpha_max, merges, initial_clusters)
+}
+
+/// The elements joined so far and the connections that joined them (the
+/// spanning edges [`AlphaMax::Spanning`] reads).
+struct Forest {
+    n: usize,
+    dsu: Dsu,
+    edges: Vec<(usize, usize)>,
+}
+
+impl Forest {
+    /// Joins `a` and `b`, recording the edge only when it joins two clusters.
+    fn join(&mut self, a: usize, b: usize) {
+        if self.dsu.union(a, b) {
+            self.edges.push((a, b));
+        }
+    }
+
+    fn partition(&mut self) -> Partition {
+        let roots: Vec<usize> = (0..self.n).map(|i| self.dsu.find(i)).collect();
+        let clusters = groups(&roots);
+        let mut cluster_of = vec![0usize; self.n];
+        for (ci, g) in clusters.iter().enumerate() {
+            for &m in g {
+                cluster_of[m] = ci;
+            }
+        }
+        Partition { clusters, cluster_of }
+    }
+}
+
+/// The current clusters (as [`groups`] orders them) and each element's
+/// index into them.
+struct Partition {
+    clusters: Vec<Vec<usize>>,
+    cluster_of: Vec<usize>,
+}
+
+/// Step 4: each element to its least-NN-value partner.
+fn initial_forest(n: usize, l: &[usize], dist: &[f64]) -> Forest {
+    let mut forest = Forest { n, dsu: Dsu((0..n).collect()), edges: Vec::with_capacity(n) };
     for i in 0..n {
         let best = (0..n)
             .filter(|&j| j != i)
             .map(|j| Link { l: l[i * n + j], d: dist[i * n + j] + dist[j * n + i], a: i, b: j })
             .min_by(|x, y| x.l.cmp(&y.l).then(x.d.total_cmp(&y.d)).then(x.b.cmp(&y.b)));
         if let Some(b) = best {
-            edges.push((i, b.b));
-            dsu.union(i, b.b);
+            // Unlike a step-5 link, every step-4 choice is kept as an edge
+            // (the spanning α_max reads it even when the pair is already joined).
+            forest.edges.push((i, b.b));
+            forest.dsu.union(i, b.b);
         }
     }
-    let initial_clusters = {
-        let roots: Vec<usize> = (0..n).map(|i| dsu.find(i)).collect();
-        groups(&roots).len()
-    };
+    forest
+}
 
-    // Steps 5–6: synchronous passes until nothing merges.
-    let mut merges = Vec::new();
-    let mut pass = 0;
-    loop {
-        let roots: Vec<usize> = (0..n).map(|i| dsu.find(i)).collect();
-        let clusters = groups(&roots);
-        let c = clusters.len();
-        if c < 2 {
-            break;
-        }
-        let mut cluster_of = vec![0usize; n];
-        for (ci, g) in clusters.iter().enumerate() {
-            for &m in g {
-                cluster_of[m] = ci;
-            }
-        }
-        let alpha = alpha_maxes(n, &l, &cluster_of, c, &edges, opts.alpha_max);
-        let near = nearest_links(n, &l, dist, &cluster_of, c);
-        pass += 1;
-        let mut any = false;
-        let mut new_edges = Vec::new();
-        for ci in 0..c {
-            let (link, ck) = near[ci].expect("c ≥ 2 gives every cluster a neighbour");
-            let gamma = link.l as f64;
-            let (ai, ak) = (alpha[ci] as f64, alpha[ck] as f64);
-            if opts.merge_rule.admits(gamma, ai, ak) {
-                merges.push(Merge {
-                    pass,
-                    from: clusters[ci][0],
-                    into: clusters[ck][0],
-                    gamma,
-                    alpha_i: ai,
-                    alpha_k: ak,
-                    edge: (link.a, link.b),
-                });
-                new_edges.push((link.a, link.b));
-                any = true;
-            }
-        }
-        if !any {
-            break;
-        }
-        for &(a, b) in &new_edges {
-            // Both ω_i→ω_k and ω_k→ω_i may be logged; the second adds no edge.
-            if dsu.union(a, b) {
-                edges.push((a, b));
-            }
+/// One synchronous pass of step 5 over `part` (at least two clusters): logs
+/// every admitted merge in `merges` and returns the links they add, none
+/// when nothing merges.
+fn merge_pass(
+    pass: usize,
+    part: &Partition,
+    l: &[usize],
+    dist: &[f64],
+    edges: &[(usize, usize)],
+    opts: &NnOptions,
+    merges: &mut Vec<Merge>,
+) -> Vec<(usize, usize)> {
+    let (n, c) = (part.cluster_of.len(), part.clusters.len());
+    let alpha = alpha_maxes(n, l, &part.cluster_of, c, edges, opts.alpha_max);
+    let near = nearest_links(n, l, dist, &part.cluster_of, c);
+    let mut new_edges = Vec::new();
+    for ci in 0..c {
+        let (link, ck) = near[ci].expect("c ≥ 2 gives every cluster a neighbour");
+        let gamma = link.l as f64;
+        let (ai, ak) = (alpha[ci] as f64, alpha[ck] as f64);
+        if opts.merge_rule.admits(gamma, ai, ak) {
+            merges.push(Merge {
+                pass,
+                from: part.clusters[ci][0],
+                into: part.clusters[ck][0],
+                gamma,
+                alpha_i: ai,
+                alpha_k: ak,
+                edge: (link.a, link.b),
+            });
+            new_edges.push((link.a, link.b));
         }
     }
+    new_edges
+}
 
-    let roots: Vec<usize> = (0..n).map(|i| dsu.find(i)).collect();
-    let clusters = groups(&roots);
+/// α_max, γ, ω_k and J_NN of the clusters the passes left.
+fn final_clustering(
+    mut forest: Forest,
+    l: &[usize],
+    dist: &[f64],
+    mode: AlphaMax,
+    merges: Vec<Merge>,
+    initial_clusters: usize,
+) -> Clustering {
+    let n = forest.n;
+    let Partition { clusters, cluster_of } = forest.partition();
     let c = clusters.len();
-    let mut cluster_of = vec![0usize; n];
-    for (ci, g) in clusters.iter().enumerate() {
-        for &m in g {
-            cluster_of[m] = ci;
-        }
-    }
     let alpha: Vec<f64> =
-        alpha_maxes(n, &l, &cluster_of, c, &edges, opts.alpha_max).into_iter().map(|a| a as f64).collect();
-    let near = if c >= 2 { nearest_links(n, &l, dist, &cluster_of, c) } else { vec![None; c] };
+        alpha_maxes(n, l, &cluster_of, c, &forest.edges, mode).into_iter().map(|a| a as f64).collect();
+    let near = if c >= 2 { nearest_links(n, l, dist, &cluster_of, c) } else { vec![None; c] };
     let gamma: Vec<Option<f64>> = near.iter().map(|x| x.map(|(link, _)| link.l as f64)).collect();
     let nearest: Vec<Option<usize>> = near.iter().map(|x| x.map(|(_, k)| k)).collect();
-    let (l_ia, l_ir, beta) = j_nn_parts(n, &l, &clusters, &alpha, &gamma, &nearest);
+    let (l_ia, l_ir, beta) = j_nn_parts(n, l, &clusters, &alpha, &gamma, &nearest);
     Clustering {
         clusters,
         j_nn: l_ia + l_ir,
