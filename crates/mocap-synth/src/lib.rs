@@ -209,6 +209,9 @@ impl Style {
     fn arm_swing(self) -> f64 {
         [1.0, 0.5, 1.4][self as usize]
     }
+    fn cadence(self) -> f64 {
+        [1.0, 0.95, 1.05][self as usize]
+    }
 }
 
 /// Which limb does a one-sided action (wave, kick).
@@ -453,6 +456,16 @@ fn plan_clip(opts: &SynthOptions, class: SynthClass, index: usize) -> SynthClip 
     // SplitMix64 step decorrelates neighbouring seeds.
     let key = opts.seed ^ SplitMix64::new(class.index() << 40 ^ index as u64).next_u64();
     let mut r = SplitMix64::new(key);
+    let (mut c, seconds) = draw_common(opts, class, index, &mut r);
+    let seconds = draw_class_motion(&mut c, &mut r, seconds, opts.min_seconds);
+    c.frames = ((seconds * opts.fps).round() as usize).max(2);
+    c
+}
+
+/// The draws every class makes (style, body, placement, length, posture),
+/// in the stream's order; the class's own fields keep neutral values.
+/// Returns the clip and its drawn length in seconds.
+fn draw_common(opts: &SynthOptions, class: SynthClass, index: usize, r: &mut SplitMix64) -> (SynthClip, f64) {
     let style = match r.below(4) {
         0 | 1 => Style::Normal,
         2 => Style::Tired,
@@ -462,7 +475,7 @@ fn plan_clip(opts: &SynthOptions, class: SynthClass, index: usize) -> SynthClip 
     let heading_deg = r.range(-180.0, 180.0);
     let start_cm = [r.range(-200.0, 200.0), r.range(-200.0, 200.0)];
     let phase = r.range(0.0, TAU);
-    let mut seconds = r.range(opts.min_seconds, opts.max_seconds);
+    let seconds = r.range(opts.min_seconds, opts.max_seconds);
     let seed = r.next_u64();
     let lean_deg = match style {
         Style::Normal => r.range(1.0, 5.0),
@@ -471,7 +484,7 @@ fn plan_clip(opts: &SynthOptions, class: SynthClass, index: usize) -> SynthClip 
     };
     let arm_swing = style.arm_swing() * r.range(0.85, 1.15);
     let amplitude = style.amp() * r.range(0.9, 1.1);
-    let mut c = SynthClip {
+    let c = SynthClip {
         file: format!("synth_{}_{:03}.bvh", class.name(), index),
         class,
         style,
@@ -494,12 +507,15 @@ fn plan_clip(opts: &SynthOptions, class: SynthClass, index: usize) -> SynthClip 
         distance_cm: 0.0,
         noise_deg: opts.noise_deg,
     };
-    let cadence_style = match style {
-        Style::Normal => 1.0,
-        Style::Tired => 0.95,
-        Style::Energetic => 1.05,
-    };
-    match class {
+    (c, seconds)
+}
+
+/// The class's own draws (speed, cadence, turn, jump, side, …); returns
+/// the clip's length, which a jump rounds to whole jumps.
+fn draw_class_motion(c: &mut SynthClip, r: &mut SplitMix64, seconds: f64, min_seconds: f64) -> f64 {
+    let (style, scale) = (c.style, c.scale);
+    let cadence_style = style.cadence();
+    match c.class {
         SynthClass::Walk => {
             c.speed = r.range(1.1, 1.5) * style.speed() * scale;
             c.cadence_hz = r.range(0.85, 1.05) * cadence_style;
@@ -521,18 +537,7 @@ fn plan_clip(opts: &SynthOptions, class: SynthClass, index: usize) -> SynthClip 
             let rate = r.range(45.0, 120.0);
             c.turn_rate_deg = if r.below(2) == 0 { rate } else { -rate };
         }
-        SynthClass::Jump => {
-            c.height_cm = r.range(12.0, 35.0) * scale * style.amp().sqrt();
-            c.distance_cm = if r.below(2) == 0 { 0.0 } else { r.range(20.0, 80.0) * scale };
-            let cycle = jump_cycle_seconds(&c);
-            // Whole jumps only: as many as fit, at least one, then stand
-            // still to the shortest length if need be.
-            let pad = r.range(0.2, 0.5);
-            let n = ((seconds - pad) / cycle).floor().clamp(1.0, 3.0);
-            seconds = (n * cycle + pad).max(opts.min_seconds);
-            c.cadence_hz = 1.0 / cycle;
-            c.phase = 0.0;
-        }
+        SynthClass::Jump => return draw_jumps(c, r, seconds, min_seconds),
         SynthClass::Squat => {
             c.cadence_hz = 1.0 / r.range(1.6, 3.0) * cadence_style;
             c.arm_swing = if r.below(3) == 0 { 0.0 } else { 1.0 };
@@ -550,8 +555,21 @@ fn plan_clip(opts: &SynthOptions, class: SynthClass, index: usize) -> SynthClip 
             c.side = if r.below(2) == 0 { Side::Left } else { Side::Right };
         }
     }
-    c.frames = ((seconds * opts.fps).round() as usize).max(2);
-    c
+    seconds
+}
+
+/// A jump's height and distance; returns the clip's length as whole jumps.
+fn draw_jumps(c: &mut SynthClip, r: &mut SplitMix64, seconds: f64, min_seconds: f64) -> f64 {
+    c.height_cm = r.range(12.0, 35.0) * c.scale * c.style.amp().sqrt();
+    c.distance_cm = if r.below(2) == 0 { 0.0 } else { r.range(20.0, 80.0) * c.scale };
+    let cycle = jump_cycle_seconds(c);
+    // Whole jumps only: as many as fit, at least one, then stand
+    // still to the shortest length if need be.
+    let pad = r.range(0.2, 0.5);
+    let n = ((seconds - pad) / cycle).floor().clamp(1.0, 3.0);
+    c.cadence_hz = 1.0 / cycle;
+    c.phase = 0.0;
+    (n * cycle + pad).max(min_seconds)
 }
 
 /// Seconds per jump: preparation, flight (from the height, g = 9.81 m/s²),
@@ -980,34 +998,7 @@ fn place_roots(c: &SynthClip, gain: f64) -> Vec<(DVec3, [DQuat; NJ])> {
         let root = match fr.pin {
             Pin::Free => {
                 if let Some((before, lift_before)) = prev_feet {
-                    let sign = if c.class == SynthClass::WalkBack { -1.0 } else { 1.0 };
-                    let h = heading_dir(fr.heading);
-                    let travel = [sign * h[0], sign * h[1]];
-                    let mut lock = DVec3::ZERO;
-                    let mut weight = 0.0;
-                    for k in 0..2 {
-                        let (a, b) = (&before[3 * k..3 * k + 3], &feet[3 * k..3 * k + 3]);
-                        // The contact point: a soft minimum over heel, ball
-                        // and toe (weights of the earlier frame, so one
-                        // material point of the foot is followed).
-                        let low = a.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
-                        let ws: Vec<f64> = a.iter().map(|p| (-(p.y - low) / 1.0).exp()).collect();
-                        let sum: f64 = ws.iter().sum();
-                        let moved: DVec3 = (0..3).map(|i| (b[i] - a[i]) * (ws[i] / sum)).sum();
-                        let lowest_all = before.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
-                        // A foot that still swings ahead (relative to the
-                        // body, in the direction of travel) touching the
-                        // floor is landing, not yet carrying the body.
-                        let back_speed = -(moved.x * travel[0] + moved.z * travel[1]) * c.fps;
-                        let w =
-                            (1.0 - smooth(low - lowest_all + lift_before, 0.5, 3.0)) * smooth(back_speed, 0.0, 15.0);
-                        lock -= moved * w;
-                        weight += w;
-                    }
-                    if weight > 1.0 {
-                        lock /= weight;
-                        weight = 1.0;
-                    }
+                    let (lock, weight) = support_lock(c, fr.heading, &before, lift_before, &feet);
                     let planned = [fr.root_xz[0] - frames[f - 1].root_xz[0], fr.root_xz[1] - frames[f - 1].root_xz[1]];
                     xz = [xz[0] + lock.x + (1.0 - weight) * planned[0], xz[1] + lock.z + (1.0 - weight) * planned[1]];
                 }
@@ -1025,6 +1016,39 @@ fn place_roots(c: &SynthClip, gain: f64) -> Vec<(DVec3, [DQuat; NJ])> {
         out.push((root, q));
     }
     out
+}
+
+/// How far the supporting feet moved the root since the frame before
+/// (`before`, lifted `lift_before`), and the support's weight (at most 1).
+fn support_lock(c: &SynthClip, heading: f64, before: &[DVec3; 6], lift_before: f64, feet: &[DVec3; 6]) -> (DVec3, f64) {
+    let sign = if c.class == SynthClass::WalkBack { -1.0 } else { 1.0 };
+    let h = heading_dir(heading);
+    let travel = [sign * h[0], sign * h[1]];
+    let lowest_all = before.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+    let mut lock = DVec3::ZERO;
+    let mut weight = 0.0;
+    for k in 0..2 {
+        let (a, b) = (&before[3 * k..3 * k + 3], &feet[3 * k..3 * k + 3]);
+        // The contact point: a soft minimum over heel, ball
+        // and toe (weights of the earlier frame, so one
+        // material point of the foot is followed).
+        let low = a.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+        let ws: Vec<f64> = a.iter().map(|p| (-(p.y - low) / 1.0).exp()).collect();
+        let sum: f64 = ws.iter().sum();
+        let moved: DVec3 = (0..3).map(|i| (b[i] - a[i]) * (ws[i] / sum)).sum();
+        // A foot that still swings ahead (relative to the
+        // body, in the direction of travel) touching the
+        // floor is landing, not yet carrying the body.
+        let back_speed = -(moved.x * travel[0] + moved.z * travel[1]) * c.fps;
+        let w = (1.0 - smooth(low - lowest_all + lift_before, 0.5, 3.0)) * smooth(back_speed, 0.0, 15.0);
+        lock -= moved * w;
+        weight += w;
+    }
+    if weight > 1.0 {
+        lock /= weight;
+        weight = 1.0;
+    }
+    (lock, weight)
 }
 
 /// The per-frame poses and paths of a clip, before noise and feet; `gain`
@@ -1097,20 +1121,54 @@ fn gait_frames(c: &SynthClip, gain: f64) -> Vec<Frame> {
 /// The frames of jumps: crouch, take-off, flight and landing per cycle, the
 /// feet pinned where the jump has carried them.
 fn jump_frames(c: &SynthClip) -> Vec<Frame> {
-    let n = c.frames;
     let dt = 1.0 / c.fps;
     let start = c.start_cm;
-    let drift = |t: f64| heading_drift(c, t);
-    let mut out = Vec::with_capacity(n);
-    let (prep, land, _rest) = jump_timing(c);
-    let flight = flight_seconds(c.height_cm);
-    let cycle = 1.0 / c.cadence_hz;
+    let jump = JumpCycle::new(c);
     let dir = heading_dir(c.heading_deg);
-    let a = c.amplitude;
-    for f in 0..n {
+    let mut out = Vec::with_capacity(c.frames);
+    for f in 0..c.frames {
         let t = f as f64 * dt;
-        let k = (t / cycle).floor();
-        let u = t - k * cycle;
+        let k = (t / jump.cycle).floor();
+        let u = t - k * jump.cycle;
+        let body = jump.body(c, u);
+        // Forward jumps cover their distance in the air only.
+        let done = k + smooth(u, jump.prep, jump.prep + jump.flight);
+        let at = [start[0] + dir[0] * c.distance_cm * done, start[1] + dir[1] * c.distance_cm * done];
+        let lift = if jump.airborne(u) {
+            let x = (u - jump.prep) / jump.flight;
+            4.0 * c.height_cm * x * (1.0 - x)
+        } else {
+            0.0
+        };
+        let heading = c.heading_deg + heading_drift(c, t);
+        out.push(Frame { body, heading, root_xz: start, pin: Pin::Feet(at), lift });
+    }
+    out
+}
+
+/// The phases of one jump, seconds: preparation, flight, landing and the
+/// whole cycle (pause included).
+struct JumpCycle {
+    prep: f64,
+    flight: f64,
+    land: f64,
+    cycle: f64,
+}
+
+impl JumpCycle {
+    fn new(c: &SynthClip) -> JumpCycle {
+        let (prep, land, _rest) = jump_timing(c);
+        JumpCycle { prep, flight: flight_seconds(c.height_cm), land, cycle: 1.0 / c.cadence_hz }
+    }
+
+    fn airborne(&self, u: f64) -> bool {
+        u >= self.prep && u <= self.prep + self.flight
+    }
+
+    /// The pose `u` seconds into a jump.
+    fn body(&self, c: &SynthClip, u: f64) -> Body {
+        let (prep, flight, land) = (self.prep, self.flight, self.land);
+        let a = c.amplitude;
         let mut b = stand(c);
         // Crouch, then extend fast into the take-off; after landing
         // absorb with a shallower crouch.
@@ -1122,7 +1180,7 @@ fn jump_frames(c: &SynthClip) -> Vec<Frame> {
         } else {
             0.0
         };
-        let airborne = u >= prep && u <= prep + flight;
+        let airborne = self.airborne(u);
         let tuck = if airborne { (PI * (u - prep) / flight).sin() } else { 0.0 };
         for l in &mut b.legs {
             l.flex = 80.0 * a * crouch + 25.0 * tuck;
@@ -1148,18 +1206,8 @@ fn jump_frames(c: &SynthClip) -> Vec<Frame> {
             arm.flex = flex * (1.0 - swing_down) + 3.0 * swing_down;
             arm.elbow = 15.0 + 20.0 * crouch;
         }
-        // Forward jumps cover their distance in the air only.
-        let done = k + smooth(u, prep, prep + flight);
-        let at = [start[0] + dir[0] * c.distance_cm * done, start[1] + dir[1] * c.distance_cm * done];
-        let lift = if airborne {
-            let x = (u - prep) / flight;
-            4.0 * c.height_cm * x * (1.0 - x)
-        } else {
-            0.0
-        };
-        out.push(Frame { body: b, heading: c.heading_deg + drift(t), root_xz: start, pin: Pin::Feet(at), lift });
+        b
     }
-    out
 }
 
 /// A frame of a motion done on the spot (squat, wave, kick): the body
