@@ -90,7 +90,21 @@ pub fn run(
 ) -> Result<(KeyframeParams, Vec<(KeyframeRecord, Vec<TraceRow>)>), RunError> {
     let mut params = request;
     params.check()?;
+    let motions = read_motions(job)?;
+    let library_scope = matches!(
+        params.threshold,
+        Threshold::Relative { scope: Scope::Library, .. } | Threshold::Rate { scope: Scope::Library, .. }
+    );
+    if library_scope && params.distances.is_empty() {
+        params = resolve(&params, &motions)?;
+    }
+    let results = extract_all(&motions, &params, job.trace.is_some())?;
+    write_outputs(job, &params, &results)?;
+    Ok((params, results))
+}
 
+/// The job's motions, after checking that no output overwrites an input.
+fn read_motions(job: &Job) -> Result<Vec<Motion>, RunError> {
     let mut motions: Vec<Motion> = Vec::new();
     let read = [&job.input].into_iter().chain(&job.params).map(PathBuf::as_path);
     io::check_outputs(read, [&job.output].into_iter().chain(&job.trace).map(PathBuf::as_path))?;
@@ -113,37 +127,45 @@ pub fn run(
     if motions.is_empty() {
         return Err(Error::format(&job.input, 0, "no motions").into());
     }
+    Ok(motions)
+}
 
-    let library_scope = matches!(
-        params.threshold,
-        Threshold::Relative { scope: Scope::Library, .. } | Threshold::Rate { scope: Scope::Library, .. }
-    );
-    if library_scope && params.distances.is_empty() {
-        params = resolve(&params, &motions)?;
-    }
-
+/// Every motion's record, in parallel, with its trace when one is wanted.
+fn extract_all(
+    motions: &[Motion],
+    params: &KeyframeParams,
+    want_trace: bool,
+) -> Result<Vec<(KeyframeRecord, Vec<TraceRow>)>, RunError> {
     let pb = motion_model::progress::bar(motions.len() as u64, "key-frames");
-    let want_trace = job.trace.is_some();
     let results: Vec<(KeyframeRecord, Vec<TraceRow>)> = motions
         .par_iter()
         .map(|m| {
-            let r = extract_traced(m, &params).map(|(rec, tr)| (rec, if want_trace { tr } else { Vec::new() }));
+            let r = extract_traced(m, params).map(|(rec, tr)| (rec, if want_trace { tr } else { Vec::new() }));
             pb.inc(1);
             r
         })
         .collect::<Result<_, _>>()?;
     pb.finish_and_clear();
+    Ok(results)
+}
 
+/// Writes the records and, when asked, the trace: both are written in
+/// full before either replaces its old copy.
+fn write_outputs(
+    job: &Job,
+    params: &KeyframeParams,
+    results: &[(KeyframeRecord, Vec<TraceRow>)],
+) -> Result<(), RunError> {
     let trace_out = match &job.trace {
         Some(path) => {
             let out = Output::create(path)?;
-            Some(crate::trace::write_csv(out, params.method, &results).map_err(|e| Error::io(path, e))?)
+            Some(crate::trace::write_csv(out, params.method, results).map_err(|e| Error::io(path, e))?)
         }
         None => None,
     };
     let mut out = Output::create(&job.output)?;
     let fail = |e: std::io::Error| Error::io(&job.output, e);
-    for (rec, _) in &results {
+    for (rec, _) in results {
         serde_json::to_writer(&mut out, rec).map_err(|e| fail(e.into()))?;
         out.write_all(b"\n").map_err(fail)?;
     }
@@ -151,7 +173,7 @@ pub fn run(
         t.commit()?;
     }
     out.commit()?;
-    Ok((params, results))
+    Ok(())
 }
 
 /// The summary the binary prints on stderr: mean key-frames per motion and

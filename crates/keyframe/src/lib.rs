@@ -189,68 +189,14 @@ fn extract_inner(
     }
     let selected = params::select_families(motion, &params.families)?;
     let motion = &selected;
-    let resolved = match params.threshold {
-        Threshold::Relative { scope: Scope::Motion, .. } | Threshold::Rate { scope: Scope::Motion, .. } => {
-            resolve(params, std::slice::from_ref(motion))?
-        }
-        Threshold::Sim { .. } | Threshold::Distance { .. } if params.distances.is_empty() => resolve(params, &[])?,
-        _ => {
-            if let Some(sel) = LevelSel::ALL.iter().find(|s| !params.distances.contains_key(s)) {
-                return Err(KeyframeError::Params(format!(
-                    "no resolved threshold for {sel}: a library-scope request must go through keyframe::resolve first"
-                )));
-            }
-            params.clone()
-        }
-    };
+    let resolved = resolved_for(motion, params)?;
     let mut keyframes = BTreeMap::new();
     let mut rms = serde_json::Map::new();
     let mut cov = serde_json::Map::new();
     let mut rows_trace = Vec::new();
     for sel in LevelSel::ALL {
         let rows = rows_for(motion, sel, &resolved.weights);
-        let d = resolved.distances[&sel];
-        let t = resolved.similarity.of_distance(d);
-        let kf = match resolved.method {
-            Method::Ace => {
-                let a = ace_with(&rows, resolved.similarity, t);
-                if trace {
-                    for f in 0..rows.len() {
-                        rows_trace.push(TraceRow {
-                            sel,
-                            frame: f,
-                            value: a.maxsim[f],
-                            threshold: t,
-                            keyframe: a.keyframes.binary_search(&f).is_ok(),
-                            cluster: a.cluster_of[f],
-                        });
-                    }
-                }
-                a.keyframes
-            }
-            Method::Ce => {
-                let c = ce_with(&rows, resolved.similarity, t);
-                if trace {
-                    let mut k = 0;
-                    for f in 0..rows.len() {
-                        let is_kf = c.keyframes.get(k + 1) == Some(&f);
-                        if is_kf {
-                            k += 1;
-                        }
-                        rows_trace.push(TraceRow {
-                            sel,
-                            frame: f,
-                            value: c.sim[f],
-                            threshold: t,
-                            keyframe: f == 0 || is_kf,
-                            cluster: k,
-                        });
-                    }
-                }
-                c.keyframes
-            }
-            Method::Uniform => unreachable!("handled before thresholds are resolved"),
-        };
+        let kf = level_keyframes(&rows, sel, &resolved, trace.then_some(&mut rows_trace));
         rms.insert(sel.name().to_string(), Value::from(reconstruction_error(&rows, &kf)));
         cov.insert(sel.name().to_string(), Value::from(coverage_error(&rows, &kf)));
         keyframes.insert(sel, kf);
@@ -268,6 +214,79 @@ fn extract_inner(
         meta,
     };
     Ok((record, rows_trace))
+}
+
+/// The parameters with every level's threshold resolved to a distance: a
+/// per-motion threshold on `motion` itself, a fixed one directly; a
+/// library-scope one must have been resolved already (by [`resolve`] over
+/// the library).
+fn resolved_for(motion: &Motion, params: &KeyframeParams) -> Result<KeyframeParams, KeyframeError> {
+    Ok(match params.threshold {
+        Threshold::Relative { scope: Scope::Motion, .. } | Threshold::Rate { scope: Scope::Motion, .. } => {
+            resolve(params, std::slice::from_ref(motion))?
+        }
+        Threshold::Sim { .. } | Threshold::Distance { .. } if params.distances.is_empty() => resolve(params, &[])?,
+        _ => {
+            if let Some(sel) = LevelSel::ALL.iter().find(|s| !params.distances.contains_key(s)) {
+                return Err(KeyframeError::Params(format!(
+                    "no resolved threshold for {sel}: a library-scope request must go through keyframe::resolve first"
+                )));
+            }
+            params.clone()
+        }
+    })
+}
+
+/// The key-frames of one level's `rows` under the resolved method; with
+/// `trace`, each frame's row of the trace is appended to it.
+fn level_keyframes(
+    rows: &[Vec<f64>],
+    sel: LevelSel,
+    resolved: &KeyframeParams,
+    trace: Option<&mut Vec<TraceRow>>,
+) -> Vec<usize> {
+    let d = resolved.distances[&sel];
+    let t = resolved.similarity.of_distance(d);
+    match resolved.method {
+        Method::Ace => {
+            let a = ace_with(rows, resolved.similarity, t);
+            if let Some(rows_trace) = trace {
+                for f in 0..rows.len() {
+                    rows_trace.push(TraceRow {
+                        sel,
+                        frame: f,
+                        value: a.maxsim[f],
+                        threshold: t,
+                        keyframe: a.keyframes.binary_search(&f).is_ok(),
+                        cluster: a.cluster_of[f],
+                    });
+                }
+            }
+            a.keyframes
+        }
+        Method::Ce => {
+            let c = ce_with(rows, resolved.similarity, t);
+            if let Some(rows_trace) = trace {
+                let mut k = 0;
+                for f in 0..rows.len() {
+                    let is_kf = c.keyframes.get(k + 1) == Some(&f);
+                    if is_kf {
+                        k += 1;
+                    }
+                    rows_trace.push(TraceRow {
+                        sel,
+                        frame: f,
+                        value: c.sim[f],
+                        threshold: t,
+                        keyframe: f == 0 || is_kf,
+                        cluster: k,
+                    });
+                }
+            }
+            c.keyframes
+        }
+        Method::Uniform => unreachable!("handled before thresholds are resolved"),
+    }
 }
 
 /// The record of [`Method::Uniform`]: the same evenly spaced frames on
