@@ -55,16 +55,7 @@ pub fn load_library(
         spec.check(&m)?;
         seen.check(&m.id, line)?;
         let m = motion_model::family::select(&m, &params.families)?;
-        let seq = match &kfs {
-            Some((kp, map)) => {
-                let Some((kline, kf)) = map.get(&m.id) else {
-                    return Err(format!("motion '{}' has no key-frames in {}", clipped(&m.id), kp.display()));
-                };
-                kf.validate(m.frames).map_err(|e| format!("{}:{kline}: {e}", kp.display()))?;
-                prepare(&m, kf, sel, params)
-            }
-            None => prepare(&m, &empty_record(&m.id), sel, params),
-        };
+        let seq = prepared(&m, kfs.as_ref(), sel, params)?;
         match dim {
             None => dim = Some(seq.dim()),
             Some(d) if d != seq.dim() => {
@@ -81,19 +72,49 @@ pub fn load_library(
         Ok(())
     })?;
     if let Some((kp, map)) = &kfs {
-        if let Some((id, (line, _))) = map.iter().filter(|(id, _)| !seen.contains(id)).min_by_key(|(_, (l, _))| *l) {
-            return Err(Error::format(
-                *kp,
-                *line,
-                format!("key-frames for '{}', which is not in {}", clipped(id), motions.display()),
-            )
-            .into());
-        }
+        check_all_used(kp, map, &seen, motions)?;
     }
     if ids.is_empty() {
         return Err(Error::format(motions, 0, "no motions").into());
     }
     Ok(Library { ids, seqs })
+}
+
+/// Key-frames by id ([`read_keyframes`]) and the file they came from.
+type KeyframeFile<'a> = (&'a Path, BTreeMap<String, (usize, KeyframeRecord)>);
+
+/// Motion `m` prepared with its key-frames from `kfs` (with none: all
+/// frames are matched).
+fn prepared(m: &Motion, kfs: Option<&KeyframeFile>, sel: LevelSel, params: &MatchParams) -> Result<Seq, String> {
+    Ok(match kfs {
+        Some((kp, map)) => {
+            let Some((kline, kf)) = map.get(&m.id) else {
+                return Err(format!("motion '{}' has no key-frames in {}", clipped(&m.id), kp.display()));
+            };
+            kf.validate(m.frames).map_err(|e| format!("{}:{kline}: {e}", kp.display()))?;
+            prepare(m, kf, sel, params)
+        }
+        None => prepare(m, &empty_record(&m.id), sel, params),
+    })
+}
+
+/// Refuses key-frames of a motion that `motions` does not hold, naming
+/// the earliest such record.
+fn check_all_used(
+    kp: &Path,
+    map: &BTreeMap<String, (usize, KeyframeRecord)>,
+    seen: &motion_model::UniqueIds,
+    motions: &Path,
+) -> Result<(), ElasticError> {
+    if let Some((id, (line, _))) = map.iter().filter(|(id, _)| !seen.contains(id)).min_by_key(|(_, (l, _))| *l) {
+        return Err(Error::format(
+            kp,
+            *line,
+            format!("key-frames for '{}', which is not in {}", clipped(id), motions.display()),
+        )
+        .into());
+    }
+    Ok(())
 }
 
 /// Loads a query: the first motion of `motions` with its key-frames from

@@ -60,15 +60,31 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(DistMatrix, Option<Sidecar>), Elasti
         parts.push((p, DistMatrix::read(p)?));
     }
     let cols = parts[0].1.cols.clone();
+    let mut blocks = row_blocks(&parts)?;
+    blocks.sort();
+    check_cover(&blocks, &parts, &cols)?;
+    let sidecar = common_sidecar(inputs)?;
+    let mut data = Vec::with_capacity(cols.len() * cols.len());
+    for &(_, _, k) in &blocks {
+        data.extend_from_slice(&parts[k].1.data);
+    }
+    Ok((DistMatrix::square(cols, data), sidecar))
+}
+
+/// Each non-empty shard's block `(first row, rows, shard)`, rows counted in
+/// the header's order; refuses a shard with another header or rows out of
+/// that order.
+fn row_blocks(parts: &[(&PathBuf, DistMatrix)]) -> Result<Vec<(usize, usize, usize)>, ElasticError> {
+    let cols = &parts[0].1.cols;
     let index = parts[0]
         .1
         .col_index()
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
         .collect::<std::collections::HashMap<_, _>>();
-    let mut blocks: Vec<(usize, usize, usize)> = Vec::new(); // (first row, rows, part)
+    let mut blocks = Vec::new();
     for (k, (p, m)) in parts.iter().enumerate() {
-        if m.cols != cols {
+        if m.cols != *cols {
             return Err(ElasticError::Input(format!(
                 "{}: header differs from {}'s: shards of different matrices",
                 p.display(),
@@ -90,9 +106,17 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(DistMatrix, Option<Sidecar>), Elasti
         }
         blocks.push((first, m.rows.len(), k));
     }
-    blocks.sort();
+    Ok(blocks)
+}
+
+/// Refuses sorted `blocks` that overlap or leave a row of `cols` out.
+fn check_cover(
+    blocks: &[(usize, usize, usize)],
+    parts: &[(&PathBuf, DistMatrix)],
+    cols: &[String],
+) -> Result<(), ElasticError> {
     let mut next = 0;
-    for &(first, len, k) in &blocks {
+    for &(first, len, k) in blocks {
         if first != next {
             let msg = if first < next {
                 format!("{}: row '{}' is also in another shard", parts[k].0.display(), clipped(&cols[first]))
@@ -107,6 +131,12 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(DistMatrix, Option<Sidecar>), Elasti
         let (a, b) = (clipped(&cols[next]), clipped(&cols[cols.len() - 1]));
         return Err(ElasticError::Input(format!("rows '{a}'…'{b}' are in no shard")));
     }
+    Ok(())
+}
+
+/// The shards' common sidecar (none when they have none); refuses shards
+/// whose match parameters differ, or only some of which have a sidecar.
+fn common_sidecar(inputs: &[PathBuf]) -> Result<Option<Sidecar>, ElasticError> {
     let same = |a: &Option<Sidecar>, b: &Option<Sidecar>| match (a, b) {
         (Some(a), Some(b)) => a.same_match(b),
         (None, None) => true,
@@ -127,11 +157,7 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(DistMatrix, Option<Sidecar>), Elasti
             _ => {}
         }
     }
-    let mut data = Vec::with_capacity(cols.len() * cols.len());
-    for &(_, _, k) in &blocks {
-        data.extend_from_slice(&parts[k].1.data);
-    }
-    Ok((DistMatrix::square(cols, data), sidecar.and_then(|s| s.0)))
+    Ok(sidecar.and_then(|s| s.0))
 }
 
 #[cfg(test)]
