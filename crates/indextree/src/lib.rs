@@ -508,25 +508,8 @@ pub fn build(
 ) -> Result<IndexTree, IndexError> {
     let n = ids.len();
     check_build_inputs(n, labels.len(), opts)?;
-    let named = levels.iter().zip(Level::ALL.iter().map(|l| l.name())).chain(body.map(|b| (b, "body")));
-    for (m, name) in named {
-        if !m.is_square() || m.cols != ids {
-            return Err(IndexError::Mismatch(format!(
-                "the {name} matrix's ids differ from the library's ({})",
-                first_diff(&m.cols, &ids)
-            )));
-        }
-    }
-
-    let mut nodes = vec![Node {
-        depth: 0,
-        level: None,
-        members: (0..n).collect(),
-        children: vec![],
-        samples: vec![],
-        path: "0".into(),
-        group: false,
-    }];
+    check_matrix_ids(&ids, levels, body)?;
+    let mut nodes = vec![Node::leaf(0, (0..n).collect(), "0".into())];
     // (node, first level index to try), breadth-first.
     let mut queue = std::collections::VecDeque::from([(0usize, 0usize)]);
     while let Some((id, first)) = queue.pop_front() {
@@ -534,35 +517,14 @@ pub fn build(
         if members.len() < opts.min_leaf.max(2) {
             continue;
         }
-        for (li, m) in levels.iter().enumerate().skip(first) {
-            let sub = m.submatrix(&members);
-            let mut clusters = nn_cluster(members.len(), &sub, &opts.nn).clusters;
-            if opts.min_child > 0 {
-                clusters = absorb_small(members.len(), &sub, clusters, opts.min_child);
-            }
-            if clusters.len() < 2 {
-                continue;
-            }
-            nodes[id].level = Some(LevelSel::Level(Level::ALL[li]));
-            for (pos, cl) in clusters.iter().enumerate() {
-                let child_members: Vec<usize> = cl.iter().map(|&i| members[i]).collect();
-                let child = nodes.len();
-                let samples = centre_samples(m, &child_members, opts.s);
-                nodes[id].samples.extend(samples.into_iter().map(|motion| Sample { motion, child }));
-                nodes[id].children.push(child);
-                let path = format!("{}.{pos}", nodes[id].path);
-                nodes.push(Node {
-                    depth: nodes[id].depth + 1,
-                    level: None,
-                    members: child_members,
-                    children: vec![],
-                    samples: vec![],
-                    path,
-                    group: false,
-                });
-                queue.push_back((child, li + 1));
-            }
-            break;
+        let Some((li, clusters)) = first_split(&members, levels, first, opts) else {
+            continue;
+        };
+        nodes[id].level = Some(LevelSel::Level(Level::ALL[li]));
+        for (pos, cl) in clusters.iter().enumerate() {
+            let child_members: Vec<usize> = cl.iter().map(|&i| members[i]).collect();
+            let child = add_child(&mut nodes, id, pos, child_members, &levels[li], opts.s);
+            queue.push_back((child, li + 1));
         }
     }
     let settings = Settings { build: BuildOptions { paper: true, ..opts.clone() }, ..Settings::empty() };
@@ -576,6 +538,61 @@ pub fn build(
         density: None,
         diffusion: None,
     })
+}
+
+/// Refuses a level matrix (or `body`) that is not square over `ids`.
+fn check_matrix_ids(ids: &[String], levels: &[DistMatrix; 5], body: Option<&DistMatrix>) -> Result<(), IndexError> {
+    let named = levels.iter().zip(Level::ALL.iter().map(|l| l.name())).chain(body.map(|b| (b, "body")));
+    for (m, name) in named {
+        if !m.is_square() || m.cols != ids {
+            return Err(IndexError::Mismatch(format!(
+                "the {name} matrix's ids differ from the library's ({})",
+                first_diff(&m.cols, ids)
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// §4.2's split of a node: the first level from `first` on whose NN
+/// clustering of `members` (small clusters absorbed when asked) gives at
+/// least two clusters, with those clusters (indices into `members`).
+fn first_split(
+    members: &[usize],
+    levels: &[DistMatrix; 5],
+    first: usize,
+    opts: &BuildOptions,
+) -> Option<(usize, Vec<Vec<usize>>)> {
+    for (li, m) in levels.iter().enumerate().skip(first) {
+        let sub = m.submatrix(members);
+        let mut clusters = nn_cluster(members.len(), &sub, &opts.nn).clusters;
+        if opts.min_child > 0 {
+            clusters = absorb_small(members.len(), &sub, clusters, opts.min_child);
+        }
+        if clusters.len() >= 2 {
+            return Some((li, clusters));
+        }
+    }
+    None
+}
+
+/// Adds child `pos` of node `parent` holding `members`, with its `s`
+/// centre samples on the parent's level matrix `m`; returns its index.
+fn add_child(nodes: &mut Vec<Node>, parent: usize, pos: usize, members: Vec<usize>, m: &DistMatrix, s: usize) -> usize {
+    let child = nodes.len();
+    let samples = centre_samples(m, &members, s);
+    nodes[parent].samples.extend(samples.into_iter().map(|motion| Sample { motion, child }));
+    nodes[parent].children.push(child);
+    let path = format!("{}.{pos}", nodes[parent].path);
+    nodes.push(Node::leaf(nodes[parent].depth + 1, members, path));
+    child
+}
+
+impl Node {
+    /// A node without children (until it is split).
+    fn leaf(depth: usize, members: Vec<usize>, path: String) -> Node {
+        Node { depth, level: None, members, children: vec![], samples: vec![], path, group: false }
+    }
 }
 
 impl Settings {
@@ -743,6 +760,20 @@ impl IndexTree {
                 return Err(format!("ids[{i}] repeats the motion id '{id}' of ids[{j}]: every id must be unique"));
             }
         }
+        self.check_nodes()?;
+        let b = self.settings.build.fanout;
+        if let Some(i) =
+            (0..self.nodes.len()).find(|&i| b > 0 && !self.settings.build.paper && self.nodes[i].children.len() > b)
+        {
+            return Err(format!("node {i} has {} children, more than the fan-out {b}", self.nodes[i].children.len()));
+        }
+        self.check_extras()
+    }
+
+    /// The nodes' indices, levels and samples, and every motion in exactly
+    /// one leaf.
+    fn check_nodes(&self) -> Result<(), String> {
+        let n = self.ids.len();
         if self.nodes.is_empty() {
             return Err("the tree has no nodes".into());
         }
@@ -773,12 +804,12 @@ impl IndexTree {
         if let Some(m) = in_leaf.iter().position(|&c| c != 1) {
             return Err(format!("motion {m} is in {} leaves", in_leaf[m]));
         }
-        let b = self.settings.build.fanout;
-        if let Some(i) =
-            (0..self.nodes.len()).find(|&i| b > 0 && !self.settings.build.paper && self.nodes[i].children.len() > b)
-        {
-            return Err(format!("node {i} has {} children, more than the fan-out {b}", self.nodes[i].children.len()));
-        }
+        Ok(())
+    }
+
+    /// The neighbour lists, density radii and diffusion data, when present.
+    fn check_extras(&self) -> Result<(), String> {
+        let n = self.ids.len();
         if !self.neighbours.is_empty() && self.neighbours.len() != n {
             return Err(format!("{} neighbour lists for {n} motions", self.neighbours.len()));
         }

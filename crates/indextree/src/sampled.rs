@@ -48,55 +48,22 @@ const ASSIGN: (usize, usize) = (30, 15);
 
 pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<Neighbours>) {
     let n = d.len();
-    let s = opts.sample.clamp(2, n);
     let level = opts.levels[0];
-    let sample: Vec<usize> = (0..s).map(|i| i * n / s).collect();
-    let cached = Cached::new(d, level, &sample, true);
-    let mut nodes = bounded::bounded_nodes(&cached, sample.clone(), opts);
-    let local = crate::search::neighbour_lists(s, |a, b| cached.dist(level, sample[a], sample[b]), opts.neighbours);
-    let mut sample_lists: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (a, l) in with_reverse_links(&local, opts.reverse).into_iter().enumerate() {
-        sample_lists[sample[a]] = l.into_iter().map(|b| sample[b]).collect();
-    }
-    let sample_tree = IndexTree {
-        format_version: crate::FORMAT_VERSION,
-        ids: vec![String::new(); n],
-        labels: vec![None; n],
-        nodes: nodes.clone(),
-        settings: Settings::empty(),
-        neighbours: sample_lists,
-        density: None,
-        diffusion: None,
-    };
+    let (sample, mut nodes, sample_tree) = sample_tree(d, opts);
 
     // 2. Assign the others to the leaf of their nearest sample motion.
     let in_sample: HashSet<usize> = sample.iter().copied().collect();
-    let leaf_of = leaf_index(&nodes);
     let others: Vec<usize> = (0..n).filter(|m| !in_sample.contains(m)).collect();
     let found: Vec<(usize, Vec<(usize, f64)>)> = others
         .par_iter()
         .map(|&x| {
-            let so = SearchOptions { pool: ASSIGN.0, ef: ASSIGN.1, width: ASSIGN.1, exclude: None, all_leaves: false };
-            let f = sample_tree.search(&so, level, &mut |l, m, _| Some(d.dist(l, x, m)));
+            let f = sample_tree.search(&search_options(None), level, &mut |l, m, _| Some(d.dist(l, x, m)));
             let mut measured = f.measured;
             nearest(&mut measured, opts.neighbours.max(1));
             (x, measured)
         })
         .collect();
-    let parent = parents(&nodes);
-    let mut known: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-    for (x, measured) in found {
-        let leaf = leaf_of[&measured[0].0];
-        let mut at = Some(leaf);
-        while let Some(nd) = at {
-            nodes[nd].members.push(x);
-            at = parent[nd];
-        }
-        known[x] = measured;
-    }
-    for nd in &mut nodes {
-        nd.members.sort_unstable();
-    }
+    let known = join_nearest_leaves(&mut nodes, found, n);
 
     // 3. Refine the leaves that grew.
     let leaves: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i].children.is_empty()).collect();
@@ -117,6 +84,65 @@ pub(crate) fn build(d: &dyn Distances, opts: &BuildOptions) -> (Vec<Node>, Vec<N
     (nodes, lists)
 }
 
+/// Step 1: the sample's motions, the exact bounded build's nodes on their
+/// block and a tree to search them in, with the sample's own neighbour
+/// lists.
+fn sample_tree(d: &dyn Distances, opts: &BuildOptions) -> (Vec<usize>, Vec<Node>, IndexTree) {
+    let n = d.len();
+    let s = opts.sample.clamp(2, n);
+    let level = opts.levels[0];
+    let sample: Vec<usize> = (0..s).map(|i| i * n / s).collect();
+    let cached = Cached::new(d, level, &sample, true);
+    let nodes = bounded::bounded_nodes(&cached, sample.clone(), opts);
+    let local = crate::search::neighbour_lists(s, |a, b| cached.dist(level, sample[a], sample[b]), opts.neighbours);
+    let mut sample_lists: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (a, l) in with_reverse_links(&local, opts.reverse).into_iter().enumerate() {
+        sample_lists[sample[a]] = l.into_iter().map(|b| sample[b]).collect();
+    }
+    let tree = search_tree(n, nodes.clone(), sample_lists);
+    (sample, nodes, tree)
+}
+
+/// A tree of `nodes` over `n` unnamed motions, only to be searched.
+fn search_tree(n: usize, nodes: Vec<Node>, neighbours: Vec<Vec<usize>>) -> IndexTree {
+    IndexTree {
+        format_version: crate::FORMAT_VERSION,
+        ids: vec![String::new(); n],
+        labels: vec![None; n],
+        nodes,
+        settings: Settings::empty(),
+        neighbours,
+        density: None,
+        diffusion: None,
+    }
+}
+
+/// The assignment searches' options (see [`ASSIGN`]).
+fn search_options(exclude: Option<usize>) -> SearchOptions {
+    SearchOptions { pool: ASSIGN.0, ef: ASSIGN.1, width: ASSIGN.1, exclude, all_leaves: false }
+}
+
+/// Adds each searched motion to the leaf of its nearest sample motion and
+/// to every node above it; returns what each search measured, by motion.
+fn join_nearest_leaves(nodes: &mut [Node], found: Vec<(usize, Vec<(usize, f64)>)>, n: usize) -> Vec<Vec<(usize, f64)>> {
+    let leaf_of = leaf_index(nodes);
+    let parent = parents(nodes);
+    let mut known: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for (x, measured) in found {
+        let leaf = leaf_of[&measured[0].0];
+        let mut at = Some(leaf);
+        while let Some(nd) = at {
+            nodes[nd].members.push(x);
+            at = parent[nd];
+        }
+        known[x] = measured;
+    }
+    for nd in nodes.iter_mut() {
+        nd.members.sort_unstable();
+    }
+    known
+}
+
 /// Passes after NN-descent in which every motion is searched for in the
 /// finished tree and what the search measures joins its list.
 pub const SEARCH_PASSES: usize = 2;
@@ -134,22 +160,11 @@ fn search_pass(
     opts: &BuildOptions,
 ) -> Vec<Vec<(usize, f64)>> {
     let n = d.len();
-    let tree = IndexTree {
-        format_version: crate::FORMAT_VERSION,
-        ids: vec![String::new(); n],
-        labels: vec![None; n],
-        nodes: nodes.to_vec(),
-        settings: Settings::empty(),
-        neighbours: with_reverse_links(&lists, opts.reverse),
-        density: None,
-        diffusion: None,
-    };
+    let tree = search_tree(n, nodes.to_vec(), with_reverse_links(&lists, opts.reverse));
     (0..n)
         .into_par_iter()
         .map(|x| {
-            let so =
-                SearchOptions { pool: ASSIGN.0, ef: ASSIGN.1, width: ASSIGN.1, exclude: Some(x), all_leaves: false };
-            let f = tree.search(&so, level, &mut |l, m, _| Some(d.dist(l, x, m)));
+            let f = tree.search(&search_options(Some(x)), level, &mut |l, m, _| Some(d.dist(l, x, m)));
             let mut row = lists[x].clone();
             row.extend(f.measured.into_iter().filter(|(m, _)| !lists[x].iter().any(|(y, _)| y == m)));
             nearest(&mut row, opts.neighbours);
@@ -191,17 +206,7 @@ fn nn_descent(
     g: usize,
 ) -> Vec<Vec<(usize, f64)>> {
     let n = d.len();
-    for nd in nodes.iter().filter(|nd| nd.children.is_empty()) {
-        let block = d.submatrix(level, &nd.members);
-        let k = nd.members.len();
-        for (a, &x) in nd.members.iter().enumerate() {
-            for (b, &y) in nd.members.iter().enumerate() {
-                if a != b && !known[x].iter().any(|&(z, _)| z == y) {
-                    known[x].push((y, block[a * k + b]));
-                }
-            }
-        }
-    }
+    add_leaf_mates(d, level, nodes, &mut known);
     let mut lists: Vec<Vec<(usize, f64)>> = known
         .into_par_iter()
         .map(|mut row| {
@@ -221,15 +226,7 @@ fn nn_descent(
         let next: Vec<(Neighbours, Vec<usize>)> = (0..n)
             .into_par_iter()
             .map(|x| {
-                let mut cands: Vec<usize> = Vec::new();
-                let near = lists[x].iter().map(|&(y, _)| y).chain(reverse[x].iter().copied());
-                for y in near {
-                    cands.extend(lists[y].iter().map(|&(z, _)| z));
-                    cands.extend(reverse[y].iter().copied());
-                }
-                cands.sort_unstable();
-                cands.dedup();
-                cands.retain(|&z| z != x && !evaluated[x].contains(&z));
+                let cands = candidates(x, &lists, &reverse, &evaluated[x]);
                 let mut row = lists[x].clone();
                 row.extend(cands.iter().map(|&z| (z, d.dist(level, x, z))));
                 nearest(&mut row, g);
@@ -247,4 +244,36 @@ fn nn_descent(
         }
     }
     lists
+}
+
+/// Adds to each motion's known distances those to its leaf-mates it
+/// lacks, from one block per leaf.
+fn add_leaf_mates(d: &dyn Distances, level: LevelSel, nodes: &[Node], known: &mut [Vec<(usize, f64)>]) {
+    for nd in nodes.iter().filter(|nd| nd.children.is_empty()) {
+        let block = d.submatrix(level, &nd.members);
+        let k = nd.members.len();
+        for (a, &x) in nd.members.iter().enumerate() {
+            for (b, &y) in nd.members.iter().enumerate() {
+                if a != b && !known[x].iter().any(|&(z, _)| z == y) {
+                    known[x].push((y, block[a * k + b]));
+                }
+            }
+        }
+    }
+}
+
+/// A round's candidates for `x`: the neighbours and reverse neighbours of
+/// its neighbours and reverse neighbours, sorted, without `x` and those
+/// already measured for it.
+fn candidates(x: usize, lists: &[Neighbours], reverse: &[Vec<usize>], evaluated: &HashSet<usize>) -> Vec<usize> {
+    let mut cands: Vec<usize> = Vec::new();
+    let near = lists[x].iter().map(|&(y, _)| y).chain(reverse[x].iter().copied());
+    for y in near {
+        cands.extend(lists[y].iter().map(|&(z, _)| z));
+        cands.extend(reverse[y].iter().copied());
+    }
+    cands.sort_unstable();
+    cands.dedup();
+    cands.retain(|&z| z != x && !evaluated.contains(&z));
+    cands
 }

@@ -40,6 +40,24 @@ pub fn leaf_purity(tree: &IndexTree) -> Option<f64> {
 /// The text `indextree show` prints.
 pub fn summary(tree: &IndexTree) -> String {
     let mut s = String::new();
+    overview(&mut s, tree);
+    let _ = writeln!(s, "nodes (depth-first):");
+    // Depth-first so that the indentation reads as the tree.
+    let mut order = Vec::with_capacity(tree.nodes.len());
+    let mut stack = vec![0usize];
+    while let Some(i) = stack.pop() {
+        order.push(i);
+        stack.extend(tree.nodes[i].children.iter().rev());
+    }
+    for i in order {
+        node_line(&mut s, tree, i);
+    }
+    s
+}
+
+/// The summary's head: counts, build settings, leaf sizes, samples and
+/// leaf purity.
+fn overview(s: &mut String, tree: &IndexTree) {
     let leaves = tree.leaves();
     let depth = tree.nodes.iter().map(|n| n.depth).max().unwrap_or(0);
     let st = &tree.settings.build;
@@ -76,36 +94,28 @@ pub fn summary(tree: &IndexTree) -> String {
             let _ = writeln!(s, "leaf purity: n/a (no labels)");
         }
     }
-    let _ = writeln!(s, "nodes (depth-first):");
-    // Depth-first so that the indentation reads as the tree.
-    let mut order = Vec::with_capacity(tree.nodes.len());
-    let mut stack = vec![0usize];
-    while let Some(i) = stack.pop() {
-        order.push(i);
-        stack.extend(tree.nodes[i].children.iter().rev());
-    }
-    for i in order {
-        let n = &tree.nodes[i];
-        let indent = "  ".repeat(n.depth + 1);
-        match n.level {
-            Some(l) => {
-                let _ = writeln!(
-                    s,
-                    "{indent}{} #{i} split on {l}: {} members, {} children, {} samples",
-                    n.path,
-                    n.members.len(),
-                    n.children.len(),
-                    n.samples.len()
-                );
-            }
-            None => {
-                let pur =
-                    purity(tree, &n.members).map(|(p, l, _)| format!(", purity {p:.3} ({l})")).unwrap_or_default();
-                let _ = writeln!(s, "{indent}{} #{i} leaf: {} members{pur}", n.path, n.members.len());
-            }
+}
+
+/// Node `i`'s line, indented by its depth.
+fn node_line(s: &mut String, tree: &IndexTree, i: usize) {
+    let n = &tree.nodes[i];
+    let indent = "  ".repeat(n.depth + 1);
+    match n.level {
+        Some(l) => {
+            let _ = writeln!(
+                s,
+                "{indent}{} #{i} split on {l}: {} members, {} children, {} samples",
+                n.path,
+                n.members.len(),
+                n.children.len(),
+                n.samples.len()
+            );
+        }
+        None => {
+            let pur = purity(tree, &n.members).map(|(p, l, _)| format!(", purity {p:.3} ({l})")).unwrap_or_default();
+            let _ = writeln!(s, "{indent}{} #{i} leaf: {} members{pur}", n.path, n.members.len());
         }
     }
-    s
 }
 
 /// Graphviz: one box per node (path, level or size and purity), edges to
