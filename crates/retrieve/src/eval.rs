@@ -545,46 +545,13 @@ pub fn search_kind(tree: &indextree::IndexTree) -> String {
 
 /// Runs everything of `metrics.json` on a library.
 pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evaluation> {
-    use crate::RetrieveError;
-    let mut compare = BTreeMap::new();
-    let mut compare_curves = Vec::new();
-    for (name, path) in &req.compare {
-        let m = DistMatrix::read_square(path)?;
-        let mut labels = Vec::with_capacity(m.n_cols());
-        for id in &m.cols {
-            let i = lib.position(id).ok_or_else(|| {
-                let id = motion_model::clipped(id);
-                RetrieveError::Input(format!("{}:1: id '{id}' is not a motion of the index", path.display()))
-            })?;
-            labels.push(lib.labels()[i].clone());
-        }
-        let s = evaluate_matrix(&m, &labels);
-        compare_curves.push((name.clone(), s.pr11.clone()));
-        compare.insert(name.clone(), s);
-    }
-    let read = |p: &Option<std::path::PathBuf>| -> crate::Result<Option<Vec<KeyframeRecord>>> {
-        Ok(match p {
-            Some(p) => Some(motion_model::io::read_jsonl(p)?),
-            None => None,
-        })
-    };
-    let (ace, ce) = (read(&req.ace_keyframes)?, read(&req.ce_keyframes)?);
+    let (mut compare, compare_curves) = compare_matrices(lib, &req.compare)?;
+    let (ace, ce) = (read_keyframes(&req.ace_keyframes)?, read_keyframes(&req.ce_keyframes)?);
     let loo = leave_one_out_of(lib, &req.query, req.progress, req.max_queries);
     let frames: Vec<usize> = lib.motions.iter().map(|m| m.frames).collect();
     let ace = ace.as_deref().unwrap_or(&lib.keyframes);
     let keyframes = keyframe_comparison(lib.ids(), lib.labels(), &frames, ace, ce.as_deref());
-    let mut settings = BTreeMap::new();
-    settings.insert("top".to_string(), serde_json::json!(req.query.top));
-    settings.insert("k".to_string(), serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())));
-    settings.insert("beam".to_string(), serde_json::json!(req.query.beam.max(1)));
-    settings.insert("pool".to_string(), serde_json::json!(req.query.pool));
-    settings.insert("ef".to_string(), serde_json::json!(req.query.ef));
-    settings.insert("shortlist".to_string(), serde_json::json!(lib.shortlist(&req.query)));
-    settings.insert("seeds".to_string(), serde_json::json!(lib.seeds(&req.query)));
-    settings.insert("search".to_string(), serde_json::json!(search_kind(&lib.tree)));
-    if let Some(m) = req.max_queries {
-        settings.insert("max_queries".to_string(), serde_json::json!(m));
-    }
+    let settings = run_settings(lib, req);
     // Brute force *is* the leave-one-out evaluation of the elastic body
     // matrix (tested equal; density-scaled when the index has radii), so
     // `compare.elastic` is filled from it unless a matrix was given under
@@ -618,6 +585,56 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
         },
         curves,
     })
+}
+
+/// The `--compare` matrices' summaries by name, and their PR curves in
+/// the order given.
+type Compared = (BTreeMap<String, Summary>, Vec<(String, Vec<f64>)>);
+
+/// Each `--compare` matrix evaluated leave-one-out from the matrix alone,
+/// its ids labelled from the library.
+fn compare_matrices(lib: &crate::Library, matrices: &[(String, std::path::PathBuf)]) -> crate::Result<Compared> {
+    let mut compare = BTreeMap::new();
+    let mut curves = Vec::new();
+    for (name, path) in matrices {
+        let m = DistMatrix::read_square(path)?;
+        let mut labels = Vec::with_capacity(m.n_cols());
+        for id in &m.cols {
+            let i = lib.position(id).ok_or_else(|| {
+                let id = motion_model::clipped(id);
+                crate::RetrieveError::Input(format!("{}:1: id '{id}' is not a motion of the index", path.display()))
+            })?;
+            labels.push(lib.labels()[i].clone());
+        }
+        let s = evaluate_matrix(&m, &labels);
+        curves.push((name.clone(), s.pr11.clone()));
+        compare.insert(name.clone(), s);
+    }
+    Ok((compare, curves))
+}
+
+fn read_keyframes(p: &Option<std::path::PathBuf>) -> crate::Result<Option<Vec<KeyframeRecord>>> {
+    Ok(match p {
+        Some(p) => Some(motion_model::io::read_jsonl(p)?),
+        None => None,
+    })
+}
+
+/// `metrics.json`'s `settings`: what the tree queries were run with.
+fn run_settings(lib: &crate::Library, req: &EvalRequest) -> BTreeMap<String, serde_json::Value> {
+    let mut settings = BTreeMap::new();
+    settings.insert("top".to_string(), serde_json::json!(req.query.top));
+    settings.insert("k".to_string(), serde_json::json!(req.query.k.unwrap_or_else(|| lib.default_k())));
+    settings.insert("beam".to_string(), serde_json::json!(req.query.beam.max(1)));
+    settings.insert("pool".to_string(), serde_json::json!(req.query.pool));
+    settings.insert("ef".to_string(), serde_json::json!(req.query.ef));
+    settings.insert("shortlist".to_string(), serde_json::json!(lib.shortlist(&req.query)));
+    settings.insert("seeds".to_string(), serde_json::json!(lib.seeds(&req.query)));
+    settings.insert("search".to_string(), serde_json::json!(search_kind(&lib.tree)));
+    if let Some(m) = req.max_queries {
+        settings.insert("max_queries".to_string(), serde_json::json!(m));
+    }
+    settings
 }
 
 #[cfg(test)]

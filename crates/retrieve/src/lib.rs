@@ -228,6 +228,121 @@ fn prepare_seqs(m: &Motion, k: &KeyframeRecord, params: &[MatchParams]) -> std::
     Ok(QuerySeqs { seqs })
 }
 
+/// The motions and key-frames of the index's `ids`, in that order, each
+/// record checked against its motion; one missing from either file is
+/// refused, naming that file.
+fn in_index_order(
+    ids: &[String],
+    motions: Vec<Motion>,
+    keyframes: Vec<KeyframeRecord>,
+    mpath: &Path,
+    kpath: &Path,
+) -> Result<(Vec<Motion>, Vec<KeyframeRecord>)> {
+    let mut m_by_id: HashMap<String, Motion> = motions.into_iter().map(|m| (m.id.clone(), m)).collect();
+    let mut k_by_id: HashMap<String, KeyframeRecord> = keyframes.into_iter().map(|k| (k.id.clone(), k)).collect();
+    let mut motions = Vec::with_capacity(ids.len());
+    let mut kfs = Vec::with_capacity(ids.len());
+    for id in ids {
+        let missing = |path: &Path| {
+            let id = motion_model::clipped(id);
+            RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", path.display()))
+        };
+        let m = m_by_id.remove(id).ok_or_else(|| missing(mpath))?;
+        let k = k_by_id.remove(id).ok_or_else(|| missing(kpath))?;
+        k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
+        motions.push(m);
+        kfs.push(k);
+    }
+    Ok((motions, kfs))
+}
+
+/// A bad `settings.<what>` of the index, naming it.
+fn bad_setting(index_path: &Path, what: &str, e: String) -> RetrieveError {
+    RetrieveError::Input(format!("{}: settings.{what}: {e}", index_path.display()))
+}
+
+/// How queries are key-framed: the index's `keyframe_params`, else those
+/// the key-frame records carry.
+fn settings_keyframe_params(
+    settings: &indextree::Settings,
+    first: Option<&KeyframeRecord>,
+    index_path: &Path,
+) -> Result<KeyframeParams> {
+    let bad = |e: String| bad_setting(index_path, "keyframe_params", e);
+    let keyframe_params: KeyframeParams = if settings.keyframe_params.is_null() {
+        // Records carry the parameters that produced them: a library-
+        // scope threshold is the same in all, so any record's will do.
+        match first {
+            Some(k) if !k.params.is_null() => {
+                serde_json::from_value(k.params.clone()).map_err(|e| bad(e.to_string()))?
+            }
+            _ => KeyframeParams::default(),
+        }
+    } else {
+        serde_json::from_value(settings.keyframe_params.clone()).map_err(|e| bad(e.to_string()))?
+    };
+    // Refused here, naming the index, rather than at the first query.
+    keyframe_params.check().map_err(|e| bad(e.to_string()))?;
+    Ok(keyframe_params)
+}
+
+/// The index's match parameters for L1…L5 and the body (the default for
+/// a level it does not list), each validated.
+fn settings_match_params(settings: &indextree::Settings, index_path: &Path) -> Result<Vec<MatchParams>> {
+    let mut params = Vec::with_capacity(6);
+    for sel in LevelSel::ALL {
+        let bad = |e: String| bad_setting(index_path, "match_params", format!("{sel}: {e}"));
+        let p: MatchParams = match settings.match_params.get(sel.name()) {
+            Some(v) => serde_json::from_value(v.clone()).map_err(|e| bad(e.to_string()))?,
+            None => MatchParams::default(),
+        };
+        p.validate().map_err(|e| bad(e.to_string()))?;
+        params.push(p);
+    }
+    Ok(params)
+}
+
+/// Every motion's sequences ([`prepare_seqs`]), in parallel.
+fn prepare_all(
+    motions: &[Motion],
+    kfs: &[KeyframeRecord],
+    params: &[MatchParams],
+    index_path: &Path,
+) -> Result<Vec<QuerySeqs>> {
+    // A big library takes a while: show it (hidden off-terminal).
+    let pb = (motions.len() > 2000).then(|| motion_model::progress::bar(motions.len() as u64, "sequences"));
+    let seqs: Vec<QuerySeqs> = motions
+        .par_iter()
+        .zip(kfs.par_iter())
+        .map(|(m, k)| {
+            if let Some(pb) = &pb {
+                pb.inc(1);
+            }
+            prepare_seqs(m, k, params)
+        })
+        .collect::<std::result::Result<_, String>>()
+        .map_err(|e| RetrieveError::Input(format!("{}: {e}", index_path.display())))?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    Ok(seqs)
+}
+
+/// Each motion's leaf path, and the leaf nodes in tree order.
+fn leaves_of(tree: &IndexTree) -> (Vec<String>, Vec<usize>) {
+    let mut leaf_of = vec![String::new(); tree.ids.len()];
+    let mut leaves = Vec::new();
+    for (i, node) in tree.nodes.iter().enumerate() {
+        if node.children.is_empty() {
+            leaves.push(i);
+            for &m in &node.members {
+                leaf_of[m] = node.path.clone();
+            }
+        }
+    }
+    (leaf_of, leaves)
+}
+
 /// A query prepared for matching: its sequences for L1…L5 and the body.
 #[derive(Clone, Debug)]
 pub struct QuerySeqs {
@@ -294,78 +409,15 @@ impl Library {
         mpath: &Path,
         kpath: &Path,
     ) -> Result<Library> {
-        let mut m_by_id: HashMap<String, Motion> = motions.into_iter().map(|m| (m.id.clone(), m)).collect();
-        let mut k_by_id: HashMap<String, KeyframeRecord> = keyframes.into_iter().map(|k| (k.id.clone(), k)).collect();
-        let mut motions = Vec::with_capacity(tree.ids.len());
-        let mut kfs = Vec::with_capacity(tree.ids.len());
-        for id in &tree.ids {
-            let missing = |path: &Path| {
-                let id = motion_model::clipped(id);
-                RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", path.display()))
-            };
-            let m = m_by_id.remove(id).ok_or_else(|| missing(mpath))?;
-            let k = k_by_id.remove(id).ok_or_else(|| missing(kpath))?;
-            k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
-            motions.push(m);
-            kfs.push(k);
-        }
-        let settings = &tree.settings;
-        let bad_settings =
-            |what: &str, e: String| RetrieveError::Input(format!("{}: settings.{what}: {e}", index_path.display()));
-        let keyframe_params: KeyframeParams = if settings.keyframe_params.is_null() {
-            // Records carry the parameters that produced them: a library-
-            // scope threshold is the same in all, so any record's will do.
-            match kfs.first() {
-                Some(k) if !k.params.is_null() => serde_json::from_value(k.params.clone())
-                    .map_err(|e| bad_settings("keyframe_params", e.to_string()))?,
-                _ => KeyframeParams::default(),
-            }
-        } else {
-            serde_json::from_value(settings.keyframe_params.clone())
-                .map_err(|e| bad_settings("keyframe_params", e.to_string()))?
-        };
-        // Refused here, naming the index, rather than at the first query.
-        keyframe_params.check().map_err(|e| bad_settings("keyframe_params", e.to_string()))?;
-        let mut params = Vec::with_capacity(6);
-        for sel in LevelSel::ALL {
-            let p: MatchParams = match settings.match_params.get(sel.name()) {
-                Some(v) => serde_json::from_value(v.clone())
-                    .map_err(|e| bad_settings("match_params", format!("{sel}: {e}")))?,
-                None => MatchParams::default(),
-            };
-            p.validate().map_err(|e| bad_settings("match_params", format!("{sel}: {e}")))?;
-            params.push(p);
-        }
+        let (motions, kfs) = in_index_order(&tree.ids, motions, keyframes, mpath, kpath)?;
+        let keyframe_params = settings_keyframe_params(&tree.settings, kfs.first(), index_path)?;
+        let params = settings_match_params(&tree.settings, index_path)?;
         let spec = motion_model::family::check_uniform(&motions)
             .map_err(|e| RetrieveError::Input(format!("{}: {e}", mpath.display())))?;
-        // A big library takes a while: show it (hidden off-terminal).
-        let pb = (motions.len() > 2000).then(|| motion_model::progress::bar(motions.len() as u64, "sequences"));
-        let seqs: Vec<QuerySeqs> = motions
-            .par_iter()
-            .zip(kfs.par_iter())
-            .map(|(m, k)| {
-                if let Some(pb) = &pb {
-                    pb.inc(1);
-                }
-                prepare_seqs(m, k, &params)
-            })
-            .collect::<std::result::Result<_, String>>()
-            .map_err(|e| RetrieveError::Input(format!("{}: {e}", index_path.display())))?;
-        if let Some(pb) = pb {
-            pb.finish_and_clear();
-        }
+        let seqs = prepare_all(&motions, &kfs, &params, index_path)?;
         let ids = tree.ids.clone();
         let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
-        let mut leaf_of = vec![String::new(); ids.len()];
-        let mut leaves = Vec::new();
-        for (i, node) in tree.nodes.iter().enumerate() {
-            if node.children.is_empty() {
-                leaves.push(i);
-                for &m in &node.members {
-                    leaf_of[m] = node.path.clone();
-                }
-            }
-        }
+        let (leaf_of, leaves) = leaves_of(&tree);
         let by_id = ids.iter().enumerate().map(|(i, s)| (s.clone(), i)).collect();
         Ok(Library {
             index_path: index_path.to_path_buf(),

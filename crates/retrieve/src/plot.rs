@@ -35,9 +35,22 @@ fn y_of(precision: f64) -> f64 {
 
 /// The precision–recall plot of `curves` (name, [(recall, precision)]).
 pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
+    let mut s = String::new();
+    header(&mut s, title);
+    grid(&mut s);
+    axes(&mut s);
+    for (i, (name, pts)) in curves.iter().enumerate() {
+        curve(&mut s, PALETTE[i % PALETTE.len()], name, pts);
+    }
+    legend(&mut s, curves);
+    s.push_str("</svg>\n");
+    s
+}
+
+/// The opening `<svg>`, the white background and the title.
+fn header(s: &mut String, title: &str) {
     let width = LEFT + SIZE + 20.0 + LEGEND_W;
     let height = TOP + SIZE + 50.0;
-    let mut s = String::new();
     let _ = writeln!(
         s,
         r##"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.1}" height="{height:.1}" viewBox="0 0 {width:.1} {height:.1}" font-family="sans-serif" font-size="12">"##
@@ -49,6 +62,10 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
         LEFT + SIZE / 2.0,
         xml_escape(title)
     );
+}
+
+/// Grid lines every 0.1 inside the frame.
+fn grid(s: &mut String) {
     let _ = writeln!(s, r##"<g class="grid" stroke="#e0e0e0" stroke-width="1">"##);
     for k in 1..10 {
         let v = k as f64 / 10.0;
@@ -58,6 +75,10 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
             writeln!(s, r##"<line x1="{LEFT:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}"/>"##, y_of(v), LEFT + SIZE, y_of(v));
     }
     let _ = writeln!(s, "</g>");
+}
+
+/// The frame, its ticks and labels every 0.1, and the axis titles.
+fn axes(s: &mut String) {
     let _ = writeln!(s, r##"<g class="axes">"##);
     let _ = writeln!(
         s,
@@ -90,19 +111,23 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
         TOP + SIZE / 2.0
     );
     let _ = writeln!(s, "</g>");
-    for (i, (name, pts)) in curves.iter().enumerate() {
-        let colour = PALETTE[i % PALETTE.len()];
-        let pts: Vec<(f64, f64)> =
-            pts.iter().filter(|(r, p)| r.is_finite() && p.is_finite()).map(|&(r, p)| (x_of(r), y_of(p))).collect();
-        let _ = writeln!(s, r##"<g class="curve" data-name="{}">"##, xml_escape(name));
-        let list: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
-        let _ =
-            writeln!(s, r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"##, list.join(" "));
-        for (x, y) in &pts {
-            let _ = writeln!(s, r##"<circle cx="{x:.1}" cy="{y:.1}" r="2.5" fill="{colour}"/>"##);
-        }
-        let _ = writeln!(s, "</g>");
+}
+
+/// One curve: its polyline and point markers, non-finite points dropped.
+fn curve(s: &mut String, colour: &str, name: &str, pts: &[(f64, f64)]) {
+    let pts: Vec<(f64, f64)> =
+        pts.iter().filter(|(r, p)| r.is_finite() && p.is_finite()).map(|&(r, p)| (x_of(r), y_of(p))).collect();
+    let _ = writeln!(s, r##"<g class="curve" data-name="{}">"##, xml_escape(name));
+    let list: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
+    let _ = writeln!(s, r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"##, list.join(" "));
+    for (x, y) in &pts {
+        let _ = writeln!(s, r##"<circle cx="{x:.1}" cy="{y:.1}" r="2.5" fill="{colour}"/>"##);
     }
+    let _ = writeln!(s, "</g>");
+}
+
+/// A line of each curve's colour with its name, right of the frame.
+fn legend(s: &mut String, curves: &[(String, Vec<(f64, f64)>)]) {
     let lx = LEFT + SIZE + 20.0;
     let _ = writeln!(s, r##"<g class="legend">"##);
     for (i, (name, _)) in curves.iter().enumerate() {
@@ -116,8 +141,6 @@ pub fn pr_svg(curves: &[(String, Vec<(f64, f64)>)], title: &str) -> String {
         let _ = writeln!(s, r##"<text x="{:.1}" y="{:.1}">{}</text>"##, lx + 28.0, y + 4.0, xml_escape(name));
     }
     let _ = writeln!(s, "</g>");
-    s.push_str("</svg>\n");
-    s
 }
 
 #[cfg(test)]
