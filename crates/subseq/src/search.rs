@@ -440,25 +440,8 @@ fn seed_tau(
     if most < p.top {
         return (f64::INFINITY, 0);
     }
-    let fits = |t: usize, s: usize, len: usize| {
-        s + len <= library[t].len() && !exclude.is_some_and(|e| e.take == t && e.rows.start < s + len && s < e.rows.end)
-    };
-    let per: Vec<TakeSeeds> = takes
-        .par_iter()
-        .map(|&t| {
-            let starts: Vec<usize> =
-                (0..library[t].len()).step_by(SEED_STRIDE).filter(|&s| fits(t, s, sc.len)).collect();
-            let (mut buf, mut scratch) = (Buffers::new(lmax), Scratch::default());
-            let windows = starts.iter().map(|&s| (sc, s));
-            let d =
-                lanes::run_with(avx, Distances { take: &library[t], windows, buf: &mut buf, scratch: &mut scratch });
-            let mut cands: Vec<(f64, usize)> = d.into_iter().zip(starts).collect();
-            cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            // Each may move by R rows and take any length.
-            let kept = separated(&cands, sc.len, gap, per_take).into_iter().map(|(d, s)| (d, t, s)).collect();
-            (kept, cands.len() as u64)
-        })
-        .collect();
+    let scan = SeedScan { query, library, sc, exclude, lmax, avx };
+    let per: Vec<TakeSeeds> = takes.par_iter().map(|&t| scan.of_take(t, gap, per_take)).collect();
     let mut matched: u64 = per.iter().map(|p| p.1).sum();
     let mut seeds: Vec<(f64, usize, usize)> = per.into_iter().flat_map(|p| p.0).collect();
     seeds.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
@@ -467,18 +450,66 @@ fn seed_tau(
         .par_iter()
         .map_init(
             || (Buffers::new(lmax), Scratch::default()),
-            |(buf, scratch), &(d_seed, t, s)| {
-                let near = query.scales.iter().flat_map(|sc| (s.saturating_sub(r)..s + r + 1).map(move |s| (sc, s)));
-                let windows = near.filter(|&(sc, s)| fits(t, s, sc.len));
-                let d = lanes::run_with(avx, Distances { take: &library[t], windows, buf, scratch });
-                (d.iter().fold(d_seed, |best, &x| best.min(x)), d.len() as u64)
-            },
+            |(buf, scratch), &seed| scan.moved(seed, r, buf, scratch),
         )
         .collect();
     matched += moved.iter().map(|m| m.1).sum::<u64>();
     let mut all: Vec<f64> = moved.into_iter().map(|m| m.0).chain(seeds[best..].iter().map(|x| x.0)).collect();
     all.sort_by(f64::total_cmp);
     (all.get(p.top - 1).copied().unwrap_or(f64::INFINITY), matched)
+}
+
+/// What [`seed_tau`]'s two steps share: the query, its seed scale `sc`
+/// and the windows they may not use.
+struct SeedScan<'a> {
+    query: &'a Query,
+    library: &'a [Series],
+    sc: &'a Scale,
+    exclude: Option<&'a Exclude>,
+    lmax: usize,
+    avx: bool,
+}
+
+impl SeedScan<'_> {
+    /// Whether the window `[s, s + len)` of take `t` lies in the take and
+    /// outside the excluded rows.
+    fn fits(&self, t: usize, s: usize, len: usize) -> bool {
+        s + len <= self.library[t].len()
+            && !self.exclude.is_some_and(|e| e.take == t && e.rows.start < s + len && s < e.rows.end)
+    }
+
+    /// Take `t`'s separated seeds: its windows of the seed length every
+    /// [`SEED_STRIDE`] rows, best first, at most `per_take` kept `gap` apart.
+    fn of_take(&self, t: usize, gap: usize, per_take: usize) -> TakeSeeds {
+        let (library, sc) = (self.library, self.sc);
+        let starts: Vec<usize> =
+            (0..library[t].len()).step_by(SEED_STRIDE).filter(|&s| self.fits(t, s, sc.len)).collect();
+        let (mut buf, mut scratch) = (Buffers::new(self.lmax), Scratch::default());
+        let windows = starts.iter().map(|&s| (sc, s));
+        let d =
+            lanes::run_with(self.avx, Distances { take: &library[t], windows, buf: &mut buf, scratch: &mut scratch });
+        let mut cands: Vec<(f64, usize)> = d.into_iter().zip(starts).collect();
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // Each may move by R rows and take any length.
+        let kept = separated(&cands, sc.len, gap, per_take).into_iter().map(|(d, s)| (d, t, s)).collect();
+        (kept, cands.len() as u64)
+    }
+
+    /// A seed `(distance, take, start)` moved to its best window starting
+    /// within `r` rows, at any of the query's lengths; with the number of
+    /// windows matched.
+    fn moved(
+        &self,
+        (d_seed, t, s): (f64, usize, usize),
+        r: usize,
+        buf: &mut Buffers,
+        scratch: &mut Scratch,
+    ) -> (f64, u64) {
+        let near = self.query.scales.iter().flat_map(|sc| (s.saturating_sub(r)..s + r + 1).map(move |s| (sc, s)));
+        let windows = near.filter(|&(sc, s)| self.fits(t, s, sc.len));
+        let d = lanes::run_with(self.avx, Distances { take: &self.library[t], windows, buf, scratch });
+        (d.iter().fold(d_seed, |best, &x| best.min(x)), d.len() as u64)
+    }
 }
 
 /// Of windows `(distance, start)` of length `len`, best first, those kept

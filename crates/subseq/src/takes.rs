@@ -45,29 +45,10 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
     let mut features: BTreeMap<Level, Vec<Vec<f64>>> = Level::ALL.iter().map(|&l| (l, Vec::new())).collect();
     let mut truth = Vec::new();
     let mut frames = 0;
-    let clipped = |c: &Motion| motion_model::clipped(&c.id).into_owned();
     for (i, c) in clips.iter().enumerate() {
-        if c.fps != first.fps {
-            return Err(format!("clip '{}' runs at {} fps, '{}' at {}", clipped(c), c.fps, clipped(first), first.fps));
-        }
-        if let Some(l) = Level::ALL.into_iter().find(|&l| c.dims(l) != first.dims(l)) {
-            return Err(format!(
-                "clip '{}' has {} {l} values per frame, '{}' {}",
-                clipped(c),
-                c.dims(l),
-                clipped(first),
-                first.dims(l)
-            ));
-        }
+        check_alike(c, first)?;
         if i > 0 {
-            for l in Level::ALL {
-                let rows = features.get_mut(&l).expect("every level");
-                let (a, b) = (rows.last().expect("the previous clip").clone(), &c.level(l)[0]);
-                for k in 1..=blend {
-                    let t = k as f64 / (blend + 1) as f64;
-                    rows.push(a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect());
-                }
-            }
+            push_blend(&mut features, c, blend);
             frames += blend;
         }
         for l in Level::ALL {
@@ -83,7 +64,7 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
         frames += c.frames;
     }
     if let Some(c) = clips.iter().find(|c| c.feature_spec != first.feature_spec) {
-        return Err(format!("clip '{}' holds other feature families than '{}'", clipped(c), clipped(first)));
+        return Err(format!("clip '{}' holds other feature families than '{}'", clip_name(c), clip_name(first)));
     }
     let spec = first.spec();
     if let Some(cols) = crate::columns::path_columns(&spec) {
@@ -102,6 +83,42 @@ pub fn concatenate(id: &str, clips: &[&Motion], blend: usize) -> Result<(Motion,
         meta: BTreeMap::from([("clips".to_string(), serde_json::Value::from(clips.len()))]),
     };
     Ok((take, truth))
+}
+
+/// A clip's id as error messages show it.
+fn clip_name(c: &Motion) -> String {
+    motion_model::clipped(&c.id).into_owned()
+}
+
+/// Refuses clip `c` when its frame rate or a level's dimensions differ
+/// from the `first` clip's.
+fn check_alike(c: &Motion, first: &Motion) -> Result<(), String> {
+    if c.fps != first.fps {
+        return Err(format!("clip '{}' runs at {} fps, '{}' at {}", clip_name(c), c.fps, clip_name(first), first.fps));
+    }
+    if let Some(l) = Level::ALL.into_iter().find(|&l| c.dims(l) != first.dims(l)) {
+        return Err(format!(
+            "clip '{}' has {} {l} values per frame, '{}' {}",
+            clip_name(c),
+            c.dims(l),
+            clip_name(first),
+            first.dims(l)
+        ));
+    }
+    Ok(())
+}
+
+/// Appends `blend` rows per level interpolated from the take's last row
+/// to clip `c`'s first.
+fn push_blend(features: &mut BTreeMap<Level, Vec<Vec<f64>>>, c: &Motion, blend: usize) {
+    for l in Level::ALL {
+        let rows = features.get_mut(&l).expect("every level");
+        let (a, b) = (rows.last().expect("the previous clip").clone(), &c.level(l)[0]);
+        for k in 1..=blend {
+            let t = k as f64 / (blend + 1) as f64;
+            rows.push(a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect());
+        }
+    }
 }
 
 /// Rewrites the path columns (`cols`: path x, yaw rate) of the take's L1
