@@ -168,14 +168,7 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     }
     let families = families_of(motions, req)?;
     let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
-    let settings: Vec<Setting> = req
-        .rates
-        .iter()
-        .flat_map(|&rate| req.rhos.iter().map(move |&rho| Setting { rate, rho, metric: req.metric }))
-        .collect();
-    if settings.is_empty() {
-        return Err(TuneError::Input("no setting to try (empty rate or ρ list)".into()));
-    }
+    let settings = settings_of(req)?;
     let comps: Vec<Components> =
         settings.iter().map(|s| matrices::components(motions, &families, s, req.progress)).collect::<Result<_, _>>()?;
     let all: Vec<usize> = (0..motions.len()).collect();
@@ -183,35 +176,19 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     let ranking = Ranking { density: req.density, diffusion: req.diffusion };
     // The fits after the matrices take minutes on thousands of clips.
     let pb = req.progress.then(|| motion_model::progress::bar(((split.folds + 1) * comps.len()) as u64, "fits"));
-    let progress = pb.as_ref().map(|p| p as &dyn Progress);
+    let fits =
+        Fits { comps: &comps, labels: &labels, all: &all, ranking, progress: pb.as_ref().map(|p| p as &dyn Progress) };
     let mut evaluations = 0;
     let mut folds = Vec::with_capacity(split.folds);
     let mut fold_fits = Vec::with_capacity(split.folds);
     for f in 0..split.folds {
-        let (val, train): (Vec<usize>, Vec<usize>) = all.iter().partition(|&&i| split.fold[i] == f);
-        let (si, fitted) = best_fit(&comps, &labels, &train, (0, &equal), &STEPS, ranking, progress);
-        evaluations += fitted.evaluations;
-        let validation = map_of(&comps[si], &fitted.weights, &labels, &val, &all, ranking).unwrap_or(0.0);
-        let equal_val = map_of(&comps[0], &equal, &labels, &val, &all, ranking).unwrap_or(0.0);
-        let mut groups: Vec<String> = val.iter().map(|&i| split.group[i].clone()).collect();
-        groups.sort();
-        groups.dedup();
-        let weights = fitted.weights.normalised();
-        folds.push(FoldReport {
-            groups,
-            clips: val.len(),
-            rate: settings[si].rate,
-            rho: settings[si].rho,
-            level_weights: weights.levels,
-            family_weights: weights.families,
-            train_map: fitted.map,
-            validation_map: validation,
-            equal_weights_validation_map: equal_val,
-        });
-        fold_fits.push((si, fitted.weights));
+        let (report, fold_fit, fold_evaluations) = fits.fold(split, f, &settings, &equal);
+        evaluations += fold_evaluations;
+        folds.push(report);
+        fold_fits.push(fold_fit);
     }
     let (start, scored) = best_start(&comps, &labels, &all, &fold_fits, ranking);
-    let (si, fitted) = best_fit(&comps, &labels, &all, (start.0, &start.1), FINEST, ranking, progress);
+    let (si, fitted) = best_fit(&comps, &labels, &all, (start.0, &start.1), FINEST, ranking, fits.progress);
     evaluations += scored + fitted.evaluations;
     if let Some(pb) = pb {
         pb.finish_and_clear();
@@ -220,17 +197,7 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     let setting = settings[si];
     let sel = FamilySel(weights.families.clone());
     let match_params = setting.match_params(sel, weights.levels);
-    let body_map = if req.verify {
-        let d = matrices::body_matrix(motions, &setting, &match_params)?;
-        let sq = d.iter().map(|v| (v * v) as f32).collect();
-        let body = Components {
-            n: motions.len(),
-            comps: vec![search::Component { level: motion_model::Level::L1, family: "body".into(), sq }],
-        };
-        map_of(&body, &Weights::equal(&["body".into()]), &labels, &all, &all, ranking)
-    } else {
-        None
-    };
+    let body_map = if req.verify { body_map(motions, &setting, &match_params, &labels, &all, ranking)? } else { None };
     let mean = |f: fn(&FoldReport) -> f64| folds.iter().map(f).sum::<f64>() / folds.len() as f64;
     let report = Report {
         clips: motions.len(),
@@ -247,6 +214,83 @@ pub fn tune(motions: &[Motion], split: &Split, req: &TuneRequest) -> Result<Tune
     };
     let params = ParamsFile::new(json(&setting.keyframe_params())?, json(&match_params)?, json(&report)?);
     Ok(TuneOutput { params, report })
+}
+
+/// The grid of settings to try: every rate with every ρ, rates outer.
+fn settings_of(req: &TuneRequest) -> Result<Vec<Setting>, TuneError> {
+    let settings: Vec<Setting> = req
+        .rates
+        .iter()
+        .flat_map(|&rate| req.rhos.iter().map(move |&rho| Setting { rate, rho, metric: req.metric }))
+        .collect();
+    if settings.is_empty() {
+        return Err(TuneError::Input("no setting to try (empty rate or ρ list)".into()));
+    }
+    Ok(settings)
+}
+
+/// What every fit of one run reads: each setting's matrices, the labels,
+/// every motion's index, the ranking and the progress bar.
+struct Fits<'a> {
+    comps: &'a [Components],
+    labels: &'a [Option<String>],
+    all: &'a [usize],
+    ranking: Ranking,
+    progress: Option<&'a dyn Progress>,
+}
+
+impl Fits<'_> {
+    /// Fold `f` of the cross-validation: fitted on the other folds, scored
+    /// on it. Returns its report, its fit (setting index and weights) and
+    /// the evaluations the fit took.
+    fn fold(
+        &self,
+        split: &Split,
+        f: usize,
+        settings: &[Setting],
+        equal: &Weights,
+    ) -> (FoldReport, (usize, Weights), usize) {
+        let (comps, labels, all, ranking) = (self.comps, self.labels, self.all, self.ranking);
+        let (val, train): (Vec<usize>, Vec<usize>) = all.iter().partition(|&&i| split.fold[i] == f);
+        let (si, fitted) = best_fit(comps, labels, &train, (0, equal), &STEPS, ranking, self.progress);
+        let validation = map_of(&comps[si], &fitted.weights, labels, &val, all, ranking).unwrap_or(0.0);
+        let equal_val = map_of(&comps[0], equal, labels, &val, all, ranking).unwrap_or(0.0);
+        let mut groups: Vec<String> = val.iter().map(|&i| split.group[i].clone()).collect();
+        groups.sort();
+        groups.dedup();
+        let weights = fitted.weights.normalised();
+        let report = FoldReport {
+            groups,
+            clips: val.len(),
+            rate: settings[si].rate,
+            rho: settings[si].rho,
+            level_weights: weights.levels,
+            family_weights: weights.families,
+            train_map: fitted.map,
+            validation_map: validation,
+            equal_weights_validation_map: equal_val,
+        };
+        (report, (si, fitted.weights), fitted.evaluations)
+    }
+}
+
+/// `--verify`: the mAP over every motion of the full-body matrix the
+/// chosen parameters give.
+fn body_map(
+    motions: &[Motion],
+    setting: &Setting,
+    match_params: &elastic::MatchParams,
+    labels: &[Option<String>],
+    all: &[usize],
+    ranking: Ranking,
+) -> Result<Option<f64>, TuneError> {
+    let d = matrices::body_matrix(motions, setting, match_params)?;
+    let sq = d.iter().map(|v| (v * v) as f32).collect();
+    let body = Components {
+        n: motions.len(),
+        comps: vec![search::Component { level: motion_model::Level::L1, family: "body".into(), sq }],
+    };
+    Ok(map_of(&body, &Weights::equal(&["body".into()]), labels, all, all, ranking))
 }
 
 /// The setting (index) and weights with the best training mAP: the
