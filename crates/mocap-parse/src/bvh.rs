@@ -634,16 +634,7 @@ enum Op {
 fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
     let (frames, frame_time, header_line) = motion_header(c)?;
     let nj = h.joints.len();
-    let mut ops = Vec::new();
-    let mut ncol = 0usize;
-    for (j, chans) in h.channels.iter().enumerate() {
-        ops.push(Op::Joint(j));
-        for ch in chans {
-            let axis = ch.axis() as u8;
-            ops.push(if ch.is_rotation() { Op::Rot { axis, col: ncol } } else { Op::Pos { axis, col: ncol } });
-            ncol += 1;
-        }
-    }
+    let (ops, ncol) = frame_ops(&h.channels);
     // Cap the up-front reservation: a lying `Frames:` must not exhaust memory
     // before the missing rows are noticed.
     let rows = frames.min(text_rows_bound(c.b.len() - c.pos, ncol));
@@ -654,40 +645,87 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
     let mut local_rot = Vec::with_capacity(reserve);
     let mut local_trans = Vec::with_capacity(reserve);
     let mut row = vec![0.0f64; ncol];
-    let b = c.b;
-    let n = b.len();
-    let mut i = c.pos;
-    // Step past the end of the `Frame Time:` line.
-    if i < n && b[i] == b'\n' {
-        i += 1;
-        c.line += 1;
+    let mut scan = RowScan::after_header(c);
+    for f in 0..frames {
+        scan.skip_blank_lines();
+        if scan.i >= scan.b.len() {
+            return Err(scan.err(format!(
+                "file ends after {f} frame rows, but 'Frames: {frames}' (line {header_line}) promises {frames}"
+            )));
+        }
+        scan.row(f, &mut row)?;
+        apply_ops(&ops, &h.joints, &row, &mut local_rot, &mut local_trans);
     }
-    let mut line = c.line;
-    let mut f = 0usize;
-    while f < frames {
-        // Skip blank lines.
+    if !scan.only_whitespace_left() {
+        return Err(scan.err(format!("more frame rows than 'Frames: {frames}' (line {header_line}) declares")));
+    }
+    let clip = Clip { skeleton: Skeleton { joints: h.joints }, fps: 1.0 / frame_time, frames, local_rot, local_trans };
+    Ok(Bvh { clip, channels: h.channels, frame_time })
+}
+
+/// The steps that turn a frame row into local transforms, and the row's
+/// column count.
+fn frame_ops(channels: &[Vec<Channel>]) -> (Vec<Op>, usize) {
+    let mut ops = Vec::new();
+    let mut ncol = 0usize;
+    for (j, chans) in channels.iter().enumerate() {
+        ops.push(Op::Joint(j));
+        for ch in chans {
+            let axis = ch.axis() as u8;
+            ops.push(if ch.is_rotation() { Op::Rot { axis, col: ncol } } else { Op::Pos { axis, col: ncol } });
+            ncol += 1;
+        }
+    }
+    (ops, ncol)
+}
+
+/// The frame rows' reader: a byte position and its line, for the errors.
+struct RowScan<'a> {
+    b: &'a [u8],
+    i: usize,
+    line: usize,
+    path: &'a Path,
+}
+
+impl<'a> RowScan<'a> {
+    /// Just past the end of the `Frame Time:` line.
+    fn after_header(c: &Cursor<'a>) -> Self {
+        let mut s = RowScan { b: c.b, i: c.pos, line: c.line, path: c.path };
+        if s.i < s.b.len() && s.b[s.i] == b'\n' {
+            s.i += 1;
+            s.line += 1;
+        }
+        s
+    }
+
+    fn err(&self, msg: impl Into<String>) -> ParseError {
+        ParseError::syntax(self.path, self.line, msg)
+    }
+
+    #[inline(always)]
+    fn skip_blank_lines(&mut self) {
+        let (b, n) = (self.b, self.b.len());
         loop {
-            let mut k = i;
+            let mut k = self.i;
             while k < n && is_blank(b[k]) {
                 k += 1;
             }
             if k < n && b[k] == b'\n' {
-                i = k + 1;
-                line += 1;
+                self.i = k + 1;
+                self.line += 1;
             } else {
-                i = k;
-                break;
+                self.i = k;
+                return;
             }
         }
-        if i >= n {
-            return Err(ParseError::syntax(
-                c.path,
-                line,
-                format!(
-                    "file ends after {f} frame rows, but 'Frames: {frames}' (line {header_line}) promises {frames}"
-                ),
-            ));
-        }
+    }
+
+    /// Frame `f`'s values into `row` (exactly `row.len()` of them), then
+    /// past its newline.
+    #[inline(always)]
+    fn row(&mut self, f: usize, row: &mut [f64]) -> Result<(), ParseError> {
+        let (b, n, ncol) = (self.b, self.b.len(), row.len());
+        let mut i = self.i;
         let mut k = 0usize;
         loop {
             while i < n && is_blank(b[i]) {
@@ -699,11 +737,9 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
             match scan_f64(b, i) {
                 Some((v, end)) if end == n || b[end].is_ascii_whitespace() => {
                     if k == ncol {
-                        return Err(ParseError::syntax(
-                            c.path,
-                            line,
-                            format!("frame {f} has more than the {ncol} values the hierarchy declares"),
-                        ));
+                        return Err(
+                            self.err(format!("frame {f} has more than the {ncol} values the hierarchy declares"))
+                        );
                     }
                     row[k] = v;
                     k += 1;
@@ -711,40 +747,35 @@ fn parse_motion(c: &mut Cursor, h: Header) -> Result<Bvh, ParseError> {
                 }
                 _ => {
                     let msg = scan_number(b, i).err().unwrap_or_default();
-                    return Err(ParseError::syntax(c.path, line, format!("frame {f}: expected a number, found {msg}")));
+                    return Err(self.err(format!("frame {f}: expected a number, found {msg}")));
                 }
             }
         }
         if k < ncol {
-            return Err(ParseError::syntax(
-                c.path,
-                line,
-                format!("short row: frame {f} has {k} values, the hierarchy declares {ncol} channels"),
-            ));
+            return Err(
+                self.err(format!("short row: frame {f} has {k} values, the hierarchy declares {ncol} channels"))
+            );
         }
-        apply_ops(&ops, &h.joints, &row, &mut local_rot, &mut local_trans);
-        f += 1;
+        self.i = i;
         if i < n {
-            i += 1; // the newline
-            line += 1;
+            self.i += 1; // the newline
+            self.line += 1;
         }
+        Ok(())
     }
-    // Only whitespace may follow the last frame.
-    while i < n && b[i].is_ascii_whitespace() {
-        if b[i] == b'\n' {
-            line += 1;
+
+    /// Steps over the whitespace after the last frame: true when nothing
+    /// else follows.
+    fn only_whitespace_left(&mut self) -> bool {
+        let (b, n) = (self.b, self.b.len());
+        while self.i < n && b[self.i].is_ascii_whitespace() {
+            if b[self.i] == b'\n' {
+                self.line += 1;
+            }
+            self.i += 1;
         }
-        i += 1;
+        self.i == n
     }
-    if i < n {
-        return Err(ParseError::syntax(
-            c.path,
-            line,
-            format!("more frame rows than 'Frames: {frames}' (line {header_line}) declares"),
-        ));
-    }
-    let clip = Clip { skeleton: Skeleton { joints: h.joints }, fps: 1.0 / frame_time, frames, local_rot, local_trans };
-    Ok(Bvh { clip, channels: h.channels, frame_time })
 }
 
 /// Space, tab or CR, as one bit test: a chain of compares was compiled to
