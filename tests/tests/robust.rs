@@ -604,3 +604,62 @@ fn a_repeated_motion_id_is_refused_naming_both_lines() {
         assert!(o.stdout.is_empty() && !out.exists(), "{stage}: no output");
     }
 }
+
+/// An index.json edited by hand into something that is not a tree: nodes
+/// shared by two parents (a descent then visits each node once per path,
+/// 2^40 here: every query, `eval`, `render` and `show` hung) or a root at
+/// depth 10^18 (`show` indents by it: an allocation of 2·10^18 bytes
+/// aborted). Each is refused when the index is read, exit 2 naming the file.
+#[test]
+fn an_index_that_is_not_a_tree_is_refused() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("not-a-tree"));
+    for f in ["motions.jsonl", "keyframes.jsonl"] {
+        std::fs::copy(r.out.join(f), dir.join(f)).unwrap();
+    }
+    let good = read_json(&r.out.join("index.json"));
+    let n = good["ids"].as_array().unwrap().len();
+    let all: Vec<usize> = (0..n).collect();
+    // 40 layers of two nodes, each node a child of both nodes above it,
+    // depths consistent; the last layer two leaves splitting the motions.
+    let mut nodes = vec![serde_json::json!({"depth": 0, "level": "body", "members": all, "children": [1, 2],
+        "samples": [], "path": "0"})];
+    let layers = 40;
+    for layer in 1..=layers {
+        for k in 0..2 {
+            let id = 2 * layer - 1 + k;
+            let leaf = layer == layers;
+            let members: Vec<usize> =
+                if leaf { all.iter().copied().filter(|m| m % 2 == k).collect() } else { all.clone() };
+            nodes.push(serde_json::json!({"depth": layer, "level": if leaf { None } else { Some("body") },
+                "members": members, "children": if leaf { vec![] } else { vec![id + 2 - k, id + 3 - k] },
+                "samples": [], "path": format!("{id}")}));
+        }
+    }
+    let mut dag = good.clone();
+    dag["nodes"] = nodes.into();
+    dag["settings"]["fanout"] = 0.into();
+    dag["settings"].as_object_mut().unwrap().remove("brute_force");
+    let mut deep = good.clone();
+    deep["nodes"][0]["depth"] = 1_000_000_000_000_000_000u64.into();
+    let cases = [(dag, "is a child of both node"), (deep, "the root has depth")];
+    let id = first_clip(&r.lib).file_name().unwrap().to_str().unwrap().to_string();
+    for (k, (index, want)) in cases.into_iter().enumerate() {
+        let path = dir.join(format!("index-{k}.json"));
+        std::fs::write(&path, index.to_string()).unwrap();
+        let p = path.to_str().unwrap();
+        let runs: [&[&str]; 4] = [
+            &["indextree", "show", p],
+            &["retrieve", "query", "--index", p, "--id", &id],
+            &["retrieve", "eval", "--index", p, "-o", "-"],
+            &["retrieve", "render", "--index", p, "--id", &id, "-o", "-"],
+        ];
+        for args in runs {
+            let o = run_bounded(Command::new(bin(args[0])).args(&args[1..]));
+            let err = stderr_of(&o);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains(&format!("{p}: ")) && err.contains(want), "{args:?}: {err}");
+            assert!(o.stdout.is_empty(), "{args:?}: no output");
+        }
+    }
+}

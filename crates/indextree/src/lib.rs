@@ -746,13 +746,37 @@ impl IndexTree {
         if self.nodes.is_empty() {
             return Err("the tree has no nodes".into());
         }
+        if self.nodes[0].depth != 0 {
+            return Err(format!("the root has depth {}, not 0", self.nodes[0].depth));
+        }
         let mut in_leaf = vec![0usize; n];
+        // Each node but the root is one node's child, at one more depth: a
+        // node shared by two parents makes the descents exponential in the
+        // node count (a hand-made index of 80 nodes hung every query), and
+        // `show` indents by the depth it reads.
+        let mut parent: Vec<Option<usize>> = vec![None; self.nodes.len()];
         for (i, node) in self.nodes.iter().enumerate() {
             if node.members.iter().any(|&m| m >= n) {
                 return Err(format!("node {i} has a member out of range"));
             }
             if node.children.iter().any(|&c| c <= i || c >= self.nodes.len()) {
                 return Err(format!("node {i} has a child index out of order or range"));
+            }
+            if i > 0 && parent[i].is_none() {
+                return Err(format!("node {i} is no node's child"));
+            }
+            for &c in &node.children {
+                if let Some(p) = parent[c].replace(i) {
+                    return Err(format!("node {c} is a child of both node {p} and node {i}"));
+                }
+                // Children come after their parents, so `node.depth` was
+                // checked against its own parent's already.
+                if self.nodes[c].depth != node.depth + 1 {
+                    return Err(format!(
+                        "node {c} has depth {}, but its parent node {i} has depth {}",
+                        self.nodes[c].depth, node.depth
+                    ));
+                }
             }
             if node.children.is_empty() != node.level.is_none() {
                 return Err(format!("node {i}: a level is given exactly to inner nodes"));
