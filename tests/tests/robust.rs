@@ -607,11 +607,14 @@ fn a_repeated_motion_id_is_refused_naming_both_lines() {
 
 /// An index.json edited by hand into something that is not a tree: nodes
 /// shared by two parents (a descent then visits each node once per path,
-/// 2^40 here: every query, `eval`, `render` and `show` hung) or a root at
+/// 2^40 here: every query, `eval`, `render` and `show` hung), a root at
 /// depth 10^18 (`show` indents by it: an allocation of 2·10^18 bytes
-/// aborted). Each is refused when the index is read, exit 2 naming the file.
+/// aborted), or a density exponent that sends the radii's powers out of the
+/// f64 range (NaN distances: `eval` of the 80-clip synthetic library
+/// panicked on its own consistency check).
+/// Each is refused when the index is read, exit 2 naming the file.
 #[test]
-fn an_index_that_is_not_a_tree_is_refused() {
+fn an_index_that_is_not_a_tree_or_whose_density_overflows_is_refused() {
     let r = robot();
     let dir = clean_dir(&r.out.with_file_name("not-a-tree"));
     for f in ["motions.jsonl", "keyframes.jsonl"] {
@@ -642,7 +645,9 @@ fn an_index_that_is_not_a_tree_is_refused() {
     dag["settings"].as_object_mut().unwrap().remove("brute_force");
     let mut deep = good.clone();
     deep["nodes"][0]["depth"] = 1_000_000_000_000_000_000u64.into();
-    let cases = [(dag, "is a child of both node"), (deep, "the root has depth")];
+    let mut steep = good.clone();
+    steep["density"]["exponent"] = 1e308.into();
+    let cases = [(dag, "is a child of both node"), (deep, "the root has depth"), (steep, "density: k")];
     let id = first_clip(&r.lib).file_name().unwrap().to_str().unwrap().to_string();
     for (k, (index, want)) in cases.into_iter().enumerate() {
         let path = dir.join(format!("index-{k}.json"));

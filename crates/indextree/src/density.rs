@@ -89,8 +89,11 @@ impl Density {
         if self.radius.len() != n {
             return Err(format!("density: {} radii for {n} motions", self.radius.len()));
         }
-        if self.k == 0 || !(self.exponent.is_finite() && self.exponent >= 0.0) {
-            return Err(format!("density: k {} and exponent {} (k ≥ 1, exponent ≥ 0)", self.k, self.exponent));
+        // Above 1 a radius's power leaves the f64 range (a floored radius
+        // to the power 1e308 is 0, and 0 / 0 a NaN that breaks the ranking);
+        // the builder writes ¼, and docs/retrieval.md measured up to 1.
+        if self.k == 0 || !(0.0..=1.0).contains(&self.exponent) {
+            return Err(format!("density: k {} and exponent {} (k ≥ 1, 0 ≤ exponent ≤ 1)", self.k, self.exponent));
         }
         match self.radius.iter().position(|&[a, b]| !(a.is_finite() && a >= 0.0 && b >= a && b.is_finite())) {
             Some(i) => Err(format!("density: the radii of motion {i} are not finite, non-negative and in order")),
