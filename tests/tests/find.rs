@@ -257,3 +257,29 @@ fn a_params_file_given_to_find_is_refused_not_ignored() {
         assert!(out.stdout.is_empty());
     }
 }
+
+/// `--top` (and `--refine-pool`, `--diffuse`) as large as a usize, "every
+/// segment": the search's witness store added it to `--per-take` and
+/// overflowed (a panic in a debug build; a release build wrapped to a
+/// store of none). The list is the one a merely large `--top` gives.
+#[test]
+fn a_top_as_large_as_a_usize_lists_every_segment() {
+    let t = takes();
+    let query = t.lib.join(&t.truth[0].clip);
+    let max = usize::MAX.to_string();
+    for (flag, sane) in [("--top", "100000"), ("--refine-pool", "100000"), ("--diffuse", "100000")] {
+        let top = |n: &str| {
+            if flag == "--top" {
+                vec![flag.to_string(), n.to_string()]
+            } else {
+                vec![flag.to_string(), n.to_string(), "--top".into(), "20".into()]
+            }
+        };
+        let huge = run(find(&[]).args(top(&max)).arg(&query));
+        let err = String::from_utf8_lossy(&huge.stderr);
+        assert_eq!(huge.status.code(), Some(0), "{flag} {max}: {err}");
+        let big = run_ok(find(&[]).args(top(sane)).arg(&query));
+        assert_eq!(String::from_utf8_lossy(&huge.stdout), String::from_utf8_lossy(&big.stdout), "{flag}");
+        assert!(csv_rows(&huge.stdout).len() > 1, "{flag}");
+    }
+}

@@ -387,7 +387,9 @@ impl Witnesses {
         self.best.retain(|(_, t)| *t != take);
         self.best.extend(own.iter().map(|&d| (d, take)));
         self.best.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        self.best.truncate(self.k + self.m);
+        // Saturating: `--top` may be as large as usize (every segment), and
+        // a wrapped sum would keep too few witnesses, or none.
+        self.best.truncate(self.k.saturating_add(self.m));
     }
 }
 
