@@ -668,3 +668,27 @@ fn an_index_that_is_not_a_tree_or_whose_density_overflows_is_refused() {
         }
     }
 }
+
+/// `-j 100000`: every thread was started, and on a 2-core machine the
+/// run crawled for minutes (a hang to its user). Refused instead, exit 2,
+/// by every binary with `-j`.
+#[test]
+fn a_thread_count_beyond_any_machine_is_refused() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("threads"));
+    let (motions, out) = (r.out.join("motions.jsonl"), dir.join("out"));
+    let mut parse = Command::new(bin("mocap-parse"));
+    parse.args(["-j", "100000", "--mapping"]).arg(&r.map).arg("-o").arg(&out).arg(&r.lib);
+    let mut elastic = Command::new(bin("elastic"));
+    elastic.args(["matrix", "-j", "100000", "--level", "body", "--all-frames", "--motions"]).arg(&motions);
+    elastic.arg("-o").arg(&out);
+    let mut tune = Command::new(bin("tune"));
+    tune.args(["-j", "100000", "--folds", "2", "--rho", "1", "-o"]).arg(&out).arg(&motions);
+    for cmd in [&mut parse, &mut elastic, &mut tune] {
+        let o = run_bounded(cmd);
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{cmd:?}: {err}");
+        assert!(err.contains("at most 1024 threads, got 100000"), "{cmd:?}: {err}");
+        assert!(!out.exists(), "{cmd:?}: no output");
+    }
+}

@@ -51,8 +51,8 @@ enum Cmd {
         /// header; join the blocks with `elastic merge`. Example: --shard 0/4.
         #[arg(long, value_name = "I/N")]
         shard: Option<Shard>,
-        /// Worker threads (default: all cores). The output is the same for any number.
-        #[arg(short = 'j', long, value_name = "N")]
+        /// Worker threads, 1 to 1024 (default: all cores). The output is the same for any number.
+        #[arg(short = 'j', long, value_name = "N", value_parser = motion_model::cli::parse_jobs)]
         jobs: Option<usize>,
         /// Output CSV, or - for stdout (then no .params.json is written).
         #[arg(short = 'o', long, value_name = "OUT")]
@@ -89,8 +89,8 @@ enum Cmd {
         /// --query-motion unless --all-frames.
         #[arg(long, value_name = "FILE", requires = "query_motion")]
         query_keyframes: Option<PathBuf>,
-        /// Worker threads (default: all cores).
-        #[arg(short = 'j', long, value_name = "N")]
+        /// Worker threads, 1 to 1024 (default: all cores).
+        #[arg(short = 'j', long, value_name = "N", value_parser = motion_model::cli::parse_jobs)]
         jobs: Option<usize>,
         /// Output CSV, or - for stdout.
         #[arg(short = 'o', long, value_name = "OUT", default_value = "-")]

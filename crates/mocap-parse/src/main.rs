@@ -114,9 +114,9 @@ struct Args {
     #[arg(long, value_name = "MIB")]
     max_input_mib: Option<u64>,
 
-    /// Number of parsing threads, e.g. `-j 4` (default: all cores). The
+    /// Number of parsing threads, at most 1024, e.g. `-j 4` (default: all cores). The
     /// output bytes do not depend on it.
-    #[arg(short = 'j', long = "jobs", value_name = "N")]
+    #[arg(short = 'j', long = "jobs", value_name = "N", value_parser = motion_model::cli::parse_jobs)]
     jobs: Option<usize>,
 
     /// Instead of motions, write the forward-kinematics world positions of

@@ -68,6 +68,23 @@ pub fn printable(msg: &str) -> Cow<'_, str> {
     Cow::Owned(msg.chars().map(|c| if bad(c) { c.escape_unicode().to_string() } else { c.to_string() }).collect())
 }
 
+/// The most worker threads a binary's `-j` may ask for. Rayon starts every
+/// thread it is given, and thousands of workers on a small machine make a
+/// run crawl as if it hung (`elastic matrix -j 10000` on 2 cores ran over a
+/// minute, `-j 2` 0.1 s); no machine the project runs on has this many
+/// cores, and the output does not depend on the count.
+pub const MAX_JOBS: usize = 1024;
+
+/// Parses a `-j N` thread count (clap's `value_parser`): at most
+/// [`MAX_JOBS`]. What 0 means is each binary's.
+pub fn parse_jobs(s: &str) -> Result<usize, String> {
+    let n: usize = s.parse().map_err(|e| format!("expected a thread count, got '{s}' ({e})"))?;
+    if n > MAX_JOBS {
+        return Err(format!("at most {MAX_JOBS} threads, got {n}"));
+    }
+    Ok(n)
+}
+
 /// Applies a binary's `--max-input-mib` (see [`crate::io::max_input`]).
 pub fn set_max_input_mib(mib: Option<u64>) {
     if let Some(m) = mib {
@@ -78,6 +95,14 @@ pub fn set_max_input_mib(mib: Option<u64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thread_counts_are_bounded() {
+        assert_eq!(parse_jobs("0"), Ok(0));
+        assert_eq!(parse_jobs("1024"), Ok(MAX_JOBS));
+        assert_eq!(parse_jobs("1025"), Err("at most 1024 threads, got 1025".into()));
+        assert!(parse_jobs("-1").is_err() && parse_jobs("x").is_err());
+    }
 
     #[test]
     fn control_characters_are_escaped_but_newlines_kept() {

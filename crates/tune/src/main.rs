@@ -69,9 +69,9 @@ struct Args {
     /// Skip the final check with the true full-body match (one matrix).
     #[arg(long)]
     no_verify: bool,
-    /// Threads, e.g. `-j 2` (default: all cores). The output does not
+    /// Threads, at most 1024, e.g. `-j 2` (default: all cores). The output does not
     /// depend on it.
-    #[arg(short = 'j', long = "jobs", value_name = "N")]
+    #[arg(short = 'j', long = "jobs", value_name = "N", value_parser = motion_model::cli::parse_jobs)]
     jobs: Option<usize>,
     /// Output params file (`-` for stdout), e.g. `-o params.json`.
     #[arg(short, long, value_name = "FILE")]
