@@ -692,3 +692,29 @@ fn a_thread_count_beyond_any_machine_is_refused() {
         assert!(!out.exists(), "{cmd:?}: no output");
     }
 }
+
+/// A labels.csv listing one file twice with two styles: `tune` put the clip
+/// in the fold of the last row without a word, where mocap-parse refuses
+/// the same file. Refused alike, exit 2 naming both lines.
+#[test]
+fn tune_refuses_a_labels_csv_that_lists_a_file_twice() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("tune-labels"));
+    let text = std::fs::read_to_string(r.lib.join("labels.csv")).unwrap();
+    let first = text.lines().nth(1).unwrap();
+    let (file, _) = first.split_once(',').unwrap();
+    let labels = dir.join("labels.csv");
+    std::fs::write(&labels, format!("{text}{file},walk,another-style\n")).unwrap();
+    let out = dir.join("params.json");
+    let o = run(Command::new(bin("tune"))
+        .args(["--folds", "2", "--rho", "1", "--group-by", "style", "--labels"])
+        .arg(&labels)
+        .arg("-o")
+        .arg(&out)
+        .arg(r.out.join("motions.jsonl")));
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let line = text.lines().count() + 1;
+    assert!(err.contains(&format!("labels.csv:{line}: '{file}' is listed twice (first at line 2)")), "{err}");
+    assert!(!out.exists());
+}

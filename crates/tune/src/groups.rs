@@ -37,12 +37,19 @@ pub fn read_column(path: &Path, name: &str) -> Result<Option<BTreeMap<String, St
     };
     let Some(gc) = col(name) else { return Ok(None) };
     let mut out = BTreeMap::new();
+    let mut first_line: BTreeMap<String, u64> = BTreeMap::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| bad(e.position().map_or(0, |p| p.line()), e.to_string()))?;
         let line = rec.position().map_or(0, |p| p.line());
         let (file, group) = (rec.get(fc).unwrap_or(""), rec.get(gc).unwrap_or(""));
         if file.is_empty() || group.is_empty() {
             return Err(bad(line, format!("empty 'file' or '{name}'")));
+        }
+        // A file listed twice has two groups: the last row would pick the
+        // fold without a word. mocap-parse refuses the same file alike.
+        if let Some(first) = first_line.insert(file.to_string(), line) {
+            let file = motion_model::clipped(file);
+            return Err(bad(line, format!("'{file}' is listed twice (first at line {first})")));
         }
         out.insert(file.to_string(), group.to_string());
     }
