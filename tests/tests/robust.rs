@@ -718,3 +718,36 @@ fn tune_refuses_a_labels_csv_that_lists_a_file_twice() {
     assert!(err.contains(&format!("labels.csv:{line}: '{file}' is listed twice (first at line 2)")), "{err}");
     assert!(!out.exists());
 }
+
+/// Two symlinks pointing at each other (ELOOP) name an input no one could
+/// read, like a missing file: bad input (exit 2) at every stage, where it
+/// was a runtime failure (exit 1).
+#[cfg(unix)]
+#[test]
+fn a_symlink_loop_is_bad_input() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("symlink-loop"));
+    let (a, b) = (dir.join("a.jsonl"), dir.join("b.jsonl"));
+    std::os::unix::fs::symlink(&b, &a).unwrap();
+    std::os::unix::fs::symlink(&a, &b).unwrap();
+    let lp = dir.join("loop.bvh");
+    std::os::unix::fs::symlink(&lp, &lp).unwrap();
+    let out = dir.join("out").to_str().unwrap().to_string();
+    let (a, lp) = (a.to_str().unwrap(), lp.to_str().unwrap());
+    let index = r.out.join("index.json");
+    let cases: Vec<(&str, Vec<&str>)> = vec![
+        ("mocap-parse", vec!["-o", &out, lp]),
+        ("keyframe", vec!["-o", &out, a]),
+        ("nncluster", vec!["-o", &out, a]),
+        ("indextree", vec!["show", a]),
+        ("retrieve", vec!["query", "--index", index.to_str().unwrap(), lp]),
+        ("tune", vec!["-o", &out, a]),
+    ];
+    for (stage, args) in cases {
+        let o = run(Command::new(bin(stage)).args(&args));
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{stage} {args:?}: {err}");
+        assert!(err.contains("symbolic links"), "{stage} {args:?}: {err}");
+        assert!(!Path::new(&out).exists(), "{stage}: no output");
+    }
+}

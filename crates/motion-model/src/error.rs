@@ -86,7 +86,8 @@ impl Error {
 /// [`EXIT_BAD_INPUT`] when the path cannot be used as it was given, which
 /// only the user can change: missing, not theirs to open, a folder where a
 /// file is wanted or a file where a folder is (`x.bvh/y`), a name the
-/// system refuses (too long, a NUL byte in a path recorded in a file); and
+/// system refuses (too long, a NUL byte in a path recorded in a file), a
+/// symlink loop (ELOOP: links the user made point at each other); and
 /// input a reader refused (`InvalidData`: a line past the input limit).
 /// That holds for outputs too, as an output that is a folder is bad input.
 /// [`EXIT_RUNTIME`] for everything else: the system failing under a valid
@@ -95,6 +96,12 @@ pub fn io_exit_code(e: &std::io::Error) -> u8 {
     use std::io::ErrorKind::{
         InvalidData, InvalidFilename, InvalidInput, IsADirectory, NotADirectory, NotFound, PermissionDenied,
     };
+    // std gives ELOOP the unstable kind FilesystemLoop, which stable code
+    // cannot match: the errno tells it.
+    #[cfg(unix)]
+    if e.raw_os_error() == Some(libc::ELOOP) {
+        return EXIT_BAD_INPUT;
+    }
     match e.kind() {
         NotFound | PermissionDenied | NotADirectory | IsADirectory | InvalidFilename | InvalidInput | InvalidData => {
             EXIT_BAD_INPUT
@@ -159,6 +166,14 @@ mod tests {
             let e = std::fs::File::open(&path).unwrap_err();
             assert_eq!(e.kind(), kind, "{}", path.display());
             assert_eq!(io_exit_code(&e), EXIT_BAD_INPUT);
+        }
+        #[cfg(unix)]
+        {
+            let (a, b) = (d.path().join("a"), d.path().join("b"));
+            std::os::unix::fs::symlink(&b, &a).unwrap();
+            std::os::unix::fs::symlink(&a, &b).unwrap();
+            let e = std::fs::File::open(&a).unwrap_err();
+            assert_eq!(io_exit_code(&e), EXIT_BAD_INPUT, "a symlink loop: {e}");
         }
     }
 }
