@@ -751,3 +751,31 @@ fn a_symlink_loop_is_bad_input() {
         assert!(!Path::new(&out).exists(), "{stage}: no output");
     }
 }
+
+/// A build time that is no number of seconds (`nan`, `inf`, `-5`), in a
+/// `--build-time` file or as `--build-s`: `retrieve eval` wrote it as
+/// `"build_s": null` or a negative time without a word. Refused, exit 2.
+#[test]
+fn a_build_time_that_is_not_a_duration_is_refused() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("build-time"));
+    let out = dir.join("metrics.json");
+    let eval = |extra: &[&std::ffi::OsStr]| {
+        let mut c = Command::new(bin("retrieve"));
+        c.args(["eval", "--index"]).arg(r.out.join("index.json")).args(extra).arg("-o").arg(&out);
+        run(&mut c)
+    };
+    let file = dir.join("build_s.txt");
+    for bad in ["nan", "inf", "-5"] {
+        std::fs::write(&file, format!("{bad}\n")).unwrap();
+        let o = eval(&["--build-time".as_ref(), file.as_os_str()]);
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains(&format!("build_s.txt:1: expected a number of seconds ≥ 0, got '{bad}'")), "{err}");
+        let o = eval(&[format!("--build-s={bad}").as_ref()]);
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "--build-s {bad}: {err}");
+        assert!(err.contains("--build-s must be a number of seconds ≥ 0"), "{err}");
+        assert!(!out.exists(), "{bad}: no metrics.json");
+    }
+}

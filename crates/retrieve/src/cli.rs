@@ -268,16 +268,29 @@ pub struct EvalFiles {
 pub fn read_build_time(p: &Path) -> Result<f64> {
     let bytes = motion_model::io::read_bytes(p)?;
     let text = String::from_utf8_lossy(&bytes);
-    text.trim().parse().map_err(|_| {
-        let got = motion_model::clipped(text.trim());
-        RetrieveError::Input(format!("{}:1: expected a number of seconds, got '{got}'", p.display()))
-    })
+    // `nan`, `inf` and `-5` parse as f64 but are no build time: they were
+    // written as `null` or a negative build_s without a word.
+    match text.trim().parse::<f64>() {
+        Ok(s) if build_time_ok(s) => Ok(s),
+        _ => {
+            let got = motion_model::clipped(text.trim());
+            Err(RetrieveError::Input(format!("{}:1: expected a number of seconds ≥ 0, got '{got}'", p.display())))
+        }
+    }
+}
+
+/// A build time is a finite number of seconds, at least 0.
+fn build_time_ok(s: f64) -> bool {
+    s.is_finite() && s >= 0.0
 }
 
 /// `retrieve eval`: leave-one-out evaluation written as metrics.json, and
 /// the PR curves as CSV and SVG when asked for.
 pub fn run_eval(files: &EvalFiles, request: &EvalRequest) -> Result<()> {
     let mut req = request.clone();
+    if let Some(s) = req.build_s.filter(|&s| !build_time_ok(s)) {
+        return Err(RetrieveError::Input(format!("--build-s must be a number of seconds ≥ 0, got {s}")));
+    }
     if req.build_s.is_none() {
         if let Some(p) = &files.build_time {
             req.build_s = Some(read_build_time(p)?);
@@ -435,7 +448,12 @@ mod tests {
         assert_eq!(read_build_time(&p).unwrap(), 12.5);
         std::fs::write(&p, "12 s\n").unwrap();
         let e = read_build_time(&p).unwrap_err();
-        assert_eq!(e.to_string(), format!("{}:1: expected a number of seconds, got '12 s'", p.display()));
+        assert_eq!(e.to_string(), format!("{}:1: expected a number of seconds ≥ 0, got '12 s'", p.display()));
+        for bad in ["nan", "inf", "-5", "1e999"] {
+            std::fs::write(&p, bad).unwrap();
+            let e = read_build_time(&p).unwrap_err();
+            assert_eq!(e.to_string(), format!("{}:1: expected a number of seconds ≥ 0, got '{bad}'", p.display()));
+        }
         assert_eq!(e.exit_code(), 2);
         let missing = read_build_time(&dir.path().join("none.txt")).unwrap_err();
         assert_eq!(missing.exit_code(), 2, "a missing input file is bad usage");
