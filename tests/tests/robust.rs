@@ -604,3 +604,178 @@ fn a_repeated_motion_id_is_refused_naming_both_lines() {
         assert!(o.stdout.is_empty() && !out.exists(), "{stage}: no output");
     }
 }
+
+/// An index.json edited by hand into something that is not a tree: nodes
+/// shared by two parents (a descent then visits each node once per path,
+/// 2^40 here: every query, `eval`, `render` and `show` hung), a root at
+/// depth 10^18 (`show` indents by it: an allocation of 2·10^18 bytes
+/// aborted), or a density exponent that sends the radii's powers out of the
+/// f64 range (NaN distances: `eval` of the 80-clip synthetic library
+/// panicked on its own consistency check).
+/// Each is refused when the index is read, exit 2 naming the file.
+#[test]
+fn an_index_that_is_not_a_tree_or_whose_density_overflows_is_refused() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("not-a-tree"));
+    for f in ["motions.jsonl", "keyframes.jsonl"] {
+        std::fs::copy(r.out.join(f), dir.join(f)).unwrap();
+    }
+    let good = read_json(&r.out.join("index.json"));
+    let n = good["ids"].as_array().unwrap().len();
+    let all: Vec<usize> = (0..n).collect();
+    // 40 layers of two nodes, each node a child of both nodes above it,
+    // depths consistent; the last layer two leaves splitting the motions.
+    let mut nodes = vec![serde_json::json!({"depth": 0, "level": "body", "members": all, "children": [1, 2],
+        "samples": [], "path": "0"})];
+    let layers = 40;
+    for layer in 1..=layers {
+        for k in 0..2 {
+            let id = 2 * layer - 1 + k;
+            let leaf = layer == layers;
+            let members: Vec<usize> =
+                if leaf { all.iter().copied().filter(|m| m % 2 == k).collect() } else { all.clone() };
+            nodes.push(serde_json::json!({"depth": layer, "level": if leaf { None } else { Some("body") },
+                "members": members, "children": if leaf { vec![] } else { vec![id + 2 - k, id + 3 - k] },
+                "samples": [], "path": format!("{id}")}));
+        }
+    }
+    let mut dag = good.clone();
+    dag["nodes"] = nodes.into();
+    dag["settings"]["fanout"] = 0.into();
+    dag["settings"].as_object_mut().unwrap().remove("brute_force");
+    let mut deep = good.clone();
+    deep["nodes"][0]["depth"] = 1_000_000_000_000_000_000u64.into();
+    let mut steep = good.clone();
+    steep["density"]["exponent"] = 1e308.into();
+    let cases = [(dag, "is a child of both node"), (deep, "the root has depth"), (steep, "density: k")];
+    let id = first_clip(&r.lib).file_name().unwrap().to_str().unwrap().to_string();
+    for (k, (index, want)) in cases.into_iter().enumerate() {
+        let path = dir.join(format!("index-{k}.json"));
+        std::fs::write(&path, index.to_string()).unwrap();
+        let p = path.to_str().unwrap();
+        let runs: [&[&str]; 4] = [
+            &["indextree", "show", p],
+            &["retrieve", "query", "--index", p, "--id", &id],
+            &["retrieve", "eval", "--index", p, "-o", "-"],
+            &["retrieve", "render", "--index", p, "--id", &id, "-o", "-"],
+        ];
+        for args in runs {
+            let o = run_bounded(Command::new(bin(args[0])).args(&args[1..]));
+            let err = stderr_of(&o);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains(&format!("{p}: ")) && err.contains(want), "{args:?}: {err}");
+            assert!(o.stdout.is_empty(), "{args:?}: no output");
+        }
+    }
+}
+
+/// `-j 100000`: every thread was started, and on a 2-core machine the
+/// run crawled for minutes (a hang to its user). Refused instead, exit 2,
+/// by every binary with `-j`.
+#[test]
+fn a_thread_count_beyond_any_machine_is_refused() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("threads"));
+    let (motions, out) = (r.out.join("motions.jsonl"), dir.join("out"));
+    let mut parse = Command::new(bin("mocap-parse"));
+    parse.args(["-j", "100000", "--mapping"]).arg(&r.map).arg("-o").arg(&out).arg(&r.lib);
+    let mut elastic = Command::new(bin("elastic"));
+    elastic.args(["matrix", "-j", "100000", "--level", "body", "--all-frames", "--motions"]).arg(&motions);
+    elastic.arg("-o").arg(&out);
+    let mut tune = Command::new(bin("tune"));
+    tune.args(["-j", "100000", "--folds", "2", "--rho", "1", "-o"]).arg(&out).arg(&motions);
+    for cmd in [&mut parse, &mut elastic, &mut tune] {
+        let o = run_bounded(cmd);
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{cmd:?}: {err}");
+        assert!(err.contains("at most 1024 threads, got 100000"), "{cmd:?}: {err}");
+        assert!(!out.exists(), "{cmd:?}: no output");
+    }
+}
+
+/// A labels.csv listing one file twice with two styles: `tune` put the clip
+/// in the fold of the last row without a word, where mocap-parse refuses
+/// the same file. Refused alike, exit 2 naming both lines.
+#[test]
+fn tune_refuses_a_labels_csv_that_lists_a_file_twice() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("tune-labels"));
+    let text = std::fs::read_to_string(r.lib.join("labels.csv")).unwrap();
+    let first = text.lines().nth(1).unwrap();
+    let (file, _) = first.split_once(',').unwrap();
+    let labels = dir.join("labels.csv");
+    std::fs::write(&labels, format!("{text}{file},walk,another-style\n")).unwrap();
+    let out = dir.join("params.json");
+    let o = run(Command::new(bin("tune"))
+        .args(["--folds", "2", "--rho", "1", "--group-by", "style", "--labels"])
+        .arg(&labels)
+        .arg("-o")
+        .arg(&out)
+        .arg(r.out.join("motions.jsonl")));
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let line = text.lines().count() + 1;
+    assert!(err.contains(&format!("labels.csv:{line}: '{file}' is listed twice (first at line 2)")), "{err}");
+    assert!(!out.exists());
+}
+
+/// Two symlinks pointing at each other (ELOOP) name an input no one could
+/// read, like a missing file: bad input (exit 2) at every stage, where it
+/// was a runtime failure (exit 1).
+#[cfg(unix)]
+#[test]
+fn a_symlink_loop_is_bad_input() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("symlink-loop"));
+    let (a, b) = (dir.join("a.jsonl"), dir.join("b.jsonl"));
+    std::os::unix::fs::symlink(&b, &a).unwrap();
+    std::os::unix::fs::symlink(&a, &b).unwrap();
+    let lp = dir.join("loop.bvh");
+    std::os::unix::fs::symlink(&lp, &lp).unwrap();
+    let out = dir.join("out").to_str().unwrap().to_string();
+    let (a, lp) = (a.to_str().unwrap(), lp.to_str().unwrap());
+    let index = r.out.join("index.json");
+    let cases: Vec<(&str, Vec<&str>)> = vec![
+        ("mocap-parse", vec!["-o", &out, lp]),
+        ("keyframe", vec!["-o", &out, a]),
+        ("nncluster", vec!["-o", &out, a]),
+        ("indextree", vec!["show", a]),
+        ("retrieve", vec!["query", "--index", index.to_str().unwrap(), lp]),
+        ("tune", vec!["-o", &out, a]),
+    ];
+    for (stage, args) in cases {
+        let o = run(Command::new(bin(stage)).args(&args));
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{stage} {args:?}: {err}");
+        assert!(err.contains("symbolic links"), "{stage} {args:?}: {err}");
+        assert!(!Path::new(&out).exists(), "{stage}: no output");
+    }
+}
+
+/// A build time that is no number of seconds (`nan`, `inf`, `-5`), in a
+/// `--build-time` file or as `--build-s`: `retrieve eval` wrote it as
+/// `"build_s": null` or a negative time without a word. Refused, exit 2.
+#[test]
+fn a_build_time_that_is_not_a_duration_is_refused() {
+    let r = robot();
+    let dir = clean_dir(&r.out.with_file_name("build-time"));
+    let out = dir.join("metrics.json");
+    let eval = |extra: &[&std::ffi::OsStr]| {
+        let mut c = Command::new(bin("retrieve"));
+        c.args(["eval", "--index"]).arg(r.out.join("index.json")).args(extra).arg("-o").arg(&out);
+        run(&mut c)
+    };
+    let file = dir.join("build_s.txt");
+    for bad in ["nan", "inf", "-5"] {
+        std::fs::write(&file, format!("{bad}\n")).unwrap();
+        let o = eval(&["--build-time".as_ref(), file.as_os_str()]);
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains(&format!("build_s.txt:1: expected a number of seconds ≥ 0, got '{bad}'")), "{err}");
+        let o = eval(&[format!("--build-s={bad}").as_ref()]);
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "--build-s {bad}: {err}");
+        assert!(err.contains("--build-s must be a number of seconds ≥ 0"), "{err}");
+        assert!(!out.exists(), "{bad}: no metrics.json");
+    }
+}
