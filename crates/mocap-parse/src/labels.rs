@@ -1,7 +1,6 @@
 //! The labels CSV (docs/formats.md): which content each mocap file shows.
 
 use crate::error::ParseError;
-use motion_model::clipped;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -14,48 +13,9 @@ pub fn read_labels(path: &Path) -> Result<BTreeMap<String, String>, ParseError> 
 
 /// [`read_labels`] on the file's bytes; `path` names it in errors.
 pub fn parse_labels(bytes: &[u8], path: &Path) -> Result<BTreeMap<String, String>, ParseError> {
-    let mut rdr = csv::ReaderBuilder::new().flexible(false).trim(csv::Trim::All).from_reader(bytes);
-    let header = rdr.headers().map_err(|e| csv_error(path, &e))?.clone();
-    // A spreadsheet's UTF-8 byte-order mark must not hide the first column.
-    let col = |name: &str| header.iter().position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(name));
-    let (Some(fc), Some(lc)) = (col("file"), col("label")) else {
-        return Err(ParseError::syntax(
-            path,
-            1,
-            format!(
-                "labels header must contain 'file' and 'label' columns, got '{}'",
-                clipped(&header.iter().collect::<Vec<_>>().join(","))
-            ),
-        ));
-    };
-    let mut out = BTreeMap::new();
-    let mut first_line: BTreeMap<String, u64> = BTreeMap::new();
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| csv_error(path, &e))?;
-        let line = rec.position().map_or(0, |p| p.line()) as usize;
-        let (file, label) = (rec.get(fc).unwrap_or(""), rec.get(lc).unwrap_or(""));
-        if file.is_empty() || label.is_empty() {
-            return Err(ParseError::syntax(path, line, "empty 'file' or 'label'"));
-        }
-        if let Some(first) = first_line.insert(file.to_string(), line as u64) {
-            let msg = format!("'{}' is labelled twice (first at line {first})", clipped(file));
-            return Err(ParseError::syntax(path, line, msg));
-        }
-        out.insert(file.to_string(), label.to_string());
-    }
-    Ok(out)
-}
-
-fn csv_error(path: &Path, e: &csv::Error) -> ParseError {
-    let line = e.position().map_or(1, |p| p.line() as usize);
-    let msg = match e.kind() {
-        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
-            format!("row has {len} fields, the header has {expected_len}")
-        }
-        csv::ErrorKind::Utf8 { .. } => "not UTF-8".to_string(),
-        _ => e.to_string(),
-    };
-    ParseError::syntax(path, line, msg)
+    motion_model::labels::column_by_file(bytes, path, "label")?.ok_or_else(|| {
+        ParseError::syntax(path, 1, "labels header must contain 'file' and 'label' columns, it has no 'label'")
+    })
 }
 
 #[cfg(test)]
@@ -71,18 +31,14 @@ mod tests {
     }
 
     #[test]
-    fn labels_read_with_extra_columns_and_errors_name_the_line() {
+    fn labels_are_the_label_column_and_a_missing_one_is_named() {
+        // The CSV rules themselves are motion_model::labels's, tested there.
         let (_d, p) = labels_file("take,file,label\n1,a.bvh,walk\n2,\"b,c.bvh\",run\n");
         let l = read_labels(&p).unwrap();
-        assert_eq!(l.len(), 2);
-        assert_eq!(l["b,c.bvh"], "run");
-        let (_d, p) = labels_file("file,label\na.bvh,walk\nb.bvh\n");
+        assert_eq!((l.len(), l["b,c.bvh"].as_str()), (2, "run"));
+        let (_d, p) = labels_file("file,style\na.bvh,sad\n");
         let e = read_labels(&p).unwrap_err().to_string();
-        assert!(e.contains("labels.csv:3:"), "{e}");
-        let (_d, p) = labels_file("name,label\na.bvh,walk\n");
-        assert!(read_labels(&p).unwrap_err().to_string().contains("labels.csv:1:"));
-        let (_d, p) = labels_file("\u{feff}file,label\r\nc.bvh,jump\r\n");
-        assert_eq!(read_labels(&p).unwrap()["c.bvh"], "jump");
+        assert!(e.contains("labels.csv:1:") && e.contains("no 'label'"), "{e}");
         let (_d, p) = labels_file("file,label\na.bvh,walk\na.bvh,run\n");
         let e = read_labels(&p).unwrap_err().to_string();
         assert!(e.contains(":3:") && e.contains("first at line 2"), "{e}");

@@ -44,6 +44,7 @@ pub mod cli;
 pub mod error;
 pub mod family;
 pub mod io;
+pub mod labels;
 pub mod matrix;
 pub mod motion;
 pub mod params;

@@ -28,32 +28,7 @@ pub struct Split {
 /// has no such column. Errors name the file and line.
 pub fn read_column(path: &Path, name: &str) -> Result<Option<BTreeMap<String, String>>, TuneError> {
     let bytes = motion_model::io::read_bytes(path)?;
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(bytes.as_slice());
-    let bad = |line: u64, msg: String| TuneError::Input(format!("{}:{line}: {msg}", path.display()));
-    let header = rdr.headers().map_err(|e| bad(1, e.to_string()))?.clone();
-    let col = |n: &str| header.iter().position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(n));
-    let Some(fc) = col("file") else {
-        return Err(bad(1, "the header has no 'file' column".into()));
-    };
-    let Some(gc) = col(name) else { return Ok(None) };
-    let mut out = BTreeMap::new();
-    let mut first_line: BTreeMap<String, u64> = BTreeMap::new();
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| bad(e.position().map_or(0, |p| p.line()), e.to_string()))?;
-        let line = rec.position().map_or(0, |p| p.line());
-        let (file, group) = (rec.get(fc).unwrap_or(""), rec.get(gc).unwrap_or(""));
-        if file.is_empty() || group.is_empty() {
-            return Err(bad(line, format!("empty 'file' or '{name}'")));
-        }
-        // A file listed twice has two groups: the last row would pick the
-        // fold without a word. mocap-parse refuses the same file alike.
-        if let Some(first) = first_line.insert(file.to_string(), line) {
-            let file = motion_model::clipped(file);
-            return Err(bad(line, format!("'{file}' is listed twice (first at line {first})")));
-        }
-        out.insert(file.to_string(), group.to_string());
-    }
-    Ok(Some(out))
+    Ok(motion_model::labels::column_by_file(&bytes, path, name)?)
 }
 
 /// Splits `ids` (with their `labels`) into `folds` folds. With a labels
