@@ -5,7 +5,8 @@
 //! Sections `:version`, `:name`, `:units`, `:documentation`, `:root`,
 //! `:bonedata`, `:hierarchy`; anything else is skipped. The file is read as
 //! bytes, so comment lines (`#`) and documentation need not be UTF-8; CRLF
-//! and LF both work; keywords and axis letters are case-insensitive.
+//! and LF both work, and a UTF-8 byte-order mark at the start of an ASF or
+//! AMC file is skipped; keywords and axis letters are case-insensitive.
 //!
 //! * `:units`: `angle deg|rad` is read, never assumed, and applies to the
 //!   ASF's `axis` and `orientation` values (and to AMC values unless the
@@ -279,7 +280,7 @@ struct AsfText<'a> {
 /// Parses ASF text; `path` names the file in errors.
 pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
     let mut t = AsfText::new(path);
-    for (ln, line) in lines(text) {
+    for (ln, line) in lines(crate::error::without_bom(text)) {
         t.line(ln, line)?;
     }
     t.finish()
@@ -744,7 +745,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
     // One pass over the bytes, each visited about once, each bone's
     // rotation built as soon as its line is read: this loop is the AMC
     // reader's hot path (HDM05 is tens of MB of short lines).
-    let b = text;
+    let b = crate::error::without_bom(text);
     let n = b.len();
     let mut i = 0usize;
     let mut ln = 0usize;
@@ -1176,6 +1177,16 @@ mod tests {
         // Frame 2: root turned 90° about y, leg 90° about z: Ry90·Rz90·(0,-4,0).
         let want = DVec3::new(0.0, -3.0, 0.0) + DVec3::new(0.0, 0.0, -4.0);
         assert!((fk.pos(1, 3) - want).length() < 1e-12, "{}", fk.pos(1, 3));
+    }
+
+    #[test]
+    fn a_byte_order_mark_before_the_first_keyword_is_skipped() {
+        let bom = |t: &str| [b"\xEF\xBB\xBF".as_slice(), t.as_bytes()].concat();
+        let a = parse_asf(&bom(ASF), Path::new("t.asf")).unwrap();
+        assert_eq!(a.bones.len(), asf().bones.len());
+        let amc = ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\nleg 90 0\n";
+        let clip = parse_amc(&bom(amc), Path::new("t.amc"), &a, 120.0).unwrap();
+        assert_eq!(clip, parse_amc(amc.as_bytes(), Path::new("t.amc"), &a, 120.0).unwrap());
     }
 
     #[test]

@@ -11,7 +11,8 @@
 //!   `Hips` carries the whole translation under a dummy `joint_Root`);
 //! * `End Site` blocks, read as `end_site` joints named `<parent>_End`
 //!   (`<parent>_End2`, … for further end sites of the same joint);
-//! * CRLF and LF, tabs, no final newline, joint names with `:`, `.` or
+//! * CRLF and LF, tabs, no final newline, a UTF-8 byte-order mark at the
+//!   start, joint names with `:`, `.` or
 //!   spaces (the rest of the `ROOT`/`JOINT` line is the name);
 //! * numbers in any form Rust's `f64` parser accepts except `nan`/`inf`:
 //!   scientific notation, tiny exponents (`1e-320` is a subnormal, fine).
@@ -113,7 +114,7 @@ pub fn parse_bvh(text: &[u8], path: &Path) -> Result<Clip, ParseError> {
 
 /// Like [`parse_bvh`], also returning the channels and the frame time.
 pub fn parse_bvh_full(text: &[u8], path: &Path) -> Result<Bvh, ParseError> {
-    let mut c = Cursor { b: text, pos: 0, line: 1, path };
+    let mut c = Cursor { b: crate::error::without_bom(text), pos: 0, line: 1, path };
     let header = parse_hierarchy(&mut c)?;
     parse_motion(&mut c, header)
 }
@@ -984,6 +985,16 @@ mod tests {
         assert!(q.abs_diff_eq(DQuat::IDENTITY, 1e-12));
         // End sites keep their offsets and identity rotation.
         assert_eq!(clip.local(1, 4), (DQuat::IDENTITY, DVec3::new(0.0, -5.0, 0.0)));
+    }
+
+    #[test]
+    fn a_byte_order_mark_before_the_hierarchy_is_skipped() {
+        let plain = parse_bvh_full(MIXED.as_bytes(), Path::new("m.bvh")).unwrap().clip;
+        let marked = [b"\xEF\xBB\xBF".as_slice(), MIXED.as_bytes()].concat();
+        assert_eq!(parse_bvh_full(&marked, Path::new("m.bvh")).unwrap().clip, plain);
+        // Only at the start, and the lines count as before.
+        let e = parse_bvh(MIXED.replace("MOTION", "\u{feff}MOTION").as_bytes(), Path::new("m.bvh")).unwrap_err();
+        assert!(e.to_string().starts_with("m.bvh:25: "), "{e}");
     }
 
     #[test]
