@@ -779,3 +779,24 @@ fn a_build_time_that_is_not_a_duration_is_refused() {
         assert!(!out.exists(), "{bad}: no metrics.json");
     }
 }
+
+/// `--top 0` asks for no results: refused by every subcommand that takes
+/// it, before any file is read (query, eval, render and find-merge read it
+/// as 1; find refused it).
+#[test]
+fn a_top_of_zero_is_refused_by_every_subcommand() {
+    let runs: [&[&str]; 5] = [
+        &["query", "--index", "none.json", "--top", "0", "none.bvh"],
+        &["eval", "--index", "none.json", "--top", "0"],
+        &["render", "--index", "none.json", "--top", "0", "none.bvh"],
+        &["find", "--motions", "none.jsonl", "--id", "x", "--top", "0"],
+        &["find-merge", "--top", "0", "none.jsonl"],
+    ];
+    for args in runs {
+        let o = run_bounded(Command::new(bin("retrieve")).args(args));
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("'--top <TOP>': at least 1, got 0"), "{args:?}: {err}");
+        assert!(o.stdout.is_empty(), "{args:?}");
+    }
+}

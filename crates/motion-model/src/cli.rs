@@ -85,6 +85,17 @@ pub fn parse_jobs(s: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// Parses a count of results (`--top N`, clap's `value_parser`): at least
+/// 1, since a run asked for no results has nothing to write, and reading 0
+/// as 1 (as `--top` once did) answers a question nobody asked.
+pub fn parse_count(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("at least 1, got 0".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("expected a count, got '{s}' ({e})")),
+    }
+}
+
 /// Applies a binary's `--max-input-mib` (see [`crate::io::max_input`]).
 pub fn set_max_input_mib(mib: Option<u64>) {
     if let Some(m) = mib {
@@ -95,6 +106,13 @@ pub fn set_max_input_mib(mib: Option<u64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_are_at_least_one() {
+        assert_eq!(parse_count("3"), Ok(3));
+        assert!(parse_count("0").unwrap_err().contains("at least 1"));
+        assert!(parse_count("-1").unwrap_err().contains("'-1'"));
+    }
 
     #[test]
     fn thread_counts_are_bounded() {

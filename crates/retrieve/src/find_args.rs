@@ -29,7 +29,7 @@ pub struct FindArgs {
     #[arg(long, value_name = "START:END", requires = "id", value_parser = parse_frames)]
     frames: Option<(usize, usize)>,
     /// Segments returned over the whole library, best first. Example: --top 20
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = motion_model::cli::parse_count)]
     top: usize,
     /// At most this many segments from one take (default: --top). Example: --per-take 1
     #[arg(long)]
@@ -89,7 +89,7 @@ pub struct FindMergeArgs {
     #[arg(required = true, value_name = "SHARD")]
     inputs: Vec<PathBuf>,
     /// Segments kept (give the shards' --top). Example: --top 20
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = motion_model::cli::parse_count)]
     top: usize,
     #[arg(long, value_enum, default_value = "csv")]
     format: crate::FormatArg,

@@ -157,7 +157,7 @@ struct QueryArgs {
     #[command(flatten)]
     parse: ParseArgs,
     /// Number of results K; a leaf holding fewer is topped up from the next-best leaves. Example: --top 5
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = motion_model::cli::parse_count)]
     top: usize,
     /// csv (header rank,id,label,distance,leaf) or jsonl (same keys).
     #[arg(long, value_enum, default_value = "csv")]
@@ -173,7 +173,7 @@ struct EvalArgs {
     #[arg(long, value_name = "index.json")]
     index: PathBuf,
     /// Results per tree query (the tree's returned list is topped up to this). Example: --top 10
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = motion_model::cli::parse_count)]
     top: usize,
     #[command(flatten)]
     tree: TreeArgs,
@@ -221,7 +221,7 @@ struct RenderArgs {
     #[arg(long, value_name = "FILE")]
     strip: Option<PathBuf>,
     /// Results drawn below the query. Example: --top 5
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = motion_model::cli::parse_count)]
     top: usize,
     #[command(flatten)]
     tree: TreeArgs,
