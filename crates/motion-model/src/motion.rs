@@ -110,12 +110,16 @@ impl Motion {
         self.level(level).first().map_or(0, Vec::len)
     }
 
-    /// Checks the invariants every stage relies on: all five levels present,
+    /// Checks the invariants every stage relies on: an id, all five levels present,
     /// `frames ≥ 1` rows each, one dimension per level, finite values of at
     /// most [`FEATURE_LIMIT`], a frame rate in [`FPS_RANGE`]. Returns a
     /// message fit for a file:line error.
     pub fn validate(&self) -> Result<(), String> {
         let id = clipped(&self.id);
+        // Results, matrices and key-frames name a motion by its id alone.
+        if id.is_empty() {
+            return Err("a motion's id is empty: every motion needs one (its file's name)".into());
+        }
         if self.format_version > MOTION_FORMAT_VERSION {
             return Err(format!(
                 "motion '{}' is of format version {}; this build reads up to {MOTION_FORMAT_VERSION}",
@@ -301,6 +305,9 @@ mod tests {
         let mut m = motion(3);
         m.features.remove(&Level::L5);
         assert!(m.validate().is_err());
+        let mut m = motion(3);
+        m.id.clear();
+        assert!(m.validate().unwrap_err().contains("id is empty"));
         // Finite but absurd: a value the f32 matchers would overflow on, a
         // frame rate from a broken header.
         let mut m = motion(3);
