@@ -691,6 +691,18 @@ fn a_thread_count_beyond_any_machine_is_refused() {
         assert!(err.contains("at most 1024 threads, got 100000"), "{cmd:?}: {err}");
         assert!(!out.exists(), "{cmd:?}: no output");
     }
+    // Without -j, rayon reads RAYON_NUM_THREADS itself: bounded alike.
+    let mut keyframe = Command::new(bin("keyframe"));
+    keyframe.arg(&motions).arg("-o").arg(&out);
+    let mut parse = Command::new(bin("mocap-parse"));
+    parse.arg("--mapping").arg(&r.map).arg("-o").arg(&out).arg(&r.lib);
+    for cmd in [&mut keyframe, &mut parse] {
+        let o = run_bounded(cmd.env("RAYON_NUM_THREADS", "100000"));
+        let err = stderr_of(&o);
+        assert_eq!(o.status.code(), Some(2), "{cmd:?}: {err}");
+        assert!(err.contains("RAYON_NUM_THREADS=100000: at most 1024 threads"), "{cmd:?}: {err}");
+        assert!(!out.exists(), "{cmd:?}: no output");
+    }
 }
 
 /// A labels.csv listing one file twice with two styles: `tune` put the clip

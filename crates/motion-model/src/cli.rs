@@ -38,7 +38,7 @@ impl<E: crate::ExitCode> From<E> for CliError {
 /// because its stdout's reader closed the pipe ends with 0 and says
 /// nothing: the reader had all it wanted.
 pub fn run(bin: &str, body: impl FnOnce() -> Result<(), CliError>) -> ExitCode {
-    let result = body();
+    let result = rayon_threads_checked().and_then(|()| body());
     if crate::io::broken_pipe() {
         return ExitCode::SUCCESS;
     }
@@ -74,6 +74,18 @@ pub fn printable(msg: &str) -> Cow<'_, str> {
 /// minute, `-j 2` 0.1 s); no machine the project runs on has this many
 /// cores, and the output does not depend on the count.
 pub const MAX_JOBS: usize = 1024;
+
+/// `RAYON_NUM_THREADS`, which rayon reads itself where `-j` is not given,
+/// bounded as `-j` is ([`MAX_JOBS`]); what rayon makes of other values
+/// (0, not a number: the core count) is left to it.
+fn rayon_threads_checked() -> Result<(), CliError> {
+    match std::env::var("RAYON_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()) {
+        Some(n) if n > MAX_JOBS => {
+            Err(CliError::input(format!("RAYON_NUM_THREADS={n}: at most {MAX_JOBS} threads (the same bound as -j)")))
+        }
+        _ => Ok(()),
+    }
+}
 
 /// Parses a `-j N` thread count (clap's `value_parser`): at most
 /// [`MAX_JOBS`]. What 0 means is each binary's.
