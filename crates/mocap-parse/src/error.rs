@@ -99,6 +99,13 @@ impl ExitCode for ParseError {
     }
 }
 
+/// `text` past a UTF-8 byte-order mark: Windows editors and some exporters
+/// write one before `HIERARCHY` or the first ASF/AMC keyword, and it is no
+/// part of the format (the line numbers stay as they were).
+pub(crate) fn without_bom(text: &[u8]) -> &[u8] {
+    text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -121,11 +128,4 @@ mod tests {
         assert_eq!(quoted(b"root:x:0:0"), "root:x:0:0");
         assert_eq!(quoted(&[b'a'; 50]), format!("{}…", "a".repeat(40)));
     }
-}
-
-/// `text` past a UTF-8 byte-order mark: Windows editors and some exporters
-/// write one before `HIERARCHY` or the first ASF/AMC keyword, and it is no
-/// part of the format (the line numbers stay as they were).
-pub(crate) fn without_bom(text: &[u8]) -> &[u8] {
-    text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text)
 }
