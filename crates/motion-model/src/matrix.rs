@@ -402,29 +402,34 @@ fn npy_header(rows: usize, cols: usize) -> Vec<u8> {
     h
 }
 
-/// Element type and shape from an NPY header dictionary.
+/// Element type and shape from an NPY header dictionary: exactly the keys
+/// `descr`, `fortran_order` and `shape`, once each, as `numpy.load`
+/// requires (it refuses other keys too).
 fn parse_npy_dict(dict: &str) -> std::result::Result<(usize, usize, usize), String> {
+    let items = npy_items(dict)?;
     let field = |key: &str| -> std::result::Result<&str, String> {
-        let at = dict.find(&format!("'{key}'")).ok_or_else(|| format!("header has no '{key}'"))?;
-        let rest = dict[at + key.len() + 2..].trim_start();
-        rest.strip_prefix(':').map(str::trim_start).ok_or_else(|| format!("header: no ':' after '{key}'"))
+        let mut found = items.iter().filter(|(k, _)| *k == key);
+        match (found.next(), found.next()) {
+            (Some((_, v)), None) => Ok(*v),
+            (Some(_), Some(_)) => Err(format!("header: '{key}' is given twice")),
+            (None, _) => Err(format!("header has no '{key}'")),
+        }
     };
-    let descr = field("descr")?;
-    let width = if descr.starts_with("'<f4'") {
-        4
-    } else if descr.starts_with("'<f8'") {
-        8
-    } else {
-        return Err(format!(
-            "element type {} is not little-endian f32 ('<f4') or f64 ('<f8')",
-            descr.split(',').next().unwrap_or(descr)
-        ));
+    if let Some((k, _)) = items.iter().find(|(k, _)| !["descr", "fortran_order", "shape"].contains(k)) {
+        return Err(format!("header: unknown key '{}' (an NPY header holds descr, fortran_order, shape)", clipped(k)));
+    }
+    let width = match field("descr")? {
+        "'<f4'" | "\"<f4\"" => 4,
+        "'<f8'" | "\"<f8\"" => 8,
+        other => {
+            return Err(format!("element type {} is not little-endian f32 ('<f4') or f64 ('<f8')", clipped(other)))
+        }
     };
-    if !field("fortran_order")?.starts_with("False") {
+    if field("fortran_order")? != "False" {
         return Err("Fortran-order arrays are not read; save with numpy's default C order".into());
     }
     let shape = field("shape")?;
-    let inner = shape.strip_prefix('(').and_then(|s| s.split(')').next()).ok_or("header: shape is not a tuple")?;
+    let inner = shape.strip_prefix('(').and_then(|s| s.strip_suffix(')')).ok_or("header: shape is not a tuple")?;
     let dims: Vec<usize> = inner
         .split(',')
         .map(str::trim)
@@ -435,6 +440,40 @@ fn parse_npy_dict(dict: &str) -> std::result::Result<(usize, usize, usize), Stri
         [r, c] => Ok((width, r, c)),
         _ => Err(format!("shape ({inner}) is not 2-D (rows, cols)")),
     }
+}
+
+/// The `'key': value` items of a Python dict literal as NPY headers write
+/// it (values: a quoted string, a tuple, or a bare word such as `False`),
+/// each value as written.
+fn npy_items(dict: &str) -> std::result::Result<Vec<(&str, &str)>, String> {
+    let body = dict.trim().strip_prefix('{').and_then(|s| s.strip_suffix('}')).ok_or("header is not a {…} dict")?;
+    let mut items = Vec::new();
+    let mut rest = body.trim_start();
+    while !rest.is_empty() {
+        let (key, after) = quoted_prefix(rest).ok_or("header: a key is not a quoted string")?;
+        let after = after.trim_start().strip_prefix(':').ok_or("header: no ':' after a key")?.trim_start();
+        let len = match after.chars().next() {
+            Some('\'' | '"') => quoted_prefix(after).map(|(v, _)| v.len() + 2),
+            Some('(') => after.find(')').map(|i| i + 1),
+            _ => Some(after.find(',').unwrap_or(after.len())),
+        }
+        .ok_or("header: a value is not closed")?;
+        items.push((&key[..], after[..len].trim_end()));
+        let after = after[len..].trim_start();
+        rest = match after.strip_prefix(',') {
+            Some(r) => r.trim_start(),
+            None if after.is_empty() => after,
+            None => return Err("header: items are not separated by ','".into()),
+        };
+    }
+    Ok(items)
+}
+
+/// The text inside a leading `'…'` or `"…"` and what follows it.
+fn quoted_prefix(s: &str) -> Option<(&str, &str)> {
+    let q = s.chars().next().filter(|&c| c == '\'' || c == '"')?;
+    let end = s[1..].find(q)? + 1;
+    Some((&s[1..end], &s[end + 1..]))
 }
 
 /// Reads a `.npy` matrix and its ids sidecar.
@@ -594,6 +633,12 @@ mod tests {
             (header_with("<f4", ">f4"), "element type"),
             (header_with("False", "True "), "Fortran"),
             (header_with("(2, 2)", "(4,)  "), "2-D"),
+            (header_with("'shape': (2, 2), ", "'shape': (2, 2), 'x': 1, "), "unknown key 'x'"),
+            (
+                header_with("'fortran_order': False, ", "'shape': (3, 3), 'fortran_order': False, "),
+                "'shape' is given twice",
+            ),
+            (header_with("'descr': '<f4', ", "'descr': '<f4'; "), "separated by ','"),
             (negative, "row 2, column 2"),
         ] {
             std::fs::write(&p, &bytes).unwrap();
