@@ -458,7 +458,7 @@ fn npy_items(dict: &str) -> std::result::Result<Vec<(&str, &str)>, String> {
             _ => Some(after.find(',').unwrap_or(after.len())),
         }
         .ok_or("header: a value is not closed")?;
-        items.push((&key[..], after[..len].trim_end()));
+        items.push((key, after[..len].trim_end()));
         let after = after[len..].trim_start();
         rest = match after.strip_prefix(',') {
             Some(r) => r.trim_start(),
