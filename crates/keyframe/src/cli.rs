@@ -21,9 +21,8 @@
 
 use crate::{extract_traced, resolve, KeyframeError, KeyframeParams, Scope, Threshold, TraceRow};
 use motion_model::io::{self, Output};
-use motion_model::{clipped, Error, ExitCode, KeyframeRecord, LevelSel, Motion, EXIT_BAD_INPUT};
+use motion_model::{Error, ExitCode, KeyframeRecord, LevelSel, Motion, EXIT_BAD_INPUT};
 use rayon::prelude::*;
-use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -108,7 +107,7 @@ fn read_motions(job: &Job) -> Result<Vec<Motion>, RunError> {
     let mut motions: Vec<Motion> = Vec::new();
     let read = [&job.input].into_iter().chain(&job.params).map(PathBuf::as_path);
     io::check_outputs(read, [&job.output].into_iter().chain(&job.trace).map(PathBuf::as_path))?;
-    let mut first_line: HashMap<String, usize> = HashMap::new();
+    let mut seen = motion_model::UniqueIds::default();
     // Key-frames of motions computed with other feature options could not
     // be matched against each other downstream (elastic refuses such a
     // library), so the mix is refused here, at its first record.
@@ -116,9 +115,7 @@ fn read_motions(job: &Job) -> Result<Vec<Motion>, RunError> {
     io::for_each_jsonl(&job.input, |line, m: Motion| {
         m.validate()?;
         spec.check(&m)?;
-        if let Some(first) = first_line.insert(m.id.clone(), line) {
-            return Err(format!("motion '{}' again (first on line {first}): ids must be unique", clipped(&m.id)));
-        }
+        seen.check(&m.id, line)?;
         motions.push(m);
         Ok(())
     })?;
@@ -247,10 +244,7 @@ mod tests {
         assert_eq!(run(KeyframeParams::default(), &job).unwrap_err().exit_code(), 2);
         std::fs::write(&empty, format!("{MOTION}\n\n{MOTION}\n")).unwrap();
         let e = run(KeyframeParams::default(), &job).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            format!("{}:3: motion 'a' again (first on line 1): ids must be unique", empty.display())
-        );
+        assert_eq!(e.to_string(), format!("{}:3: motion 'a' appears twice (first on line 1)", empty.display()));
         assert!(!job.output.exists() && !job.trace.as_ref().unwrap().exists());
     }
 }
