@@ -280,7 +280,7 @@ struct AsfText<'a> {
 /// Parses ASF text; `path` names the file in errors.
 pub fn parse_asf(text: &[u8], path: &Path) -> Result<Asf, ParseError> {
     let mut t = AsfText::new(path);
-    for (ln, line) in lines(crate::error::without_bom(text)) {
+    for (ln, line) in lines(motion_model::io::without_bom(text)) {
         t.line(ln, line)?;
     }
     t.finish()
@@ -745,7 +745,7 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
     // One pass over the bytes, each visited about once, each bone's
     // rotation built as soon as its line is read: this loop is the AMC
     // reader's hot path (HDM05 is tens of MB of short lines).
-    let b = crate::error::without_bom(text);
+    let b = motion_model::io::without_bom(text);
     let n = b.len();
     let mut i = 0usize;
     let mut ln = 0usize;

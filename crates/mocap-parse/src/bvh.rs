@@ -114,7 +114,7 @@ pub fn parse_bvh(text: &[u8], path: &Path) -> Result<Clip, ParseError> {
 
 /// Like [`parse_bvh`], also returning the channels and the frame time.
 pub fn parse_bvh_full(text: &[u8], path: &Path) -> Result<Bvh, ParseError> {
-    let mut c = Cursor { b: crate::error::without_bom(text), pos: 0, line: 1, path };
+    let mut c = Cursor { b: motion_model::io::without_bom(text), pos: 0, line: 1, path };
     let header = parse_hierarchy(&mut c)?;
     parse_motion(&mut c, header)
 }

@@ -99,13 +99,6 @@ impl ExitCode for ParseError {
     }
 }
 
-/// `text` past a UTF-8 byte-order mark: Windows editors and some exporters
-/// write one before `HIERARCHY` or the first ASF/AMC keyword, and it is no
-/// part of the format (the line numbers stay as they were).
-pub(crate) fn without_bom(text: &[u8]) -> &[u8] {
-    text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

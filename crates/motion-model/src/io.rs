@@ -208,7 +208,8 @@ pub fn for_each_jsonl_in<T: DeserializeOwned>(
 ) -> Result<()> {
     for (i, line) in reader.split(b'\n').enumerate() {
         let line = line.map_err(|e| Error::io(path, e))?;
-        let text = std::str::from_utf8(&line).map_err(|_| Error::format(path, i + 1, "not UTF-8"))?.trim();
+        let line = if i == 0 { without_bom(&line) } else { &line[..] };
+        let text = std::str::from_utf8(line).map_err(|_| Error::format(path, i + 1, "not UTF-8"))?.trim();
         if text.is_empty() {
             continue;
         }
@@ -242,7 +243,15 @@ pub fn read_first_jsonl<T: DeserializeOwned>(
 /// Reads one JSON document.
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
     let bytes = read_bytes(path)?;
-    serde_json::from_slice(&bytes).map_err(|e| Error::format(path, e.line(), e.to_string()))
+    serde_json::from_slice(without_bom(&bytes)).map_err(|e| Error::format(path, e.line(), e.to_string()))
+}
+
+/// `bytes` past a UTF-8 byte-order mark: JSON forbids one and BVH, ASF and
+/// AMC say nothing of it, but editors on Windows write it and it carries
+/// no content, so every reader skips it at the start of a file (line
+/// numbers stay as they were).
+pub fn without_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
 }
 
 /// What identifies a file an output may clash with: its device and inode
@@ -537,6 +546,22 @@ mod tests {
         std::fs::write(&p, "{\"a\":1}\n\n{\"a\":oops}\n").unwrap();
         let err = read_jsonl::<serde_json::Value>(&p).unwrap_err().to_string();
         assert!(err.contains("x.jsonl:3:"), "{err}");
+    }
+
+    #[test]
+    fn a_byte_order_mark_opening_a_json_file_is_skipped() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("x.jsonl");
+        std::fs::write(&p, "\u{feff}{\"a\":1}\n{\"a\":2}\n").unwrap();
+        let v = read_jsonl::<serde_json::Value>(&p).unwrap();
+        assert_eq!((v[0]["a"].as_i64(), v[1]["a"].as_i64()), (Some(1), Some(2)));
+        // Only at the start of the file: elsewhere it is no JSON.
+        std::fs::write(&p, "{\"a\":1}\n\u{feff}{\"a\":2}\n").unwrap();
+        let err = read_jsonl::<serde_json::Value>(&p).unwrap_err().to_string();
+        assert!(err.contains("x.jsonl:2:"), "{err}");
+        let p = d.path().join("x.json");
+        std::fs::write(&p, "\u{feff}{\"a\": 3}").unwrap();
+        assert_eq!(read_json::<serde_json::Value>(&p).unwrap()["a"], 3);
     }
 
     #[test]

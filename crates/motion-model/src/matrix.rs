@@ -168,7 +168,8 @@ impl DistMatrix {
             None => return Err(Error::format(path, 1, "empty distance matrix (no header)")),
             Some(r) => r.map_err(|e| csv_err(path, e))?,
         };
-        if header.get(0).map(str::trim) != Some("id") {
+        // A spreadsheet's byte-order mark must not hide the `id`.
+        if header.get(0).map(|h| h.trim_start_matches('\u{feff}').trim()) != Some("id") {
             return Err(Error::format(path, 1, "header must start with 'id' (id,<id_1>,…,<id_N>)"));
         }
         let cols: Vec<String> = header.iter().skip(1).map(str::to_string).collect();
@@ -578,6 +579,9 @@ mod tests {
         let back = DistMatrix::read_square(&p).unwrap();
         assert_eq!(back, m);
         assert_eq!(back.submatrix(&[2, 0]), vec![0.0, 1.0 / 3.0, 1.0 / 3.0, 0.0]);
+        // Saved again by a spreadsheet, with a byte-order mark.
+        std::fs::write(&p, format!("\u{feff}{text}")).unwrap();
+        assert_eq!(DistMatrix::read_square(&p).unwrap(), m);
     }
 
     /// Values that f32 holds exactly come back bit for bit; the header is

@@ -63,7 +63,8 @@ impl ParamsFile {
 
     /// [`ParamsFile::read`] of bytes already read; `path` names them.
     pub fn from_json(bytes: &[u8], path: &Path) -> Result<Option<ParamsFile>> {
-        let v: Value = serde_json::from_slice(bytes).map_err(|e| Error::format(path, e.line(), e.to_string()))?;
+        let v: Value = serde_json::from_slice(crate::io::without_bom(bytes))
+            .map_err(|e| Error::format(path, e.line(), e.to_string()))?;
         if v.get("kind").and_then(Value::as_str) != Some(PARAMS_KIND) {
             return Ok(None);
         }

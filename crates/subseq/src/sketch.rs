@@ -173,7 +173,8 @@ pub fn read_sketch(path: &Path, opts: &mocap_parse::ParseOptions) -> Result<Sket
     }
     let bytes = motion_model::io::read_bytes(path)?;
     let at = |line: usize, msg: String| motion_model::Error::format(path, line, msg);
-    let file: SketchFile = serde_json::from_slice(&bytes).map_err(|e| at(e.line(), e.to_string()))?;
+    let file: SketchFile =
+        serde_json::from_slice(motion_model::io::without_bom(&bytes)).map_err(|e| at(e.line(), e.to_string()))?;
     if file.format_version > FORMAT_VERSION {
         return Err(at(
             0,
