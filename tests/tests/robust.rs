@@ -107,6 +107,16 @@ fn stderr_of(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Asserts that run `what` was refused as bad input: exit 2, `want` in its
+/// message, no panic. Returns the message for further checks.
+fn assert_refused(o: &std::process::Output, what: &str, want: &str) -> String {
+    let err = stderr_of(o);
+    assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+    assert!(err.contains(want), "{what}: '{want}' not in: {err}");
+    assert!(!err.contains("panicked"), "{what}: {err}");
+    err
+}
+
 #[test]
 fn a_library_built_with_a_mapping_file_renders_and_queries() {
     let r = robot();
@@ -316,10 +326,7 @@ fn devices_fifos_and_absurd_inputs_are_refused_at_the_first_stage_that_sees_them
     let r = robot();
     let dir = clean_dir(&r.out.with_file_name("refused"));
     let refused = |o: std::process::Output, want: &str| {
-        let err = stderr_of(&o);
-        assert_eq!(o.status.code(), Some(2), "{err}");
-        assert!(err.contains(want), "'{want}' not in: {err}");
-        assert!(!err.contains("panicked"), "{err}");
+        assert_refused(&o, "", want);
     };
     // /dev/zero as motions, directly and through an index.json.
     if Path::new("/dev/zero").exists() {
@@ -598,9 +605,8 @@ fn a_repeated_motion_id_is_refused_naming_both_lines() {
     ];
     for (stage, args) in cases {
         let o = run(Command::new(bin(stage)).args(&args));
-        let err = stderr_of(&o);
-        assert_eq!(o.status.code(), Some(2), "{stage} {:?}: {err}", args.first());
-        assert!(err.contains(&want) && err.contains("appears twice (first on line 1)"), "{stage}: {err}");
+        let err = assert_refused(&o, &format!("{stage} {:?}", args.first()), &want);
+        assert!(err.contains("appears twice (first on line 1)"), "{stage}: {err}");
         assert!(o.stdout.is_empty() && !out.exists(), "{stage}: no output");
     }
 }
@@ -661,9 +667,8 @@ fn an_index_that_is_not_a_tree_or_whose_density_overflows_is_refused() {
         ];
         for args in runs {
             let o = run_bounded(Command::new(bin(args[0])).args(&args[1..]));
-            let err = stderr_of(&o);
-            assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-            assert!(err.contains(&format!("{p}: ")) && err.contains(want), "{args:?}: {err}");
+            let err = assert_refused(&o, &format!("{args:?}"), want);
+            assert!(err.contains(&format!("{p}: ")), "{args:?}: {err}");
             assert!(o.stdout.is_empty(), "{args:?}: no output");
         }
     }
@@ -686,9 +691,7 @@ fn a_thread_count_beyond_any_machine_is_refused() {
     tune.args(["-j", "100000", "--folds", "2", "--rho", "1", "-o"]).arg(&out).arg(&motions);
     for cmd in [&mut parse, &mut elastic, &mut tune] {
         let o = run_bounded(cmd);
-        let err = stderr_of(&o);
-        assert_eq!(o.status.code(), Some(2), "{cmd:?}: {err}");
-        assert!(err.contains("at most 1024 threads, got 100000"), "{cmd:?}: {err}");
+        assert_refused(&o, &format!("{cmd:?}"), "at most 1024 threads, got 100000");
         assert!(!out.exists(), "{cmd:?}: no output");
     }
     // Without -j, rayon reads RAYON_NUM_THREADS itself: bounded alike.
@@ -698,9 +701,7 @@ fn a_thread_count_beyond_any_machine_is_refused() {
     parse.arg("--mapping").arg(&r.map).arg("-o").arg(&out).arg(&r.lib);
     for cmd in [&mut keyframe, &mut parse] {
         let o = run_bounded(cmd.env("RAYON_NUM_THREADS", "100000"));
-        let err = stderr_of(&o);
-        assert_eq!(o.status.code(), Some(2), "{cmd:?}: {err}");
-        assert!(err.contains("RAYON_NUM_THREADS=100000: at most 1024 threads"), "{cmd:?}: {err}");
+        assert_refused(&o, &format!("{cmd:?}"), "RAYON_NUM_THREADS=100000: at most 1024 threads");
         assert!(!out.exists(), "{cmd:?}: no output");
     }
 }
@@ -724,10 +725,8 @@ fn tune_refuses_a_labels_csv_that_lists_a_file_twice() {
         .arg("-o")
         .arg(&out)
         .arg(r.out.join("motions.jsonl")));
-    let err = stderr_of(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
     let line = text.lines().count() + 1;
-    assert!(err.contains(&format!("labels.csv:{line}: '{file}' is listed twice (first at line 2)")), "{err}");
+    assert_refused(&o, "tune", &format!("labels.csv:{line}: '{file}' is listed twice (first at line 2)"));
     assert!(!out.exists());
 }
 
@@ -757,9 +756,7 @@ fn a_symlink_loop_is_bad_input() {
     ];
     for (stage, args) in cases {
         let o = run(Command::new(bin(stage)).args(&args));
-        let err = stderr_of(&o);
-        assert_eq!(o.status.code(), Some(2), "{stage} {args:?}: {err}");
-        assert!(err.contains("symbolic links"), "{stage} {args:?}: {err}");
+        assert_refused(&o, &format!("{stage} {args:?}"), "symbolic links");
         assert!(!Path::new(&out).exists(), "{stage}: no output");
     }
 }
@@ -781,13 +778,9 @@ fn a_build_time_that_is_not_a_duration_is_refused() {
     for bad in ["nan", "inf", "-5"] {
         std::fs::write(&file, format!("{bad}\n")).unwrap();
         let o = eval(&["--build-time".as_ref(), file.as_os_str()]);
-        let err = stderr_of(&o);
-        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
-        assert!(err.contains(&format!("build_s.txt:1: expected a number of seconds ≥ 0, got '{bad}'")), "{err}");
+        assert_refused(&o, bad, &format!("build_s.txt:1: expected a number of seconds ≥ 0, got '{bad}'"));
         let o = eval(&[format!("--build-s={bad}").as_ref()]);
-        let err = stderr_of(&o);
-        assert_eq!(o.status.code(), Some(2), "--build-s {bad}: {err}");
-        assert!(err.contains("--build-s must be a number of seconds ≥ 0"), "{err}");
+        assert_refused(&o, &format!("--build-s {bad}"), "--build-s must be a number of seconds ≥ 0");
         assert!(!out.exists(), "{bad}: no metrics.json");
     }
 }
@@ -806,9 +799,7 @@ fn a_top_of_zero_is_refused_by_every_subcommand() {
     ];
     for args in runs {
         let o = run_bounded(Command::new(bin("retrieve")).args(args));
-        let err = stderr_of(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains("'--top <TOP>': at least 1, got 0"), "{args:?}: {err}");
+        assert_refused(&o, &format!("{args:?}"), "'--top <TOP>': at least 1, got 0");
         assert!(o.stdout.is_empty(), "{args:?}");
     }
 }
