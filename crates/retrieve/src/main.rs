@@ -107,7 +107,7 @@ impl TreeArgs {
     /// The query options of these settings, for `top` results.
     fn options(&self, top: usize, brute: bool) -> QueryOptions {
         let (k, beam, pool, ef, shortlist, seeds) = (self.k, self.beam, self.pool, self.ef, self.shortlist, self.seeds);
-        QueryOptions { top: top.max(1), k, beam, pool, ef, shortlist, seeds, brute, exclude: None, rank_all: false }
+        QueryOptions { top, k, beam, pool, ef, shortlist, seeds, brute, exclude: None, rank_all: false }
     }
 }
 
