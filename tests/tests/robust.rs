@@ -704,6 +704,16 @@ fn a_thread_count_beyond_any_machine_is_refused() {
         assert_refused(&o, &format!("{cmd:?}"), "RAYON_NUM_THREADS=100000: at most 1024 threads");
         assert!(!out.exists(), "{cmd:?}: no output");
     }
+    // `-j N` overrides the variable; `-j 0` is the default (all cores, or
+    // the variable), in every binary alike (elastic once refused 0 and tune
+    // read it as 1).
+    for (j, env) in [("2", "100000"), ("0", "2")] {
+        let mut elastic = Command::new(bin("elastic"));
+        elastic.args(["matrix", "-j", j, "--level", "body", "--all-frames", "--motions"]).arg(&motions);
+        let o = run_bounded(elastic.arg("-o").arg(&out).env("RAYON_NUM_THREADS", env));
+        assert!(o.status.success() && out.exists(), "-j {j}: {}", String::from_utf8_lossy(&o.stderr));
+        std::fs::remove_file(&out).unwrap();
+    }
 }
 
 /// A labels.csv listing one file twice with two styles: `tune` put the clip

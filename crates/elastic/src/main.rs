@@ -51,7 +51,7 @@ enum Cmd {
         /// header; join the blocks with `elastic merge`. Example: --shard 0/4.
         #[arg(long, value_name = "I/N")]
         shard: Option<Shard>,
-        /// Worker threads, 1 to 1024 (default: all cores). The output is the same for any number.
+        /// Worker threads, at most 1024 (0, the default: all cores). The output is the same for any number.
         #[arg(short = 'j', long, value_name = "N", value_parser = motion_model::cli::parse_jobs)]
         jobs: Option<usize>,
         /// Output CSV, or - for stdout (then no .params.json is written).
@@ -89,7 +89,7 @@ enum Cmd {
         /// --query-motion unless --all-frames.
         #[arg(long, value_name = "FILE", requires = "query_motion")]
         query_keyframes: Option<PathBuf>,
-        /// Worker threads, 1 to 1024 (default: all cores).
+        /// Worker threads, at most 1024 (0, the default: all cores).
         #[arg(short = 'j', long, value_name = "N", value_parser = motion_model::cli::parse_jobs)]
         jobs: Option<usize>,
         /// Output CSV, or - for stdout.
@@ -188,35 +188,35 @@ impl LibArgs {
     }
 }
 
-fn threads(jobs: Option<usize>) -> Result<(), CliError> {
-    if let Some(j) = jobs {
-        if j == 0 {
-            return Err(CliError::input("-j needs at least 1 thread"));
+impl Cmd {
+    fn jobs(&self) -> Option<usize> {
+        match self {
+            Cmd::Matrix { jobs, .. } | Cmd::Query { jobs, .. } => *jobs,
+            Cmd::Merge { .. } => None,
         }
-        rayon::ThreadPoolBuilder::new().num_threads(j).build_global().map_err(CliError::runtime)?;
     }
-    Ok(())
 }
 
 fn main() -> ExitCode {
     let args = Cli::parse();
     motion_model::cli::set_max_input_mib(args.max_input_mib);
-    run("elastic", || match args.cmd {
-        Cmd::Matrix { lib, shard, jobs, output } => {
-            threads(jobs)?;
-            let (level, params) = cli::resolve_params(lib.level, &lib.params_source())?;
-            cli::run_matrix(&lib.files(), level, params, shard, &output).map_err(CliError::from)
-        }
-        Cmd::Merge { output, shards } => cli::run_merge(&shards, &output).map_err(CliError::from),
-        Cmd::Query { lib, query_id, query_motion, query_keyframes, jobs, output } => {
-            threads(jobs)?;
-            let (level, params) = cli::resolve_params(lib.level, &lib.params_source())?;
-            let query = match (query_id, query_motion) {
-                (Some(id), _) => Query::Id(id),
-                (None, Some(motions)) => Query::Motion { motions, keyframes: query_keyframes },
-                (None, None) => return Err(CliError::input("give --query-id or --query-motion")),
-            };
-            cli::run_query(&lib.files(), level, &params, query, &output).map_err(CliError::from)
+    run("elastic", || {
+        motion_model::cli::threads(args.cmd.jobs())?;
+        match args.cmd {
+            Cmd::Matrix { lib, shard, output, .. } => {
+                let (level, params) = cli::resolve_params(lib.level, &lib.params_source())?;
+                cli::run_matrix(&lib.files(), level, params, shard, &output).map_err(CliError::from)
+            }
+            Cmd::Merge { output, shards } => cli::run_merge(&shards, &output).map_err(CliError::from),
+            Cmd::Query { lib, query_id, query_motion, query_keyframes, output, .. } => {
+                let (level, params) = cli::resolve_params(lib.level, &lib.params_source())?;
+                let query = match (query_id, query_motion) {
+                    (Some(id), _) => Query::Id(id),
+                    (None, Some(motions)) => Query::Motion { motions, keyframes: query_keyframes },
+                    (None, None) => return Err(CliError::input("give --query-id or --query-motion")),
+                };
+                cli::run_query(&lib.files(), level, &params, query, &output).map_err(CliError::from)
+            }
         }
     })
 }

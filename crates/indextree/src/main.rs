@@ -195,41 +195,44 @@ fn on_demand_params(
 fn main() -> ExitCode {
     let cli = Cli::parse();
     motion_model::cli::set_max_input_mib(cli.max_input_mib);
-    run("indextree", || match cli.cmd {
-        Cmd::Build(a) => {
-            let (on_demand, params_files) = on_demand_params(&a.params, a.weights)?;
-            let files = BuildFiles {
-                motions: a.motions,
-                keyframes: a.keyframes,
-                dist_dir: a.dist_dir,
-                levels: [a.l1, a.l2, a.l3, a.l4, a.l5],
-                body: a.body,
-                on_demand,
-                params_files,
-            };
-            let base = if a.paper { BuildOptions::paper() } else { BuildOptions::default() };
-            let opts = BuildOptions {
-                s: a.s.unwrap_or(base.s),
-                k: a.k,
-                min_leaf: a.min_leaf,
-                nn: NnOptions::from(&a.nn),
-                min_child: a.min_child,
-                fanout: if a.paper { 0 } else { a.fanout },
-                levels: if a.paper { base.levels } else { a.levels },
-                neighbours: if a.paper { 0 } else { a.neighbours },
-                reverse: if a.paper { 0 } else { a.reverse },
-                sample: if a.paper { 0 } else { a.sample },
-                brute_below: if a.paper { 0 } else { a.brute_below },
-                density: if a.paper { 0 } else { a.density },
-                diffusion: if a.paper { 0 } else { a.diffusion },
-                ..base
-            };
-            run_build(&files, &opts, &a.output).map_err(CliError::from)
-        }
-        Cmd::Show(a) => {
-            let mut out = motion_model::io::Output::create("-".as_ref())?;
-            run_show(&a.index, a.dot, &mut out)?;
-            Ok(out.commit()?)
+    run("indextree", || {
+        motion_model::cli::threads(None)?;
+        match cli.cmd {
+            Cmd::Build(a) => {
+                let (on_demand, params_files) = on_demand_params(&a.params, a.weights)?;
+                let files = BuildFiles {
+                    motions: a.motions,
+                    keyframes: a.keyframes,
+                    dist_dir: a.dist_dir,
+                    levels: [a.l1, a.l2, a.l3, a.l4, a.l5],
+                    body: a.body,
+                    on_demand,
+                    params_files,
+                };
+                let base = if a.paper { BuildOptions::paper() } else { BuildOptions::default() };
+                let opts = BuildOptions {
+                    s: a.s.unwrap_or(base.s),
+                    k: a.k,
+                    min_leaf: a.min_leaf,
+                    nn: NnOptions::from(&a.nn),
+                    min_child: a.min_child,
+                    fanout: if a.paper { 0 } else { a.fanout },
+                    levels: if a.paper { base.levels } else { a.levels },
+                    neighbours: if a.paper { 0 } else { a.neighbours },
+                    reverse: if a.paper { 0 } else { a.reverse },
+                    sample: if a.paper { 0 } else { a.sample },
+                    brute_below: if a.paper { 0 } else { a.brute_below },
+                    density: if a.paper { 0 } else { a.density },
+                    diffusion: if a.paper { 0 } else { a.diffusion },
+                    ..base
+                };
+                run_build(&files, &opts, &a.output).map_err(CliError::from)
+            }
+            Cmd::Show(a) => {
+                let mut out = motion_model::io::Output::create("-".as_ref())?;
+                run_show(&a.index, a.dot, &mut out)?;
+                Ok(out.commit()?)
+            }
         }
     })
 }

@@ -159,6 +159,7 @@ fn main() -> ExitCode {
             CliError::input(e.to_string().trim_end().trim_start_matches("error: "))
         })?;
         motion_model::cli::set_max_input_mib(args.max_input_mib);
+        motion_model::cli::threads(None)?;
         body(args)
     })
 }

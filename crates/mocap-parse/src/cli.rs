@@ -5,7 +5,7 @@
 //! in byte order of their names, picking `.bvh` and `.amc` in any case (a
 //! folder reached twice through symbolic links is searched once). `-` reads
 //! one clip from stdin: BVH, or AMC when an ASF is given. Files are parsed
-//! in parallel (rayon, `jobs` threads) and written in input order, so the
+//! in parallel (rayon's pool; the binary's `-j` sets it) and written in input order, so the
 //! output bytes never depend on the thread count.
 //!
 //! **Inputs that cannot be used** ([`OnError`]). Real folders mix
@@ -86,8 +86,6 @@ pub struct MotionsJob {
     pub inputs: Vec<PathBuf>,
     pub output: PathBuf,
     pub labels: Option<PathBuf>,
-    /// Threads; `None` = all cores.
-    pub jobs: Option<usize>,
     pub opts: ParseOptions,
     pub on_error: OnError,
 }
@@ -307,22 +305,16 @@ pub fn run_motions(job: &MotionsJob) -> Result<Report, ParseError> {
     let read = files.iter().chain(&job.labels).chain(&job.opts.asf);
     motion_model::io::check_outputs(read.map(PathBuf::as_path), [job.output.as_path()])?;
     let labels = job.labels.as_deref().map(read_labels).transpose()?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(job.jobs.unwrap_or(0))
-        .build()
-        .map_err(|e| ParseError::invalid(Path::new("-j"), e.to_string()))?;
     let record = options_record(&job.opts);
     let pb = motion_model::progress::bar(files.len() as u64, "parsing");
-    let results: Vec<Result<Motion, ParseError>> = pool.install(|| {
-        files
-            .par_iter()
-            .map(|f| {
-                let r = parse_one(f, &job.opts, record.as_ref());
-                pb.inc(1);
-                r
-            })
-            .collect()
-    });
+    let results: Vec<Result<Motion, ParseError>> = files
+        .par_iter()
+        .map(|f| {
+            let r = parse_one(f, &job.opts, record.as_ref());
+            pb.inc(1);
+            r
+        })
+        .collect();
     pb.finish_and_clear();
     let (mut motions, skipped) = keep_or_fail(&files, results, job.on_error)?;
 

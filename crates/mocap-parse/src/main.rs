@@ -114,7 +114,7 @@ struct Args {
     #[arg(long, value_name = "MIB")]
     max_input_mib: Option<u64>,
 
-    /// Number of parsing threads, at most 1024, e.g. `-j 4` (default: all cores). The
+    /// Number of parsing threads, at most 1024, e.g. `-j 4` (0, the default: all cores). The
     /// output bytes do not depend on it.
     #[arg(short = 'j', long = "jobs", value_name = "N", value_parser = motion_model::cli::parse_jobs)]
     jobs: Option<usize>,
@@ -146,6 +146,7 @@ fn main() -> ExitCode {
     run("mocap-parse", || {
         let args = Args::parse();
         motion_model::cli::set_max_input_mib(args.max_input_mib);
+        motion_model::cli::threads(args.jobs)?;
         let stdin_uses = args.inputs.iter().chain(&args.labels).chain(&args.asf).chain(&args.mapping);
         if stdin_uses.filter(|p| motion_model::io::is_stdio(p)).count() > 1 {
             return Err(CliError::input("only one input can be `-` (stdin)"));
@@ -162,14 +163,8 @@ fn main() -> ExitCode {
             }
             return run_positions(&args.inputs[0], &opts, &args.output).map_err(CliError::from);
         }
-        let job = MotionsJob {
-            inputs: args.inputs,
-            output: args.output,
-            labels: args.labels,
-            jobs: args.jobs,
-            opts,
-            on_error: args.on_error,
-        };
+        let job =
+            MotionsJob { inputs: args.inputs, output: args.output, labels: args.labels, opts, on_error: args.on_error };
         let report = run_motions(&job).map_err(CliError::from)?;
         for w in &report.warnings {
             motion_model::cli::warn("mocap-parse", w);

@@ -50,6 +50,7 @@ fn main() -> ExitCode {
     // clap exits 2 on a usage error and 0 for --help, as docs/formats.md says.
     let args = Args::parse();
     cli::run("mocap-synth", || {
+        cli::threads(None)?;
         if motion_model::io::is_stdio(&args.output) {
             return Err(CliError::input(
                 "-o names a folder (one BVH file per clip and labels.csv), so it cannot be - (stdout)",

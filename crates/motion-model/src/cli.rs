@@ -38,7 +38,7 @@ impl<E: crate::ExitCode> From<E> for CliError {
 /// because its stdout's reader closed the pipe ends with 0 and says
 /// nothing: the reader had all it wanted.
 pub fn run(bin: &str, body: impl FnOnce() -> Result<(), CliError>) -> ExitCode {
-    let result = rayon_threads_checked().and_then(|()| body());
+    let result = body();
     if crate::io::broken_pipe() {
         return ExitCode::SUCCESS;
     }
@@ -75,20 +75,30 @@ pub fn printable(msg: &str) -> Cow<'_, str> {
 /// cores, and the output does not depend on the count.
 pub const MAX_JOBS: usize = 1024;
 
-/// `RAYON_NUM_THREADS`, which rayon reads itself where `-j` is not given,
-/// bounded as `-j` is ([`MAX_JOBS`]); what rayon makes of other values
-/// (0, not a number: the core count) is left to it.
-fn rayon_threads_checked() -> Result<(), CliError> {
-    match std::env::var("RAYON_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()) {
-        Some(n) if n > MAX_JOBS => {
-            Err(CliError::input(format!("RAYON_NUM_THREADS={n}: at most {MAX_JOBS} threads (the same bound as -j)")))
-        }
-        _ => Ok(()),
-    }
+/// Sets the worker threads of every rayon loop in the process, once, before
+/// the first: `-j N` threads, or with `-j 0` or no `-j` rayon's default
+/// (`RAYON_NUM_THREADS`, else all cores). Every binary calls it after
+/// parsing its arguments, so `-j` overrides the variable and the variable
+/// is bounded as `-j` is ([`MAX_JOBS`]) only where it is the one read.
+#[cfg(feature = "cli")]
+pub fn threads(jobs: Option<usize>) -> Result<(), CliError> {
+    let n = match jobs {
+        Some(n) if n > 0 => n,
+        _ => match std::env::var("RAYON_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()) {
+            Some(n) if n > MAX_JOBS => {
+                let msg = format!("RAYON_NUM_THREADS={n}: at most {MAX_JOBS} threads (the same bound as -j)");
+                return Err(CliError::input(msg));
+            }
+            // Rayon reads the variable itself; what it makes of values
+            // that are not a count (the core count) is left to it.
+            _ => return Ok(()),
+        },
+    };
+    rayon::ThreadPoolBuilder::new().num_threads(n).build_global().map_err(CliError::runtime)
 }
 
 /// Parses a `-j N` thread count (clap's `value_parser`): at most
-/// [`MAX_JOBS`]. What 0 means is each binary's.
+/// [`MAX_JOBS`]; 0 is the default, all cores ([`threads`]).
 pub fn parse_jobs(s: &str) -> Result<usize, String> {
     let n: usize = s.parse().map_err(|e| format!("expected a thread count, got '{s}' ({e})"))?;
     if n > MAX_JOBS {

@@ -32,6 +32,7 @@ fn main() -> ExitCode {
     let args = Args::parse();
     run("nncluster", || {
         motion_model::cli::set_max_input_mib(args.max_input_mib);
+        motion_model::cli::threads(None)?;
         let opts = NnOptions::from(&args.nn);
         nncluster::cli::run(&args.input, &args.output, &opts).map_err(CliError::from)
     })

@@ -335,7 +335,7 @@ fn segments_written(path: &Path, segs: &[Segment], format: Format) -> Result<Out
 }
 
 /// `retrieve find-merge`: shard outputs (JSON Lines) into one list of the
-/// best `top`.
+/// best `top` (0 writes an empty list; the binary refuses `--top 0`).
 pub fn run_merge(inputs: &[PathBuf], top: usize, format: Format, output: &Path) -> Result<()> {
     motion_model::io::check_outputs(inputs.iter().map(PathBuf::as_path), [output])?;
     let mut all = Vec::new();
@@ -353,5 +353,5 @@ pub fn run_merge(inputs: &[PathBuf], top: usize, format: Format, output: &Path) 
             Ok(())
         })?;
     }
-    write_segments(output, &subseq::merge(all, top.max(1)), format)
+    write_segments(output, &subseq::merge(all, top), format)
 }

@@ -268,6 +268,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     motion_model::cli::set_max_input_mib(cli.max_input_mib);
     run("retrieve", || {
+        motion_model::cli::threads(None)?;
         match (&cli.params, cli.cmd.index()) {
             (Some(params), Some(index)) => cli::check_params(index, params, &cli.cmd.outputs())?,
             // Ignoring it would search with other weights than the user

@@ -69,7 +69,7 @@ struct Args {
     /// Skip the final check with the true full-body match (one matrix).
     #[arg(long)]
     no_verify: bool,
-    /// Threads, at most 1024, e.g. `-j 2` (default: all cores). The output does not
+    /// Threads, at most 1024, e.g. `-j 2` (0, the default: all cores). The output does not
     /// depend on it.
     #[arg(short = 'j', long = "jobs", value_name = "N", value_parser = motion_model::cli::parse_jobs)]
     jobs: Option<usize>,
@@ -81,9 +81,7 @@ struct Args {
 fn main() -> ExitCode {
     run("tune", || {
         let a = Args::parse();
-        if let Some(j) = a.jobs {
-            rayon::ThreadPoolBuilder::new().num_threads(j.max(1)).build_global().map_err(CliError::runtime)?;
-        }
+        motion_model::cli::threads(a.jobs)?;
         let bad = |v: &[f64], what: &str| {
             v.iter()
                 .any(|x| !(x.is_finite() && *x > 0.0))
