@@ -750,7 +750,6 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
     let mut i = 0usize;
     let mut ln = 0usize;
     let mut last_line = 0usize;
-    let line_end = |from: usize| b[from..].iter().position(|&c| c == b'\n').map_or(n, |k| from + k);
     while i < n {
         ln += 1;
         last_line = ln;
@@ -762,34 +761,15 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
             break;
         }
         // Bone names start with a letter: anything above ':' skips the
-        // rarer cases below.
+        // rarer lines.
         if b[i] <= b':' {
-            match b[i] {
-                b'\n' => {
-                    i += 1;
-                    continue;
-                }
-                b'#' => {
-                    i = line_end(i) + 1;
-                    continue;
-                }
-                b':' => {
-                    let e = line_end(i);
-                    r.header(ln, b[i..e].trim_ascii())?;
-                    i = e + 1;
-                    continue;
-                }
-                _ => {}
-            }
-            if let Some((no, e)) = frame_number_line(b, i) {
-                let no = no.ok_or_else(|| r.err(ln, format!("bad frame number '{}'", quoted(&b[i..e]))))?;
-                r.next_frame(no, ln, line_start, n)?;
-                i = line_end(e) + 1;
+            if let Some(next) = r.other_line(b, i, ln, line_start)? {
+                i = next;
                 continue;
             }
         }
         let Some((no, _)) = r.frame_no else {
-            let t = b[i..line_end(i)].trim_ascii();
+            let t = b[i..line_end(b, i)].trim_ascii();
             return Err(r.err(ln, format!("'{}' before the first frame number", s(&t[..t.len().min(40)]))));
         };
         let slot;
@@ -814,6 +794,11 @@ pub fn parse_amc(text: &[u8], path: &Path, asf: &Asf, fps: f64) -> Result<Clip, 
         local_rot: r.local_rot,
         local_trans: r.local_trans,
     })
+}
+
+/// Where line `from`'s newline is (or the end of the text).
+fn line_end(b: &[u8], from: usize) -> usize {
+    b[from..].iter().position(|&c| c == b'\n').map_or(b.len(), |k| from + k)
 }
 
 /// A frame-number line at `i` (digits, then blanks to the end of the line):
@@ -1002,6 +987,27 @@ impl<'a> AmcReader<'a> {
             _ => {} // :FULLY-SPECIFIED and friends
         }
         Ok(())
+    }
+
+    /// The lines that are not a bone's (a blank, a `#` comment, a `:`
+    /// header, a frame number) at byte `i` of line `ln`: where the next
+    /// line starts, or `None` for a bone line.
+    #[inline]
+    fn other_line(&mut self, b: &[u8], i: usize, ln: usize, line_start: usize) -> Result<Option<usize>, ParseError> {
+        match b[i] {
+            b'\n' => return Ok(Some(i + 1)),
+            b'#' => return Ok(Some(line_end(b, i) + 1)),
+            b':' => {
+                let e = line_end(b, i);
+                self.header(ln, b[i..e].trim_ascii())?;
+                return Ok(Some(e + 1));
+            }
+            _ => {}
+        }
+        let Some((no, e)) = frame_number_line(b, i) else { return Ok(None) };
+        let no = no.ok_or_else(|| self.err(ln, format!("bad frame number '{}'", quoted(&b[i..e]))))?;
+        self.next_frame(no, ln, line_start, b.len())?;
+        Ok(Some(line_end(b, e) + 1))
     }
 
     /// Frame `no` begins at line `ln` (byte `line_start` of `n`): the
