@@ -5,8 +5,8 @@
 //! in byte order of their names, picking `.bvh` and `.amc` in any case (a
 //! folder reached twice through symbolic links is searched once). `-` reads
 //! one clip from stdin: BVH, or AMC when an ASF is given. Files are parsed
-//! in parallel (rayon's pool; the binary's `-j` sets it) and written in input order, so the
-//! output bytes never depend on the thread count.
+//! in parallel (rayon's pool, which the binary's `-j` sets) and written in
+//! input order, so the output bytes never depend on the thread count.
 //!
 //! **Inputs that cannot be used** ([`OnError`]). Real folders mix
 //! skeletons: by default a file whose skeleton does not map onto the

@@ -1,8 +1,9 @@
 //! What every binary does the same way: report an error once, at the top,
 //! with the exit codes of docs/formats.md (0 ok, 1 runtime failure, 2 bad
 //! input or usage), end quietly with 0 when the reader of its stdout went
-//! away (`… | head -1`) and escape control characters that messages echo
-//! from input files. Their progress bars are [`crate::progress`].
+//! away (`… | head -1`), escape control characters that messages echo
+//! from input files, and size its thread pool (`-j`). Their progress bars
+//! are [`crate::progress`].
 
 use crate::{EXIT_BAD_INPUT, EXIT_RUNTIME};
 use std::borrow::Cow;
