@@ -170,6 +170,45 @@ fn output_bytes_do_not_depend_on_threads_or_stdout() {
     assert!(o.stdout == outs[0], "stdout differs from the file");
 }
 
+/// Inputs are parsed a chunk at a time (64 a thread), each chunk written
+/// before the next is read, so no library is held whole: a library of
+/// several chunks gives the same bytes and the same report for any thread
+/// count, and a name repeated across a chunk boundary is still refused.
+#[test]
+fn a_library_of_many_chunks_is_parsed_alike_for_any_thread_count() {
+    let d = tempfile::tempdir().unwrap();
+    let lib = d.path().join("lib");
+    std::fs::create_dir_all(&lib).unwrap();
+    let s = skeleton(&[], &[]);
+    for i in 0..150 {
+        write_bvh(&lib.join(format!("c{i:03}.bvh")), &s, 10, i as f64 * 0.01);
+    }
+    let labels = d.path().join("labels.csv");
+    let rows: String = (0..150).filter(|i| i % 7 != 0).map(|i| format!("c{i:03}.bvh,walk\n")).collect();
+    std::fs::write(&labels, format!("file,label\n{rows}ghost.bvh,run\n")).unwrap();
+    let (l, lib_s) = (labels.to_str().unwrap(), lib.to_str().unwrap());
+    let mut seen = Vec::new();
+    for j in ["1", "2", "3"] {
+        let out = d.path().join(format!("m{j}.jsonl"));
+        let o = run(&["-j", j, "--labels", l, "-o", out.to_str().unwrap(), lib_s]);
+        assert!(o.status.success(), "-j {j}: {}", stderr(&o));
+        seen.push((std::fs::read(&out).unwrap(), stderr(&o)));
+    }
+    assert_eq!(lines(&d.path().join("m1.jsonl")).len(), 150);
+    assert!(seen.iter().all(|x| x == &seen[0]), "the thread count changed the output or the report");
+    let report = &seen[0].1;
+    assert!(report.contains("no label for 'c140.bvh'") && report.contains("(ghost.bvh)"), "{report}");
+    assert_eq!(report.matches("no label for").count(), 22, "{report}");
+    let other = d.path().join("other");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::copy(lib.join("c000.bvh"), other.join("c000.bvh")).unwrap();
+    let out = d.path().join("dup.jsonl");
+    let o = run(&["-j", "1", "-o", out.to_str().unwrap(), lib_s, other.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("other/c000.bvh: same id 'c000.bvh' as"), "{}", stderr(&o));
+    assert!(!out.exists(), "nothing written");
+}
+
 #[test]
 fn malformed_input_is_exit_2_with_file_and_line_and_no_output() {
     let (d, lib) = library();
