@@ -3,9 +3,11 @@
 //! every motion of a `motions.jsonl` into `keyframes.jsonl` and optionally a
 //! trace CSV ([`run`]), and the summary it prints ([`summary`]).
 //!
-//! Motions are key-framed in parallel (rayon) and written in input order, so
-//! the bytes never depend on the thread count. A library-scope threshold is
-//! resolved once on all input motions before any is key-framed. A library
+//! Motions are read and key-framed a chunk at a time, in parallel (rayon),
+//! and their records kept in input order, so the bytes never depend on the
+//! thread count and the motions are never held whole; only a library-scope
+//! threshold, resolved once on all input motions before any is key-framed,
+//! reads the library into memory. A library
 //! mixing feature options (`feature_spec`) is refused at the first motion
 //! that differs, as `elastic` and `retrieve` refuse it. The trace is
 //! written first and both files are committed only when both are complete,
@@ -89,42 +91,97 @@ pub fn run(
 ) -> Result<(KeyframeParams, Vec<(KeyframeRecord, Vec<TraceRow>)>), RunError> {
     let mut params = request;
     params.check()?;
-    let motions = read_motions(job)?;
+    let read = [&job.input].into_iter().chain(&job.params).map(PathBuf::as_path);
+    io::check_outputs(read, [&job.output].into_iter().chain(&job.trace).map(PathBuf::as_path))?;
     let library_scope = matches!(
         params.threshold,
         Threshold::Relative { scope: Scope::Library, .. } | Threshold::Rate { scope: Scope::Library, .. }
     );
-    if library_scope && params.distances.is_empty() {
+    let want_trace = job.trace.is_some();
+    let pb = motion_model::progress::counter("key-frames");
+    let results = if library_scope && params.distances.is_empty() {
+        // The threshold is measured over every motion before any is
+        // key-framed: the one case that holds the library.
+        let mut motions = Vec::new();
+        let mut checks = Checks::default();
+        io::for_each_jsonl(&job.input, |line, m: Motion| checks.check(line, m).map(|m| motions.push(m)))?;
+        checks.non_empty(&job.input)?;
         params = resolve(&params, &motions)?;
-    }
-    let results = extract_all(&motions, &params, job.trace.is_some())?;
+        extract_all(&motions, &params, want_trace, &pb)?
+    } else {
+        extract_streamed(job, &params, want_trace, &pb)?
+    };
+    pb.finish_and_clear();
     write_outputs(job, &params, &results)?;
     Ok((params, results))
 }
 
-/// The job's motions, after checking that no output overwrites an input.
-fn read_motions(job: &Job) -> Result<Vec<Motion>, RunError> {
-    let mut motions: Vec<Motion> = Vec::new();
-    let read = [&job.input].into_iter().chain(&job.params).map(PathBuf::as_path);
-    io::check_outputs(read, [&job.output].into_iter().chain(&job.trace).map(PathBuf::as_path))?;
-    let mut seen = motion_model::UniqueIds::default();
+/// How many motions are key-framed at once: enough to keep every thread
+/// busy, few enough that a library of any size is never held whole.
+fn chunk_len() -> usize {
+    64 * rayon::current_num_threads()
+}
+
+/// What every motion read is checked for.
+#[derive(Default)]
+struct Checks {
+    seen: motion_model::UniqueIds,
     // Key-frames of motions computed with other feature options could not
     // be matched against each other downstream (elastic refuses such a
     // library), so the mix is refused here, at its first record.
-    let mut spec = motion_model::family::SpecGuard::default();
-    io::for_each_jsonl(&job.input, |line, m: Motion| {
+    spec: motion_model::family::SpecGuard,
+    count: usize,
+}
+
+impl Checks {
+    fn check(&mut self, line: usize, m: Motion) -> Result<Motion, String> {
         m.validate()?;
-        spec.check(&m)?;
-        seen.check(&m.id, line)?;
-        motions.push(m);
-        Ok(())
-    })?;
-    // An empty library is a mistake upstream (a filter that matched
-    // nothing), not an empty result.
-    if motions.is_empty() {
-        return Err(Error::format(&job.input, 0, "no motions").into());
+        self.spec.check(&m)?;
+        self.seen.check(&m.id, line)?;
+        self.count += 1;
+        Ok(m)
     }
-    Ok(motions)
+
+    /// An empty library is a mistake upstream (a filter that matched
+    /// nothing), not an empty result.
+    fn non_empty(&self, input: &Path) -> Result<(), RunError> {
+        if self.count == 0 {
+            return Err(Error::format(input, 0, "no motions").into());
+        }
+        Ok(())
+    }
+}
+
+/// Every motion's record, read and key-framed a chunk at a time (each
+/// chunk dropped before the next is read), in input order.
+fn extract_streamed(
+    job: &Job,
+    params: &KeyframeParams,
+    want_trace: bool,
+    pb: &motion_model::progress::Bar,
+) -> Result<Vec<(KeyframeRecord, Vec<TraceRow>)>, RunError> {
+    let (mut results, mut chunk, mut checks) = (Vec::new(), Vec::new(), Checks::default());
+    // A motion that cannot be key-framed is the run's error as it is, not
+    // a message of the line that ended its chunk.
+    let mut failed = None;
+    let read = io::for_each_jsonl(&job.input, |line, m: Motion| {
+        chunk.push(checks.check(line, m)?);
+        if chunk.len() == chunk_len() {
+            match extract_all(&chunk, params, want_trace, pb) {
+                Ok(r) => results.extend(r),
+                Err(e) => return Err(failed.insert(e).to_string()),
+            }
+            chunk.clear();
+        }
+        Ok(())
+    });
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    read?;
+    checks.non_empty(&job.input)?;
+    results.extend(extract_all(&chunk, params, want_trace, pb)?);
+    Ok(results)
 }
 
 /// Every motion's record, in parallel, with its trace when one is wanted.
@@ -132,9 +189,9 @@ fn extract_all(
     motions: &[Motion],
     params: &KeyframeParams,
     want_trace: bool,
+    pb: &motion_model::progress::Bar,
 ) -> Result<Vec<(KeyframeRecord, Vec<TraceRow>)>, RunError> {
-    let pb = motion_model::progress::bar(motions.len() as u64, "key-frames");
-    let results: Vec<(KeyframeRecord, Vec<TraceRow>)> = motions
+    let results = motions
         .par_iter()
         .map(|m| {
             let r = extract_traced(m, params).map(|(rec, tr)| (rec, if want_trace { tr } else { Vec::new() }));
@@ -142,7 +199,6 @@ fn extract_all(
             r
         })
         .collect::<Result<_, _>>()?;
-    pb.finish_and_clear();
     Ok(results)
 }
 

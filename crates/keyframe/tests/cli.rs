@@ -131,6 +131,34 @@ fn same_bytes_for_any_thread_count_and_with_stdio() {
     }
 }
 
+/// Motions are read and key-framed a chunk at a time (64 a thread): a
+/// library of several chunks gives the same bytes for any thread count,
+/// and an id repeated in a later chunk is refused with both lines.
+#[test]
+fn a_library_of_many_chunks_is_key_framed_alike_for_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("motions.jsonl");
+    let mut ms: Vec<Motion> = (0..150).map(|i| wander(&format!("m{i:03}.bvh"), i, 20 + (i % 9) as usize)).collect();
+    write_motions(&input, &ms);
+    let mut outs = Vec::new();
+    for threads in ["1", "2", "3"] {
+        let out = dir.path().join(format!("kf-{threads}.jsonl"));
+        let o = run(&["--method", "ace", "-o", s(&out), s(&input)], &[("RAYON_NUM_THREADS", threads)]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        outs.push(std::fs::read(&out).unwrap());
+    }
+    assert!(outs.windows(2).all(|w| w[0] == w[1]), "the thread count changed the records");
+    assert_eq!(records(&dir.path().join("kf-1.jsonl")).len(), 150);
+    ms[140].id = ms[3].id.clone();
+    write_motions(&input, &ms);
+    let out = dir.path().join("dup.jsonl");
+    let o = run(&["-o", s(&out), s(&input)], &[("RAYON_NUM_THREADS", "1")]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(":141: motion 'm003.bvh' appears twice (first on line 4)"), "{err}");
+    assert!(!out.exists(), "nothing written");
+}
+
 #[test]
 fn trace_flags_are_the_records_keyframes() {
     let dir = tempfile::tempdir().unwrap();

@@ -36,11 +36,25 @@ pub struct Bar {
 pub fn bar(len: u64, msg: &str) -> Bar {
     #[cfg(feature = "cli")]
     {
-        Bar { bar: indicatif_bar(len, msg) }
+        Bar { bar: indicatif_bar(Some(len), msg) }
     }
     #[cfg(not(feature = "cli"))]
     {
         let _ = (len, msg);
+        Bar {}
+    }
+}
+
+/// A count of steps labelled `msg`, for work whose length is not known
+/// until it ends (records streamed from a file or a pipe).
+pub fn counter(msg: &str) -> Bar {
+    #[cfg(feature = "cli")]
+    {
+        Bar { bar: indicatif_bar(None, msg) }
+    }
+    #[cfg(not(feature = "cli"))]
+    {
+        let _ = msg;
         Bar {}
     }
 }
@@ -70,17 +84,17 @@ impl Progress for Bar {
 /// Hidden when stderr is not a terminal, so pipes, CI and make logs stay
 /// clean.
 #[cfg(feature = "cli")]
-fn indicatif_bar(len: u64, msg: &str) -> indicatif::ProgressBar {
+fn indicatif_bar(len: Option<u64>, msg: &str) -> indicatif::ProgressBar {
     use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
     use std::io::IsTerminal;
     let target =
         if std::io::stderr().is_terminal() { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() };
-    let pb = ProgressBar::with_draw_target(Some(len), target);
-    pb.set_style(
-        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")
-            .expect("static template")
-            .progress_chars("=> "),
-    );
+    let pb = ProgressBar::with_draw_target(len, target);
+    let template = match len {
+        Some(_) => "{msg:>12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}",
+        None => "{msg:>12} {pos} {elapsed_precise}",
+    };
+    pb.set_style(ProgressStyle::with_template(template).expect("static template").progress_chars("=> "));
     pb.set_message(msg.to_string());
     pb
 }
