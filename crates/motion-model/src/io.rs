@@ -185,7 +185,7 @@ fn read_within(reader: impl Read, path: &Path, limit: u64, mut buf: Vec<u8>) -> 
 
 /// Reads JSON Lines: one value per non-blank line. A line that does not
 /// parse is an error naming the file and the 1-based line.
-pub fn read_jsonl<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
+pub fn read_jsonl<T: DeserializeOwned + Send>(path: &Path) -> Result<Vec<T>> {
     let mut out = Vec::new();
     for_each_jsonl(path, |_, v| {
         out.push(v);
@@ -196,27 +196,76 @@ pub fn read_jsonl<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
 
 /// Streams JSON Lines into `f(line_number, value)`; `f` may reject a value
 /// with a message, which becomes a file:line error.
-pub fn for_each_jsonl<T: DeserializeOwned>(path: &Path, f: impl FnMut(usize, T) -> Result<(), String>) -> Result<()> {
+pub fn for_each_jsonl<T: DeserializeOwned + Send>(
+    path: &Path,
+    f: impl FnMut(usize, T) -> Result<(), String>,
+) -> Result<()> {
     for_each_jsonl_in(open_input(path)?, path, f)
 }
 
-/// [`for_each_jsonl`] over any reader; `path` names it in errors.
-pub fn for_each_jsonl_in<T: DeserializeOwned>(
+/// [`for_each_jsonl`] over any reader; `path` names it in errors. Lines are
+/// parsed in parallel a batch at a time (parsing is what reading a
+/// motions.jsonl costs) and handed to `f` in order, so `f` sees exactly
+/// what a line-by-line reader gives it, errors included: the first failing
+/// line, in line order, is the error. (Reading the next batch while one is
+/// parsed measured no faster on 2 cores: the parse is the work.)
+pub fn for_each_jsonl_in<T: DeserializeOwned + Send>(
     reader: impl BufRead,
     path: &Path,
     mut f: impl FnMut(usize, T) -> Result<(), String>,
 ) -> Result<()> {
+    let (mut batch, mut bytes) = (Vec::new(), 0);
     for (i, line) in reader.split(b'\n').enumerate() {
-        let line = line.map_err(|e| Error::io(path, e))?;
-        let line = if i == 0 { without_bom(&line) } else { &line[..] };
-        let text = std::str::from_utf8(line).map_err(|_| Error::format(path, i + 1, "not UTF-8"))?.trim();
-        if text.is_empty() {
-            continue;
+        let line = match line {
+            Ok(line) => line,
+            Err(e) => {
+                // The lines before a failed read come first, as they would
+                // line by line.
+                parse_batch(&mut batch, path, &mut f)?;
+                return Err(Error::io(path, e));
+            }
+        };
+        bytes += line.len();
+        batch.push((i + 1, line));
+        if batch.len() == BATCH_LINES || bytes >= BATCH_BYTES {
+            parse_batch(&mut batch, path, &mut f)?;
+            bytes = 0;
         }
-        let v: T = serde_json::from_str(text).map_err(|e| Error::format(path, i + 1, e.to_string()))?;
-        f(i + 1, v).map_err(|msg| Error::format(path, i + 1, msg))?;
     }
+    parse_batch(&mut batch, path, &mut f)
+}
+
+/// Lines parsed at once by [`for_each_jsonl_in`]: a batch ends at this many
+/// lines or this many bytes, whichever comes first.
+const BATCH_LINES: usize = 4096;
+const BATCH_BYTES: usize = 32 << 20;
+
+/// Parses `batch` (1-based line numbers and bytes) in parallel, then hands
+/// each value to `f` in order; empties the batch.
+fn parse_batch<T: DeserializeOwned + Send>(
+    batch: &mut Vec<(usize, Vec<u8>)>,
+    path: &Path,
+    f: &mut impl FnMut(usize, T) -> Result<(), String>,
+) -> Result<()> {
+    use rayon::prelude::*;
+    let parsed: Vec<Result<Option<T>>> = batch.par_iter().map(|(n, line)| parse_line(path, *n, line)).collect();
+    for ((n, _), v) in batch.iter().zip(parsed) {
+        if let Some(v) = v? {
+            f(*n, v).map_err(|msg| Error::format(path, *n, msg))?;
+        }
+    }
+    batch.clear();
     Ok(())
+}
+
+/// Line `n` of a JSON Lines file: its value, or `None` when it is blank.
+fn parse_line<T: DeserializeOwned>(path: &Path, n: usize, line: &[u8]) -> Result<Option<T>> {
+    let line = if n == 1 { without_bom(line) } else { line };
+    let text = std::str::from_utf8(line).map_err(|_| Error::format(path, n, "not UTF-8"))?.trim();
+    if text.is_empty() {
+        return Ok(None);
+    }
+    serde_json::from_str(text).map(Some).map_err(|e| Error::format(path, n, e.to_string()))
 }
 
 /// The first record of a JSON Lines file, or `None` when it holds none
@@ -224,7 +273,7 @@ pub fn for_each_jsonl_in<T: DeserializeOwned>(
 /// broken later line is an error as with [`for_each_jsonl`]; `check` may
 /// reject the first record with a message, which becomes a file:line error
 /// before any later line is looked at.
-pub fn read_first_jsonl<T: DeserializeOwned>(
+pub fn read_first_jsonl<T: DeserializeOwned + Send>(
     path: &Path,
     check: impl FnOnce(&T) -> std::result::Result<(), String>,
 ) -> Result<Option<T>> {
@@ -519,6 +568,71 @@ mod tests {
     use super::*;
     use crate::testdata::file_names as names_in;
     use crate::ExitCode;
+
+    /// Lines are parsed a batch at a time in parallel: over several
+    /// batches (blank lines between) every value reaches `f` once, in
+    /// order, with its line number, and the first failing line, in line
+    /// order, is the error whether `f` or the parse fails it and whichever
+    /// batch holds the other.
+    #[test]
+    fn jsonl_in_batches_is_read_as_line_by_line() {
+        let n = 2 * BATCH_LINES + 17;
+        let text: String = (0..n).map(|i| if i % 5 == 4 { "\n".to_string() } else { format!("{i}\n") }).collect();
+        let mut got = Vec::new();
+        for_each_jsonl_in(text.as_bytes(), Path::new("x.jsonl"), |line, v: usize| {
+            got.push((line, v));
+            Ok(())
+        })
+        .unwrap();
+        let want: Vec<(usize, usize)> = (0..n).filter(|i| i % 5 != 4).map(|i| (i + 1, i)).collect();
+        assert_eq!(got, want);
+        // A value refused on line 3 and a broken line 9 000: line 3.
+        let broken = text.replace("\n8999\n", "\n[\n");
+        let refuse = |line: usize, _: usize| if line == 3 { Err("refused".to_string()) } else { Ok(()) };
+        let e = for_each_jsonl_in(broken.as_bytes(), Path::new("x.jsonl"), refuse).unwrap_err();
+        assert!(e.to_string().starts_with("x.jsonl:3: refused"), "{e}");
+        // The same with both in one batch: line 3 still.
+        let broken = text.replace("\n8\n", "\n[\n");
+        let e = for_each_jsonl_in(broken.as_bytes(), Path::new("x.jsonl"), refuse).unwrap_err();
+        assert!(e.to_string().starts_with("x.jsonl:3: refused"), "{e}");
+        // A broken line 9 and a value refused on line 5 000: line 9.
+        let broken = text.replace("\n8\n", "\n[\n");
+        let refuse = |line: usize, _: usize| if line == 5000 { Err("refused".to_string()) } else { Ok(()) };
+        let e = for_each_jsonl_in(broken.as_bytes(), Path::new("x.jsonl"), refuse).unwrap_err();
+        assert!(e.to_string().starts_with("x.jsonl:9:"), "{e}");
+    }
+
+    /// A read that fails mid-file: the lines before it reach `f` first (a
+    /// refusal among them is the error), then the read's error.
+    #[test]
+    fn jsonl_lines_before_a_failed_read_come_first() {
+        struct Failing(std::io::Cursor<Vec<u8>>);
+        impl std::io::Read for Failing {
+            fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+                match self.0.read(buf)? {
+                    0 => Err(std::io::Error::other("the disk went away")),
+                    k => Ok(k),
+                }
+            }
+        }
+        let reader = || std::io::BufReader::new(Failing(std::io::Cursor::new(b"1\n2\n3\n".to_vec())));
+        let mut got = Vec::new();
+        let e = for_each_jsonl_in(reader(), Path::new("x.jsonl"), |_, v: u32| {
+            got.push(v);
+            Ok(())
+        })
+        .unwrap_err();
+        assert_eq!(got, [1, 2, 3]);
+        assert!(e.to_string().contains("the disk went away"), "{e}");
+        let e = for_each_jsonl_in(reader(), Path::new("x.jsonl"), |line, _: u32| {
+            if line == 2 {
+                return Err("refused".into());
+            }
+            Ok(())
+        })
+        .unwrap_err();
+        assert!(e.to_string().starts_with("x.jsonl:2: refused"), "{e}");
+    }
 
     #[test]
     fn first_jsonl_record_checked_and_the_rest_still_read() {
