@@ -85,6 +85,15 @@ impl ParseSpec {
     }
 }
 
+/// The files a query names are checked before its library is read, so a
+/// mistyped name fails at once, not after the load (7 s on 10 000 clips).
+fn named_files_exist<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+    for p in paths.into_iter().filter(|p| !motion_model::io::is_stdio(p)) {
+        motion_model::io::check_regular(p)?;
+    }
+    Ok(())
+}
+
 /// Refuses outputs that are files the run reads: those named here and the
 /// index with the motions and key-frames it names
 /// (`motion_model::io::check_outputs`).
@@ -239,6 +248,7 @@ pub fn run_query(
     format: Format,
     output: &Path,
 ) -> Result<()> {
+    named_files_exist(spec.paths().chain(parse.paths()))?;
     let lib = Library::load(index)?;
     check_outputs(&lib, spec.paths().chain(parse.paths()), &[output])?;
     let (seqs, exclude, _) = resolve_query(&lib, spec, parse)?;
@@ -396,6 +406,7 @@ pub fn run_strip(index: Option<&Path>, strip: &Path, parse: &ParseSpec, output: 
 /// key-frames (Fig. 8) as SVG. `opts.exclude` is set from the query.
 pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &QueryOptions, output: &Path) -> Result<()> {
     let body = LevelSel::Body;
+    named_files_exist(spec.paths().chain(parse.paths()))?;
     let lib = Library::load(index)?;
     check_outputs(&lib, spec.paths().chain(parse.paths()), &[output])?;
     let (seqs, exclude, qm) = resolve_query(&lib, spec, parse)?;

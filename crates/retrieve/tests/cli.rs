@@ -272,6 +272,14 @@ fn broken_libraries_are_exit_2_naming_the_file() {
     std::fs::write(dir.path().join("keyframes.jsonl"), kf).unwrap();
     let line = f.built.motions.len() + 1;
     fails_with(&retrieve(&["eval", "--index", s(&index), "-o", "-"]), 2, &format!("keyframes.jsonl:{line}:"));
+    // A query file that does not exist is named before the library is
+    // read (here a library whose index does not parse).
+    std::fs::write(&index, "{\n  \"ids\": [\n").unwrap();
+    let missing = dir.path().join("typo.bvh");
+    for cmd in ["query", "render"] {
+        fails_with(&retrieve(&[cmd, "--index", s(&index), "-o", "-", s(&missing)]), 2, "typo.bvh");
+    }
+    std::fs::copy(&f.built.index, &index).unwrap();
     // A build-time file that holds no number.
     std::fs::copy(src.join("keyframes.jsonl"), dir.path().join("keyframes.jsonl")).unwrap();
     std::fs::write(dir.path().join("t.txt"), "soon\n").unwrap();
