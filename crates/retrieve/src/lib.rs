@@ -228,32 +228,34 @@ fn prepare_seqs(m: &Motion, k: &KeyframeRecord, params: &[MatchParams]) -> std::
     Ok(QuerySeqs { seqs })
 }
 
-/// The motions and key-frames of the index's `ids`, in that order, each
-/// record checked against its motion; one missing from either file is
-/// refused, naming that file.
+/// The library's members and key-frames in the order of the index's
+/// `ids`; an id missing from either file is refused, naming that file.
 fn in_index_order(
     ids: &[String],
-    motions: Vec<Motion>,
+    prepared: Prepared,
     keyframes: Vec<KeyframeRecord>,
     mpath: &Path,
     kpath: &Path,
-) -> Result<(Vec<Motion>, Vec<KeyframeRecord>)> {
-    let mut m_by_id: HashMap<String, Motion> = motions.into_iter().map(|m| (m.id.clone(), m)).collect();
+) -> Result<(Vec<Motion>, Vec<QuerySeqs>, Vec<KeyframeRecord>)> {
+    let mut m_by_id: HashMap<String, (Motion, QuerySeqs)> =
+        prepared.members.into_iter().map(|(m, q)| (m.id.clone(), (m, q))).collect();
     let mut k_by_id: HashMap<String, KeyframeRecord> = keyframes.into_iter().map(|k| (k.id.clone(), k)).collect();
-    let mut motions = Vec::with_capacity(ids.len());
-    let mut kfs = Vec::with_capacity(ids.len());
+    let (mut motions, mut seqs, mut kfs) = (Vec::new(), Vec::new(), Vec::new());
     for id in ids {
         let missing = |path: &Path| {
             let id = motion_model::clipped(id);
             RetrieveError::Input(format!("{}: the index lists '{id}', which is not in this file", path.display()))
         };
-        let m = m_by_id.remove(id).ok_or_else(|| missing(mpath))?;
+        if !prepared.read.contains(id) {
+            return Err(missing(mpath));
+        }
         let k = k_by_id.remove(id).ok_or_else(|| missing(kpath))?;
-        k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", kpath.display())))?;
+        let (m, q) = m_by_id.remove(id).expect("a member read with its key-frames is prepared");
         motions.push(m);
+        seqs.push(q);
         kfs.push(k);
     }
-    Ok((motions, kfs))
+    Ok((motions, seqs, kfs))
 }
 
 /// A bad `settings.<what>` of the index, naming it.
@@ -302,30 +304,82 @@ fn settings_match_params(settings: &indextree::Settings, index_path: &Path) -> R
     Ok(params)
 }
 
-/// Every motion's sequences ([`prepare_seqs`]), in parallel.
-fn prepare_all(
-    motions: &[Motion],
-    kfs: &[KeyframeRecord],
-    params: &[MatchParams],
-    index_path: &Path,
-) -> Result<Vec<QuerySeqs>> {
-    // A big library takes a while: show it (hidden off-terminal).
-    let pb = (motions.len() > 2000).then(|| motion_model::progress::bar(motions.len() as u64, "sequences"));
-    let seqs: Vec<QuerySeqs> = motions
-        .par_iter()
-        .zip(kfs.par_iter())
-        .map(|(m, k)| {
-            if let Some(pb) = &pb {
-                pb.inc(1);
-            }
-            prepare_seqs(m, k, params)
-        })
-        .collect::<std::result::Result<_, String>>()
-        .map_err(|e| RetrieveError::Input(format!("{}: {e}", index_path.display())))?;
-    if let Some(pb) = pb {
-        pb.finish_and_clear();
+/// The library's motions as they are read: each one the index lists is
+/// checked against its key-frame record and prepared ([`prepare_seqs`]),
+/// in parallel a chunk at a time, and kept without its features, so a
+/// library is never held whole (the sequences are about a quarter of it).
+struct Preparer<'a> {
+    index_ids: std::collections::HashSet<&'a str>,
+    kf_by_id: HashMap<&'a str, &'a KeyframeRecord>,
+    params: &'a [MatchParams],
+    paths: [&'a Path; 3],
+    spec: motion_model::family::SpecGuard,
+    chunk: Vec<Motion>,
+    done: Prepared,
+}
+
+/// What a [`Preparer`] made: the members it prepared and every id it read.
+#[derive(Default)]
+struct Prepared {
+    members: Vec<(Motion, QuerySeqs)>,
+    read: std::collections::HashSet<String>,
+}
+
+impl<'a> Preparer<'a> {
+    /// `paths`: the index, the motions and the key-frames, for messages.
+    fn new(ids: &'a [String], kfs: &'a [KeyframeRecord], params: &'a [MatchParams], paths: [&'a Path; 3]) -> Self {
+        Preparer {
+            index_ids: ids.iter().map(String::as_str).collect(),
+            kf_by_id: kfs.iter().map(|k| (k.id.as_str(), k)).collect(),
+            params,
+            paths,
+            spec: Default::default(),
+            chunk: Vec::new(),
+            done: Prepared::default(),
+        }
     }
-    Ok(seqs)
+
+    /// One motion read (a motion the index does not list is not kept; one
+    /// without a key-frame record is left to [`in_index_order`] to name).
+    fn add(&mut self, m: Motion) -> Result<()> {
+        self.done.read.insert(m.id.clone());
+        if !self.index_ids.contains(m.id.as_str()) {
+            return Ok(());
+        }
+        self.spec.check(&m).map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths[1].display())))?;
+        let Some(k) = self.kf_by_id.get(m.id.as_str()) else { return Ok(()) };
+        k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths[2].display())))?;
+        self.chunk.push(m);
+        // 256 a thread: a query on 10 000 clips as fast as preparing them
+        // all at once (7.0 s; 64 a thread 7.7 s), 0.79 GB where holding
+        // them took 1.95 GB.
+        if self.chunk.len() == 256 * rayon::current_num_threads() {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        let (kf_by_id, params) = (&self.kf_by_id, self.params);
+        let seqs: Vec<QuerySeqs> = self
+            .chunk
+            .par_iter()
+            .map(|m| prepare_seqs(m, kf_by_id[m.id.as_str()], params))
+            .collect::<std::result::Result<_, String>>()
+            .map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths[0].display())))?;
+        for (mut m, q) in self.chunk.drain(..).zip(seqs) {
+            m.features.clear();
+            self.done.members.push((m, q));
+        }
+        Ok(())
+    }
+
+    /// The members and ids read, and the library's feature spec.
+    fn finish(mut self) -> Result<(Prepared, Option<FeatureSpec>)> {
+        self.flush()?;
+        let spec = self.spec.spec().cloned();
+        Ok((self.done, spec))
+    }
 }
 
 /// Each motion's leaf path, and the leaf nodes in tree order.
@@ -361,7 +415,9 @@ pub struct Library {
     /// The feature families of the library's motions (`None`: no motions).
     pub spec: Option<FeatureSpec>,
     pub tree: IndexTree,
-    /// In the tree's id order.
+    /// In the tree's id order: each motion's description (id, label,
+    /// frames, meta, source), without its features (the sequences hold what
+    /// is compared).
     pub motions: Vec<Motion>,
     /// In the tree's id order.
     pub keyframes: Vec<KeyframeRecord>,
@@ -381,22 +437,33 @@ pub struct Library {
 impl Library {
     /// Reads `index.json` and the motions and key-frames it names (paths
     /// relative to the index file), checks that they cover the index's ids,
-    /// and prepares every sequence.
+    /// and prepares every sequence as its motion is read.
     pub fn load(index_path: &Path) -> Result<Library> {
         let tree = IndexTree::load(index_path)
             .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
         let mpath = tree.resolve(index_path, &tree.settings.motions);
         let kpath = tree.resolve(index_path, &tree.settings.keyframes);
-        let mut motions = Vec::new();
+        // The key-frames first (the small file), so that each motion is
+        // prepared as it is read.
+        let kfs: Vec<KeyframeRecord> = motion_model::io::read_jsonl(&kpath)?;
+        let params = settings_match_params(&tree.settings, index_path)?;
+        let mut prep = Preparer::new(&tree.ids, &kfs, &params, [index_path, &mpath, &kpath]);
         let mut ids = motion_model::UniqueIds::default();
-        motion_model::io::for_each_jsonl(&mpath, |line, m: Motion| {
+        let mut failed = None;
+        let pb = motion_model::progress::counter("motions");
+        let read = motion_model::io::for_each_jsonl(&mpath, |line, m: Motion| {
             m.validate()?;
             ids.check(&m.id, line)?;
-            motions.push(m);
-            Ok(())
-        })?;
-        let mut kfs: Vec<KeyframeRecord> = motion_model::io::read_jsonl(&kpath)?;
-        Library::from_parts(index_path, tree, motions, std::mem::take(&mut kfs), &mpath, &kpath)
+            pb.inc(1);
+            prep.add(m).map_err(|e| failed.insert(e).to_string())
+        });
+        pb.finish_and_clear();
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        read?;
+        let prepared = prep.finish()?;
+        Library::assemble(index_path, tree, prepared, params, kfs, [&mpath, &kpath])
     }
 
     /// A library from parts already in memory (tests, in-process pipelines).
@@ -409,12 +476,28 @@ impl Library {
         mpath: &Path,
         kpath: &Path,
     ) -> Result<Library> {
-        let (motions, kfs) = in_index_order(&tree.ids, motions, keyframes, mpath, kpath)?;
-        let keyframe_params = settings_keyframe_params(&tree.settings, kfs.first(), index_path)?;
         let params = settings_match_params(&tree.settings, index_path)?;
-        let spec = motion_model::family::check_uniform(&motions)
-            .map_err(|e| RetrieveError::Input(format!("{}: {e}", mpath.display())))?;
-        let seqs = prepare_all(&motions, &kfs, &params, index_path)?;
+        let mut prep = Preparer::new(&tree.ids, &keyframes, &params, [index_path, mpath, kpath]);
+        for m in motions {
+            prep.add(m)?;
+        }
+        let prepared = prep.finish()?;
+        Library::assemble(index_path, tree, prepared, params, keyframes, [mpath, kpath])
+    }
+
+    /// The library of the prepared members, in the index's order. Their
+    /// motions keep their description (id, label, frames, meta) but not
+    /// their features: what the library compares is in the sequences.
+    fn assemble(
+        index_path: &Path,
+        tree: IndexTree,
+        (prepared, spec): (Prepared, Option<FeatureSpec>),
+        params: Vec<MatchParams>,
+        keyframes: Vec<KeyframeRecord>,
+        [mpath, kpath]: [&Path; 2],
+    ) -> Result<Library> {
+        let (motions, seqs, kfs) = in_index_order(&tree.ids, prepared, keyframes, mpath, kpath)?;
+        let keyframe_params = settings_keyframe_params(&tree.settings, kfs.first(), index_path)?;
         let ids = tree.ids.clone();
         let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
         let (leaf_of, leaves) = leaves_of(&tree);

@@ -35,6 +35,29 @@ fn brute_force_ranking_is_the_sorted_body_matrix_row() {
     }
 }
 
+/// A library is prepared a chunk of motions at a time (256 a thread) and
+/// keeps each motion's description without its features: over several
+/// chunks (one thread, 300 motions) every member is still in the index's
+/// order with the distances of the body matrix.
+#[test]
+fn a_library_of_several_chunks_ranks_as_its_body_matrix() {
+    let dir = tempfile::tempdir().unwrap();
+    let built = common::build(dir.path(), common::synth_library(3, 100, 11), &common::small_tree());
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let lib = one.install(|| Library::load(&built.index)).expect("library loads");
+    assert_eq!(lib.ids(), built.motions.iter().map(|m| m.id.clone()).collect::<Vec<_>>());
+    for (kept, m) in lib.motions.iter().zip(&built.motions) {
+        assert!(kept.features.is_empty() && kept.frames == m.frames && kept.label == m.label, "{}", m.id);
+    }
+    for q in [0, 150, 299] {
+        let res = lib.query_id(q, &QueryOptions { top: lib.len(), brute: true, ..Default::default() });
+        assert_eq!(res.hits.iter().map(|h| h.index).collect::<Vec<_>>(), eval::matrix_ranking(&built.body, q));
+        for h in &res.hits {
+            assert_eq!(h.distance, built.body.get(q, h.index), "query {q} hit {}", h.id);
+        }
+    }
+}
+
 #[test]
 fn tree_with_a_beam_over_every_leaf_is_brute_force() {
     let dir = tempfile::tempdir().unwrap();
