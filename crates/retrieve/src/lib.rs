@@ -444,7 +444,11 @@ impl Library {
         let mpath = tree.resolve(index_path, &tree.settings.motions);
         let kpath = tree.resolve(index_path, &tree.settings.keyframes);
         // The key-frames first (the small file), so that each motion is
-        // prepared as it is read.
+        // prepared as it is read; a motions file that cannot be read is
+        // still the first error, as when it was read first.
+        if !motion_model::io::is_stdio(&mpath) {
+            motion_model::io::check_regular(&mpath)?;
+        }
         let kfs: Vec<KeyframeRecord> = motion_model::io::read_jsonl(&kpath)?;
         let params = settings_match_params(&tree.settings, index_path)?;
         let mut prep = Preparer::new(&tree.ids, &kfs, &params, [index_path, &mpath, &kpath]);
