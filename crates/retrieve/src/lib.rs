@@ -306,16 +306,24 @@ fn settings_match_params(settings: &indextree::Settings, index_path: &Path) -> R
 
 /// The library's motions as they are read: each one the index lists is
 /// checked against its key-frame record and prepared ([`prepare_seqs`]),
-/// in parallel a chunk at a time, and kept without its features, so a
-/// library is never held whole (the sequences are about a quarter of it).
+/// in parallel a chunk at a time, and kept without its features, so the
+/// library's features are never all in memory.
 struct Preparer<'a> {
     index_ids: std::collections::HashSet<&'a str>,
     kf_by_id: HashMap<&'a str, &'a KeyframeRecord>,
     params: &'a [MatchParams],
-    paths: [&'a Path; 3],
+    /// The index, the motions and the key-frames, for messages.
+    paths: Paths<'a>,
     spec: motion_model::family::SpecGuard,
     chunk: Vec<Motion>,
     done: Prepared,
+}
+
+#[derive(Clone, Copy)]
+struct Paths<'a> {
+    index: &'a Path,
+    motions: &'a Path,
+    keyframes: &'a Path,
 }
 
 /// What a [`Preparer`] made: the members it prepared and every id it read.
@@ -326,8 +334,7 @@ struct Prepared {
 }
 
 impl<'a> Preparer<'a> {
-    /// `paths`: the index, the motions and the key-frames, for messages.
-    fn new(ids: &'a [String], kfs: &'a [KeyframeRecord], params: &'a [MatchParams], paths: [&'a Path; 3]) -> Self {
+    fn new(ids: &'a [String], kfs: &'a [KeyframeRecord], params: &'a [MatchParams], paths: Paths<'a>) -> Self {
         Preparer {
             index_ids: ids.iter().map(String::as_str).collect(),
             kf_by_id: kfs.iter().map(|k| (k.id.as_str(), k)).collect(),
@@ -346,9 +353,9 @@ impl<'a> Preparer<'a> {
         if !self.index_ids.contains(m.id.as_str()) {
             return Ok(());
         }
-        self.spec.check(&m).map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths[1].display())))?;
+        self.spec.check(&m).map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths.motions.display())))?;
         let Some(k) = self.kf_by_id.get(m.id.as_str()) else { return Ok(()) };
-        k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths[2].display())))?;
+        k.validate(m.frames).map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths.keyframes.display())))?;
         self.chunk.push(m);
         // 256 a thread: a query on 10 000 clips as fast as preparing them
         // all at once (7.0 s; 64 a thread 7.7 s), 0.79 GB where holding
@@ -366,7 +373,7 @@ impl<'a> Preparer<'a> {
             .par_iter()
             .map(|m| prepare_seqs(m, kf_by_id[m.id.as_str()], params))
             .collect::<std::result::Result<_, String>>()
-            .map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths[0].display())))?;
+            .map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths.index.display())))?;
         for (mut m, q) in self.chunk.drain(..).zip(seqs) {
             m.features.clear();
             self.done.members.push((m, q));
@@ -451,7 +458,8 @@ impl Library {
         }
         let kfs: Vec<KeyframeRecord> = motion_model::io::read_jsonl(&kpath)?;
         let params = settings_match_params(&tree.settings, index_path)?;
-        let mut prep = Preparer::new(&tree.ids, &kfs, &params, [index_path, &mpath, &kpath]);
+        let paths = Paths { index: index_path, motions: &mpath, keyframes: &kpath };
+        let mut prep = Preparer::new(&tree.ids, &kfs, &params, paths);
         let mut ids = motion_model::UniqueIds::default();
         let mut failed = None;
         let pb = motion_model::progress::counter("motions");
@@ -467,7 +475,7 @@ impl Library {
         }
         read?;
         let prepared = prep.finish()?;
-        Library::assemble(index_path, tree, prepared, params, kfs, [&mpath, &kpath])
+        Library::assemble(paths, tree, prepared, params, kfs)
     }
 
     /// A library from parts already in memory (tests, in-process pipelines).
@@ -481,26 +489,27 @@ impl Library {
         kpath: &Path,
     ) -> Result<Library> {
         let params = settings_match_params(&tree.settings, index_path)?;
-        let mut prep = Preparer::new(&tree.ids, &keyframes, &params, [index_path, mpath, kpath]);
+        let paths = Paths { index: index_path, motions: mpath, keyframes: kpath };
+        let mut prep = Preparer::new(&tree.ids, &keyframes, &params, paths);
         for m in motions {
             prep.add(m)?;
         }
         let prepared = prep.finish()?;
-        Library::assemble(index_path, tree, prepared, params, keyframes, [mpath, kpath])
+        Library::assemble(paths, tree, prepared, params, keyframes)
     }
 
     /// The library of the prepared members, in the index's order. Their
     /// motions keep their description (id, label, frames, meta) but not
     /// their features: what the library compares is in the sequences.
     fn assemble(
-        index_path: &Path,
+        paths: Paths,
         tree: IndexTree,
         (prepared, spec): (Prepared, Option<FeatureSpec>),
         params: Vec<MatchParams>,
         keyframes: Vec<KeyframeRecord>,
-        [mpath, kpath]: [&Path; 2],
     ) -> Result<Library> {
-        let (motions, seqs, kfs) = in_index_order(&tree.ids, prepared, keyframes, mpath, kpath)?;
+        let index_path = paths.index;
+        let (motions, seqs, kfs) = in_index_order(&tree.ids, prepared, keyframes, paths.motions, paths.keyframes)?;
         let keyframe_params = settings_keyframe_params(&tree.settings, kfs.first(), index_path)?;
         let ids = tree.ids.clone();
         let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
