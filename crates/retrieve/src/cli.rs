@@ -257,6 +257,32 @@ pub fn run_query(
     Ok(())
 }
 
+/// `retrieve query` over several clips: the library read once, each clip
+/// answered as [`run_query`] answers it, in turn, its results led by a
+/// `query` column (the file as given).
+pub fn run_queries(
+    index: &Path,
+    files: &[PathBuf],
+    parse: &ParseSpec,
+    opts: &QueryOptions,
+    format: Format,
+    output: &Path,
+) -> Result<()> {
+    let named = || files.iter().map(PathBuf::as_path).chain(parse.paths());
+    named_files_exist(named())?;
+    let lib = Library::load(index)?;
+    check_outputs(&lib, named(), &[output])?;
+    let mut answers = Vec::with_capacity(files.len());
+    for f in files {
+        let spec = QuerySpec { file: Some(f.clone()), id: None, motion: None };
+        let (seqs, exclude, _) = resolve_query(&lib, &spec, parse)?;
+        let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
+        answers.push((f.display().to_string(), res.hits));
+    }
+    motion_model::io::write_with(output, |w| query::write_answers(&answers, format, w))?;
+    Ok(())
+}
+
 /// The files of `retrieve eval`.
 #[derive(Clone, Debug, Default)]
 pub struct EvalFiles {

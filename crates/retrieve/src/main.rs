@@ -165,6 +165,11 @@ struct QueryArgs {
     /// Output file, `-` for stdout. Example: -o hits.csv
     #[arg(short, long, default_value = "-", value_name = "FILE")]
     output: PathBuf,
+    /// More query clips, answered in one run (the library is read once):
+    /// each clip's results in turn, led by a `query` column, the file as
+    /// given. Example: walk.bvh run.bvh jump.bvh
+    #[arg(value_name = "MORE", requires = "file")]
+    more: Vec<PathBuf>,
 }
 
 #[derive(Args)]
@@ -297,12 +302,16 @@ fn parse_spec(p: ParseArgs) -> ParseSpec {
 }
 
 fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
-    let spec = QuerySpec { file: a.source.file, id: a.source.id, motion: a.source.motion };
     let opts = a.search.tree.options(a.top, a.search.brute);
     let format = match a.format {
         FormatArg::Csv => Format::Csv,
         FormatArg::Jsonl => Format::Jsonl,
     };
+    if let (Some(first), false) = (&a.source.file, a.more.is_empty()) {
+        let files: Vec<PathBuf> = std::iter::once(first.clone()).chain(a.more).collect();
+        return Ok(cli::run_queries(&a.search.index, &files, &parse_spec(a.parse), &opts, format, &a.output)?);
+    }
+    let spec = QuerySpec { file: a.source.file, id: a.source.id, motion: a.source.motion };
     Ok(cli::run_query(&a.search.index, &spec, &parse_spec(a.parse), &opts, format, &a.output)?)
 }
 

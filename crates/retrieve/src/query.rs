@@ -330,6 +330,41 @@ pub fn write_hits(hits: &[Hit], format: Format, w: &mut dyn std::io::Write) -> s
     }
 }
 
+/// The hits of several queries (each named as the user gave it), in turn:
+/// the columns (keys) of [`write_hits`] led by `query`.
+pub fn write_answers(
+    answers: &[(String, Vec<Hit>)],
+    format: Format,
+    w: &mut dyn std::io::Write,
+) -> std::io::Result<()> {
+    #[derive(Serialize)]
+    struct Answer<'a> {
+        query: &'a str,
+        #[serde(flatten)]
+        hit: &'a Hit,
+    }
+    let all = answers.iter().flat_map(|(q, hits)| hits.iter().map(move |hit| Answer { query: q, hit }));
+    match format {
+        Format::Csv => {
+            let mut out = csv::Writer::from_writer(w);
+            out.write_record(["query", "rank", "id", "label", "distance", "leaf"])?;
+            for a in all {
+                let (h, rank, distance) =
+                    (a.hit, a.hit.rank.to_string(), motion_model::matrix::fmt_f64(a.hit.distance));
+                out.write_record([a.query, &rank, &h.id, h.label.as_deref().unwrap_or(""), &distance, &h.leaf_path])?;
+            }
+            out.flush()
+        }
+        Format::Jsonl => {
+            for a in all {
+                serde_json::to_writer(&mut *w, &a)?;
+                writeln!(w)?;
+            }
+            Ok(())
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -71,6 +71,39 @@ fn query_by_id_and_by_file_print_the_design_columns() {
     assert!(out.lines().nth(1).unwrap().starts_with(&format!("1,{},", f.built.motions[1].id)), "{out}");
 }
 
+/// Several query clips in one run (the library read once): each clip's
+/// rows are exactly its own run's, in turn, led by the file as given; a
+/// missing one is exit 2 naming it, with nothing written.
+#[test]
+fn several_query_files_are_answered_in_turn_each_as_alone() {
+    let f = fixture();
+    let index = s(&f.built.index);
+    let files: Vec<String> = f.built.motions[..3].iter().map(|m| s(&f.data.join(&m.id)).to_string()).collect();
+    for format in ["csv", "jsonl"] {
+        let mut args = vec!["query", "--index", index, "--top", "3", "--format", format];
+        args.extend(files.iter().map(String::as_str));
+        let both = ok(&retrieve(&args));
+        let mut want = String::new();
+        for (i, file) in files.iter().enumerate() {
+            let alone = ok(&retrieve(&["query", "--index", index, "--top", "3", "--format", format, file]));
+            for line in alone.lines() {
+                match (format, line.starts_with("rank,")) {
+                    ("csv", true) if i == 0 => want.push_str(&format!("query,{line}\n")),
+                    ("csv", true) => {}
+                    ("csv", false) => want.push_str(&format!("{file},{line}\n")),
+                    _ => want.push_str(&format!("{{\"query\":{},{}\n", Value::from(file.as_str()), &line[1..])),
+                }
+            }
+        }
+        assert_eq!(both, want, "{format}");
+    }
+    let out = f.built.index.parent().unwrap().join("several.csv");
+    let missing = f.data.join("typo.bvh");
+    let o = retrieve(&["query", "--index", index, "-o", s(&out), &files[0], s(&missing)]);
+    fails_with(&o, 2, "typo.bvh");
+    assert!(!out.exists(), "nothing written");
+}
+
 #[test]
 fn output_file_is_written_whole() {
     let f = fixture();
