@@ -229,7 +229,10 @@ pub fn run_motions(job: &MotionsJob) -> Result<Report, ParseError> {
     motion_model::io::check_outputs(read.map(PathBuf::as_path), [job.output.as_path()])?;
     let labels = job.labels.as_deref().map(|p| Ok::<_, ParseError>((read_labels(p)?, p))).transpose()?;
     let record = options_record(&job.opts);
-    let mut out = Output::create(&job.output)?;
+    // Written as the motions are parsed, so staged: a broken input leaves
+    // even a pipe (`-o -`) without a line.
+    let mut out = Output::create_staged(&job.output)?;
+    let io_err = |e: std::io::Error| ParseError::io(&job.output, e);
     let mut kept = Kept::new(job.on_error);
     let pb = motion_model::progress::bar(files.len() as u64, "parsing");
     for (c, chunk) in files.chunks(chunk_len()).enumerate() {
@@ -246,8 +249,8 @@ pub fn run_motions(job: &MotionsJob) -> Result<Report, ParseError> {
             if let Some((labels, lpath)) = &labels {
                 kept.label(&mut m, labels, lpath);
             }
-            serde_json::to_writer(&mut out, &m).map_err(|e| ParseError::io(&job.output, e.into()))?;
-            out.write_all(b"\n").map_err(|e| ParseError::io(&job.output, e))?;
+            serde_json::to_writer(&mut out, &m).map_err(|e| io_err(e.into()))?;
+            out.write_all(b"\n").map_err(io_err)?;
         }
     }
     pb.finish_and_clear();

@@ -207,6 +207,13 @@ fn a_library_of_many_chunks_is_parsed_alike_for_any_thread_count() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("other/c000.bvh: same id 'c000.bvh' as"), "{}", stderr(&o));
     assert!(!out.exists(), "nothing written");
+    // Even to a pipe: two chunks parsed before a broken last input write
+    // nothing to stdout.
+    std::fs::write(other.join("c000.bvh"), "HIERARCHY\nbroken\n").unwrap();
+    let o = run(&["-j", "1", "-o", "-", lib_s, other.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("other/c000.bvh:2:"), "{}", stderr(&o));
+    assert!(o.stdout.is_empty(), "{} bytes on stdout", o.stdout.len());
 }
 
 #[test]

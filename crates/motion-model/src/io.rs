@@ -37,7 +37,7 @@ use crate::error::{Error, Result};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::fs::File;
-use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
+use std::io::{self, BufRead, BufReader, BufWriter, Read, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
@@ -390,6 +390,9 @@ enum Sink {
     File(BufWriter<tempfile::NamedTempFile>),
     /// A device or FIFO, opened as it is (see the module docs).
     Stream(BufWriter<File>),
+    /// Stdout or a stream, written only at the commit from an unnamed
+    /// temporary file ([`Output::create_staged`]).
+    Staged(BufWriter<File>, Box<Sink>),
 }
 
 /// An output file written atomically (temp + fsync + rename), or stdout for
@@ -481,10 +484,37 @@ impl Output {
         &self.target
     }
 
+    /// [`Output::create`] for a run that writes while it still reads its
+    /// inputs: a target written as it goes (stdout, a device, a FIFO) gets
+    /// nothing until [`Output::commit`], what is written being staged in an
+    /// unnamed temporary file and copied whole then, so a run that fails
+    /// partway leaves a pipe without a line as it leaves a file as it was.
+    pub fn create_staged(path: &Path) -> Result<Output> {
+        let mut out = Output::create(path)?;
+        if matches!(out.sink, Some(Sink::Stdout(_) | Sink::Stream(_))) {
+            let file = tempfile::tempfile().map_err(|e| Error::io(path, e))?;
+            let target = out.sink.take().expect("matched above");
+            out.sink = Some(Sink::Staged(BufWriter::with_capacity(1 << 16, file), Box::new(target)));
+        }
+        Ok(out)
+    }
+
     /// Flushes, syncs and moves the file into place.
     pub fn commit(mut self) -> Result<()> {
+        let sink = self.sink.take().expect("output used after commit");
+        self.commit_sink(sink)
+    }
+
+    fn commit_sink(&mut self, sink: Sink) -> Result<()> {
         let fail = |e| Error::io(&self.target, e);
-        match self.sink.take().expect("output used after commit") {
+        match sink {
+            Sink::Staged(staged, target) => {
+                let mut file = staged.into_inner().map_err(|e| fail(e.into_error()))?;
+                file.seek(io::SeekFrom::Start(0)).map_err(fail)?;
+                let mut target = *target;
+                io::copy(&mut file, sink_writer(&mut target)).map_err(fail)?;
+                self.commit_sink(target)
+            }
             // A device or pipe has nothing to sync (fsync fails on some).
             Sink::Stdout(mut w) => w.flush().map_err(fail),
             Sink::Stream(mut w) => w.flush().map_err(fail),
@@ -503,11 +533,16 @@ impl Output {
     }
 
     fn writer(&mut self) -> &mut dyn Write {
-        match self.sink.as_mut().expect("output used after commit") {
-            Sink::Stdout(w) => w,
-            Sink::File(w) => w,
-            Sink::Stream(w) => w,
-        }
+        sink_writer(self.sink.as_mut().expect("output used after commit"))
+    }
+}
+
+fn sink_writer(sink: &mut Sink) -> &mut dyn Write {
+    match sink {
+        Sink::Stdout(w) => w,
+        Sink::File(w) => w,
+        Sink::Stream(w) => w,
+        Sink::Staged(w, _) => w,
     }
 }
 
