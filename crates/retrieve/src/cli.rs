@@ -87,7 +87,7 @@ impl ParseSpec {
 
 /// The files a query names are checked before its library is read, so a
 /// mistyped name fails at once, not after the load (7 s on 10 000 clips).
-fn named_files_exist<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+pub(crate) fn named_files_exist<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<()> {
     for p in paths.into_iter().filter(|p| !motion_model::io::is_stdio(p)) {
         motion_model::io::check_regular(p)?;
     }

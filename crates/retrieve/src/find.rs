@@ -95,6 +95,7 @@ pub fn run(req: &FindRequest) -> Result<()> {
     let read = [&req.motions].into_iter().chain(query).map(PathBuf::as_path).chain(req.parse.paths());
     let written = [&req.output].into_iter().chain(&req.stats).chain(&req.svg).map(PathBuf::as_path);
     motion_model::io::check_outputs(read, written)?;
+    crate::cli::named_files_exist(query.into_iter().map(PathBuf::as_path).chain(req.parse.paths()))?;
     let library = load_library(&req.motions)?;
     let takes: Vec<usize> = match req.shard {
         Some(s) => s.rows(library.len()).collect(),

@@ -312,6 +312,7 @@ fn broken_libraries_are_exit_2_naming_the_file() {
     for cmd in ["query", "render"] {
         fails_with(&retrieve(&[cmd, "--index", s(&index), "-o", "-", s(&missing)]), 2, "typo.bvh");
     }
+    fails_with(&retrieve(&["find", "--motions", s(&index), s(&missing)]), 2, "typo.bvh");
     std::fs::copy(&f.built.index, &index).unwrap();
     // A build-time file that holds no number.
     std::fs::copy(src.join("keyframes.jsonl"), dir.path().join("keyframes.jsonl")).unwrap();
