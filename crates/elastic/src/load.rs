@@ -47,13 +47,10 @@ pub fn load_library(
     };
     let mut ids = Vec::new();
     let mut seqs = Vec::new();
-    let mut seen = motion_model::UniqueIds::default();
+    let mut checks = motion_model::LibraryCheck::default();
     let mut dim = None;
-    let mut spec = motion_model::family::SpecGuard::default();
     for_each_jsonl(motions, |line, m: Motion| {
-        m.validate()?;
-        spec.check(&m)?;
-        seen.check(&m.id, line)?;
+        checks.check(line, &m)?;
         let m = motion_model::family::select(&m, &params.families)?;
         let seq = prepared(&m, kfs.as_ref(), sel, params)?;
         match dim {
@@ -72,7 +69,7 @@ pub fn load_library(
         Ok(())
     })?;
     if let Some((kp, map)) = &kfs {
-        check_all_used(kp, map, &seen, motions)?;
+        check_all_used(kp, map, checks.ids(), motions)?;
     }
     if ids.is_empty() {
         return Err(Error::format(motions, 0, "no motions").into());

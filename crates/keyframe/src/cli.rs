@@ -23,7 +23,7 @@
 
 use crate::{extract_traced, resolve, KeyframeError, KeyframeParams, Scope, Threshold, TraceRow};
 use motion_model::io::{self, Output};
-use motion_model::{Error, ExitCode, KeyframeRecord, LevelSel, Motion, EXIT_BAD_INPUT};
+use motion_model::{Error, ExitCode, KeyframeRecord, LevelSel, LibraryCheck, Motion, EXIT_BAD_INPUT};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -103,9 +103,9 @@ pub fn run(
         // The threshold is measured over every motion before any is
         // key-framed: the one case that holds the library.
         let mut motions = Vec::new();
-        let mut checks = Checks::default();
-        io::for_each_jsonl(&job.input, |line, m: Motion| checks.check(line, m).map(|m| motions.push(m)))?;
-        checks.non_empty(&job.input)?;
+        let mut checks = LibraryCheck::default();
+        io::for_each_jsonl(&job.input, |line, m: Motion| checks.check(line, &m).map(|()| motions.push(m)))?;
+        non_empty(&checks, &job.input)?;
         params = resolve(&params, &motions)?;
         extract_all(&motions, &params, want_trace, &pb)?
     } else {
@@ -122,34 +122,16 @@ fn chunk_len() -> usize {
     64 * rayon::current_num_threads()
 }
 
-/// What every motion read is checked for.
-#[derive(Default)]
-struct Checks {
-    seen: motion_model::UniqueIds,
-    // Key-frames of motions computed with other feature options could not
-    // be matched against each other downstream (elastic refuses such a
-    // library), so the mix is refused here, at its first record.
-    spec: motion_model::family::SpecGuard,
-    count: usize,
-}
-
-impl Checks {
-    fn check(&mut self, line: usize, m: Motion) -> Result<Motion, String> {
-        m.validate()?;
-        self.spec.check(&m)?;
-        self.seen.check(&m.id, line)?;
-        self.count += 1;
-        Ok(m)
+/// Every motion read is checked as every stage checks a library
+/// ([`LibraryCheck`]: key-frames of motions computed with other feature
+/// options could not be matched downstream, so the mix is refused here, at
+/// its first record); an empty library is a mistake upstream (a filter
+/// that matched nothing), not an empty result.
+fn non_empty(checks: &LibraryCheck, input: &Path) -> Result<(), RunError> {
+    if checks.count() == 0 {
+        return Err(Error::format(input, 0, "no motions").into());
     }
-
-    /// An empty library is a mistake upstream (a filter that matched
-    /// nothing), not an empty result.
-    fn non_empty(&self, input: &Path) -> Result<(), RunError> {
-        if self.count == 0 {
-            return Err(Error::format(input, 0, "no motions").into());
-        }
-        Ok(())
-    }
+    Ok(())
 }
 
 /// Every motion's record, read and key-framed a chunk at a time (each
@@ -160,12 +142,13 @@ fn extract_streamed(
     want_trace: bool,
     pb: &motion_model::progress::Bar,
 ) -> Result<Vec<(KeyframeRecord, Vec<TraceRow>)>, RunError> {
-    let (mut results, mut chunk, mut checks) = (Vec::new(), Vec::new(), Checks::default());
+    let (mut results, mut chunk, mut checks) = (Vec::new(), Vec::new(), LibraryCheck::default());
     // A motion that cannot be key-framed is the run's error as it is, not
     // a message of the line that ended its chunk.
     let mut failed = None;
     let read = io::for_each_jsonl(&job.input, |line, m: Motion| {
-        chunk.push(checks.check(line, m)?);
+        checks.check(line, &m)?;
+        chunk.push(m);
         if chunk.len() == chunk_len() {
             match extract_all(&chunk, params, want_trace, pb) {
                 Ok(r) => results.extend(r),
@@ -179,7 +162,7 @@ fn extract_streamed(
         return Err(e);
     }
     read?;
-    checks.non_empty(&job.input)?;
+    non_empty(&checks, &job.input)?;
     results.extend(extract_all(&chunk, params, want_trace, pb)?);
     Ok(results)
 }

@@ -58,6 +58,7 @@ pub use error::{clipped, io_exit_code, Error, ExitCode, Result, EXIT_BAD_INPUT, 
 pub use family::{FamilySel, FeatureSpec};
 pub use matrix::DistMatrix;
 pub use motion::{
-    KeyframeRecord, Motion, UniqueIds, FEATURE_LIMIT, FPS_RANGE, KEYFRAME_FORMAT_VERSION, MOTION_FORMAT_VERSION,
+    KeyframeRecord, LibraryCheck, Motion, UniqueIds, FEATURE_LIMIT, FPS_RANGE, KEYFRAME_FORMAT_VERSION,
+    MOTION_FORMAT_VERSION,
 };
 pub use weights::{body_rows, LevelWeights, MAX_WEIGHT};

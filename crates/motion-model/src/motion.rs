@@ -252,6 +252,39 @@ impl UniqueIds {
     }
 }
 
+/// What a stage reading a whole library checks of each motion, in this
+/// order: valid ([`Motion::validate`]), of the first motion's feature spec
+/// (a library must be parsed with one set of feature options), its id not
+/// read before ([`UniqueIds`]).
+#[derive(Debug, Default)]
+pub struct LibraryCheck {
+    ids: UniqueIds,
+    spec: crate::family::SpecGuard,
+    count: usize,
+}
+
+impl LibraryCheck {
+    /// Motion `m`, read on line `line`: a message fit for a file:line
+    /// error when it fails a check.
+    pub fn check(&mut self, line: usize, m: &Motion) -> Result<(), String> {
+        m.validate()?;
+        self.spec.check(m)?;
+        self.ids.check(&m.id, line)?;
+        self.count += 1;
+        Ok(())
+    }
+
+    /// How many motions passed.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// The ids read so far.
+    pub fn ids(&self) -> &UniqueIds {
+        &self.ids
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -51,12 +51,9 @@ pub struct FindRequest {
 /// Reads a library: every motion validated, one feature spec throughout.
 pub fn load_library(path: &Path) -> Result<Vec<Motion>> {
     let mut out: Vec<Motion> = Vec::new();
-    let mut spec = motion_model::family::SpecGuard::default();
-    let mut ids = motion_model::UniqueIds::default();
+    let mut checks = motion_model::LibraryCheck::default();
     motion_model::io::for_each_jsonl(path, |line, m: Motion| {
-        m.validate()?;
-        spec.check(&m)?;
-        ids.check(&m.id, line)?;
+        checks.check(line, &m)?;
         out.push(m);
         Ok(())
     })?;
