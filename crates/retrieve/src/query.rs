@@ -305,12 +305,19 @@ pub enum Format {
 /// unlabelled).
 pub fn write_csv(hits: &[Hit], w: &mut dyn std::io::Write) -> std::io::Result<()> {
     let mut out = csv::Writer::from_writer(w);
-    out.write_record(["rank", "id", "label", "distance", "leaf"])?;
+    out.write_record(CSV_HEADER)?;
     for h in hits {
-        let (rank, distance) = (h.rank.to_string(), motion_model::matrix::fmt_f64(h.distance));
-        out.write_record([&rank, &h.id, h.label.as_deref().unwrap_or(""), &distance, &h.leaf_path])?;
+        out.write_record(csv_fields(h))?;
     }
     out.flush()
+}
+
+const CSV_HEADER: [&str; 5] = ["rank", "id", "label", "distance", "leaf"];
+
+/// A hit's CSV fields, in [`CSV_HEADER`]'s order.
+fn csv_fields(h: &Hit) -> [String; 5] {
+    let label = h.label.clone().unwrap_or_default();
+    [h.rank.to_string(), h.id.clone(), label, motion_model::matrix::fmt_f64(h.distance), h.leaf_path.clone()]
 }
 
 /// Writes hits as JSON Lines with the keys of the CSV (`distance` is
@@ -347,11 +354,9 @@ pub fn write_answers(
     match format {
         Format::Csv => {
             let mut out = csv::Writer::from_writer(w);
-            out.write_record(["query", "rank", "id", "label", "distance", "leaf"])?;
+            out.write_record(std::iter::once("query").chain(CSV_HEADER))?;
             for a in all {
-                let (h, rank, distance) =
-                    (a.hit, a.hit.rank.to_string(), motion_model::matrix::fmt_f64(a.hit.distance));
-                out.write_record([a.query, &rank, &h.id, h.label.as_deref().unwrap_or(""), &distance, &h.leaf_path])?;
+                out.write_record(std::iter::once(a.query.to_string()).chain(csv_fields(a.hit)))?;
             }
             out.flush()
         }
