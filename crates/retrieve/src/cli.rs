@@ -94,6 +94,18 @@ pub(crate) fn named_files_exist<'a>(paths: impl IntoIterator<Item = &'a Path>) -
     Ok(())
 }
 
+/// The library of `index` for a query run that also reads `inputs` and
+/// writes `outputs`: the inputs checked to exist first
+/// ([`named_files_exist`]), the outputs against every file read
+/// ([`check_outputs`]).
+fn load_for<'a>(index: &Path, inputs: impl IntoIterator<Item = &'a Path>, outputs: &[&Path]) -> Result<Library> {
+    let inputs: Vec<&Path> = inputs.into_iter().collect();
+    named_files_exist(inputs.iter().copied())?;
+    let lib = Library::load(index)?;
+    check_outputs(&lib, inputs, outputs)?;
+    Ok(lib)
+}
+
 /// Refuses outputs that are files the run reads: those named here and the
 /// index with the motions and key-frames it names
 /// (`motion_model::io::check_outputs`).
@@ -248,9 +260,7 @@ pub fn run_query(
     format: Format,
     output: &Path,
 ) -> Result<()> {
-    named_files_exist(spec.paths().chain(parse.paths()))?;
-    let lib = Library::load(index)?;
-    check_outputs(&lib, spec.paths().chain(parse.paths()), &[output])?;
+    let lib = load_for(index, spec.paths().chain(parse.paths()), &[output])?;
     let (seqs, exclude, _) = resolve_query(&lib, spec, parse)?;
     let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
     motion_model::io::write_with(output, |w| query::write_hits(&res.hits, format, w))?;
@@ -268,10 +278,7 @@ pub fn run_queries(
     format: Format,
     output: &Path,
 ) -> Result<()> {
-    let named = || files.iter().map(PathBuf::as_path).chain(parse.paths());
-    named_files_exist(named())?;
-    let lib = Library::load(index)?;
-    check_outputs(&lib, named(), &[output])?;
+    let lib = load_for(index, files.iter().map(PathBuf::as_path).chain(parse.paths()), &[output])?;
     let mut answers = Vec::with_capacity(files.len());
     for f in files {
         let spec = QuerySpec { file: Some(f.clone()), id: None, motion: None };
@@ -432,9 +439,7 @@ pub fn run_strip(index: Option<&Path>, strip: &Path, parse: &ParseSpec, output: 
 /// key-frames (Fig. 8) as SVG. `opts.exclude` is set from the query.
 pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &QueryOptions, output: &Path) -> Result<()> {
     let body = LevelSel::Body;
-    named_files_exist(spec.paths().chain(parse.paths()))?;
-    let lib = Library::load(index)?;
-    check_outputs(&lib, spec.paths().chain(parse.paths()), &[output])?;
+    let lib = load_for(index, spec.paths().chain(parse.paths()), &[output])?;
     let (seqs, exclude, qm) = resolve_query(&lib, spec, parse)?;
     let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
     let mut rows = Vec::with_capacity(res.hits.len() + 1);

@@ -307,8 +307,9 @@ fn cmd_query(a: QueryArgs) -> Result<(), CliError> {
         FormatArg::Csv => Format::Csv,
         FormatArg::Jsonl => Format::Jsonl,
     };
-    if let (Some(first), false) = (&a.source.file, a.more.is_empty()) {
-        let files: Vec<PathBuf> = std::iter::once(first.clone()).chain(a.more).collect();
+    if !a.more.is_empty() {
+        // clap gives MORE only after a FILE.
+        let files: Vec<PathBuf> = a.source.file.into_iter().chain(a.more).collect();
         return Ok(cli::run_queries(&a.search.index, &files, &parse_spec(a.parse), &opts, format, &a.output)?);
     }
     let spec = QuerySpec { file: a.source.file, id: a.source.id, motion: a.source.motion };
