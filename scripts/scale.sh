@@ -26,7 +26,10 @@
 # stages, all from /usr/bin/time -v. ms per query is the median of the
 # timed top-10 queries with one thread (RAYON_NUM_THREADS=1): the "one
 # core" of the targets; the eval's CPU share (CPU seconds / wall seconds)
-# says how much of that core it got on a shared machine. Incremental: a
+# says how much of that core it got on a shared machine. A one-shot query
+# is one `retrieve query --id` run (the library's first motion, top 10,
+# all threads), timed whole: reading the index, the motions it measures
+# and answering. Incremental: a
 # stage whose output exists is not run again (delete OUT/<set> to redo).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -62,6 +65,11 @@ run_set() {
   # shellcheck disable=SC2086
   [ -s "$dir/metrics.json" ] || RAYON_NUM_THREADS=1 timed "$dir/eval.time" "$bin/retrieve" eval ${EVAL_OPTS:-} \
     --index "$dir/index.json" --max-queries "$queries" -o "$dir/metrics.json"
+  if [ ! -s "$dir/query.csv" ]; then
+    local first
+    first=$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["ids"][0])' "$dir/index.json")
+    timed "$dir/query.time" "$bin/retrieve" query --index "$dir/index.json" --id "$first" -o "$dir/query.csv"
+  fi
   echo "$name $dir" >> "$out/sets.txt"
 }
 
@@ -109,15 +117,16 @@ for line in open(os.path.join(out, "sets.txt")):
     peak = max(s[1] for s in known) if known else None
     ev = gnu_time(os.path.join(d, "eval.time"))
     share = ev[2] / ev[0] if ev and ev[0] > 0 else None
+    one = gnu_time(os.path.join(d, "query.time"))
     t, b = m["tree"], m["brute"]
     rows.append(dict(name=name, n=t["motions"], q=t["queries"], search=m["settings"].get("search", "?"),
                      dist=idx["settings"].get("distances", "matrices"), t=t, b=b, ov=m["top10_overlap"],
-                     build=build, build_cpu=build_cpu, peak=peak, share=share))
+                     build=build, build_cpu=build_cpu, peak=peak, share=share, one=one))
 
 head = ("| library | motions | queries | tree search | distances of the build | evals / query, tree / brute | ratio "
         "| top-10 overlap | mAP tree / brute | ms / query (median, 1 thread) tree / brute | CPU share of the eval "
-        "| build s (CPU s) | peak GB |")
-lines = [head, "|---|--:|--:|---|---|--:|--:|--:|--:|--:|--:|--:|--:|"]
+        "| build s (CPU s) | peak GB | one-shot query s (MB) |")
+lines = [head, "|---|--:|--:|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|"]
 for r in rows:
     t, b = r["t"], r["b"]
     ratio = b["distance_evals_per_query"] / max(t["distance_evals_per_query"], 1e-9)
@@ -125,10 +134,11 @@ for r in rows:
     share = f"{r['share']:.2f}" if r["share"] is not None else "–"
     peak = f"{r['peak'] / 1e6:.2f}" if r["peak"] is not None else "–"
     search = "brute force" if r["search"].startswith("brute") else r["search"]
+    one = f"{r['one'][0]:.2f} ({r['one'][1] / 1e3:.0f})" if r["one"] else "–"
     lines.append(f"| {r['name']} | {r['n']} | {r['q']} | {search} | {r['dist']} | "
                  f"{t['distance_evals_per_query']:.1f} / {b['distance_evals_per_query']:.0f} | {ratio:.1f}× | "
                  f"{r['ov']:.3f} | {t['map']:.3f} / {b['map']:.3f} | "
-                 f"{t['ms_per_query_median']:.3f} / {b['ms_per_query_median']:.3f} | {share} | {build} | {peak} |")
+                 f"{t['ms_per_query_median']:.3f} / {b['ms_per_query_median']:.3f} | {share} | {build} | {peak} | {one} |")
 table = "\n".join(lines) + "\n"
 open(os.path.join(out, "scale.md"), "w").write(table)
 print(table)

@@ -26,8 +26,8 @@
 //! ```
 
 use crate::dist::{Matrices, OnDemand};
-use crate::{build, build_tree, relative_path, BuildOptions, IndexError, IndexTree};
-use motion_model::io::for_each_jsonl;
+use crate::{build, build_tree, relative_path, BuildOptions, FileLines, IndexError, IndexTree, Lines};
+use motion_model::io::{for_each_jsonl_span, Span};
 use motion_model::progress::bar;
 use motion_model::{clipped, DistMatrix, ExitCode, KeyframeRecord, Level, LevelSel};
 use serde::Deserialize;
@@ -75,6 +75,9 @@ pub struct Inputs {
     /// The `.params.json` sidecars found beside the matrices (or the
     /// on-demand parameters), by slot (`L1` … `L5`, `body`).
     pub match_params: BTreeMap<String, serde_json::Value>,
+    /// Where each motion's records lie in the two files (`None` when
+    /// either is a stream).
+    pub lines: Option<Lines>,
 }
 
 #[derive(Deserialize)]
@@ -89,8 +92,12 @@ struct IdLabel {
 /// body for the paper tree), or, with no matrix given at all, the motions'
 /// sequences of those levels for on-demand distances.
 pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, IndexError> {
-    let (ids, labels) = read_ids(&files.motions)?;
-    let keyframe_params = check_keyframes(&files.keyframes, &ids)?;
+    let (ids, labels, motion_spans) = read_ids(&files.motions)?;
+    let (keyframe_params, keyframe_spans) = check_keyframes(&files.keyframes, &ids)?;
+    let lines = match (file_lines(&files.motions, motion_spans)?, file_lines(&files.keyframes, keyframe_spans)?) {
+        (Some(motions), Some(keyframes)) => Some(Lines { motions, keyframes }),
+        _ => None,
+    };
     let given = files.dist_dir.is_some() || files.body.is_some() || files.levels.iter().any(Option::is_some);
     let mut matrices = BTreeMap::new();
     let mut match_params = BTreeMap::new();
@@ -106,7 +113,7 @@ pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, In
             };
             match_params.insert(level.name().to_string(), serde_json::to_value(sidecar).expect("parameters serialise"));
         }
-        return Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: Some(on_demand), match_params });
+        return Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: Some(on_demand), match_params, lines });
     }
     let wanted = matrix_files(files, opts);
     let pb = bar(wanted.len() as u64, "matrices");
@@ -125,7 +132,7 @@ pub fn load_inputs(files: &BuildFiles, opts: &BuildOptions) -> Result<Inputs, In
         pb.inc(1);
     }
     pb.finish_and_clear();
-    Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: None, match_params })
+    Ok(Inputs { ids, labels, keyframe_params, matrices, on_demand: None, match_params, lines })
 }
 
 /// The matrices a build with `opts` reads, by level, each one's file if
@@ -208,28 +215,41 @@ fn body_path(files: &BuildFiles) -> Option<PathBuf> {
     }
 }
 
-/// Ids (no id twice) and labels of motions.jsonl.
-fn read_ids(motions: &Path) -> Result<(Vec<String>, Vec<Option<String>>), IndexError> {
-    let mut ids: Vec<String> = Vec::new();
-    let mut labels = Vec::new();
+type IdsLabelsSpans = (Vec<String>, Vec<Option<String>>, Vec<Span>);
+
+/// Ids (no id twice), labels and lines of motions.jsonl.
+fn read_ids(motions: &Path) -> Result<IdsLabelsSpans, IndexError> {
+    let (mut ids, mut labels, mut spans) = (Vec::new(), Vec::new(), Vec::new());
     let mut seen = motion_model::UniqueIds::default();
-    for_each_jsonl(motions, |line, r: IdLabel| {
-        seen.check(&r.id, line)?;
+    for_each_jsonl_span(motions, |span, r: IdLabel| {
+        seen.check(&r.id, span.line)?;
         ids.push(r.id);
         labels.push(r.label);
+        spans.push(span);
         Ok(())
     })?;
     if ids.is_empty() {
         return Err(IndexError::Mismatch(format!("{}: no motions", motions.display())));
     }
-    Ok((ids, labels))
+    Ok((ids, labels, spans))
 }
 
-/// keyframes.jsonl must hold `ids` in order; returns its first `params`.
-fn check_keyframes(path: &Path, ids: &[String]) -> Result<serde_json::Value, IndexError> {
+/// The lines of a file read whole, with its size; none for a stream, which
+/// cannot be read again.
+fn file_lines(path: &Path, spans: Vec<Span>) -> Result<Option<FileLines>, IndexError> {
+    if motion_model::io::is_stdio(path) {
+        return Ok(None);
+    }
+    Ok(Some(FileLines { bytes: motion_model::io::check_regular(path)?, spans }))
+}
+
+/// keyframes.jsonl must hold `ids` in order; returns its first `params`
+/// and its lines.
+fn check_keyframes(path: &Path, ids: &[String]) -> Result<(serde_json::Value, Vec<Span>), IndexError> {
     let mut keyframe_params = serde_json::Value::Null;
-    let mut row = 0usize;
-    for_each_jsonl(path, |_, r: KeyframeRecord| {
+    let mut spans = Vec::with_capacity(ids.len());
+    for_each_jsonl_span(path, |span, r: KeyframeRecord| {
+        let row = spans.len();
         match ids.get(row) {
             Some(id) if *id == r.id => {}
             Some(id) => {
@@ -241,13 +261,14 @@ fn check_keyframes(path: &Path, ids: &[String]) -> Result<serde_json::Value, Ind
         if row == 0 {
             keyframe_params = r.params;
         }
-        row += 1;
+        spans.push(span);
         Ok(())
     })?;
-    if row != ids.len() {
+    if spans.len() != ids.len() {
+        let row = spans.len();
         return Err(IndexError::Mismatch(format!("{}: {row} records for {} motions", path.display(), ids.len())));
     }
-    Ok(keyframe_params)
+    Ok((keyframe_params, spans))
 }
 
 /// The match parameters of on-demand distances when none are given:
@@ -301,6 +322,7 @@ pub fn build_from_files(files: &BuildFiles, opts: &BuildOptions, base: &Path) ->
     tree.settings.keyframes = relative_path(base, &files.keyframes);
     tree.settings.keyframe_params = inputs.keyframe_params;
     tree.settings.match_params = inputs.match_params;
+    tree.lines = inputs.lines;
     Ok(tree)
 }
 

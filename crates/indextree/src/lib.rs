@@ -197,7 +197,7 @@ pub const DEFAULT_REVERSE: usize = 5;
 /// Default sample size of the build that computes distances on demand.
 pub const DEFAULT_SAMPLE: usize = 2000;
 /// The `format_version` of `index.json` this crate writes (docs/formats.md).
-pub const FORMAT_VERSION: u32 = 5;
+pub const FORMAT_VERSION: u32 = 6;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IndexError {
@@ -248,6 +248,44 @@ pub struct IndexTree {
     /// re-ranks an answer's head ([`diffusion`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub diffusion: Option<diffusion::Diffusion>,
+    /// Format 6: where each motion's records lie in `motions.jsonl` and
+    /// `keyframes.jsonl` (in `ids` order), so that a query reads only the
+    /// motions it measures. `None` when either was read from a stream.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lines: Option<Lines>,
+}
+
+/// The records of each motion in the files the index was built from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Lines {
+    pub motions: FileLines,
+    pub keyframes: FileLines,
+}
+
+/// One JSON Lines file as the build read it: its size in bytes (a file of
+/// another size is not that file) and each motion's record in it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FileLines {
+    pub bytes: u64,
+    pub spans: Vec<motion_model::io::Span>,
+}
+
+impl FileLines {
+    /// One span a motion, each inside the file and after the one before.
+    fn check(&self, n: usize, what: &str) -> Result<(), String> {
+        if self.spans.len() != n {
+            return Err(format!("lines.{what}: {} spans for {n} motions", self.spans.len()));
+        }
+        let mut next = (1, 0u64);
+        for (i, s) in self.spans.iter().enumerate() {
+            let end = s.offset.checked_add(s.len).filter(|&e| e <= self.bytes);
+            if s.line < next.0 || s.offset < next.1 || end.is_none() {
+                return Err(format!("lines.{what}: span {i} overlaps the one before it or lies outside the file"));
+            }
+            next = (s.line + 1, end.expect("checked") + 1);
+        }
+        Ok(())
+    }
 }
 
 fn version_1() -> u32 {
@@ -537,6 +575,7 @@ pub fn build(
         neighbours: vec![],
         density: None,
         diffusion: None,
+        lines: None,
     })
 }
 
@@ -648,7 +687,17 @@ pub fn build_tree(
         "matrices".to_string()
     });
     let settings = Settings { build: opts.clone(), brute_force, distances, ..Settings::empty() };
-    Ok(IndexTree { format_version: FORMAT_VERSION, ids, labels, nodes, settings, neighbours, density, diffusion })
+    Ok(IndexTree {
+        format_version: FORMAT_VERSION,
+        ids,
+        labels,
+        nodes,
+        settings,
+        neighbours,
+        density,
+        diffusion,
+        lines: None,
+    })
 }
 
 /// The bounded tree over the whole library from all pairs, and the exact
@@ -849,6 +898,10 @@ impl IndexTree {
         }
         if let Some(d) = &self.diffusion {
             d.check(n)?;
+        }
+        if let Some(l) = &self.lines {
+            l.motions.check(n, "motions")?;
+            l.keyframes.check(n, "keyframes")?;
         }
         Ok(())
     }

@@ -114,6 +114,7 @@ fn search_tree(n: usize, nodes: Vec<Node>, neighbours: Vec<Vec<usize>>) -> Index
         neighbours,
         density: None,
         diffusion: None,
+        lines: None,
     }
 }
 

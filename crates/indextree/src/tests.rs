@@ -230,6 +230,7 @@ fn hand_tree() -> IndexTree {
         neighbours: vec![],
         density: None,
         diffusion: None,
+        lines: None,
         ids: (0..9).map(|i| format!("m{i}")).collect(),
         labels: vec![None; 9],
         nodes: vec![root, leaf(vec![0, 1, 2], "0.0"), leaf(vec![3, 4, 5], "0.1"), leaf(vec![6, 7, 8], "0.2")],
@@ -560,4 +561,40 @@ fn an_older_index_loads_and_a_newer_one_is_refused() {
     std::fs::write(&path, doc.to_string()).unwrap();
     let err = IndexTree::load(&path).unwrap_err().to_string();
     assert!(err.contains(&format!("is newer than this reader's {FORMAT_VERSION}")), "{err}");
+}
+
+/// An index's lines must give each motion one span, in file order, inside
+/// the file: anything else is refused when the index is read.
+#[test]
+fn hostile_lines_are_refused_on_load() {
+    use motion_model::io::Span;
+    let spans = |n: usize| (0..n).map(|i| Span { line: i + 1, offset: 10 * i as u64, len: 9 }).collect::<Vec<_>>();
+    let file = |spans: Vec<Span>| FileLines { bytes: 90, spans };
+    let mut tree = hand_tree();
+    tree.lines = Some(Lines { motions: file(spans(9)), keyframes: file(spans(9)) });
+    tree.check().unwrap();
+    type Edit = fn(&mut Vec<Span>);
+    let broken: [(&str, Edit); 5] = [
+        ("8 spans for 9 motions", |s| {
+            s.pop();
+        }),
+        ("span 8 overlaps", |s| s[8].len = 11),
+        ("span 3 overlaps", |s| s[3].offset = 25),
+        ("span 5 overlaps", |s| s[5].line = 5),
+        ("span 8 overlaps", |s| s[8].offset = u64::MAX),
+    ];
+    for (want, edit) in broken {
+        let mut t = tree.clone();
+        edit(&mut t.lines.as_mut().unwrap().keyframes.spans);
+        let e = t.check().unwrap_err();
+        assert!(e.starts_with("lines.keyframes: ") && e.contains(want), "{e}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("index.json");
+    let mut doc = serde_json::to_value(&tree).unwrap();
+    doc["lines"]["motions"]["spans"][2] = serde_json::json!([3, 80, 11]);
+    std::fs::write(&path, doc.to_string()).unwrap();
+    let e = IndexTree::load(&path).unwrap_err();
+    assert!(e.to_string().contains("index.json: lines.motions: span 2 overlaps"), "{e}");
+    assert_eq!(motion_model::ExitCode::exit_code(&e), motion_model::EXIT_BAD_INPUT);
 }

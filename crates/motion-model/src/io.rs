@@ -198,23 +198,32 @@ pub fn read_jsonl<T: DeserializeOwned + Send>(path: &Path) -> Result<Vec<T>> {
 /// with a message, which becomes a file:line error.
 pub fn for_each_jsonl<T: DeserializeOwned + Send>(
     path: &Path,
-    f: impl FnMut(usize, T) -> Result<(), String>,
+    mut f: impl FnMut(usize, T) -> Result<(), String>,
+) -> Result<()> {
+    for_each_jsonl_in(open_input(path)?, path, |span, v| f(span.line, v))
+}
+
+/// [`for_each_jsonl`] with each record's [`Span`], so that a reader can
+/// later read one record again without the rest ([`LineFile`]).
+pub fn for_each_jsonl_span<T: DeserializeOwned + Send>(
+    path: &Path,
+    f: impl FnMut(Span, T) -> Result<(), String>,
 ) -> Result<()> {
     for_each_jsonl_in(open_input(path)?, path, f)
 }
 
-/// [`for_each_jsonl`] over any reader; `path` names it in errors. Lines are
-/// parsed in parallel a batch at a time (parsing is what reading a
-/// motions.jsonl costs) and handed to `f` in order, so `f` sees exactly
+/// [`for_each_jsonl_span`] over any reader; `path` names it in errors.
+/// Lines are parsed in parallel a batch at a time (parsing is what reading
+/// a motions.jsonl costs) and handed to `f` in order, so `f` sees exactly
 /// what a line-by-line reader gives it, errors included: the first failing
 /// line, in line order, is the error. (Reading the next batch while one is
 /// parsed measured no faster on 2 cores: the parse is the work.)
 pub fn for_each_jsonl_in<T: DeserializeOwned + Send>(
     reader: impl BufRead,
     path: &Path,
-    mut f: impl FnMut(usize, T) -> Result<(), String>,
+    mut f: impl FnMut(Span, T) -> Result<(), String>,
 ) -> Result<()> {
-    let (mut batch, mut bytes) = (Vec::new(), 0);
+    let (mut batch, mut bytes, mut offset) = (Vec::new(), 0, 0u64);
     for (i, line) in reader.split(b'\n').enumerate() {
         let line = match line {
             Ok(line) => line,
@@ -226,7 +235,9 @@ pub fn for_each_jsonl_in<T: DeserializeOwned + Send>(
             }
         };
         bytes += line.len();
-        batch.push((i + 1, line));
+        let span = Span { line: i + 1, offset, len: line.len() as u64 };
+        offset += span.len + 1;
+        batch.push((span, line));
         if batch.len() == BATCH_LINES || bytes >= BATCH_BYTES {
             parse_batch(&mut batch, path, &mut f)?;
             bytes = 0;
@@ -235,23 +246,90 @@ pub fn for_each_jsonl_in<T: DeserializeOwned + Send>(
     parse_batch(&mut batch, path, &mut f)
 }
 
+/// Where a JSON Lines record lies in its file: its line number (1-based)
+/// and its bytes, newline excluded. Stored as `[line, offset, len]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(from = "[u64; 3]", into = "[u64; 3]")]
+pub struct Span {
+    pub line: usize,
+    pub offset: u64,
+    pub len: u64,
+}
+
+impl From<[u64; 3]> for Span {
+    fn from([line, offset, len]: [u64; 3]) -> Span {
+        Span { line: line as usize, offset, len }
+    }
+}
+
+impl From<Span> for [u64; 3] {
+    fn from(s: Span) -> [u64; 3] {
+        [s.line as u64, s.offset, s.len]
+    }
+}
+
+/// A JSON Lines file read one record at a time at the [`Span`]s an earlier
+/// full read recorded. It is opened only when it still has the size that
+/// read saw, and each span must lie inside it; a record is parsed and
+/// reported exactly as [`for_each_jsonl`] would report its line.
+pub struct LineFile {
+    path: PathBuf,
+    file: Mutex<File>,
+    size: u64,
+}
+
+impl LineFile {
+    /// Opens `path` when it is a regular file of `size` bytes; `Ok(None)`
+    /// when its size differs (it is not the file the spans describe).
+    pub fn open(path: &Path, size: u64) -> Result<Option<LineFile>> {
+        if check_regular(path)? != size {
+            return Ok(None);
+        }
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        Ok(Some(LineFile { path: path.to_path_buf(), file: Mutex::new(file), size }))
+    }
+
+    /// The record at `span`; a blank line, a span outside the file or over
+    /// the input bound is an error naming the file and line.
+    pub fn read<T: DeserializeOwned>(&self, span: Span) -> Result<T> {
+        let at = |msg: &str| Error::format(&self.path, span.line, msg);
+        if span.offset.checked_add(span.len).is_none_or(|end| end > self.size) {
+            return Err(at("the recorded line lies outside the file: the file changed since it was indexed"));
+        }
+        if span.len > max_input() {
+            return Err(at(&over_limit("a line", max_input())));
+        }
+        let mut line = vec![0; span.len as usize];
+        {
+            let mut file = self.file.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            file.seek(io::SeekFrom::Start(span.offset)).map_err(|e| Error::io(&self.path, e))?;
+            file.read_exact(&mut line).map_err(|e| Error::io(&self.path, e))?;
+        }
+        parse_line(&self.path, span.line, &line)?.ok_or_else(|| at("a blank line where a record was indexed"))
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
 /// Lines parsed at once by [`for_each_jsonl_in`]: a batch ends at this many
 /// lines or this many bytes, whichever comes first.
 const BATCH_LINES: usize = 4096;
 const BATCH_BYTES: usize = 32 << 20;
 
-/// Parses `batch` (1-based line numbers and bytes) in parallel, then hands
+/// Parses `batch` (spans and bytes) in parallel, then hands
 /// each value to `f` in order; empties the batch.
 fn parse_batch<T: DeserializeOwned + Send>(
-    batch: &mut Vec<(usize, Vec<u8>)>,
+    batch: &mut Vec<(Span, Vec<u8>)>,
     path: &Path,
-    f: &mut impl FnMut(usize, T) -> Result<(), String>,
+    f: &mut impl FnMut(Span, T) -> Result<(), String>,
 ) -> Result<()> {
     use rayon::prelude::*;
-    let parsed: Vec<Result<Option<T>>> = batch.par_iter().map(|(n, line)| parse_line(path, *n, line)).collect();
-    for ((n, _), v) in batch.iter().zip(parsed) {
+    let parsed: Vec<Result<Option<T>>> = batch.par_iter().map(|(s, line)| parse_line(path, s.line, line)).collect();
+    for ((s, _), v) in batch.iter().zip(parsed) {
         if let Some(v) = v? {
-            f(*n, v).map_err(|msg| Error::format(path, *n, msg))?;
+            f(*s, v).map_err(|msg| Error::format(path, s.line, msg))?;
         }
     }
     batch.clear();
@@ -614,8 +692,8 @@ mod tests {
         let n = 2 * BATCH_LINES + 17;
         let text: String = (0..n).map(|i| if i % 5 == 4 { "\n".to_string() } else { format!("{i}\n") }).collect();
         let mut got = Vec::new();
-        for_each_jsonl_in(text.as_bytes(), Path::new("x.jsonl"), |line, v: usize| {
-            got.push((line, v));
+        for_each_jsonl_in(text.as_bytes(), Path::new("x.jsonl"), |s, v: usize| {
+            got.push((s.line, v));
             Ok(())
         })
         .unwrap();
@@ -623,7 +701,7 @@ mod tests {
         assert_eq!(got, want);
         // A value refused on line 3 and a broken line 9 000: line 3.
         let broken = text.replace("\n8999\n", "\n[\n");
-        let refuse = |line: usize, _: usize| if line == 3 { Err("refused".to_string()) } else { Ok(()) };
+        let refuse = |s: Span, _: usize| if s.line == 3 { Err("refused".to_string()) } else { Ok(()) };
         let e = for_each_jsonl_in(broken.as_bytes(), Path::new("x.jsonl"), refuse).unwrap_err();
         assert!(e.to_string().starts_with("x.jsonl:3: refused"), "{e}");
         // The same with both in one batch: line 3 still.
@@ -632,7 +710,7 @@ mod tests {
         assert!(e.to_string().starts_with("x.jsonl:3: refused"), "{e}");
         // A broken line 9 and a value refused on line 5 000: line 9.
         let broken = text.replace("\n8\n", "\n[\n");
-        let refuse = |line: usize, _: usize| if line == 5000 { Err("refused".to_string()) } else { Ok(()) };
+        let refuse = |s: Span, _: usize| if s.line == 5000 { Err("refused".to_string()) } else { Ok(()) };
         let e = for_each_jsonl_in(broken.as_bytes(), Path::new("x.jsonl"), refuse).unwrap_err();
         assert!(e.to_string().starts_with("x.jsonl:9:"), "{e}");
     }
@@ -659,14 +737,52 @@ mod tests {
         .unwrap_err();
         assert_eq!(got, [1, 2, 3]);
         assert!(e.to_string().contains("the disk went away"), "{e}");
-        let e = for_each_jsonl_in(reader(), Path::new("x.jsonl"), |line, _: u32| {
-            if line == 2 {
+        let e = for_each_jsonl_in(reader(), Path::new("x.jsonl"), |s, _: u32| {
+            if s.line == 2 {
                 return Err("refused".into());
             }
             Ok(())
         })
         .unwrap_err();
         assert!(e.to_string().starts_with("x.jsonl:2: refused"), "{e}");
+    }
+
+    /// Every record read back at its span is the record the full read
+    /// gave (a BOM, blank and CRLF lines about it); a file of another size
+    /// is not opened, and a span outside the file or on a blank line is an
+    /// error naming the file and the span's line.
+    #[test]
+    fn records_read_again_at_their_spans() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("x.jsonl");
+        let text = "\u{feff}{\"a\":1}\n\n{\"a\":[2,3]}\r\n  {\"a\":\"é\"}\n{\"a\":4}";
+        std::fs::write(&p, text).unwrap();
+        let mut read = Vec::new();
+        for_each_jsonl_span(&p, |s, v: serde_json::Value| {
+            read.push((s, v));
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(read.iter().map(|(s, _)| s.line).collect::<Vec<_>>(), [1, 3, 4, 5]);
+        let file = LineFile::open(&p, text.len() as u64).unwrap().expect("same size");
+        for (s, v) in read.iter().rev() {
+            assert_eq!(&file.read::<serde_json::Value>(*s).unwrap(), v);
+        }
+        assert!(LineFile::open(&p, text.len() as u64 + 1).unwrap().is_none());
+        let outside = Span { line: 5, offset: read[3].0.offset, len: 99 };
+        let e = file.read::<serde_json::Value>(outside).unwrap_err().to_string();
+        assert!(e.starts_with("x.jsonl:5:") || e.contains("x.jsonl:5:"), "{e}");
+        assert!(e.contains("outside the file"), "{e}");
+        let huge = Span { line: 5, offset: u64::MAX, len: 2 };
+        assert!(file.read::<serde_json::Value>(huge).unwrap_err().to_string().contains("outside the file"));
+        let blank = Span { line: 2, offset: read[0].0.offset + read[0].0.len + 1, len: 0 };
+        let e = file.read::<serde_json::Value>(blank).unwrap_err();
+        assert!(e.to_string().contains("x.jsonl:2: a blank line"), "{e}");
+        assert_eq!(e.exit_code(), crate::EXIT_BAD_INPUT);
+        // Spans round-trip as [line, offset, len].
+        let json = serde_json::to_string(&read[1].0).unwrap();
+        assert_eq!(json, format!("[3,{},{}]", read[1].0.offset, read[1].0.len));
+        assert_eq!(serde_json::from_str::<Span>(&json).unwrap(), read[1].0);
     }
 
     #[test]

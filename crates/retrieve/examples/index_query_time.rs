@@ -36,7 +36,7 @@ fn main() {
         for w in (0..ways.len()).map(|w| (w + i) % ways.len()) {
             let opts = &ways[w].1;
             let t = thread_cpu_ms();
-            evals[w] += lib.query_id(q, opts).evals;
+            evals[w] += lib.query_id(q, opts).unwrap().evals;
             ms[w].push(thread_cpu_ms() - t);
         }
     }

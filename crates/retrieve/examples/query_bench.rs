@@ -73,7 +73,7 @@ fn main() {
             let mut evals = 0;
             let mut cands = 0;
             for &q in &queries {
-                let r = lib.query_id(q, &opts);
+                let r = lib.query_id(q, &opts).unwrap();
                 evals += r.evals;
                 cands += r.candidates;
             }

@@ -33,6 +33,7 @@ use crate::render::{self, FigureRow, Pose, RenderOptions};
 use crate::{Library, QueryOptions, QuerySeqs, Result, RetrieveError};
 use keyframe::KeyframeParams;
 use motion_model::{ExitCode, KeyframeRecord, LevelSel, Motion};
+use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -95,13 +96,14 @@ pub(crate) fn named_files_exist<'a>(paths: impl IntoIterator<Item = &'a Path>) -
 }
 
 /// The library of `index` for a query run that also reads `inputs` and
-/// writes `outputs`: the inputs checked to exist first
+/// writes `outputs`, each motion read when first measured
+/// ([`Library::open`]): the inputs checked to exist first
 /// ([`named_files_exist`]), the outputs against every file read
 /// ([`check_outputs`]).
 fn load_for<'a>(index: &Path, inputs: impl IntoIterator<Item = &'a Path>, outputs: &[&Path]) -> Result<Library> {
     let inputs: Vec<&Path> = inputs.into_iter().collect();
     named_files_exist(inputs.iter().copied())?;
-    let lib = Library::load(index)?;
+    let lib = Library::open(index)?;
     check_outputs(&lib, inputs, outputs)?;
     Ok(lib)
 }
@@ -142,9 +144,11 @@ fn locate(lib: Option<&Library>, recorded: &Path) -> PathBuf {
 /// The options mocap-parse recorded in the library's first motion
 /// (`meta.parse`: only those that were given).
 fn recorded_options(lib: &Library) -> Result<mocap_parse::ParseOptions> {
-    let Some((m, rec)) = lib.motions.iter().find_map(|m| Some((m, m.meta.get("parse")?))) else {
+    if lib.is_empty() {
         return Ok(mocap_parse::ParseOptions::default());
-    };
+    }
+    let m = lib.motion(0)?;
+    let Some(rec) = m.meta.get("parse") else { return Ok(mocap_parse::ParseOptions::default()) };
     let bad = |what: &str, why: String| {
         let id = motion_model::clipped(&m.id);
         RetrieveError::Input(format!("{}: motion '{id}': meta.parse.{what}: {why}", lib.index_path.display()))
@@ -197,7 +201,7 @@ pub fn resolve_query(
         let i = lib
             .position(id)
             .ok_or_else(|| RetrieveError::Input(format!("{}: no motion with id '{id}'", lib.index_path.display())))?;
-        return Ok((lib.seqs(i).clone(), Some(i), QueryMotion::Member(i)));
+        return Ok((lib.seqs(i)?.clone(), Some(i), QueryMotion::Member(i)));
     }
     if let Some(path) = &spec.motion {
         let first: Option<Motion> = motion_model::io::read_first_jsonl(path, |_| Ok(()))?;
@@ -262,14 +266,15 @@ pub fn run_query(
 ) -> Result<()> {
     let lib = load_for(index, spec.paths().chain(parse.paths()), &[output])?;
     let (seqs, exclude, _) = resolve_query(&lib, spec, parse)?;
-    let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
+    let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() })?;
     motion_model::io::write_with(output, |w| query::write_hits(&res.hits, format, w))?;
     Ok(())
 }
 
 /// `retrieve query` over several clips: the library read once, each clip
-/// answered as [`run_query`] answers it, in turn, its results led by a
-/// `query` column (the file as given).
+/// answered as [`run_query`] answers it (in parallel; listed in turn), its
+/// results led by a `query` column (the file as given). The first clip
+/// that fails, in the order given, is the error.
 pub fn run_queries(
     index: &Path,
     files: &[PathBuf],
@@ -279,13 +284,14 @@ pub fn run_queries(
     output: &Path,
 ) -> Result<()> {
     let lib = load_for(index, files.iter().map(PathBuf::as_path).chain(parse.paths()), &[output])?;
-    let mut answers = Vec::with_capacity(files.len());
-    for f in files {
+    let answer = |f: &PathBuf| {
         let spec = QuerySpec { file: Some(f.clone()), id: None, motion: None };
         let (seqs, exclude, _) = resolve_query(&lib, &spec, parse)?;
-        let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
-        answers.push((f.display().to_string(), res.hits));
-    }
+        let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() })?;
+        Ok((f.display().to_string(), res.hits))
+    };
+    let answers: Vec<Result<_>> = files.par_iter().map(answer).collect();
+    let answers: Vec<_> = answers.into_iter().collect::<Result<_>>()?;
     motion_model::io::write_with(output, |w| query::write_answers(&answers, format, w))?;
     Ok(())
 }
@@ -383,7 +389,7 @@ pub fn positions(lib: Option<&Library>, source: &Path, parse: &mocap_parse::Pars
 /// Frames of library motion `i` for drawing, its source read exactly as
 /// mocap-parse read it (see the module docs).
 pub fn member_positions(lib: &Library, i: usize) -> Result<Vec<Pose>> {
-    motion_positions(&lib.motions[i], Some(lib))
+    motion_positions(lib.motion(i)?, Some(lib))
 }
 
 /// Frames of a motion for drawing, parsed again from its source file as
@@ -413,7 +419,7 @@ pub fn motion_positions(m: &Motion, lib: Option<&Library>) -> Result<Vec<Pose>> 
 /// With an index the motion is key-framed as its library was, else with
 /// the key-frame defaults.
 pub fn run_strip(index: Option<&Path>, strip: &Path, parse: &ParseSpec, output: &Path) -> Result<()> {
-    let lib = index.map(Library::load).transpose()?;
+    let lib = index.map(Library::open).transpose()?;
     match &lib {
         Some(lib) => check_outputs(lib, [strip].into_iter().chain(parse.paths()), &[output])?,
         None => motion_model::io::check_outputs([strip].into_iter().chain(parse.paths()), [output])?,
@@ -441,15 +447,15 @@ pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &Quer
     let body = LevelSel::Body;
     let lib = load_for(index, spec.paths().chain(parse.paths()), &[output])?;
     let (seqs, exclude, qm) = resolve_query(&lib, spec, parse)?;
-    let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() });
+    let res = lib.query(&seqs, &QueryOptions { exclude, ..opts.clone() })?;
     let mut rows = Vec::with_capacity(res.hits.len() + 1);
     match &qm {
         QueryMotion::Member(i) => {
-            let m = &lib.motions[*i];
+            let m = lib.motion(*i)?;
             rows.push(FigureRow {
                 title: format!("query: {} ({})", m.label.as_deref().unwrap_or("unlabelled"), m.id),
                 frames: member_positions(&lib, *i)?,
-                keyframes: lib.keyframes[*i].get(body).to_vec(),
+                keyframes: lib.keyframes(*i)?.get(body).to_vec(),
             });
         }
         QueryMotion::Other(m, kf) => {
@@ -471,7 +477,7 @@ pub fn run_render(index: &Path, spec: &QuerySpec, parse: &ParseSpec, opts: &Quer
                 h.id
             ),
             frames: member_positions(&lib, h.index)?,
-            keyframes: lib.keyframes[h.index].get(body).to_vec(),
+            keyframes: lib.keyframes(h.index)?.get(body).to_vec(),
         });
     }
     let svg = render::results_svg(&rows, &RenderOptions::default());

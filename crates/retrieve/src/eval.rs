@@ -548,8 +548,15 @@ pub fn evaluate(lib: &crate::Library, req: &EvalRequest) -> crate::Result<Evalua
     let (mut compare, compare_curves) = compare_matrices(lib, &req.compare)?;
     let (ace, ce) = (read_keyframes(&req.ace_keyframes)?, read_keyframes(&req.ce_keyframes)?);
     let loo = leave_one_out_of(lib, &req.query, req.progress, req.max_queries);
-    let frames: Vec<usize> = lib.motions.iter().map(|m| m.frames).collect();
-    let ace = ace.as_deref().unwrap_or(&lib.keyframes);
+    let frames: Vec<usize> = (0..lib.len()).map(|i| Ok(lib.motion(i)?.frames)).collect::<crate::Result<_>>()?;
+    let own: Vec<KeyframeRecord>;
+    let ace = match ace.as_deref() {
+        Some(ace) => ace,
+        None => {
+            own = (0..lib.len()).map(|i| lib.keyframes(i).cloned()).collect::<crate::Result<_>>()?;
+            &own
+        }
+    };
     let keyframes = keyframe_comparison(lib.ids(), lib.labels(), &frames, ace, ce.as_deref());
     let settings = run_settings(lib, req);
     // Brute force *is* the leave-one-out evaluation of the elastic body

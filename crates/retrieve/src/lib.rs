@@ -4,10 +4,16 @@
 //! # Retrieval (§5)
 //!
 //! A [`Library`] is an `index.json` (crate `indextree`) with the
-//! `motions.jsonl` and `keyframes.jsonl` it was built from. Loading it
-//! prepares, in parallel, every motion's key-frame sequence for each level
-//! L1…L5 and for the full body with the match parameters recorded in the
-//! index ([`elastic::prepare`]), so a query costs only distances.
+//! `motions.jsonl` and `keyframes.jsonl` it was built from. Each motion's
+//! key-frame sequence for each level L1…L5 and for the full body is
+//! prepared with the match parameters recorded in the index
+//! ([`elastic::prepare`]), so a query costs only distances:
+//! [`Library::load`] reads and prepares every motion, in parallel (what
+//! `eval` needs), while [`Library::open`] (`query`, `render`) reads a
+//! motion only when a search first measures it, at the line the index
+//! records (format 6). At 10 000 synthetic clips (a 2.1 GB motions.jsonl)
+//! a one-shot query takes 0.13 s and 26 MB instead of 7.9 s and 0.80 GB,
+//! with the same answer (docs/index-tree.md).
 //!
 //! A query motion is key-framed exactly as the library was: with the
 //! `keyframe_params` the index records ([`keyframe::extract`]; a per-motion
@@ -154,11 +160,15 @@
 pub mod cli;
 pub mod eval;
 pub mod find;
+mod members;
 pub mod plot;
 pub mod query;
 pub mod render;
 
+pub use members::Member;
 pub use query::{Hit, QueryOptions, QueryResult, DEFAULT_EF, DEFAULT_POOL};
+
+use members::{Members, OnDemand};
 
 use elastic::{MatchParams, Seq};
 use indextree::IndexTree;
@@ -211,7 +221,11 @@ fn sel_index(sel: LevelSel) -> usize {
 
 /// The sequences of `m` for L1…L5 and the body, each level seeing the
 /// families its match parameters name (one selection per distinct set).
-fn prepare_seqs(m: &Motion, k: &KeyframeRecord, params: &[MatchParams]) -> std::result::Result<QuerySeqs, String> {
+pub(crate) fn prepare_seqs(
+    m: &Motion,
+    k: &KeyframeRecord,
+    params: &[MatchParams],
+) -> std::result::Result<QuerySeqs, String> {
     let mut views: Vec<(&motion_model::FamilySel, Motion)> = Vec::new();
     let mut seqs = Vec::with_capacity(LevelSel::ALL.len());
     for sel in LevelSel::ALL {
@@ -228,19 +242,19 @@ fn prepare_seqs(m: &Motion, k: &KeyframeRecord, params: &[MatchParams]) -> std::
     Ok(QuerySeqs { seqs })
 }
 
-/// The library's members and key-frames in the order of the index's
-/// `ids`; an id missing from either file is refused, naming that file.
+/// The library's members in the order of the index's `ids`; an id missing
+/// from either file is refused, naming that file.
 fn in_index_order(
     ids: &[String],
     prepared: Prepared,
     keyframes: Vec<KeyframeRecord>,
     mpath: &Path,
     kpath: &Path,
-) -> Result<(Vec<Motion>, Vec<QuerySeqs>, Vec<KeyframeRecord>)> {
+) -> Result<Vec<Member>> {
     let mut m_by_id: HashMap<String, (Motion, QuerySeqs)> =
         prepared.members.into_iter().map(|(m, q)| (m.id.clone(), (m, q))).collect();
     let mut k_by_id: HashMap<String, KeyframeRecord> = keyframes.into_iter().map(|k| (k.id.clone(), k)).collect();
-    let (mut motions, mut seqs, mut kfs) = (Vec::new(), Vec::new(), Vec::new());
+    let mut members = Vec::with_capacity(ids.len());
     for id in ids {
         let missing = |path: &Path| {
             let id = motion_model::clipped(id);
@@ -249,13 +263,11 @@ fn in_index_order(
         if !prepared.read.contains(id) {
             return Err(missing(mpath));
         }
-        let k = k_by_id.remove(id).ok_or_else(|| missing(kpath))?;
-        let (m, q) = m_by_id.remove(id).expect("a member read with its key-frames is prepared");
-        motions.push(m);
-        seqs.push(q);
-        kfs.push(k);
+        let keyframes = k_by_id.remove(id).ok_or_else(|| missing(kpath))?;
+        let (motion, seqs) = m_by_id.remove(id).expect("a member read with its key-frames is prepared");
+        members.push(Member { motion, keyframes, seqs });
     }
-    Ok((motions, seqs, kfs))
+    Ok(members)
 }
 
 /// A bad `settings.<what>` of the index, naming it.
@@ -389,6 +401,11 @@ impl<'a> Preparer<'a> {
     }
 }
 
+/// The index at `path`, read and checked.
+fn load_tree(path: &Path) -> Result<IndexTree> {
+    IndexTree::load(path).map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })
+}
+
 /// Each motion's leaf path, and the leaf nodes in tree order.
 fn leaves_of(tree: &IndexTree) -> (Vec<String>, Vec<usize>) {
     let mut leaf_of = vec![String::new(); tree.ids.len()];
@@ -422,17 +439,11 @@ pub struct Library {
     /// The feature families of the library's motions (`None`: no motions).
     pub spec: Option<FeatureSpec>,
     pub tree: IndexTree,
-    /// In the tree's id order: each motion's description (id, label,
-    /// frames, meta, source), without its features (the sequences hold what
-    /// is compared).
-    pub motions: Vec<Motion>,
-    /// In the tree's id order.
-    pub keyframes: Vec<KeyframeRecord>,
     /// How queries are key-framed (the index's `keyframe_params`).
     pub keyframe_params: KeyframeParams,
     /// Match parameters for L1…L5 and body (index's `match_params`).
     pub params: Vec<MatchParams>,
-    seqs: Vec<QuerySeqs>,
+    members: Members,
     ids: Vec<String>,
     labels: Vec<Option<String>>,
     leaf_of: Vec<String>,
@@ -446,8 +457,30 @@ impl Library {
     /// relative to the index file), checks that they cover the index's ids,
     /// and prepares every sequence as its motion is read.
     pub fn load(index_path: &Path) -> Result<Library> {
-        let tree = IndexTree::load(index_path)
-            .map_err(|e| RetrieveError::Stage { code: e.exit_code(), msg: e.to_string() })?;
+        Library::read_whole(load_tree(index_path)?, index_path)
+    }
+
+    /// Reads `index.json` and, when it records where each motion lies in
+    /// its files (format 6), nothing else: each motion is read and prepared
+    /// when a query first measures it (`members` module), so a query reads
+    /// only the motions it measures. Otherwise as [`Library::load`]. A
+    /// motion that cannot be read makes the query that measured it fail,
+    /// naming the file and line.
+    pub fn open(index_path: &Path) -> Result<Library> {
+        let mut tree = load_tree(index_path)?;
+        let params = settings_match_params(&tree.settings, index_path)?;
+        let Some(on_demand) = OnDemand::open(&mut tree, index_path, &params)? else {
+            return Library::read_whole(tree, index_path);
+        };
+        let spec = on_demand.spec()?;
+        let members = Members::OnDemand(Box::new(on_demand));
+        let first = if tree.ids.is_empty() { None } else { Some(&members.get(0)?.keyframes) };
+        let keyframe_params = settings_keyframe_params(&tree.settings, first, index_path)?;
+        let labels = tree.labels.clone();
+        Ok(Library::with_members(index_path, tree, spec, members, labels, keyframe_params, params))
+    }
+
+    fn read_whole(tree: IndexTree, index_path: &Path) -> Result<Library> {
         let mpath = tree.resolve(index_path, &tree.settings.motions);
         let kpath = tree.resolve(index_path, &tree.settings.keyframes);
         // The key-frames first (the small file), so that each motion is
@@ -509,27 +542,39 @@ impl Library {
         keyframes: Vec<KeyframeRecord>,
     ) -> Result<Library> {
         let index_path = paths.index;
-        let (motions, seqs, kfs) = in_index_order(&tree.ids, prepared, keyframes, paths.motions, paths.keyframes)?;
-        let keyframe_params = settings_keyframe_params(&tree.settings, kfs.first(), index_path)?;
+        let members = in_index_order(&tree.ids, prepared, keyframes, paths.motions, paths.keyframes)?;
+        let first = members.first().map(|m| &m.keyframes);
+        let keyframe_params = settings_keyframe_params(&tree.settings, first, index_path)?;
+        let labels: Vec<Option<String>> = members.iter().map(|m| m.motion.label.clone()).collect();
+        let members = Members::Loaded(members);
+        Ok(Library::with_members(index_path, tree, spec, members, labels, keyframe_params, params))
+    }
+
+    fn with_members(
+        index_path: &Path,
+        tree: IndexTree,
+        spec: Option<FeatureSpec>,
+        members: Members,
+        labels: Vec<Option<String>>,
+        keyframe_params: KeyframeParams,
+        params: Vec<MatchParams>,
+    ) -> Library {
         let ids = tree.ids.clone();
-        let labels: Vec<Option<String>> = motions.iter().map(|m| m.label.clone()).collect();
         let (leaf_of, leaves) = leaves_of(&tree);
         let by_id = ids.iter().enumerate().map(|(i, s)| (s.clone(), i)).collect();
-        Ok(Library {
+        Library {
             index_path: index_path.to_path_buf(),
             spec,
             tree,
-            motions,
-            keyframes: kfs,
             keyframe_params,
             params,
-            seqs,
+            members,
             ids,
             labels,
             leaf_of,
             leaves,
             by_id,
-        })
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -548,9 +593,31 @@ impl Library {
     pub fn position(&self, id: &str) -> Option<usize> {
         self.by_id.get(id).copied()
     }
+    /// Library motion `i` (read now if the library reads on demand).
+    pub fn member(&self, i: usize) -> Result<&Member> {
+        self.members.get(i)
+    }
     /// The prepared sequences of library motion `i`.
-    pub fn seqs(&self, i: usize) -> &QuerySeqs {
-        &self.seqs[i]
+    pub fn seqs(&self, i: usize) -> Result<&QuerySeqs> {
+        Ok(&self.member(i)?.seqs)
+    }
+    /// Library motion `i`'s description (without its features).
+    pub fn motion(&self, i: usize) -> Result<&Motion> {
+        Ok(&self.member(i)?.motion)
+    }
+    /// Library motion `i`'s key-frames.
+    pub fn keyframes(&self, i: usize) -> Result<&KeyframeRecord> {
+        Ok(&self.member(i)?.keyframes)
+    }
+    /// How many motions have been read: all for a library loaded whole,
+    /// those the queries so far measured for one read on demand.
+    pub fn members_read(&self) -> usize {
+        self.members.read()
+    }
+    /// What a search compares with motion `i`: `None` when it cannot be
+    /// read, which [`Library::query`] then reports.
+    fn compared(&self, i: usize) -> Option<&QuerySeqs> {
+        self.members.get(i).ok().map(|m| &m.seqs)
     }
     /// The leaf path of library motion `i`.
     pub fn leaf_of(&self, i: usize) -> &str {
@@ -615,9 +682,12 @@ impl Library {
         Ok((motion, kf, seqs))
     }
 
-    /// The query of §5 (see the crate docs).
-    pub fn query(&self, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
-        query(self, q, opts)
+    /// The query of §5 (see the crate docs); fails when a motion it
+    /// measured could not be read.
+    pub fn query(&self, q: &QuerySeqs, opts: &QueryOptions) -> Result<QueryResult> {
+        let r = query(self, q, opts);
+        self.members.failure()?;
+        Ok(r)
     }
 
     /// How many of an answer's first motions `opts` re-ranks by diffusion
@@ -635,9 +705,9 @@ impl Library {
 
     /// Leave-one-out query by library motion `i` (excluded from votes and
     /// results whatever `opts.exclude` says).
-    pub fn query_id(&self, i: usize, opts: &QueryOptions) -> QueryResult {
+    pub fn query_id(&self, i: usize, opts: &QueryOptions) -> Result<QueryResult> {
         let opts = QueryOptions { exclude: Some(i), ..opts.clone() };
-        query(self, &self.seqs[i], &opts)
+        self.query(self.seqs(i)?, &opts)
     }
 }
 
@@ -649,7 +719,9 @@ impl eval::Searcher for Library {
         &self.labels
     }
     fn query_member(&self, q: usize, opts: &QueryOptions) -> QueryResult {
-        query(self, &self.seqs[q], opts)
+        // The evaluation reads its library whole (`Library::load`), so
+        // every member is at hand.
+        query(self, self.compared(q).expect("an evaluated library is loaded whole"), opts)
     }
 }
 
@@ -692,12 +764,14 @@ fn search_bounded(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryRes
             // scaled back for the abandoning match.
             let div = if level == LevelSel::Body { lib.tree.divisor(m, opts.exclude) } else { 1.0 };
             if paging {
-                let d = *cache
-                    .entry((s, m))
-                    .or_insert_with(|| elastic::distance(&q.seqs[s], &lib.seqs[m].seqs[s], &lib.params[s]) / div);
+                let d = *cache.entry((s, m)).or_insert_with(|| match lib.compared(m) {
+                    Some(x) => elastic::distance(&q.seqs[s], &x.seqs[s], &lib.params[s]) / div,
+                    None => f64::INFINITY,
+                });
                 return Some(d);
             }
-            elastic::distance_bounded(&q.seqs[s], &lib.seqs[m].seqs[s], &lib.params[s], unscaled_bound(bound, div))
+            let x = lib.compared(m)?;
+            elastic::distance_bounded(&q.seqs[s], &x.seqs[s], &lib.params[s], unscaled_bound(bound, div))
                 .map(|d| d / div)
         });
         let r = query::rank_measured(&found.measured, k, &lib.ids);
@@ -756,7 +830,10 @@ pub fn query(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
 /// divisor), measured without a bound.
 fn measure(lib: &Library, q: &QuerySeqs, m: usize, exclude: Option<usize>) -> query::Hit {
     let body = sel_index(LevelSel::Body);
-    let d = elastic::distance(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body]) / lib.tree.divisor(m, exclude);
+    let d = match lib.compared(m) {
+        Some(x) => elastic::distance(&q.seqs[body], &x.seqs[body], &lib.params[body]) / lib.tree.divisor(m, exclude),
+        None => f64::INFINITY,
+    };
     query::hits(&[(m, d)], &lib.ids, &lib.labels, &lib.leaf_of).remove(0)
 }
 
@@ -765,7 +842,8 @@ fn ranked(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let body = sel_index(LevelSel::Body);
     let mut dist = |m: usize, bound: f64| {
         let s = lib.tree.divisor(m, opts.exclude);
-        elastic::distance_bounded(&q.seqs[body], &lib.seqs[m].seqs[body], &lib.params[body], unscaled_bound(bound, s))
+        let x = lib.compared(m)?;
+        elastic::distance_bounded(&q.seqs[body], &x.seqs[body], &lib.params[body], unscaled_bound(bound, s))
             .map(|d| d / s)
     };
     if opts.brute || lib.tree.settings.brute_force.is_some() {
@@ -787,7 +865,7 @@ fn ranked(lib: &Library, q: &QuerySeqs, opts: &QueryOptions) -> QueryResult {
     let beam = opts.beam.max(1);
     let descent = lib.tree.descend(k, beam, opts.exclude, &mut |level: LevelSel, j: usize| {
         let s = sel_index(level);
-        elastic::distance(&q.seqs[s], &lib.seqs[j].seqs[s], &lib.params[s])
+        lib.compared(j).map_or(f64::INFINITY, |x| elastic::distance(&q.seqs[s], &x.seqs[s], &lib.params[s]))
     });
     let paths: Vec<&str> = descent.leaves.iter().map(|&l| lib.tree.nodes[l].path.as_str()).collect();
     let leaves: Vec<query::LeafRef> = descent

@@ -321,6 +321,40 @@ fn broken_libraries_are_exit_2_naming_the_file() {
     fails_with(&out, 2, "t.txt:1:");
 }
 
+/// `query` reads only the motions it measures (the index's lines): its
+/// answers are those of the library read whole (here a motions file of
+/// another size, which is read whole), and a motions file changed in place
+/// since the build fails the query, exit 2, naming the file and line,
+/// with nothing written.
+#[test]
+fn a_query_reads_its_library_on_demand_as_whole() {
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let src = f.built.index.parent().unwrap();
+    for name in ["index.json", "motions.jsonl", "keyframes.jsonl"] {
+        std::fs::copy(src.join(name), dir.path().join(name)).unwrap();
+    }
+    let (index, motions) = (dir.path().join("index.json"), dir.path().join("motions.jsonl"));
+    let file = f.data.join(&f.built.motions[2].id);
+    let run = |extra: &[&str]| {
+        let mut args = vec!["query", "--index", s(&index), "--top", "5"];
+        args.extend(extra);
+        retrieve(&args)
+    };
+    let queries: [&[&str]; 3] = [&["--id", &f.built.motions[4].id], &[s(&file)], &["--brute", s(&file)]];
+    let on_demand: Vec<String> = queries.iter().map(|q| ok(&run(q))).collect();
+    let text = std::fs::read_to_string(&motions).unwrap();
+    std::fs::write(&motions, format!("{text}\n")).unwrap();
+    for (q, want) in queries.iter().zip(&on_demand) {
+        assert_eq!(&ok(&run(q)), want, "{q:?}");
+    }
+    let (a, b) = (&f.built.motions[3].id, &f.built.motions[1].id);
+    std::fs::write(&motions, text.replacen(&format!("\"{a}\""), &format!("\"{b}\""), 1)).unwrap();
+    let out = dir.path().join("hits.csv");
+    fails_with(&run(&["--brute", "-o", s(&out), s(&file)]), 2, "motions.jsonl:4: motion");
+    assert!(!out.exists(), "nothing written");
+}
+
 #[test]
 fn output_bytes_do_not_depend_on_the_thread_count() {
     let f = fixture();

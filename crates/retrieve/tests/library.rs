@@ -21,7 +21,7 @@ fn brute_force_ranking_is_the_sorted_body_matrix_row() {
     let n = lib.len();
     for q in 0..n {
         let opts = QueryOptions { top: n, brute: true, ..Default::default() };
-        let res = lib.query_id(q, &opts);
+        let res = lib.query_id(q, &opts).unwrap();
         let want = eval::matrix_ranking(&built.body, q);
         let got: Vec<usize> = res.hits.iter().map(|h| h.index).collect();
         assert_eq!(got, want, "query {q}");
@@ -30,7 +30,7 @@ fn brute_force_ranking_is_the_sorted_body_matrix_row() {
             assert_eq!(h.leaf_path, lib.leaf_of(h.index));
         }
         // Early abandoning with a top-3 bound changes nothing but the length.
-        let top3 = lib.query_id(q, &QueryOptions { top: 3, brute: true, ..Default::default() });
+        let top3 = lib.query_id(q, &QueryOptions { top: 3, brute: true, ..Default::default() }).unwrap();
         assert_eq!(top3.hits, res.hits[..3].to_vec());
     }
 }
@@ -46,11 +46,12 @@ fn a_library_of_several_chunks_ranks_as_its_body_matrix() {
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let lib = one.install(|| Library::load(&built.index)).expect("library loads");
     assert_eq!(lib.ids(), built.motions.iter().map(|m| m.id.clone()).collect::<Vec<_>>());
-    for (kept, m) in lib.motions.iter().zip(&built.motions) {
+    for (i, m) in built.motions.iter().enumerate() {
+        let kept = lib.motion(i).unwrap();
         assert!(kept.features.is_empty() && kept.frames == m.frames && kept.label == m.label, "{}", m.id);
     }
     for q in [0, 150, 299] {
-        let res = lib.query_id(q, &QueryOptions { top: lib.len(), brute: true, ..Default::default() });
+        let res = lib.query_id(q, &QueryOptions { top: lib.len(), brute: true, ..Default::default() }).unwrap();
         assert_eq!(res.hits.iter().map(|h| h.index).collect::<Vec<_>>(), eval::matrix_ranking(&built.body, q));
         for h in &res.hits {
             assert_eq!(h.distance, built.body.get(q, h.index), "query {q} hit {}", h.id);
@@ -66,9 +67,9 @@ fn tree_with_a_beam_over_every_leaf_is_brute_force() {
     assert!(leaves >= 3, "the test needs a tree with several leaves, got {leaves}");
     for q in 0..lib.len() {
         let wide = QueryOptions { top: 6, beam: lib.tree.nodes.len(), ..Default::default() };
-        let tree = lib.query_id(q, &wide);
+        let tree = lib.query_id(q, &wide).unwrap();
         assert_eq!(tree.reached.len(), leaves);
-        let brute = lib.query_id(q, &QueryOptions { top: 6, brute: true, ..Default::default() });
+        let brute = lib.query_id(q, &QueryOptions { top: 6, brute: true, ..Default::default() }).unwrap();
         assert_eq!(tree.hits, brute.hits, "query {q}");
     }
 }
@@ -81,8 +82,8 @@ fn pool_of_the_whole_library_is_brute_force() {
     let (lib, _) = library(dir.path(), 3, 6);
     let n = lib.len();
     for q in 0..n {
-        let tree = lib.query_id(q, &QueryOptions { top: 5, pool: n, ..Default::default() });
-        let brute = lib.query_id(q, &QueryOptions { top: 5, brute: true, ..Default::default() });
+        let tree = lib.query_id(q, &QueryOptions { top: 5, pool: n, ..Default::default() }).unwrap();
+        let brute = lib.query_id(q, &QueryOptions { top: 5, brute: true, ..Default::default() }).unwrap();
         assert_eq!(tree.hits, brute.hits, "query {q}");
         assert_eq!(tree.candidates, n - 1);
     }
@@ -96,14 +97,14 @@ fn top_up_always_gives_k_results_and_never_the_query() {
     let smallest = lib.tree.leaves().iter().map(|&l| lib.tree.nodes[l].members.len()).min().unwrap();
     for q in 0..n {
         for top in [1, 3, smallest, smallest + 1, n - 1, n + 5] {
-            let res = lib.query_id(q, &QueryOptions { top, ..Default::default() });
+            let res = lib.query_id(q, &QueryOptions { top, ..Default::default() }).unwrap();
             assert_eq!(res.hits.len(), top.min(n - 1), "query {q} top {top}");
             assert!(res.hits.iter().all(|h| h.index != q));
             assert!(res.hits.windows(2).all(|w| (w[0].distance, &w[0].id) <= (w[1].distance, &w[1].id)));
             assert_eq!(res.hits.iter().map(|h| h.rank).collect::<Vec<_>>(), (1..=res.hits.len()).collect::<Vec<_>>());
             assert!(res.descent_evals > 0 && res.evals == res.descent_evals + res.candidates);
             // Paging on lists the whole library once, starting with the answer.
-            let all = lib.query_id(q, &QueryOptions { top, rank_all: true, ..Default::default() });
+            let all = lib.query_id(q, &QueryOptions { top, rank_all: true, ..Default::default() }).unwrap();
             assert_eq!(all.hits[..res.hits.len()], res.hits[..]);
             let mut listed: Vec<usize> = all.hits.iter().map(|h| h.index).collect();
             listed.sort();
@@ -132,16 +133,16 @@ fn leave_one_out_leaves_the_query_out() {
     let wide = lib.tree.nodes.len();
     for (brute, beam) in [(true, 1), (false, wide)] {
         let opts = QueryOptions { top: 5, brute, beam, ..Default::default() };
-        let res = lib.query_id(orig, &opts);
+        let res = lib.query_id(orig, &opts).unwrap();
         assert_eq!(res.hits[0].index, copy, "brute {brute}: {:?}", res.hits);
         assert_eq!(res.hits[0].distance, 0.0);
         assert!(res.hits.iter().all(|h| h.index != orig));
         // Without leave-one-out the query finds itself first.
-        let cheat = lib.query(lib.seqs(orig), &opts);
+        let cheat = lib.query(lib.seqs(orig).unwrap(), &opts).unwrap();
         assert_eq!(cheat.hits[0].index, orig);
     }
     for q in 0..lib.len() {
-        assert!(lib.query_id(q, &QueryOptions::default()).hits.iter().all(|h| h.index != q));
+        assert!(lib.query_id(q, &QueryOptions::default()).unwrap().hits.iter().all(|h| h.index != q));
     }
     // The evaluation uses the same exclusion: brute force's leave-one-out
     // equals the evaluation of the body matrix row by row without the
@@ -188,7 +189,7 @@ fn query_by_motion_is_key_framed_as_the_library() {
     let m = &built.motions[2];
     let (kf, seqs) = lib.prepare_query(m, "q").unwrap();
     assert_eq!(kf.keyframes, built.keyframes[2].keyframes);
-    let res = lib.query(&seqs, &QueryOptions { top: 3, ..Default::default() });
+    let res = lib.query(&seqs, &QueryOptions { top: 3, ..Default::default() }).unwrap();
     assert_eq!(res.hits[0].id, m.id);
     assert_eq!(res.hits[0].distance, 0.0);
     // Other dimensions are refused with the source named.
@@ -228,20 +229,22 @@ fn default_tree_finds_brute_forces_top_10() {
     let (mut equal, mut evals) = (0, 0);
     for q in 0..n {
         let want = common::diffused_ranking(&built.body, q, (density.k, density.exponent), &diffusion);
-        let brute = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, ..opts.clone() });
+        let brute = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, ..opts.clone() }).unwrap();
         assert_eq!(brute.hits.iter().map(|h| h.index).collect::<Vec<_>>(), want, "brute force, query {q}");
         // --shortlist 0: the density-scaled ranking alone, by distance.
-        let plain = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, shortlist: Some(0), ..opts.clone() });
+        let plain =
+            lib.query_id(q, &QueryOptions { brute: true, rank_all: true, shortlist: Some(0), ..opts.clone() }).unwrap();
         let scaled = common::scaled_ranking(&built.body, q, density.k, density.exponent);
         assert_eq!(plain.hits.iter().map(|h| h.index).collect::<Vec<_>>(), scaled, "--shortlist 0, query {q}");
         // --seeds 0: the head is the answer's first 40 (a format-4 index's).
-        let nearest = lib.query_id(q, &QueryOptions { brute: true, rank_all: true, seeds: Some(0), ..opts.clone() });
+        let nearest =
+            lib.query_id(q, &QueryOptions { brute: true, rank_all: true, seeds: Some(0), ..opts.clone() }).unwrap();
         let four = indextree::diffusion::Diffusion { seeds: 0, ..diffusion.clone() };
         let want_four = common::diffused_ranking(&built.body, q, (density.k, density.exponent), &four);
         assert_eq!(nearest.hits.iter().map(|h| h.index).collect::<Vec<_>>(), want_four, "--seeds 0, query {q}");
         assert!(plain.hits.windows(2).all(|w| w[0].distance <= w[1].distance));
         let want: Vec<usize> = want.into_iter().take(10).collect();
-        let tree = lib.query_id(q, &opts);
+        let tree = lib.query_id(q, &opts).unwrap();
         let got: Vec<usize> = tree.hits.iter().map(|h| h.index).collect();
         equal += (got == want) as usize;
         evals += tree.evals;
@@ -263,8 +266,80 @@ fn small_libraries_are_ranked_by_brute_force() {
     assert!(lib.tree.settings.brute_force.as_deref().unwrap().contains("18 motions"));
     assert!(eval::search_kind(&lib.tree).starts_with("brute force"));
     for q in 0..lib.len() {
-        let tree = lib.query_id(q, &QueryOptions::default());
-        let brute = lib.query_id(q, &QueryOptions { brute: true, ..Default::default() });
+        let tree = lib.query_id(q, &QueryOptions::default()).unwrap();
+        let brute = lib.query_id(q, &QueryOptions { brute: true, ..Default::default() }).unwrap();
         assert_eq!(tree, brute, "query {q}");
+    }
+}
+
+/// A library opened on demand reads a motion only when a query measures
+/// it, and answers every query as the library read whole does: the tree's
+/// search, brute force and paging on, for every member.
+#[test]
+fn a_library_read_on_demand_answers_as_one_read_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = indextree::BuildOptions { brute_below: 0, ..indextree::BuildOptions::default() };
+    common::build(dir.path(), common::synth_library(4, 40, 5), &opts);
+    let index = dir.path().join("index.json");
+    let whole = Library::load(&index).unwrap();
+    let lazy = Library::open(&index).unwrap();
+    assert_eq!(lazy.members_read(), 1, "only the first motion, for the library's features");
+    lazy.query_id(7, &QueryOptions { top: 3, ..Default::default() }).unwrap();
+    let after_one = lazy.members_read();
+    assert!(after_one > 1 && after_one < lazy.len() / 2, "{after_one} of {} read", lazy.len());
+    for q in 0..whole.len() {
+        for o in [
+            QueryOptions { top: 5, ..Default::default() },
+            QueryOptions { top: 4, brute: true, ..Default::default() },
+            QueryOptions { top: 3, rank_all: true, ..Default::default() },
+        ] {
+            assert_eq!(lazy.query_id(q, &o).unwrap().hits, whole.query_id(q, &o).unwrap().hits, "query {q} {o:?}");
+        }
+        assert_eq!(lazy.keyframes(q).unwrap(), whole.keyframes(q).unwrap());
+    }
+    assert_eq!((lazy.spec.clone(), lazy.labels()), (whole.spec.clone(), whole.labels()));
+}
+
+/// `text` with the first byte of its line `i` (0-based) a space.
+fn blank_start(text: &str, i: usize) -> String {
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[i].replace_range(0..1, " ");
+    lines.iter().map(|l| format!("{l}\n")).collect()
+}
+
+/// The files an index's lines describe, changed after the build: a file of
+/// another size is read whole (the answers as before); one of the same
+/// size whose record at a span is not the motion the index lists there,
+/// or not a record at all, fails the query that measures it, naming the
+/// file and line, exit 2, and again for every later query.
+#[test]
+fn a_library_changed_since_its_index_is_read_whole_or_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let built = common::build(dir.path(), common::synth_library(2, 6, 9), &common::small_tree());
+    let (mpath, kpath) = (dir.path().join("motions.jsonl"), dir.path().join("keyframes.jsonl"));
+    let (motions, keyframes) = (std::fs::read_to_string(&mpath).unwrap(), std::fs::read_to_string(&kpath).unwrap());
+    let brute = QueryOptions { top: 3, brute: true, ..Default::default() };
+    let want = Library::load(&built.index).unwrap().query_id(0, &brute).unwrap().hits;
+    std::fs::write(&mpath, format!("{motions}\n")).unwrap();
+    let lib = Library::open(&built.index).unwrap();
+    assert_eq!(lib.members_read(), lib.len(), "a file of another size is read whole");
+    assert_eq!(lib.query_id(0, &brute).unwrap().hits, want);
+    let (a, b) = (&built.motions[4].id, &built.motions[5].id);
+    let cases = [
+        (&mpath, motions.replacen(&format!("\"{a}\""), &format!("\"{b}\""), 1), "motions.jsonl:5: motion"),
+        (&mpath, blank_start(&motions, 3), "motions.jsonl:4:"),
+        (&kpath, keyframes.replacen(&format!("\"{a}\""), &format!("\"{b}\""), 1), "keyframes.jsonl:5: motion"),
+    ];
+    for (path, text, want) in cases {
+        assert_eq!(text.len(), if path == &mpath { motions.len() } else { keyframes.len() });
+        std::fs::write(&mpath, &motions).unwrap();
+        std::fs::write(&kpath, &keyframes).unwrap();
+        std::fs::write(path, text).unwrap();
+        let lib = Library::open(&built.index).unwrap();
+        for _ in 0..2 {
+            let e = lib.query_id(0, &brute).unwrap_err();
+            assert!(e.to_string().contains(want), "{e}");
+            assert_eq!(e.exit_code(), motion_model::EXIT_BAD_INPUT);
+        }
     }
 }

@@ -200,7 +200,7 @@ fn hdm05_cross_actor_retrieval() {
         let path = PathBuf::from(m.source.as_deref().unwrap());
         let (_, kf, seqs) = lib.prepare_file(&path, &Default::default()).unwrap();
         assert_eq!(kf.keyframes, built.keyframes[lib.position(&m.id).unwrap()].keyframes, "{}", m.id);
-        let res = lib.query(&seqs, &retrieve::QueryOptions { top: 1, ..Default::default() });
+        let res = lib.query(&seqs, &retrieve::QueryOptions { top: 1, ..Default::default() }).unwrap();
         assert_eq!((res.hits[0].id.as_str(), res.hits[0].distance), (m.id.as_str(), 0.0));
     }
 }

@@ -110,9 +110,25 @@ pub fn build(dir: &Path, motions: Vec<Motion>, opts: &BuildOptions) -> Built {
     }
     motion_model::io::write_jsonl(&dir.join("motions.jsonl"), &motions).unwrap();
     motion_model::io::write_jsonl(&dir.join("keyframes.jsonl"), &kfs).unwrap();
+    tree.lines = Some(indextree::Lines {
+        motions: lines(&dir.join("motions.jsonl")),
+        keyframes: lines(&dir.join("keyframes.jsonl")),
+    });
     let index = dir.join("index.json");
     motion_model::io::write_json(&index, &tree).unwrap();
     Built { index, body, motions, keyframes: kfs }
+}
+
+/// Where each record of a JSON Lines file lies, as the indextree binary
+/// records it (format 6).
+pub fn lines(path: &Path) -> indextree::FileLines {
+    let mut spans = Vec::new();
+    motion_model::io::for_each_jsonl_span(path, |s, _: serde_json::Value| {
+        spans.push(s);
+        Ok(())
+    })
+    .unwrap();
+    indextree::FileLines { bytes: std::fs::metadata(path).unwrap().len(), spans }
 }
 
 /// A paper tree with small leaves, so it has several and top-up is
