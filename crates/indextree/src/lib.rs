@@ -566,17 +566,7 @@ pub fn build(
         }
     }
     let settings = Settings { build: BuildOptions { paper: true, ..opts.clone() }, ..Settings::empty() };
-    Ok(IndexTree {
-        format_version: FORMAT_VERSION,
-        ids,
-        labels,
-        nodes,
-        settings,
-        neighbours: vec![],
-        density: None,
-        diffusion: None,
-        lines: None,
-    })
+    Ok(IndexTree::bare(ids, labels, nodes, settings))
 }
 
 /// Refuses a level matrix (or `body`) that is not square over `ids`.
@@ -687,17 +677,7 @@ pub fn build_tree(
         "matrices".to_string()
     });
     let settings = Settings { build: opts.clone(), brute_force, distances, ..Settings::empty() };
-    Ok(IndexTree {
-        format_version: FORMAT_VERSION,
-        ids,
-        labels,
-        nodes,
-        settings,
-        neighbours,
-        density,
-        diffusion,
-        lines: None,
-    })
+    Ok(IndexTree { neighbours, density, diffusion, ..IndexTree::bare(ids, labels, nodes, settings) })
 }
 
 /// The bounded tree over the whole library from all pairs, and the exact
@@ -776,6 +756,23 @@ pub struct ChildVote {
 }
 
 impl IndexTree {
+    /// A tree of this version without neighbour lists, radii, graph or
+    /// lines.
+    pub fn bare(ids: Vec<String>, labels: Vec<Option<String>>, nodes: Vec<Node>, settings: Settings) -> IndexTree {
+        let (neighbours, density, diffusion, lines) = (Vec::new(), None, None, None);
+        IndexTree {
+            format_version: FORMAT_VERSION,
+            ids,
+            labels,
+            nodes,
+            settings,
+            neighbours,
+            density,
+            diffusion,
+            lines,
+        }
+    }
+
     /// Reads and checks an `index.json`.
     pub fn load(path: &Path) -> Result<IndexTree, IndexError> {
         let tree: IndexTree = motion_model::io::read_json(path)?;

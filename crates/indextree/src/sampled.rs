@@ -105,17 +105,7 @@ fn sample_tree(d: &dyn Distances, opts: &BuildOptions) -> (Vec<usize>, Vec<Node>
 
 /// A tree of `nodes` over `n` unnamed motions, only to be searched.
 fn search_tree(n: usize, nodes: Vec<Node>, neighbours: Vec<Vec<usize>>) -> IndexTree {
-    IndexTree {
-        format_version: crate::FORMAT_VERSION,
-        ids: vec![String::new(); n],
-        labels: vec![None; n],
-        nodes,
-        settings: Settings::empty(),
-        neighbours,
-        density: None,
-        diffusion: None,
-        lines: None,
-    }
+    IndexTree { neighbours, ..IndexTree::bare(vec![String::new(); n], vec![None; n], nodes, Settings::empty()) }
 }
 
 /// The assignment searches' options (see [`ASSIGN`]).
