@@ -360,6 +360,16 @@ fn devices_fifos_and_absurd_inputs_are_refused_at_the_first_stage_that_sees_them
                 .arg("-o")
                 .arg(dir.join("metrics.json"));
             refused(run_bounded(&mut eval), "dist.csv: not a regular file");
+            // The motions of an index that records their lines, a FIFO now:
+            // refused before a line is read at its offset.
+            let mut idx = read_json(&r.out.join("index.json"));
+            assert!(idx["lines"]["motions"]["spans"].is_array(), "indextree records the lines");
+            idx["settings"]["motions"] = fifo.to_str().unwrap().into();
+            let fifo_index = dir.join("fifo-index.json");
+            std::fs::write(&fifo_index, idx.to_string()).unwrap();
+            let query =
+                run_bounded(Command::new(bin("retrieve")).args(["query", "--id", "x", "--index"]).arg(&fifo_index));
+            refused(query, "dist.csv: not a regular file");
         }
     }
     // A motion whose features overflow the matchers (a MOTION value of
