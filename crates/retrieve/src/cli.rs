@@ -273,8 +273,9 @@ pub fn run_query(
 
 /// `retrieve query` over several clips: the library read once, each clip
 /// answered as [`run_query`] answers it (in parallel; listed in turn), its
-/// results led by a `query` column (the file as given). The first clip
-/// that fails, in the order given, is the error.
+/// results led by a `query` column (the file as given). The error is the
+/// first library motion that could not be read, else the first clip that
+/// fails, in the order given.
 pub fn run_queries(
     index: &Path,
     files: &[PathBuf],
@@ -291,6 +292,9 @@ pub fn run_queries(
         Ok((f.display().to_string(), res.hits))
     };
     let answers: Vec<Result<_>> = files.par_iter().map(answer).collect();
+    // A library motion that could not be read fails whichever query read
+    // it first; the first such motion is the error whatever the timing.
+    lib.failure()?;
     let answers: Vec<_> = answers.into_iter().collect::<Result<_>>()?;
     motion_model::io::write_with(output, |w| query::write_answers(&answers, format, w))?;
     Ok(())

@@ -614,6 +614,11 @@ impl Library {
     pub fn members_read(&self) -> usize {
         self.members.read()
     }
+    /// The first motion, in the index's order, that a query so far could
+    /// not read (always `Ok` for a library loaded whole).
+    pub fn failure(&self) -> Result<()> {
+        self.members.failure()
+    }
     /// What a search compares with motion `i`: `None` when it cannot be
     /// read, which [`Library::query`] then reports.
     fn compared(&self, i: usize) -> Option<&QuerySeqs> {

@@ -352,6 +352,8 @@ fn a_query_reads_its_library_on_demand_as_whole() {
     std::fs::write(&motions, text.replacen(&format!("\"{a}\""), &format!("\"{b}\""), 1)).unwrap();
     let out = dir.path().join("hits.csv");
     fails_with(&run(&["--brute", "-o", s(&out), s(&file)]), 2, "motions.jsonl:4: motion");
+    let several = run(&["--brute", "-o", s(&out), s(&file), s(&f.data.join(&f.built.motions[5].id))]);
+    fails_with(&several, 2, "motions.jsonl:4: motion");
     assert!(!out.exists(), "nothing written");
 }
 
