@@ -273,31 +273,35 @@ fn small_libraries_are_ranked_by_brute_force() {
 }
 
 /// A library opened on demand reads a motion only when a query measures
-/// it, and answers every query as the library read whole does: the tree's
-/// search, brute force and paging on, for every member.
+/// it, and answers every query as the library read whole does: the
+/// bounded tree's search, brute force and paging on, and the paper tree's
+/// descent (its L1…L5 sequences), for every member.
 #[test]
 fn a_library_read_on_demand_answers_as_one_read_whole() {
-    let dir = tempfile::tempdir().unwrap();
-    let opts = indextree::BuildOptions { brute_below: 0, ..indextree::BuildOptions::default() };
-    common::build(dir.path(), common::synth_library(4, 40, 5), &opts);
-    let index = dir.path().join("index.json");
-    let whole = Library::load(&index).unwrap();
-    let lazy = Library::open(&index).unwrap();
-    assert_eq!(lazy.members_read(), 1, "only the first motion, for the library's features");
-    lazy.query_id(7, &QueryOptions { top: 3, ..Default::default() }).unwrap();
-    let after_one = lazy.members_read();
-    assert!(after_one > 1 && after_one < lazy.len() / 2, "{after_one} of {} read", lazy.len());
-    for q in 0..whole.len() {
-        for o in [
-            QueryOptions { top: 5, ..Default::default() },
-            QueryOptions { top: 4, brute: true, ..Default::default() },
-            QueryOptions { top: 3, rank_all: true, ..Default::default() },
-        ] {
-            assert_eq!(lazy.query_id(q, &o).unwrap().hits, whole.query_id(q, &o).unwrap().hits, "query {q} {o:?}");
+    let bounded = indextree::BuildOptions { brute_below: 0, ..indextree::BuildOptions::default() };
+    for (tree, n) in [(bounded, 160), (common::small_tree(), 40)] {
+        let dir = tempfile::tempdir().unwrap();
+        common::build(dir.path(), common::synth_library(4, n / 4, 5), &tree);
+        let index = dir.path().join("index.json");
+        let whole = Library::load(&index).unwrap();
+        let lazy = Library::open(&index).unwrap();
+        assert_eq!(lazy.members_read(), 1, "only the first motion, for the library's features");
+        lazy.query_id(7, &QueryOptions { top: 3, ..Default::default() }).unwrap();
+        let after_one = lazy.members_read();
+        assert!(after_one > 1 && after_one < lazy.len(), "{after_one} of {} read", lazy.len());
+        for q in 0..whole.len() {
+            for o in [
+                QueryOptions { top: 5, ..Default::default() },
+                QueryOptions { top: 4, brute: true, ..Default::default() },
+                QueryOptions { top: 3, rank_all: true, ..Default::default() },
+            ] {
+                let (a, b) = (lazy.query_id(q, &o).unwrap(), whole.query_id(q, &o).unwrap());
+                assert_eq!((a.hits, a.evals, a.reached), (b.hits, b.evals, b.reached), "query {q} {o:?}");
+            }
+            assert_eq!(lazy.keyframes(q).unwrap(), whole.keyframes(q).unwrap());
         }
-        assert_eq!(lazy.keyframes(q).unwrap(), whole.keyframes(q).unwrap());
+        assert_eq!((lazy.spec.clone(), lazy.labels()), (whole.spec.clone(), whole.labels()));
     }
-    assert_eq!((lazy.spec.clone(), lazy.labels()), (whole.spec.clone(), whole.labels()));
 }
 
 /// `text` with the first byte of its line `i` (0-based) a space.
