@@ -179,6 +179,23 @@ impl SynthClass {
         SynthClass::ALL.into_iter().find(|c| c.name() == s)
     }
 
+    /// The classes named in `names`, all of them when it is empty; an
+    /// unknown name is refused with the list of known ones.
+    pub fn parse_list(names: &[String]) -> Result<Vec<SynthClass>, String> {
+        if names.is_empty() {
+            return Ok(SynthClass::ALL.to_vec());
+        }
+        names
+            .iter()
+            .map(|n| {
+                SynthClass::from_name(n).ok_or_else(|| {
+                    let all: Vec<_> = SynthClass::ALL.iter().map(|c| c.name()).collect();
+                    format!("unknown class '{n}' (expected one of {})", all.join(", "))
+                })
+            })
+            .collect()
+    }
+
     fn index(self) -> u64 {
         self as u64
     }
@@ -1476,6 +1493,27 @@ pub fn labels_csv(clips: &[SynthClip]) -> String {
 /// the clips in file order.
 pub fn generate(dir: &Path, opts: &SynthOptions) -> io::Result<Vec<SynthClip>> {
     generate_with(dir, opts, |_| {})
+}
+
+/// The one-line report of a library written to `dir` in `secs` seconds
+/// (it doubles as the benchmark: clips and MB a second).
+pub fn summary(clips: &[SynthClip], opts: &SynthOptions, dir: &Path, secs: f64) -> String {
+    let frames: usize = clips.iter().map(|c| c.frames).sum();
+    let bytes: u64 = clips.iter().filter_map(|c| std::fs::metadata(dir.join(&c.file)).ok()).map(|m| m.len()).sum();
+    format!(
+        "wrote {} clips ({} classes × {}, {} frames, {:.1} s of motion at {} fps) and labels.csv to {} in {:.2} s \
+         ({:.0} clips/s, {:.1} MB/s)",
+        clips.len(),
+        opts.classes.len(),
+        opts.per_class,
+        frames,
+        frames as f64 / opts.fps,
+        opts.fps,
+        dir.display(),
+        secs,
+        clips.len() as f64 / secs.max(1e-9),
+        bytes as f64 / 1e6 / secs.max(1e-9),
+    )
 }
 
 /// [`generate`], calling `on_clip` after each file is written (for a

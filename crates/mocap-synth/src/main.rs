@@ -56,19 +56,7 @@ fn main() -> ExitCode {
                 "-o names a folder (one BVH file per clip and labels.csv), so it cannot be - (stdout)",
             ));
         }
-        let classes = if args.classes.is_empty() {
-            SynthClass::ALL.to_vec()
-        } else {
-            args.classes
-                .iter()
-                .map(|n| {
-                    SynthClass::from_name(n).ok_or_else(|| {
-                        let all: Vec<_> = SynthClass::ALL.iter().map(|c| c.name()).collect();
-                        CliError::input(format!("unknown class '{n}' (expected one of {})", all.join(", ")))
-                    })
-                })
-                .collect::<Result<_, _>>()?
-        };
+        let classes = SynthClass::parse_list(&args.classes).map_err(CliError::input)?;
         let opts = SynthOptions {
             seed: args.seed,
             per_class: args.per_class,
@@ -84,25 +72,7 @@ fn main() -> ExitCode {
         let clips = synth::generate_with(&args.output, &opts, |_| pb.inc(1))
             .map_err(|e| CliError { code: motion_model::io_exit_code(&e), msg: e.to_string() })?;
         pb.finish_and_clear();
-        // The summary doubles as the benchmark (clips and MB per second).
-        let secs = started.elapsed().as_secs_f64();
-        let frames: usize = clips.iter().map(|c| c.frames).sum();
-        let bytes: u64 =
-            clips.iter().filter_map(|c| std::fs::metadata(args.output.join(&c.file)).ok()).map(|m| m.len()).sum();
-        eprintln!(
-            "mocap-synth: wrote {} clips ({} classes × {}, {} frames, {:.1} s of motion at {} fps) and labels.csv to {} \
-             in {:.2} s ({:.0} clips/s, {:.1} MB/s)",
-            clips.len(),
-            opts.classes.len(),
-            opts.per_class,
-            frames,
-            frames as f64 / opts.fps,
-            opts.fps,
-            args.output.display(),
-            secs,
-            clips.len() as f64 / secs.max(1e-9),
-            bytes as f64 / 1e6 / secs.max(1e-9),
-        );
+        eprintln!("mocap-synth: {}", synth::summary(&clips, &opts, &args.output, started.elapsed().as_secs_f64()));
         Ok(())
     })
 }
