@@ -130,7 +130,10 @@
 //! binary refuses a sidecar whose `level` is not the slot it is given for), and the
 //! paths of `motions.jsonl` and `keyframes.jsonl` — **relative to the folder
 //! holding `index.json`** (absolute when no relative path exists), resolved
-//! with [`IndexTree::resolve`]. The library's motions are not embedded.
+//! with [`IndexTree::resolve`]. The library's motions are not embedded;
+//! the binary records where each one's record lies in the two files
+//! ([`Lines`], format 6), so that a query can read only the motions it
+//! measures.
 //!
 //! ### On real data (paper tree)
 //!
