@@ -691,7 +691,7 @@ impl Library {
     /// measured could not be read.
     pub fn query(&self, q: &QuerySeqs, opts: &QueryOptions) -> Result<QueryResult> {
         let r = query(self, q, opts);
-        self.members.failure()?;
+        self.failure()?;
         Ok(r)
     }
 
