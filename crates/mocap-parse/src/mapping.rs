@@ -481,7 +481,27 @@ pub fn resolve(skel: &Skeleton, user: Option<&Mapping>, path: &Path) -> Result<R
         Some(Err(why)) => (None, why),
     };
     let from_user = source.iter().filter(|s| s.is_some()).count();
+    let (table, filled) = fill_from_tables(skel, source);
+    let missing: Vec<&str> =
+        CANON_JOINTS.iter().zip(filled.iter()).filter(|(_, s)| s.is_none()).map(|(j, _)| j.name).collect();
+    if !missing.is_empty() {
+        return Err(unmappable(skel, path, &missing, &not_applied));
+    }
+    let table = match (chosen, from_user) {
+        (Some(t), 16) => t.label(),
+        (Some(t), _) => format!("{table}+{}", t.label()),
+        (None, _) => table,
+    };
+    let source: [usize; 16] = std::array::from_fn(|c| filled[c].expect("checked above"));
+    let missing = (0..16).filter(|&c| skel.joints[source[c]].end_site).collect();
+    Ok(Resolved { table, source, missing })
+}
 
+/// The canonical joints the user's entries (`source`) leave open, filled
+/// from the built-in tables: the name of the table used (`"mixed"` when no
+/// one table fills them all) and every joint's source, `None` where none
+/// is found.
+fn fill_from_tables(skel: &Skeleton, source: [Option<usize>; 16]) -> (String, [Option<usize>; 16]) {
     // A whole table first, so that one skeleton's names never mix with
     // another's meaning of the same name (LeftShoulder: clavicle or upper arm).
     // The skeleton's own table is found without the user's entries, so that
@@ -500,46 +520,37 @@ pub fn resolve(skel: &Skeleton, user: Option<&Mapping>, path: &Path) -> Result<R
     let whole = own
         .map(|t| (t.name, fill(source, t).expect("a full table fills any subset")))
         .or_else(|| TABLES.iter().find_map(|t| Some((t.name, fill(source, t)?))));
-    let (table, filled) = match whole {
-        Some((name, s)) => (name.to_string(), s),
-        None => {
-            let mut s = source;
-            for (c, slot) in s.iter_mut().enumerate() {
-                if slot.is_none() {
-                    *slot = TABLES.iter().find_map(|t| first_candidate(skel, t.joints[c]));
-                }
-            }
-            stand_in_wrists(skel, &mut s);
-            ("mixed".to_string(), s)
-        }
-    };
-    let missing: Vec<&str> =
-        CANON_JOINTS.iter().zip(filled.iter()).filter(|(_, s)| s.is_none()).map(|(j, _)| j.name).collect();
-    if !missing.is_empty() {
-        let tables = if not_applied.is_empty() {
-            String::new()
-        } else {
-            format!("; no table of the mapping file applies ({})", not_applied.join("; "))
-        };
-        return Err(ParseError::mapping(
-            path,
-            format!(
-                "cannot map the skeleton onto the canonical joints: missing {}; source joints: {}{tables}; \
-                 give a mapping file (--mapping map.json) such as {{\"{}\": \"<source joint>\"}}",
-                missing.join(", "),
-                joint_list(skel),
-                missing[0]
-            ),
-        ));
+    if let Some((name, s)) = whole {
+        return (name.to_string(), s);
     }
-    let table = match (chosen, from_user) {
-        (Some(t), 16) => t.label(),
-        (Some(t), _) => format!("{table}+{}", t.label()),
-        (None, _) => table,
+    let mut s = source;
+    for (c, slot) in s.iter_mut().enumerate() {
+        if slot.is_none() {
+            *slot = TABLES.iter().find_map(|t| first_candidate(skel, t.joints[c]));
+        }
+    }
+    stand_in_wrists(skel, &mut s);
+    ("mixed".to_string(), s)
+}
+
+/// The error of a skeleton whose `missing` canonical joints no table
+/// finds, naming the source joints and how to map them.
+fn unmappable(skel: &Skeleton, path: &Path, missing: &[&str], not_applied: &[String]) -> ParseError {
+    let tables = if not_applied.is_empty() {
+        String::new()
+    } else {
+        format!("; no table of the mapping file applies ({})", not_applied.join("; "))
     };
-    let source: [usize; 16] = std::array::from_fn(|c| filled[c].expect("checked above"));
-    let missing = (0..16).filter(|&c| skel.joints[source[c]].end_site).collect();
-    Ok(Resolved { table, source, missing })
+    ParseError::mapping(
+        path,
+        format!(
+            "cannot map the skeleton onto the canonical joints: missing {}; source joints: {}{tables}; \
+             give a mapping file (--mapping map.json) such as {{\"{}\": \"<source joint>\"}}",
+            missing.join(", "),
+            joint_list(skel),
+            missing[0]
+        ),
+    )
 }
 
 /// The skeleton's joint names for a message: all of a real skeleton's, the
