@@ -292,7 +292,7 @@ impl LineFile {
     /// The record at `span`; a blank line, a span outside the file or over
     /// the input bound is an error naming the file and line.
     pub fn read<T: DeserializeOwned>(&self, span: Span) -> Result<T> {
-        let at = |msg: &str| Error::format(&self.path, span.line, msg);
+        let at = |msg: &str| self.error(span, msg);
         if span.offset.checked_add(span.len).is_none_or(|end| end > self.size) {
             return Err(at("the recorded line lies outside the file: the file changed since it was indexed"));
         }
@@ -308,8 +308,9 @@ impl LineFile {
         parse_line(&self.path, span.line, &line)?.ok_or_else(|| at("a blank line where a record was indexed"))
     }
 
-    pub fn path(&self) -> &Path {
-        &self.path
+    /// An error of the record at `span`, naming the file and its line.
+    pub fn error(&self, span: Span, msg: impl Into<String>) -> Error {
+        Error::format(&self.path, span.line, msg)
     }
 }
 

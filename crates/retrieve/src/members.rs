@@ -125,7 +125,7 @@ impl OnDemand {
     fn read(&self, i: usize) -> Result<Member, String> {
         let (ms, ks) = (self.lines.motions.spans[i], self.lines.keyframes.spans[i]);
         let mut m: Motion = self.motions.read(ms).map_err(|e| e.to_string())?;
-        let at = |file: &LineFile, s: Span, msg: String| format!("{}:{}: {msg}", file.path().display(), s.line);
+        let at = |file: &LineFile, s: Span, msg: String| file.error(s, msg).to_string();
         self.same_id(&m.id, i).map_err(|e| at(&self.motions, ms, e))?;
         m.validate().map_err(|e| at(&self.motions, ms, e.to_string()))?;
         self.spec
