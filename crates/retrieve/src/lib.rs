@@ -221,11 +221,7 @@ fn sel_index(sel: LevelSel) -> usize {
 
 /// The sequences of `m` for L1…L5 and the body, each level seeing the
 /// families its match parameters name (one selection per distinct set).
-pub(crate) fn prepare_seqs(
-    m: &Motion,
-    k: &KeyframeRecord,
-    params: &[MatchParams],
-) -> std::result::Result<QuerySeqs, String> {
+fn prepare_seqs(m: &Motion, k: &KeyframeRecord, params: &[MatchParams]) -> std::result::Result<QuerySeqs, String> {
     let mut views: Vec<(&motion_model::FamilySel, Motion)> = Vec::new();
     let mut seqs = Vec::with_capacity(LevelSel::ALL.len());
     for sel in LevelSel::ALL {
@@ -240,6 +236,20 @@ pub(crate) fn prepare_seqs(
         seqs.push(elastic::prepare(&views[view].1, k, sel, p));
     }
     Ok(QuerySeqs { seqs })
+}
+
+/// `m`'s sequences ([`prepare_seqs`]) with `m` kept as its description,
+/// its features dropped: what a library compares is in the sequences. A
+/// failure names the index, whose match parameters the sequences follow.
+pub(crate) fn described(
+    mut m: Motion,
+    k: &KeyframeRecord,
+    params: &[MatchParams],
+    index: &Path,
+) -> std::result::Result<(Motion, QuerySeqs), String> {
+    let seqs = prepare_seqs(&m, k, params).map_err(|e| format!("{}: {e}", index.display()))?;
+    m.features.clear();
+    Ok((m, seqs))
 }
 
 /// The library's members in the order of the index's `ids`; an id missing
@@ -379,17 +389,16 @@ impl<'a> Preparer<'a> {
     }
 
     fn flush(&mut self) -> Result<()> {
-        let (kf_by_id, params) = (&self.kf_by_id, self.params);
-        let seqs: Vec<QuerySeqs> = self
-            .chunk
-            .par_iter()
-            .map(|m| prepare_seqs(m, kf_by_id[m.id.as_str()], params))
-            .collect::<std::result::Result<_, String>>()
-            .map_err(|e| RetrieveError::Input(format!("{}: {e}", self.paths.index.display())))?;
-        for (mut m, q) in self.chunk.drain(..).zip(seqs) {
-            m.features.clear();
-            self.done.members.push((m, q));
-        }
+        let (kf_by_id, params, index) = (&self.kf_by_id, self.params, self.paths.index);
+        let members = std::mem::take(&mut self.chunk)
+            .into_par_iter()
+            .map(|m| {
+                let k = kf_by_id[m.id.as_str()];
+                described(m, k, params, index)
+            })
+            .collect::<std::result::Result<Vec<_>, String>>()
+            .map_err(RetrieveError::Input)?;
+        self.done.members.extend(members);
         Ok(())
     }
 

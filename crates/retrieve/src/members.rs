@@ -12,7 +12,7 @@
 //! features, key-frames that fit); a file that no longer has the size the
 //! build read is not the file the spans describe, and is read whole.
 
-use crate::{prepare_seqs, QuerySeqs, RetrieveError};
+use crate::{described, QuerySeqs, RetrieveError};
 use elastic::MatchParams;
 use indextree::{IndexTree, Lines};
 use motion_model::family::SpecGuard;
@@ -124,7 +124,7 @@ impl OnDemand {
 
     fn read(&self, i: usize) -> Result<Member, String> {
         let (ms, ks) = (self.lines.motions.spans[i], self.lines.keyframes.spans[i]);
-        let mut m: Motion = self.motions.read(ms).map_err(|e| e.to_string())?;
+        let m: Motion = self.motions.read(ms).map_err(|e| e.to_string())?;
         let at = |file: &LineFile, s: Span, msg: String| file.error(s, msg).to_string();
         self.same_id(&m.id, i).map_err(|e| at(&self.motions, ms, e))?;
         m.validate().map_err(|e| at(&self.motions, ms, e.to_string()))?;
@@ -136,9 +136,8 @@ impl OnDemand {
         let k: KeyframeRecord = self.keyframes.read(ks).map_err(|e| e.to_string())?;
         self.same_id(&k.id, i).map_err(|e| at(&self.keyframes, ks, e))?;
         k.validate(m.frames).map_err(|e| at(&self.keyframes, ks, e.to_string()))?;
-        let seqs = prepare_seqs(&m, &k, &self.params).map_err(|e| format!("{}: {e}", self.index.display()))?;
-        m.features.clear();
-        Ok(Member { motion: m, keyframes: k, seqs })
+        let (motion, seqs) = described(m, &k, &self.params, &self.index)?;
+        Ok(Member { motion, keyframes: k, seqs })
     }
 
     /// A record read where the index lists motion `i` must be that motion.
